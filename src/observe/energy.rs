@@ -1,0 +1,82 @@
+//! Energies of the system and the energy balance.
+
+use crate::material::{effective_radius, PairProps};
+use crate::sim::Simulation;
+use crate::walls::WallMaterial;
+use serde::Serialize;
+
+/// Energies at one instant, J. Potential energy is -sum m g.x (zero at the origin).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct EnergyReport {
+    /// Translational kinetic energy, sum m v^2 / 2.
+    pub kinetic: f64,
+    /// Rotational kinetic energy, sum I omega^2 / 2.
+    pub rotational: f64,
+    /// Gravitational potential energy, -sum m g.x.
+    pub potential: f64,
+    /// Elastic energy stored in the contacts (normal and tangential springs).
+    pub elastic: f64,
+    /// Energy dissipated by damping so far.
+    pub damping: f64,
+    /// Energy dissipated by friction so far.
+    pub friction: f64,
+    /// Work done on the spheres by moving walls so far.
+    pub wall_work: f64,
+}
+
+impl EnergyReport {
+    /// Mechanical energy: kinetic + rotational + potential (the paper's "total energy").
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic + self.rotational + self.potential
+    }
+
+    /// The balance that stays constant: mechanical + elastic + dissipated - wall work.
+    pub fn balance(&self) -> f64 {
+        self.mechanical() + self.elastic + self.damping + self.friction - self.wall_work
+    }
+}
+
+/// Measures the energies of `sim` (sums in slot order, so the result is deterministic).
+pub fn energy(sim: &Simulation) -> EnergyReport {
+    let p = &sim.particles;
+    let g = sim.params.gravity;
+    let mut r = EnergyReport {
+        damping: sim.ledger.damping,
+        friction: sim.ledger.friction,
+        wall_work: sim.ledger.wall_work,
+        ..Default::default()
+    };
+    for i in 0..p.len() {
+        r.kinetic += 0.5 * p.mass[i] * p.vel[i].norm2();
+        r.rotational += 0.5 * p.inertia[i] * p.omega[i].norm2();
+        r.potential -= p.mass[i] * g.dot(p.pos[i]);
+    }
+    let model = &sim.params.model;
+    let c = &sim.contacts;
+    for k in 0..c.pair_i.len() {
+        let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+        let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+        if overlap > 0.0 {
+            let props = PairProps::between(
+                &sim.materials[p.material[i] as usize],
+                &sim.materials[p.material[j] as usize],
+            );
+            let r_eff = effective_radius(p.radius[i], p.radius[j]);
+            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_xi[k]);
+        }
+    }
+    for k in 0..c.wall_p.len() {
+        let (i, w) = (c.wall_p[k] as usize, c.wall_w[k] as usize);
+        let wall = &sim.walls.walls[w];
+        let overlap = p.radius[i] - wall.distance(p.pos[i]);
+        if wall.active && overlap > 0.0 {
+            let m = &sim.materials[p.material[i] as usize];
+            let props = match wall.material {
+                WallMaterial::SameAsParticle => PairProps::between(m, m),
+                WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
+            };
+            r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_xi[k]);
+        }
+    }
+    r
+}

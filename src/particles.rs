@@ -1,0 +1,123 @@
+//! The particle store: spheres as structure-of-arrays.
+//!
+//! Each field is its own column, indexed by the particle's slot. Slots may be reordered by the
+//! engine (for memory locality); `id` keeps each sphere's permanent identity.
+
+use crate::error::{Error, Result};
+use crate::material::Material;
+use crate::math::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// All spheres of a simulation, one column per property (SI units).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ParticleSet {
+    /// Permanent identity of the sphere in each slot.
+    pub id: Vec<u32>,
+    /// Centre position, m.
+    pub pos: Vec<Vec3>,
+    /// Translational velocity, m/s.
+    pub vel: Vec<Vec3>,
+    /// Angular velocity, rad/s.
+    pub omega: Vec<Vec3>,
+    /// Radius, m.
+    pub radius: Vec<f64>,
+    /// Mass, kg.
+    pub mass: Vec<f64>,
+    /// Moment of inertia about the centre, kg m^2 (2/5 m R^2 for a solid sphere).
+    pub inertia: Vec<f64>,
+    /// Index into the simulation's material table.
+    pub material: Vec<u16>,
+    /// Total force of the last force evaluation (contacts, gravity and damping), N.
+    pub force: Vec<Vec3>,
+    /// Total torque of the last force evaluation, N m.
+    pub torque: Vec<Vec3>,
+}
+
+impl ParticleSet {
+    /// An empty store.
+    pub fn new() -> ParticleSet {
+        ParticleSet::default()
+    }
+
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether the store is empty.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Adds a solid sphere of radius `radius` (m) of material `material` (with index
+    /// `material_index` in the simulation's table) at `pos` (m), at rest. Returns its slot.
+    pub fn add_sphere(
+        &mut self,
+        pos: Vec3,
+        radius: f64,
+        material: &Material,
+        material_index: u16,
+    ) -> Result<usize> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::param("radius", radius, "radius > 0 m"));
+        }
+        if !pos.is_finite() {
+            return Err(Error::param("position", format!("{pos:?}"), "finite coordinates"));
+        }
+        let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        let slot = self.len();
+        self.id.push(slot as u32);
+        self.pos.push(pos);
+        self.vel.push(Vec3::ZERO);
+        self.omega.push(Vec3::ZERO);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.inertia.push(0.4 * mass * radius * radius);
+        self.material.push(material_index);
+        self.force.push(Vec3::ZERO);
+        self.torque.push(Vec3::ZERO);
+        Ok(slot)
+    }
+
+    /// Changes the radius of sphere `i` to `radius` (m), keeping its density: mass and inertia
+    /// follow. Used by growth protocols.
+    pub fn set_radius(&mut self, i: usize, radius: f64, density: f64) {
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        self.radius[i] = radius;
+        self.mass[i] = mass;
+        self.inertia[i] = 0.4 * mass * radius * radius;
+    }
+
+    /// Largest radius, m (0 when empty).
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// Smallest radius, m (infinite when empty).
+    pub fn min_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Slot of the sphere with permanent identity `id`, if present (linear search).
+    pub fn slot_of(&self, id: u32) -> Option<usize> {
+        self.id.iter().position(|&x| x == id)
+    }
+
+    /// Applies the permutation `order` (new slot k holds old slot `order[k]`) to every column.
+    pub fn permute(&mut self, order: &[usize]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            let old = std::mem::take(v);
+            v.extend(order.iter().map(|&k| old[k]));
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.omega, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inertia, order);
+        apply(&mut self.material, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+    }
+}

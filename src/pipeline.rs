@@ -1,0 +1,580 @@
+//! The stepping pipeline: one velocity-Verlet step over the particle store, walls and contacts.
+//!
+//! The pipeline owns only scratch space (per-contact force buffers, the particle-to-contact
+//! index, the cell grid); it can be dropped and rebuilt at any time. A step is:
+//!
+//! 1. half kick and drift: v += F/m dt/2, omega += T/I dt/2, x += v dt;
+//! 2. walls move by their velocity;
+//! 3. the Verlet list is rebuilt if a sphere or a wall moved more than half the skin;
+//! 4. contact forces, in parallel, one entry per contact (half list): no two threads write the
+//!    same place, so there are no atomics or locks;
+//! 5. each sphere gathers its contacts' forces in a fixed order, adds gravity and damping, and
+//!    gets its second half kick.
+//!
+//! Every sum is taken in an order fixed by the data, never by the threads, so the state after
+//! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
+//! tangential increments) use the half-step velocity, as LAMMPS' `fix nve/sphere` does.
+
+use crate::contact::{ContactInput, ContactModel, ContactSet, DampingModel};
+use crate::material::{effective_mass, effective_radius, Material, PairProps};
+use crate::math::Vec3;
+use crate::neighbor::{build_wall_pairs, CellGrid};
+use crate::particles::ParticleSet;
+use crate::walls::{WallMaterial, WallSet};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Spheres per parallel task in per-particle loops (fixed: partial sums depend on it).
+pub const PARTICLE_CHUNK: usize = 512;
+/// Contacts per parallel task in per-contact loops (fixed: partial sums depend on it).
+pub const CONTACT_CHUNK: usize = 1024;
+
+/// Parameters of the stepping that are not state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StepParams {
+    /// Time step, s.
+    pub dt: f64,
+    /// Gravitational acceleration, m/s^2.
+    pub gravity: Vec3,
+    /// Contact law.
+    pub model: ContactModel,
+    /// Verlet skin, m.
+    pub skin: f64,
+}
+
+/// Energy bookkeeping accumulated by the steps (observers read it; it never feeds back).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// Energy taken by damping (particle and contact dashpots), J.
+    pub damping: f64,
+    /// Energy taken by friction slip, J.
+    pub friction: f64,
+    /// Work done on the spheres by moving walls, J.
+    pub wall_work: f64,
+}
+
+/// Force of one contact, as computed in the per-contact pass.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactForce {
+    /// Force on the first body (sphere i), N.
+    pub force: Vec3,
+    /// Torque on sphere i, N m.
+    pub torque_i: Vec3,
+    /// Torque on sphere j (unused for walls), N m.
+    pub torque_j: Vec3,
+    /// Normal stiffness, N/m (0 when not touching).
+    pub stiffness: f64,
+}
+
+/// Pair property tables, rebuilt each step from the materials (a handful of entries).
+#[derive(Clone, Debug, Default)]
+struct PropTables {
+    n: usize,
+    pairs: Vec<PairProps>,
+    walls: Vec<[PairProps; 2]>,
+}
+
+impl PropTables {
+    fn refresh(&mut self, materials: &[Material]) {
+        let n = materials.len();
+        self.n = n;
+        self.pairs.clear();
+        self.walls.clear();
+        for a in materials {
+            for b in materials {
+                self.pairs.push(PairProps::between(a, b));
+            }
+            self.walls
+                .push([PairProps::between(a, a), PairProps::against_rigid(a, a.friction)]);
+        }
+    }
+    #[inline(always)]
+    fn pair(&self, a: u16, b: u16) -> &PairProps {
+        &self.pairs[a as usize * self.n + b as usize]
+    }
+    #[inline(always)]
+    fn wall(&self, a: u16, m: WallMaterial) -> &PairProps {
+        &self.walls[a as usize][match m {
+            WallMaterial::SameAsParticle => 0,
+            WallMaterial::Rigid => 1,
+        }]
+    }
+}
+
+/// Scratch space of the stepping; holds no state that is not derivable from the sets.
+#[derive(Clone, Debug, Default)]
+pub struct Pipeline {
+    grid: CellGrid,
+    tables: PropTables,
+    /// Per-contact forces of the last evaluation (same order as the contact set's pairs).
+    pub pair_forces: Vec<ContactForce>,
+    /// Per particle–wall contact forces of the last evaluation.
+    pub wall_forces: Vec<ContactForce>,
+    /// For each sphere, the range into `adj` of its contacts.
+    adj_start: Vec<u32>,
+    /// Contact indices per sphere; the top bit marks "this sphere is j of the pair".
+    adj: Vec<u32>,
+    /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
+    wall_start: Vec<u32>,
+    /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
+    pub resultant: Vec<Vec3>,
+    /// Particle–particle contacts per sphere in the last evaluation.
+    pub contacts_pp: Vec<u16>,
+    /// Particle–wall contacts per sphere in the last evaluation.
+    pub contacts_pw: Vec<u16>,
+    adj_valid: bool,
+    partial_a: Vec<[f64; 2]>,
+    partial_b: Vec<[f64; 2]>,
+    partial_p: Vec<f64>,
+    tmp_a: Vec<u32>,
+    tmp_b: Vec<u32>,
+    tmp_xi: Vec<Vec3>,
+}
+
+const J_FLAG: u32 = 1 << 31;
+
+impl Pipeline {
+    /// Marks the derived per-sphere index stale (after a load or a reordering).
+    pub fn invalidate(&mut self) {
+        self.adj_valid = false;
+    }
+
+    /// Advances the state by one step. `forces_stale` asks for a force evaluation at the
+    /// current state first (after the state was set or edited by hand).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+        forces_stale: &mut bool,
+    ) {
+        let dt = params.dt;
+        if *forces_stale || !self.adj_valid || self.resultant.len() != particles.len() {
+            self.evaluate(params, materials, particles, walls, contacts, ledger, 0.0, false);
+            *forces_stale = false;
+        }
+        // 1. half kick and drift, tracking the largest displacement since the last build.
+        let n = particles.len();
+        let nchunks = n.div_ceil(PARTICLE_CHUNK);
+        self.partial_p.clear();
+        self.partial_p.resize(nchunks, 0.0);
+        {
+            let half = 0.5 * dt;
+            let (mass, inertia) = (&particles.mass, &particles.inertia);
+            let (force, torque) = (&particles.force, &particles.torque);
+            let at_build = &contacts.pos_at_build;
+            let have_build = at_build.len() == n;
+            particles
+                .pos
+                .par_chunks_mut(PARTICLE_CHUNK)
+                .zip(particles.vel.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(particles.omega.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(self.partial_p.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((pos, vel), omega), maxd))| {
+                    let base = c * PARTICLE_CHUNK;
+                    let mut m2 = 0.0f64;
+                    for k in 0..pos.len() {
+                        let i = base + k;
+                        vel[k] += force[i] * (half / mass[i]);
+                        omega[k] += torque[i] * (half / inertia[i]);
+                        pos[k] += vel[k] * dt;
+                        if have_build {
+                            m2 = m2.max((pos[k] - at_build[i]).norm2());
+                        }
+                    }
+                    *maxd = m2;
+                });
+        }
+        let max_disp2 = self.partial_p.iter().cloned().fold(0.0, f64::max);
+        // 2. walls move.
+        for w in walls.walls.iter_mut() {
+            w.point += w.velocity * dt;
+        }
+        // 3. rebuild if needed.
+        let half_skin2 = 0.25 * contacts.skin * contacts.skin;
+        let wall_moved = contacts.wall_at_build.len() != walls.len()
+            || walls
+                .walls
+                .iter()
+                .zip(&contacts.wall_at_build)
+                .any(|(w, p)| (w.point - *p).norm2() > half_skin2);
+        if contacts.needs_rebuild
+            || contacts.pos_at_build.len() != n
+            || contacts.skin != params.skin
+            || max_disp2 > half_skin2
+            || wall_moved
+        {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        // 4-5. forces, gather, second half kick.
+        self.evaluate(params, materials, particles, walls, contacts, ledger, dt, true);
+    }
+
+    /// Evaluates forces at the current state without advancing time or contact history.
+    pub fn step_evaluate_only(
+        &mut self,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+    ) {
+        if contacts.needs_rebuild {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        self.evaluate(params, materials, particles, walls, contacts, ledger, 0.0, false);
+    }
+
+    /// Rebuilds the Verlet list (pairs and wall pairs), carrying history over.
+    pub fn rebuild(
+        &mut self,
+        params: &StepParams,
+        particles: &ParticleSet,
+        walls: &WallSet,
+        contacts: &mut ContactSet,
+    ) {
+        contacts.skin = params.skin;
+        self.grid.build_pairs(
+            &particles.pos,
+            &particles.radius,
+            params.skin,
+            &mut self.tmp_a,
+            &mut self.tmp_b,
+        );
+        contacts.replace_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
+        build_wall_pairs(
+            &particles.pos,
+            &particles.radius,
+            walls,
+            params.skin,
+            &mut self.tmp_a,
+            &mut self.tmp_b,
+        );
+        contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
+        contacts.pos_at_build.clear();
+        contacts.pos_at_build.extend_from_slice(&particles.pos);
+        contacts.wall_at_build.clear();
+        contacts.wall_at_build.extend(walls.walls.iter().map(|w| w.point));
+        contacts.needs_rebuild = false;
+        contacts.builds += 1;
+        self.adj_valid = false;
+    }
+
+    /// Builds the per-sphere contact index from the contact set (serial, in a fixed order).
+    fn build_adjacency(&mut self, n: usize, contacts: &ContactSet) {
+        self.adj_start.clear();
+        self.adj_start.resize(n + 1, 0);
+        for k in 0..contacts.pair_i.len() {
+            self.adj_start[contacts.pair_i[k] as usize + 1] += 1;
+            self.adj_start[contacts.pair_j[k] as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.adj_start[i + 1] += self.adj_start[i];
+        }
+        self.adj.clear();
+        self.adj.resize(self.adj_start[n] as usize, 0);
+        self.tmp_a.clear();
+        self.tmp_a.extend_from_slice(&self.adj_start[..n]);
+        for k in 0..contacts.pair_i.len() {
+            let (i, j) = (contacts.pair_i[k] as usize, contacts.pair_j[k] as usize);
+            self.adj[self.tmp_a[i] as usize] = k as u32;
+            self.tmp_a[i] += 1;
+            self.adj[self.tmp_a[j] as usize] = k as u32 | J_FLAG;
+            self.tmp_a[j] += 1;
+        }
+        self.wall_start.clear();
+        self.wall_start.resize(n + 1, 0);
+        for &p in &contacts.wall_p {
+            self.wall_start[p as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.wall_start[i + 1] += self.wall_start[i];
+        }
+        self.adj_valid = true;
+    }
+
+    /// Computes all forces at the current positions with the current (half-step) velocities;
+    /// advances contact history by `dt_hist` (0: evaluate only). With `kick`, finishes the step
+    /// with the second half kick and accounts the step's dissipation in the ledger.
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate(
+        &mut self,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+        dt_hist: f64,
+        kick: bool,
+    ) {
+        let n = particles.len();
+        if contacts.pos_at_build.len() != n || contacts.wall_at_build.len() != walls.len() {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        if !self.adj_valid {
+            self.build_adjacency(n, contacts);
+        }
+        self.tables.refresh(materials);
+        let model = &params.model;
+        let tables = &self.tables;
+        let ps = &*particles;
+
+        // Particle–particle contacts.
+        let np = contacts.pair_i.len();
+        self.pair_forces.resize(np, ContactForce::default());
+        self.partial_a.clear();
+        self.partial_a.resize(np.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+        {
+            let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
+            self.pair_forces
+                .par_chunks_mut(CONTACT_CHUNK)
+                .zip(contacts.pair_xi.par_chunks_mut(CONTACT_CHUNK))
+                .zip(self.partial_a.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((out, xi), part))| {
+                    let base = c * CONTACT_CHUNK;
+                    let mut acc = [0.0; 2];
+                    for k in 0..out.len() {
+                        let (i, j) = (pi[base + k] as usize, pj[base + k] as usize);
+                        out[k] = pair_force(model, tables, ps, i, j, &mut xi[k], dt_hist, &mut acc);
+                    }
+                    *part = acc;
+                });
+        }
+        // Particle–wall contacts.
+        let nw = contacts.wall_p.len();
+        self.wall_forces.resize(nw, ContactForce::default());
+        self.partial_b.clear();
+        self.partial_b.resize(nw.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+        {
+            let (wp, ww) = (&contacts.wall_p, &contacts.wall_w);
+            let wl = &*walls;
+            self.wall_forces
+                .par_chunks_mut(CONTACT_CHUNK)
+                .zip(contacts.wall_xi.par_chunks_mut(CONTACT_CHUNK))
+                .zip(self.partial_b.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((out, xi), part))| {
+                    let base = c * CONTACT_CHUNK;
+                    let mut acc = [0.0; 2];
+                    for k in 0..out.len() {
+                        let (i, w) = (wp[base + k] as usize, ww[base + k] as usize);
+                        out[k] = wall_force(model, tables, ps, wl, i, w, &mut xi[k], dt_hist, &mut acc);
+                    }
+                    *part = acc;
+                });
+        }
+        // Wall totals, in wall-pair order.
+        for w in walls.walls.iter_mut() {
+            w.force = Vec3::ZERO;
+        }
+        for k in 0..nw {
+            walls.walls[contacts.wall_w[k] as usize].force -= self.wall_forces[k].force;
+        }
+
+        // Gather, gravity, damping, second half kick.
+        self.resultant.resize(n, Vec3::ZERO);
+        self.contacts_pp.resize(n, 0);
+        self.contacts_pw.resize(n, 0);
+        let nchunks = n.div_ceil(PARTICLE_CHUNK);
+        self.partial_p.clear();
+        self.partial_p.resize(nchunks, 0.0);
+        let g = params.gravity;
+        let half = 0.5 * dt_hist;
+        let damping = model.damping;
+        {
+            let (adj_start, adj, wall_start) = (&self.adj_start, &self.adj, &self.wall_start);
+            let (pf, wf) = (&self.pair_forces, &self.wall_forces);
+            let (mass, inertia) = (&particles.mass, &particles.inertia);
+            particles
+                .force
+                .par_chunks_mut(PARTICLE_CHUNK)
+                .zip(particles.torque.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(particles.vel.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(particles.omega.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(self.resultant.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(self.contacts_pp.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(self.contacts_pw.par_chunks_mut(PARTICLE_CHUNK))
+                .zip(self.partial_p.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((((((force, torque), vel), omega), res), cpp), cpw), dissip))| {
+                    let base = c * PARTICLE_CHUNK;
+                    let mut acc = 0.0;
+                    for k in 0..force.len() {
+                        let i = base + k;
+                        let mut f = Vec3::ZERO;
+                        let mut t = Vec3::ZERO;
+                        let mut kmax = 0.0f64;
+                        let mut npp = 0u16;
+                        for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
+                            let cf = &pf[(e & !J_FLAG) as usize];
+                            if cf.stiffness > 0.0 {
+                                npp += 1;
+                                kmax = kmax.max(cf.stiffness);
+                                if e & J_FLAG == 0 {
+                                    f += cf.force;
+                                    t += cf.torque_i;
+                                } else {
+                                    f -= cf.force;
+                                    t += cf.torque_j;
+                                }
+                            }
+                        }
+                        let mut npw = 0u16;
+                        for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                            if cf.stiffness > 0.0 {
+                                npw += 1;
+                                kmax = kmax.max(cf.stiffness);
+                                f += cf.force;
+                                t += cf.torque_i;
+                            }
+                        }
+                        let m = mass[i];
+                        f += g * m;
+                        res[k] = f;
+                        cpp[k] = npp;
+                        cpw[k] = npw;
+                        if let DampingModel::Paper(d) = &damping {
+                            let cd = d.coefficient(m, kmax);
+                            if cd > 0.0 {
+                                let v = vel[k];
+                                f -= v * cd;
+                                acc += cd * v.norm2();
+                                if d.rotation {
+                                    let ci = cd * inertia[i] / m;
+                                    let w = omega[k];
+                                    t -= w * ci;
+                                    acc += ci * w.norm2();
+                                }
+                            }
+                        }
+                        force[k] = f;
+                        torque[k] = t;
+                        if kick {
+                            vel[k] += f * (half / m);
+                            omega[k] += t * (half / inertia[i]);
+                        }
+                    }
+                    *dissip = acc;
+                });
+        }
+        if kick {
+            let dt = dt_hist;
+            let mut damp = 0.0;
+            let mut fric = 0.0;
+            for p in self.partial_a.iter().chain(&self.partial_b) {
+                fric += p[0];
+                damp += p[1];
+            }
+            for p in &self.partial_p {
+                damp += p * dt;
+            }
+            ledger.damping += damp;
+            ledger.friction += fric;
+            for w in &walls.walls {
+                ledger.wall_work -= w.force.dot(w.velocity) * dt;
+            }
+        }
+    }
+}
+
+/// Force of the pair (i, j); adds (slip, dashpot) energies to `acc`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pair_force(
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    i: usize,
+    j: usize,
+    xi: &mut Vec3,
+    dt: f64,
+    acc: &mut [f64; 2],
+) -> ContactForce {
+    let d = ps.pos[j] - ps.pos[i];
+    let (ri, rj) = (ps.radius[i], ps.radius[j]);
+    let sum = ri + rj;
+    let dist2 = d.norm2();
+    if dist2 >= sum * sum {
+        *xi = Vec3::ZERO;
+        return ContactForce::default();
+    }
+    let dist = dist2.sqrt();
+    let n = d * (1.0 / dist);
+    let overlap = sum - dist;
+    let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+    let rel = ps.vel[i] - ps.vel[j] + (ps.omega[i] * li + ps.omega[j] * lj).cross(n);
+    let (mi, mj) = (ps.mass[i], ps.mass[j]);
+    let input = ContactInput {
+        normal: n,
+        overlap,
+        rel_velocity: rel,
+        r_eff: effective_radius(ri, rj),
+        m_eff: effective_mass(mi, mj),
+        m_particle: 0.5 * (mi + mj),
+        props: *tables.pair(ps.material[i], ps.material[j]),
+    };
+    let out = model.evaluate(&input, xi, dt);
+    acc[0] += out.slip_energy;
+    acc[1] += out.damping_energy;
+    let w = n.cross(out.tangential);
+    ContactForce {
+        force: out.force,
+        torque_i: w * li,
+        torque_j: w * lj,
+        stiffness: out.stiffness,
+    }
+}
+
+/// Force of wall `w` on sphere `i`; adds (slip, dashpot) energies to `acc`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wall_force(
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    walls: &WallSet,
+    i: usize,
+    w: usize,
+    xi: &mut Vec3,
+    dt: f64,
+    acc: &mut [f64; 2],
+) -> ContactForce {
+    let wall = &walls.walls[w];
+    let ri = ps.radius[i];
+    let gap = wall.distance(ps.pos[i]);
+    if !wall.active || gap >= ri {
+        *xi = Vec3::ZERO;
+        return ContactForce::default();
+    }
+    let overlap = ri - gap;
+    let n = -wall.normal;
+    let li = ri - overlap;
+    let rel = ps.vel[i] - wall.velocity + (ps.omega[i] * li).cross(n);
+    let m = ps.mass[i];
+    let input = ContactInput {
+        normal: n,
+        overlap,
+        rel_velocity: rel,
+        r_eff: ri,
+        m_eff: m,
+        m_particle: m,
+        props: *tables.wall(ps.material[i], wall.material),
+    };
+    let out = model.evaluate(&input, xi, dt);
+    acc[0] += out.slip_energy;
+    acc[1] += out.damping_energy;
+    ContactForce {
+        force: out.force,
+        torque_i: n.cross(out.tangential) * li,
+        torque_j: Vec3::ZERO,
+        stiffness: out.stiffness,
+    }
+}

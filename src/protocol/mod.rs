@@ -1,0 +1,2 @@
+//! Study protocols written on the engine's public API.
+pub mod impact;

@@ -1,0 +1,255 @@
+//! [`Simulation`]: the sets (materials, particles, walls, contacts), the step parameters and the
+//! pipeline, behind one handle that protocols drive through its public API.
+
+use crate::contact::{ContactModel, ContactSet};
+use crate::error::{Error, Result};
+use crate::material::Material;
+use crate::math::Vec3;
+use crate::particles::ParticleSet;
+use crate::pipeline::{EnergyLedger, Pipeline, StepParams};
+use crate::walls::WallSet;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Default time step as a fraction of the Rayleigh time.
+pub const DEFAULT_DT_FRACTION: f64 = 0.2;
+/// Default Verlet skin as a fraction of the largest radius.
+pub const DEFAULT_SKIN_FRACTION: f64 = 0.1;
+
+/// A DEM simulation: state plus the machinery that steps it.
+///
+/// The public fields are the state. After editing particles or walls by hand between steps,
+/// call [`Simulation::invalidate`] so that forces (and, for geometry changes, the neighbour
+/// list) are recomputed before the next step.
+#[derive(Serialize, Deserialize)]
+pub struct Simulation {
+    /// Material table; particles refer to it by index.
+    pub materials: Vec<Material>,
+    /// The spheres.
+    pub particles: ParticleSet,
+    /// The walls.
+    pub walls: WallSet,
+    /// Contact list with tangential history and neighbour-list state.
+    pub contacts: ContactSet,
+    /// Time step, gravity, contact law, skin.
+    pub params: StepParams,
+    /// Dissipated energy and wall work accumulated so far.
+    pub ledger: EnergyLedger,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    forces_stale: bool,
+    #[serde(skip)]
+    pipeline: Pipeline,
+    #[serde(skip)]
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl Clone for Simulation {
+    fn clone(&self) -> Self {
+        Simulation {
+            materials: self.materials.clone(),
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            contacts: self.contacts.clone(),
+            params: self.params.clone(),
+            ledger: self.ledger.clone(),
+            time: self.time,
+            steps: self.steps,
+            forces_stale: self.forces_stale,
+            pipeline: self.pipeline.clone(),
+            pool: self.pool.clone(),
+        }
+    }
+}
+
+impl Simulation {
+    /// An empty simulation with the given contact law, gravity (m/s^2) and no time step yet
+    /// (set one with [`Simulation::set_dt_fraction`] or `params.dt` once particles exist).
+    pub fn new(model: ContactModel, gravity: Vec3) -> Simulation {
+        Simulation {
+            materials: Vec::new(),
+            particles: ParticleSet::new(),
+            walls: WallSet::new(),
+            contacts: ContactSet::default(),
+            params: StepParams {
+                dt: 0.0,
+                gravity,
+                model,
+                skin: 0.0,
+            },
+            ledger: EnergyLedger::default(),
+            time: 0.0,
+            steps: 0,
+            forces_stale: true,
+            pipeline: Pipeline::default(),
+            pool: None,
+        }
+    }
+
+    /// Adds a material (validated), returning its index.
+    pub fn add_material(&mut self, m: Material) -> Result<u16> {
+        m.validate()?;
+        if self.materials.len() >= u16::MAX as usize {
+            return Err(Error::Other("too many materials".into()));
+        }
+        self.materials.push(m);
+        Ok((self.materials.len() - 1) as u16)
+    }
+
+    /// Adds a sphere of material `material` (an index from [`Simulation::add_material`]).
+    pub fn add_sphere(&mut self, pos: Vec3, radius: f64, material: u16) -> Result<usize> {
+        let m = self
+            .materials
+            .get(material as usize)
+            .ok_or_else(|| Error::param("material", material, "an index of an added material"))?
+            .clone();
+        let slot = self.particles.add_sphere(pos, radius, &m, material)?;
+        self.invalidate();
+        Ok(slot)
+    }
+
+    /// Runs the stepping on `threads` worker threads (0: rayon's default pool). The result is
+    /// bit-identical for any choice.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        self.pool = if threads == 0 {
+            None
+        } else {
+            Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| Error::Other(format!("cannot start {threads} threads: {e}")))?,
+            ))
+        };
+        Ok(())
+    }
+
+    /// Shortest Rayleigh time over the spheres present, s (infinite when there are none).
+    pub fn rayleigh_time(&self) -> f64 {
+        let mut t = f64::INFINITY;
+        for i in 0..self.particles.len() {
+            let m = &self.materials[self.particles.material[i] as usize];
+            t = t.min(m.rayleigh_time(self.particles.radius[i]));
+        }
+        t
+    }
+
+    /// Sets dt = `fraction` t_R (and the skin to 0.1 r_max if none is set yet). Rejects a
+    /// fraction outside (0, 1] or a simulation without spheres.
+    pub fn set_dt_fraction(&mut self, fraction: f64) -> Result<f64> {
+        if !(fraction.is_finite() && fraction > 0.0 && fraction <= 1.0) {
+            return Err(Error::param("dt_fraction", fraction, "0 < dt/t_R <= 1"));
+        }
+        let t_r = self.rayleigh_time();
+        if !t_r.is_finite() {
+            return Err(Error::Other("set_dt_fraction: no spheres yet".into()));
+        }
+        self.params.dt = fraction * t_r;
+        if self.params.skin <= 0.0 {
+            self.params.skin = DEFAULT_SKIN_FRACTION * self.particles.max_radius();
+        }
+        Ok(self.params.dt)
+    }
+
+    /// The time step over the Rayleigh time.
+    pub fn dt_over_rayleigh(&self) -> f64 {
+        self.params.dt / self.rayleigh_time()
+    }
+
+    /// Tells the engine that particles, walls, gravity or materials were changed by hand:
+    /// forces are recomputed and the neighbour list rebuilt before the next step.
+    pub fn invalidate(&mut self) {
+        self.forces_stale = true;
+        self.contacts.needs_rebuild = true;
+        self.pipeline.invalidate();
+    }
+
+    /// Asks only for a force re-evaluation (velocities, gravity or friction changed; no
+    /// geometry change).
+    pub fn invalidate_forces(&mut self) {
+        self.forces_stale = true;
+    }
+
+    fn check_ready(&self) -> Result<()> {
+        if !(self.params.dt.is_finite() && self.params.dt > 0.0) {
+            return Err(Error::param("dt", self.params.dt, "dt > 0 s"));
+        }
+        if !(self.params.skin.is_finite() && self.params.skin > 0.0) {
+            return Err(Error::param("skin", self.params.skin, "skin > 0 m"));
+        }
+        Ok(())
+    }
+
+    fn step_inner(&mut self) {
+        self.pipeline.step(
+            &self.params,
+            &self.materials,
+            &mut self.particles,
+            &mut self.walls,
+            &mut self.contacts,
+            &mut self.ledger,
+            &mut self.forces_stale,
+        );
+        self.steps += 1;
+        self.time += self.params.dt;
+    }
+
+    /// Advances by one step.
+    pub fn step(&mut self) -> Result<()> {
+        self.run(1)
+    }
+
+    /// Advances by `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        self.check_ready()?;
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| {
+                for _ in 0..n {
+                    self.step_inner();
+                }
+            }),
+            None => {
+                for _ in 0..n {
+                    self.step_inner();
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Evaluates forces at the current state without stepping (so observers see the forces of
+    /// the present configuration).
+    pub fn refresh_forces(&mut self) -> Result<()> {
+        self.check_ready()?;
+        self.forces_stale = true;
+        // A zero-length step: reuse `run(0)` semantics by evaluating through the pipeline.
+        let f = |s: &mut Simulation| {
+            s.pipeline.step_evaluate_only(
+                &s.params,
+                &s.materials,
+                &mut s.particles,
+                &mut s.walls,
+                &mut s.contacts,
+                &mut s.ledger,
+            );
+            s.forces_stale = false;
+        };
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| f(self)),
+            None => f(self),
+        }
+        Ok(())
+    }
+
+    /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).
+    pub fn pipeline(&self) -> &Pipeline {
+        &self.pipeline
+    }
+
+    /// Whether the pipeline's buffers describe the current state.
+    pub fn forces_current(&self) -> bool {
+        !self.forces_stale && self.pipeline.resultant.len() == self.particles.len()
+    }
+}
