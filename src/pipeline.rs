@@ -15,7 +15,7 @@
 //! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
 //! tangential increments) use the half-step velocity, as LAMMPS' `fix nve/sphere` does.
 
-use crate::contact::{ContactInput, ContactModel, ContactSet, DampingModel};
+use crate::contact::{ContactInput, ContactModel, ContactSet, DampingModel, History};
 use crate::material::{effective_mass, effective_radius, Material, PairProps};
 use crate::math::Vec3;
 use crate::neighbor::{build_wall_pairs, CellGrid};
@@ -51,6 +51,9 @@ pub struct EnergyLedger {
     pub friction: f64,
     /// Work done on the spheres by moving walls, J.
     pub wall_work: f64,
+    /// Energy the tangential springs gained because their stiffness follows the contact
+    /// radius (simplified Mindlin is not conservative), J; a source term of the balance.
+    pub stiffening: f64,
 }
 
 /// Force of one contact, as computed in the per-contact pass.
@@ -64,6 +67,8 @@ pub struct ContactForce {
     pub torque_j: Vec3,
     /// Normal stiffness, N/m (0 when not touching).
     pub stiffness: f64,
+    /// Normal force of a contact dashpot, N (0 without one).
+    pub damping: f64,
 }
 
 /// Pair property tables, rebuilt each step from the materials (a handful of entries).
@@ -128,7 +133,7 @@ pub struct Pipeline {
     partial_p: Vec<f64>,
     tmp_a: Vec<u32>,
     tmp_b: Vec<u32>,
-    tmp_xi: Vec<Vec3>,
+    tmp_xi: Vec<History>,
 }
 
 const J_FLAG: u32 = 1 << 31;
@@ -335,7 +340,7 @@ impl Pipeline {
             let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
             self.pair_forces
                 .par_chunks_mut(CONTACT_CHUNK)
-                .zip(contacts.pair_xi.par_chunks_mut(CONTACT_CHUNK))
+                .zip(contacts.pair_hist.par_chunks_mut(CONTACT_CHUNK))
                 .zip(self.partial_a.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, ((out, xi), part))| {
@@ -358,7 +363,7 @@ impl Pipeline {
             let wl = &*walls;
             self.wall_forces
                 .par_chunks_mut(CONTACT_CHUNK)
-                .zip(contacts.wall_xi.par_chunks_mut(CONTACT_CHUNK))
+                .zip(contacts.wall_hist.par_chunks_mut(CONTACT_CHUNK))
                 .zip(self.partial_b.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, ((out, xi), part))| {
@@ -441,25 +446,28 @@ impl Pipeline {
                         res[k] = f;
                         cpp[k] = npp;
                         cpw[k] = npw;
+                        // The damping force F_d evaluated here acts in this step's second
+                        // half kick and the next step's first; under velocity Verlet its work
+                        // over both is exactly F_d . v(n+1) dt.
+                        let mut fd = Vec3::ZERO;
+                        let mut td = Vec3::ZERO;
                         if let DampingModel::Paper(d) = &damping {
                             let cd = d.coefficient(m, kmax);
                             if cd > 0.0 {
-                                let v = vel[k];
-                                f -= v * cd;
-                                acc += cd * v.norm2();
+                                fd = vel[k] * (-cd);
                                 if d.rotation {
-                                    let ci = cd * inertia[i] / m;
-                                    let w = omega[k];
-                                    t -= w * ci;
-                                    acc += ci * w.norm2();
+                                    td = omega[k] * (-cd * inertia[i] / m);
                                 }
                             }
                         }
+                        f += fd;
+                        t += td;
                         force[k] = f;
                         torque[k] = t;
                         if kick {
                             vel[k] += f * (half / m);
                             omega[k] += t * (half / inertia[i]);
+                            acc -= fd.dot(vel[k]) + td.dot(omega[k]);
                         }
                     }
                     *dissip = acc;
@@ -469,19 +477,48 @@ impl Pipeline {
             let dt = dt_hist;
             let mut damp = 0.0;
             let mut fric = 0.0;
+            let mut stiff = 0.0;
             for p in self.partial_a.iter().chain(&self.partial_b) {
                 fric += p[0];
-                damp += p[1];
+                stiff += p[1];
+            }
+            ledger.stiffening += stiff;
+            if let DampingModel::Tsuji(_) = damping {
+                damp += self.dashpot_work(particles, walls, contacts);
             }
             for p in &self.partial_p {
-                damp += p * dt;
+                damp += p;
             }
+            damp *= dt;
             ledger.damping += damp;
             ledger.friction += fric;
             for w in &walls.walls {
                 ledger.wall_work -= w.force.dot(w.velocity) * dt;
             }
         }
+    }
+}
+
+impl Pipeline {
+    /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
+    /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
+    /// particle damping).
+    fn dashpot_work(&self, ps: &ParticleSet, walls: &WallSet, c: &ContactSet) -> f64 {
+        let mut sum = 0.0;
+        for (k, cf) in self.pair_forces.iter().enumerate() {
+            if cf.damping != 0.0 {
+                let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+                let d = ps.pos[j] - ps.pos[i];
+                sum += cf.damping * (ps.vel[i] - ps.vel[j]).dot(d) / d.norm();
+            }
+        }
+        for (k, cf) in self.wall_forces.iter().enumerate() {
+            if cf.damping != 0.0 {
+                let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
+                sum -= cf.damping * (ps.vel[i] - w.velocity).dot(w.normal);
+            }
+        }
+        sum
     }
 }
 
@@ -494,7 +531,7 @@ fn pair_force(
     ps: &ParticleSet,
     i: usize,
     j: usize,
-    xi: &mut Vec3,
+    xi: &mut History,
     dt: f64,
     acc: &mut [f64; 2],
 ) -> ContactForce {
@@ -503,7 +540,11 @@ fn pair_force(
     let sum = ri + rj;
     let dist2 = d.norm2();
     if dist2 >= sum * sum {
-        *xi = Vec3::ZERO;
+        if xi.k_t != 0.0 {
+            let n = d * (1.0 / dist2.sqrt());
+            let rel = ps.vel[i] - ps.vel[j] + (ps.omega[i] * ri + ps.omega[j] * rj).cross(n);
+            acc[1] += model.release(xi, n, rel, dt);
+        }
         return ContactForce::default();
     }
     let dist = dist2.sqrt();
@@ -523,13 +564,14 @@ fn pair_force(
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;
-    acc[1] += out.damping_energy;
+    acc[1] += out.stiffening_energy;
     let w = n.cross(out.tangential);
     ContactForce {
         force: out.force,
         torque_i: w * li,
         torque_j: w * lj,
         stiffness: out.stiffness,
+        damping: out.damping_force,
     }
 }
 
@@ -543,19 +585,22 @@ fn wall_force(
     walls: &WallSet,
     i: usize,
     w: usize,
-    xi: &mut Vec3,
+    xi: &mut History,
     dt: f64,
     acc: &mut [f64; 2],
 ) -> ContactForce {
     let wall = &walls.walls[w];
     let ri = ps.radius[i];
     let gap = wall.distance(ps.pos[i]);
+    let n = -wall.normal;
     if !wall.active || gap >= ri {
-        *xi = Vec3::ZERO;
+        if xi.k_t != 0.0 {
+            let rel = ps.vel[i] - wall.velocity + (ps.omega[i] * ri).cross(n);
+            acc[1] += model.release(xi, n, rel, dt);
+        }
         return ContactForce::default();
     }
     let overlap = ri - gap;
-    let n = -wall.normal;
     let li = ri - overlap;
     let rel = ps.vel[i] - wall.velocity + (ps.omega[i] * li).cross(n);
     let m = ps.mass[i];
@@ -570,11 +615,12 @@ fn wall_force(
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;
-    acc[1] += out.damping_energy;
+    acc[1] += out.stiffening_energy;
     ContactForce {
         force: out.force,
         torque_i: n.cross(out.tangential) * li,
         torque_j: Vec3::ZERO,
         stiffness: out.stiffness,
+        damping: out.damping_force,
     }
 }

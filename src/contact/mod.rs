@@ -16,7 +16,7 @@ pub mod normal;
 pub mod tangential;
 
 pub use damping::{ContactDashpot, DampingModel, DashpotMass, MassProportional, StiffnessSource};
-pub use history::ContactSet;
+pub use history::{ContactSet, History};
 pub use normal::{Hertz, Hooke, NormalEval, NormalModel};
 pub use tangential::{Mindlin, TangentialModel};
 
@@ -65,42 +65,57 @@ pub struct ContactOutput {
     pub stiffness: f64,
     /// Energy dissipated in the step by sliding, J.
     pub slip_energy: f64,
-    /// Energy dissipated in the step by the contact dashpot, J.
-    pub damping_energy: f64,
+    /// Energy the tangential spring gained by its stiffness change in the step, J.
+    pub stiffening_energy: f64,
+    /// Normal force of the contact dashpot, N (positive: repulsive); its work is accounted by
+    /// the pipeline with the end-of-step velocities.
+    pub damping_force: f64,
 }
 
 impl ContactModel {
     /// Evaluates the contact law for one step of `dt` (s), updating the tangential history
-    /// `xi` (m). Pass `dt = 0` to evaluate forces without advancing the history.
+    /// `hist`. Pass `dt = 0` to evaluate forces without advancing the history.
     #[inline(always)]
-    pub fn evaluate(&self, c: &ContactInput, xi: &mut Vec3, dt: f64) -> ContactOutput {
+    pub fn evaluate(&self, c: &ContactInput, hist: &mut History, dt: f64) -> ContactOutput {
         let n = c.normal;
         let el = self.normal.eval(c.props.e_star, c.r_eff, c.overlap);
         // Approach speed along n (positive while the overlap grows).
         let v_n = c.rel_velocity.dot(n);
         let mut f_n = el.force;
-        let mut damping_energy = 0.0;
         if let DampingModel::Tsuji(d) = &self.damping {
             let cn = d.coefficient(c.m_eff, c.m_particle, el.stiffness);
             f_n = (el.force + cn * v_n).max(0.0);
-            damping_energy = (f_n - el.force) * v_n * dt;
         }
         let mut out = ContactOutput {
             force: n * (-f_n),
             tangential: Vec3::ZERO,
             stiffness: el.stiffness,
             slip_energy: 0.0,
-            damping_energy,
+            stiffening_energy: 0.0,
+            damping_force: f_n - el.force,
         };
         if let TangentialModel::Mindlin(_) = self.tangential {
             let v_t = c.rel_velocity - n * v_n;
             let k_t = Mindlin::stiffness(el.stiffness, c.props.e_star, c.props.g_star);
-            let t = Mindlin::update(xi, n, v_t, dt, k_t, c.props.friction * f_n);
+            let t = Mindlin::update(hist, n, v_t, dt, k_t, c.props.friction * f_n);
             out.force += t.force;
             out.tangential = t.force;
             out.slip_energy = t.slip_energy;
+            out.stiffening_energy = t.stiffening_energy;
         }
         out
+    }
+
+    /// Forgets the history of a pair that does not touch; returns the stiffening source of a
+    /// contact that opened this step (see [`Mindlin::release`]), J.
+    #[inline(always)]
+    pub fn release(&self, hist: &mut History, n: Vec3, rel_velocity: Vec3, dt: f64) -> f64 {
+        if hist.k_t == 0.0 {
+            *hist = History::default();
+            return 0.0;
+        }
+        let v_t = rel_velocity - n * rel_velocity.dot(n);
+        Mindlin::release(hist, n, v_t, dt)
     }
 
     /// Elastic energy stored in a contact at overlap `overlap` (m) with history `xi` (m), J:

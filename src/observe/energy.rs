@@ -22,6 +22,9 @@ pub struct EnergyReport {
     pub friction: f64,
     /// Work done on the spheres by moving walls so far.
     pub wall_work: f64,
+    /// Energy the tangential springs gained from their stiffness changes so far (see
+    /// [`crate::pipeline::EnergyLedger::stiffening`]).
+    pub stiffening: f64,
 }
 
 impl EnergyReport {
@@ -30,9 +33,12 @@ impl EnergyReport {
         self.kinetic + self.rotational + self.potential
     }
 
-    /// The balance that stays constant: mechanical + elastic + dissipated - wall work.
+    /// The balance that stays constant: mechanical + elastic + dissipated - wall work -
+    /// spring stiffening.
     pub fn balance(&self) -> f64 {
-        self.mechanical() + self.elastic + self.damping + self.friction - self.wall_work
+        self.mechanical() + self.elastic + self.damping + self.friction
+            - self.wall_work
+            - self.stiffening
     }
 }
 
@@ -44,6 +50,7 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         damping: sim.ledger.damping,
         friction: sim.ledger.friction,
         wall_work: sim.ledger.wall_work,
+        stiffening: sim.ledger.stiffening,
         ..Default::default()
     };
     for i in 0..p.len() {
@@ -62,7 +69,7 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
                 &sim.materials[p.material[j] as usize],
             );
             let r_eff = effective_radius(p.radius[i], p.radius[j]);
-            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_xi[k]);
+            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_hist[k].xi);
         }
     }
     for k in 0..c.wall_p.len() {
@@ -75,7 +82,7 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
                 WallMaterial::SameAsParticle => PairProps::between(m, m),
                 WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
             };
-            r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_xi[k]);
+            r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_hist[k].xi);
         }
     }
     r

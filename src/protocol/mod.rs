@@ -1,2 +1,3 @@
 //! Study protocols written on the engine's public API.
 pub mod impact;
+pub mod pile;

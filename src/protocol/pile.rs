@@ -1,0 +1,64 @@
+//! Simple granular set-ups on the public API: spheres on a jittered lattice in a box.
+
+use crate::error::{Error, Result};
+use crate::math::Vec3;
+use crate::sim::Simulation;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A lattice fill of an axis-aligned box.
+#[derive(Clone, Debug)]
+pub struct LatticeFill {
+    /// Number of spheres.
+    pub count: usize,
+    /// Sphere radius, m (each sphere gets radius * (1 + spread * u), u uniform in [-1, 1]).
+    pub radius: f64,
+    /// Relative radius spread (0 for monodisperse).
+    pub spread: f64,
+    /// Lower corner of the region filled, m.
+    pub lo: Vec3,
+    /// Upper x, y of the region (the fill grows upwards in z as needed), m.
+    pub hi_xy: (f64, f64),
+    /// Lattice spacing over the largest diameter (>= 1 for no initial overlap).
+    pub spacing: f64,
+    /// Random velocity amplitude, m/s (each component uniform in [-v, v]).
+    pub velocity: f64,
+    /// Seed of the random generator.
+    pub seed: u64,
+}
+
+impl LatticeFill {
+    /// Adds the spheres to `sim` with material `material`; returns the top z of the fill, m.
+    pub fn apply(&self, sim: &mut Simulation, material: u16) -> Result<f64> {
+        let dmax = 2.0 * self.radius * (1.0 + self.spread);
+        let a = dmax * self.spacing;
+        let nx = ((self.hi_xy.0 - self.lo.x) / a).floor() as usize;
+        let ny = ((self.hi_xy.1 - self.lo.y) / a).floor() as usize;
+        if nx == 0 || ny == 0 {
+            return Err(Error::param(
+                "container",
+                format!("{:.4} x {:.4} m", self.hi_xy.0 - self.lo.x, self.hi_xy.1 - self.lo.y),
+                "wider than one sphere diameter in x and y",
+            ));
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.seed);
+        let mut top = self.lo.z;
+        for k in 0..self.count {
+            let (ix, iy, iz) = (k % nx, (k / nx) % ny, k / (nx * ny));
+            let c = self.lo + Vec3::new(ix as f64 + 0.5, iy as f64 + 0.5, iz as f64 + 0.5) * a;
+            let r = self.radius * (1.0 + self.spread * rng.random_range(-1.0..=1.0));
+            let slot = sim.add_sphere(c, r, material)?;
+            let v = self.velocity;
+            if v > 0.0 {
+                sim.particles.vel[slot] = Vec3::new(
+                    rng.random_range(-v..=v),
+                    rng.random_range(-v..=v),
+                    rng.random_range(-v..=v),
+                );
+            }
+            top = top.max(c.z + r);
+        }
+        sim.invalidate();
+        Ok(top)
+    }
+}

@@ -1,0 +1,103 @@
+//! Energy balance over a pour of a few hundred spheres into a box, with friction and damping:
+//! kinetic + rotational + potential + elastic + dissipated (damping + friction) - wall work stays
+//! within 0.5% of its initial value, while dissipation takes a large share of the energy (so the
+//! balance is tested, not trivially met). The simplified Mindlin spring, whose stiffness follows
+//! the contact radius, is not conservative: the energy it gains or loses that way is a source
+//! term of its own in the ledger (`stiffening`), printed here.
+
+use grainfall::contact::{ContactModel, DampingModel};
+use grainfall::observe::energy;
+use grainfall::protocol::pile::LatticeFill;
+use grainfall::{Material, Simulation, Vec3};
+
+fn pour(damping: DampingModel) -> (f64, f64, f64) {
+    let model = ContactModel {
+        damping,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
+    // A soft material keeps the step count small; the laws are the same as for metal.
+    let mat = sim
+        .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.3).unwrap())
+        .unwrap();
+    let (w, r) = (0.03, 0.002);
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(w, w, 0.2))
+        .unwrap();
+    LatticeFill {
+        count: 300,
+        radius: r,
+        spread: 0.1,
+        lo: Vec3::new(0.0, 0.0, 0.005),
+        hi_xy: (w, w),
+        spacing: 1.05,
+        velocity: 0.05,
+        seed: 7,
+    }
+    .apply(&mut sim, mat)
+    .unwrap();
+    sim.set_dt_fraction(0.2).unwrap();
+    sim.set_threads(2).unwrap();
+    let e0 = energy(&sim);
+    let b0 = e0.balance();
+    let scale = e0.mechanical();
+    let mut worst = 0.0f64;
+    for _ in 0..40 {
+        sim.run(500).unwrap();
+        let b = energy(&sim).balance();
+        worst = worst.max((b - b0).abs() / scale);
+    }
+    let e = energy(&sim);
+    println!("stiffening source: {:.2e} of the initial energy", e.stiffening / scale);
+    ((e.damping + e.friction) / scale, worst, e.friction / scale)
+}
+
+#[test]
+fn energy_balances_with_the_papers_damping() {
+    let (dissipated, drift, friction) = pour(DampingModel::from_name("paper", 0.05).unwrap());
+    println!("paper damping: dissipated {dissipated:.3} of the initial energy (friction {friction:.3}), worst balance error {drift:.2e}");
+    assert!(dissipated > 0.2, "too little dissipated ({dissipated}) for a meaningful test");
+    assert!(friction > 0.01, "friction dissipation {friction} too small to be tested");
+    assert!(drift < 0.005, "energy balance off by {drift}");
+}
+
+#[test]
+fn energy_balances_with_a_contact_dashpot() {
+    let (dissipated, drift, _) = pour(DampingModel::from_name("tsuji", 0.1).unwrap());
+    println!("tsuji dashpot: dissipated {dissipated:.3}, worst balance error {drift:.2e}");
+    assert!(dissipated > 0.2, "too little dissipated ({dissipated})");
+    assert!(drift < 0.005, "energy balance off by {drift}");
+}
+
+#[test]
+fn undamped_frictionless_pour_conserves_energy() {
+    let model = ContactModel {
+        damping: DampingModel::None,
+        tangential: grainfall::contact::TangentialModel::Frictionless,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
+    let mat = sim
+        .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.0).unwrap())
+        .unwrap();
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(0.03, 0.03, 0.2)).unwrap();
+    LatticeFill {
+        count: 200,
+        radius: 0.002,
+        spread: 0.1,
+        lo: Vec3::new(0.0, 0.0, 0.005),
+        hi_xy: (0.03, 0.03),
+        spacing: 1.05,
+        velocity: 0.05,
+        seed: 3,
+    }
+    .apply(&mut sim, mat)
+    .unwrap();
+    sim.set_dt_fraction(0.2).unwrap();
+    let b0 = energy(&sim).balance();
+    let scale = energy(&sim).mechanical();
+    sim.run(10_000).unwrap();
+    let drift = (energy(&sim).balance() - b0).abs() / scale;
+    println!("conservative pour: energy drift {drift:.2e}");
+    assert!(drift < 1e-3, "energy drift {drift}");
+}
