@@ -56,7 +56,11 @@ impl Material {
     pub fn validate(&self) -> Result<()> {
         check_finite("shear_modulus", self.shear_modulus, "G > 0 Pa")?;
         if self.shear_modulus <= 0.0 {
-            return Err(Error::param("shear_modulus", self.shear_modulus, "G > 0 Pa"));
+            return Err(Error::param(
+                "shear_modulus",
+                self.shear_modulus,
+                "G > 0 Pa",
+            ));
         }
         check_finite("poisson", self.poisson, "-1 < nu < 0.5")?;
         if !(self.poisson > -1.0 && self.poisson < 0.5) {

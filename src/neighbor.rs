@@ -160,7 +160,11 @@ mod tests {
 
     #[test]
     fn finds_a_close_pair_and_skips_a_far_one() {
-        let pos = vec![Vec3::ZERO, Vec3::new(2.05, 0.0, 0.0), Vec3::new(10.0, 0.0, 0.0)];
+        let pos = vec![
+            Vec3::ZERO,
+            Vec3::new(2.05, 0.0, 0.0),
+            Vec3::new(10.0, 0.0, 0.0),
+        ];
         let r = vec![1.0; 3];
         let mut g = CellGrid::default();
         let (mut a, mut b) = (Vec::new(), Vec::new());

@@ -62,7 +62,11 @@ impl ParticleSet {
             return Err(Error::param("radius", radius, "radius > 0 m"));
         }
         if !pos.is_finite() {
-            return Err(Error::param("position", format!("{pos:?}"), "finite coordinates"));
+            return Err(Error::param(
+                "position",
+                format!("{pos:?}"),
+                "finite coordinates",
+            ));
         }
         let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         let slot = self.len();

@@ -89,8 +89,10 @@ impl PropTables {
             for b in materials {
                 self.pairs.push(PairProps::between(a, b));
             }
-            self.walls
-                .push([PairProps::between(a, a), PairProps::against_rigid(a, a.friction)]);
+            self.walls.push([
+                PairProps::between(a, a),
+                PairProps::against_rigid(a, a.friction),
+            ]);
         }
     }
     #[inline(always)]
@@ -159,7 +161,9 @@ impl Pipeline {
     ) {
         let dt = params.dt;
         if *forces_stale || !self.adj_valid || self.resultant.len() != particles.len() {
-            self.evaluate(params, materials, particles, walls, contacts, ledger, 0.0, false);
+            self.evaluate(
+                params, materials, particles, walls, contacts, ledger, 0.0, false,
+            );
             *forces_stale = false;
         }
         // 1. half kick and drift, tracking the largest displacement since the last build.
@@ -217,7 +221,9 @@ impl Pipeline {
             self.rebuild(params, particles, walls, contacts);
         }
         // 4-5. forces, gather, second half kick.
-        self.evaluate(params, materials, particles, walls, contacts, ledger, dt, true);
+        self.evaluate(
+            params, materials, particles, walls, contacts, ledger, dt, true,
+        );
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
@@ -233,7 +239,9 @@ impl Pipeline {
         if contacts.needs_rebuild {
             self.rebuild(params, particles, walls, contacts);
         }
-        self.evaluate(params, materials, particles, walls, contacts, ledger, 0.0, false);
+        self.evaluate(
+            params, materials, particles, walls, contacts, ledger, 0.0, false,
+        );
     }
 
     /// Rebuilds the Verlet list (pairs and wall pairs), carrying history over.
@@ -265,7 +273,9 @@ impl Pipeline {
         contacts.pos_at_build.clear();
         contacts.pos_at_build.extend_from_slice(&particles.pos);
         contacts.wall_at_build.clear();
-        contacts.wall_at_build.extend(walls.walls.iter().map(|w| w.point));
+        contacts
+            .wall_at_build
+            .extend(walls.walls.iter().map(|w| w.point));
         contacts.needs_rebuild = false;
         contacts.builds += 1;
         self.adj_valid = false;
@@ -371,7 +381,8 @@ impl Pipeline {
                     let mut acc = [0.0; 2];
                     for k in 0..out.len() {
                         let (i, w) = (wp[base + k] as usize, ww[base + k] as usize);
-                        out[k] = wall_force(model, tables, ps, wl, i, w, &mut xi[k], dt_hist, &mut acc);
+                        out[k] =
+                            wall_force(model, tables, ps, wl, i, w, &mut xi[k], dt_hist, &mut acc);
                     }
                     *part = acc;
                 });
@@ -409,69 +420,71 @@ impl Pipeline {
                 .zip(self.contacts_pw.par_chunks_mut(PARTICLE_CHUNK))
                 .zip(self.partial_p.par_iter_mut())
                 .enumerate()
-                .for_each(|(c, (((((((force, torque), vel), omega), res), cpp), cpw), dissip))| {
-                    let base = c * PARTICLE_CHUNK;
-                    let mut acc = 0.0;
-                    for k in 0..force.len() {
-                        let i = base + k;
-                        let mut f = Vec3::ZERO;
-                        let mut t = Vec3::ZERO;
-                        let mut kmax = 0.0f64;
-                        let mut npp = 0u16;
-                        for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
-                            let cf = &pf[(e & !J_FLAG) as usize];
-                            if cf.stiffness > 0.0 {
-                                npp += 1;
-                                kmax = kmax.max(cf.stiffness);
-                                if e & J_FLAG == 0 {
+                .for_each(
+                    |(c, (((((((force, torque), vel), omega), res), cpp), cpw), dissip))| {
+                        let base = c * PARTICLE_CHUNK;
+                        let mut acc = 0.0;
+                        for k in 0..force.len() {
+                            let i = base + k;
+                            let mut f = Vec3::ZERO;
+                            let mut t = Vec3::ZERO;
+                            let mut kmax = 0.0f64;
+                            let mut npp = 0u16;
+                            for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
+                                let cf = &pf[(e & !J_FLAG) as usize];
+                                if cf.stiffness > 0.0 {
+                                    npp += 1;
+                                    kmax = kmax.max(cf.stiffness);
+                                    if e & J_FLAG == 0 {
+                                        f += cf.force;
+                                        t += cf.torque_i;
+                                    } else {
+                                        f -= cf.force;
+                                        t += cf.torque_j;
+                                    }
+                                }
+                            }
+                            let mut npw = 0u16;
+                            for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                                if cf.stiffness > 0.0 {
+                                    npw += 1;
+                                    kmax = kmax.max(cf.stiffness);
                                     f += cf.force;
                                     t += cf.torque_i;
-                                } else {
-                                    f -= cf.force;
-                                    t += cf.torque_j;
                                 }
                             }
-                        }
-                        let mut npw = 0u16;
-                        for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
-                            if cf.stiffness > 0.0 {
-                                npw += 1;
-                                kmax = kmax.max(cf.stiffness);
-                                f += cf.force;
-                                t += cf.torque_i;
-                            }
-                        }
-                        let m = mass[i];
-                        f += g * m;
-                        res[k] = f;
-                        cpp[k] = npp;
-                        cpw[k] = npw;
-                        // The damping force F_d evaluated here acts in this step's second
-                        // half kick and the next step's first; under velocity Verlet its work
-                        // over both is exactly F_d . v(n+1) dt.
-                        let mut fd = Vec3::ZERO;
-                        let mut td = Vec3::ZERO;
-                        if let DampingModel::Paper(d) = &damping {
-                            let cd = d.coefficient(m, kmax);
-                            if cd > 0.0 {
-                                fd = vel[k] * (-cd);
-                                if d.rotation {
-                                    td = omega[k] * (-cd * inertia[i] / m);
+                            let m = mass[i];
+                            f += g * m;
+                            res[k] = f;
+                            cpp[k] = npp;
+                            cpw[k] = npw;
+                            // The damping force F_d evaluated here acts in this step's second
+                            // half kick and the next step's first; under velocity Verlet its work
+                            // over both is exactly F_d . v(n+1) dt.
+                            let mut fd = Vec3::ZERO;
+                            let mut td = Vec3::ZERO;
+                            if let DampingModel::Paper(d) = &damping {
+                                let cd = d.coefficient(m, kmax);
+                                if cd > 0.0 {
+                                    fd = vel[k] * (-cd);
+                                    if d.rotation {
+                                        td = omega[k] * (-cd * inertia[i] / m);
+                                    }
                                 }
                             }
+                            f += fd;
+                            t += td;
+                            force[k] = f;
+                            torque[k] = t;
+                            if kick {
+                                vel[k] += f * (half / m);
+                                omega[k] += t * (half / inertia[i]);
+                                acc -= fd.dot(vel[k]) + td.dot(omega[k]);
+                            }
                         }
-                        f += fd;
-                        t += td;
-                        force[k] = f;
-                        torque[k] = t;
-                        if kick {
-                            vel[k] += f * (half / m);
-                            omega[k] += t * (half / inertia[i]);
-                            acc -= fd.dot(vel[k]) + td.dot(omega[k]);
-                        }
-                    }
-                    *dissip = acc;
-                });
+                        *dissip = acc;
+                    },
+                );
         }
         if kick {
             let dt = dt_hist;

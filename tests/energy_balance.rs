@@ -21,9 +21,7 @@ fn pour(damping: DampingModel) -> (f64, f64, f64) {
         .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.3).unwrap())
         .unwrap();
     let (w, r) = (0.03, 0.002);
-    sim.walls
-        .add_box(Vec3::ZERO, Vec3::new(w, w, 0.2))
-        .unwrap();
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, 0.2)).unwrap();
     LatticeFill {
         count: 300,
         radius: r,
@@ -48,7 +46,10 @@ fn pour(damping: DampingModel) -> (f64, f64, f64) {
         worst = worst.max((b - b0).abs() / scale);
     }
     let e = energy(&sim);
-    println!("stiffening source: {:.2e} of the initial energy", e.stiffening / scale);
+    println!(
+        "stiffening source: {:.2e} of the initial energy",
+        e.stiffening / scale
+    );
     ((e.damping + e.friction) / scale, worst, e.friction / scale)
 }
 
@@ -56,8 +57,14 @@ fn pour(damping: DampingModel) -> (f64, f64, f64) {
 fn energy_balances_with_the_papers_damping() {
     let (dissipated, drift, friction) = pour(DampingModel::from_name("paper", 0.05).unwrap());
     println!("paper damping: dissipated {dissipated:.3} of the initial energy (friction {friction:.3}), worst balance error {drift:.2e}");
-    assert!(dissipated > 0.2, "too little dissipated ({dissipated}) for a meaningful test");
-    assert!(friction > 0.01, "friction dissipation {friction} too small to be tested");
+    assert!(
+        dissipated > 0.2,
+        "too little dissipated ({dissipated}) for a meaningful test"
+    );
+    assert!(
+        friction > 0.01,
+        "friction dissipation {friction} too small to be tested"
+    );
     assert!(drift < 0.005, "energy balance off by {drift}");
 }
 
@@ -80,7 +87,9 @@ fn undamped_frictionless_pour_conserves_energy() {
     let mat = sim
         .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.0).unwrap())
         .unwrap();
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(0.03, 0.03, 0.2)).unwrap();
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(0.03, 0.03, 0.2))
+        .unwrap();
     LatticeFill {
         count: 200,
         radius: 0.002,

@@ -10,7 +10,11 @@ use grainfall::Material;
 #[test]
 fn the_time_integral_is_the_known_constant() {
     // int_0^1 (1 - x^(5/2))^(-1/2) dx = (2/5) B(2/5, 1/2) = 1.4716...
-    assert!((hertz_time_integral() - 1.471_65).abs() < 1e-4, "{}", hertz_time_integral());
+    assert!(
+        (hertz_time_integral() - 1.471_65).abs() < 1e-4,
+        "{}",
+        hertz_time_integral()
+    );
 }
 
 #[test]
@@ -40,12 +44,20 @@ fn undamped_impacts_match_hertz_theory() {
                     assert!(e_d < 0.01, "peak overlap off by {e_d}");
                     assert!(e_f < 0.01, "peak force off by {e_f}");
                     assert!(e_e < 1e-3, "restitution {} not 1", r.restitution);
-                    worst = (worst.0.max(e_t), worst.1.max(e_d), worst.2.max(e_f), worst.3.max(e_e));
+                    worst = (
+                        worst.0.max(e_t),
+                        worst.1.max(e_d),
+                        worst.2.max(e_f),
+                        worst.3.max(e_e),
+                    );
                 }
             }
         }
     }
-    println!("worst relative errors: contact time {:.2e}, overlap {:.2e}, force {:.2e}; |e-1| {:.2e}", worst.0, worst.1, worst.2, worst.3);
+    println!(
+        "worst relative errors: contact time {:.2e}, overlap {:.2e}, force {:.2e}; |e-1| {:.2e}",
+        worst.0, worst.1, worst.2, worst.3
+    );
 }
 
 #[test]

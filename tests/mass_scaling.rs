@@ -15,7 +15,9 @@ fn run(scale: f64) -> Simulation {
     let mut mat = Material::paper_aluminium();
     mat.density = 2700.0 * scale;
     let m = sim.add_material(mat).unwrap();
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(0.03, 0.03, 0.2)).unwrap();
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(0.03, 0.03, 0.2))
+        .unwrap();
     LatticeFill {
         count: 40,
         radius: 0.004,
@@ -42,15 +44,25 @@ fn scaled_and_unscaled_runs_follow_the_same_path() {
     let a = run(1.0);
     let b = run(1000.0);
     let ratio = b.params.dt / a.params.dt;
-    assert!((ratio / 1000f64.sqrt() - 1.0).abs() < 1e-12, "dt ratio {ratio}");
+    assert!(
+        (ratio / 1000f64.sqrt() - 1.0).abs() < 1e-12,
+        "dt ratio {ratio}"
+    );
     let (mut ex, mut ev) = (0.0f64, 0.0f64);
     let vscale = a.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     for i in 0..a.particles.len() {
         ex = ex.max((a.particles.pos[i] - b.particles.pos[i]).norm() / 0.004);
         ev = ev.max((a.particles.vel[i] - b.particles.vel[i] * 1000f64.sqrt()).norm() / vscale);
     }
-    println!("after 3000 steps: position error {ex:.2e} radii, velocity error {ev:.2e}; contacts {}", grainfall::observe::coordination(&a).particles);
+    println!(
+        "after 3000 steps: position error {ex:.2e} radii, velocity error {ev:.2e}; contacts {}",
+        grainfall::observe::coordination(&a).particles
+    );
     // The path must go through contacts with damping and friction at work.
-    assert!(a.ledger.damping > 0.0 && a.ledger.friction > 0.0, "no contact dissipation: {:?}", a.ledger);
+    assert!(
+        a.ledger.damping > 0.0 && a.ledger.friction > 0.0,
+        "no contact dissipation: {:?}",
+        a.ledger
+    );
     assert!(ex < 1e-6 && ev < 1e-6, "position {ex}, velocity {ev}");
 }

@@ -11,12 +11,23 @@ fn restitution_falls_monotonically_with_beta() {
         for target in [Target::Plate, Target::Sphere] {
             let e: Vec<f64> = betas
                 .iter()
-                .map(|&b| run_impact(&ImpactSpec::new(material.clone(), target, 0.1, b).unwrap()).unwrap().restitution)
+                .map(|&b| {
+                    run_impact(&ImpactSpec::new(material.clone(), target, 0.1, b).unwrap())
+                        .unwrap()
+                        .restitution
+                })
                 .collect();
             println!("{} {:?}: {:?}", material.name, target, e);
             assert!((e[0] - 1.0).abs() < 1e-3, "e(0) = {}", e[0]);
             for k in 1..e.len() {
-                assert!(e[k] < e[k - 1], "e({}) = {} is not below e({}) = {}", betas[k], e[k], betas[k - 1], e[k - 1]);
+                assert!(
+                    e[k] < e[k - 1],
+                    "e({}) = {} is not below e({}) = {}",
+                    betas[k],
+                    e[k],
+                    betas[k - 1],
+                    e[k - 1]
+                );
             }
             // beta = 0.1 is a strong damping: the rebound must have lost a clear share.
             assert!(e[e.len() - 1] < 0.9);

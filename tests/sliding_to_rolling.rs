@@ -16,13 +16,16 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     };
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -g));
     let m = sim.add_material(mat.clone()).unwrap();
-    sim.walls.add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+    sim.walls
+        .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
     let r: f64 = 0.004;
     // Start at the static Hertz overlap so there is no bounce.
     let mass = mat.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let e_star = mat.shear_modulus / (1.0 - mat.poisson);
     let delta = (mass * g / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
-    let s = sim.add_sphere(Vec3::new(0.0, 0.0, r - delta), r, m).unwrap();
+    let s = sim
+        .add_sphere(Vec3::new(0.0, 0.0, r - delta), r, m)
+        .unwrap();
     let v0 = 0.1;
     sim.particles.vel[s] = Vec3::new(v0, 0.0, 0.0);
     sim.set_dt_fraction(0.2).unwrap();
@@ -38,7 +41,16 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     }
     let (v, w) = (v / n as f64, w / n as f64);
     let err = (v / (5.0 / 7.0 * v0) - 1.0).abs();
-    println!("final speed {v:.6} m/s = {:.5} v0 (5/7 = {:.5}), error {err:.2e}; omega R / v = {:.5}", v / v0, 5.0 / 7.0, w * r / v);
+    println!(
+        "final speed {v:.6} m/s = {:.5} v0 (5/7 = {:.5}), error {err:.2e}; omega R / v = {:.5}",
+        v / v0,
+        5.0 / 7.0,
+        w * r / v
+    );
     assert!(err < 0.01, "final speed {v} is not 5/7 of {v0}");
-    assert!((w * r / v - 1.0).abs() < 0.01, "not rolling: omega R = {}, v = {v}", w * r);
+    assert!(
+        (w * r / v - 1.0).abs() < 0.01,
+        "not rolling: omega R = {}, v = {v}",
+        w * r
+    );
 }

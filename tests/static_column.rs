@@ -16,11 +16,13 @@ fn column_contacts_carry_the_weight_above() {
     };
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -g));
     let m = sim.add_material(Material::paper_aluminium()).unwrap();
-    sim.walls.add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+    sim.walls
+        .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
     let (r, n) = (0.004, 10);
     for k in 0..n {
         // just touching: the column has to settle into its overlaps
-        sim.add_sphere(Vec3::new(0.0, 0.0, r + 2.0 * r * k as f64), r, m).unwrap();
+        sim.add_sphere(Vec3::new(0.0, 0.0, r + 2.0 * r * k as f64), r, m)
+            .unwrap();
     }
     sim.set_dt_fraction(0.2).unwrap();
     let mut ufr = f64::INFINITY;
@@ -54,5 +56,9 @@ fn column_contacts_carry_the_weight_above() {
     let floor = -sim.walls.walls[0].force.z;
     let e = (floor - n as f64 * weight).abs() / (n as f64 * weight);
     println!("worst contact force error {worst:.2e}, floor error {e:.2e}");
-    assert!(e < 0.005, "floor carries {floor} N, column weighs {} N", n as f64 * weight);
+    assert!(
+        e < 0.005,
+        "floor carries {floor} N, column weighs {} N",
+        n as f64 * weight
+    );
 }

@@ -17,10 +17,10 @@ pub struct ImpactArgs {
     #[arg(long, default_value = "plate")]
     target: String,
     /// Impact speed, m/s.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     speed: f64,
     /// Damping ratio beta.
-    #[arg(long, default_value_t = 0.002)]
+    #[arg(long, default_value_t = 0.002, allow_negative_numbers = true)]
     beta: f64,
     /// Damping model: paper, paper-no-rotation, tsuji, tsuji-particle-mass, none.
     #[arg(long, default_value = "paper")]
@@ -29,19 +29,19 @@ pub struct ImpactArgs {
     #[arg(long, default_value = "same")]
     wall: String,
     /// Sphere radius, mm.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
     radius_mm: f64,
     /// Time step, s (default: 1/500 of the Hertz contact time).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt_s: Option<f64>,
     /// Override the material's shear modulus, Pa.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     shear_modulus_pa: Option<f64>,
     /// Override the material's Poisson's ratio.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     poisson: Option<f64>,
     /// Override the material's density, kg/m^3.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     density: Option<f64>,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -51,7 +51,10 @@ pub struct ImpactArgs {
 /// Runs `grainfall impact`.
 pub fn run(a: ImpactArgs) -> Result<()> {
     let Some(mut material) = Material::by_name(&a.material) else {
-        bail!("--material {}: unknown material (allowed: aluminium, steel)", a.material);
+        bail!(
+            "--material {}: unknown material (allowed: aluminium, steel)",
+            a.material
+        );
     };
     if let Some(g) = a.shear_modulus_pa {
         material.shear_modulus = g;
@@ -62,14 +65,17 @@ pub fn run(a: ImpactArgs) -> Result<()> {
     if let Some(rho) = a.density {
         material.density = rho;
     }
-    material.validate().map_err(|e| anyhow::anyhow!("--material: {e}"))?;
+    material
+        .validate()
+        .map_err(|e| anyhow::anyhow!("--material: {e}"))?;
     let target: Target = a.target.parse().map_err(|e| anyhow::anyhow!("--{e}"))?;
     let wall = match a.wall.as_str() {
         "same" => WallMaterial::SameAsParticle,
         "rigid" => WallMaterial::Rigid,
         other => bail!("--wall {other}: unknown wall material (allowed: same, rigid)"),
     };
-    let damping = DampingModel::from_name(&a.damping, a.beta).map_err(|e| anyhow::anyhow!("--{e}"))?;
+    let damping =
+        DampingModel::from_name(&a.damping, a.beta).map_err(|e| anyhow::anyhow!("--{e}"))?;
     let spec = ImpactSpec {
         material,
         target,

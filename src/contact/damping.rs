@@ -128,7 +128,9 @@ impl DampingModel {
     /// Builds a model from its keyword (`paper`, `tsuji`, `none`) and beta.
     pub fn from_name(name: &str, beta: f64) -> Result<DampingModel> {
         match name {
-            "paper" | "mass" | "mass-proportional" => Ok(DampingModel::Paper(MassProportional::new(beta)?)),
+            "paper" | "mass" | "mass-proportional" => {
+                Ok(DampingModel::Paper(MassProportional::new(beta)?))
+            }
             "tsuji" | "dashpot" => Ok(DampingModel::Tsuji(ContactDashpot::new(beta)?)),
             "tsuji-particle-mass" => {
                 let mut d = ContactDashpot::new(beta)?;

@@ -55,7 +55,12 @@ impl ContactSet {
     /// Replaces the particle–particle pairs by `new_i`/`new_j` (sorted by (i, j)), carrying
     /// over the history of the pairs present in both lists. `new_xi` is scratch space that
     /// becomes the old history buffer (no allocation once capacities have grown).
-    pub fn replace_pairs(&mut self, new_i: &mut Vec<u32>, new_j: &mut Vec<u32>, new_xi: &mut Vec<History>) {
+    pub fn replace_pairs(
+        &mut self,
+        new_i: &mut Vec<u32>,
+        new_j: &mut Vec<u32>,
+        new_xi: &mut Vec<History>,
+    ) {
         merge_history(
             (&self.pair_i, &self.pair_j, &self.pair_hist),
             (new_i, new_j),
@@ -67,7 +72,12 @@ impl ContactSet {
     }
 
     /// Replaces the particle–wall pairs, as [`ContactSet::replace_pairs`].
-    pub fn replace_wall_pairs(&mut self, new_p: &mut Vec<u32>, new_w: &mut Vec<u32>, new_xi: &mut Vec<History>) {
+    pub fn replace_wall_pairs(
+        &mut self,
+        new_p: &mut Vec<u32>,
+        new_w: &mut Vec<u32>,
+        new_xi: &mut Vec<History>,
+    ) {
         merge_history(
             (&self.wall_p, &self.wall_w, &self.wall_hist),
             (new_p, new_w),
@@ -97,7 +107,13 @@ impl ContactSet {
         self.pair_j = pp.iter().map(|p| p.1).collect();
         self.pair_hist = pp.iter().map(|p| p.2).collect();
         let mut wp: Vec<(u32, u32, History)> = (0..self.wall_p.len())
-            .map(|k| (new_slot[self.wall_p[k] as usize], self.wall_w[k], self.wall_hist[k]))
+            .map(|k| {
+                (
+                    new_slot[self.wall_p[k] as usize],
+                    self.wall_w[k],
+                    self.wall_hist[k],
+                )
+            })
             .collect();
         wp.sort_unstable_by_key(|&(a, b, _)| (a, b));
         self.wall_p = wp.iter().map(|p| p.0).collect();
@@ -115,7 +131,11 @@ impl ContactSet {
 
 /// Fills `out_xi` with the history of each new pair: the old pair's where (a, b) was already
 /// listed, zero otherwise. Both lists are sorted lexicographically, so one merge pass does it.
-fn merge_history(old: (&[u32], &[u32], &[History]), new: (&[u32], &[u32]), out_xi: &mut Vec<History>) {
+fn merge_history(
+    old: (&[u32], &[u32], &[History]),
+    new: (&[u32], &[u32]),
+    out_xi: &mut Vec<History>,
+) {
     let (oa, ob, oxi) = old;
     let (na, nb) = new;
     out_xi.clear();

@@ -93,7 +93,11 @@ impl ImpactSpec {
                 };
                 (props.e_star, self.radius, mass)
             }
-            Target::Sphere => (PairProps::between(m, m).e_star, 0.5 * self.radius, 0.5 * mass),
+            Target::Sphere => (
+                PairProps::between(m, m).e_star,
+                0.5 * self.radius,
+                0.5 * mass,
+            ),
         }
     }
 
@@ -228,7 +232,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
             .map(|f| f.force.norm())
             .fold(0.0, f64::max)
     };
-    let max_steps = ((200.0 * theory.contact_time_s + 10.0 * gap / spec.speed) / dt).ceil() as u64 + 100;
+    let max_steps =
+        ((200.0 * theory.contact_time_s + 10.0 * gap / spec.speed) / dt).ceil() as u64 + 100;
     let mut prev = overlap(&sim);
     let (mut t_start, mut t_end) = (None, None);
     // The last three (time, overlap) and (time, force) samples, for parabolic peak refinement.

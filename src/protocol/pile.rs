@@ -37,7 +37,11 @@ impl LatticeFill {
         if nx == 0 || ny == 0 {
             return Err(Error::param(
                 "container",
-                format!("{:.4} x {:.4} m", self.hi_xy.0 - self.lo.x, self.hi_xy.1 - self.lo.y),
+                format!(
+                    "{:.4} x {:.4} m",
+                    self.hi_xy.0 - self.lo.x,
+                    self.hi_xy.1 - self.lo.y
+                ),
                 "wider than one sphere diameter in x and y",
             ));
         }
