@@ -36,6 +36,7 @@
 
 pub mod contact;
 pub mod error;
+pub mod io;
 pub mod material;
 pub mod math;
 pub mod neighbor;

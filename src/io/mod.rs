@@ -1,0 +1,4 @@
+//! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
+
+pub mod plot;
+pub mod vtk;

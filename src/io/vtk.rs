@@ -1,0 +1,1 @@
+//! VTK output (placeholder).
