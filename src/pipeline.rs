@@ -160,7 +160,9 @@ impl Pipeline {
         forces_stale: &mut bool,
     ) {
         let dt = params.dt;
-        if *forces_stale || !self.adj_valid || self.resultant.len() != particles.len() {
+        // Only an explicit request re-evaluates: a state read back from a file carries the
+        // forces of its last step, and re-evaluating them would not be bit-identical.
+        if *forces_stale {
             self.evaluate(
                 params, materials, particles, walls, contacts, ledger, 0.0, false,
             );
@@ -215,7 +217,7 @@ impl Pipeline {
         if contacts.needs_rebuild
             || contacts.pos_at_build.len() != n
             || contacts.skin != params.skin
-            || max_disp2 > half_skin2
+            || max_disp2.sqrt() + contacts.radius_growth > 0.5 * contacts.skin
             || wall_moved
         {
             self.rebuild(params, particles, walls, contacts);
@@ -272,11 +274,16 @@ impl Pipeline {
         contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
         contacts.pos_at_build.clear();
         contacts.pos_at_build.extend_from_slice(&particles.pos);
+        contacts.radius_at_build.clear();
+        contacts
+            .radius_at_build
+            .extend_from_slice(&particles.radius);
         contacts.wall_at_build.clear();
         contacts
             .wall_at_build
             .extend(walls.walls.iter().map(|w| w.point));
         contacts.needs_rebuild = false;
+        contacts.radius_growth = 0.0;
         contacts.builds += 1;
         self.adj_valid = false;
     }

@@ -126,6 +126,30 @@ impl Simulation {
         Ok(())
     }
 
+    /// Sets the radius of sphere `slot` to `radius` (m) at its material's density (mass and
+    /// inertia follow). The neighbour list is kept: growth is charged against the skin.
+    pub fn set_radius(&mut self, slot: usize, radius: f64) -> Result<()> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::param("radius", radius, "radius > 0 m"));
+        }
+        let rho = self.materials[self.particles.material[slot] as usize].density;
+        self.particles.set_radius(slot, radius, rho);
+        let at_build = self
+            .contacts
+            .radius_at_build
+            .get(slot)
+            .copied()
+            .unwrap_or(0.0);
+        let growth = (radius - at_build).max(0.0);
+        if growth > self.contacts.radius_growth {
+            self.contacts.radius_growth = growth;
+        }
+        if self.contacts.skin > 0.0 && growth > 0.25 * self.contacts.skin {
+            self.contacts.needs_rebuild = true;
+        }
+        Ok(())
+    }
+
     /// Shortest Rayleigh time over the spheres present, s (infinite when there are none).
     pub fn rayleigh_time(&self) -> f64 {
         let mut t = f64::INFINITY;

@@ -2,6 +2,7 @@
 //! non-zero exit status; nothing here panics on bad input.
 
 mod impact;
+mod study;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +20,14 @@ struct Cli {
 enum Command {
     /// A single normal impact of a sphere on a plate or on an identical sphere (no gravity).
     Impact(impact::ImpactArgs),
+    /// Prepare a sample (spec section 4, phases 1-2) and write it to a sample file.
+    Prepare(study::PrepareArgs),
+    /// Drop a prepared sample from a height and measure the final height.
+    Drop(study::DropArgs),
+    /// Prepare and drop in one go: a scenario file or a paper test (paper:TA3b).
+    Run(study::RunArgs),
+    /// The built-in default: a 1500-sphere drop test writing every output (a few minutes).
+    Demo(study::DemoArgs),
 }
 
 /// Parses the arguments and runs the command; returns the process exit status.
@@ -33,6 +42,10 @@ pub fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Impact(a) => impact::run(a),
+        Command::Prepare(a) => study::prepare_cmd(a),
+        Command::Drop(a) => study::drop_cmd(a),
+        Command::Run(a) => study::run_cmd(a),
+        Command::Demo(a) => study::demo_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

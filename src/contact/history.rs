@@ -36,12 +36,17 @@ pub struct ContactSet {
     pub wall_hist: Vec<History>,
     /// Sphere positions at the last neighbour build, m.
     pub pos_at_build: Vec<Vec3>,
+    /// Sphere radii at the last neighbour build, m.
+    pub radius_at_build: Vec<f64>,
     /// Wall points at the last neighbour build, m.
     pub wall_at_build: Vec<Vec3>,
     /// Verlet skin the list was built with, m.
     pub skin: f64,
     /// Whether the list must be rebuilt before the next force evaluation.
     pub needs_rebuild: bool,
+    /// Largest radius growth of any sphere since the last build, m (it eats into the skin
+    /// like a displacement does).
+    pub radius_growth: f64,
     /// Number of builds so far.
     pub builds: u64,
 }
@@ -124,6 +129,13 @@ impl ContactSet {
             self.pos_at_build = vec![Vec3::ZERO; old.len()];
             for (s, p) in old.into_iter().enumerate() {
                 self.pos_at_build[new_slot[s] as usize] = p;
+            }
+        }
+        let old = std::mem::take(&mut self.radius_at_build);
+        if !old.is_empty() {
+            self.radius_at_build = vec![0.0; old.len()];
+            for (s, r) in old.into_iter().enumerate() {
+                self.radius_at_build[new_slot[s] as usize] = r;
             }
         }
     }

@@ -4,7 +4,9 @@
 //! last force evaluation, which describe the current state right after a step.
 
 pub mod energy;
+pub mod height;
 pub mod structure;
 
 pub use energy::{energy, EnergyReport};
+pub use height::{measure_height, HeightReport};
 pub use structure::{coordination, max_overlap_ratio, unbalanced_force_ratio, Coordination};

@@ -1,0 +1,652 @@
+//! Scenario files (TOML): everything a study run needs, with documented defaults and units.
+//!
+//! Every field has a default (the paper's aluminium sample SA and test TA3b), so an empty file
+//! is a valid scenario. Unknown keys, wrong types and out-of-range values are errors that name
+//! the file, the line and the field. Lengths are in millimetres at this edge (`_mm` fields),
+//! converted to SI metres inside.
+
+use crate::contact::DampingModel;
+use crate::material::Material;
+use crate::walls::WallMaterial;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A whole study run: sample preparation and drop.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// A name for reports (e.g. "SA").
+    pub name: String,
+    /// The sphere material.
+    pub material: MaterialSection,
+    /// Sphere count and size.
+    pub particles: ParticlesSection,
+    /// The prism the sample is prepared in.
+    pub container: ContainerSection,
+    /// Gravity, time step, damping.
+    pub physics: PhysicsSection,
+    /// The preparation protocol (spec section 4).
+    pub preparation: PreparationSection,
+    /// The drop test (spec section 5).
+    pub drop: DropSection,
+    /// What is written.
+    pub output: OutputSection,
+}
+
+/// `[material]`: a built-in base material and overrides.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct MaterialSection {
+    /// Built-in base: `aluminium` or `steel` (the paper's, mass-scaled densities).
+    pub base: String,
+    /// Shear modulus G, Pa (default: the base's).
+    pub shear_modulus_pa: Option<f64>,
+    /// Poisson's ratio (default: the base's).
+    pub poisson: Option<f64>,
+    /// Density, kg/m^3 (default: the base's, i.e. x1000 mass-scaled).
+    pub density_kg_m3: Option<f64>,
+    /// Friction from preparation phase 2 on and in the drop (default: the base's, 0.18 / 0.15).
+    pub friction: Option<f64>,
+    /// Friction in preparation phase 1 (default 0.01).
+    pub friction_preparation: f64,
+}
+
+/// `[particles]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct ParticlesSection {
+    /// Number of spheres (default 6000).
+    pub count: usize,
+    /// Final radius, mm (default 4).
+    pub radius_mm: f64,
+    /// Relative radius spread: each radius is radius * (1 + spread * u), u uniform in [-1, 1]
+    /// (default 0).
+    pub radius_spread: f64,
+    /// Radius at random placement, mm (default 3); spheres then grow to `radius_mm`.
+    pub initial_radius_mm: f64,
+    /// Seed of the random placement (default 1).
+    pub seed: u64,
+}
+
+/// `[container]`: the prism [0, width] x [0, depth] x [0, height].
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContainerSection {
+    /// Width along x, mm (default 130).
+    pub width_mm: f64,
+    /// Depth along y, mm (default 130).
+    pub depth_mm: f64,
+    /// Height of the top wall during preparation, mm (default 154 for SA, 150 for SS).
+    pub height_mm: f64,
+    /// Wall material: `same` (the spheres') or `rigid` (default same).
+    pub wall: String,
+}
+
+/// `[physics]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhysicsSection {
+    /// Gravitational acceleration, m/s^2, acting along -z (default 9.81e-3, the paper's scaled).
+    pub gravity_m_s2: f64,
+    /// Time step over the Rayleigh time (default 0.2).
+    pub dt_fraction: f64,
+    /// Verlet skin over the final radius (default 0.1).
+    pub skin_fraction: f64,
+    /// Damping model: paper, paper-no-rotation, tsuji, tsuji-particle-mass, none (default paper).
+    pub damping: String,
+    /// Damping ratio in the drop (default 0.002).
+    pub beta: f64,
+    /// Damping ratio during preparation (default 0.002).
+    pub beta_preparation: f64,
+    /// Mass-scaling factor L of the density (default 1000): real-equivalent time is
+    /// t / sqrt(L). Only used for reporting.
+    pub mass_scaling: f64,
+    /// Worker threads (0: all cores; default 0). Results do not depend on it.
+    pub threads: usize,
+}
+
+/// `[preparation]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PreparationSection {
+    /// Equilibrium when the unbalanced force ratio is at most this (default 0.01).
+    pub ratio_target: f64,
+    /// Steps over which the spheres grow from the initial to the final radius (default 20000).
+    pub growth_steps: u64,
+    /// Height the top wall is raised to in phase 2, mm (default 1000).
+    pub top_wall_raised_mm: f64,
+    /// Steps between equilibrium checks (default 500).
+    pub check_every_steps: u64,
+    /// Fewest steps in an equilibrium phase, so a momentary low ratio does not end it
+    /// (default 2000).
+    pub min_steps_per_phase: u64,
+    /// Most steps in an equilibrium phase; reaching it is reported (default 3000000).
+    pub max_steps_per_phase: u64,
+}
+
+/// `[drop]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DropSection {
+    /// Drop height h0: the lift of the sample's floor above the real floor, mm (default 425).
+    pub h0_mm: f64,
+    /// The drop ends when the unbalanced force ratio is below this after the first floor
+    /// contact (default 0.01).
+    pub ratio_target: f64,
+    /// Steps between checks (default 500).
+    pub check_every_steps: u64,
+    /// Safety net on the drop's duration, real-equivalent seconds (default 5); reaching it is
+    /// reported in the summary.
+    pub max_real_time_s: f64,
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSection {
+    /// Steps between rows of `series.csv` (default 500).
+    pub series_every_steps: u64,
+    /// Real-equivalent seconds between VTK snapshots (default 0.05; 0: only the first floor
+    /// contact and the final state).
+    pub vtk_every_real_s: f64,
+    /// Whether to draw PNG/SVG plots (default true).
+    pub plots: bool,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "SA".into(),
+            material: MaterialSection::default(),
+            particles: ParticlesSection::default(),
+            container: ContainerSection::default(),
+            physics: PhysicsSection::default(),
+            preparation: PreparationSection::default(),
+            drop: DropSection::default(),
+            output: OutputSection::default(),
+        }
+    }
+}
+impl Default for MaterialSection {
+    fn default() -> Self {
+        MaterialSection {
+            base: "aluminium".into(),
+            shear_modulus_pa: None,
+            poisson: None,
+            density_kg_m3: None,
+            friction: None,
+            friction_preparation: 0.01,
+        }
+    }
+}
+impl Default for ParticlesSection {
+    fn default() -> Self {
+        ParticlesSection {
+            count: 6000,
+            radius_mm: 4.0,
+            radius_spread: 0.0,
+            initial_radius_mm: 3.0,
+            seed: 1,
+        }
+    }
+}
+impl Default for ContainerSection {
+    fn default() -> Self {
+        ContainerSection {
+            width_mm: 130.0,
+            depth_mm: 130.0,
+            height_mm: 154.0,
+            wall: "same".into(),
+        }
+    }
+}
+impl Default for PhysicsSection {
+    fn default() -> Self {
+        PhysicsSection {
+            gravity_m_s2: 9.81e-3,
+            dt_fraction: 0.2,
+            skin_fraction: 0.1,
+            damping: "paper".into(),
+            beta: 0.002,
+            beta_preparation: 0.002,
+            mass_scaling: 1000.0,
+            threads: 0,
+        }
+    }
+}
+impl Default for PreparationSection {
+    fn default() -> Self {
+        PreparationSection {
+            ratio_target: 0.01,
+            growth_steps: 20_000,
+            top_wall_raised_mm: 1000.0,
+            check_every_steps: 500,
+            min_steps_per_phase: 2000,
+            max_steps_per_phase: 3_000_000,
+        }
+    }
+}
+impl Default for DropSection {
+    fn default() -> Self {
+        DropSection {
+            h0_mm: 425.0,
+            ratio_target: 0.01,
+            check_every_steps: 500,
+            max_real_time_s: 5.0,
+        }
+    }
+}
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            series_every_steps: 500,
+            vtk_every_real_s: 0.05,
+            plots: true,
+        }
+    }
+}
+
+/// A scenario error: the file, the line (when known), the field and what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}{}: {field}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct ScenarioError {
+    /// The file (or `<built-in>`).
+    pub file: String,
+    /// Line number, 1-based, when known.
+    pub line: Option<usize>,
+    /// The field, as `section.key`.
+    pub field: String,
+    /// What is wrong, with the allowed range.
+    pub message: String,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: path.display().to_string(),
+            line: None,
+            field: "(file)".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Scenario::from_str_named(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates scenario text; `file` names it in errors.
+    pub fn from_str_named(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
+        let sc: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let msg = e.message().to_string();
+            let field = field_of_message(&msg).unwrap_or_else(|| "(syntax)".into());
+            // An unknown key's span is its whole table: point at the key's own line.
+            let line = locate_key(text, &field, line.unwrap_or(1)).or(line);
+            ScenarioError {
+                file: file.into(),
+                line,
+                field,
+                message: msg,
+            }
+        })?;
+        sc.validate().map_err(|(field, message)| ScenarioError {
+            file: file.into(),
+            line: locate(text, &field),
+            field,
+            message,
+        })?;
+        Ok(sc)
+    }
+
+    /// Checks every range; on failure gives (`section.key`, message with the allowed range).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        fn bad(
+            field: &str,
+            value: impl std::fmt::Display,
+            allowed: &str,
+        ) -> Result<(), (String, String)> {
+            Err((
+                field.into(),
+                format!("{value} is out of range (allowed: {allowed})"),
+            ))
+        }
+        let m = &self.material;
+        if Material::by_name(&m.base).is_none() {
+            return Err((
+                "material.base".into(),
+                format!("unknown material '{}' (allowed: aluminium, steel)", m.base),
+            ));
+        }
+        let mat = self.material().map_err(|e| {
+            let s = e.to_string();
+            let key = s.split(' ').next().unwrap_or("").to_string();
+            let key = match key.as_str() {
+                "shear_modulus" => "shear_modulus_pa",
+                "density" => "density_kg_m3",
+                k => k,
+            };
+            (format!("material.{key}"), s)
+        })?;
+        let fp = m.friction_preparation;
+        if !(fp.is_finite() && fp >= 0.0) {
+            return bad("material.friction_preparation", fp, "friction >= 0");
+        }
+        let _ = mat;
+        let p = &self.particles;
+        if p.count == 0 || p.count > 50_000_000 {
+            return bad("particles.count", p.count, "1 ..= 50000000");
+        }
+        if !(p.radius_mm.is_finite() && p.radius_mm > 0.0) {
+            return bad("particles.radius_mm", p.radius_mm, "radius > 0 mm");
+        }
+        if !(p.radius_spread.is_finite() && (0.0..0.5).contains(&p.radius_spread)) {
+            return bad(
+                "particles.radius_spread",
+                p.radius_spread,
+                "0 <= spread < 0.5",
+            );
+        }
+        if !(p.initial_radius_mm.is_finite()
+            && p.initial_radius_mm > 0.0
+            && p.initial_radius_mm <= p.radius_mm)
+        {
+            return bad(
+                "particles.initial_radius_mm",
+                p.initial_radius_mm,
+                "0 < initial radius <= radius_mm",
+            );
+        }
+        let c = &self.container;
+        let dmax = 2.0 * p.radius_mm * (1.0 + p.radius_spread);
+        for (k, v) in [
+            ("container.width_mm", c.width_mm),
+            ("container.depth_mm", c.depth_mm),
+            ("container.height_mm", c.height_mm),
+        ] {
+            if !(v.is_finite() && v > dmax) {
+                return bad(k, v, &format!("wider than one sphere diameter ({dmax} mm)"));
+            }
+        }
+        if self.wall_material().is_none() {
+            return Err((
+                "container.wall".into(),
+                format!("unknown wall material '{}' (allowed: same, rigid)", c.wall),
+            ));
+        }
+        // At the initial radius, random placement fails well before a solid fraction of 0.35.
+        let r0 = p.initial_radius_mm * (1.0 + p.radius_spread);
+        let solid = p.count as f64 * 4.0 / 3.0 * std::f64::consts::PI * r0.powi(3);
+        let free = (c.width_mm - 2.0 * r0) * (c.depth_mm - 2.0 * r0) * (c.height_mm - 2.0 * r0);
+        if free <= 0.0 || solid / (c.width_mm * c.depth_mm * c.height_mm) > 0.35 {
+            return bad(
+                "particles.count",
+                p.count,
+                &format!(
+                    "at most {} spheres of radius {} mm fit the container for random placement (solid fraction 0.35)",
+                    (0.35 * c.width_mm * c.depth_mm * c.height_mm / (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3))) as u64,
+                    p.initial_radius_mm
+                ),
+            );
+        }
+        let ph = &self.physics;
+        if !(ph.gravity_m_s2.is_finite() && ph.gravity_m_s2 >= 0.0) {
+            return bad("physics.gravity_m_s2", ph.gravity_m_s2, ">= 0 m/s^2");
+        }
+        if !(ph.dt_fraction.is_finite() && ph.dt_fraction > 0.0 && ph.dt_fraction <= 1.0) {
+            return bad("physics.dt_fraction", ph.dt_fraction, "0 < dt/t_R <= 1");
+        }
+        if !(ph.skin_fraction.is_finite() && ph.skin_fraction > 0.0 && ph.skin_fraction <= 2.0) {
+            return bad(
+                "physics.skin_fraction",
+                ph.skin_fraction,
+                "0 < skin/radius <= 2",
+            );
+        }
+        if let Err(e) = DampingModel::from_name(&ph.damping, 0.0) {
+            return Err(("physics.damping".into(), e.to_string()));
+        }
+        for (k, v) in [
+            ("physics.beta", ph.beta),
+            ("physics.beta_preparation", ph.beta_preparation),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(k, v, "0 <= beta <= 1");
+            }
+        }
+        if !(ph.mass_scaling.is_finite() && ph.mass_scaling > 0.0) {
+            return bad("physics.mass_scaling", ph.mass_scaling, "> 0");
+        }
+        if ph.threads > 1024 {
+            return bad("physics.threads", ph.threads, "0 ..= 1024");
+        }
+        let pr = &self.preparation;
+        if !(pr.ratio_target.is_finite() && pr.ratio_target > 0.0 && pr.ratio_target < 1.0) {
+            return bad("preparation.ratio_target", pr.ratio_target, "0 < ratio < 1");
+        }
+        if pr.check_every_steps == 0 {
+            return bad("preparation.check_every_steps", 0, ">= 1");
+        }
+        if pr.max_steps_per_phase < pr.min_steps_per_phase {
+            return bad(
+                "preparation.max_steps_per_phase",
+                pr.max_steps_per_phase,
+                ">= min_steps_per_phase",
+            );
+        }
+        if !(pr.top_wall_raised_mm.is_finite() && pr.top_wall_raised_mm >= c.height_mm) {
+            return bad(
+                "preparation.top_wall_raised_mm",
+                pr.top_wall_raised_mm,
+                ">= container.height_mm",
+            );
+        }
+        let d = &self.drop;
+        if !(d.h0_mm.is_finite() && d.h0_mm >= 0.0 && d.h0_mm <= 100_000.0) {
+            return bad("drop.h0_mm", d.h0_mm, "0 ..= 100000 mm");
+        }
+        if !(d.ratio_target.is_finite() && d.ratio_target > 0.0 && d.ratio_target < 1.0) {
+            return bad("drop.ratio_target", d.ratio_target, "0 < ratio < 1");
+        }
+        if d.check_every_steps == 0 {
+            return bad("drop.check_every_steps", 0, ">= 1");
+        }
+        if !(d.max_real_time_s.is_finite() && d.max_real_time_s > 0.0) {
+            return bad("drop.max_real_time_s", d.max_real_time_s, "> 0 s");
+        }
+        let o = &self.output;
+        if o.series_every_steps == 0 {
+            return bad("output.series_every_steps", 0, ">= 1");
+        }
+        if !(o.vtk_every_real_s.is_finite() && o.vtk_every_real_s >= 0.0) {
+            return bad("output.vtk_every_real_s", o.vtk_every_real_s, ">= 0 s");
+        }
+        Ok(())
+    }
+
+    /// The sphere material with the drop's friction.
+    pub fn material(&self) -> crate::Result<Material> {
+        let m = &self.material;
+        let mut mat = Material::by_name(&m.base)
+            .ok_or_else(|| crate::Error::param("material.base", &m.base, "aluminium or steel"))?;
+        if let Some(v) = m.shear_modulus_pa {
+            mat.shear_modulus = v;
+        }
+        if let Some(v) = m.poisson {
+            mat.poisson = v;
+        }
+        if let Some(v) = m.density_kg_m3 {
+            mat.density = v;
+        }
+        if let Some(v) = m.friction {
+            mat.friction = v;
+        }
+        mat.validate()?;
+        Ok(mat)
+    }
+
+    /// The wall material keyword, parsed.
+    pub fn wall_material(&self) -> Option<WallMaterial> {
+        match self.container.wall.as_str() {
+            "same" => Some(WallMaterial::SameAsParticle),
+            "rigid" => Some(WallMaterial::Rigid),
+            _ => None,
+        }
+    }
+
+    /// The drop's damping model.
+    pub fn damping(&self, beta: f64) -> crate::Result<DampingModel> {
+        DampingModel::from_name(&self.physics.damping, beta)
+    }
+
+    /// Real-equivalent time of a simulated time, s: t / sqrt(L).
+    pub fn real_time(&self, t: f64) -> f64 {
+        t / self.physics.mass_scaling.sqrt()
+    }
+}
+
+/// The field named in a toml/serde message such as "unknown field `foo`" or "invalid type ...
+/// for key `particles.count`".
+fn field_of_message(msg: &str) -> Option<String> {
+    let start = msg.find('`')?;
+    let rest = &msg[start + 1..];
+    let end = rest.find('`')?;
+    Some(rest[..end].to_string())
+}
+
+/// First line (1-based) at or after `from` whose key is `key`.
+fn locate_key(text: &str, key: &str, from: usize) -> Option<usize> {
+    text.lines()
+        .enumerate()
+        .skip(from.saturating_sub(1))
+        .find(|(_, l)| l.split_once('=').is_some_and(|(lhs, _)| lhs.trim() == key))
+        .map(|(k, _)| k + 1)
+}
+
+/// Line (1-based) where `section.key` is set in `text`, if it is.
+fn locate(text: &str, field: &str) -> Option<usize> {
+    let (section, key) = field.split_once('.')?;
+    let mut in_section = false;
+    for (k, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            in_section = t.trim_matches(|c| c == '[' || c == ']').trim() == section;
+            continue;
+        }
+        if in_section {
+            if let Some((lhs, _)) = t.split_once('=') {
+                if lhs.trim() == key {
+                    return Some(k + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// The paper's test names (spec section 5): `T` + `A`|`S` + beta number 1..5 + h0 letter a..h.
+pub mod paper {
+    use super::Scenario;
+
+    /// beta values numbered 1..5.
+    pub const BETAS: [f64; 5] = [0.0005, 0.001, 0.002, 0.003, 0.005];
+    /// h0 (mm) lettered a..h.
+    pub const HEIGHTS_MM: [(char, f64); 8] = [
+        ('a', 225.0),
+        ('b', 425.0),
+        ('c', 800.0),
+        ('d', 100.0),
+        ('e', 150.0),
+        ('f', 600.0),
+        ('g', 1000.0),
+        ('h', 1200.0),
+    ];
+    /// The paper's sample SA (aluminium), as a scenario file.
+    pub const SA_TOML: &str = include_str!("../../scenarios/paper/sa.toml");
+    /// The paper's sample SS (steel), as a scenario file.
+    pub const SS_TOML: &str = include_str!("../../scenarios/paper/ss.toml");
+
+    /// The 80 test names, in Table 2/3 order.
+    pub fn all_tests() -> Vec<String> {
+        let mut v = Vec::new();
+        for s in ['A', 'S'] {
+            for b in 1..=5 {
+                for (h, _) in HEIGHTS_MM {
+                    v.push(format!("T{s}{b}{h}"));
+                }
+            }
+        }
+        v
+    }
+
+    /// The scenario of a named test (e.g. `TA3b`), or an error listing what is allowed.
+    pub fn test(name: &str) -> Result<Scenario, String> {
+        let c: Vec<char> = name.chars().collect();
+        let err = || {
+            format!(
+                "unknown paper test '{name}' (allowed: T + A|S + 1..5 + a..h, e.g. TA3b; 80 tests)"
+            )
+        };
+        if c.len() != 4 || c[0] != 'T' {
+            return Err(err());
+        }
+        let (text, file) = match c[1] {
+            'A' => (SA_TOML, "scenarios/paper/sa.toml"),
+            'S' => (SS_TOML, "scenarios/paper/ss.toml"),
+            _ => return Err(err()),
+        };
+        let b = c[2]
+            .to_digit(10)
+            .filter(|d| (1..=5).contains(d))
+            .ok_or_else(err)? as usize;
+        let h = HEIGHTS_MM
+            .iter()
+            .find(|(l, _)| *l == c[3])
+            .ok_or_else(err)?
+            .1;
+        let mut sc = Scenario::from_str_named(text, file).map_err(|e| e.to_string())?;
+        sc.name = name.to_string();
+        sc.physics.beta = BETAS[b - 1];
+        sc.drop.h0_mm = h;
+        Ok(sc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default() {
+        let s = Scenario::from_str_named("", "x.toml").unwrap();
+        assert_eq!(s, Scenario::default());
+    }
+
+    #[test]
+    fn errors_name_file_line_and_field() {
+        let e = Scenario::from_str_named("[particles]\ncount = 10\nradius_mm = -1\n", "f.toml")
+            .unwrap_err();
+        let s = e.to_string();
+        assert!(
+            s.contains("f.toml:3") && s.contains("particles.radius_mm"),
+            "{s}"
+        );
+        let e = Scenario::from_str_named("[particles]\ncolour = 1\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+        assert_eq!(e.line, Some(2));
+    }
+
+    #[test]
+    fn all_80_paper_tests_resolve() {
+        let names = paper::all_tests();
+        assert_eq!(names.len(), 80);
+        for n in &names {
+            paper::test(n).unwrap();
+        }
+        let t = paper::test("TS4g").unwrap();
+        assert_eq!(
+            (t.physics.beta, t.drop.h0_mm, t.material.base.as_str()),
+            (0.003, 1000.0, "steel")
+        );
+        assert!(paper::test("TA6a").is_err());
+    }
+}
