@@ -243,6 +243,27 @@ impl Simulation {
         Ok(())
     }
 
+    /// Advances by `n` steps, calling `hook` before each (a protocol's per-step control, such as
+    /// a servo); runs inside the worker pool, so there is no per-step hand-off.
+    pub fn run_with<F: FnMut(&mut Simulation) + Send>(
+        &mut self,
+        n: u64,
+        mut hook: F,
+    ) -> Result<()> {
+        self.check_ready()?;
+        let mut body = |s: &mut Simulation| {
+            for _ in 0..n {
+                hook(s);
+                s.step_inner();
+            }
+        };
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| body(self)),
+            None => body(self),
+        }
+        Ok(())
+    }
+
     /// Evaluates forces at the current state without stepping (so observers see the forces of
     /// the present configuration).
     pub fn refresh_forces(&mut self) -> Result<()> {

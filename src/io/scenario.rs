@@ -98,6 +98,10 @@ pub struct PhysicsSection {
     pub beta: f64,
     /// Damping ratio during preparation (default 0.002).
     pub beta_preparation: f64,
+    /// Damping model during preparation (default: the same as `damping`). The paper's model
+    /// damps absolute velocities, so at large beta it makes a settling packing creep; a fast
+    /// preparation should use `tsuji` (relative velocities) instead.
+    pub damping_preparation: Option<String>,
     /// Mass-scaling factor L of the density (default 1000): real-equivalent time is
     /// t / sqrt(L). Only used for reporting.
     pub mass_scaling: f64,
@@ -115,6 +119,16 @@ pub struct PreparationSection {
     pub growth_steps: u64,
     /// Height the top wall is raised to in phase 2, mm (default 1000).
     pub top_wall_raised_mm: f64,
+    /// Phase 1 top-wall stress, kPa. When set, the spheres grow under a top wall raised to
+    /// where they fill a solid fraction of 0.55, then the wall presses down at
+    /// `press_speed_m_s` until it carries this stress and stops: the prism height becomes an
+    /// outcome. When absent, the top wall stays at `container.height_mm` (the paper's literal
+    /// protocol, which over-compresses packings that jam below the prism's solid fraction).
+    /// Default 0.302 (the paper's phase-1 figure for SA).
+    pub top_stress_kpa: Option<f64>,
+    /// Speed of the pressing top wall, m/s (default 0.005: the bulk's dynamic pressure is then
+    /// about 0.02 kPa for the scaled aluminium).
+    pub press_speed_m_s: f64,
     /// Steps between equilibrium checks (default 500).
     pub check_every_steps: u64,
     /// Fewest steps in an equilibrium phase, so a momentary low ratio does not end it
@@ -133,6 +147,11 @@ pub struct DropSection {
     /// The drop ends when the unbalanced force ratio is below this after the first floor
     /// contact (default 0.01).
     pub ratio_target: f64,
+    /// The drop also waits until the kinetic energy (translational + rotational) is below
+    /// this fraction of its peak (default 1e-4): while spheres still hit the floor their
+    /// impact forces inflate the mean contact force, which alone would let the unbalanced
+    /// force ratio pass the target too early.
+    pub kinetic_fraction: f64,
     /// Steps between checks (default 500).
     pub check_every_steps: u64,
     /// Safety net on the drop's duration, real-equivalent seconds (default 5); reaching it is
@@ -209,6 +228,7 @@ impl Default for PhysicsSection {
             damping: "paper".into(),
             beta: 0.002,
             beta_preparation: 0.002,
+            damping_preparation: None,
             mass_scaling: 1000.0,
             threads: 0,
         }
@@ -220,6 +240,8 @@ impl Default for PreparationSection {
             ratio_target: 0.01,
             growth_steps: 20_000,
             top_wall_raised_mm: 1000.0,
+            top_stress_kpa: Some(0.302),
+            press_speed_m_s: 0.005,
             check_every_steps: 500,
             min_steps_per_phase: 2000,
             max_steps_per_phase: 3_000_000,
@@ -231,6 +253,7 @@ impl Default for DropSection {
         DropSection {
             h0_mm: 425.0,
             ratio_target: 0.01,
+            kinetic_fraction: 1e-4,
             check_every_steps: 500,
             max_real_time_s: 5.0,
         }
@@ -279,7 +302,9 @@ impl Scenario {
                 .span()
                 .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
             let msg = e.message().to_string();
-            let field = field_of_message(&msg).unwrap_or_else(|| "(syntax)".into());
+            let field = field_of_message(&msg)
+                .or_else(|| line.and_then(|l| field_at_line(text, l)))
+                .unwrap_or_else(|| "(syntax)".into());
             // An unknown key's span is its whole table: point at the key's own line.
             let line = locate_key(text, &field, line.unwrap_or(1)).or(line);
             ScenarioError {
@@ -405,6 +430,11 @@ impl Scenario {
         if let Err(e) = DampingModel::from_name(&ph.damping, 0.0) {
             return Err(("physics.damping".into(), e.to_string()));
         }
+        if let Some(d) = &ph.damping_preparation {
+            if let Err(e) = DampingModel::from_name(d, 0.0) {
+                return Err(("physics.damping_preparation".into(), e.to_string()));
+            }
+        }
         for (k, v) in [
             ("physics.beta", ph.beta),
             ("physics.beta_preparation", ph.beta_preparation),
@@ -425,6 +455,18 @@ impl Scenario {
         }
         if pr.check_every_steps == 0 {
             return bad("preparation.check_every_steps", 0, ">= 1");
+        }
+        if let Some(t) = pr.top_stress_kpa {
+            if !(t.is_finite() && t > 0.0) {
+                return bad(
+                    "preparation.top_stress_kpa",
+                    t,
+                    "> 0 kPa (or leave it out for a fixed top wall)",
+                );
+            }
+        }
+        if !(pr.press_speed_m_s.is_finite() && pr.press_speed_m_s > 0.0) {
+            return bad("preparation.press_speed_m_s", pr.press_speed_m_s, "> 0 m/s");
         }
         if pr.max_steps_per_phase < pr.min_steps_per_phase {
             return bad(
@@ -449,6 +491,16 @@ impl Scenario {
         }
         if d.check_every_steps == 0 {
             return bad("drop.check_every_steps", 0, ">= 1");
+        }
+        if !(d.kinetic_fraction.is_finite()
+            && d.kinetic_fraction > 0.0
+            && d.kinetic_fraction <= 1.0)
+        {
+            return bad(
+                "drop.kinetic_fraction",
+                d.kinetic_fraction,
+                "0 < fraction <= 1",
+            );
         }
         if !(d.max_real_time_s.is_finite() && d.max_real_time_s > 0.0) {
             return bad("drop.max_real_time_s", d.max_real_time_s, "> 0 s");
@@ -498,6 +550,16 @@ impl Scenario {
         DampingModel::from_name(&self.physics.damping, beta)
     }
 
+    /// The preparation's damping model.
+    pub fn damping_preparation(&self) -> crate::Result<DampingModel> {
+        let name = self
+            .physics
+            .damping_preparation
+            .as_deref()
+            .unwrap_or(&self.physics.damping);
+        DampingModel::from_name(name, self.physics.beta_preparation)
+    }
+
     /// Real-equivalent time of a simulated time, s: t / sqrt(L).
     pub fn real_time(&self, t: f64) -> f64 {
         t / self.physics.mass_scaling.sqrt()
@@ -507,10 +569,34 @@ impl Scenario {
 /// The field named in a toml/serde message such as "unknown field `foo`" or "invalid type ...
 /// for key `particles.count`".
 fn field_of_message(msg: &str) -> Option<String> {
+    if !(msg.contains("field") || msg.contains("key")) {
+        return None;
+    }
     let start = msg.find('`')?;
     let rest = &msg[start + 1..];
     let end = rest.find('`')?;
     Some(rest[..end].to_string())
+}
+
+/// `section.key` set on line `line` (1-based), if that line sets a key.
+fn field_at_line(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let (lhs, _) = lines.get(line.checked_sub(1)?)?.split_once('=')?;
+    let key = lhs.trim();
+    let section = lines[..line - 1]
+        .iter()
+        .rev()
+        .find(|l| l.trim().starts_with('['))
+        .map(|l| {
+            l.trim()
+                .trim_matches(|c| c == '[' || c == ']')
+                .trim()
+                .to_string()
+        });
+    Some(match section {
+        Some(s) => format!("{s}.{key}"),
+        None => key.to_string(),
+    })
 }
 
 /// First line (1-based) at or after `from` whose key is `key`.

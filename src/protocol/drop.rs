@@ -180,7 +180,10 @@ pub fn drop_test(
     sim.materials[0].friction = sc.material()?.friction;
     sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
     sim.set_dt_fraction(sc.physics.dt_fraction)?;
-    sim.set_threads(sc.physics.threads)?;
+    sim.set_threads(crate::protocol::prepare::auto_threads(
+        sc.physics.threads,
+        sim.particles.len(),
+    ))?;
     let support = sim.walls.index("support").expect("lift adds it");
     sim.walls.walls[support].active = false;
     sim.invalidate();

@@ -8,6 +8,7 @@ pub mod drop;
 pub mod impact;
 pub mod pile;
 pub mod prepare;
+pub mod servo;
 
 use crate::sim::Simulation;
 use serde::Serialize;

@@ -14,6 +14,7 @@ use crate::error::{Error, Result};
 use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
+use crate::protocol::servo::Press;
 use crate::protocol::{Monitor, PhaseReport, Progress};
 use crate::sim::Simulation;
 use rand::{RngExt, SeedableRng};
@@ -38,6 +39,8 @@ pub struct PreparationReport {
     pub packing_fraction: f64,
     /// Height of the prepared sample (column rule), mm.
     pub height_mm: f64,
+    /// Height of the top wall at the end of phase 1, mm (moved by the servo, if any).
+    pub prism_height_phase1_mm: f64,
     /// Wall-clock time of the whole preparation, s.
     pub wall_clock_s: f64,
 }
@@ -51,7 +54,7 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
     let mut mat = sc.material()?;
     mat.friction = sc.material.friction_preparation;
     let model = ContactModel {
-        damping: sc.damping(sc.physics.beta_preparation)?,
+        damping: sc.damping_preparation()?,
         ..Default::default()
     };
     let mut sim = Simulation::new(model, Vec3::ZERO);
@@ -135,12 +138,33 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
     }
     sim.params.skin = sc.physics.skin_fraction * r_final;
     sim.set_dt_fraction(sc.physics.dt_fraction)?;
-    sim.set_threads(sc.physics.threads)?;
+    sim.set_threads(auto_threads(sc.physics.threads, p.count))?;
     Ok(sim)
 }
 
+/// Fewest sphere–sphere contacts per sphere of a state counted as an equilibrium: in a dilute
+/// state the few collision forces are large against gravity and would let the unbalanced force
+/// ratio pass its target although nothing is at rest.
+pub const MIN_EQUILIBRIUM_COORDINATION: f64 = 1.0;
+
+/// Solid fraction the grown spheres would fill when the top wall is raised for growth (a
+/// target top-wall stress is then applied by pressing); below random loose packing, so the
+/// spheres cannot jam while they grow.
+pub const GROWTH_SOLID_FRACTION: f64 = 0.55;
+
+/// The worker threads for `requested` (0: automatic) and `n` spheres: automatic is one thread
+/// below 4000 spheres, where waking a second thread every step costs more than it saves.
+pub fn auto_threads(requested: usize, n: usize) -> usize {
+    match requested {
+        0 if n < 4000 => 1,
+        t => t,
+    }
+}
+
 /// Runs until the unbalanced force ratio is at most `target` (checked every `check` steps,
-/// after at least `min` steps) or `max` steps have passed. Returns (steps, ratio, reached).
+/// after at least `min` steps) with at least [`MIN_EQUILIBRIUM_COORDINATION`], or `max` steps
+/// have passed. Returns (steps, ratio, reached).
+#[allow(clippy::too_many_arguments)]
 pub fn run_to_equilibrium(
     sim: &mut Simulation,
     phase: &str,
@@ -157,6 +181,7 @@ pub fn run_to_equilibrium(
         sim.run(n)?;
         steps += n;
         ratio = unbalanced_force_ratio(sim);
+        let packed = coordination(sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
         monitor.progress(
             &Progress {
                 phase,
@@ -166,7 +191,7 @@ pub fn run_to_equilibrium(
             },
             sim,
         );
-        if steps >= min && ratio <= target {
+        if steps >= min && ratio <= target && packed {
             return Ok((steps, ratio, true));
         }
     }
@@ -234,8 +259,25 @@ pub fn prepare(
         phases.push(r);
     };
 
-    // Phase 1a: growth from the initial to the final radius, in small increments.
+    // Phase 1a: growth from the initial to the final radius, in small increments. With a
+    // target top-wall stress the top wall first moves up to where the grown spheres fill only
+    // GROWTH_SOLID_FRACTION, so they cannot jam while growing.
     let t0 = Instant::now();
+    let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
+    let top = sim.walls.index("top");
+    if let (Some(_), Some(top)) = (pr.top_stress_kpa, top) {
+        let scale3 = (sc.particles.radius_mm / sc.particles.initial_radius_mm).powi(3);
+        let solid: f64 = sim
+            .particles
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * scale3)
+            .sum();
+        let h = (solid / (w * d * GROWTH_SOLID_FRACTION)).max(sc.container.height_mm * 1e-3);
+        sim.walls.walls[top].point.z = h;
+        sim.walls.walls[top].area = Some(w * d);
+        sim.invalidate();
+    }
     let r0: Vec<f64> = sim.particles.radius.clone();
     let scale = sc.particles.radius_mm / sc.particles.initial_radius_mm;
     let growth = pr.growth_steps.max(1);
@@ -266,61 +308,103 @@ pub fn prepare(
     let ratio = unbalanced_force_ratio(&sim);
     done(&sim, "1: growth", steps, ratio, true, t0, monitor);
 
-    // Phase 1b: equilibrium without gravity.
-    let t0 = Instant::now();
-    let (s, ratio, ok) = run_to_equilibrium(
-        &mut sim,
-        "1: equilibrium",
-        pr.ratio_target,
-        pr.check_every_steps,
-        pr.min_steps_per_phase,
-        pr.max_steps_per_phase,
-        monitor,
-    )?;
-    done(&sim, "1: equilibrium", s, ratio, ok, t0, monitor);
-    let top1 = sim
-        .walls
-        .by_name("top")
-        .and_then(|t| t.normal_stress())
-        .unwrap_or(0.0)
-        * 1e-3;
+    let equilibrium = |sim: &mut Simulation, name: &str, monitor: &mut dyn Monitor| {
+        run_to_equilibrium(
+            sim,
+            name,
+            pr.ratio_target,
+            pr.check_every_steps,
+            pr.min_steps_per_phase,
+            pr.max_steps_per_phase,
+            monitor,
+        )
+    };
+    let top_stress = |sim: &Simulation| {
+        sim.walls
+            .by_name("top")
+            .and_then(|t| t.normal_stress())
+            .unwrap_or(0.0)
+            * 1e-3
+    };
+    let gravity_on = |sim: &mut Simulation| {
+        sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
+        sim.invalidate_forces();
+    };
 
-    // Phase 1c: gravity on.
-    let t0 = Instant::now();
-    sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
-    sim.invalidate_forces();
-    let (s, ratio, ok) = run_to_equilibrium(
-        &mut sim,
-        "1: gravity",
-        pr.ratio_target,
-        pr.check_every_steps,
-        pr.min_steps_per_phase,
-        pr.max_steps_per_phase,
-        monitor,
-    )?;
-    done(&sim, "1: gravity", s, ratio, ok, t0, monitor);
+    let top1;
+    let prism1;
+    match (pr.top_stress_kpa, top) {
+        (Some(kpa), Some(top)) => {
+            // Phase 1b: gravity on, settle: loose spheres without gravity never come to rest.
+            let t0 = Instant::now();
+            gravity_on(&mut sim);
+            let (s, ratio, ok) = equilibrium(&mut sim, "1: gravity", monitor)?;
+            done(&sim, "1: gravity", s, ratio, ok, t0, monitor);
+            // Phase 1c: the top wall presses down slowly until it carries the target stress.
+            let t0 = Instant::now();
+            let mut press = Press {
+                wall: top,
+                target_pa: kpa * 1e3,
+                speed: pr.press_speed_m_s,
+                hold_steps: 500,
+                held: 0,
+            };
+            let mut steps = 0;
+            let mut reached = false;
+            while steps < pr.max_steps_per_phase && !reached {
+                let n = pr.check_every_steps;
+                sim.run_with(n, |s| {
+                    if !reached {
+                        reached = press.update(s);
+                    }
+                })?;
+                steps += n;
+                let ratio = unbalanced_force_ratio(&sim);
+                monitor.progress(
+                    &Progress {
+                        phase: "1: press",
+                        steps,
+                        max_steps: pr.max_steps_per_phase,
+                        ratio,
+                    },
+                    &sim,
+                );
+            }
+            sim.walls.walls[top].velocity = Vec3::ZERO;
+            let ratio = unbalanced_force_ratio(&sim);
+            done(&sim, "1: press", steps, ratio, reached, t0, monitor);
+            // Phase 1d: equilibrium under the pressed wall.
+            let t0 = Instant::now();
+            let (s, ratio, ok) = equilibrium(&mut sim, "1: equilibrium", monitor)?;
+            done(&sim, "1: equilibrium", s, ratio, ok, t0, monitor);
+            top1 = top_stress(&sim);
+            prism1 = sim.walls.walls[top].point.z * 1e3;
+        }
+        _ => {
+            // The paper's literal order: equilibrium without gravity, then gravity on.
+            let t0 = Instant::now();
+            let (s, ratio, ok) = equilibrium(&mut sim, "1: equilibrium", monitor)?;
+            done(&sim, "1: equilibrium", s, ratio, ok, t0, monitor);
+            top1 = top_stress(&sim);
+            prism1 = sim
+                .walls
+                .by_name("top")
+                .map(|t| t.point.z * 1e3)
+                .unwrap_or(f64::NAN);
+            let t0 = Instant::now();
+            gravity_on(&mut sim);
+            let (s, ratio, ok) = equilibrium(&mut sim, "1: gravity", monitor)?;
+            done(&sim, "1: gravity", s, ratio, ok, t0, monitor);
+        }
+    }
 
     // Phase 2a: friction raised.
     let t0 = Instant::now();
-    let mat = sc.material()?;
-    sim.materials[0].friction = mat.friction;
+    sim.materials[0].friction = sc.material()?.friction;
     sim.invalidate_forces();
-    let (s, ratio, ok) = run_to_equilibrium(
-        &mut sim,
-        "2: friction",
-        pr.ratio_target,
-        pr.check_every_steps,
-        pr.min_steps_per_phase,
-        pr.max_steps_per_phase,
-        monitor,
-    )?;
+    let (s, ratio, ok) = equilibrium(&mut sim, "2: friction", monitor)?;
     done(&sim, "2: friction", s, ratio, ok, t0, monitor);
-    let top2 = sim
-        .walls
-        .by_name("top")
-        .and_then(|t| t.normal_stress())
-        .unwrap_or(0.0)
-        * 1e-3;
+    let top2 = top_stress(&sim);
 
     // Phase 2b: top wall raised.
     let t0 = Instant::now();
@@ -328,15 +412,7 @@ pub fn prepare(
         top.point.z = pr.top_wall_raised_mm * 1e-3;
     }
     sim.invalidate();
-    let (s, ratio, ok) = run_to_equilibrium(
-        &mut sim,
-        "2: top wall raised",
-        pr.ratio_target,
-        pr.check_every_steps,
-        pr.min_steps_per_phase,
-        pr.max_steps_per_phase,
-        monitor,
-    )?;
+    let (s, ratio, ok) = equilibrium(&mut sim, "2: top wall raised", monitor)?;
     done(&sim, "2: top wall raised", s, ratio, ok, t0, monitor);
 
     let last = phases.last().expect("phases were run");
@@ -356,6 +432,7 @@ pub fn prepare(
             )
             .h_f * 1e3
         },
+        prism_height_phase1_mm: prism1,
         wall_clock_s: t_all.elapsed().as_secs_f64(),
         phases,
     };

@@ -1,0 +1,150 @@
+//! The drop-test workflow on a small sample: preparation reaches equilibrium in every phase
+//! with small overlaps and a floor carrying the spheres' weight; a sample written and read back
+//! continues bit-identically; a drop keeps every sphere, ends in equilibrium, and its h_f lies
+//! between the lowest and highest top-of-sphere elevations.
+
+use grainfall::io::sample::Sample;
+use grainfall::io::scenario::Scenario;
+use grainfall::observe::{max_overlap_ratio, measure_height};
+use grainfall::protocol::drop::drop_test;
+use grainfall::protocol::prepare::prepare;
+use grainfall::protocol::Quiet;
+use grainfall::Simulation;
+use std::path::Path;
+use std::sync::OnceLock;
+
+fn scenario() -> Scenario {
+    Scenario::from_file(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/small.toml"
+    )))
+    .unwrap()
+}
+
+fn prepared() -> &'static (Simulation, grainfall::protocol::prepare::PreparationReport) {
+    static S: OnceLock<(Simulation, grainfall::protocol::prepare::PreparationReport)> =
+        OnceLock::new();
+    S.get_or_init(|| prepare(&scenario(), &mut Quiet).unwrap())
+}
+
+fn state_bits(s: &Simulation) -> Vec<u64> {
+    let p = &s.particles;
+    let mut v = Vec::new();
+    for i in 0..p.len() {
+        for x in [p.pos[i], p.vel[i], p.omega[i]] {
+            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
+        }
+    }
+    for h in s.contacts.pair_hist.iter().chain(&s.contacts.wall_hist) {
+        v.extend([
+            h.xi.x.to_bits(),
+            h.xi.y.to_bits(),
+            h.xi.z.to_bits(),
+            h.k_t.to_bits(),
+        ]);
+    }
+    v
+}
+
+#[test]
+fn preparation_reaches_equilibrium_with_the_weight_on_the_floor() {
+    let (sim, rep) = prepared();
+    for ph in &rep.phases {
+        println!(
+            "{:<20} {:>7} steps ratio {:.2e} reached {} top {:?} floor {:?} weight {:.4}",
+            ph.name,
+            ph.steps,
+            ph.ratio,
+            ph.reached,
+            ph.top_stress_kpa,
+            ph.floor_stress_kpa,
+            ph.weight_stress_kpa
+        );
+        assert!(ph.reached, "phase {} did not reach its target", ph.name);
+        if ph.name != "1: growth" && ph.name != "1: press" {
+            assert!(ph.ratio <= 0.01, "phase {}: ratio {}", ph.name, ph.ratio);
+        }
+    }
+    let ov = max_overlap_ratio(sim);
+    println!("largest overlap {:.2e} of the radius", ov);
+    assert!(ov < 0.01, "overlap {ov} of the radius");
+    let e = (rep.floor_stress_kpa - rep.weight_stress_kpa).abs() / rep.weight_stress_kpa;
+    println!(
+        "floor {:.4} kPa vs weight {:.4} kPa: {:.2}%",
+        rep.floor_stress_kpa,
+        rep.weight_stress_kpa,
+        100.0 * e
+    );
+    assert!(
+        e < 0.02,
+        "floor stress {} kPa is not the weight {} kPa",
+        rep.floor_stress_kpa,
+        rep.weight_stress_kpa
+    );
+}
+
+#[test]
+fn a_sample_read_back_continues_bit_identically() {
+    let (sim, rep) = prepared();
+    let sample = Sample {
+        program_version: "test".into(),
+        scenario: scenario(),
+        preparation: rep.clone(),
+        sim: sim.clone(),
+    };
+    let dir = std::env::temp_dir().join(format!("grainfall-sample-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("small.sample");
+    sample.save(&path).unwrap();
+    let mut back = Sample::load(&path).unwrap().sim;
+    let mut mem = sim.clone();
+    // Disturb it so the continuation exercises contacts and their history.
+    for s in [&mut back, &mut mem] {
+        s.params.gravity.x = 2e-3;
+        s.invalidate_forces();
+        s.run(3000).unwrap();
+    }
+    assert!(
+        state_bits(&back) == state_bits(&mem),
+        "the read-back sample diverged"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_drop_keeps_its_spheres_and_settles() {
+    let (sim, _) = prepared();
+    let sc = scenario();
+    let (after, r) = drop_test(sim.clone(), &sc, &mut Quiet).unwrap();
+    println!("h_f {:.2} mm, surface {:.2} mm, packing {:.4}, steps {}, ratio {:.2e}, first contact {:?} s real", r.h_f_mm, r.h_f_surface_mm, r.packing_fraction, r.steps, r.final_ratio, r.first_floor_contact_real_s);
+    assert_eq!(after.particles.len(), sc.particles.count);
+    let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
+    for (i, q) in after.particles.pos.iter().enumerate() {
+        let r = after.particles.radius[i];
+        assert!(
+            q.x > 0.0 && q.x < w && q.y > 0.0 && q.y < d && q.z > -0.01 * r,
+            "sphere {i} left the prism: {q:?}"
+        );
+    }
+    assert!(
+        r.reached_target && !r.hit_max_time,
+        "the drop did not settle: ratio {}",
+        r.final_ratio
+    );
+    assert!(r.final_ratio < sc.drop.ratio_target);
+    let hr = measure_height(&after, [0.0, w, 0.0, d], 0.0, 0.008);
+    assert!(
+        r.h_f_mm > hr.top_min * 1e3 && r.h_f_mm < hr.top_max * 1e3,
+        "h_f {} outside [{}, {}]",
+        r.h_f_mm,
+        hr.top_min * 1e3,
+        hr.top_max * 1e3
+    );
+    // Free fall of h0 takes sqrt(2 h0 / g) in real-equivalent time.
+    let t_ff = (2.0 * sc.drop.h0_mm * 1e-3 / 9.81f64).sqrt();
+    let t = r.first_floor_contact_real_s.unwrap();
+    assert!(
+        (t - t_ff).abs() / t_ff < 0.05,
+        "first contact at {t} s, free fall {t_ff} s"
+    );
+}
