@@ -1,6 +1,7 @@
 //! Command-line front end: parse, dispatch, print. Errors are printed as one message and a
 //! non-zero exit status; nothing here panics on bad input.
 
+mod bench;
 mod impact;
 mod study;
 
@@ -28,6 +29,8 @@ enum Command {
     Run(study::RunArgs),
     /// The built-in default: a 1500-sphere drop test writing every output (a few minutes).
     Demo(study::DemoArgs),
+    /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
+    Bench(bench::BenchArgs),
 }
 
 /// Parses the arguments and runs the command; returns the process exit status.
@@ -46,6 +49,7 @@ pub fn main() -> ExitCode {
         Command::Drop(a) => study::drop_cmd(a),
         Command::Run(a) => study::run_cmd(a),
         Command::Demo(a) => study::demo_cmd(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -152,6 +152,9 @@ struct RunMonitor {
     snapshots: u32,
     root_l: f64,
     error: Option<anyhow::Error>,
+    /// Off a terminal the bar is silent; a status line goes to the log every 30 s instead.
+    log_every: Option<std::time::Duration>,
+    last_log: std::time::Instant,
 }
 
 impl RunMonitor {
@@ -186,6 +189,8 @@ impl RunMonitor {
             snapshots: 0,
             root_l,
             error: None,
+            log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| std::time::Duration::from_secs(30)),
+            last_log: std::time::Instant::now(),
         })
     }
 
@@ -221,12 +226,14 @@ impl Monitor for RunMonitor {
         }
         self.bar.set_length(p.max_steps);
         self.bar.set_position(p.steps);
-        self.bar.set_message(format!(
-            "t = {:.3} s (real {:.4} s), ratio {:.3e}",
-            sim.time,
-            sim.time / self.root_l,
-            p.ratio
-        ));
+        let msg = format!("t = {:.3} s (real {:.4} s), ratio {:.3e}", sim.time, sim.time / self.root_l, p.ratio);
+        if let Some(every) = self.log_every {
+            if self.last_log.elapsed() >= every {
+                self.last_log = std::time::Instant::now();
+                eprintln!("  {}: {} of at most {} steps, {msg}", p.phase, p.steps, p.max_steps);
+            }
+        }
+        self.bar.set_message(msg);
     }
 
     fn phase_done(&mut self, r: &PhaseReport) {

@@ -1,0 +1,162 @@
+//! `grainfall bench`: throughput in particle-steps per second on named scenes.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use grainfall::contact::{ContactModel, DampingModel};
+use grainfall::io::sample::Sample;
+use grainfall::io::scenario::Scenario;
+use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
+use grainfall::protocol::drop::lift;
+use grainfall::protocol::pile::LatticeFill;
+use grainfall::protocol::prepare::PreparationReport;
+use grainfall::{Material, Simulation, Vec3};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `grainfall bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scene: pile (a settled pile), fall (the pile released 225 mm above the floor) or
+    /// lattice (a slightly compressed cubic lattice in a box that fits it: built instantly,
+    /// about 5.7 contacts per sphere, for quick profiling).
+    #[arg(long, default_value = "pile")]
+    case: String,
+    /// Number of spheres.
+    #[arg(long, default_value_t = 6000)]
+    particles: usize,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Folder for the cached settled piles.
+    #[arg(long, default_value = "target/grainfall-bench")]
+    cache: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The paper's aluminium in a 130 mm square prism scaled with N, settled under gravity from a
+/// jittered lattice with a contact dashpot (not timed), then switched to the paper's damping at
+/// beta 0.002 and friction 0.18.
+fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
+    let path = cache.join(format!("pile-{n}.sample"));
+    if let Ok(s) = Sample::load(&path) {
+        return Ok(s.sim);
+    }
+    let width = 0.130 * (n as f64 / 6000.0).sqrt();
+    let model = ContactModel { damping: DampingModel::from_name("tsuji", 0.3)?, ..Default::default() };
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
+    let m = sim.add_material(Material::paper_aluminium())?;
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
+    sim.walls.walls.iter_mut().for_each(|w| w.area = w.area.map(|_| width * width));
+    LatticeFill { count: n, radius: 0.004, spread: 0.0, lo: Vec3::ZERO, hi_xy: (width, width), spacing: 1.02, velocity: 0.01, seed: 5 }
+        .apply(&mut sim, m)?;
+    sim.set_dt_fraction(0.2)?;
+    sim.set_threads(0)?;
+    eprintln!("bench: settling a pile of {n} spheres (once; cached in {})", path.display());
+    let mut steps = 0;
+    while steps < 400_000 {
+        sim.run(2000)?;
+        steps += 2000;
+        let c = coordination(&sim).particles;
+        if c > 3.0 && unbalanced_force_ratio(&sim) < 0.02 {
+            break;
+        }
+    }
+    std::fs::create_dir_all(cache).with_context(|| format!("cannot create {}", cache.display()))?;
+    let sample = Sample {
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        scenario: Scenario::default(),
+        preparation: PreparationReport {
+            phases: vec![],
+            top_stress_phase1_kpa: 0.0,
+            top_stress_phase2_kpa: 0.0,
+            floor_stress_kpa: 0.0,
+            weight_stress_kpa: 0.0,
+            packing_fraction: 0.0,
+            height_mm: 0.0,
+            prism_height_phase1_mm: 0.0,
+            wall_clock_s: 0.0,
+        },
+        sim,
+    };
+    sample.save(&path)?;
+    Ok(sample.sim)
+}
+
+/// A cubic lattice of the paper's aluminium, compressed by 1e-4 of the diameter, in a box that
+/// fits it exactly, so every sphere touches its neighbours.
+fn lattice(n: usize) -> Result<Simulation> {
+    let side = ((n as f64 / 1.3).cbrt()).ceil() as usize;
+    let a = 0.008 * 0.9999;
+    let layers = n.div_ceil(side * side);
+    let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
+    let m = sim.add_material(Material::paper_aluminium())?;
+    let w = side as f64 * a;
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, layers as f64 * a))?;
+    LatticeFill { count: n, radius: 0.004, spread: 0.0, lo: Vec3::ZERO, hi_xy: (w + 1e-9, w + 1e-9), spacing: 0.9999, velocity: 0.001, seed: 11 }
+        .apply(&mut sim, m)?;
+    sim.set_dt_fraction(0.2)?;
+    Ok(sim)
+}
+
+fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Runs `grainfall bench`.
+pub fn run(a: BenchArgs) -> Result<()> {
+    if a.particles == 0 || a.steps == 0 {
+        bail!("--particles and --steps must be at least 1");
+    }
+    let mut sim = if a.case == "lattice" { lattice(a.particles)? } else { settled_pile(a.particles, &a.cache)? };
+    sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
+    sim.materials[0].friction = 0.18;
+    match a.case.as_str() {
+        "pile" | "lattice" => {}
+        "fall" => lift(&mut sim, 0.225)?,
+        other => bail!("--case {other}: unknown case (allowed: pile, fall, lattice)"),
+    }
+    if let Some(s) = sim.walls.index("support") {
+        sim.walls.walls[s].active = false;
+    }
+    sim.set_threads(a.threads)?;
+    sim.invalidate();
+    sim.run(1)?;
+    let builds0 = sim.contacts.builds;
+    let t = Instant::now();
+    sim.run(a.steps)?;
+    let secs = t.elapsed().as_secs_f64();
+    let rate = a.particles as f64 * a.steps as f64 / secs;
+    let c = coordination(&sim);
+    let out = serde_json::json!({
+        "case": a.case,
+        "particles": a.particles,
+        "steps": a.steps,
+        "threads": a.threads,
+        "dt_s": sim.params.dt,
+        "wall_s": secs,
+        "particle_steps_per_s": rate,
+        "mean_contacts_per_particle": c.particles,
+        "mean_wall_contacts_per_particle": c.walls,
+        "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / a.particles as f64,
+        "neighbor_rebuilds": sim.contacts.builds - builds0,
+        "peak_memory_bytes": peak_memory_bytes(),
+        "state_hash": format!("{:016x}", state_hash(&sim)),
+    });
+    if a.json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        println!(
+            "{} {} spheres, {} threads, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere, {} rebuilds, state {})",
+            a.case, a.particles, a.threads, a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
+        );
+    }
+    Ok(())
+}
