@@ -226,7 +226,8 @@ impl Monitor for RunMonitor {
         }
         self.bar.set_length(p.max_steps);
         self.bar.set_position(p.steps);
-        let msg = format!("t = {:.3} s (real {:.4} s), ratio {:.3e}", sim.time, sim.time / self.root_l, p.ratio);
+        let rate = self.bar.per_sec();
+        let msg = format!("{rate:.0} steps/s, t = {:.3} s (real {:.4} s), ratio {:.3e}", sim.time, sim.time / self.root_l, p.ratio);
         if let Some(every) = self.log_every {
             if self.last_log.elapsed() >= every {
                 self.last_log = std::time::Instant::now();
