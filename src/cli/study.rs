@@ -155,6 +155,8 @@ struct RunMonitor {
     /// Off a terminal the bar is silent; a status line goes to the log every 30 s instead.
     log_every: Option<std::time::Duration>,
     last_log: std::time::Instant,
+    /// Simulated time of the drop's release (its "start" snapshot), s.
+    t0: f64,
 }
 
 impl RunMonitor {
@@ -191,6 +193,7 @@ impl RunMonitor {
             error: None,
             log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| std::time::Duration::from_secs(30)),
             last_log: std::time::Instant::now(),
+            t0: 0.0,
         })
     }
 
@@ -261,10 +264,14 @@ impl Monitor for RunMonitor {
 
     fn snapshot(&mut self, label: &str, sim: &Simulation) {
         let Some(dir) = self.out.clone() else { return };
+        if label == "start" {
+            self.t0 = sim.time;
+        }
         let name = format!("particles_{:04}_{label}.vtp", self.snapshots);
         self.snapshots += 1;
         let r = write_vtp(&dir.join("vtk").join(&name), sim).map_err(|e| anyhow!("{e}"));
-        self.pvd.push(sim.time / self.root_l, name);
+        // Times in the index are real-equivalent seconds since the release, as in series.csv.
+        self.pvd.push((sim.time - self.t0) / self.root_l, name);
         self.keep(r);
         if label == "first_contact" {
             let r = write_vtp(&dir.join("vtk").join("first_contact.vtp"), sim)
