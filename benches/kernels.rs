@@ -17,7 +17,10 @@ fn time<F: FnMut()>(name: &str, ops: u64, reps: u32, mut f: F) {
         f();
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("{name:<40} {:>10.1} ns/op  ({ops} ops, best of {reps})", best * 1e9 / ops as f64);
+    println!(
+        "{name:<40} {:>10.1} ns/op  ({ops} ops, best of {reps})",
+        best * 1e9 / ops as f64
+    );
 }
 
 fn main() {
@@ -37,28 +40,60 @@ fn main() {
         })
         .collect();
     let mut hist = vec![History::default(); n];
-    time("contact law (Hertz + Mindlin + paper)", n as u64, 20, || {
-        for (c, h) in inputs.iter().zip(hist.iter_mut()) {
-            black_box(model.evaluate(c, h, 2.75e-5));
-        }
-    });
+    time(
+        "contact law (Hertz + Mindlin + paper)",
+        n as u64,
+        20,
+        || {
+            for (c, h) in inputs.iter().zip(hist.iter_mut()) {
+                black_box(model.evaluate(c, h, 2.75e-5));
+            }
+        },
+    );
 
     let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
     let m = sim.add_material(al).unwrap();
     let a = 0.008 * 0.9999;
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(15.0 * a, 20.0 * a, 20.0 * a)).unwrap();
-    LatticeFill { count: 6000, radius: 0.004, spread: 0.0, lo: Vec3::ZERO, hi_xy: (15.0 * a + 1e-9, 20.0 * a + 1e-9), spacing: 0.9999, velocity: 0.001, seed: 11 }
-        .apply(&mut sim, m)
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(15.0 * a, 20.0 * a, 20.0 * a))
         .unwrap();
+    LatticeFill {
+        count: 6000,
+        radius: 0.004,
+        spread: 0.0,
+        lo: Vec3::ZERO,
+        hi_xy: (15.0 * a + 1e-9, 20.0 * a + 1e-9),
+        spacing: 0.9999,
+        velocity: 0.001,
+        seed: 11,
+    }
+    .apply(&mut sim, m)
+    .unwrap();
     sim.set_dt_fraction(0.2).unwrap();
     sim.set_threads(1).unwrap();
     let mut grid = CellGrid::default();
     let (mut pi, mut pj) = (Vec::new(), Vec::new());
-    time("neighbour build, 6000 spheres (per sphere)", 6000, 20, || {
-        grid.build_pairs(&sim.particles.pos, &sim.particles.radius, 0.0004, &mut pi, &mut pj);
-    });
+    time(
+        "neighbour build, 6000 spheres (per sphere)",
+        6000,
+        20,
+        || {
+            grid.build_pairs(
+                &sim.particles.pos,
+                &sim.particles.radius,
+                0.0004,
+                &mut pi,
+                &mut pj,
+            );
+        },
+    );
     sim.run(10).unwrap();
-    time("whole step, 6000-sphere lattice (per sphere)", 6000 * 100, 5, || {
-        sim.run(100).unwrap();
-    });
+    time(
+        "whole step, 6000-sphere lattice (per sphere)",
+        6000 * 100,
+        5,
+        || {
+            sim.run(100).unwrap();
+        },
+    );
 }

@@ -349,51 +349,46 @@ impl Pipeline {
         let ps = &*particles;
 
         // Particle–particle contacts.
-        let np = contacts.pair_i.len();
-        self.pair_forces.resize(np, ContactForce::default());
-        self.partial_a.clear();
-        self.partial_a.resize(np.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-        {
-            let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
-            self.pair_forces
-                .par_chunks_mut(CONTACT_CHUNK)
-                .zip(contacts.pair_hist.par_chunks_mut(CONTACT_CHUNK))
-                .zip(self.partial_a.par_iter_mut())
-                .enumerate()
-                .for_each(|(c, ((out, xi), part))| {
-                    let base = c * CONTACT_CHUNK;
-                    let mut acc = [0.0; 2];
-                    for k in 0..out.len() {
-                        let (i, j) = (pi[base + k] as usize, pj[base + k] as usize);
-                        out[k] = pair_force(model, tables, ps, i, j, &mut xi[k], dt_hist, &mut acc);
-                    }
-                    *part = acc;
-                });
-        }
+        let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
+        contact_pass(
+            &mut self.pair_forces,
+            &mut contacts.pair_hist,
+            &mut self.partial_a,
+            |k, h, acc| {
+                pair_force(
+                    model,
+                    tables,
+                    ps,
+                    pi[k] as usize,
+                    pj[k] as usize,
+                    h,
+                    dt_hist,
+                    acc,
+                )
+            },
+        );
         // Particle–wall contacts.
+        let (wp, ww) = (&contacts.wall_p, &contacts.wall_w);
+        let wl = &*walls;
+        contact_pass(
+            &mut self.wall_forces,
+            &mut contacts.wall_hist,
+            &mut self.partial_b,
+            |k, h, acc| {
+                wall_force(
+                    model,
+                    tables,
+                    ps,
+                    wl,
+                    wp[k] as usize,
+                    ww[k] as usize,
+                    h,
+                    dt_hist,
+                    acc,
+                )
+            },
+        );
         let nw = contacts.wall_p.len();
-        self.wall_forces.resize(nw, ContactForce::default());
-        self.partial_b.clear();
-        self.partial_b.resize(nw.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-        {
-            let (wp, ww) = (&contacts.wall_p, &contacts.wall_w);
-            let wl = &*walls;
-            self.wall_forces
-                .par_chunks_mut(CONTACT_CHUNK)
-                .zip(contacts.wall_hist.par_chunks_mut(CONTACT_CHUNK))
-                .zip(self.partial_b.par_iter_mut())
-                .enumerate()
-                .for_each(|(c, ((out, xi), part))| {
-                    let base = c * CONTACT_CHUNK;
-                    let mut acc = [0.0; 2];
-                    for k in 0..out.len() {
-                        let (i, w) = (wp[base + k] as usize, ww[base + k] as usize);
-                        out[k] =
-                            wall_force(model, tables, ps, wl, i, w, &mut xi[k], dt_hist, &mut acc);
-                    }
-                    *part = acc;
-                });
-        }
         // Wall totals, in wall-pair order.
         for w in walls.walls.iter_mut() {
             w.force = Vec3::ZERO;
@@ -517,6 +512,35 @@ impl Pipeline {
             }
         }
     }
+}
+
+/// Evaluates every contact of a list in parallel chunks of [`CONTACT_CHUNK`]: `f(k, history,
+/// energy accumulator)` gives contact k's force; each chunk's accumulated energies land in
+/// `partials` in chunk order, so their sum does not depend on the threads.
+fn contact_pass<F>(
+    out: &mut Vec<ContactForce>,
+    hist: &mut [History],
+    partials: &mut Vec<[f64; 2]>,
+    f: F,
+) where
+    F: Fn(usize, &mut History, &mut [f64; 2]) -> ContactForce + Sync,
+{
+    let n = hist.len();
+    out.resize(n, ContactForce::default());
+    partials.clear();
+    partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+    out.par_chunks_mut(CONTACT_CHUNK)
+        .zip(hist.par_chunks_mut(CONTACT_CHUNK))
+        .zip(partials.par_iter_mut())
+        .enumerate()
+        .for_each(|(c, ((out, hist), part))| {
+            let base = c * CONTACT_CHUNK;
+            let mut acc = [0.0; 2];
+            for (k, (o, h)) in out.iter_mut().zip(hist.iter_mut()).enumerate() {
+                *o = f(base + k, h, &mut acc);
+            }
+            *part = acc;
+        });
 }
 
 impl Pipeline {

@@ -47,16 +47,35 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
         return Ok(s.sim);
     }
     let width = 0.130 * (n as f64 / 6000.0).sqrt();
-    let model = ContactModel { damping: DampingModel::from_name("tsuji", 0.3)?, ..Default::default() };
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", 0.3)?,
+        ..Default::default()
+    };
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
     let m = sim.add_material(Material::paper_aluminium())?;
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
-    sim.walls.walls.iter_mut().for_each(|w| w.area = w.area.map(|_| width * width));
-    LatticeFill { count: n, radius: 0.004, spread: 0.0, lo: Vec3::ZERO, hi_xy: (width, width), spacing: 1.02, velocity: 0.01, seed: 5 }
-        .apply(&mut sim, m)?;
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
+    sim.walls
+        .walls
+        .iter_mut()
+        .for_each(|w| w.area = w.area.map(|_| width * width));
+    LatticeFill {
+        count: n,
+        radius: 0.004,
+        spread: 0.0,
+        lo: Vec3::ZERO,
+        hi_xy: (width, width),
+        spacing: 1.02,
+        velocity: 0.01,
+        seed: 5,
+    }
+    .apply(&mut sim, m)?;
     sim.set_dt_fraction(0.2)?;
     sim.set_threads(0)?;
-    eprintln!("bench: settling a pile of {n} spheres (once; cached in {})", path.display());
+    eprintln!(
+        "bench: settling a pile of {n} spheres (once; cached in {})",
+        path.display()
+    );
     let mut steps = 0;
     while steps < 400_000 {
         sim.run(2000)?;
@@ -96,9 +115,19 @@ fn lattice(n: usize) -> Result<Simulation> {
     let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
     let m = sim.add_material(Material::paper_aluminium())?;
     let w = side as f64 * a;
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, layers as f64 * a))?;
-    LatticeFill { count: n, radius: 0.004, spread: 0.0, lo: Vec3::ZERO, hi_xy: (w + 1e-9, w + 1e-9), spacing: 0.9999, velocity: 0.001, seed: 11 }
-        .apply(&mut sim, m)?;
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(w, w, layers as f64 * a))?;
+    LatticeFill {
+        count: n,
+        radius: 0.004,
+        spread: 0.0,
+        lo: Vec3::ZERO,
+        hi_xy: (w + 1e-9, w + 1e-9),
+        spacing: 0.9999,
+        velocity: 0.001,
+        seed: 11,
+    }
+    .apply(&mut sim, m)?;
     sim.set_dt_fraction(0.2)?;
     Ok(sim)
 }
@@ -115,7 +144,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
         bail!("--particles and --steps must be at least 1");
     }
-    let mut sim = if a.case == "lattice" { lattice(a.particles)? } else { settled_pile(a.particles, &a.cache)? };
+    let mut sim = if a.case == "lattice" {
+        lattice(a.particles)?
+    } else {
+        settled_pile(a.particles, &a.cache)?
+    };
     sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
     sim.materials[0].friction = 0.18;
     match a.case.as_str() {

@@ -191,7 +191,8 @@ impl RunMonitor {
             snapshots: 0,
             root_l,
             error: None,
-            log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| std::time::Duration::from_secs(30)),
+            log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr()))
+                .then(|| std::time::Duration::from_secs(30)),
             last_log: std::time::Instant::now(),
             t0: 0.0,
         })
@@ -230,11 +231,19 @@ impl Monitor for RunMonitor {
         self.bar.set_length(p.max_steps);
         self.bar.set_position(p.steps);
         let rate = self.bar.per_sec();
-        let msg = format!("{rate:.0} steps/s, t = {:.3} s (real {:.4} s), ratio {:.3e}", sim.time, sim.time / self.root_l, p.ratio);
+        let msg = format!(
+            "{rate:.0} steps/s, t = {:.3} s (real {:.4} s), ratio {:.3e}",
+            sim.time,
+            sim.time / self.root_l,
+            p.ratio
+        );
         if let Some(every) = self.log_every {
             if self.last_log.elapsed() >= every {
                 self.last_log = std::time::Instant::now();
-                eprintln!("  {}: {} of at most {} steps, {msg}", p.phase, p.steps, p.max_steps);
+                eprintln!(
+                    "  {}: {} of at most {} steps, {msg}",
+                    p.phase, p.steps, p.max_steps
+                );
             }
         }
         self.bar.set_message(msg);
@@ -383,47 +392,58 @@ fn run_drop(sample: &Sample, sc: &Scenario, out: &Path) -> Result<DropResult> {
     Ok(result)
 }
 
+fn save_plot(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    style: Style,
+    stem: &Path,
+) -> Result<()> {
+    let plot = Plot {
+        title,
+        x_label,
+        y_label,
+        series,
+        style,
+        y_log: false,
+    };
+    plot::save(&plot, stem).map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
 fn draw_plots(sim: &Simulation, sc: &Scenario, rows: &[SeriesRow], out: &Path) -> Result<()> {
     let col = |f: fn(&SeriesRow) -> f64, label: &str| Series {
         label: label.into(),
         points: rows.iter().map(|r| (r.t_real_s, f(r))).collect(),
     };
+    let time = "real-equivalent time since release (s)";
     let energies = [
         col(|r| r.potential_j, "potential"),
         col(|r| r.kinetic_j, "kinetic"),
         col(|r| r.rotational_j, "rotational"),
         col(|r| r.total_j, "total"),
     ];
-    let title = format!("{}: energies", sc.name);
-    plot::save(
-        &Plot {
-            title: &title,
-            x_label: "real-equivalent time (s)",
-            y_label: "energy (J)",
-            series: &energies,
-            style: Style::Line,
-            y_log: false,
-        },
+    save_plot(
+        &format!("{}: energies", sc.name),
+        time,
+        "energy (J)",
+        &energies,
+        Style::Line,
         &out.join("energies"),
-    )
-    .map_err(|e| anyhow!("{e}"))?;
+    )?;
     let coord = [
         col(|r| r.coordination, "sphere-sphere"),
         col(|r| r.wall_coordination, "sphere-wall"),
     ];
-    let title = format!("{}: coordination number", sc.name);
-    plot::save(
-        &Plot {
-            title: &title,
-            x_label: "real-equivalent time (s)",
-            y_label: "contacts per sphere",
-            series: &coord,
-            style: Style::Line,
-            y_log: false,
-        },
+    save_plot(
+        &format!("{}: coordination number", sc.name),
+        time,
+        "contacts per sphere",
+        &coord,
+        Style::Line,
         &out.join("coordination"),
-    )
-    .map_err(|e| anyhow!("{e}"))?;
+    )?;
     let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
     let hr = measure_height(
         sim,
@@ -439,24 +459,21 @@ fn draw_plots(sim: &Simulation, sc: &Scenario, rows: &[SeriesRow], out: &Path) -
             .map(|t| (t.0 * 1e3, t.2 * 1e3))
             .collect(),
     };
+    // The mean as a dense row of dots, so it reads as a line in a points plot.
     let mean = Series {
         label: format!("h_f = {:.1} mm", hr.h_f * 1e3),
-        points: vec![(0.0, hr.h_f * 1e3), (w * 1e3, hr.h_f * 1e3)],
+        points: (0..=200)
+            .map(|k| (k as f64 / 200.0 * w * 1e3, hr.h_f * 1e3))
+            .collect(),
     };
-    let title = format!("{}: top layer (x, z)", sc.name);
-    plot::save(
-        &Plot {
-            title: &title,
-            x_label: "x (mm)",
-            y_label: "top of sphere above floor (mm)",
-            series: &[top, mean],
-            style: Style::Points,
-            y_log: false,
-        },
+    save_plot(
+        &format!("{}: top layer (x, z)", sc.name),
+        "x (mm)",
+        "top of sphere above floor (mm)",
+        &[top, mean],
+        Style::Points,
         &out.join("profile"),
     )
-    .map_err(|e| anyhow!("{e}"))?;
-    Ok(())
 }
 
 /// `grainfall prepare`.
