@@ -40,6 +40,9 @@ pub struct StepParams {
     pub model: ContactModel,
     /// Verlet skin, m.
     pub skin: f64,
+    /// Whether spheres are renumbered along a space-filling (Morton) curve at each neighbour
+    /// rebuild, so neighbours sit close in memory. Slots change; `ParticleSet::id` does not.
+    pub reorder: bool,
 }
 
 /// Energy bookkeeping accumulated by the steps (observers read it; it never feeds back).
@@ -250,11 +253,14 @@ impl Pipeline {
     pub fn rebuild(
         &mut self,
         params: &StepParams,
-        particles: &ParticleSet,
+        particles: &mut ParticleSet,
         walls: &WallSet,
         contacts: &mut ContactSet,
     ) {
         contacts.skin = params.skin;
+        if params.reorder {
+            self.reorder(particles, contacts);
+        }
         self.grid.build_pairs(
             &particles.pos,
             &particles.radius,
@@ -285,6 +291,47 @@ impl Pipeline {
         contacts.needs_rebuild = false;
         contacts.radius_growth = 0.0;
         contacts.builds += 1;
+        self.adj_valid = false;
+    }
+
+    /// Renumbers the spheres in Morton order of their cells (ties by slot, so the order is a
+    /// function of the state alone), carrying the contact list along.
+    fn reorder(&mut self, particles: &mut ParticleSet, contacts: &mut ContactSet) {
+        let n = particles.len();
+        if n < 2 {
+            return;
+        }
+        let mut lo = particles.pos[0];
+        for p in &particles.pos {
+            lo = lo.min(*p);
+        }
+        let cell = 2.0 * particles.max_radius();
+        let spread = |v: f64| -> u64 {
+            // 21 bits per axis, spread to every third bit.
+            let mut x = (v.max(0.0) as u64).min((1 << 21) - 1);
+            x = (x | (x << 32)) & 0x1f00000000ffff;
+            x = (x | (x << 16)) & 0x1f0000ff0000ff;
+            x = (x | (x << 8)) & 0x100f00f00f00f00f;
+            x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+            (x | (x << 2)) & 0x1249249249249249
+        };
+        let mut keys: Vec<(u64, u32)> = (0..n)
+            .map(|i| {
+                let q = (particles.pos[i] - lo) * (1.0 / cell);
+                (spread(q.x) | (spread(q.y) << 1) | (spread(q.z) << 2), i as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        if keys.iter().enumerate().all(|(k, &(_, i))| k == i as usize) {
+            return;
+        }
+        let order: Vec<usize> = keys.iter().map(|&(_, i)| i as usize).collect();
+        let mut new_slot = vec![0u32; n];
+        for (k, &old) in order.iter().enumerate() {
+            new_slot[old] = k as u32;
+        }
+        particles.permute(&order);
+        contacts.renumber(&new_slot);
         self.adj_valid = false;
     }
 

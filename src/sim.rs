@@ -78,6 +78,7 @@ impl Simulation {
                 gravity,
                 model,
                 skin: 0.0,
+                reorder: true,
             },
             ledger: EnergyLedger::default(),
             time: 0.0,

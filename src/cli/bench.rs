@@ -33,6 +33,12 @@ pub struct BenchArgs {
     /// Folder for the cached settled piles.
     #[arg(long, default_value = "target/grainfall-bench")]
     cache: PathBuf,
+    /// Put the spheres in random slot order first (as after random placement).
+    #[arg(long)]
+    shuffle: bool,
+    /// Do not renumber spheres along a space-filling curve at neighbour rebuilds.
+    #[arg(long)]
+    no_reorder: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -159,6 +165,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(s) = sim.walls.index("support") {
         sim.walls.walls[s].active = false;
     }
+    sim.params.reorder = !a.no_reorder;
+    if a.shuffle {
+        use rand::{seq::SliceRandom, SeedableRng};
+        let mut order: Vec<usize> = (0..sim.particles.len()).collect();
+        order.shuffle(&mut rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3));
+        sim.particles.permute(&order);
+        sim.contacts = Default::default();
+    }
     sim.set_threads(a.threads)?;
     sim.invalidate();
     sim.run(1)?;
@@ -182,6 +196,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "neighbor_rebuilds": sim.contacts.builds - builds0,
         "peak_memory_bytes": peak_memory_bytes(),
         "state_hash": format!("{:016x}", state_hash(&sim)),
+        "shuffled": a.shuffle,
+        "reorder": !a.no_reorder,
     });
     if a.json {
         println!("{}", serde_json::to_string(&out)?);

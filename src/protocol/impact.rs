@@ -214,6 +214,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     sim.particles.vel[striker] = Vec3::new(0.0, 0.0, -spec.speed);
     sim.params.dt = dt;
     sim.params.skin = 0.1 * r;
+    // The protocol follows its spheres by slot: keep them where they are.
+    sim.params.reorder = false;
     sim.set_threads(1)?;
     sim.invalidate();
 

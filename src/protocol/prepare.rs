@@ -288,8 +288,10 @@ pub fn prepare(
         sim.run(n)?;
         steps += n;
         let f = steps as f64 / growth as f64;
-        for (i, &r) in r0.iter().enumerate() {
-            sim.set_radius(i, r * (1.0 + (scale - 1.0) * f))?;
+        // Slots may be renumbered at neighbour rebuilds; `r0` is indexed by identity.
+        for slot in 0..r0.len() {
+            let r = r0[sim.particles.id[slot] as usize];
+            sim.set_radius(slot, r * (1.0 + (scale - 1.0) * f))?;
         }
         if steps % pr.check_every_steps < chunk {
             let ratio = unbalanced_force_ratio(&sim);
