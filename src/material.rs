@@ -142,25 +142,33 @@ pub struct PairProps {
     pub g_star: f64,
     /// Friction coefficient of the pair.
     pub friction: f64,
+    /// Tangential over normal stiffness, 4 G*/E* (= 2(1-nu)/(2-nu) for like materials).
+    pub kt_over_kn: f64,
 }
 
 impl PairProps {
     /// Pair properties of two sphere materials.
     pub fn between(a: &Material, b: &Material) -> PairProps {
+        PairProps::new(
+            1.0 / (a.inv_e_star_part() + b.inv_e_star_part()),
+            1.0 / (a.inv_g_star_part() + b.inv_g_star_part()),
+            (a.friction * b.friction).sqrt(),
+        )
+    }
+
+    /// Pair properties from E* (Pa), G* (Pa) and a friction coefficient.
+    pub fn new(e_star: f64, g_star: f64, friction: f64) -> PairProps {
         PairProps {
-            e_star: 1.0 / (a.inv_e_star_part() + b.inv_e_star_part()),
-            g_star: 1.0 / (a.inv_g_star_part() + b.inv_g_star_part()),
-            friction: (a.friction * b.friction).sqrt(),
+            e_star,
+            g_star,
+            friction,
+            kt_over_kn: 4.0 * g_star / e_star,
         }
     }
 
     /// Pair properties of a sphere material against a rigid body with friction `friction`.
     pub fn against_rigid(a: &Material, friction: f64) -> PairProps {
-        PairProps {
-            e_star: 1.0 / a.inv_e_star_part(),
-            g_star: 1.0 / a.inv_g_star_part(),
-            friction,
-        }
+        PairProps::new(1.0 / a.inv_e_star_part(), 1.0 / a.inv_g_star_part(), friction)
     }
 }
 

@@ -16,7 +16,7 @@
 //! tangential increments) use the half-step velocity, as LAMMPS' `fix nve/sphere` does.
 
 use crate::contact::{ContactInput, ContactModel, ContactSet, DampingModel, History};
-use crate::material::{effective_mass, effective_radius, Material, PairProps};
+use crate::material::{Material, PairProps};
 use crate::math::Vec3;
 use crate::neighbor::{build_wall_pairs, CellGrid};
 use crate::particles::ParticleSet;
@@ -648,8 +648,8 @@ fn pair_force(
         normal: n,
         overlap,
         rel_velocity: rel,
-        r_eff: effective_radius(ri, rj),
-        m_eff: effective_mass(mi, mj),
+        r_eff: ri * rj / (ri + rj),
+        m_eff: mi * mj / (mi + mj),
         m_particle: 0.5 * (mi + mj),
         props: *tables.pair(ps.material[i], ps.material[j]),
     };

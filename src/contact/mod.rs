@@ -96,7 +96,7 @@ impl ContactModel {
         };
         if let TangentialModel::Mindlin(_) = self.tangential {
             let v_t = c.rel_velocity - n * v_n;
-            let k_t = Mindlin::stiffness(el.stiffness, c.props.e_star, c.props.g_star);
+            let k_t = Mindlin::stiffness(el.stiffness, c.props.kt_over_kn);
             let t = Mindlin::update(hist, n, v_t, dt, k_t, c.props.friction * f_n);
             out.force += t.force;
             out.tangential = t.force;
@@ -125,7 +125,7 @@ impl ContactModel {
         let u_t = match self.tangential {
             TangentialModel::Mindlin(_) => {
                 let k_n = self.normal.eval(props.e_star, r_eff, overlap).stiffness;
-                0.5 * Mindlin::stiffness(k_n, props.e_star, props.g_star) * xi.norm2()
+                0.5 * Mindlin::stiffness(k_n, props.kt_over_kn) * xi.norm2()
             }
             TangentialModel::Frictionless => 0.0,
         };

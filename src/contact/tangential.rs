@@ -30,11 +30,11 @@ pub struct TangentialEval {
 pub struct Mindlin;
 
 impl Mindlin {
-    /// Tangent stiffness k_t, N/m, from the normal stiffness `k_n` and the pair moduli:
-    /// k_t = 8 G* a = k_n 4 G*/E* (for Hertz, where k_n = 2 E* a).
+    /// Tangent stiffness k_t, N/m, from the normal stiffness `k_n` and the pair's
+    /// `kt_over_kn` = 4 G*/E*: k_t = 8 G* a = k_n 4 G*/E* (for Hertz, where k_n = 2 E* a).
     #[inline(always)]
-    pub fn stiffness(k_n: f64, e_star: f64, g_star: f64) -> f64 {
-        k_n * 4.0 * g_star / e_star
+    pub fn stiffness(k_n: f64, kt_over_kn: f64) -> f64 {
+        k_n * kt_over_kn
     }
 
     /// Advances the history `hist` by one step of `dt` (s) with relative tangential velocity
