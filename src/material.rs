@@ -168,7 +168,11 @@ impl PairProps {
 
     /// Pair properties of a sphere material against a rigid body with friction `friction`.
     pub fn against_rigid(a: &Material, friction: f64) -> PairProps {
-        PairProps::new(1.0 / a.inv_e_star_part(), 1.0 / a.inv_g_star_part(), friction)
+        PairProps::new(
+            1.0 / a.inv_e_star_part(),
+            1.0 / a.inv_g_star_part(),
+            friction,
+        )
     }
 }
 

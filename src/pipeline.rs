@@ -42,7 +42,13 @@ pub struct StepParams {
     pub skin: f64,
     /// Whether spheres are renumbered along a space-filling (Morton) curve at each neighbour
     /// rebuild, so neighbours sit close in memory. Slots change; `ParticleSet::id` does not.
+    /// A speed setting, not state: it is not stored in sample files and is on after a load.
+    #[serde(skip, default = "default_reorder")]
     pub reorder: bool,
+}
+
+fn default_reorder() -> bool {
+    true
 }
 
 /// Energy bookkeeping accumulated by the steps (observers read it; it never feeds back).
@@ -318,7 +324,10 @@ impl Pipeline {
         let mut keys: Vec<(u64, u32)> = (0..n)
             .map(|i| {
                 let q = (particles.pos[i] - lo) * (1.0 / cell);
-                (spread(q.x) | (spread(q.y) << 1) | (spread(q.z) << 2), i as u32)
+                (
+                    spread(q.x) | (spread(q.y) << 1) | (spread(q.z) << 2),
+                    i as u32,
+                )
             })
             .collect();
         keys.sort_unstable();

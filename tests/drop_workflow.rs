@@ -132,6 +132,20 @@ fn a_drop_keeps_its_spheres_and_settles() {
         r.final_ratio
     );
     assert!(r.final_ratio < sc.drop.ratio_target);
+    // At rest, not merely past the ratio: the kinetic energy has fallen far below its peak.
+    let e = grainfall::observe::energy(&after);
+    let ke = e.kinetic + e.rotational;
+    assert!(
+        ke < 1e-3 * r.max_kinetic_j,
+        "still moving: kinetic {ke} J, peak {} J",
+        r.max_kinetic_j
+    );
+    assert!(
+        r.sim_time_s > 1.5 * r.first_floor_contact_s.unwrap(),
+        "ended {} s after a first contact at {} s",
+        r.sim_time_s,
+        r.first_floor_contact_s.unwrap()
+    );
     let hr = measure_height(&after, [0.0, w, 0.0, d], 0.0, 0.008);
     assert!(
         r.h_f_mm > hr.top_min * 1e3 && r.h_f_mm < hr.top_max * 1e3,

@@ -17,7 +17,7 @@ use std::path::Path;
 
 const MAGIC: &[u8] = b"GRAINFALL-SAMPLE\n";
 /// Version of the sample file format this program writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 1;
 
 /// A prepared sample.
 #[derive(Serialize, Deserialize)]

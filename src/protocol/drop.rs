@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, energy, measure_height, unbalanced_force_ratio};
+use crate::protocol::prepare::MIN_EQUILIBRIUM_COORDINATION;
 use crate::protocol::{Monitor, Progress};
 use crate::sim::Simulation;
 use crate::walls::Wall;
@@ -254,7 +255,18 @@ pub fn drop_test(
                 },
                 &sim,
             );
-            if first_contact.is_some() && ratio < sc.drop.ratio_target {
+            // The ratio alone passes too early while spheres still hit the floor (their impact
+            // forces inflate the mean contact force): also wait for the kinetic energy to fall
+            // below a fraction of its peak, with the spheres packed.
+            let e = energy(&sim);
+            let ke = e.kinetic + e.rotational;
+            max_kinetic = max_kinetic.max(ke);
+            let packed = coordination(&sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
+            if first_contact.is_some()
+                && ratio < sc.drop.ratio_target
+                && ke < sc.drop.kinetic_fraction * max_kinetic
+                && packed
+            {
                 reached = true;
                 break;
             }
