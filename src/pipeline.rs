@@ -70,10 +70,8 @@ pub struct EnergyLedger {
 pub struct ContactForce {
     /// Force on the first body (sphere i), N.
     pub force: Vec3,
-    /// Torque on sphere i, N m.
-    pub torque_i: Vec3,
-    /// Torque on sphere j (unused for walls), N m.
-    pub torque_j: Vec3,
+    /// Torques on sphere i and on sphere j (j unused for walls), N m.
+    pub torque: [Vec3; 2],
     /// Normal stiffness, N/m (0 when not touching).
     pub stiffness: f64,
     /// Normal force of a contact dashpot, N (0 without one).
@@ -488,28 +486,22 @@ impl Pipeline {
                             let mut t = Vec3::ZERO;
                             let mut kmax = 0.0f64;
                             let mut npp = 0u16;
+                            // Branch-free: a pair that does not touch has zero force and torque,
+                            // and a + (-1) x is exactly a - x, so this sums what the obvious loop sums.
                             for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
+                                let role = (e >> 31) as usize;
                                 let cf = &pf[(e & !J_FLAG) as usize];
-                                if cf.stiffness > 0.0 {
-                                    npp += 1;
-                                    kmax = kmax.max(cf.stiffness);
-                                    if e & J_FLAG == 0 {
-                                        f += cf.force;
-                                        t += cf.torque_i;
-                                    } else {
-                                        f -= cf.force;
-                                        t += cf.torque_j;
-                                    }
-                                }
+                                npp += (cf.stiffness > 0.0) as u16;
+                                kmax = kmax.max(cf.stiffness);
+                                f += cf.force * (1.0 - 2.0 * role as f64);
+                                t += cf.torque[role];
                             }
                             let mut npw = 0u16;
                             for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
-                                if cf.stiffness > 0.0 {
-                                    npw += 1;
-                                    kmax = kmax.max(cf.stiffness);
-                                    f += cf.force;
-                                    t += cf.torque_i;
-                                }
+                                npw += (cf.stiffness > 0.0) as u16;
+                                kmax = kmax.max(cf.stiffness);
+                                f += cf.force;
+                                t += cf.torque[0];
                             }
                             let m = mass[i];
                             f += g * m;
@@ -668,8 +660,7 @@ fn pair_force(
     let w = n.cross(out.tangential);
     ContactForce {
         force: out.force,
-        torque_i: w * li,
-        torque_j: w * lj,
+        torque: [w * li, w * lj],
         stiffness: out.stiffness,
         damping: out.damping_force,
     }
@@ -718,8 +709,7 @@ fn wall_force(
     acc[1] += out.stiffening_energy;
     ContactForce {
         force: out.force,
-        torque_i: n.cross(out.tangential) * li,
-        torque_j: Vec3::ZERO,
+        torque: [n.cross(out.tangential) * li, Vec3::ZERO],
         stiffness: out.stiffness,
         damping: out.damping_force,
     }
