@@ -33,6 +33,10 @@ pub struct BenchArgs {
     /// Folder for the cached settled piles.
     #[arg(long, default_value = "target/grainfall-bench")]
     cache: PathBuf,
+    /// Use this prepared sample (from `grainfall prepare`) as the pile instead of building one;
+    /// --particles is then ignored.
+    #[arg(long)]
+    sample: Option<PathBuf>,
     /// Put the spheres in random slot order first (as after random placement).
     #[arg(long)]
     shuffle: bool,
@@ -150,11 +154,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
         bail!("--particles and --steps must be at least 1");
     }
-    let mut sim = if a.case == "lattice" {
-        lattice(a.particles)?
-    } else {
-        settled_pile(a.particles, &a.cache)?
+    let mut sim = match (&a.sample, a.case.as_str()) {
+        (_, "lattice") => lattice(a.particles)?,
+        (Some(path), _) => Sample::load(path)?.sim,
+        (None, _) => settled_pile(a.particles, &a.cache)?,
     };
+    let particles = sim.particles.len();
     sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
     sim.materials[0].friction = 0.18;
     match a.case.as_str() {
@@ -180,11 +185,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let t = Instant::now();
     sim.run(a.steps)?;
     let secs = t.elapsed().as_secs_f64();
-    let rate = a.particles as f64 * a.steps as f64 / secs;
+    let rate = particles as f64 * a.steps as f64 / secs;
     let c = coordination(&sim);
     let out = serde_json::json!({
         "case": a.case,
-        "particles": a.particles,
+        "particles": particles,
         "steps": a.steps,
         "threads": a.threads,
         "dt_s": sim.params.dt,
@@ -192,7 +197,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "particle_steps_per_s": rate,
         "mean_contacts_per_particle": c.particles,
         "mean_wall_contacts_per_particle": c.walls,
-        "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / a.particles as f64,
+        "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / particles as f64,
         "neighbor_rebuilds": sim.contacts.builds - builds0,
         "peak_memory_bytes": peak_memory_bytes(),
         "state_hash": format!("{:016x}", state_hash(&sim)),
@@ -204,7 +209,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     } else {
         println!(
             "{} {} spheres, {} threads, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere, {} rebuilds, state {})",
-            a.case, a.particles, a.threads, a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
+            a.case, particles, a.threads, a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
         );
     }
     Ok(())
