@@ -35,7 +35,8 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
 }
 
 /// The built-in demo: the paper's aluminium drop at a quarter of the size (1500 spheres, the
-/// cross-section halved to 65 x 65 mm so the pile keeps its height), h0 = 225 mm.
+/// cross-section halved to 65 x 65 mm so the pile keeps its height), h0 = 225 mm, beta 0.002,
+/// with a quicker preparation (50000 growth steps, preparation dashpot beta 0.5).
 pub fn demo_scenario() -> Scenario {
     let mut sc = Scenario::from_str_named(paper::SA_TOML, "scenarios/paper/sa.toml")
         .expect("built-in scenario is valid");
@@ -45,6 +46,10 @@ pub fn demo_scenario() -> Scenario {
     sc.container.depth_mm = 65.0;
     sc.drop.h0_mm = 225.0;
     sc.output.vtk_every_real_s = 0.05;
+    // A quicker preparation (the drop's physics is the paper's): half the growth steps and a
+    // stronger preparation dashpot, so the demo finishes in a few minutes on two cores.
+    sc.preparation.growth_steps = 50_000;
+    sc.physics.beta_preparation = 0.5;
     sc
 }
 

@@ -35,7 +35,15 @@ impl Press {
             w.velocity = crate::Vec3::ZERO;
             true
         } else {
-            w.velocity = w.normal * self.speed;
+            // Until the wall first touches a sphere there is nothing to load: close the gap at
+            // four times the pressing speed.
+            let untouched = w.force.norm2() == 0.0;
+            w.velocity = w.normal
+                * if untouched {
+                    4.0 * self.speed
+                } else {
+                    self.speed
+                };
             false
         }
     }
