@@ -110,6 +110,23 @@ impl Material {
         }
     }
 
+    /// This material with the given properties replaced (G in Pa, nu, density in kg/m^3,
+    /// friction), validated.
+    pub fn with_overrides(
+        mut self,
+        shear_modulus: Option<f64>,
+        poisson: Option<f64>,
+        density: Option<f64>,
+        friction: Option<f64>,
+    ) -> Result<Material> {
+        self.shear_modulus = shear_modulus.unwrap_or(self.shear_modulus);
+        self.poisson = poisson.unwrap_or(self.poisson);
+        self.density = density.unwrap_or(self.density);
+        self.friction = friction.unwrap_or(self.friction);
+        self.validate()?;
+        Ok(self)
+    }
+
     /// Young's modulus E = 2 G (1 + nu), Pa.
     pub fn young(&self) -> f64 {
         2.0 * self.shear_modulus * (1.0 + self.poisson)

@@ -50,23 +50,14 @@ pub struct ImpactArgs {
 
 /// Runs `grainfall impact`.
 pub fn run(a: ImpactArgs) -> Result<()> {
-    let Some(mut material) = Material::by_name(&a.material) else {
+    let Some(material) = Material::by_name(&a.material) else {
         bail!(
             "--material {}: unknown material (allowed: aluminium, steel)",
             a.material
         );
     };
-    if let Some(g) = a.shear_modulus_pa {
-        material.shear_modulus = g;
-    }
-    if let Some(nu) = a.poisson {
-        material.poisson = nu;
-    }
-    if let Some(rho) = a.density {
-        material.density = rho;
-    }
-    material
-        .validate()
+    let material = material
+        .with_overrides(a.shear_modulus_pa, a.poisson, a.density, None)
         .map_err(|e| anyhow::anyhow!("--material: {e}"))?;
     let target: Target = a.target.parse().map_err(|e| anyhow::anyhow!("--{e}"))?;
     let wall = match a.wall.as_str() {

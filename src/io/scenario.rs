@@ -518,21 +518,9 @@ impl Scenario {
     /// The sphere material with the drop's friction.
     pub fn material(&self) -> crate::Result<Material> {
         let m = &self.material;
-        let mut mat = Material::by_name(&m.base)
-            .ok_or_else(|| crate::Error::param("material.base", &m.base, "aluminium or steel"))?;
-        if let Some(v) = m.shear_modulus_pa {
-            mat.shear_modulus = v;
-        }
-        if let Some(v) = m.poisson {
-            mat.poisson = v;
-        }
-        if let Some(v) = m.density_kg_m3 {
-            mat.density = v;
-        }
-        if let Some(v) = m.friction {
-            mat.friction = v;
-        }
-        mat.validate()?;
+        let mat = Material::by_name(&m.base)
+            .ok_or_else(|| crate::Error::param("material.base", &m.base, "aluminium or steel"))?
+            .with_overrides(m.shear_modulus_pa, m.poisson, m.density_kg_m3, m.friction)?;
         Ok(mat)
     }
 
