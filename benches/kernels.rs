@@ -4,7 +4,7 @@
 use grainfall::contact::{ContactInput, ContactModel, History};
 use grainfall::material::{Material, PairProps};
 use grainfall::neighbor::CellGrid;
-use grainfall::protocol::pile::LatticeFill;
+use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Simulation, Vec3};
 use std::hint::black_box;
 use std::time::Instant;
@@ -53,22 +53,7 @@ fn main() {
 
     let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
     let m = sim.add_material(al).unwrap();
-    let a = 0.008 * 0.9999;
-    sim.walls
-        .add_box(Vec3::ZERO, Vec3::new(15.0 * a, 20.0 * a, 20.0 * a))
-        .unwrap();
-    LatticeFill {
-        count: 6000,
-        radius: 0.004,
-        spread: 0.0,
-        lo: Vec3::ZERO,
-        hi_xy: (15.0 * a + 1e-9, 20.0 * a + 1e-9),
-        spacing: 0.9999,
-        velocity: 0.001,
-        seed: 11,
-    }
-    .apply(&mut sim, m)
-    .unwrap();
+    compressed_lattice(&mut sim, m, 6000, 0.004, 15, 20, 0.001, 11).unwrap();
     sim.set_dt_fraction(0.2).unwrap();
     sim.set_threads(1).unwrap();
     let mut grid = CellGrid::default();

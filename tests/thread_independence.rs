@@ -3,7 +3,7 @@
 //! neighbour-list rebuilds and a moving wall.
 
 use grainfall::contact::ContactModel;
-use grainfall::protocol::pile::LatticeFill;
+use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
 
 fn pile(threads: usize) -> Simulation {
@@ -11,22 +11,7 @@ fn pile(threads: usize) -> Simulation {
     let m = sim.add_material(Material::paper_aluminium()).unwrap();
     // A slightly compressed 10 x 10 x 20 lattice in a box that fits it exactly: every sphere
     // touches its neighbours and the walls, and random velocities stir it.
-    let a = 0.008 * 0.9999;
-    sim.walls
-        .add_box(Vec3::ZERO, Vec3::new(10.0 * a, 10.0 * a, 20.0 * a))
-        .unwrap();
-    LatticeFill {
-        count: 2000,
-        radius: 0.004,
-        spread: 0.0,
-        lo: Vec3::ZERO,
-        hi_xy: (10.0 * a + 1e-9, 10.0 * a + 1e-9),
-        spacing: 0.9999,
-        velocity: 0.05,
-        seed: 11,
-    }
-    .apply(&mut sim, m)
-    .unwrap();
+    compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
     // The top wall is drawn up, which also forces neighbour-list rebuilds mid-run.
     sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
     sim.set_dt_fraction(0.2).unwrap();

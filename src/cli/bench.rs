@@ -7,7 +7,7 @@ use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
 use grainfall::protocol::drop::lift;
-use grainfall::protocol::pile::LatticeFill;
+use grainfall::protocol::pile::{compressed_lattice, LatticeFill};
 use grainfall::protocol::prepare::PreparationReport;
 use grainfall::{Material, Simulation, Vec3};
 use std::path::PathBuf;
@@ -120,24 +120,9 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
 /// fits it exactly, so every sphere touches its neighbours.
 fn lattice(n: usize) -> Result<Simulation> {
     let side = ((n as f64 / 1.3).cbrt()).ceil() as usize;
-    let a = 0.008 * 0.9999;
-    let layers = n.div_ceil(side * side);
     let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
     let m = sim.add_material(Material::paper_aluminium())?;
-    let w = side as f64 * a;
-    sim.walls
-        .add_box(Vec3::ZERO, Vec3::new(w, w, layers as f64 * a))?;
-    LatticeFill {
-        count: n,
-        radius: 0.004,
-        spread: 0.0,
-        lo: Vec3::ZERO,
-        hi_xy: (w + 1e-9, w + 1e-9),
-        spacing: 0.9999,
-        velocity: 0.001,
-        seed: 11,
-    }
-    .apply(&mut sim, m)?;
+    compressed_lattice(&mut sim, m, n, 0.004, side, side, 0.001, 11)?;
     sim.set_dt_fraction(0.2)?;
     Ok(sim)
 }

@@ -5,7 +5,7 @@
 //! in the axis labels (e.g. `"time (ms)"`).
 
 use crate::error::{Error, Result};
-use crate::io::vtk::{temp_path_for, write_atomically};
+use crate::io::{temp_path_for, write_atomically};
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;

@@ -12,7 +12,6 @@ use crate::io::scenario::Scenario;
 use crate::protocol::prepare::PreparationReport;
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8] = b"GRAINFALL-SAMPLE\n";
@@ -42,22 +41,9 @@ pub fn fnv1a(data: &[u8]) -> u64 {
     h
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, flushed to disk,
-/// then renamed over `path`.
+/// Writes `bytes` to `path` atomically (see [`crate::io::write_atomically`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::Other(format!("{}: not a file path", path.display())))?;
-    let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
-    let fail = |what: &str, e: std::io::Error| {
-        Error::Other(format!("{}: cannot {what}: {e}", path.display()))
-    };
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| fail("create", e))?;
-        f.write_all(bytes).map_err(|e| fail("write", e))?;
-        f.sync_all().map_err(|e| fail("flush", e))?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| fail("rename into place", e))
+    crate::io::write_atomically(path, |w| std::io::Write::write_all(w, bytes))
 }
 
 impl Sample {

@@ -11,10 +11,8 @@
 use crate::error::{Error, Result};
 use crate::math::Vec3;
 use crate::Simulation;
-use std::fs::{self, File};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Writes one VTK XML PolyData file (`.vtp`) of the spheres of `sim`.
 ///
@@ -88,7 +86,7 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
         }
     };
 
-    write_atomically(path, |w| {
+    crate::io::write_atomically(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
             w,
@@ -245,7 +243,7 @@ impl PvdIndex {
                 xml_escape(&rel)
             ));
         }
-        write_atomically(path, |w| {
+        crate::io::write_atomically(path, |w| {
             writeln!(w, r#"<?xml version="1.0"?>"#)?;
             writeln!(
                 w,
@@ -260,50 +258,6 @@ impl PvdIndex {
             Ok(())
         })
     }
-}
-
-/// Writes a file atomically: `body` writes into a buffered temporary file in the same folder as
-/// `path`, which is flushed, synced and renamed over `path`. On any failure the temporary file
-/// is removed and the error names `path` and the cause.
-pub(crate) fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut dyn Write) -> io::Result<()>,
-) -> Result<()> {
-    let fail = |what: &str, e: io::Error| {
-        Error::Other(format!("cannot write {}: {what}: {e}", path.display()))
-    };
-    let tmp = temp_path_for(path)
-        .ok_or_else(|| Error::Other(format!("cannot write {}: not a file path", path.display())))?;
-    let file = File::create(&tmp).map_err(|e| fail("cannot create a temporary file there", e))?;
-    let mut w = BufWriter::new(file);
-    let written = body(&mut w)
-        .and_then(|()| w.flush())
-        .and_then(|()| w.get_ref().sync_all());
-    drop(w);
-    if let Err(e) = written {
-        let _ = fs::remove_file(&tmp);
-        return Err(fail("write failed", e));
-    }
-    if let Err(e) = fs::rename(&tmp, path) {
-        let _ = fs::remove_file(&tmp);
-        return Err(fail("cannot move the temporary file into place", e));
-    }
-    Ok(())
-}
-
-/// A temporary path next to `path` with the same extension: `.<name>.<pid>-<n>.tmp.<ext>`.
-pub(crate) fn temp_path_for(path: &Path) -> Option<PathBuf> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name()?;
-    let k = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}-{k}.tmp", std::process::id()));
-    if let Some(ext) = path.extension() {
-        tmp_name.push(".");
-        tmp_name.push(ext);
-    }
-    Some(parent_dir(path).join(tmp_name))
 }
 
 /// The folder of `path` (`.` for a bare file name).
@@ -368,6 +322,8 @@ mod tests {
     use super::*;
     use crate::walls::Wall;
     use crate::{ContactModel, Material};
+    use std::fs;
+    use std::sync::atomic::{AtomicU64, Ordering};
 
     /// A fresh, empty folder under the system temp dir.
     fn temp_dir(tag: &str) -> PathBuf {

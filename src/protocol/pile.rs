@@ -66,3 +66,38 @@ impl LatticeFill {
         Ok(top)
     }
 }
+
+/// Fills `sim` with `count` spheres of radius `radius` (m) on a cubic lattice of `nx` x `ny`
+/// spheres per layer, compressed by 1e-4 of the diameter, inside six walls that fit it exactly:
+/// every sphere touches its neighbours and the walls, and random velocities up to `velocity`
+/// (m/s) stir it. Built instantly, so tests and benchmarks use it as a dense packing. Returns
+/// the height of the box, m.
+#[allow(clippy::too_many_arguments)]
+pub fn compressed_lattice(
+    sim: &mut Simulation,
+    material: u16,
+    count: usize,
+    radius: f64,
+    nx: usize,
+    ny: usize,
+    velocity: f64,
+    seed: u64,
+) -> Result<f64> {
+    let spacing = 0.9999;
+    let a = 2.0 * radius * spacing;
+    let layers = count.div_ceil((nx * ny).max(1));
+    let (w, d, h) = (nx as f64 * a, ny as f64 * a, layers as f64 * a);
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, d, h))?;
+    LatticeFill {
+        count,
+        radius,
+        spread: 0.0,
+        lo: Vec3::ZERO,
+        hi_xy: (w + 1e-9, d + 1e-9),
+        spacing,
+        velocity,
+        seed,
+    }
+    .apply(sim, material)?;
+    Ok(h)
+}
