@@ -4,6 +4,7 @@
 mod bench;
 mod impact;
 mod study;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +30,10 @@ enum Command {
     Run(study::RunArgs),
     /// The built-in default: a 1500-sphere drop test writing every output (a few minutes).
     Demo(study::DemoArgs),
+    /// Many drops: every sample x beta x h0 of a sweep file, resumable, in parallel.
+    Sweep(sweep::SweepArgs),
+    /// Merge the finished cases of a sweep folder into results.csv.
+    Collect(sweep::CollectArgs),
     /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
     Bench(bench::BenchArgs),
 }
@@ -49,6 +54,8 @@ pub fn main() -> ExitCode {
         Command::Drop(a) => study::drop_cmd(a),
         Command::Run(a) => study::run_cmd(a),
         Command::Demo(a) => study::demo_cmd(a),
+        Command::Sweep(a) => sweep::sweep_cmd(a),
+        Command::Collect(a) => sweep::collect_cmd(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

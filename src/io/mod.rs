@@ -1,8 +1,10 @@
 //! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
 
 pub mod plot;
+pub mod results;
 pub mod sample;
 pub mod scenario;
+pub mod sweep;
 pub mod vtk;
 
 use crate::error::{Error, Result};

@@ -297,23 +297,7 @@ impl Scenario {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
-        let sc: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
-            let msg = e.message().to_string();
-            let field = field_of_message(&msg)
-                .or_else(|| line.and_then(|l| field_at_line(text, l)))
-                .unwrap_or_else(|| "(syntax)".into());
-            // An unknown key's span is its whole table: point at the key's own line.
-            let line = locate_key(text, &field, line.unwrap_or(1)).or(line);
-            ScenarioError {
-                file: file.into(),
-                line,
-                field,
-                message: msg,
-            }
-        })?;
+        let sc: Scenario = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
         sc.validate().map_err(|(field, message)| ScenarioError {
             file: file.into(),
             line: locate(text, &field),
@@ -566,6 +550,26 @@ fn field_of_message(msg: &str) -> Option<String> {
     Some(rest[..end].to_string())
 }
 
+/// A TOML parse error of `text` (read from `file`) as a [`ScenarioError`] naming the line and
+/// the field.
+pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> ScenarioError {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+    let msg = e.message().to_string();
+    let field = field_of_message(&msg)
+        .or_else(|| line.and_then(|l| field_at_line(text, l)))
+        .unwrap_or_else(|| "(syntax)".into());
+    // An unknown key's span is its whole table: point at the key's own line.
+    let line = locate_key(text, &field, line.unwrap_or(1)).or(line);
+    ScenarioError {
+        file: file.into(),
+        line,
+        field,
+        message: msg,
+    }
+}
+
 /// `section.key` set on line `line` (1-based), if that line sets a key.
 fn field_at_line(text: &str, line: usize) -> Option<String> {
     let lines: Vec<&str> = text.lines().collect();
@@ -588,7 +592,7 @@ fn field_at_line(text: &str, line: usize) -> Option<String> {
 }
 
 /// First line (1-based) at or after `from` whose key is `key`.
-fn locate_key(text: &str, key: &str, from: usize) -> Option<usize> {
+pub(crate) fn locate_key(text: &str, key: &str, from: usize) -> Option<usize> {
     text.lines()
         .enumerate()
         .skip(from.saturating_sub(1))
@@ -597,7 +601,7 @@ fn locate_key(text: &str, key: &str, from: usize) -> Option<usize> {
 }
 
 /// Line (1-based) where `section.key` is set in `text`, if it is.
-fn locate(text: &str, field: &str) -> Option<usize> {
+pub(crate) fn locate(text: &str, field: &str) -> Option<usize> {
     let (section, key) = field.split_once('.')?;
     let mut in_section = false;
     for (k, line) in text.lines().enumerate() {
