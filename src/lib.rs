@@ -34,6 +34,7 @@
 //! assert!(sim.particles.pos[0].z < 0.0041);
 //! ```
 
+pub mod analysis;
 pub mod contact;
 pub mod error;
 pub mod io;

@@ -2,6 +2,8 @@
 //! non-zero exit status; nothing here panics on bad input.
 
 mod bench;
+mod calibrate;
+mod figures;
 mod impact;
 mod study;
 mod sweep;
@@ -34,6 +36,12 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Merge the finished cases of a sweep folder into results.csv.
     Collect(sweep::CollectArgs),
+    /// The paper's figures (PNG and SVG) from a sweep folder.
+    Figures(figures::FiguresArgs),
+    /// One self-contained HTML page with a sweep's tables and figures.
+    Report(figures::ReportArgs),
+    /// Calibrate beta: which simulated betas reproduce measured final heights.
+    Calibrate(calibrate::CalibrateArgs),
     /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
     Bench(bench::BenchArgs),
 }
@@ -56,6 +64,9 @@ pub fn main() -> ExitCode {
         Command::Demo(a) => study::demo_cmd(a),
         Command::Sweep(a) => sweep::sweep_cmd(a),
         Command::Collect(a) => sweep::collect_cmd(a),
+        Command::Figures(a) => figures::figures_cmd(a),
+        Command::Report(a) => figures::report_cmd(a),
+        Command::Calibrate(a) => calibrate::calibrate_cmd(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

@@ -411,7 +411,7 @@ fn save_plot(
         y_label,
         series,
         style,
-        y_log: false,
+        ..Default::default()
     };
     plot::save(&plot, stem).map_err(|e| anyhow!("{e}"))?;
     Ok(())

@@ -56,10 +56,26 @@ pub enum Style {
     Line,
     /// Each point as a filled circle marker.
     Points,
+    /// A polyline with a marker at each point.
+    LinePoints,
+}
+
+/// A measured value with its spread, drawn as a box mark: an open rectangle from `y_low` to
+/// `y_high` at `x`, with a bar at `y`, in black (for measurements next to simulated series).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BoxMark {
+    /// Position on the x axis.
+    pub x: f64,
+    /// Central value (e.g. the mean).
+    pub y: f64,
+    /// Bottom of the box (e.g. mean - SD).
+    pub y_low: f64,
+    /// Top of the box (e.g. mean + SD).
+    pub y_high: f64,
 }
 
 /// A plot to draw: title, axis labels, series, style and y scale.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Plot<'a> {
     /// Title above the plot (empty: none).
     pub title: &'a str,
@@ -73,6 +89,12 @@ pub struct Plot<'a> {
     pub style: Style,
     /// Logarithmic y axis. Points with `y <= 0` cannot be shown on it and are skipped.
     pub y_log: bool,
+    /// Logarithmic x axis. Points with `x <= 0` cannot be shown on it and are skipped.
+    pub x_log: bool,
+    /// Box marks drawn over the series (legend entry `boxes_label` when not empty).
+    pub boxes: &'a [BoxMark],
+    /// Legend text of the box marks.
+    pub boxes_label: &'a str,
 }
 
 /// Draws `plot` into `stem.png` (1000 × 700 pixels) and `stem.svg` (the extensions are appended
@@ -163,7 +185,9 @@ struct Prepared {
 /// Filters the points (finite; `y > 0` on a log axis), splits the series into runs at the
 /// skipped points and computes padded axis ranges.
 fn prepare(plot: &Plot) -> Prepared {
-    let keep = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && (!plot.y_log || y > 0.0);
+    let keep = |&(x, y): &(f64, f64)| {
+        x.is_finite() && y.is_finite() && (!plot.y_log || y > 0.0) && (!plot.x_log || x > 0.0)
+    };
     let runs: Vec<Vec<Vec<(f64, f64)>>> = plot
         .series
         .iter()
@@ -176,10 +200,22 @@ fn prepare(plot: &Plot) -> Prepared {
         })
         .collect();
     let all = || runs.iter().flatten().flatten();
-    let x = bounds(all().map(|p| p.0));
-    let y = bounds(all().map(|p| p.1));
+    let boxes = plot
+        .boxes
+        .iter()
+        .filter(|b| b.x.is_finite() && (!plot.x_log || b.x > 0.0));
+    let box_y = boxes
+        .clone()
+        .flat_map(|b| [b.y_low, b.y_high])
+        .filter(|y| y.is_finite() && (!plot.y_log || *y > 0.0));
+    let x = bounds(all().map(|p| p.0).chain(boxes.map(|b| b.x)));
+    let y = bounds(all().map(|p| p.1).chain(box_y));
     Prepared {
-        x: pad_linear(x),
+        x: if plot.x_log {
+            pad_log(x)
+        } else {
+            pad_linear(x)
+        },
         y: if plot.y_log {
             pad_log(y)
         } else {
@@ -315,23 +351,28 @@ fn draw<DB: DrawingBackend>(
 ) -> std::result::Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
     root.fill(&WHITE).map_err(err)?;
-    if plot.y_log {
-        draw_chart(root, plot, data, data.y.clone().log_scale())?;
-    } else {
-        draw_chart(root, plot, data, data.y.clone())?;
+    let (x, y) = (data.x.clone(), data.y.clone());
+    match (plot.x_log, plot.y_log) {
+        (false, false) => draw_chart(root, plot, data, x, y)?,
+        (false, true) => draw_chart(root, plot, data, x, y.log_scale())?,
+        (true, false) => draw_chart(root, plot, data, x.log_scale(), y)?,
+        (true, true) => draw_chart(root, plot, data, x.log_scale(), y.log_scale())?,
     }
     root.present().map_err(err)
 }
 
 /// Draws axes, series and legend with the y coordinate `y` (linear or logarithmic).
-fn draw_chart<DB, Y>(
+fn draw_chart<DB, X, Y>(
     root: &DrawingArea<DB, Shift>,
     plot: &Plot,
     data: &Prepared,
+    x: X,
     y: Y,
 ) -> std::result::Result<(), String>
 where
     DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: AsRangedCoord<Value = f64>,
     Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
@@ -344,12 +385,19 @@ where
     if !plot.title.is_empty() {
         builder.caption(plot.title, (FONT, 28));
     }
-    let mut chart = builder.build_cartesian_2d(data.x.clone(), y).map_err(err)?;
+    let mut chart = builder.build_cartesian_2d(x, y).map_err(err)?;
     // Tick labels readable at any scale (plotters' default prints 1e-6 as "0.0").
     let x_range = data.x.clone();
     let y_range = data.y.clone();
     let y_log = plot.y_log;
-    let fx = move |v: &f64| linear_tick(*v, &x_range);
+    let x_log = plot.x_log;
+    let fx = move |v: &f64| {
+        if x_log {
+            significant(*v, 3)
+        } else {
+            linear_tick(*v, &x_range)
+        }
+    };
     let fy = move |v: &f64| {
         if y_log {
             significant(*v, 3)
@@ -384,6 +432,13 @@ where
                 chart
                     .draw_series(run.iter().map(|&p| Circle::new(p, 3, c.filled())))
                     .map_err(err)?
+            } else if plot.style == Style::LinePoints {
+                chart
+                    .draw_series(run.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                    .map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(2)))
+                    .map_err(err)?
             } else {
                 chart
                     .draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(2)))
@@ -402,6 +457,41 @@ where
                     PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2))
                 });
             }
+        }
+    }
+    // Box marks: a fixed width in pixels, whatever the x scale.
+    let marks: Vec<&BoxMark> = plot
+        .boxes
+        .iter()
+        .filter(|b| {
+            [b.x, b.y, b.y_low, b.y_high].iter().all(|v| v.is_finite())
+                && (!plot.x_log || b.x > 0.0)
+                && (!plot.y_log || b.y_low > 0.0)
+        })
+        .collect();
+    if !marks.is_empty() {
+        for cap in [true, false] {
+            chart
+                .draw_series(marks.iter().map(|b| {
+                    EmptyElement::at((b.x, if cap { b.y_low } else { b.y_high }))
+                        + Rectangle::new([(-7, -1), (7, 1)], BLACK.filled())
+                }))
+                .map_err(err)?;
+        }
+        chart
+            .draw_series(marks.iter().map(|b| {
+                PathElement::new([(b.x, b.y_low), (b.x, b.y_high)], BLACK.stroke_width(1))
+            }))
+            .map_err(err)?;
+        let anno = chart
+            .draw_series(marks.iter().map(|b| {
+                EmptyElement::at((b.x, b.y)) + Rectangle::new([(-8, -3), (8, 3)], BLACK.filled())
+            }))
+            .map_err(err)?;
+        if !plot.boxes_label.is_empty() {
+            any_label = true;
+            anno.label(plot.boxes_label)
+                .legend(|(x, y)| Rectangle::new([(x + 2, y - 3), (x + 18, y + 3)], BLACK.filled()));
         }
     }
     if any_label {
@@ -470,6 +560,7 @@ mod tests {
             series: &series,
             style: Style::Line,
             y_log: false,
+            ..Default::default()
         };
         let paths = save(&plot, &dir.join("energy")).unwrap();
         assert_eq!(paths, [dir.join("energy.png"), dir.join("energy.svg")]);
@@ -504,6 +595,7 @@ mod tests {
             series: &tiny,
             style: Style::Line,
             y_log: false,
+            ..Default::default()
         };
         let paths = save(&plot, &dir.join("tiny")).unwrap();
         check_files(&paths, &["time (s)", "overlap (m)", "e-6"]);
@@ -567,6 +659,7 @@ mod tests {
                         series,
                         style,
                         y_log,
+                        ..Default::default()
                     };
                     let stem = dir.join(format!("case{k}-{y_log}-{style:?}"));
                     let paths = save(&plot, &stem).unwrap_or_else(|e| panic!("case {k}: {e}"));
@@ -616,6 +709,7 @@ mod tests {
             series: &series,
             style: Style::Line,
             y_log: false,
+            ..Default::default()
         };
         let e = save(&plot, &dir.join("nope").join("fig"))
             .unwrap_err()

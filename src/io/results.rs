@@ -443,3 +443,19 @@ mod tests {
         }
     }
 }
+
+/// Reads the named numeric columns of a CSV file with a header (e.g. a run's `series.csv` or
+/// `first_contact.csv`); empty or non-numeric fields read as NaN. Returns one vector per name.
+pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
+    let t = Table::read(path)?;
+    let cols: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
+    Ok(cols
+        .iter()
+        .map(|&c| {
+            t.rows
+                .iter()
+                .map(|(_, f)| f[c].parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect())
+}
