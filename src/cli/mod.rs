@@ -5,6 +5,7 @@ mod bench;
 mod calibrate;
 mod figures;
 mod impact;
+mod restitution;
 mod study;
 mod sweep;
 
@@ -24,6 +25,8 @@ struct Cli {
 enum Command {
     /// A single normal impact of a sphere on a plate or on an identical sphere (no gravity).
     Impact(impact::ImpactArgs),
+    /// Restitution against beta for sphere-plate and sphere-sphere impacts (Fig. 8).
+    Restitution(restitution::RestitutionArgs),
     /// Prepare a sample (spec section 4, phases 1-2) and write it to a sample file.
     Prepare(study::PrepareArgs),
     /// Drop a prepared sample from a height and measure the final height.
@@ -58,6 +61,7 @@ pub fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Impact(a) => impact::run(a),
+        Command::Restitution(a) => restitution::restitution_cmd(a),
         Command::Prepare(a) => study::prepare_cmd(a),
         Command::Drop(a) => study::drop_cmd(a),
         Command::Run(a) => study::run_cmd(a),

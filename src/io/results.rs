@@ -401,6 +401,22 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
     Ok(out)
 }
 
+/// Reads the named numeric columns of a CSV file with a header (e.g. a run's `series.csv` or
+/// `first_contact.csv`); empty or non-numeric fields read as NaN. Returns one vector per name.
+pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
+    let t = Table::read(path)?;
+    let cols: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
+    Ok(cols
+        .iter()
+        .map(|&c| {
+            t.rows
+                .iter()
+                .map(|(_, f)| f[c].parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -442,20 +458,4 @@ mod tests {
             assert!(e.contains(want), "{e} lacks {want}");
         }
     }
-}
-
-/// Reads the named numeric columns of a CSV file with a header (e.g. a run's `series.csv` or
-/// `first_contact.csv`); empty or non-numeric fields read as NaN. Returns one vector per name.
-pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
-    let t = Table::read(path)?;
-    let cols: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
-    Ok(cols
-        .iter()
-        .map(|&c| {
-            t.rows
-                .iter()
-                .map(|(_, f)| f[c].parse::<f64>().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect())
 }

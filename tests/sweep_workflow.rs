@@ -1,0 +1,259 @@
+//! The quick sweep end to end through the command line: sweep, resume after a deleted case,
+//! figures, calibration on synthetic measurements, the HTML report and restitution.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn grainfall(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(args)
+        .output()
+        .expect("grainfall runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.success(), text)
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grainfall-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn results(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s"), "{header}");
+    lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+fn check_image(stem: &Path) {
+    let png = std::fs::read(format!("{}.png", stem.display()))
+        .unwrap_or_else(|e| panic!("{}.png: {e}", stem.display()));
+    assert!(
+        png.len() > 1000 && png.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{}",
+        stem.display()
+    );
+    let svg = std::fs::read_to_string(format!("{}.svg", stem.display())).unwrap();
+    assert!(
+        svg.contains("<svg") && svg.trim_end().ends_with("</svg>"),
+        "{}",
+        stem.display()
+    );
+}
+
+#[test]
+fn quick_sweep_resumes_and_makes_every_figure() {
+    let dir = temp_dir("sweep");
+    let d = dir.to_str().unwrap();
+    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    assert!(ok, "{log}");
+    assert!(log.contains("6 to run"), "{log}");
+    let first = results(&dir);
+    assert_eq!(first.len(), 6);
+    let names: Vec<&str> = first.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["TQ1a", "TQ1b", "TQ1c", "TQ2a", "TQ2b", "TQ2c"]);
+    for r in &first {
+        let h_f: f64 = r[4].parse().unwrap();
+        // 300 spheres of 8 mm in a 60 x 60 mm prism: about 5 layers.
+        assert!(h_f > 30.0 && h_f < 50.0, "{r:?}");
+        assert_eq!(r[15], "true", "{r:?} did not reach equilibrium");
+    }
+
+    // Delete one finished case and leave a broken partial one, as a kill would: the re-run
+    // redoes exactly that case, bit-identically, and leaves the others alone.
+    let other = dir.join("cases/TQ2c/summary.json");
+    let before = std::fs::metadata(&other).unwrap().modified().unwrap();
+    std::fs::remove_dir_all(dir.join("cases/TQ1b")).unwrap();
+    std::fs::create_dir_all(dir.join("cases/TQ1b.partial/vtk")).unwrap();
+    std::fs::write(dir.join("cases/TQ1b.partial/series.csv"), "garbage").unwrap();
+    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    assert!(ok, "{log}");
+    assert!(log.contains("5 finished already, 1 to run"), "{log}");
+    assert!(!dir.join("cases/TQ1b.partial").exists());
+    let second = results(&dir);
+    assert_eq!(second.len(), 6);
+    for (a, b) in first.iter().zip(&second) {
+        // Everything but the wall-clock time is identical.
+        assert_eq!(a[..11], b[..11], "{a:?} vs {b:?}");
+    }
+    assert_eq!(
+        std::fs::metadata(&other).unwrap().modified().unwrap(),
+        before
+    );
+
+    // A single case, as a job array runs it: finished already, so nothing to do.
+    let (ok, log) = grainfall(&[
+        "sweep",
+        "scenarios/sweeps/quick.toml",
+        "--out",
+        d,
+        "--case",
+        "TQ1a",
+    ]);
+    assert!(ok && log.contains("0 to run"), "{log}");
+    let (ok, log) = grainfall(&[
+        "sweep",
+        "scenarios/sweeps/quick.toml",
+        "--out",
+        d,
+        "--case",
+        "TX9z",
+    ]);
+    assert!(
+        !ok && log.contains("--case") && log.contains("TQ1a"),
+        "{log}"
+    );
+    let (ok, log) = grainfall(&["collect", d]);
+    assert!(ok && log.contains("6 finished case(s) of 6"), "{log}");
+
+    // Synthetic measurements from the beta = 0.005 cases: calibration recovers that beta.
+    let meas = dir.join("measured.csv");
+    let mut text = String::from("material,h0_mm,h_f_mm,sd_mm\n");
+    for r in second.iter().filter(|r| r[2] == "0.005") {
+        text += &format!("{},{},{},0.2\n", r[1], r[3], r[4]);
+    }
+    std::fs::write(&meas, &text).unwrap();
+    let cal = dir.join("calibration");
+    let (ok, log) = grainfall(&[
+        "calibrate",
+        "--measured",
+        meas.to_str().unwrap(),
+        "--results",
+        dir.join("results.csv").to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(ok, "{log}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
+            .unwrap();
+    let m = &j["materials"][0];
+    assert_eq!(m["material"], "aluminium");
+    assert_eq!(m["consistent_betas"], serde_json::json!([0.005]), "{m}");
+    let (lo, hi) = (
+        m["beta_low"].as_f64().unwrap(),
+        m["beta_high"].as_f64().unwrap(),
+    );
+    assert!(lo <= 0.005 && 0.005 <= hi, "{m}");
+    check_image(&cal.join("misfit_aluminium"));
+
+    // Heights 20 mm above anything simulated: no beta fits, and the tool says so.
+    let bad = dir.join("impossible.csv");
+    std::fs::write(
+        &bad,
+        text.lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 0 {
+                    format!("{l}\n")
+                } else {
+                    let f: Vec<&str> = l.split(',').collect();
+                    format!(
+                        "{},{},{},0.2\n",
+                        f[0],
+                        f[1],
+                        f[2].parse::<f64>().unwrap() + 20.0
+                    )
+                }
+            })
+            .collect::<String>(),
+    )
+    .unwrap();
+    let cal2 = dir.join("calibration2");
+    let (ok, log) = grainfall(&[
+        "calibrate",
+        "--measured",
+        bad.to_str().unwrap(),
+        "--results",
+        dir.join("results.csv").to_str().unwrap(),
+        "--out",
+        cal2.to_str().unwrap(),
+    ]);
+    assert!(ok, "{log}");
+    assert!(log.contains("NO beta"), "{log}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cal2.join("calibration.json")).unwrap())
+            .unwrap();
+    assert_eq!(j["materials"][0]["verdict"], "no_fit");
+
+    // Every figure, as valid PNG and SVG, and the report that holds them all.
+    let (ok, log) = grainfall(&["report", d, "--measured", meas.to_str().unwrap()]);
+    assert!(ok, "{log}");
+    let figs = dir.join("figures");
+    let mut stems = vec![
+        "hf_vs_h0_aluminium".to_string(),
+        "hf_vs_beta_aluminium".into(),
+        "potential_at_first_contact_aluminium".into(),
+        "kinetic_at_first_contact_aluminium".into(),
+    ];
+    for h in ["100", "150", "225"] {
+        for f in [
+            "energy_potential",
+            "energy_kinetic",
+            "energy_total",
+            "coordination",
+            "dispersion",
+        ] {
+            stems.push(format!("{f}_aluminium_h{h}"));
+        }
+    }
+    for s in &stems {
+        check_image(&figs.join(s));
+    }
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    assert!(html.contains("<td>TQ2c</td>"));
+    // Every figure inlined (plus the calibration's misfit plot), nothing linked.
+    assert_eq!(
+        html.matches("src=\"data:image/png;base64,").count(),
+        stems.len() + 1
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn restitution_command_writes_the_table_and_falls_with_beta() {
+    let dir = temp_dir("restitution");
+    let (ok, log) = grainfall(&[
+        "restitution",
+        "--damping",
+        "paper",
+        "--betas",
+        "0.001,0.01,0.1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{log}");
+    let text = std::fs::read_to_string(dir.join("restitution.csv")).unwrap();
+    let mut lines = text.lines();
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("damping,material,target,beta,speed_m_s,restitution"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2 * 2 * 3);
+    for group in rows.chunks(3) {
+        let e: Vec<f64> = group.iter().map(|r| r[5].parse().unwrap()).collect();
+        assert!(e[0] > e[1] && e[1] > e[2] && e[2] > 0.0, "{group:?}");
+    }
+    check_image(&dir.join("restitution_paper"));
+    check_image(&dir.join("restitution_ratio_paper"));
+    let (ok, log) = grainfall(&[
+        "restitution",
+        "--damping",
+        "bogus",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok && log.contains("allowed"), "{log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
