@@ -46,6 +46,7 @@ pub mod particles;
 pub mod pipeline;
 pub mod protocol;
 pub mod sim;
+pub mod timestep;
 pub mod walls;
 
 pub use contact::ContactModel;

@@ -137,6 +137,9 @@ pub struct Pipeline {
     /// Particle–wall contacts per sphere in the last evaluation.
     pub contacts_pw: Vec<u16>,
     adj_valid: bool,
+    /// Whether the gather records [`Pipeline::dt_stats`] (for an adaptive time step).
+    pub track_dt: bool,
+    partial_dt: Vec<[f64; 2]>,
     partial_a: Vec<[f64; 2]>,
     partial_b: Vec<[f64; 2]>,
     partial_p: Vec<f64>,
@@ -148,6 +151,14 @@ pub struct Pipeline {
 const J_FLAG: u32 = 1 << 31;
 
 impl Pipeline {
+    /// Largest (contact stiffness / sphere mass), 1/s², and largest squared sphere speed
+    /// (half-step velocities), m²/s², of the last evaluation; zeros unless `track_dt` is set.
+    pub fn dt_stats(&self) -> (f64, f64) {
+        self.partial_dt
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a.max(p[0]), b.max(p[1])))
+    }
+
     /// Marks the derived per-sphere index stale (after a load or a reordering).
     pub fn invalidate(&mut self) {
         self.adj_valid = false;
@@ -458,6 +469,9 @@ impl Pipeline {
         let nchunks = n.div_ceil(PARTICLE_CHUNK);
         self.partial_p.clear();
         self.partial_p.resize(nchunks, 0.0);
+        self.partial_dt.clear();
+        self.partial_dt.resize(nchunks, [0.0; 2]);
+        let track_dt = self.track_dt;
         let g = params.gravity;
         let half = 0.5 * dt_hist;
         let damping = model.damping;
@@ -475,11 +489,13 @@ impl Pipeline {
                 .zip(self.contacts_pp.par_chunks_mut(PARTICLE_CHUNK))
                 .zip(self.contacts_pw.par_chunks_mut(PARTICLE_CHUNK))
                 .zip(self.partial_p.par_iter_mut())
+                .zip(self.partial_dt.par_iter_mut())
                 .enumerate()
                 .for_each(
-                    |(c, (((((((force, torque), vel), omega), res), cpp), cpw), dissip))| {
+                    |(c, ((((((((force, torque), vel), omega), res), cpp), cpw), dissip), dts))| {
                         let base = c * PARTICLE_CHUNK;
                         let mut acc = 0.0;
+                        let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
                         for k in 0..force.len() {
                             let i = base + k;
                             let mut f = Vec3::ZERO;
@@ -504,6 +520,10 @@ impl Pipeline {
                                 t += cf.torque[0];
                             }
                             let m = mass[i];
+                            if track_dt {
+                                k_over_m = k_over_m.max(kmax / m);
+                                v2 = v2.max(vel[k].norm2());
+                            }
                             f += g * m;
                             res[k] = f;
                             cpp[k] = npp;
@@ -533,6 +553,7 @@ impl Pipeline {
                             }
                         }
                         *dissip = acc;
+                        *dts = [k_over_m, v2];
                     },
                 );
         }

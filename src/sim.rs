@@ -40,6 +40,12 @@ pub struct Simulation {
     /// Steps taken.
     pub steps: u64,
     forces_stale: bool,
+    /// Adaptive time step, when on (a run setting, not state: not stored in sample files).
+    #[serde(skip)]
+    pub adaptive: Option<crate::timestep::AdaptiveDt>,
+    /// Smallest and largest dt used since the adaptive step was switched on, s.
+    #[serde(skip)]
+    pub dt_range: Option<(f64, f64)>,
     #[serde(skip)]
     pipeline: Pipeline,
     #[serde(skip)]
@@ -58,6 +64,8 @@ impl Clone for Simulation {
             time: self.time,
             steps: self.steps,
             forces_stale: self.forces_stale,
+            adaptive: self.adaptive,
+            dt_range: self.dt_range,
             pipeline: self.pipeline.clone(),
             pool: self.pool.clone(),
         }
@@ -84,6 +92,8 @@ impl Simulation {
             time: 0.0,
             steps: 0,
             forces_stale: true,
+            adaptive: None,
+            dt_range: None,
             pipeline: Pipeline::default(),
             pool: None,
         }
@@ -219,6 +229,37 @@ impl Simulation {
         );
         self.steps += 1;
         self.time += self.params.dt;
+        if let Some(a) = self.adaptive {
+            let (k_over_m, v2) = self.pipeline.dt_stats();
+            let dt = a.next_dt(self.params.dt, k_over_m, v2);
+            self.params.dt = dt;
+            let (lo, hi) = self.dt_range.unwrap_or((dt, dt));
+            self.dt_range = Some((lo.min(dt), hi.max(dt)));
+        }
+    }
+
+    /// Switches the adaptive time step on (dt bounded by `max_fraction` of the Rayleigh time)
+    /// or, with None, off (dt stays where it is). Returns the settings.
+    pub fn set_adaptive_dt(
+        &mut self,
+        max_fraction: Option<f64>,
+    ) -> Result<Option<crate::timestep::AdaptiveDt>> {
+        self.adaptive = match max_fraction {
+            Some(f) => Some(crate::timestep::AdaptiveDt::new(self, f)?),
+            None => None,
+        };
+        self.pipeline.track_dt = self.adaptive.is_some();
+        self.dt_range = None;
+        if let Some(a) = self.adaptive {
+            // Start from the bound of the fixed step's convention, then adapt.
+            self.params.dt = self.params.dt.clamp(a.dt_min, a.dt_max);
+            if self.params.skin <= 0.0 {
+                self.params.skin = DEFAULT_SKIN_FRACTION * self.particles.max_radius();
+            }
+            // The first step needs the statistics of the present state.
+            self.forces_stale = true;
+        }
+        Ok(self.adaptive)
     }
 
     /// Advances by one step.
