@@ -23,6 +23,14 @@ pub enum Error {
         /// What happened and the likely cause.
         message: String,
     },
+    /// The run was asked to stop (SIGINT/SIGTERM) and stopped at a checkpoint.
+    #[error("interrupted at step {step}: {message}")]
+    Interrupted {
+        /// Step at which the run stopped.
+        step: u64,
+        /// Where the checkpoint is and how to continue.
+        message: String,
+    },
     /// Anything else, with a message that says what went wrong.
     #[error("{0}")]
     Other(String),

@@ -16,6 +16,7 @@
 //!   [`contact::tangential`] (Mindlin + Coulomb), [`contact::damping`] (paper, Tsuji, none);
 //! - [`observe`] — read-only observers (energies, coordination, unbalanced force ratio);
 //! - [`protocol`] — study protocols written on the public API (the normal impact);
+//! - [`guard`] — instability detection between steps;
 //! - [`Simulation`] — the handle that ties them together.
 //!
 //! All quantities are SI inside; millimetres and kPa appear only at the edges, with the unit in
@@ -36,6 +37,7 @@
 
 pub mod contact;
 pub mod error;
+pub mod guard;
 pub mod io;
 pub mod material;
 pub mod math;

@@ -178,6 +178,117 @@ impl Simulation {
         Ok(self.params.dt)
     }
 
+    /// Sets dt = `fraction` t_R like [`Simulation::set_dt_fraction`], but accepts any finite
+    /// fraction > 0: for stress tests of the instability detection (above about 0.3 t_R the
+    /// integration is not trustworthy, above about 1 it blows up).
+    pub fn set_dt_fraction_unchecked(&mut self, fraction: f64) -> Result<f64> {
+        if !(fraction.is_finite() && fraction > 0.0) {
+            return Err(Error::param("dt_fraction", fraction, "dt/t_R > 0"));
+        }
+        if fraction <= 1.0 {
+            return self.set_dt_fraction(fraction);
+        }
+        self.set_dt_fraction(1.0)?;
+        self.params.dt *= fraction;
+        Ok(self.params.dt)
+    }
+
+    /// Checks that the state is self-consistent (every column as long as the particle count,
+    /// indices in range, contact lists ordered, finite values): a state read from a file that
+    /// passes cannot make the stepping index out of bounds. The error names what is wrong.
+    pub fn validate_state(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Other(format!("inconsistent state: {m}")));
+        let p = &self.particles;
+        let n = p.len();
+        if n > u32::MAX as usize / 2 {
+            return bad(format!("{n} spheres"));
+        }
+        let lens = [
+            ("id", p.id.len()),
+            ("vel", p.vel.len()),
+            ("omega", p.omega.len()),
+            ("radius", p.radius.len()),
+            ("mass", p.mass.len()),
+            ("inertia", p.inertia.len()),
+            ("material", p.material.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+        ];
+        for (name, len) in lens {
+            if len != n {
+                return bad(format!("particle column {name} has {len} entries, not {n}"));
+            }
+        }
+        let mut seen = vec![false; n];
+        for i in 0..n {
+            let id = p.id[i] as usize;
+            if id >= n || seen[id] {
+                return bad(format!("sphere ids are not a permutation of 0..{n}"));
+            }
+            seen[id] = true;
+            if p.material[i] as usize >= self.materials.len() {
+                return bad(format!("sphere {id} has material {}", p.material[i]));
+            }
+            let positive = [p.radius[i], p.mass[i], p.inertia[i]];
+            if !positive.iter().all(|x| x.is_finite() && *x > 0.0) {
+                return bad(format!(
+                    "sphere {id} has a non-positive radius, mass or inertia"
+                ));
+            }
+            if ![p.pos[i], p.vel[i], p.omega[i], p.force[i], p.torque[i]]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return bad(format!("sphere {id} has a non-finite value"));
+            }
+        }
+        for m in &self.materials {
+            m.validate()?;
+        }
+        let c = &self.contacts;
+        let nw = self.walls.len();
+        if c.pair_j.len() != c.pair_i.len() || c.pair_hist.len() != c.pair_i.len() {
+            return bad("pair list columns differ in length".into());
+        }
+        if c.wall_w.len() != c.wall_p.len() || c.wall_hist.len() != c.wall_p.len() {
+            return bad("wall pair list columns differ in length".into());
+        }
+        for k in 0..c.pair_i.len() {
+            let (i, j) = (c.pair_i[k], c.pair_j[k]);
+            if i >= j || j as usize >= n || (k > 0 && (c.pair_i[k - 1], c.pair_j[k - 1]) >= (i, j))
+            {
+                return bad(format!("pair {k} ({i}, {j}) is out of range or order"));
+            }
+        }
+        for k in 0..c.wall_p.len() {
+            let (i, w) = (c.wall_p[k], c.wall_w[k]);
+            if i as usize >= n
+                || w as usize >= nw
+                || (k > 0 && (c.wall_p[k - 1], c.wall_w[k - 1]) >= (i, w))
+            {
+                return bad(format!("wall pair {k} ({i}, {w}) is out of range or order"));
+            }
+        }
+        if !(c.pos_at_build.is_empty() || c.pos_at_build.len() == n)
+            || !(c.radius_at_build.is_empty() || c.radius_at_build.len() == n)
+        {
+            return bad("neighbour-list build positions do not match the spheres".into());
+        }
+        for w in &self.walls.walls {
+            if !(w.point.is_finite() && w.normal.is_finite() && w.velocity.is_finite()) {
+                return bad(format!("wall {} has a non-finite value", w.name));
+            }
+        }
+        let pr = &self.params;
+        if !(pr.dt.is_finite() && pr.dt >= 0.0 && pr.skin.is_finite() && pr.skin >= 0.0) {
+            return bad("non-finite time step or skin".into());
+        }
+        if !(pr.gravity.is_finite() && self.time.is_finite() && c.skin.is_finite()) {
+            return bad("non-finite gravity, time or skin".into());
+        }
+        Ok(())
+    }
+
     /// The time step over the Rayleigh time.
     pub fn dt_over_rayleigh(&self) -> f64 {
         self.params.dt / self.rayleigh_time()

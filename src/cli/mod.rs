@@ -55,7 +55,10 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            match e.downcast_ref::<grainfall::Error>() {
+                Some(grainfall::Error::Interrupted { .. }) => ExitCode::from(130),
+                _ => ExitCode::from(1),
+            }
         }
     }
 }

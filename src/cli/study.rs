@@ -2,19 +2,25 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
+use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::plot::{self, Plot, Series, Style};
 use grainfall::io::sample::{write_atomic, Sample};
 use grainfall::io::scenario::{paper, Scenario};
-use grainfall::io::vtk::{write_vtp, PvdIndex};
-use grainfall::observe::measure_height;
-use grainfall::protocol::drop::{drop_test, DropResult, SeriesRow};
-use grainfall::protocol::prepare::{prepare, PreparationReport};
-use grainfall::protocol::{Monitor, PhaseReport, Progress};
+use grainfall::io::vtk::write_vtp;
+use grainfall::observe::{measure_height, state_hash};
+use grainfall::protocol::drop::{continue_drop, start_drop, DropResult, DropState, SeriesRow};
+use grainfall::protocol::prepare::{
+    continue_prepare, start_prepare, PreparationReport, PrepareState,
+};
+use grainfall::protocol::{Monitor, PhaseReport, Progress, ResumePoint};
 use grainfall::Simulation;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// Where a scenario comes from: a file, or `paper:SA`, `paper:SS`, `paper:TA3b`, ...
 pub fn load_scenario(spec: &str) -> Result<Scenario> {
@@ -53,6 +59,35 @@ pub fn demo_scenario() -> Scenario {
     sc
 }
 
+/// Checkpoint and resume options of the long commands.
+#[derive(Args, Debug, Clone)]
+pub struct CheckpointArgs {
+    /// Wall-clock seconds between checkpoints (default: the scenario's checkpoint.every_wall_s,
+    /// 600; 0: none by time).
+    #[arg(long, allow_negative_numbers = true)]
+    checkpoint_every_s: Option<f64>,
+    /// Steps between checkpoints (default: the scenario's checkpoint.every_steps, 0: none by
+    /// step count).
+    #[arg(long)]
+    checkpoint_every_steps: Option<u64>,
+    /// Continue the interrupted run from the checkpoint in the output folder (give the same
+    /// command and options as the interrupted run). Without a checkpoint the run starts from
+    /// the beginning; a finished run is left as it is.
+    #[arg(long)]
+    resume: bool,
+}
+
+impl CheckpointArgs {
+    fn apply(&self, sc: &mut Scenario) {
+        if let Some(s) = self.checkpoint_every_s {
+            sc.checkpoint.every_wall_s = s;
+        }
+        if let Some(n) = self.checkpoint_every_steps {
+            sc.checkpoint.every_steps = n;
+        }
+    }
+}
+
 /// Settings shared by the long commands.
 #[derive(Args, Debug, Clone)]
 pub struct Common {
@@ -62,6 +97,8 @@ pub struct Common {
     /// Override the number of spheres (the cross-section is scaled to keep the pile height).
     #[arg(long)]
     particles: Option<usize>,
+    #[command(flatten)]
+    checkpoint: CheckpointArgs,
 }
 
 impl Common {
@@ -69,6 +106,7 @@ impl Common {
         if let Some(t) = self.threads {
             sc.physics.threads = t;
         }
+        self.checkpoint.apply(sc);
         if let Some(n) = self.particles {
             if n == 0 {
                 bail!("--particles must be at least 1");
@@ -122,6 +160,8 @@ pub struct DropArgs {
     /// Worker threads (0: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    checkpoint: CheckpointArgs,
 }
 
 /// `grainfall run`.
@@ -146,26 +186,80 @@ pub struct DemoArgs {
     common: Common,
 }
 
-/// Progress bar, phase log and run-folder writer.
+/// Where and when checkpoints are written.
+struct Checkpointer {
+    path: PathBuf,
+    command: String,
+    scenario: Scenario,
+    preparation: Option<PreparationReport>,
+    every_steps: u64,
+    every_wall: Option<Duration>,
+    next_step: u64,
+    last: Instant,
+    /// Write one at the first resumable point (the start of each protocol).
+    first: bool,
+    stop: Arc<AtomicBool>,
+    /// Step, size (bytes) and write time (s) of the last checkpoint written.
+    last_written: Option<(u64, usize, f64)>,
+}
+
+impl Checkpointer {
+    fn new(
+        path: PathBuf,
+        command: &str,
+        sc: &Scenario,
+        preparation: Option<PreparationReport>,
+        stop: Arc<AtomicBool>,
+    ) -> Checkpointer {
+        let every = sc.checkpoint.every_wall_s;
+        Checkpointer {
+            path,
+            command: command.into(),
+            scenario: sc.clone(),
+            preparation,
+            every_steps: sc.checkpoint.every_steps,
+            every_wall: (every > 0.0).then(|| Duration::from_secs_f64(every)),
+            next_step: 0,
+            last: Instant::now(),
+            first: true,
+            stop,
+            last_written: None,
+        }
+    }
+
+    fn due(&self, steps: u64) -> bool {
+        self.first
+            || self.stop.load(Ordering::Relaxed)
+            || (self.every_steps > 0 && steps >= self.next_step)
+            || self.every_wall.is_some_and(|d| self.last.elapsed() >= d)
+    }
+}
+
+/// Progress bar, phase log, run-folder writer and checkpoint writer.
 struct RunMonitor {
     bar: ProgressBar,
     phase: String,
     out: Option<PathBuf>,
     series: Option<BufWriter<File>>,
-    rows: Vec<SeriesRow>,
-    pvd: PvdIndex,
-    snapshots: u32,
+    /// What the run folder holds so far (saved in checkpoints).
+    state: OutputState,
     root_l: f64,
     error: Option<anyhow::Error>,
     /// Off a terminal the bar is silent; a status line goes to the log every 30 s instead.
     log_every: Option<std::time::Duration>,
     last_log: std::time::Instant,
-    /// Simulated time of the drop's release (its "start" snapshot), s.
-    t0: f64,
+    checkpoints: Option<Checkpointer>,
 }
 
 impl RunMonitor {
-    fn new(out: Option<PathBuf>, root_l: f64) -> Result<RunMonitor> {
+    /// A monitor writing the run folder `out` (none: no folder), continuing from `restored`
+    /// (series.csv is rewritten from its rows), with checkpoints by `checkpoints`.
+    fn new(
+        out: Option<PathBuf>,
+        root_l: f64,
+        restored: OutputState,
+        checkpoints: Option<Checkpointer>,
+    ) -> Result<RunMonitor> {
         let bar = ProgressBar::new(1);
         bar.set_style(
             ProgressStyle::with_template(
@@ -184,6 +278,12 @@ impl RunMonitor {
             );
             writeln!(f, "{}", SeriesRow::HEADER)
                 .with_context(|| format!("cannot write {}", path.display()))?;
+            for row in &restored.series_rows {
+                writeln!(f, "{}", row.csv())
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+            }
+            f.flush()
+                .with_context(|| format!("cannot write {}", path.display()))?;
             series = Some(f);
         }
         Ok(RunMonitor {
@@ -191,15 +291,13 @@ impl RunMonitor {
             phase: String::new(),
             out,
             series,
-            rows: Vec::new(),
-            pvd: PvdIndex::default(),
-            snapshots: 0,
+            state: restored,
             root_l,
             error: None,
             log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr()))
                 .then(|| std::time::Duration::from_secs(30)),
             last_log: std::time::Instant::now(),
-            t0: 0.0,
+            checkpoints,
         })
     }
 
@@ -211,18 +309,79 @@ impl RunMonitor {
         }
     }
 
-    fn finish(mut self) -> Result<Vec<SeriesRow>> {
-        self.bar.finish_and_clear();
+    /// Flushes series.csv and returns the first write error kept so far.
+    fn flush(&mut self) -> Result<()> {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        if let Some(mut f) = self.series.take() {
+        if let Some(f) = self.series.as_mut() {
             f.flush().context("cannot write series.csv")?;
         }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<Vec<SeriesRow>> {
+        self.bar.finish_and_clear();
+        self.flush()?;
+        self.series.take();
         if let Some(dir) = &self.out {
-            self.pvd.write(&dir.join("vtk").join("particles.pvd"))?;
+            self.state
+                .pvd
+                .write(&dir.join("vtk").join("particles.pvd"))?;
         }
-        Ok(self.rows)
+        Ok(std::mem::take(&mut self.state.series_rows))
+    }
+
+    fn write_checkpoint(&mut self, point: ResumePoint) -> Result<()> {
+        self.flush()?;
+        if let Some(dir) = &self.out {
+            self.state
+                .pvd
+                .write(&dir.join("vtk").join("particles.pvd"))?;
+        }
+        let Some(cp) = self.checkpoints.as_mut() else {
+            return Ok(());
+        };
+        let sim = match point {
+            ResumePoint::Prepare { sim, .. } | ResumePoint::Drop { sim, .. } => sim,
+        };
+        let t = Instant::now();
+        let bytes = checkpoint::encode(
+            &cp.command,
+            &cp.scenario,
+            cp.preparation.as_ref(),
+            &self.state,
+            point,
+        )?;
+        checkpoint::save_bytes(&cp.path, &bytes)?;
+        let secs = t.elapsed().as_secs_f64();
+        cp.last_written = Some((sim.steps, bytes.len(), secs));
+        cp.first = false;
+        cp.last = Instant::now();
+        if cp.every_steps > 0 {
+            cp.next_step = (sim.steps / cp.every_steps + 1) * cp.every_steps;
+        }
+        if std::env::var_os("GRAINFALL_LOG_CHECKPOINTS").is_some() {
+            self.bar.suspend(|| {
+                eprintln!(
+                    "checkpoint at step {}: {} bytes in {:.1} ms",
+                    sim.steps,
+                    bytes.len(),
+                    1e3 * secs
+                )
+            });
+        }
+        if cp.stop.load(Ordering::Relaxed) {
+            return Err(grainfall::Error::Interrupted {
+                step: sim.steps,
+                message: format!(
+                    "checkpoint written to {}; continue with the same command and --resume",
+                    cp.path.display()
+                ),
+            }
+            .into());
+        }
+        Ok(())
     }
 }
 
@@ -279,13 +438,15 @@ impl Monitor for RunMonitor {
     fn snapshot(&mut self, label: &str, sim: &Simulation) {
         let Some(dir) = self.out.clone() else { return };
         if label == "start" {
-            self.t0 = sim.time;
+            self.state.t0_s = sim.time;
         }
-        let name = format!("particles_{:04}_{label}.vtp", self.snapshots);
-        self.snapshots += 1;
+        let name = format!("particles_{:04}_{label}.vtp", self.state.snapshots);
+        self.state.snapshots += 1;
         let r = write_vtp(&dir.join("vtk").join(&name), sim).map_err(|e| anyhow!("{e}"));
         // Times in the index are real-equivalent seconds since the release, as in series.csv.
-        self.pvd.push((sim.time - self.t0) / self.root_l, name);
+        self.state
+            .pvd
+            .push((sim.time - self.state.t0_s) / self.root_l, name);
         self.keep(r);
         if label == "first_contact" {
             let r = write_vtp(&dir.join("vtk").join("first_contact.vtp"), sim)
@@ -306,11 +467,23 @@ impl Monitor for RunMonitor {
     }
 
     fn series_row(&mut self, row: &SeriesRow) {
-        self.rows.push(*row);
         if let Some(f) = self.series.as_mut() {
             let r = writeln!(f, "{}", row.csv()).context("cannot write series.csv");
             self.keep(r);
         }
+        self.state.series_rows.push(*row);
+    }
+
+    fn checkpoint_due(&mut self, steps: u64) -> bool {
+        self.checkpoints.as_ref().is_some_and(|c| c.due(steps))
+    }
+
+    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+        self.write_checkpoint(point)
+            .map_err(|e| match e.downcast::<grainfall::Error>() {
+                Ok(e) => e,
+                Err(e) => grainfall::Error::Other(format!("{e:#}")),
+            })
     }
 }
 
@@ -325,9 +498,140 @@ fn print_preparation(rep: &PreparationReport, sc: &Scenario) {
     );
 }
 
-fn prepare_sample(sc: &Scenario) -> Result<Sample> {
-    let mut mon = RunMonitor::new(None, sc.physics.mass_scaling.sqrt())?;
-    let (sim, rep) = prepare(sc, &mut mon)?;
+/// Name of the checkpoint file in a run folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+
+/// The flag set by SIGINT and SIGTERM: the run writes a checkpoint at its next resumable
+/// point and stops. A second signal ends the process at once.
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    if let Some(f) = FLAG.get() {
+        return Ok(Arc::clone(f));
+    }
+    let f = Arc::new(AtomicBool::new(false));
+    for (sig, code) in [
+        (signal_hook::consts::SIGINT, 130),
+        (signal_hook::consts::SIGTERM, 143),
+    ] {
+        signal_hook::flag::register_conditional_shutdown(sig, code, Arc::clone(&f))
+            .context("cannot install the signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&f))
+            .context("cannot install the signal handler")?;
+    }
+    Ok(Arc::clone(FLAG.get_or_init(|| f)))
+}
+
+/// Checks that folder `dir` can be created and written, before any work starts.
+fn probe_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output folder {}", dir.display()))?;
+    let probe = dir.join(".grainfall-write-test");
+    write_atomic(&probe, b"ok")
+        .map_err(|e| anyhow!("output folder {} is not writable: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Where a command starts.
+enum StartPoint {
+    /// From the beginning.
+    Fresh,
+    /// From a checkpoint.
+    Resume(Box<Checkpoint>),
+    /// Nothing to do: the run finished.
+    Finished,
+}
+
+/// Decides where a command starts: `cp_path` is its checkpoint, `done` a file that exists
+/// once it has finished.
+fn start_point(
+    cp_path: &Path,
+    done: &Path,
+    resume: bool,
+    command: &str,
+    sc: &Scenario,
+) -> Result<StartPoint> {
+    let exists = cp_path.exists();
+    if !resume {
+        if exists {
+            bail!(
+                "{} holds the checkpoint of an interrupted run: add --resume to continue it, or delete it to start over",
+                cp_path.display()
+            );
+        }
+        return Ok(StartPoint::Fresh);
+    }
+    if !exists {
+        if done.exists() {
+            eprintln!(
+                "{} exists and there is no checkpoint: the run finished, nothing to resume",
+                done.display()
+            );
+            return Ok(StartPoint::Finished);
+        }
+        eprintln!(
+            "no checkpoint at {}: starting from the beginning",
+            cp_path.display()
+        );
+        return Ok(StartPoint::Fresh);
+    }
+    let cp = Checkpoint::load(cp_path)?;
+    cp.check_resumable(command, sc, &cp_path.display().to_string())?;
+    eprintln!(
+        "resuming from {} at step {}",
+        cp_path.display(),
+        cp.sim.steps
+    );
+    Ok(StartPoint::Resume(Box::new(cp)))
+}
+
+/// A protocol's error, with where the last good checkpoint is when the run became unstable.
+fn explain(e: grainfall::Error, mon: &RunMonitor) -> anyhow::Error {
+    let hint = match (&e, mon.checkpoints.as_ref()) {
+        (grainfall::Error::Unstable { .. }, Some(cp)) => match cp.last_written {
+            Some((step, _, _)) => format!(
+                "\nthe last good checkpoint (step {step}) is kept at {}",
+                cp.path.display()
+            ),
+            None => String::new(),
+        },
+        _ => String::new(),
+    };
+    if hint.is_empty() {
+        anyhow::Error::new(e)
+    } else {
+        anyhow!("{e}{hint}")
+    }
+}
+
+/// Removes a finished run's checkpoint.
+fn remove_checkpoint(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(anyhow!("cannot remove {}: {e}", path.display())),
+    }
+}
+
+/// Prepares the sample of `sc` (from its start, or from `from`), checkpointing to `cp_path`.
+fn prepare_sample(
+    command: &str,
+    sc: &Scenario,
+    cp_path: &Path,
+    from: Option<(Simulation, PrepareState)>,
+) -> Result<Sample> {
+    let cps = Checkpointer::new(cp_path.to_path_buf(), command, sc, None, stop_flag()?);
+    let mut mon = RunMonitor::new(
+        None,
+        sc.physics.mass_scaling.sqrt(),
+        OutputState::default(),
+        Some(cps),
+    )?;
+    let (sim, st) = match from {
+        Some(x) => x,
+        None => start_prepare(sc)?,
+    };
+    let (sim, rep) = continue_prepare(sim, st, sc, &mut mon).map_err(|e| explain(e, &mon))?;
     mon.finish()?;
     print_preparation(&rep, sc);
     Ok(Sample {
@@ -338,10 +642,45 @@ fn prepare_sample(sc: &Scenario) -> Result<Sample> {
     })
 }
 
-/// Runs a drop from `sample` with scenario `sc`, writing the run folder `out`.
-fn run_drop(sample: &Sample, sc: &Scenario, out: &Path) -> Result<DropResult> {
-    let mut mon = RunMonitor::new(Some(out.to_path_buf()), sc.physics.mass_scaling.sqrt())?;
-    let (sim, result) = drop_test(sample.sim.clone(), sc, &mut mon)?;
+/// Where a drop starts.
+enum DropStart {
+    /// From a prepared sample's state.
+    Sample(Simulation),
+    /// From a checkpoint inside the drop.
+    Resume(Simulation, DropState, OutputState),
+}
+
+/// Runs a drop with scenario `sc`, writing the run folder `out` (checkpoints included).
+fn run_drop(
+    command: &str,
+    preparation: &PreparationReport,
+    from: DropStart,
+    sc: &Scenario,
+    out: &Path,
+) -> Result<DropResult> {
+    let cp_path = out.join(CHECKPOINT_FILE);
+    let cps = Checkpointer::new(
+        cp_path.clone(),
+        command,
+        sc,
+        Some(preparation.clone()),
+        stop_flag()?,
+    );
+    let (start, restored) = match from {
+        DropStart::Sample(sim) => (Err(sim), OutputState::default()),
+        DropStart::Resume(sim, st, output) => (Ok((sim, st)), output),
+    };
+    let mut mon = RunMonitor::new(
+        Some(out.to_path_buf()),
+        sc.physics.mass_scaling.sqrt(),
+        restored,
+        Some(cps),
+    )?;
+    let (sim, st) = match start {
+        Ok(x) => x,
+        Err(sim) => start_drop(sim, sc, &mut mon).map_err(|e| explain(e, &mon))?,
+    };
+    let (sim, result) = continue_drop(sim, st, sc, &mut mon).map_err(|e| explain(e, &mon))?;
     let rows = mon.finish()?;
     let summary = serde_json::json!({
         "test": result.test,
@@ -368,7 +707,8 @@ fn run_drop(sample: &Sample, sc: &Scenario, out: &Path) -> Result<DropResult> {
         "reached_target": result.reached_target,
         "hit_max_time": result.hit_max_time,
         "wall_clock_s": result.wall_clock_s,
-        "preparation": sample.preparation,
+        "state_hash": format!("{:016x}", state_hash(&sim)),
+        "preparation": preparation,
         "grainfall_version": env!("CARGO_PKG_VERSION"),
     });
     write_atomic(
@@ -378,6 +718,7 @@ fn run_drop(sample: &Sample, sc: &Scenario, out: &Path) -> Result<DropResult> {
     if sc.output.plots {
         draw_plots(&sim, sc, &rows, out)?;
     }
+    remove_checkpoint(&cp_path)?;
     eprintln!(
         "{}: h_f = {:.2} mm (surface rule {:.2} mm), packing {:.4} (interior {}), first floor contact at {} s real, {} steps, {:.0} s{}",
         result.test,
@@ -395,6 +736,50 @@ fn run_drop(sample: &Sample, sc: &Scenario, out: &Path) -> Result<DropResult> {
         out.display()
     );
     Ok(result)
+}
+
+/// `run` and `demo`: prepares the sample of `sc` into `out/sample.sample` and drops it,
+/// checkpointing to `out/checkpoint.bin` throughout.
+fn prepare_and_drop(command: &str, sc: &Scenario, out: &Path, resume: bool) -> Result<()> {
+    probe_dir(out)?;
+    let cp_path = out.join(CHECKPOINT_FILE);
+    let from = match start_point(&cp_path, &out.join("summary.json"), resume, command, sc)? {
+        StartPoint::Finished => return Ok(()),
+        StartPoint::Fresh => None,
+        StartPoint::Resume(cp) => Some(*cp),
+    };
+    let (preparation, start) = match from {
+        Some(Checkpoint {
+            stage: Stage::Drop(st),
+            sim,
+            preparation: Some(prep),
+            output,
+            ..
+        }) => (prep, DropStart::Resume(sim, st, output)),
+        Some(Checkpoint {
+            stage: Stage::Drop(_),
+            ..
+        }) => bail!(
+            "{}: a drop checkpoint without its preparation report",
+            cp_path.display()
+        ),
+        Some(Checkpoint {
+            stage: Stage::Prepare(st),
+            sim,
+            ..
+        }) => {
+            let sample = prepare_sample(command, sc, &cp_path, Some((sim, st)))?;
+            sample.save(&out.join("sample.sample"))?;
+            (sample.preparation, DropStart::Sample(sample.sim))
+        }
+        None => {
+            let sample = prepare_sample(command, sc, &cp_path, None)?;
+            sample.save(&out.join("sample.sample"))?;
+            (sample.preparation, DropStart::Sample(sample.sim))
+        }
+    };
+    run_drop(command, &preparation, start, sc, out)?;
+    Ok(())
 }
 
 fn save_plot(
@@ -495,8 +880,31 @@ pub fn prepare_cmd(a: PrepareArgs) -> Result<()> {
     };
     let mut sc = load_scenario(&spec)?;
     a.common.apply(&mut sc)?;
-    let sample = prepare_sample(&sc)?;
+    if a.out.is_dir() {
+        bail!(
+            "--out {}: is a folder; give the sample file to write",
+            a.out.display()
+        );
+    }
+    let dir = match a.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    probe_dir(&dir)?;
+    let mut cp_name = a.out.clone().into_os_string();
+    cp_name.push(".checkpoint");
+    let cp_path = PathBuf::from(cp_name);
+    let from = match start_point(&cp_path, &a.out, a.common.checkpoint.resume, "prepare", &sc)? {
+        StartPoint::Finished => return Ok(()),
+        StartPoint::Fresh => None,
+        StartPoint::Resume(cp) => match cp.stage {
+            Stage::Prepare(st) => Some((cp.sim, st)),
+            Stage::Drop(_) => bail!("{}: not a preparation checkpoint", cp_path.display()),
+        },
+    };
+    let sample = prepare_sample("prepare", &sc, &cp_path, from)?;
     sample.save(&a.out)?;
+    remove_checkpoint(&cp_path)?;
     eprintln!("wrote sample {}", a.out.display());
     Ok(())
 }
@@ -517,11 +925,28 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
     if let Some(t) = a.threads {
         sc.physics.threads = t;
     }
+    a.checkpoint.apply(&mut sc);
     sc.name = a
         .name
         .unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
     sc.validate().map_err(|(f, m)| anyhow!("{f}: {m}"))?;
-    run_drop(&sample, &sc, &a.out)?;
+    probe_dir(&a.out)?;
+    let cp_path = a.out.join(CHECKPOINT_FILE);
+    let start = match start_point(
+        &cp_path,
+        &a.out.join("summary.json"),
+        a.checkpoint.resume,
+        "drop",
+        &sc,
+    )? {
+        StartPoint::Finished => return Ok(()),
+        StartPoint::Fresh => DropStart::Sample(sample.sim),
+        StartPoint::Resume(cp) => match cp.stage {
+            Stage::Drop(st) => DropStart::Resume(cp.sim, st, cp.output),
+            Stage::Prepare(_) => bail!("{}: not a drop checkpoint", cp_path.display()),
+        },
+    };
+    run_drop("drop", &sample.preparation, start, &sc, &a.out)?;
     Ok(())
 }
 
@@ -532,11 +957,7 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
-    let sample = prepare_sample(&sc)?;
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    sample.save(&out.join("sample.sample"))?;
-    run_drop(&sample, &sc, &out)?;
-    Ok(())
+    prepare_and_drop("run", &sc, &out, a.common.checkpoint.resume)
 }
 
 /// `grainfall demo`.
@@ -548,10 +969,7 @@ pub fn demo_cmd(a: DemoArgs) -> Result<()> {
         sc.particles.count, sc.container.width_mm, sc.container.depth_mm, sc.drop.h0_mm, sc.physics.beta
     );
     let started = std::time::Instant::now();
-    let sample = prepare_sample(&sc)?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create {}", a.out.display()))?;
-    run_drop(&sample, &sc, &a.out)?;
+    prepare_and_drop("demo", &sc, &a.out, a.common.checkpoint.resume)?;
     eprintln!("demo done in {:.0} s: open {}/vtk/particles.pvd in ParaView, see {}/summary.json and the PNG plots", started.elapsed().as_secs_f64(), a.out.display(), a.out.display());
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
 
+pub mod checkpoint;
 pub mod plot;
 pub mod sample;
 pub mod scenario;

@@ -14,7 +14,8 @@ use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-const MAGIC: &[u8] = b"GRAINFALL-SAMPLE\n";
+/// First bytes of a sample file.
+pub const MAGIC: &[u8] = b"GRAINFALL-SAMPLE\n";
 /// Version of the sample file format this program writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -46,56 +47,119 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     crate::io::write_atomically(path, |w| std::io::Write::write_all(w, bytes))
 }
 
+/// Frames `payload` as `magic`, `version` (u32 LE), length (u64 LE), FNV-1a 64 checksum
+/// (u64 LE), payload: the layout of sample and checkpoint files.
+pub(crate) fn encode_framed(magic: &[u8], version: u32, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + magic.len() + 20);
+    out.extend_from_slice(magic);
+    out.extend_from_slice(&version.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// The other kinds of framed file, for a message that says what was given instead.
+const KNOWN_MAGICS: [(&[u8], &str); 2] = [
+    (MAGIC, "a grainfall sample file"),
+    (crate::io::checkpoint::MAGIC, "a grainfall checkpoint"),
+];
+
+/// Checks the frame of `bytes` (see [`encode_framed`]) and returns the payload. `what` names
+/// the kind of file ("sample", "checkpoint") and `name` the file, in errors.
+pub(crate) fn decode_framed<'a>(
+    bytes: &'a [u8],
+    magic: &[u8],
+    version: u32,
+    what: &str,
+    name: &str,
+) -> Result<&'a [u8]> {
+    let err = |m: String| Error::Other(format!("{name}: {m}"));
+    if bytes.len() < magic.len() || &bytes[..magic.len()] != magic {
+        if bytes.is_empty() {
+            return Err(err(format!("empty file, not a grainfall {what}")));
+        }
+        if magic.starts_with(bytes) {
+            return Err(err(format!(
+                "truncated: {} bytes, the header alone is {}",
+                bytes.len(),
+                magic.len() + 20
+            )));
+        }
+        for (m, kind) in KNOWN_MAGICS {
+            if bytes.starts_with(m) {
+                return Err(err(format!("this is {kind}, not a grainfall {what}")));
+            }
+        }
+        return Err(err(format!("not a grainfall {what} (bad magic)")));
+    }
+    let head = magic.len() + 4 + 8 + 8;
+    if bytes.len() < head {
+        return Err(err(format!(
+            "truncated: {} bytes, the header alone is {head}",
+            bytes.len()
+        )));
+    }
+    let u32_at =
+        |k: usize| u32::from_le_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+    let u64_at = |k: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[k..k + 8]);
+        u64::from_le_bytes(b)
+    };
+    let found = u32_at(magic.len());
+    if found != version {
+        return Err(err(format!(
+            "{what} format version {found}; this grainfall ({}) reads version {version}",
+            env!("CARGO_PKG_VERSION")
+        )));
+    }
+    let len = u64_at(magic.len() + 4);
+    let sum = u64_at(magic.len() + 12);
+    let payload = &bytes[head..];
+    if (payload.len() as u64) < len {
+        return Err(err(format!(
+            "truncated: payload is {} bytes, the header says {len}",
+            payload.len()
+        )));
+    }
+    if payload.len() as u64 != len {
+        return Err(err(format!(
+            "padded: payload is {} bytes, the header says {len}",
+            payload.len()
+        )));
+    }
+    if fnv1a(payload) != sum {
+        return Err(err("corrupt: checksum mismatch".into()));
+    }
+    Ok(payload)
+}
+
 impl Sample {
     /// Encodes the sample with its header.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let payload = postcard::to_stdvec(self)
             .map_err(|e| Error::Other(format!("cannot encode sample: {e}")))?;
-        let mut out = Vec::with_capacity(payload.len() + 64);
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
-        out.extend_from_slice(&payload);
-        Ok(out)
+        Ok(encode_framed(MAGIC, FORMAT_VERSION, &payload))
     }
 
-    /// Decodes a sample; `name` is used in error messages.
+    /// Decodes a sample; `name` is used in error messages. The state is checked for
+    /// consistency and the scenario validated, so a sample that decodes can be run.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Sample> {
         let err = |m: String| Error::Other(format!("{name}: {m}"));
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(err("not a grainfall sample file (bad magic)".into()));
-        }
-        let head = MAGIC.len() + 4 + 8 + 8;
-        if bytes.len() < head {
-            return Err(err(format!(
-                "truncated: {} bytes, the header alone is {head}",
-                bytes.len()
-            )));
-        }
-        let u32_at = |k: usize| u32::from_le_bytes(bytes[k..k + 4].try_into().expect("4 bytes"));
-        let u64_at = |k: usize| u64::from_le_bytes(bytes[k..k + 8].try_into().expect("8 bytes"));
-        let version = u32_at(MAGIC.len());
-        if version != FORMAT_VERSION {
-            return Err(err(format!(
-                "sample format version {version}; this grainfall ({}) reads version {FORMAT_VERSION}",
-                env!("CARGO_PKG_VERSION")
-            )));
-        }
-        let len = u64_at(MAGIC.len() + 4);
-        let sum = u64_at(MAGIC.len() + 12);
-        let payload = &bytes[head..];
-        if payload.len() as u64 != len {
-            return Err(err(format!(
-                "truncated or padded: payload is {} bytes, the header says {len}",
-                payload.len()
-            )));
-        }
-        if fnv1a(payload) != sum {
-            return Err(err("corrupt: checksum mismatch".into()));
-        }
-        let s: Sample =
-            postcard::from_bytes(payload).map_err(|e| err(format!("cannot decode: {e}")))?;
+        let payload = decode_framed(bytes, MAGIC, FORMAT_VERSION, "sample", name)?;
+        Sample::from_payload(payload).map_err(|e| err(e.to_string()))
+    }
+
+    /// Decodes the payload of a sample file (no frame) and checks it; public for fuzzing the
+    /// decoder past the checksum.
+    pub fn from_payload(payload: &[u8]) -> Result<Sample> {
+        let s: Sample = postcard::from_bytes(payload)
+            .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
+        s.sim.validate_state()?;
+        s.scenario
+            .validate()
+            .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
         Ok(s)
     }
 

@@ -31,6 +31,13 @@ pub struct Scenario {
     pub drop: DropSection,
     /// What is written.
     pub output: OutputSection,
+    /// When checkpoints are written (run control: not stored in sample or checkpoint files,
+    /// since it does not change results).
+    #[serde(with = "run_control")]
+    pub checkpoint: CheckpointSection,
+    /// Instability and nonsense detection during a run (run control, as `checkpoint`).
+    #[serde(with = "run_control")]
+    pub checks: ChecksSection,
 }
 
 /// `[material]`: a built-in base material and overrides.
@@ -172,6 +179,83 @@ pub struct OutputSection {
     pub plots: bool,
 }
 
+/// `[checkpoint]`: when the long commands write the checkpoint of their run (see the README,
+/// "Checkpoints and resume"). A checkpoint is written when either interval has passed since
+/// the last one, at the start of each protocol, and on SIGINT/SIGTERM.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct CheckpointSection {
+    /// Wall-clock seconds between checkpoints (default 600; 0: no timed checkpoints).
+    pub every_wall_s: f64,
+    /// Steps between checkpoints (default 0: none by step count).
+    pub every_steps: u64,
+}
+
+/// `[checks]`: limits of the instability detection. A run that breaks one stops with a message
+/// naming the step, the sphere and the likely cause.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct ChecksSection {
+    /// Steps between checks (default 100); outputs and checkpoints are always checked first.
+    pub every_steps: u64,
+    /// Largest overlap over the smaller radius of a contact (default 0.1; Hertz contacts of the
+    /// paper's drops stay below 0.01).
+    pub max_overlap_fraction: f64,
+    /// The run stops when the kinetic energy exceeds this factor times the energy its sources
+    /// could have supplied since the last reference point (default 2).
+    pub energy_growth_factor: f64,
+    /// Largest `physics.dt_fraction` accepted (default 1). Raise it only to test the
+    /// instability detection: above about 0.3 t_R the results are not trustworthy.
+    pub max_dt_fraction: f64,
+}
+
+impl Default for CheckpointSection {
+    fn default() -> Self {
+        CheckpointSection {
+            every_wall_s: 600.0,
+            every_steps: 0,
+        }
+    }
+}
+impl Default for ChecksSection {
+    fn default() -> Self {
+        ChecksSection {
+            every_steps: 100,
+            max_overlap_fraction: 0.1,
+            energy_growth_factor: 2.0,
+            max_dt_fraction: 1.0,
+        }
+    }
+}
+
+/// Serde adapter for run-control sections: they travel in human-readable formats (TOML, JSON)
+/// but take no bytes in binary ones (sample and checkpoint files), so sample files written
+/// before these sections existed stay readable, and the defaults come back on reading.
+mod run_control {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        if s.is_human_readable() {
+            v.serialize(s)
+        } else {
+            s.serialize_unit()
+        }
+    }
+
+    pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
+    where
+        D: Deserializer<'de>,
+        T: Deserialize<'de> + Default,
+    {
+        if d.is_human_readable() {
+            T::deserialize(d)
+        } else {
+            <()>::deserialize(d)?;
+            Ok(T::default())
+        }
+    }
+}
+
 impl Default for Scenario {
     fn default() -> Self {
         Scenario {
@@ -183,6 +267,8 @@ impl Default for Scenario {
             preparation: PreparationSection::default(),
             drop: DropSection::default(),
             output: OutputSection::default(),
+            checkpoint: CheckpointSection::default(),
+            checks: ChecksSection::default(),
         }
     }
 }
@@ -417,8 +503,22 @@ impl Scenario {
         if !(ph.gravity_m_s2.is_finite() && ph.gravity_m_s2 >= 0.0) {
             return bad("physics.gravity_m_s2", ph.gravity_m_s2, ">= 0 m/s^2");
         }
-        if !(ph.dt_fraction.is_finite() && ph.dt_fraction > 0.0 && ph.dt_fraction <= 1.0) {
-            return bad("physics.dt_fraction", ph.dt_fraction, "0 < dt/t_R <= 1");
+        let ck = &self.checks;
+        if !(ck.max_dt_fraction.is_finite() && (1.0..=100.0).contains(&ck.max_dt_fraction)) {
+            return bad("checks.max_dt_fraction", ck.max_dt_fraction, "1 ..= 100");
+        }
+        if !(ph.dt_fraction.is_finite()
+            && ph.dt_fraction > 0.0
+            && ph.dt_fraction <= ck.max_dt_fraction)
+        {
+            return bad(
+                "physics.dt_fraction",
+                ph.dt_fraction,
+                &format!(
+                    "0 < dt/t_R <= {} (checks.max_dt_fraction)",
+                    ck.max_dt_fraction
+                ),
+            );
         }
         if !(ph.skin_fraction.is_finite() && ph.skin_fraction > 0.0 && ph.skin_fraction <= 2.0) {
             return bad(
@@ -512,6 +612,34 @@ impl Scenario {
         if !(o.vtk_every_real_s.is_finite() && o.vtk_every_real_s >= 0.0) {
             return bad("output.vtk_every_real_s", o.vtk_every_real_s, ">= 0 s");
         }
+        let cp = &self.checkpoint;
+        if !(cp.every_wall_s.is_finite() && cp.every_wall_s >= 0.0) {
+            return bad(
+                "checkpoint.every_wall_s",
+                cp.every_wall_s,
+                ">= 0 s (0: no timed checkpoints)",
+            );
+        }
+        if ck.every_steps == 0 {
+            return bad("checks.every_steps", 0, ">= 1");
+        }
+        if !(ck.max_overlap_fraction.is_finite()
+            && ck.max_overlap_fraction > 0.0
+            && ck.max_overlap_fraction <= 1.0)
+        {
+            return bad(
+                "checks.max_overlap_fraction",
+                ck.max_overlap_fraction,
+                "0 < overlap/radius <= 1",
+            );
+        }
+        if !(ck.energy_growth_factor.is_finite() && ck.energy_growth_factor >= 1.0) {
+            return bad(
+                "checks.energy_growth_factor",
+                ck.energy_growth_factor,
+                ">= 1",
+            );
+        }
         Ok(())
     }
 
@@ -546,6 +674,47 @@ impl Scenario {
             .as_deref()
             .unwrap_or(&self.physics.damping);
         DampingModel::from_name(name, self.physics.beta_preparation)
+    }
+
+    /// The scenario with its run-control settings (checkpoint intervals, check limits, worker
+    /// threads) set to their defaults: two scenarios that agree here give bit-identical runs.
+    pub fn physics_only(&self) -> Scenario {
+        let mut s = self.clone();
+        s.checkpoint = CheckpointSection::default();
+        s.checks = ChecksSection::default();
+        s.physics.threads = 0;
+        s
+    }
+
+    /// The first field (`section.key`) in which `self` and `other` differ, if any.
+    pub fn first_difference(&self, other: &Scenario) -> Option<String> {
+        let a = serde_json::to_value(self).ok()?;
+        let b = serde_json::to_value(other).ok()?;
+        fn walk(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> Option<String> {
+            match (a, b) {
+                (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+                    for (k, va) in x {
+                        let path = if at.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{at}.{k}")
+                        };
+                        match y.get(k) {
+                            Some(vb) => {
+                                if let Some(d) = walk(va, vb, &path) {
+                                    return Some(d);
+                                }
+                            }
+                            None => return Some(path),
+                        }
+                    }
+                    None
+                }
+                _ if a == b => None,
+                _ => Some(format!("{at} ({a} vs {b})")),
+            }
+        }
+        walk(&a, &b, "")
     }
 
     /// Real-equivalent time of a simulated time, s: t / sqrt(L).

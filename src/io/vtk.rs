@@ -171,7 +171,7 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
 /// Collect one entry per snapshot with [`PvdIndex::push`], then write the collection with
 /// [`PvdIndex::write`] (it can be rewritten after each snapshot so that a running or
 /// interrupted simulation always has a usable index).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PvdIndex {
     /// `(time_s, file_name)` pairs, in the order pushed: simulated time in s and the snapshot's
     /// file name, relative to the folder of the `.pvd` file.

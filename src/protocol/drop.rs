@@ -3,18 +3,20 @@
 //! unbalanced force ratio falls below the target after the first floor contact.
 
 use crate::error::{Error, Result};
+use crate::guard::{Guard, GuardLimits};
 use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, energy, measure_height, unbalanced_force_ratio};
+use crate::pipeline::EnergyLedger;
 use crate::protocol::prepare::MIN_EQUILIBRIUM_COORDINATION;
-use crate::protocol::{Monitor, Progress};
+use crate::protocol::{Monitor, Progress, ResumePoint};
 use crate::sim::Simulation;
 use crate::walls::Wall;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// One row of a drop's time series (energies relative to the real floor at z = 0).
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SeriesRow {
     /// Simulated (mass-scaled) time since the support was removed, s.
     pub t_s: f64,
@@ -75,7 +77,7 @@ impl SeriesRow {
 }
 
 /// What a drop measured.
-#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DropResult {
     /// Test name (the scenario's).
     pub test: String,
@@ -165,43 +167,133 @@ pub fn lift(sim: &mut Simulation, h0: f64) -> Result<()> {
     Ok(())
 }
 
+/// Where a drop is: everything besides the simulation that a resumed drop needs to continue
+/// exactly as an uninterrupted one (saved in checkpoints).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DropState {
+    /// Steps of the drop so far.
+    pub steps: u64,
+    /// Safety limit on the drop's steps.
+    pub max_steps: u64,
+    /// (time since release s, potential J, kinetic J) at the first floor contact.
+    pub first_contact: Option<(f64, f64, f64)>,
+    /// Largest kinetic energy so far, J.
+    pub max_kinetic_j: f64,
+    /// Unbalanced force ratio at the last check.
+    pub ratio: f64,
+    /// Whether the end criterion was met.
+    pub reached: bool,
+    /// The energy ledger at the release (dissipation in the series counts from it).
+    pub ledger0: EnergyLedger,
+    /// Simulated time at the release, s.
+    pub t_start_s: f64,
+    /// Wall-clock time spent on the drop so far, s (over all resumed sessions).
+    pub wall_clock_s: f64,
+    /// The instability detection.
+    pub guard: Guard,
+}
+
+/// The guard of scenario `sc`.
+pub fn guard_of(sc: &Scenario) -> Guard {
+    Guard::new(GuardLimits {
+        max_overlap_fraction: sc.checks.max_overlap_fraction,
+        energy_growth_factor: sc.checks.energy_growth_factor,
+    })
+}
+
+/// Sets dt = `sc.physics.dt_fraction` t_R (fractions above 1 only when the scenario's
+/// `checks.max_dt_fraction` allowed them).
+pub fn set_dt(sim: &mut Simulation, sc: &Scenario) -> Result<f64> {
+    if sc.physics.dt_fraction > 1.0 && sc.physics.dt_fraction <= sc.checks.max_dt_fraction {
+        sim.set_dt_fraction_unchecked(sc.physics.dt_fraction)
+    } else {
+        sim.set_dt_fraction(sc.physics.dt_fraction)
+    }
+}
+
 /// Runs the drop of `sample` (a prepared sample at rest in its prism, from
 /// [`crate::protocol::prepare::prepare`]) with the drop settings of `sc`.
 pub fn drop_test(
+    sim: Simulation,
+    sc: &Scenario,
+    monitor: &mut dyn Monitor,
+) -> Result<(Simulation, DropResult)> {
+    let (sim, state) = start_drop(sim, sc, monitor)?;
+    continue_drop(sim, state, sc, monitor)
+}
+
+/// The drop's set-up: lifts the sample, removes the support, sets the drop's physics; returns
+/// the state at the release, to run with [`continue_drop`].
+pub fn start_drop(
     mut sim: Simulation,
+    sc: &Scenario,
+    monitor: &mut dyn Monitor,
+) -> Result<(Simulation, DropState)> {
+    sc.validate()
+        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
+    let h0 = sc.drop.h0_mm * 1e-3;
+    lift(&mut sim, h0)?;
+    sim.params.model.damping = sc.damping(sc.physics.beta)?;
+    sim.materials[0].friction = sc.material()?.friction;
+    sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
+    set_dt(&mut sim, sc)?;
+    let support = sim.walls.index("support").expect("lift adds it");
+    sim.walls.walls[support].active = false;
+    sim.invalidate();
+    let dt = sim.params.dt;
+    let root_l = sc.physics.mass_scaling.sqrt();
+    let max_steps = (sc.drop.max_real_time_s * root_l / dt).ceil() as u64;
+    let mut guard = guard_of(sc);
+    guard.reset_energy(&sim);
+    let state = DropState {
+        steps: 0,
+        max_steps,
+        first_contact: None,
+        max_kinetic_j: 0.0,
+        ratio: f64::INFINITY,
+        reached: false,
+        ledger0: sim.ledger.clone(),
+        t_start_s: sim.time,
+        wall_clock_s: 0.0,
+        guard,
+    };
+    guard_of(sc).check(&sim)?;
+    monitor.snapshot("start", &sim);
+    Ok((sim, state))
+}
+
+/// Runs a drop from `st` (from [`start_drop`], or a checkpoint) to its end.
+pub fn continue_drop(
+    mut sim: Simulation,
+    mut st: DropState,
     sc: &Scenario,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, DropResult)> {
     sc.validate()
         .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
     let started = Instant::now();
-    let h0 = sc.drop.h0_mm * 1e-3;
-    lift(&mut sim, h0)?;
-    sim.params.model.damping = sc.damping(sc.physics.beta)?;
-    sim.materials[0].friction = sc.material()?.friction;
-    sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
-    sim.set_dt_fraction(sc.physics.dt_fraction)?;
+    let wall_before = st.wall_clock_s;
     sim.set_threads(crate::protocol::prepare::auto_threads(
         sc.physics.threads,
         sim.particles.len(),
     ))?;
-    let support = sim.walls.index("support").expect("lift adds it");
-    sim.walls.walls[support].active = false;
-    sim.invalidate();
-    let floor = sim.walls.index("floor").expect("lift adds it");
-
+    let floor = sim
+        .walls
+        .index("floor")
+        .ok_or_else(|| Error::Other("drop: no floor (not a lifted sample)".into()))?;
     let dt = sim.params.dt;
     let root_l = sc.physics.mass_scaling.sqrt();
-    let max_steps = (sc.drop.max_real_time_s * root_l / dt).ceil() as u64;
+    let max_steps = st.max_steps;
     let series_every = sc.output.series_every_steps;
     let check_every = sc.drop.check_every_steps;
+    let guard_every = sc.checks.every_steps;
     let vtk_every = if sc.output.vtk_every_real_s > 0.0 {
         ((sc.output.vtk_every_real_s * root_l / dt).round() as u64).max(1)
     } else {
         u64::MAX
     };
-    let ledger0 = sim.ledger.clone();
-    let t_start = sim.time;
+    let ledger0 = st.ledger0.clone();
+    let t_start = st.t_start_s;
     let row = |sim: &Simulation, t: f64| -> SeriesRow {
         let e = energy(sim);
         let c = coordination(sim);
@@ -220,38 +312,52 @@ pub fn drop_test(
             unbalanced_ratio: unbalanced_force_ratio(sim),
         }
     };
-    monitor.snapshot("start", &sim);
-    let mut steps = 0u64;
-    let mut first_contact: Option<(f64, f64, f64)> = None;
-    let mut max_kinetic = 0.0f64;
-    let mut ratio = f64::INFINITY;
-    let mut reached = false;
-    while steps < max_steps {
+    loop {
+        // A resumable point: the state after the last step's observations.
+        if monitor.checkpoint_due(sim.steps) {
+            st.guard.check(&sim)?;
+            st.wall_clock_s = wall_before + started.elapsed().as_secs_f64();
+            monitor.checkpoint(ResumePoint::Drop {
+                sim: &sim,
+                state: &st,
+            })?;
+        }
+        if st.reached || st.steps >= max_steps {
+            break;
+        }
         sim.step()?;
-        steps += 1;
+        st.steps += 1;
+        let steps = st.steps;
         let t = sim.time - t_start;
-        if first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0 {
+        let contact_now = st.first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0;
+        let series_now = steps.is_multiple_of(series_every);
+        let vtk_now = steps.is_multiple_of(vtk_every);
+        // Nothing reaches an output before the state passed the checks.
+        if contact_now || series_now || vtk_now || steps.is_multiple_of(guard_every) {
+            st.guard.check(&sim)?;
+        }
+        if contact_now {
             let e = energy(&sim);
-            first_contact = Some((t, e.potential, e.kinetic + e.rotational));
-            max_kinetic = max_kinetic.max(e.kinetic + e.rotational);
+            st.first_contact = Some((t, e.potential, e.kinetic + e.rotational));
+            st.max_kinetic_j = st.max_kinetic_j.max(e.kinetic + e.rotational);
             monitor.snapshot("first_contact", &sim);
         }
-        if steps.is_multiple_of(series_every) {
+        if series_now {
             let r = row(&sim, t);
-            max_kinetic = max_kinetic.max(r.kinetic_j + r.rotational_j);
+            st.max_kinetic_j = st.max_kinetic_j.max(r.kinetic_j + r.rotational_j);
             monitor.series_row(&r);
         }
-        if steps.is_multiple_of(vtk_every) {
+        if vtk_now {
             monitor.snapshot("interval", &sim);
         }
         if steps.is_multiple_of(check_every) {
-            ratio = unbalanced_force_ratio(&sim);
+            st.ratio = unbalanced_force_ratio(&sim);
             monitor.progress(
                 &Progress {
                     phase: "drop",
                     steps,
                     max_steps,
-                    ratio,
+                    ratio: st.ratio,
                 },
                 &sim,
             );
@@ -260,18 +366,23 @@ pub fn drop_test(
             // below a fraction of its peak, with the spheres packed.
             let e = energy(&sim);
             let ke = e.kinetic + e.rotational;
-            max_kinetic = max_kinetic.max(ke);
+            st.max_kinetic_j = st.max_kinetic_j.max(ke);
             let packed = coordination(&sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
-            if first_contact.is_some()
-                && ratio < sc.drop.ratio_target
-                && ke < sc.drop.kinetic_fraction * max_kinetic
+            if st.first_contact.is_some()
+                && st.ratio < sc.drop.ratio_target
+                && ke < sc.drop.kinetic_fraction * st.max_kinetic_j
                 && packed
             {
-                reached = true;
-                break;
+                st.reached = true;
             }
         }
     }
+    st.guard.check(&sim)?;
+    let steps = st.steps;
+    let first_contact = st.first_contact;
+    let mut max_kinetic = st.max_kinetic_j;
+    let ratio = st.ratio;
+    let reached = st.reached;
     if !steps.is_multiple_of(series_every) {
         let r = row(&sim, sim.time - t_start);
         max_kinetic = max_kinetic.max(r.kinetic_j + r.rotational_j);
@@ -310,7 +421,7 @@ pub fn drop_test(
         final_ratio: ratio,
         reached_target: reached,
         hit_max_time: !reached,
-        wall_clock_s: started.elapsed().as_secs_f64(),
+        wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
     };
     Ok((sim, result))
 }

@@ -10,6 +10,7 @@ pub mod pile;
 pub mod prepare;
 pub mod servo;
 
+use crate::error::Result;
 use crate::sim::Simulation;
 use serde::Serialize;
 
@@ -63,6 +64,37 @@ pub trait Monitor {
     fn snapshot(&mut self, _label: &str, _sim: &Simulation) {}
     /// Called with each new time-series row of a drop.
     fn series_row(&mut self, _row: &drop::SeriesRow) {}
+    /// Asked at every point the protocol can be resumed from (between steps, after the
+    /// observations of the last one), with the simulation's step counter: whether the monitor
+    /// wants the state now. Keep it cheap: it may be asked every step.
+    fn checkpoint_due(&mut self, _steps: u64) -> bool {
+        false
+    }
+    /// Given everything needed to resume the protocol, when [`Monitor::checkpoint_due`] said
+    /// yes (the state has passed the instability checks). An error stops the protocol with it
+    /// (e.g. [`crate::Error::Interrupted`] once a checkpoint for a SIGINT is written).
+    fn checkpoint(&mut self, _point: ResumePoint) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A point a protocol can be resumed from: the simulation and the protocol's own state.
+#[derive(Clone, Copy)]
+pub enum ResumePoint<'a> {
+    /// Inside the preparation.
+    Prepare {
+        /// The state.
+        sim: &'a Simulation,
+        /// Where the preparation is.
+        state: &'a prepare::PrepareState,
+    },
+    /// Inside a drop.
+    Drop {
+        /// The state.
+        sim: &'a Simulation,
+        /// Where the drop is.
+        state: &'a drop::DropState,
+    },
 }
 
 /// A monitor that ignores everything.

@@ -11,19 +11,21 @@
 
 use crate::contact::ContactModel;
 use crate::error::{Error, Result};
+use crate::guard::Guard;
 use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
+use crate::protocol::drop::set_dt;
 use crate::protocol::servo::Press;
-use crate::protocol::{Monitor, PhaseReport, Progress};
+use crate::protocol::{Monitor, PhaseReport, Progress, ResumePoint};
 use crate::sim::Simulation;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// The preparation's figures, phase by phase.
-#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PreparationReport {
     /// One report per phase, in order.
     pub phases: Vec<PhaseReport>,
@@ -137,7 +139,7 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
         sim.add_sphere(q, r, m)?;
     }
     sim.params.skin = sc.physics.skin_fraction * r_final;
-    sim.set_dt_fraction(sc.physics.dt_fraction)?;
+    crate::protocol::drop::set_dt(&mut sim, sc)?;
     sim.set_threads(auto_threads(sc.physics.threads, p.count))?;
     Ok(sim)
 }
@@ -210,7 +212,7 @@ pub fn phase_report(
     steps: u64,
     ratio: f64,
     reached: bool,
-    started: Instant,
+    wall_clock_s: f64,
 ) -> PhaseReport {
     let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
     let floor = sim.walls.by_name("floor");
@@ -227,7 +229,7 @@ pub fn phase_report(
         name: name.to_string(),
         steps,
         sim_time_s: steps as f64 * sim.params.dt,
-        wall_clock_s: started.elapsed().as_secs_f64(),
+        wall_clock_s,
         ratio,
         reached,
         top_stress_kpa: top.and_then(|t| kpa(t.normal_stress())),
@@ -238,31 +240,94 @@ pub fn phase_report(
     }
 }
 
+/// The stages of the preparation, in the order they run (the two orders of phase 1 share the
+/// later stages).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PrepStage {
+    /// 1: growth to the final radius.
+    Growth,
+    /// 1: gravity on, settle (with a target top-wall stress).
+    Gravity,
+    /// 1: the top wall presses to the target stress.
+    Press,
+    /// 1: equilibrium under the pressed wall.
+    PressedEquilibrium,
+    /// 1: equilibrium without gravity (fixed top wall, the paper's literal order).
+    Equilibrium,
+    /// 1: gravity on after it (fixed top wall).
+    GravityAfter,
+    /// 2: friction raised.
+    Friction,
+    /// 2: top wall raised.
+    Raised,
+    /// Finished.
+    Done,
+}
+
+impl PrepStage {
+    /// The phase's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            PrepStage::Growth => "1: growth",
+            PrepStage::Gravity | PrepStage::GravityAfter => "1: gravity",
+            PrepStage::Press => "1: press",
+            PrepStage::PressedEquilibrium | PrepStage::Equilibrium => "1: equilibrium",
+            PrepStage::Friction => "2: friction",
+            PrepStage::Raised => "2: top wall raised",
+            PrepStage::Done => "done",
+        }
+    }
+}
+
+/// Where a preparation is: everything besides the simulation that a resumed preparation needs
+/// to continue exactly as an uninterrupted one (saved in checkpoints).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PrepareState {
+    /// The current stage.
+    pub stage: PrepStage,
+    /// Steps taken in the current stage.
+    pub steps: u64,
+    /// Unbalanced force ratio at the last check of the stage.
+    pub ratio: f64,
+    /// The press of stage [`PrepStage::Press`].
+    pub press: Option<Press>,
+    /// Whether the press reached its target.
+    pub press_reached: bool,
+    /// Radius at placement of each sphere, by identity, m.
+    pub initial_radius_by_id: Vec<f64>,
+    /// Reports of the finished phases.
+    pub phases: Vec<PhaseReport>,
+    /// See [`PreparationReport::top_stress_phase1_kpa`].
+    pub top_stress_phase1_kpa: f64,
+    /// See [`PreparationReport::prism_height_phase1_mm`].
+    pub prism_height_phase1_mm: f64,
+    /// See [`PreparationReport::top_stress_phase2_kpa`].
+    pub top_stress_phase2_kpa: f64,
+    /// Wall-clock time of the whole preparation so far, s (over all resumed sessions).
+    pub wall_clock_s: f64,
+    /// Wall-clock time of the current stage so far, s.
+    pub phase_wall_clock_s: f64,
+    /// The instability detection.
+    pub guard: Guard,
+}
+
 /// Prepares the sample of scenario `sc` (phases 1 and 2).
 pub fn prepare(
     sc: &Scenario,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, PreparationReport)> {
-    let t_all = Instant::now();
+    let (sim, state) = start_prepare(sc)?;
+    continue_prepare(sim, state, sc, monitor)
+}
+
+/// Places the spheres and sets up the growth: the state at the start of the preparation, to
+/// run with [`continue_prepare`].
+pub fn start_prepare(sc: &Scenario) -> Result<(Simulation, PrepareState)> {
     let mut sim = place(sc)?;
     let pr = &sc.preparation;
-    let mut phases = Vec::new();
-    let mut done = |sim: &Simulation,
-                    name: &str,
-                    steps: u64,
-                    ratio: f64,
-                    reached: bool,
-                    t0: Instant,
-                    monitor: &mut dyn Monitor| {
-        let r = phase_report(sim, sc, name, steps, ratio, reached, t0);
-        monitor.phase_done(&r);
-        phases.push(r);
-    };
-
     // Phase 1a: growth from the initial to the final radius, in small increments. With a
     // target top-wall stress the top wall first moves up to where the grown spheres fill only
     // GROWTH_SOLID_FRACTION, so they cannot jam while growing.
-    let t0 = Instant::now();
     let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
     let top = sim.walls.index("top");
     if let (Some(_), Some(top)) = (pr.top_stress_kpa, top) {
@@ -278,49 +343,50 @@ pub fn prepare(
         sim.walls.walls[top].area = Some(w * d);
         sim.invalidate();
     }
-    let r0: Vec<f64> = sim.particles.radius.clone();
-    let scale = sc.particles.radius_mm / sc.particles.initial_radius_mm;
-    let growth = pr.growth_steps.max(1);
-    let chunk = 10u64;
-    let mut steps = 0;
-    while steps < growth {
-        let n = chunk.min(growth - steps);
-        sim.run(n)?;
-        steps += n;
-        let f = steps as f64 / growth as f64;
-        // Slots may be renumbered at neighbour rebuilds; `r0` is indexed by identity.
-        for slot in 0..r0.len() {
-            let r = r0[sim.particles.id[slot] as usize];
-            sim.set_radius(slot, r * (1.0 + (scale - 1.0) * f))?;
-        }
-        if steps % pr.check_every_steps < chunk {
-            let ratio = unbalanced_force_ratio(&sim);
-            monitor.progress(
-                &Progress {
-                    phase: "1: growth",
-                    steps,
-                    max_steps: growth,
-                    ratio,
-                },
-                &sim,
-            );
-        }
+    // Slots may be renumbered at neighbour rebuilds; the radii are kept by identity.
+    let mut r0 = vec![0.0; sim.particles.len()];
+    for slot in 0..r0.len() {
+        r0[sim.particles.id[slot] as usize] = sim.particles.radius[slot];
     }
-    sim.set_dt_fraction(sc.physics.dt_fraction)?;
-    let ratio = unbalanced_force_ratio(&sim);
-    done(&sim, "1: growth", steps, ratio, true, t0, monitor);
-
-    let equilibrium = |sim: &mut Simulation, name: &str, monitor: &mut dyn Monitor| {
-        run_to_equilibrium(
-            sim,
-            name,
-            pr.ratio_target,
-            pr.check_every_steps,
-            pr.min_steps_per_phase,
-            pr.max_steps_per_phase,
-            monitor,
-        )
+    let state = PrepareState {
+        stage: PrepStage::Growth,
+        steps: 0,
+        ratio: f64::INFINITY,
+        press: None,
+        press_reached: false,
+        initial_radius_by_id: r0,
+        phases: Vec::new(),
+        top_stress_phase1_kpa: 0.0,
+        prism_height_phase1_mm: f64::NAN,
+        top_stress_phase2_kpa: 0.0,
+        wall_clock_s: 0.0,
+        phase_wall_clock_s: 0.0,
+        guard: crate::protocol::drop::guard_of(sc),
     };
+    Ok((sim, state))
+}
+
+/// Runs a preparation from `st` (from [`start_prepare`], or a checkpoint) to its end.
+pub fn continue_prepare(
+    mut sim: Simulation,
+    mut st: PrepareState,
+    sc: &Scenario,
+    monitor: &mut dyn Monitor,
+) -> Result<(Simulation, PreparationReport)> {
+    sc.validate()
+        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
+    sim.set_threads(auto_threads(sc.physics.threads, sim.particles.len()))?;
+    if st.initial_radius_by_id.len() != sim.particles.len() {
+        return Err(Error::Other(
+            "prepare: the saved initial radii do not match the spheres".into(),
+        ));
+    }
+    let started = Instant::now();
+    let wall_before = st.wall_clock_s;
+    let mut phase_started = Instant::now();
+    let mut phase_before = st.phase_wall_clock_s;
+    let pr = &sc.preparation;
+    let top = sim.walls.index("top");
     let top_stress = |sim: &Simulation| {
         sim.walls
             .by_name("top")
@@ -328,99 +394,192 @@ pub fn prepare(
             .unwrap_or(0.0)
             * 1e-3
     };
-    let gravity_on = |sim: &mut Simulation| {
-        sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
-        sim.invalidate_forces();
-    };
-
-    let top1;
-    let prism1;
-    match (pr.top_stress_kpa, top) {
-        (Some(kpa), Some(top)) => {
-            // Phase 1b: gravity on, settle: loose spheres without gravity never come to rest.
-            let t0 = Instant::now();
-            gravity_on(&mut sim);
-            let (s, ratio, ok) = equilibrium(&mut sim, "1: gravity", monitor)?;
-            done(&sim, "1: gravity", s, ratio, ok, t0, monitor);
-            // Phase 1c: the top wall presses down slowly until it carries the target stress.
-            let t0 = Instant::now();
-            let mut press = Press {
-                wall: top,
-                target_pa: kpa * 1e3,
-                speed: pr.press_speed_m_s,
-                hold_steps: 500,
-                held: 0,
-            };
-            let mut steps = 0;
-            let mut reached = false;
-            while steps < pr.max_steps_per_phase && !reached {
-                let n = pr.check_every_steps;
-                sim.run_with(n, |s| {
-                    if !reached {
-                        reached = press.update(s);
+    let growth = pr.growth_steps.max(1);
+    let chunk = 10u64;
+    let scale = sc.particles.radius_mm / sc.particles.initial_radius_mm;
+    loop {
+        // A resumable point: between chunks, after their observations.
+        if monitor.checkpoint_due(sim.steps) {
+            st.guard.check(&sim)?;
+            st.wall_clock_s = wall_before + started.elapsed().as_secs_f64();
+            st.phase_wall_clock_s = phase_before + phase_started.elapsed().as_secs_f64();
+            monitor.checkpoint(ResumePoint::Prepare {
+                sim: &sim,
+                state: &st,
+            })?;
+        }
+        let stage = st.stage;
+        // Advance the stage by one chunk, or end it.
+        let finished: Option<bool> = match stage {
+            PrepStage::Done => break,
+            PrepStage::Growth => {
+                if st.steps >= growth {
+                    set_dt(&mut sim, sc)?;
+                    st.ratio = unbalanced_force_ratio(&sim);
+                    Some(true)
+                } else {
+                    let n = chunk.min(growth - st.steps);
+                    sim.run(n)?;
+                    st.steps += n;
+                    let f = st.steps as f64 / growth as f64;
+                    for slot in 0..sim.particles.len() {
+                        let r = st.initial_radius_by_id[sim.particles.id[slot] as usize];
+                        sim.set_radius(slot, r * (1.0 + (scale - 1.0) * f))?;
                     }
-                })?;
-                steps += n;
-                let ratio = unbalanced_force_ratio(&sim);
-                monitor.progress(
-                    &Progress {
-                        phase: "1: press",
-                        steps,
-                        max_steps: pr.max_steps_per_phase,
-                        ratio,
-                    },
-                    &sim,
-                );
+                    if st.steps % pr.check_every_steps < chunk {
+                        st.ratio = unbalanced_force_ratio(&sim);
+                        monitor.progress(
+                            &Progress {
+                                phase: stage.name(),
+                                steps: st.steps,
+                                max_steps: growth,
+                                ratio: st.ratio,
+                            },
+                            &sim,
+                        );
+                    }
+                    if st.steps % sc.checks.every_steps < chunk {
+                        st.guard.check(&sim)?;
+                    }
+                    None
+                }
             }
-            sim.walls.walls[top].velocity = Vec3::ZERO;
-            let ratio = unbalanced_force_ratio(&sim);
-            done(&sim, "1: press", steps, ratio, reached, t0, monitor);
-            // Phase 1d: equilibrium under the pressed wall.
-            let t0 = Instant::now();
-            let (s, ratio, ok) = equilibrium(&mut sim, "1: equilibrium", monitor)?;
-            done(&sim, "1: equilibrium", s, ratio, ok, t0, monitor);
-            top1 = top_stress(&sim);
-            prism1 = sim.walls.walls[top].point.z * 1e3;
+            PrepStage::Press => {
+                if st.steps >= pr.max_steps_per_phase || st.press_reached {
+                    if let Some(top) = top {
+                        sim.walls.walls[top].velocity = Vec3::ZERO;
+                    }
+                    st.ratio = unbalanced_force_ratio(&sim);
+                    Some(st.press_reached)
+                } else {
+                    let n = pr.check_every_steps;
+                    let mut press = st.press.ok_or_else(|| {
+                        Error::Other("prepare: press stage without a press".into())
+                    })?;
+                    let mut reached = st.press_reached;
+                    sim.run_with(n, |s| {
+                        if !reached {
+                            reached = press.update(s);
+                        }
+                    })?;
+                    st.press = Some(press);
+                    st.press_reached = reached;
+                    st.steps += n;
+                    st.ratio = unbalanced_force_ratio(&sim);
+                    monitor.progress(
+                        &Progress {
+                            phase: stage.name(),
+                            steps: st.steps,
+                            max_steps: pr.max_steps_per_phase,
+                            ratio: st.ratio,
+                        },
+                        &sim,
+                    );
+                    st.guard.check(&sim)?;
+                    None
+                }
+            }
+            _ => {
+                // An equilibrium stage.
+                if st.steps >= pr.max_steps_per_phase {
+                    Some(false)
+                } else {
+                    let n = pr.check_every_steps.min(pr.max_steps_per_phase - st.steps);
+                    sim.run(n)?;
+                    st.steps += n;
+                    st.ratio = unbalanced_force_ratio(&sim);
+                    let packed = coordination(&sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
+                    monitor.progress(
+                        &Progress {
+                            phase: stage.name(),
+                            steps: st.steps,
+                            max_steps: pr.max_steps_per_phase,
+                            ratio: st.ratio,
+                        },
+                        &sim,
+                    );
+                    st.guard.check(&sim)?;
+                    if st.steps >= pr.min_steps_per_phase && st.ratio <= pr.ratio_target && packed {
+                        Some(true)
+                    } else {
+                        None
+                    }
+                }
+            }
+        };
+        let Some(reached) = finished else { continue };
+        // The stage ended: report it, then enter the next one.
+        st.guard.check(&sim)?;
+        let wall = phase_before + phase_started.elapsed().as_secs_f64();
+        let r = phase_report(&sim, sc, stage.name(), st.steps, st.ratio, reached, wall);
+        monitor.phase_done(&r);
+        st.phases.push(r);
+        let pressing = pr.top_stress_kpa.is_some() && top.is_some();
+        let next = match stage {
+            PrepStage::Growth if pressing => PrepStage::Gravity,
+            PrepStage::Growth => PrepStage::Equilibrium,
+            PrepStage::Gravity => PrepStage::Press,
+            PrepStage::Press => PrepStage::PressedEquilibrium,
+            PrepStage::PressedEquilibrium => PrepStage::Friction,
+            PrepStage::Equilibrium => PrepStage::GravityAfter,
+            PrepStage::GravityAfter => PrepStage::Friction,
+            PrepStage::Friction => PrepStage::Raised,
+            PrepStage::Raised | PrepStage::Done => PrepStage::Done,
+        };
+        // What the ended stage measured.
+        match stage {
+            PrepStage::PressedEquilibrium | PrepStage::Equilibrium => {
+                st.top_stress_phase1_kpa = top_stress(&sim);
+                st.prism_height_phase1_mm = top
+                    .map(|t| sim.walls.walls[t].point.z * 1e3)
+                    .unwrap_or(f64::NAN);
+            }
+            PrepStage::Friction => st.top_stress_phase2_kpa = top_stress(&sim),
+            _ => {}
         }
-        _ => {
-            // The paper's literal order: equilibrium without gravity, then gravity on.
-            let t0 = Instant::now();
-            let (s, ratio, ok) = equilibrium(&mut sim, "1: equilibrium", monitor)?;
-            done(&sim, "1: equilibrium", s, ratio, ok, t0, monitor);
-            top1 = top_stress(&sim);
-            prism1 = sim
-                .walls
-                .by_name("top")
-                .map(|t| t.point.z * 1e3)
-                .unwrap_or(f64::NAN);
-            let t0 = Instant::now();
-            gravity_on(&mut sim);
-            let (s, ratio, ok) = equilibrium(&mut sim, "1: gravity", monitor)?;
-            done(&sim, "1: gravity", s, ratio, ok, t0, monitor);
+        // The next stage's set-up.
+        match next {
+            PrepStage::Gravity | PrepStage::GravityAfter => {
+                sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
+                sim.invalidate_forces();
+            }
+            PrepStage::Press => {
+                st.press = Some(Press {
+                    wall: top.expect("pressing needs a top wall"),
+                    target_pa: pr.top_stress_kpa.unwrap_or(0.0) * 1e3,
+                    speed: pr.press_speed_m_s,
+                    hold_steps: 500,
+                    held: 0,
+                });
+                st.press_reached = false;
+            }
+            PrepStage::Friction => {
+                sim.materials[0].friction = sc.material()?.friction;
+                sim.invalidate_forces();
+            }
+            PrepStage::Raised => {
+                if let Some(top) = sim.walls.by_name_mut("top") {
+                    top.point.z = pr.top_wall_raised_mm * 1e-3;
+                }
+                sim.invalidate();
+            }
+            _ => {}
         }
+        st.stage = next;
+        st.steps = 0;
+        st.ratio = f64::INFINITY;
+        phase_started = Instant::now();
+        phase_before = 0.0;
+        st.guard.reset_energy(&sim);
     }
 
-    // Phase 2a: friction raised.
-    let t0 = Instant::now();
-    sim.materials[0].friction = sc.material()?.friction;
-    sim.invalidate_forces();
-    let (s, ratio, ok) = equilibrium(&mut sim, "2: friction", monitor)?;
-    done(&sim, "2: friction", s, ratio, ok, t0, monitor);
-    let top2 = top_stress(&sim);
-
-    // Phase 2b: top wall raised.
-    let t0 = Instant::now();
-    if let Some(top) = sim.walls.by_name_mut("top") {
-        top.point.z = pr.top_wall_raised_mm * 1e-3;
-    }
-    sim.invalidate();
-    let (s, ratio, ok) = equilibrium(&mut sim, "2: top wall raised", monitor)?;
-    done(&sim, "2: top wall raised", s, ratio, ok, t0, monitor);
-
-    let last = phases.last().expect("phases were run");
+    let last = st
+        .phases
+        .last()
+        .ok_or_else(|| Error::Other("prepare: no phase was run".into()))?;
     let report = PreparationReport {
-        top_stress_phase1_kpa: top1,
-        top_stress_phase2_kpa: top2,
+        top_stress_phase1_kpa: st.top_stress_phase1_kpa,
+        top_stress_phase2_kpa: st.top_stress_phase2_kpa,
         floor_stress_kpa: last.floor_stress_kpa.unwrap_or(0.0),
         weight_stress_kpa: last.weight_stress_kpa,
         packing_fraction: last.packing_fraction,
@@ -434,9 +593,9 @@ pub fn prepare(
             )
             .h_f * 1e3
         },
-        prism_height_phase1_mm: prism1,
-        wall_clock_s: t_all.elapsed().as_secs_f64(),
-        phases,
+        prism_height_phase1_mm: st.prism_height_phase1_mm,
+        wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
+        phases: st.phases,
     };
     Ok((sim, report))
 }

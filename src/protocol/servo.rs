@@ -5,7 +5,7 @@
 use crate::sim::Simulation;
 
 /// Presses wall `wall` along its normal at `speed` until it carries `target_pa`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Press {
     /// Wall index.
     pub wall: usize,

@@ -1,0 +1,219 @@
+//! Instability and nonsense detection: a [`Guard`] looks at the state between steps and stops
+//! a run whose state has stopped being physics, with a message that names what happened, the
+//! step, the sphere and the likely cause.
+//!
+//! It checks, in order:
+//!
+//! 1. every position, velocity, spin, force and torque is finite;
+//! 2. no sphere has left the container (its centre more than a radius beyond an active wall);
+//! 3. no contact overlaps more than a set fraction of the smaller radius;
+//! 4. the kinetic energy (translational + rotational) is not larger than a set factor times
+//!    what its sources could have supplied since the last reference point: the kinetic and
+//!    elastic energy then, the potential energy released since, the work of moving walls and
+//!    of the tangential springs' stiffening (damping and friction only ever take energy out).
+//!
+//! The guard only reads the state, so checking never changes a result.
+
+use crate::error::{Error, Result};
+use crate::observe::energy;
+use crate::sim::Simulation;
+use serde::{Deserialize, Serialize};
+
+/// The limits a [`Guard`] enforces.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GuardLimits {
+    /// Largest overlap over the smaller radius of a contact.
+    pub max_overlap_fraction: f64,
+    /// Largest kinetic energy over the energy its sources could have supplied.
+    pub energy_growth_factor: f64,
+}
+
+impl Default for GuardLimits {
+    fn default() -> Self {
+        GuardLimits {
+            max_overlap_fraction: 0.1,
+            energy_growth_factor: 2.0,
+        }
+    }
+}
+
+/// The energies at the reference point of the energy check, J.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct EnergyRef {
+    kinetic: f64,
+    elastic: f64,
+    potential: f64,
+    wall_work: f64,
+    stiffening: f64,
+}
+
+/// Instability detection state: the limits and the energy check's reference point (saved in
+/// checkpoints, so a resumed run checks exactly as an uninterrupted one).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Guard {
+    /// The limits.
+    pub limits: GuardLimits,
+    reference: Option<EnergyRef>,
+}
+
+impl Guard {
+    /// A guard with `limits` and no energy reference yet.
+    pub fn new(limits: GuardLimits) -> Guard {
+        Guard {
+            limits,
+            reference: None,
+        }
+    }
+
+    /// Takes the current state as the energy check's reference: call it after the protocol
+    /// changed the state by hand (gravity on, a wall moved, friction changed).
+    pub fn reset_energy(&mut self, sim: &Simulation) {
+        let e = energy(sim);
+        self.reference = Some(EnergyRef {
+            kinetic: e.kinetic + e.rotational,
+            elastic: e.elastic,
+            potential: e.potential,
+            wall_work: e.wall_work,
+            stiffening: e.stiffening,
+        });
+    }
+
+    /// Drops the energy reference, so only the other checks run (while spheres grow, growth
+    /// feeds energy in that no ledger accounts for).
+    pub fn forget_energy(&mut self) {
+        self.reference = None;
+    }
+
+    /// Checks the state; an [`Error::Unstable`] says what is wrong.
+    pub fn check(&self, sim: &Simulation) -> Result<()> {
+        let p = &sim.particles;
+        let step = sim.steps;
+        let unstable = |what: String| Error::Unstable {
+            step,
+            message: format!("{what}; {}", likely_cause(sim)),
+        };
+        // 1. Non-finite values.
+        for i in 0..p.len() {
+            for (name, v) in [
+                ("position", p.pos[i]),
+                ("velocity", p.vel[i]),
+                ("angular velocity", p.omega[i]),
+                ("force", p.force[i]),
+                ("torque", p.torque[i]),
+            ] {
+                if !v.is_finite() {
+                    return Err(unstable(format!(
+                        "sphere {} has a non-finite {name} ({}, {}, {})",
+                        p.id[i], v.x, v.y, v.z
+                    )));
+                }
+            }
+        }
+        for w in &sim.walls.walls {
+            if !(w.point.is_finite() && w.force.is_finite()) {
+                return Err(unstable(format!(
+                    "wall {} has a non-finite position or force",
+                    w.name
+                )));
+            }
+        }
+        // 2. Spheres outside the container.
+        for w in sim.walls.walls.iter().filter(|w| w.active) {
+            for i in 0..p.len() {
+                let d = w.distance(p.pos[i]);
+                if d < -p.radius[i] {
+                    return Err(unstable(format!(
+                        "sphere {} left the container through wall {}: its centre is {:.3} mm beyond it (radius {:.3} mm)",
+                        p.id[i],
+                        w.name,
+                        -d * 1e3,
+                        p.radius[i] * 1e3
+                    )));
+                }
+            }
+        }
+        // 3. Overlaps.
+        let limit = self.limits.max_overlap_fraction;
+        let c = &sim.contacts;
+        for k in 0..c.pair_i.len() {
+            let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+            let r = p.radius[i].min(p.radius[j]);
+            let ov = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+            if ov > limit * r {
+                return Err(unstable(format!(
+                    "spheres {} and {} overlap by {:.3} of the smaller radius (limit {limit}, checks.max_overlap_fraction)",
+                    p.id[i],
+                    p.id[j],
+                    ov / r
+                )));
+            }
+        }
+        for k in 0..c.wall_p.len() {
+            let (i, w) = (c.wall_p[k] as usize, &sim.walls.walls[c.wall_w[k] as usize]);
+            let ov = p.radius[i] - w.distance(p.pos[i]);
+            if w.active && ov > limit * p.radius[i] {
+                return Err(unstable(format!(
+                    "sphere {} overlaps wall {} by {:.3} of its radius (limit {limit}, checks.max_overlap_fraction)",
+                    p.id[i],
+                    w.name,
+                    ov / p.radius[i]
+                )));
+            }
+        }
+        // 4. Kinetic energy growing without a source.
+        if let Some(r) = self.reference {
+            let e = energy(sim);
+            let ke = e.kinetic + e.rotational;
+            let supplied = r.kinetic
+                + r.elastic
+                + (r.potential - e.potential)
+                + (e.wall_work - r.wall_work)
+                + (e.stiffening - r.stiffening);
+            // A floor for states at rest: the energy of every sphere falling by a thousandth
+            // of its radius, or moving at a millionth of R/t_R.
+            let mass: f64 = p.mass.iter().sum();
+            let r_max = p.max_radius();
+            let t_r = sim.rayleigh_time();
+            let v = if t_r.is_finite() && t_r > 0.0 {
+                1e-6 * r_max / t_r
+            } else {
+                0.0
+            };
+            let floor = mass * (1e-3 * sim.params.gravity.norm() * r_max + v * v);
+            let allowed = self.limits.energy_growth_factor * supplied.max(0.0) + floor;
+            if ke > allowed {
+                let fastest = (0..p.len())
+                    .max_by(|&a, &b| p.vel[a].norm2().total_cmp(&p.vel[b].norm2()))
+                    .map(|i| {
+                        format!(
+                            "; fastest sphere {} at {:.3e} m/s",
+                            p.id[i],
+                            p.vel[i].norm()
+                        )
+                    })
+                    .unwrap_or_default();
+                return Err(unstable(format!(
+                    "kinetic energy {ke:.3e} J grew beyond {:.3} x the {:.3e} J its sources supplied (checks.energy_growth_factor){fastest}",
+                    self.limits.energy_growth_factor,
+                    supplied.max(0.0)
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The likely cause of an instability, in words, with dt/t_R.
+fn likely_cause(sim: &Simulation) -> String {
+    let ratio = sim.dt_over_rayleigh();
+    if !(ratio.is_finite() && ratio <= 0.3) {
+        format!(
+            "likely cause: the time step is too large for the contact stiffness (dt = {:.3e} s = {ratio:.3} t_R; stable runs use dt <= 0.2 t_R, physics.dt_fraction)",
+            sim.params.dt
+        )
+    } else {
+        format!(
+            "likely cause: an impact or wall speed too high for the stiffness at dt = {ratio:.3} t_R, or a state edited by hand; try a smaller physics.dt_fraction"
+        )
+    }
+}
