@@ -7,10 +7,12 @@
 //! 1. every position, velocity, spin, force and torque is finite;
 //! 2. no sphere has left the container (its centre more than a radius beyond an active wall);
 //! 3. no contact overlaps more than a set fraction of the smaller radius;
-//! 4. the kinetic energy (translational + rotational) is not larger than a set factor times
-//!    what its sources could have supplied since the last reference point: the kinetic and
-//!    elastic energy then, the potential energy released since, the work of moving walls and
-//!    of the tangential springs' stiffening (damping and friction only ever take energy out).
+//! 4. no energy appears from nowhere: since the last reference point, the growth of the energy
+//!    balance (kinetic + rotational + potential + elastic + dissipated - wall work - spring
+//!    stiffening, constant for a correct integration) stays below a set fraction of the energy
+//!    in play (the kinetic and elastic energy at the reference, the potential energy released
+//!    and the work of walls and springs since). An unstable integration feeds kinetic energy
+//!    in without a source, which this catches long before the values overflow.
 //!
 //! The guard only reads the state, so checking never changes a result.
 
@@ -24,15 +26,16 @@ use serde::{Deserialize, Serialize};
 pub struct GuardLimits {
     /// Largest overlap over the smaller radius of a contact.
     pub max_overlap_fraction: f64,
-    /// Largest kinetic energy over the energy its sources could have supplied.
-    pub energy_growth_factor: f64,
+    /// Largest energy created by the integration since the reference point, as a fraction of
+    /// the energy in play (healthy runs stay below 0.01).
+    pub max_energy_created_fraction: f64,
 }
 
 impl Default for GuardLimits {
     fn default() -> Self {
         GuardLimits {
             max_overlap_fraction: 0.1,
-            energy_growth_factor: 2.0,
+            max_energy_created_fraction: 0.5,
         }
     }
 }
@@ -45,6 +48,7 @@ struct EnergyRef {
     potential: f64,
     wall_work: f64,
     stiffening: f64,
+    balance: f64,
 }
 
 /// Instability detection state: the limits and the energy check's reference point (saved in
@@ -75,6 +79,7 @@ impl Guard {
             potential: e.potential,
             wall_work: e.wall_work,
             stiffening: e.stiffening,
+            balance: e.balance(),
         });
     }
 
@@ -123,10 +128,10 @@ impl Guard {
                 let d = w.distance(p.pos[i]);
                 if d < -p.radius[i] {
                     return Err(unstable(format!(
-                        "sphere {} left the container through wall {}: its centre is {:.3} mm beyond it (radius {:.3} mm)",
+                        "sphere {} left the container through wall {}: its centre is {} mm beyond it (radius {:.3} mm)",
                         p.id[i],
                         w.name,
-                        -d * 1e3,
+                        short(-d * 1e3),
                         p.radius[i] * 1e3
                     )));
                 }
@@ -160,15 +165,15 @@ impl Guard {
                 )));
             }
         }
-        // 4. Kinetic energy growing without a source.
+        // 4. Energy from nowhere.
         if let Some(r) = self.reference {
             let e = energy(sim);
-            let ke = e.kinetic + e.rotational;
-            let supplied = r.kinetic
+            let in_play = r.kinetic
                 + r.elastic
-                + (r.potential - e.potential)
-                + (e.wall_work - r.wall_work)
-                + (e.stiffening - r.stiffening);
+                + (r.potential - e.potential).max(0.0)
+                + (e.wall_work - r.wall_work).abs()
+                + (e.stiffening - r.stiffening).abs();
+            let created = e.balance() - r.balance;
             // A floor for states at rest: the energy of every sphere falling by a thousandth
             // of its radius, or moving at a millionth of R/t_R.
             let mass: f64 = p.mass.iter().sum();
@@ -180,8 +185,8 @@ impl Guard {
                 0.0
             };
             let floor = mass * (1e-3 * sim.params.gravity.norm() * r_max + v * v);
-            let allowed = self.limits.energy_growth_factor * supplied.max(0.0) + floor;
-            if ke > allowed {
+            let limit = self.limits.max_energy_created_fraction;
+            if created > limit * in_play + floor {
                 let fastest = (0..p.len())
                     .max_by(|&a, &b| p.vel[a].norm2().total_cmp(&p.vel[b].norm2()))
                     .map(|i| {
@@ -193,9 +198,9 @@ impl Guard {
                     })
                     .unwrap_or_default();
                 return Err(unstable(format!(
-                    "kinetic energy {ke:.3e} J grew beyond {:.3} x the {:.3e} J its sources supplied (checks.energy_growth_factor){fastest}",
-                    self.limits.energy_growth_factor,
-                    supplied.max(0.0)
+                    "energy grew without a source: {created:.3e} J created, {:.2} of the {in_play:.3e} J in play (limit {limit}, checks.max_energy_created_fraction); kinetic energy {:.3e} J{fastest}",
+                    created / in_play.max(f64::MIN_POSITIVE),
+                    e.kinetic + e.rotational
                 )));
             }
         }
@@ -215,5 +220,14 @@ fn likely_cause(sim: &Simulation) -> String {
         format!(
             "likely cause: an impact or wall speed too high for the stiffness at dt = {ratio:.3} t_R, or a state edited by hand; try a smaller physics.dt_fraction"
         )
+    }
+}
+
+/// A number for a message: fixed-point while it is of a reasonable size, scientific beyond.
+fn short(x: f64) -> String {
+    if x.abs() < 1e6 {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.3e}")
     }
 }

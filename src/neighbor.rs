@@ -52,14 +52,21 @@ impl CellGrid {
         let mut c = 2.0 * r_max + skin;
         let ext = hi - lo;
         let limit = (8 * n + 64) as f64;
+        // Counted in floating point, so that a state gone wild (huge or non-finite positions,
+        // which the instability checks then report) cannot overflow or loop forever: a
+        // non-finite extent or cell gets a single cell.
         let dims = loop {
+            if !(ext.is_finite() && c.is_finite() && c > 0.0) {
+                c = f64::INFINITY;
+                break [1, 1, 1];
+            }
             let d = [
-                (ext.x / c).floor() as usize + 1,
-                (ext.y / c).floor() as usize + 1,
-                (ext.z / c).floor() as usize + 1,
+                (ext.x / c).floor() + 1.0,
+                (ext.y / c).floor() + 1.0,
+                (ext.z / c).floor() + 1.0,
             ];
-            if (d[0] as f64) * (d[1] as f64) * (d[2] as f64) <= limit {
-                break d;
+            if d[0] * d[1] * d[2] <= limit {
+                break d.map(|x| x as usize);
             }
             c *= 1.25;
         };

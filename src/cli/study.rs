@@ -151,6 +151,13 @@ pub struct DropArgs {
     /// Damping model (default: the sample's scenario).
     #[arg(long)]
     damping: Option<String>,
+    /// Time step over the Rayleigh time (default: the sample's scenario).
+    #[arg(long, allow_negative_numbers = true)]
+    dt_fraction: Option<f64>,
+    /// Largest --dt-fraction accepted (default 1): raise it only to test the instability
+    /// detection.
+    #[arg(long, allow_negative_numbers = true)]
+    max_dt_fraction: Option<f64>,
     /// Test name for the summary.
     #[arg(long)]
     name: Option<String>,
@@ -924,6 +931,12 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
     }
     if let Some(t) = a.threads {
         sc.physics.threads = t;
+    }
+    if let Some(f) = a.dt_fraction {
+        sc.physics.dt_fraction = f;
+    }
+    if let Some(f) = a.max_dt_fraction {
+        sc.checks.max_dt_fraction = f;
     }
     a.checkpoint.apply(&mut sc);
     sc.name = a

@@ -201,9 +201,10 @@ pub struct ChecksSection {
     /// Largest overlap over the smaller radius of a contact (default 0.1; Hertz contacts of the
     /// paper's drops stay below 0.01).
     pub max_overlap_fraction: f64,
-    /// The run stops when the kinetic energy exceeds this factor times the energy its sources
-    /// could have supplied since the last reference point (default 2).
-    pub energy_growth_factor: f64,
+    /// The run stops when the integration created more energy than this fraction of the
+    /// energy in play since the last reference point (default 0.5; healthy runs stay below
+    /// 0.01): kinetic energy growing without a source.
+    pub max_energy_created_fraction: f64,
     /// Largest `physics.dt_fraction` accepted (default 1). Raise it only to test the
     /// instability detection: above about 0.3 t_R the results are not trustworthy.
     pub max_dt_fraction: f64,
@@ -222,7 +223,7 @@ impl Default for ChecksSection {
         ChecksSection {
             every_steps: 100,
             max_overlap_fraction: 0.1,
-            energy_growth_factor: 2.0,
+            max_energy_created_fraction: 0.5,
             max_dt_fraction: 1.0,
         }
     }
@@ -633,11 +634,11 @@ impl Scenario {
                 "0 < overlap/radius <= 1",
             );
         }
-        if !(ck.energy_growth_factor.is_finite() && ck.energy_growth_factor >= 1.0) {
+        if !(ck.max_energy_created_fraction.is_finite() && ck.max_energy_created_fraction > 0.0) {
             return bad(
-                "checks.energy_growth_factor",
-                ck.energy_growth_factor,
-                ">= 1",
+                "checks.max_energy_created_fraction",
+                ck.max_energy_created_fraction,
+                "> 0",
             );
         }
         Ok(())

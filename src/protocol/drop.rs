@@ -197,7 +197,7 @@ pub struct DropState {
 pub fn guard_of(sc: &Scenario) -> Guard {
     Guard::new(GuardLimits {
         max_overlap_fraction: sc.checks.max_overlap_fraction,
-        energy_growth_factor: sc.checks.energy_growth_factor,
+        max_energy_created_fraction: sc.checks.max_energy_created_fraction,
     })
 }
 
