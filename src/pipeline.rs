@@ -66,7 +66,7 @@ pub struct EnergyLedger {
 }
 
 /// Force of one contact, as computed in the per-contact pass.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactForce {
     /// Force on the first body (sphere i), N.
     pub force: Vec3,
@@ -147,10 +147,47 @@ pub struct Pipeline {
 
 const J_FLAG: u32 = 1 << 31;
 
+/// What the observers read from the last force evaluation (contact forces, resultants and
+/// contact counts): saved in checkpoints, because it cannot be re-evaluated bit-identically
+/// (velocity-dependent forces were taken at the half-step velocities).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObservedForces {
+    /// See [`Pipeline::pair_forces`].
+    pub pair_forces: Vec<ContactForce>,
+    /// See [`Pipeline::wall_forces`].
+    pub wall_forces: Vec<ContactForce>,
+    /// See [`Pipeline::resultant`].
+    pub resultant: Vec<Vec3>,
+    /// See [`Pipeline::contacts_pp`].
+    pub contacts_pp: Vec<u16>,
+    /// See [`Pipeline::contacts_pw`].
+    pub contacts_pw: Vec<u16>,
+}
+
 impl Pipeline {
     /// Marks the derived per-sphere index stale (after a load or a reordering).
     pub fn invalidate(&mut self) {
         self.adj_valid = false;
+    }
+
+    /// A copy of what the observers read (see [`ObservedForces`]).
+    pub fn observed(&self) -> ObservedForces {
+        ObservedForces {
+            pair_forces: self.pair_forces.clone(),
+            wall_forces: self.wall_forces.clone(),
+            resultant: self.resultant.clone(),
+            contacts_pp: self.contacts_pp.clone(),
+            contacts_pw: self.contacts_pw.clone(),
+        }
+    }
+
+    /// Puts back what the observers read, as saved by [`Pipeline::observed`].
+    pub fn restore_observed(&mut self, o: ObservedForces) {
+        self.pair_forces = o.pair_forces;
+        self.wall_forces = o.wall_forces;
+        self.resultant = o.resultant;
+        self.contacts_pp = o.contacts_pp;
+        self.contacts_pw = o.contacts_pw;
     }
 
     /// Advances the state by one step. `forces_stale` asks for a force evaluation at the

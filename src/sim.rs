@@ -400,6 +400,26 @@ impl Simulation {
         Ok(())
     }
 
+    /// Puts back what the observers read from the last force evaluation, as saved with the
+    /// state (see [`crate::pipeline::ObservedForces`]); refused unless it matches the contact
+    /// lists and spheres.
+    pub fn restore_observed(&mut self, o: crate::pipeline::ObservedForces) -> Result<()> {
+        let n = self.particles.len();
+        let ok = (o.resultant.is_empty() && o.pair_forces.is_empty() && o.wall_forces.is_empty())
+            || (o.resultant.len() == n
+                && o.contacts_pp.len() == n
+                && o.contacts_pw.len() == n
+                && o.pair_forces.len() == self.contacts.pair_i.len()
+                && o.wall_forces.len() == self.contacts.wall_p.len());
+        if !ok {
+            return Err(Error::Other(
+                "inconsistent state: the saved contact forces do not match the contacts".into(),
+            ));
+        }
+        self.pipeline.restore_observed(o);
+        Ok(())
+    }
+
     /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).
     pub fn pipeline(&self) -> &Pipeline {
         &self.pipeline

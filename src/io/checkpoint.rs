@@ -17,6 +17,8 @@ use crate::error::{Error, Result};
 use crate::io::sample::{decode_framed, encode_framed};
 use crate::io::scenario::Scenario;
 use crate::io::vtk::PvdIndex;
+use crate::math::Vec3;
+use crate::pipeline::{ContactForce, ObservedForces};
 use crate::protocol::drop::{DropState, SeriesRow};
 use crate::protocol::prepare::{PreparationReport, PrepareState};
 use crate::protocol::ResumePoint;
@@ -68,6 +70,9 @@ pub struct Checkpoint {
     pub stage: Stage,
     /// The simulation.
     pub sim: Simulation,
+    /// What observers read from the last force evaluation; [`Checkpoint::from_bytes`] moves
+    /// it into `sim`, so this is empty after loading.
+    pub observed: ObservedForces,
 }
 
 /// A checkpoint by reference, for writing without copying the state (encodes exactly as a
@@ -81,6 +86,16 @@ struct CheckpointRef<'a> {
     output: &'a OutputState,
     stage: StageRef<'a>,
     sim: &'a Simulation,
+    observed: ObservedRef<'a>,
+}
+
+#[derive(Serialize)]
+struct ObservedRef<'a> {
+    pair_forces: &'a [ContactForce],
+    wall_forces: &'a [ContactForce],
+    resultant: &'a [Vec3],
+    contacts_pp: &'a [u16],
+    contacts_pw: &'a [u16],
 }
 
 #[derive(Serialize)]
@@ -109,6 +124,26 @@ pub fn encode(
         output,
         stage,
         sim,
+        observed: {
+            let pl = sim.pipeline();
+            if sim.forces_current() {
+                ObservedRef {
+                    pair_forces: &pl.pair_forces,
+                    wall_forces: &pl.wall_forces,
+                    resultant: &pl.resultant,
+                    contacts_pp: &pl.contacts_pp,
+                    contacts_pw: &pl.contacts_pw,
+                }
+            } else {
+                ObservedRef {
+                    pair_forces: &[],
+                    wall_forces: &[],
+                    resultant: &[],
+                    contacts_pp: &[],
+                    contacts_pw: &[],
+                }
+            }
+        },
     };
     let payload = postcard::to_stdvec(&r)
         .map_err(|e| Error::Other(format!("cannot encode checkpoint: {e}")))?;
@@ -128,6 +163,7 @@ impl Checkpoint {
                 state,
             },
         };
+        // (`observed` is in `sim` after loading: encode writes it from there.)
         encode(
             &self.command,
             &self.scenario,
@@ -148,9 +184,11 @@ impl Checkpoint {
     /// Decodes the payload of a checkpoint file (no frame) and checks it; public for fuzzing
     /// the decoder past the checksum.
     pub fn from_payload(payload: &[u8]) -> Result<Checkpoint> {
-        let c: Checkpoint = postcard::from_bytes(payload)
+        let mut c: Checkpoint = postcard::from_bytes(payload)
             .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
         c.sim.validate_state()?;
+        let observed = std::mem::take(&mut c.observed);
+        c.sim.restore_observed(observed)?;
         c.scenario
             .validate()
             .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;

@@ -1,0 +1,383 @@
+//! Checkpoints and resume: a preparation resumed from checkpoints taken in several of its
+//! stages (on other thread counts) ends bit-identical to an uninterrupted one; a drop started
+//! as a child process and killed at random moments (SIGKILL, once SIGTERM), resumed each time,
+//! ends with the same summary.json, series.csv and snapshots as an uninterrupted drop; a
+//! checkpoint truncated at every tenth of its length is rejected with a clear error.
+
+use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
+use grainfall::io::sample::Sample;
+use grainfall::io::scenario::Scenario;
+use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
+use grainfall::protocol::{Monitor, Quiet, ResumePoint};
+use grainfall::Simulation;
+use rand::{RngExt, SeedableRng};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::Instant;
+
+fn scenario() -> Scenario {
+    Scenario::from_file(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/tiny.toml"
+    )))
+    .unwrap()
+}
+
+fn work_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grainfall-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Bits of the state: positions, velocities, spins, contact history, walls, time, steps.
+fn state_bits(s: &Simulation) -> Vec<u64> {
+    let p = &s.particles;
+    let mut v = vec![s.steps, s.time.to_bits()];
+    for i in 0..p.len() {
+        v.push(p.id[i] as u64);
+        for x in [p.pos[i], p.vel[i], p.omega[i], p.force[i]] {
+            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
+        }
+    }
+    for h in s.contacts.pair_hist.iter().chain(&s.contacts.wall_hist) {
+        v.extend([
+            h.xi.x.to_bits(),
+            h.xi.y.to_bits(),
+            h.xi.z.to_bits(),
+            h.k_t.to_bits(),
+        ]);
+    }
+    for w in &s.walls.walls {
+        v.extend([w.point.z.to_bits(), w.force.z.to_bits()]);
+    }
+    v.extend([s.ledger.damping.to_bits(), s.ledger.friction.to_bits()]);
+    v
+}
+
+/// The report without its wall-clock times.
+fn report_text(r: &PreparationReport) -> String {
+    let mut r = r.clone();
+    r.wall_clock_s = 0.0;
+    for p in &mut r.phases {
+        p.wall_clock_s = 0.0;
+    }
+    format!("{r:?}")
+}
+
+/// The uninterrupted preparation (one thread) and the checkpoints taken on the way.
+struct Reference {
+    sim: Simulation,
+    report: PreparationReport,
+    checkpoints: Vec<(String, Vec<u8>)>,
+}
+
+/// A monitor that takes a checkpoint (in memory) at given step counts.
+struct Taker {
+    sc: Scenario,
+    at: Vec<u64>,
+    taken: Vec<(String, Vec<u8>)>,
+}
+
+impl Monitor for Taker {
+    fn checkpoint_due(&mut self, steps: u64) -> bool {
+        self.at.first().is_some_and(|&s| steps >= s)
+    }
+    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+        let ResumePoint::Prepare { sim, state } = point else {
+            panic!("not a preparation")
+        };
+        let label = format!("{} step {}", state.stage.name(), sim.steps);
+        let bytes = checkpoint::encode("prepare", &self.sc, None, &OutputState::default(), point)?;
+        self.taken.push((label, bytes));
+        self.at.remove(0);
+        Ok(())
+    }
+}
+
+fn reference() -> &'static Reference {
+    static R: OnceLock<Reference> = OnceLock::new();
+    R.get_or_init(|| {
+        let mut sc = scenario();
+        sc.physics.threads = 1;
+        // In growth, in the gravity phase, in the press and with friction raised.
+        let mut taker = Taker {
+            sc: sc.clone(),
+            at: vec![2500, 40_000, 105_200, 250_000],
+            taken: Vec::new(),
+        };
+        let (sim, report) = prepare(&sc, &mut taker).unwrap();
+        Reference {
+            sim,
+            report,
+            checkpoints: taker.taken,
+        }
+    })
+}
+
+/// A prepared tiny sample file, shared by the command-line tests.
+fn sample_file() -> &'static PathBuf {
+    static S: OnceLock<PathBuf> = OnceLock::new();
+    S.get_or_init(|| {
+        let r = reference();
+        let path = work_dir().join("tiny.sample");
+        Sample {
+            program_version: env!("CARGO_PKG_VERSION").into(),
+            scenario: scenario(),
+            preparation: r.report.clone(),
+            sim: r.sim.clone(),
+        }
+        .save(&path)
+        .unwrap();
+        path
+    })
+}
+
+#[test]
+fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
+    let r = reference();
+    assert!(
+        r.checkpoints.len() >= 4,
+        "only {} checkpoints",
+        r.checkpoints.len()
+    );
+    let base = scenario();
+    for (k, (label, bytes)) in r.checkpoints.iter().enumerate() {
+        let cp = Checkpoint::from_bytes(bytes, label).unwrap();
+        let mut sc = base.clone();
+        sc.physics.threads = [2, 3][k % 2];
+        cp.check_resumable("prepare", &sc, label).unwrap();
+        let Stage::Prepare(st) = cp.stage else {
+            panic!("{label}: not a preparation checkpoint")
+        };
+        let (sim, report) = continue_prepare(cp.sim, st, &sc, &mut Quiet).unwrap();
+        println!(
+            "resumed from {label} ({} bytes) on {} threads: identical",
+            bytes.len(),
+            sc.physics.threads
+        );
+        assert!(
+            state_bits(&sim) == state_bits(&r.sim),
+            "resumed from {label}: the state differs"
+        );
+        assert_eq!(report_text(&report), report_text(&r.report), "{label}");
+    }
+}
+
+#[test]
+fn a_changed_scenario_or_version_is_refused_on_resume() {
+    let r = reference();
+    let (label, bytes) = &r.checkpoints[1];
+    let cp = Checkpoint::from_bytes(bytes, label).unwrap();
+    let mut sc = scenario();
+    sc.physics.beta = 0.5;
+    let e = cp
+        .check_resumable("prepare", &sc, "cp")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("physics.beta"), "{e}");
+    let e = cp
+        .check_resumable("drop", &scenario(), "cp")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not of `grainfall drop`"), "{e}");
+    let mut other = Checkpoint::from_bytes(bytes, label).unwrap();
+    other.program_version = "0.0.1".into();
+    let e = other
+        .check_resumable("prepare", &scenario(), "cp")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("0.0.1"), "{e}");
+}
+
+#[test]
+fn a_truncated_or_corrupt_checkpoint_is_rejected() {
+    let r = reference();
+    let (_, bytes) = r.checkpoints.last().unwrap();
+    for k in 0..10 {
+        let cut = bytes.len() * k / 10;
+        let e = Checkpoint::from_bytes(&bytes[..cut], "cp.bin")
+            .err()
+            .unwrap_or_else(|| panic!("a checkpoint cut at {k}/10 was accepted"))
+            .to_string();
+        println!("cut at {k}/10 ({cut} bytes): {e}");
+        assert!(
+            e.starts_with("cp.bin: ") && (e.contains("truncated") || e.contains("empty")),
+            "cut at {k}/10: {e}"
+        );
+    }
+    let mut flipped = bytes.clone();
+    let n = flipped.len();
+    flipped[n / 2] ^= 0x40;
+    let e = Checkpoint::from_bytes(&flipped, "cp.bin")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("checksum"), "{e}");
+    let mut version = bytes.clone();
+    version[checkpoint::MAGIC.len()] = 99;
+    let e = Checkpoint::from_bytes(&version, "cp.bin")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("format version 99"), "{e}");
+    // Through the command line: a clear error, no panic.
+    let out = work_dir().join("truncated-run");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("checkpoint.bin"), &bytes[..bytes.len() / 2]).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(["drop", "--resume", "--sample"])
+        .arg(sample_file())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("checkpoint.bin: truncated"), "{err}");
+}
+
+/// summary.json without its wall-clock fields.
+fn summary_without_wall_clock(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("wall_clock_s");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+/// Every file of a run folder except summary.json and the plots, by name.
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for sub in ["", "vtk"] {
+        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            if p.is_file() && name != "summary.json" && !name.starts_with('.') {
+                v.push((format!("{sub}/{name}"), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+fn drop_cmd(out: &Path, threads: usize, resume: bool) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_grainfall"));
+    c.args(["drop", "--checkpoint-every-steps", "5000", "--threads"])
+        .arg(threads.to_string())
+        .arg("--sample")
+        .arg(sample_file())
+        .arg("--out")
+        .arg(out);
+    if resume {
+        c.arg("--resume");
+    }
+    c.stdout(Stdio::null()).stderr(Stdio::piped());
+    c
+}
+
+#[test]
+fn a_drop_killed_at_random_moments_and_resumed_ends_identical() {
+    let dir = work_dir();
+    let a = dir.join("uninterrupted");
+    sample_file();
+    let t0 = Instant::now();
+    let o = drop_cmd(&a, 1, false).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let full = t0.elapsed();
+    assert!(
+        !a.join("checkpoint.bin").exists(),
+        "a finished run keeps its checkpoint"
+    );
+
+    let seed: u64 = std::env::var("GRAINFALL_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as u64
+        });
+    println!(
+        "uninterrupted drop: {:.2} s; kill seed {seed}",
+        full.as_secs_f64()
+    );
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let b = dir.join("interrupted");
+    let mut kills = 0;
+    let mut resumed_from = Vec::new();
+    for attempt in 0..10 {
+        let mut child = drop_cmd(&b, 1 + attempt % 3, attempt > 0).spawn().unwrap();
+        let wait = full.mul_f64(rng.random_range(0.03..0.3));
+        std::thread::sleep(wait);
+        let sigterm = attempt == 2;
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        if sigterm {
+            Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status()
+                .unwrap();
+        } else {
+            child.kill().unwrap();
+        }
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!err.contains("panicked"), "{err}");
+        if sigterm && !o.status.success() {
+            assert!(
+                err.contains("interrupted at step") && err.contains("--resume"),
+                "SIGTERM: {err}"
+            );
+        }
+        let from = err
+            .lines()
+            .find(|l| l.starts_with("resuming from"))
+            .map(|l| l.rsplit(' ').next().unwrap().to_string())
+            .unwrap_or_else(|| "start".into());
+        resumed_from.push(from);
+        kills += 1;
+        println!(
+            "kill {kills} ({}) after {:.2} s; that attempt had started from step {}",
+            if sigterm { "SIGTERM" } else { "SIGKILL" },
+            wait.as_secs_f64(),
+            resumed_from.last().unwrap()
+        );
+    }
+    let o = drop_cmd(&b, 2, true).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!("{kills} kill points, then finished");
+    assert!(
+        kills >= 5,
+        "only {kills} kills landed before the drop finished"
+    );
+    assert_eq!(
+        summary_without_wall_clock(&a),
+        summary_without_wall_clock(&b),
+        "summary.json differs"
+    );
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&oa), names(&ob));
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(x == y, "{name} differs");
+    }
+    let series = std::fs::read_to_string(b.join("series.csv")).unwrap();
+    let rows: Vec<&str> = series.lines().skip(1).collect();
+    let mut t: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
+    t.dedup();
+    assert_eq!(t.len(), rows.len(), "series.csv has duplicated rows");
+}
