@@ -190,7 +190,7 @@ impl Checkpoint {
         let observed = std::mem::take(&mut c.observed);
         c.sim.restore_observed(observed)?;
         c.scenario
-            .validate()
+            .validate_stored()
             .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
         if let Stage::Prepare(p) = &c.stage {
             if p.initial_radius_by_id.len() != c.sim.particles.len() {

@@ -158,7 +158,7 @@ impl Sample {
             .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
         s.sim.validate_state()?;
         s.scenario
-            .validate()
+            .validate_stored()
             .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
         Ok(s)
     }

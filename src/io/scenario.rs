@@ -644,6 +644,18 @@ impl Scenario {
         Ok(())
     }
 
+    /// Validates a scenario read back from a sample or checkpoint file. Its run-control
+    /// sections are not stored, so a time step above 1 t_R that `checks.max_dt_fraction`
+    /// allowed when the file was written is accepted here (a command using it must allow it
+    /// again).
+    pub fn validate_stored(&self) -> Result<(), (String, String)> {
+        let mut s = self.clone();
+        if s.physics.dt_fraction.is_finite() {
+            s.checks.max_dt_fraction = s.physics.dt_fraction.clamp(1.0, 100.0);
+        }
+        s.validate()
+    }
+
     /// The sphere material with the drop's friction.
     pub fn material(&self) -> crate::Result<Material> {
         let m = &self.material;
