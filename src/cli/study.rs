@@ -474,6 +474,14 @@ impl Monitor for RunMonitor {
     }
 
     fn series_row(&mut self, row: &SeriesRow) {
+        // The guard runs before every row; this is the last line of defence for the file.
+        if row.csv().contains("NaN") {
+            self.keep(Err(anyhow!(
+                "refusing to write a NaN into series.csv at t = {} s",
+                row.t_s
+            )));
+            return;
+        }
         if let Some(f) = self.series.as_mut() {
             let r = writeln!(f, "{}", row.csv()).context("cannot write series.csv");
             self.keep(r);

@@ -48,13 +48,18 @@ impl SeriesRow {
     /// Column names of the CSV file, in field order.
     pub const HEADER: &'static str = "t_s,t_real_s,potential_j,kinetic_j,rotational_j,total_j,elastic_j,damping_j,friction_j,coordination,wall_coordination,unbalanced_ratio";
 
-    /// The row as CSV (a non-finite ratio is written as `inf`).
+    /// The row as CSV (an infinite value, such as the ratio before any contact, is written as
+    /// `inf`; a NaN as `NaN`, which the run refuses to write).
     pub fn csv(&self) -> String {
         let f = |x: f64| {
             if x.is_finite() {
                 format!("{x:.9e}")
-            } else {
+            } else if x.is_nan() {
+                "NaN".into()
+            } else if x > 0.0 {
                 "inf".into()
+            } else {
+                "-inf".into()
             }
         };
         [
