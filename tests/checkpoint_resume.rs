@@ -16,6 +16,14 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::Instant;
 
+/// Serialises the heavy tests of this file, so the kill test's timings are not skewed by a
+/// preparation running beside it.
+static HEAVY: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn heavy() -> std::sync::MutexGuard<'static, ()> {
+    HEAVY.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn scenario() -> Scenario {
     Scenario::from_file(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -136,6 +144,7 @@ fn sample_file() -> &'static PathBuf {
 #[test]
 fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
     let r = reference();
+    let _heavy = heavy();
     assert!(
         r.checkpoints.len() >= 4,
         "only {} checkpoints",
@@ -292,6 +301,7 @@ fn a_drop_killed_at_random_moments_and_resumed_ends_identical() {
     let dir = work_dir();
     let a = dir.join("uninterrupted");
     sample_file();
+    let _heavy = heavy();
     let t0 = Instant::now();
     let o = drop_cmd(&a, 1, false).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -318,9 +328,9 @@ fn a_drop_killed_at_random_moments_and_resumed_ends_identical() {
     let b = dir.join("interrupted");
     let mut kills = 0;
     let mut resumed_from = Vec::new();
-    for attempt in 0..10 {
+    for attempt in 0..16 {
         let mut child = drop_cmd(&b, 1 + attempt % 3, attempt > 0).spawn().unwrap();
-        let wait = full.mul_f64(rng.random_range(0.03..0.3));
+        let wait = full.mul_f64(rng.random_range(0.02..0.16));
         std::thread::sleep(wait);
         let sigterm = attempt == 2;
         if child.try_wait().unwrap().is_some() {

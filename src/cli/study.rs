@@ -547,6 +547,22 @@ fn probe_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Removes the temporary files a killed run may have left in `dir` and `dir/vtk` (names
+/// `.NAME.PID-K.tmp.EXT`, see `grainfall::io::temp_path_for`).
+fn remove_stale_temps(dir: &Path) {
+    for d in [dir.to_path_buf(), dir.join("vtk")] {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with('.') && name.contains(".tmp") && e.path().is_file() {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 /// Where a command starts.
 enum StartPoint {
     /// From the beginning.
@@ -567,6 +583,11 @@ fn start_point(
     sc: &Scenario,
 ) -> Result<StartPoint> {
     let exists = cp_path.exists();
+    if resume {
+        if let Some(dir) = cp_path.parent() {
+            remove_stale_temps(dir);
+        }
+    }
     if !resume {
         if exists {
             bail!(
