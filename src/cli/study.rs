@@ -365,8 +365,8 @@ impl RunMonitor {
         cp.last_written = Some((sim.steps, bytes.len(), secs));
         cp.first = false;
         cp.last = Instant::now();
-        if cp.every_steps > 0 {
-            cp.next_step = (sim.steps / cp.every_steps + 1) * cp.every_steps;
+        if let Some(k) = sim.steps.checked_div(cp.every_steps) {
+            cp.next_step = (k + 1).saturating_mul(cp.every_steps);
         }
         if std::env::var_os("GRAINFALL_LOG_CHECKPOINTS").is_some() {
             self.bar.suspend(|| {
@@ -681,9 +681,9 @@ fn prepare_sample(
 /// Where a drop starts.
 enum DropStart {
     /// From a prepared sample's state.
-    Sample(Simulation),
+    Sample(Box<Simulation>),
     /// From a checkpoint inside the drop.
-    Resume(Simulation, DropState, OutputState),
+    Resume(Box<(Simulation, DropState, OutputState)>),
 }
 
 /// Runs a drop with scenario `sc`, writing the run folder `out` (checkpoints included).
@@ -703,8 +703,11 @@ fn run_drop(
         stop_flag()?,
     );
     let (start, restored) = match from {
-        DropStart::Sample(sim) => (Err(sim), OutputState::default()),
-        DropStart::Resume(sim, st, output) => (Ok((sim, st)), output),
+        DropStart::Sample(sim) => (Err(*sim), OutputState::default()),
+        DropStart::Resume(b) => {
+            let (sim, st, output) = *b;
+            (Ok((sim, st)), output)
+        }
     };
     let mut mon = RunMonitor::new(
         Some(out.to_path_buf()),
@@ -791,7 +794,7 @@ fn prepare_and_drop(command: &str, sc: &Scenario, out: &Path, resume: bool) -> R
             preparation: Some(prep),
             output,
             ..
-        }) => (prep, DropStart::Resume(sim, st, output)),
+        }) => (prep, DropStart::Resume(Box::new((sim, st, output)))),
         Some(Checkpoint {
             stage: Stage::Drop(_),
             ..
@@ -806,12 +809,12 @@ fn prepare_and_drop(command: &str, sc: &Scenario, out: &Path, resume: bool) -> R
         }) => {
             let sample = prepare_sample(command, sc, &cp_path, Some((sim, st)))?;
             sample.save(&out.join("sample.sample"))?;
-            (sample.preparation, DropStart::Sample(sample.sim))
+            (sample.preparation, DropStart::Sample(Box::new(sample.sim)))
         }
         None => {
             let sample = prepare_sample(command, sc, &cp_path, None)?;
             sample.save(&out.join("sample.sample"))?;
-            (sample.preparation, DropStart::Sample(sample.sim))
+            (sample.preparation, DropStart::Sample(Box::new(sample.sim)))
         }
     };
     run_drop(command, &preparation, start, sc, out)?;
@@ -982,9 +985,9 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
         &sc,
     )? {
         StartPoint::Finished => return Ok(()),
-        StartPoint::Fresh => DropStart::Sample(sample.sim),
+        StartPoint::Fresh => DropStart::Sample(Box::new(sample.sim)),
         StartPoint::Resume(cp) => match cp.stage {
-            Stage::Drop(st) => DropStart::Resume(cp.sim, st, cp.output),
+            Stage::Drop(st) => DropStart::Resume(Box::new((cp.sim, st, cp.output))),
             Stage::Prepare(_) => bail!("{}: not a drop checkpoint", cp_path.display()),
         },
     };
