@@ -350,7 +350,8 @@ impl Simulation {
     }
 
     /// Switches the adaptive time step on (dt bounded by `max_fraction` of the Rayleigh time)
-    /// or, with None, off (dt stays where it is). Returns the settings.
+    /// or, with None, off (dt stays where it is). Returns the settings. The next step takes
+    /// the present dt (clamped to the bounds); each step then sets the one after it.
     pub fn set_adaptive_dt(
         &mut self,
         max_fraction: Option<f64>,
@@ -367,8 +368,6 @@ impl Simulation {
             if self.params.skin <= 0.0 {
                 self.params.skin = DEFAULT_SKIN_FRACTION * self.particles.max_radius();
             }
-            // The first step needs the statistics of the present state.
-            self.forces_stale = true;
         }
         Ok(self.adaptive)
     }

@@ -391,3 +391,73 @@ fn a_drop_killed_at_random_moments_and_resumed_ends_identical() {
     t.dedup();
     assert_eq!(t.len(), rows.len(), "series.csv has duplicated rows");
 }
+
+#[test]
+fn an_adaptive_step_drop_resumes_bit_identically() {
+    let dir = work_dir();
+    sample_file();
+    let _heavy = heavy();
+    let run = |out: &Path, resume: bool| {
+        let mut c = drop_cmd(out, 1, resume);
+        c.args(["--adaptive-dt", "0.5"]);
+        c
+    };
+    let a = dir.join("adaptive-uninterrupted");
+    let o = run(&a, false).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary_without_wall_clock(&a);
+    assert_eq!(s["adaptive_dt"], true);
+    let (lo, hi) = (
+        s["dt_range_s"][0].as_f64().unwrap(),
+        s["dt_range_s"][1].as_f64().unwrap(),
+    );
+    assert!(hi > lo && lo > 0.0, "dt range {lo} … {hi}");
+    // Killed once a checkpoint after the start is on disk, then resumed on 2 threads.
+    let b = dir.join("adaptive-interrupted");
+    let mut child = run(&b, false).spawn().unwrap();
+    let cp = b.join("checkpoint.bin");
+    let t0 = Instant::now();
+    let mut first = None;
+    while child.try_wait().unwrap().is_none() && t0.elapsed().as_secs() < 120 {
+        if let Ok(m) = std::fs::metadata(&cp).and_then(|m| m.modified()) {
+            match first {
+                None => first = Some(m),
+                Some(f) if m != f => break,
+                _ => {}
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let finished_already = child.try_wait().unwrap().is_some();
+    child.kill().ok();
+    child.wait().unwrap();
+    let mut c = Command::new(env!("CARGO_BIN_EXE_grainfall"));
+    c.args([
+        "drop",
+        "--checkpoint-every-steps",
+        "5000",
+        "--threads",
+        "2",
+        "--adaptive-dt",
+        "0.5",
+        "--resume",
+    ])
+    .arg("--sample")
+    .arg(sample_file())
+    .arg("--out")
+    .arg(&b);
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!(
+        "adaptive drop: dt {lo:.3e} … {hi:.3e} s; killed mid-run: {}",
+        !finished_already
+    );
+    assert_eq!(
+        summary_without_wall_clock(&a),
+        summary_without_wall_clock(&b)
+    );
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(x == y, "{name} differs");
+    }
+}

@@ -90,6 +90,60 @@ fn quick_sweep_resumes_and_makes_every_figure() {
         before
     );
 
+    // Interrupt a sweep in the middle of a case (SIGINT to its process group, as Ctrl-C does):
+    // the case's drop leaves a checkpoint, and the next run continues it from there.
+    std::fs::remove_dir_all(dir.join("cases/TQ2a")).unwrap();
+    let mut child = {
+        use std::os::unix::process::CommandExt;
+        Command::new(env!("CARGO_BIN_EXE_grainfall"))
+            .args([
+                "sweep",
+                "scenarios/sweeps/quick.toml",
+                "--out",
+                d,
+                "--jobs",
+                "1",
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .process_group(0)
+            .spawn()
+            .unwrap()
+    };
+    let cp = dir.join("cases/TQ2a.partial/checkpoint.bin");
+    let t0 = std::time::Instant::now();
+    while !cp.is_file() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let pgid = child.id().to_string();
+    Command::new("kill")
+        .args(["-INT", "--", &format!("-{pgid}")])
+        .status()
+        .unwrap();
+    let _ = child.wait();
+    // Let the drop finish writing its checkpoint and exit.
+    let t0 = std::time::Instant::now();
+    while !dir.join("cases/TQ2a.partial/summary.json").exists()
+        && Command::new("pgrep")
+            .args(["-g", &pgid])
+            .output()
+            .map(|o| !o.stdout.is_empty())
+            .unwrap_or(false)
+        && t0.elapsed().as_secs() < 30
+    {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(cp.is_file(), "no checkpoint left in the interrupted case");
+    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    assert!(ok, "{log}");
+    let case_log = std::fs::read_to_string(dir.join("logs/TQ2a.log")).unwrap();
+    assert!(case_log.contains("resuming from"), "{case_log}");
+    let third = results(&dir);
+    for (a, b) in first.iter().zip(&third) {
+        assert_eq!(a[..11], b[..11], "{a:?} vs {b:?}");
+    }
+
     // A single case, as a job array runs it: finished already, so nothing to do.
     let (ok, log) = grainfall(&[
         "sweep",

@@ -158,6 +158,10 @@ pub struct DropArgs {
     /// detection.
     #[arg(long, allow_negative_numbers = true)]
     max_dt_fraction: Option<f64>,
+    /// Adaptive time step bounded by this fraction of t_R (e.g. 0.5; default: the scenario's
+    /// [timestep], fixed dt).
+    #[arg(long, allow_negative_numbers = true)]
+    adaptive_dt: Option<f64>,
     /// Test name for the summary.
     #[arg(long)]
     name: Option<String>,
@@ -735,6 +739,8 @@ fn run_drop(
         "steps": result.steps,
         "dt_s": result.dt_s,
         "dt_over_rayleigh": result.dt_over_rayleigh,
+        "adaptive_dt": result.adaptive_dt,
+        "dt_range_s": [result.dt_min_s, result.dt_max_s],
         "sim_time_s": result.sim_time_s,
         "real_time_s": result.real_time_s,
         "first_floor_contact_s": result.first_floor_contact_s,
@@ -969,6 +975,10 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
     }
     if let Some(f) = a.max_dt_fraction {
         sc.checks.max_dt_fraction = f;
+    }
+    if let Some(f) = a.adaptive_dt {
+        sc.timestep.adaptive = true;
+        sc.timestep.max_fraction = f;
     }
     a.checkpoint.apply(&mut sc);
     sc.name = a

@@ -160,10 +160,44 @@ fn run_case(
 ) -> Result<()> {
     let done = case_dir(out, c);
     let partial = out.join("cases").join(format!("{}.partial", c.name));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial)
-            .with_context(|| format!("cannot remove the unfinished {}", partial.display()))?;
+    // An interrupted case continues from its last checkpoint; anything else unfinished goes.
+    let resume = partial.join("checkpoint.bin").is_file();
+    let remove = |p: &Path| {
+        std::fs::remove_dir_all(p)
+            .with_context(|| format!("cannot remove the unfinished {}", p.display()))
+    };
+    if partial.exists() && !resume {
+        remove(&partial)?;
     }
+    let log = out.join("logs").join(format!("{}.log", c.name));
+    match drop_child(sw, samples, c, threads, &partial, resume, &log) {
+        Err(e) if resume => {
+            eprintln!("  {}: resuming failed ({e:#}); starting it again", c.name);
+            remove(&partial)?;
+            drop_child(sw, samples, c, threads, &partial, false, &log)?;
+        }
+        r => r?,
+    }
+    if done.exists() {
+        std::fs::remove_dir_all(&done)
+            .with_context(|| format!("cannot replace {}", done.display()))?;
+    }
+    std::fs::rename(&partial, &done)
+        .with_context(|| format!("cannot rename {} to {}", partial.display(), done.display()))?;
+    Ok(())
+}
+
+/// Runs the child `grainfall drop` of case `c` into `partial` (continuing its checkpoint with
+/// `resume`), its output to `log`.
+fn drop_child(
+    sw: &SweepFile,
+    samples: &[SampleSource],
+    c: &SweepCase,
+    threads: usize,
+    partial: &Path,
+    resume: bool,
+    log: &Path,
+) -> Result<()> {
     let mut cmd = Command::new(exe()?);
     cmd.arg("drop")
         .arg("--sample")
@@ -177,22 +211,14 @@ fn run_case(
         .arg("--threads")
         .arg(threads.to_string())
         .arg("--out")
-        .arg(&partial);
+        .arg(partial);
     if let Some(d) = &sw.damping {
         cmd.arg("--damping").arg(d);
     }
-    run_logged(
-        cmd,
-        &out.join("logs").join(format!("{}.log", c.name)),
-        &format!("case {}", c.name),
-    )?;
-    if done.exists() {
-        std::fs::remove_dir_all(&done)
-            .with_context(|| format!("cannot replace {}", done.display()))?;
+    if resume {
+        cmd.arg("--resume");
     }
-    std::fs::rename(&partial, &done)
-        .with_context(|| format!("cannot rename {} to {}", partial.display(), done.display()))?;
-    Ok(())
+    run_logged(cmd, log, &format!("case {}", c.name))
 }
 
 /// Reads the sweep file, records it in the folder (refusing a folder of another sweep).

@@ -192,6 +192,13 @@ impl Checkpoint {
         c.scenario
             .validate_stored()
             .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
+        // The scenario's [timestep] is not in the binary scenario; the drop's state has it.
+        if let Stage::Drop(d) = &c.stage {
+            if let Some(f) = d.adaptive_max_fraction {
+                c.scenario.timestep.adaptive = true;
+                c.scenario.timestep.max_fraction = f;
+            }
+        }
         if let Stage::Prepare(p) = &c.stage {
             if p.initial_radius_by_id.len() != c.sim.particles.len() {
                 return Err(Error::Other(

@@ -38,6 +38,30 @@ pub struct Scenario {
     /// Instability and nonsense detection during a run (run control, as `checkpoint`).
     #[serde(with = "run_control")]
     pub checks: ChecksSection,
+    /// The optional adaptive time step of the drop. Not stored in sample files (a sample is
+    /// prepared with the fixed step; old files stay readable); a drop's checkpoint keeps it.
+    #[serde(with = "run_control")]
+    pub timestep: TimestepSection,
+}
+
+/// `[timestep]`: the drop's optional adaptive time step (see `src/timestep.rs`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimestepSection {
+    /// Adapt dt to the stiffest contact and the fastest impact (default false: the fixed
+    /// `physics.dt_fraction` t_R).
+    pub adaptive: bool,
+    /// Upper bound of the adaptive dt over the Rayleigh time (default 0.5; at most 1).
+    pub max_fraction: f64,
+}
+
+impl Default for TimestepSection {
+    fn default() -> Self {
+        TimestepSection {
+            adaptive: false,
+            max_fraction: 0.5,
+        }
+    }
 }
 
 /// `[material]`: a built-in base material and overrides.
@@ -270,6 +294,7 @@ impl Default for Scenario {
             output: OutputSection::default(),
             checkpoint: CheckpointSection::default(),
             checks: ChecksSection::default(),
+            timestep: TimestepSection::default(),
         }
     }
 }
@@ -487,6 +512,14 @@ impl Scenario {
         let ph = &self.physics;
         if !(ph.gravity_m_s2.is_finite() && ph.gravity_m_s2 >= 0.0) {
             return bad("physics.gravity_m_s2", ph.gravity_m_s2, ">= 0 m/s^2");
+        }
+        let ts = &self.timestep;
+        if !(ts.max_fraction.is_finite() && ts.max_fraction > 0.0 && ts.max_fraction <= 1.0) {
+            return bad(
+                "timestep.max_fraction",
+                ts.max_fraction,
+                "0 < dt_max/t_R <= 1",
+            );
         }
         let ck = &self.checks;
         if !(ck.max_dt_fraction.is_finite() && (1.0..=100.0).contains(&ck.max_dt_fraction)) {

@@ -109,8 +109,14 @@ pub struct DropResult {
     pub steps: u64,
     /// Time step, s.
     pub dt_s: f64,
-    /// Time step over the Rayleigh time.
+    /// Time step over the Rayleigh time (the first step's, with an adaptive step).
     pub dt_over_rayleigh: f64,
+    /// Whether the time step was adaptive.
+    pub adaptive_dt: bool,
+    /// Smallest time step used, s.
+    pub dt_min_s: f64,
+    /// Largest time step used, s.
+    pub dt_max_s: f64,
     /// Simulated time of the drop, s.
     pub sim_time_s: f64,
     /// Real-equivalent time of the drop, s.
@@ -196,6 +202,12 @@ pub struct DropState {
     pub wall_clock_s: f64,
     /// The instability detection.
     pub guard: Guard,
+    /// Upper bound of the adaptive time step over t_R, when it is on.
+    pub adaptive_max_fraction: Option<f64>,
+    /// Smallest and largest dt used so far, s.
+    pub dt_range_s: (f64, f64),
+    /// The first step's dt, s (sets the snapshot interval in steps).
+    pub dt_start_s: f64,
 }
 
 /// The guard of scenario `sc`.
@@ -245,9 +257,13 @@ pub fn start_drop(
     let support = sim.walls.index("support").expect("lift adds it");
     sim.walls.walls[support].active = false;
     sim.invalidate();
+    let adaptive_max_fraction = sc.timestep.adaptive.then_some(sc.timestep.max_fraction);
+    let adaptive = sim.set_adaptive_dt(adaptive_max_fraction)?;
     let dt = sim.params.dt;
     let root_l = sc.physics.mass_scaling.sqrt();
-    let max_steps = (sc.drop.max_real_time_s * root_l / dt).ceil() as u64;
+    // The time limit counts; with an adaptive step the count allows for its smallest dt.
+    let dt_floor = adaptive.map_or(dt, |a| a.dt_min);
+    let max_steps = (sc.drop.max_real_time_s * root_l / dt_floor).ceil() as u64;
     let mut guard = guard_of(sc);
     guard.reset_energy(&sim);
     let state = DropState {
@@ -261,6 +277,9 @@ pub fn start_drop(
         t_start_s: sim.time,
         wall_clock_s: 0.0,
         guard,
+        adaptive_max_fraction,
+        dt_range_s: (dt, dt),
+        dt_start_s: dt,
     };
     guard_of(sc).check(&sim)?;
     monitor.snapshot("start", &sim);
@@ -286,9 +305,16 @@ pub fn continue_drop(
         .walls
         .index("floor")
         .ok_or_else(|| Error::Other("drop: no floor (not a lifted sample)".into()))?;
-    let dt = sim.params.dt;
+    if sim.adaptive.is_none() && st.adaptive_max_fraction.is_some() {
+        // Resumed: the checkpoint's dt is where the adaptive step had got to.
+        let dt_now = sim.params.dt;
+        sim.set_adaptive_dt(st.adaptive_max_fraction)?;
+        sim.params.dt = dt_now;
+    }
+    let dt = st.dt_start_s;
     let root_l = sc.physics.mass_scaling.sqrt();
     let max_steps = st.max_steps;
+    let max_time = sc.drop.max_real_time_s * root_l;
     let series_every = sc.output.series_every_steps;
     let check_every = sc.drop.check_every_steps;
     let guard_every = sc.checks.every_steps;
@@ -327,11 +353,13 @@ pub fn continue_drop(
                 state: &st,
             })?;
         }
-        if st.reached || st.steps >= max_steps {
+        if st.reached || st.steps >= max_steps || sim.time - st.t_start_s >= max_time {
             break;
         }
         sim.step()?;
         st.steps += 1;
+        let dt_now = sim.params.dt;
+        st.dt_range_s = (st.dt_range_s.0.min(dt_now), st.dt_range_s.1.max(dt_now));
         let steps = st.steps;
         let t = sim.time - t_start;
         let contact_now = st.first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0;
@@ -415,7 +443,10 @@ pub fn continue_drop(
         packing_fraction_interior: Some(hr.packing_fraction_interior).filter(|x| x.is_finite()),
         steps,
         dt_s: dt,
-        dt_over_rayleigh: sim.dt_over_rayleigh(),
+        dt_over_rayleigh: dt / sim.rayleigh_time(),
+        adaptive_dt: st.adaptive_max_fraction.is_some(),
+        dt_min_s: st.dt_range_s.0,
+        dt_max_s: st.dt_range_s.1,
         sim_time_s: sim_time,
         real_time_s: sim_time / root_l,
         first_floor_contact_s: first_contact.map(|f| f.0),
