@@ -246,7 +246,9 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
     let mut samples = Vec::new();
     for s in &sw.samples {
         let spec = resolve(base, &s.scenario);
-        let scenario = load_scenario(&spec).with_context(|| format!("sample {}", s.name))?;
+        let scenario = load_scenario(&spec).with_context(|| {
+            format!("{}: samples.scenario of sample {}", path.display(), s.name)
+        })?;
         let (file, given) = match &s.sample_file {
             Some(f) => (PathBuf::from(resolve(base, f)), true),
             None => (

@@ -91,11 +91,21 @@ impl SweepFile {
     /// Parses and checks sweep text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<SweepFile, ScenarioError> {
         let sw: SweepFile = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
-        sw.validate().map_err(|(field, message)| ScenarioError {
-            file: file.into(),
-            line: locate_key(text, field.rsplit('.').next().unwrap_or(&field), 1),
-            field,
-            message,
+        sw.validate().map_err(|(field, message)| {
+            // Keys of [[samples]] are looked up from the first such table on.
+            let from = match field.strip_prefix("samples.") {
+                Some(_) => text
+                    .lines()
+                    .position(|l| l.trim() == "[[samples]]")
+                    .map_or(1, |k| k + 1),
+                None => 1,
+            };
+            ScenarioError {
+                file: file.into(),
+                line: locate_key(text, field.rsplit('.').next().unwrap_or(&field), from),
+                field,
+                message,
+            }
         })?;
         Ok(sw)
     }
