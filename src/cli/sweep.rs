@@ -35,6 +35,9 @@ pub struct SweepArgs {
     /// Worker threads per case (default: 1 when several cases run at once, else all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Wall-clock seconds between each case's checkpoints (default: the drop's, 600).
+    #[arg(long, allow_negative_numbers = true)]
+    checkpoint_every_s: Option<f64>,
 }
 
 /// `grainfall collect`.
@@ -157,6 +160,7 @@ fn run_case(
     out: &Path,
     c: &SweepCase,
     threads: usize,
+    checkpoint_every_s: Option<f64>,
 ) -> Result<()> {
     let done = case_dir(out, c);
     let partial = out.join("cases").join(format!("{}.partial", c.name));
@@ -170,11 +174,23 @@ fn run_case(
         remove(&partial)?;
     }
     let log = out.join("logs").join(format!("{}.log", c.name));
-    match drop_child(sw, samples, c, threads, &partial, resume, &log) {
+    let child = |resume: bool| {
+        drop_child(
+            sw,
+            samples,
+            c,
+            threads,
+            checkpoint_every_s,
+            &partial,
+            resume,
+            &log,
+        )
+    };
+    match child(resume) {
         Err(e) if resume => {
             eprintln!("  {}: resuming failed ({e:#}); starting it again", c.name);
             remove(&partial)?;
-            drop_child(sw, samples, c, threads, &partial, false, &log)?;
+            child(false)?;
         }
         r => r?,
     }
@@ -189,11 +205,13 @@ fn run_case(
 
 /// Runs the child `grainfall drop` of case `c` into `partial` (continuing its checkpoint with
 /// `resume`), its output to `log`.
+#[allow(clippy::too_many_arguments)]
 fn drop_child(
     sw: &SweepFile,
     samples: &[SampleSource],
     c: &SweepCase,
     threads: usize,
+    checkpoint_every_s: Option<f64>,
     partial: &Path,
     resume: bool,
     log: &Path,
@@ -217,6 +235,9 @@ fn drop_child(
     }
     if resume {
         cmd.arg("--resume");
+    }
+    if let Some(s) = checkpoint_every_s {
+        cmd.arg("--checkpoint-every-s").arg(format!("{s}"));
     }
     run_logged(cmd, log, &format!("case {}", c.name))
 }
@@ -269,6 +290,11 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
 
 /// `grainfall sweep`.
 pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
+    if let Some(s) = a.checkpoint_every_s {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--checkpoint-every-s {s}: out of range (allowed: >= 0 s; 0: none by time)");
+        }
+    }
     let (sw, samples) = open_sweep(&a.sweep, &a.out)?;
     let all = sw.cases();
     let chosen: Vec<SweepCase> = match &a.case {
@@ -340,7 +366,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
                 let Some(c) = pending.get(k) else { break };
                 eprintln!("  {} (beta {}, h0 {} mm) started", c.name, c.beta, c.h0_mm);
                 let t0 = Instant::now();
-                let r = run_case(&sw, &samples, &a.out, c, threads);
+                let r = run_case(&sw, &samples, &a.out, c, threads, a.checkpoint_every_s);
                 let n = done.fetch_add(1, Ordering::SeqCst) + 1;
                 let per = started.elapsed().as_secs_f64() / n as f64;
                 let left = pending.len() - n;
