@@ -32,7 +32,7 @@ pub struct SweepArgs {
     /// Run only this case, by name (TA3b) or 0-based index, e.g. from a job array.
     #[arg(long)]
     case: Option<String>,
-    /// Worker threads per case (default: 1 when several cases run at once, else all cores).
+    /// Worker threads per case (default: 1 when several cases run at once, else automatic).
     #[arg(long)]
     threads: Option<usize>,
     /// Wall-clock seconds between each case's checkpoints (default: the drop's, 600).

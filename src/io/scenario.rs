@@ -136,7 +136,8 @@ pub struct PhysicsSection {
     /// Mass-scaling factor L of the density (default 1000): real-equivalent time is
     /// t / sqrt(L). Only used for reporting.
     pub mass_scaling: f64,
-    /// Worker threads (0: all cores; default 0). Results do not depend on it.
+    /// Worker threads (0: automatic, which is one for now; default 0). Results do not depend
+    /// on it.
     pub threads: usize,
 }
 

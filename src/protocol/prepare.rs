@@ -154,11 +154,15 @@ pub const MIN_EQUILIBRIUM_COORDINATION: f64 = 1.0;
 /// spheres cannot jam while they grow.
 pub const GROWTH_SOLID_FRACTION: f64 = 0.55;
 
-/// The worker threads for `requested` (0: automatic) and `n` spheres: automatic is one thread
-/// below 4000 spheres, where waking a second thread every step costs more than it saves.
+/// The worker threads for `requested` (0: automatic) and `n` spheres. Automatic is one thread
+/// for now: measured on the 2-core machine, two threads in one process are slower than one at
+/// 6000 spheres (5.8–6.3e6 against 6.7–6.9e6 particle-steps/s) and no faster at 48000 (the
+/// per-step hand-offs between parallel regions cost more than they save), while two
+/// single-threaded runs side by side get 1.7–1.9x. Results are identical for any count.
 pub fn auto_threads(requested: usize, n: usize) -> usize {
+    let _ = n;
     match requested {
-        0 if n < 4000 => 1,
+        0 => 1,
         t => t,
     }
 }
