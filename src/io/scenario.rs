@@ -399,12 +399,7 @@ pub struct ScenarioError {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.display().to_string(),
-            line: None,
-            field: "(file)".into(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = read_text(path)?;
         Scenario::from_str_named(&text, &path.display().to_string())
     }
 
@@ -764,6 +759,16 @@ fn field_of_message(msg: &str) -> Option<String> {
     let rest = &msg[start + 1..];
     let end = rest.find('`')?;
     Some(rest[..end].to_string())
+}
+
+/// The text of a TOML input file, or an error naming it.
+pub(crate) fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        file: path.display().to_string(),
+        line: None,
+        field: "(file)".into(),
+        message: format!("cannot read: {e}"),
+    })
 }
 
 /// A TOML parse error of `text` (read from `file`) as a [`ScenarioError`] naming the line and

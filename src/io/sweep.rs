@@ -17,7 +17,7 @@
 //! 150, 600, 1000, 1200 mm) and samples `A` and `S`, the case names are the paper's test names
 //! (`TA3b` is aluminium, beta 0.002, h0 425 mm).
 
-use super::scenario::{locate_key, toml_error, ScenarioError};
+use super::scenario::{locate_key, read_text, toml_error, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -79,12 +79,7 @@ pub struct SweepCase {
 impl SweepFile {
     /// Reads and checks a sweep file.
     pub fn from_file(path: &Path) -> Result<SweepFile, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.display().to_string(),
-            line: None,
-            field: "(file)".into(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = read_text(path)?;
         SweepFile::from_str_named(&text, &path.display().to_string())
     }
 
