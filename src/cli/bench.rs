@@ -99,17 +99,7 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
     let sample = Sample {
         program_version: env!("CARGO_PKG_VERSION").into(),
         scenario: Scenario::default(),
-        preparation: PreparationReport {
-            phases: vec![],
-            top_stress_phase1_kpa: 0.0,
-            top_stress_phase2_kpa: 0.0,
-            floor_stress_kpa: 0.0,
-            weight_stress_kpa: 0.0,
-            packing_fraction: 0.0,
-            height_mm: 0.0,
-            prism_height_phase1_mm: 0.0,
-            wall_clock_s: 0.0,
-        },
+        preparation: PreparationReport::default(),
         sim,
     };
     sample.save(&path)?;

@@ -123,14 +123,19 @@ impl Figs<'_> {
 }
 
 /// Draws every figure of the sweep folder `dir` into `out`; returns them in order.
-pub fn make_figures(dir: &Path, out: &Path, measured: &[Measured]) -> Result<Vec<Figure>> {
-    let rows = rows_for(dir)?;
+/// `rows` are the folder's results (from [`rows_for`]).
+pub fn make_figures(
+    dir: &Path,
+    rows: &[ResultRow],
+    out: &Path,
+    measured: &[Measured],
+) -> Result<Vec<Figure>> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut f = Figs {
         out,
         list: Vec::new(),
     };
-    for mat in materials(&rows) {
+    for mat in materials(rows) {
         let rs: Vec<&ResultRow> = rows.iter().filter(|r| r.material == mat).collect();
         let betas = distinct(rs.iter().map(|r| r.beta));
         let heights = distinct(rs.iter().map(|r| r.h0_mm));
@@ -318,7 +323,8 @@ fn load_measured(m: &Option<PathBuf>) -> Result<Vec<Measured>> {
 pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("figures"));
     let measured = load_measured(&a.measured)?;
-    let figs = make_figures(&a.dir, &out, &measured)?;
+    let rows = rows_for(&a.dir)?;
+    let figs = make_figures(&a.dir, &rows, &out, &measured)?;
     for fg in &figs {
         println!("{}.png/.svg  {}", fg.stem.display(), fg.caption);
     }
@@ -358,8 +364,8 @@ fn esc(s: &str) -> String {
 /// the calibration (when `calibration.json` is in the folder) and every figure.
 pub fn report_cmd(a: ReportArgs) -> Result<()> {
     let measured = load_measured(&a.measured)?;
-    let figs = make_figures(&a.dir, &a.dir.join("figures"), &measured)?;
     let rows = rows_for(&a.dir)?;
+    let figs = make_figures(&a.dir, &rows, &a.dir.join("figures"), &measured)?;
     let title = a
         .dir
         .join("sweep.toml")

@@ -67,8 +67,7 @@ fn resolve(base: &Path, spec: &str) -> String {
 
 /// Scenario of a sample, normalised for comparison (threads and name do not change results).
 fn comparable(sc: &Scenario) -> Scenario {
-    let mut s = sc.clone();
-    s.physics.threads = 0;
+    let mut s = sc.physics_only();
     s.name.clear();
     s
 }

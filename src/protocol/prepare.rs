@@ -24,8 +24,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// The preparation's figures, phase by phase.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// The preparation's figures, phase by phase (default: empty, for a state not prepared here).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PreparationReport {
     /// One report per phase, in order.
     pub phases: Vec<PhaseReport>,
