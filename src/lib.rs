@@ -48,6 +48,7 @@ pub mod particles;
 pub mod pipeline;
 pub mod protocol;
 pub mod sim;
+pub mod team;
 pub mod timestep;
 pub mod walls;
 

@@ -20,8 +20,8 @@ use crate::material::{Material, PairProps};
 use crate::math::Vec3;
 use crate::neighbor::{build_wall_pairs, CellGrid};
 use crate::particles::ParticleSet;
+use crate::team::{Crew, Parts};
 use crate::walls::{WallMaterial, WallSet};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Spheres per parallel task in per-particle loops (fixed: partial sums depend on it).
@@ -150,6 +150,61 @@ pub struct Pipeline {
 
 const J_FLAG: u32 = 1 << 31;
 
+/// The per-sphere columns the contact laws read, all cut to the same length so that one
+/// bounds check on an index covers every column.
+struct Kin<'a> {
+    n: usize,
+    pos: &'a [Vec3],
+    vel: &'a [Vec3],
+    omega: &'a [Vec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [u16],
+}
+
+impl<'a> Kin<'a> {
+    fn new(ps: &'a ParticleSet) -> Kin<'a> {
+        let n = ps.len();
+        Kin {
+            n,
+            pos: &ps.pos[..n],
+            vel: &ps.vel[..n],
+            omega: &ps.omega[..n],
+            radius: &ps.radius[..n],
+            mass: &ps.mass[..n],
+            material: &ps.material[..n],
+        }
+    }
+
+    /// Sphere `i`'s columns, with one bounds check for all of them.
+    #[inline(always)]
+    fn at(&self, i: usize) -> Sph {
+        assert!(i < self.n);
+        // SAFETY: every column has length `n` (see `new`) and `i < n` was just checked.
+        unsafe {
+            Sph {
+                pos: *self.pos.get_unchecked(i),
+                vel: *self.vel.get_unchecked(i),
+                omega: *self.omega.get_unchecked(i),
+                radius: *self.radius.get_unchecked(i),
+                mass: *self.mass.get_unchecked(i),
+                material: *self.material.get_unchecked(i),
+            }
+        }
+    }
+}
+
+/// One sphere's columns, as read by the contact laws.
+#[derive(Clone, Copy)]
+struct Sph {
+    pos: Vec3,
+    vel: Vec3,
+    omega: Vec3,
+    radius: f64,
+    mass: f64,
+    material: u16,
+}
+
 /// What the observers read from the last force evaluation (contact forces, resultants and
 /// contact counts): saved in checkpoints, because it cannot be re-evaluated bit-identically
 /// (velocity-dependent forces were taken at the half-step velocities).
@@ -206,6 +261,7 @@ impl Pipeline {
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
+        crew: &Crew,
         params: &StepParams,
         materials: &[Material],
         particles: &mut ParticleSet,
@@ -219,7 +275,7 @@ impl Pipeline {
         // forces of its last step, and re-evaluating them would not be bit-identical.
         if *forces_stale {
             self.evaluate(
-                params, materials, particles, walls, contacts, ledger, 0.0, false,
+                crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
             );
             *forces_stale = false;
         }
@@ -234,27 +290,33 @@ impl Pipeline {
             let (force, torque) = (&particles.force, &particles.torque);
             let at_build = &contacts.pos_at_build;
             let have_build = at_build.len() == n;
-            particles
-                .pos
-                .par_chunks_mut(PARTICLE_CHUNK)
-                .zip(particles.vel.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(particles.omega.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(self.partial_p.par_iter_mut())
-                .enumerate()
-                .for_each(|(c, (((pos, vel), omega), maxd))| {
-                    let base = c * PARTICLE_CHUNK;
-                    let mut m2 = 0.0f64;
-                    for k in 0..pos.len() {
-                        let i = base + k;
-                        vel[k] += force[i] * (half / mass[i]);
-                        omega[k] += torque[i] * (half / inertia[i]);
-                        pos[k] += vel[k] * dt;
-                        if have_build {
-                            m2 = m2.max((pos[k] - at_build[i]).norm2());
-                        }
+            let pos = Parts::new(&mut particles.pos);
+            let vel = Parts::new(&mut particles.vel);
+            let omega = Parts::new(&mut particles.omega);
+            let partial = Parts::new(&mut self.partial_p);
+            crew.for_each(nchunks, &|c| {
+                // SAFETY: `c` is this job's own chunk.
+                let (pos, vel, omega, maxd) = unsafe {
+                    (
+                        pos.chunk(c, PARTICLE_CHUNK),
+                        vel.chunk(c, PARTICLE_CHUNK),
+                        omega.chunk(c, PARTICLE_CHUNK),
+                        &mut partial.chunk(c, 1)[0],
+                    )
+                };
+                let base = c * PARTICLE_CHUNK;
+                let mut m2 = 0.0f64;
+                for k in 0..pos.len() {
+                    let i = base + k;
+                    vel[k] += force[i] * (half / mass[i]);
+                    omega[k] += torque[i] * (half / inertia[i]);
+                    pos[k] += vel[k] * dt;
+                    if have_build {
+                        m2 = m2.max((pos[k] - at_build[i]).norm2());
                     }
-                    *maxd = m2;
-                });
+                }
+                *maxd = m2;
+            });
         }
         let max_disp2 = self.partial_p.iter().cloned().fold(0.0, f64::max);
         // 2. walls move.
@@ -279,13 +341,15 @@ impl Pipeline {
         }
         // 4-5. forces, gather, second half kick.
         self.evaluate(
-            params, materials, particles, walls, contacts, ledger, dt, true,
+            crew, params, materials, particles, walls, contacts, ledger, dt, true,
         );
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
+    #[allow(clippy::too_many_arguments)]
     pub fn step_evaluate_only(
         &mut self,
+        crew: &Crew,
         params: &StepParams,
         materials: &[Material],
         particles: &mut ParticleSet,
@@ -297,7 +361,7 @@ impl Pipeline {
             self.rebuild(params, particles, walls, contacts);
         }
         self.evaluate(
-            params, materials, particles, walls, contacts, ledger, 0.0, false,
+            crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
         );
     }
 
@@ -429,6 +493,7 @@ impl Pipeline {
     #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &mut self,
+        crew: &Crew,
         params: &StepParams,
         materials: &[Material],
         particles: &mut ParticleSet,
@@ -448,11 +513,13 @@ impl Pipeline {
         self.tables.refresh(materials);
         let model = &params.model;
         let tables = &self.tables;
-        let ps = &*particles;
+        let ps = Kin::new(particles);
+        let ps = &ps;
 
         // Particle–particle contacts.
         let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
         contact_pass(
+            crew,
             &mut self.pair_forces,
             &mut contacts.pair_hist,
             &mut self.partial_a,
@@ -473,6 +540,7 @@ impl Pipeline {
         let (wp, ww) = (&contacts.wall_p, &contacts.wall_w);
         let wl = &*walls;
         contact_pass(
+            crew,
             &mut self.wall_forces,
             &mut contacts.wall_hist,
             &mut self.partial_b,
@@ -516,83 +584,93 @@ impl Pipeline {
             let (adj_start, adj, wall_start) = (&self.adj_start, &self.adj, &self.wall_start);
             let (pf, wf) = (&self.pair_forces, &self.wall_forces);
             let (mass, inertia) = (&particles.mass, &particles.inertia);
-            particles
-                .force
-                .par_chunks_mut(PARTICLE_CHUNK)
-                .zip(particles.torque.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(particles.vel.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(particles.omega.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(self.resultant.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(self.contacts_pp.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(self.contacts_pw.par_chunks_mut(PARTICLE_CHUNK))
-                .zip(self.partial_p.par_iter_mut())
-                .zip(self.partial_dt.par_iter_mut())
-                .enumerate()
-                .for_each(
-                    |(c, ((((((((force, torque), vel), omega), res), cpp), cpw), dissip), dts))| {
-                        let base = c * PARTICLE_CHUNK;
-                        let mut acc = 0.0;
-                        let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
-                        for k in 0..force.len() {
-                            let i = base + k;
-                            let mut f = Vec3::ZERO;
-                            let mut t = Vec3::ZERO;
-                            let mut kmax = 0.0f64;
-                            let mut npp = 0u16;
-                            // Branch-free: a pair that does not touch has zero force and torque,
-                            // and a + (-1) x is exactly a - x, so this sums what the obvious loop sums.
-                            for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
-                                let role = (e >> 31) as usize;
-                                let cf = &pf[(e & !J_FLAG) as usize];
-                                npp += (cf.stiffness > 0.0) as u16;
-                                kmax = kmax.max(cf.stiffness);
-                                f += cf.force * (1.0 - 2.0 * role as f64);
-                                t += cf.torque[role];
-                            }
-                            let mut npw = 0u16;
-                            for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
-                                npw += (cf.stiffness > 0.0) as u16;
-                                kmax = kmax.max(cf.stiffness);
-                                f += cf.force;
-                                t += cf.torque[0];
-                            }
-                            let m = mass[i];
-                            if track_dt {
-                                k_over_m = k_over_m.max(kmax / m);
-                                v2 = v2.max(vel[k].norm2());
-                            }
-                            f += g * m;
-                            res[k] = f;
-                            cpp[k] = npp;
-                            cpw[k] = npw;
-                            // The damping force F_d evaluated here acts in this step's second
-                            // half kick and the next step's first; under velocity Verlet its work
-                            // over both is exactly F_d . v(n+1) dt.
-                            let mut fd = Vec3::ZERO;
-                            let mut td = Vec3::ZERO;
-                            if let DampingModel::Paper(d) = &damping {
-                                let cd = d.coefficient(m, kmax);
-                                if cd > 0.0 {
-                                    fd = vel[k] * (-cd);
-                                    if d.rotation {
-                                        td = omega[k] * (-cd * inertia[i] / m);
-                                    }
-                                }
-                            }
-                            f += fd;
-                            t += td;
-                            force[k] = f;
-                            torque[k] = t;
-                            if kick {
-                                vel[k] += f * (half / m);
-                                omega[k] += t * (half / inertia[i]);
-                                acc -= fd.dot(vel[k]) + td.dot(omega[k]);
+            let force = Parts::new(&mut particles.force);
+            let torque = Parts::new(&mut particles.torque);
+            let vel = Parts::new(&mut particles.vel);
+            let omega = Parts::new(&mut particles.omega);
+            let res = Parts::new(&mut self.resultant);
+            let cpp = Parts::new(&mut self.contacts_pp);
+            let cpw = Parts::new(&mut self.contacts_pw);
+            let dissip = Parts::new(&mut self.partial_p);
+            let dts = Parts::new(&mut self.partial_dt);
+            crew.for_each(nchunks, &|c| {
+                const P: usize = PARTICLE_CHUNK;
+                // SAFETY: `c` is this job's own chunk.
+                let (force, torque, vel, omega, res, cpp, cpw, dissip, dts) = unsafe {
+                    (
+                        force.chunk(c, P),
+                        torque.chunk(c, P),
+                        vel.chunk(c, P),
+                        omega.chunk(c, P),
+                        res.chunk(c, P),
+                        cpp.chunk(c, P),
+                        cpw.chunk(c, P),
+                        &mut dissip.chunk(c, 1)[0],
+                        &mut dts.chunk(c, 1)[0],
+                    )
+                };
+                let base = c * PARTICLE_CHUNK;
+                let mut acc = 0.0;
+                let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
+                for k in 0..force.len() {
+                    let i = base + k;
+                    let mut f = Vec3::ZERO;
+                    let mut t = Vec3::ZERO;
+                    let mut kmax = 0.0f64;
+                    let mut npp = 0u16;
+                    // Branch-free: a pair that does not touch has zero force and torque,
+                    // and a + (-1) x is exactly a - x, so this sums what the obvious loop sums.
+                    for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
+                        let role = (e >> 31) as usize;
+                        let cf = &pf[(e & !J_FLAG) as usize];
+                        npp += (cf.stiffness > 0.0) as u16;
+                        kmax = kmax.max(cf.stiffness);
+                        f += cf.force * (1.0 - 2.0 * role as f64);
+                        t += cf.torque[role];
+                    }
+                    let mut npw = 0u16;
+                    for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                        npw += (cf.stiffness > 0.0) as u16;
+                        kmax = kmax.max(cf.stiffness);
+                        f += cf.force;
+                        t += cf.torque[0];
+                    }
+                    let m = mass[i];
+                    if track_dt {
+                        k_over_m = k_over_m.max(kmax / m);
+                        v2 = v2.max(vel[k].norm2());
+                    }
+                    f += g * m;
+                    res[k] = f;
+                    cpp[k] = npp;
+                    cpw[k] = npw;
+                    // The damping force F_d evaluated here acts in this step's second
+                    // half kick and the next step's first; under velocity Verlet its work
+                    // over both is exactly F_d . v(n+1) dt.
+                    let mut fd = Vec3::ZERO;
+                    let mut td = Vec3::ZERO;
+                    if let DampingModel::Paper(d) = &damping {
+                        let cd = d.coefficient(m, kmax);
+                        if cd > 0.0 {
+                            fd = vel[k] * (-cd);
+                            if d.rotation {
+                                td = omega[k] * (-cd * inertia[i] / m);
                             }
                         }
-                        *dissip = acc;
-                        *dts = [k_over_m, v2];
-                    },
-                );
+                    }
+                    f += fd;
+                    t += td;
+                    force[k] = f;
+                    torque[k] = t;
+                    if kick {
+                        vel[k] += f * (half / m);
+                        omega[k] += t * (half / inertia[i]);
+                        acc -= fd.dot(vel[k]) + td.dot(omega[k]);
+                    }
+                }
+                *dissip = acc;
+                *dts = [k_over_m, v2];
+            });
         }
         if kick {
             let dt = dt_hist;
@@ -624,6 +702,7 @@ impl Pipeline {
 /// energy accumulator)` gives contact k's force; each chunk's accumulated energies land in
 /// `partials` in chunk order, so their sum does not depend on the threads.
 fn contact_pass<F>(
+    crew: &Crew,
     out: &mut Vec<ContactForce>,
     hist: &mut [History],
     partials: &mut Vec<[f64; 2]>,
@@ -635,18 +714,26 @@ fn contact_pass<F>(
     out.resize(n, ContactForce::default());
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-    out.par_chunks_mut(CONTACT_CHUNK)
-        .zip(hist.par_chunks_mut(CONTACT_CHUNK))
-        .zip(partials.par_iter_mut())
-        .enumerate()
-        .for_each(|(c, ((out, hist), part))| {
-            let base = c * CONTACT_CHUNK;
-            let mut acc = [0.0; 2];
-            for (k, (o, h)) in out.iter_mut().zip(hist.iter_mut()).enumerate() {
-                *o = f(base + k, h, &mut acc);
-            }
-            *part = acc;
-        });
+    let nchunks = partials.len();
+    let out = Parts::new(out);
+    let hist = Parts::new(hist);
+    let partials = Parts::new(partials);
+    crew.for_each(nchunks, &|c| {
+        // SAFETY: `c` is this job's own chunk.
+        let (out, hist, part) = unsafe {
+            (
+                out.chunk(c, CONTACT_CHUNK),
+                hist.chunk(c, CONTACT_CHUNK),
+                &mut partials.chunk(c, 1)[0],
+            )
+        };
+        let base = c * CONTACT_CHUNK;
+        let mut acc = [0.0; 2];
+        for (k, (o, h)) in out.iter_mut().zip(hist.iter_mut()).enumerate() {
+            *o = f(base + k, h, &mut acc);
+        }
+        *part = acc;
+    });
 }
 
 impl Pipeline {
@@ -678,21 +765,22 @@ impl Pipeline {
 fn pair_force(
     model: &ContactModel,
     tables: &PropTables,
-    ps: &ParticleSet,
+    ps: &Kin,
     i: usize,
     j: usize,
     xi: &mut History,
     dt: f64,
     acc: &mut [f64; 2],
 ) -> ContactForce {
-    let d = ps.pos[j] - ps.pos[i];
-    let (ri, rj) = (ps.radius[i], ps.radius[j]);
+    let (a, b) = (ps.at(i), ps.at(j));
+    let d = b.pos - a.pos;
+    let (ri, rj) = (a.radius, b.radius);
     let sum = ri + rj;
     let dist2 = d.norm2();
     if dist2 >= sum * sum {
         if xi.k_t != 0.0 {
             let n = d * (1.0 / dist2.sqrt());
-            let rel = ps.vel[i] - ps.vel[j] + (ps.omega[i] * ri + ps.omega[j] * rj).cross(n);
+            let rel = a.vel - b.vel + (a.omega * ri + b.omega * rj).cross(n);
             acc[1] += model.release(xi, n, rel, dt);
         }
         return ContactForce::default();
@@ -701,8 +789,8 @@ fn pair_force(
     let n = d * (1.0 / dist);
     let overlap = sum - dist;
     let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-    let rel = ps.vel[i] - ps.vel[j] + (ps.omega[i] * li + ps.omega[j] * lj).cross(n);
-    let (mi, mj) = (ps.mass[i], ps.mass[j]);
+    let rel = a.vel - b.vel + (a.omega * li + b.omega * lj).cross(n);
+    let (mi, mj) = (a.mass, b.mass);
     let input = ContactInput {
         normal: n,
         overlap,
@@ -710,7 +798,7 @@ fn pair_force(
         r_eff: ri * rj / (ri + rj),
         m_eff: mi * mj / (mi + mj),
         m_particle: 0.5 * (mi + mj),
-        props: *tables.pair(ps.material[i], ps.material[j]),
+        props: *tables.pair(a.material, b.material),
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;
@@ -730,7 +818,7 @@ fn pair_force(
 fn wall_force(
     model: &ContactModel,
     tables: &PropTables,
-    ps: &ParticleSet,
+    ps: &Kin,
     walls: &WallSet,
     i: usize,
     w: usize,
@@ -739,20 +827,21 @@ fn wall_force(
     acc: &mut [f64; 2],
 ) -> ContactForce {
     let wall = &walls.walls[w];
-    let ri = ps.radius[i];
-    let gap = wall.distance(ps.pos[i]);
+    let a = ps.at(i);
+    let ri = a.radius;
+    let gap = wall.distance(a.pos);
     let n = -wall.normal;
     if !wall.active || gap >= ri {
         if xi.k_t != 0.0 {
-            let rel = ps.vel[i] - wall.velocity + (ps.omega[i] * ri).cross(n);
+            let rel = a.vel - wall.velocity + (a.omega * ri).cross(n);
             acc[1] += model.release(xi, n, rel, dt);
         }
         return ContactForce::default();
     }
     let overlap = ri - gap;
     let li = ri - overlap;
-    let rel = ps.vel[i] - wall.velocity + (ps.omega[i] * li).cross(n);
-    let m = ps.mass[i];
+    let rel = a.vel - wall.velocity + (a.omega * li).cross(n);
+    let m = a.mass;
     let input = ContactInput {
         normal: n,
         overlap,
@@ -760,7 +849,7 @@ fn wall_force(
         r_eff: ri,
         m_eff: m,
         m_particle: m,
-        props: *tables.wall(ps.material[i], wall.material),
+        props: *tables.wall(a.material, wall.material),
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;

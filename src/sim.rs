@@ -7,9 +7,9 @@ use crate::material::Material;
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
 use crate::pipeline::{EnergyLedger, Pipeline, StepParams};
+use crate::team::{Crew, Team};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// Default time step as a fraction of the Rayleigh time.
 pub const DEFAULT_DT_FRACTION: f64 = 0.2;
@@ -49,7 +49,7 @@ pub struct Simulation {
     #[serde(skip)]
     pipeline: Pipeline,
     #[serde(skip)]
-    pool: Option<Arc<rayon::ThreadPool>>,
+    team: Team,
 }
 
 impl Clone for Simulation {
@@ -67,7 +67,7 @@ impl Clone for Simulation {
             adaptive: self.adaptive,
             dt_range: self.dt_range,
             pipeline: self.pipeline.clone(),
-            pool: self.pool.clone(),
+            team: self.team,
         }
     }
 }
@@ -95,7 +95,7 @@ impl Simulation {
             adaptive: None,
             dt_range: None,
             pipeline: Pipeline::default(),
-            pool: None,
+            team: Team::default(),
         }
     }
 
@@ -121,20 +121,24 @@ impl Simulation {
         Ok(slot)
     }
 
-    /// Runs the stepping on `threads` worker threads (0: rayon's default pool). The result is
+    /// Runs the stepping on `threads` threads (0: one per available core). The result is
     /// bit-identical for any choice.
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
-        self.pool = if threads == 0 {
-            None
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
         } else {
-            Some(Arc::new(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(|e| Error::Other(format!("cannot start {threads} threads: {e}")))?,
-            ))
+            threads
         };
+        if threads > 1024 {
+            return Err(Error::param("threads", threads, "0 ..= 1024"));
+        }
+        self.team = Team::new(threads);
         Ok(())
+    }
+
+    /// Number of threads the stepping runs on.
+    pub fn threads(&self) -> usize {
+        self.team.threads()
     }
 
     /// Sets the radius of sphere `slot` to `radius` (m) at its material's density (mass and
@@ -328,8 +332,9 @@ impl Simulation {
         Ok(())
     }
 
-    fn step_inner(&mut self) {
+    fn step_inner(&mut self, crew: &Crew) {
         self.pipeline.step(
+            crew,
             &self.params,
             &self.materials,
             &mut self.particles,
@@ -380,39 +385,30 @@ impl Simulation {
     /// Advances by `n` steps.
     pub fn run(&mut self, n: u64) -> Result<()> {
         self.check_ready()?;
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| {
-                for _ in 0..n {
-                    self.step_inner();
-                }
-            }),
-            None => {
-                for _ in 0..n {
-                    self.step_inner();
-                }
+        let team = self.team;
+        team.scope(|crew| {
+            for _ in 0..n {
+                self.step_inner(crew);
             }
-        }
+        });
         Ok(())
     }
 
     /// Advances by `n` steps, calling `hook` before each (a protocol's per-step control, such as
-    /// a servo); runs inside the worker pool, so there is no per-step hand-off.
+    /// a servo); the threads are started once for all `n` steps.
     pub fn run_with<F: FnMut(&mut Simulation) + Send>(
         &mut self,
         n: u64,
         mut hook: F,
     ) -> Result<()> {
         self.check_ready()?;
-        let mut body = |s: &mut Simulation| {
+        let team = self.team;
+        team.scope(|crew| {
             for _ in 0..n {
-                hook(s);
-                s.step_inner();
+                hook(self);
+                self.step_inner(crew);
             }
-        };
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| body(self)),
-            None => body(self),
-        }
+        });
         Ok(())
     }
 
@@ -422,8 +418,11 @@ impl Simulation {
         self.check_ready()?;
         self.forces_stale = true;
         // A zero-length step: reuse `run(0)` semantics by evaluating through the pipeline.
-        let f = |s: &mut Simulation| {
+        let team = self.team;
+        team.scope(|crew| {
+            let s = &mut *self;
             s.pipeline.step_evaluate_only(
+                crew,
                 &s.params,
                 &s.materials,
                 &mut s.particles,
@@ -432,11 +431,7 @@ impl Simulation {
                 &mut s.ledger,
             );
             s.forces_stale = false;
-        };
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| f(self)),
-            None => f(self),
-        }
+        });
         Ok(())
     }
 

@@ -154,14 +154,18 @@ pub const MIN_EQUILIBRIUM_COORDINATION: f64 = 1.0;
 /// spheres cannot jam while they grow.
 pub const GROWTH_SOLID_FRACTION: f64 = 0.55;
 
-/// The worker threads for `requested` (0: automatic) and `n` spheres. Automatic is one thread
-/// for now: measured on the 2-core machine, two threads in one process are slower than one at
-/// 6000 spheres (5.8–6.3e6 against 6.7–6.9e6 particle-steps/s) and no faster at 48000 (the
-/// per-step hand-offs between parallel regions cost more than they save), while two
-/// single-threaded runs side by side get 1.7–1.9x. Results are identical for any count.
+/// Fewest spheres for which automatic threading uses more than one thread: below it a step
+/// lasts only tens of microseconds and the team's barriers would take a good part of it.
+pub const AUTO_THREADS_MIN_SPHERES: usize = 2000;
+
+/// The threads for `requested` (0: automatic) and `n` spheres. Automatic is one per available
+/// core from [`AUTO_THREADS_MIN_SPHERES`] spheres on, else one. Results are identical for any
+/// count; independent runs side by side (`grainfall sweep --jobs`) use one thread each.
 pub fn auto_threads(requested: usize, n: usize) -> usize {
-    let _ = n;
     match requested {
+        0 if n >= AUTO_THREADS_MIN_SPHERES => {
+            std::thread::available_parallelism().map_or(1, |c| c.get())
+        }
         0 => 1,
         t => t,
     }
