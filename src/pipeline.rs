@@ -25,9 +25,9 @@ use crate::walls::{WallMaterial, WallSet};
 use serde::{Deserialize, Serialize};
 
 /// Spheres per parallel task in per-particle loops (fixed: partial sums depend on it).
-pub const PARTICLE_CHUNK: usize = 512;
+pub const PARTICLE_CHUNK: usize = 256;
 /// Contacts per parallel task in per-contact loops (fixed: partial sums depend on it).
-pub const CONTACT_CHUNK: usize = 1024;
+pub const CONTACT_CHUNK: usize = 512;
 
 /// Parameters of the stepping that are not state.
 #[derive(Clone, Debug, Serialize, Deserialize)]

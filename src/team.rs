@@ -4,10 +4,12 @@
 //! millisecond each. A work-stealing pool hands every phase out afresh, and on a small machine
 //! its hand-offs cost more than the second core brings (measured: two rayon threads ran at
 //! 0.9–1.3x of one). The team instead starts its threads once per [`Team::scope`] (one
-//! `Simulation::run`), gives each thread the same contiguous block of chunks in every phase
-//! (so a thread keeps touching the same spheres and contacts, which stay in its core's cache),
-//! and separates phases with a spinning barrier that yields the core after a short while, so a
-//! team that shares its cores with other work does not starve it.
+//! `Simulation::run`) and gives each thread the same contiguous block of chunks in every phase,
+//! so a thread keeps touching the same spheres and contacts, which stay in its core's cache. A
+//! thread that finishes its block takes chunks from the end of another's, and a phase ends when
+//! all its chunks are done, not when every thread has reported: a thread that the system has
+//! not scheduled (another program is using the core) never holds the others up; its block is
+//! simply done by them. Waiting threads spin briefly, then yield the core.
 //!
 //! Results never depend on the team: a phase is a list of chunks fixed by the data, each chunk
 //! writes only its own outputs, and whatever is summed over chunks is summed in chunk order
@@ -15,7 +17,7 @@
 
 use std::marker::PhantomData;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// A team of `threads` threads (the calling thread is one of them).
@@ -30,19 +32,28 @@ impl Default for Team {
     }
 }
 
-type Job<'a> = &'a (dyn Fn(usize) + Sync);
+/// A phase's job with its lifetime erased: only called for a chunk taken from a block of its
+/// own phase, which keeps it alive (see [`Crew::for_each`]).
+#[derive(Clone, Copy)]
+struct Job(*const (dyn Fn(usize) + Sync));
+
+// SAFETY: the pointee is `Sync`; the pointer is only dereferenced while its phase lasts.
+unsafe impl Send for Job {}
 
 /// What the calling thread and the workers share while a scope lasts.
 struct Shared {
-    /// Incremented once per phase; workers wait for it to change.
+    /// Incremented once per phase (and once to stop); workers wait for it to change.
     epoch: AtomicUsize,
-    /// Workers still busy with the current phase.
-    busy: AtomicUsize,
+    /// Chunks of the current phase finished.
+    done: AtomicUsize,
     quit: AtomicBool,
     panicked: AtomicBool,
-    /// The current phase: its job (lifetime erased; valid until `busy` reaches zero) and its
-    /// number of chunks.
-    job: Mutex<Option<(Job<'static>, usize)>>,
+    /// The current phase: its number (low bits of `epoch`) and its job.
+    job: Mutex<(u64, Option<Job>)>,
+    /// Per thread, the chunks of its block not yet taken, tagged with the phase:
+    /// `phase << 40 | first << 20 | end` (a worker that the system holds back for 2^24
+    /// phases, hours of stepping, would be needed to confuse two phases).
+    blocks: Vec<AtomicU64>,
 }
 
 /// The handle the phases are run through, inside [`Team::scope`].
@@ -50,6 +61,9 @@ pub struct Crew<'s> {
     threads: usize,
     shared: Option<&'s Shared>,
 }
+
+/// Most chunks in one phase (20 bits of a block).
+pub const MAX_CHUNKS: usize = (1 << 20) - 1;
 
 impl Team {
     /// A team of `threads` threads (at least 1).
@@ -75,23 +89,24 @@ impl Team {
         }
         let shared = Shared {
             epoch: AtomicUsize::new(0),
-            busy: AtomicUsize::new(0),
+            done: AtomicUsize::new(0),
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
-            job: Mutex::new(None),
+            job: Mutex::new((0, None)),
+            blocks: (0..self.threads).map(|_| AtomicU64::new(0)).collect(),
         };
         let threads = self.threads;
         std::thread::scope(|s| {
             for t in 1..threads {
                 let shared = &shared;
-                s.spawn(move || worker(shared, t, threads));
+                s.spawn(move || worker(shared, t));
             }
             // Stops the workers even if `f` panics, so the scope can end.
             struct Stop<'a>(&'a Shared);
             impl Drop for Stop<'_> {
                 fn drop(&mut self) {
                     self.0.quit.store(true, Ordering::Release);
-                    self.0.epoch.fetch_add(1, Ordering::Release);
+                    self.0.epoch.fetch_add(1, Ordering::AcqRel);
                 }
             }
             let _stop = Stop(&shared);
@@ -103,10 +118,61 @@ impl Team {
     }
 }
 
-/// The chunks of `0..nchunks` that thread `t` of `threads` runs: a contiguous block.
+const PHASE_MASK: u64 = (1 << 24) - 1;
+const FIELD: u64 = (1 << 20) - 1;
+
+/// The block of chunks of `0..nchunks` that thread `t` of `threads` starts with, tagged with
+/// `phase`.
 #[inline]
-fn block(t: usize, threads: usize, nchunks: usize) -> std::ops::Range<usize> {
-    (t * nchunks / threads)..((t + 1) * nchunks / threads)
+fn block(phase: u64, t: usize, threads: usize, nchunks: usize) -> u64 {
+    let (first, end) = (t * nchunks / threads, (t + 1) * nchunks / threads);
+    (phase << 40) | ((first as u64) << 20) | end as u64
+}
+
+/// Takes the first (`front`) or last chunk left in a block of phase `phase`; None when the
+/// block is empty or belongs to another phase.
+#[inline]
+fn take(b: &AtomicU64, phase: u64, front: bool) -> Option<usize> {
+    let mut cur = b.load(Ordering::Acquire);
+    loop {
+        let (tag, first, end) = (cur >> 40, (cur >> 20) & FIELD, cur & FIELD);
+        if tag != phase || first >= end {
+            return None;
+        }
+        let (next, c) = if front {
+            ((tag << 40) | ((first + 1) << 20) | end, first)
+        } else {
+            ((tag << 40) | (first << 20) | (end - 1), end - 1)
+        };
+        match b.compare_exchange_weak(cur, next, Ordering::AcqRel, Ordering::Acquire) {
+            Ok(_) => return Some(c as usize),
+            Err(now) => cur = now,
+        }
+    }
+}
+
+/// Thread `t`'s share of phase `phase`: its own block from the front, then what is left of the
+/// others' from the back. Counts each chunk in `done` once it has run (or panicked).
+fn run_share(shared: &Shared, phase: u64, t: usize, job: Job) {
+    let n = shared.blocks.len();
+    let run = |c: usize| {
+        // SAFETY: chunk `c` of this phase was taken and is not yet counted done, so the phase
+        // (and its job) is still running in `Crew::for_each`.
+        let r = catch_unwind(AssertUnwindSafe(|| unsafe { (*job.0)(c) }));
+        if r.is_err() {
+            shared.panicked.store(true, Ordering::Release);
+        }
+        shared.done.fetch_add(1, Ordering::AcqRel);
+    };
+    while let Some(c) = take(&shared.blocks[t], phase, true) {
+        run(c);
+    }
+    for o in 1..n {
+        let b = &shared.blocks[(t + o) % n];
+        while let Some(c) = take(b, phase, false) {
+            run(c);
+        }
+    }
 }
 
 /// Waits until `done()` holds: spins briefly (the usual wait is microseconds), then yields the
@@ -124,7 +190,7 @@ fn wait_until(done: impl Fn() -> bool) {
     }
 }
 
-fn worker(shared: &Shared, t: usize, threads: usize) {
+fn worker(shared: &Shared, t: usize) {
     let mut seen = 0usize;
     loop {
         wait_until(|| shared.epoch.load(Ordering::Acquire) != seen);
@@ -132,18 +198,10 @@ fn worker(shared: &Shared, t: usize, threads: usize) {
         if shared.quit.load(Ordering::Acquire) {
             return;
         }
-        let job = *shared.job.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((job, nchunks)) = job {
-            let r = catch_unwind(AssertUnwindSafe(|| {
-                for c in block(t, threads, nchunks) {
-                    job(c);
-                }
-            }));
-            if r.is_err() {
-                shared.panicked.store(true, Ordering::Release);
-            }
+        let (phase, job) = *shared.job.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(job) = job {
+            run_share(shared, phase, t, job);
         }
-        shared.busy.fetch_sub(1, Ordering::AcqRel);
     }
 }
 
@@ -153,32 +211,39 @@ impl Crew<'_> {
         self.threads
     }
 
-    /// Runs `f(c)` exactly once for every chunk `c` in `0..nchunks`, spread over the team in
-    /// contiguous blocks, and returns when all have run.
+    /// Runs `f(c)` exactly once for every chunk `c` in `0..nchunks` (at most [`MAX_CHUNKS`]),
+    /// spread over the team in contiguous blocks, and returns when all have run. A phase of
+    /// one chunk runs on the calling thread alone.
     pub fn for_each(&self, nchunks: usize, f: &(dyn Fn(usize) + Sync)) {
-        let Some(shared) = self.shared else {
-            (0..nchunks).for_each(f);
-            return;
+        let shared = match self.shared {
+            Some(s) if nchunks > 1 => s,
+            _ => return (0..nchunks).for_each(f),
         };
-        // SAFETY: the job is only called by workers before they decrement `busy`, and this
-        // function does not return (nor unwind past the wait below) until `busy` is zero, so
-        // the erased borrow never outlives `f`.
-        let job: Job<'static> = unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(f) };
-        *shared.job.lock().unwrap_or_else(|e| e.into_inner()) = Some((job, nchunks));
-        shared.busy.store(self.threads - 1, Ordering::Release);
-        shared.epoch.fetch_add(1, Ordering::AcqRel);
-        let mine = catch_unwind(AssertUnwindSafe(|| {
-            for c in block(0, self.threads, nchunks) {
-                f(c);
+        assert!(nchunks <= MAX_CHUNKS, "too many chunks in a phase");
+        // SAFETY (of the erased lifetime): workers call the job only for a chunk of this phase
+        // that they took and have not yet counted done, and this function does not return (nor
+        // unwind past the wait below) until every chunk is counted done.
+        let job = Job(unsafe {
+            std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const (dyn Fn(usize) + Sync)>(
+                f,
+            )
+        });
+        let epoch = {
+            let mut slot = shared.job.lock().unwrap_or_else(|e| e.into_inner());
+            let epoch = shared.epoch.load(Ordering::Acquire) + 1;
+            let phase = epoch as u64 & PHASE_MASK;
+            shared.done.store(0, Ordering::Release);
+            for (t, b) in shared.blocks.iter().enumerate() {
+                b.store(block(phase, t, self.threads, nchunks), Ordering::Release);
             }
-        }));
-        wait_until(|| shared.busy.load(Ordering::Acquire) == 0);
-        *shared.job.lock().unwrap_or_else(|e| e.into_inner()) = None;
-        if let Err(e) = mine {
-            std::panic::resume_unwind(e);
-        }
-        if shared.panicked.load(Ordering::Acquire) {
-            panic!("a worker thread of the stepping panicked");
+            *slot = (phase, Some(job));
+            epoch
+        };
+        shared.epoch.store(epoch, Ordering::Release);
+        run_share(shared, epoch as u64 & PHASE_MASK, 0, job);
+        wait_until(|| shared.done.load(Ordering::Acquire) == nchunks);
+        if shared.panicked.swap(false, Ordering::AcqRel) {
+            panic!("a chunk of a parallel phase of the stepping panicked");
         }
     }
 }
