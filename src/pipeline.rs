@@ -308,11 +308,15 @@ impl Pipeline {
                 let mut m2 = 0.0f64;
                 for k in 0..pos.len() {
                     let i = base + k;
-                    vel[k] += force[i] * (half / mass[i]);
-                    omega[k] += torque[i] * (half / inertia[i]);
-                    pos[k] += vel[k] * dt;
+                    // New values go through locals and are stored once: re-reading a vector
+                    // just stored component by component stalls the load (store forwarding).
+                    let v = vel[k] + force[i] * (half / mass[i]);
+                    vel[k] = v;
+                    omega[k] = omega[k] + torque[i] * (half / inertia[i]);
+                    let x = pos[k] + v * dt;
+                    pos[k] = x;
                     if have_build {
-                        m2 = m2.max((pos[k] - at_build[i]).norm2());
+                        m2 = m2.max((x - at_build[i]).norm2());
                     }
                 }
                 *maxd = m2;
@@ -663,9 +667,12 @@ impl Pipeline {
                     force[k] = f;
                     torque[k] = t;
                     if kick {
-                        vel[k] += f * (half / m);
-                        omega[k] += t * (half / inertia[i]);
-                        acc -= fd.dot(vel[k]) + td.dot(omega[k]);
+                        // Through locals, stored once (see the drift).
+                        let v = vel[k] + f * (half / m);
+                        let w = omega[k] + t * (half / inertia[i]);
+                        vel[k] = v;
+                        omega[k] = w;
+                        acc -= fd.dot(v) + td.dot(w);
                     }
                 }
                 *dissip = acc;
