@@ -312,7 +312,7 @@ impl Pipeline {
                     // just stored component by component stalls the load (store forwarding).
                     let v = vel[k] + force[i] * (half / mass[i]);
                     vel[k] = v;
-                    omega[k] = omega[k] + torque[i] * (half / inertia[i]);
+                    omega[k] += torque[i] * (half / inertia[i]);
                     let x = pos[k] + v * dt;
                     pos[k] = x;
                     if have_build {
