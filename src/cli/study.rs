@@ -91,8 +91,8 @@ impl CheckpointArgs {
 /// Settings shared by the long commands.
 #[derive(Args, Debug, Clone)]
 pub struct Common {
-    /// Worker threads (0: automatic, one for now: see README, Speed). Results are identical for
-    /// any number.
+    /// Worker threads (0: automatic: one per core from 2000 spheres, else one). Results are
+    /// identical for any number.
     #[arg(long)]
     threads: Option<usize>,
     /// Override the number of spheres (the cross-section is scaled to keep the pile height).
@@ -169,7 +169,7 @@ pub struct DropArgs {
     /// Run folder to write.
     #[arg(long)]
     out: PathBuf,
-    /// Worker threads (0: automatic, one for now: see README, Speed).
+    /// Worker threads (0: automatic: one per core from 2000 spheres, else one).
     #[arg(long)]
     threads: Option<usize>,
     #[command(flatten)]

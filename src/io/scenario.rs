@@ -136,8 +136,8 @@ pub struct PhysicsSection {
     /// Mass-scaling factor L of the density (default 1000): real-equivalent time is
     /// t / sqrt(L). Only used for reporting.
     pub mass_scaling: f64,
-    /// Worker threads (0: automatic, which is one for now; default 0). Results do not depend
-    /// on it.
+    /// Worker threads (0: automatic, one per core from 2000 spheres, else one; default 0).
+    /// Results do not depend on it.
     pub threads: usize,
 }
 
