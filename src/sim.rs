@@ -67,7 +67,7 @@ impl Clone for Simulation {
             adaptive: self.adaptive,
             dt_range: self.dt_range,
             pipeline: self.pipeline.clone(),
-            team: self.team,
+            team: self.team.clone(),
         }
     }
 }
@@ -385,12 +385,14 @@ impl Simulation {
     /// Advances by `n` steps.
     pub fn run(&mut self, n: u64) -> Result<()> {
         self.check_ready()?;
-        let team = self.team;
+        // The team is taken out for the call, so the steps can borrow the rest of `self`.
+        let mut team = std::mem::take(&mut self.team);
         team.scope(|crew| {
             for _ in 0..n {
                 self.step_inner(crew);
             }
         });
+        self.team = team;
         Ok(())
     }
 
@@ -402,13 +404,15 @@ impl Simulation {
         mut hook: F,
     ) -> Result<()> {
         self.check_ready()?;
-        let team = self.team;
+        // The team is taken out for the call, so the steps can borrow the rest of `self`.
+        let mut team = std::mem::take(&mut self.team);
         team.scope(|crew| {
             for _ in 0..n {
                 hook(self);
                 self.step_inner(crew);
             }
         });
+        self.team = team;
         Ok(())
     }
 
@@ -418,7 +422,8 @@ impl Simulation {
         self.check_ready()?;
         self.forces_stale = true;
         // A zero-length step: reuse `run(0)` semantics by evaluating through the pipeline.
-        let team = self.team;
+        // The team is taken out for the call, so the steps can borrow the rest of `self`.
+        let mut team = std::mem::take(&mut self.team);
         team.scope(|crew| {
             let s = &mut *self;
             s.pipeline.step_evaluate_only(
@@ -432,6 +437,7 @@ impl Simulation {
             );
             s.forces_stale = false;
         });
+        self.team = team;
         Ok(())
     }
 

@@ -3,13 +3,15 @@
 //! A step has a few short phases (drift, contact forces, gather and kick) of well under a
 //! millisecond each. A work-stealing pool hands every phase out afresh, and on a small machine
 //! its hand-offs cost more than the second core brings (measured: two rayon threads ran at
-//! 0.9–1.3x of one). The team instead starts its threads once per [`Team::scope`] (one
-//! `Simulation::run`) and gives each thread the same contiguous block of chunks in every phase,
+//! 0.9–1.3x of one). The team instead keeps its threads for its whole life (they are started
+//! at its first parallel phase and stopped when it is dropped) and gives each thread the same
+//! contiguous block of chunks in every phase,
 //! so a thread keeps touching the same spheres and contacts, which stay in its core's cache. A
 //! thread that finishes its block takes chunks from the end of another's, and a phase ends when
 //! all its chunks are done, not when every thread has reported: a thread that the system has
 //! not scheduled (another program is using the core) never holds the others up; its block is
-//! simply done by them. Waiting threads spin briefly, then yield the core.
+//! simply done by them. Waiting threads spin briefly, then yield the core, and after about a
+//! millisecond without work they sleep until the next phase.
 //!
 //! Results never depend on the team: a phase is a list of chunks fixed by the data, each chunk
 //! writes only its own outputs, and whatever is summed over chunks is summed in chunk order
@@ -18,17 +20,58 @@
 use std::marker::PhantomData;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
 
-/// A team of `threads` threads (the calling thread is one of them).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A team of `threads` threads (the calling thread is one of them). A clone is a new team of
+/// the same size, with threads of its own.
+#[derive(Debug)]
 pub struct Team {
     threads: usize,
+    workers: Option<Workers>,
+}
+
+/// The running worker threads of a team.
+struct Workers {
+    shared: Arc<Shared>,
+    handles: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Workers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} worker threads", self.handles.len())
+    }
 }
 
 impl Default for Team {
     fn default() -> Self {
-        Team { threads: 1 }
+        Team::new(1)
+    }
+}
+
+impl Clone for Team {
+    fn clone(&self) -> Self {
+        Team::new(self.threads)
+    }
+}
+
+impl PartialEq for Team {
+    fn eq(&self, o: &Team) -> bool {
+        self.threads == o.threads
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        if let Some(w) = self.workers.take() {
+            w.shared.quit.store(true, Ordering::SeqCst);
+            w.shared.epoch.fetch_add(1, Ordering::SeqCst);
+            w.shared.wake();
+            for h in w.handles {
+                // A worker catches the panics of its jobs, so it ends normally.
+                let _ = h.join();
+            }
+        }
     }
 }
 
@@ -54,12 +97,28 @@ struct Shared {
     /// `phase << 40 | first << 20 | end` (a worker that the system holds back for 2^24
     /// phases, hours of stepping, would be needed to confuse two phases).
     blocks: Vec<AtomicU64>,
+    /// Workers asleep (or about to be) on `bell`.
+    sleepers: AtomicUsize,
+    sleep: Mutex<()>,
+    bell: Condvar,
 }
 
-/// The handle the phases are run through, inside [`Team::scope`].
+impl Shared {
+    /// Wakes the sleeping workers (after `epoch` changed).
+    fn wake(&self) {
+        if self.sleepers.load(Ordering::SeqCst) > 0 {
+            let _g = self.sleep.lock().unwrap_or_else(|e| e.into_inner());
+            self.bell.notify_all();
+        }
+    }
+}
+
+/// The handle the phases are run through, inside [`Team::scope`]. Not `Sync`, so a job cannot
+/// capture it and start a phase inside a phase.
 pub struct Crew<'s> {
     threads: usize,
     shared: Option<&'s Shared>,
+    _not_sync: PhantomData<std::cell::Cell<()>>,
 }
 
 /// Most chunks in one phase (20 bits of a block).
@@ -70,6 +129,7 @@ impl Team {
     pub fn new(threads: usize) -> Team {
         Team {
             threads: threads.max(1),
+            workers: None,
         }
     }
 
@@ -78,42 +138,52 @@ impl Team {
         self.threads
     }
 
-    /// Starts the workers, runs `f` on the calling thread with a [`Crew`] to run phases
-    /// through, and stops the workers when `f` returns.
-    pub fn scope<R>(&self, f: impl FnOnce(&Crew) -> R) -> R {
+    /// Runs `f` on the calling thread with a [`Crew`] to run parallel phases through (the
+    /// workers are started the first time).
+    pub fn scope<R>(&mut self, f: impl FnOnce(&Crew) -> R) -> R {
         if self.threads == 1 {
             return f(&Crew {
                 threads: 1,
                 shared: None,
+                _not_sync: PhantomData,
             });
         }
-        let shared = Shared {
-            epoch: AtomicUsize::new(0),
-            done: AtomicUsize::new(0),
-            quit: AtomicBool::new(false),
-            panicked: AtomicBool::new(false),
-            job: Mutex::new((0, None)),
-            blocks: (0..self.threads).map(|_| AtomicU64::new(0)).collect(),
-        };
         let threads = self.threads;
-        std::thread::scope(|s| {
-            for t in 1..threads {
-                let shared = &shared;
-                s.spawn(move || worker(shared, t));
+        let w = self.workers.get_or_insert_with(|| {
+            let shared = Arc::new(Shared {
+                epoch: AtomicUsize::new(0),
+                done: AtomicUsize::new(0),
+                quit: AtomicBool::new(false),
+                panicked: AtomicBool::new(false),
+                job: Mutex::new((0, None)),
+                blocks: (0..threads).map(|_| AtomicU64::new(0)).collect(),
+                sleepers: AtomicUsize::new(0),
+                sleep: Mutex::new(()),
+                bell: Condvar::new(),
+            });
+            let handles = (1..threads)
+                .map(|t| {
+                    let shared = shared.clone();
+                    std::thread::Builder::new()
+                        .name(format!("grainfall-{t}"))
+                        .spawn(move || worker(&shared, t))
+                })
+                .collect::<std::io::Result<Vec<_>>>();
+            match handles {
+                Ok(handles) => Workers { shared, handles },
+                // Without the threads the system refused, the phases run on the caller alone
+                // (no worker is waited for, so the started ones are simply not needed).
+                Err(_) => Workers {
+                    shared,
+                    handles: Vec::new(),
+                },
             }
-            // Stops the workers even if `f` panics, so the scope can end.
-            struct Stop<'a>(&'a Shared);
-            impl Drop for Stop<'_> {
-                fn drop(&mut self) {
-                    self.0.quit.store(true, Ordering::Release);
-                    self.0.epoch.fetch_add(1, Ordering::AcqRel);
-                }
-            }
-            let _stop = Stop(&shared);
-            f(&Crew {
-                threads,
-                shared: Some(&shared),
-            })
+        });
+        let shared: &Shared = &w.shared;
+        f(&Crew {
+            threads: w.handles.len() + 1,
+            shared: (!w.handles.is_empty()).then_some(shared),
+            _not_sync: PhantomData,
         })
     }
 }
@@ -190,11 +260,39 @@ fn wait_until(done: impl Fn() -> bool) {
     }
 }
 
+/// How long a waiting worker spins and yields before it goes to sleep.
+const AWAKE_WITHOUT_WORK: std::time::Duration = std::time::Duration::from_millis(1);
+
+/// Waits for the next phase: spins, yields, then sleeps until woken.
+fn wait_for_phase(shared: &Shared, seen: usize) {
+    let changed = || shared.epoch.load(Ordering::SeqCst) != seen;
+    let mut tries = 0u32;
+    let mut since = None;
+    while !changed() {
+        if tries < 2000 {
+            std::hint::spin_loop();
+        } else if since.get_or_insert_with(std::time::Instant::now).elapsed() < AWAKE_WITHOUT_WORK {
+            std::thread::yield_now();
+        } else {
+            let mut g = shared.sleep.lock().unwrap_or_else(|e| e.into_inner());
+            shared.sleepers.fetch_add(1, Ordering::SeqCst);
+            // Checked after counting itself a sleeper: a phase posted before this is seen
+            // here, one posted after it finds the sleeper and rings (see `Shared::wake`).
+            while !changed() {
+                g = shared.bell.wait(g).unwrap_or_else(|e| e.into_inner());
+            }
+            shared.sleepers.fetch_sub(1, Ordering::SeqCst);
+            return;
+        }
+        tries += 1;
+    }
+}
+
 fn worker(shared: &Shared, t: usize) {
     let mut seen = 0usize;
     loop {
-        wait_until(|| shared.epoch.load(Ordering::Acquire) != seen);
-        seen = shared.epoch.load(Ordering::Acquire);
+        wait_for_phase(shared, seen);
+        seen = shared.epoch.load(Ordering::SeqCst);
         if shared.quit.load(Ordering::Acquire) {
             return;
         }
@@ -239,7 +337,8 @@ impl Crew<'_> {
             *slot = (phase, Some(job));
             epoch
         };
-        shared.epoch.store(epoch, Ordering::Release);
+        shared.epoch.store(epoch, Ordering::SeqCst);
+        shared.wake();
         run_share(shared, epoch as u64 & PHASE_MASK, 0, job);
         wait_until(|| shared.done.load(Ordering::Acquire) == nchunks);
         if shared.panicked.swap(false, Ordering::AcqRel) {
@@ -305,6 +404,36 @@ mod tests {
             let want: u32 = (1..=50).sum();
             assert!(out.iter().all(|&v| v == want), "threads {threads}");
         }
+    }
+
+    #[test]
+    fn a_team_sleeps_between_runs_wakes_for_the_next_and_stops_when_dropped() {
+        let mut team = Team::new(3);
+        let mut out = vec![0u32; 100];
+        for _ in 0..5 {
+            team.scope(|crew| {
+                let parts = Parts::new(&mut out);
+                crew.for_each(10, &|c| {
+                    // SAFETY: `c` is this job's own chunk.
+                    for v in unsafe { parts.chunk(c, 10) } {
+                        *v += 1;
+                    }
+                });
+            });
+            // The workers go to sleep after a millisecond without work.
+            let w = team.workers.as_ref().expect("workers started");
+            let t0 = std::time::Instant::now();
+            while w.shared.sleepers.load(Ordering::SeqCst) < 2 {
+                assert!(
+                    t0.elapsed().as_secs() < 10,
+                    "the workers never went to sleep"
+                );
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        assert!(out.iter().all(|&v| v == 5));
+        // Joins the workers: returns only if they stop.
+        drop(team);
     }
 
     #[test]
