@@ -91,7 +91,7 @@ impl CheckpointArgs {
 /// Settings shared by the long commands.
 #[derive(Args, Debug, Clone)]
 pub struct Common {
-    /// Worker threads (0: automatic: one per core from 2000 spheres, else one). Results are
+    /// Worker threads (0: automatic: one per 1000 spheres, at most one per core). Results are
     /// identical for any number.
     #[arg(long)]
     threads: Option<usize>,
@@ -169,7 +169,7 @@ pub struct DropArgs {
     /// Run folder to write.
     #[arg(long)]
     out: PathBuf,
-    /// Worker threads (0: automatic: one per core from 2000 spheres, else one).
+    /// Worker threads (0: automatic: one per 1000 spheres, at most one per core).
     #[arg(long)]
     threads: Option<usize>,
     #[command(flatten)]

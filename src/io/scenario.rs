@@ -136,7 +136,7 @@ pub struct PhysicsSection {
     /// Mass-scaling factor L of the density (default 1000): real-equivalent time is
     /// t / sqrt(L). Only used for reporting.
     pub mass_scaling: f64,
-    /// Worker threads (0: automatic, one per core from 2000 spheres, else one; default 0).
+    /// Worker threads (0: automatic, one per 1000 spheres, at most one per core; default 0).
     /// Results do not depend on it.
     pub threads: usize,
 }

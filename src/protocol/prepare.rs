@@ -154,19 +154,20 @@ pub const MIN_EQUILIBRIUM_COORDINATION: f64 = 1.0;
 /// spheres cannot jam while they grow.
 pub const GROWTH_SOLID_FRACTION: f64 = 0.55;
 
-/// Fewest spheres for which automatic threading uses more than one thread: below it a step
-/// lasts only tens of microseconds and the team's barriers would take a good part of it.
-pub const AUTO_THREADS_MIN_SPHERES: usize = 2000;
+/// Spheres per thread under automatic threading: with fewer, a thread's share of a step lasts
+/// only tens of microseconds and the team's hand-offs would take a good part of it.
+pub const AUTO_SPHERES_PER_THREAD: usize = 1000;
 
-/// The threads for `requested` (0: automatic) and `n` spheres. Automatic is one per available
-/// core from [`AUTO_THREADS_MIN_SPHERES`] spheres on, else one. Results are identical for any
-/// count; independent runs side by side (`grainfall sweep --jobs`) use one thread each.
+/// The threads for `requested` (0: automatic) and `n` spheres. Automatic is one thread per
+/// [`AUTO_SPHERES_PER_THREAD`] spheres, at least one and at most one per available core.
+/// Results are identical for any count; independent runs side by side (`grainfall sweep
+/// --jobs`) use one thread each.
 pub fn auto_threads(requested: usize, n: usize) -> usize {
     match requested {
-        0 if n >= AUTO_THREADS_MIN_SPHERES => {
-            std::thread::available_parallelism().map_or(1, |c| c.get())
+        0 => {
+            let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+            (n / AUTO_SPHERES_PER_THREAD).clamp(1, cores)
         }
-        0 => 1,
         t => t,
     }
 }
@@ -606,4 +607,21 @@ pub fn continue_prepare(
         phases: st.phases,
     };
     Ok((sim, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn automatic_threads_follow_the_sphere_count_up_to_the_cores() {
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        assert_eq!(auto_threads(0, 120), 1);
+        assert_eq!(auto_threads(0, 1999), 1);
+        assert_eq!(auto_threads(0, 2000), 2.min(cores));
+        assert_eq!(auto_threads(0, 6000), 6.min(cores));
+        assert_eq!(auto_threads(0, 10_000_000), cores);
+        // An explicit count is kept, even above the cores.
+        assert_eq!(auto_threads(3, 120), 3);
+    }
 }
