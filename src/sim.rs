@@ -125,7 +125,7 @@ impl Simulation {
     /// bit-identical for any choice.
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
         let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
+            crate::team::available_cores()
         } else {
             threads
         };
@@ -377,6 +377,15 @@ impl Simulation {
         Ok(self.adaptive)
     }
 
+    /// Runs `f` with the team's [`Crew`]; the team is taken out for the call so that `f` can
+    /// borrow the rest of the simulation.
+    fn with_crew<R>(&mut self, f: impl FnOnce(&mut Simulation, &Crew) -> R) -> R {
+        let mut team = std::mem::take(&mut self.team);
+        let r = team.scope(|crew| f(self, crew));
+        self.team = team;
+        r
+    }
+
     /// Advances by one step.
     pub fn step(&mut self) -> Result<()> {
         self.run(1)
@@ -385,14 +394,11 @@ impl Simulation {
     /// Advances by `n` steps.
     pub fn run(&mut self, n: u64) -> Result<()> {
         self.check_ready()?;
-        // The team is taken out for the call, so the steps can borrow the rest of `self`.
-        let mut team = std::mem::take(&mut self.team);
-        team.scope(|crew| {
+        self.with_crew(|s, crew| {
             for _ in 0..n {
-                self.step_inner(crew);
+                s.step_inner(crew);
             }
         });
-        self.team = team;
         Ok(())
     }
 
@@ -404,15 +410,12 @@ impl Simulation {
         mut hook: F,
     ) -> Result<()> {
         self.check_ready()?;
-        // The team is taken out for the call, so the steps can borrow the rest of `self`.
-        let mut team = std::mem::take(&mut self.team);
-        team.scope(|crew| {
+        self.with_crew(|s, crew| {
             for _ in 0..n {
-                hook(self);
-                self.step_inner(crew);
+                hook(s);
+                s.step_inner(crew);
             }
         });
-        self.team = team;
         Ok(())
     }
 
@@ -421,11 +424,7 @@ impl Simulation {
     pub fn refresh_forces(&mut self) -> Result<()> {
         self.check_ready()?;
         self.forces_stale = true;
-        // A zero-length step: reuse `run(0)` semantics by evaluating through the pipeline.
-        // The team is taken out for the call, so the steps can borrow the rest of `self`.
-        let mut team = std::mem::take(&mut self.team);
-        team.scope(|crew| {
-            let s = &mut *self;
+        self.with_crew(|s, crew| {
             s.pipeline.step_evaluate_only(
                 crew,
                 &s.params,
@@ -437,7 +436,6 @@ impl Simulation {
             );
             s.forces_stale = false;
         });
-        self.team = team;
         Ok(())
     }
 

@@ -55,12 +55,6 @@ impl Clone for Team {
     }
 }
 
-impl PartialEq for Team {
-    fn eq(&self, o: &Team) -> bool {
-        self.threads == o.threads
-    }
-}
-
 impl Drop for Team {
     fn drop(&mut self) {
         if let Some(w) = self.workers.take() {
@@ -83,7 +77,7 @@ struct Job(*const (dyn Fn(usize) + Sync));
 // SAFETY: the pointee is `Sync`; the pointer is only dereferenced while its phase lasts.
 unsafe impl Send for Job {}
 
-/// What the calling thread and the workers share while a scope lasts.
+/// What the calling thread and the workers share, for the team's life.
 struct Shared {
     /// Incremented once per phase (and once to stop); workers wait for it to change.
     epoch: AtomicUsize,
@@ -119,6 +113,11 @@ pub struct Crew<'s> {
     threads: usize,
     shared: Option<&'s Shared>,
     _not_sync: PhantomData<std::cell::Cell<()>>,
+}
+
+/// The cores this process may use (1 if the system cannot say).
+pub fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |c| c.get())
 }
 
 /// Most chunks in one phase (20 bits of a block).
@@ -245,18 +244,43 @@ fn run_share(shared: &Shared, phase: u64, t: usize, job: Job) {
     }
 }
 
-/// Waits until `done()` holds: spins briefly (the usual wait is microseconds), then yields the
-/// core on each try so that other work sharing it can run.
+/// How a thread waits: it spins briefly (the usual wait is microseconds), then yields the core
+/// on each try so that other work sharing it can run.
+struct Backoff {
+    tries: u32,
+    yielding_since: Option<std::time::Instant>,
+}
+
+impl Backoff {
+    fn new() -> Backoff {
+        Backoff {
+            tries: 0,
+            yielding_since: None,
+        }
+    }
+
+    /// Waits a little; returns how long it has been yielding.
+    #[inline]
+    fn snooze(&mut self) -> std::time::Duration {
+        if self.tries < 2000 {
+            self.tries += 1;
+            std::hint::spin_loop();
+            return std::time::Duration::ZERO;
+        }
+        let since = *self
+            .yielding_since
+            .get_or_insert_with(std::time::Instant::now);
+        std::thread::yield_now();
+        since.elapsed()
+    }
+}
+
+/// Waits until `done()` holds (see [`Backoff`]).
 #[inline]
 fn wait_until(done: impl Fn() -> bool) {
-    let mut spins = 0u32;
+    let mut b = Backoff::new();
     while !done() {
-        if spins < 2000 {
-            std::hint::spin_loop();
-            spins += 1;
-        } else {
-            std::thread::yield_now();
-        }
+        b.snooze();
     }
 }
 
@@ -266,14 +290,9 @@ const AWAKE_WITHOUT_WORK: std::time::Duration = std::time::Duration::from_millis
 /// Waits for the next phase: spins, yields, then sleeps until woken.
 fn wait_for_phase(shared: &Shared, seen: usize) {
     let changed = || shared.epoch.load(Ordering::SeqCst) != seen;
-    let mut tries = 0u32;
-    let mut since = None;
+    let mut b = Backoff::new();
     while !changed() {
-        if tries < 2000 {
-            std::hint::spin_loop();
-        } else if since.get_or_insert_with(std::time::Instant::now).elapsed() < AWAKE_WITHOUT_WORK {
-            std::thread::yield_now();
-        } else {
+        if b.snooze() >= AWAKE_WITHOUT_WORK {
             let mut g = shared.sleep.lock().unwrap_or_else(|e| e.into_inner());
             shared.sleepers.fetch_add(1, Ordering::SeqCst);
             // Checked after counting itself a sleeper: a phase posted before this is seen
@@ -284,7 +303,6 @@ fn wait_for_phase(shared: &Shared, seen: usize) {
             shared.sleepers.fetch_sub(1, Ordering::SeqCst);
             return;
         }
-        tries += 1;
     }
 }
 
@@ -304,11 +322,6 @@ fn worker(shared: &Shared, t: usize) {
 }
 
 impl Crew<'_> {
-    /// Number of threads in the team.
-    pub fn threads(&self) -> usize {
-        self.threads
-    }
-
     /// Runs `f(c)` exactly once for every chunk `c` in `0..nchunks` (at most [`MAX_CHUNKS`]),
     /// spread over the team in contiguous blocks, and returns when all have run. A phase of
     /// one chunk runs on the calling thread alone.

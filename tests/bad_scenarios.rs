@@ -2,23 +2,15 @@
 //! each file says which), and with a line number; none panics, neither in the library nor
 //! through the command line.
 
+mod common;
+
 use grainfall::io::scenario::Scenario;
 use std::process::Command;
 
 #[test]
 fn each_bad_scenario_names_its_field() {
-    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/bad"));
     let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let text = std::fs::read_to_string(&path).unwrap();
-        let expect = text
-            .lines()
-            .next()
-            .unwrap()
-            .trim_start_matches("# expect:")
-            .trim()
-            .to_string();
+    for (path, expect) in common::expected_failures("bad") {
         let err = Scenario::from_file(&path)
             .expect_err(&format!("{} was accepted", path.display()))
             .to_string();

@@ -2,27 +2,16 @@
 //! first line of each file says which) and the file; none panics, in the library or through
 //! `grainfall sweep`.
 
+mod common;
+
 use grainfall::io::sweep::SweepFile;
 use std::process::Command;
 
 #[test]
 fn each_bad_sweep_names_its_field() {
-    let dir = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/bad_sweeps"
-    ));
     let out = std::env::temp_dir().join(format!("grainfall-bad-sweep-{}", std::process::id()));
     let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let text = std::fs::read_to_string(&path).unwrap();
-        let expect = text
-            .lines()
-            .next()
-            .unwrap()
-            .trim_start_matches("# expect:")
-            .trim()
-            .to_string();
+    for (path, expect) in common::expected_failures("bad_sweeps") {
         let name = path.display().to_string();
         // The reader alone (a missing scenario file is only found when the sweep opens it).
         if let Err(e) = SweepFile::from_file(&path) {

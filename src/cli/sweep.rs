@@ -305,7 +305,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
         .filter(|c| !finished(&a.out, c))
         .cloned()
         .collect();
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cores = grainfall::team::available_cores();
     let jobs = match a.jobs {
         Some(0) => bail!("--jobs must be at least 1"),
         Some(j) => j,

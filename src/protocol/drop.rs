@@ -204,7 +204,8 @@ pub struct DropState {
     pub guard: Guard,
     /// Upper bound of the adaptive time step over t_R, when it is on.
     pub adaptive_max_fraction: Option<f64>,
-    /// Smallest and largest dt used so far, s.
+    /// Smallest and largest dt used up to the last checkpoint, s (during the run,
+    /// `Simulation::dt_range` has the current range).
     pub dt_range_s: (f64, f64),
     /// The first step's dt, s (sets the snapshot interval in steps).
     pub dt_start_s: f64,
@@ -311,6 +312,9 @@ pub fn continue_drop(
         sim.set_adaptive_dt(st.adaptive_max_fraction)?;
         sim.params.dt = dt_now;
     }
+    // The simulation tracks the range of an adaptive step from here on; the state keeps it
+    // across checkpoints.
+    sim.dt_range = Some(st.dt_range_s);
     let dt = st.dt_start_s;
     let root_l = sc.physics.mass_scaling.sqrt();
     let max_steps = st.max_steps;
@@ -348,6 +352,7 @@ pub fn continue_drop(
         if monitor.checkpoint_due(sim.steps) {
             st.guard.check(&sim)?;
             st.wall_clock_s = wall_before + started.elapsed().as_secs_f64();
+            st.dt_range_s = sim.dt_range.unwrap_or(st.dt_range_s);
             monitor.checkpoint(ResumePoint::Drop {
                 sim: &sim,
                 state: &st,
@@ -358,8 +363,6 @@ pub fn continue_drop(
         }
         sim.step()?;
         st.steps += 1;
-        let dt_now = sim.params.dt;
-        st.dt_range_s = (st.dt_range_s.0.min(dt_now), st.dt_range_s.1.max(dt_now));
         let steps = st.steps;
         let t = sim.time - t_start;
         let contact_now = st.first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0;
@@ -411,6 +414,7 @@ pub fn continue_drop(
         }
     }
     st.guard.check(&sim)?;
+    st.dt_range_s = sim.dt_range.unwrap_or(st.dt_range_s);
     let steps = st.steps;
     let first_contact = st.first_contact;
     let mut max_kinetic = st.max_kinetic_j;

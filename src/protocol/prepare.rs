@@ -165,7 +165,7 @@ pub const AUTO_SPHERES_PER_THREAD: usize = 1000;
 pub fn auto_threads(requested: usize, n: usize) -> usize {
     match requested {
         0 => {
-            let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+            let cores = crate::team::available_cores();
             (n / AUTO_SPHERES_PER_THREAD).clamp(1, cores)
         }
         t => t,
@@ -615,7 +615,7 @@ mod tests {
 
     #[test]
     fn automatic_threads_follow_the_sphere_count_up_to_the_cores() {
-        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let cores = crate::team::available_cores();
         assert_eq!(auto_threads(0, 120), 1);
         assert_eq!(auto_threads(0, 1999), 1);
         assert_eq!(auto_threads(0, 2000), 2.min(cores));
