@@ -49,6 +49,47 @@ impl ParticleSet {
         self.pos.is_empty()
     }
 
+    /// Centre position of sphere `i`, m.
+    #[inline]
+    pub fn pos(&self, i: usize) -> Vec3 {
+        self.pos[i]
+    }
+    /// Sets the centre position of sphere `i`, m.
+    #[inline]
+    pub fn set_pos(&mut self, i: usize, v: Vec3) {
+        self.pos[i] = v;
+    }
+    /// Translational velocity of sphere `i`, m/s.
+    #[inline]
+    pub fn vel(&self, i: usize) -> Vec3 {
+        self.vel[i]
+    }
+    /// Sets the translational velocity of sphere `i`, m/s.
+    #[inline]
+    pub fn set_vel(&mut self, i: usize, v: Vec3) {
+        self.vel[i] = v;
+    }
+    /// Angular velocity of sphere `i`, rad/s.
+    #[inline]
+    pub fn omega(&self, i: usize) -> Vec3 {
+        self.omega[i]
+    }
+    /// Sets the angular velocity of sphere `i`, rad/s.
+    #[inline]
+    pub fn set_omega(&mut self, i: usize, v: Vec3) {
+        self.omega[i] = v;
+    }
+    /// Total force on sphere `i` at the last evaluation, N.
+    #[inline]
+    pub fn force(&self, i: usize) -> Vec3 {
+        self.force[i]
+    }
+    /// Total torque on sphere `i` at the last evaluation, N m.
+    #[inline]
+    pub fn torque(&self, i: usize) -> Vec3 {
+        self.torque[i]
+    }
+
     /// Adds a solid sphere of radius `radius` (m) of material `material` (with index
     /// `material_index` in the simulation's table) at `pos` (m), at rest. Returns its slot.
     pub fn add_sphere(
