@@ -64,7 +64,7 @@ fn main() {
         20,
         || {
             grid.build_pairs(
-                &sim.particles.pos,
+                &sim.particles.pos.to_vec(),
                 &sim.particles.radius,
                 0.0004,
                 &mut pi,

@@ -100,11 +100,11 @@ impl Guard {
         // 1. Non-finite values.
         for i in 0..p.len() {
             for (name, v) in [
-                ("position", p.pos[i]),
-                ("velocity", p.vel[i]),
-                ("angular velocity", p.omega[i]),
-                ("force", p.force[i]),
-                ("torque", p.torque[i]),
+                ("position", p.pos.get(i)),
+                ("velocity", p.vel.get(i)),
+                ("angular velocity", p.omega.get(i)),
+                ("force", p.force.get(i)),
+                ("torque", p.torque.get(i)),
             ] {
                 if !v.is_finite() {
                     return Err(unstable(format!(
@@ -125,7 +125,7 @@ impl Guard {
         // 2. Spheres outside the container.
         for w in sim.walls.walls.iter().filter(|w| w.active) {
             for i in 0..p.len() {
-                let d = w.distance(p.pos[i]);
+                let d = w.distance(p.pos.get(i));
                 if d < -p.radius[i] {
                     return Err(unstable(format!(
                         "sphere {} left the container through wall {}: its centre is {} mm beyond it (radius {:.3} mm)",
@@ -143,7 +143,7 @@ impl Guard {
         for k in 0..c.pair_i.len() {
             let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
             let r = p.radius[i].min(p.radius[j]);
-            let ov = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+            let ov = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
             if ov > limit * r {
                 return Err(unstable(format!(
                     "spheres {} and {} overlap by {:.3} of the smaller radius (limit {limit}, checks.max_overlap_fraction)",
@@ -155,7 +155,7 @@ impl Guard {
         }
         for k in 0..c.wall_p.len() {
             let (i, w) = (c.wall_p[k] as usize, &sim.walls.walls[c.wall_w[k] as usize]);
-            let ov = p.radius[i] - w.distance(p.pos[i]);
+            let ov = p.radius[i] - w.distance(p.pos.get(i));
             if w.active && ov > limit * p.radius[i] {
                 return Err(unstable(format!(
                     "sphere {} overlaps wall {} by {:.3} of its radius (limit {limit}, checks.max_overlap_fraction)",
@@ -188,12 +188,12 @@ impl Guard {
             let limit = self.limits.max_energy_created_fraction;
             if created > limit * in_play + floor {
                 let fastest = (0..p.len())
-                    .max_by(|&a, &b| p.vel[a].norm2().total_cmp(&p.vel[b].norm2()))
+                    .max_by(|&a, &b| p.vel.get(a).norm2().total_cmp(&p.vel.get(b).norm2()))
                     .map(|i| {
                         format!(
                             "; fastest sphere {} at {:.3e} m/s",
                             p.id[i],
-                            p.vel[i].norm()
+                            p.vel.get(i).norm()
                         )
                     })
                     .unwrap_or_default();

@@ -32,10 +32,11 @@
 //! sim.walls.add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
 //! sim.set_dt_fraction(0.2).unwrap();
 //! sim.run(100).unwrap();
-//! assert!(sim.particles.pos[0].z < 0.0041);
+//! assert!(sim.particles.pos(0).z < 0.0041);
 //! ```
 
 pub mod analysis;
+pub mod columns;
 pub mod contact;
 pub mod error;
 pub mod guard;

@@ -1,8 +1,12 @@
 //! The particle store: spheres as structure-of-arrays.
 //!
-//! Each field is its own column, indexed by the particle's slot. Slots may be reordered by the
-//! engine (for memory locality); `id` keeps each sphere's permanent identity.
+//! Each field is its own column, indexed by the particle's slot, and 3-vectors are three
+//! columns (x, y, z; see [`crate::columns`]), so the stepping kernels load and store them as
+//! vectors. Read and write a sphere's vectors with the accessors ([`ParticleSet::pos`],
+//! [`ParticleSet::set_vel`], ...). Slots may be reordered by the engine (for memory locality);
+//! `id` keeps each sphere's permanent identity.
 
+use crate::columns::{Column, Vec3Column};
 use crate::error::{Error, Result};
 use crate::material::Material;
 use crate::math::Vec3;
@@ -14,23 +18,23 @@ pub struct ParticleSet {
     /// Permanent identity of the sphere in each slot.
     pub id: Vec<u32>,
     /// Centre position, m.
-    pub pos: Vec<Vec3>,
+    pub pos: Vec3Column,
     /// Translational velocity, m/s.
-    pub vel: Vec<Vec3>,
+    pub vel: Vec3Column,
     /// Angular velocity, rad/s.
-    pub omega: Vec<Vec3>,
+    pub omega: Vec3Column,
     /// Radius, m.
-    pub radius: Vec<f64>,
+    pub radius: Column,
     /// Mass, kg.
-    pub mass: Vec<f64>,
+    pub mass: Column,
     /// Moment of inertia about the centre, kg m^2 (2/5 m R^2 for a solid sphere).
-    pub inertia: Vec<f64>,
+    pub inertia: Column,
     /// Index into the simulation's material table.
     pub material: Vec<u16>,
     /// Total force of the last force evaluation (contacts, gravity and damping), N.
-    pub force: Vec<Vec3>,
+    pub force: Vec3Column,
     /// Total torque of the last force evaluation, N m.
-    pub torque: Vec<Vec3>,
+    pub torque: Vec3Column,
 }
 
 impl ParticleSet {
@@ -41,53 +45,53 @@ impl ParticleSet {
 
     /// Number of spheres.
     pub fn len(&self) -> usize {
-        self.pos.len()
+        self.id.len()
     }
 
     /// Whether the store is empty.
     pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
+        self.id.is_empty()
     }
 
     /// Centre position of sphere `i`, m.
     #[inline]
     pub fn pos(&self, i: usize) -> Vec3 {
-        self.pos[i]
+        self.pos.get(i)
     }
     /// Sets the centre position of sphere `i`, m.
     #[inline]
     pub fn set_pos(&mut self, i: usize, v: Vec3) {
-        self.pos[i] = v;
+        self.pos.set(i, v);
     }
     /// Translational velocity of sphere `i`, m/s.
     #[inline]
     pub fn vel(&self, i: usize) -> Vec3 {
-        self.vel[i]
+        self.vel.get(i)
     }
     /// Sets the translational velocity of sphere `i`, m/s.
     #[inline]
     pub fn set_vel(&mut self, i: usize, v: Vec3) {
-        self.vel[i] = v;
+        self.vel.set(i, v);
     }
     /// Angular velocity of sphere `i`, rad/s.
     #[inline]
     pub fn omega(&self, i: usize) -> Vec3 {
-        self.omega[i]
+        self.omega.get(i)
     }
     /// Sets the angular velocity of sphere `i`, rad/s.
     #[inline]
     pub fn set_omega(&mut self, i: usize, v: Vec3) {
-        self.omega[i] = v;
+        self.omega.set(i, v);
     }
     /// Total force on sphere `i` at the last evaluation, N.
     #[inline]
     pub fn force(&self, i: usize) -> Vec3 {
-        self.force[i]
+        self.force.get(i)
     }
     /// Total torque on sphere `i` at the last evaluation, N m.
     #[inline]
     pub fn torque(&self, i: usize) -> Vec3 {
-        self.torque[i]
+        self.torque.get(i)
     }
 
     /// Adds a solid sphere of radius `radius` (m) of material `material` (with index
@@ -154,15 +158,36 @@ impl ParticleSet {
             let old = std::mem::take(v);
             v.extend(order.iter().map(|&k| old[k]));
         }
+        fn col(v: &mut Column, order: &[usize]) {
+            let old = std::mem::take(v);
+            *v = order.iter().map(|&k| old[k]).collect();
+        }
+        fn col3(v: &mut Vec3Column, order: &[usize]) {
+            col(&mut v.x, order);
+            col(&mut v.y, order);
+            col(&mut v.z, order);
+        }
         apply(&mut self.id, order);
-        apply(&mut self.pos, order);
-        apply(&mut self.vel, order);
-        apply(&mut self.omega, order);
-        apply(&mut self.radius, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.inertia, order);
+        col3(&mut self.pos, order);
+        col3(&mut self.vel, order);
+        col3(&mut self.omega, order);
+        col(&mut self.radius, order);
+        col(&mut self.mass, order);
+        col(&mut self.inertia, order);
         apply(&mut self.material, order);
-        apply(&mut self.force, order);
-        apply(&mut self.torque, order);
+        col3(&mut self.force, order);
+        col3(&mut self.torque, order);
+    }
+
+    /// Whether every column has one entry per sphere.
+    pub fn is_consistent(&self) -> bool {
+        let n = self.id.len();
+        [&self.pos, &self.vel, &self.omega, &self.force, &self.torque]
+            .iter()
+            .all(|c| c.is_consistent() && c.len() == n)
+            && [&self.radius, &self.mass, &self.inertia]
+                .iter()
+                .all(|c| c.len() == n)
+            && self.material.len() == n
     }
 }

@@ -218,7 +218,7 @@ impl Simulation {
             return bad(format!("{n} spheres"));
         }
         let lens = [
-            ("id", p.id.len()),
+            ("pos", p.pos.len()),
             ("vel", p.vel.len()),
             ("omega", p.omega.len()),
             ("radius", p.radius.len()),
@@ -232,6 +232,9 @@ impl Simulation {
             if len != n {
                 return bad(format!("particle column {name} has {len} entries, not {n}"));
             }
+        }
+        if !p.is_consistent() {
+            return bad("the x, y and z columns of a particle vector differ in length".into());
         }
         let mut seen = vec![false; n];
         for i in 0..n {
@@ -249,9 +252,15 @@ impl Simulation {
                     "sphere {id} has a non-positive radius, mass or inertia"
                 ));
             }
-            if ![p.pos[i], p.vel[i], p.omega[i], p.force[i], p.torque[i]]
-                .iter()
-                .all(|v| v.is_finite())
+            if ![
+                p.pos.get(i),
+                p.vel.get(i),
+                p.omega.get(i),
+                p.force.get(i),
+                p.torque.get(i),
+            ]
+            .iter()
+            .all(|v| v.is_finite())
             {
                 return bad(format!("sphere {id} has a non-finite value"));
             }
@@ -457,6 +466,25 @@ impl Simulation {
         }
         self.pipeline.restore_observed(o);
         Ok(())
+    }
+
+    /// Chooses the instruction set of the batched contact kernels (all give the same bits);
+    /// refused where this CPU lacks it. The default is the widest this CPU has.
+    pub fn set_simd(&mut self, path: crate::pipeline::SimdPath) -> Result<()> {
+        if !path.supported() {
+            return Err(Error::param(
+                "simd",
+                path.name(),
+                "a path this CPU supports (see SimdPath::all_supported)",
+            ));
+        }
+        self.pipeline.simd = path;
+        Ok(())
+    }
+
+    /// The instruction set the batched contact kernels use.
+    pub fn simd(&self) -> crate::pipeline::SimdPath {
+        self.pipeline.simd
     }
 
     /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).

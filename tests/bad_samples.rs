@@ -144,7 +144,7 @@ fn a_consistent_checksum_over_an_inconsistent_state_is_refused() {
     let (mut sim, _) = start_prepare(&sc).unwrap();
     sim.contacts.pair_i = vec![0];
     sim.contacts.pair_j = vec![100_000];
-    sim.contacts.pair_hist = vec![Default::default()];
+    sim.contacts.pair_hist = vec![Default::default()].into();
     let (good, _) = valid_files();
     let mut s = Sample::from_bytes(&good, "good").unwrap();
     s.sim = sim;

@@ -31,11 +31,16 @@ fn state_bits(s: &Simulation) -> Vec<u64> {
     let p = &s.particles;
     let mut v = Vec::new();
     for i in 0..p.len() {
-        for x in [p.pos[i], p.vel[i], p.omega[i]] {
+        for x in [p.pos.get(i), p.vel.get(i), p.omega.get(i)] {
             v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
         }
     }
-    for h in s.contacts.pair_hist.iter().chain(&s.contacts.wall_hist) {
+    for h in s
+        .contacts
+        .pair_hist
+        .iter()
+        .chain(s.contacts.wall_hist.iter())
+    {
         v.extend([
             h.xi.x.to_bits(),
             h.xi.y.to_bits(),

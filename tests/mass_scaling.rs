@@ -31,8 +31,9 @@ fn run(scale: f64) -> Simulation {
     .apply(&mut sim, m)
     .unwrap();
     // the same initial velocities, scaled
-    for (k, v) in sim.particles.vel.iter_mut().enumerate() {
-        *v = Vec3::new((k % 3) as f64 - 1.0, (k % 5) as f64 - 2.0, -1.0) * (0.01 / scale.sqrt());
+    for k in 0..sim.particles.len() {
+        let v = Vec3::new((k % 3) as f64 - 1.0, (k % 5) as f64 - 2.0, -1.0) * (0.01 / scale.sqrt());
+        sim.particles.set_vel(k, v);
     }
     sim.set_dt_fraction(0.2).unwrap();
     sim.run(3000).unwrap();
@@ -51,8 +52,10 @@ fn scaled_and_unscaled_runs_follow_the_same_path() {
     let (mut ex, mut ev) = (0.0f64, 0.0f64);
     let vscale = a.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     for i in 0..a.particles.len() {
-        ex = ex.max((a.particles.pos[i] - b.particles.pos[i]).norm() / 0.004);
-        ev = ev.max((a.particles.vel[i] - b.particles.vel[i] * 1000f64.sqrt()).norm() / vscale);
+        ex = ex.max((a.particles.pos.get(i) - b.particles.pos.get(i)).norm() / 0.004);
+        ev = ev.max(
+            (a.particles.vel.get(i) - b.particles.vel.get(i) * 1000f64.sqrt()).norm() / vscale,
+        );
     }
     println!(
         "after 3000 steps: position error {ex:.2e} radii, velocity error {ev:.2e}; contacts {}",

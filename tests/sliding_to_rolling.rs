@@ -27,7 +27,7 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
         .add_sphere(Vec3::new(0.0, 0.0, r - delta), r, m)
         .unwrap();
     let v0 = 0.1;
-    sim.particles.vel[s] = Vec3::new(v0, 0.0, 0.0);
+    sim.particles.set_vel(s, Vec3::new(v0, 0.0, 0.0));
     sim.set_dt_fraction(0.2).unwrap();
     let t_slip = 2.0 * v0 / (7.0 * mat.friction * g);
     let steps = (3.0 * t_slip / sim.params.dt) as u64;
@@ -36,8 +36,8 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     let (mut v, mut w, n) = (0.0, 0.0, 2000);
     for _ in 0..n {
         sim.step().unwrap();
-        v += sim.particles.vel[s].x;
-        w += sim.particles.omega[s].y;
+        v += sim.particles.vel.get(s).x;
+        w += sim.particles.omega.get(s).y;
     }
     let (v, w) = (v / n as f64, w / n as f64);
     let err = (v / (5.0 / 7.0 * v0) - 1.0).abs();

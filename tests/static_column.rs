@@ -43,8 +43,8 @@ fn column_contacts_carry_the_weight_above() {
     let mut worst = 0.0f64;
     for k in 0..c.pair_i.len() {
         let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-        let f = pl.pair_forces[k].force.norm();
-        if pl.pair_forces[k].stiffness == 0.0 {
+        let f = pl.pair_forces.get(k).force.norm();
+        if pl.pair_forces.get(k).stiffness == 0.0 {
             continue;
         }
         assert_eq!(j, i + 1, "only neighbours in the column touch");

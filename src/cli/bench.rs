@@ -6,6 +6,7 @@ use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
+use grainfall::pipeline::SimdPath;
 use grainfall::protocol::drop::lift;
 use grainfall::protocol::pile::{compressed_lattice, LatticeFill};
 use grainfall::protocol::prepare::PreparationReport;
@@ -43,6 +44,10 @@ pub struct BenchArgs {
     /// Do not renumber spheres along a space-filling curve at neighbour rebuilds.
     #[arg(long)]
     no_reorder: bool,
+    /// Instruction set of the contact kernels: auto (the widest this CPU has), scalar, avx2
+    /// or avx512. All give the same bits.
+    #[arg(long, default_value = "auto")]
+    simd: String,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -117,6 +122,13 @@ fn lattice(n: usize) -> Result<Simulation> {
     Ok(sim)
 }
 
+/// The CPU's model name, from /proc/cpuinfo where there is one.
+fn cpu_model() -> Option<String> {
+    let s = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("model name"))?;
+    Some(line.split_once(':')?.1.trim().to_string())
+}
+
 fn peak_memory_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -154,6 +166,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         sim.contacts = Default::default();
     }
     sim.set_threads(a.threads)?;
+    sim.set_simd(SimdPath::from_name(&a.simd)?)?;
     sim.invalidate();
     sim.run(1)?;
     let builds0 = sim.contacts.builds;
@@ -167,6 +180,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "particles": particles,
         "steps": a.steps,
         "threads": a.threads,
+        "simd": sim.simd().name(),
+        "cpu": cpu_model(),
         "dt_s": sim.params.dt,
         "wall_s": secs,
         "particle_steps_per_s": rate,
@@ -183,8 +198,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
-            "{} {} spheres, {} threads, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere, {} rebuilds, state {})",
-            a.case, particles, a.threads, a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
+            "{} {} spheres, {} threads, {}, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere, {} rebuilds, state {})",
+            a.case, particles, a.threads, sim.simd().name(), a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
         );
     }
     Ok(())

@@ -469,7 +469,11 @@ impl Monitor for RunMonitor {
             for i in 0..p.len() {
                 s += &format!(
                     "{},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-                    p.id[i], p.pos[i].x, p.pos[i].y, p.pos[i].z, p.radius[i]
+                    p.id[i],
+                    p.pos.get(i).x,
+                    p.pos.get(i).y,
+                    p.pos.get(i).z,
+                    p.radius[i]
                 );
             }
             let r = write_atomic(&dir.join("first_contact.csv"), s.as_bytes())

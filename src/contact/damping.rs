@@ -151,6 +151,26 @@ impl DampingModel {
         }
     }
 
+    /// The contact dashpot of this model, if it has one: the contact laws add it to the
+    /// normal force.
+    #[inline]
+    pub fn contact_dashpot(&self) -> Option<ContactDashpot> {
+        match self {
+            DampingModel::Tsuji(d) => Some(*d),
+            _ => None,
+        }
+    }
+
+    /// The particle damping of this model, if it has one: the gather applies it to each
+    /// sphere's velocity and spin.
+    #[inline]
+    pub fn particle_damping(&self) -> Option<MassProportional> {
+        match self {
+            DampingModel::Paper(d) => Some(*d),
+            _ => None,
+        }
+    }
+
     /// The damping ratio beta (0 for `None`).
     pub fn beta(&self) -> f64 {
         match self {

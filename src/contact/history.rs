@@ -18,6 +18,107 @@ pub struct History {
     pub k_t: f64,
 }
 
+/// The histories of a list of contacts, one column per component (x, y, z of xi, and k_t), so
+/// the batched contact law loads and stores them as vectors. Serialised as a list of
+/// [`History`], so sample and checkpoint files keep their format.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HistoryColumns {
+    /// x components of xi, m.
+    pub x: Vec<f64>,
+    /// y components of xi, m.
+    pub y: Vec<f64>,
+    /// z components of xi, m.
+    pub z: Vec<f64>,
+    /// k_t at the last step, N/m.
+    pub k: Vec<f64>,
+}
+
+impl HistoryColumns {
+    /// Number of contacts.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.k.len()
+    }
+    /// Whether there are none.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.k.is_empty()
+    }
+    /// History of contact `k`.
+    #[inline]
+    pub fn get(&self, k: usize) -> History {
+        History {
+            xi: Vec3::new(self.x[k], self.y[k], self.z[k]),
+            k_t: self.k[k],
+        }
+    }
+    /// Sets the history of contact `k`.
+    #[inline]
+    pub fn set(&mut self, k: usize, h: History) {
+        self.x[k] = h.xi.x;
+        self.y[k] = h.xi.y;
+        self.z[k] = h.xi.z;
+        self.k[k] = h.k_t;
+    }
+    /// Appends a history.
+    pub fn push(&mut self, h: History) {
+        self.x.push(h.xi.x);
+        self.y.push(h.xi.y);
+        self.z.push(h.xi.z);
+        self.k.push(h.k_t);
+    }
+    /// Removes every history (keeping the capacity).
+    pub fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.k.clear();
+    }
+    /// Resizes to `n` contacts, new ones with zero history.
+    pub fn resize(&mut self, n: usize) {
+        self.x.resize(n, 0.0);
+        self.y.resize(n, 0.0);
+        self.z.resize(n, 0.0);
+        self.k.resize(n, 0.0);
+    }
+    /// The histories in list order.
+    pub fn iter(&self) -> impl Iterator<Item = History> + '_ {
+        (0..self.len()).map(|k| self.get(k))
+    }
+    /// Whether all four columns have the same length.
+    pub fn is_consistent(&self) -> bool {
+        let n = self.k.len();
+        self.x.len() == n && self.y.len() == n && self.z.len() == n
+    }
+}
+
+impl From<Vec<History>> for HistoryColumns {
+    fn from(v: Vec<History>) -> Self {
+        let mut c = HistoryColumns::default();
+        for h in v {
+            c.push(h);
+        }
+        c
+    }
+}
+
+impl Serialize for HistoryColumns {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.len()))?;
+        for h in self.iter() {
+            seq.serialize_element(&h)?;
+        }
+        seq.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for HistoryColumns {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(Vec::<History>::deserialize(d)?.into())
+    }
+}
+
 /// Particle–particle and particle–wall candidate pairs with their history, plus what the
 /// neighbour-list rebuild criterion needs (positions at the last build).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -27,15 +128,15 @@ pub struct ContactSet {
     /// Second sphere (slot) of each pair, > `pair_i`.
     pub pair_j: Vec<u32>,
     /// Tangential history of each pair.
-    pub pair_hist: Vec<History>,
+    pub pair_hist: HistoryColumns,
     /// Sphere (slot) of each particle–wall pair.
     pub wall_p: Vec<u32>,
     /// Wall index of each particle–wall pair.
     pub wall_w: Vec<u32>,
     /// Tangential history of each particle–wall pair.
-    pub wall_hist: Vec<History>,
+    pub wall_hist: HistoryColumns,
     /// Sphere positions at the last neighbour build, m.
-    pub pos_at_build: Vec<Vec3>,
+    pub pos_at_build: crate::columns::Vec3Column,
     /// Sphere radii at the last neighbour build, m.
     pub radius_at_build: Vec<f64>,
     /// Wall points at the last neighbour build, m.
@@ -64,7 +165,7 @@ impl ContactSet {
         &mut self,
         new_i: &mut Vec<u32>,
         new_j: &mut Vec<u32>,
-        new_xi: &mut Vec<History>,
+        new_xi: &mut HistoryColumns,
     ) {
         merge_history(
             (&self.pair_i, &self.pair_j, &self.pair_hist),
@@ -81,7 +182,7 @@ impl ContactSet {
         &mut self,
         new_p: &mut Vec<u32>,
         new_w: &mut Vec<u32>,
-        new_xi: &mut Vec<History>,
+        new_xi: &mut HistoryColumns,
     ) {
         merge_history(
             (&self.wall_p, &self.wall_w, &self.wall_hist),
@@ -93,6 +194,39 @@ impl ContactSet {
         std::mem::swap(&mut self.wall_hist, new_xi);
     }
 
+    /// Whether the lists are in the order the engine keeps them: pairs sorted by (i, j) with
+    /// i < j, particle–wall pairs sorted by (particle, wall).
+    pub fn is_sorted(&self) -> bool {
+        let n = self.pair_i.len().min(self.pair_j.len());
+        let pairs = (0..n).all(|k| {
+            self.pair_i[k] < self.pair_j[k]
+                && (k == 0
+                    || (self.pair_i[k - 1], self.pair_j[k - 1]) < (self.pair_i[k], self.pair_j[k]))
+        });
+        let m = self.wall_p.len().min(self.wall_w.len());
+        let walls = (1..m)
+            .all(|k| (self.wall_p[k - 1], self.wall_w[k - 1]) <= (self.wall_p[k], self.wall_w[k]));
+        pairs && walls
+    }
+
+    /// Puts the lists back in the engine's order if something else (a hand edit, a file)
+    /// left them out of it; histories follow their pairs.
+    pub fn sort_if_needed(&mut self) {
+        if !self.is_sorted() {
+            let n = self.pos_at_build.len().max(
+                self.pair_i
+                    .iter()
+                    .chain(&self.pair_j)
+                    .chain(&self.wall_p)
+                    .map(|&s| s as usize + 1)
+                    .max()
+                    .unwrap_or(0),
+            );
+            let identity: Vec<u32> = (0..n as u32).collect();
+            self.renumber(&identity);
+        }
+    }
+
     /// Renames sphere slots after a reordering: slot `s` becomes `new_slot[s]`. The lists are
     /// re-sorted so they stay ordered by their new slots.
     pub fn renumber(&mut self, new_slot: &[u32]) {
@@ -100,7 +234,7 @@ impl ContactSet {
             .map(|k| {
                 let a = new_slot[self.pair_i[k] as usize];
                 let b = new_slot[self.pair_j[k] as usize];
-                let mut h = self.pair_hist[k];
+                let mut h = self.pair_hist.get(k);
                 if a > b {
                     h.xi = -h.xi;
                 }
@@ -110,25 +244,25 @@ impl ContactSet {
         pp.sort_unstable_by_key(|&(a, b, _)| (a, b));
         self.pair_i = pp.iter().map(|p| p.0).collect();
         self.pair_j = pp.iter().map(|p| p.1).collect();
-        self.pair_hist = pp.iter().map(|p| p.2).collect();
+        self.pair_hist = pp.iter().map(|p| p.2).collect::<Vec<_>>().into();
         let mut wp: Vec<(u32, u32, History)> = (0..self.wall_p.len())
             .map(|k| {
                 (
                     new_slot[self.wall_p[k] as usize],
                     self.wall_w[k],
-                    self.wall_hist[k],
+                    self.wall_hist.get(k),
                 )
             })
             .collect();
         wp.sort_unstable_by_key(|&(a, b, _)| (a, b));
         self.wall_p = wp.iter().map(|p| p.0).collect();
         self.wall_w = wp.iter().map(|p| p.1).collect();
-        self.wall_hist = wp.iter().map(|p| p.2).collect();
+        self.wall_hist = wp.iter().map(|p| p.2).collect::<Vec<_>>().into();
         let old = std::mem::take(&mut self.pos_at_build);
         if !old.is_empty() {
-            self.pos_at_build = vec![Vec3::ZERO; old.len()];
-            for (s, p) in old.into_iter().enumerate() {
-                self.pos_at_build[new_slot[s] as usize] = p;
+            self.pos_at_build.resize(old.len(), Vec3::ZERO);
+            for (s, p) in old.iter().enumerate() {
+                self.pos_at_build.set(new_slot[s] as usize, p);
             }
         }
         let old = std::mem::take(&mut self.radius_at_build);
@@ -144,14 +278,14 @@ impl ContactSet {
 /// Fills `out_xi` with the history of each new pair: the old pair's where (a, b) was already
 /// listed, zero otherwise. Both lists are sorted lexicographically, so one merge pass does it.
 fn merge_history(
-    old: (&[u32], &[u32], &[History]),
+    old: (&[u32], &[u32], &HistoryColumns),
     new: (&[u32], &[u32]),
-    out_xi: &mut Vec<History>,
+    out_xi: &mut HistoryColumns,
 ) {
     let (oa, ob, oxi) = old;
     let (na, nb) = new;
     out_xi.clear();
-    out_xi.resize(na.len(), History::default());
+    out_xi.resize(na.len());
     let mut k = 0;
     for m in 0..na.len() {
         let key = (na[m], nb[m]);
@@ -159,7 +293,7 @@ fn merge_history(
             k += 1;
         }
         if k < oa.len() && (oa[k], ob[k]) == key {
-            out_xi[m] = oxi[k];
+            out_xi.set(m, oxi.get(k));
         }
     }
 }
@@ -175,12 +309,13 @@ mod tests {
             pair_j: vec![1, 2, 2],
             pair_hist: [Vec3::X, Vec3::Y, Vec3::Z]
                 .map(|xi| History { xi, k_t: 1.0 })
-                .to_vec(),
+                .to_vec()
+                .into(),
             ..Default::default()
         };
         let mut ni = vec![0, 1, 1];
         let mut nj = vec![2, 2, 3];
-        let mut nx = Vec::new();
+        let mut nx = HistoryColumns::default();
         c.replace_pairs(&mut ni, &mut nj, &mut nx);
         let xi: Vec<Vec3> = c.pair_hist.iter().map(|h| h.xi).collect();
         assert_eq!(xi, vec![Vec3::Y, Vec3::Z, Vec3::ZERO]);

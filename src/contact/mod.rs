@@ -16,7 +16,7 @@ pub mod normal;
 pub mod tangential;
 
 pub use damping::{ContactDashpot, DampingModel, DashpotMass, MassProportional, StiffnessSource};
-pub use history::{ContactSet, History};
+pub use history::{ContactSet, History, HistoryColumns};
 pub use normal::{Hertz, Hooke, NormalEval, NormalModel};
 pub use tangential::{Mindlin, TangentialModel};
 
@@ -82,7 +82,7 @@ impl ContactModel {
         // Approach speed along n (positive while the overlap grows).
         let v_n = c.rel_velocity.dot(n);
         let mut f_n = el.force;
-        if let DampingModel::Tsuji(d) = &self.damping {
+        if let Some(d) = self.damping.contact_dashpot() {
             let cn = d.coefficient(c.m_eff, c.m_particle, el.stiffness);
             f_n = (el.force + cn * v_n).max(0.0);
         }

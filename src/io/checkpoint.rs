@@ -18,7 +18,7 @@ use crate::io::sample::{decode_framed, encode_framed};
 use crate::io::scenario::Scenario;
 use crate::io::vtk::PvdIndex;
 use crate::math::Vec3;
-use crate::pipeline::{ContactForce, ObservedForces};
+use crate::pipeline::{ContactForce, ForceColumns, ObservedForces};
 use crate::protocol::drop::{DropState, SeriesRow};
 use crate::protocol::prepare::{PreparationReport, PrepareState};
 use crate::protocol::ResumePoint;
@@ -91,7 +91,7 @@ struct CheckpointRef<'a> {
 
 #[derive(Serialize)]
 struct ObservedRef<'a> {
-    pair_forces: &'a [ContactForce],
+    pair_forces: &'a ForceColumns,
     wall_forces: &'a [ContactForce],
     resultant: &'a [Vec3],
     contacts_pp: &'a [u16],
@@ -116,6 +116,7 @@ pub fn encode(
         ResumePoint::Prepare { sim, state } => (StageRef::Prepare(state), sim),
         ResumePoint::Drop { sim, state } => (StageRef::Drop(state), sim),
     };
+    let empty = ForceColumns::default();
     let r = CheckpointRef {
         program_version: env!("CARGO_PKG_VERSION"),
         command,
@@ -136,7 +137,7 @@ pub fn encode(
                 }
             } else {
                 ObservedRef {
-                    pair_forces: &[],
+                    pair_forces: &empty,
                     wall_forces: &[],
                     resultant: &[],
                     contacts_pp: &[],

@@ -61,9 +61,9 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
             "inconsistent particle arrays (lengths of id, pos, vel, omega, radius: {columns:?})"
         )));
     }
-    check_vec3s(&p.pos, "Points (position)", &p.id).map_err(fail)?;
-    check_vec3s(&p.vel, "velocity", &p.id).map_err(fail)?;
-    check_vec3s(&p.omega, "spin", &p.id).map_err(fail)?;
+    check_vec3s(&p.pos.to_vec(), "Points (position)", &p.id).map_err(fail)?;
+    check_vec3s(&p.vel.to_vec(), "velocity", &p.id).map_err(fail)?;
+    check_vec3s(&p.omega.to_vec(), "spin", &p.id).map_err(fail)?;
     if let Some(i) = p.radius.iter().position(|r| !r.is_finite()) {
         return Err(fail(format!(
             "array 'radius' has a non-finite value ({}) at sphere slot {i} (id {})",
@@ -115,12 +115,12 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
             r#"      <PointData Scalars="radius" Vectors="velocity">"#
         )?;
         open_array(w, "Float64", "radius", 1)?;
-        for r in &p.radius {
+        for r in p.radius.iter() {
             writeln!(w, "{r:e}")?;
         }
         close_array(w)?;
-        write_vec3_array(w, "velocity", &p.vel)?;
-        write_vec3_array(w, "spin", &p.omega)?;
+        write_vec3_array(w, "velocity", &p.vel.to_vec())?;
+        write_vec3_array(w, "spin", &p.omega.to_vec())?;
         open_array(w, "Int32", "contacts", 1)?;
         for i in 0..n {
             writeln!(
@@ -143,7 +143,7 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
         writeln!(w, "      </PointData>")?;
 
         writeln!(w, "      <Points>")?;
-        write_vec3_array(w, "Points", &p.pos)?;
+        write_vec3_array(w, "Points", &p.pos.to_vec())?;
         writeln!(w, "      </Points>")?;
 
         writeln!(w, "      <Verts>")?;
@@ -347,8 +347,8 @@ mod tests {
         sim.add_sphere(Vec3::new(0.00799, 0.0, 0.00399), 0.004, m)
             .unwrap();
         sim.add_sphere(Vec3::new(0.0, 0.0, 0.05), 0.003, m).unwrap();
-        sim.particles.vel[2] = Vec3::new(0.1, -0.2, -1.5);
-        sim.particles.omega[2] = Vec3::new(3.0, 0.0, -1e-300);
+        sim.particles.set_vel(2, Vec3::new(0.1, -0.2, -1.5));
+        sim.particles.set_omega(2, Vec3::new(3.0, 0.0, -1e-300));
         sim.walls
             .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
         sim
@@ -507,7 +507,7 @@ mod tests {
     fn non_finite_values_are_refused() {
         let dir = temp_dir("nan");
         let mut sim = small_sim();
-        sim.particles.vel[1].y = f64::NAN;
+        sim.particles.vel.y[1] = f64::NAN;
         let path = dir.join("bad.vtp");
         let e = write_vtp(&path, &sim).unwrap_err().to_string();
         assert!(
@@ -519,12 +519,12 @@ mod tests {
             "no file must be left"
         );
 
-        sim.particles.vel[1].y = 0.0;
-        sim.particles.omega[0].z = f64::INFINITY;
+        sim.particles.vel.y[1] = 0.0;
+        sim.particles.omega.z[0] = f64::INFINITY;
         let e = write_vtp(&path, &sim).unwrap_err().to_string();
         assert!(e.contains("spin"), "{e}");
-        sim.particles.omega[0].z = 0.0;
-        sim.particles.pos[2].x = f64::NAN;
+        sim.particles.omega.z[0] = 0.0;
+        sim.particles.pos.x[2] = f64::NAN;
         let e = write_vtp(&path, &sim).unwrap_err().to_string();
         assert!(e.contains("Points"), "{e}");
         let _ = fs::remove_dir_all(&dir);

@@ -54,35 +54,35 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         ..Default::default()
     };
     for i in 0..p.len() {
-        r.kinetic += 0.5 * p.mass[i] * p.vel[i].norm2();
-        r.rotational += 0.5 * p.inertia[i] * p.omega[i].norm2();
-        r.potential -= p.mass[i] * g.dot(p.pos[i]);
+        r.kinetic += 0.5 * p.mass[i] * p.vel.get(i).norm2();
+        r.rotational += 0.5 * p.inertia[i] * p.omega.get(i).norm2();
+        r.potential -= p.mass[i] * g.dot(p.pos.get(i));
     }
     let model = &sim.params.model;
     let c = &sim.contacts;
     for k in 0..c.pair_i.len() {
         let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-        let overlap = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+        let overlap = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
         if overlap > 0.0 {
             let props = PairProps::between(
                 &sim.materials[p.material[i] as usize],
                 &sim.materials[p.material[j] as usize],
             );
             let r_eff = effective_radius(p.radius[i], p.radius[j]);
-            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_hist[k].xi);
+            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_hist.get(k).xi);
         }
     }
     for k in 0..c.wall_p.len() {
         let (i, w) = (c.wall_p[k] as usize, c.wall_w[k] as usize);
         let wall = &sim.walls.walls[w];
-        let overlap = p.radius[i] - wall.distance(p.pos[i]);
+        let overlap = p.radius[i] - wall.distance(p.pos.get(i));
         if wall.active && overlap > 0.0 {
             let m = &sim.materials[p.material[i] as usize];
             let props = match wall.material {
                 WallMaterial::SameAsParticle => PairProps::between(m, m),
                 WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
             };
-            r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_hist[k].xi);
+            r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_hist.get(k).xi);
         }
     }
     r

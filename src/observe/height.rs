@@ -41,7 +41,7 @@ pub fn measure_height(
     let mut best: Vec<Option<usize>> = vec![None; nx * ny];
     let mut solid = 0.0;
     for i in 0..p.len() {
-        let q = p.pos[i];
+        let q = p.pos.get(i);
         if q.x < x0 || q.x > x1 || q.y < y0 || q.y > y1 || q.z < floor_z {
             continue;
         }
@@ -50,14 +50,20 @@ pub fn measure_height(
         let cy = (((q.y - y0) / wy) as usize).min(ny - 1);
         let c = &mut best[cx + nx * cy];
         let top = q.z + p.radius[i];
-        if c.is_none_or(|j| top > p.pos[j].z + p.radius[j]) {
+        if c.is_none_or(|j| top > p.pos.get(j).z + p.radius[j]) {
             *c = Some(i);
         }
     }
     let top_layer: Vec<(f64, f64, f64)> = best
         .iter()
         .flatten()
-        .map(|&i| (p.pos[i].x, p.pos[i].y, p.pos[i].z + p.radius[i] - floor_z))
+        .map(|&i| {
+            (
+                p.pos.get(i).x,
+                p.pos.get(i).y,
+                p.pos.get(i).z + p.radius[i] - floor_z,
+            )
+        })
         .collect();
     let n = top_layer.len().max(1) as f64;
     let h_f = top_layer.iter().map(|t| t.2).sum::<f64>() / n;
@@ -80,7 +86,7 @@ pub fn measure_height(
     let mut inner = 0.0;
     if ix1 > ix0 && iy1 > iy0 && iz1 > iz0 {
         for i in 0..p.len() {
-            let q = p.pos[i];
+            let q = p.pos.get(i);
             if q.x > ix0 && q.x < ix1 && q.y > iy0 && q.y < iy1 && q.z > iz0 && q.z < iz1 {
                 inner += 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
             }

@@ -23,7 +23,7 @@ pub fn state_hash(sim: &crate::Simulation) -> u64 {
         }
     };
     for i in 0..p.len() {
-        for v in [p.pos[i], p.vel[i], p.omega[i]] {
+        for v in [p.pos.get(i), p.vel.get(i), p.omega.get(i)] {
             eat(v.x);
             eat(v.y);
             eat(v.z);

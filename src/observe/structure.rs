@@ -39,7 +39,7 @@ pub fn unbalanced_force_ratio(sim: &Simulation) -> f64 {
     }
     let mut sum_contact = 0.0;
     let mut count = 0u64;
-    for cf in pl.pair_forces.iter().chain(&pl.wall_forces) {
+    for cf in pl.pair_forces.iter().chain(pl.wall_forces.iter().copied()) {
         if cf.stiffness > 0.0 {
             sum_contact += cf.force.norm();
             count += 1;
@@ -59,7 +59,7 @@ pub fn max_overlap_ratio(sim: &Simulation) -> f64 {
     let mut worst = 0.0f64;
     for k in 0..c.pair_i.len() {
         let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-        let ov = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+        let ov = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
         if ov > 0.0 {
             worst = worst.max(ov / p.radius[i].min(p.radius[j]));
         }
@@ -68,7 +68,7 @@ pub fn max_overlap_ratio(sim: &Simulation) -> f64 {
         let (i, w) = (c.wall_p[k] as usize, c.wall_w[k] as usize);
         let wall = &sim.walls.walls[w];
         if wall.active {
-            let ov = p.radius[i] - wall.distance(p.pos[i]);
+            let ov = p.radius[i] - wall.distance(p.pos.get(i));
             worst = worst.max(ov / p.radius[i]);
         }
     }

@@ -146,12 +146,11 @@ pub struct DropResult {
 /// they reach down to it); removes the top wall. Contacts and history are unchanged.
 pub fn lift(sim: &mut Simulation, h0: f64) -> Result<()> {
     let up = Vec3::new(0.0, 0.0, h0);
-    for p in sim.particles.pos.iter_mut() {
-        *p += up;
-    }
     // The neighbour list moves with the spheres, so it stays valid and no history is lost.
-    for p in sim.contacts.pos_at_build.iter_mut() {
-        *p += up;
+    for c in [&mut sim.particles.pos, &mut sim.contacts.pos_at_build] {
+        c.x.iter_mut().for_each(|x| *x += up.x);
+        c.y.iter_mut().for_each(|y| *y += up.y);
+        c.z.iter_mut().for_each(|z| *z += up.z);
     }
     let floor = sim
         .walls

@@ -211,7 +211,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
             striker = sim.add_sphere(Vec3::new(0.0, 0.0, 2.0 * r + gap), r, mat)?;
         }
     }
-    sim.particles.vel[striker] = Vec3::new(0.0, 0.0, -spec.speed);
+    sim.particles
+        .set_vel(striker, Vec3::new(0.0, 0.0, -spec.speed));
     sim.params.dt = dt;
     sim.params.skin = 0.1 * r;
     // The protocol follows its spheres by slot: keep them where they are.
@@ -220,17 +221,17 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     sim.invalidate();
 
     let overlap = |s: &Simulation| -> f64 {
-        let zs = s.particles.pos[striker].z;
+        let zs = s.particles.pos.get(striker).z;
         match struck {
             None => r - zs,
-            Some(k) => 2.0 * r - (zs - s.particles.pos[k].z),
+            Some(k) => 2.0 * r - (zs - s.particles.pos.get(k).z),
         }
     };
     let force = |s: &Simulation| -> f64 {
         let pl = s.pipeline();
         pl.pair_forces
             .iter()
-            .chain(&pl.wall_forces)
+            .chain(pl.wall_forces.iter().copied())
             .map(|f| f.force.norm())
             .fold(0.0, f64::max)
     };
@@ -278,11 +279,11 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     };
     // A couple more steps so that no contact force acts on the outgoing velocities.
     sim.run(2)?;
-    let v_striker = sim.particles.vel[striker].z;
+    let v_striker = sim.particles.vel.get(striker).z;
     let (restitution, restitution_struck) = match struck {
         None => (v_striker / spec.speed, v_striker / spec.speed),
         Some(k) => {
-            let v_struck = sim.particles.vel[k].z;
+            let v_struck = sim.particles.vel.get(k).z;
             ((v_striker - v_struck) / spec.speed, -v_struck / spec.speed)
         }
     };

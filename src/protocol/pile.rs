@@ -54,10 +54,13 @@ impl LatticeFill {
             let slot = sim.add_sphere(c, r, material)?;
             let v = self.velocity;
             if v > 0.0 {
-                sim.particles.vel[slot] = Vec3::new(
-                    rng.random_range(-v..=v),
-                    rng.random_range(-v..=v),
-                    rng.random_range(-v..=v),
+                sim.particles.set_vel(
+                    slot,
+                    Vec3::new(
+                        rng.random_range(-v..=v),
+                        rng.random_range(-v..=v),
+                        rng.random_range(-v..=v),
+                    ),
                 );
             }
             top = top.max(c.z + r);

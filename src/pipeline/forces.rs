@@ -1,0 +1,652 @@
+//! The per-contact passes: every listed pair's force, one entry per contact (half list), in
+//! parallel chunks; no two threads write the same place.
+//!
+//! Sphere–sphere pairs go through one batched kernel, written once against [`Lanes`] and run
+//! as AVX-512 (eight pairs at a time), AVX2 (four) or scalar code, all with the same bits (see
+//! [`super::simd`]). It is the law of [`crate::contact::ContactModel::evaluate`] (Hertz or
+//! Hooke, optional Tsuji dashpot, simplified Mindlin with Coulomb cap) with its branches made
+//! selects: a pair that does not touch is evaluated at zero overlap, which gives exactly the
+//! released history's stiffening source, and its outputs are set to zero. Sphere–wall pairs
+//! are few and run through the scalar law.
+
+use super::simd::{Lanes, Scalar, SimdPath, V, V3};
+use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
+use crate::contact::history::HistoryColumns;
+use crate::contact::{
+    ContactInput, ContactModel, DashpotMass, History, NormalModel, TangentialModel,
+};
+use crate::material::PairProps;
+use crate::math::Vec3;
+use crate::particles::ParticleSet;
+use crate::team::{Crew, Parts};
+use crate::walls::WallSet;
+
+/// Raw views of everything the batched pair kernel reads and writes. Each chunk of
+/// [`CONTACT_CHUNK`] contacts is touched by one thread only, which is what makes sharing the
+/// pointers sound.
+#[derive(Clone, Copy)]
+struct PairCtx {
+    pi: *const u32,
+    pj: *const u32,
+    pos: [*const f64; 3],
+    vel: [*const f64; 3],
+    omega: [*const f64; 3],
+    radius: *const f64,
+    mass: *const f64,
+    material: *const u16,
+    nmat: usize,
+    e_star: *const f64,
+    friction: *const f64,
+    kt_over_kn: *const f64,
+    hist: [*mut f64; 4],
+    out: [*mut f64; 11],
+    energy: [*mut f64; 2],
+    dt: f64,
+    hooke: Option<f64>,
+    /// 2 beta of a contact dashpot, and whether it uses the particle mass.
+    dashpot: Option<(f64, bool)>,
+    mindlin: bool,
+}
+
+// SAFETY: see the type's comment; the pointed-to buffers outlive the pass.
+unsafe impl Sync for PairCtx {}
+unsafe impl Send for PairCtx {}
+
+/// Gathers the vectors at `idx` from x, y and z columns.
+#[inline(always)]
+unsafe fn gather3<S: Lanes>(col: [*const f64; 3], idx: S::I) -> V3<S> {
+    V3::new(
+        V(S::gather(col[0], idx)),
+        V(S::gather(col[1], idx)),
+        V(S::gather(col[2], idx)),
+    )
+}
+
+/// The law for the `S::N` pairs starting at list position `k`.
+#[inline(always)]
+unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
+    let zero = V::<S>::splat(0.0);
+    let half = V::<S>::splat(0.5);
+    let ii = S::load_idx(c.pi.add(k));
+    let jj = S::load_idx(c.pj.add(k));
+    // 1. geometry.
+    let pa = gather3::<S>(c.pos, ii);
+    let pb = gather3::<S>(c.pos, jj);
+    let ri = V::<S>(S::gather(c.radius, ii));
+    let rj = V::<S>(S::gather(c.radius, jj));
+    let d = pb - pa;
+    let sum = ri + rj;
+    let dist2 = d.norm2();
+    let touch = dist2.lt(sum * sum);
+    let dist = dist2.sqrt();
+    let n = d.scale(V::splat(1.0) / dist);
+    let overlap = V::select(touch, sum - dist, zero);
+    let li = ri - half * overlap;
+    let lj = rj - half * overlap;
+    let va = gather3::<S>(c.vel, ii);
+    let vb = gather3::<S>(c.vel, jj);
+    let wa = gather3::<S>(c.omega, ii);
+    let wb = gather3::<S>(c.omega, jj);
+    let rel = (va - vb) + (wa.scale(li) + wb.scale(lj)).cross(n);
+    let mi = V::<S>(S::gather(c.mass, ii));
+    let mj = V::<S>(S::gather(c.mass, jj));
+    let r_eff = ri * rj / (ri + rj);
+    let (e_star, friction, kt_over_kn) = if c.nmat == 1 {
+        (
+            V::<S>::splat(*c.e_star),
+            V::<S>::splat(*c.friction),
+            V::<S>::splat(*c.kt_over_kn),
+        )
+    } else {
+        // Several materials: the pair's row of the property table, looked up lane by lane.
+        let mut row = [0u32; 8];
+        for (l, r) in row.iter_mut().enumerate().take(S::N) {
+            let a = *c.material.add(*c.pi.add(k + l) as usize) as usize;
+            let b = *c.material.add(*c.pj.add(k + l) as usize) as usize;
+            *r = (a * c.nmat + b) as u32;
+        }
+        let row = S::load_idx(row.as_ptr());
+        (
+            V(S::gather(c.e_star, row)),
+            V(S::gather(c.friction, row)),
+            V(S::gather(c.kt_over_kn, row)),
+        )
+    };
+    // 2. normal elastic force and stiffness.
+    let (f_el, k_n) = match c.hooke {
+        None => {
+            let a = (r_eff * overlap).sqrt();
+            (
+                V::splat(4.0 / 3.0) * e_star * a * overlap,
+                V::splat(2.0) * e_star * a,
+            )
+        }
+        Some(k) => (V::splat(k) * overlap, V::select(touch, V::splat(k), zero)),
+    };
+    // 3. contact dashpot, total normal force clamped at zero.
+    let v_n = rel.dot(n);
+    let mut f_n = f_el;
+    if let Some((two_beta, particle)) = c.dashpot {
+        let m = if particle {
+            half * (mi + mj)
+        } else {
+            mi * mj / (mi + mj)
+        };
+        let cn = V::splat(two_beta) * (m * k_n).sqrt();
+        f_n = (f_el + cn * v_n).max(zero);
+    }
+    let mut force = n.scale(-f_n);
+    let damping = f_n - f_el;
+    // 4. simplified Mindlin with Coulomb cap (see `Mindlin::update`).
+    let mut tangential = V3::<S>::zero();
+    let (mut slip, mut stiff) = (zero, zero);
+    if c.mindlin {
+        let v_t = rel - n.scale(v_n);
+        let k_t = k_n * kt_over_kn;
+        let f_max = friction * f_n;
+        let xi = V3::new(
+            V::<S>(S::load(c.hist[0].add(k))),
+            V(S::load(c.hist[1].add(k))),
+            V(S::load(c.hist[2].add(k))),
+        );
+        let k_old = V::<S>(S::load(c.hist[3].add(k)));
+        let len2 = xi.norm2();
+        let p = xi - n.scale(xi.dot(n));
+        let p2 = p.norm2();
+        let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
+        let x_old = V3::select(len2.eq(zero), xi, rotated);
+        let ds = v_t.scale(V::splat(c.dt));
+        let x_trial = x_old + ds;
+        let f_trial = x_trial.scale(-k_t);
+        let f2 = f_trial.norm2();
+        stiff = half * (k_t - k_old) * x_old.dot(x_trial);
+        let slide = f2.gt(f_max * f_max);
+        let scale = f_max / f2.sqrt();
+        let x = V3::select(slide, x_trial.scale(scale), x_trial);
+        let f = V3::select(slide, f_trial.scale(scale), f_trial);
+        let d_slip = half * (x_old.scale(k_old) + x.scale(k_t)).dot(ds) - half * k_t * x.norm2()
+            + half * k_old * x_old.norm2()
+            + stiff;
+        slip = V::select(slide, d_slip, zero);
+        let kept = V3::select(touch, x, V3::zero());
+        S::store(c.hist[0].add(k), kept.x.0);
+        S::store(c.hist[1].add(k), kept.y.0);
+        S::store(c.hist[2].add(k), kept.z.0);
+        S::store(c.hist[3].add(k), V::select(touch, k_t, zero).0);
+        force = force + f;
+        tangential = f;
+    }
+    let w = n.cross(tangential);
+    let ti = w.scale(li);
+    let tj = w.scale(lj);
+    let outs = [
+        force.x, force.y, force.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, damping,
+    ];
+    for (col, v) in c.out.iter().zip(outs) {
+        S::store(col.add(k), V::select(touch, v, zero).0);
+    }
+    S::store(c.energy[0].add(k), slip.0);
+    S::store(c.energy[1].add(k), stiff.0);
+}
+
+/// The law for list positions `lo..hi`: full blocks of `S::N`, then the rest one by one with
+/// the same generic code, so the bits do not depend on where a block boundary falls.
+#[inline(always)]
+unsafe fn pair_range<S: Lanes>(c: &PairCtx, lo: usize, hi: usize) {
+    let mut k = lo;
+    while k + S::N <= hi {
+        pair_block::<S>(c, k);
+        k += S::N;
+    }
+    while k < hi {
+        pair_block::<Scalar>(c, k);
+        k += 1;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pair_range_avx2(c: &PairCtx, lo: usize, hi: usize) {
+    pair_range::<super::simd::Avx2>(c, lo, hi)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn pair_range_avx512(c: &PairCtx, lo: usize, hi: usize) {
+    pair_range::<super::simd::Avx512>(c, lo, hi)
+}
+
+/// Runs the law on list positions `lo..hi` with the chosen instruction set.
+unsafe fn pair_range_on(path: SimdPath, c: &PairCtx, lo: usize, hi: usize) {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => pair_range_avx512(c, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => pair_range_avx2(c, lo, hi),
+        _ => pair_range::<Scalar>(c, lo, hi),
+    }
+}
+
+/// The largest entry of `v` (0 when empty), vectorised where the CPU allows.
+fn max_index(path: SimdPath, v: &[u32]) -> u64 {
+    #[inline(always)]
+    fn plain(v: &[u32]) -> u64 {
+        v.iter().copied().max().unwrap_or(0) as u64
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn avx2(v: &[u32]) -> u64 {
+        plain(v)
+    }
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the path was checked against the CPU when it was chosen (AVX-512F CPUs
+        // have AVX2).
+        SimdPath::Avx2 | SimdPath::Avx512 => unsafe { avx2(v) },
+        _ => plain(v),
+    }
+}
+
+/// Per-contact scratch: the two energy terms of each contact (slip, stiffening), summed in
+/// list order afterwards so that the ledger does not depend on the lane width.
+#[derive(Clone, Debug, Default)]
+pub(super) struct EnergyColumns {
+    slip: Vec<f64>,
+    stiff: Vec<f64>,
+}
+
+/// Evaluates every sphere–sphere pair of the list; `partials` gets each chunk's (slip,
+/// stiffening) energies, summed in list order.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn pair_pass(
+    crew: &Crew,
+    path: SimdPath,
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    pair_i: &[u32],
+    pair_j: &[u32],
+    hist: &mut HistoryColumns,
+    out: &mut ForceColumns,
+    scratch: &mut EnergyColumns,
+    partials: &mut Vec<[f64; 2]>,
+    dt: f64,
+) {
+    let n = pair_i.len();
+    assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
+    let np = ps.len();
+    assert!(ps.is_consistent());
+    // Indices are checked once here, so the kernel's gathers stay in bounds.
+    assert!(max_index(path, pair_i).max(max_index(path, pair_j)) < np as u64 || n == 0);
+    let nmat = tables.n;
+    assert!(ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
+    out.resize(n);
+    scratch.slip.resize(n, 0.0);
+    scratch.stiff.resize(n, 0.0);
+    let ctx = PairCtx {
+        pi: pair_i.as_ptr(),
+        pj: pair_j.as_ptr(),
+        pos: [ps.pos.x.as_ptr(), ps.pos.y.as_ptr(), ps.pos.z.as_ptr()],
+        vel: [ps.vel.x.as_ptr(), ps.vel.y.as_ptr(), ps.vel.z.as_ptr()],
+        omega: [
+            ps.omega.x.as_ptr(),
+            ps.omega.y.as_ptr(),
+            ps.omega.z.as_ptr(),
+        ],
+        radius: ps.radius.as_ptr(),
+        mass: ps.mass.as_ptr(),
+        material: ps.material.as_ptr(),
+        nmat,
+        e_star: tables.e_star.as_ptr(),
+        friction: tables.friction.as_ptr(),
+        kt_over_kn: tables.kt_over_kn.as_ptr(),
+        hist: [
+            hist.x.as_mut_ptr(),
+            hist.y.as_mut_ptr(),
+            hist.z.as_mut_ptr(),
+            hist.k.as_mut_ptr(),
+        ],
+        out: out.columns_mut(),
+        energy: [scratch.slip.as_mut_ptr(), scratch.stiff.as_mut_ptr()],
+        dt,
+        hooke: match model.normal {
+            NormalModel::Hertz(_) => None,
+            NormalModel::Hooke(h) => Some(h.stiffness),
+        },
+        dashpot: model
+            .damping
+            .contact_dashpot()
+            .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
+        mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
+    };
+    partials.clear();
+    partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+    let nchunks = partials.len();
+    let parts = Parts::new(partials);
+    let (slip, stiff) = (&scratch.slip, &scratch.stiff);
+    let ctx = &ctx;
+    crew.for_each(nchunks, &|ch| {
+        let lo = ch * CONTACT_CHUNK;
+        let hi = (lo + CONTACT_CHUNK).min(n);
+        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
+        // were checked above and the path was checked against the CPU when it was chosen.
+        unsafe { pair_range_on(path, ctx, lo, hi) };
+        let mut acc = [0.0; 2];
+        // The kernel wrote these positions just now, on this thread.
+        let (s0, s1) = unsafe {
+            (
+                std::slice::from_raw_parts(slip.as_ptr().add(lo), hi - lo),
+                std::slice::from_raw_parts(stiff.as_ptr().add(lo), hi - lo),
+            )
+        };
+        for (a, b) in s0.iter().zip(s1) {
+            acc[0] += a;
+            acc[1] += b;
+        }
+        // SAFETY: `ch` is this job's own chunk.
+        unsafe { parts.chunk(ch, 1)[0] = acc };
+    });
+}
+
+/// Evaluates every sphere–wall pair with the scalar law, in parallel chunks.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn wall_pass(
+    crew: &Crew,
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    walls: &WallSet,
+    wall_p: &[u32],
+    wall_w: &[u32],
+    hist: &mut HistoryColumns,
+    out: &mut Vec<ContactForce>,
+    partials: &mut Vec<[f64; 2]>,
+    dt: f64,
+) {
+    let n = wall_p.len();
+    assert!(wall_w.len() == n && hist.len() == n && hist.is_consistent());
+    out.resize(n, ContactForce::default());
+    partials.clear();
+    partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+    let nchunks = partials.len();
+    let out = Parts::new(out);
+    let hx = Parts::new(&mut hist.x);
+    let hy = Parts::new(&mut hist.y);
+    let hz = Parts::new(&mut hist.z);
+    let hk = Parts::new(&mut hist.k);
+    let partials = Parts::new(partials);
+    crew.for_each(nchunks, &|c| {
+        const C: usize = CONTACT_CHUNK;
+        // SAFETY: `c` is this job's own chunk.
+        let (out, hx, hy, hz, hk, part) = unsafe {
+            (
+                out.chunk(c, C),
+                hx.chunk(c, C),
+                hy.chunk(c, C),
+                hz.chunk(c, C),
+                hk.chunk(c, C),
+                &mut partials.chunk(c, 1)[0],
+            )
+        };
+        let base = c * C;
+        let mut acc = [0.0; 2];
+        for k in 0..out.len() {
+            let mut h = History {
+                xi: Vec3::new(hx[k], hy[k], hz[k]),
+                k_t: hk[k],
+            };
+            out[k] = wall_force(
+                model,
+                tables,
+                ps,
+                walls,
+                wall_p[base + k] as usize,
+                wall_w[base + k] as usize,
+                &mut h,
+                dt,
+                &mut acc,
+            );
+            hx[k] = h.xi.x;
+            hy[k] = h.xi.y;
+            hz[k] = h.xi.z;
+            hk[k] = h.k_t;
+        }
+        *part = acc;
+    });
+}
+
+/// Force of wall `w` on sphere `i`; adds (slip, stiffening) energies to `acc`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wall_force(
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    walls: &WallSet,
+    i: usize,
+    w: usize,
+    xi: &mut History,
+    dt: f64,
+    acc: &mut [f64; 2],
+) -> ContactForce {
+    let wall = &walls.walls[w];
+    let (pos, vel, omega) = (ps.pos(i), ps.vel(i), ps.omega(i));
+    let ri = ps.radius[i];
+    let gap = wall.distance(pos);
+    let n = -wall.normal;
+    if !wall.active || gap >= ri {
+        if xi.k_t != 0.0 {
+            let rel = vel - wall.velocity + (omega * ri).cross(n);
+            acc[1] += model.release(xi, n, rel, dt);
+        }
+        return ContactForce::default();
+    }
+    let overlap = ri - gap;
+    let li = ri - overlap;
+    let rel = vel - wall.velocity + (omega * li).cross(n);
+    let m = ps.mass[i];
+    let input = ContactInput {
+        normal: n,
+        overlap,
+        rel_velocity: rel,
+        r_eff: ri,
+        m_eff: m,
+        m_particle: m,
+        props: *tables.wall(ps.material[i], wall.material),
+    };
+    let out = model.evaluate(&input, xi, dt);
+    acc[0] += out.slip_energy;
+    acc[1] += out.stiffening_energy;
+    ContactForce {
+        force: out.force,
+        torque: [n.cross(out.tangential) * li, Vec3::ZERO],
+        stiffness: out.stiffness,
+        damping: out.damping_force,
+    }
+}
+
+/// The scalar reference for one sphere–sphere pair, exactly as the law reads in
+/// [`ContactModel::evaluate`]; the batched kernel must give the same bits (tested below).
+#[allow(clippy::too_many_arguments)]
+pub fn pair_force_reference(
+    model: &ContactModel,
+    props: &PairProps,
+    ps: &ParticleSet,
+    i: usize,
+    j: usize,
+    xi: &mut History,
+    dt: f64,
+    acc: &mut [f64; 2],
+) -> ContactForce {
+    let d = ps.pos(j) - ps.pos(i);
+    let (ri, rj) = (ps.radius[i], ps.radius[j]);
+    let sum = ri + rj;
+    let dist2 = d.norm2();
+    if dist2 >= sum * sum {
+        if xi.k_t != 0.0 {
+            let n = d * (1.0 / dist2.sqrt());
+            let rel = ps.vel(i) - ps.vel(j) + (ps.omega(i) * ri + ps.omega(j) * rj).cross(n);
+            acc[1] += model.release(xi, n, rel, dt);
+        }
+        return ContactForce::default();
+    }
+    let dist = dist2.sqrt();
+    let n = d * (1.0 / dist);
+    let overlap = sum - dist;
+    let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+    let rel = ps.vel(i) - ps.vel(j) + (ps.omega(i) * li + ps.omega(j) * lj).cross(n);
+    let (mi, mj) = (ps.mass[i], ps.mass[j]);
+    let input = ContactInput {
+        normal: n,
+        overlap,
+        rel_velocity: rel,
+        r_eff: ri * rj / (ri + rj),
+        m_eff: mi * mj / (mi + mj),
+        m_particle: 0.5 * (mi + mj),
+        props: *props,
+    };
+    let out = model.evaluate(&input, xi, dt);
+    acc[0] += out.slip_energy;
+    acc[1] += out.stiffening_energy;
+    let w = n.cross(out.tangential);
+    ContactForce {
+        force: out.force,
+        torque: [w * li, w * lj],
+        stiffness: out.stiffness,
+        damping: out.damping_force,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{DampingModel, HistoryColumns};
+    use crate::material::Material;
+    use crate::team::Team;
+    use rand::{RngExt, SeedableRng};
+
+    /// Random pairs: touching, separated with a live history (released this step), sliding and
+    /// sticking; the batched kernel on every supported path must give the reference law's bits.
+    #[test]
+    fn batched_kernel_matches_the_scalar_law_bit_for_bit() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(42);
+        let al = Material::paper_aluminium();
+        let mut ps = ParticleSet::new();
+        let n = 203;
+        for _ in 0..n {
+            let p = Vec3::new(
+                rng.random::<f64>() * 0.02,
+                rng.random::<f64>() * 0.02,
+                rng.random::<f64>() * 0.02,
+            );
+            let s = ps
+                .add_sphere(p, 0.003 + 0.002 * rng.random::<f64>(), &al, 0)
+                .unwrap();
+            let mut r = || rng.random::<f64>() - 0.5;
+            ps.set_vel(s, Vec3::new(r(), r(), r()));
+            ps.set_omega(s, Vec3::new(100.0 * r(), 100.0 * r(), 100.0 * r()));
+        }
+        let (mut pi, mut pj) = (Vec::new(), Vec::new());
+        for i in 0..n as u32 {
+            for j in i + 1..n as u32 {
+                let d = (ps.pos(j as usize) - ps.pos(i as usize)).norm();
+                if d < 1.1 * (ps.radius[i as usize] + ps.radius[j as usize]) {
+                    pi.push(i);
+                    pj.push(j);
+                }
+            }
+        }
+        let mut hist0 = HistoryColumns::default();
+        for _ in 0..pi.len() {
+            let live = rng.random::<f64>() < 0.7;
+            let h = if live {
+                History {
+                    xi: Vec3::new(
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                    ),
+                    k_t: 1e5 + 1e6 * rng.random::<f64>(),
+                }
+            } else {
+                History::default()
+            };
+            hist0.push(h);
+        }
+        let dt = 2.7e-5;
+        for damping in ["paper", "tsuji", "tsuji-particle-mass"] {
+            let model = ContactModel {
+                damping: DampingModel::from_name(damping, 0.3).unwrap(),
+                ..Default::default()
+            };
+            let mut tables = PropTables::default();
+            tables.refresh(std::slice::from_ref(&al));
+            let props = PairProps::between(&al, &al);
+            // The reference, pair by pair.
+            let mut want = Vec::new();
+            let mut want_hist = hist0.clone();
+            let mut want_acc = vec![[0.0; 2]; pi.len().div_ceil(CONTACT_CHUNK)];
+            for k in 0..pi.len() {
+                let mut h = want_hist.get(k);
+                let (i, j) = (pi[k] as usize, pj[k] as usize);
+                want.push(pair_force_reference(
+                    &model,
+                    &props,
+                    &ps,
+                    i,
+                    j,
+                    &mut h,
+                    dt,
+                    &mut want_acc[k / CONTACT_CHUNK],
+                ));
+                want_hist.set(k, h);
+            }
+            let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
+            assert!(
+                touching > 20 && touching < pi.len(),
+                "{touching} of {}",
+                pi.len()
+            );
+            for path in SimdPath::all_supported() {
+                let mut hist = hist0.clone();
+                let mut out = ForceColumns::default();
+                let mut scratch = EnergyColumns::default();
+                let mut partials = Vec::new();
+                Team::new(1).scope(|crew| {
+                    pair_pass(
+                        crew,
+                        path,
+                        &model,
+                        &tables,
+                        &ps,
+                        &pi,
+                        &pj,
+                        &mut hist,
+                        &mut out,
+                        &mut scratch,
+                        &mut partials,
+                        dt,
+                    )
+                });
+                for (k, w) in want.iter().enumerate() {
+                    let got = out.get(k);
+                    let same = |a: Vec3, b: Vec3| {
+                        a.x.to_bits() == b.x.to_bits()
+                            && a.y.to_bits() == b.y.to_bits()
+                            && a.z.to_bits() == b.z.to_bits()
+                    };
+                    assert!(
+                        same(got.force, w.force)
+                            && same(got.torque[0], w.torque[0])
+                            && same(got.torque[1], w.torque[1])
+                            && got.stiffness.to_bits() == w.stiffness.to_bits()
+                            && got.damping.to_bits() == w.damping.to_bits(),
+                        "{damping}, {path:?}, pair {k}: {got:?} vs {w:?}"
+                    );
+                }
+                assert!(hist == want_hist, "{damping}, {path:?}: histories differ");
+                assert!(partials == want_acc, "{damping}, {path:?}: energies differ");
+            }
+        }
+    }
+}

@@ -1,0 +1,212 @@
+//! The gather: each sphere sums its contacts' forces in a fixed order (its entries of the
+//! per-sphere contact index), adds gravity and the paper's particle damping, and gets its
+//! second half kick. Every sum is in an order fixed by the data, never by the threads.
+
+use super::{Pipeline, StepParams, PARTICLE_CHUNK};
+use crate::math::Vec3;
+use crate::particles::ParticleSet;
+use crate::team::{Crew, Parts};
+
+impl Pipeline {
+    /// Gathers contact forces per sphere into `particles.force`/`torque` and the observers'
+    /// buffers; with `kick`, applies the second half kick of `0.5 dt` and records each chunk's
+    /// damping power in `partial_p`.
+    pub(super) fn gather_and_kick(
+        &mut self,
+        crew: &Crew,
+        params: &StepParams,
+        particles: &mut ParticleSet,
+        dt: f64,
+        kick: bool,
+    ) {
+        let n = particles.len();
+        self.resultant.resize(n, Vec3::ZERO);
+        self.contacts_pp.resize(n, 0);
+        self.contacts_pw.resize(n, 0);
+        let nchunks = n.div_ceil(PARTICLE_CHUNK);
+        self.partial_p.clear();
+        self.partial_p.resize(nchunks, 0.0);
+        self.partial_dt.clear();
+        self.partial_dt.resize(nchunks, [0.0; 2]);
+        let track_dt = self.track_dt;
+        let g = params.gravity;
+        let half = 0.5 * dt;
+        let damping = params.model.damping.particle_damping();
+        let (own_start, adj_start, adj, wall_start) = (
+            &self.own_start,
+            &self.adj_start,
+            &self.adj,
+            &self.wall_start,
+        );
+        let np = self.pair_forces.len();
+        // The index was built for this list (`build_adjacency`): every entry of `adj` is a
+        // pair index below `np`, and the ranges cover 0..np. Checked here once, so the loops
+        // below can index without a check per entry.
+        assert!(self.adj_valid && self.adj_pairs == np);
+        assert!(own_start.len() == n + 1 && adj_start.len() == n + 1);
+        assert!(own_start[n] as usize == np && adj_start[n] as usize == adj.len());
+        assert!(wall_start.len() == n + 1 && wall_start[n] as usize == self.wall_forces.len());
+        let pf = &self.pair_forces;
+        let (pfx, pfy, pfz) = (&pf.force[0][..np], &pf.force[1][..np], &pf.force[2][..np]);
+        let ti = [
+            &pf.torque_i[0][..np],
+            &pf.torque_i[1][..np],
+            &pf.torque_i[2][..np],
+        ];
+        let tj = [
+            &pf.torque_j[0][..np],
+            &pf.torque_j[1][..np],
+            &pf.torque_j[2][..np],
+        ];
+        let pk = &pf.stiffness[..np];
+        let wf = &self.wall_forces;
+        let (mass, inertia) = (&particles.mass[..n], &particles.inertia[..n]);
+        assert!(particles.is_consistent());
+        self.kmax.resize(n, 0.0);
+        self.power.resize(n, 0.0);
+        let cols = super::integrate::Cols::new(
+            &mut particles.pos,
+            &mut particles.vel,
+            &mut particles.omega,
+            &mut particles.force,
+            &mut particles.torque,
+            mass,
+            inertia,
+        );
+        let kctx = super::integrate::KickCtx {
+            kmax: self.kmax.as_mut_ptr(),
+            power: self.power.as_mut_ptr(),
+            damping,
+            kick,
+            half,
+        };
+        let path = self.path();
+        let res = Parts::new(&mut self.resultant);
+        let cpp = Parts::new(&mut self.contacts_pp);
+        let cpw = Parts::new(&mut self.contacts_pw);
+        let dissip = Parts::new(&mut self.partial_p);
+        let dts = Parts::new(&mut self.partial_dt);
+        let (cols, kctx) = (&cols, &kctx);
+        crew.for_each(nchunks, &|c| {
+            const P: usize = PARTICLE_CHUNK;
+            // SAFETY: `c` is this job's own chunk.
+            let (res, cpp, cpw, dissip, dts) = unsafe {
+                (
+                    res.chunk(c, P),
+                    cpp.chunk(c, P),
+                    cpw.chunk(c, P),
+                    &mut dissip.chunk(c, 1)[0],
+                    &mut dts.chunk(c, 1)[0],
+                )
+            };
+            let base = c * PARTICLE_CHUNK;
+            let hi = base + res.len();
+            let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
+            for k in 0..res.len() {
+                let i = base + k;
+                let mut f = Vec3::ZERO;
+                let mut t = Vec3::ZERO;
+                // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
+                // this is f64::max without its NaN handling.
+                let mut kmax = 0.0f64;
+                let mut npp = 0u16;
+                // In list order: first the pairs where this sphere is j (their i is smaller,
+                // so they come first in the sorted list), then its own contiguous range.
+                // Branch-free: a pair that does not touch has zero force and torque.
+                // SAFETY: `adj` holds pair indices below `np` (checked above); every column
+                // has length `np`.
+                let (a0, a1) = (adj_start[i] as usize, adj_start[i + 1] as usize);
+                for &q in unsafe { adj.get_unchecked(a0..a1) } {
+                    let q = q as usize;
+                    unsafe {
+                        let stiff = *pk.get_unchecked(q);
+                        npp += (stiff > 0.0) as u16;
+                        kmax = if stiff > kmax { stiff } else { kmax };
+                        f -= Vec3::new(
+                            *pfx.get_unchecked(q),
+                            *pfy.get_unchecked(q),
+                            *pfz.get_unchecked(q),
+                        );
+                        t += Vec3::new(
+                            *tj[0].get_unchecked(q),
+                            *tj[1].get_unchecked(q),
+                            *tj[2].get_unchecked(q),
+                        );
+                    }
+                }
+                let (o0, o1) = (own_start[i] as usize, own_start[i + 1] as usize);
+                for q in o0..o1 {
+                    // SAFETY: own ranges lie within 0..np (checked above).
+                    unsafe {
+                        let stiff = *pk.get_unchecked(q);
+                        npp += (stiff > 0.0) as u16;
+                        kmax = if stiff > kmax { stiff } else { kmax };
+                        f += Vec3::new(
+                            *pfx.get_unchecked(q),
+                            *pfy.get_unchecked(q),
+                            *pfz.get_unchecked(q),
+                        );
+                        t += Vec3::new(
+                            *ti[0].get_unchecked(q),
+                            *ti[1].get_unchecked(q),
+                            *ti[2].get_unchecked(q),
+                        );
+                    }
+                }
+                let mut npw = 0u16;
+                for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                    npw += (cf.stiffness > 0.0) as u16;
+                    kmax = if cf.stiffness > kmax {
+                        cf.stiffness
+                    } else {
+                        kmax
+                    };
+                    f += cf.force;
+                    t += cf.torque[0];
+                }
+                let m = mass[i];
+                if track_dt {
+                    k_over_m = k_over_m.max(kmax / m);
+                    // SAFETY: sphere i belongs to this chunk; the columns have n entries.
+                    let v = unsafe {
+                        Vec3::new(
+                            *cols.vel[0].add(i),
+                            *cols.vel[1].add(i),
+                            *cols.vel[2].add(i),
+                        )
+                    };
+                    v2 = v2.max(v.norm2());
+                }
+                f += g * m;
+                res[k] = f;
+                cpp[k] = npp;
+                cpw[k] = npw;
+                // SAFETY: as above; the damping and kick below read these back.
+                unsafe {
+                    *kctx.kmax.add(i) = kmax;
+                    *cols.force[0].add(i) = f.x;
+                    *cols.force[1].add(i) = f.y;
+                    *cols.force[2].add(i) = f.z;
+                    *cols.torque[0].add(i) = t.x;
+                    *cols.torque[1].add(i) = t.y;
+                    *cols.torque[2].add(i) = t.z;
+                }
+            }
+            // The damping force F_d evaluated here acts in this step's second half kick and
+            // the next step's first; under velocity Verlet its work over both is exactly
+            // F_d . v(n+1) dt. Each sphere's F_d . v(n+1) + M_d . omega(n+1) is summed in
+            // sphere order, so the ledger does not depend on the lane width.
+            // SAFETY: spheres base..hi are this chunk's; `path` was checked against the CPU.
+            unsafe { super::integrate::damp_and_kick(path, cols, kctx, base, hi) };
+            let mut acc = 0.0;
+            if kick {
+                // SAFETY: written just now by this thread for this chunk.
+                for &p in unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) } {
+                    acc -= p;
+                }
+            }
+            *dissip = acc;
+            *dts = [k_over_m, v2];
+        });
+    }
+}

@@ -1,0 +1,563 @@
+//! The stepping pipeline: one velocity-Verlet step over the particle store, walls and contacts.
+//!
+//! The pipeline owns only scratch space (per-contact force buffers, the particle-to-contact
+//! index, the cell grid); it can be dropped and rebuilt at any time. A step is:
+//!
+//! 1. half kick and drift: v += F/m dt/2, omega += T/I dt/2, x += v dt;
+//! 2. walls move by their velocity;
+//! 3. the Verlet list is rebuilt if a sphere or a wall moved more than half the skin;
+//! 4. contact forces, in parallel, one entry per contact (half list): no two threads write the
+//!    same place, so there are no atomics or locks;
+//! 5. each sphere gathers its contacts' forces in a fixed order, adds gravity and damping, and
+//!    gets its second half kick.
+//!
+//! Every sum is taken in an order fixed by the data, never by the threads, so the state after
+//! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
+//! tangential increments) use the half-step velocity, as LAMMPS' `fix nve/sphere` does.
+
+mod forces;
+mod gather;
+mod integrate;
+mod rebuild;
+mod simd;
+
+pub use forces::pair_force_reference;
+pub use simd::SimdPath;
+
+use crate::contact::{ContactModel, ContactSet};
+use crate::material::{Material, PairProps};
+use crate::math::Vec3;
+use crate::neighbor::CellGrid;
+use crate::particles::ParticleSet;
+use crate::team::{Crew, Parts};
+use crate::walls::{WallMaterial, WallSet};
+use serde::{Deserialize, Serialize};
+
+/// Spheres per parallel task in per-particle loops (fixed: partial sums depend on it).
+pub const PARTICLE_CHUNK: usize = 256;
+/// Contacts per parallel task in per-contact loops (fixed: partial sums depend on it).
+pub const CONTACT_CHUNK: usize = 512;
+
+/// Parameters of the stepping that are not state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StepParams {
+    /// Time step, s.
+    pub dt: f64,
+    /// Gravitational acceleration, m/s^2.
+    pub gravity: Vec3,
+    /// Contact law.
+    pub model: ContactModel,
+    /// Verlet skin, m.
+    pub skin: f64,
+    /// Whether spheres are renumbered along a space-filling (Morton) curve at each neighbour
+    /// rebuild, so neighbours sit close in memory. Slots change; `ParticleSet::id` does not.
+    /// A speed setting, not state: it is not stored in sample files and is on after a load.
+    #[serde(skip, default = "default_reorder")]
+    pub reorder: bool,
+}
+
+fn default_reorder() -> bool {
+    true
+}
+
+/// Energy bookkeeping accumulated by the steps (observers read it; it never feeds back).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// Energy taken by damping (particle and contact dashpots), J.
+    pub damping: f64,
+    /// Energy taken by friction slip, J.
+    pub friction: f64,
+    /// Work done on the spheres by moving walls, J.
+    pub wall_work: f64,
+    /// Energy the tangential springs gained because their stiffness follows the contact
+    /// radius (simplified Mindlin is not conservative), J; a source term of the balance.
+    pub stiffening: f64,
+}
+
+/// Force of one contact, as computed in the per-contact pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactForce {
+    /// Force on the first body (sphere i), N.
+    pub force: Vec3,
+    /// Torques on sphere i and on sphere j (j unused for walls), N m.
+    pub torque: [Vec3; 2],
+    /// Normal stiffness, N/m (0 when not touching).
+    pub stiffness: f64,
+    /// Normal force of a contact dashpot, N (0 without one).
+    pub damping: f64,
+}
+
+/// Pair property tables: sphere pairs as columns (e_star, friction, kt_over_kn, row a * n + b)
+/// for the batched kernel, and sphere–wall pairs. Rebuilt only when the materials change.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PropTables {
+    n: usize,
+    materials: Vec<Material>,
+    e_star: Vec<f64>,
+    friction: Vec<f64>,
+    kt_over_kn: Vec<f64>,
+    walls: Vec<[PairProps; 2]>,
+}
+
+impl PropTables {
+    fn refresh(&mut self, materials: &[Material]) {
+        if self.n == materials.len() && self.materials == materials {
+            return;
+        }
+        self.n = materials.len();
+        self.materials = materials.to_vec();
+        self.e_star.clear();
+        self.friction.clear();
+        self.kt_over_kn.clear();
+        self.walls.clear();
+        for a in materials {
+            for b in materials {
+                let p = PairProps::between(a, b);
+                self.e_star.push(p.e_star);
+                self.friction.push(p.friction);
+                self.kt_over_kn.push(p.kt_over_kn);
+            }
+            self.walls.push([
+                PairProps::between(a, a),
+                PairProps::against_rigid(a, a.friction),
+            ]);
+        }
+    }
+    #[inline(always)]
+    fn wall(&self, a: u16, m: WallMaterial) -> &PairProps {
+        &self.walls[a as usize][match m {
+            WallMaterial::SameAsParticle => 0,
+            WallMaterial::Rigid => 1,
+        }]
+    }
+}
+
+impl Serialize for ForceColumns {
+    /// As a list of [`ContactForce`], the layout checkpoint files have always had.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.len()))?;
+        for cf in self.iter() {
+            seq.serialize_element(&cf)?;
+        }
+        seq.end()
+    }
+}
+
+/// Per-contact results of the last evaluation, one column per component, in list order
+/// (the batched kernel stores them as vectors). [`ForceColumns::get`] gives one contact's
+/// [`ContactForce`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ForceColumns {
+    /// Force on sphere i, N: x, y, z.
+    pub force: [Vec<f64>; 3],
+    /// Torque on sphere i, N m: x, y, z.
+    pub torque_i: [Vec<f64>; 3],
+    /// Torque on sphere j, N m: x, y, z.
+    pub torque_j: [Vec<f64>; 3],
+    /// Normal stiffness, N/m (0 when not touching).
+    pub stiffness: Vec<f64>,
+    /// Normal force of a contact dashpot, N.
+    pub damping: Vec<f64>,
+}
+
+impl ForceColumns {
+    /// Number of contacts.
+    pub fn len(&self) -> usize {
+        self.stiffness.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.stiffness.is_empty()
+    }
+    /// Contact `k`'s result.
+    #[inline]
+    pub fn get(&self, k: usize) -> ContactForce {
+        let v = |c: &[Vec<f64>; 3]| Vec3::new(c[0][k], c[1][k], c[2][k]);
+        ContactForce {
+            force: v(&self.force),
+            torque: [v(&self.torque_i), v(&self.torque_j)],
+            stiffness: self.stiffness[k],
+            damping: self.damping[k],
+        }
+    }
+    /// Every contact's result, in list order.
+    pub fn iter(&self) -> impl Iterator<Item = ContactForce> + '_ {
+        (0..self.len()).map(|k| self.get(k))
+    }
+    /// The results as a list (the layout of checkpoint files).
+    pub fn to_vec(&self) -> Vec<ContactForce> {
+        self.iter().collect()
+    }
+    /// Replaces the results by `v`.
+    pub fn set_from(&mut self, v: &[ContactForce]) {
+        self.resize(0);
+        self.resize(v.len());
+        for (k, cf) in v.iter().enumerate() {
+            for c in 0..3 {
+                self.force[c][k] = cf.force.get(c);
+                self.torque_i[c][k] = cf.torque[0].get(c);
+                self.torque_j[c][k] = cf.torque[1].get(c);
+            }
+            self.stiffness[k] = cf.stiffness;
+            self.damping[k] = cf.damping;
+        }
+    }
+    fn resize(&mut self, n: usize) {
+        for c in self
+            .force
+            .iter_mut()
+            .chain(&mut self.torque_i)
+            .chain(&mut self.torque_j)
+        {
+            c.resize(n, 0.0);
+        }
+        self.stiffness.resize(n, 0.0);
+        self.damping.resize(n, 0.0);
+    }
+    /// Column pointers in the kernel's output order.
+    #[allow(clippy::wrong_self_convention)]
+    fn columns_mut(&mut self) -> [*mut f64; 11] {
+        let [f0, f1, f2] = &mut self.force;
+        let [a0, a1, a2] = &mut self.torque_i;
+        let [b0, b1, b2] = &mut self.torque_j;
+        [
+            f0.as_mut_ptr(),
+            f1.as_mut_ptr(),
+            f2.as_mut_ptr(),
+            a0.as_mut_ptr(),
+            a1.as_mut_ptr(),
+            a2.as_mut_ptr(),
+            b0.as_mut_ptr(),
+            b1.as_mut_ptr(),
+            b2.as_mut_ptr(),
+            self.stiffness.as_mut_ptr(),
+            self.damping.as_mut_ptr(),
+        ]
+    }
+}
+
+/// Scratch space of the stepping; holds no state that is not derivable from the sets.
+#[derive(Clone, Debug, Default)]
+pub struct Pipeline {
+    grid: CellGrid,
+    tables: PropTables,
+    /// Per-contact forces of the last evaluation (same order as the contact set's pairs).
+    pub pair_forces: ForceColumns,
+    /// Per particle–wall contact forces of the last evaluation.
+    pub wall_forces: Vec<ContactForce>,
+    /// For each sphere, the range of pairs in which it is the first sphere (i): the half
+    /// list is sorted by (i, j), so they are contiguous.
+    own_start: Vec<u32>,
+    /// For each sphere, the range into `adj` of the pairs in which it is the second (j).
+    adj_start: Vec<u32>,
+    /// Pair indices per sphere as j, in list order.
+    adj: Vec<u32>,
+    /// Length of the pair list the index was built for.
+    adj_pairs: usize,
+    /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
+    wall_start: Vec<u32>,
+    /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
+    pub resultant: Vec<Vec3>,
+    /// Particle–particle contacts per sphere in the last evaluation.
+    pub contacts_pp: Vec<u16>,
+    /// Particle–wall contacts per sphere in the last evaluation.
+    pub contacts_pw: Vec<u16>,
+    adj_valid: bool,
+    /// Whether the gather records [`Pipeline::dt_stats`] (for an adaptive time step).
+    pub track_dt: bool,
+    partial_dt: Vec<[f64; 2]>,
+    partial_a: Vec<[f64; 2]>,
+    partial_b: Vec<[f64; 2]>,
+    partial_p: Vec<f64>,
+    tmp_a: Vec<u32>,
+    tmp_b: Vec<u32>,
+    tmp_xi: crate::contact::HistoryColumns,
+    tmp_pos: Vec<Vec3>,
+    /// Each sphere's largest contact stiffness in the last evaluation, N/m (scratch).
+    kmax: Vec<f64>,
+    /// Each sphere's damping power in the last step, W (scratch).
+    power: Vec<f64>,
+    energy_scratch: forces::EnergyColumns,
+    /// Instruction set of the batched kernels.
+    pub simd: SimdPath,
+}
+
+/// What the observers read from the last force evaluation (contact forces, resultants and
+/// contact counts): saved in checkpoints, because it cannot be re-evaluated bit-identically
+/// (velocity-dependent forces were taken at the half-step velocities).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObservedForces {
+    /// See [`Pipeline::pair_forces`].
+    pub pair_forces: Vec<ContactForce>,
+    /// See [`Pipeline::wall_forces`].
+    pub wall_forces: Vec<ContactForce>,
+    /// See [`Pipeline::resultant`].
+    pub resultant: Vec<Vec3>,
+    /// See [`Pipeline::contacts_pp`].
+    pub contacts_pp: Vec<u16>,
+    /// See [`Pipeline::contacts_pw`].
+    pub contacts_pw: Vec<u16>,
+}
+
+impl Pipeline {
+    /// Largest (contact stiffness / sphere mass), 1/s², and largest squared sphere speed
+    /// (half-step velocities), m²/s², of the last evaluation; zeros unless `track_dt` is set.
+    pub fn dt_stats(&self) -> (f64, f64) {
+        self.partial_dt
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a.max(p[0]), b.max(p[1])))
+    }
+
+    /// Marks the derived per-sphere index stale (after a load or a reordering).
+    pub fn invalidate(&mut self) {
+        self.adj_valid = false;
+    }
+
+    /// A copy of what the observers read (see [`ObservedForces`]).
+    pub fn observed(&self) -> ObservedForces {
+        ObservedForces {
+            pair_forces: self.pair_forces.to_vec(),
+            wall_forces: self.wall_forces.clone(),
+            resultant: self.resultant.clone(),
+            contacts_pp: self.contacts_pp.clone(),
+            contacts_pw: self.contacts_pw.clone(),
+        }
+    }
+
+    /// Puts back what the observers read, as saved by [`Pipeline::observed`].
+    pub fn restore_observed(&mut self, o: ObservedForces) {
+        self.pair_forces.set_from(&o.pair_forces);
+        self.wall_forces = o.wall_forces;
+        self.resultant = o.resultant;
+        self.contacts_pp = o.contacts_pp;
+        self.contacts_pw = o.contacts_pw;
+    }
+
+    /// Advances the state by one step. `forces_stale` asks for a force evaluation at the
+    /// current state first (after the state was set or edited by hand).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        crew: &Crew,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+        forces_stale: &mut bool,
+    ) {
+        let dt = params.dt;
+        // Only an explicit request re-evaluates: a state read back from a file carries the
+        // forces of its last step, and re-evaluating them would not be bit-identical.
+        if *forces_stale {
+            self.evaluate(
+                crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
+            );
+            *forces_stale = false;
+        }
+        // 1. half kick and drift, tracking the largest displacement since the last build.
+        let n = particles.len();
+        let path = self.path();
+        let nchunks = n.div_ceil(PARTICLE_CHUNK);
+        self.partial_p.clear();
+        self.partial_p.resize(nchunks, 0.0);
+        {
+            let at_build = &contacts.pos_at_build;
+            let build = (at_build.len() == n && at_build.is_consistent()).then(|| {
+                integrate::Build([
+                    at_build.x.as_ptr(),
+                    at_build.y.as_ptr(),
+                    at_build.z.as_ptr(),
+                ])
+            });
+            assert!(particles.is_consistent());
+            let (mass, inertia) = (&particles.mass[..n], &particles.inertia[..n]);
+            let cols = integrate::Cols::new(
+                &mut particles.pos,
+                &mut particles.vel,
+                &mut particles.omega,
+                &mut particles.force,
+                &mut particles.torque,
+                mass,
+                inertia,
+            );
+            let cols = &cols;
+            let partial = Parts::new(&mut self.partial_p);
+            crew.for_each(nchunks, &|c| {
+                let lo = c * PARTICLE_CHUNK;
+                let hi = (lo + PARTICLE_CHUNK).min(n);
+                // SAFETY: `c` is this job's own chunk of spheres; every column has n entries;
+                // the path was checked against the CPU.
+                unsafe {
+                    partial.chunk(c, 1)[0] = integrate::drift(path, cols, build, lo, hi, dt);
+                }
+            });
+        }
+        let max_disp2 = self.partial_p.iter().cloned().fold(0.0, f64::max);
+        // 2. walls move.
+        for w in walls.walls.iter_mut() {
+            w.point += w.velocity * dt;
+        }
+        // 3. rebuild if needed.
+        let half_skin2 = 0.25 * contacts.skin * contacts.skin;
+        let wall_moved = contacts.wall_at_build.len() != walls.len()
+            || walls
+                .walls
+                .iter()
+                .zip(&contacts.wall_at_build)
+                .any(|(w, p)| (w.point - *p).norm2() > half_skin2);
+        if contacts.needs_rebuild
+            || contacts.pos_at_build.len() != n
+            || contacts.skin != params.skin
+            || max_disp2.sqrt() + contacts.radius_growth > 0.5 * contacts.skin
+            || wall_moved
+        {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        // 4-5. forces, gather, second half kick.
+        self.evaluate(
+            crew, params, materials, particles, walls, contacts, ledger, dt, true,
+        );
+    }
+
+    /// Evaluates forces at the current state without advancing time or contact history.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_evaluate_only(
+        &mut self,
+        crew: &Crew,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+    ) {
+        if contacts.needs_rebuild {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        self.evaluate(
+            crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
+        );
+    }
+
+    /// Computes all forces at the current positions with the current (half-step) velocities;
+    /// advances contact history by `dt_hist` (0: evaluate only). With `kick`, finishes the step
+    /// with the second half kick and accounts the step's dissipation in the ledger.
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate(
+        &mut self,
+        crew: &Crew,
+        params: &StepParams,
+        materials: &[Material],
+        particles: &mut ParticleSet,
+        walls: &mut WallSet,
+        contacts: &mut ContactSet,
+        ledger: &mut EnergyLedger,
+        dt_hist: f64,
+        kick: bool,
+    ) {
+        let n = particles.len();
+        if contacts.pos_at_build.len() != n || contacts.wall_at_build.len() != walls.len() {
+            self.rebuild(params, particles, walls, contacts);
+        }
+        if !self.adj_valid {
+            self.build_adjacency(n, contacts);
+        }
+        self.tables.refresh(materials);
+        let model = &params.model;
+        let path = self.path();
+        forces::pair_pass(
+            crew,
+            path,
+            model,
+            &self.tables,
+            particles,
+            &contacts.pair_i,
+            &contacts.pair_j,
+            &mut contacts.pair_hist,
+            &mut self.pair_forces,
+            &mut self.energy_scratch,
+            &mut self.partial_a,
+            dt_hist,
+        );
+        forces::wall_pass(
+            crew,
+            model,
+            &self.tables,
+            particles,
+            walls,
+            &contacts.wall_p,
+            &contacts.wall_w,
+            &mut contacts.wall_hist,
+            &mut self.wall_forces,
+            &mut self.partial_b,
+            dt_hist,
+        );
+        // Wall totals, in wall-pair order.
+        for w in walls.walls.iter_mut() {
+            w.force = Vec3::ZERO;
+        }
+        for (k, &w) in contacts.wall_w.iter().enumerate() {
+            walls.walls[w as usize].force -= self.wall_forces[k].force;
+        }
+        self.gather_and_kick(crew, params, particles, dt_hist, kick);
+        if kick {
+            let dt = dt_hist;
+            let mut damp = 0.0;
+            let mut fric = 0.0;
+            let mut stiff = 0.0;
+            for p in self.partial_a.iter().chain(&self.partial_b) {
+                fric += p[0];
+                stiff += p[1];
+            }
+            ledger.stiffening += stiff;
+            if model.damping.contact_dashpot().is_some() {
+                damp += self.dashpot_work(particles, walls, contacts);
+            }
+            for p in &self.partial_p {
+                damp += p;
+            }
+            damp *= dt;
+            ledger.damping += damp;
+            ledger.friction += fric;
+            for w in &walls.walls {
+                ledger.wall_work -= w.force.dot(w.velocity) * dt;
+            }
+        }
+    }
+}
+
+impl Pipeline {
+    /// The instruction set to run: the chosen one where the CPU has it (a state moved to
+    /// another machine falls back to scalar code, which gives the same bits).
+    fn path(&self) -> SimdPath {
+        if self.simd.supported() {
+            self.simd
+        } else {
+            SimdPath::Scalar
+        }
+    }
+
+    /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
+    /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
+    /// particle damping).
+    fn dashpot_work(&self, ps: &ParticleSet, walls: &WallSet, c: &ContactSet) -> f64 {
+        let mut sum = 0.0;
+        for (k, &damping) in self.pair_forces.damping.iter().enumerate() {
+            if damping != 0.0 {
+                let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+                let d = ps.pos(j) - ps.pos(i);
+                sum += damping * (ps.vel(i) - ps.vel(j)).dot(d) / d.norm();
+            }
+        }
+        for (k, cf) in self.wall_forces.iter().enumerate() {
+            if cf.damping != 0.0 {
+                let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
+                sum -= cf.damping * (ps.vel(i) - w.velocity).dot(w.normal);
+            }
+        }
+        sum
+    }
+}

@@ -1,0 +1,511 @@
+//! SIMD lanes for the batched kernels: one generic kernel, three instruction sets.
+//!
+//! A kernel is written once against [`Lanes`] and instantiated for [`Scalar`] (one f64), AVX2
+//! (four) and AVX-512 (eight). Every lane operation is a single correctly rounded IEEE operation
+//! (add, subtract, multiply, divide, square root, compare, select), applied in the same order
+//! on every path and never fused into a multiply-add, so the three paths give the same bits.
+//! `max(a, b)` is defined as `if a > b { a } else { b }` on every path (what `maxpd` does),
+//! not as IEEE maxNum, so signed zeros and NaNs also agree.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Which instruction set the batched kernels use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SimdPath {
+    /// Portable scalar code (one contact at a time).
+    Scalar,
+    /// AVX2: four contacts at a time.
+    Avx2,
+    /// AVX-512F: eight contacts at a time.
+    Avx512,
+}
+
+impl SimdPath {
+    /// The widest path this CPU supports.
+    pub fn best() -> SimdPath {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return SimdPath::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return SimdPath::Avx2;
+            }
+        }
+        SimdPath::Scalar
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn supported(self) -> bool {
+        match self {
+            SimdPath::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Every path this CPU supports, narrowest first.
+    pub fn all_supported() -> Vec<SimdPath> {
+        [SimdPath::Scalar, SimdPath::Avx2, SimdPath::Avx512]
+            .into_iter()
+            .filter(|p| p.supported())
+            .collect()
+    }
+
+    /// The path's name (`scalar`, `avx2`, `avx512`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdPath::Scalar => "scalar",
+            SimdPath::Avx2 => "avx2",
+            SimdPath::Avx512 => "avx512",
+        }
+    }
+
+    /// Parses a name; `auto` is the best supported path. A path the CPU lacks is an error.
+    pub fn from_name(name: &str) -> Result<SimdPath> {
+        let p = match name {
+            "auto" => return Ok(SimdPath::best()),
+            "scalar" => SimdPath::Scalar,
+            "avx2" => SimdPath::Avx2,
+            "avx512" => SimdPath::Avx512,
+            other => {
+                return Err(Error::param(
+                    "simd",
+                    other,
+                    "one of auto, scalar, avx2, avx512",
+                ))
+            }
+        };
+        if !p.supported() {
+            return Err(Error::param(
+                "simd",
+                name,
+                &format!(
+                    "a path this CPU supports: {}",
+                    SimdPath::all_supported()
+                        .iter()
+                        .map(|p| p.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+        Ok(p)
+    }
+}
+
+impl Default for SimdPath {
+    fn default() -> Self {
+        SimdPath::best()
+    }
+}
+
+/// A set of f64 lanes and the operations the kernels use on them.
+///
+/// # Safety
+/// The pointer operations read or write `N` consecutive elements (or the indexed ones); the
+/// caller guarantees they are in bounds. An implementation's methods may only be called on a
+/// CPU that has its instruction set (the dispatch checks this once).
+pub unsafe trait Lanes: Copy {
+    /// Number of lanes.
+    const N: usize;
+    /// N f64 values.
+    type F: Copy;
+    /// N booleans.
+    type M: Copy;
+    /// N u32 indices.
+    type I: Copy;
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self::F;
+    /// Loads `N` consecutive values.
+    unsafe fn load(p: *const f64) -> Self::F;
+    /// Stores `N` consecutive values.
+    unsafe fn store(p: *mut f64, v: Self::F);
+    /// Loads `N` consecutive indices.
+    unsafe fn load_idx(p: *const u32) -> Self::I;
+    /// Lane l = `base[idx[l]]`.
+    unsafe fn gather(base: *const f64, idx: Self::I) -> Self::F;
+    /// a + b.
+    fn add(a: Self::F, b: Self::F) -> Self::F;
+    /// a - b.
+    fn sub(a: Self::F, b: Self::F) -> Self::F;
+    /// a * b (never fused with a neighbouring add).
+    fn mul(a: Self::F, b: Self::F) -> Self::F;
+    /// a / b, correctly rounded.
+    fn div(a: Self::F, b: Self::F) -> Self::F;
+    /// Square root, correctly rounded.
+    fn sqrt(a: Self::F) -> Self::F;
+    /// a < b.
+    fn lt(a: Self::F, b: Self::F) -> Self::M;
+    /// a > b.
+    fn gt(a: Self::F, b: Self::F) -> Self::M;
+    /// a == b.
+    fn eq(a: Self::F, b: Self::F) -> Self::M;
+    /// m ? a : b, lane by lane.
+    fn select(m: Self::M, a: Self::F, b: Self::F) -> Self::F;
+}
+
+/// One lane: plain f64 code.
+#[derive(Clone, Copy, Debug)]
+pub struct Scalar;
+
+unsafe impl Lanes for Scalar {
+    const N: usize = 1;
+    type F = f64;
+    type M = bool;
+    type I = u32;
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f64) -> f64 {
+        *p
+    }
+    #[inline(always)]
+    unsafe fn store(p: *mut f64, v: f64) {
+        *p = v
+    }
+    #[inline(always)]
+    unsafe fn load_idx(p: *const u32) -> u32 {
+        *p
+    }
+    #[inline(always)]
+    unsafe fn gather(base: *const f64, idx: u32) -> f64 {
+        *base.add(idx as usize)
+    }
+    #[inline(always)]
+    fn add(a: f64, b: f64) -> f64 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(a: f64, b: f64) -> f64 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(a: f64, b: f64) -> f64 {
+        a * b
+    }
+    #[inline(always)]
+    fn div(a: f64, b: f64) -> f64 {
+        a / b
+    }
+    #[inline(always)]
+    fn sqrt(a: f64) -> f64 {
+        a.sqrt()
+    }
+    #[inline(always)]
+    fn lt(a: f64, b: f64) -> bool {
+        a < b
+    }
+    #[inline(always)]
+    fn gt(a: f64, b: f64) -> bool {
+        a > b
+    }
+    #[inline(always)]
+    fn eq(a: f64, b: f64) -> bool {
+        a == b
+    }
+    #[inline(always)]
+    fn select(m: bool, a: f64, b: f64) -> f64 {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use x86::{Avx2, Avx512};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Lanes;
+    use std::arch::x86_64::*;
+
+    /// Four lanes of AVX2.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx2;
+
+    // SAFETY (whole impl): only reached through the dispatch, after AVX2 was detected; the
+    // kernels are instantiated inside `#[target_feature(enable = "avx2")]` functions.
+    unsafe impl Lanes for Avx2 {
+        const N: usize = 4;
+        type F = __m256d;
+        type M = __m256d;
+        type I = __m128i;
+        #[inline(always)]
+        fn splat(x: f64) -> __m256d {
+            unsafe { _mm256_set1_pd(x) }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64) -> __m256d {
+            _mm256_loadu_pd(p)
+        }
+        #[inline(always)]
+        unsafe fn store(p: *mut f64, v: __m256d) {
+            _mm256_storeu_pd(p, v)
+        }
+        #[inline(always)]
+        unsafe fn load_idx(p: *const u32) -> __m128i {
+            _mm_loadu_si128(p as *const __m128i)
+        }
+        #[inline(always)]
+        unsafe fn gather(base: *const f64, idx: __m128i) -> __m256d {
+            _mm256_i32gather_pd::<8>(base, idx)
+        }
+        #[inline(always)]
+        fn add(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_add_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sub(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_sub_pd(a, b) }
+        }
+        #[inline(always)]
+        fn mul(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_mul_pd(a, b) }
+        }
+        #[inline(always)]
+        fn div(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_div_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(a: __m256d) -> __m256d {
+            unsafe { _mm256_sqrt_pd(a) }
+        }
+        #[inline(always)]
+        fn lt(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn gt(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn eq(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_EQ_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn select(m: __m256d, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_blendv_pd(b, a, m) }
+        }
+    }
+
+    /// Eight lanes of AVX-512F.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx512;
+
+    // SAFETY (whole impl): only reached through the dispatch, after AVX-512F was detected; the
+    // kernels are instantiated inside `#[target_feature(enable = "avx512f")]` functions.
+    unsafe impl Lanes for Avx512 {
+        const N: usize = 8;
+        type F = __m512d;
+        type M = __mmask8;
+        type I = __m256i;
+        #[inline(always)]
+        fn splat(x: f64) -> __m512d {
+            unsafe { _mm512_set1_pd(x) }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64) -> __m512d {
+            _mm512_loadu_pd(p)
+        }
+        #[inline(always)]
+        unsafe fn store(p: *mut f64, v: __m512d) {
+            _mm512_storeu_pd(p, v)
+        }
+        #[inline(always)]
+        unsafe fn load_idx(p: *const u32) -> __m256i {
+            _mm256_loadu_si256(p as *const __m256i)
+        }
+        #[inline(always)]
+        unsafe fn gather(base: *const f64, idx: __m256i) -> __m512d {
+            _mm512_i32gather_pd::<8>(idx, base)
+        }
+        #[inline(always)]
+        fn add(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_add_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sub(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_sub_pd(a, b) }
+        }
+        #[inline(always)]
+        fn mul(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_mul_pd(a, b) }
+        }
+        #[inline(always)]
+        fn div(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_div_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(a: __m512d) -> __m512d {
+            unsafe { _mm512_sqrt_pd(a) }
+        }
+        #[inline(always)]
+        fn lt(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn gt(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn eq(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn select(m: __mmask8, a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_mask_blend_pd(m, b, a) }
+        }
+    }
+}
+
+/// N lanes with arithmetic operators, so kernels read like the scalar law.
+#[derive(Clone, Copy)]
+pub struct V<S: Lanes>(pub S::F);
+
+impl<S: Lanes> V<S> {
+    /// Every lane `x`.
+    #[inline(always)]
+    pub fn splat(x: f64) -> Self {
+        V(S::splat(x))
+    }
+    /// Square root.
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        V(S::sqrt(self.0))
+    }
+    /// `if self > o { self } else { o }`.
+    #[inline(always)]
+    pub fn max(self, o: Self) -> Self {
+        V(S::select(S::gt(self.0, o.0), self.0, o.0))
+    }
+    /// Lane-wise `self > o`.
+    #[inline(always)]
+    pub fn gt(self, o: Self) -> S::M {
+        S::gt(self.0, o.0)
+    }
+    /// Lane-wise `self < o`.
+    #[inline(always)]
+    pub fn lt(self, o: Self) -> S::M {
+        S::lt(self.0, o.0)
+    }
+    /// Lane-wise `self == o`.
+    #[inline(always)]
+    pub fn eq(self, o: Self) -> S::M {
+        S::eq(self.0, o.0)
+    }
+    /// `m ? a : b`.
+    #[inline(always)]
+    pub fn select(m: S::M, a: Self, b: Self) -> Self {
+        V(S::select(m, a.0, b.0))
+    }
+}
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:ident) => {
+        impl<S: Lanes> $tr for V<S> {
+            type Output = V<S>;
+            #[inline(always)]
+            fn $f(self, o: V<S>) -> V<S> {
+                V(S::$op(self.0, o.0))
+            }
+        }
+    };
+}
+binop!(Add, add, add);
+binop!(Sub, sub, sub);
+binop!(Mul, mul, mul);
+binop!(Div, div, div);
+
+impl<S: Lanes> Neg for V<S> {
+    type Output = V<S>;
+    /// Exact negation (0 - x would turn -0 into +0; this flips the sign bit as `-x` does).
+    #[inline(always)]
+    fn neg(self) -> V<S> {
+        V(S::mul(self.0, S::splat(-1.0)))
+    }
+}
+
+/// A 3-vector of lanes, with the operations of [`crate::math::Vec3`] in the same order.
+#[derive(Clone, Copy)]
+pub struct V3<S: Lanes> {
+    /// x components.
+    pub x: V<S>,
+    /// y components.
+    pub y: V<S>,
+    /// z components.
+    pub z: V<S>,
+}
+
+impl<S: Lanes> V3<S> {
+    /// Builds from components.
+    #[inline(always)]
+    pub fn new(x: V<S>, y: V<S>, z: V<S>) -> Self {
+        V3 { x, y, z }
+    }
+    /// Every lane zero.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        let z = V::splat(0.0);
+        V3 { x: z, y: z, z }
+    }
+    /// Dot product, (x x' + y y') + z z'.
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> V<S> {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Squared norm.
+    #[inline(always)]
+    pub fn norm2(self) -> V<S> {
+        self.dot(self)
+    }
+    /// Cross product `self × o`.
+    #[inline(always)]
+    pub fn cross(self, o: Self) -> Self {
+        V3::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    /// Each component times `s`.
+    #[inline(always)]
+    pub fn scale(self, s: V<S>) -> Self {
+        V3::new(self.x * s, self.y * s, self.z * s)
+    }
+    /// Lane-wise `m ? a : b`.
+    #[inline(always)]
+    pub fn select(m: S::M, a: Self, b: Self) -> Self {
+        V3::new(
+            V::select(m, a.x, b.x),
+            V::select(m, a.y, b.y),
+            V::select(m, a.z, b.z),
+        )
+    }
+}
+
+impl<S: Lanes> Add for V3<S> {
+    type Output = V3<S>;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+impl<S: Lanes> Sub for V3<S> {
+    type Output = V3<S>;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
