@@ -337,7 +337,7 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
 }
 
 /// Standard base64 (RFC 4648) of `data`, for images inlined in the report.
-fn base64(data: &[u8]) -> String {
+pub(super) fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
     for c in data.chunks(3) {
@@ -354,7 +354,7 @@ fn base64(data: &[u8]) -> String {
     s
 }
 
-fn esc(s: &str) -> String {
+pub(super) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

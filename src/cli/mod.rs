@@ -8,6 +8,7 @@ mod impact;
 mod restitution;
 mod study;
 mod sweep;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// A single normal impact of a sphere on a plate or on an identical sphere (no gravity).
+    /// A single impact of a sphere on a plate or a sphere: normal, oblique or spinning (no gravity).
     Impact(impact::ImpactArgs),
     /// Restitution against beta for sphere-plate and sphere-sphere impacts (Fig. 8).
     Restitution(restitution::RestitutionArgs),
@@ -45,6 +46,8 @@ enum Command {
     Report(figures::ReportArgs),
     /// Calibrate beta: which simulated betas reproduce measured final heights.
     Calibrate(calibrate::CalibrateArgs),
+    /// Chung & Ooi's (2011) eight impact benchmarks: CSV, plots, validation.json, an HTML page.
+    Validate(validate::ValidateArgs),
     /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
     Bench(bench::BenchArgs),
 }
@@ -71,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Figures(a) => figures::figures_cmd(a),
         Command::Report(a) => figures::report_cmd(a),
         Command::Calibrate(a) => calibrate::calibrate_cmd(a),
+        Command::Validate(a) => validate::validate_cmd(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

@@ -1,0 +1,292 @@
+//! `grainfall validate`: Chung & Ooi's (2011) eight impact benchmarks, written as CSV, plots,
+//! JSON and one HTML page, with a table on the terminal.
+
+use super::figures::{base64, esc};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use grainfall::io::plot::{self, Plot, Series, Style};
+use grainfall::io::write_atomically;
+use grainfall::protocol::validate::{
+    run_validation, Row, Summary, TestReport, ValidateOptions, Validation,
+};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `grainfall validate`.
+#[derive(Args, Debug)]
+pub struct ValidateArgs {
+    /// Folder for the CSV files, plots, validation.json and validation.html (created).
+    #[arg(long, default_value = "validation")]
+    out: PathBuf,
+    /// Run only test N (1 to 8; repeat the option for several).
+    #[arg(long = "test", value_name = "N")]
+    tests: Vec<u32>,
+    /// A subset fast enough for CI: fewer angles, spins and restitutions per test.
+    #[arg(long)]
+    quick: bool,
+}
+
+#[derive(Serialize)]
+struct JsonTest<'a> {
+    number: u32,
+    title: &'a str,
+    notes: &'a [String],
+    summary: Summary,
+    rows: &'a [Row],
+}
+
+#[derive(Serialize)]
+struct Json<'a> {
+    grainfall: &'static str,
+    reference: &'static str,
+    quick: bool,
+    passed: bool,
+    tests: Vec<JsonTest<'a>>,
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
+    }
+}
+
+fn write_csv(path: &Path, t: &TestReport) -> Result<()> {
+    write_atomically(path, |w| {
+        writeln!(
+            w,
+            "test,material,x_name,x,quantity,simulated,reference,source,error,error_kind,tolerance,pass"
+        )?;
+        for r in &t.rows {
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                t.number,
+                csv_field(&r.material),
+                csv_field(&r.x_name),
+                num(r.x),
+                csv_field(&r.quantity),
+                num(r.simulated),
+                num(r.reference),
+                csv_field(&r.source),
+                num(r.error),
+                if r.absolute_error {
+                    "absolute"
+                } else {
+                    "relative"
+                },
+                r.tolerance.map(num).unwrap_or_default(),
+                match r.pass {
+                    Some(true) => "pass",
+                    Some(false) => "FAIL",
+                    None => "",
+                }
+            )?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Draws every figure of `t` into `out`; returns the PNG paths with their titles.
+fn draw(out: &Path, t: &TestReport) -> Result<Vec<(PathBuf, String)>> {
+    let mut pngs = Vec::new();
+    for f in &t.figures {
+        let series: Vec<Series> = f
+            .series
+            .iter()
+            .map(|s| Series {
+                label: s.label.clone(),
+                points: s.points.clone(),
+            })
+            .collect();
+        let plot = Plot {
+            title: &f.title,
+            x_label: &f.x_label,
+            y_label: &f.y_label,
+            series: &series,
+            style: Style::LinePoints,
+            ..Default::default()
+        };
+        let paths = plot::save(&plot, &out.join(&f.stem))?;
+        pngs.push((paths[0].clone(), f.title.clone()));
+    }
+    Ok(pngs)
+}
+
+/// The table printed at the end (also in the HTML page and the README).
+pub fn table(v: &Validation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| test | what | checks | failed | worst error vs theory (quantity) | deviation from the paper's curves |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for t in &v.tests {
+        let m = t.summary();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.2e} ({}) | {} |",
+            m.number,
+            m.title,
+            m.checks,
+            m.failed,
+            m.worst_error,
+            m.worst_quantity,
+            m.paper_deviation
+                .map(|d| format!("{:.1}%", 100.0 * d))
+                .unwrap_or_else(|| "no digitised curve".into())
+        );
+    }
+    s
+}
+
+fn html(v: &Validation, pngs: &[(u32, PathBuf, String)], table_md: &str) -> Result<String> {
+    let mut h = String::new();
+    h += "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>grainfall validate</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}td.n{text-align:right}tr.fail{background:#fdd}img{max-width:100%}</style></head><body>\n";
+    let _ = writeln!(
+        h,
+        "<h1>grainfall {}: Chung &amp; Ooi (2011) impact benchmarks</h1>",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        h,
+        "<p>Y. C. Chung, J. Y. Ooi, Benchmark tests for verifying discrete element modelling codes at particle impact level, Granular Matter 13 (2011) 643&ndash;656. Checks against theory pass within their tolerance; the deviation from the paper's digitised curves (Kratos' measure, sum |sim &minus; ref| / sum |ref|) is reported, not judged.{}</p>",
+        if v.quick { " <b>Quick subset.</b>" } else { "" }
+    );
+    h += "<table><tr><th>test</th><th>what</th><th>checks</th><th>failed</th><th>worst error vs theory (quantity)</th><th>deviation from the paper's curves</th></tr>\n";
+    for line in table_md.lines().skip(2) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        h += "<tr>";
+        for c in cells {
+            let _ = write!(h, "<td>{}</td>", esc(c));
+        }
+        h += "</tr>\n";
+    }
+    h += "</table>\n";
+    for t in &v.tests {
+        let _ = writeln!(h, "<h2>Test {}: {}</h2>", t.number, esc(&t.title));
+        h += "<ul>";
+        for n in &t.notes {
+            let _ = write!(h, "<li>{}</li>", esc(n));
+        }
+        h += "</ul>\n";
+        for (n, png, title) in pngs {
+            if *n == t.number {
+                let data =
+                    std::fs::read(png).with_context(|| format!("cannot read {}", png.display()))?;
+                let _ = writeln!(
+                    h,
+                    "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0}</figcaption></figure>",
+                    esc(title),
+                    base64(&data)
+                );
+            }
+        }
+        h += "<details><summary>checks against theory and shape bounds</summary><table><tr><th>material</th><th>x</th><th>quantity</th><th>simulated</th><th>reference</th><th>source</th><th>error</th><th>tolerance</th><th></th></tr>\n";
+        for r in t.rows.iter().filter(|r| r.pass.is_some()) {
+            let _ = writeln!(
+                h,
+                "<tr{}><td>{}</td><td class=n>{} = {:.4}</td><td>{}</td><td class=n>{:.6e}</td><td class=n>{:.6e}</td><td>{}</td><td class=n>{:.2e} {}</td><td class=n>{}</td><td>{}</td></tr>",
+                if r.pass == Some(false) { " class=fail" } else { "" },
+                esc(&r.material),
+                esc(&r.x_name),
+                r.x,
+                esc(&r.quantity),
+                r.simulated,
+                r.reference,
+                esc(&r.source),
+                r.error,
+                if r.absolute_error { "abs" } else { "rel" },
+                r.tolerance.map(|x| format!("{x:.0e}")).unwrap_or_default(),
+                if r.pass == Some(true) { "pass" } else { "FAIL" }
+            );
+        }
+        h += "</table></details>\n";
+    }
+    h += "</body></html>\n";
+    Ok(h)
+}
+
+/// Runs `grainfall validate`.
+pub fn validate_cmd(a: ValidateArgs) -> Result<()> {
+    let tests = if a.tests.is_empty() {
+        (1..=8).collect()
+    } else {
+        for &n in &a.tests {
+            if !(1..=8).contains(&n) {
+                bail!("--test {n}: out of range (allowed: 1 to 8)");
+            }
+        }
+        a.tests.clone()
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("--out: cannot create {}", a.out.display()))?;
+    let opts = ValidateOptions {
+        tests,
+        quick: a.quick,
+    };
+    let start = Instant::now();
+    let v =
+        run_validation(&opts, &mut |n| eprintln!("test {n} ...")).map_err(|e| anyhow!("{e}"))?;
+    let mut pngs = Vec::new();
+    for t in &v.tests {
+        write_csv(&a.out.join(format!("test{}.csv", t.number)), t)?;
+        for (p, title) in draw(&a.out, t)? {
+            pngs.push((t.number, p, title));
+        }
+    }
+    let json = Json {
+        grainfall: env!("CARGO_PKG_VERSION"),
+        reference: "Chung & Ooi (2011), Granular Matter 13: 643-656",
+        quick: v.quick,
+        passed: v.passed(),
+        tests: v
+            .tests
+            .iter()
+            .map(|t| JsonTest {
+                number: t.number,
+                title: &t.title,
+                notes: &t.notes,
+                summary: t.summary(),
+                rows: &t.rows,
+            })
+            .collect(),
+    };
+    let text = serde_json::to_string_pretty(&json)?;
+    write_atomically(&a.out.join("validation.json"), |w| {
+        w.write_all(text.as_bytes())
+    })?;
+    let table_md = table(&v);
+    let page = html(&v, &pngs, &table_md)?;
+    write_atomically(&a.out.join("validation.html"), |w| {
+        w.write_all(page.as_bytes())
+    })?;
+    print!("{table_md}");
+    println!(
+        "{} in {:.1} s; CSV, plots, validation.json and validation.html in {}",
+        if v.passed() {
+            "all checks pass"
+        } else {
+            "SOME CHECKS FAIL"
+        },
+        start.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    if !v.passed() {
+        let failed: usize = v.tests.iter().map(|t| t.summary().failed).sum();
+        bail!("{failed} validation checks failed (see the FAIL rows of the CSV files)");
+    }
+    Ok(())
+}
