@@ -131,7 +131,7 @@ fn spec_of(a: &ImpactArgs) -> Result<ImpactSpec> {
     let overridden = shear.is_some() || a.poisson.is_some() || a.density.is_some();
     let mut material = base
         .with_overrides(shear, a.poisson, a.density, a.friction)
-        .map_err(|e| anyhow!("--{}", e.to_string().replace('_', "-")))?;
+        .map_err(|e| anyhow!("--{e}"))?;
     if overridden {
         material.name = format!("custom (from {})", material.name);
     }
@@ -160,12 +160,9 @@ fn spec_of(a: &ImpactArgs) -> Result<ImpactSpec> {
     spec.target_spin = a.target_spin_rad_s;
     spec.target_fixed = a.target_fixed;
     // Check the whole description before a bisection runs many impacts of it.
-    spec.clone()
-        .checked()
-        .map_err(|e| anyhow!("--{}", e.to_string().replace('_', "-")))?;
+    spec.clone().checked().map_err(|e| anyhow!("--{e}"))?;
     if let Some(e) = a.restitution {
-        let (beta, _) = beta_for_restitution(&spec, e)
-            .map_err(|err| anyhow!("--{}", err.to_string().replace('_', "-")))?;
+        let (beta, _) = beta_for_restitution(&spec, e).map_err(|err| anyhow!("--{err}"))?;
         spec.damping.set_beta(beta)?;
     }
     Ok(spec)
