@@ -91,7 +91,7 @@ fn test_3_output_restitution_is_the_input_one() {
 
 #[test]
 fn test_4_gross_sliding_matches_the_rigid_body_solution() {
-    // Gross sliding: theta above theta_g = atan(mu psi_g) (29.6 deg for Al oxide, 29.9 for Al
+    // Gross sliding: theta above theta_g = atan(mu psi_g) (29.6 deg for Al oxide, 29.4 for Al
     // alloy), where J_t = mu (1 + e) m Vn exactly. References: e_t = 1 - mu (1+e)/tan(theta),
     // R w' = -(5/2) mu (1+e) Vn, tan(rebound) = (tan(theta) - 3.5 mu (1+e))/e, the textbook
     // solution (arm R), with the measured e. The arm R - delta costs the spin 0.2%.
@@ -178,7 +178,7 @@ fn test_4_sticking_regime_has_the_published_shape() {
 
 #[test]
 fn test_5_gross_sliding_matches_the_rigid_body_solution() {
-    // e = 1 (no damping), Vn = 5 m/s, R = 10 µm: above psi_g (6.2 for steel, 6.3 for
+    // e = 1 (no damping), Vn = 5 m/s, R = 10 µm: above psi_g (6.19 for steel, 6.11 for
     // polyethylene) R w'/(mu Vn) = -(5/2)(1+e) arm and (Vt'+R w')/(mu Vn') = (psi - (1+e)(1 +
     // 2.5 arm))/e, arm = 1 - 0.7744 delta_max/R (0.995 for steel, 0.978 for polyethylene,
     // whose overlap reaches 2.7% of R). Elastic, so the arm is exact: 1e-4.
@@ -221,7 +221,8 @@ fn tests_6_and_8_gross_sliding_matches_the_rigid_body_solution() {
     // or a free sphere of R2 = 0.5 m and 1000 x the density (test 8). Gross sliding needs both
     // R w0/(mu Vn) > psi_g and a short initial stick: the Tsuji dashpot inside the Coulomb cap
     // makes the cap start infinite, which withholds at most J_n(t1)/J_n of mu J_n
-    // (`stick_bound`; below 1% from w0 = 11 rad/s). References: Vt' = -mu (1+e) Vn m*/m,
+    // (`stick_bound`: below 1% from w0 = 11.3 rad/s for
+    // Al alloy, 22.9 for nylon; the actual shortfall is about half the bound). References: Vt' = -mu (1+e) Vn m*/m,
     // w' = w0 - (5/2) mu (1+e) Vn (m*/m)/R.
     for big in [None, Some(1000.0)] {
         for m in [al_alloy(0.4), nylon()] {
@@ -237,7 +238,12 @@ fn tests_6_and_8_gross_sliding_matches_the_rigid_body_solution() {
             let (beta, _) = tune(&mut s, 0.5).unwrap();
             let (_, _, m_eff) = s.effective();
             let mr = m_eff / s.striker_mass();
-            for w0 in [11.34, 22.86] {
+            let spins: &[f64] = if m.name == "nylon" {
+                &[22.86]
+            } else {
+                &[11.34, 22.86]
+            };
+            for &w0 in spins {
                 let r = spin_impact(&m, big, beta, w0).unwrap();
                 let jt = 0.4 * (1.0 + r.restitution) * 0.2;
                 let what = format!("{} on {big:?} at w0 {w0}", m.name);

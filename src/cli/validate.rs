@@ -103,9 +103,11 @@ fn write_csv(path: &Path, t: &TestReport) -> Result<()> {
 fn draw(out: &Path, t: &TestReport) -> Result<Vec<(PathBuf, String)>> {
     let mut pngs = Vec::new();
     for f in &t.figures {
-        let series: Vec<Series> = f
-            .series
-            .iter()
+        // grainfall's series first, so the references are drawn over them.
+        let mut ordered: Vec<_> = f.series.iter().collect();
+        ordered.sort_by_key(|s| !s.label.contains("grainfall"));
+        let series: Vec<Series> = ordered
+            .into_iter()
             .map(|s| Series {
                 label: s.label.clone(),
                 points: s.points.clone(),
@@ -130,9 +132,10 @@ pub fn table(v: &Validation) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| test | what | checks | failed | worst error vs theory (quantity) | deviation from the paper's curves |"
+        "| test | what | checks | failed | worst error vs theory (quantity) | deviation from the paper's curves: all (gross sliding / sticking) |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let pct = |d: Option<f64>| d.map_or("-".to_string(), |d| format!("{:.1}%", 100.0 * d));
     for t in &v.tests {
         let m = t.summary();
         let _ = writeln!(
@@ -144,9 +147,11 @@ pub fn table(v: &Validation) -> String {
             m.failed,
             m.worst_error,
             m.worst_quantity,
-            m.paper_deviation
-                .map(|d| format!("{:.1}%", 100.0 * d))
-                .unwrap_or_else(|| "no digitised curve".into())
+            match (m.paper_deviation_sliding, m.paper_deviation_sticking) {
+                _ if m.paper_deviation.is_none() => "no digitised curve".to_string(),
+                (None, None) => pct(m.paper_deviation),
+                (a, b) => format!("{} ({} / {})", pct(m.paper_deviation), pct(a), pct(b)),
+            }
         );
     }
     s
@@ -165,7 +170,7 @@ fn html(v: &Validation, pngs: &[(u32, PathBuf, String)], table_md: &str) -> Resu
         "<p>Y. C. Chung, J. Y. Ooi, Benchmark tests for verifying discrete element modelling codes at particle impact level, Granular Matter 13 (2011) 643&ndash;656. Checks against theory pass within their tolerance; the deviation from the paper's digitised curves (Kratos' measure, sum |sim &minus; ref| / sum |ref|) is reported, not judged.{}</p>",
         if v.quick { " <b>Quick subset.</b>" } else { "" }
     );
-    h += "<table><tr><th>test</th><th>what</th><th>checks</th><th>failed</th><th>worst error vs theory (quantity)</th><th>deviation from the paper's curves</th></tr>\n";
+    h += "<table><tr><th>test</th><th>what</th><th>checks</th><th>failed</th><th>worst error vs theory (quantity)</th><th>deviation from the paper's curves: all (gross sliding / sticking)</th></tr>\n";
     for line in table_md.lines().skip(2) {
         let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
         h += "<tr>";

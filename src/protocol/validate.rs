@@ -70,6 +70,10 @@ pub struct Row {
     pub tolerance: Option<f64>,
     /// Whether the row passes (None: reported only).
     pub pass: Option<bool>,
+    /// For rows against the paper's oblique-impact curves: `gross sliding` or `sticking` (the
+    /// derived regime of grainfall's contact at this x); empty otherwise.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub regime: String,
 }
 
 /// One series of a figure.
@@ -129,6 +133,10 @@ pub struct Summary {
     /// Kratos' deviation from the paper's digitised curves, sum |sim - ref| / sum |ref| (None:
     /// no digitised curve for this test).
     pub paper_deviation: Option<f64>,
+    /// The same over the points in grainfall's gross-sliding regime only.
+    pub paper_deviation_sliding: Option<f64>,
+    /// The same over the points where grainfall's contact sticks for part of the impact.
+    pub paper_deviation_sticking: Option<f64>,
 }
 
 impl TestReport {
@@ -142,15 +150,21 @@ impl TestReport {
                 worst = (r.error, r.quantity.clone());
             }
         }
-        let paper: Vec<&Row> = self.rows.iter().filter(|r| r.source == PAPER).collect();
-        let paper_deviation = (!paper.is_empty()).then(|| {
-            let num: f64 = paper
+        let deviation = |regime: Option<&str>| -> Option<f64> {
+            let paper: Vec<&Row> = self
+                .rows
                 .iter()
-                .map(|r| (r.simulated - r.reference).abs())
-                .sum();
-            let den: f64 = paper.iter().map(|r| r.reference.abs()).sum();
-            num / den
-        });
+                .filter(|r| r.source == PAPER && regime.is_none_or(|g| r.regime == g))
+                .collect();
+            (!paper.is_empty()).then(|| {
+                let num: f64 = paper
+                    .iter()
+                    .map(|r| (r.simulated - r.reference).abs())
+                    .sum();
+                let den: f64 = paper.iter().map(|r| r.reference.abs()).sum();
+                num / den
+            })
+        };
         Summary {
             number: self.number,
             title: self.title.clone(),
@@ -158,7 +172,9 @@ impl TestReport {
             failed,
             worst_error: worst.0,
             worst_quantity: worst.1,
-            paper_deviation,
+            paper_deviation: deviation(None),
+            paper_deviation_sliding: deviation(Some("gross sliding")),
+            paper_deviation_sticking: deviation(Some("sticking")),
         }
     }
 }
@@ -416,6 +432,7 @@ fn check(
         absolute_error: absolute,
         tolerance,
         pass: tolerance.map(|t| error <= t),
+        regime: String::new(),
     });
 }
 
@@ -443,6 +460,7 @@ fn shape(
         absolute_error: true,
         tolerance: Some(0.0),
         pass: Some(ok),
+        regime: String::new(),
     });
 }
 
@@ -502,9 +520,15 @@ fn against_paper(
     quantity: &str,
     sim: &[(f64, f64)],
     paper: &[(f64, f64)],
+    sliding: &dyn Fn(f64) -> bool,
 ) {
     for &(x, y) in sim {
         if let Some(r) = interp(paper, x) {
+            let regime = if sliding(x) {
+                "gross sliding"
+            } else {
+                "sticking"
+            };
             rows.push(Row {
                 material: material.into(),
                 x_name: x_name.into(),
@@ -517,6 +541,7 @@ fn against_paper(
                 absolute_error: true,
                 tolerance: None,
                 pass: None,
+                regime: regime.into(),
             });
         }
     }
@@ -617,6 +642,20 @@ fn hertz_curve(r: &ImpactResult, e_star: f64, r_eff: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Every k-th point of `pts` (and the last), at most about 80: a plot's markers then do not
+/// hide the curves beside them.
+fn thin(pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let k = pts.len().div_ceil(80).max(1);
+    let last = pts.last().copied();
+    let mut out: Vec<(f64, f64)> = pts.into_iter().step_by(k).collect();
+    if let (Some(l), Some(o)) = (last, out.last()) {
+        if *o != l {
+            out.push(l);
+        }
+    }
+    out
+}
+
 fn trace_fd(r: &ImpactResult) -> Vec<(f64, f64)> {
     r.trace
         .iter()
@@ -676,6 +715,7 @@ fn elastic_test(
                         absolute_error: true,
                         tolerance: None,
                         pass: None,
+                        regime: String::new(),
                     });
                 }
             }
@@ -694,8 +734,11 @@ fn elastic_test(
             &format!("{}, Hertz", m.name),
             hertz_curve(&r, e_star, r_eff),
         ));
-        fd.push(series(&format!("{}, grainfall", m.name), sim_fd));
-        ft.push(series(&format!("{}, grainfall", m.name), trace_ft(&r)));
+        fd.push(series(&format!("{}, grainfall", m.name), thin(sim_fd)));
+        ft.push(series(
+            &format!("{}, grainfall", m.name),
+            thin(trace_ft(&r)),
+        ));
     }
     Ok(TestReport {
         number,
@@ -1113,13 +1156,30 @@ pub fn test4(quick: bool) -> Result<TestReport> {
             "tangential restitution",
             &et,
             p_et,
+            &|a| a > theta_g,
         );
         f_et.push(series(&format!("{}, Chung & Ooi", m.name), p_et.to_vec()));
         if paper_name == "Oxide" {
             let p_w = series_of(&spin_paper, "Oxide");
             let p_a = series_of(&angle_paper, "Oxide");
-            against_paper(&mut rows, &m.name, x_name, "rebound spin (rad/s)", &w, p_w);
-            against_paper(&mut rows, &m.name, x_name, "rebound angle (deg)", &ang, p_a);
+            against_paper(
+                &mut rows,
+                &m.name,
+                x_name,
+                "rebound spin (rad/s)",
+                &w,
+                p_w,
+                &|a| a > theta_g,
+            );
+            against_paper(
+                &mut rows,
+                &m.name,
+                x_name,
+                "rebound angle (deg)",
+                &ang,
+                p_a,
+                &|a| a > theta_g,
+            );
             f_w.push(series("Al oxide, Chung & Ooi", p_w.to_vec()));
             f_a.push(series("Al oxide, Chung & Ooi", p_a.to_vec()));
         }
@@ -1278,7 +1338,9 @@ pub fn test5(quick: bool) -> Result<TestReport> {
             }
         }
         let p = series_of(&paper, pname);
-        against_paper(&mut rows, &m.name, x_name, "R w'/(mu Vn)", &w, p);
+        against_paper(&mut rows, &m.name, x_name, "R w'/(mu Vn)", &w, p, &|x| {
+            x > psi_g
+        });
         f_w.push(series(&format!("{}, Chung & Ooi", m.name), p.to_vec()));
         f_u.push(series(&format!("{}, grainfall", m.name), u));
         f_u.push(series(
@@ -1393,6 +1455,7 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
         ));
         let (mut ratio, mut recoil, mut r_ratio, mut r_recoil) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut checked = Vec::new();
         for w0 in spins(quick) {
             let r = spin_impact(&m, big, beta, w0)?;
             let (vn, radius) = (0.2, 0.1);
@@ -1406,6 +1469,7 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
             let e_sim = r.restitution;
             let bound = stick_bound(&normal, e_star, r_eff, mu, k, u0);
             if u0 / (mu * vn) > psi_g && bound < 0.01 {
+                checked.push(format!("{w0:.2}"));
                 let x_name = "spin w0 (rad/s)";
                 let jt = mu * (1.0 + e_sim) * vn; // J_t / m*
                                                   // Slip change: J_t (1/m1 + R1^2 arm1/I1 + 1/m2 + R2^2 arm2/I2), m*/m2 = 1 - mr.
@@ -1467,9 +1531,23 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
                 }
             }
         }
+        notes.push(format!(
+            "{}: against the rigid body at w0 = {} rad/s, where also the Tsuji dashpot's initial stick withholds < 1% of mu J_n (stick_bound)",
+            m.name,
+            checked.join(", ")
+        ));
         if big.is_none() {
             let p = series_of(&ratio_paper, pname);
-            against_paper(&mut rows, &m.name, xr, "-(Vt' + R w')/(R w0)", &ratio, p);
+            let chi_g = 3.5 * (1.0 + e) / psi_g;
+            against_paper(
+                &mut rows,
+                &m.name,
+                xr,
+                "-(Vt' + R w')/(R w0)",
+                &ratio,
+                p,
+                &|x| x < chi_g,
+            );
             f_r.push(series(&format!("{}, Chung & Ooi", m.name), p.to_vec()));
         }
         f_r.push(series(&format!("{}, grainfall", m.name), ratio));
@@ -1496,6 +1574,7 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
                 "tan recoil (Vt' + R w')/Vn'",
                 &recoil,
                 p,
+                &|x| x / mu > psi_g,
             );
             f_t.push(series(&format!("Chung & Ooi: {pname8}"), p.to_vec()));
             if big.is_some() {
