@@ -180,7 +180,7 @@ fn test_4_sticking_regime_has_the_published_shape() {
 fn test_5_gross_sliding_matches_the_rigid_body_solution() {
     // e = 1 (no damping), Vn = 5 m/s, R = 10 µm: above psi_g (6.19 for steel, 6.11 for
     // polyethylene) R w'/(mu Vn) = -(5/2)(1+e) arm and (Vt'+R w')/(mu Vn') = (psi - (1+e)(1 +
-    // 2.5 arm))/e, arm = 1 - 0.7744 delta_max/R (0.995 for steel, 0.978 for polyethylene,
+    // 2.5 arm))/e, arm = 1 - 0.8176 delta_max/R (0.995 for steel, 0.978 for polyethylene,
     // whose overlap reaches 2.7% of R). Elastic, so the arm is exact: 1e-4.
     for m in [
         steel(),

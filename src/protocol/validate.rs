@@ -323,8 +323,8 @@ pub fn psi_gross(kappa: f64, e: f64) -> f64 {
     loading.max(unloading)
 }
 
-/// int_0^1 sqrt(1 - x^(5/2)) dx (= 0.7744...), by Simpson's rule after the substitution
-/// x = 1 - u^2 (which makes the integrand smooth at x = 1).
+/// int_0^1 sqrt(1 - x^(5/2)) dx (= Gamma(7/5) Gamma(3/2) / Gamma(19/10) = 0.81758), by
+/// Simpson's rule after the substitution x = 1 - u^2 (which makes the integrand smooth at x = 1).
 pub fn hertz_overlap_weight() -> f64 {
     let f = |u: f64| -> f64 {
         let x = 1.0 - u * u;
@@ -345,7 +345,7 @@ pub fn hertz_overlap_weight() -> f64 {
 /// 1/2), where the rigid-body theory has R. With F_t = mu F_n and the Hertz impact,
 /// int F_n delta dt / int F_n dt = delta_max int_0^1 sqrt(1 - x^(5/2)) dx (by parts:
 /// int m delta'' delta dt = -m int delta'^2 dt, and delta'^2 = V^2 (1 - (delta/delta_max)^(5/2))),
-/// so the arm is R (1 - 0.7744 share delta_max / R). Exact for an elastic impact; for the
+/// so the arm is R (1 - 0.8176 share delta_max / R). Exact for an elastic impact; for the
 /// damped impacts of the benchmark (delta_max/R <= 0.3%) the correction itself is below 0.25%.
 pub fn arm_factor(delta_max: f64, r: f64, share: f64) -> f64 {
     1.0 - hertz_overlap_weight() * share * delta_max / r
@@ -1729,4 +1729,36 @@ pub fn test7(quick: bool) -> Result<TestReport> {
         ],
         notes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlap_weight_is_the_beta_function_value() {
+        // int_0^1 (1 - x^p)^(1/2) dx = Gamma(1 + 1/p) Gamma(3/2) / Gamma(1/p + 3/2), p = 5/2:
+        // 0.887264 * 0.886227 / 0.961766 = 0.817576.
+        assert!((hertz_overlap_weight() - 0.817_576).abs() < 1e-5);
+    }
+
+    #[test]
+    fn interpolation_is_linear_and_refuses_extrapolation() {
+        let p = [(2.0, 4.0), (0.0, 0.0), (1.0, 1.0)];
+        assert_eq!(interp(&p, 0.5), Some(0.5));
+        assert_eq!(interp(&p, 1.5), Some(2.5));
+        assert_eq!(interp(&p, 2.5), None);
+        assert_eq!(interp(&p, -0.1), None);
+    }
+
+    #[test]
+    fn gross_sliding_starts_before_the_rigid_transition() {
+        // For kappa = 0.87, e = 0.98: max(3.5 + 0.766, 6.93 - 0.751) = 6.179 < 3.5 (1 + e).
+        let k = 0.87;
+        let psi = psi_gross(k, 0.98);
+        assert!((psi - (3.5 * 1.98 - 2.0 * 0.98 / (3.0 * k))).abs() < 1e-12);
+        assert!(psi < 3.5 * 1.98);
+        // Elastic and frictionless limits: e = 0 leaves only the loading condition.
+        assert!((psi_gross(k, 0.0) - (3.5 + 2.0 / (3.0 * k))).abs() < 1e-12);
+    }
 }
