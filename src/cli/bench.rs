@@ -7,7 +7,6 @@ use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
 use grainfall::pipeline::SimdPath;
-use grainfall::protocol::drop::lift;
 use grainfall::protocol::pile::{compressed_lattice, LatticeFill};
 use grainfall::protocol::prepare::PreparationReport;
 use grainfall::{Material, Simulation, Vec3};
@@ -17,9 +16,11 @@ use std::time::Instant;
 /// Arguments of `grainfall bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Scene: pile (a settled pile), fall (the pile released 225 mm above the floor) or
-    /// lattice (a slightly compressed cubic lattice in a box that fits it: built instantly,
-    /// about 5.7 contacts per sphere, for quick profiling).
+    /// Scene: pile (a settled pile), fall (spheres apart: a lattice at 1.05 diameters in the
+    /// pile's prism, 225 mm above the floor, random velocities up to 0.01 m/s, falling under
+    /// real gravity; timed after 2000 untimed steps) or lattice (a slightly compressed cubic
+    /// lattice in a box that fits it: built instantly, about 5.7 contacts per sphere, for
+    /// quick profiling).
     #[arg(long, default_value = "pile")]
     case: String,
     /// Number of spheres.
@@ -100,6 +101,63 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
             break;
         }
     }
+    save_pile(sim, cache, &path)
+}
+
+/// Piles of more than 6000 spheres are cut from copies of the 6000 pile laid side by side
+/// (the prism's width scales with sqrt(N), so its height and structure stay those of the 6000
+/// pile): the N spheres nearest the corner are kept, the walls put around them, and the pile
+/// relaxes for a few thousand steps with the settling's dashpot. Settling 48000 spheres from
+/// a lattice takes over a quarter of an hour here; this takes seconds.
+fn tiled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
+    let path = cache.join(format!("pile-{n}.sample"));
+    if let Ok(s) = Sample::load(&path) {
+        return Ok(s.sim);
+    }
+    let base = settled_pile(6000, cache)?;
+    let w0 = 0.130;
+    let k = (n as f64 / 6000.0).sqrt().ceil() as usize;
+    let mut cands: Vec<(f64, usize, Vec3, f64)> = Vec::with_capacity(k * k * 6000);
+    for a in 0..k {
+        for b in 0..k {
+            let shift = Vec3::new(a as f64 * w0, b as f64 * w0, 0.0);
+            for i in 0..base.particles.len() {
+                let p = base.particles.pos(i) + shift;
+                let r = base.particles.radius[i];
+                cands.push(((p.x + r).max(p.y + r), cands.len(), p, r));
+            }
+        }
+    }
+    cands.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    cands.truncate(n);
+    let width = cands.last().map_or(w0, |c| c.0);
+    let mut sim = Simulation::new(base.params.model, base.params.gravity);
+    let m = sim.add_material(base.materials[0].clone())?;
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
+    sim.walls
+        .walls
+        .iter_mut()
+        .for_each(|w| w.area = w.area.map(|_| width * width));
+    for &(_, _, p, r) in &cands {
+        sim.add_sphere(p, r, m)?;
+    }
+    sim.set_dt_fraction(0.2)?;
+    sim.set_threads(0)?;
+    eprintln!(
+        "bench: cutting a pile of {n} spheres from {} copies of the 6000 pile and relaxing it (once; cached in {})",
+        k * k,
+        path.display()
+    );
+    sim.run(4000)?;
+    save_pile(sim, cache, &path)
+}
+
+fn save_pile(
+    sim: Simulation,
+    cache: &std::path::Path,
+    path: &std::path::Path,
+) -> Result<Simulation> {
     std::fs::create_dir_all(cache).with_context(|| format!("cannot create {}", cache.display()))?;
     let sample = Sample {
         program_version: env!("CARGO_PKG_VERSION").into(),
@@ -107,8 +165,34 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
         preparation: PreparationReport::default(),
         sim,
     };
-    sample.save(&path)?;
+    sample.save(path)?;
     Ok(sample.sim)
+}
+
+/// The fall: spheres apart, on a lattice in the pile's prism (side walls and a floor 225 mm
+/// below), with small random velocities so that they also move relative to each other.
+fn fall(n: usize) -> Result<Simulation> {
+    let width = 0.130 * (n as f64 / 6000.0).sqrt();
+    let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+    let m = sim.add_material(Material::paper_aluminium())?;
+    sim.walls
+        .add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
+    if let Some(t) = sim.walls.index("top") {
+        sim.walls.walls[t].active = false;
+    }
+    LatticeFill {
+        count: n,
+        radius: 0.004,
+        spread: 0.0,
+        lo: Vec3::new(0.0, 0.0, 0.225),
+        hi_xy: (width, width),
+        spacing: 1.05,
+        velocity: 0.01,
+        seed: 5,
+    }
+    .apply(&mut sim, m)?;
+    sim.set_dt_fraction(0.2)?;
+    Ok(sim)
 }
 
 /// A cubic lattice of the paper's aluminium, compressed by 1e-4 of the diameter, in a box that
@@ -141,17 +225,25 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
         bail!("--particles and --steps must be at least 1");
     }
+    // Whether the pile was built in this process (then the peak memory includes building it).
+    let setup_here = a.sample.is_none()
+        && a.case == "pile"
+        && !a
+            .cache
+            .join(format!("pile-{}.sample", a.particles))
+            .exists();
     let mut sim = match (&a.sample, a.case.as_str()) {
         (_, "lattice") => lattice(a.particles)?,
+        (_, "fall") => fall(a.particles)?,
         (Some(path), _) => Sample::load(path)?.sim,
+        (None, _) if a.particles > 6000 => tiled_pile(a.particles, &a.cache)?,
         (None, _) => settled_pile(a.particles, &a.cache)?,
     };
     let particles = sim.particles.len();
     sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
     sim.materials[0].friction = 0.18;
     match a.case.as_str() {
-        "pile" | "lattice" => {}
-        "fall" => lift(&mut sim, 0.225)?,
+        "pile" | "lattice" | "fall" => {}
         other => bail!("--case {other}: unknown case (allowed: pile, fall, lattice)"),
     }
     if let Some(s) = sim.walls.index("support") {
@@ -169,7 +261,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
     sim.set_simd(SimdPath::from_name(&a.simd)?)?;
     sim.invalidate();
     sim.run(1)?;
+    // The fall is timed once it is under way (about 0.3 m/s after 2000 steps).
+    let mut warmup = 1u64;
+    if a.case == "fall" {
+        sim.run(1999)?;
+        warmup += 1999;
+    }
+    let t_from = sim.time;
     let builds0 = sim.contacts.builds;
+    let wall_builds0 = sim.pipeline().wall_builds;
     let t = Instant::now();
     sim.run(a.steps)?;
     let secs = t.elapsed().as_secs_f64();
@@ -189,7 +289,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "mean_wall_contacts_per_particle": c.walls,
         "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / particles as f64,
         "neighbor_rebuilds": sim.contacts.builds - builds0,
+        "wall_list_rebuilds": sim.pipeline().wall_builds - wall_builds0,
+        "untimed_steps": warmup,
+        "timed_from_s": t_from,
+        "timed_to_s": sim.time,
         "peak_memory_bytes": peak_memory_bytes(),
+        "peak_memory_includes_setup": setup_here,
         "state_hash": format!("{:016x}", state_hash(&sim)),
         "shuffled": a.shuffle,
         "reorder": !a.no_reorder,

@@ -78,6 +78,17 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     let sum = ri + rj;
     let dist2 = d.norm2();
     let touch = dist2.lt(sum * sum);
+    // Pairs listed but apart, none with a history to release (most of a dilute fall): their
+    // outputs are zero and their history stays as it is, as the full law below would leave
+    // them, so a block of them is done here.
+    if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
+        for col in c.out {
+            S::store(col.add(k), zero.0);
+        }
+        S::store(c.energy[0].add(k), zero.0);
+        S::store(c.energy[1].add(k), zero.0);
+        return;
+    }
     let dist = dist2.sqrt();
     let n = d.scale(V::splat(1.0) / dist);
     let overlap = V::select(touch, sum - dist, zero);
@@ -168,7 +179,10 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
             + half * k_old * x_old.norm2()
             + stiff;
         slip = V::select(slide, d_slip, zero);
-        let kept = V3::select(touch, x, V3::zero());
+        // Touching: the new displacement; released this step: zero; apart before and after:
+        // left as it was (zero, as the engine writes it).
+        let apart = V3::select(k_old.eq(zero), xi, V3::zero());
+        let kept = V3::select(touch, x, apart);
         S::store(c.hist[0].add(k), kept.x.0);
         S::store(c.hist[1].add(k), kept.y.0);
         S::store(c.hist[2].add(k), kept.z.0);
@@ -430,20 +444,20 @@ fn wall_force(
     acc: &mut [f64; 2],
 ) -> ContactForce {
     let wall = &walls.walls[w];
-    let (pos, vel, omega) = (ps.pos(i), ps.vel(i), ps.omega(i));
     let ri = ps.radius[i];
-    let gap = wall.distance(pos);
+    let gap = wall.distance(ps.pos(i));
     let n = -wall.normal;
+    // Velocities are read only where the law needs them (most listed pairs do not touch).
     if !wall.active || gap >= ri {
         if xi.k_t != 0.0 {
-            let rel = vel - wall.velocity + (omega * ri).cross(n);
+            let rel = ps.vel(i) - wall.velocity + (ps.omega(i) * ri).cross(n);
             acc[1] += model.release(xi, n, rel, dt);
         }
         return ContactForce::default();
     }
     let overlap = ri - gap;
     let li = ri - overlap;
-    let rel = vel - wall.velocity + (omega * li).cross(n);
+    let rel = ps.vel(i) - wall.velocity + (ps.omega(i) * li).cross(n);
     let m = ps.mass[i];
     let input = ContactInput {
         normal: n,

@@ -115,7 +115,14 @@ impl Pipeline {
                 // Branch-free: a pair that does not touch has zero force and torque.
                 // SAFETY: `adj` holds pair indices below `np` (checked above); every column
                 // has length `np`.
-                let (a0, a1) = (adj_start[i] as usize, adj_start[i + 1] as usize);
+                // SAFETY (the index reads below): i < n, and the index arrays have n + 1
+                // entries (checked above).
+                let (a0, a1) = unsafe {
+                    (
+                        *adj_start.get_unchecked(i) as usize,
+                        *adj_start.get_unchecked(i + 1) as usize,
+                    )
+                };
                 for &q in unsafe { adj.get_unchecked(a0..a1) } {
                     let q = q as usize;
                     unsafe {
@@ -134,7 +141,12 @@ impl Pipeline {
                         );
                     }
                 }
-                let (o0, o1) = (own_start[i] as usize, own_start[i + 1] as usize);
+                let (o0, o1) = unsafe {
+                    (
+                        *own_start.get_unchecked(i) as usize,
+                        *own_start.get_unchecked(i + 1) as usize,
+                    )
+                };
                 for q in o0..o1 {
                     // SAFETY: own ranges lie within 0..np (checked above).
                     unsafe {
@@ -154,7 +166,13 @@ impl Pipeline {
                     }
                 }
                 let mut npw = 0u16;
-                for cf in &wf[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                let (w0, w1) = unsafe {
+                    (
+                        *wall_start.get_unchecked(i) as usize,
+                        *wall_start.get_unchecked(i + 1) as usize,
+                    )
+                };
+                for cf in &wf[w0..w1] {
                     npw += (cf.stiffness > 0.0) as u16;
                     kmax = if cf.stiffness > kmax {
                         cf.stiffness
@@ -164,7 +182,8 @@ impl Pipeline {
                     f += cf.force;
                     t += cf.torque[0];
                 }
-                let m = mass[i];
+                // SAFETY: i < n = mass.len().
+                let m = unsafe { *mass.get_unchecked(i) };
                 if track_dt {
                     k_over_m = k_over_m.max(kmax / m);
                     // SAFETY: sphere i belongs to this chunk; the columns have n entries.

@@ -76,10 +76,75 @@ unsafe fn store3<S: Lanes>(c: [*mut f64; 3], i: usize, v: V3<S>) {
     S::store(c[2].add(i), v.z.0);
 }
 
-/// The drift for spheres `i..i + S::N`; returns their largest squared displacement from
-/// `build` (zeros without one).
+/// What the drift measures of the spheres' motion since the last neighbour builds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct DriftStats {
+    /// Largest squared displacement since the last full build, m².
+    pub max_d2: f64,
+    /// Smallest and largest displacement component since the last full build (x, y, z), m:
+    /// a box that holds every sphere's displacement, so no two spheres moved relative to each
+    /// other by more than its diagonal.
+    pub lo: [f64; 3],
+    /// See `lo`.
+    pub hi: [f64; 3],
+    /// Largest squared displacement since the last build of the sphere–wall list, m².
+    pub max_wall_d2: f64,
+}
+
+impl DriftStats {
+    /// No sphere yet: the identity of [`DriftStats::merge`] (an empty displacement box).
+    pub const EMPTY: DriftStats = DriftStats {
+        max_d2: 0.0,
+        lo: [f64::INFINITY; 3],
+        hi: [f64::NEG_INFINITY; 3],
+        max_wall_d2: 0.0,
+    };
+
+    /// Both chunks' extremes (exact in any order: only comparisons).
+    pub fn merge(self, o: DriftStats) -> DriftStats {
+        let mx = |a: f64, b: f64| if b > a { b } else { a };
+        let mn = |a: f64, b: f64| if b < a { b } else { a };
+        DriftStats {
+            max_d2: mx(self.max_d2, o.max_d2),
+            lo: [0, 1, 2].map(|c| mn(self.lo[c], o.lo[c])),
+            hi: [0, 1, 2].map(|c| mx(self.hi[c], o.hi[c])),
+            max_wall_d2: mx(self.max_wall_d2, o.max_wall_d2),
+        }
+    }
+
+    /// Diagonal of the displacement box, m: no pair's distance changed by more.
+    pub fn relative(&self) -> f64 {
+        let d = [0, 1, 2].map(|c| (self.hi[c] - self.lo[c]).max(0.0));
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+    }
+}
+
+/// Lane-wise running extremes of [`DriftStats`].
+#[derive(Clone, Copy)]
+struct Acc<S: Lanes> {
+    max_d2: V<S>,
+    lo: V3<S>,
+    hi: V3<S>,
+    max_wall_d2: V<S>,
+}
+
 #[inline(always)]
-unsafe fn drift_block<S: Lanes>(c: &Cols, build: Option<Build>, i: usize, dt: f64) -> V<S> {
+fn vmin<S: Lanes>(a: V<S>, b: V<S>) -> V<S> {
+    V::select(b.lt(a), b, a)
+}
+
+#[inline(always)]
+unsafe fn load_ref<S: Lanes>(b: [*const f64; 3], i: usize) -> V3<S> {
+    V3::new(
+        V(S::load(b[0].add(i))),
+        V(S::load(b[1].add(i))),
+        V(S::load(b[2].add(i))),
+    )
+}
+
+/// The drift for spheres `i..i + S::N`, folding their displacements into `acc`.
+#[inline(always)]
+unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &mut Acc<S>) {
     let half = V::<S>::splat(0.5 * dt);
     let dt = V::<S>::splat(dt);
     let m = V::<S>(S::load(c.mass.add(i)));
@@ -91,79 +156,125 @@ unsafe fn drift_block<S: Lanes>(c: &Cols, build: Option<Build>, i: usize, dt: f6
     store3(c.omega, i, w);
     let x = load3::<S>(c.pos, i) + v.scale(dt);
     store3(c.pos, i, x);
-    match build {
-        Some(Build(b)) => {
-            let b = V3::new(
-                V(S::load(b[0].add(i))),
-                V(S::load(b[1].add(i))),
-                V(S::load(b[2].add(i))),
-            );
-            (x - b).norm2()
-        }
-        None => V::splat(0.0),
+    // Displacements are finite, so compare-select extremes are exact in any order.
+    if let Some(Build(b)) = refs.pairs {
+        let d = x - load_ref::<S>(b, i);
+        acc.max_d2 = d.norm2().max(acc.max_d2);
+        acc.lo = V3::new(
+            vmin(d.x, acc.lo.x),
+            vmin(d.y, acc.lo.y),
+            vmin(d.z, acc.lo.z),
+        );
+        acc.hi = V3::new(d.x.max(acc.hi.x), d.y.max(acc.hi.y), d.z.max(acc.hi.z));
+    }
+    if let Some(Build(b)) = refs.walls {
+        let d = x - load_ref::<S>(b, i);
+        acc.max_wall_d2 = d.norm2().max(acc.max_wall_d2);
     }
 }
 
 #[inline(always)]
 unsafe fn drift_range<S: Lanes>(
     c: &Cols,
-    build: Option<Build>,
+    refs: &Refs,
     lo: usize,
     hi: usize,
     dt: f64,
-) -> f64 {
+) -> DriftStats {
+    let z = V::<S>::splat(0.0);
+    let (inf, ninf) = (
+        V::<S>::splat(f64::INFINITY),
+        V::<S>::splat(f64::NEG_INFINITY),
+    );
+    let mut acc = Acc {
+        max_d2: z,
+        lo: V3::new(inf, inf, inf),
+        hi: V3::new(ninf, ninf, ninf),
+        max_wall_d2: z,
+    };
+    let (inf1, ninf1) = (V::<Scalar>(f64::INFINITY), V::<Scalar>(f64::NEG_INFINITY));
+    let mut one = Acc::<Scalar> {
+        max_d2: V(0.0),
+        lo: V3::new(inf1, inf1, inf1),
+        hi: V3::new(ninf1, ninf1, ninf1),
+        max_wall_d2: V(0.0),
+    };
     let mut i = lo;
-    let mut m2 = V::<S>::splat(0.0);
     while i + S::N <= hi {
-        // Displacements are finite and >= 0, so the compare-select max is exact in any order.
-        m2 = drift_block::<S>(c, build, i, dt).max(m2);
+        drift_block::<S>(c, refs, i, dt, &mut acc);
         i += S::N;
     }
-    let mut lanes = [0.0f64; 8];
-    S::store(lanes.as_mut_ptr(), m2.0);
-    let mut best = lanes[..S::N]
-        .iter()
-        .fold(0.0f64, |a, &b| if b > a { b } else { a });
     while i < hi {
-        let d2 = drift_block::<Scalar>(c, build, i, dt).0;
-        best = if d2 > best { d2 } else { best };
+        drift_block::<Scalar>(c, refs, i, dt, &mut one);
         i += 1;
     }
-    best
+    let lanes = |v: V<S>| {
+        let mut a = [0.0f64; 8];
+        S::store(a.as_mut_ptr(), v.0);
+        a
+    };
+    let mut s = DriftStats {
+        max_d2: one.max_d2.0,
+        lo: [one.lo.x.0, one.lo.y.0, one.lo.z.0],
+        hi: [one.hi.x.0, one.hi.y.0, one.hi.z.0],
+        max_wall_d2: one.max_wall_d2.0,
+    };
+    let (m, w) = (lanes(acc.max_d2), lanes(acc.max_wall_d2));
+    let (l, h) = (
+        [lanes(acc.lo.x), lanes(acc.lo.y), lanes(acc.lo.z)],
+        [lanes(acc.hi.x), lanes(acc.hi.y), lanes(acc.hi.z)],
+    );
+    for k in 0..S::N {
+        s = s.merge(DriftStats {
+            max_d2: m[k],
+            lo: [l[0][k], l[1][k], l[2][k]],
+            hi: [h[0][k], h[1][k], h[2][k]],
+            max_wall_d2: w[k],
+        });
+    }
+    s
+}
+
+/// Reference positions the drift measures displacements from.
+#[derive(Clone, Copy)]
+pub(super) struct Refs {
+    /// At the last full neighbour build.
+    pub pairs: Option<Build>,
+    /// At the last build of the sphere–wall list.
+    pub walls: Option<Build>,
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn drift_avx2(c: &Cols, b: Option<Build>, lo: usize, hi: usize, dt: f64) -> f64 {
-    drift_range::<super::simd::Avx2>(c, b, lo, hi, dt)
+unsafe fn drift_avx2(c: &Cols, r: &Refs, lo: usize, hi: usize, dt: f64) -> DriftStats {
+    drift_range::<super::simd::Avx2>(c, r, lo, hi, dt)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn drift_avx512(c: &Cols, b: Option<Build>, lo: usize, hi: usize, dt: f64) -> f64 {
-    drift_range::<super::simd::Avx512>(c, b, lo, hi, dt)
+unsafe fn drift_avx512(c: &Cols, r: &Refs, lo: usize, hi: usize, dt: f64) -> DriftStats {
+    drift_range::<super::simd::Avx512>(c, r, lo, hi, dt)
 }
 
-/// Drift of spheres `lo..hi`; returns their largest squared displacement since the build
-/// whose positions are `build` (0 without one), m².
+/// Drift of spheres `lo..hi`; returns what they moved since the reference positions.
 ///
 /// # Safety
-/// Every column of `c` (and of `build`) has at least `hi` entries, no other thread touches
-/// spheres `lo..hi`, and `path` runs on this CPU.
+/// Every column of `c` (and of the references) has at least `hi` entries, no other thread
+/// touches spheres `lo..hi`, and `path` runs on this CPU.
 pub(super) unsafe fn drift(
     path: SimdPath,
     c: &Cols,
-    build: Option<Build>,
+    refs: &Refs,
     lo: usize,
     hi: usize,
     dt: f64,
-) -> f64 {
+) -> DriftStats {
     match path {
         #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => drift_avx512(c, build, lo, hi, dt),
+        SimdPath::Avx512 => drift_avx512(c, refs, lo, hi, dt),
         #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => drift_avx2(c, build, lo, hi, dt),
-        _ => drift_range::<Scalar>(c, build, lo, hi, dt),
+        SimdPath::Avx2 => drift_avx2(c, refs, lo, hi, dt),
+        _ => drift_range::<Scalar>(c, refs, lo, hi, dt),
     }
 }
 

@@ -5,7 +5,9 @@
 //!
 //! 1. half kick and drift: v += F/m dt/2, omega += T/I dt/2, x += v dt;
 //! 2. walls move by their velocity;
-//! 3. the Verlet list is rebuilt if a sphere or a wall moved more than half the skin;
+//! 3. the Verlet list is rebuilt if two spheres may have approached each other by the skin
+//!    or a wall moved by half of it; the sphere–wall list alone if a sphere moved by half
+//!    the skin (a sample falling as a whole keeps its pair list);
 //! 4. contact forces, in parallel, one entry per contact (half list): no two threads write the
 //!    same place, so there are no atomics or locks;
 //! 5. each sphere gathers its contacts' forces in a fixed order, adds gravity and damping, and
@@ -278,6 +280,14 @@ pub struct Pipeline {
     kmax: Vec<f64>,
     /// Each sphere's damping power in the last step, W (scratch).
     power: Vec<f64>,
+    partial_drift: Vec<integrate::DriftStats>,
+    /// Sphere positions at the last build of the sphere–wall list, m (valid only with
+    /// `wall_ref_valid`; scratch: after a load the wall list is simply rebuilt once, which
+    /// does not change the state, since a listed pair that does not touch adds nothing).
+    wall_ref: crate::columns::Vec3Column,
+    wall_ref_valid: bool,
+    /// Builds of the sphere–wall list alone so far.
+    pub wall_builds: u64,
     energy_scratch: forces::EnergyColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
@@ -361,17 +371,19 @@ impl Pipeline {
         let n = particles.len();
         let path = self.path();
         let nchunks = n.div_ceil(PARTICLE_CHUNK);
-        self.partial_p.clear();
-        self.partial_p.resize(nchunks, 0.0);
-        {
-            let at_build = &contacts.pos_at_build;
-            let build = (at_build.len() == n && at_build.is_consistent()).then(|| {
-                integrate::Build([
-                    at_build.x.as_ptr(),
-                    at_build.y.as_ptr(),
-                    at_build.z.as_ptr(),
-                ])
-            });
+        let stats = {
+            let col = |c: &crate::columns::Vec3Column| {
+                (c.len() == n && c.is_consistent())
+                    .then(|| integrate::Build([c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()]))
+            };
+            let refs = integrate::Refs {
+                pairs: col(&contacts.pos_at_build),
+                walls: if self.wall_ref_valid {
+                    col(&self.wall_ref)
+                } else {
+                    None
+                },
+            };
             assert!(particles.is_consistent());
             let (mass, inertia) = (&particles.mass[..n], &particles.inertia[..n]);
             let cols = integrate::Cols::new(
@@ -383,38 +395,57 @@ impl Pipeline {
                 mass,
                 inertia,
             );
-            let cols = &cols;
-            let partial = Parts::new(&mut self.partial_p);
+            let (cols, refs) = (&cols, &refs);
+            self.partial_drift.clear();
+            self.partial_drift
+                .resize(nchunks, integrate::DriftStats::EMPTY);
+            let partial = Parts::new(&mut self.partial_drift);
             crew.for_each(nchunks, &|c| {
                 let lo = c * PARTICLE_CHUNK;
                 let hi = (lo + PARTICLE_CHUNK).min(n);
                 // SAFETY: `c` is this job's own chunk of spheres; every column has n entries;
                 // the path was checked against the CPU.
                 unsafe {
-                    partial.chunk(c, 1)[0] = integrate::drift(path, cols, build, lo, hi, dt);
+                    partial.chunk(c, 1)[0] = integrate::drift(path, cols, refs, lo, hi, dt);
                 }
             });
-        }
-        let max_disp2 = self.partial_p.iter().cloned().fold(0.0, f64::max);
+            let wall_ref_ok = refs.walls.is_some();
+            let s = self
+                .partial_drift
+                .iter()
+                .fold(integrate::DriftStats::EMPTY, |a, &b| a.merge(b));
+            (s, wall_ref_ok)
+        };
+        let (stats, wall_ref_ok) = stats;
         // 2. walls move.
         for w in walls.walls.iter_mut() {
             w.point += w.velocity * dt;
         }
-        // 3. rebuild if needed.
-        let half_skin2 = 0.25 * contacts.skin * contacts.skin;
+        // 3. rebuild if needed. The pair list stays valid while no two spheres moved towards
+        // each other by more than the skin less twice the radius growth: bounded either by
+        // twice the largest displacement or by the diagonal of the box of all displacements.
+        // The second is what lets a sample falling as a whole keep its list; the sphere–wall
+        // list, which sees absolute motion, is then rebuilt alone (a pass over the spheres).
+        let half_skin = 0.5 * contacts.skin;
+        let growth = contacts.radius_growth;
+        let half_skin2 = half_skin * half_skin;
         let wall_moved = contacts.wall_at_build.len() != walls.len()
             || walls
                 .walls
                 .iter()
                 .zip(&contacts.wall_at_build)
                 .any(|(w, p)| (w.point - *p).norm2() > half_skin2);
+        let pairs_valid = stats.max_d2.sqrt() + growth <= half_skin
+            || 0.5 * stats.relative() + growth <= half_skin;
         if contacts.needs_rebuild
             || contacts.pos_at_build.len() != n
             || contacts.skin != params.skin
-            || max_disp2.sqrt() + contacts.radius_growth > 0.5 * contacts.skin
+            || !pairs_valid
             || wall_moved
         {
             self.rebuild(params, particles, walls, contacts);
+        } else if !wall_ref_ok || stats.max_wall_d2.sqrt() + growth > half_skin {
+            self.rebuild_walls(particles, walls, contacts);
         }
         // 4-5. forces, gather, second half kick.
         self.evaluate(

@@ -41,6 +41,8 @@ impl Pipeline {
         );
         contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
         contacts.pos_at_build.clone_from(&particles.pos);
+        self.wall_ref.clone_from(&particles.pos);
+        self.wall_ref_valid = true;
         contacts.radius_at_build.clear();
         contacts
             .radius_at_build
@@ -53,6 +55,33 @@ impl Pipeline {
         contacts.radius_growth = 0.0;
         contacts.builds += 1;
         self.adj_valid = false;
+    }
+
+    /// Rebuilds the sphere–wall list alone (history carried over), when the spheres moved
+    /// towards a wall by up to half the skin but not relative to each other.
+    pub(super) fn rebuild_walls(
+        &mut self,
+        particles: &ParticleSet,
+        walls: &WallSet,
+        contacts: &mut ContactSet,
+    ) {
+        self.tmp_pos.clear();
+        self.tmp_pos.extend(particles.pos.iter());
+        build_wall_pairs(
+            &self.tmp_pos,
+            &particles.radius,
+            walls,
+            contacts.skin,
+            &mut self.tmp_a,
+            &mut self.tmp_b,
+        );
+        contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
+        self.wall_ref.clone_from(&particles.pos);
+        self.wall_ref_valid = true;
+        self.wall_builds += 1;
+        if self.adj_valid {
+            self.build_wall_index(particles.len(), contacts);
+        }
     }
 
     /// Renumbers the spheres in Morton order of their cells (ties by slot, so the order is a
@@ -127,6 +156,12 @@ impl Pipeline {
             self.tmp_a[j] += 1;
         }
         self.adj_pairs = np;
+        self.build_wall_index(n, contacts);
+        self.adj_valid = true;
+    }
+
+    /// The per-sphere ranges of the sphere–wall list (sorted by sphere).
+    fn build_wall_index(&mut self, n: usize, contacts: &ContactSet) {
         self.wall_start.clear();
         self.wall_start.resize(n + 1, 0);
         for &p in &contacts.wall_p {
@@ -135,6 +170,5 @@ impl Pipeline {
         for i in 0..n {
             self.wall_start[i + 1] += self.wall_start[i];
         }
-        self.adj_valid = true;
     }
 }

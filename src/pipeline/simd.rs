@@ -150,6 +150,10 @@ pub unsafe trait Lanes: Copy {
     fn eq(a: Self::F, b: Self::F) -> Self::M;
     /// m ? a : b, lane by lane.
     fn select(m: Self::M, a: Self::F, b: Self::F) -> Self::F;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::M) -> bool;
+    /// Whether every lane of `m` is set.
+    fn all(m: Self::M) -> bool;
 }
 
 /// One lane: plain f64 code.
@@ -220,6 +224,14 @@ unsafe impl Lanes for Scalar {
         } else {
             b
         }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn all(m: bool) -> bool {
+        m
     }
 }
 
@@ -298,6 +310,14 @@ mod x86 {
         fn select(m: __m256d, a: __m256d, b: __m256d) -> __m256d {
             unsafe { _mm256_blendv_pd(b, a, m) }
         }
+        #[inline(always)]
+        fn any(m: __m256d) -> bool {
+            unsafe { _mm256_movemask_pd(m) != 0 }
+        }
+        #[inline(always)]
+        fn all(m: __m256d) -> bool {
+            unsafe { _mm256_movemask_pd(m) == 0xf }
+        }
     }
 
     /// Eight lanes of AVX-512F.
@@ -366,6 +386,14 @@ mod x86 {
         #[inline(always)]
         fn select(m: __mmask8, a: __m512d, b: __m512d) -> __m512d {
             unsafe { _mm512_mask_blend_pd(m, b, a) }
+        }
+        #[inline(always)]
+        fn any(m: __mmask8) -> bool {
+            m != 0
+        }
+        #[inline(always)]
+        fn all(m: __mmask8) -> bool {
+            m == 0xff
         }
     }
 }
