@@ -3,12 +3,32 @@
 //! Text uses the embedded DejaVu Sans font (registered once as plotters' `"sans-serif"`
 //! family), so no system font is needed. Units are whatever the caller's data are in; put them
 //! in the axis labels (e.g. `"time (ms)"`).
+//!
+//! What every plot gets, whatever its data:
+//! - labelled ticks on both axes at "nice" values: 1, 2 or 5 times a power of ten on a linear
+//!   axis, with one number format per axis (the same decimals on every tick, or one common
+//!   exponent); on a log axis the decades, or, when it spans too few of them to show three,
+//!   the values 1-2-5, 1-2-3-5, 1-1.5-2-3-4-5-6-8 … times a power of ten (so a beta axis from
+//!   0.002 to 0.005 reads 0.002, 0.003, 0.004, 0.005);
+//! - a legend where it covers no data: the first of eight places inside the plot area (the
+//!   corners first) where no point, line or box mark lies under it, otherwise outside the plot
+//!   area, to its right;
+//! - optional dashed reference lines ([`RefLine`], e.g. the first floor contact) and a footnote
+//!   under the axes ([`Plot::note`]), which never covers data.
+//!
+//! Each SVG carries its geometry in a comment right after the opening tag, for checks of the
+//! drawing: `<!-- grainfall-plot area="L T R B" legend="L T R B" -->` (pixels: the plot area
+//! inside the axes, and the legend's frame, or `legend="none"`). The legend is drawn last, its
+//! frame (a `<rect>` at exactly those coordinates) first.
 
 use crate::error::{Error, Result};
 use crate::io::{temp_path_for, write_atomically};
-use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::coord::ranged1d::{
+    KeyPointHint, KeyPointWeight, NoDefaultFormatting, Ranged, ValueFormatter,
+};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::ffi::OsString;
 use std::fs;
 use std::ops::Range;
@@ -21,6 +41,12 @@ const WIDTH: u32 = 1000;
 const HEIGHT: u32 = 700;
 /// Font family name under which DejaVu Sans is registered.
 const FONT: &str = "sans-serif";
+/// Font size of tick labels, legend entries and the footnote, pixels.
+const SMALL: f64 = 15.0;
+/// Height of one legend entry, pixels.
+const LEGEND_ROW: i32 = 22;
+/// Clearance kept between the legend frame and any data, pixels (a marker's radius and more).
+const CLEARANCE: f64 = 6.0;
 
 /// Colours of the series, in order (the Tableau 10 palette); more series reuse plotters'
 /// 99-colour palette.
@@ -35,6 +61,14 @@ const COLOURS: [RGBColor; 10] = [
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+];
+
+/// Colours of the reference lines, in order (dark, so they read apart from the series).
+const LINE_COLOURS: [RGBColor; 4] = [
+    RGBColor(0, 0, 0),
+    RGBColor(110, 110, 110),
+    RGBColor(140, 60, 20),
+    RGBColor(70, 30, 120),
 ];
 
 /// One data series of a plot: a legend label and its `(x, y)` points, in the units of the
@@ -74,6 +108,19 @@ pub struct BoxMark {
     pub y_high: f64,
 }
 
+/// A dashed reference line across the whole plot area: vertical at x = `at` (e.g. the time of
+/// the first floor contact) or horizontal at y = `at` (e.g. a final height), in the units of
+/// its axis. The axis range is widened to show it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RefLine {
+    /// Legend text (empty: no legend entry).
+    pub label: String,
+    /// Vertical (at an x value) rather than horizontal (at a y value).
+    pub vertical: bool,
+    /// Where it crosses its axis.
+    pub at: f64,
+}
+
 /// A plot to draw: title, axis labels, series, style and y scale.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Plot<'a> {
@@ -95,16 +142,22 @@ pub struct Plot<'a> {
     pub boxes: &'a [BoxMark],
     /// Legend text of the box marks.
     pub boxes_label: &'a str,
+    /// Dashed reference lines, each in its own dark colour.
+    pub lines: &'a [RefLine],
+    /// A footnote under the axes, e.g. what a feature of the curves means (empty: none);
+    /// `\n` starts a new line, and long lines are wrapped.
+    pub note: &'a str,
 }
 
 /// Draws `plot` into `stem.png` (1000 × 700 pixels) and `stem.svg` (the extensions are appended
 /// to `stem`, so `out/energy` gives `out/energy.png` and `out/energy.svg`).
 ///
-/// Axes carry the labels; each series gets a distinct colour; a legend is drawn when any
-/// series has a non-empty label. Empty series, a single point and all-equal values are fine
-/// (the axis ranges are padded); non-finite points (and, on a log axis, points with `y <= 0`)
-/// are skipped. Each file is written to a temporary file in the same folder and renamed into
-/// place.
+/// Axes carry the labels and ticks; each series gets a distinct colour; a legend is drawn when
+/// any series, the box marks or a reference line has a non-empty label, where it covers no
+/// data (see the module documentation). Empty series, a single point and all-equal values are
+/// fine (the axis ranges are padded); non-finite points (and, on a log axis, points with
+/// values <= 0) are skipped. Each file is written to a temporary file in the same folder and
+/// renamed into place.
 ///
 /// Returns the paths written: `[stem.png, stem.svg]`.
 ///
@@ -134,18 +187,21 @@ pub fn save(plot: &Plot, stem: &Path) -> Result<Vec<PathBuf>> {
     let tmp = temp_path_for(&png).ok_or_else(|| fail(&png, "not a file path".into()))?;
     let drawn = {
         let root = BitMapBackend::new(&tmp, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, plot, &data)
+        draw(&root, plot, &data).map(|_| ())
     };
     if let Err(e) = drawn.and_then(|()| fs::rename(&tmp, &png).map_err(|e| e.to_string())) {
         let _ = fs::remove_file(&tmp);
         return Err(fail(&png, e));
     }
 
-    // SVG: render into memory, then write atomically.
+    // SVG: render into memory, add the geometry comment, then write atomically.
     let mut text = String::new();
-    {
+    let geometry = {
         let root = SVGBackend::with_string(&mut text, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, plot, &data).map_err(|e| fail(&svg, e))?;
+        draw(&root, plot, &data).map_err(|e| fail(&svg, e))?
+    };
+    if let Some(end) = text.find('>') {
+        text.insert_str(end + 1, &format!("\n{}", geometry.comment()));
     }
     write_atomically(&svg, |w| w.write_all(text.as_bytes()))?;
 
@@ -178,16 +234,20 @@ fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
 struct Prepared {
     /// Per series, its maximal runs of drawable points (a skipped point breaks a line).
     runs: Vec<Vec<Vec<(f64, f64)>>>,
+    /// The box marks that can be drawn.
+    boxes: Vec<BoxMark>,
+    /// The reference lines that can be drawn.
+    lines: Vec<RefLine>,
     x: Range<f64>,
     y: Range<f64>,
 }
 
-/// Filters the points (finite; `y > 0` on a log axis), splits the series into runs at the
+/// Filters the points (finite; `> 0` on a log axis), splits the series into runs at the
 /// skipped points and computes padded axis ranges.
 fn prepare(plot: &Plot) -> Prepared {
-    let keep = |&(x, y): &(f64, f64)| {
-        x.is_finite() && y.is_finite() && (!plot.y_log || y > 0.0) && (!plot.x_log || x > 0.0)
-    };
+    let ok_x = |x: f64| x.is_finite() && (!plot.x_log || x > 0.0);
+    let ok_y = |y: f64| y.is_finite() && (!plot.y_log || y > 0.0);
+    let keep = |&(x, y): &(f64, f64)| ok_x(x) && ok_y(y);
     let runs: Vec<Vec<Vec<(f64, f64)>>> = plot
         .series
         .iter()
@@ -199,17 +259,31 @@ fn prepare(plot: &Plot) -> Prepared {
                 .collect()
         })
         .collect();
-    let all = || runs.iter().flatten().flatten();
-    let boxes = plot
+    let boxes: Vec<BoxMark> = plot
         .boxes
         .iter()
-        .filter(|b| b.x.is_finite() && (!plot.x_log || b.x > 0.0));
-    let box_y = boxes
-        .clone()
-        .flat_map(|b| [b.y_low, b.y_high])
-        .filter(|y| y.is_finite() && (!plot.y_log || *y > 0.0));
-    let x = bounds(all().map(|p| p.0).chain(boxes.map(|b| b.x)));
-    let y = bounds(all().map(|p| p.1).chain(box_y));
+        .filter(|b| ok_x(b.x) && ok_y(b.y) && ok_y(b.y_low) && ok_y(b.y_high))
+        .cloned()
+        .collect();
+    let lines: Vec<RefLine> = plot
+        .lines
+        .iter()
+        .filter(|l| if l.vertical { ok_x(l.at) } else { ok_y(l.at) })
+        .cloned()
+        .collect();
+    let all = || runs.iter().flatten().flatten();
+    let x = bounds(
+        all()
+            .map(|p| p.0)
+            .chain(boxes.iter().map(|b| b.x))
+            .chain(lines.iter().filter(|l| l.vertical).map(|l| l.at)),
+    );
+    let y = bounds(
+        all()
+            .map(|p| p.1)
+            .chain(boxes.iter().flat_map(|b| [b.y_low, b.y_high]))
+            .chain(lines.iter().filter(|l| !l.vertical).map(|l| l.at)),
+    );
     Prepared {
         x: if plot.x_log {
             pad_log(x)
@@ -222,6 +296,8 @@ fn prepare(plot: &Plot) -> Prepared {
             pad_linear(y)
         },
         runs,
+        boxes,
+        lines,
     }
 }
 
@@ -278,25 +354,127 @@ fn pad_log(b: Option<(f64, f64)>) -> Range<f64> {
     }
 }
 
-/// Label of a tick at `v` on a linear axis spanning `range`: fixed-point with as many decimals
-/// as the tick spacing (about a tenth of the span) needs, or scientific notation for axes whose
-/// values are all below 1e-3 or reach 1e5 in magnitude.
-fn linear_tick(v: f64, range: &Range<f64>) -> String {
-    let step = ((range.end - range.start) / 10.0).abs();
-    let mag = range.start.abs().max(range.end.abs());
-    if !(step > 0.0 && step.is_finite() && v.is_finite()) {
-        return format!("{v}");
+/// `floor(log10(v))` for `v > 0`, robust to the rounding of exact powers of ten.
+fn exponent(v: f64) -> i32 {
+    (v.log10() + 1e-9).floor() as i32
+}
+
+/// Ticks of a linear axis over `[lo, hi]`: multiples of a step of 1, 2 or 5 times a power of
+/// ten giving 4 to 12 ticks, with their labels in one format (see [`linear_labels`]).
+fn linear_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
+    let span = hi - lo;
+    if !(span > 0.0 && span.is_finite() && lo.is_finite()) {
+        let t: Vec<f64> = [lo, hi].into_iter().filter(|v| v.is_finite()).collect();
+        let l = t.iter().map(|v| significant(*v, 4)).collect();
+        return (t, l);
     }
-    let s = if (1e-3..1e5).contains(&mag) {
-        let decimals = (-step.log10().floor()).clamp(0.0, 12.0) as usize;
-        format!("{v:.decimals$}")
-    } else if v == 0.0 {
-        "0".to_string()
+    let raw = span / 6.0;
+    let p = 10f64.powi(exponent(raw));
+    let m = raw / p;
+    let step = p * if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
     } else {
-        let digits = (v.abs().log10().floor() - step.log10().floor()).clamp(0.0, 12.0) as usize;
-        format!("{v:.digits$e}")
+        10.0
     };
-    no_negative_zero(s)
+    let (k0, k1) = ((lo / step - 1e-9).ceil(), (hi / step + 1e-9).floor());
+    if !(k0.is_finite() && k1.is_finite() && k1 >= k0 && k1 - k0 < 100.0) {
+        let t = vec![lo, hi];
+        let l = t.iter().map(|v| significant(*v, 4)).collect();
+        return (t, l);
+    }
+    let ticks: Vec<f64> = (0..=(k1 - k0) as i64)
+        .map(|k| (k0 + k as f64) * step)
+        .collect();
+    let labels = linear_labels(&ticks, step);
+    (ticks, labels)
+}
+
+/// Labels of linear-axis ticks `step` apart, in one format for the whole axis: fixed-point with
+/// the decimals the step needs while the largest value lies in [1e-3, 1e5), otherwise the
+/// mantissa over one common exponent (`0.5e-6`, `1.0e-6`, …); zero reads `0` there.
+fn linear_labels(ticks: &[f64], step: f64) -> Vec<String> {
+    let big = ticks.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let s = exponent(step);
+    if big == 0.0 || (1e-3..1e5).contains(&big) {
+        let d = (-s).max(0) as usize;
+        ticks
+            .iter()
+            .map(|v| no_negative_zero(format!("{v:.d$}")))
+            .collect()
+    } else {
+        let e = exponent(big);
+        let d = (e - s).clamp(0, 12) as usize;
+        let scale = 10f64.powi(e);
+        ticks
+            .iter()
+            .map(|v| {
+                if v.abs() < 1e-6 * step {
+                    "0".to_string()
+                } else {
+                    no_negative_zero(format!("{:.d$}e{e}", v / scale))
+                }
+            })
+            .collect()
+    }
+}
+
+/// Mantissas of the tick sets tried on a log axis, coarsest first.
+const LOG_SETS: [&[f64]; 5] = [
+    &[1.0],
+    &[1.0, 2.0, 5.0],
+    &[1.0, 2.0, 3.0, 5.0],
+    &[1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0],
+    &[1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+];
+
+/// Ticks of a log axis over `[lo, hi]` (both > 0): the decades when there are at least three
+/// (every n-th when more than ten), else the coarsest set of [`LOG_SETS`] that gives at least
+/// four ticks, else linear ticks; labels as plain numbers when every tick lies in [1e-4, 1e5),
+/// otherwise as `2e-6`.
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return linear_ticks(lo, hi);
+    }
+    let (e0, e1) = (exponent(lo) - 1, exponent(hi) + 1);
+    let inside = |v: &f64| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9);
+    let mut ticks: Vec<f64> = Vec::new();
+    for (k, set) in LOG_SETS.iter().enumerate() {
+        ticks = (e0..=e1)
+            .flat_map(|e| set.iter().map(move |m| m * 10f64.powi(e)))
+            .filter(inside)
+            .collect();
+        if ticks.len() >= if k == 0 { 3 } else { 4 } {
+            break;
+        }
+    }
+    if ticks.len() < 2 {
+        let (t, _) = linear_ticks(lo, hi);
+        let t: Vec<f64> = t.into_iter().filter(|v| *v > 0.0).collect();
+        if t.len() >= 2 {
+            let labels = t.iter().map(|v| significant(*v, 4)).collect();
+            return (t, labels);
+        }
+    }
+    if ticks.len() > 10 {
+        let n = ticks.len().div_ceil(10);
+        ticks = ticks.into_iter().step_by(n).collect();
+    }
+    let plain = ticks.iter().all(|v| (1e-4..1e5).contains(v));
+    let labels = ticks
+        .iter()
+        .map(|&v| {
+            if plain {
+                significant(v, 3)
+            } else {
+                scientific(v, 3)
+            }
+        })
+        .collect();
+    (ticks, labels)
 }
 
 /// `v` with `sig` significant digits, trailing zeros removed (for log-axis ticks).
@@ -305,7 +483,7 @@ fn significant(v: f64, sig: usize) -> String {
         return format!("{v}");
     }
     let e = v.abs().log10().floor();
-    if (-3.0..5.0).contains(&e) {
+    if (-4.0..5.0).contains(&e) {
         let decimals = (sig as f64 - 1.0 - e).max(0.0) as usize;
         let s = format!("{v:.decimals$}");
         if s.contains('.') {
@@ -314,21 +492,106 @@ fn significant(v: f64, sig: usize) -> String {
             s
         }
     } else {
-        let s = format!("{v:.*e}", sig.saturating_sub(1));
-        match s.split_once('e') {
-            Some((m, x)) if m.contains('.') => {
-                format!("{}e{x}", m.trim_end_matches('0').trim_end_matches('.'))
-            }
-            _ => s,
-        }
+        scientific(v, sig)
     }
 }
 
-/// Removes the sign of a label that reads as minus zero (`"-0.0"` → `"0.0"`).
-fn no_negative_zero(s: String) -> String {
-    match s.strip_prefix('-') {
-        Some(rest) if rest.parse::<f64>() == Ok(0.0) => rest.to_string(),
+/// `v` as `m e x` with at most `sig` significant digits, trailing zeros removed (`2e-6`).
+fn scientific(v: f64, sig: usize) -> String {
+    let s = format!("{v:.*e}", sig.saturating_sub(1));
+    match s.split_once('e') {
+        Some((m, x)) if m.contains('.') => {
+            format!("{}e{x}", m.trim_end_matches('0').trim_end_matches('.'))
+        }
         _ => s,
+    }
+}
+
+/// Removes the sign of a label that reads as minus zero (`"-0.0"` → `"0.0"`, `"-0.0e-6"` →
+/// `"0.0e-6"`).
+fn no_negative_zero(s: String) -> String {
+    let zero = |rest: &str| {
+        let mantissa = rest.split('e').next().unwrap_or(rest);
+        mantissa.parse::<f64>() == Ok(0.0)
+    };
+    match s.strip_prefix('-') {
+        Some(rest) if zero(rest) => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// One axis: its range, scale and ticks. Plotters draws the ticks it returns as key points,
+/// with their labels, and no minor grid.
+#[derive(Clone, Debug)]
+struct Axis {
+    range: Range<f64>,
+    log: bool,
+    ticks: Vec<f64>,
+    labels: Vec<String>,
+}
+
+impl Axis {
+    fn new(range: Range<f64>, log: bool) -> Axis {
+        let (ticks, labels) = if log {
+            log_ticks(range.start, range.end)
+        } else {
+            linear_ticks(range.start, range.end)
+        };
+        Axis {
+            range,
+            log,
+            ticks,
+            labels,
+        }
+    }
+
+    /// Where `v` lies along the axis, 0 at its start and 1 at its end.
+    fn fraction(&self, v: f64) -> f64 {
+        let (a, b, v) = if self.log {
+            (self.range.start.ln(), self.range.end.ln(), v.ln())
+        } else {
+            (self.range.start, self.range.end, v)
+        };
+        (v - a) / (b - a)
+    }
+}
+
+impl Ranged for Axis {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        // Far-off values are clamped a few axis lengths out, where they are clipped anyway.
+        let f = self.fraction(*v);
+        let f = if f.is_nan() { 0.0 } else { f.clamp(-4.0, 5.0) };
+        limit.0 + ((limit.1 - limit.0) as f64 * f).round() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        match hint.weight() {
+            KeyPointWeight::Bold => self.ticks.clone(),
+            KeyPointWeight::Any => Vec::new(),
+        }
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.range.clone()
+    }
+}
+
+impl ValueFormatter<f64> for Axis {
+    fn format_ext(&self, v: &f64) -> String {
+        // The label of the tick at v (key points are the ticks themselves).
+        let k = self
+            .ticks
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - v).abs().total_cmp(&(b.1 - v).abs()))
+            .map(|(k, _)| k);
+        match k {
+            Some(k) => self.labels[k].clone(),
+            None => significant(*v, 3),
+        }
     }
 }
 
@@ -343,133 +606,321 @@ fn colour(i: usize) -> RGBColor {
     }
 }
 
-/// Draws the whole figure on `root` and presents it.
+/// The sample drawn beside a legend entry.
+#[derive(Clone, Copy)]
+enum Swatch {
+    Line(RGBColor),
+    Marker(RGBColor),
+    LineMarker(RGBColor),
+    Box,
+    Dashed(RGBColor),
+}
+
+/// A pixel rectangle `[left, top, right, bottom]`.
+type PixelRect = [i32; 4];
+
+/// Where the plot area and the legend went (pixels), for the SVG's geometry comment.
+struct Geometry {
+    area: PixelRect,
+    legend: Option<PixelRect>,
+}
+
+impl Geometry {
+    fn comment(&self) -> String {
+        let r = |r: &PixelRect| format!("{} {} {} {}", r[0], r[1], r[2], r[3]);
+        format!(
+            "<!-- grainfall-plot area=\"{}\" legend=\"{}\" -->",
+            r(&self.area),
+            self.legend.as_ref().map_or("none".to_string(), r)
+        )
+    }
+}
+
+/// What the legend must not cover, in pixels: points (markers included through the
+/// clearance), line segments and box marks; reference lines only count when nothing else is
+/// free.
+#[derive(Default)]
+struct Obstacles {
+    points: Vec<(f64, f64)>,
+    segments: Vec<((f64, f64), (f64, f64))>,
+    rects: Vec<[f64; 4]>,
+    soft: Vec<((f64, f64), (f64, f64))>,
+}
+
+impl Obstacles {
+    /// (hard hits, soft hits) of the rectangle `r` grown by the clearance.
+    fn hits(&self, r: PixelRect) -> (usize, usize) {
+        let c = CLEARANCE;
+        let g = [
+            r[0] as f64 - c,
+            r[1] as f64 - c,
+            r[2] as f64 + c,
+            r[3] as f64 + c,
+        ];
+        let inside = |p: &(f64, f64)| p.0 >= g[0] && p.0 <= g[2] && p.1 >= g[1] && p.1 <= g[3];
+        let hard = self.points.iter().filter(|p| inside(p)).count()
+            + self
+                .segments
+                .iter()
+                .filter(|s| segment_meets_rect(s.0, s.1, g))
+                .count()
+            + self
+                .rects
+                .iter()
+                .filter(|b| b[0] <= g[2] && b[2] >= g[0] && b[1] <= g[3] && b[3] >= g[1])
+                .count();
+        let soft = self
+            .soft
+            .iter()
+            .filter(|s| segment_meets_rect(s.0, s.1, g))
+            .count();
+        (hard, soft)
+    }
+}
+
+/// Whether the segment from `a` to `b` meets the rectangle `r` = [left, top, right, bottom]
+/// (Liang–Barsky clipping).
+fn segment_meets_rect(a: (f64, f64), b: (f64, f64), r: [f64; 4]) -> bool {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-dx, a.0 - r[0]),
+        (dx, r[2] - a.0),
+        (-dy, a.1 - r[1]),
+        (dy, r[3] - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                if t > t1 {
+                    return false;
+                }
+                t0 = t0.max(t);
+            } else {
+                if t < t0 {
+                    return false;
+                }
+                t1 = t1.min(t);
+            }
+        }
+    }
+    true
+}
+
+/// Splits `text` into lines (at `\n`, then between words) no wider than `width` pixels in
+/// `style`.
+fn wrap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    style: &TextStyle,
+    width: u32,
+) -> Vec<String> {
+    let fits = |s: &str| {
+        area.estimate_text_size(s, style)
+            .map_or(true, |(w, _)| w <= width)
+    };
+    let mut out = Vec::new();
+    for para in text.lines() {
+        let mut line = String::new();
+        for word in para.split_whitespace() {
+            let candidate = if line.is_empty() {
+                word.to_string()
+            } else {
+                format!("{line} {word}")
+            };
+            if fits(&candidate) || line.is_empty() {
+                line = candidate;
+            } else {
+                out.push(std::mem::replace(&mut line, word.to_string()));
+            }
+        }
+        out.push(line);
+    }
+    out
+}
+
+/// Draws the whole figure on `root` and presents it; returns where the plot area and the
+/// legend went.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     plot: &Plot,
     data: &Prepared,
-) -> std::result::Result<(), String> {
+) -> std::result::Result<Geometry, String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
     root.fill(&WHITE).map_err(err)?;
-    let (x, y) = (data.x.clone(), data.y.clone());
-    match (plot.x_log, plot.y_log) {
-        (false, false) => draw_chart(root, plot, data, x, y)?,
-        (false, true) => draw_chart(root, plot, data, x, y.log_scale())?,
-        (true, false) => draw_chart(root, plot, data, x.log_scale(), y)?,
-        (true, true) => draw_chart(root, plot, data, x.log_scale(), y.log_scale())?,
-    }
-    root.present().map_err(err)
-}
+    let (w, h) = root.dim_in_pixel();
+    let (w, h) = (w as i32, h as i32);
 
-/// Draws axes, series and legend with the y coordinate `y` (linear or logarithmic).
-fn draw_chart<DB, X, Y>(
-    root: &DrawingArea<DB, Shift>,
-    plot: &Plot,
-    data: &Prepared,
-    x: X,
-    y: Y,
-) -> std::result::Result<(), String>
-where
-    DB: DrawingBackend,
-    X: AsRangedCoord<Value = f64>,
-    X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: AsRangedCoord<Value = f64>,
-    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
-    let mut builder = ChartBuilder::on(root);
-    builder
-        .margin(20)
-        .x_label_area_size(60)
-        .y_label_area_size(100);
+    // Title: centred on top, its font shrunk until it fits the width.
+    let mut top = 10;
     if !plot.title.is_empty() {
-        builder.caption(plot.title, (FONT, 28));
+        let mut size = 24.0;
+        let mut style = TextStyle::from((FONT, size).into_font());
+        while size > 13.0
+            && root
+                .estimate_text_size(plot.title, &style)
+                .is_ok_and(|(tw, _)| tw as i32 > w - 40)
+        {
+            size -= 1.0;
+            style = TextStyle::from((FONT, size).into_font());
+        }
+        let style = style.pos(Pos::new(HPos::Center, VPos::Top));
+        root.draw_text(plot.title, &style, (w / 2, 12))
+            .map_err(err)?;
+        top = 12 + size as i32 + 10;
     }
-    let mut chart = builder.build_cartesian_2d(x, y).map_err(err)?;
-    // Tick labels readable at any scale (plotters' default prints 1e-6 as "0.0").
-    let x_range = data.x.clone();
-    let y_range = data.y.clone();
-    let y_log = plot.y_log;
-    let x_log = plot.x_log;
-    let fx = move |v: &f64| {
-        if x_log {
-            significant(*v, 3)
-        } else {
-            linear_tick(*v, &x_range)
-        }
+
+    // Footnote: under everything, wrapped to the width.
+    let note_style = TextStyle::from((FONT, SMALL).into_font()).color(&RGBColor(60, 60, 60));
+    let note = if plot.note.trim().is_empty() {
+        Vec::new()
+    } else {
+        wrap(root, plot.note, &note_style, (w - 40) as u32)
     };
-    let fy = move |v: &f64| {
-        if y_log {
-            significant(*v, 3)
-        } else {
-            linear_tick(*v, &y_range)
-        }
+    let line_h = SMALL as i32 + 4;
+    let bottom = if note.is_empty() {
+        0
+    } else {
+        note.len() as i32 * line_h + 12
     };
+    for (k, line) in note.iter().enumerate() {
+        root.draw_text(line, &note_style, (20, h - bottom + 4 + k as i32 * line_h))
+            .map_err(err)?;
+    }
+    let body = root.clone().shrink((0, top), (w, h - top - bottom));
+
+    // Legend entries and the legend's size.
+    let mut entries: Vec<(String, Swatch)> = Vec::new();
+    for (i, s) in plot.series.iter().enumerate() {
+        if s.label.is_empty() {
+            continue;
+        }
+        let c = colour(i);
+        let single = data.runs[i].iter().all(|r| r.len() == 1) && !data.runs[i].is_empty();
+        let sw = match plot.style {
+            Style::Points => Swatch::Marker(c),
+            Style::LinePoints => Swatch::LineMarker(c),
+            Style::Line if single => Swatch::Marker(c),
+            Style::Line => Swatch::Line(c),
+        };
+        entries.push((s.label.clone(), sw));
+    }
+    if !plot.boxes_label.is_empty() && !data.boxes.is_empty() {
+        entries.push((plot.boxes_label.to_string(), Swatch::Box));
+    }
+    for (k, l) in data.lines.iter().enumerate() {
+        if !l.label.is_empty() {
+            entries.push((
+                l.label.clone(),
+                Swatch::Dashed(LINE_COLOURS[k % LINE_COLOURS.len()]),
+            ));
+        }
+    }
+    let legend_style = TextStyle::from((FONT, SMALL).into_font());
+    let text_w = entries
+        .iter()
+        .map(|(l, _)| root.estimate_text_size(l, &legend_style).map_or(0, |s| s.0))
+        .max()
+        .unwrap_or(0) as i32;
+    let legend_size = (
+        10 + 28 + 8 + text_w + 12,
+        8 + LEGEND_ROW * entries.len() as i32 + 4,
+    );
+
+    let x_axis = Axis::new(data.x.clone(), plot.x_log);
+    let y_axis = Axis::new(data.y.clone(), plot.y_log);
+    let build = |area: &DrawingArea<DB, Shift>| {
+        ChartBuilder::on(area)
+            .margin(15)
+            .margin_right(30)
+            .x_label_area_size(60)
+            .y_label_area_size(100)
+            .build_cartesian_2d(x_axis.clone(), y_axis.clone())
+            .map_err(err)
+    };
+
+    // First try the legend inside the full-width plot area; building a chart draws nothing.
+    let mut chart = build(&body)?;
+    let mut legend_at: Option<PixelRect> = None;
+    if !entries.is_empty() {
+        let obstacles = obstacles(&chart, plot, data);
+        let (xr, yr) = chart.plotting_area().get_pixel_range();
+        let (lw, lh) = legend_size;
+        let (l, t, r, b) = (
+            xr.start + 10,
+            yr.start + 10,
+            xr.end - 10 - lw,
+            yr.end - 10 - lh,
+        );
+        let (cx, cy) = ((xr.start + xr.end - lw) / 2, (yr.start + yr.end - lh) / 2);
+        if r >= l && b >= t {
+            let places = [
+                (r, t),
+                (l, t),
+                (r, b),
+                (l, b),
+                (cx, t),
+                (cx, b),
+                (r, cy),
+                (l, cy),
+            ];
+            let best = places
+                .iter()
+                .map(|&(x, y)| [x, y, x + lw, y + lh])
+                .map(|rect| (obstacles.hits(rect), rect))
+                .filter(|((hard, _), _)| *hard == 0)
+                .min_by_key(|((_, soft), _)| *soft);
+            legend_at = best.map(|(_, rect)| rect);
+        }
+        if legend_at.is_none() {
+            // Nowhere free inside: a column to the right of a narrower plot area.
+            let (lw, lh) = legend_size;
+            let (left, _) = body.split_horizontally(w - lw - 20);
+            chart = build(&left)?;
+            let (xr, yr) = chart.plotting_area().get_pixel_range();
+            let x0 = xr.end + 30 - 15 + 5;
+            legend_at = Some([x0, yr.start, x0 + lw, yr.start + lh]);
+        }
+    }
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let area = [xr.start, yr.start, xr.end, yr.end];
+
     chart
         .configure_mesh()
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
         .x_desc(plot.x_label)
         .y_desc(plot.y_label)
-        .axis_desc_style((FONT, 20))
-        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 19))
+        .label_style((FONT, SMALL))
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()
         .map_err(err)?;
 
-    let mut any_label = false;
-    for (i, (series, runs)) in plot.series.iter().zip(&data.runs).enumerate() {
+    for (i, runs) in data.runs.iter().enumerate() {
         let c = colour(i);
-        let mut legend_done = series.label.is_empty();
-        // An empty series still gets its legend entry (through an empty drawing).
-        let empty: [Vec<(f64, f64)>; 1] = [Vec::new()];
-        let runs = if runs.is_empty() {
-            &empty[..]
-        } else {
-            &runs[..]
-        };
         for run in runs {
-            let anno = if plot.style == Style::Points || run.len() == 1 {
+            if plot.style == Style::Points || run.len() == 1 {
                 chart
                     .draw_series(run.iter().map(|&p| Circle::new(p, 3, c.filled())))
-                    .map_err(err)?
-            } else if plot.style == Style::LinePoints {
-                chart
-                    .draw_series(run.iter().map(|&p| Circle::new(p, 4, c.filled())))
                     .map_err(err)?;
+            } else {
+                if plot.style == Style::LinePoints {
+                    chart
+                        .draw_series(run.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                        .map_err(err)?;
+                }
                 chart
                     .draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(2)))
-                    .map_err(err)?
-            } else {
-                chart
-                    .draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(2)))
-                    .map_err(err)?
-            };
-            if legend_done {
-                continue;
-            }
-            legend_done = true;
-            any_label = true;
-            let anno = anno.label(series.label.as_str());
-            if plot.style == Style::Points {
-                anno.legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-            } else {
-                anno.legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2))
-                });
+                    .map_err(err)?;
             }
         }
     }
     // Box marks: a fixed width in pixels, whatever the x scale.
-    let marks: Vec<&BoxMark> = plot
-        .boxes
-        .iter()
-        .filter(|b| {
-            [b.x, b.y, b.y_low, b.y_high].iter().all(|v| v.is_finite())
-                && (!plot.x_log || b.x > 0.0)
-                && (!plot.y_log || b.y_low > 0.0)
-        })
-        .collect();
-    if !marks.is_empty() {
+    if !data.boxes.is_empty() {
+        let marks = &data.boxes;
         for cap in [true, false] {
             chart
                 .draw_series(marks.iter().map(|b| {
@@ -483,28 +934,112 @@ where
                 PathElement::new([(b.x, b.y_low), (b.x, b.y_high)], BLACK.stroke_width(1))
             }))
             .map_err(err)?;
-        let anno = chart
+        chart
             .draw_series(marks.iter().map(|b| {
                 EmptyElement::at((b.x, b.y)) + Rectangle::new([(-8, -3), (8, 3)], BLACK.filled())
             }))
             .map_err(err)?;
-        if !plot.boxes_label.is_empty() {
-            any_label = true;
-            anno.label(plot.boxes_label)
-                .legend(|(x, y)| Rectangle::new([(x + 2, y - 3), (x + 18, y + 3)], BLACK.filled()));
-        }
     }
-    if any_label {
+    // Reference lines, dashed, across the axis range.
+    for (k, l) in data.lines.iter().enumerate() {
+        let c = LINE_COLOURS[k % LINE_COLOURS.len()];
+        let ends = if l.vertical {
+            [(l.at, data.y.start), (l.at, data.y.end)]
+        } else {
+            [(data.x.start, l.at), (data.x.end, l.at)]
+        };
         chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 16))
-            .draw()
+            .draw_series(DashedLineSeries::new(ends, 8, 5, c.stroke_width(1)))
             .map_err(err)?;
     }
-    Ok(())
+
+    if let Some([l, t, r, b]) = legend_at {
+        root.draw(&Rectangle::new([(l, t), (r, b)], WHITE.filled()))
+            .map_err(err)?;
+        root.draw(&Rectangle::new([(l, t), (r, b)], BLACK.stroke_width(1)))
+            .map_err(err)?;
+        for (k, (label, sw)) in entries.iter().enumerate() {
+            let y = t + 8 + LEGEND_ROW * k as i32 + LEGEND_ROW / 2;
+            let (x0, x1) = (l + 10, l + 38);
+            match *sw {
+                Swatch::Line(c) => root
+                    .draw(&PathElement::new([(x0, y), (x1, y)], c.stroke_width(2)))
+                    .map_err(err)?,
+                Swatch::Marker(c) => root
+                    .draw(&Circle::new(((x0 + x1) / 2, y), 4, c.filled()))
+                    .map_err(err)?,
+                Swatch::LineMarker(c) => {
+                    root.draw(&PathElement::new([(x0, y), (x1, y)], c.stroke_width(2)))
+                        .map_err(err)?;
+                    root.draw(&Circle::new(((x0 + x1) / 2, y), 4, c.filled()))
+                        .map_err(err)?;
+                }
+                Swatch::Box => root
+                    .draw(&Rectangle::new(
+                        [(x0 + 6, y - 3), (x1 - 6, y + 3)],
+                        BLACK.filled(),
+                    ))
+                    .map_err(err)?,
+                Swatch::Dashed(c) => {
+                    for (a, b) in [(x0, x0 + 8), (x0 + 12, x0 + 20), (x0 + 24, x1)] {
+                        root.draw(&PathElement::new([(a, y), (b, y)], c.stroke_width(1)))
+                            .map_err(err)?;
+                    }
+                }
+            }
+            root.draw_text(
+                label,
+                &legend_style.pos(Pos::new(HPos::Left, VPos::Center)),
+                (x1 + 8, y),
+            )
+            .map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(Geometry {
+        area,
+        legend: legend_at,
+    })
+}
+
+/// The pixels the legend must keep clear of in `chart`.
+fn obstacles<DB: DrawingBackend>(
+    chart: &ChartContext<DB, Cartesian2d<Axis, Axis>>,
+    plot: &Plot,
+    data: &Prepared,
+) -> Obstacles {
+    let px = |p: &(f64, f64)| {
+        let (x, y) = chart.backend_coord(p);
+        (x as f64, y as f64)
+    };
+    let mut o = Obstacles::default();
+    for runs in &data.runs {
+        for run in runs {
+            o.points.extend(run.iter().map(px));
+            if plot.style != Style::Points {
+                o.segments
+                    .extend(run.windows(2).map(|s| (px(&s[0]), px(&s[1]))));
+            }
+        }
+    }
+    for b in &data.boxes {
+        let (lo, hi) = (px(&(b.x, b.y_low)), px(&(b.x, b.y_high)));
+        o.rects.push([
+            lo.0 - 8.0,
+            hi.1.min(lo.1) - 3.0,
+            lo.0 + 8.0,
+            hi.1.max(lo.1) + 3.0,
+        ]);
+    }
+    for l in &data.lines {
+        let (a, b) = if l.vertical {
+            ((l.at, data.y.start), (l.at, data.y.end))
+        } else {
+            ((data.x.start, l.at), (data.x.end, l.at))
+        };
+        o.soft.push((px(&a), px(&b)));
+    }
+    o
 }
 
 #[cfg(test)]
@@ -671,18 +1206,74 @@ mod tests {
     }
 
     #[test]
-    fn tick_labels() {
-        assert_eq!(linear_tick(0.2, &(0.0..1.0)), "0.2");
-        assert_eq!(linear_tick(-1e-17, &(-1.0..1.0)), "0.0");
-        assert_eq!(linear_tick(250.0, &(0.0..1000.0)), "250");
-        assert_eq!(linear_tick(3.2e-6, &(0.0..4e-6)), "3.2e-6");
-        assert_eq!(linear_tick(0.0, &(0.0..1e-5)), "0");
-        assert_eq!(linear_tick(2.5e6, &(0.0..4e6)), "2.5e6");
-        assert_eq!(significant(0.1, 3), "0.1");
+    fn linear_ticks_are_nice_and_share_one_format() {
+        let (t, l) = linear_ticks(0.0, 1.0);
+        assert_eq!(l, ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
+        assert_eq!(t.len(), 6);
+        let (_, l) = linear_ticks(-1.0, 1.0);
+        assert!(l.contains(&"0.0".to_string()), "{l:?}");
+        assert!(!l.iter().any(|s| s == "-0.0"), "{l:?}");
+        let (_, l) = linear_ticks(0.0, 1000.0);
+        assert_eq!(l, ["0", "200", "400", "600", "800", "1000"]);
+        let (_, l) = linear_ticks(0.0, 4e-6);
+        assert_eq!(
+            l,
+            ["0", "0.5e-6", "1.0e-6", "1.5e-6", "2.0e-6", "2.5e-6", "3.0e-6", "3.5e-6", "4.0e-6"]
+        );
+        let (_, l) = linear_ticks(0.0, 4e6);
+        assert_eq!(l[1], "0.5e6");
+        // A narrow window far from zero: enough decimals to tell the ticks apart.
+        let (_, l) = linear_ticks(39.28, 39.33);
+        assert_eq!(l, ["39.28", "39.29", "39.30", "39.31", "39.32", "39.33"]);
+        // Every label distinct, in every case above and for odd spans.
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (-3.7, 12.1),
+            (1e5, 1e5 + 1.0),
+            (0.00191, 0.00524),
+            (-2e-9, 7e-9),
+        ] {
+            let (t, l) = linear_ticks(lo, hi);
+            assert!(t.len() >= 4 && t.len() <= 12, "{lo}..{hi}: {t:?}");
+            assert!(t.iter().all(|v| *v >= lo && *v <= hi), "{lo}..{hi}: {t:?}");
+            for i in 1..l.len() {
+                assert_ne!(l[i - 1], l[i], "{lo}..{hi}: {l:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn log_ticks_label_axes_of_less_than_a_decade() {
+        // The quick sweep's beta axis (0.002 … 0.005, padded) had no labels at all before.
+        let (t, l) = log_ticks(0.0019, 0.0053);
+        assert_eq!(l, ["0.002", "0.003", "0.004", "0.005"]);
+        assert_eq!(t.len(), 4);
+        // The paper's betas, 0.0005 … 0.005.
+        let (_, l) = log_ticks(0.00045, 0.0056);
+        assert_eq!(l, ["0.0005", "0.001", "0.002", "0.005"]);
+        // Many decades: decades only, at most ten labels.
+        let (_, l) = log_ticks(1e-12, 1e3);
+        assert!(l.len() >= 3 && l.len() <= 10, "{l:?}");
+        assert!(l.iter().all(|s| s.starts_with('1')), "{l:?}");
+        let (_, l) = log_ticks(0.9, 1200.0);
+        assert_eq!(l, ["1", "10", "100", "1000"]);
+        // A sliver of a decade still gets labelled ticks.
+        let (t, l) = log_ticks(1.001, 1.009);
+        assert!(t.len() >= 2, "{t:?} {l:?}");
         assert_eq!(significant(0.09999999999999999, 3), "0.1");
         assert_eq!(significant(1e-7, 3), "1e-7");
         assert_eq!(significant(2.0e8, 3), "2e8");
         assert_eq!(significant(1000.0, 3), "1000");
+    }
+
+    #[test]
+    fn segments_and_rectangles() {
+        let r = [0.0, 0.0, 10.0, 10.0];
+        assert!(segment_meets_rect((-5.0, 5.0), (15.0, 5.0), r));
+        assert!(segment_meets_rect((5.0, 5.0), (6.0, 6.0), r));
+        assert!(!segment_meets_rect((-5.0, -5.0), (-1.0, 20.0), r));
+        assert!(!segment_meets_rect((11.0, 0.0), (20.0, 10.0), r));
+        assert!(segment_meets_rect((-5.0, 15.0), (15.0, -5.0), r));
     }
 
     #[test]

@@ -27,6 +27,35 @@ pub fn coordination(sim: &Simulation) -> Coordination {
     }
 }
 
+/// Coordination number counted from the geometry rather than from a force evaluation: the
+/// pairs of the contact list that overlap, and the spheres overlapping an active wall. For a
+/// state whose forces have not been evaluated yet, such as a prepared sample at its release.
+pub fn touching_coordination(sim: &Simulation) -> Coordination {
+    let p = &sim.particles;
+    let c = &sim.contacts;
+    let n = p.len();
+    if n == 0 {
+        return Coordination::default();
+    }
+    let pairs = (0..c.pair_i.len())
+        .filter(|&k| {
+            let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+            p.radius[i] + p.radius[j] > (p.pos(j) - p.pos(i)).norm()
+        })
+        .count();
+    let walls = (0..c.wall_p.len())
+        .filter(|&k| {
+            let (i, w) = (c.wall_p[k] as usize, c.wall_w[k] as usize);
+            let wall = &sim.walls.walls[w];
+            wall.active && p.radius[i] > wall.distance(p.pos(i))
+        })
+        .count();
+    Coordination {
+        particles: 2.0 * pairs as f64 / n as f64,
+        walls: walls as f64 / n as f64,
+    }
+}
+
 /// Unbalanced force ratio (spec section 4): the mean over spheres of the magnitude of the
 /// resultant of contact, wall and gravity forces (damping excluded), over the mean magnitude of
 /// the contact forces (sphere–sphere and sphere–wall). Infinite when nothing touches. Computed

@@ -284,7 +284,36 @@ pub fn start_drop(
     };
     guard_of(sc).check(&sim)?;
     monitor.snapshot("start", &sim);
+    // The first row is the state at the release: the prepared sample, at rest in its contacts
+    // (so the coordination and energy histories start from the prepared state).
+    monitor.series_row(&series_row(&sim, 0.0, root_l, &state.ledger0));
     Ok((sim, state))
+}
+
+/// The row of `series.csv` at time `t` (s since the release, simulated) with dissipation
+/// counted from the ledger `ledger0` at the release; `root_l` is sqrt of the mass scaling.
+fn series_row(sim: &Simulation, t: f64, root_l: f64, ledger0: &EnergyLedger) -> SeriesRow {
+    let e = energy(sim);
+    // At the release no force has been evaluated in the drop's set-up yet: count the contacts.
+    let c = if sim.forces_current() {
+        coordination(sim)
+    } else {
+        crate::observe::structure::touching_coordination(sim)
+    };
+    SeriesRow {
+        t_s: t,
+        t_real_s: t / root_l,
+        potential_j: e.potential,
+        kinetic_j: e.kinetic,
+        rotational_j: e.rotational,
+        total_j: e.mechanical(),
+        elastic_j: e.elastic,
+        damping_j: e.damping - ledger0.damping,
+        friction_j: e.friction - ledger0.friction,
+        coordination: c.particles,
+        wall_coordination: c.walls,
+        unbalanced_ratio: unbalanced_force_ratio(sim),
+    }
 }
 
 /// Runs a drop from `st` (from [`start_drop`], or a checkpoint) to its end.
@@ -329,24 +358,7 @@ pub fn continue_drop(
     };
     let ledger0 = st.ledger0.clone();
     let t_start = st.t_start_s;
-    let row = |sim: &Simulation, t: f64| -> SeriesRow {
-        let e = energy(sim);
-        let c = coordination(sim);
-        SeriesRow {
-            t_s: t,
-            t_real_s: t / root_l,
-            potential_j: e.potential,
-            kinetic_j: e.kinetic,
-            rotational_j: e.rotational,
-            total_j: e.mechanical(),
-            elastic_j: e.elastic,
-            damping_j: e.damping - ledger0.damping,
-            friction_j: e.friction - ledger0.friction,
-            coordination: c.particles,
-            wall_coordination: c.walls,
-            unbalanced_ratio: unbalanced_force_ratio(sim),
-        }
-    };
+    let row = |sim: &Simulation, t: f64| series_row(sim, t, root_l, &ledger0);
     loop {
         // A resumable point: the state after the last step's observations.
         if monitor.checkpoint_due(sim.steps) {
