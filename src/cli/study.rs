@@ -3,7 +3,7 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
-use grainfall::io::plot::{self, Plot, Series, Style};
+use grainfall::io::plot::{self, Plot, RefLine, Series, Style};
 use grainfall::io::sample::{write_atomic, Sample};
 use grainfall::io::scenario::{paper, Scenario};
 use grainfall::io::vtk::write_vtp;
@@ -59,6 +59,47 @@ pub fn demo_scenario() -> Scenario {
     sc
 }
 
+/// `--particles N`: a whole number of at least 1 (a negative number is read as a value, so the
+/// answer names the option rather than an "unexpected argument").
+fn parse_particles(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i64>() {
+        Ok(n) if n >= 1 => Ok(n as usize),
+        Ok(_) => Err("out of range (allowed: a whole number of spheres, at least 1)".into()),
+        Err(_) => Err("not a whole number (allowed: a whole number of spheres, at least 1)".into()),
+    }
+}
+
+/// `--threads T`: a whole number of at least 0 (0: automatic).
+fn parse_threads(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i64>() {
+        Ok(n) if n >= 0 => Ok(n as usize),
+        Ok(_) => {
+            Err("out of range (allowed: 0 for automatic, or a whole number of threads)".into())
+        }
+        Err(_) => Err(
+            "not a whole number (allowed: 0 for automatic, or a whole number of threads)".into(),
+        ),
+    }
+}
+
+/// The damping models a drop can use, as `--damping` values (with the aliases the scenario
+/// files accept); `grainfall drop --help` lists them with what each one is.
+fn damping_models() -> clap::builder::PossibleValuesParser {
+    use clap::builder::PossibleValue;
+    clap::builder::PossibleValuesParser::new([
+        PossibleValue::new("paper")
+            .aliases(["mass", "mass-proportional"])
+            .help("the paper's mass-proportional damping: c = 2 beta sqrt(m k) on the absolute velocity and spin of each sphere that touches something"),
+        PossibleValue::new("paper-no-rotation").help("as paper, spin undamped"),
+        PossibleValue::new("tsuji")
+            .alias("dashpot")
+            .help("Tsuji dashpot on the relative normal velocity, c_n = 2 beta sqrt(m* k_n)"),
+        PossibleValue::new("tsuji-particle-mass")
+            .help("as tsuji, with the particle mass instead of m*"),
+        PossibleValue::new("none").help("no damping"),
+    ])
+}
+
 /// Checkpoint and resume options of the long commands.
 #[derive(Args, Debug, Clone)]
 pub struct CheckpointArgs {
@@ -93,10 +134,10 @@ impl CheckpointArgs {
 pub struct Common {
     /// Worker threads (0: automatic: one per 1000 spheres, at most one per core). Results are
     /// identical for any number.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_threads)]
     threads: Option<usize>,
     /// Override the number of spheres (the cross-section is scaled to keep the pile height).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_particles)]
     particles: Option<usize>,
     #[command(flatten)]
     checkpoint: CheckpointArgs,
@@ -149,8 +190,8 @@ pub struct DropArgs {
     /// Drop height, mm (default: the sample's scenario).
     #[arg(long, allow_negative_numbers = true)]
     h0_mm: Option<f64>,
-    /// Damping model (default: the sample's scenario).
-    #[arg(long)]
+    /// Damping model of the drop (default: the sample's scenario, physics.damping).
+    #[arg(long, value_parser = damping_models())]
     damping: Option<String>,
     /// Time step over the Rayleigh time (default: the sample's scenario).
     #[arg(long, allow_negative_numbers = true)]
@@ -170,7 +211,7 @@ pub struct DropArgs {
     #[arg(long)]
     out: PathBuf,
     /// Worker threads (0: automatic: one per 1000 spheres, at most one per core).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_threads)]
     threads: Option<usize>,
     #[command(flatten)]
     checkpoint: CheckpointArgs,
@@ -426,13 +467,10 @@ impl Monitor for RunMonitor {
     }
 
     fn phase_done(&mut self, r: &PhaseReport) {
-        let stress = |s: Option<f64>| {
-            s.map(|v| format!("{v:.3} kPa"))
-                .unwrap_or_else(|| "-".into())
-        };
+        let stress = |s: Option<f64>| s.map(kpa).unwrap_or_else(|| "-".into());
         self.bar.suspend(|| {
             eprintln!(
-                "phase {:<20} {:>8} steps {:>8.1} s wall  ratio {:.2e}{}  top {}  floor {} (weight {:.3} kPa)  packing {:.3}  coordination {:.2}",
+                "phase {:<20} {:>8} steps {:>8.1} s wall  ratio {:.2e}{}  top {}  floor {} (weight {})  packing {:.3}  coordination {:.2}",
                 r.name,
                 r.steps,
                 r.wall_clock_s,
@@ -440,7 +478,11 @@ impl Monitor for RunMonitor {
                 if r.reached { "" } else { " (step limit hit)" },
                 stress(r.top_stress_kpa),
                 stress(r.floor_stress_kpa),
-                r.weight_stress_kpa,
+                if r.weight_stress_kpa.abs() < 5e-4 {
+                    "none: no gravity".to_string()
+                } else {
+                    kpa(r.weight_stress_kpa)
+                },
                 r.packing_fraction,
                 r.coordination
             )
@@ -467,9 +509,10 @@ impl Monitor for RunMonitor {
             let mut s = String::from("id,x_m,y_m,z_m,radius_m\n");
             let p = &sim.particles;
             for i in 0..p.len() {
+                let q = p.pos(i);
                 s += &format!(
                     "{},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-                    p.id[i], p.pos[i].x, p.pos[i].y, p.pos[i].z, p.radius[i]
+                    p.id[i], q.x, q.y, q.z, p.radius[i]
                 );
             }
             let r = write_atomic(&dir.join("first_contact.csv"), s.as_bytes())
@@ -507,14 +550,38 @@ impl Monitor for RunMonitor {
     }
 }
 
+/// A stress in kPa with three decimals, never `-0.000`.
+fn kpa(v: f64) -> String {
+    let v = if v.abs() < 5e-4 { 0.0 } else { v };
+    format!("{v:.3} kPa")
+}
+
 fn print_preparation(rep: &PreparationReport, sc: &Scenario) {
     let (p1, p2) = match sc.material.base.as_str() {
         "steel" => (0.625, 0.447),
         _ => (0.302, 0.215),
     };
     eprintln!(
-        "prepared: top-wall stress phase 1 {:.3} kPa (paper {p1}), phase 2 {:.3} kPa (paper {p2}); floor {:.3} kPa vs weight {:.3} kPa; packing {:.3}; height {:.1} mm; {:.0} s",
-        rep.top_stress_phase1_kpa, rep.top_stress_phase2_kpa, rep.floor_stress_kpa, rep.weight_stress_kpa, rep.packing_fraction, rep.height_mm, rep.wall_clock_s
+        "prepared in {:.0} s: height {:.1} mm, packing {:.3}; floor {} against the weight {} ({:.1}%)",
+        rep.wall_clock_s,
+        rep.height_mm,
+        rep.packing_fraction,
+        kpa(rep.floor_stress_kpa),
+        kpa(rep.weight_stress_kpa),
+        100.0 * rep.floor_stress_kpa / rep.weight_stress_kpa
+    );
+    let how = match sc.preparation.top_stress_kpa {
+        Some(t) => format!(
+            "the top wall pressed to {t} kPa and held it, then the packing relaxed under the stopped wall; the paper reports {p1} and {p2} kPa, which these samples are not expected to keep (README: where the preparation departs from the paper)"
+        ),
+        None => format!(
+            "the top wall stayed at the prism height; the paper reports {p1} and {p2} kPa"
+        ),
+    };
+    eprintln!(
+        "  top-wall stress after phase 1 {}, after phase 2 {}: {how}",
+        kpa(rep.top_stress_phase1_kpa),
+        kpa(rep.top_stress_phase2_kpa)
     );
 }
 
@@ -762,7 +829,7 @@ fn run_drop(
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     if sc.output.plots {
-        draw_plots(&sim, sc, &rows, out)?;
+        draw_plots(&sim, sc, &result, &rows, out)?;
     }
     remove_checkpoint(&cp_path)?;
     eprintln!(
@@ -828,86 +895,154 @@ fn prepare_and_drop(command: &str, sc: &Scenario, out: &Path, resume: bool) -> R
     Ok(())
 }
 
-fn save_plot(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    style: Style,
-    stem: &Path,
-) -> Result<()> {
-    let plot = Plot {
-        title,
-        x_label,
-        y_label,
-        series,
-        style,
-        ..Default::default()
-    };
-    plot::save(&plot, stem).map_err(|e| anyhow!("{e}"))?;
+/// Draws `plot` to `stem` (.png and .svg).
+fn save_plot(plot: &Plot, stem: &Path) -> Result<()> {
+    plot::save(plot, stem).map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
 
-fn draw_plots(sim: &Simulation, sc: &Scenario, rows: &[SeriesRow], out: &Path) -> Result<()> {
+/// The run folder's plots: `energies` (every energy term of series.csv, the first floor
+/// contact marked), `coordination` (from the prepared state at the release) and `profile` (the
+/// top layer with h_f by both rules).
+fn draw_plots(
+    sim: &Simulation,
+    sc: &Scenario,
+    result: &DropResult,
+    rows: &[SeriesRow],
+    out: &Path,
+) -> Result<()> {
     let col = |f: fn(&SeriesRow) -> f64, label: &str| Series {
         label: label.into(),
         points: rows.iter().map(|r| (r.t_real_s, f(r))).collect(),
     };
     let time = "real-equivalent time since release (s)";
+    let contact: Vec<RefLine> = result
+        .first_floor_contact_real_s
+        .map(|t| RefLine {
+            label: format!("first floor contact, t = {t:.4} s"),
+            vertical: true,
+            at: t,
+        })
+        .into_iter()
+        .collect();
     let energies = [
         col(|r| r.potential_j, "potential"),
-        col(|r| r.kinetic_j, "kinetic"),
-        col(|r| r.rotational_j, "rotational"),
-        col(|r| r.total_j, "total"),
+        col(|r| r.kinetic_j, "kinetic (translation)"),
+        col(|r| r.rotational_j, "kinetic (rotation)"),
+        col(|r| r.total_j, "total = potential + kinetic"),
+        col(|r| r.elastic_j, "elastic (contact springs)"),
+        col(|r| r.damping_j, "dissipated by damping"),
+        col(|r| r.friction_j, "dissipated by friction"),
     ];
+    // The paper's damping acts on the absolute velocity of every sphere that touches another,
+    // so a sample falling as a packed body loses energy before it meets the floor.
+    let mut note = String::new();
+    if let (Some(t), Some(first)) = (result.first_floor_contact_real_s, rows.first()) {
+        let before = rows.iter().take_while(|r| r.t_real_s <= t).last();
+        if let Some(b) = before.filter(|_| first.total_j > 0.0) {
+            let loss = (first.total_j - b.total_j) / first.total_j;
+            if loss > 1e-3 {
+                let why = if sc.physics.damping.starts_with("paper")
+                    || sc.physics.damping.starts_with("mass")
+                {
+                    "the paper's damping acts on the absolute velocity of every sphere that touches another, and in free fall the spheres still touch one another"
+                } else {
+                    "damping and friction act in the contacts the falling spheres still have"
+                };
+                note = format!(
+                    "Free fall (release to first floor contact): the total energy loses {:.1}% of its value at the release before any impact, {:.1} points of it to damping: {why}.",
+                    100.0 * loss,
+                    100.0 * b.damping_j / first.total_j
+                );
+            }
+        }
+    }
     save_plot(
-        &format!("{}: energies", sc.name),
-        time,
-        "energy (J)",
-        &energies,
-        Style::Line,
+        &Plot {
+            title: &format!(
+                "{}: energies after the release ({} damping, beta {}, h0 {} mm)",
+                sc.name, sc.physics.damping, sc.physics.beta, sc.drop.h0_mm
+            ),
+            x_label: time,
+            y_label: "energy (J)",
+            series: &energies,
+            style: Style::Line,
+            lines: &contact,
+            note: &note,
+            ..Default::default()
+        },
         &out.join("energies"),
     )?;
     let coord = [
-        col(|r| r.coordination, "sphere-sphere"),
-        col(|r| r.wall_coordination, "sphere-wall"),
+        col(|r| r.coordination, "sphere-sphere contacts"),
+        col(|r| r.wall_coordination, "sphere-wall contacts"),
     ];
+    let note = match rows.first() {
+        Some(r) if r.t_real_s == 0.0 => format!(
+            "t = 0 is the prepared sample at its release: {:.2} sphere-sphere contacts per sphere (the support no longer counts among the walls).",
+            r.coordination
+        ),
+        _ => String::new(),
+    };
     save_plot(
-        &format!("{}: coordination number", sc.name),
-        time,
-        "contacts per sphere",
-        &coord,
-        Style::Line,
+        &Plot {
+            title: &format!("{}: coordination number after the release", sc.name),
+            x_label: time,
+            y_label: "contacts per sphere",
+            series: &coord,
+            style: Style::Line,
+            lines: &contact,
+            note: &note,
+            ..Default::default()
+        },
         &out.join("coordination"),
     )?;
     let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
-    let hr = measure_height(
-        sim,
-        [0.0, w, 0.0, d],
-        0.0,
-        2.0 * sc.particles.radius_mm * 1e-3,
-    );
-    let top = Series {
-        label: "top-layer spheres".into(),
+    let diameter = 2.0 * sc.particles.radius_mm * 1e-3;
+    let hr = measure_height(sim, [0.0, w, 0.0, d], 0.0, diameter);
+    let top = [Series {
+        label: format!(
+            "top of the highest sphere of each column ({})",
+            hr.top_layer.len()
+        ),
         points: hr
             .top_layer
             .iter()
             .map(|t| (t.0 * 1e3, t.2 * 1e3))
             .collect(),
-    };
-    // The mean as a dense row of dots, so it reads as a line in a points plot.
-    let mean = Series {
-        label: format!("h_f = {:.1} mm", hr.h_f * 1e3),
-        points: (0..=200)
-            .map(|k| (k as f64 / 200.0 * w * 1e3, hr.h_f * 1e3))
-            .collect(),
-    };
+    }];
+    let heights = [
+        RefLine {
+            label: format!("h_f, column rule: {:.2} mm", hr.h_f * 1e3),
+            vertical: false,
+            at: hr.h_f * 1e3,
+        },
+        RefLine {
+            label: format!("h_f, surface rule: {:.2} mm", hr.h_f_surface * 1e3),
+            vertical: false,
+            at: hr.h_f_surface * 1e3,
+        },
+    ];
+    let note = format!(
+        "Column rule: the {:.0} x {:.0} mm floor is divided into square columns one sphere diameter ({:.1} mm) wide; the sphere with the highest top in each column is in the top layer (dots), and h_f is the mean height of their tops above the floor. Surface rule: (highest + lowest top-layer top) / 2, as the experiments measured. Spheres of all depths y are drawn against x.",
+        sc.container.width_mm,
+        sc.container.depth_mm,
+        diameter * 1e3
+    );
     save_plot(
-        &format!("{}: top layer (x, z)", sc.name),
-        "x (mm)",
-        "top of sphere above floor (mm)",
-        &[top, mean],
-        Style::Points,
+        &Plot {
+            title: &format!(
+                "{}: top layer after the drop, and h_f by both rules",
+                sc.name
+            ),
+            x_label: "x (mm)",
+            y_label: "height of the sphere top above the floor, z + r (mm)",
+            series: &top,
+            style: Style::Points,
+            lines: &heights,
+            note: &note,
+            ..Default::default()
+        },
         &out.join("profile"),
     )
 }

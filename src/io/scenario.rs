@@ -541,12 +541,18 @@ impl Scenario {
                 "0 < skin/radius <= 2",
             );
         }
-        if let Err(e) = DampingModel::from_name(&ph.damping, 0.0) {
-            return Err(("physics.damping".into(), e.to_string()));
+        // A word, not a number: say which words are allowed rather than "out of range".
+        let unknown = |d: &str| {
+            format!(
+                "'{d}' is not a damping model (allowed: paper, paper-no-rotation, tsuji, tsuji-particle-mass, none)"
+            )
+        };
+        if DampingModel::from_name(&ph.damping, 0.0).is_err() {
+            return Err(("physics.damping".into(), unknown(&ph.damping)));
         }
         if let Some(d) = &ph.damping_preparation {
-            if let Err(e) = DampingModel::from_name(d, 0.0) {
-                return Err(("physics.damping_preparation".into(), e.to_string()));
+            if DampingModel::from_name(d, 0.0).is_err() {
+                return Err(("physics.damping_preparation".into(), unknown(d)));
             }
         }
         for (k, v) in [
