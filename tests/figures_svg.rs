@@ -445,7 +445,7 @@ fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
         } as u32)
     };
     let b = s.as_bytes();
-    if b.len() % 4 != 0 {
+    if !b.len().is_multiple_of(4) {
         return Err(format!("length {} is not a multiple of 4", b.len()));
     }
     let mut out = Vec::with_capacity(b.len() / 4 * 3);

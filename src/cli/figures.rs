@@ -4,7 +4,7 @@
 use super::sweep::collect;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use grainfall::io::plot::{self, BoxMark, Plot, Series, Style};
+use grainfall::io::plot::{self, BoxMark, Plot, RefLine, Series, Style};
 use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow};
 use grainfall::io::sweep::SweepFile;
 use std::fmt::Write as _;
@@ -33,12 +33,25 @@ pub struct ReportArgs {
     measured: Option<PathBuf>,
 }
 
-/// A written figure: file stem (without extension) and caption.
+/// A written figure: file stem (without extension), title and the words of its caption.
 pub struct Figure {
     /// Path without extension (`.png` and `.svg` exist).
     pub stem: PathBuf,
-    /// What it shows.
+    /// Its title (also drawn on the figure).
     pub caption: String,
+    /// What it shows: axes, series, marks.
+    pub shows: String,
+    /// What to look for in it (the paper's conclusion it bears on).
+    pub look_for: String,
+    /// The paper's figure(s) it corresponds to, e.g. "Fig. 13".
+    pub paper: String,
+}
+
+/// The words of a figure's caption: what it shows, what to look for, the paper's figure.
+struct Words {
+    shows: String,
+    look_for: String,
+    paper: &'static str,
 }
 
 fn distinct(v: impl Iterator<Item = f64>) -> Vec<f64> {
@@ -88,37 +101,52 @@ struct Figs<'a> {
 }
 
 impl Figs<'_> {
-    #[allow(clippy::too_many_arguments)]
-    fn save(
-        &mut self,
-        name: &str,
-        caption: String,
-        x_label: &str,
-        y_label: &str,
-        series: &[Series],
-        style: Style,
-        x_log: bool,
-        boxes: &[BoxMark],
-    ) -> Result<()> {
+    /// Draws `plot` (its title is the caption) to `out/name` and records it with `words`.
+    fn save(&mut self, name: &str, plot: Plot, words: Words) -> Result<()> {
         let stem = self.out.join(name);
-        let p = Plot {
-            title: &caption,
-            x_label,
-            y_label,
-            series,
-            style,
-            x_log,
-            boxes,
-            boxes_label: if boxes.is_empty() {
-                ""
-            } else {
-                "measured (mean ± SD)"
-            },
-            ..Default::default()
-        };
-        plot::save(&p, &stem).map_err(|e| anyhow!("{e}"))?;
-        self.list.push(Figure { stem, caption });
+        plot::save(&plot, &stem).map_err(|e| anyhow!("{e}"))?;
+        self.list.push(Figure {
+            stem,
+            caption: plot.title.to_string(),
+            shows: words.shows,
+            look_for: words.look_for,
+            paper: words.paper.to_string(),
+        });
         Ok(())
+    }
+}
+
+/// Label of the damping-ratio axis.
+const BETA_AXIS: &str = "damping ratio beta (dimensionless)";
+/// Label of the time axis of the histories.
+const TIME_AXIS: &str = "real-equivalent time since release (s)";
+
+/// The dashed marks of the first floor contact of `cases`: one line when they agree within a
+/// millisecond, else the earliest and the latest.
+fn contact_lines(cases: &[&ResultRow]) -> Vec<RefLine> {
+    let t: Vec<f64> = cases
+        .iter()
+        .map(|r| r.first_floor_contact_real_s)
+        .filter(|t| t.is_finite())
+        .collect();
+    let (Some(lo), Some(hi)) = (
+        t.iter().copied().reduce(f64::min),
+        t.iter().copied().reduce(f64::max),
+    ) else {
+        return Vec::new();
+    };
+    let line = |label: String, at: f64| RefLine {
+        label,
+        vertical: true,
+        at,
+    };
+    if hi - lo < 1e-3 {
+        vec![line(format!("first floor contact, t = {lo:.4} s"), lo)]
+    } else {
+        vec![
+            line(format!("first floor contact, earliest (t = {lo:.4} s)"), lo),
+            line(format!("first floor contact, latest (t = {hi:.4} s)"), hi),
+        ]
     }
 }
 
@@ -151,27 +179,44 @@ pub fn make_figures(
             .collect();
         let by = |b: f64, h: f64| rs.iter().find(|r| r.beta == b && r.h0_mm == h).copied();
         // Figs. 10/12: h_f against h0, one line per beta.
-        let per_beta = |val: fn(&ResultRow) -> f64| -> Vec<Series> {
-            betas
-                .iter()
-                .map(|&b| Series {
-                    label: format!("beta = {b}"),
-                    points: heights
-                        .iter()
-                        .filter_map(|&h| by(b, h).map(|r| (h, val(r))))
-                        .collect(),
-                })
-                .collect()
+        let per_beta: Vec<Series> = betas
+            .iter()
+            .map(|&b| Series {
+                label: format!("beta = {b}"),
+                points: heights
+                    .iter()
+                    .filter_map(|&h| by(b, h).map(|r| (h, r.h_f_mm)))
+                    .collect(),
+            })
+            .collect();
+        let boxes_words = if meas.is_empty() {
+            String::new()
+        } else {
+            "; black boxes: the measured mean ± SD at each drop height".to_string()
         };
         f.save(
             &format!("hf_vs_h0_{mat}"),
-            format!("{mat}: final height against drop height (Figs. 10, 12)"),
-            "drop height h0 (mm)",
-            "final height h_f (mm)",
-            &per_beta(|r| r.h_f_mm),
-            Style::LinePoints,
-            false,
-            &meas,
+            Plot {
+                title: &format!("{mat}: final height against drop height (Figs. 10, 12)"),
+                x_label: "drop height h0 (mm)",
+                y_label: "final height h_f, column rule (mm)",
+                series: &per_beta,
+                style: Style::LinePoints,
+                boxes: &meas,
+                boxes_label: if meas.is_empty() {
+                    ""
+                } else {
+                    "measured (mean ± SD)"
+                },
+                ..Default::default()
+            },
+            Words {
+                shows: format!(
+                    "Final height h_f of the {mat} sample after each drop (top-layer column rule: the mean top of the highest sphere of each one-diameter column), against the drop height h0, one line per beta{boxes_words}."
+                ),
+                look_for: "h_f rising with beta at the low drop heights (the paper's conclusion 2), the lines of the betas closing up at the greatest heights (conclusion 3), and h_f first rising with h0, then falling slightly (conclusion 4). With measurements: the betas whose line passes through every box.".into(),
+                paper: "Figs. 10 and 12",
+            },
         )?;
         // Fig. 13: h_f against beta, one line per h0.
         let per_h0 = |val: fn(&ResultRow) -> f64| -> Vec<Series> {
@@ -187,40 +232,69 @@ pub fn make_figures(
                 .collect()
         };
         let log_beta = betas.iter().all(|&b| b > 0.0) && betas.len() > 1;
+        let beta_scale = if log_beta { "log" } else { "linear" };
         f.save(
             &format!("hf_vs_beta_{mat}"),
-            format!("{mat}: final height against beta (Fig. 13)"),
-            "damping ratio beta",
-            "final height h_f (mm)",
-            &per_h0(|r| r.h_f_mm),
-            Style::LinePoints,
-            log_beta,
-            &[],
+            Plot {
+                title: &format!("{mat}: final height against beta (Fig. 13)"),
+                x_label: BETA_AXIS,
+                y_label: "final height h_f, column rule (mm)",
+                series: &per_h0(|r| r.h_f_mm),
+                style: Style::LinePoints,
+                x_log: log_beta,
+                ..Default::default()
+            },
+            Words {
+                shows: format!(
+                    "Final height h_f of the {mat} sample against beta ({beta_scale} axis), one line per drop height."
+                ),
+                look_for: "Steep lines at the low drop heights (h_f grows with beta: the more damped sample packs more loosely) against flat ones at the greatest heights (conclusions 2 and 3).".into(),
+                paper: "Fig. 13",
+            },
         )?;
         // Figs. 18-19: energies at first floor contact against beta.
         f.save(
             &format!("potential_at_first_contact_{mat}"),
-            format!("{mat}: potential energy at first floor contact (Fig. 18)"),
-            "damping ratio beta",
-            "potential energy (J)",
-            &per_h0(|r| r.potential_at_first_contact_j),
-            Style::LinePoints,
-            log_beta,
-            &[],
+            Plot {
+                title: &format!("{mat}: potential energy at first floor contact (Fig. 18)"),
+                x_label: BETA_AXIS,
+                y_label: "potential energy at first floor contact (J)",
+                series: &per_h0(|r| r.potential_at_first_contact_j),
+                style: Style::LinePoints,
+                x_log: log_beta,
+                ..Default::default()
+            },
+            Words {
+                shows: format!(
+                    "Gravitational potential energy (above the floor) of the {mat} spheres at the moment the first one touches the floor, against beta, one line per drop height."
+                ),
+                look_for: "It grows with beta: the paper's damping slows the spheres still in contact during the fall, so the sample arrives spread out, its upper spheres still high (conclusion 5).".into(),
+                paper: "Fig. 18",
+            },
         )?;
         f.save(
             &format!("kinetic_at_first_contact_{mat}"),
-            format!("{mat}: kinetic energy at first floor contact (Fig. 19)"),
-            "damping ratio beta",
-            "kinetic energy (J)",
-            &per_h0(|r| r.kinetic_at_first_contact_j),
-            Style::LinePoints,
-            log_beta,
-            &[],
+            Plot {
+                title: &format!("{mat}: kinetic energy at first floor contact (Fig. 19)"),
+                x_label: BETA_AXIS,
+                y_label: "kinetic energy at first floor contact (J)",
+                series: &per_h0(|r| r.kinetic_at_first_contact_j),
+                style: Style::LinePoints,
+                x_log: log_beta,
+                ..Default::default()
+            },
+            Words {
+                shows: format!(
+                    "Kinetic energy (translation + rotation) of the {mat} spheres at the first floor contact, against beta, one line per drop height."
+                ),
+                look_for: "It falls as beta rises (conclusion 5): the energy the paper's damping takes from the falling spheres before any impact.".into(),
+                paper: "Fig. 19",
+            },
         )?;
         // Per drop height: time series per beta (Figs. 14-16, 20-21) and Fig. 17.
         for &h in &heights {
             let cases: Vec<&ResultRow> = betas.iter().filter_map(|&b| by(b, h)).collect();
+            let contact = contact_lines(&cases);
             let mut energy: [Vec<Series>; 3] = Default::default();
             let mut coord = Vec::new();
             let mut disp = Vec::new();
@@ -238,7 +312,8 @@ pub fn make_figures(
                         "coordination",
                     ],
                 )?;
-                // Normalised by the energy at release (all potential: the sample is at rest).
+                // Normalised by the energy at release (all potential: the sample is at rest;
+                // the first row is the release itself).
                 let e0 = c[4].first().copied().filter(|e| *e > 0.0).unwrap_or(1.0);
                 let col = |k: usize, add: Option<usize>| Series {
                     label: label.clone(),
@@ -269,42 +344,95 @@ pub fn make_figures(
                 }
             }
             let hs = format!("{h}").replace('.', "p");
-            let time = "real-equivalent time since release (s)";
-            for (k, (what, fig)) in [("potential", 14), ("kinetic", 15), ("total", 16)]
-                .iter()
-                .enumerate()
-            {
+            let energy_words = [
+                (
+                    "potential",
+                    "Fig. 14",
+                    "Gravitational potential energy",
+                    "A free-fall parabola until the first floor contact (dashed), then a quick drop to the settled sample's; the lines of the betas differ little.",
+                ),
+                (
+                    "kinetic",
+                    "Fig. 15",
+                    "Kinetic energy (translation + rotation)",
+                    "The peak at the first floor contact, lower for higher beta (conclusion 5), then the decay while the spheres settle.",
+                ),
+                (
+                    "total",
+                    "Fig. 16",
+                    "Total energy (potential + kinetic)",
+                    "The slope before the first floor contact: the paper's damping acts on the absolute velocity of every sphere that touches another, so it drains energy in free fall, the more the higher beta; then the fall at impact.",
+                ),
+            ];
+            for (k, (what, fig, title, look)) in energy_words.iter().enumerate() {
+                let note = if *what == "total" && !contact.is_empty() {
+                    "Before the first floor contact no sphere has hit anything: the fall of the total energy there is the paper's damping acting on spheres that still touch one another."
+                } else {
+                    ""
+                };
                 f.save(
                     &format!("energy_{what}_{mat}_h{hs}"),
-                    format!("{mat}, h0 = {h} mm: normalised {what} energy (Fig. {fig})"),
-                    time,
-                    &format!("{what} energy / energy at release"),
-                    &energy[k],
-                    Style::Line,
-                    false,
-                    &[],
+                    Plot {
+                        title: &format!(
+                            "{mat}, h0 = {h} mm: normalised {what} energy ({fig})"
+                        ),
+                        x_label: TIME_AXIS,
+                        y_label: &format!("{what} energy / energy at release (dimensionless)"),
+                        series: &energy[k],
+                        style: Style::Line,
+                        lines: &contact,
+                        note,
+                        ..Default::default()
+                    },
+                    Words {
+                        shows: format!(
+                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per beta; dashed: the first floor contact."
+                        ),
+                        look_for: look.to_string(),
+                        paper: fig,
+                    },
                 )?;
             }
             f.save(
                 &format!("coordination_{mat}_h{hs}"),
-                format!("{mat}, h0 = {h} mm: coordination number (Figs. 20, 21)"),
-                time,
-                "sphere-sphere contacts per sphere",
-                &coord,
-                Style::Line,
-                false,
-                &[],
+                Plot {
+                    title: &format!("{mat}, h0 = {h} mm: coordination number (Figs. 20, 21)"),
+                    x_label: TIME_AXIS,
+                    y_label: "sphere-sphere contacts per sphere",
+                    series: &coord,
+                    style: Style::Line,
+                    lines: &contact,
+                    note: "t = 0 is the prepared sample at its release.",
+                    ..Default::default()
+                },
+                Words {
+                    shows: format!(
+                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per beta; dashed: the first floor contact."
+                    ),
+                    look_for: "A fast fall right after the release (the released contacts push the spheres apart), a fast rise on impact, then a slow creep up while the sample settles (conclusion 6).".into(),
+                    paper: "Figs. 20 and 21",
+                },
             )?;
             if !disp.is_empty() {
                 f.save(
                     &format!("dispersion_{mat}_h{hs}"),
-                    format!("{mat}, h0 = {h} mm: spheres at first floor contact (Fig. 17)"),
-                    "x (mm)",
-                    "height z of the sphere centre (mm)",
-                    &disp,
-                    Style::Points,
-                    false,
-                    &[],
+                    Plot {
+                        title: &format!(
+                            "{mat}, h0 = {h} mm: spheres at first floor contact (Fig. 17)"
+                        ),
+                        x_label: "x (mm)",
+                        y_label: "height z of the sphere centre above the floor (mm)",
+                        series: &disp,
+                        style: Style::Points,
+                        ..Default::default()
+                    },
+                    Words {
+                        shows: format!(
+                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per beta."
+                        ),
+                        look_for: "The height span of the falling sample grows with beta (conclusion 5): damped spheres in contact fall slower than free ones.".into(),
+                        paper: "Fig. 17",
+                    },
                 )?;
             }
         }
@@ -354,56 +482,321 @@ fn base64(data: &[u8]) -> String {
     s
 }
 
+/// `s` escaped for HTML text and attribute values.
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
-/// `grainfall report`: one self-contained HTML page (images inlined) with the results table,
-/// the calibration (when `calibration.json` is in the folder) and every figure.
+/// Fewest decimals (at most 8) that write every value of a column exactly, e.g. 4 for
+/// 0.0005 and 0.002.
+fn exact_decimals(values: &[f64]) -> usize {
+    values
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|&v| {
+            (0..=8)
+                .find(|&d| {
+                    let p = 10f64.powi(d as i32);
+                    ((v * p).round() / p - v).abs() <= 1e-9 * v.abs().max(1e-300)
+                })
+                .unwrap_or(8)
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Decimals that give the smallest non-zero value of a column `sig` significant digits (at
+/// most 8), so one format serves the whole column.
+fn significant_decimals(values: &[f64], sig: i32) -> usize {
+    let smallest = values
+        .iter()
+        .filter(|v| v.is_finite() && **v != 0.0)
+        .map(|v| v.abs())
+        .reduce(f64::min);
+    match smallest {
+        Some(m) => (sig - 1 - m.log10().floor() as i32).clamp(0, 8) as usize,
+        None => 0,
+    }
+}
+
+/// `v` with `d` decimals, or a dash when it is missing (NaN).
+fn fixed(v: f64, d: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.d$}")
+    } else {
+        "–".to_string()
+    }
+}
+
+/// Anchor name of a figure in the report.
+fn anchor(fg: &Figure) -> String {
+    let name = fg
+        .stem
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    format!(
+        "fig-{}",
+        name.replace(|c: char| !c.is_ascii_alphanumeric(), "-")
+    )
+}
+
+/// An HTML table of (name, value) rows; the values are HTML already.
+fn key_values(rows: &[(&str, String)]) -> String {
+    let mut h = String::from("<table class=\"kv\">\n");
+    for (k, v) in rows {
+        let _ = writeln!(h, "<tr><th>{}</th><td>{v}</td></tr>", esc(k));
+    }
+    h + "</table>\n"
+}
+
+/// The run parameters of the sweep `sw` recorded in `dir`: the sweep's levels and names, and per
+/// sample its scenario, preparation and the drops' time step.
+fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> String {
+    let mut h = String::new();
+    let Some(sw) = sw else {
+        return "<p>No sweep.toml in this folder: the parameters of the drops are in each case's summary.json.</p>\n".into();
+    };
+    let numbers = sw
+        .betas
+        .iter()
+        .enumerate()
+        .map(|(k, b)| format!("{} = {b}", k + 1))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let letters = sw
+        .h0_mm
+        .iter()
+        .enumerate()
+        .map(|(k, z)| format!("{} = {z} mm", (b'a' + k as u8) as char))
+        .collect::<Vec<_>>()
+        .join(", ");
+    h += "<h3>Sweep</h3>\n";
+    h += &key_values(&[
+        ("name", esc(&sw.name)),
+        (
+            "damping model of the drops",
+            esc(sw.damping.as_deref().unwrap_or("each sample's scenario")),
+        ),
+        ("betas (case number)", esc(&numbers)),
+        ("drop heights h0 (case letter)", esc(&letters)),
+        (
+            "case names",
+            esc(&format!(
+                "{} + sample + beta number + height letter, numbered and lettered in the sweep file's order (the paper's names, e.g. TA3b, only when the sweep lists the paper's betas and heights in the paper's order, as scenarios/sweeps/paper.toml does)",
+                if sw.prefix.is_empty() { "(no prefix)" } else { &sw.prefix }
+            )),
+        ),
+        ("cases", format!("{} of {} finished", rows.len(), sw.cases().len())),
+    ]);
+    for (si, smp) in sw.samples.iter().enumerate() {
+        let _ = writeln!(h, "<h3>Sample {}</h3>", esc(&smp.name));
+        let names: Vec<String> = sw
+            .cases()
+            .into_iter()
+            .filter(|c| c.sample == si)
+            .map(|c| c.name)
+            .collect();
+        let first = names
+            .iter()
+            .map(|n| dir.join("cases").join(n).join("summary.json"))
+            .find(|p| p.is_file())
+            .and_then(|p| std::fs::read_to_string(p).ok())
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let file = dir.join("samples").join(format!("{}.sample", smp.name));
+        let sample = grainfall::io::sample::Sample::load(&file).ok();
+        let mut kv: Vec<(&str, String)> = vec![("scenario", esc(&smp.scenario))];
+        if let Some(s) = &sample {
+            let sc = &s.scenario;
+            let m = sc.material().ok();
+            kv.push(("spheres", format!("{}", sc.particles.count)));
+            kv.push((
+                "material",
+                esc(&match &m {
+                    Some(m) => format!(
+                        "{}: G = {:.3e} Pa, nu = {}, density {} kg/m³ (mass scaling {}), friction {} (preparation {})",
+                        m.name, m.shear_modulus, m.poisson, m.density, sc.physics.mass_scaling, m.friction, sc.material.friction_preparation
+                    ),
+                    None => sc.material.base.clone(),
+                }),
+            ));
+            kv.push((
+                "sphere radius",
+                esc(&format!(
+                    "{} mm (spread {}; placed at {} mm, then grown)",
+                    sc.particles.radius_mm,
+                    sc.particles.radius_spread,
+                    sc.particles.initial_radius_mm
+                )),
+            ));
+            kv.push((
+                "prism",
+                esc(&format!(
+                    "{} x {} x {} mm, walls: {}",
+                    sc.container.width_mm,
+                    sc.container.depth_mm,
+                    sc.container.height_mm,
+                    sc.container.wall
+                )),
+            ));
+            kv.push((
+                "preparation",
+                esc(&format!(
+                    "damping {} at beta {}; growth over {} steps; top wall {}; equilibrium at an unbalanced force ratio <= {}",
+                    sc.physics.damping_preparation.as_deref().unwrap_or(&sc.physics.damping),
+                    sc.physics.beta_preparation,
+                    sc.preparation.growth_steps,
+                    match sc.preparation.top_stress_kpa {
+                        Some(t) => format!("pressed to {t} kPa"),
+                        None => "fixed at the prism height".into(),
+                    },
+                    sc.preparation.ratio_target
+                )),
+            ));
+            let p = &s.preparation;
+            kv.push((
+                "prepared sample",
+                esc(&format!(
+                    "height {:.2} mm, packing fraction {:.4}, floor stress {:.3} kPa against a weight of {:.3} kPa; top-wall stress {:.3} kPa after phase 1, {:.3} kPa after phase 2; {:.0} s",
+                    p.height_mm, p.packing_fraction, p.floor_stress_kpa, p.weight_stress_kpa,
+                    p.top_stress_phase1_kpa, p.top_stress_phase2_kpa, p.wall_clock_s
+                )),
+            ));
+            kv.push((
+                "end of a drop",
+                esc(&format!(
+                    "unbalanced force ratio < {} after the first floor contact, kinetic energy < {} of its peak; at most {} s (real)",
+                    sc.drop.ratio_target, sc.drop.kinetic_fraction, sc.drop.max_real_time_s
+                )),
+            ));
+        } else {
+            kv.push((
+                "sample file",
+                esc(&format!("{} is not in this folder: the scenario's details are in the sweep file's sample", file.display())),
+            ));
+        }
+        if let Some(v) = &first {
+            let num = |k: &str| v.get(k).and_then(|x| x.as_f64());
+            if let (Some(dt), Some(f)) = (num("dt_s"), num("dt_over_rayleigh")) {
+                let adaptive = v.get("adaptive_dt").and_then(|x| x.as_bool()) == Some(true);
+                kv.push((
+                    "time step of the drops",
+                    esc(&format!(
+                        "{dt:.3e} s = {f:.3} Rayleigh times{}",
+                        if adaptive {
+                            " at the start (adaptive)"
+                        } else {
+                            " (fixed)"
+                        }
+                    )),
+                ));
+            }
+        }
+        kv.push(("cases", esc(&names.join(", "))));
+        h += &key_values(&kv);
+    }
+    h
+}
+
+/// `grainfall report`: one self-contained HTML page (images inlined) with a contents list, the
+/// run parameters, the results table, the calibration (when `calibration.json` is in the
+/// folder) and every figure with its caption.
 pub fn report_cmd(a: ReportArgs) -> Result<()> {
     let measured = load_measured(&a.measured)?;
     let rows = rows_for(&a.dir)?;
     let figs = make_figures(&a.dir, &rows, &a.dir.join("figures"), &measured)?;
-    let title = a
-        .dir
-        .join("sweep.toml")
+    let record = a.dir.join("sweep.toml");
+    let sw = record
         .is_file()
-        .then(|| SweepFile::from_file(&a.dir.join("sweep.toml")).ok())
-        .flatten()
-        .map(|s| s.name)
+        .then(|| SweepFile::from_file(&record).ok())
+        .flatten();
+    let title = sw
+        .as_ref()
+        .map(|s| s.name.clone())
         .unwrap_or_else(|| a.dir.display().to_string());
+    let cal = [
+        a.dir.join("calibration").join("calibration.json"),
+        a.dir.join("calibration.json"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file());
+
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>grainfall sweep {t}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}img{{max-width:100%}}figure{{margin:1em 0}}</style></head><body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, grainfall {}. Final heights h_f by the top-layer column rule; energies in J; times are real-equivalent seconds.</p>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>grainfall sweep {t}</title>\n<style>\nbody{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}}\ntable{{border-collapse:collapse;margin:0.5em 0}}\ntd,th{{border:1px solid #bbb;padding:2px 6px}}\ntable.results td{{text-align:right}}\ntable.results td.text{{text-align:left}}\ntable.kv th{{text-align:left;background:#f3f3f3;font-weight:normal}}\nimg{{max-width:100%;border:1px solid #ddd}}\nfigure{{margin:1.5em 0}}\nfigcaption{{max-width:60em}}\n</style>\n</head>\n<body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, made with grainfall {}. Final heights h_f by the top-layer column rule (the mean top of the highest sphere of each one-diameter column) and by the experiments' surface rule ((highest + lowest top) / 2); energies in J; times in real-equivalent seconds since the release (simulated time over the square root of the mass scaling).</p>\n",
         rows.len(),
         env!("CARGO_PKG_VERSION"),
         t = esc(&title)
     );
-    h += "<h2>Results</h2>\n<table><tr><th>test</th><th>material</th><th>beta</th><th>h0 (mm)</th><th>h_f (mm)</th><th>h_f surface rule (mm)</th><th>packing fraction</th><th>max kinetic (J)</th><th>steps</th><th>wall clock (s)</th></tr>\n";
+
+    // Contents.
+    h += "<nav>\n<h2>Contents</h2>\n<ol>\n<li><a href=\"#parameters\">Run parameters</a></li>\n<li><a href=\"#results\">Results</a></li>\n";
+    if cal.is_some() {
+        h += "<li><a href=\"#calibration\">Calibration of beta</a></li>\n";
+    }
+    h += "<li><a href=\"#figures\">Figures</a>\n<ol>\n";
+    for fg in &figs {
+        let _ = writeln!(
+            h,
+            "<li><a href=\"#{}\">{}</a></li>",
+            anchor(fg),
+            esc(&fg.caption)
+        );
+    }
+    h += "</ol>\n</li>\n</ol>\n</nav>\n";
+
+    h += "<h2 id=\"parameters\">Run parameters</h2>\n";
+    h += &parameters_html(&a.dir, sw.as_ref(), &rows);
+
+    // Results: one number format per column.
+    let col = |f: fn(&ResultRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    let d_beta = exact_decimals(&col(|r| r.beta));
+    let d_h0 = exact_decimals(&col(|r| r.h0_mm));
+    let energy_cols = [
+        col(|r| r.max_kinetic_j),
+        col(|r| r.kinetic_at_first_contact_j),
+        col(|r| r.potential_at_first_contact_j),
+    ];
+    let d_e: Vec<usize> = energy_cols
+        .iter()
+        .map(|c| significant_decimals(c, 3))
+        .collect();
+    h += "<h2 id=\"results\">Results</h2>\n<table class=\"results\">\n<tr><th>test</th><th>material</th><th>damping</th><th>spheres</th><th>beta</th><th>h0 (mm)</th><th>h_f, column rule (mm)</th><th>h_f, surface rule (mm)</th><th>packing fraction</th><th>first floor contact (s)</th><th>kinetic at first contact (J)</th><th>potential at first contact (J)</th><th>peak kinetic (J)</th><th>reached equilibrium</th><th>steps</th><th>wall clock (s)</th></tr>\n";
     for r in &rows {
         let _ = writeln!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.2}</td><td>{:.4}</td><td>{:.4e}</td><td>{}</td><td>{:.0}</td></tr>",
-            esc(&r.test), esc(&r.material), r.beta, r.h0_mm, r.h_f_mm, r.h_f_surface_mm, r.packing_fraction, r.max_kinetic_j, r.steps, r.wall_clock_s
+            "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"text\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"text\">{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&r.test),
+            esc(&r.material),
+            esc(&r.damping),
+            r.particles,
+            fixed(r.beta, d_beta),
+            fixed(r.h0_mm, d_h0),
+            fixed(r.h_f_mm, 2),
+            fixed(r.h_f_surface_mm, 2),
+            fixed(r.packing_fraction, 4),
+            fixed(r.first_floor_contact_real_s, 4),
+            fixed(r.kinetic_at_first_contact_j, d_e[1]),
+            fixed(r.potential_at_first_contact_j, d_e[2]),
+            fixed(r.max_kinetic_j, d_e[0]),
+            if r.reached_target { "yes" } else { "no: stopped at the time limit" },
+            r.steps,
+            fixed(r.wall_clock_s, 0)
         );
     }
-    h += "</table>\n";
-    let cal = a.dir.join("calibration").join("calibration.json");
-    let cal = if cal.is_file() {
-        Some(cal)
-    } else {
-        Some(a.dir.join("calibration.json")).filter(|p| p.is_file())
-    };
+    h += "</table>\n<p>Reached equilibrium: the unbalanced force ratio fell below the target after the first floor contact with the kinetic energy below its fraction of the peak; “no” marks a drop stopped at its time limit, whose h_f is that of a sample not yet at rest.</p>\n";
+
     if let Some(cal) = cal {
         let v: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(&cal)
                 .with_context(|| format!("cannot read {}", cal.display()))?,
         )
         .with_context(|| format!("{}: not JSON", cal.display()))?;
-        h += "<h2>Calibration of beta</h2>\n<ul>\n";
+        h += "<h2 id=\"calibration\">Calibration of beta</h2>\n<ul>\n";
         for m in v
             .get("materials")
             .and_then(|m| m.as_array())
@@ -418,38 +811,52 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
         }
         h += "</ul>\n";
         if let Some(dir) = cal.parent() {
-            for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-                let p = e.path();
-                if p.extension().is_some_and(|x| x == "png") {
-                    let bytes = std::fs::read(&p)
-                        .with_context(|| format!("cannot read {}", p.display()))?;
-                    let _ = writeln!(
-                        h,
-                        "<figure><img alt=\"misfit\" src=\"data:image/png;base64,{}\"></figure>",
-                        base64(&bytes)
-                    );
-                }
+            let mut pngs: Vec<PathBuf> = std::fs::read_dir(dir)
+                .into_iter()
+                .flatten()
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "png"))
+                .collect();
+            pngs.sort();
+            for p in pngs {
+                let bytes =
+                    std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))?;
+                let material = p
+                    .file_stem()
+                    .map(|s| {
+                        s.to_string_lossy()
+                            .trim_start_matches("misfit_")
+                            .to_string()
+                    })
+                    .unwrap_or_default();
+                let _ = writeln!(
+                    h,
+                    "<figure><img alt=\"misfit against beta, {m}\" src=\"data:image/png;base64,{}\"><figcaption><b>Misfit against beta, {m}.</b> chi² = sum over the measured drop heights of ((simulated h_f − measured mean) / SD)², at the simulated betas (points) and interpolated linearly in log beta between them (line). <i>What to look for:</i> the minimum (best estimate) and the betas where chi² stays within 1 of it (the interval); a minimum at the first or last simulated beta means the best beta may lie outside the simulated range. Not in the paper, which compares h_f with the measured mean ± SD only (Figs. 10 and 12).</figcaption></figure>",
+                    base64(&bytes),
+                    m = esc(&material)
+                );
             }
         }
     }
-    h += "<h2>Figures</h2>\n";
+
+    h += "<h2 id=\"figures\">Figures</h2>\n";
     for fg in &figs {
-        let png = fg.stem.with_extension("png");
-        let png = if png.is_file() {
-            png
-        } else {
-            PathBuf::from(format!("{}.png", fg.stem.display()))
-        };
+        let png = PathBuf::from(format!("{}.png", fg.stem.display()));
         let bytes =
             std::fs::read(&png).with_context(|| format!("cannot read {}", png.display()))?;
         let _ = writeln!(
             h,
-            "<figure><img alt=\"{c}\" src=\"data:image/png;base64,{}\"><figcaption>{c}</figcaption></figure>",
+            "<figure id=\"{id}\"><img alt=\"{c}\" src=\"data:image/png;base64,{}\"><figcaption><b>{c}.</b> {} <i>What to look for:</i> {} <i>Paper:</i> {}.</figcaption></figure>",
             base64(&bytes),
+            esc(&fg.shows),
+            esc(&fg.look_for),
+            esc(&fg.paper),
+            id = anchor(fg),
             c = esc(&fg.caption)
         );
     }
-    h += "</body></html>\n";
+    h += "</body>\n</html>\n";
     let path = a.dir.join("report.html");
     grainfall::io::write_atomically(&path, |w| w.write_all(h.as_bytes()))?;
     eprintln!(
@@ -470,5 +877,19 @@ mod tests {
         assert_eq!(super::base64(b"fo"), "Zm8=");
         assert_eq!(super::base64(b"foo"), "Zm9v");
         assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn one_number_format_per_column() {
+        assert_eq!(super::exact_decimals(&[0.0005, 0.002, 0.005]), 4);
+        assert_eq!(super::exact_decimals(&[100.0, 225.0]), 0);
+        assert_eq!(super::exact_decimals(&[f64::NAN, 0.1]), 1);
+        assert_eq!(
+            super::significant_decimals(&[0.1811, 0.0039, f64::NAN], 3),
+            4
+        );
+        assert_eq!(super::significant_decimals(&[38.6, 8.6], 3), 1);
+        assert_eq!(super::fixed(f64::NAN, 2), "–");
+        assert_eq!(super::fixed(0.5, 2), "0.50");
     }
 }
