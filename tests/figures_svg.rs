@@ -31,7 +31,9 @@ fn grainfall(args: &[&str]) -> String {
 fn sweep() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("grainfall-figures-{}", std::process::id()));
+        // Under the build's own scratch folder, replaced at each run (the last one stays for a
+        // look at the figures).
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("figures-sweep");
         let _ = std::fs::remove_dir_all(&dir);
         let d = dir.to_str().unwrap();
         let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/figures_sweep.toml");
@@ -312,6 +314,17 @@ fn every_figure_has_labelled_axes_and_a_legend_clear_of_data() {
     for f in &files {
         for fault in faults(f) {
             report.push(format!("{}: {fault}", f.display()));
+        }
+    }
+    // Any other folder of figures to check the same way, e.g. a quick sweep's:
+    // GRAINFALL_CHECK_SVGS=runs/quick cargo test --release --test figures_svg
+    if let Some(extra) = std::env::var_os("GRAINFALL_CHECK_SVGS") {
+        let extra = svgs(Path::new(&extra));
+        println!("also checked {} SVG files", extra.len());
+        for f in &extra {
+            for fault in faults(f) {
+                report.push(format!("{}: {fault}", f.display()));
+            }
         }
     }
     assert!(report.is_empty(), "{}", report.join("\n"));

@@ -199,6 +199,13 @@ fn run_case(
     }
     std::fs::rename(&partial, &done)
         .with_context(|| format!("cannot rename {} to {}", partial.display(), done.display()))?;
+    // The drop's last log line names the .partial folder it wrote: say where it is now.
+    if let Ok(mut f) = std::fs::OpenOptions::new().append(true).open(&log) {
+        let _ = std::io::Write::write_all(
+            &mut f,
+            format!("finished: renamed to {}/\n", done.display()).as_bytes(),
+        );
+    }
     Ok(())
 }
 

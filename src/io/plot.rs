@@ -134,6 +134,9 @@ pub struct Plot<'a> {
     pub series: &'a [Series],
     /// Lines or points.
     pub style: Style,
+    /// Per-series styles overriding `style` (series `i` takes `styles[i]` when there is one),
+    /// e.g. a dense interpolated curve as a line beside its sample points as markers.
+    pub styles: &'a [Style],
     /// Logarithmic y axis. Points with `y <= 0` cannot be shown on it and are skipped.
     pub y_log: bool,
     /// Logarithmic x axis. Points with `x <= 0` cannot be shown on it and are skipped.
@@ -595,6 +598,11 @@ impl ValueFormatter<f64> for Axis {
     }
 }
 
+/// How series `i` of `plot` is drawn.
+fn style_of(plot: &Plot, i: usize) -> Style {
+    plot.styles.get(i).copied().unwrap_or(plot.style)
+}
+
 /// Colour of series `i`.
 fn colour(i: usize) -> RGBColor {
     match COLOURS.get(i) {
@@ -801,7 +809,7 @@ fn draw<DB: DrawingBackend>(
         }
         let c = colour(i);
         let single = data.runs[i].iter().all(|r| r.len() == 1) && !data.runs[i].is_empty();
-        let sw = match plot.style {
+        let sw = match style_of(plot, i) {
             Style::Points => Swatch::Marker(c),
             Style::LinePoints => Swatch::LineMarker(c),
             Style::Line if single => Swatch::Marker(c),
@@ -901,13 +909,14 @@ fn draw<DB: DrawingBackend>(
 
     for (i, runs) in data.runs.iter().enumerate() {
         let c = colour(i);
+        let style = style_of(plot, i);
         for run in runs {
-            if plot.style == Style::Points || run.len() == 1 {
+            if style == Style::Points || run.len() == 1 {
                 chart
                     .draw_series(run.iter().map(|&p| Circle::new(p, 3, c.filled())))
                     .map_err(err)?;
             } else {
-                if plot.style == Style::LinePoints {
+                if style == Style::LinePoints {
                     chart
                         .draw_series(run.iter().map(|&p| Circle::new(p, 4, c.filled())))
                         .map_err(err)?;
@@ -1013,10 +1022,10 @@ fn obstacles<DB: DrawingBackend>(
         (x as f64, y as f64)
     };
     let mut o = Obstacles::default();
-    for runs in &data.runs {
+    for (i, runs) in data.runs.iter().enumerate() {
         for run in runs {
             o.points.extend(run.iter().map(px));
-            if plot.style != Style::Points {
+            if style_of(plot, i) != Style::Points {
                 o.segments
                     .extend(run.windows(2).map(|s| (px(&s[0]), px(&s[1]))));
             }
@@ -1264,6 +1273,46 @@ mod tests {
         assert_eq!(significant(1e-7, 3), "1e-7");
         assert_eq!(significant(2.0e8, 3), "2e8");
         assert_eq!(significant(1000.0, 3), "1000");
+    }
+
+    #[test]
+    fn per_series_styles_and_reference_lines() {
+        let dir = temp_dir("styles");
+        let curve = Series {
+            label: "curve".into(),
+            points: (0..100).map(|i| (i as f64, (i as f64).sqrt())).collect(),
+        };
+        let samples = Series {
+            label: "samples".into(),
+            points: vec![(0.0, 0.0), (49.0, 7.0), (99.0, 9.9)],
+        };
+        let lines = [RefLine {
+            label: "mark".into(),
+            vertical: true,
+            at: 120.0,
+        }];
+        let plot = Plot {
+            title: "styles",
+            x_label: "x (m)",
+            y_label: "y (m)",
+            series: &[curve, samples],
+            style: Style::LinePoints,
+            styles: &[Style::Line, Style::Points],
+            lines: &lines,
+            note: "a note",
+            ..Default::default()
+        };
+        let paths = save(&plot, &dir.join("s")).unwrap();
+        let svg = fs::read_to_string(&paths[1]).unwrap();
+        // The curve has no markers: only the 3 samples and the legend's marker are circles.
+        assert_eq!(svg.matches("<circle").count(), 3 + 1, "{svg}");
+        // The reference line widens the x axis to show it.
+        assert!(svg.contains("a note") && svg.contains("mark"));
+        assert!(
+            svg.contains(">\n120\n<") || svg.contains(">120<"),
+            "no tick at 120"
+        );
+        let _ = fs::remove_dir_all(&dir);
     }
 
     #[test]
