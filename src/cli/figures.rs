@@ -617,7 +617,7 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
                 "material",
                 esc(&match &m {
                     Some(m) => format!(
-                        "{}: G = {:.3e} Pa, nu = {}, density {} kg/m³ (mass scaling {}), friction {} (preparation {})",
+                        "{}: G = {:.3e} Pa, nu = {}, density {} kg/m³ with masses scaled by {} (times reported as real-equivalent), friction {} (preparation {})",
                         m.name, m.shear_modulus, m.poisson, m.density, sc.physics.mass_scaling, m.friction, sc.material.friction_preparation
                     ),
                     None => sc.material.base.clone(),
@@ -635,11 +635,15 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
             kv.push((
                 "prism",
                 esc(&format!(
-                    "{} x {} x {} mm, walls: {}",
+                    "{} x {} x {} mm, walls {}",
                     sc.container.width_mm,
                     sc.container.depth_mm,
                     sc.container.height_mm,
-                    sc.container.wall
+                    if sc.container.wall == "rigid" {
+                        "rigid"
+                    } else {
+                        "of the spheres' material"
+                    }
                 )),
             ));
             kv.push((
