@@ -76,3 +76,58 @@ fn good_impact_prints_json() {
     }
     assert!((v["restitution"].as_f64().unwrap() - 1.0).abs() < 1e-3);
 }
+
+#[test]
+fn drop_and_demo_options_name_the_option_and_what_is_allowed() {
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &[
+                "drop",
+                "--sample",
+                "none.sample",
+                "--damping",
+                "foo",
+                "--out",
+                "none",
+            ],
+            &["--damping", "paper-no-rotation", "tsuji-particle-mass"],
+        ),
+        (
+            &["demo", "--particles", "-5", "--out", "none"],
+            &["--particles", "at least 1"],
+        ),
+        (
+            &["demo", "--threads", "-2", "--out", "none"],
+            &["--threads", "automatic"],
+        ),
+    ];
+    for (args, words) in cases {
+        let (code, err) = run(args);
+        assert_ne!(code, 0, "{args:?} exited 0");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+        for w in *words {
+            assert!(
+                err.contains(w),
+                "{args:?}: message does not name '{w}': {err}"
+            );
+        }
+    }
+    // `drop --help` lists every damping model with what it is.
+    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(["drop", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&out.stdout);
+    for m in [
+        "paper",
+        "paper-no-rotation",
+        "tsuji",
+        "tsuji-particle-mass",
+        "none",
+    ] {
+        assert!(
+            help.contains(&format!("- {m}:")),
+            "drop --help lacks {m}: {help}"
+        );
+    }
+}

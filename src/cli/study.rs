@@ -470,7 +470,7 @@ impl Monitor for RunMonitor {
         let stress = |s: Option<f64>| s.map(kpa).unwrap_or_else(|| "-".into());
         self.bar.suspend(|| {
             eprintln!(
-                "phase {:<20} {:>8} steps {:>8.1} s wall  ratio {:.2e}{}  top {}  floor {} (weight {})  packing {:.3}  coordination {:.2}",
+                "phase {:<20} {:>8} steps {:>8.1} s wall  ratio {:.2e}{}  top {}  floor {} ({})  packing {:.3}  coordination {:.2}",
                 r.name,
                 r.steps,
                 r.wall_clock_s,
@@ -479,9 +479,9 @@ impl Monitor for RunMonitor {
                 stress(r.top_stress_kpa),
                 stress(r.floor_stress_kpa),
                 if r.weight_stress_kpa.abs() < 5e-4 {
-                    "none: no gravity".to_string()
+                    "no gravity yet".to_string()
                 } else {
-                    kpa(r.weight_stress_kpa)
+                    format!("weight {}", kpa(r.weight_stress_kpa))
                 },
                 r.packing_fraction,
                 r.coordination
