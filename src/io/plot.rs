@@ -7,8 +7,8 @@
 //! What every plot gets, whatever its data:
 //! - labelled ticks on both axes at "nice" values: 1, 2 or 5 times a power of ten on a linear
 //!   axis, with one number format per axis (the same decimals on every tick, or one common
-//!   exponent); on a log axis the decades, or, when it spans too few of them to show three,
-//!   the values 1-2-5, 1-2-3-5, 1-1.5-2-3-4-5-6-8 … times a power of ten (so a beta axis from
+//!   exponent); on a log axis the decades, or, when they give fewer than four ticks, the
+//!   values 1-2-5, 1-2-3-5, 1-1.5-2-3-4-5-6-8 … times a power of ten (so a beta axis from
 //!   0.002 to 0.005 reads 0.002, 0.003, 0.004, 0.005);
 //! - a legend where it covers no data: the first of eight places inside the plot area (the
 //!   corners first) where no point, line or box mark lies under it, otherwise outside the plot
@@ -434,9 +434,9 @@ const LOG_SETS: [&[f64]; 5] = [
     &[1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
 ];
 
-/// Ticks of a log axis over `[lo, hi]` (both > 0): the decades when there are at least three
-/// (every n-th when more than ten), else the coarsest set of [`LOG_SETS`] that gives at least
-/// four ticks, else linear ticks; labels as plain numbers when every tick lies in [1e-4, 1e5),
+/// Ticks of a log axis over `[lo, hi]` (both > 0): the coarsest set of [`LOG_SETS`] that gives
+/// at least four ticks (decades alone count with three over more than four decades; every n-th
+/// decade when there are more than twelve), else linear ticks; labels as plain numbers when every tick lies in [1e-4, 1e5),
 /// otherwise as `2e-6`.
 fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
     if !(lo > 0.0 && hi > lo && hi.is_finite()) {
@@ -450,7 +450,7 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
             .flat_map(|e| set.iter().map(move |m| m * 10f64.powi(e)))
             .filter(inside)
             .collect();
-        if ticks.len() >= if k == 0 { 3 } else { 4 } {
+        if ticks.len() >= 4 || (k == 0 && ticks.len() >= 3 && hi / lo > 1e4) {
             break;
         }
     }
@@ -462,7 +462,7 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<String>) {
             return (t, labels);
         }
     }
-    if ticks.len() > 10 {
+    if ticks.len() > 12 {
         let n = ticks.len().div_ceil(10);
         ticks = ticks.into_iter().step_by(n).collect();
     }
@@ -1266,6 +1266,9 @@ mod tests {
         assert!(l.iter().all(|s| s.starts_with('1')), "{l:?}");
         let (_, l) = log_ticks(0.9, 1200.0);
         assert_eq!(l, ["1", "10", "100", "1000"]);
+        // Two decades: 1-2-5 steps rather than three lonely decades.
+        let (_, l) = log_ticks(0.00045, 0.11);
+        assert_eq!(l, ["0.0005", "0.001", "0.002", "0.005", "0.01", "0.02", "0.05", "0.1"]);
         // A sliver of a decade still gets labelled ticks.
         let (t, l) = log_ticks(1.001, 1.009);
         assert!(t.len() >= 2, "{t:?} {l:?}");
