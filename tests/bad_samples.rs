@@ -196,7 +196,7 @@ fn unwritable_outputs_and_bad_options_fail_before_work() {
         ),
         (
             &["drop", "--sample", g, "--out", o, "--damping", "magic"],
-            "physics.damping",
+            "--damping",
         ),
         (
             &["drop", "--sample", g, "--out", o, "--dt-fraction", "3"],

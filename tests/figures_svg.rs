@@ -505,6 +505,13 @@ fn the_report_is_valid_html_whose_images_all_decode() {
     ] {
         assert!(html.contains(needed), "the report lacks {needed:?}");
     }
+    // A case's log ends with where the case is now, not with its .partial folder.
+    let log = std::fs::read_to_string(dir.join("logs/TF1a.log")).unwrap();
+    let last = log.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("finished: renamed to") && last.ends_with("cases/TF1a/"),
+        "{last}"
+    );
     assert_eq!(
         check_tags("<p><b>x</p></b>").unwrap_err(),
         "</p> closes <b>"

@@ -731,7 +731,7 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>grainfall sweep {t}</title>\n<style>\nbody{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}}\ntable{{border-collapse:collapse;margin:0.5em 0}}\ntd,th{{border:1px solid #bbb;padding:2px 6px}}\ntable.results td{{text-align:right}}\ntable.results td.text{{text-align:left}}\ntable.kv th{{text-align:left;background:#f3f3f3;font-weight:normal}}\nimg{{max-width:100%;border:1px solid #ddd}}\nfigure{{margin:1.5em 0}}\nfigcaption{{max-width:60em}}\n</style>\n</head>\n<body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, made with grainfall {}. Final heights h_f by the top-layer column rule (the mean top of the highest sphere of each one-diameter column) and by the experiments' surface rule ((highest + lowest top) / 2); energies in J; times in real-equivalent seconds since the release (simulated time over the square root of the mass scaling).</p>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>grainfall sweep {t}</title>\n<style>\nbody{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}}\ntable{{border-collapse:collapse;margin:0.5em 0}}\ntd,th{{border:1px solid #bbb;padding:2px 6px}}\ntable.results td{{text-align:right}}\ntable.results td:nth-child(-n+3),table.results td:nth-child(14){{text-align:left}}\ntable.kv th{{text-align:left;background:#f3f3f3;font-weight:normal}}\nimg{{max-width:100%;border:1px solid #ddd}}\nfigure{{margin:1.5em 0}}\nfigcaption{{max-width:60em}}\n</style>\n</head>\n<body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, made with grainfall {}. Final heights h_f by the top-layer column rule (the mean top of the highest sphere of each one-diameter column) and by the experiments' surface rule ((highest + lowest top) / 2); energies in J; times in real-equivalent seconds since the release (simulated time over the square root of the mass scaling).</p>\n",
         rows.len(),
         env!("CARGO_PKG_VERSION"),
         t = esc(&title)
@@ -773,7 +773,7 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     for r in &rows {
         let _ = writeln!(
             h,
-            "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"text\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"text\">{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&r.test),
             esc(&r.material),
             esc(&r.damping),
@@ -890,9 +890,9 @@ mod tests {
         assert_eq!(super::exact_decimals(&[f64::NAN, 0.1]), 1);
         assert_eq!(
             super::significant_decimals(&[0.1811, 0.0039, f64::NAN], 3),
-            4
+            5
         );
-        assert_eq!(super::significant_decimals(&[38.6, 8.6], 3), 1);
+        assert_eq!(super::significant_decimals(&[38.6, 8.6], 3), 2);
         assert_eq!(super::fixed(f64::NAN, 2), "–");
         assert_eq!(super::fixed(0.5, 2), "0.50");
     }

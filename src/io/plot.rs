@@ -1268,7 +1268,10 @@ mod tests {
         assert_eq!(l, ["1", "10", "100", "1000"]);
         // Two decades: 1-2-5 steps rather than three lonely decades.
         let (_, l) = log_ticks(0.00045, 0.11);
-        assert_eq!(l, ["0.0005", "0.001", "0.002", "0.005", "0.01", "0.02", "0.05", "0.1"]);
+        assert_eq!(
+            l,
+            ["0.0005", "0.001", "0.002", "0.005", "0.01", "0.02", "0.05", "0.1"]
+        );
         // A sliver of a decade still gets labelled ticks.
         let (t, l) = log_ticks(1.001, 1.009);
         assert!(t.len() >= 2, "{t:?} {l:?}");
