@@ -617,7 +617,7 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
                 "material",
                 esc(&match &m {
                     Some(m) => format!(
-                        "{}: G = {:.3e} Pa, nu = {}, density {} kg/m³ with masses scaled by {} (times reported as real-equivalent), friction {} (preparation {})",
+                        "{}: G = {:.3e} Pa, nu = {}, density {:.4e} kg/m³ as simulated (mass scaling {}: the real density times that; times are reported as real-equivalent), friction {} (preparation {})",
                         m.name, m.shear_modulus, m.poisson, m.density, sc.physics.mass_scaling, m.friction, sc.material.friction_preparation
                     ),
                     None => sc.material.base.clone(),
