@@ -20,6 +20,7 @@ use crate::math::Vec3;
 use crate::particles::ParticleSet;
 use crate::team::{Crew, Parts};
 use crate::walls::WallSet;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Raw views of everything the batched pair kernel reads and writes. Each chunk of
 /// [`CONTACT_CHUNK`] contacts is touched by one thread only, which is what makes sharing the
@@ -46,6 +47,8 @@ struct PairCtx {
     /// 2 beta of a contact dashpot, and whether it uses the particle mass.
     dashpot: Option<(f64, bool)>,
     mindlin: bool,
+    /// Where to mark the spheres of touching pairs (when the gather uses the marks).
+    touched: Option<*const AtomicU8>,
 }
 
 // SAFETY: see the type's comment; the pointed-to buffers outlive the pass.
@@ -124,6 +127,17 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
         )
     };
     // 2. normal elastic force and stiffness.
+    if let Some(t) = c.touched {
+        // Both spheres of a touching pair touch something. Several threads may mark the same
+        // sphere; they all write 1, so the marks do not depend on the order.
+        let mut b = S::bits(touch);
+        while b != 0 {
+            let l = b.trailing_zeros() as usize;
+            b &= b - 1;
+            (*t.add(*c.pi.add(k + l) as usize)).store(1, Ordering::Relaxed);
+            (*t.add(*c.pj.add(k + l) as usize)).store(1, Ordering::Relaxed);
+        }
+    }
     let (f_el, k_n) = match c.hooke {
         None => {
             let a = (r_eff * overlap).sqrt();
@@ -261,6 +275,21 @@ fn max_index(path: SimdPath, v: &[u32]) -> u64 {
     }
 }
 
+/// One mark per sphere: whether it touches another sphere (see `Pipeline::use_marks`).
+#[derive(Debug, Default)]
+pub(super) struct Marks(pub Vec<AtomicU8>);
+
+impl Clone for Marks {
+    fn clone(&self) -> Marks {
+        Marks(
+            self.0
+                .iter()
+                .map(|m| AtomicU8::new(m.load(Ordering::Relaxed)))
+                .collect(),
+        )
+    }
+}
+
 /// Per-contact scratch: the two energy terms of each contact (slip, stiffening), summed in
 /// list order afterwards so that the ledger does not depend on the lane width.
 #[derive(Clone, Debug, Default)]
@@ -285,6 +314,7 @@ pub(super) fn pair_pass(
     scratch: &mut EnergyColumns,
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
+    touched: Option<&[AtomicU8]>,
 ) {
     let n = pair_i.len();
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
@@ -332,6 +362,10 @@ pub(super) fn pair_pass(
             .contact_dashpot()
             .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
         mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
+        touched: touched.map(|t| {
+            assert!(t.len() == np);
+            t.as_ptr()
+        }),
     };
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
@@ -626,6 +660,7 @@ mod tests {
                 let mut out = ForceColumns::default();
                 let mut scratch = EnergyColumns::default();
                 let mut partials = Vec::new();
+                let marks: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
                 Team::new(1).scope(|crew| {
                     pair_pass(
                         crew,
@@ -640,8 +675,21 @@ mod tests {
                         &mut scratch,
                         &mut partials,
                         dt,
+                        Some(&marks),
                     )
                 });
+                let mut want_marks = vec![0u8; n];
+                for (k, w) in want.iter().enumerate() {
+                    if w.stiffness > 0.0 {
+                        want_marks[pi[k] as usize] = 1;
+                        want_marks[pj[k] as usize] = 1;
+                    }
+                }
+                let got_marks: Vec<u8> = marks.iter().map(|m| m.load(Ordering::Relaxed)).collect();
+                assert!(
+                    got_marks == want_marks,
+                    "{damping}, {path:?}: touch marks differ"
+                );
                 for (k, w) in want.iter().enumerate() {
                     let got = out.get(k);
                     let same = |a: Vec3, b: Vec3| {

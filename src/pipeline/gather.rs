@@ -6,6 +6,7 @@ use super::{Pipeline, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
 use crate::team::{Crew, Parts};
+use std::sync::atomic::Ordering;
 
 impl Pipeline {
     /// Gathers contact forces per sphere into `particles.force`/`torque` and the observers'
@@ -81,6 +82,10 @@ impl Pipeline {
             half,
         };
         let path = self.path();
+        let marks = self.use_marks.then_some(&self.touched.0[..]);
+        if let Some(m) = marks {
+            assert!(m.len() == n);
+        }
         let res = Parts::new(&mut self.resultant);
         let cpp = Parts::new(&mut self.contacts_pp);
         let cpw = Parts::new(&mut self.contacts_pw);
@@ -117,12 +122,15 @@ impl Pipeline {
                 // has length `np`.
                 // SAFETY (the index reads below): i < n, and the index arrays have n + 1
                 // entries (checked above).
+                // A sphere the kernel did not mark touches no other: its pairs add nothing.
+                let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
                 let (a0, a1) = unsafe {
                     (
                         *adj_start.get_unchecked(i) as usize,
                         *adj_start.get_unchecked(i + 1) as usize,
                     )
                 };
+                let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
                 for &q in unsafe { adj.get_unchecked(a0..a1) } {
                     let q = q as usize;
                     unsafe {
@@ -147,6 +155,7 @@ impl Pipeline {
                         *own_start.get_unchecked(i + 1) as usize,
                     )
                 };
+                let (o0, o1) = if skip { (0, 0) } else { (o0, o1) };
                 for q in o0..o1 {
                     // SAFETY: own ranges lie within 0..np (checked above).
                     unsafe {

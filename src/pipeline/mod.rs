@@ -286,6 +286,11 @@ pub struct Pipeline {
     /// does not change the state, since a listed pair that does not touch adds nothing).
     wall_ref: crate::columns::Vec3Column,
     wall_ref_valid: bool,
+    /// Spheres of touching pairs, marked by the pair kernel while `use_marks`.
+    touched: forces::Marks,
+    use_marks: bool,
+    /// Touching sphere–sphere pairs in the last evaluation.
+    touching_entries: usize,
     /// Builds of the sphere–wall list alone so far.
     pub wall_builds: u64,
     energy_scratch: forces::EnergyColumns,
@@ -499,6 +504,14 @@ impl Pipeline {
         self.tables.refresh(materials);
         let model = &params.model;
         let path = self.path();
+        // In a dilute state most listed pairs are apart; the kernel then marks the spheres
+        // that touch another, so the gather can skip the pair lists of the others (whose
+        // forces from them are zero). The marks do not change the bits, only the work.
+        self.use_marks = 2 * self.touching_entries < contacts.pair_i.len();
+        if self.use_marks {
+            self.touched.0.resize_with(n, Default::default);
+            self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
+        }
         forces::pair_pass(
             crew,
             path,
@@ -512,6 +525,11 @@ impl Pipeline {
             &mut self.energy_scratch,
             &mut self.partial_a,
             dt_hist,
+            if self.use_marks {
+                Some(&self.touched.0[..])
+            } else {
+                None
+            },
         );
         forces::wall_pass(
             crew,
@@ -534,6 +552,7 @@ impl Pipeline {
             walls.walls[w as usize].force -= self.wall_forces[k].force;
         }
         self.gather_and_kick(crew, params, particles, dt_hist, kick);
+        self.touching_entries = self.contacts_pp.iter().map(|&c| c as usize).sum::<usize>() / 2;
         if kick {
             let dt = dt_hist;
             let mut damp = 0.0;

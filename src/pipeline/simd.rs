@@ -154,6 +154,8 @@ pub unsafe trait Lanes: Copy {
     fn any(m: Self::M) -> bool;
     /// Whether every lane of `m` is set.
     fn all(m: Self::M) -> bool;
+    /// The lanes of `m` as bits (lane l is bit l).
+    fn bits(m: Self::M) -> u32;
 }
 
 /// One lane: plain f64 code.
@@ -232,6 +234,10 @@ unsafe impl Lanes for Scalar {
     #[inline(always)]
     fn all(m: bool) -> bool {
         m
+    }
+    #[inline(always)]
+    fn bits(m: bool) -> u32 {
+        m as u32
     }
 }
 
@@ -318,6 +324,10 @@ mod x86 {
         fn all(m: __m256d) -> bool {
             unsafe { _mm256_movemask_pd(m) == 0xf }
         }
+        #[inline(always)]
+        fn bits(m: __m256d) -> u32 {
+            unsafe { _mm256_movemask_pd(m) as u32 }
+        }
     }
 
     /// Eight lanes of AVX-512F.
@@ -394,6 +404,10 @@ mod x86 {
         #[inline(always)]
         fn all(m: __mmask8) -> bool {
             m == 0xff
+        }
+        #[inline(always)]
+        fn bits(m: __mmask8) -> u32 {
+            m as u32
         }
     }
 }
