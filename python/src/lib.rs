@@ -1,0 +1,1178 @@
+//! `grainfall._native`: the Python bindings of the grainfall engine and its protocols.
+//!
+//! The pure-Python package `grainfall` (beside this crate) re-exports these classes and wraps
+//! the protocols' JSON results in result objects. Rules kept here:
+//!
+//! - bad input raises `ValueError` with grainfall's own message; an unstable state raises
+//!   `RuntimeError`; no Rust panic crosses into Python (each entry point catches it and raises
+//!   `RuntimeError`);
+//! - long calls (`step`, `run`, the protocols) release the GIL and check for signals (Ctrl-C)
+//!   about every 50 ms of work, raising `KeyboardInterrupt` between steps;
+//! - arrays are numpy copies in SI units, rows in sphere-id order (row k is sphere id k).
+
+use grainfall::contact::{ContactModel, DampingModel, Hertz, Hooke, NormalModel, TangentialModel};
+use grainfall::io::sample::Sample as EngineSample;
+use grainfall::io::scenario::{paper, Scenario};
+use grainfall::protocol::impact::{beta_for_restitution, run_impact, ImpactSpec, Target};
+use grainfall::protocol::{Monitor, ResumePoint};
+use grainfall::walls::{Wall, WallMaterial};
+use grainfall::{Error, Material as EngineMaterial, Simulation as EngineSimulation, Vec3};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// How long the engine runs between two checks for Ctrl-C.
+const SIGNAL_CHECK_EVERY: Duration = Duration::from_millis(50);
+
+/// grainfall's error as a Python exception: unstable runs are `RuntimeError`, an interruption
+/// `KeyboardInterrupt`, everything else (parameters out of range, bad files) `ValueError`.
+fn py_err(e: Error) -> PyErr {
+    match e {
+        Error::Unstable { .. } => PyRuntimeError::new_err(e.to_string()),
+        Error::Interrupted { .. } => PyKeyboardInterrupt::new_err(e.to_string()),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+fn value_err(msg: impl Into<String>) -> PyErr {
+    PyValueError::new_err(msg.into())
+}
+
+/// Runs `f`, turning a panic into `RuntimeError` (so no panic crosses into Python).
+fn guarded<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(PyRuntimeError::new_err(format!(
+                "grainfall internal error (please report): {msg}"
+            )))
+        }
+    }
+}
+
+/// Checks for a pending signal (Ctrl-C) from inside a `detach`ed section.
+fn check_signals() -> PyResult<()> {
+    Python::attach(|py| py.check_signals())
+}
+
+/// A serde value as a Python object (through `json.loads`, so dicts, lists, floats, None).
+fn to_python<T: serde::Serialize>(py: Python<'_>, v: &T) -> PyResult<Py<PyAny>> {
+    let s = serde_json::to_string(v).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(py.import("json")?.call_method1("loads", (s,))?.unbind())
+}
+
+fn vec3(name: &str, v: [f64; 3]) -> PyResult<Vec3> {
+    let v = Vec3::new(v[0], v[1], v[2]);
+    if !v.is_finite() {
+        return Err(value_err(format!(
+            "{name} = {v:?} is out of range (allowed: finite coordinates)"
+        )));
+    }
+    Ok(v)
+}
+
+/// An (N, 3) float64 array from any array-like.
+fn array_n3<'py>(
+    py: Python<'py>,
+    name: &str,
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let a = py
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (obj, "float64"))?;
+    let arr: PyReadonlyArray2<'py, f64> = a
+        .extract()
+        .map_err(|_| value_err(format!("{name}: expected an array of shape (N, 3)")))?;
+    if arr.as_array().shape()[1] != 3 {
+        return Err(value_err(format!(
+            "{name}: shape {:?} (allowed: (N, 3))",
+            arr.as_array().shape()
+        )));
+    }
+    Ok(arr)
+}
+
+fn array_n<'py>(
+    py: Python<'py>,
+    name: &str,
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<PyReadonlyArray1<'py, f64>> {
+    let a = py
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (obj, "float64"))?;
+    a.extract()
+        .map_err(|_| value_err(format!("{name}: expected a one-dimensional array")))
+}
+
+/// A material: shear modulus (Pa), Poisson's ratio, density (kg/m^3) and sliding friction.
+#[pyclass(name = "Material", module = "grainfall", from_py_object)]
+#[derive(Clone)]
+struct Material {
+    inner: EngineMaterial,
+}
+
+#[pymethods]
+impl Material {
+    /// A custom material: shear modulus G (Pa), Poisson's ratio nu, density (kg/m^3), friction.
+    #[new]
+    #[pyo3(signature = (shear_modulus_pa, poisson, density, friction, name = "custom"))]
+    fn new(
+        shear_modulus_pa: f64,
+        poisson: f64,
+        density: f64,
+        friction: f64,
+        name: &str,
+    ) -> PyResult<Material> {
+        guarded(|| {
+            let inner = EngineMaterial::new(name, shear_modulus_pa, poisson, density, friction)
+                .map_err(py_err)?;
+            Ok(Material { inner })
+        })
+    }
+
+    /// The paper's aluminium (mass-scaled density).
+    #[staticmethod]
+    fn paper_aluminium() -> Material {
+        Material {
+            inner: EngineMaterial::paper_aluminium(),
+        }
+    }
+
+    /// The paper's steel (mass-scaled density).
+    #[staticmethod]
+    fn paper_steel() -> Material {
+        Material {
+            inner: EngineMaterial::paper_steel(),
+        }
+    }
+
+    /// `aluminium` or `steel`.
+    #[staticmethod]
+    fn by_name(name: &str) -> PyResult<Material> {
+        EngineMaterial::by_name(name)
+            .map(|inner| Material { inner })
+            .ok_or_else(|| {
+                value_err(format!(
+                    "material = {name} is unknown (allowed: aluminium, steel)"
+                ))
+            })
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+    #[getter]
+    fn shear_modulus_pa(&self) -> f64 {
+        self.inner.shear_modulus
+    }
+    #[getter]
+    fn poisson(&self) -> f64 {
+        self.inner.poisson
+    }
+    #[getter]
+    fn density(&self) -> f64 {
+        self.inner.density
+    }
+    #[getter]
+    fn friction(&self) -> f64 {
+        self.inner.friction
+    }
+    /// Young's modulus, Pa.
+    #[getter]
+    fn youngs_modulus_pa(&self) -> f64 {
+        self.inner.young()
+    }
+    /// Rayleigh time of a sphere of radius `radius` (m), s.
+    fn rayleigh_time(&self, radius: f64) -> f64 {
+        self.inner.rayleigh_time(radius)
+    }
+
+    fn __repr__(&self) -> String {
+        let m = &self.inner;
+        format!(
+            "Material(name={:?}, shear_modulus_pa={}, poisson={}, density={}, friction={})",
+            m.name, m.shear_modulus, m.poisson, m.density, m.friction
+        )
+    }
+}
+
+/// A DEM simulation: spheres, plane walls, the contact law, gravity and the time step.
+///
+/// Arrays are copies in SI units with rows in sphere-id order (row k is sphere id k).
+#[pyclass(name = "Simulation", module = "grainfall")]
+struct Simulation {
+    inner: EngineSimulation,
+}
+
+fn contact_model(
+    contact: &str,
+    stiffness: Option<f64>,
+    damping: DampingModel,
+) -> PyResult<ContactModel> {
+    let (normal, tangential) = match contact {
+        "hertz-mindlin" | "hertz" => (NormalModel::Hertz(Hertz), TangentialModel::default()),
+        "hertz-frictionless" => (NormalModel::Hertz(Hertz), TangentialModel::Frictionless),
+        "hooke" => {
+            let k = stiffness.ok_or_else(|| {
+                value_err("contact = hooke needs stiffness (N/m, > 0)".to_string())
+            })?;
+            (
+                NormalModel::Hooke(Hooke::new(k).map_err(py_err)?),
+                TangentialModel::Frictionless,
+            )
+        }
+        other => {
+            return Err(value_err(format!(
+                "contact = {other} is unknown (allowed: hertz-mindlin, hertz-frictionless, hooke)"
+            )))
+        }
+    };
+    Ok(ContactModel {
+        normal,
+        tangential,
+        damping,
+    })
+}
+
+impl Simulation {
+    /// Runs `n` steps with the GIL released, checking for Ctrl-C between chunks.
+    fn run_steps(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+        let sim = &mut self.inner;
+        py.detach(|| {
+            guarded(|| {
+                let mut done = 0u64;
+                let mut chunk = 16u64;
+                while done < n {
+                    let k = chunk.min(n - done);
+                    let t = Instant::now();
+                    sim.run(k).map_err(py_err)?;
+                    done += k;
+                    check_signals()?;
+                    // Size the next chunk to about SIGNAL_CHECK_EVERY of work.
+                    let el = t.elapsed().as_secs_f64().max(1e-6);
+                    let want = SIGNAL_CHECK_EVERY.as_secs_f64() / el * k as f64;
+                    chunk = (want as u64).clamp(1, chunk.saturating_mul(4));
+                }
+                Ok(())
+            })
+        })
+    }
+
+    /// Slot of sphere `id`.
+    fn slot(&self, id: u32) -> PyResult<usize> {
+        self.inner.particles.slot_of(id).ok_or_else(|| {
+            value_err(format!(
+                "sphere id = {id} is out of range (allowed: 0 ..= {})",
+                self.inner.particles.len() as i64 - 1
+            ))
+        })
+    }
+
+    /// An (N, 3) array of a per-sphere vector, in id order.
+    fn column<'py>(
+        &self,
+        py: Python<'py>,
+        get: impl Fn(&grainfall::particles::ParticleSet, usize) -> Vec3,
+    ) -> Bound<'py, PyArray2<f64>> {
+        let p = &self.inner.particles;
+        let n = p.len();
+        let mut out = vec![0.0; 3 * n];
+        for s in 0..n {
+            let id = p.id[s] as usize;
+            let v = get(p, s);
+            out[3 * id] = v.x;
+            out[3 * id + 1] = v.y;
+            out[3 * id + 2] = v.z;
+        }
+        Array2::from_shape_vec((n, 3), out)
+            .expect("3 n values")
+            .into_pyarray(py)
+    }
+
+    fn scalar_column<'py>(
+        &self,
+        py: Python<'py>,
+        get: impl Fn(&grainfall::particles::ParticleSet, usize) -> f64,
+    ) -> Bound<'py, PyArray1<f64>> {
+        let p = &self.inner.particles;
+        let mut out = vec![0.0; p.len()];
+        for s in 0..p.len() {
+            out[p.id[s] as usize] = get(p, s);
+        }
+        PyArray1::from_vec(py, out)
+    }
+
+    fn wall_index(&self, name: &str) -> PyResult<usize> {
+        self.inner.walls.index(name).ok_or_else(|| {
+            let names: Vec<&str> = self
+                .inner
+                .walls
+                .walls
+                .iter()
+                .map(|w| w.name.as_str())
+                .collect();
+            value_err(format!(
+                "wall = {name} is unknown (allowed: {})",
+                names.join(", ")
+            ))
+        })
+    }
+
+    fn ensure_forces(&mut self) -> PyResult<()> {
+        if !self.inner.forces_current() && !self.inner.particles.is_empty() {
+            self.inner.refresh_forces().map_err(py_err)?;
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl Simulation {
+    /// An empty simulation. `contact`: hertz-mindlin (default; Hertz normal, simplified Mindlin
+    /// with Coulomb friction), hertz-frictionless, or hooke (with `stiffness`, N/m); `damping`:
+    /// paper, paper-no-rotation, tsuji, tsuji-particle-mass or none, with ratio `beta`;
+    /// `gravity` in m/s^2.
+    #[new]
+    #[pyo3(signature = (contact = "hertz-mindlin", damping = "paper", beta = 0.002, gravity = [0.0, 0.0, -9.81], stiffness = None))]
+    fn new(
+        contact: &str,
+        damping: &str,
+        beta: f64,
+        gravity: [f64; 3],
+        stiffness: Option<f64>,
+    ) -> PyResult<Simulation> {
+        guarded(|| {
+            let d = DampingModel::from_name(damping, beta).map_err(py_err)?;
+            let model = contact_model(contact, stiffness, d)?;
+            Ok(Simulation {
+                inner: EngineSimulation::new(model, vec3("gravity", gravity)?),
+            })
+        })
+    }
+
+    /// Adds a material; returns its index (for `add_sphere`).
+    fn add_material(&mut self, material: Material) -> PyResult<u16> {
+        guarded(|| {
+            self.inner
+                .add_material(material.inner.clone())
+                .map_err(py_err)
+        })
+    }
+
+    /// Adds one sphere at `position` (m) of radius `radius` (m) and material index `material`
+    /// (from `add_material`; a simulation without materials gets the paper's aluminium as
+    /// material 0); returns its id.
+    #[pyo3(signature = (position, radius, material = 0, velocity = None))]
+    fn add_sphere(
+        &mut self,
+        position: [f64; 3],
+        radius: f64,
+        material: u16,
+        velocity: Option<[f64; 3]>,
+    ) -> PyResult<u32> {
+        guarded(|| {
+            if self.inner.materials.is_empty() {
+                self.inner
+                    .add_material(EngineMaterial::paper_aluminium())
+                    .map_err(py_err)?;
+            }
+            let slot = self
+                .inner
+                .add_sphere(vec3("position", position)?, radius, material)
+                .map_err(py_err)?;
+            if let Some(v) = velocity {
+                let v = vec3("velocity", v)?;
+                self.inner.particles.set_vel(slot, v);
+            }
+            Ok(self.inner.particles.id[slot])
+        })
+    }
+
+    /// Adds spheres from an (N, 3) array of positions (m) and N radii (m) (or one radius for
+    /// all); returns their ids as an array.
+    #[pyo3(signature = (positions, radii, material = 0))]
+    fn add_spheres<'py>(
+        &mut self,
+        py: Python<'py>,
+        positions: &Bound<'py, PyAny>,
+        radii: &Bound<'py, PyAny>,
+        material: u16,
+    ) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        let pos = array_n3(py, "positions", positions)?;
+        let pos = pos.as_array();
+        let n = pos.shape()[0];
+        let radii: Vec<f64> = if let Ok(r) = radii.extract::<f64>() {
+            vec![r; n]
+        } else {
+            array_n(py, "radii", radii)?.as_array().to_vec()
+        };
+        if radii.len() != n {
+            return Err(value_err(format!(
+                "radii: {} values for {n} positions (allowed: one per position, or one for all)",
+                radii.len()
+            )));
+        }
+        let ids = guarded(|| {
+            if self.inner.materials.is_empty() {
+                self.inner
+                    .add_material(EngineMaterial::paper_aluminium())
+                    .map_err(py_err)?;
+            }
+            let mut ids = Vec::with_capacity(n);
+            for k in 0..n {
+                let p = vec3(
+                    &format!("positions[{k}]"),
+                    [pos[[k, 0]], pos[[k, 1]], pos[[k, 2]]],
+                )?;
+                let slot = self
+                    .inner
+                    .add_sphere(p, radii[k], material)
+                    .map_err(|e| value_err(format!("sphere {k}: {e}")))?;
+                ids.push(self.inner.particles.id[slot]);
+            }
+            Ok(ids)
+        })?;
+        Ok(PyArray1::from_vec(py, ids))
+    }
+
+    /// Adds a plane wall through `point` (m) with `normal` pointing towards the spheres,
+    /// moving at `velocity` (m/s); `rigid`: E* from the sphere alone (else the wall is of the
+    /// sphere's material); `area` (m^2) for stress reports.
+    #[pyo3(signature = (name, point, normal, velocity = [0.0, 0.0, 0.0], rigid = false, area = None))]
+    fn add_wall(
+        &mut self,
+        name: &str,
+        point: [f64; 3],
+        normal: [f64; 3],
+        velocity: [f64; 3],
+        rigid: bool,
+        area: Option<f64>,
+    ) -> PyResult<usize> {
+        guarded(|| {
+            if self.inner.walls.index(name).is_some() {
+                return Err(value_err(format!(
+                    "wall = {name} exists already (allowed: a new name)"
+                )));
+            }
+            let mut w =
+                Wall::new(name, vec3("point", point)?, vec3("normal", normal)?).map_err(py_err)?;
+            w.velocity = vec3("velocity", velocity)?;
+            if rigid {
+                w.material = WallMaterial::Rigid;
+            }
+            if let Some(a) = area {
+                if !(a.is_finite() && a > 0.0) {
+                    return Err(value_err(format!(
+                        "area = {a} is out of range (allowed: > 0 m^2)"
+                    )));
+                }
+                w.area = Some(a);
+            }
+            let k = self.inner.walls.add(w);
+            self.inner.invalidate();
+            Ok(k)
+        })
+    }
+
+    /// Adds the six walls of the box [lo, hi] (m): x-, x+, y-, y+, floor, top.
+    fn add_box(&mut self, lo: [f64; 3], hi: [f64; 3]) -> PyResult<()> {
+        guarded(|| {
+            self.inner
+                .walls
+                .add_box(vec3("lo", lo)?, vec3("hi", hi)?)
+                .map_err(py_err)?;
+            self.inner.invalidate();
+            Ok(())
+        })
+    }
+
+    /// Names of the walls, in order.
+    #[getter]
+    fn wall_names(&self) -> Vec<String> {
+        self.inner
+            .walls
+            .walls
+            .iter()
+            .map(|w| w.name.clone())
+            .collect()
+    }
+
+    /// A wall's state: point (m), normal, velocity (m/s), force the spheres exert on it in the
+    /// last step (N), area (m^2 or None), active, and normal stress (Pa or None).
+    fn wall(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        let w = &self.inner.walls.walls[self.wall_index(name)?];
+        let d = pyo3::types::PyDict::new(py);
+        let v = |v: Vec3| [v.x, v.y, v.z];
+        d.set_item("name", &w.name)?;
+        d.set_item("point", v(w.point))?;
+        d.set_item("normal", v(w.normal))?;
+        d.set_item("velocity", v(w.velocity))?;
+        d.set_item("force", v(w.force))?;
+        d.set_item("area", w.area)?;
+        d.set_item("active", w.active)?;
+        d.set_item("normal_stress_pa", w.normal_stress())?;
+        Ok(d.into_any().unbind())
+    }
+
+    /// Sets a wall's velocity (m/s); the engine moves it every step.
+    fn set_wall_velocity(&mut self, name: &str, velocity: [f64; 3]) -> PyResult<()> {
+        let k = self.wall_index(name)?;
+        self.inner.walls.walls[k].velocity = vec3("velocity", velocity)?;
+        Ok(())
+    }
+
+    /// Places a wall through `point` (m).
+    fn set_wall_point(&mut self, name: &str, point: [f64; 3]) -> PyResult<()> {
+        let k = self.wall_index(name)?;
+        self.inner.walls.walls[k].point = vec3("point", point)?;
+        self.inner.invalidate();
+        Ok(())
+    }
+
+    /// Switches a wall on or off.
+    fn set_wall_active(&mut self, name: &str, active: bool) -> PyResult<()> {
+        let k = self.wall_index(name)?;
+        self.inner.walls.walls[k].active = active;
+        self.inner.invalidate();
+        Ok(())
+    }
+
+    /// Sets the damping model by name and its ratio beta.
+    fn set_damping(&mut self, damping: &str, beta: f64) -> PyResult<()> {
+        guarded(|| {
+            self.inner.params.model.damping =
+                DampingModel::from_name(damping, beta).map_err(py_err)?;
+            self.inner.invalidate_forces();
+            Ok(())
+        })
+    }
+
+    /// Gravity, m/s^2.
+    #[getter]
+    fn gravity(&self) -> [f64; 3] {
+        let g = self.inner.params.gravity;
+        [g.x, g.y, g.z]
+    }
+    #[setter]
+    fn set_gravity(&mut self, g: [f64; 3]) -> PyResult<()> {
+        self.inner.params.gravity = vec3("gravity", g)?;
+        self.inner.invalidate_forces();
+        Ok(())
+    }
+
+    /// Sets dt to `fraction` of the shortest Rayleigh time (0 < fraction <= 1); returns dt, s.
+    fn set_dt_fraction(&mut self, fraction: f64) -> PyResult<f64> {
+        guarded(|| self.inner.set_dt_fraction(fraction).map_err(py_err))
+    }
+
+    /// Time step, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.params.dt
+    }
+    #[setter(dt)]
+    fn set_dt_s(&mut self, dt: f64) -> PyResult<()> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(value_err(format!(
+                "dt = {dt} is out of range (allowed: > 0 s)"
+            )));
+        }
+        self.inner.params.dt = dt;
+        if self.inner.params.skin <= 0.0 {
+            self.inner.params.skin = 0.1 * self.inner.particles.max_radius();
+        }
+        Ok(())
+    }
+
+    /// Shortest Rayleigh time of the spheres, s.
+    #[getter]
+    fn rayleigh_time(&self) -> f64 {
+        self.inner.rayleigh_time()
+    }
+
+    /// Simulated time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time
+    }
+
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps
+    }
+
+    /// Number of spheres.
+    fn __len__(&self) -> usize {
+        self.inner.particles.len()
+    }
+
+    /// Worker threads (0 when set: one per core); results are the same bits for any number.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+    #[setter]
+    fn set_threads(&mut self, n: usize) -> PyResult<()> {
+        self.inner.set_threads(n).map_err(py_err)
+    }
+
+    /// Advances by `n` steps (GIL released; Ctrl-C raises KeyboardInterrupt between steps).
+    #[pyo3(signature = (n = 1))]
+    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+        self.run_steps(py, n)
+    }
+
+    /// Advances by `seconds` of simulated time (rounded up to whole steps); returns the steps.
+    fn run(&mut self, py: Python<'_>, seconds: f64) -> PyResult<u64> {
+        let dt = self.inner.params.dt;
+        if !(seconds.is_finite() && seconds >= 0.0) {
+            return Err(value_err(format!(
+                "seconds = {seconds} is out of range (allowed: >= 0 s)"
+            )));
+        }
+        if dt <= 0.0 {
+            return Err(value_err(
+                "run: no time step yet (call set_dt_fraction or set dt)",
+            ));
+        }
+        let n = (seconds / dt - 1e-9).ceil().max(0.0) as u64;
+        self.run_steps(py, n)?;
+        Ok(n)
+    }
+
+    /// Sphere centres, m, shape (N, 3).
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.column(py, |p, s| p.pos(s))
+    }
+    /// Velocities, m/s, shape (N, 3).
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.column(py, |p, s| p.vel(s))
+    }
+    /// Angular velocities, rad/s, shape (N, 3).
+    fn spins<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.column(py, |p, s| p.omega(s))
+    }
+    /// Forces of the last evaluation (contacts, walls, gravity, damping), N, shape (N, 3).
+    fn forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.ensure_forces()?;
+        Ok(self.column(py, |p, s| p.force(s)))
+    }
+    /// Torques of the last evaluation, N m, shape (N, 3).
+    fn torques<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.ensure_forces()?;
+        Ok(self.column(py, |p, s| p.torque(s)))
+    }
+    /// Radii, m, shape (N,).
+    fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.scalar_column(py, |p, s| p.radius[s])
+    }
+    /// Masses, kg, shape (N,).
+    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.scalar_column(py, |p, s| p.mass[s])
+    }
+    /// Material index of each sphere, shape (N,).
+    fn material_indices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.scalar_column(py, |p, s| p.material[s] as f64)
+    }
+    /// Sphere ids, shape (N,): 0 .. N-1, the row order of every array.
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        let n = self.inner.particles.len() as u32;
+        PyArray1::from_vec(py, (0..n).collect())
+    }
+
+    /// Sets the velocity of sphere `id`, m/s.
+    fn set_velocity(&mut self, id: u32, velocity: [f64; 3]) -> PyResult<()> {
+        let s = self.slot(id)?;
+        self.inner.particles.set_vel(s, vec3("velocity", velocity)?);
+        self.inner.invalidate_forces();
+        Ok(())
+    }
+
+    /// Sets every velocity from an (N, 3) array, m/s (rows in id order).
+    fn set_velocities<'py>(&mut self, py: Python<'py>, v: &Bound<'py, PyAny>) -> PyResult<()> {
+        let a = array_n3(py, "velocities", v)?;
+        let a = a.as_array();
+        let n = self.inner.particles.len();
+        if a.shape()[0] != n {
+            return Err(value_err(format!(
+                "velocities: {} rows (allowed: {n}, one per sphere)",
+                a.shape()[0]
+            )));
+        }
+        for s in 0..n {
+            let id = self.inner.particles.id[s] as usize;
+            let v = vec3(
+                &format!("velocities[{id}]"),
+                [a[[id, 0]], a[[id, 1]], a[[id, 2]]],
+            )?;
+            self.inner.particles.set_vel(s, v);
+        }
+        self.inner.invalidate_forces();
+        Ok(())
+    }
+
+    /// Sets the angular velocity of sphere `id`, rad/s.
+    fn set_spin(&mut self, id: u32, omega: [f64; 3]) -> PyResult<()> {
+        let s = self.slot(id)?;
+        self.inner.particles.set_omega(s, vec3("omega", omega)?);
+        self.inner.invalidate_forces();
+        Ok(())
+    }
+
+    /// Moves sphere `id` to `position`, m.
+    fn set_position(&mut self, id: u32, position: [f64; 3]) -> PyResult<()> {
+        let s = self.slot(id)?;
+        self.inner.particles.set_pos(s, vec3("position", position)?);
+        self.inner.invalidate();
+        Ok(())
+    }
+
+    /// Sphere–sphere contacts of the last evaluation, as a dict of arrays: `i`, `j` (ids,
+    /// i < j in slot order), `overlap` (m), `force` (N, on sphere i, shape (K, 3)).
+    fn contacts<'py>(&mut self, py: Python<'py>) -> PyResult<Py<PyAny>> {
+        self.ensure_forces()?;
+        let sim = &self.inner;
+        let p = &sim.particles;
+        let c = &sim.contacts;
+        let pf = &sim.pipeline().pair_forces;
+        let (mut ii, mut jj, mut ov, mut f) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        if pf.len() == c.pair_i.len() {
+            for k in 0..c.pair_i.len() {
+                let (a, b) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+                let d = (p.pos(a) - p.pos(b)).norm();
+                let overlap = p.radius[a] + p.radius[b] - d;
+                if overlap <= 0.0 {
+                    continue;
+                }
+                let fk = pf.get(k).force;
+                ii.push(p.id[a]);
+                jj.push(p.id[b]);
+                ov.push(overlap);
+                f.extend([fk.x, fk.y, fk.z]);
+            }
+        }
+        let n = ov.len();
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("i", PyArray1::from_vec(py, ii))?;
+        d.set_item("j", PyArray1::from_vec(py, jj))?;
+        d.set_item("overlap", PyArray1::from_vec(py, ov))?;
+        d.set_item(
+            "force",
+            Array2::from_shape_vec((n, 3), f)
+                .expect("3 K values")
+                .into_pyarray(py),
+        )?;
+        Ok(d.into_any().unbind())
+    }
+
+    /// Energies, J: kinetic, rotational, potential, elastic, damping, friction, wall_work,
+    /// stiffening, plus mechanical and balance.
+    fn energy(&mut self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        self.ensure_forces()?;
+        let e = grainfall::observe::energy(&self.inner);
+        let d = to_python(py, &e)?;
+        let b = d.bind(py);
+        b.set_item("mechanical", e.mechanical())?;
+        b.set_item("balance", e.balance())?;
+        Ok(d)
+    }
+
+    /// Coordination numbers (contacts per sphere): {"particles": ..., "walls": ...}.
+    fn coordination(&mut self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        self.ensure_forces()?;
+        to_python(py, &grainfall::observe::coordination(&self.inner))
+    }
+
+    /// Unbalanced force ratio (mean resultant over mean contact force).
+    fn unbalanced_force_ratio(&mut self) -> PyResult<f64> {
+        self.ensure_forces()?;
+        Ok(grainfall::observe::unbalanced_force_ratio(&self.inner))
+    }
+
+    /// Largest overlap over the smaller radius of its pair.
+    fn max_overlap_ratio(&mut self) -> PyResult<f64> {
+        self.ensure_forces()?;
+        Ok(grainfall::observe::max_overlap_ratio(&self.inner))
+    }
+
+    /// Writes the state as a ParaView .vtp file.
+    fn write_vtp(&self, path: &str) -> PyResult<()> {
+        guarded(|| grainfall::io::vtk::write_vtp(Path::new(path), &self.inner).map_err(py_err))
+    }
+
+    /// An independent copy.
+    fn copy(&self) -> Simulation {
+        Simulation {
+            inner: self.inner.clone(),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Simulation({} spheres, {} walls, t = {} s, dt = {} s)",
+            self.inner.particles.len(),
+            self.inner.walls.len(),
+            self.inner.time,
+            self.inner.params.dt
+        )
+    }
+}
+
+/// A prepared sample: the state at rest in its prism, the scenario and the preparation's
+/// figures (the files of `grainfall prepare`).
+#[pyclass(name = "Sample", module = "grainfall")]
+struct Sample {
+    inner: EngineSample,
+}
+
+#[pymethods]
+impl Sample {
+    /// Reads a sample file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: &str) -> PyResult<Sample> {
+        let inner =
+            py.detach(|| guarded(|| EngineSample::load(Path::new(path)).map_err(py_err)))?;
+        Ok(Sample { inner })
+    }
+
+    /// Writes the sample file (atomically).
+    fn save(&self, path: &str) -> PyResult<()> {
+        guarded(|| self.inner.save(Path::new(path)).map_err(py_err))
+    }
+
+    /// A copy of the sample's state as a Simulation.
+    #[getter]
+    fn simulation(&self) -> Simulation {
+        Simulation {
+            inner: self.inner.sim.clone(),
+        }
+    }
+
+    /// Replaces the sample's state (e.g. after editing it in Python).
+    #[setter]
+    fn set_simulation(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
+        sim.inner.validate_state().map_err(py_err)?;
+        self.inner.sim = sim.inner.clone();
+        Ok(())
+    }
+
+    /// The scenario it was prepared from, as a dict.
+    #[getter]
+    fn scenario(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.inner.scenario)
+    }
+
+    /// The preparation's figures, as a dict.
+    #[getter]
+    fn preparation(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.inner.preparation)
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.sim.particles.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Sample({:?}, {} spheres)",
+            self.inner.scenario.name,
+            self.inner.sim.particles.len()
+        )
+    }
+}
+
+/// A protocol monitor that checks for Ctrl-C about every 50 ms (through the protocols'
+/// resume points, which come between steps).
+struct SignalMonitor {
+    last: Instant,
+    err: Option<PyErr>,
+}
+
+impl SignalMonitor {
+    fn new() -> SignalMonitor {
+        SignalMonitor {
+            last: Instant::now(),
+            err: None,
+        }
+    }
+
+    /// The protocol's error, or the KeyboardInterrupt that stopped it.
+    fn error(&mut self, e: Error) -> PyErr {
+        self.err.take().unwrap_or_else(|| py_err(e))
+    }
+}
+
+impl Monitor for SignalMonitor {
+    fn checkpoint_due(&mut self, _steps: u64) -> bool {
+        self.last.elapsed() >= SIGNAL_CHECK_EVERY
+    }
+    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+        self.last = Instant::now();
+        if let Err(e) = check_signals() {
+            let step = match point {
+                ResumePoint::Prepare { sim, .. } | ResumePoint::Drop { sim, .. } => sim.steps,
+            };
+            self.err = Some(e);
+            return Err(Error::Interrupted {
+                step,
+                message: "KeyboardInterrupt".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A scenario from a path, `paper:SA`, `paper:SS`, `paper:<test>` (e.g. paper:TA3b), or None
+/// (the built-in default, the paper's aluminium sample).
+fn scenario_of(spec: Option<&str>) -> PyResult<Scenario> {
+    let Some(spec) = spec else {
+        return Ok(Scenario::default());
+    };
+    if let Some(name) = spec.strip_prefix("paper:") {
+        return match name {
+            "SA" => Scenario::from_str_named(paper::SA_TOML, "scenarios/paper/sa.toml")
+                .map_err(|e| value_err(e.to_string())),
+            "SS" => Scenario::from_str_named(paper::SS_TOML, "scenarios/paper/ss.toml")
+                .map_err(|e| value_err(e.to_string())),
+            _ => paper::test(name).map_err(value_err),
+        };
+    }
+    Scenario::from_file(Path::new(spec)).map_err(|e| value_err(e.to_string()))
+}
+
+/// Prepares a sample (spec section 4, phases 1-2) from a scenario path, `paper:SA`, ... or the
+/// default; returns the Sample.
+#[pyfunction]
+#[pyo3(signature = (scenario = None, threads = None))]
+fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> PyResult<Sample> {
+    let mut sc = scenario_of(scenario)?;
+    if let Some(t) = threads {
+        sc.physics.threads = t;
+    }
+    sc.validate()
+        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    py.detach(|| {
+        guarded(|| {
+            let mut mon = SignalMonitor::new();
+            let (sim, preparation) =
+                grainfall::protocol::prepare::prepare(&sc, &mut mon).map_err(|e| mon.error(e))?;
+            Ok(Sample {
+                inner: EngineSample {
+                    program_version: format!("grainfall {} (python)", env!("CARGO_PKG_VERSION")),
+                    scenario: sc,
+                    preparation,
+                    sim,
+                },
+            })
+        })
+    })
+}
+
+/// Drops a sample (phase 3 and the drop); the options override the sample's scenario like
+/// `grainfall drop`'s. Returns the drop's result as a JSON string and the final state.
+#[pyfunction]
+#[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None))]
+#[allow(clippy::too_many_arguments)]
+fn drop_json(
+    py: Python<'_>,
+    sample: PyRef<'_, Sample>,
+    beta: Option<f64>,
+    h0_mm: Option<f64>,
+    damping: Option<String>,
+    dt_fraction: Option<f64>,
+    threads: Option<usize>,
+    name: Option<String>,
+) -> PyResult<(String, Simulation)> {
+    let mut sc = sample.inner.scenario.clone();
+    if let Some(b) = beta {
+        sc.physics.beta = b;
+    }
+    if let Some(h) = h0_mm {
+        sc.drop.h0_mm = h;
+    }
+    if let Some(d) = damping {
+        sc.physics.damping = d;
+    }
+    if let Some(f) = dt_fraction {
+        sc.physics.dt_fraction = f;
+    }
+    if let Some(t) = threads {
+        sc.physics.threads = t;
+    }
+    sc.name =
+        name.unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
+    sc.validate()
+        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    let sim = sample.inner.sim.clone();
+    py.detach(|| {
+        guarded(|| {
+            let mut mon = SignalMonitor::new();
+            let (sim, r) = grainfall::protocol::drop::drop_test(sim, &sc, &mut mon)
+                .map_err(|e| mon.error(e))?;
+            let json =
+                serde_json::to_string(&r).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            Ok((json, Simulation { inner: sim }))
+        })
+    })
+}
+
+fn material_arg(m: &Bound<'_, PyAny>) -> PyResult<EngineMaterial> {
+    if let Ok(mat) = m.extract::<Material>() {
+        return Ok(mat.inner);
+    }
+    let name: String = m
+        .extract()
+        .map_err(|_| value_err("material: expected a name (aluminium, steel) or a Material"))?;
+    EngineMaterial::by_name(&name).ok_or_else(|| {
+        value_err(format!(
+            "material = {name} is unknown (allowed: aluminium, steel, or a Material)"
+        ))
+    })
+}
+
+fn positive(name: &str, v: Option<f64>) -> PyResult<()> {
+    if let Some(x) = v {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(value_err(format!(
+                "{name} = {x} is out of range (allowed: > 0)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// One impact, with the options of `grainfall impact` as keywords; returns the JSON of
+/// `grainfall impact --json`.
+#[pyfunction]
+#[pyo3(signature = (
+    material = None, target = "plate", speed = 0.1, angle_deg = 0.0, spin_rad_s = 0.0,
+    beta = None, restitution = None, damping = "paper", wall = "same", radius_mm = 4.0,
+    dt_s = None, shear_modulus_pa = None, youngs_modulus_pa = None, poisson = None,
+    density = None, friction = None, target_radius_mm = None, target_density = None,
+    target_speed = 0.0, target_spin_rad_s = 0.0, target_fixed = false, trace = false
+))]
+#[allow(clippy::too_many_arguments)]
+fn impact_json(
+    py: Python<'_>,
+    material: Option<&Bound<'_, PyAny>>,
+    target: &str,
+    speed: f64,
+    angle_deg: f64,
+    spin_rad_s: f64,
+    beta: Option<f64>,
+    restitution: Option<f64>,
+    damping: &str,
+    wall: &str,
+    radius_mm: f64,
+    dt_s: Option<f64>,
+    shear_modulus_pa: Option<f64>,
+    youngs_modulus_pa: Option<f64>,
+    poisson: Option<f64>,
+    density: Option<f64>,
+    friction: Option<f64>,
+    target_radius_mm: Option<f64>,
+    target_density: Option<f64>,
+    target_speed: f64,
+    target_spin_rad_s: f64,
+    target_fixed: bool,
+    trace: bool,
+) -> PyResult<String> {
+    let base = match material {
+        Some(m) => material_arg(m)?,
+        None => EngineMaterial::paper_aluminium(),
+    };
+    if beta.is_some() && restitution.is_some() {
+        return Err(value_err(
+            "beta and restitution: give one of them (restitution finds beta)",
+        ));
+    }
+    if shear_modulus_pa.is_some() && youngs_modulus_pa.is_some() {
+        return Err(value_err(
+            "shear_modulus_pa and youngs_modulus_pa: give one of them",
+        ));
+    }
+    positive("youngs_modulus_pa", youngs_modulus_pa)?;
+    positive("radius_mm", Some(radius_mm))?;
+    positive("target_radius_mm", target_radius_mm)?;
+    positive("target_density", target_density)?;
+    let nu = poisson.unwrap_or(base.poisson);
+    let shear = youngs_modulus_pa
+        .map(|e| e / (2.0 * (1.0 + nu)))
+        .or(shear_modulus_pa);
+    let overridden = shear.is_some() || poisson.is_some() || density.is_some();
+    let damping = damping.to_string();
+    let target = target.to_string();
+    let wall = wall.to_string();
+    py.detach(move || {
+        guarded(|| {
+            let mut m = base
+                .with_overrides(shear, poisson, density, friction)
+                .map_err(py_err)?;
+            if overridden {
+                m.name = format!("custom (from {})", m.name);
+            }
+            let target: Target = target.parse().map_err(py_err)?;
+            let wall = match wall.as_str() {
+                "same" => WallMaterial::SameAsParticle,
+                "rigid" => WallMaterial::Rigid,
+                other => {
+                    return Err(value_err(format!(
+                        "wall = {other} is unknown (allowed: same, rigid)"
+                    )))
+                }
+            };
+            let d = DampingModel::from_name(&damping, beta.unwrap_or(0.002)).map_err(py_err)?;
+            let mut spec = ImpactSpec::new(m, target, speed, 0.0).map_err(py_err)?;
+            spec.angle_deg = angle_deg;
+            spec.spin = spin_rad_s;
+            spec.radius = radius_mm * 1e-3;
+            spec.damping = d;
+            spec.wall = wall;
+            spec.dt = dt_s;
+            spec.trace = trace;
+            if let Some(dn) = target_density {
+                let mut tm = spec.material.clone();
+                tm.density = dn;
+                spec.target_material = Some(tm);
+            }
+            spec.target_radius = target_radius_mm.map(|r| r * 1e-3);
+            spec.target_speed = target_speed;
+            spec.target_spin = target_spin_rad_s;
+            spec.target_fixed = target_fixed;
+            spec = spec.checked().map_err(py_err)?;
+            if let Some(e) = restitution {
+                let (b, _) = beta_for_restitution(&spec, e).map_err(py_err)?;
+                spec.damping.set_beta(b).map_err(py_err)?;
+            }
+            let r = run_impact(&spec).map_err(py_err)?;
+            let mut v =
+                serde_json::to_value(&r).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            v["restitution_requested"] = serde_json::json!(restitution);
+            Ok(v.to_string())
+        })
+    })
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Material>()?;
+    m.add_class::<Simulation>()?;
+    m.add_class::<Sample>()?;
+    m.add_function(wrap_pyfunction!(prepare, m)?)?;
+    m.add_function(wrap_pyfunction!(drop_json, m)?)?;
+    m.add_function(wrap_pyfunction!(impact_json, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
