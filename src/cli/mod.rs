@@ -5,6 +5,7 @@ mod bench;
 mod calibrate;
 mod figures;
 mod impact;
+mod packing;
 mod restitution;
 mod study;
 mod sweep;
@@ -48,6 +49,10 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Chung & Ooi's (2011) eight impact benchmarks: CSV, plots, validation.json, an HTML page.
     Validate(validate::ValidateArgs),
+    /// Make a sample file of a packing from another code: CSV, LAMMPS data or dump file.
+    Import(packing::ImportArgs),
+    /// Write a sample's spheres as CSV or a LAMMPS data file.
+    Export(packing::ExportArgs),
     /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
     Bench(bench::BenchArgs),
 }
@@ -75,6 +80,8 @@ pub fn main() -> ExitCode {
         Command::Report(a) => figures::report_cmd(a),
         Command::Calibrate(a) => calibrate::calibrate_cmd(a),
         Command::Validate(a) => validate::validate_cmd(a),
+        Command::Import(a) => packing::import_cmd(a),
+        Command::Export(a) => packing::export_cmd(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

@@ -1,6 +1,7 @@
 //! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
 
 pub mod checkpoint;
+pub mod packing;
 pub mod plot;
 pub mod results;
 pub mod sample;
