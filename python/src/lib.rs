@@ -806,9 +806,17 @@ impl Simulation {
         Ok(grainfall::observe::max_overlap_ratio(&self.inner))
     }
 
-    /// Writes the state as a ParaView .vtp file.
-    fn write_vtp(&self, path: &str) -> PyResult<()> {
-        guarded(|| grainfall::io::vtk::write_vtp(Path::new(path), &self.inner).map_err(py_err))
+    /// Writes the state as a ParaView .vtp file (data arrays base64 binary, or ASCII with
+    /// `binary=False`).
+    #[pyo3(signature = (path, binary = true))]
+    fn write_vtp(&self, path: &str, binary: bool) -> PyResult<()> {
+        use grainfall::io::vtk::{write_vtp_with, VtkEncoding};
+        let e = if binary {
+            VtkEncoding::Binary
+        } else {
+            VtkEncoding::Ascii
+        };
+        guarded(|| write_vtp_with(Path::new(path), &self.inner, e).map_err(py_err))
     }
 
     /// An independent copy.

@@ -1,7 +1,9 @@
 //! VTK output that ParaView (and VisIt) open: one XML PolyData file (`.vtp`) per snapshot and
 //! a `.pvd` collection that strings the snapshots into a time series.
 //!
-//! The files are ASCII (simple and robust; ParaView reads them as is). Every file is written to a
+//! The data arrays are binary by default (base64 inline, uncompressed, `header_type="UInt64"`:
+//! about half the size of ASCII and bit-exact), ASCII on request ([`VtkEncoding`]); ParaView
+//! reads both as is. Every file is written to a
 //! temporary file in the destination folder, flushed, then renamed into place, so a reader never
 //! sees a half-written file and an interrupted run leaves the previous version intact.
 //!
@@ -37,6 +39,23 @@ use std::path::{Path, PathBuf};
 /// value is not finite (NaN or infinite values are never written); in those cases no file is
 /// left at `path` (a previous file there is kept).
 pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
+    write_vtp_with(path, sim, VtkEncoding::Binary)
+}
+
+/// How the data arrays of a `.vtp` file are written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VtkEncoding {
+    /// `format="binary"`: each array inline as base64 of a UInt64 byte count followed by the
+    /// values in little-endian order (uncompressed). About half the size of ASCII, and exact.
+    #[default]
+    Binary,
+    /// `format="ascii"`: values as text (shortest form that reads back to the same bits).
+    Ascii,
+}
+
+/// [`write_vtp`] with the data arrays in the given encoding (the field data `TimeValue` and
+/// `Step` are always ASCII: one value each).
+pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> Result<()> {
     let p = &sim.particles;
     let n = p.len();
     let fail =
@@ -86,6 +105,20 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
         }
     };
 
+    let contacts: Vec<i32> = (0..n)
+        .map(|i| count(&pl.contacts_pp, i) + count(&pl.contacts_pw, i))
+        .collect();
+    let wall_contacts: Vec<i32> = (0..n).map(|i| count(&pl.contacts_pw, i)).collect();
+    let ids: Vec<i32> = p.id.iter().map(|&id| id as i32).collect();
+    let connectivity: Vec<i64> = (0..n as i64).collect();
+    let offsets: Vec<i64> = (1..=n as i64).collect();
+    let vec3s = |v: Vec<Vec3>| -> Vec<f64> { v.iter().flat_map(|a| [a.x, a.y, a.z]).collect() };
+    let (vel, spin, points) = (
+        vec3s(p.vel.to_vec()),
+        vec3s(p.omega.to_vec()),
+        vec3s(p.pos.to_vec()),
+    );
+
     crate::io::write_atomically(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
@@ -114,49 +147,22 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
             w,
             r#"      <PointData Scalars="radius" Vectors="velocity">"#
         )?;
-        open_array(w, "Float64", "radius", 1)?;
-        for r in p.radius.iter() {
-            writeln!(w, "{r:e}")?;
-        }
-        close_array(w)?;
-        write_vec3_array(w, "velocity", &p.vel.to_vec())?;
-        write_vec3_array(w, "spin", &p.omega.to_vec())?;
-        open_array(w, "Int32", "contacts", 1)?;
-        for i in 0..n {
-            writeln!(
-                w,
-                "{}",
-                count(&pl.contacts_pp, i) + count(&pl.contacts_pw, i)
-            )?;
-        }
-        close_array(w)?;
-        open_array(w, "Int32", "wall_contacts", 1)?;
-        for i in 0..n {
-            writeln!(w, "{}", count(&pl.contacts_pw, i))?;
-        }
-        close_array(w)?;
-        open_array(w, "Int32", "id", 1)?;
-        for id in &p.id {
-            writeln!(w, "{id}")?;
-        }
-        close_array(w)?;
+        let e = encoding;
+        write_array(w, e, "radius", 1, Column::F64(&p.radius))?;
+        write_array(w, e, "velocity", 3, Column::F64(&vel))?;
+        write_array(w, e, "spin", 3, Column::F64(&spin))?;
+        write_array(w, e, "contacts", 1, Column::I32(&contacts))?;
+        write_array(w, e, "wall_contacts", 1, Column::I32(&wall_contacts))?;
+        write_array(w, e, "id", 1, Column::I32(&ids))?;
         writeln!(w, "      </PointData>")?;
 
         writeln!(w, "      <Points>")?;
-        write_vec3_array(w, "Points", &p.pos.to_vec())?;
+        write_array(w, e, "Points", 3, Column::F64(&points))?;
         writeln!(w, "      </Points>")?;
 
         writeln!(w, "      <Verts>")?;
-        open_array(w, "Int64", "connectivity", 1)?;
-        for i in 0..n {
-            writeln!(w, "{i}")?;
-        }
-        close_array(w)?;
-        open_array(w, "Int64", "offsets", 1)?;
-        for i in 1..=n {
-            writeln!(w, "{i}")?;
-        }
-        close_array(w)?;
+        write_array(w, e, "connectivity", 1, Column::I64(&connectivity))?;
+        write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
         writeln!(w, "      </Verts>")?;
 
         writeln!(w, "    </Piece>")?;
@@ -298,23 +304,104 @@ fn check_vec3s(v: &[Vec3], array: &str, ids: &[u32]) -> std::result::Result<(), 
     }
 }
 
-fn open_array(w: &mut dyn Write, ty: &str, name: &str, components: usize) -> io::Result<()> {
-    writeln!(
-        w,
-        r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{components}" format="ascii">"#
-    )
+/// One data array's values.
+enum Column<'a> {
+    F64(&'a [f64]),
+    I32(&'a [i32]),
+    I64(&'a [i64]),
 }
 
-fn close_array(w: &mut dyn Write) -> io::Result<()> {
+impl Column<'_> {
+    fn vtk_type(&self) -> &'static str {
+        match self {
+            Column::F64(_) => "Float64",
+            Column::I32(_) => "Int32",
+            Column::I64(_) => "Int64",
+        }
+    }
+
+    /// The values as little-endian bytes.
+    fn bytes(&self) -> Vec<u8> {
+        match self {
+            Column::F64(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Column::I32(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Column::I64(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        }
+    }
+}
+
+/// Writes one `<DataArray>` of `components` values per tuple (one tuple per line in ASCII).
+fn write_array(
+    w: &mut dyn Write,
+    encoding: VtkEncoding,
+    name: &str,
+    components: usize,
+    col: Column,
+) -> io::Result<()> {
+    let ty = col.vtk_type();
+    let format = match encoding {
+        VtkEncoding::Binary => "binary",
+        VtkEncoding::Ascii => "ascii",
+    };
+    writeln!(
+        w,
+        r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{components}" format="{format}">"#
+    )?;
+    match encoding {
+        VtkEncoding::Binary => {
+            // Uncompressed inline binary: base64 of (byte count as UInt64 LE, then the data),
+            // encoded as one stream (VTK's vtkXMLWriter and meshio do the same).
+            let data = col.bytes();
+            let mut block = (data.len() as u64).to_le_bytes().to_vec();
+            block.extend_from_slice(&data);
+            writeln!(w, "{}", base64(&block))?;
+        }
+        VtkEncoding::Ascii => {
+            let line = |w: &mut dyn Write, vals: Vec<String>| writeln!(w, "{}", vals.join(" "));
+            let c = components.max(1);
+            match col {
+                Column::F64(v) => {
+                    for t in v.chunks(c) {
+                        line(w, t.iter().map(|x| format!("{x:e}")).collect())?;
+                    }
+                }
+                Column::I32(v) => {
+                    for t in v.chunks(c) {
+                        line(w, t.iter().map(|x| x.to_string()).collect())?;
+                    }
+                }
+                Column::I64(v) => {
+                    for t in v.chunks(c) {
+                        line(w, t.iter().map(|x| x.to_string()).collect())?;
+                    }
+                }
+            }
+        }
+    }
     writeln!(w, "        </DataArray>")
 }
 
-fn write_vec3_array(w: &mut dyn Write, name: &str, v: &[Vec3]) -> io::Result<()> {
-    open_array(w, "Float64", name, 3)?;
-    for a in v {
-        writeln!(w, "{:e} {:e} {:e}", a.x, a.y, a.z)?;
+/// Standard base64 (RFC 4648, with padding).
+fn base64(data: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let v = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        out.push(A[(v >> 18) as usize & 63] as char);
+        out.push(A[(v >> 12) as usize & 63] as char);
+        out.push(if c.len() > 1 {
+            A[(v >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        out.push(if c.len() > 2 {
+            A[v as usize & 63] as char
+        } else {
+            '='
+        });
     }
-    close_array(w)
+    out
 }
 
 #[cfg(test)]
@@ -374,19 +461,76 @@ mod tests {
                 !after[close_tag + 1..body_end].contains('<'),
                 "nested tag in DataArray"
             );
-            let values = after[close_tag + 1..body_end]
-                .split_whitespace()
-                .map(str::to_string)
-                .collect();
+            let body = &after[close_tag + 1..body_end];
+            let values = if attr(&tag, "format") == Some("binary") {
+                decode_binary(&tag, body.trim())
+            } else {
+                assert_eq!(attr(&tag, "format"), Some("ascii"), "{tag}");
+                body.split_whitespace().map(str::to_string).collect()
+            };
             out.push((tag, values));
             rest = &after[body_end + "</DataArray>".len()..];
         }
         out
     }
 
+    /// Decodes standard base64, checking the alphabet and the padding.
+    fn unbase64(s: &str) -> Vec<u8> {
+        const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        assert_eq!(
+            s.len() % 4,
+            0,
+            "base64 length {} is not a multiple of 4",
+            s.len()
+        );
+        let mut out = Vec::new();
+        for chunk in s.as_bytes().chunks(4) {
+            let pad = chunk.iter().rev().take_while(|&&c| c == b'=').count();
+            assert!(pad <= 2 && !chunk[..4 - pad].contains(&b'='), "bad padding");
+            let mut v = 0u32;
+            for &c in &chunk[..4 - pad] {
+                let k = A
+                    .iter()
+                    .position(|&a| a == c)
+                    .expect("not a base64 character");
+                v = (v << 6) | k as u32;
+            }
+            v <<= 6 * pad as u32;
+            out.extend_from_slice(&v.to_be_bytes()[1..4 - pad]);
+        }
+        out
+    }
+
+    /// The values of an inline binary array, as the ASCII writer spells them; checks the
+    /// UInt64 byte-count header against the data that follows it.
+    fn decode_binary(tag: &str, body: &str) -> Vec<String> {
+        let bytes = unbase64(body);
+        assert!(bytes.len() >= 8, "{tag}: no header");
+        let count = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        let data = &bytes[8..];
+        assert_eq!(count, data.len(), "{tag}: header byte count");
+        match attr(tag, "type").unwrap() {
+            "Float64" => data
+                .chunks(8)
+                .map(|c| format!("{:e}", f64::from_le_bytes(c.try_into().unwrap())))
+                .collect(),
+            "Int32" => data
+                .chunks(4)
+                .map(|c| i32::from_le_bytes(c.try_into().unwrap()).to_string())
+                .collect(),
+            "Int64" => data
+                .chunks(8)
+                .map(|c| i64::from_le_bytes(c.try_into().unwrap()).to_string())
+                .collect(),
+            t => panic!("{tag}: unexpected type {t}"),
+        }
+    }
+
     fn check_vtp(xml: &str, n: usize) -> Vec<(String, Vec<String>)> {
         assert!(xml.starts_with("<?xml"));
-        assert!(xml.contains(r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian""#));
+        assert!(xml.contains(
+            r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
+        ));
         for tag in [
             "VTKFile",
             "PolyData",
@@ -436,10 +580,16 @@ mod tests {
 
     #[test]
     fn vtp_is_well_formed_before_and_after_stepping() {
+        for encoding in [VtkEncoding::Binary, VtkEncoding::Ascii] {
+            well_formed(encoding);
+        }
+    }
+
+    fn well_formed(encoding: VtkEncoding) {
         let dir = temp_dir("vtp");
         let mut sim = small_sim();
         let path = dir.join("frame_0.vtp");
-        write_vtp(&path, &sim).unwrap();
+        write_vtp_with(&path, &sim, encoding).unwrap();
         let xml = fs::read_to_string(&path).unwrap();
         let arrays = check_vtp(&xml, 3);
         for name in [
@@ -475,7 +625,7 @@ mod tests {
 
         sim.set_dt_fraction(0.2).unwrap();
         sim.run(3).unwrap();
-        write_vtp(&path, &sim).unwrap();
+        write_vtp_with(&path, &sim, encoding).unwrap();
         let xml = fs::read_to_string(&path).unwrap();
         let arrays = check_vtp(&xml, 3);
         // Sphere 0 touches sphere 1 and the floor; sphere 1 touches sphere 0 and the floor.
@@ -491,6 +641,70 @@ mod tests {
             .collect();
         assert_eq!(names, ["frame_0.vtp"]);
         let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn binary_is_the_default_and_decodes_to_the_ascii_values() {
+        let dir = temp_dir("enc");
+        let mut sim = small_sim();
+        sim.set_dt_fraction(0.2).unwrap();
+        sim.run(7).unwrap();
+        // awkward values: the last bit matters
+        sim.particles
+            .set_vel(0, Vec3::new(0.1 + 0.2, 1.0 / 3.0, -5e-324));
+        let (b, a) = (dir.join("b.vtp"), dir.join("a.vtp"));
+        write_vtp(&b, &sim).unwrap();
+        write_vtp_with(&a, &sim, VtkEncoding::Ascii).unwrap();
+        let (xb, xa) = (
+            fs::read_to_string(&b).unwrap(),
+            fs::read_to_string(&a).unwrap(),
+        );
+        let bin = data_arrays(&xb);
+        let asc = data_arrays(&xa);
+        // every point and cell array is binary in one file, ASCII in the other
+        assert_eq!(xb.matches(r#"format="binary""#).count(), 9);
+        assert_eq!(xa.matches(r#"format="ascii""#).count(), 11);
+        assert_eq!(bin.len(), asc.len());
+        for ((tb, vb), (ta, va)) in bin.iter().zip(&asc) {
+            assert_eq!(attr(tb, "Name"), attr(ta, "Name"));
+            assert_eq!(attr(tb, "type"), attr(ta, "type"));
+            assert_eq!(vb, va, "{tb}");
+        }
+        let vel = array(&bin, "velocity");
+        assert_eq!(
+            vel[0].parse::<f64>().unwrap().to_bits(),
+            (0.1f64 + 0.2).to_bits()
+        );
+        assert_eq!(vel[2], "-5e-324");
+        check_vtp(&xb, 3);
+        // Header counts: 3 Float64 radii = 24 bytes after the 8-byte header, and so on.
+        let radius_tag = &bin
+            .iter()
+            .find(|(t, _)| attr(t, "Name") == Some("radius"))
+            .unwrap()
+            .0;
+        let body_start = xb.find(radius_tag.as_str()).unwrap() + radius_tag.len() + 1;
+        let body = xb[body_start..].trim_start();
+        let body = &body[..body.find('<').unwrap()].trim();
+        assert_eq!(unbase64(body).len(), 8 + 24);
+        assert_eq!(&unbase64(body)[..8], &24u64.to_le_bytes());
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (plain, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), enc);
+            assert_eq!(unbase64(enc), plain.as_bytes());
+        }
     }
 
     #[test]
