@@ -887,6 +887,73 @@ impl Sample {
         to_python(py, &self.inner.preparation)
     }
 
+    /// A sample of a packing file, like `grainfall import`: `format` csv, lammps-data or
+    /// lammps-dump; `container_mm` (W, D, H) the prism [0, W] x [0, D] x [0, H] (default: the
+    /// LAMMPS box or the spheres' bounding box, moved to the origin); `scenario` a scenario
+    /// file for the physics and drop settings (default: the paper's aluminium study).
+    #[staticmethod]
+    #[pyo3(signature = (path, format, material = "aluminium", wall = "same", container_mm = None, scenario = None, name = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn import_packing(
+        path: &str,
+        format: &str,
+        material: &str,
+        wall: &str,
+        container_mm: Option<[f64; 3]>,
+        scenario: Option<&str>,
+        name: Option<String>,
+    ) -> PyResult<Sample> {
+        use grainfall::io::packing::{read_packing, sample_from_packing, ImportSettings};
+        guarded(|| {
+            let format = format.parse().map_err(py_err)?;
+            let mut sc = scenario_of(scenario)?;
+            if EngineMaterial::by_name(material).is_none() {
+                return Err(value_err(format!(
+                    "material = {material} is unknown (allowed: aluminium, steel)"
+                )));
+            }
+            sc.material.base = material.to_string();
+            sc.container.wall = wall.to_string();
+            sc.name = name.unwrap_or_else(|| {
+                Path::new(path)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "imported".into())
+            });
+            let packing = read_packing(Path::new(path), format).map_err(py_err)?;
+            let settings = ImportSettings {
+                scenario: sc,
+                container: container_mm.map(|c| Vec3::new(c[0], c[1], c[2]) * 1e-3),
+                source: path.to_string(),
+            };
+            let (inner, _) = sample_from_packing(&packing, &settings).map_err(py_err)?;
+            Ok(Sample { inner })
+        })
+    }
+
+    /// Writes the spheres as csv or lammps-data, like `grainfall export`.
+    fn export(&self, path: &str, format: &str) -> PyResult<()> {
+        use grainfall::io::packing::{packing_of, write_csv, write_lammps_data};
+        guarded(|| {
+            let packing = packing_of(&self.inner.sim);
+            let text = match format {
+                "csv" => write_csv(&packing),
+                "lammps-data" => {
+                    let c = &self.inner.scenario.container;
+                    let hi = Vec3::new(c.width_mm, c.depth_mm, c.height_mm) * 1e-3;
+                    let rho = self.inner.sim.materials.first().map_or(0.0, |m| m.density);
+                    write_lammps_data(&packing, Vec3::ZERO, hi, rho, &self.inner.scenario.name)
+                }
+                other => {
+                    return Err(value_err(format!(
+                        "format = {other} is out of range (allowed: csv, lammps-data)"
+                    )))
+                }
+            };
+            grainfall::io::sample::write_atomic(Path::new(path), text.as_bytes()).map_err(py_err)
+        })
+    }
+
     fn __len__(&self) -> usize {
         self.inner.sim.particles.len()
     }

@@ -55,3 +55,12 @@ def test_bad_files(tmp_path):
     toml.write_text("[particles]\ncount = -3\n")
     with pytest.raises(ValueError, match=r"count"):
         gf.prepare(str(toml))
+
+
+def test_bad_packing_files(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("id,x,y,z,radius\n0,0.01,0.01,zz,0.004\n")
+    with pytest.raises(ValueError, match=r"bad.csv: line 2: column 4 \(z\): 'zz'"):
+        gf.Sample.import_packing(str(bad), "csv")
+    with pytest.raises(ValueError, match=r"format = xyz"):
+        gf.Sample.import_packing(str(bad), "xyz")

@@ -19,6 +19,14 @@ def test_prepare_save_load_drop(tmp_path):
     np.testing.assert_array_equal(again.simulation.positions(), sample.simulation.positions())
     assert again.scenario["name"] == "pytiny"
 
+    # out as CSV and back in: the same spheres, to the bit
+    sample.export(str(tmp_path / "tiny.csv"), "csv")
+    imported = gf.Sample.import_packing(
+        str(tmp_path / "tiny.csv"), "csv", container_mm=(40.0, 40.0, 40.0), scenario=str(TINY)
+    )
+    np.testing.assert_array_equal(imported.simulation.positions(), sample.simulation.positions())
+    np.testing.assert_array_equal(imported.simulation.radii(), sample.simulation.radii())
+
     r, final = gf.drop_with_state(again, h0_mm=20.0)
     assert r.particles == 70 and len(final) == 70
     assert r.h0_mm == 20.0 and r.reached_target
