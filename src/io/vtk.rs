@@ -2,7 +2,8 @@
 //! a `.pvd` collection that strings the snapshots into a time series.
 //!
 //! The data arrays are binary by default (base64 inline, uncompressed, `header_type="UInt64"`:
-//! about half the size of ASCII and bit-exact), ASCII on request ([`VtkEncoding`]); ParaView
+//! bit-exact, and 0.72 of the ASCII size on a 70-sphere sample: a float takes 10.7 characters
+//! instead of about 22), ASCII on request ([`VtkEncoding`]); ParaView
 //! reads both as is. Every file is written to a
 //! temporary file in the destination folder, flushed, then renamed into place, so a reader never
 //! sees a half-written file and an interrupted run leaves the previous version intact.
@@ -46,7 +47,8 @@ pub fn write_vtp(path: &Path, sim: &Simulation) -> Result<()> {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum VtkEncoding {
     /// `format="binary"`: each array inline as base64 of a UInt64 byte count followed by the
-    /// values in little-endian order (uncompressed). About half the size of ASCII, and exact.
+    /// values in little-endian order (uncompressed): exact, and smaller (see the module notes).
+    /// VTK 9.7's vtkXMLPolyDataReader reads it to the same arrays as the ASCII file.
     #[default]
     Binary,
     /// `format="ascii"`: values as text (shortest form that reads back to the same bits).
