@@ -553,15 +553,29 @@ fn probe_dir(dir: &Path) -> Result<()> {
 }
 
 /// Removes the temporary files a killed run may have left in `dir` and `dir/vtk` (names
-/// `.NAME.PID-K.tmp.EXT`, see `grainfall::io::temp_path_for`).
-fn remove_stale_temps(dir: &Path) {
-    for d in [dir.to_path_buf(), dir.join("vtk")] {
+/// `.NAME.PID-K-NS.tmp.EXT`, see `grainfall::io::temp_path_for`); with `only`, just those of
+/// the files named there (and nothing in `dir/vtk`).
+fn remove_stale_temps(dir: &Path, only: Option<&[String]>) {
+    let own = |name: &str| match only {
+        None => true,
+        Some(files) => files.iter().any(|f| {
+            name.strip_prefix('.')
+                .and_then(|n| n.strip_prefix(f.as_str()))
+                .and_then(|n| n.strip_prefix('.'))
+                .is_some_and(|n| n.starts_with(|c: char| c.is_ascii_digit()))
+        }),
+    };
+    let dirs = match only {
+        None => vec![dir.to_path_buf(), dir.join("vtk")],
+        Some(_) => vec![dir.to_path_buf()],
+    };
+    for d in dirs {
         let Ok(rd) = std::fs::read_dir(&d) else {
             continue;
         };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
-            if name.starts_with('.') && name.contains(".tmp") && e.path().is_file() {
+            if name.starts_with('.') && name.contains(".tmp") && own(&name) && e.path().is_file() {
                 let _ = std::fs::remove_file(e.path());
             }
         }
@@ -590,7 +604,16 @@ fn start_point(
     let exists = cp_path.exists();
     if resume {
         if let Some(dir) = cp_path.parent() {
-            remove_stale_temps(dir);
+            // A sample's folder is shared with other samples (and other tasks of a sweep):
+            // only this run's own temporaries go.
+            let own = (command == "prepare").then(|| {
+                [cp_path, done]
+                    .iter()
+                    .filter_map(|p| p.file_name())
+                    .map(|n| n.to_string_lossy().to_string())
+                    .collect::<Vec<_>>()
+            });
+            remove_stale_temps(dir, own.as_deref());
         }
     }
     if !resume {

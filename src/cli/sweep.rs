@@ -3,20 +3,26 @@
 //! Each case runs as a child `grainfall drop` writing `cases/NAME.partial/`, renamed to
 //! `cases/NAME/` when it has finished: a folder without `.partial` is a finished case, so a
 //! re-run skips it, and an interrupted sweep loses at most the cases in flight. Cases of one
-//! sweep may run on many machines into one shared folder (`--case`), as a job array does.
+//! sweep may run on many machines into one shared folder (`--case`), as a job array does: a
+//! missing sample is prepared by the task holding `samples/NAME.sample.lock` while the others
+//! wait, and a case is run by the task holding its claim `cases/NAME.partial/claim.lock` (see
+//! `grainfall::io::lock`: heartbeats, and a stale lock taken over and its work continued from
+//! its checkpoint).
 
 use super::study::load_scenario;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
+use grainfall::io::lock::{self, Acquired, Event, LockGuard, LockTiming};
 use grainfall::io::results::{write_results, ResultRow};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::io::sweep::{SweepCase, SweepFile};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 /// `grainfall sweep`.
 #[derive(Args, Debug)]
@@ -38,6 +44,10 @@ pub struct SweepArgs {
     /// Wall-clock seconds between each case's checkpoints (default: the drop's, 600).
     #[arg(long, allow_negative_numbers = true)]
     checkpoint_every_s: Option<f64>,
+    /// Seconds after which a sample lock or case claim whose heartbeat has stopped is taken
+    /// over (default: $GRAINFALL_LOCK_STALE_S, else 300).
+    #[arg(long, allow_negative_numbers = true)]
+    lock_stale_s: Option<f64>,
 }
 
 /// `grainfall collect`.
@@ -76,19 +86,80 @@ fn exe() -> Result<PathBuf> {
     std::env::current_exe().context("cannot find the grainfall executable to run cases")
 }
 
-/// Runs `cmd` with its output to `log`; Ok(()) when it exits with status 0.
-fn run_logged(mut cmd: Command, log: &Path, what: &str) -> Result<()> {
-    let f = std::fs::File::create(log)
-        .with_context(|| format!("cannot create log {}", log.display()))?;
+/// How a child process ended.
+#[derive(Debug, PartialEq)]
+enum Ran {
+    /// It exited with status 0.
+    Done,
+    /// It was stopped because the lock protecting its work was taken over.
+    Lost,
+}
+
+/// Makes the child die with this process (Linux): a task killed by the scheduler or with
+/// SIGKILL takes its preparation or drop with it, so that the heartbeat's stopping and the
+/// work's stopping go together and a task taking over never races an orphan.
+fn die_with_parent(cmd: &mut Command) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::process::CommandExt;
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid, _exit).
+        unsafe {
+            cmd.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = cmd;
+}
+
+/// Runs `cmd` with its output appended to `log`; Ok(Ran::Done) when it exits with status 0,
+/// Ok(Ran::Lost) when `lost` turned true first (the child is then killed).
+fn run_logged(mut cmd: Command, log: &Path, what: &str, lost: Option<&AtomicBool>) -> Result<Ran> {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+        .with_context(|| format!("cannot open log {}", log.display()))?;
+    writeln!(
+        f,
+        "--- {what}: host {}, pid {}, started at unix time {:.0} s ---",
+        lock::host_name(),
+        std::process::id(),
+        lock::unix_now()
+    )
+    .with_context(|| format!("cannot write log {}", log.display()))?;
     let f2 = f.try_clone().context("cannot duplicate the log handle")?;
-    let status = cmd
+    die_with_parent(&mut cmd);
+    let mut child = cmd
         .stdin(Stdio::null())
         .stdout(f)
         .stderr(f2)
-        .status()
+        .spawn()
         .with_context(|| format!("cannot start {what}"))?;
+    let status = loop {
+        if let Some(st) = child
+            .try_wait()
+            .with_context(|| format!("cannot wait for {what}"))?
+        {
+            break st;
+        }
+        if lost.is_some_and(|l| l.load(Ordering::SeqCst)) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Ok(Ran::Lost);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
     if status.success() {
-        return Ok(());
+        return Ok(Ran::Done);
     }
     let text = std::fs::read_to_string(log).unwrap_or_default();
     let last: Vec<&str> = text.lines().rev().take(3).collect();
@@ -100,48 +171,137 @@ fn run_logged(mut cmd: Command, log: &Path, what: &str) -> Result<()> {
     )
 }
 
-/// Makes sure the sample exists (preparing it if needed) and matches the sweep's scenario.
-fn ensure_sample(s: &SampleSource, logs: &Path, threads: usize) -> Result<()> {
-    if s.file.exists() {
-        if !s.given {
-            let sample = Sample::load(&s.file)?;
-            if comparable(&sample.scenario) != comparable(&s.scenario) {
-                bail!(
-                    "sample {} was prepared from another scenario than {} (delete it to prepare it again)",
-                    s.file.display(),
-                    s.scenario_spec
-                );
-            }
+/// Settings shared by the tasks of one sweep process.
+struct Ctx<'a> {
+    sw: &'a SweepFile,
+    samples: &'a [SampleSource],
+    out: &'a Path,
+    threads: usize,
+    checkpoint_every_s: Option<f64>,
+    timing: LockTiming,
+    /// Set by SIGINT/SIGTERM: no new work starts (the children write checkpoints and stop).
+    stop: Arc<AtomicBool>,
+}
+
+/// A path with `suffix` appended to its file name.
+fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Prints whom a waiting task waits for.
+fn say_waiting(what: &str, e: Event, timing: LockTiming) {
+    match e {
+        Event::Waiting(seen) => eprintln!(
+            "  {what}: in progress elsewhere ({}); waiting (a lock whose heartbeat stops for {:.0} s is taken over)",
+            seen.describe(),
+            timing.stale.as_secs_f64()
+        ),
+        Event::TakingOver(seen) => eprintln!(
+            "  {what}: the lock of {} is stale; taking over and continuing from its checkpoint",
+            seen.describe()
+        ),
+    }
+}
+
+/// Checks that an existing sample matches the sweep's scenario.
+fn check_sample(s: &SampleSource) -> Result<()> {
+    if !s.given {
+        let sample = Sample::load(&s.file)?;
+        if comparable(&sample.scenario) != comparable(&s.scenario) {
+            bail!(
+                "sample {} was prepared from another scenario than {} (delete it to prepare it again)",
+                s.file.display(),
+                s.scenario_spec
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Makes sure the sample exists and matches the sweep's scenario. A missing one is prepared by
+/// whichever task holds its lock (`NAME.sample.lock`), continuing any checkpoint a killed
+/// holder left (`--resume`); the other tasks wait until the sample appears, which it does only
+/// by an atomic rename once complete.
+fn ensure_sample(ctx: &Ctx, s: &SampleSource, threads: usize) -> Result<()> {
+    if s.given {
+        if !s.file.exists() {
+            bail!(
+                "sample_file {} of sample {} does not exist",
+                s.file.display(),
+                s.name
+            );
         }
         return Ok(());
     }
-    if s.given {
-        bail!(
-            "sample_file {} of sample {} does not exist",
-            s.file.display(),
-            s.name
+    let lock_path = with_suffix(&s.file, ".lock");
+    let what = format!("sample {}", s.name);
+    loop {
+        if s.file.exists() {
+            return check_sample(s);
+        }
+        if ctx.stop.load(Ordering::SeqCst) {
+            bail!("interrupted before sample {} was prepared", s.name);
+        }
+        let acquired = lock::acquire(
+            &lock_path,
+            &format!("preparing sample {}", s.name),
+            ctx.timing,
+            &|| s.file.exists() || ctx.stop.load(Ordering::SeqCst),
+            &mut |e| say_waiting(&what, e, ctx.timing),
+        )
+        .with_context(|| format!("cannot lock {}", lock_path.display()))?;
+        let guard = match acquired {
+            Acquired::Done => continue,
+            Acquired::Lock { guard, .. } if s.file.exists() => {
+                guard.release().ok();
+                continue;
+            }
+            Acquired::Lock { guard, .. } => guard,
+        };
+        eprintln!("preparing sample {} from {} ...", s.name, s.scenario_spec);
+        let started = Instant::now();
+        let mut cmd = Command::new(exe()?);
+        cmd.arg("prepare")
+            .arg(&s.scenario_spec)
+            .arg("--out")
+            .arg(&s.file)
+            .arg("--threads")
+            .arg(threads.to_string())
+            .arg("--resume");
+        if let Some(t) = ctx.checkpoint_every_s {
+            cmd.arg("--checkpoint-every-s").arg(format!("{t}"));
+        }
+        let lost = guard.lost_flag();
+        let ran = run_logged(
+            cmd,
+            &ctx.out.join("logs").join(format!("prepare-{}.log", s.name)),
+            &format!("preparing sample {}", s.name),
+            Some(&lost),
         );
+        match ran? {
+            Ran::Lost => {
+                eprintln!(
+                    "  sample {}: this task's lock was taken over (it stalled for longer than {:.0} s); waiting for the new holder",
+                    s.name,
+                    ctx.timing.stale.as_secs_f64()
+                );
+                drop(guard);
+                continue;
+            }
+            Ran::Done => {
+                guard
+                    .release()
+                    .with_context(|| format!("cannot remove {}", lock_path.display()))?;
+                eprintln!(
+                    "prepared sample {} in {:.0} s",
+                    s.name,
+                    started.elapsed().as_secs_f64()
+                );
+            }
+        }
     }
-    eprintln!("preparing sample {} from {} ...", s.name, s.scenario_spec);
-    let started = Instant::now();
-    let mut cmd = Command::new(exe()?);
-    cmd.arg("prepare")
-        .arg(&s.scenario_spec)
-        .arg("--out")
-        .arg(&s.file)
-        .arg("--threads")
-        .arg(threads.to_string());
-    run_logged(
-        cmd,
-        &logs.join(format!("prepare-{}.log", s.name)),
-        &format!("preparing sample {}", s.name),
-    )?;
-    eprintln!(
-        "prepared sample {} in {:.0} s",
-        s.name,
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
 }
 
 fn case_dir(out: &Path, c: &SweepCase) -> PathBuf {
@@ -153,72 +313,143 @@ fn finished(out: &Path, c: &SweepCase) -> bool {
     case_dir(out, c).join("summary.json").is_file()
 }
 
-fn run_case(
-    sw: &SweepFile,
-    samples: &[SampleSource],
-    out: &Path,
-    c: &SweepCase,
-    threads: usize,
-    checkpoint_every_s: Option<f64>,
-) -> Result<()> {
-    let done = case_dir(out, c);
-    let partial = out.join("cases").join(format!("{}.partial", c.name));
-    // An interrupted case continues from its last checkpoint; anything else unfinished goes.
-    let resume = partial.join("checkpoint.bin").is_file();
-    let remove = |p: &Path| {
-        std::fs::remove_dir_all(p)
-            .with_context(|| format!("cannot remove the unfinished {}", p.display()))
-    };
-    if partial.exists() && !resume {
-        remove(&partial)?;
-    }
-    let log = out.join("logs").join(format!("{}.log", c.name));
-    let child = |resume: bool| {
-        drop_child(
-            sw,
-            samples,
-            c,
-            threads,
-            checkpoint_every_s,
-            &partial,
-            resume,
-            &log,
-        )
-    };
-    match child(resume) {
-        Err(e) if resume => {
-            eprintln!("  {}: resuming failed ({e:#}); starting it again", c.name);
-            remove(&partial)?;
-            child(false)?;
+/// Name of a case's claim file inside `cases/NAME.partial/`.
+const CLAIM_FILE: &str = "claim.lock";
+
+/// How a case's turn ended.
+enum CaseRun {
+    /// This task ran it to the end.
+    Ran,
+    /// It is finished (by another task, or before this one looked).
+    Finished,
+    /// Another task holds its claim (only without waiting).
+    Busy,
+}
+
+/// Removes everything in `dir` but the claim file.
+fn clear_but_claim(dir: &Path) -> Result<()> {
+    let rd = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    for e in rd {
+        let e = e.with_context(|| format!("cannot read {}", dir.display()))?;
+        if e.file_name() == CLAIM_FILE {
+            continue;
         }
-        r => r?,
+        let p = e.path();
+        let r = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        r.with_context(|| format!("cannot remove the unfinished {}", p.display()))?;
     }
-    if done.exists() {
-        std::fs::remove_dir_all(&done)
-            .with_context(|| format!("cannot replace {}", done.display()))?;
-    }
-    std::fs::rename(&partial, &done)
-        .with_context(|| format!("cannot rename {} to {}", partial.display(), done.display()))?;
     Ok(())
 }
 
+/// Claims case `c` (`cases/NAME.partial/claim.lock`) and runs it, continuing its checkpoint
+/// if it has one; renames the folder to `cases/NAME/` when done. With `wait`, a case claimed
+/// by another task is waited for (and its claim taken over when stale); without, it is left
+/// to that task ([`CaseRun::Busy`]).
+fn run_case(ctx: &Ctx, c: &SweepCase, mut wait: bool) -> Result<CaseRun> {
+    let out = ctx.out;
+    let done = case_dir(out, c);
+    let partial = out.join("cases").join(format!("{}.partial", c.name));
+    let claim = partial.join(CLAIM_FILE);
+    let what = format!("case {}", c.name);
+    let purpose = format!("running case {}", c.name);
+    loop {
+        if finished(out, c) {
+            return Ok(CaseRun::Finished);
+        }
+        if ctx.stop.load(Ordering::SeqCst) {
+            bail!("interrupted before case {} ran", c.name);
+        }
+        std::fs::create_dir_all(&partial)
+            .with_context(|| format!("cannot create {}", partial.display()))?;
+        let got = if wait {
+            lock::acquire(
+                &claim,
+                &purpose,
+                ctx.timing,
+                &|| finished(out, c) || ctx.stop.load(Ordering::SeqCst),
+                &mut |e| say_waiting(&what, e, ctx.timing),
+            )
+            .map(|a| match a {
+                Acquired::Lock { guard, .. } => Some(guard),
+                Acquired::Done => None,
+            })
+        } else {
+            match lock::try_lock(&claim, &purpose, ctx.timing) {
+                Ok(None) => return Ok(CaseRun::Busy),
+                r => r,
+            }
+        };
+        let guard: LockGuard = match got {
+            Ok(Some(g)) => g,
+            Ok(None) => continue,
+            // The folder went away under us: the case finished (renamed) meanwhile.
+            Err(_) if finished(out, c) || !partial.exists() => continue,
+            Err(e) => return Err(e).with_context(|| format!("cannot claim {}", claim.display())),
+        };
+        if finished(out, c) {
+            drop(guard);
+            let _ = std::fs::remove_dir_all(&partial);
+            return Ok(CaseRun::Finished);
+        }
+        // An interrupted case continues from its last checkpoint; anything else unfinished
+        // goes.
+        let resume = partial.join("checkpoint.bin").is_file();
+        if !resume {
+            clear_but_claim(&partial)?;
+        }
+        let log = out.join("logs").join(format!("{}.log", c.name));
+        let lost = guard.lost_flag();
+        let child = |resume: bool| drop_child(ctx, c, &partial, resume, &log, &lost);
+        let ran = match child(resume) {
+            Err(e) if resume && !guard.lost() => {
+                eprintln!("  {}: resuming failed ({e:#}); starting it again", c.name);
+                clear_but_claim(&partial)?;
+                child(false)?
+            }
+            r => r?,
+        };
+        if ran == Ran::Lost || guard.lost() {
+            eprintln!(
+                "  {}: this task's claim was taken over (it stalled for longer than {:.0} s); waiting for the new holder",
+                c.name,
+                ctx.timing.stale.as_secs_f64()
+            );
+            drop(guard);
+            wait = true;
+            continue;
+        }
+        // The claim travels with the folder and is removed from the finished one.
+        guard.forget();
+        if done.exists() {
+            std::fs::remove_dir_all(&done)
+                .with_context(|| format!("cannot replace {}", done.display()))?;
+        }
+        std::fs::rename(&partial, &done).with_context(|| {
+            format!("cannot rename {} to {}", partial.display(), done.display())
+        })?;
+        let _ = std::fs::remove_file(done.join(CLAIM_FILE));
+        return Ok(CaseRun::Ran);
+    }
+}
+
 /// Runs the child `grainfall drop` of case `c` into `partial` (continuing its checkpoint with
-/// `resume`), its output to `log`.
-#[allow(clippy::too_many_arguments)]
+/// `resume`), its output to `log`; stops it when `lost` turns true.
 fn drop_child(
-    sw: &SweepFile,
-    samples: &[SampleSource],
+    ctx: &Ctx,
     c: &SweepCase,
-    threads: usize,
-    checkpoint_every_s: Option<f64>,
     partial: &Path,
     resume: bool,
     log: &Path,
-) -> Result<()> {
+    lost: &AtomicBool,
+) -> Result<Ran> {
     let mut cmd = Command::new(exe()?);
     cmd.arg("drop")
         .arg("--sample")
-        .arg(&samples[c.sample].file)
+        .arg(&ctx.samples[c.sample].file)
         .arg("--beta")
         .arg(format!("{}", c.beta))
         .arg("--h0-mm")
@@ -226,19 +457,19 @@ fn drop_child(
         .arg("--name")
         .arg(&c.name)
         .arg("--threads")
-        .arg(threads.to_string())
+        .arg(ctx.threads.to_string())
         .arg("--out")
         .arg(partial);
-    if let Some(d) = &sw.damping {
+    if let Some(d) = &ctx.sw.damping {
         cmd.arg("--damping").arg(d);
     }
     if resume {
         cmd.arg("--resume");
     }
-    if let Some(s) = checkpoint_every_s {
+    if let Some(s) = ctx.checkpoint_every_s {
         cmd.arg("--checkpoint-every-s").arg(format!("{s}"));
     }
-    run_logged(cmd, log, &format!("case {}", c.name))
+    run_logged(cmd, log, &format!("case {}", c.name), Some(lost))
 }
 
 /// Reads the sweep file, records it in the folder (refusing a folder of another sweep).
@@ -287,6 +518,90 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
     Ok((sw, samples))
 }
 
+/// The flag set by SIGINT and SIGTERM in a sweep: no new sample or case starts, the running
+/// children (which get the signal too) write their checkpoints and stop, and the sweep ends
+/// with an error once they have. A second signal ends the sweep at once (its children with it).
+fn sweep_stop_flag() -> Result<Arc<AtomicBool>> {
+    let f = Arc::new(AtomicBool::new(false));
+    for (sig, code) in [
+        (signal_hook::consts::SIGINT, 130),
+        (signal_hook::consts::SIGTERM, 143),
+    ] {
+        signal_hook::flag::register_conditional_shutdown(sig, code, Arc::clone(&f))
+            .context("cannot install the signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&f))
+            .context("cannot install the signal handler")?;
+    }
+    Ok(f)
+}
+
+/// Runs `cases` on `jobs` workers; returns the names of those that failed and the cases left
+/// to other tasks (claimed elsewhere; only without `wait`).
+fn run_cases(
+    ctx: &Ctx,
+    cases: &[SweepCase],
+    jobs: usize,
+    wait: bool,
+    started: Instant,
+    counted: &AtomicUsize,
+    total: usize,
+) -> (Vec<String>, Vec<SweepCase>) {
+    let next = AtomicUsize::new(0);
+    let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let busy: Mutex<Vec<SweepCase>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(cases.len()) {
+            scope.spawn(|| loop {
+                if ctx.stop.load(Ordering::SeqCst) {
+                    break;
+                }
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(c) = cases.get(k) else { break };
+                let t0 = Instant::now();
+                if !finished(ctx.out, c) {
+                    eprintln!("  {} (beta {}, h0 {} mm) started", c.name, c.beta, c.h0_mm);
+                }
+                let r = run_case(ctx, c, wait);
+                if let Ok(CaseRun::Busy) = r {
+                    eprintln!("  {}: claimed by another task; left to it for now", c.name);
+                    busy.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(c.clone());
+                    continue;
+                }
+                let n = counted.fetch_add(1, Ordering::SeqCst) + 1;
+                let per = started.elapsed().as_secs_f64() / n as f64;
+                let left = total.saturating_sub(n);
+                let tally = format!("[{n}/{total} done, about {:.0} s to go]", per * left as f64);
+                match r {
+                    Ok(CaseRun::Ran) => {
+                        let h = read_row(ctx.out, c)
+                            .map(|r| format!("h_f {:.2} mm, {} steps", r.h_f_mm, r.steps))
+                            .unwrap_or_else(|e| format!("{e:#}"));
+                        eprintln!(
+                            "  {} done in {:.0} s: {h} {tally}",
+                            c.name,
+                            t0.elapsed().as_secs_f64(),
+                        );
+                    }
+                    Ok(_) => eprintln!("  {}: finished by another task {tally}", c.name),
+                    Err(e) => {
+                        eprintln!("  {} FAILED: {e:#}", c.name);
+                        failures
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .push(c.name.clone());
+                    }
+                }
+            });
+        }
+    });
+    (
+        failures.into_inner().unwrap_or_default(),
+        busy.into_inner().unwrap_or_default(),
+    )
+}
+
 /// `grainfall sweep`.
 pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
     if let Some(s) = a.checkpoint_every_s {
@@ -294,6 +609,10 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
             bail!("--checkpoint-every-s {s}: out of range (allowed: >= 0 s; 0: none by time)");
         }
     }
+    let timing = match a.lock_stale_s {
+        Some(s) => LockTiming::new(s).map_err(|e| anyhow!("--lock-stale-s {s}: {e}"))?,
+        None => LockTiming::from_env().map_err(|e| anyhow!("{e}"))?,
+    };
     let (sw, samples) = open_sweep(&a.sweep, &a.out)?;
     let all = sw.cases();
     let chosen: Vec<SweepCase> = match &a.case {
@@ -325,6 +644,15 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
             threads.to_string()
         }
     );
+    let ctx = Ctx {
+        sw: &sw,
+        samples: &samples,
+        out: &a.out,
+        threads,
+        checkpoint_every_s: a.checkpoint_every_s,
+        timing,
+        stop: sweep_stop_flag()?,
+    };
     // Samples first, those the pending cases need, several at once.
     let needed: Vec<&SampleSource> = samples
         .iter()
@@ -344,8 +672,11 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
                 } else {
                     threads
                 };
-                if let Err(e) = ensure_sample(s, &a.out.join("logs"), t) {
-                    errors.lock().unwrap().push(format!("{e:#}"));
+                if let Err(e) = ensure_sample(&ctx, s, t) {
+                    errors
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(format!("{e:#}"));
                 }
             });
         }
@@ -355,49 +686,46 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
         bail!("{}", errs.join("\n"));
     }
     let started = Instant::now();
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(c) = pending.get(k) else { break };
-                eprintln!("  {} (beta {}, h0 {} mm) started", c.name, c.beta, c.h0_mm);
-                let t0 = Instant::now();
-                let r = run_case(&sw, &samples, &a.out, c, threads, a.checkpoint_every_s);
-                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                let per = started.elapsed().as_secs_f64() / n as f64;
-                let left = pending.len() - n;
-                match r {
-                    Ok(()) => {
-                        let h = read_row(&a.out, c)
-                            .map(|r| format!("h_f {:.2} mm, {} steps", r.h_f_mm, r.steps))
-                            .unwrap_or_else(|e| format!("{e:#}"));
-                        eprintln!(
-                            "  {} done in {:.0} s: {h} [{n}/{} done, about {:.0} s to go]",
-                            c.name,
-                            t0.elapsed().as_secs_f64(),
-                            pending.len(),
-                            per * left as f64
-                        );
-                    }
-                    Err(e) => {
-                        eprintln!("  {} FAILED: {e:#}", c.name);
-                        failures.lock().unwrap().push(c.name.clone());
-                    }
-                }
-            });
-        }
-    });
-    let rows = collect(&a.out, Some(&sw))?;
-    eprintln!(
-        "wrote {} ({} rows) in {:.0} s",
-        a.out.join("results.csv").display(),
-        rows.len(),
-        started.elapsed().as_secs_f64()
+    let counted = AtomicUsize::new(0);
+    // Cases claimed by other tasks are left to them at first, then waited for (and taken over
+    // should their task die), so that the sweep ends with every case it was given finished.
+    let (mut failures, busy) = run_cases(
+        &ctx,
+        &pending,
+        jobs,
+        false,
+        started,
+        &counted,
+        pending.len(),
     );
-    let failures = failures.into_inner().unwrap_or_default();
+    if !busy.is_empty() && !ctx.stop.load(Ordering::SeqCst) {
+        let (f, _) = run_cases(&ctx, &busy, jobs, true, started, &counted, pending.len());
+        failures.extend(f);
+    }
+    if ctx.stop.load(Ordering::SeqCst) {
+        bail!(
+            "interrupted: the cases in flight wrote checkpoints; run the same command again to continue"
+        );
+    }
+    // A single case does not rewrite the table with a partial view: the task that finds every
+    // case finished writes it (or `grainfall collect` does).
+    let unfinished = all.iter().filter(|c| !finished(&a.out, c)).count();
+    if a.case.is_none() || unfinished == 0 {
+        let rows = collect(&a.out, Some(&sw))?;
+        eprintln!(
+            "wrote {} ({} rows) in {:.0} s",
+            a.out.join("results.csv").display(),
+            rows.len(),
+            started.elapsed().as_secs_f64()
+        );
+    } else {
+        eprintln!(
+            "{} of the sweep's {} cases not finished yet: results.csv is written by the task that finishes the last (or run grainfall collect {})",
+            unfinished,
+            all.len(),
+            a.out.display()
+        );
+    }
     if !failures.is_empty() {
         bail!(
             "{} case(s) failed: {} (their logs are in {}; run the sweep again to retry them)",
@@ -488,5 +816,67 @@ pub fn collect_cmd(a: CollectArgs) -> Result<()> {
         rows.len(),
         total.map(|t| format!(" of {t}")).unwrap_or_default()
     );
+    if let Some(sw) = &sw {
+        for line in progress(&a.dir, sw) {
+            eprintln!("{line}");
+        }
+    }
     Ok(())
+}
+
+/// What is missing from a sweep folder, in lines: samples being prepared, cases in progress
+/// (with their claim's holder), interrupted (a folder without a claim) and not started.
+fn progress(dir: &Path, sw: &SweepFile) -> Vec<String> {
+    let mut lines = Vec::new();
+    for s in &sw.samples {
+        if s.sample_file.is_some() {
+            continue;
+        }
+        let file = dir.join("samples").join(format!("{}.sample", s.name));
+        if file.exists() {
+            continue;
+        }
+        match lock::read_lock(&with_suffix(&file, ".lock")) {
+            Ok(Some(seen)) => lines.push(format!(
+                "sample {}: being prepared ({})",
+                s.name,
+                seen.describe()
+            )),
+            _ => lines.push(format!("sample {}: not prepared yet", s.name)),
+        }
+    }
+    let (mut running, mut interrupted, mut waiting) = (Vec::new(), Vec::new(), Vec::new());
+    for c in sw.cases() {
+        if finished(dir, &c) {
+            continue;
+        }
+        let partial = dir.join("cases").join(format!("{}.partial", c.name));
+        match lock::read_lock(&partial.join(CLAIM_FILE)) {
+            Ok(Some(seen)) => running.push(format!("{} ({})", c.name, seen.describe())),
+            _ if partial.exists() => interrupted.push(c.name),
+            _ => waiting.push(c.name),
+        }
+    }
+    if !running.is_empty() {
+        lines.push(format!(
+            "in progress ({}): {}",
+            running.len(),
+            running.join(", ")
+        ));
+    }
+    if !interrupted.is_empty() {
+        lines.push(format!(
+            "interrupted, to be continued by the next run ({}): {}",
+            interrupted.len(),
+            interrupted.join(", ")
+        ));
+    }
+    if !waiting.is_empty() {
+        lines.push(format!(
+            "not started ({}): {}",
+            waiting.len(),
+            waiting.join(", ")
+        ));
+    }
+    lines
 }

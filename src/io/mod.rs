@@ -1,6 +1,7 @@
 //! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
 
 pub mod checkpoint;
+pub mod lock;
 pub mod plot;
 pub mod results;
 pub mod sample;
@@ -43,14 +44,20 @@ pub fn write_atomically(
     Ok(())
 }
 
-/// A temporary path next to `path` with the same extension: `.<name>.<pid>-<n>.tmp.<ext>`.
+/// A temporary path next to `path` with the same extension: `.<name>.<pid>-<n>-<ns>.tmp.<ext>`
+/// (`ns`: the clock's nanoseconds, so that processes of equal id on two machines writing into
+/// one shared folder do not pick the same name).
 pub fn temp_path_for(path: &Path) -> Option<PathBuf> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let name = path.file_name()?;
     let k = COUNTER.fetch_add(1, Ordering::Relaxed);
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
-    tmp_name.push(format!(".{}-{k}.tmp", std::process::id()));
+    let ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    tmp_name.push(format!(".{}-{k}-{ns}.tmp", std::process::id()));
     if let Some(ext) = path.extension() {
         tmp_name.push(".");
         tmp_name.push(ext);
