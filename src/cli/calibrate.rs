@@ -2,7 +2,7 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use grainfall::analysis::calibrate::{calibrate, Verdict};
+use grainfall::analysis::calibrate::{calibrate_with, Options, Verdict, DEFAULT_CONFIDENCE};
 use grainfall::io::plot::{self, Plot, Series, Style};
 use grainfall::io::results::{read_measured, read_results};
 use std::path::PathBuf;
@@ -21,13 +21,24 @@ pub struct CalibrateArgs {
     /// results file).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Confidence of the interval on beta (0 < c < 1; default 0.6827: chi² <= chi²_min + 1).
+    #[arg(long, allow_negative_numbers = true, default_value_t = DEFAULT_CONFIDENCE)]
+    confidence: f64,
 }
 
 /// Runs `grainfall calibrate`.
 pub fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let measured = read_measured(&a.measured)?;
     let results = read_results(&a.results)?;
-    let cals = calibrate(&results, &measured)?;
+    grainfall::analysis::calibrate::delta_chi2(a.confidence)
+        .map_err(|e| anyhow!("--confidence: {e}"))?;
+    let cals = calibrate_with(
+        &results,
+        &measured,
+        Options {
+            confidence: a.confidence,
+        },
+    )?;
     let out = a.out.clone().unwrap_or_else(|| {
         a.results
             .parent()
@@ -37,11 +48,15 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     for c in &cals {
         println!("{}", c.message);
-        println!("  {:>10} {:>10} {:>12}", "beta", "chi2", "all within SD");
-        for (b, x) in c.betas.iter().zip(&c.chi2) {
+        println!(
+            "  {:>10} {:>10} {:>10} {:>12}",
+            "beta", "runs", "chi2", "all within SD"
+        );
+        for ((b, x), n) in c.betas.iter().zip(&c.chi2).zip(&c.replicates) {
             println!(
-                "  {:>10} {:>10.3} {:>12}",
+                "  {:>10} {:>10} {:>10.3} {:>12}",
                 b,
+                n,
                 x,
                 if c.consistent_betas.contains(b) {
                     "yes"
@@ -89,6 +104,10 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
             "beta_low": c.beta_low,
             "beta_high": c.beta_high,
             "chi2_min": c.chi2_min,
+            "confidence": c.confidence,
+            "delta_chi2": c.delta_chi2,
+            "sim_sd_mm": c.sim_sd_mm,
+            "replicates": c.replicates,
             "consistent_betas": c.consistent_betas,
             "matching_range": c.matching_range,
             "verdict": c.verdict,

@@ -774,6 +774,7 @@ fn run_drop(
         "kinetic_at_first_contact_j": result.kinetic_at_first_contact_j,
         "final_ratio": result.final_ratio,
         "reached_target": result.reached_target,
+        "seed": sc.particles.seed,
         "hit_max_time": result.hit_max_time,
         "wall_clock_s": result.wall_clock_s,
         "state_hash": format!("{:016x}", state_hash(&sim)),

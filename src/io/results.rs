@@ -42,10 +42,23 @@ pub struct ResultRow {
     pub first_floor_contact_real_s: f64,
     /// Whether the drop reached its equilibrium criterion (false: stopped at the time limit).
     pub reached_target: bool,
+    /// Random seed of the sample's placement (`particles.seed`; None: not recorded).
+    pub seed: Option<u64>,
+    /// Replicate number of the sample in a sweep with several seeds: 1 for the first seed
+    /// (case `TA3b`), 2 for the second (`TA3b.r2`), ...
+    pub replicate: usize,
+}
+
+/// The replicate number a case name carries: `TA3b.r2` is 2, `TA3b` is 1.
+pub fn replicate_of(test: &str) -> usize {
+    test.rsplit_once(".r")
+        .and_then(|(_, r)| r.parse::<usize>().ok())
+        .filter(|&r| r >= 2)
+        .unwrap_or(1)
 }
 
 /// The header of `results.csv`.
-pub const RESULTS_HEADER: &str = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target";
+pub const RESULTS_HEADER: &str = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target,seed,replicate";
 
 impl ResultRow {
     /// The row of a drop's `summary.json` (as written by `grainfall drop`); `source` names the
@@ -64,8 +77,18 @@ impl ResultRow {
                 .map(str::to_string)
                 .ok_or_else(|| bad(source, k, "missing or not text"))
         };
+        let test = text("test")?;
+        let seed = match v.get("seed") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(x) => Some(
+                x.as_u64()
+                    .ok_or_else(|| bad(source, "seed", "not a whole number >= 0"))?,
+            ),
+        };
         Ok(ResultRow {
-            test: text("test")?,
+            replicate: replicate_of(&test),
+            seed,
+            test,
             material: text("material")?,
             beta: num("beta")?,
             h0_mm: num("h0_mm")?,
@@ -97,7 +120,7 @@ impl ResultRow {
             }
         };
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.test,
             self.material,
             f(self.beta),
@@ -113,7 +136,9 @@ impl ResultRow {
             self.damping,
             self.particles,
             f(self.first_floor_contact_real_s),
-            self.reached_target
+            self.reached_target,
+            self.seed.map(|s| s.to_string()).unwrap_or_default(),
+            self.replicate
         )
     }
 }
@@ -226,11 +251,13 @@ pub fn read_results(path: &Path) -> Result<Vec<ResultRow>> {
         c("wall_clock_s")?,
     );
     let opt = |n: &str| t.header.iter().position(|h| h == n);
-    let (cd, cp, cf, cr) = (
+    let (cd, cp, cf, cr, cs, crep) = (
         opt("damping"),
         opt("particles"),
         opt("first_floor_contact_real_s"),
         opt("reached_target"),
+        opt("seed"),
+        opt("replicate"),
     );
     let mut out = Vec::new();
     for k in 0..t.rows.len() {
@@ -263,6 +290,28 @@ pub fn read_results(path: &Path) -> Result<Vec<ResultRow>> {
                 None => f64::NAN,
             },
             reached_target: cr.map(|c| f[c] == "true").unwrap_or(true),
+            seed: match cs {
+                Some(c) if !f[c].is_empty() => Some(f[c].parse::<u64>().map_err(|_| {
+                    Error::Other(format!(
+                        "{}:{n}: seed: '{}' is not a whole number >= 0",
+                        t.source, f[c]
+                    ))
+                })?),
+                _ => None,
+            },
+            replicate: match crep {
+                Some(c) => f[c]
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&r| r >= 1)
+                    .ok_or_else(|| {
+                        Error::Other(format!(
+                            "{}:{n}: replicate: '{}' is not a whole number >= 1",
+                            t.source, f[c]
+                        ))
+                    })?,
+                None => replicate_of(&f[ct]),
+            },
         });
     }
     Ok(out)
