@@ -4,8 +4,8 @@
 use super::sweep::collect;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use grainfall::io::plot::{self, BoxMark, Plot, Series, Style};
-use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow};
+use grainfall::io::plot::{self, BoxMark, Plot, Series, Spread, Style};
+use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow, Stats};
 use grainfall::io::sweep::SweepFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -99,6 +99,7 @@ impl Figs<'_> {
         style: Style,
         x_log: bool,
         boxes: &[BoxMark],
+        spreads: &[Spread],
     ) -> Result<()> {
         let stem = self.out.join(name);
         let p = Plot {
@@ -114,6 +115,7 @@ impl Figs<'_> {
             } else {
                 "measured (mean ± SD)"
             },
+            spreads,
             ..Default::default()
         };
         plot::save(&p, &stem).map_err(|e| anyhow!("{e}"))?;
@@ -149,29 +151,88 @@ pub fn make_figures(
                 y_high: m.h_f_mm + m.sd_mm,
             })
             .collect();
-        let by = |b: f64, h: f64| rs.iter().find(|r| r.beta == b && r.h0_mm == h).copied();
-        // Figs. 10/12: h_f against h0, one line per beta.
-        let per_beta = |val: fn(&ResultRow) -> f64| -> Vec<Series> {
-            betas
-                .iter()
-                .map(|&b| Series {
-                    label: format!("beta = {b}"),
-                    points: heights
+        // One run per (beta, h0) for the figures of single drops: the first replicate.
+        let by = |b: f64, h: f64| {
+            rs.iter()
+                .filter(|r| r.beta == b && r.h0_mm == h)
+                .min_by_key(|r| r.replicate)
+                .copied()
+        };
+        // Every replicate of (beta, h0), for the h_f figures.
+        let runs = |b: f64, h: f64| -> Vec<f64> {
+            rs.iter()
+                .filter(|r| r.beta == b && r.h0_mm == h)
+                .map(|r| r.h_f_mm)
+                .collect()
+        };
+        let replicated = betas
+            .iter()
+            .any(|&b| heights.iter().any(|&h| runs(b, h).len() > 1));
+        // The h_f figures draw replicate means; with replicates, also mean ± SD bars and each
+        // run as a faint point. `pairs` lists (series key, x) for the series in order.
+        let hf_mean = |b: f64, h: f64| Stats::of(runs(b, h));
+        let spread = |pairs: Vec<Vec<(f64, f64, f64)>>| -> Vec<Spread> {
+            if !replicated {
+                return Vec::new();
+            }
+            pairs
+                .into_iter()
+                .enumerate()
+                .map(|(k, pts)| Spread {
+                    series: k,
+                    bars: pts
                         .iter()
-                        .filter_map(|&h| by(b, h).map(|r| (h, val(r))))
+                        .filter_map(|&(b, h, x)| {
+                            let st = hf_mean(b, h);
+                            st.sd.map(|sd| (x, st.mean - sd, st.mean + sd))
+                        })
+                        .collect(),
+                    singles: pts
+                        .iter()
+                        .flat_map(|&(b, h, x)| runs(b, h).into_iter().map(move |y| (x, y)))
                         .collect(),
                 })
                 .collect()
         };
+        let hf_spread_h0 = spread(
+            betas
+                .iter()
+                .map(|&b| heights.iter().map(|&h| (b, h, h)).collect())
+                .collect(),
+        );
+        let hf_spread_beta = spread(
+            heights
+                .iter()
+                .map(|&h| betas.iter().map(|&b| (b, h, b)).collect())
+                .collect(),
+        );
+        let mean_label = if replicated {
+            " (replicate means ± SD)"
+        } else {
+            ""
+        };
+        // Figs. 10/12: h_f against h0, one line per beta.
+        let hf_per_beta: Vec<Series> = betas
+            .iter()
+            .map(|&b| Series {
+                label: format!("beta = {b}"),
+                points: heights
+                    .iter()
+                    .filter(|&&h| by(b, h).is_some())
+                    .map(|&h| (h, hf_mean(b, h).mean))
+                    .collect(),
+            })
+            .collect();
         f.save(
             &format!("hf_vs_h0_{mat}"),
-            format!("{mat}: final height against drop height (Figs. 10, 12)"),
+            format!("{mat}: final height against drop height (Figs. 10, 12){mean_label}"),
             "drop height h0 (mm)",
             "final height h_f (mm)",
-            &per_beta(|r| r.h_f_mm),
+            &hf_per_beta,
             Style::LinePoints,
             false,
             &meas,
+            &hf_spread_h0,
         )?;
         // Fig. 13: h_f against beta, one line per h0.
         let per_h0 = |val: fn(&ResultRow) -> f64| -> Vec<Series> {
@@ -187,15 +248,27 @@ pub fn make_figures(
                 .collect()
         };
         let log_beta = betas.iter().all(|&b| b > 0.0) && betas.len() > 1;
+        let hf_per_h0: Vec<Series> = heights
+            .iter()
+            .map(|&h| Series {
+                label: format!("h0 = {h} mm"),
+                points: betas
+                    .iter()
+                    .filter(|&&b| by(b, h).is_some())
+                    .map(|&b| (b, hf_mean(b, h).mean))
+                    .collect(),
+            })
+            .collect();
         f.save(
             &format!("hf_vs_beta_{mat}"),
-            format!("{mat}: final height against beta (Fig. 13)"),
+            format!("{mat}: final height against beta (Fig. 13){mean_label}"),
             "damping ratio beta",
             "final height h_f (mm)",
-            &per_h0(|r| r.h_f_mm),
+            &hf_per_h0,
             Style::LinePoints,
             log_beta,
             &[],
+            &hf_spread_beta,
         )?;
         // Figs. 18-19: energies at first floor contact against beta.
         f.save(
@@ -207,6 +280,7 @@ pub fn make_figures(
             Style::LinePoints,
             log_beta,
             &[],
+            &[],
         )?;
         f.save(
             &format!("kinetic_at_first_contact_{mat}"),
@@ -216,6 +290,7 @@ pub fn make_figures(
             &per_h0(|r| r.kinetic_at_first_contact_j),
             Style::LinePoints,
             log_beta,
+            &[],
             &[],
         )?;
         // Per drop height: time series per beta (Figs. 14-16, 20-21) and Fig. 17.
@@ -283,6 +358,7 @@ pub fn make_figures(
                     Style::Line,
                     false,
                     &[],
+                    &[],
                 )?;
             }
             f.save(
@@ -294,6 +370,7 @@ pub fn make_figures(
                 Style::Line,
                 false,
                 &[],
+                &[],
             )?;
             if !disp.is_empty() {
                 f.save(
@@ -304,6 +381,7 @@ pub fn make_figures(
                     &disp,
                     Style::Points,
                     false,
+                    &[],
                     &[],
                 )?;
             }

@@ -98,6 +98,10 @@ pub struct Common {
     /// Override the number of spheres (the cross-section is scaled to keep the pile height).
     #[arg(long)]
     particles: Option<usize>,
+    /// Override the random seed of the placement (particles.seed): another seed, another
+    /// packing of the same sample.
+    #[arg(long)]
+    seed: Option<u64>,
     #[command(flatten)]
     checkpoint: CheckpointArgs,
 }
@@ -108,6 +112,9 @@ impl Common {
             sc.physics.threads = t;
         }
         self.checkpoint.apply(sc);
+        if let Some(seed) = self.seed {
+            sc.particles.seed = seed;
+        }
         if let Some(n) = self.particles {
             if n == 0 {
                 bail!("--particles must be at least 1");

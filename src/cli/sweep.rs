@@ -13,7 +13,7 @@ use super::study::load_scenario;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use grainfall::io::lock::{self, Acquired, Event, LockGuard, LockTiming};
-use grainfall::io::results::{write_results, ResultRow};
+use grainfall::io::results::{summarize, write_results, write_summary, ResultRow};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::io::sweep::{SweepCase, SweepFile};
@@ -60,6 +60,8 @@ pub struct CollectArgs {
 /// Where a sample of the sweep lives and where it comes from.
 struct SampleSource {
     name: String,
+    /// Seed of the placement given to `grainfall prepare` (None: the scenario's own).
+    seed: Option<u64>,
     scenario: Scenario,
     scenario_spec: String,
     file: PathBuf,
@@ -270,6 +272,9 @@ fn ensure_sample(ctx: &Ctx, s: &SampleSource, threads: usize) -> Result<()> {
             .arg("--threads")
             .arg(threads.to_string())
             .arg("--resume");
+        if let Some(seed) = s.seed {
+            cmd.arg("--seed").arg(seed.to_string());
+        }
         if let Some(t) = ctx.checkpoint_every_s {
             cmd.arg("--checkpoint-every-s").arg(format!("{t}"));
         }
@@ -449,7 +454,7 @@ fn drop_child(
     let mut cmd = Command::new(exe()?);
     cmd.arg("drop")
         .arg("--sample")
-        .arg(&ctx.samples[c.sample].file)
+        .arg(&ctx.samples[c.source].file)
         .arg("--beta")
         .arg(format!("{}", c.beta))
         .arg("--h0-mm")
@@ -494,21 +499,27 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
     } else {
         grainfall::io::write_atomically(&record, |w| w.write_all(text.as_bytes()))?;
     }
+    // One prepared sample per (sample, seed), in the order of SweepFile::replicates.
     let mut samples = Vec::new();
-    for s in &sw.samples {
+    for rep in sw.replicates() {
+        let s = &sw.samples[rep.sample];
         let spec = resolve(base, &s.scenario);
-        let scenario = load_scenario(&spec).with_context(|| {
+        let mut scenario = load_scenario(&spec).with_context(|| {
             format!("{}: samples.scenario of sample {}", path.display(), s.name)
         })?;
+        if let Some(seed) = rep.seed {
+            scenario.particles.seed = seed;
+        }
         let (file, given) = match &s.sample_file {
             Some(f) => (PathBuf::from(resolve(base, f)), true),
             None => (
-                out.join("samples").join(format!("{}.sample", s.name)),
+                out.join("samples").join(format!("{}.sample", rep.name)),
                 false,
             ),
         };
         samples.push(SampleSource {
-            name: s.name.clone(),
+            name: rep.name.clone(),
+            seed: rep.seed,
             scenario,
             scenario_spec: spec,
             file,
@@ -657,7 +668,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
     let needed: Vec<&SampleSource> = samples
         .iter()
         .enumerate()
-        .filter(|(k, _)| pending.iter().any(|c| c.sample == *k))
+        .filter(|(k, _)| pending.iter().any(|c| c.source == *k))
         .map(|(_, s)| s)
         .collect();
     let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
@@ -750,7 +761,8 @@ fn read_summary(path: &Path) -> Result<ResultRow> {
 }
 
 /// Merges the finished cases of a sweep folder into `results.csv`, in the sweep's case order
-/// (or by name without a recorded sweep file). Returns the rows.
+/// (or by name without a recorded sweep file), and their replicates per (material, beta, h0)
+/// into `summary.csv`. Returns the rows.
 pub fn collect(dir: &Path, sw: Option<&SweepFile>) -> Result<Vec<ResultRow>> {
     let cases = dir.join("cases");
     let mut names: Vec<String> = Vec::new();
@@ -777,6 +789,7 @@ pub fn collect(dir: &Path, sw: Option<&SweepFile>) -> Result<Vec<ResultRow>> {
         rows.push(read_summary(&cases.join(n).join("summary.json"))?);
     }
     write_results(&dir.join("results.csv"), &rows)?;
+    write_summary(&dir.join("summary.csv"), &summarize(&rows))?;
     Ok(rows)
 }
 

@@ -74,6 +74,18 @@ pub struct BoxMark {
     pub y_high: f64,
 }
 
+/// The scatter of one series' points over replicates: error bars and the single values,
+/// drawn in the series' colour (the single values faintly), without a legend entry.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Spread {
+    /// Index into [`Plot::series`] of the series whose colour is used.
+    pub series: usize,
+    /// Error bars `(x, low, high)`, e.g. mean ± SD.
+    pub bars: Vec<(f64, f64, f64)>,
+    /// Single values `(x, y)`, e.g. every replicate run.
+    pub singles: Vec<(f64, f64)>,
+}
+
 /// A plot to draw: title, axis labels, series, style and y scale.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Plot<'a> {
@@ -95,6 +107,8 @@ pub struct Plot<'a> {
     pub boxes: &'a [BoxMark],
     /// Legend text of the box marks.
     pub boxes_label: &'a str,
+    /// Error bars and faint single values per series (drawn under the series).
+    pub spreads: &'a [Spread],
 }
 
 /// Draws `plot` into `stem.png` (1000 × 700 pixels) and `stem.svg` (the extensions are appended
@@ -208,8 +222,28 @@ fn prepare(plot: &Plot) -> Prepared {
         .clone()
         .flat_map(|b| [b.y_low, b.y_high])
         .filter(|y| y.is_finite() && (!plot.y_log || *y > 0.0));
-    let x = bounds(all().map(|p| p.0).chain(boxes.map(|b| b.x)));
-    let y = bounds(all().map(|p| p.1).chain(box_y));
+    let spread_points = plot
+        .spreads
+        .iter()
+        .flat_map(|s| {
+            s.bars
+                .iter()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .chain(s.singles.iter().copied())
+        })
+        .filter(|p| keep(p));
+    let x = bounds(
+        all()
+            .map(|p| p.0)
+            .chain(boxes.map(|b| b.x))
+            .chain(spread_points.clone().map(|p| p.0)),
+    );
+    let y = bounds(
+        all()
+            .map(|p| p.1)
+            .chain(box_y)
+            .chain(spread_points.map(|p| p.1)),
+    );
     Prepared {
         x: if plot.x_log {
             pad_log(x)
@@ -416,6 +450,41 @@ where
         .draw()
         .map_err(err)?;
 
+    // Spreads under the series: faint single values, then error bars with caps.
+    let inside = |&(x, y): &(f64, f64)| {
+        x.is_finite() && y.is_finite() && (!plot.y_log || y > 0.0) && (!plot.x_log || x > 0.0)
+    };
+    for sp in plot.spreads {
+        let c = colour(sp.series);
+        chart
+            .draw_series(
+                sp.singles
+                    .iter()
+                    .filter(|p| inside(p))
+                    .map(|&p| Circle::new(p, 3, c.mix(0.3).filled())),
+            )
+            .map_err(err)?;
+        let bars: Vec<(f64, f64, f64)> = sp
+            .bars
+            .iter()
+            .copied()
+            .filter(|&(x, lo, hi)| inside(&(x, lo)) && inside(&(x, hi)))
+            .collect();
+        chart
+            .draw_series(
+                bars.iter()
+                    .map(|&(x, lo, hi)| PathElement::new([(x, lo), (x, hi)], c.stroke_width(2))),
+            )
+            .map_err(err)?;
+        for end in [true, false] {
+            chart
+                .draw_series(bars.iter().map(|&(x, lo, hi)| {
+                    EmptyElement::at((x, if end { lo } else { hi }))
+                        + Rectangle::new([(-5, -1), (5, 1)], c.filled())
+                }))
+                .map_err(err)?;
+        }
+    }
     let mut any_label = false;
     for (i, (series, runs)) in plot.series.iter().zip(&data.runs).enumerate() {
         let c = colour(i);

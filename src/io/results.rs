@@ -158,6 +158,129 @@ pub fn write_results(path: &Path, rows: &[ResultRow]) -> Result<()> {
     })
 }
 
+/// Mean, sample SD (None for a single value), smallest and largest of the finite values.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Stats {
+    /// Number of finite values.
+    pub n: usize,
+    /// Their mean.
+    pub mean: f64,
+    /// Their sample standard deviation (n - 1 in the denominator); None below two values.
+    pub sd: Option<f64>,
+    /// The smallest.
+    pub min: f64,
+    /// The largest.
+    pub max: f64,
+}
+
+impl Stats {
+    /// The statistics of `values` (NaNs left out).
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Stats {
+        let v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+        let n = v.len();
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let sd = (n > 1)
+            .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+        Stats {
+            n,
+            mean: if n > 0 { mean } else { f64::NAN },
+            sd,
+            min: v.iter().copied().fold(f64::INFINITY, f64::min),
+            max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+
+    fn csv(&self) -> String {
+        let f = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        format!(
+            "{},{},{},{}",
+            f(self.mean),
+            self.sd.map(f).unwrap_or_default(),
+            f(self.min),
+            f(self.max)
+        )
+    }
+}
+
+/// The replicates of one (material, beta, h0): a row of `summary.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SummaryRow {
+    /// Material name.
+    pub material: String,
+    /// Damping ratio.
+    pub beta: f64,
+    /// Drop height, mm.
+    pub h0_mm: f64,
+    /// Runs (replicates) summarised.
+    pub n: usize,
+    /// Final height by the top-layer column rule, mm.
+    pub h_f_mm: Stats,
+    /// Final height by the surface rule, mm.
+    pub h_f_surface_mm: Stats,
+    /// Packing fraction.
+    pub packing_fraction: Stats,
+}
+
+/// The header of `summary.csv`.
+pub const SUMMARY_HEADER: &str = "material,beta,h0_mm,n,h_f_mean_mm,h_f_sd_mm,h_f_min_mm,h_f_max_mm,h_f_surface_mean_mm,h_f_surface_sd_mm,h_f_surface_min_mm,h_f_surface_max_mm,packing_fraction_mean,packing_fraction_sd,packing_fraction_min,packing_fraction_max";
+
+/// One row per (material, beta, h0) of `rows`, in the order they first appear.
+pub fn summarize(rows: &[ResultRow]) -> Vec<SummaryRow> {
+    let mut keys: Vec<(String, f64, f64)> = Vec::new();
+    for r in rows {
+        if !keys
+            .iter()
+            .any(|k| k.0 == r.material && k.1 == r.beta && k.2 == r.h0_mm)
+        {
+            keys.push((r.material.clone(), r.beta, r.h0_mm));
+        }
+    }
+    keys.into_iter()
+        .map(|(material, beta, h0_mm)| {
+            let g: Vec<&ResultRow> = rows
+                .iter()
+                .filter(|r| r.material == material && r.beta == beta && r.h0_mm == h0_mm)
+                .collect();
+            SummaryRow {
+                n: g.len(),
+                h_f_mm: Stats::of(g.iter().map(|r| r.h_f_mm)),
+                h_f_surface_mm: Stats::of(g.iter().map(|r| r.h_f_surface_mm)),
+                packing_fraction: Stats::of(g.iter().map(|r| r.packing_fraction)),
+                material,
+                beta,
+                h0_mm,
+            }
+        })
+        .collect()
+}
+
+/// Writes `summary.csv` atomically.
+pub fn write_summary(path: &Path, rows: &[SummaryRow]) -> Result<()> {
+    super::write_atomically(path, |w| {
+        writeln!(w, "{SUMMARY_HEADER}")?;
+        for r in rows {
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{}",
+                r.material,
+                r.beta,
+                r.h0_mm,
+                r.n,
+                r.h_f_mm.csv(),
+                r.h_f_surface_mm.csv(),
+                r.packing_fraction.csv()
+            )?;
+        }
+        Ok(())
+    })
+}
+
 /// A CSV table: its header names and rows of fields, with the file named in errors.
 struct Table {
     source: String,
@@ -485,6 +608,47 @@ mod tests {
             ("aluminium", 161.0, 2)
         );
         assert!((al.sd_mm - 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn summaries_give_mean_sd_and_range_per_beta_and_height() {
+        let row = |beta: f64, h_f_mm: f64| ResultRow {
+            test: "T".into(),
+            material: "aluminium".into(),
+            beta,
+            h0_mm: 225.0,
+            h_f_mm,
+            h_f_surface_mm: f64::NAN,
+            packing_fraction: 0.6,
+            max_kinetic_j: 0.0,
+            potential_at_first_contact_j: 0.0,
+            kinetic_at_first_contact_j: 0.0,
+            steps: 1,
+            wall_clock_s: 0.0,
+            damping: "paper".into(),
+            particles: 1,
+            first_floor_contact_real_s: 0.0,
+            reached_target: true,
+            seed: None,
+            replicate: 1,
+        };
+        // The three seeds at beta 0.002 quoted in issue 14: SD 0.47 mm.
+        let rows = [
+            row(0.002, 164.57),
+            row(0.005, 169.18),
+            row(0.002, 164.85),
+            row(0.002, 165.49),
+        ];
+        let s = summarize(&rows);
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[0].beta, s[0].n, s[1].n), (0.002, 3, 1));
+        let h = s[0].h_f_mm;
+        assert!((h.mean - 164.97).abs() < 1e-9, "{h:?}");
+        assert!((h.sd.unwrap() - 0.4715).abs() < 1e-4, "{h:?}");
+        assert_eq!((h.min, h.max), (164.57, 165.49));
+        assert_eq!(s[1].h_f_mm.sd, None);
+        assert_eq!(s[0].h_f_surface_mm.n, 0);
+        assert_eq!(s[0].packing_fraction.sd, Some(0.0));
     }
 
     #[test]

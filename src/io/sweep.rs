@@ -7,11 +7,20 @@
 //! betas = [0.002, 0.005]       # numbered 1, 2, ... in this order
 //! h0_mm = [100.0, 150.0, 225.0] # lettered a, b, c, ... in this order
 //!
+//! # seeds = [1, 2, 3]          # optional: replicates, one sample per particles.seed
+//!
 //! [[samples]]
 //! name = "Q"                   # one letter or word, used in the case names
 //! scenario = "quick-sample.toml" # a scenario file (relative to this file) or paper:SA / paper:SS
 //! # sample_file = "SA.sample"  # optional: a sample prepared already (relative to this file)
+//! # seeds = [4, 5]             # optional: this sample's replicates (instead of the global seeds)
 //! ```
+//!
+//! With `seeds`, each sample is prepared once per seed (its scenario's `particles.seed` set to
+//! it) and dropped at every beta and height: the first seed's cases keep the names above
+//! (`TA3b`), the others get a replicate suffix `.r2`, `.r3`, ... (`TA3b.r2` is the second
+//! seed's). Cases are ordered replicate by replicate, so the first seed's cases keep the
+//! indices they have without `seeds`.
 //!
 //! With `betas` and `h0_mm` listed in the paper's order (0.0005 … 0.005; 225, 425, 800, 100,
 //! 150, 600, 1000, 1200 mm) and samples `A` and `S`, the case names are the paper's test names
@@ -40,7 +49,11 @@ pub struct SweepFile {
     pub betas: Vec<f64>,
     /// Drop heights, mm, in case-letter order.
     pub h0_mm: Vec<f64>,
-    /// The samples: each is prepared once and dropped at every beta and height.
+    /// Random seeds of the replicates of every sample (None: one sample each, its scenario's
+    /// own seed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
+    /// The samples: each is prepared once (per seed) and dropped at every beta and height.
     pub samples: Vec<SweepSample>,
 }
 
@@ -55,6 +68,25 @@ pub struct SweepSample {
     /// A sample file prepared already, relative to the sweep file; None: the sweep prepares it.
     #[serde(default)]
     pub sample_file: Option<String>,
+    /// Random seeds of this sample's replicates, instead of the sweep's `seeds`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
+}
+
+/// Most replicates (seeds) a sample may have.
+pub const MAX_SEEDS: usize = 99;
+
+/// One prepared sample of a sweep: a sample at one of its seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepReplicate {
+    /// Index into [`SweepFile::samples`].
+    pub sample: usize,
+    /// Replicate number, 1 for the first seed.
+    pub replicate: usize,
+    /// The seed (None: the scenario's own).
+    pub seed: Option<u64>,
+    /// Name: the sample's, with `.rN` from the second replicate on (`Q`, `Q.r2`).
+    pub name: String,
 }
 
 fn default_prefix() -> String {
@@ -70,6 +102,12 @@ pub struct SweepCase {
     pub name: String,
     /// Index into [`SweepFile::samples`].
     pub sample: usize,
+    /// Index into [`SweepFile::replicates`]: the prepared sample the case drops.
+    pub source: usize,
+    /// Replicate number, 1 for the first seed.
+    pub replicate: usize,
+    /// Seed of the sample's placement (None: the scenario's own).
+    pub seed: Option<u64>,
     /// Damping ratio.
     pub beta: f64,
     /// Drop height, mm.
@@ -173,6 +211,15 @@ impl SweepFile {
             if self.samples[..k].iter().any(|o| o.name == s.name) {
                 return bad("samples.name", format!("'{}' is used twice", s.name));
             }
+            if s.sample_file.is_some() && (s.seeds.is_some() || self.seeds.is_some()) {
+                return bad(
+                    "samples.sample_file",
+                    format!(
+                        "sample '{}' gives a sample_file, which holds one packing: it cannot have seeds (allowed: sample_file or seeds)",
+                        s.name
+                    ),
+                );
+            }
             if s.scenario.is_empty() {
                 return bad(
                     "samples.scenario",
@@ -180,25 +227,76 @@ impl SweepFile {
                 );
             }
         }
+        let lists = std::iter::once(("seeds", self.seeds.as_ref())).chain(
+            self.samples
+                .iter()
+                .map(|s| ("samples.seeds", s.seeds.as_ref())),
+        );
+        for (field, list) in lists {
+            let Some(list) = list else { continue };
+            if list.is_empty() || list.len() > MAX_SEEDS {
+                return bad(
+                    field,
+                    format!("{} seeds (allowed: 1 to {MAX_SEEDS})", list.len()),
+                );
+            }
+            for (k, v) in list.iter().enumerate() {
+                if list[..k].contains(v) {
+                    return bad(field, format!("seed {v} is listed twice"));
+                }
+            }
+        }
         Ok(())
     }
 
-    /// Every case, sample by sample, then beta by beta, then height by height.
+    /// The seeds of sample `k` (None: the scenario's own, one replicate).
+    pub fn seeds_of(&self, k: usize) -> Option<&[u64]> {
+        self.samples[k].seeds.as_deref().or(self.seeds.as_deref())
+    }
+
+    /// Every prepared sample: replicate by replicate, then sample by sample.
+    pub fn replicates(&self) -> Vec<SweepReplicate> {
+        let count = |k: usize| self.seeds_of(k).map_or(1, <[u64]>::len);
+        let most = (0..self.samples.len()).map(count).max().unwrap_or(1);
+        let mut v = Vec::new();
+        for r in 1..=most {
+            for (k, s) in self.samples.iter().enumerate() {
+                if r > count(k) {
+                    continue;
+                }
+                v.push(SweepReplicate {
+                    sample: k,
+                    replicate: r,
+                    seed: self.seeds_of(k).map(|l| l[r - 1]),
+                    name: replicate_name(&s.name, r),
+                });
+            }
+        }
+        v
+    }
+
+    /// Every case: replicate by replicate, sample by sample, then beta by beta, then height by
+    /// height.
     pub fn cases(&self) -> Vec<SweepCase> {
         let mut v = Vec::new();
-        for (si, s) in self.samples.iter().enumerate() {
+        for (source, rep) in self.replicates().into_iter().enumerate() {
+            let s = &self.samples[rep.sample];
             for (bi, &beta) in self.betas.iter().enumerate() {
                 for (hi, &h0_mm) in self.h0_mm.iter().enumerate() {
+                    let base = format!(
+                        "{}{}{}{}",
+                        self.prefix,
+                        s.name,
+                        bi + 1,
+                        (b'a' + hi as u8) as char
+                    );
                     v.push(SweepCase {
                         index: v.len(),
-                        name: format!(
-                            "{}{}{}{}",
-                            self.prefix,
-                            s.name,
-                            bi + 1,
-                            (b'a' + hi as u8) as char
-                        ),
-                        sample: si,
+                        name: replicate_name(&base, rep.replicate),
+                        sample: rep.sample,
+                        source,
+                        replicate: rep.replicate,
+                        seed: rep.seed,
                         beta,
                         h0_mm,
                     });
@@ -233,6 +331,15 @@ impl SweepFile {
     }
 }
 
+/// `name` with the replicate suffix: `TA3b` for replicate 1, `TA3b.r2` for 2, ...
+pub fn replicate_name(name: &str, replicate: usize) -> String {
+    if replicate <= 1 {
+        name.to_string()
+    } else {
+        format!("{name}.r{replicate}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -261,6 +368,54 @@ scenario = "paper:SS"
         assert_eq!(sw.case("41").unwrap().name, "TS1b");
         assert!(sw.case("80").unwrap_err().contains("0 to 79"));
         assert!(sw.case("TX1a").unwrap_err().contains("TA1a"));
+    }
+
+    #[test]
+    fn seeds_give_replicates_named_after_the_first() {
+        let text = PAPERISH.replace("name = \"paper\"", "name = \"paper\"\nseeds = [7, 8, 9]");
+        let sw = SweepFile::from_str_named(&text, "p.toml").unwrap();
+        let cases = sw.cases();
+        assert_eq!(cases.len(), 240);
+        // The first seed's cases are the paper's, at the paper's indices.
+        let first: Vec<String> = cases[..80].iter().map(|c| c.name.clone()).collect();
+        assert_eq!(first, crate::io::scenario::paper::all_tests());
+        assert!(cases[..80]
+            .iter()
+            .all(|c| c.replicate == 1 && c.seed == Some(7)));
+        let c = sw.case("TA3b.r3").unwrap();
+        assert_eq!(
+            (c.replicate, c.seed, c.beta, c.h0_mm),
+            (3, Some(9), 0.002, 425.0)
+        );
+        assert_eq!(sw.replicates()[c.source].name, "A.r3");
+        assert_eq!(crate::io::results::replicate_of("TA3b.r3"), 3);
+        assert_eq!(crate::io::results::replicate_of("TA3b"), 1);
+        // A sample's own seeds replace the global ones; without any, one replicate each.
+        let text = PAPERISH.replacen(
+            "scenario = \"paper:SS\"",
+            "scenario = \"paper:SS\"\nseeds = [1, 2]",
+            1,
+        );
+        let sw = SweepFile::from_str_named(&text, "p.toml").unwrap();
+        let reps: Vec<String> = sw.replicates().iter().map(|r| r.name.clone()).collect();
+        assert_eq!(reps, ["A", "S", "S.r2"]);
+        assert_eq!(sw.cases().len(), 120);
+        for (bad, field) in [("seeds = []", "seeds"), ("seeds = [1, 1]", "seeds")] {
+            let text = PAPERISH.replace("name = \"paper\"", &format!("name = \"paper\"\n{bad}"));
+            let e = SweepFile::from_str_named(&text, "p.toml").unwrap_err();
+            assert_eq!((e.field.as_str(), e.line), (field, Some(3)), "{e}");
+            assert!(
+                e.message.contains("allowed") || e.message.contains("twice"),
+                "{e}"
+            );
+        }
+        let text = PAPERISH.replacen(
+            "scenario = \"paper:SA\"",
+            "scenario = \"paper:SA\"\nsample_file = \"a.sample\"\nseeds = [1, 2]",
+            1,
+        );
+        let e = SweepFile::from_str_named(&text, "p.toml").unwrap_err();
+        assert_eq!(e.field, "samples.sample_file", "{e}");
     }
 
     #[test]

@@ -1,0 +1,149 @@
+//! A replicate sweep end to end: two seeds of a tiny sample (`tests/data/replicates.toml`, 4
+//! short drops), results.csv with seed and replicate columns, summary.csv with the scatter,
+//! figures with error bars, and a calibration that counts the scatter between packings.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn grainfall(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(args)
+        .output()
+        .expect("grainfall runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.success(), text)
+}
+
+fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn two_seeds_give_replicates_their_scatter_and_a_calibration_that_counts_it() {
+    let dir: PathBuf =
+        std::env::temp_dir().join(format!("grainfall-replicates-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let (ok, log) = grainfall(&["sweep", "tests/data/replicates.toml", "--out", d]);
+    assert!(ok, "{log}");
+    assert!(dir.join("samples/C.sample").is_file() && dir.join("samples/C.r2.sample").is_file());
+
+    let (h, rows) = table(&dir.join("results.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (test, seed, rep, beta, hf) = (
+        col("test"),
+        col("seed"),
+        col("replicate"),
+        col("beta"),
+        col("h_f_mm"),
+    );
+    let got: Vec<(&str, &str, &str)> = rows
+        .iter()
+        .map(|r| (r[test].as_str(), r[seed].as_str(), r[rep].as_str()))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            ("TC1a", "1", "1"),
+            ("TC2a", "1", "1"),
+            ("TC1a.r2", "2", "2"),
+            ("TC2a.r2", "2", "2")
+        ]
+    );
+    // Another seed, another packing: the heights differ.
+    assert_ne!(rows[0][hf], rows[2][hf]);
+
+    // summary.csv: per beta the mean and SD of the two runs, as computed from results.csv.
+    let (sh, srows) = table(&dir.join("summary.csv"));
+    assert_eq!(
+        sh[..8],
+        [
+            "material",
+            "beta",
+            "h0_mm",
+            "n",
+            "h_f_mean_mm",
+            "h_f_sd_mm",
+            "h_f_min_mm",
+            "h_f_max_mm"
+        ]
+    );
+    assert_eq!(srows.len(), 2);
+    for (k, s) in srows.iter().enumerate() {
+        let a: f64 = rows[k][hf].parse().unwrap();
+        let b: f64 = rows[k + 2][hf].parse().unwrap();
+        assert_eq!(
+            (s[1].as_str(), s[3].as_str()),
+            (rows[k][beta].as_str(), "2")
+        );
+        let mean: f64 = s[4].parse().unwrap();
+        let sd: f64 = s[5].parse().unwrap();
+        assert!((mean - 0.5 * (a + b)).abs() < 1e-12, "{s:?}");
+        assert!((sd - (a - b).abs() / 2f64.sqrt()).abs() < 1e-12, "{s:?}");
+        assert_eq!(s[6].parse::<f64>().unwrap(), a.min(b));
+    }
+
+    // A single replicate's case, as a job array task: finished, nothing to run.
+    let (ok, log) = grainfall(&[
+        "sweep",
+        "tests/data/replicates.toml",
+        "--out",
+        d,
+        "--case",
+        "TC2a.r2",
+    ]);
+    assert!(ok && log.contains("0 to run"), "{log}");
+
+    // Calibration: the scatter between packings is measured and reported per height.
+    let meas = dir.join("measured.csv");
+    let m: f64 = srows[0][4].parse().unwrap();
+    std::fs::write(
+        &meas,
+        format!("material,h0_mm,h_f_mm,sd_mm\naluminium,15,{m},0.2\n"),
+    )
+    .unwrap();
+    let cal = dir.join("cal");
+    let (ok, log) = grainfall(&[
+        "calibrate",
+        "--measured",
+        meas.to_str().unwrap(),
+        "--results",
+        dir.join("results.csv").to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(ok, "{log}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
+            .unwrap();
+    let mat = &j["materials"][0];
+    assert_eq!(mat["replicates"], serde_json::json!([2, 2]), "{mat}");
+    // Pooled over the two betas: sqrt of the mean of the two variances.
+    let sds: Vec<f64> = srows.iter().map(|s| s[5].parse().unwrap()).collect();
+    let pooled = ((sds[0].powi(2) + sds[1].powi(2)) / 2.0).sqrt();
+    let got = mat["sim_sd_mm"][0].as_f64().unwrap();
+    assert!((got - pooled).abs() < 1e-12, "{got} vs {pooled}");
+    assert_eq!(mat["beta_low"], 0.01, "{mat}");
+
+    // The h_f figures draw the replicates.
+    let (ok, log) = grainfall(&["figures", d]);
+    assert!(ok, "{log}");
+    let svg = std::fs::read_to_string(dir.join("figures/hf_vs_beta_aluminium.svg")).unwrap();
+    assert!(svg.contains("replicate means"), "no replicate caption");
+    let _ = std::fs::remove_dir_all(&dir);
+}
