@@ -275,3 +275,75 @@ fn simulated_betas_at_the_ends_are_reported_exactly_and_as_edges() {
         c.message
     );
 }
+
+#[test]
+fn refinement_finds_a_beta_between_the_simulated_ones() {
+    use grainfall::analysis::refine::{refine, Plan, RefineOptions};
+    // Only 0.001 and 0.002 simulated; the truth 0.0013 between them, on the curved h_f (so
+    // that interpolating across the whole window is off, and simulations near the answer
+    // are needed). The first step adds a second replicate (the scatter between packings is
+    // unknown without one; here it is zero), then each added beta costs 6 drops.
+    let m = measured("aluminium", 0.0013, &HEIGHTS, 0.05, 0.0);
+    let opts = RefineOptions {
+        tolerance: 1.1,
+        budget: 40,
+        confidence: 0.95,
+    };
+    let mut simulate = |p: &Plan| {
+        Ok((1..=p.replicates)
+            .flat_map(|r| {
+                let mut v = rows("aluminium", &p.betas, &HEIGHTS);
+                v.iter_mut().for_each(|x| x.replicate = r);
+                v
+            })
+            .collect())
+    };
+    let mut seen = Vec::new();
+    let start = Plan {
+        betas: vec![0.001, 0.002],
+        replicates: 1,
+    };
+    let rounds = refine(start, &m, opts, &mut simulate, &mut |r| {
+        seen.push(r.clone())
+    })
+    .unwrap();
+    assert_eq!(rounds, seen);
+    let last = rounds.last().unwrap();
+    let c = &last.materials[0];
+    assert!(
+        last.stopped.as_deref().unwrap().starts_with("refined"),
+        "{last:?}"
+    );
+    assert!(
+        c.beta_low <= 0.0013 && 0.0013 <= c.beta_high && c.beta_high / c.beta_low <= 1.1,
+        "{c:?}"
+    );
+    // The path: log-spaced bisections towards the truth, never past the budget.
+    let added: Vec<f64> = rounds.iter().flat_map(|r| r.added_betas.clone()).collect();
+    for r in &rounds {
+        let c = &r.materials[0];
+        eprintln!(
+            "round: betas {:?} -> interval {} … {} (best {}), added {:?}",
+            r.plan.betas, c.beta_low, c.beta_high, c.beta_best, r.added_betas
+        );
+    }
+    assert!(added.len() >= 2 && last.drops <= 40, "{rounds:?}");
+    assert_eq!(rounds[0].added_replicates, 1);
+    assert_eq!(added[0], 0.00141);
+    assert!(
+        added.iter().all(|&b| (0.001..0.002).contains(&b)),
+        "{added:?}"
+    );
+    // A budget too small for a second round stops after the first, and says so.
+    let small = RefineOptions { budget: 11, ..opts };
+    let start = Plan {
+        betas: vec![0.001, 0.002],
+        replicates: 1,
+    };
+    let rounds = refine(start, &m, small, &mut simulate, &mut |_| {}).unwrap();
+    assert_eq!(rounds.len(), 1);
+    assert!(
+        rounds[0].stopped.as_deref().unwrap().contains("budget"),
+        "{rounds:?}"
+    );
+}

@@ -147,3 +147,61 @@ fn two_seeds_give_replicates_their_scatter_and_a_calibration_that_counts_it() {
     assert!(svg.contains("replicate means"), "no replicate caption");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn refinement_runs_rounds_within_its_budget_and_resumes() {
+    let dir: PathBuf =
+        std::env::temp_dir().join(format!("grainfall-refine-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = dir.to_str().unwrap();
+    // A measurement between the two betas' heights (about 37.2 and 37.6 mm at 15 mm).
+    let meas = dir.join("measured.csv");
+    std::fs::write(
+        &meas,
+        "material,h0_mm,h_f_mm,sd_mm\naluminium,15,37.4,0.05\n",
+    )
+    .unwrap();
+    let args = [
+        "calibrate",
+        "--refine",
+        "tests/data/replicates.toml",
+        "--measured",
+        meas.to_str().unwrap(),
+        "--out",
+        d,
+        "--budget",
+        "6",
+        "--tolerance",
+        "1.05",
+    ];
+    let (ok, log) = grainfall(&args);
+    assert!(ok, "{log}");
+    assert!(
+        log.contains("round 1: 4 drops") && log.contains("round 2: 6 drops"),
+        "{log}"
+    );
+    assert!(log.contains("stopped: budget spent"), "{log}");
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("refine.json")).unwrap()).unwrap();
+    let rounds = state["rounds"].as_array().unwrap();
+    assert_eq!(rounds.len(), 2, "{state}");
+    let added = rounds[0]["added_betas"].as_array().unwrap().len()
+        + rounds[0]["added_replicates"].as_u64().unwrap() as usize;
+    assert!(added >= 1, "{state}");
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap())
+            .unwrap();
+    assert_eq!(cal["refinement"].as_array().unwrap().len(), 2);
+    // The same command again continues where it stopped: nothing is run twice.
+    let (ok, log) = grainfall(&args);
+    assert!(ok, "{log}");
+    assert!(
+        log.contains("continuing the refinement") && log.contains("0 to run"),
+        "{log}"
+    );
+    let state2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("refine.json")).unwrap()).unwrap();
+    assert_eq!(state2["rounds"].as_array().unwrap().len(), 2, "{state2}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

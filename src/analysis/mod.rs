@@ -1,3 +1,5 @@
-//! Analyses of finished runs: calibration of beta against measured final heights.
+//! Analyses of finished runs: calibration of beta against measured final heights, and its
+//! adaptive refinement.
 
 pub mod calibrate;
+pub mod refine;

@@ -69,7 +69,9 @@ struct SampleSource {
     given: bool,
 }
 
-fn resolve(base: &Path, spec: &str) -> String {
+/// A scenario or sample path of a sweep file, relative to the file's folder, as usable from
+/// anywhere (paper: names as they are).
+pub fn resolve(base: &Path, spec: &str) -> String {
     if spec.starts_with("paper:") || Path::new(spec).is_absolute() {
         spec.to_string()
     } else {
@@ -489,7 +491,10 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
     let text = toml::to_string(&sw).context("cannot write the sweep file")?;
     if record.exists() {
         let old = SweepFile::from_file(&record)?;
-        if old != sw {
+        if old != sw && sw.extends(&old) {
+            // Betas or seeds added (as `calibrate --refine` does): the record grows with them.
+            grainfall::io::write_atomically(&record, |w| w.write_all(text.as_bytes()))?;
+        } else if old != sw {
             bail!(
                 "{} holds another sweep ({}); use a new --out folder",
                 out.display(),

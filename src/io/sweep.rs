@@ -249,6 +249,33 @@ impl SweepFile {
         Ok(())
     }
 
+    /// Whether this sweep is `old` with betas or seeds added at the ends of their lists (so
+    /// every case of `old` keeps its name and meaning): a sweep folder accepts it.
+    pub fn extends(&self, old: &SweepFile) -> bool {
+        let prefix = |a: Option<&[u64]>, b: Option<&[u64]>| match (a, b) {
+            (None, _) => true,
+            (Some(a), Some(b)) => b.starts_with(a),
+            (Some(_), None) => false,
+        };
+        self.name == old.name
+            && self.prefix == old.prefix
+            && self.damping == old.damping
+            && self.h0_mm == old.h0_mm
+            && self.betas.starts_with(&old.betas)
+            && self.samples.len() == old.samples.len()
+            && self
+                .samples
+                .iter()
+                .zip(&old.samples)
+                .enumerate()
+                .all(|(k, (a, b))| {
+                    a.name == b.name
+                        && a.scenario == b.scenario
+                        && a.sample_file == b.sample_file
+                        && prefix(old.seeds_of(k), self.seeds_of(k))
+                })
+    }
+
     /// The seeds of sample `k` (None: the scenario's own, one replicate).
     pub fn seeds_of(&self, k: usize) -> Option<&[u64]> {
         self.samples[k].seeds.as_deref().or(self.seeds.as_deref())
