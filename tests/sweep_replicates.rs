@@ -189,10 +189,16 @@ fn refinement_runs_rounds_within_its_budget_and_resumes() {
     let added = rounds[0]["added_betas"].as_array().unwrap().len()
         + rounds[0]["added_replicates"].as_u64().unwrap() as usize;
     assert!(added >= 1, "{state}");
-    let cal: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap())
-            .unwrap();
+    let cal: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("sweep/calibration/calibration.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(cal["refinement"].as_array().unwrap().len(), 2);
+    // The report shows the path taken.
+    let (ok, log) = grainfall(&["report", dir.join("sweep").to_str().unwrap()]);
+    assert!(ok, "{log}");
+    let html = std::fs::read_to_string(dir.join("sweep/report.html")).unwrap();
+    assert!(html.contains("<h3>Refinement</h3>") && html.contains("stopped: budget spent"));
     // The same command again continues where it stopped: nothing is run twice.
     let (ok, log) = grainfall(&args);
     assert!(ok, "{log}");

@@ -32,7 +32,8 @@ pub struct CalibrateArgs {
     #[arg(long, allow_negative_numbers = true, default_value_t = 1.2)]
     tolerance: f64,
     /// Folder for calibration.json and the misfit plots (default: calibration/ beside the
-    /// results file); with --refine the refinement's folder (required).
+    /// results file); with --refine the refinement's folder (required): refine.json, the
+    /// sweep in sweep/, its calibration in sweep/calibration/.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Confidence of the interval on beta (0 < c < 1; default 0.6827: chi² <= chi²_min + 1).
@@ -240,7 +241,8 @@ fn refine_cmd(a: &CalibrateArgs, sweep: &Path, measured: &[Measured]) -> Result<
         a,
         &folder.join("results.csv"),
         measured,
-        &out,
+        // Where `grainfall report OUT/sweep` finds it.
+        &folder.join("calibration"),
         Some(&rounds),
     )
 }

@@ -495,6 +495,49 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
             );
         }
         h += "</ul>\n";
+        // The path of a refinement (`calibrate --refine`): one row per round.
+        if let Some(rounds) = v.get("refinement").and_then(|r| r.as_array()) {
+            h += "<h3>Refinement</h3>\n<table><tr><th>round</th><th>drops</th><th>betas</th><th>replicates</th><th>intervals</th><th>next</th></tr>\n";
+            for (k, r) in rounds.iter().enumerate() {
+                let intervals: Vec<String> = r["materials"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|m| {
+                        format!(
+                            "{}: {:.5} … {:.5} ({})",
+                            m["material"].as_str().unwrap_or(""),
+                            m["beta_low"].as_f64().unwrap_or(f64::NAN),
+                            m["beta_high"].as_f64().unwrap_or(f64::NAN),
+                            m["verdict"].as_str().unwrap_or("")
+                        )
+                    })
+                    .collect();
+                let next = match r["stopped"].as_str() {
+                    Some(why) => format!("stopped: {why}"),
+                    None => format!(
+                        "betas {} added{}",
+                        r["added_betas"],
+                        if r["added_replicates"].as_u64().unwrap_or(0) > 0 {
+                            ", one more replicate"
+                        } else {
+                            ""
+                        }
+                    ),
+                };
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                    k + 1,
+                    r["drops"],
+                    esc(&r["plan"]["betas"].to_string()),
+                    r["plan"]["replicates"],
+                    esc(&intervals.join("; ")),
+                    esc(&next)
+                );
+            }
+            h += "</table>\n";
+        }
         if let Some(dir) = cal.parent() {
             for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
                 let p = e.path();

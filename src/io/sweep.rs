@@ -446,6 +446,27 @@ scenario = "paper:SS"
     }
 
     #[test]
+    fn betas_or_seeds_appended_extend_a_sweep_nothing_else_does() {
+        let old = SweepFile::from_str_named(PAPERISH, "p.toml").unwrap();
+        let mut new = old.clone();
+        new.betas.push(0.0075);
+        assert!(new.extends(&old) && !old.extends(&new));
+        new.seeds = Some(vec![1, 2]);
+        assert!(new.extends(&old));
+        let mut more = new.clone();
+        more.seeds = Some(vec![1, 2, 3]);
+        assert!(more.extends(&new) && !new.extends(&more));
+        more.seeds = Some(vec![2, 1, 3]);
+        assert!(!more.extends(&new));
+        let mut other = old.clone();
+        other.betas.insert(0, 0.0001);
+        assert!(!other.extends(&old));
+        let mut other = old.clone();
+        other.h0_mm.push(50.0);
+        assert!(!other.extends(&old));
+    }
+
+    #[test]
     fn errors_name_the_field_and_line() {
         let text = PAPERISH.replace("0.003", "-0.003");
         let e = SweepFile::from_str_named(&text, "p.toml").unwrap_err();
