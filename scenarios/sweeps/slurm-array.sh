@@ -11,6 +11,10 @@
 # (default 300) another task needing that sample or case takes it over and continues from its
 # checkpoint. Resubmitting the same array (or some of its indices) redoes only what is missing.
 #
+# The array's range is the sweep's case indices: 0 to (cases - 1); paper.toml has 80. With
+# seeds = [...] in the sweep file, every seed adds as many cases again (seed by seed: the first
+# seed's cases are 0-79, the second's 80-159, ...).
+#
 #SBATCH --job-name=grainfall-paper
 #SBATCH --array=0-79
 #SBATCH --cpus-per-task=1

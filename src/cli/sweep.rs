@@ -402,6 +402,7 @@ fn run_case(ctx: &Ctx, c: &SweepCase, mut wait: bool) -> Result<CaseRun> {
             let _ = std::fs::remove_dir_all(&partial);
             return Ok(CaseRun::Finished);
         }
+        eprintln!("  {} (beta {}, h0 {} mm) started", c.name, c.beta, c.h0_mm);
         // An interrupted case continues from its last checkpoint; anything else unfinished
         // goes.
         let resume = partial.join("checkpoint.bin").is_file();
@@ -574,9 +575,6 @@ fn run_cases(
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(c) = cases.get(k) else { break };
                 let t0 = Instant::now();
-                if !finished(ctx.out, c) {
-                    eprintln!("  {} (beta {}, h0 {} mm) started", c.name, c.beta, c.h0_mm);
-                }
                 let r = run_case(ctx, c, wait);
                 if let Ok(CaseRun::Busy) = r {
                     eprintln!("  {}: claimed by another task; left to it for now", c.name);
