@@ -88,6 +88,22 @@ pub struct LockInfo {
     pub beats: u64,
     /// Unique to this holding of the lock.
     pub token: String,
+    /// Where the process id means something: the boot and the process-id namespace (Linux;
+    /// empty elsewhere). Containers sharing a host name do not share it.
+    #[serde(default)]
+    pub pid_space: String,
+}
+
+/// This process's boot id and process-id namespace (see [`LockInfo::pid_space`]).
+pub fn pid_space() -> String {
+    let boot = std::fs::read_to_string("/proc/sys/kernel/random/boot_id").unwrap_or_default();
+    let ns = std::fs::read_link("/proc/self/ns/pid")
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    if boot.trim().is_empty() || ns.is_empty() {
+        return String::new();
+    }
+    format!("{} {ns}", boot.trim())
 }
 
 impl LockInfo {
@@ -136,13 +152,21 @@ pub fn host_name() -> String {
     std::env::var("HOSTNAME").unwrap_or_else(|_| "unknown".into())
 }
 
-/// Whether the holder of `info` is a process of this host that no longer exists (so its lock
-/// is stale at once, without waiting for the timeout). A reused process id only makes the
+/// Whether the holder of `info` is a process of this host (and boot, and process-id
+/// namespace) that no longer exists (so its lock is stale at once, without waiting for the
+/// timeout). A reused process id only makes the
 /// answer "alive", and the timeout decides.
 pub fn holder_gone(info: &LockInfo) -> bool {
     #[cfg(unix)]
     {
-        if info.host != host_name() || info.pid == std::process::id() {
+        // Only where this process sees the holder's process ids: same host, same boot, same
+        // process-id namespace (otherwise two containers could take each other's locks).
+        let here = pid_space();
+        if info.host != host_name()
+            || here.is_empty()
+            || info.pid_space != here
+            || info.pid == std::process::id()
+        {
             return false;
         }
         let Ok(pid) = libc::pid_t::try_from(info.pid) else {
@@ -341,6 +365,7 @@ pub fn try_lock(path: &Path, purpose: &str, timing: LockTiming) -> io::Result<Op
         heartbeat_unix_s: now,
         beats: 0,
         token: next_token(),
+        pid_space: pid_space(),
     };
     if !create_exclusive(path, &info)? {
         return Ok(None);
@@ -696,7 +721,11 @@ mod tests {
                 ..
             }
         ));
-        // The same on another host: only the timeout decides.
+        // The same in another process-id namespace (a container) or on another host: only
+        // the timeout decides.
+        let mut other = info.clone();
+        other.pid_space = "another boot pid:[1]".into();
+        assert!(!holder_gone(&other));
         info.host = format!("not-{}", host_name());
         assert!(!holder_gone(&info));
         drop(r);
