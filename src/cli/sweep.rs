@@ -203,8 +203,13 @@ fn say_waiting(what: &str, e: Event, timing: LockTiming) {
             timing.stale.as_secs_f64()
         ),
         Event::TakingOver(seen) => eprintln!(
-            "  {what}: the lock of {} is stale; taking over and continuing from its checkpoint",
-            seen.describe()
+            "  {what}: the lock of {} is stale{}; taking over and continuing from its checkpoint",
+            seen.describe(),
+            if seen.info.as_ref().is_some_and(lock::holder_gone) {
+                " (its process on this machine is gone)"
+            } else {
+                ""
+            }
         ),
     }
 }
@@ -386,6 +391,18 @@ fn run_case(ctx: &Ctx, c: &SweepCase, mut wait: bool) -> Result<CaseRun> {
             })
         } else {
             match lock::try_lock(&claim, &purpose, ctx.timing) {
+                // A claim whose holder is a dead process of this machine (a killed sweep run
+                // again) is taken over now rather than left to nobody.
+                Ok(None)
+                    if lock::read_lock(&claim)
+                        .ok()
+                        .flatten()
+                        .and_then(|s| s.info)
+                        .is_some_and(|i| lock::holder_gone(&i)) =>
+                {
+                    wait = true;
+                    continue;
+                }
                 Ok(None) => return Ok(CaseRun::Busy),
                 r => r,
             }
