@@ -4,8 +4,8 @@
 use super::sweep::collect;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use grainfall::io::plot::{self, BoxMark, Plot, RefLine, Series, Style};
-use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow};
+use grainfall::io::plot::{self, BoxMark, Plot, RefLine, Series, Spread, Style};
+use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow, Stats};
 use grainfall::io::sweep::SweepFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -177,30 +177,102 @@ pub fn make_figures(
                 y_high: m.h_f_mm + m.sd_mm,
             })
             .collect();
-        let by = |b: f64, h: f64| rs.iter().find(|r| r.beta == b && r.h0_mm == h).copied();
-        // Figs. 10/12: h_f against h0, one line per beta.
-        let per_beta: Vec<Series> = betas
+        // One run per (beta, h0) for the figures of single drops: the first replicate.
+        let by = |b: f64, h: f64| {
+            rs.iter()
+                .filter(|r| r.beta == b && r.h0_mm == h)
+                .min_by_key(|r| r.replicate)
+                .copied()
+        };
+        // Every replicate of (beta, h0), for the h_f figures.
+        let runs = |b: f64, h: f64| -> Vec<f64> {
+            rs.iter()
+                .filter(|r| r.beta == b && r.h0_mm == h)
+                .map(|r| r.h_f_mm)
+                .collect()
+        };
+        let replicated = betas
             .iter()
-            .map(|&b| Series {
-                label: format!("beta = {b}"),
-                points: heights
-                    .iter()
-                    .filter_map(|&h| by(b, h).map(|r| (h, r.h_f_mm)))
-                    .collect(),
-            })
-            .collect();
+            .any(|&b| heights.iter().any(|&h| runs(b, h).len() > 1));
+        // The h_f figures draw replicate means; with replicates, also mean ± SD bars and each
+        // run as a faint point. `pairs` lists (series key, x) for the series in order.
+        let hf_mean = |b: f64, h: f64| Stats::of(runs(b, h));
+        let spread = |pairs: Vec<Vec<(f64, f64, f64)>>| -> Vec<Spread> {
+            if !replicated {
+                return Vec::new();
+            }
+            pairs
+                .into_iter()
+                .enumerate()
+                .map(|(k, pts)| Spread {
+                    series: k,
+                    bars: pts
+                        .iter()
+                        .filter_map(|&(b, h, x)| {
+                            let st = hf_mean(b, h);
+                            st.sd.map(|sd| (x, st.mean - sd, st.mean + sd))
+                        })
+                        .collect(),
+                    singles: pts
+                        .iter()
+                        .flat_map(|&(b, h, x)| runs(b, h).into_iter().map(move |y| (x, y)))
+                        .collect(),
+                })
+                .collect()
+        };
+        let hf_spread_h0 = spread(
+            betas
+                .iter()
+                .map(|&b| heights.iter().map(|&h| (b, h, h)).collect())
+                .collect(),
+        );
+        let hf_spread_beta = spread(
+            heights
+                .iter()
+                .map(|&h| betas.iter().map(|&b| (b, h, b)).collect())
+                .collect(),
+        );
+        let mean_label = if replicated {
+            " (replicate means ± SD)"
+        } else {
+            ""
+        };
         let boxes_words = if meas.is_empty() {
             String::new()
         } else {
             "; black boxes: the measured mean ± SD at each drop height".to_string()
         };
+        // Figures of single drops show the first seed's run of each case.
+        let first_words = if replicated {
+            " (where there are replicates: the first seed's run)"
+        } else {
+            ""
+        };
+        // With replicates, the words say what the bars and faint points are.
+        let spread_words = if replicated {
+            "; each point is the mean over the replicate seeds (packings), its bar ± one SD between them, and the faint points the single runs"
+        } else {
+            ""
+        };
+        // Figs. 10/12: h_f against h0, one line per beta.
+        let hf_per_beta: Vec<Series> = betas
+            .iter()
+            .map(|&b| Series {
+                label: format!("beta = {b}"),
+                points: heights
+                    .iter()
+                    .filter(|&&h| by(b, h).is_some())
+                    .map(|&h| (h, hf_mean(b, h).mean))
+                    .collect(),
+            })
+            .collect();
         f.save(
             &format!("hf_vs_h0_{mat}"),
             Plot {
-                title: &format!("{mat}: final height against drop height (Figs. 10, 12)"),
+                title: &format!("{mat}: final height against drop height (Figs. 10, 12){mean_label}"),
                 x_label: "drop height h0 (mm)",
                 y_label: "final height h_f, column rule (mm)",
-                series: &per_beta,
+                series: &hf_per_beta,
                 style: Style::LinePoints,
                 boxes: &meas,
                 boxes_label: if meas.is_empty() {
@@ -208,11 +280,12 @@ pub fn make_figures(
                 } else {
                     "measured (mean ± SD)"
                 },
+                spreads: &hf_spread_h0,
                 ..Default::default()
             },
             Words {
                 shows: format!(
-                    "Final height h_f of the {mat} sample after each drop (top-layer column rule: the mean top of the highest sphere of each one-diameter column), against the drop height h0, one line per beta{boxes_words}."
+                    "Final height h_f of the {mat} sample after each drop (top-layer column rule: the mean top of the highest sphere of each one-diameter column), against the drop height h0, one line per beta{spread_words}{boxes_words}."
                 ),
                 look_for: "h_f rising with beta at the low drop heights (the paper's conclusion 2), the lines of the betas closing up at the greatest heights (conclusion 3), and h_f first rising with h0, then falling slightly (conclusion 4). With measurements: the betas whose line passes through every box.".into(),
                 paper: "Figs. 10 and 12",
@@ -233,20 +306,32 @@ pub fn make_figures(
         };
         let log_beta = betas.iter().all(|&b| b > 0.0) && betas.len() > 1;
         let beta_scale = if log_beta { "log" } else { "linear" };
+        let hf_per_h0: Vec<Series> = heights
+            .iter()
+            .map(|&h| Series {
+                label: format!("h0 = {h} mm"),
+                points: betas
+                    .iter()
+                    .filter(|&&b| by(b, h).is_some())
+                    .map(|&b| (b, hf_mean(b, h).mean))
+                    .collect(),
+            })
+            .collect();
         f.save(
             &format!("hf_vs_beta_{mat}"),
             Plot {
-                title: &format!("{mat}: final height against beta (Fig. 13)"),
+                title: &format!("{mat}: final height against beta (Fig. 13){mean_label}"),
                 x_label: BETA_AXIS,
                 y_label: "final height h_f, column rule (mm)",
-                series: &per_h0(|r| r.h_f_mm),
+                series: &hf_per_h0,
                 style: Style::LinePoints,
                 x_log: log_beta,
+                spreads: &hf_spread_beta,
                 ..Default::default()
             },
             Words {
                 shows: format!(
-                    "Final height h_f of the {mat} sample against beta ({beta_scale} axis), one line per drop height."
+                    "Final height h_f of the {mat} sample against beta ({beta_scale} axis), one line per drop height{spread_words}."
                 ),
                 look_for: "Steep lines at the low drop heights (h_f grows with beta: the more damped sample packs more loosely) against flat ones at the greatest heights (conclusions 2 and 3).".into(),
                 paper: "Fig. 13",
@@ -266,7 +351,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Gravitational potential energy (above the floor) of the {mat} spheres at the moment the first one touches the floor, against beta, one line per drop height."
+                    "Gravitational potential energy (above the floor) of the {mat} spheres at the moment the first one touches the floor, against beta, one line per drop height{first_words}."
                 ),
                 look_for: "It grows with beta: the paper's damping slows the spheres still in contact during the fall, so the sample arrives spread out, its upper spheres still high (conclusion 5).".into(),
                 paper: "Fig. 18",
@@ -285,7 +370,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Kinetic energy (translation + rotation) of the {mat} spheres at the first floor contact, against beta, one line per drop height."
+                    "Kinetic energy (translation + rotation) of the {mat} spheres at the first floor contact, against beta, one line per drop height{first_words}."
                 ),
                 look_for: "It falls as beta rises (conclusion 5): the energy the paper's damping takes from the falling spheres before any impact.".into(),
                 paper: "Fig. 19",
@@ -386,7 +471,7 @@ pub fn make_figures(
                     },
                     Words {
                         shows: format!(
-                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per beta; dashed: the first floor contact."
+                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per beta{first_words}; dashed: the first floor contact."
                         ),
                         look_for: look.to_string(),
                         paper: fig,
@@ -407,7 +492,7 @@ pub fn make_figures(
                 },
                 Words {
                     shows: format!(
-                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per beta; dashed: the first floor contact."
+                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per beta{first_words}; dashed: the first floor contact."
                     ),
                     look_for: "A fast fall right after the release (the released contacts push the spheres apart), a fast rise on impact, then a slow creep up while the sample settles (conclusion 6).".into(),
                     paper: "Figs. 20 and 21",
@@ -428,7 +513,7 @@ pub fn make_figures(
                     },
                     Words {
                         shows: format!(
-                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per beta."
+                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per beta{first_words}."
                         ),
                         look_for: "The height span of the falling sample grows with beta (conclusion 5): damped spheres in contact fall slower than free ones.".into(),
                         paper: "Fig. 17",
@@ -519,6 +604,16 @@ fn significant_decimals(values: &[f64], sig: i32) -> usize {
     match smallest {
         Some(m) => (sig - 1 - m.log10().floor() as i32).clamp(0, 8) as usize,
         None => 0,
+    }
+}
+
+/// `v` with at most `d` decimals, trailing zeros dropped (`1`, `3.84`, `68.27`).
+fn trimmed(v: f64, d: usize) -> String {
+    let s = format!("{v:.d$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
     }
 }
 
@@ -814,6 +909,49 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
             );
         }
         h += "</ul>\n";
+        // The path of a refinement (`calibrate --refine`): one row per round.
+        if let Some(rounds) = v.get("refinement").and_then(|r| r.as_array()) {
+            h += "<h3>Refinement</h3>\n<table><tr><th>round</th><th>drops</th><th>betas</th><th>replicates</th><th>intervals</th><th>next</th></tr>\n";
+            for (k, r) in rounds.iter().enumerate() {
+                let intervals: Vec<String> = r["materials"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|m| {
+                        format!(
+                            "{}: {:.5} … {:.5} ({})",
+                            m["material"].as_str().unwrap_or(""),
+                            m["beta_low"].as_f64().unwrap_or(f64::NAN),
+                            m["beta_high"].as_f64().unwrap_or(f64::NAN),
+                            m["verdict"].as_str().unwrap_or("")
+                        )
+                    })
+                    .collect();
+                let next = match r["stopped"].as_str() {
+                    Some(why) => format!("stopped: {why}"),
+                    None => format!(
+                        "betas {} added{}",
+                        r["added_betas"],
+                        if r["added_replicates"].as_u64().unwrap_or(0) > 0 {
+                            ", one more replicate"
+                        } else {
+                            ""
+                        }
+                    ),
+                };
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                    k + 1,
+                    r["drops"],
+                    esc(&r["plan"]["betas"].to_string()),
+                    r["plan"]["replicates"],
+                    esc(&intervals.join("; ")),
+                    esc(&next)
+                );
+            }
+            h += "</table>\n";
+        }
         if let Some(dir) = cal.parent() {
             let mut pngs: Vec<PathBuf> = std::fs::read_dir(dir)
                 .into_iter()
@@ -834,10 +972,37 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
                             .to_string()
                     })
                     .unwrap_or_default();
+                // The interval's chi² rise and the scatter between packings, from the
+                // calibration of that material.
+                let entry = v
+                    .get("materials")
+                    .and_then(|m| m.as_array())
+                    .into_iter()
+                    .flatten()
+                    .find(|e| e["material"].as_str() == Some(material.as_str()));
+                let delta = entry.and_then(|e| e["delta_chi2"].as_f64()).unwrap_or(1.0);
+                let confidence = entry
+                    .and_then(|e| e["confidence"].as_f64())
+                    .unwrap_or(0.6827);
+                let sds: Vec<String> = entry
+                    .and_then(|e| e["sim_sd_mm"].as_array())
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|x| x.as_f64())
+                    .map(|x| format!("{x:.3}"))
+                    .collect();
+                let scatter = if sds.is_empty() {
+                    "unknown with a single seed, so taken as 0".to_string()
+                } else {
+                    format!("{} mm at the measured drop heights", sds.join(", "))
+                };
                 let _ = writeln!(
                     h,
-                    "<figure><img alt=\"misfit against beta, {m}\" src=\"data:image/png;base64,{}\"><figcaption><b>Misfit against beta, {m}.</b> chi² = sum over the measured drop heights of ((simulated h_f − measured mean) / SD)², at the simulated betas (points) and interpolated linearly in log beta between them (line). <i>What to look for:</i> the minimum (best estimate) and the betas where chi² stays within 1 of it (the interval); a minimum at the first or last simulated beta means the best beta may lie outside the simulated range. Not in the paper, which compares h_f with the measured mean ± SD only (Figs. 10 and 12).</figcaption></figure>",
+                    "<figure><img alt=\"misfit against beta, {m}\" src=\"data:image/png;base64,{}\"><figcaption><b>Misfit against beta, {m}.</b> chi² = sum over the measured drop heights of (simulated h_f − measured mean)² / (SD_measured² + SD_sim² / n), with h_f the mean of the n replicates and SD_sim the scatter between packings ({}), at the simulated betas (points) and interpolated linearly in log beta between them (line). <i>What to look for:</i> the minimum (best estimate) and the betas where chi² stays within {} of it (the {}% interval); a minimum at the first or last simulated beta means the best beta may lie outside the simulated range. Not in the paper, which compares h_f with the measured mean ± SD only (Figs. 10 and 12).</figcaption></figure>",
                     base64(&bytes),
+                    esc(&scatter),
+                    trimmed(delta, 2),
+                    trimmed(100.0 * confidence, 2),
                     m = esc(&material)
                 );
             }

@@ -11,8 +11,8 @@
 //!   values 1-2-5, 1-2-3-5, 1-1.5-2-3-4-5-6-8 … times a power of ten (so a beta axis from
 //!   0.002 to 0.005 reads 0.002, 0.003, 0.004, 0.005);
 //! - a legend where it covers no data: the first of eight places inside the plot area (the
-//!   corners first) where no point, line or box mark lies under it, otherwise outside the plot
-//!   area, to its right;
+//!   corners first) where no point, line, box mark or spread (error bar or single value of a
+//!   [`Spread`]) lies under it, otherwise outside the plot area, to its right;
 //! - optional dashed reference lines ([`RefLine`], e.g. the first floor contact) and a footnote
 //!   under the axes ([`Plot::note`]), which never covers data.
 //!
@@ -121,6 +121,18 @@ pub struct RefLine {
     pub at: f64,
 }
 
+/// The scatter of one series' points over replicates: error bars and the single values,
+/// drawn in the series' colour (the single values faintly), without a legend entry.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Spread {
+    /// Index into [`Plot::series`] of the series whose colour is used.
+    pub series: usize,
+    /// Error bars `(x, low, high)`, e.g. mean ± SD.
+    pub bars: Vec<(f64, f64, f64)>,
+    /// Single values `(x, y)`, e.g. every replicate run.
+    pub singles: Vec<(f64, f64)>,
+}
+
 /// A plot to draw: title, axis labels, series, style and y scale.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Plot<'a> {
@@ -150,6 +162,8 @@ pub struct Plot<'a> {
     /// A footnote under the axes, e.g. what a feature of the curves means (empty: none);
     /// `\n` starts a new line, and long lines are wrapped.
     pub note: &'a str,
+    /// Error bars and faint single values per series (drawn under the series).
+    pub spreads: &'a [Spread],
 }
 
 /// Draws `plot` into `stem.png` (1000 × 700 pixels) and `stem.svg` (the extensions are appended
@@ -241,6 +255,8 @@ struct Prepared {
     boxes: Vec<BoxMark>,
     /// The reference lines that can be drawn.
     lines: Vec<RefLine>,
+    /// The spreads, reduced to their drawable bars and single values.
+    spreads: Vec<Spread>,
     x: Range<f64>,
     y: Range<f64>,
 }
@@ -274,18 +290,42 @@ fn prepare(plot: &Plot) -> Prepared {
         .filter(|l| if l.vertical { ok_x(l.at) } else { ok_y(l.at) })
         .cloned()
         .collect();
+    let spreads: Vec<Spread> = plot
+        .spreads
+        .iter()
+        .map(|sp| Spread {
+            series: sp.series,
+            bars: sp
+                .bars
+                .iter()
+                .copied()
+                .filter(|&(x, lo, hi)| ok_x(x) && ok_y(lo) && ok_y(hi))
+                .collect(),
+            singles: sp.singles.iter().copied().filter(|p| keep(p)).collect(),
+        })
+        .collect();
+    let spread_points = || {
+        spreads.iter().flat_map(|s| {
+            s.bars
+                .iter()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .chain(s.singles.iter().copied())
+        })
+    };
     let all = || runs.iter().flatten().flatten();
     let x = bounds(
         all()
             .map(|p| p.0)
             .chain(boxes.iter().map(|b| b.x))
-            .chain(lines.iter().filter(|l| l.vertical).map(|l| l.at)),
+            .chain(lines.iter().filter(|l| l.vertical).map(|l| l.at))
+            .chain(spread_points().map(|p| p.0)),
     );
     let y = bounds(
         all()
             .map(|p| p.1)
             .chain(boxes.iter().flat_map(|b| [b.y_low, b.y_high]))
-            .chain(lines.iter().filter(|l| !l.vertical).map(|l| l.at)),
+            .chain(lines.iter().filter(|l| !l.vertical).map(|l| l.at))
+            .chain(spread_points().map(|p| p.1)),
     );
     Prepared {
         x: if plot.x_log {
@@ -301,6 +341,7 @@ fn prepare(plot: &Plot) -> Prepared {
         runs,
         boxes,
         lines,
+        spreads,
     }
 }
 
@@ -645,7 +686,7 @@ impl Geometry {
 }
 
 /// What the legend must not cover, in pixels: points (markers included through the
-/// clearance), line segments and box marks; reference lines only count when nothing else is
+/// clearance), line segments, box marks and spreads; reference lines only count when nothing else is
 /// free.
 #[derive(Default)]
 struct Obstacles {
@@ -907,6 +948,32 @@ fn draw<DB: DrawingBackend>(
         .draw()
         .map_err(err)?;
 
+    // Spreads under the series: faint single values, then error bars with caps.
+    for sp in &data.spreads {
+        let c = colour(sp.series);
+        chart
+            .draw_series(
+                sp.singles
+                    .iter()
+                    .map(|&p| Circle::new(p, 3, c.mix(0.3).filled())),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series(
+                sp.bars
+                    .iter()
+                    .map(|&(x, lo, hi)| PathElement::new([(x, lo), (x, hi)], c.stroke_width(2))),
+            )
+            .map_err(err)?;
+        for end in [true, false] {
+            chart
+                .draw_series(sp.bars.iter().map(|&(x, lo, hi)| {
+                    EmptyElement::at((x, if end { lo } else { hi }))
+                        + Rectangle::new([(-5, -1), (5, 1)], c.filled())
+                }))
+                .map_err(err)?;
+        }
+    }
     for (i, runs) in data.runs.iter().enumerate() {
         let c = colour(i);
         let style = style_of(plot, i);
@@ -1039,6 +1106,16 @@ fn obstacles<DB: DrawingBackend>(
             lo.0 + 8.0,
             hi.1.max(lo.1) + 3.0,
         ]);
+    }
+    // Spreads: the single values as points, each error bar as its line and its caps.
+    for sp in &data.spreads {
+        o.points.extend(sp.singles.iter().map(px));
+        for &(x, lo, hi) in &sp.bars {
+            let (a, b) = (px(&(x, lo)), px(&(x, hi)));
+            o.segments.push((a, b));
+            o.rects
+                .push([a.0 - 5.0, b.1.min(a.1) - 1.0, a.0 + 5.0, b.1.max(a.1) + 1.0]);
+        }
     }
     for l in &data.lines {
         let (a, b) = if l.vertical {
@@ -1318,6 +1395,108 @@ mod tests {
             svg.contains(">\n120\n<") || svg.contains(">120<"),
             "no tick at 120"
         );
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    /// The numbers of attribute `key` in the SVG tag `tag` (e.g. `cx="12"`).
+    fn attr(tag: &str, key: &str) -> Option<f64> {
+        let k = format!(" {key}=\"");
+        let i = tag.find(&k)? + k.len();
+        tag[i..].split('"').next()?.parse().ok()
+    }
+
+    /// The legend frame `[l, t, r, b]` of an SVG's geometry comment.
+    fn legend_of(svg: &str) -> [f64; 4] {
+        let i = svg.find("legend=\"").unwrap() + 8;
+        let v: Vec<f64> = svg[i..]
+            .split('"')
+            .next()
+            .unwrap()
+            .split(' ')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        [v[0], v[1], v[2], v[3]]
+    }
+
+    #[test]
+    fn the_legend_keeps_clear_of_spreads() {
+        let dir = temp_dir("spreads");
+        // A line along the bottom and an unlabelled point at the top centre leave the top-right
+        // corner free, where the legend goes first.
+        let series = [
+            Series {
+                label: "mean".into(),
+                points: vec![(0.0, 0.0), (10.0, 0.0)],
+            },
+            Series {
+                label: String::new(),
+                points: vec![(5.0, 10.0)],
+            },
+        ];
+        let bare = Plot {
+            x_label: "x (m)",
+            y_label: "y (m)",
+            series: &series,
+            ..Default::default()
+        };
+        let paths = save(&bare, &dir.join("bare")).unwrap();
+        let free = legend_of(&fs::read_to_string(&paths[1]).unwrap());
+        // Now single values fill that corner and an SD bar crosses it.
+        let spreads = [Spread {
+            series: 0,
+            bars: vec![(9.0, 5.0, 10.0)],
+            singles: (0..=16)
+                .flat_map(|i| (0..=16).map(move |j| (6.0 + 0.25 * i as f64, 6.0 + 0.25 * j as f64)))
+                .collect(),
+        }];
+        let plot = Plot {
+            spreads: &spreads,
+            ..bare
+        };
+        let paths = save(&plot, &dir.join("spread")).unwrap();
+        let svg = fs::read_to_string(&paths[1]).unwrap();
+        let lg = legend_of(&svg);
+        assert_ne!(lg, free, "the legend stayed on the spread");
+        // No marker and no SD bar (stroke width 2) lies under the legend's frame.
+        let frame = svg
+            .find(&format!("x=\"{}\" y=\"{}\"", lg[0], lg[1]))
+            .unwrap();
+        let mut singles = 0;
+        for tag in svg[..frame].split('<').skip(1) {
+            if tag.starts_with("circle") {
+                let (cx, cy, r) = (
+                    attr(tag, "cx").unwrap(),
+                    attr(tag, "cy").unwrap(),
+                    attr(tag, "r").unwrap(),
+                );
+                singles += 1;
+                assert!(
+                    cx + r < lg[0] || cx - r > lg[2] || cy + r < lg[1] || cy - r > lg[3],
+                    "the legend {lg:?} covers the marker at ({cx}, {cy})"
+                );
+            }
+            if tag.starts_with("polyline") && tag.contains("stroke-width=\"2\"") {
+                let i = tag.find("points=\"").unwrap() + 8;
+                let pts: Vec<(f64, f64)> = tag[i..]
+                    .split('"')
+                    .next()
+                    .unwrap()
+                    .split_whitespace()
+                    .map(|p| {
+                        let (x, y) = p.split_once(',').unwrap();
+                        (x.parse().unwrap(), y.parse().unwrap())
+                    })
+                    .collect();
+                for w in pts.windows(2) {
+                    assert!(
+                        !segment_meets_rect(w[0], w[1], lg),
+                        "the legend {lg:?} covers the line {w:?}"
+                    );
+                }
+            }
+        }
+        // The 289 single values and the unlabelled point were all drawn before the legend.
+        assert_eq!(singles, 17 * 17 + 1);
         let _ = fs::remove_dir_all(&dir);
     }
 
