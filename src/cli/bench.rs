@@ -104,55 +104,6 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
     save_pile(sim, cache, &path)
 }
 
-/// Piles of more than 6000 spheres are cut from copies of the 6000 pile laid side by side
-/// (the prism's width scales with sqrt(N), so its height and structure stay those of the 6000
-/// pile): the N spheres nearest the corner are kept, the walls put around them, and the pile
-/// relaxes for a few thousand steps with the settling's dashpot. Settling 48000 spheres from
-/// a lattice takes over a quarter of an hour here; this takes seconds.
-fn tiled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
-    let path = cache.join(format!("pile-{n}.sample"));
-    if let Ok(s) = Sample::load(&path) {
-        return Ok(s.sim);
-    }
-    let base = settled_pile(6000, cache)?;
-    let w0 = 0.130;
-    let k = (n as f64 / 6000.0).sqrt().ceil() as usize;
-    let mut cands: Vec<(f64, usize, Vec3, f64)> = Vec::with_capacity(k * k * 6000);
-    for a in 0..k {
-        for b in 0..k {
-            let shift = Vec3::new(a as f64 * w0, b as f64 * w0, 0.0);
-            for i in 0..base.particles.len() {
-                let p = base.particles.pos(i) + shift;
-                let r = base.particles.radius[i];
-                cands.push(((p.x + r).max(p.y + r), cands.len(), p, r));
-            }
-        }
-    }
-    cands.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    cands.truncate(n);
-    let width = cands.last().map_or(w0, |c| c.0);
-    let mut sim = Simulation::new(base.params.model, base.params.gravity);
-    let m = sim.add_material(base.materials[0].clone())?;
-    sim.walls
-        .add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
-    sim.walls
-        .walls
-        .iter_mut()
-        .for_each(|w| w.area = w.area.map(|_| width * width));
-    for &(_, _, p, r) in &cands {
-        sim.add_sphere(p, r, m)?;
-    }
-    sim.set_dt_fraction(0.2)?;
-    sim.set_threads(0)?;
-    eprintln!(
-        "bench: cutting a pile of {n} spheres from {} copies of the 6000 pile and relaxing it (once; cached in {})",
-        k * k,
-        path.display()
-    );
-    sim.run(4000)?;
-    save_pile(sim, cache, &path)
-}
-
 fn save_pile(
     sim: Simulation,
     cache: &std::path::Path,
@@ -236,7 +187,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
         (_, "lattice") => lattice(a.particles)?,
         (_, "fall") => fall(a.particles)?,
         (Some(path), _) => Sample::load(path)?.sim,
-        (None, _) if a.particles > 6000 => tiled_pile(a.particles, &a.cache)?,
         (None, _) => settled_pile(a.particles, &a.cache)?,
     };
     let particles = sim.particles.len();
