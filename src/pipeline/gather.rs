@@ -61,19 +61,10 @@ impl Pipeline {
         ];
         let pk = &pf.stiffness[..np];
         let wf = &self.wall_forces;
-        let (mass, inertia) = (&particles.mass[..n], &particles.inertia[..n]);
-        assert!(particles.is_consistent());
         self.kmax.resize(n, 0.0);
         self.power.resize(n, 0.0);
-        let cols = super::integrate::Cols::new(
-            &mut particles.pos,
-            &mut particles.vel,
-            &mut particles.omega,
-            &mut particles.force,
-            &mut particles.torque,
-            mass,
-            inertia,
-        );
+        let cols = super::integrate::Cols::of(particles);
+        let mass = &particles.mass[..n];
         let kctx = super::integrate::KickCtx {
             kmax: self.kmax.as_mut_ptr(),
             power: self.power.as_mut_ptr(),

@@ -9,6 +9,7 @@
 use super::simd::{Lanes, Scalar, SimdPath, V, V3};
 use crate::columns::Vec3Column;
 use crate::contact::{MassProportional, StiffnessSource};
+use crate::particles::ParticleSet;
 
 /// Raw column pointers of one chunk (sphere `lo` of the set at offset 0).
 #[derive(Clone, Copy)]
@@ -23,26 +24,19 @@ pub(super) struct Cols {
 }
 
 impl Cols {
-    /// Pointers to the columns, offset to sphere `lo`. Every column must have at least
-    /// `lo + len` entries where `len` is what the caller passes to a kernel.
-    pub fn new(
-        pos: &mut Vec3Column,
-        vel: &mut Vec3Column,
-        omega: &mut Vec3Column,
-        force: &mut Vec3Column,
-        torque: &mut Vec3Column,
-        mass: &[f64],
-        inertia: &[f64],
-    ) -> Cols {
+    /// Pointers to the columns of `ps`, whose columns must all have `ps.len()` entries
+    /// (checked); the kernels are then given sphere ranges within `0..ps.len()`.
+    pub fn of(ps: &mut ParticleSet) -> Cols {
+        assert!(ps.is_consistent());
         let p = |c: &mut Vec3Column| [c.x.as_mut_ptr(), c.y.as_mut_ptr(), c.z.as_mut_ptr()];
         Cols {
-            pos: p(pos),
-            vel: p(vel),
-            omega: p(omega),
-            force: p(force),
-            torque: p(torque),
-            mass: mass.as_ptr(),
-            inertia: inertia.as_ptr(),
+            pos: p(&mut ps.pos),
+            vel: p(&mut ps.vel),
+            omega: p(&mut ps.omega),
+            force: p(&mut ps.force),
+            torque: p(&mut ps.torque),
+            mass: ps.mass.as_ptr(),
+            inertia: ps.inertia.as_ptr(),
         }
     }
 }
@@ -61,12 +55,18 @@ unsafe impl Send for Cols {}
 unsafe impl Sync for Cols {}
 
 #[inline(always)]
-unsafe fn load3<S: Lanes>(c: [*mut f64; 3], i: usize) -> V3<S> {
+unsafe fn load3<S: Lanes>(c: [*const f64; 3], i: usize) -> V3<S> {
     V3::new(
         V(S::load(c[0].add(i))),
         V(S::load(c[1].add(i))),
         V(S::load(c[2].add(i))),
     )
+}
+
+/// The same columns, for reading.
+#[inline(always)]
+fn ro(c: [*mut f64; 3]) -> [*const f64; 3] {
+    c.map(|p| p as *const f64)
 }
 
 #[inline(always)]
@@ -133,15 +133,6 @@ fn vmin<S: Lanes>(a: V<S>, b: V<S>) -> V<S> {
     V::select(b.lt(a), b, a)
 }
 
-#[inline(always)]
-unsafe fn load_ref<S: Lanes>(b: [*const f64; 3], i: usize) -> V3<S> {
-    V3::new(
-        V(S::load(b[0].add(i))),
-        V(S::load(b[1].add(i))),
-        V(S::load(b[2].add(i))),
-    )
-}
-
 /// The drift for spheres `i..i + S::N`, folding their displacements into `acc`.
 #[inline(always)]
 unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &mut Acc<S>) {
@@ -150,15 +141,15 @@ unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &
     let m = V::<S>(S::load(c.mass.add(i)));
     let inertia = V::<S>(S::load(c.inertia.add(i)));
     // New values go through locals and are stored once.
-    let v = load3::<S>(c.vel, i) + load3::<S>(c.force, i).scale(half / m);
+    let v = load3::<S>(ro(c.vel), i) + load3::<S>(ro(c.force), i).scale(half / m);
     store3(c.vel, i, v);
-    let w = load3::<S>(c.omega, i) + load3::<S>(c.torque, i).scale(half / inertia);
+    let w = load3::<S>(ro(c.omega), i) + load3::<S>(ro(c.torque), i).scale(half / inertia);
     store3(c.omega, i, w);
-    let x = load3::<S>(c.pos, i) + v.scale(dt);
+    let x = load3::<S>(ro(c.pos), i) + v.scale(dt);
     store3(c.pos, i, x);
     // Displacements are finite, so compare-select extremes are exact in any order.
     if let Some(Build(b)) = refs.pairs {
-        let d = x - load_ref::<S>(b, i);
+        let d = x - load3::<S>(b, i);
         acc.max_d2 = d.norm2().max(acc.max_d2);
         acc.lo = V3::new(
             vmin(d.x, acc.lo.x),
@@ -168,7 +159,7 @@ unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &
         acc.hi = V3::new(d.x.max(acc.hi.x), d.y.max(acc.hi.y), d.z.max(acc.hi.z));
     }
     if let Some(Build(b)) = refs.walls {
-        let d = x - load_ref::<S>(b, i);
+        let d = x - load3::<S>(b, i);
         acc.max_wall_d2 = d.norm2().max(acc.max_wall_d2);
     }
 }
@@ -304,8 +295,8 @@ unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
     let zero = V::<S>::splat(0.0);
     let m = V::<S>(S::load(c.mass.add(i)));
     let inertia = V::<S>(S::load(c.inertia.add(i)));
-    let v = load3::<S>(c.vel, i);
-    let w = load3::<S>(c.omega, i);
+    let v = load3::<S>(ro(c.vel), i);
+    let w = load3::<S>(ro(c.omega), i);
     let mut fd = V3::<S>::zero();
     let mut td = V3::<S>::zero();
     if let Some(d) = k.damping {
@@ -326,8 +317,8 @@ unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
             td = V3::select(on, w.scale(-cd * inertia / m), V3::zero());
         }
     }
-    let f = load3::<S>(c.force, i) + fd;
-    let t = load3::<S>(c.torque, i) + td;
+    let f = load3::<S>(ro(c.force), i) + fd;
+    let t = load3::<S>(ro(c.torque), i) + td;
     store3(c.force, i, f);
     store3(c.torque, i, t);
     if k.kick {

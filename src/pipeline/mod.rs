@@ -389,17 +389,7 @@ impl Pipeline {
                     None
                 },
             };
-            assert!(particles.is_consistent());
-            let (mass, inertia) = (&particles.mass[..n], &particles.inertia[..n]);
-            let cols = integrate::Cols::new(
-                &mut particles.pos,
-                &mut particles.vel,
-                &mut particles.omega,
-                &mut particles.force,
-                &mut particles.torque,
-                mass,
-                inertia,
-            );
+            let cols = integrate::Cols::of(particles);
             let (cols, refs) = (&cols, &refs);
             self.partial_drift.clear();
             self.partial_drift
