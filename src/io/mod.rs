@@ -3,6 +3,7 @@
 pub mod checkpoint;
 pub mod lock;
 pub mod packing;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod results;
 pub mod sample;
