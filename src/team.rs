@@ -360,8 +360,9 @@ impl Crew<'_> {
     }
 }
 
-/// A mutable slice that the phases of a team write in disjoint chunks.
-pub struct Parts<'a, T> {
+/// A mutable slice that the phases of a team write in disjoint chunks. Crate-private: its
+/// `chunk` is unsafe, and the public API has no `unsafe` in it.
+pub(crate) struct Parts<'a, T> {
     ptr: *mut T,
     len: usize,
     _borrow: PhantomData<&'a mut [T]>,
@@ -373,7 +374,7 @@ unsafe impl<T: Send> Sync for Parts<'_, T> {}
 
 impl<'a, T> Parts<'a, T> {
     /// Borrows `s` for chunked writing.
-    pub fn new(s: &'a mut [T]) -> Parts<'a, T> {
+    pub(crate) fn new(s: &'a mut [T]) -> Parts<'a, T> {
         Parts {
             ptr: s.as_mut_ptr(),
             len: s.len(),
@@ -388,7 +389,7 @@ impl<'a, T> Parts<'a, T> {
     /// [`Crew::for_each`], call it only with the chunk index the job was given.
     #[inline(always)]
     #[allow(clippy::mut_from_ref)]
-    pub unsafe fn chunk(&self, c: usize, size: usize) -> &mut [T] {
+    pub(crate) unsafe fn chunk(&self, c: usize, size: usize) -> &mut [T] {
         let start = (c * size).min(self.len);
         let end = (start + size).min(self.len);
         std::slice::from_raw_parts_mut(self.ptr.add(start), end - start)

@@ -22,9 +22,44 @@ use crate::team::{Crew, Parts};
 use crate::walls::WallSet;
 use std::sync::atomic::{AtomicU8, Ordering};
 
-/// Raw views of everything the batched pair kernel reads and writes. Each chunk of
+/// What the contact law of the batched kernels writes, and its settings: the per-contact
+/// history, outputs and energy terms as columns in list order. Each chunk of
 /// [`CONTACT_CHUNK`] contacts is touched by one thread only, which is what makes sharing the
 /// pointers sound.
+#[derive(Clone, Copy)]
+struct LawCtx {
+    hist: [*mut f64; 4],
+    out: [*mut f64; 11],
+    energy: [*mut f64; 2],
+    dt: f64,
+    hooke: Option<f64>,
+    /// 2 beta of a contact dashpot, and whether it uses the particle mass.
+    dashpot: Option<(f64, bool)>,
+    mindlin: bool,
+}
+
+impl LawCtx {
+    fn of(model: &ContactModel, dt: f64) -> LawCtx {
+        LawCtx {
+            hist: [std::ptr::null_mut(); 4],
+            out: [std::ptr::null_mut(); 11],
+            energy: [std::ptr::null_mut(); 2],
+            dt,
+            hooke: match model.normal {
+                NormalModel::Hertz(_) => None,
+                NormalModel::Hooke(h) => Some(h.stiffness),
+            },
+            dashpot: model
+                .damping
+                .contact_dashpot()
+                .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
+            mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
+        }
+    }
+}
+
+/// Raw views of everything the batched pair kernel reads (see [`LawCtx`] for what it
+/// writes).
 #[derive(Clone, Copy)]
 struct PairCtx {
     pi: *const u32,
@@ -39,14 +74,7 @@ struct PairCtx {
     e_star: *const f64,
     friction: *const f64,
     kt_over_kn: *const f64,
-    hist: [*mut f64; 4],
-    out: [*mut f64; 11],
-    energy: [*mut f64; 2],
-    dt: f64,
-    hooke: Option<f64>,
-    /// 2 beta of a contact dashpot, and whether it uses the particle mass.
-    dashpot: Option<(f64, bool)>,
-    mindlin: bool,
+    law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
 }
@@ -54,6 +82,58 @@ struct PairCtx {
 // SAFETY: see the type's comment; the pointed-to buffers outlive the pass.
 unsafe impl Sync for PairCtx {}
 unsafe impl Send for PairCtx {}
+
+/// Raw views of everything the batched sphere–wall kernel reads: the spheres, and the walls
+/// as columns (a wall's index is its row).
+#[derive(Clone, Copy)]
+struct WallCtx {
+    wp: *const u32,
+    ww: *const u32,
+    pos: [*const f64; 3],
+    vel: [*const f64; 3],
+    omega: [*const f64; 3],
+    radius: *const f64,
+    mass: *const f64,
+    material: *const u16,
+    normal: [*const f64; 3],
+    point: [*const f64; 3],
+    wall_vel: [*const f64; 3],
+    /// 1 for an active wall, 0 for one switched off.
+    active: *const f64,
+    /// Row of the wall's material in the wall property columns (0: the sphere's own, 1: rigid).
+    wall_mat: *const u32,
+    /// Whether every sphere–wall pair has the properties of row 0 (one material, walls alike).
+    uniform: bool,
+    e_star: *const f64,
+    friction: *const f64,
+    kt_over_kn: *const f64,
+    law: LawCtx,
+}
+
+// SAFETY: as for `PairCtx`.
+unsafe impl Sync for WallCtx {}
+unsafe impl Send for WallCtx {}
+
+/// The geometry and properties of `S::N` contacts, whatever the bodies: what the law needs.
+#[derive(Clone, Copy)]
+struct Geometry<S: Lanes> {
+    touch: S::M,
+    /// Unit normal from the first body towards the second.
+    n: V3<S>,
+    /// Overlap, m (0 where apart).
+    overlap: V<S>,
+    /// Lever arms of the two bodies, m (0 for a wall).
+    li: V<S>,
+    lj: V<S>,
+    /// Relative velocity of the contact points, first minus second, m/s.
+    rel: V3<S>,
+    r_eff: V<S>,
+    /// Mass of the contact dashpot, kg (unused without one).
+    m_dash: V<S>,
+    e_star: V<S>,
+    friction: V<S>,
+    kt_over_kn: V<S>,
+}
 
 /// Gathers the vectors at `idx` from x, y and z columns.
 #[inline(always)]
@@ -84,12 +164,7 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     // Pairs listed but apart, none with a history to release (most of a dilute fall): their
     // outputs are zero and their history stays as it is, as the full law below would leave
     // them, so a block of them is done here.
-    if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
-        for col in c.out {
-            S::store(col.add(k), zero.0);
-        }
-        S::store(c.energy[0].add(k), zero.0);
-        S::store(c.energy[1].add(k), zero.0);
+    if untouched::<S>(&c.law, k, touch) {
         return;
     }
     let dist = dist2.sqrt();
@@ -105,6 +180,11 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     let mi = V::<S>(S::gather(c.mass, ii));
     let mj = V::<S>(S::gather(c.mass, jj));
     let r_eff = ri * rj / (ri + rj);
+    let m_dash = match c.law.dashpot {
+        Some((_, true)) => half * (mi + mj),
+        Some((_, false)) => mi * mj / (mi + mj),
+        None => zero,
+    };
     let (e_star, friction, kt_over_kn) = if c.nmat == 1 {
         (
             V::<S>::splat(*c.e_star),
@@ -126,7 +206,6 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
             V(S::gather(c.kt_over_kn, row)),
         )
     };
-    // 2. normal elastic force and stiffness.
     if let Some(t) = c.touched {
         // Both spheres of a touching pair touch something. Several threads may mark the same
         // sphere; they all write 1, so the marks do not depend on the order.
@@ -138,6 +217,64 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
             (*t.add(*c.pj.add(k + l) as usize)).store(1, Ordering::Relaxed);
         }
     }
+    law::<S>(
+        &c.law,
+        k,
+        Geometry {
+            touch,
+            n,
+            overlap,
+            li,
+            lj,
+            rel,
+            r_eff,
+            m_dash,
+            e_star,
+            friction,
+            kt_over_kn,
+        },
+    );
+}
+
+/// A block of contacts none of which touches, none with a history to release (most listed
+/// pairs of a dilute fall): their outputs are zero and their history stays as it is, as the
+/// full law would leave them. Returns whether the block was done here.
+#[inline(always)]
+unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
+    let zero = V::<S>::splat(0.0);
+    if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
+        for col in c.out {
+            S::store(col.add(k), zero.0);
+        }
+        S::store(c.energy[0].add(k), zero.0);
+        S::store(c.energy[1].add(k), zero.0);
+        return true;
+    }
+    false
+}
+
+/// The contact law for the `S::N` contacts at list position `k` of `c`'s columns: Hertz or
+/// Hooke, the optional contact dashpot, simplified Mindlin with its Coulomb cap, with branches
+/// as selects (a contact that does not touch is evaluated at zero overlap, which gives exactly
+/// the released history's stiffening source, and its outputs are set to zero).
+#[inline(always)]
+unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
+    let zero = V::<S>::splat(0.0);
+    let half = V::<S>::splat(0.5);
+    let Geometry {
+        touch,
+        n,
+        overlap,
+        li,
+        lj,
+        rel,
+        r_eff,
+        m_dash,
+        e_star,
+        friction,
+        kt_over_kn,
+    } = g;
+    // 2. normal elastic force and stiffness.
     let (f_el, k_n) = match c.hooke {
         None => {
             let a = (r_eff * overlap).sqrt();
@@ -151,13 +288,8 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     // 3. contact dashpot, total normal force clamped at zero.
     let v_n = rel.dot(n);
     let mut f_n = f_el;
-    if let Some((two_beta, particle)) = c.dashpot {
-        let m = if particle {
-            half * (mi + mj)
-        } else {
-            mi * mj / (mi + mj)
-        };
-        let cn = V::splat(two_beta) * (m * k_n).sqrt();
+    if let Some((two_beta, _)) = c.dashpot {
+        let cn = V::splat(two_beta) * (m_dash * k_n).sqrt();
         f_n = (f_el + cn * v_n).max(zero);
     }
     let mut force = n.scale(-f_n);
@@ -186,13 +318,22 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
         let f2 = f_trial.norm2();
         stiff = half * (k_t - k_old) * x_old.dot(x_trial);
         let slide = f2.gt(f_max * f_max);
-        let scale = f_max / f2.sqrt();
-        let x = V3::select(slide, x_trial.scale(scale), x_trial);
-        let f = V3::select(slide, f_trial.scale(scale), f_trial);
-        let d_slip = half * (x_old.scale(k_old) + x.scale(k_t)).dot(ds) - half * k_t * x.norm2()
-            + half * k_old * x_old.norm2()
-            + stiff;
-        slip = V::select(slide, d_slip, zero);
+        // Most blocks of a resting pile have no sliding lane: the cap (a division and a
+        // square root) is skipped for them, which leaves exactly the trial values the selects
+        // below would keep.
+        let (x, f) = if S::any(slide) {
+            let scale = f_max / f2.sqrt();
+            let x = V3::select(slide, x_trial.scale(scale), x_trial);
+            let f = V3::select(slide, f_trial.scale(scale), f_trial);
+            let d_slip = half * (x_old.scale(k_old) + x.scale(k_t)).dot(ds)
+                - half * k_t * x.norm2()
+                + half * k_old * x_old.norm2()
+                + stiff;
+            slip = V::select(slide, d_slip, zero);
+            (x, f)
+        } else {
+            (x_trial, f_trial)
+        };
         // Touching: the new displacement; released this step: zero; apart before and after:
         // left as it was (zero, as the engine writes it).
         let apart = V3::select(k_old.eq(zero), xi, V3::zero());
@@ -344,24 +485,17 @@ pub(super) fn pair_pass(
         e_star: tables.e_star.as_ptr(),
         friction: tables.friction.as_ptr(),
         kt_over_kn: tables.kt_over_kn.as_ptr(),
-        hist: [
-            hist.x.as_mut_ptr(),
-            hist.y.as_mut_ptr(),
-            hist.z.as_mut_ptr(),
-            hist.k.as_mut_ptr(),
-        ],
-        out: out.columns_mut(),
-        energy: [scratch.slip.as_mut_ptr(), scratch.stiff.as_mut_ptr()],
-        dt,
-        hooke: match model.normal {
-            NormalModel::Hertz(_) => None,
-            NormalModel::Hooke(h) => Some(h.stiffness),
+        law: LawCtx {
+            hist: [
+                hist.x.as_mut_ptr(),
+                hist.y.as_mut_ptr(),
+                hist.z.as_mut_ptr(),
+                hist.k.as_mut_ptr(),
+            ],
+            out: out.columns_mut(),
+            energy: [scratch.slip.as_mut_ptr(), scratch.stiff.as_mut_ptr()],
+            ..LawCtx::of(model, dt)
         },
-        dashpot: model
-            .damping
-            .contact_dashpot()
-            .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
-        mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
@@ -396,10 +530,151 @@ pub(super) fn pair_pass(
     });
 }
 
-/// Evaluates every sphere–wall pair with the scalar law, in parallel chunks.
+/// The law for the `S::N` sphere–wall pairs starting at list position `k`: the geometry of
+/// [`wall_force`] (the sphere is the first body, the wall the second, of infinite radius and
+/// mass), then the same law as the sphere pairs.
+#[inline(always)]
+unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
+    let zero = V::<S>::splat(0.0);
+    let ii = S::load_idx(c.wp.add(k));
+    let ww = S::load_idx(c.ww.add(k));
+    let pa = gather3::<S>(c.pos, ii);
+    let ri = V::<S>(S::gather(c.radius, ii));
+    let normal = gather3::<S>(c.normal, ww);
+    let point = gather3::<S>(c.point, ww);
+    let active = V::<S>(S::gather(c.active, ww));
+    let gap = (pa - point).dot(normal);
+    // Touching: an active wall nearer than the radius (`!active || gap >= ri` is apart).
+    let reach = V::select(active.gt(zero), ri, V::splat(f64::NEG_INFINITY));
+    let touch = gap.lt(reach);
+    if untouched::<S>(&c.law, k, touch) {
+        return;
+    }
+    let n = normal.scale(V::splat(-1.0));
+    let overlap = V::select(touch, ri - gap, zero);
+    let li = ri - overlap;
+    let va = gather3::<S>(c.vel, ii);
+    let wa = gather3::<S>(c.omega, ii);
+    let wv = gather3::<S>(c.wall_vel, ww);
+    let rel = (va - wv) + wa.scale(li).cross(n);
+    let m = V::<S>(S::gather(c.mass, ii));
+    let (e_star, friction, kt_over_kn) = if c.uniform {
+        (
+            V::<S>::splat(*c.e_star),
+            V::<S>::splat(*c.friction),
+            V::<S>::splat(*c.kt_over_kn),
+        )
+    } else {
+        let mut row = [0u32; 8];
+        for (l, r) in row.iter_mut().enumerate().take(S::N) {
+            let a = *c.material.add(*c.wp.add(k + l) as usize) as u32;
+            *r = 2 * a + *c.wall_mat.add(*c.ww.add(k + l) as usize);
+        }
+        let row = S::load_idx(row.as_ptr());
+        (
+            V(S::gather(c.e_star, row)),
+            V(S::gather(c.friction, row)),
+            V(S::gather(c.kt_over_kn, row)),
+        )
+    };
+    law::<S>(
+        &c.law,
+        k,
+        Geometry {
+            touch,
+            n,
+            overlap,
+            li,
+            lj: zero,
+            rel,
+            r_eff: ri,
+            m_dash: m,
+            e_star,
+            friction,
+            kt_over_kn,
+        },
+    );
+}
+
+/// As [`pair_range`], for sphere–wall pairs.
+#[inline(always)]
+unsafe fn wall_range<S: Lanes>(c: &WallCtx, lo: usize, hi: usize) {
+    let mut k = lo;
+    while k + S::N <= hi {
+        wall_block::<S>(c, k);
+        k += S::N;
+    }
+    while k < hi {
+        wall_block::<Scalar>(c, k);
+        k += 1;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn wall_range_avx2(c: &WallCtx, lo: usize, hi: usize) {
+    wall_range::<super::simd::Avx2>(c, lo, hi)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn wall_range_avx512(c: &WallCtx, lo: usize, hi: usize) {
+    wall_range::<super::simd::Avx512>(c, lo, hi)
+}
+
+/// Runs the sphere–wall law on list positions `lo..hi` with the chosen instruction set.
+unsafe fn wall_range_on(path: SimdPath, c: &WallCtx, lo: usize, hi: usize) {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => wall_range_avx512(c, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => wall_range_avx2(c, lo, hi),
+        _ => wall_range::<Scalar>(c, lo, hi),
+    }
+}
+
+/// The walls as columns for the sphere–wall kernel (a handful of rows, refilled every pass).
+#[derive(Clone, Debug, Default)]
+pub(super) struct WallColumns {
+    normal: [Vec<f64>; 3],
+    point: [Vec<f64>; 3],
+    vel: [Vec<f64>; 3],
+    active: Vec<f64>,
+    material: Vec<u32>,
+    /// The kernel's per-contact outputs, before they are copied into the contact list.
+    out: ForceColumns,
+    energy: EnergyColumns,
+}
+
+impl WallColumns {
+    fn fill(&mut self, walls: &WallSet) {
+        for c in self
+            .normal
+            .iter_mut()
+            .chain(&mut self.point)
+            .chain(&mut self.vel)
+        {
+            c.clear();
+        }
+        self.active.clear();
+        self.material.clear();
+        for w in &walls.walls {
+            for c in 0..3 {
+                self.normal[c].push(w.normal.get(c));
+                self.point[c].push(w.point.get(c));
+                self.vel[c].push(w.velocity.get(c));
+            }
+            self.active.push(if w.active { 1.0 } else { 0.0 });
+            self.material.push(PropTables::wall_row(w.material) as u32);
+        }
+    }
+}
+
+/// Evaluates every sphere–wall pair through the batched kernel, in parallel chunks.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn wall_pass(
     crew: &Crew,
+    path: SimdPath,
     model: &ContactModel,
     tables: &PropTables,
     ps: &ParticleSet,
@@ -408,65 +683,130 @@ pub(super) fn wall_pass(
     wall_w: &[u32],
     hist: &mut HistoryColumns,
     out: &mut Vec<ContactForce>,
+    scratch: &mut WallColumns,
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
 ) {
     let n = wall_p.len();
     assert!(wall_w.len() == n && hist.len() == n && hist.is_consistent());
+    assert!(ps.is_consistent());
+    // Indices are checked once here, so the kernel's gathers stay in bounds.
+    assert!(max_index(path, wall_p) < ps.len() as u64 || n == 0);
+    assert!(max_index(path, wall_w) < walls.len() as u64 || n == 0);
+    let nmat = tables.n;
+    assert!(ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
+    scratch.fill(walls);
+    let uniform = nmat == 1 && scratch.material.windows(2).all(|w| w[0] == w[1]);
+    let first_row = scratch.material.first().copied().unwrap_or(0) as usize;
+    let row0 = if uniform { first_row } else { 0 };
+    let w = &mut *scratch;
+    w.out.resize(n);
+    w.energy.slip.resize(n, 0.0);
+    w.energy.stiff.resize(n, 0.0);
+    let ctx = WallCtx {
+        wp: wall_p.as_ptr(),
+        ww: wall_w.as_ptr(),
+        pos: [ps.pos.x.as_ptr(), ps.pos.y.as_ptr(), ps.pos.z.as_ptr()],
+        vel: [ps.vel.x.as_ptr(), ps.vel.y.as_ptr(), ps.vel.z.as_ptr()],
+        omega: [
+            ps.omega.x.as_ptr(),
+            ps.omega.y.as_ptr(),
+            ps.omega.z.as_ptr(),
+        ],
+        radius: ps.radius.as_ptr(),
+        mass: ps.mass.as_ptr(),
+        material: ps.material.as_ptr(),
+        normal: [
+            w.normal[0].as_ptr(),
+            w.normal[1].as_ptr(),
+            w.normal[2].as_ptr(),
+        ],
+        point: [
+            w.point[0].as_ptr(),
+            w.point[1].as_ptr(),
+            w.point[2].as_ptr(),
+        ],
+        wall_vel: [w.vel[0].as_ptr(), w.vel[1].as_ptr(), w.vel[2].as_ptr()],
+        active: w.active.as_ptr(),
+        wall_mat: w.material.as_ptr(),
+        uniform,
+        // SAFETY (of the offsets): the wall columns have 2 rows per material.
+        e_star: unsafe { tables.wall_e_star.as_ptr().add(row0) },
+        friction: unsafe { tables.wall_friction.as_ptr().add(row0) },
+        kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
+        law: LawCtx {
+            hist: [
+                hist.x.as_mut_ptr(),
+                hist.y.as_mut_ptr(),
+                hist.z.as_mut_ptr(),
+                hist.k.as_mut_ptr(),
+            ],
+            out: w.out.columns_mut(),
+            energy: [w.energy.slip.as_mut_ptr(), w.energy.stiff.as_mut_ptr()],
+            ..LawCtx::of(model, dt)
+        },
+    };
+    assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);
     out.resize(n, ContactForce::default());
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     let nchunks = partials.len();
-    let out = Parts::new(out);
-    let hx = Parts::new(&mut hist.x);
-    let hy = Parts::new(&mut hist.y);
-    let hz = Parts::new(&mut hist.z);
-    let hk = Parts::new(&mut hist.k);
-    let partials = Parts::new(partials);
-    crew.for_each(nchunks, &|c| {
-        const C: usize = CONTACT_CHUNK;
-        // SAFETY: `c` is this job's own chunk.
-        let (out, hx, hy, hz, hk, part) = unsafe {
+    let parts = Parts::new(partials);
+    let outs = Parts::new(out);
+    let (cols, slip, stiff) = (&w.out, &w.energy.slip, &w.energy.stiff);
+    let ctx = &ctx;
+    crew.for_each(nchunks, &|ch| {
+        let lo = ch * CONTACT_CHUNK;
+        let hi = (lo + CONTACT_CHUNK).min(n);
+        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
+        // were checked above and the path was checked against the CPU when it was chosen.
+        unsafe { wall_range_on(path, ctx, lo, hi) };
+        // SAFETY: `ch` is this job's own chunk; the kernel wrote positions lo..hi just now,
+        // on this thread.
+        let (o, s0, s1, f, t, kn, dmp) = unsafe {
+            let col = |c: &Vec<f64>| std::slice::from_raw_parts(c.as_ptr().add(lo), hi - lo);
             (
-                out.chunk(c, C),
-                hx.chunk(c, C),
-                hy.chunk(c, C),
-                hz.chunk(c, C),
-                hk.chunk(c, C),
-                &mut partials.chunk(c, 1)[0],
+                outs.chunk(ch, CONTACT_CHUNK),
+                col(slip),
+                col(stiff),
+                [
+                    col(&cols.force[0]),
+                    col(&cols.force[1]),
+                    col(&cols.force[2]),
+                ],
+                [
+                    col(&cols.torque_i[0]),
+                    col(&cols.torque_i[1]),
+                    col(&cols.torque_i[2]),
+                ],
+                col(&cols.stiffness),
+                col(&cols.damping),
             )
         };
-        let base = c * C;
-        let mut acc = [0.0; 2];
-        for k in 0..out.len() {
-            let mut h = History {
-                xi: Vec3::new(hx[k], hy[k], hz[k]),
-                k_t: hk[k],
+        for (q, cf) in o.iter_mut().enumerate() {
+            *cf = ContactForce {
+                force: Vec3::new(f[0][q], f[1][q], f[2][q]),
+                torque: [Vec3::new(t[0][q], t[1][q], t[2][q]), Vec3::ZERO],
+                stiffness: kn[q],
+                damping: dmp[q],
             };
-            out[k] = wall_force(
-                model,
-                tables,
-                ps,
-                walls,
-                wall_p[base + k] as usize,
-                wall_w[base + k] as usize,
-                &mut h,
-                dt,
-                &mut acc,
-            );
-            hx[k] = h.xi.x;
-            hy[k] = h.xi.y;
-            hz[k] = h.xi.z;
-            hk[k] = h.k_t;
         }
-        *part = acc;
+        let mut acc = [0.0; 2];
+        for (a, b) in s0.iter().zip(s1) {
+            acc[0] += a;
+            acc[1] += b;
+        }
+        // SAFETY: `ch` is this job's own chunk.
+        unsafe { parts.chunk(ch, 1)[0] = acc };
     });
 }
 
-/// Force of wall `w` on sphere `i`; adds (slip, stiffening) energies to `acc`.
+/// The scalar reference for one sphere–wall pair: the force of wall `w` on sphere `i` by
+/// [`ContactModel::evaluate`]; adds (slip, stiffening) energies to `acc`. The batched kernel
+/// must give the same bits (tested below).
+#[cfg(test)]
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn wall_force(
+pub(crate) fn wall_force_reference(
     model: &ContactModel,
     tables: &PropTables,
     ps: &ParticleSet,
@@ -708,6 +1048,163 @@ mod tests {
                 }
                 assert!(hist == want_hist, "{damping}, {path:?}: histories differ");
                 assert!(partials == want_acc, "{damping}, {path:?}: energies differ");
+            }
+        }
+    }
+
+    /// Random spheres near five walls (a floor, a tilted wall, a moving one, one switched off,
+    /// a rigid one), of two materials, with live, released and empty histories: the batched
+    /// sphere–wall kernel on every supported path must give the scalar law's bits, with one
+    /// material (the uniform path) and with two.
+    #[test]
+    fn batched_wall_kernel_matches_the_scalar_law_bit_for_bit() {
+        use crate::walls::{Wall, WallMaterial};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mats = [Material::paper_aluminium(), Material::paper_steel()];
+        // One material and walls alike: the uniform path; then a rigid wall; then two materials.
+        for (nmat, rigid_wall) in [(1usize, false), (1, true), (2, true)] {
+            let mut walls = WallSet::default();
+            walls.add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+            walls.add(
+                Wall::new(
+                    "tilted",
+                    Vec3::new(0.02, 0.0, 0.0),
+                    Vec3::new(-1.0, 0.2, 0.1),
+                )
+                .unwrap(),
+            );
+            let mut moving = Wall::new("moving", Vec3::new(0.0, 0.02, 0.0), -Vec3::Y).unwrap();
+            moving.velocity = Vec3::new(0.01, -0.3, 0.02);
+            walls.add(moving);
+            let mut off = Wall::new("off", Vec3::new(0.0, 0.0, 0.0), Vec3::X).unwrap();
+            off.active = false;
+            walls.add(off);
+            let mut rigid = Wall::new("rigid", Vec3::new(0.0, 0.0, 0.02), -Vec3::Z).unwrap();
+            rigid.material = WallMaterial::Rigid;
+            if rigid_wall {
+                walls.add(rigid);
+            }
+            let mut ps = ParticleSet::new();
+            let n = 157;
+            for _ in 0..n {
+                let p = Vec3::new(
+                    rng.random::<f64>() * 0.02,
+                    rng.random::<f64>() * 0.02,
+                    rng.random::<f64>() * 0.02,
+                );
+                let m = rng.random_range(0..nmat);
+                let s = ps
+                    .add_sphere(p, 0.003 + 0.002 * rng.random::<f64>(), &mats[m], m as u16)
+                    .unwrap();
+                let mut r = || rng.random::<f64>() - 0.5;
+                ps.set_vel(s, Vec3::new(r(), r(), r()));
+                ps.set_omega(s, Vec3::new(100.0 * r(), 100.0 * r(), 100.0 * r()));
+            }
+            let (mut wp, mut ww) = (Vec::new(), Vec::new());
+            for i in 0..n {
+                for (w, wall) in walls.walls.iter().enumerate() {
+                    if wall.distance(ps.pos(i)) < 1.2 * ps.radius[i] {
+                        wp.push(i as u32);
+                        ww.push(w as u32);
+                    }
+                }
+            }
+            let mut hist0 = HistoryColumns::default();
+            for _ in 0..wp.len() {
+                let h = if rng.random::<f64>() < 0.7 {
+                    History {
+                        xi: Vec3::new(
+                            (rng.random::<f64>() - 0.5) * 1e-5,
+                            (rng.random::<f64>() - 0.5) * 1e-5,
+                            (rng.random::<f64>() - 0.5) * 1e-5,
+                        ),
+                        k_t: 1e5 + 1e6 * rng.random::<f64>(),
+                    }
+                } else {
+                    History::default()
+                };
+                hist0.push(h);
+            }
+            let dt = 2.7e-5;
+            let mut tables = PropTables::default();
+            tables.refresh(&mats[..nmat]);
+            for damping in ["paper", "tsuji", "tsuji-particle-mass"] {
+                let model = ContactModel {
+                    damping: DampingModel::from_name(damping, 0.3).unwrap(),
+                    ..Default::default()
+                };
+                let mut want = Vec::new();
+                let mut want_hist = hist0.clone();
+                let mut want_acc = vec![[0.0; 2]; wp.len().div_ceil(CONTACT_CHUNK)];
+                for k in 0..wp.len() {
+                    let mut h = want_hist.get(k);
+                    want.push(wall_force_reference(
+                        &model,
+                        &tables,
+                        &ps,
+                        &walls,
+                        wp[k] as usize,
+                        ww[k] as usize,
+                        &mut h,
+                        dt,
+                        &mut want_acc[k / CONTACT_CHUNK],
+                    ));
+                    want_hist.set(k, h);
+                }
+                let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
+                assert!(
+                    touching > 20 && touching < wp.len(),
+                    "{touching} of {}",
+                    wp.len()
+                );
+                for path in SimdPath::all_supported() {
+                    let mut hist = hist0.clone();
+                    let mut out = Vec::new();
+                    let mut scratch = WallColumns::default();
+                    let mut partials = Vec::new();
+                    Team::new(1).scope(|crew| {
+                        wall_pass(
+                            crew,
+                            path,
+                            &model,
+                            &tables,
+                            &ps,
+                            &walls,
+                            &wp,
+                            &ww,
+                            &mut hist,
+                            &mut out,
+                            &mut scratch,
+                            &mut partials,
+                            dt,
+                        )
+                    });
+                    let bits = |c: &ContactForce| {
+                        let v = |a: Vec3| [a.x.to_bits(), a.y.to_bits(), a.z.to_bits()];
+                        (
+                            v(c.force),
+                            v(c.torque[0]),
+                            v(c.torque[1]),
+                            c.stiffness.to_bits(),
+                            c.damping.to_bits(),
+                        )
+                    };
+                    for (k, w) in want.iter().enumerate() {
+                        assert!(
+                            bits(&out[k]) == bits(w),
+                            "{nmat} materials, rigid wall {rigid_wall}, {damping}, {path:?}, entry {k}: {:?} vs {w:?}",
+                            out[k]
+                        );
+                    }
+                    assert!(
+                        hist == want_hist,
+                        "{nmat} materials, rigid wall {rigid_wall}, {damping}, {path:?}: histories differ"
+                    );
+                    assert!(
+                        partials == want_acc,
+                        "{nmat} materials, rigid wall {rigid_wall}, {damping}, {path:?}: energies differ"
+                    );
+                }
             }
         }
     }

@@ -99,6 +99,10 @@ pub(crate) struct PropTables {
     friction: Vec<f64>,
     kt_over_kn: Vec<f64>,
     walls: Vec<[PairProps; 2]>,
+    /// Sphere–wall pairs as columns for the batched kernel: row 2 a + [`PropTables::wall_row`].
+    wall_e_star: Vec<f64>,
+    wall_friction: Vec<f64>,
+    wall_kt_over_kn: Vec<f64>,
 }
 
 impl PropTables {
@@ -112,6 +116,9 @@ impl PropTables {
         self.friction.clear();
         self.kt_over_kn.clear();
         self.walls.clear();
+        self.wall_e_star.clear();
+        self.wall_friction.clear();
+        self.wall_kt_over_kn.clear();
         for a in materials {
             for b in materials {
                 let p = PairProps::between(a, b);
@@ -119,18 +126,29 @@ impl PropTables {
                 self.friction.push(p.friction);
                 self.kt_over_kn.push(p.kt_over_kn);
             }
-            self.walls.push([
+            let w = [
                 PairProps::between(a, a),
                 PairProps::against_rigid(a, a.friction),
-            ]);
+            ];
+            for p in &w {
+                self.wall_e_star.push(p.e_star);
+                self.wall_friction.push(p.friction);
+                self.wall_kt_over_kn.push(p.kt_over_kn);
+            }
+            self.walls.push(w);
         }
     }
+    /// Row of a wall material in each material's pair of wall rows.
     #[inline(always)]
-    fn wall(&self, a: u16, m: WallMaterial) -> &PairProps {
-        &self.walls[a as usize][match m {
+    fn wall_row(m: WallMaterial) -> usize {
+        match m {
             WallMaterial::SameAsParticle => 0,
             WallMaterial::Rigid => 1,
-        }]
+        }
+    }
+    #[cfg(test)]
+    fn wall(&self, a: u16, m: WallMaterial) -> &PairProps {
+        &self.walls[a as usize][Self::wall_row(m)]
     }
 }
 
@@ -294,6 +312,7 @@ pub struct Pipeline {
     /// Builds of the sphere–wall list alone so far.
     pub wall_builds: u64,
     energy_scratch: forces::EnergyColumns,
+    wall_scratch: forces::WallColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
 }
@@ -523,6 +542,7 @@ impl Pipeline {
         );
         forces::wall_pass(
             crew,
+            path,
             model,
             &self.tables,
             particles,
@@ -531,6 +551,7 @@ impl Pipeline {
             &contacts.wall_w,
             &mut contacts.wall_hist,
             &mut self.wall_forces,
+            &mut self.wall_scratch,
             &mut self.partial_b,
             dt_hist,
         );
