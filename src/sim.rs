@@ -487,6 +487,12 @@ impl Simulation {
         self.pipeline.simd
     }
 
+    /// Lets the touch marks skip work in dilute states (on by default). They change only the
+    /// work, never the bits; off is for tests and benchmarks that check this.
+    pub fn set_touch_marks(&mut self, on: bool) {
+        self.pipeline.no_touch_marks = !on;
+    }
+
     /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).
     pub fn pipeline(&self) -> &Pipeline {
         &self.pipeline

@@ -127,3 +127,60 @@ fn an_unsupported_or_unknown_path_is_refused_with_the_allowed_ones() {
         }
     }
 }
+
+/// A dilute cloud: 600 spheres on a lattice 5% apart, thrown at the floor at 1 m/s with random
+/// velocities of up to 0.3 m/s, so that a few collide and some hit the floor.
+fn cloud(path: SimdPath, marks: bool) -> Simulation {
+    use rand::{RngExt, SeedableRng};
+    let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+    let m = sim.add_material(Material::paper_aluminium()).unwrap();
+    let (r, a) = (0.004, 0.0084);
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+    for n in 0..600 {
+        let (x, y, z) = (n % 10, (n / 10) % 10, n / 100);
+        let s = sim
+            .add_sphere(
+                Vec3::new(
+                    a * (x as f64 + 1.0),
+                    a * (y as f64 + 1.0),
+                    r + 0.002 + a * z as f64,
+                ),
+                r,
+                m,
+            )
+            .unwrap();
+        let mut u = || 0.6 * (rng.random::<f64>() - 0.5);
+        let v = Vec3::new(u(), u(), u() - 1.0);
+        sim.particles.set_vel(s, v);
+    }
+    sim.walls
+        .add(grainfall::walls::Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+    sim.set_dt_fraction(0.2).unwrap();
+    sim.set_threads(1).unwrap();
+    sim.set_simd(path).unwrap();
+    sim.set_touch_marks(marks);
+    sim.run(400).unwrap();
+    sim
+}
+
+/// The touch marks of a dilute state (the pair kernel marks the spheres that touch another;
+/// the gather then gives the others the free-flight force by vector code) change only the
+/// work: with and without them, on every path, the bits are the same.
+#[test]
+fn touch_marks_in_a_dilute_cloud_do_not_change_the_bits() {
+    let reference = cloud(SimdPath::Scalar, false);
+    let c = grainfall::observe::coordination(&reference);
+    assert!(
+        c.particles > 0.0 && c.particles < 0.5,
+        "the cloud must be dilute with a few contacts: {} per sphere",
+        c.particles
+    );
+    assert!(c.walls > 0.0, "some spheres must touch the floor");
+    let want = bits(&reference);
+    for p in SimdPath::all_supported() {
+        assert!(
+            want == bits(&cloud(p, true)),
+            "{p:?} with the marks differs from scalar without"
+        );
+    }
+}

@@ -2,6 +2,8 @@
 //! per-sphere contact index), adds gravity and the paper's particle damping, and gets its
 //! second half kick. Every sum is in an order fixed by the data, never by the threads.
 
+use super::integrate::Cols;
+use super::simd::{Lanes, Scalar, SimdPath, V};
 use super::{Pipeline, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
@@ -98,117 +100,152 @@ impl Pipeline {
             let base = c * PARTICLE_CHUNK;
             let hi = base + res.len();
             let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
-            for k in 0..res.len() {
-                let i = base + k;
-                let mut f = Vec3::ZERO;
-                let mut t = Vec3::ZERO;
-                // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
-                // this is f64::max without its NaN handling.
-                let mut kmax = 0.0f64;
-                let mut npp = 0u16;
-                // In list order: first the pairs where this sphere is j (their i is smaller,
-                // so they come first in the sorted list), then its own contiguous range.
-                // Branch-free: a pair that does not touch has zero force and torque.
-                // SAFETY: `adj` holds pair indices below `np` (checked above); every column
-                // has length `np`.
-                // SAFETY (the index reads below): i < n, and the index arrays have n + 1
-                // entries (checked above).
-                // A sphere the kernel did not mark touches no other: its pairs add nothing.
-                let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
-                let (a0, a1) = unsafe {
-                    (
-                        *adj_start.get_unchecked(i) as usize,
-                        *adj_start.get_unchecked(i + 1) as usize,
-                    )
-                };
-                let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                for &q in unsafe { adj.get_unchecked(a0..a1) } {
-                    let q = q as usize;
-                    unsafe {
-                        let stiff = *pk.get_unchecked(q);
-                        npp += (stiff > 0.0) as u16;
-                        kmax = if stiff > kmax { stiff } else { kmax };
-                        f -= Vec3::new(
-                            *pfx.get_unchecked(q),
-                            *pfy.get_unchecked(q),
-                            *pfz.get_unchecked(q),
-                        );
-                        t += Vec3::new(
-                            *tj[0].get_unchecked(q),
-                            *tj[1].get_unchecked(q),
-                            *tj[2].get_unchecked(q),
-                        );
-                    }
-                }
-                let (o0, o1) = unsafe {
-                    (
-                        *own_start.get_unchecked(i) as usize,
-                        *own_start.get_unchecked(i + 1) as usize,
-                    )
-                };
-                let (o0, o1) = if skip { (0, 0) } else { (o0, o1) };
-                for q in o0..o1 {
-                    // SAFETY: own ranges lie within 0..np (checked above).
-                    unsafe {
-                        let stiff = *pk.get_unchecked(q);
-                        npp += (stiff > 0.0) as u16;
-                        kmax = if stiff > kmax { stiff } else { kmax };
-                        f += Vec3::new(
-                            *pfx.get_unchecked(q),
-                            *pfy.get_unchecked(q),
-                            *pfz.get_unchecked(q),
-                        );
-                        t += Vec3::new(
-                            *ti[0].get_unchecked(q),
-                            *ti[1].get_unchecked(q),
-                            *ti[2].get_unchecked(q),
-                        );
-                    }
-                }
-                let mut npw = 0u16;
-                let (w0, w1) = unsafe {
-                    (
-                        *wall_start.get_unchecked(i) as usize,
-                        *wall_start.get_unchecked(i + 1) as usize,
-                    )
-                };
-                for cf in &wf[w0..w1] {
-                    npw += (cf.stiffness > 0.0) as u16;
-                    kmax = if cf.stiffness > kmax {
-                        cf.stiffness
-                    } else {
-                        kmax
-                    };
-                    f += cf.force;
-                    t += cf.torque[0];
-                }
-                // SAFETY: i < n = mass.len().
-                let m = unsafe { *mass.get_unchecked(i) };
-                if track_dt {
-                    k_over_m = k_over_m.max(kmax / m);
-                    // SAFETY: sphere i belongs to this chunk; the columns have n entries.
-                    let v = unsafe {
-                        Vec3::new(
-                            *cols.vel[0].add(i),
-                            *cols.vel[1].add(i),
-                            *cols.vel[2].add(i),
+            // A dilute state (the marks are on): every sphere first gets the force of one in
+            // free flight, gravity alone, by vector code that writes exactly what the loop
+            // below would; the loop then does only the spheres that touch another (by the
+            // marks) or have wall pairs.
+            let prefilled = marks.is_some() && !track_dt;
+            let res_len = res.len();
+            if prefilled {
+                // SAFETY: spheres base..hi are this chunk's; the columns have n entries; the
+                // path was checked against the CPU.
+                unsafe { quiet_on(path, cols, kctx.kmax, base, hi, g, res) };
+                cpp.fill(0);
+                cpw.fill(0);
+            }
+            // One sphere's sums (written once, used by both loops below).
+            macro_rules! sphere {
+                ($k:expr) => {{
+                    let i = base + $k;
+                    let mut f = Vec3::ZERO;
+                    let mut t = Vec3::ZERO;
+                    // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
+                    // this is f64::max without its NaN handling.
+                    let mut kmax = 0.0f64;
+                    let mut npp = 0u16;
+                    // In list order: first the pairs where this sphere is j (their i is smaller,
+                    // so they come first in the sorted list), then its own contiguous range.
+                    // Branch-free: a pair that does not touch has zero force and torque.
+                    // SAFETY: `adj` holds pair indices below `np` (checked above); every column
+                    // has length `np`.
+                    // SAFETY (the index reads below): i < n, and the index arrays have n + 1
+                    // entries (checked above).
+                    // A sphere the kernel did not mark touches no other: its pairs add nothing.
+                    let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
+                    let (a0, a1) = unsafe {
+                        (
+                            *adj_start.get_unchecked(i) as usize,
+                            *adj_start.get_unchecked(i + 1) as usize,
                         )
                     };
-                    v2 = v2.max(v.norm2());
+                    let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
+                    for &q in unsafe { adj.get_unchecked(a0..a1) } {
+                        let q = q as usize;
+                        unsafe {
+                            let stiff = *pk.get_unchecked(q);
+                            npp += (stiff > 0.0) as u16;
+                            kmax = if stiff > kmax { stiff } else { kmax };
+                            f -= Vec3::new(
+                                *pfx.get_unchecked(q),
+                                *pfy.get_unchecked(q),
+                                *pfz.get_unchecked(q),
+                            );
+                            t += Vec3::new(
+                                *tj[0].get_unchecked(q),
+                                *tj[1].get_unchecked(q),
+                                *tj[2].get_unchecked(q),
+                            );
+                        }
+                    }
+                    let (o0, o1) = unsafe {
+                        (
+                            *own_start.get_unchecked(i) as usize,
+                            *own_start.get_unchecked(i + 1) as usize,
+                        )
+                    };
+                    let (o0, o1) = if skip { (0, 0) } else { (o0, o1) };
+                    for q in o0..o1 {
+                        // SAFETY: own ranges lie within 0..np (checked above).
+                        unsafe {
+                            let stiff = *pk.get_unchecked(q);
+                            npp += (stiff > 0.0) as u16;
+                            kmax = if stiff > kmax { stiff } else { kmax };
+                            f += Vec3::new(
+                                *pfx.get_unchecked(q),
+                                *pfy.get_unchecked(q),
+                                *pfz.get_unchecked(q),
+                            );
+                            t += Vec3::new(
+                                *ti[0].get_unchecked(q),
+                                *ti[1].get_unchecked(q),
+                                *ti[2].get_unchecked(q),
+                            );
+                        }
+                    }
+                    let mut npw = 0u16;
+                    let (w0, w1) = unsafe {
+                        (
+                            *wall_start.get_unchecked(i) as usize,
+                            *wall_start.get_unchecked(i + 1) as usize,
+                        )
+                    };
+                    for cf in &wf[w0..w1] {
+                        npw += (cf.stiffness > 0.0) as u16;
+                        kmax = if cf.stiffness > kmax {
+                            cf.stiffness
+                        } else {
+                            kmax
+                        };
+                        f += cf.force;
+                        t += cf.torque[0];
+                    }
+                    // SAFETY: i < n = mass.len().
+                    let m = unsafe { *mass.get_unchecked(i) };
+                    if track_dt {
+                        k_over_m = k_over_m.max(kmax / m);
+                        // SAFETY: sphere i belongs to this chunk; the columns have n entries.
+                        let v = unsafe {
+                            Vec3::new(
+                                *cols.vel[0].add(i),
+                                *cols.vel[1].add(i),
+                                *cols.vel[2].add(i),
+                            )
+                        };
+                        v2 = v2.max(v.norm2());
+                    }
+                    f += g * m;
+                    res[$k] = f;
+                    cpp[$k] = npp;
+                    cpw[$k] = npw;
+                    // SAFETY: as above; the damping and kick below read these back.
+                    unsafe {
+                        *kctx.kmax.add(i) = kmax;
+                        *cols.force[0].add(i) = f.x;
+                        *cols.force[1].add(i) = f.y;
+                        *cols.force[2].add(i) = f.z;
+                        *cols.torque[0].add(i) = t.x;
+                        *cols.torque[1].add(i) = t.y;
+                        *cols.torque[2].add(i) = t.z;
+                    }
+                }};
+            }
+            if prefilled {
+                for k in 0..res_len {
+                    let i = base + k;
+                    // Prefilled, touching no sphere and without wall pairs: nothing to add
+                    // to the free-flight force.
+                    // SAFETY: i < n; marks and wall_start have n and n + 1 entries.
+                    let quiet = unsafe {
+                        marks.is_some_and(|m| m.get_unchecked(i).load(Ordering::Relaxed) == 0)
+                            && *wall_start.get_unchecked(i) == *wall_start.get_unchecked(i + 1)
+                    };
+                    if !quiet {
+                        sphere!(k);
+                    }
                 }
-                f += g * m;
-                res[k] = f;
-                cpp[k] = npp;
-                cpw[k] = npw;
-                // SAFETY: as above; the damping and kick below read these back.
-                unsafe {
-                    *kctx.kmax.add(i) = kmax;
-                    *cols.force[0].add(i) = f.x;
-                    *cols.force[1].add(i) = f.y;
-                    *cols.force[2].add(i) = f.z;
-                    *cols.torque[0].add(i) = t.x;
-                    *cols.torque[1].add(i) = t.y;
-                    *cols.torque[2].add(i) = t.z;
+            } else {
+                for k in 0..res_len {
+                    sphere!(k);
                 }
             }
             // The damping force F_d evaluated here acts in this step's second half kick and
@@ -227,5 +264,76 @@ impl Pipeline {
             *dissip = acc;
             *dts = [k_over_m, v2];
         });
+    }
+}
+
+/// Forces of spheres `lo..hi` as if they touched nothing: gravity alone, as the gather's
+/// loop computes it (`Vec3::ZERO + g m`), also into `res` (indexed from `lo`); zero torque and
+/// stiffness.
+#[inline(always)]
+unsafe fn quiet<S: Lanes>(
+    c: &Cols,
+    kmax: *mut f64,
+    lo: usize,
+    hi: usize,
+    g: Vec3,
+    res: &mut [Vec3],
+) {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(c: &Cols, kmax: *mut f64, i: usize, g: Vec3, res: &mut [Vec3]) {
+        let zero = V::<S>::splat(0.0);
+        let m = V::<S>(S::load(c.mass.add(i)));
+        let mut out = [[0.0f64; 8]; 3];
+        for (a, ga) in [g.x, g.y, g.z].into_iter().enumerate() {
+            let f = zero + V::splat(ga) * m;
+            S::store(c.force[a].add(i), f.0);
+            S::store(out[a].as_mut_ptr(), f.0);
+            S::store(c.torque[a].add(i), zero.0);
+        }
+        S::store(kmax.add(i), zero.0);
+        for (q, r) in res.iter_mut().take(S::N).enumerate() {
+            *r = Vec3::new(out[0][q], out[1][q], out[2][q]);
+        }
+    }
+    let mut i = lo;
+    while i + S::N <= hi {
+        block::<S>(c, kmax, i, g, &mut res[i - lo..]);
+        i += S::N;
+    }
+    while i < hi {
+        block::<Scalar>(c, kmax, i, g, &mut res[i - lo..]);
+        i += 1;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn quiet_avx2(c: &Cols, kmax: *mut f64, lo: usize, hi: usize, g: Vec3, res: &mut [Vec3]) {
+    quiet::<super::simd::Avx2>(c, kmax, lo, hi, g, res)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn quiet_avx512(c: &Cols, kmax: *mut f64, lo: usize, hi: usize, g: Vec3, res: &mut [Vec3]) {
+    quiet::<super::simd::Avx512>(c, kmax, lo, hi, g, res)
+}
+
+/// [`quiet`] with the chosen instruction set: spheres `lo..hi` (`res.len() == hi - lo`).
+unsafe fn quiet_on(
+    path: SimdPath,
+    c: &Cols,
+    kmax: *mut f64,
+    lo: usize,
+    hi: usize,
+    g: Vec3,
+    res: &mut [Vec3],
+) {
+    assert!(res.len() == hi - lo);
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => quiet_avx512(c, kmax, lo, hi, g, res),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => quiet_avx2(c, kmax, lo, hi, g, res),
+        _ => quiet::<Scalar>(c, kmax, lo, hi, g, res),
     }
 }

@@ -315,6 +315,9 @@ pub struct Pipeline {
     wall_scratch: forces::WallColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
+    /// Never let the touch marks skip work (they change only the work, never the bits: a
+    /// test compares runs with and without them).
+    pub no_touch_marks: bool,
 }
 
 /// What the observers read from the last force evaluation (contact forces, resultants and
@@ -516,7 +519,7 @@ impl Pipeline {
         // In a dilute state most listed pairs are apart; the kernel then marks the spheres
         // that touch another, so the gather can skip the pair lists of the others (whose
         // forces from them are zero). The marks do not change the bits, only the work.
-        self.use_marks = 2 * self.touching_entries < contacts.pair_i.len();
+        self.use_marks = !self.no_touch_marks && 2 * self.touching_entries < contacts.pair_i.len();
         if self.use_marks {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
@@ -563,7 +566,9 @@ impl Pipeline {
             walls.walls[w as usize].force -= self.wall_forces[k].force;
         }
         self.gather_and_kick(crew, params, particles, dt_hist, kick);
-        self.touching_entries = self.contacts_pp.iter().map(|&c| c as usize).sum::<usize>() / 2;
+        // Summed as u64 lanes, which vectorise.
+        self.touching_entries =
+            self.contacts_pp.iter().map(|&c| c as u64).sum::<u64>() as usize / 2;
         if kick {
             let dt = dt_hist;
             let mut damp = 0.0;
