@@ -49,25 +49,87 @@ pub struct BenchArgs {
     /// or avx512. All give the same bits.
     #[arg(long, default_value = "auto")]
     simd: String,
+    /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
+    /// jittered lattice; about 240,000 steps), ramp (the same lattice collapsed at real gravity,
+    /// which then is lowered to the study's; about 17,000 steps), or auto (ramp from 20000
+    /// spheres on, lattice below). Each is cached under its own name.
+    #[arg(long, default_value = "auto")]
+    settle: String,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
 }
 
-/// The paper's aluminium in a 130 mm square prism scaled with N, settled under gravity from a
-/// jittered lattice with a contact dashpot (not timed), then switched to the paper's damping at
-/// beta 0.002 and friction 0.18.
-fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
-    let path = cache.join(format!("pile-{n}.sample"));
-    if let Ok(s) = Sample::load(&path) {
-        return Ok(s.sim);
+/// Spheres from which `--settle auto` settles the pile by the gravity ramp rather than at the
+/// study's gravity (the 6000 pile stays the one settled at the study's gravity, bit for bit).
+const RAMP_FROM: usize = 20_000;
+
+/// The study's gravity (1/1000 of real gravity, its mass scaling), m/s^2.
+const G_STUDY: f64 = 9.81e-3;
+
+/// Real gravity, at which the ramp's pile collapses, m/s^2.
+const G_FAST: f64 = 9.81;
+
+/// Unbalanced force ratio under which a pile counts as settled (both ways of settling).
+const SETTLED_UFR: f64 = 0.02;
+
+/// How the bench's pile is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Settle {
+    /// At the study's gravity from a jittered lattice (the 6000 pile; slow: its free fall and
+    /// collapse at 1/1000 g take about 240,000 steps).
+    Lattice,
+    /// The same lattice collapsed at real gravity (velocities scaled to match), gravity then
+    /// lowered step by step to the study's, then held until it is in equilibrium.
+    Ramp,
+}
+
+impl Settle {
+    fn from_name(name: &str, n: usize) -> Result<Settle> {
+        match name {
+            "auto" if n >= RAMP_FROM => Ok(Settle::Ramp),
+            "auto" | "lattice" => Ok(Settle::Lattice),
+            "ramp" => Ok(Settle::Ramp),
+            other => {
+                bail!("--settle {other}: unknown way of settling (allowed: auto, lattice, ramp)")
+            }
+        }
     }
+
+    fn name(self) -> &'static str {
+        match self {
+            Settle::Lattice => "lattice",
+            Settle::Ramp => "ramp",
+        }
+    }
+
+    /// The cache file of the pile of `n` spheres settled this way (the lattice pile keeps the
+    /// name it always had, so cached piles stay valid).
+    fn path(self, n: usize, cache: &std::path::Path) -> PathBuf {
+        match self {
+            Settle::Lattice => cache.join(format!("pile-{n}.sample")),
+            Settle::Ramp => cache.join(format!("pile-{n}-ramp.sample")),
+        }
+    }
+}
+
+/// How the pile was got: steps and wall-clock seconds of its settling where it was settled in
+/// this process (`None` where it came from the cache).
+struct Setup {
+    settled_here: Option<(u64, f64)>,
+}
+
+/// The pile's scene before settling: the paper's aluminium in a 130 mm square prism scaled
+/// with N (so the pile's height stays that of the 6000 one), on a lattice at 1.02 diameters
+/// with random velocities up to `velocity` (m/s), a contact dashpot (beta 0.3) and dt 0.2 of
+/// the Rayleigh time, gravity `gravity` (m/s^2, downwards).
+fn pile_scene(n: usize, gravity: f64, velocity: f64) -> Result<Simulation> {
     let width = 0.130 * (n as f64 / 6000.0).sqrt();
     let model = ContactModel {
         damping: DampingModel::from_name("tsuji", 0.3)?,
         ..Default::default()
     };
-    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -gravity));
     let m = sim.add_material(Material::paper_aluminium())?;
     sim.walls
         .add_box(Vec3::ZERO, Vec3::new(width, width, 2.0))?;
@@ -82,26 +144,142 @@ fn settled_pile(n: usize, cache: &std::path::Path) -> Result<Simulation> {
         lo: Vec3::ZERO,
         hi_xy: (width, width),
         spacing: 1.02,
-        velocity: 0.01,
+        velocity,
         seed: 5,
     }
     .apply(&mut sim, m)?;
     sim.set_dt_fraction(0.2)?;
     sim.set_threads(0)?;
+    Ok(sim)
+}
+
+/// The bench's settled pile of `n` spheres, from the cache or settled now (then cached): the
+/// paper's aluminium settled with a contact dashpot (not timed); `run` then switches it to the
+/// paper's damping at beta 0.002 and friction 0.18.
+fn settled_pile(n: usize, cache: &std::path::Path, settle: Settle) -> Result<(Simulation, Setup)> {
+    let path = settle.path(n, cache);
+    if let Ok(s) = Sample::load(&path) {
+        return Ok((s.sim, Setup { settled_here: None }));
+    }
     eprintln!(
-        "bench: settling a pile of {n} spheres (once; cached in {})",
+        "bench: settling a pile of {n} spheres ({}; once; cached in {})",
+        settle.name(),
         path.display()
     );
+    let t = Instant::now();
+    let sim = match settle {
+        Settle::Lattice => lattice_settle(n)?,
+        Settle::Ramp => ramp_settle(n)?,
+    };
+    let settled_here = Some((sim.steps, t.elapsed().as_secs_f64()));
+    let sim = save_pile(sim, cache, &path)?;
+    Ok((sim, Setup { settled_here }))
+}
+
+/// Settles at the study's gravity from the lattice with velocities up to 0.01 m/s: about
+/// 240,000 steps for 6000 spheres (most of them the slow free fall and collapse).
+fn lattice_settle(n: usize) -> Result<Simulation> {
+    let mut sim = pile_scene(n, G_STUDY, 0.01)?;
     let mut steps = 0;
     while steps < 400_000 {
         sim.run(2000)?;
         steps += 2000;
         let c = coordination(&sim).particles;
-        if c > 3.0 && unbalanced_force_ratio(&sim) < 0.02 {
+        if c > 3.0 && unbalanced_force_ratio(&sim) < SETTLED_UFR {
             break;
         }
     }
-    save_pile(sim, cache, &path)
+    Ok(sim)
+}
+
+/// Settles by the gravity ramp, in about 17,000 steps whatever N (the pile's height does not
+/// change with N).
+///
+/// 1. Collapse at real gravity. In the rigid limit (overlaps far below the radius at either
+///    gravity) the collapse of the lattice under gravity g with velocities v is the same motion
+///    as under G with velocities v sqrt(G/g), only sqrt(G/g) times faster: the Hertz dashpot's
+///    restitution does not depend on the impact speed, and friction has no scale. So the
+///    lattice collapses at G = 9.81 m/s^2 with the lattice pile's velocities times sqrt(1000)
+///    (about 7000 steps instead of 240,000), until it is in equilibrium there.
+/// 2. Gravity is lowered to the study's by a factor 10 every 3000 steps (90 chunks of 100
+///    steps). At the study's gravity a contact's overlap is about 2e-8 m, so a velocity of
+///    2e-5 m/s already opens it: the ramp must take the pile's kinetic energy down with the
+///    load. The contact dashpot does not damp the pile's slow collective motion, and a strong
+///    velocity damping makes it creep (overdamped); a global velocity quench does it (the
+///    "quick-min" of energy minimisation): before each step, where the power of the undamped
+///    resultants on the spheres' velocities is negative, all velocities and spins are set to
+///    zero. The ramp in 4500 steps lost contacts (4.33 per sphere against 4.44 for the 6000
+///    pile) and in 3000 more so (4.20).
+/// 3. Held at the study's gravity, still quenched, until in equilibrium (unbalanced force
+///    ratio below 0.02, as the lattice pile): 1000 steps for 6000 spheres.
+///
+/// The quench is deterministic (a serial sum in slot order), so the pile is the same for any
+/// number of threads.
+fn ramp_settle(n: usize) -> Result<Simulation> {
+    let mut sim = pile_scene(n, G_FAST, 0.01 * (G_FAST / G_STUDY).sqrt())?;
+    let report = |sim: &Simulation, what: &str| {
+        eprintln!(
+            "bench: {what}: step {}, gravity {:.3e} m/s^2, {:.3} contacts/sphere, unbalanced force ratio {:.4}",
+            sim.steps,
+            -sim.params.gravity.z,
+            coordination(sim).particles,
+            unbalanced_force_ratio(sim)
+        )
+    };
+    let settled = |sim: &Simulation| {
+        coordination(sim).particles > 3.0 && unbalanced_force_ratio(sim) < SETTLED_UFR
+    };
+    while sim.steps < 100_000 {
+        sim.run(1000)?;
+        if settled(&sim) {
+            break;
+        }
+    }
+    report(&sim, "collapsed at real gravity");
+    let chunks = 90;
+    for k in 1..=chunks {
+        let g = G_FAST * (G_STUDY / G_FAST).powf(k as f64 / chunks as f64);
+        sim.params.gravity = Vec3::new(0.0, 0.0, -g);
+        sim.invalidate_forces();
+        run_quenched(&mut sim, 100)?;
+    }
+    sim.params.gravity = Vec3::new(0.0, 0.0, -G_STUDY);
+    sim.invalidate_forces();
+    report(&sim, "gravity lowered to the study's");
+    let end = sim.steps + 100_000;
+    while sim.steps < end {
+        run_quenched(&mut sim, 1000)?;
+        if settled(&sim) {
+            break;
+        }
+    }
+    report(&sim, "held at the study's gravity");
+    Ok(sim)
+}
+
+/// Runs `steps` steps with the global velocity quench: before each step, where the power of
+/// the last evaluation's resultants (contacts, walls, gravity; no damping) on the velocities
+/// is negative, every velocity and spin is set to zero.
+fn run_quenched(sim: &mut Simulation, steps: u64) -> Result<()> {
+    sim.run_with(steps, |s| {
+        let n = s.particles.len();
+        let pl = s.pipeline();
+        if pl.resultant.len() != n {
+            return;
+        }
+        let power: f64 = (0..n)
+            .map(|i| pl.resultant[i].dot(s.particles.vel(i)))
+            .sum();
+        if power < 0.0 {
+            for i in 0..n {
+                s.particles.set_vel(i, Vec3::ZERO);
+                s.particles.set_omega(i, Vec3::ZERO);
+            }
+            // The damping forces of the last evaluation belong to the old velocities.
+            s.invalidate_forces();
+        }
+    })?;
+    Ok(())
 }
 
 fn save_pile(
@@ -171,31 +349,31 @@ fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Resets the process's peak resident set (VmHWM) to its present size (Linux 4.0 on, through
+/// `/proc/self/clear_refs`); false where that is not possible.
+fn reset_peak_memory() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 /// Runs `grainfall bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
         bail!("--particles and --steps must be at least 1");
     }
-    // Whether the pile was built in this process (then the peak memory includes building it).
-    let setup_here = a.sample.is_none()
-        && a.case == "pile"
-        && !a
-            .cache
-            .join(format!("pile-{}.sample", a.particles))
-            .exists();
-    let mut sim = match (&a.sample, a.case.as_str()) {
-        (_, "lattice") => lattice(a.particles)?,
-        (_, "fall") => fall(a.particles)?,
-        (Some(path), _) => Sample::load(path)?.sim,
-        (None, _) => settled_pile(a.particles, &a.cache)?,
-    };
-    let particles = sim.particles.len();
-    sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
-    sim.materials[0].friction = 0.18;
     match a.case.as_str() {
         "pile" | "lattice" | "fall" => {}
         other => bail!("--case {other}: unknown case (allowed: pile, fall, lattice)"),
     }
+    let settle = Settle::from_name(&a.settle, a.particles)?;
+    let (mut sim, setup) = match (&a.sample, a.case.as_str()) {
+        (_, "lattice") => (lattice(a.particles)?, Setup { settled_here: None }),
+        (_, "fall") => (fall(a.particles)?, Setup { settled_here: None }),
+        (Some(path), _) => (Sample::load(path)?.sim, Setup { settled_here: None }),
+        (None, _) => settled_pile(a.particles, &a.cache, settle)?,
+    };
+    let particles = sim.particles.len();
+    sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
+    sim.materials[0].friction = 0.18;
     if let Some(s) = sim.walls.index("support") {
         sim.walls.walls[s].active = false;
     }
@@ -217,6 +395,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         sim.run(1999)?;
         warmup += 1999;
     }
+    // The peak memory is that of the timed run: the high-water mark is reset here (after
+    // the pile was settled or loaded) where the kernel allows it; where it does not, the peak
+    // includes the setup if the pile was settled in this process.
+    let setup_peak = peak_memory_bytes();
+    let peak_reset = reset_peak_memory();
+    let includes_setup = !peak_reset && setup.settled_here.is_some();
+    let c0 = coordination(&sim);
+    let ufr0 = unbalanced_force_ratio(&sim);
     let t_from = sim.time;
     let builds0 = sim.contacts.builds;
     let wall_builds0 = sim.pipeline().wall_builds;
@@ -225,6 +411,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let secs = t.elapsed().as_secs_f64();
     let rate = particles as f64 * a.steps as f64 / secs;
     let c = coordination(&sim);
+    let ufr = unbalanced_force_ratio(&sim);
+    let finite = |x: f64| x.is_finite().then_some(x);
     let out = serde_json::json!({
         "case": a.case,
         "particles": particles,
@@ -236,6 +424,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "wall_s": secs,
         "particle_steps_per_s": rate,
         "mean_contacts_per_particle": c.particles,
+        "contacts_per_particle_at_start": c0.particles,
+        "unbalanced_force_ratio_at_start": finite(ufr0),
+        "unbalanced_force_ratio_at_end": finite(ufr),
         "mean_wall_contacts_per_particle": c.walls,
         "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / particles as f64,
         "neighbor_rebuilds": sim.contacts.builds - builds0,
@@ -244,7 +435,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "timed_from_s": t_from,
         "timed_to_s": sim.time,
         "peak_memory_bytes": peak_memory_bytes(),
-        "peak_memory_includes_setup": setup_here,
+        "peak_memory_includes_setup": includes_setup,
+        "peak_memory_before_timing_bytes": setup_peak,
+        "settle": match (&a.sample, a.case.as_str()) {
+            (None, "pile") => Some(settle.name()),
+            _ => None,
+        },
+        "settle_steps": setup.settled_here.map(|s| s.0),
+        "settle_wall_s": setup.settled_here.map(|s| s.1),
         "state_hash": format!("{:016x}", state_hash(&sim)),
         "shuffled": a.shuffle,
         "reorder": !a.no_reorder,
@@ -253,8 +451,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
-            "{} {} spheres, {} threads, {}, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere, {} rebuilds, state {})",
-            a.case, particles, a.threads, sim.simd().name(), a.steps, rate, c.particles, out["neighbor_rebuilds"], out["state_hash"]
+            "{} {} spheres, {} threads, {}, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere at the start, {:.2} at the end, {} rebuilds, state {})",
+            a.case, particles, a.threads, sim.simd().name(), a.steps, rate, c0.particles, c.particles, out["neighbor_rebuilds"], out["state_hash"]
         );
     }
     Ok(())
