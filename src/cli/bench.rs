@@ -355,6 +355,16 @@ fn reset_peak_memory() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
+/// Hands the allocator's free heap back to the system where the allocator can (glibc's
+/// `malloc_trim`); elsewhere nothing.
+fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim takes no pointers; it only returns free heap pages to the kernel.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
 /// Runs `grainfall bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
@@ -397,8 +407,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     // The peak memory is that of the timed run: the high-water mark is reset here (after
     // the pile was settled or loaded) where the kernel allows it; where it does not, the peak
-    // includes the setup if the pile was settled in this process.
+    // includes the setup if the pile was settled in this process. The settling's freed heap
+    // goes back to the system first, so that the timed run's resident set is close to that
+    // of a run that loads the pile from the cache.
     let setup_peak = peak_memory_bytes();
+    if setup.settled_here.is_some() {
+        release_free_memory();
+    }
     let peak_reset = reset_peak_memory();
     let includes_setup = !peak_reset && setup.settled_here.is_some();
     let c0 = coordination(&sim);

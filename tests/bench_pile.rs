@@ -1,0 +1,119 @@
+//! `grainfall bench`'s pile settled by the gravity ramp (the way piles from 20000 spheres are
+//! made): a small one must come out settled at the study's gravity, stay so while timed, and
+//! be the same pile when loaded from the cache; bad settings are reported before any settling.
+
+use std::process::Command;
+
+fn bench(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .arg("bench")
+        .args(args)
+        .output()
+        .expect("run grainfall bench");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+/// A fresh folder for a test's cache (removed by the test when it passes).
+fn cache_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("grainfall-bench-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(stdout: &str) -> serde_json::Value {
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
+}
+
+#[test]
+fn bad_settle_and_case_are_reported_before_settling() {
+    let dir = cache_dir("bad");
+    let cache = dir.to_str().unwrap();
+    for (args, words) in [
+        (
+            &["--settle", "quick", "--cache", cache][..],
+            &["--settle quick", "auto, lattice, ramp"][..],
+        ),
+        (
+            &["--case", "heap", "--cache", cache][..],
+            &["--case heap", "pile, fall, lattice"][..],
+        ),
+    ] {
+        let (code, _, err) = bench(args);
+        assert_ne!(code, 0, "{args:?} exited 0");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        for w in words {
+            assert!(
+                err.contains(w),
+                "{args:?}: message does not name {w:?}: {err}"
+            );
+        }
+        assert!(
+            !err.contains("bench: settling"),
+            "{args:?} settled first: {err}"
+        );
+    }
+    assert!(!dir.exists(), "a pile was cached");
+}
+
+/// 600 spheres (a 38 mm prism, the 6000 pile's height) settled by the ramp, 500 timed steps.
+/// Settled means what the lattice pile's settling asks (more than 3 sphere contacts per
+/// sphere and an unbalanced force ratio below 0.02 at the study's gravity), and the timed run
+/// with the paper's damping must keep it: no neighbour rebuild (nothing moved by a tenth of a
+/// radius) and its contacts per sphere changed by less than the lattice pile of 6000 changes
+/// in its first 300 timed steps (0.033). Piles that were not settled failed this on 6000
+/// spheres: the ramp without the quench (0.05 contacts per sphere lost in 1000 steps, 7
+/// rebuilds) and the quenched ramp in 3000 steps instead of 9000 (0.045 gained). The
+/// cached pile must give the same timed state to the bit.
+#[test]
+fn ramp_pile_is_settled_stable_and_cached() {
+    let dir = cache_dir("ramp");
+    let cache = dir.to_str().unwrap();
+    let args = [
+        "--case",
+        "pile",
+        "--particles",
+        "600",
+        "--settle",
+        "ramp",
+        "--steps",
+        "500",
+        "--cache",
+        cache,
+        "--json",
+    ];
+    let (code, out, err) = bench(&args);
+    assert_eq!(code, 0, "{err}");
+    let first = json(&out);
+    assert_eq!(first["settle"], "ramp");
+    let steps = first["settle_steps"].as_u64().expect("settled in this run");
+    // Collapse (a few thousand steps), the 9000-step ramp, at least one 1000-step hold.
+    assert!((10_000..=60_000).contains(&steps), "settle steps {steps}");
+    assert!(dir.join("pile-600-ramp.sample").exists());
+    let c0 = first["contacts_per_particle_at_start"].as_f64().unwrap();
+    let c1 = first["mean_contacts_per_particle"].as_f64().unwrap();
+    let u0 = first["unbalanced_force_ratio_at_start"].as_f64().unwrap();
+    // A random pile of frictional spheres (mu 0.18) has 4 to 5 sphere contacts per sphere in
+    // the bulk; at 600 spheres a fifth of the contacts a sphere could have are walls.
+    assert!(
+        (3.5..5.5).contains(&c0),
+        "contacts per sphere at the start {c0}"
+    );
+    assert!(u0 < 0.02, "unbalanced force ratio at the start {u0}");
+    assert!(
+        c1 > c0 - 0.05,
+        "contacts per sphere fell from {c0} to {c1} in 500 steps"
+    );
+    assert_eq!(first["neighbor_rebuilds"], 0, "the settled pile moved");
+
+    let (code, out, err) = bench(&args);
+    assert_eq!(code, 0, "{err}");
+    let second = json(&out);
+    assert!(second["settle_steps"].is_null(), "not taken from the cache");
+    assert_eq!(second["peak_memory_includes_setup"], false);
+    assert_eq!(first["state_hash"], second["state_hash"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
