@@ -796,10 +796,19 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     let shift = -lo;
     let size = hi - lo;
     let n = p.spheres.len();
-    let r_mean = p.spheres.iter().map(|s| s.radius).sum::<f64>() / n as f64;
     let (r_min, r_max) = p.spheres.iter().fold((f64::INFINITY, 0.0f64), |(a, b), s| {
         (a.min(s.radius), b.max(s.radius))
     });
+    // Spheres of one size keep that radius exactly: a floating-point sum of n equal radii
+    // over n is off by some ulps (300 spheres of 4 mm give 4.000000000000003 mm), and the
+    // height rule's column count, round(W / 2r), flips where W / 2r is a half-integer (the
+    // quick sample's 60 mm prism is 7.5 diameters wide), so the imported sample measured h_f
+    // on other columns than the prepared one.
+    let r_mean = if r_min == r_max {
+        r_min
+    } else {
+        p.spheres.iter().map(|s| s.radius).sum::<f64>() / n as f64
+    };
 
     let mut sc = settings.scenario.clone();
     sc.container.width_mm = size.x * 1e3;
@@ -944,6 +953,37 @@ mod tests {
         let (sample, shift) = sample_from_packing(&p, &settings).unwrap();
         assert!((shift.x + 1e-7 / 3.0).abs() < 1e-18);
         assert!((sample.scenario.container.width_mm - 16.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn equal_spheres_keep_their_radius_and_the_height_rule_its_columns() {
+        // 300 spheres of 4 mm on a 7 x 7 lattice 8.1 mm apart, layer over layer, in a 60 x 60
+        // mm prism (7.5 diameters: the column count round(W / 2r) is at a tie). The sum of
+        // 300 radii over 300 is 4.000000000000003 mm, which gave 7 columns instead of 8.
+        let r = 0.004;
+        let mut text = String::from("id,x,y,z,radius\n");
+        for k in 0..300 {
+            let (i, j, l) = (k % 7, (k / 7) % 7, k / 49);
+            let c = |n: usize| g17(r + 0.0081 * n as f64);
+            let _ = writeln!(text, "{k},{},{},{},{}", c(i), c(j), c(l), g17(r));
+        }
+        let p = read_csv(&text, "eq.csv").unwrap();
+        let sum: f64 = p.spheres.iter().map(|s| s.radius).sum();
+        assert_ne!(
+            sum / 300.0,
+            r,
+            "the naive mean must show the rounding this guards against"
+        );
+        let settings = ImportSettings {
+            scenario: Scenario::default(),
+            container: Some(Vec3::new(0.06, 0.06, 0.06)),
+            source: "eq.csv".into(),
+        };
+        let (sample, _) = sample_from_packing(&p, &settings).unwrap();
+        assert_eq!(sample.scenario.particles.radius_mm, 4.0);
+        let d = 2.0 * sample.scenario.particles.radius_mm * 1e-3;
+        let w = sample.scenario.container.width_mm * 1e-3;
+        assert_eq!((w / d).round(), 8.0);
     }
 
     #[test]
