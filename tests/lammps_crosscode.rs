@@ -68,6 +68,16 @@ fn lammps() -> Option<PathBuf> {
     })
 }
 
+/// The version line of LAMMPS' help text.
+fn lammps_version(lmp: &Path) -> String {
+    let o = Command::new(lmp).arg("-h").output().unwrap();
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.contains("Large-scale Atomic/Molecular"))
+        .map(|l| l.trim().to_string())
+        .unwrap_or_default()
+}
+
 fn skip(test: &str) {
     eprintln!(
         "{test}: SKIPPED: no LAMMPS with pair granular and fix wall/gran found (install \
@@ -292,6 +302,8 @@ fn lammps_tsuji_impact_matches_grainfall() {
 /// What a drop measured, in either code.
 #[derive(Clone, Debug, Default)]
 struct DropRun {
+    /// Time step, s.
+    dt: f64,
     /// Simulated time of the first floor contact, s.
     t_contact: f64,
     /// Kinetic energy (translational + rotational) at the first floor contact, J.
@@ -306,9 +318,23 @@ struct DropRun {
     h_f_surface_mm: f64,
 }
 
-/// The compared quantities: name, unit and value.
-fn measures(r: &DropRun) -> Vec<(&'static str, f64)> {
+/// One compared quantity of a drop.
+struct Measure {
+    /// Name with its unit.
+    name: &'static str,
+    /// Its value.
+    value: f64,
+    /// The resolution with which the run gives it (a time found on a step or a series row),
+    /// the smallest tolerance that makes sense.
+    resolution: f64,
+    /// Whether the check asserts it (or only reports it).
+    asserted: bool,
+}
+
+/// The compared quantities of a drop.
+fn measures(r: &DropRun) -> Vec<Measure> {
     let tc = r.t_contact;
+    let row = SERIES_EVERY as f64 * r.dt;
     // Mean kinetic energy over windows of the time since the first floor contact, in units of
     // the fall time tc: the impact, the first bounces, the settling (single instants after the
     // impact are dominated by which sphere happens to be bouncing).
@@ -328,18 +354,55 @@ fn measures(r: &DropRun) -> Vec<(&'static str, f64)> {
             .unwrap()
             .1
     };
+    // How long after the first floor contact the kinetic energy first falls below 1% of its
+    // peak (infinite if it never does, which fails the comparison).
+    let settled = r
+        .series
+        .iter()
+        .find(|s| s.0 > tc && s.1 < 0.01 * r.ke_peak)
+        .map_or(f64::INFINITY, |s| s.0 - tc);
+    let m = |name, value, resolution| Measure {
+        name,
+        value,
+        resolution,
+        asserted: true,
+    };
     vec![
-        ("first floor contact t (s)", tc),
-        ("KE at first contact (J)", r.ke_contact),
-        ("peak KE (J)", r.ke_peak),
-        ("KE at 0.5 tc (J)", at(0.5 * tc)),
-        ("mean KE, tc .. 1.1 tc (J)", window(0.0, 0.1)),
-        ("mean KE, 1.1 .. 1.5 tc (J)", window(0.1, 0.5)),
-        ("mean KE, 1.5 .. 3 tc (J)", window(0.5, 2.0)),
-        ("final potential energy (J)", r.series.last().unwrap().2),
-        ("h_f (mm)", r.h_f_mm),
-        ("h_f surface rule (mm)", r.h_f_surface_mm),
+        m("first floor contact t (s)", tc, r.dt),
+        m("KE at first contact (J)", r.ke_contact, 0.0),
+        m("peak KE (J)", r.ke_peak, 0.0),
+        m("KE at 0.5 tc (J)", at(0.5 * tc), 0.0),
+        m("mean KE over tc..1.1 tc (J)", window(0.0, 0.1), 0.0),
+        m("mean KE over 1.1..1.5 tc (J)", window(0.1, 0.5), 0.0),
+        m("mean KE over 1.5..3 tc (J)", window(0.5, 2.0), 0.0),
+        m("KE below 1% of peak after tc (s)", settled, row),
+        m(
+            "final potential energy (J)",
+            r.series.last().unwrap().2,
+            0.0,
+        ),
+        m("h_f (mm)", r.h_f_mm, 0.0),
+        // Reported, not asserted: (highest + lowest)/2 of the top layer is set by two single
+        // spheres, the lowest column top mostly, so its scatter between packings is not
+        // Gaussian and a few runs do not estimate it (README: the demo's replicates).
+        Measure {
+            asserted: false,
+            ..m("h_f surface rule (mm)", r.h_f_surface_mm, 0.0)
+        },
     ]
+}
+
+/// The two-sided 95% quantile of Student's t with `dof` degrees of freedom.
+fn student_t95(dof: usize) -> f64 {
+    const T: [f64; 10] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        1..=10 => T[dof - 1],
+        // (within 0.7% of the quantile beyond 10)
+        _ => 1.96 + 2.5 / dof as f64,
+    }
 }
 
 fn read_rows(path: &Path, sep: char) -> Vec<Vec<f64>> {
@@ -383,6 +446,7 @@ fn grainfall_drop(sample: &Path, beta: f64, h0_mm: f64, dir: &Path) -> (DropRun,
         .map(|r| (r[0], r[3] + r[4], r[2]))
         .collect();
     let run = DropRun {
+        dt: number(&s, "dt_s"),
         t_contact: number(&s, "first_floor_contact_s"),
         ke_contact: number(&s, "kinetic_at_first_contact_j"),
         ke_peak: number(&s, "max_kinetic_j"),
@@ -465,6 +529,7 @@ fn lammps_drop(
         2.0 * sample.scenario.particles.radius_mm * 1e-3,
     );
     DropRun {
+        dt,
         t_contact,
         ke_contact,
         ke_peak,
@@ -509,8 +574,9 @@ fn lammps_drop_matches_grainfall() {
     });
     std::fs::create_dir_all(&out).unwrap();
     eprintln!(
-        "cross-code drop: LAMMPS {}, files in {}",
+        "cross-code drop: LAMMPS {} ({}), files in {}",
         lmp.display(),
+        lammps_version(&lmp),
         out.display()
     );
     let scenario = root().join("scenarios/sweeps/quick-sample.toml");
@@ -624,49 +690,70 @@ fn lammps_drop_matches_grainfall() {
         runs.push((seed, g, l));
     }
 
-    // 3. Tolerances from the scatter between packings: the sample SD over the seeds of
-    // grainfall's values. Two single runs of different packings differ by SD sqrt(2); a
-    // difference between the codes on the same packing within twice that (the 95% range of
-    // such a difference) is below what a study of one run per packing can resolve.
-    let names: Vec<&str> = measures(&runs[0].1).iter().map(|m| m.0).collect();
+    // 3. Tolerances from the scatter between packings: s, the sample SD over the seeds of
+    // grainfall's values. Two single runs of different packings differ by SD sqrt(2) sigma;
+    // with sigma estimated by s from n runs, the 95% range of such a difference is
+    // t(95%, n - 1) sqrt(2) s. A difference between the codes on the same packing within it is
+    // below what a study of one run per packing can resolve. (Never below the resolution of a
+    // quantity: a time found on a step or a series row.)
+    let names: Vec<&str> = measures(&runs[0].1).iter().map(|m| m.name).collect();
+    let t95 = student_t95(runs.len() - 1);
     let mut report = Vec::new();
     let mut failures = Vec::new();
-    let mut csv = String::from("quantity,seed,grainfall,lammps,difference,scatter_sd,tolerance\n");
+    let mut csv =
+        String::from("quantity,seed,grainfall,lammps,difference,scatter_sd,tolerance,asserted\n");
     for (k, name) in names.iter().enumerate() {
-        let gv: Vec<f64> = runs.iter().map(|r| measures(&r.1)[k].1).collect();
-        let lv: Vec<f64> = runs.iter().map(|r| measures(&r.2)[k].1).collect();
+        let gm: Vec<Measure> = runs.iter().map(|r| measures(&r.1).swap_remove(k)).collect();
+        let gv: Vec<f64> = gm.iter().map(|m| m.value).collect();
+        let lv: Vec<f64> = runs.iter().map(|r| measures(&r.2)[k].value).collect();
+        let asserted = gm[0].asserted;
         let s = sd(&gv);
-        let tol = 2.0 * 2f64.sqrt() * s;
+        let resolution = gm.iter().map(|m| m.resolution).fold(0.0, f64::max);
+        let tol = (t95 * 2f64.sqrt() * s).max(resolution);
         let worst = gv
             .iter()
             .zip(&lv)
             .map(|(a, b)| (b - a).abs())
-            .fold(0.0, f64::max);
+            // (a NaN, e.g. from a quantity infinite in both codes, stays NaN and fails)
+            .fold(0.0, |m: f64, x| {
+                if m.is_nan() || x.is_nan() {
+                    f64::NAN
+                } else {
+                    m.max(x)
+                }
+            });
+        let pass = worst <= tol;
         let mean_gf = gv.iter().sum::<f64>() / gv.len() as f64;
         let mean_diff = gv.iter().zip(&lv).map(|(a, b)| b - a).sum::<f64>() / gv.len() as f64;
         eprintln!(
-            "{name:>28}: grainfall mean {mean_gf:.6e}, scatter SD {s:.3e}; LAMMPS - grainfall: \
+            "{name:>33}: grainfall mean {mean_gf:.6e}, scatter SD {s:.3e}; LAMMPS - grainfall: \
              mean {mean_diff:+.3e}, worst |{worst:.3e}| (tolerance {tol:.3e}){}",
-            if worst <= tol { "" } else { "  FAIL" }
+            match (pass, asserted) {
+                (true, _) => "",
+                (false, true) => "  FAIL",
+                (false, false) => "  (beyond; reported only)",
+            }
         );
         for (r, (a, b)) in runs.iter().zip(gv.iter().zip(&lv)) {
             csv.push_str(&format!(
-                "{name},{},{a:.9e},{b:.9e},{:.9e},{s:.9e},{tol:.9e}\n",
+                "{name},{},{a:.9e},{b:.9e},{:.9e},{s:.9e},{tol:.9e},{asserted}\n",
                 r.0,
                 b - a
             ));
         }
         report.push(serde_json::json!({
             "quantity": name,
+            "seeds": runs.iter().map(|r| r.0).collect::<Vec<_>>(),
             "grainfall": gv,
             "lammps": lv,
             "scatter_sd": s,
             "tolerance": tol,
             "mean_difference": mean_diff,
             "worst_difference": worst,
-            "pass": worst <= tol,
+            "asserted": asserted,
+            "pass": pass,
         }));
-        if worst > tol {
+        if asserted && !pass {
             failures.push(format!(
                 "{name}: |LAMMPS - grainfall| up to {worst:.3e}, tolerance {tol:.3e}"
             ));
@@ -677,6 +764,9 @@ fn lammps_drop_matches_grainfall() {
         "seeds": seeds,
         "h0_mm": h0_mm,
         "lammps_tsuji_e_in": LAMMPS_E_IN,
+        "lammps_version": lammps_version(&lmp),
+        "tolerance_rule": "max(t(95%, n-1) sqrt(2) SD over the seeds of grainfall's values, resolution)",
+        "t95": t95,
         "lammps_restitution": e_lmp,
         "grainfall_beta": beta,
         "quantities": report,
