@@ -9,6 +9,7 @@ pub mod results;
 pub mod sample;
 pub mod scenario;
 pub mod sweep;
+pub mod table;
 pub mod vtk;
 
 use crate::error::{Error, Result};

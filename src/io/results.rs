@@ -1,13 +1,20 @@
-//! Tables of a sweep: `results.csv` (one row per drop) and measured final heights.
-//!
-//! Both are plain comma-separated files with a header line; text fields hold no commas (test
-//! and material names are words), so no quoting is needed or accepted.
+//! Tables of a sweep: `results.csv` (one row per drop), `summary.csv` (one row per material,
+//! beta and height) and measured final heights, read and written through [`super::table`]
+//! (the csv crate and serde): each file's columns are the fields of its row type.
 
+use super::table::{self, TableError};
 use crate::error::{Error, Result};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
 
 /// One finished drop of a sweep: a row of `results.csv`.
+///
+/// Its serde form is that row: the columns are these fields, in this order; numbers are
+/// written as `{}` prints them and NaN (no value) as an empty field. Reading, `test` to
+/// `wall_clock_s` are required columns (`beta`, `h0_mm` and `h_f_mm` must not be empty), the
+/// later ones may be missing (files of older versions): `damping` is then empty, `particles`
+/// 0, `first_floor_contact_real_s` NaN, `reached_target` true, `seed` None and `replicate`
+/// the one the test name carries ([`replicate_of`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ResultRow {
     /// Test (case) name.
@@ -15,38 +22,107 @@ pub struct ResultRow {
     /// Material name.
     pub material: String,
     /// Damping ratio of the drop.
+    #[serde(with = "table::required_num")]
     pub beta: f64,
     /// Drop height, mm.
+    #[serde(with = "table::required_num")]
     pub h0_mm: f64,
     /// Final height by the top-layer column rule, mm.
+    #[serde(with = "table::required_num")]
     pub h_f_mm: f64,
     /// Final height by the (highest + lowest)/2 rule, mm.
+    #[serde(with = "table::num")]
     pub h_f_surface_mm: f64,
     /// Solid fraction over A h_f.
+    #[serde(with = "table::num")]
     pub packing_fraction: f64,
     /// Largest kinetic energy of the drop, J.
+    #[serde(with = "table::num")]
     pub max_kinetic_j: f64,
     /// Potential energy at first floor contact, J (NaN: no contact).
+    #[serde(with = "table::num")]
     pub potential_at_first_contact_j: f64,
     /// Kinetic energy at first floor contact, J (NaN: no contact).
+    #[serde(with = "table::num")]
     pub kinetic_at_first_contact_j: f64,
     /// Steps of the drop.
+    #[serde(deserialize_with = "count")]
     pub steps: u64,
     /// Wall-clock time of the drop, s.
+    #[serde(with = "table::num")]
     pub wall_clock_s: f64,
     /// Damping model keyword.
+    #[serde(default)]
     pub damping: String,
     /// Number of spheres.
+    #[serde(default, deserialize_with = "count_usize")]
     pub particles: usize,
     /// Real-equivalent time of the first floor contact, s (NaN: no contact).
+    #[serde(default = "nan", with = "table::num")]
     pub first_floor_contact_real_s: f64,
     /// Whether the drop reached its equilibrium criterion (false: stopped at the time limit).
+    #[serde(default = "yes", deserialize_with = "is_true")]
     pub reached_target: bool,
     /// Random seed of the sample's placement (`particles.seed`; None: not recorded).
+    #[serde(default, deserialize_with = "seed")]
     pub seed: Option<u64>,
     /// Replicate number of the sample in a sweep with several seeds: 1 for the first seed
     /// (case `TA3b`), 2 for the second (`TA3b.r2`), ...
+    #[serde(default, deserialize_with = "replicate")]
     pub replicate: usize,
+}
+
+// Readers of the results.csv fields that are not plain numbers; each error names the text.
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A count written as a number (empty: 0; a fraction or negative number is cut to a count, as
+/// versions before the csv crate read it).
+fn count<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<u64, D::Error> {
+    let s = String::deserialize(d)?;
+    if let Ok(n) = s.parse::<u64>() {
+        return Ok(n);
+    }
+    match s.parse::<f64>() {
+        _ if s.is_empty() => Ok(0),
+        Ok(v) if v.is_finite() => Ok(v.max(0.0) as u64),
+        _ => Err(serde::de::Error::custom(format!("'{s}' is not a number"))),
+    }
+}
+
+fn count_usize<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<usize, D::Error> {
+    Ok(count(d)? as usize)
+}
+
+/// `true` is true; anything else (`false`, empty) is false.
+fn is_true<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<bool, D::Error> {
+    Ok(String::deserialize(d)? == "true")
+}
+
+fn seed<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<u64>, D::Error> {
+    let s = String::deserialize(d)?;
+    if s.is_empty() {
+        return Ok(None);
+    }
+    s.parse::<u64>().map(Some).map_err(|_| {
+        serde::de::Error::custom(format!("'{s}' is not a whole number >= 0"))
+    })
+}
+
+/// A replicate number (>= 1; 0 stands for a missing column until [`parse_results`] fills it
+/// in from the test name).
+fn replicate<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<usize, D::Error> {
+    let s = String::deserialize(d)?;
+    s.parse::<usize>()
+        .ok()
+        .filter(|&r| r >= 1)
+        .ok_or_else(|| serde::de::Error::custom(format!("'{s}' is not a whole number >= 1")))
 }
 
 /// The replicate number a case name carries: `TA3b.r2` is 2, `TA3b` is 1.
@@ -56,9 +132,6 @@ pub fn replicate_of(test: &str) -> usize {
         .filter(|&r| r >= 2)
         .unwrap_or(1)
 }
-
-/// The header of `results.csv`.
-pub const RESULTS_HEADER: &str = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target,seed,replicate";
 
 impl ResultRow {
     /// The row of a drop's `summary.json` (as written by `grainfall drop`); `source` names the
@@ -109,53 +182,15 @@ impl ResultRow {
                 .ok_or_else(|| bad(source, "reached_target", "missing or not true/false"))?,
         })
     }
-
-    /// The row as a CSV line (no newline). Missing values (NaN) are written as empty fields.
-    pub fn csv(&self) -> String {
-        let f = |x: f64| {
-            if x.is_finite() {
-                format!("{x}")
-            } else {
-                String::new()
-            }
-        };
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.test,
-            self.material,
-            f(self.beta),
-            f(self.h0_mm),
-            f(self.h_f_mm),
-            f(self.h_f_surface_mm),
-            f(self.packing_fraction),
-            f(self.max_kinetic_j),
-            f(self.potential_at_first_contact_j),
-            f(self.kinetic_at_first_contact_j),
-            self.steps,
-            f(self.wall_clock_s),
-            self.damping,
-            self.particles,
-            f(self.first_floor_contact_real_s),
-            self.reached_target,
-            self.seed.map(|s| s.to_string()).unwrap_or_default(),
-            self.replicate
-        )
-    }
 }
 
 fn bad(source: &str, field: &str, what: &str) -> Error {
     Error::Other(format!("{source}: {field}: {what}"))
 }
 
-/// Writes `results.csv` atomically.
+/// Writes `results.csv` atomically (a header line, then a line per row).
 pub fn write_results(path: &Path, rows: &[ResultRow]) -> Result<()> {
-    super::write_atomically(path, |w| {
-        writeln!(w, "{RESULTS_HEADER}")?;
-        for r in rows {
-            writeln!(w, "{}", r.csv())?;
-        }
-        Ok(())
-    })
+    super::write_atomically(path, |w| table::write(w, rows))
 }
 
 /// Mean, sample SD (None for a single value), smallest and largest of the finite values.
@@ -189,23 +224,6 @@ impl Stats {
             max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         }
     }
-
-    fn csv(&self) -> String {
-        let f = |x: f64| {
-            if x.is_finite() {
-                format!("{x}")
-            } else {
-                String::new()
-            }
-        };
-        format!(
-            "{},{},{},{}",
-            f(self.mean),
-            self.sd.map(f).unwrap_or_default(),
-            f(self.min),
-            f(self.max)
-        )
-    }
 }
 
 /// The replicates of one (material, beta, h0): a row of `summary.csv`.
@@ -226,9 +244,6 @@ pub struct SummaryRow {
     /// Packing fraction.
     pub packing_fraction: Stats,
 }
-
-/// The header of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "material,beta,h0_mm,n,h_f_mean_mm,h_f_sd_mm,h_f_min_mm,h_f_max_mm,h_f_surface_mean_mm,h_f_surface_sd_mm,h_f_surface_min_mm,h_f_surface_max_mm,packing_fraction_mean,packing_fraction_sd,packing_fraction_min,packing_fraction_max";
 
 /// One row per (material, beta, h0) of `rows`, in the order they first appear.
 pub fn summarize(rows: &[ResultRow]) -> Vec<SummaryRow> {
@@ -260,184 +275,104 @@ pub fn summarize(rows: &[ResultRow]) -> Vec<SummaryRow> {
         .collect()
 }
 
+/// A row of `summary.csv`: a [`SummaryRow`] with its statistics spread over columns (the
+/// csv crate writes flat rows). SD is empty below two values; mean, smallest and largest are
+/// empty without any.
+#[derive(Serialize, Deserialize)]
+struct SummaryLine {
+    material: String,
+    #[serde(with = "table::num")]
+    beta: f64,
+    #[serde(with = "table::num")]
+    h0_mm: f64,
+    n: usize,
+    #[serde(with = "table::num")]
+    h_f_mean_mm: f64,
+    #[serde(with = "table::opt_num")]
+    h_f_sd_mm: Option<f64>,
+    #[serde(with = "table::num")]
+    h_f_min_mm: f64,
+    #[serde(with = "table::num")]
+    h_f_max_mm: f64,
+    #[serde(with = "table::num")]
+    h_f_surface_mean_mm: f64,
+    #[serde(with = "table::opt_num")]
+    h_f_surface_sd_mm: Option<f64>,
+    #[serde(with = "table::num")]
+    h_f_surface_min_mm: f64,
+    #[serde(with = "table::num")]
+    h_f_surface_max_mm: f64,
+    #[serde(with = "table::num")]
+    packing_fraction_mean: f64,
+    #[serde(with = "table::opt_num")]
+    packing_fraction_sd: Option<f64>,
+    #[serde(with = "table::num")]
+    packing_fraction_min: f64,
+    #[serde(with = "table::num")]
+    packing_fraction_max: f64,
+}
+
+impl From<&SummaryRow> for SummaryLine {
+    fn from(r: &SummaryRow) -> SummaryLine {
+        let (h, s, p) = (&r.h_f_mm, &r.h_f_surface_mm, &r.packing_fraction);
+        SummaryLine {
+            material: r.material.clone(),
+            beta: r.beta,
+            h0_mm: r.h0_mm,
+            n: r.n,
+            h_f_mean_mm: h.mean,
+            h_f_sd_mm: h.sd,
+            h_f_min_mm: h.min,
+            h_f_max_mm: h.max,
+            h_f_surface_mean_mm: s.mean,
+            h_f_surface_sd_mm: s.sd,
+            h_f_surface_min_mm: s.min,
+            h_f_surface_max_mm: s.max,
+            packing_fraction_mean: p.mean,
+            packing_fraction_sd: p.sd,
+            packing_fraction_min: p.min,
+            packing_fraction_max: p.max,
+        }
+    }
+}
+
 /// Writes `summary.csv` atomically.
 pub fn write_summary(path: &Path, rows: &[SummaryRow]) -> Result<()> {
-    super::write_atomically(path, |w| {
-        writeln!(w, "{SUMMARY_HEADER}")?;
-        for r in rows {
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{}",
-                r.material,
-                r.beta,
-                r.h0_mm,
-                r.n,
-                r.h_f_mm.csv(),
-                r.h_f_surface_mm.csv(),
-                r.packing_fraction.csv()
-            )?;
-        }
-        Ok(())
-    })
+    let lines: Vec<SummaryLine> = rows.iter().map(SummaryLine::from).collect();
+    super::write_atomically(path, |w| table::write(w, &lines))
 }
 
-/// A CSV table: its header names and rows of fields, with the file named in errors.
-struct Table {
-    source: String,
-    header: Vec<String>,
-    rows: Vec<(usize, Vec<String>)>,
+/// The text of `path`, and its name for errors.
+fn read_text(path: &Path) -> Result<(String, String)> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("{source}: cannot read: {e}")))?;
+    Ok((text, source))
 }
 
-impl Table {
-    fn read(path: &Path) -> Result<Table> {
-        let source = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Other(format!("{source}: cannot read: {e}")))?;
-        Table::parse(&text, &source)
-    }
-
-    fn parse(text: &str, source: &str) -> Result<Table> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(k, l)| (k + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (_, head) = lines.next().ok_or_else(|| {
-            Error::Other(format!("{source}: empty file (a header line is needed)"))
-        })?;
-        let header: Vec<String> = head.split(',').map(|s| s.trim().to_string()).collect();
-        let mut rows = Vec::new();
-        for (n, l) in lines {
-            let fields: Vec<String> = l.split(',').map(|s| s.trim().to_string()).collect();
-            if fields.len() != header.len() {
-                return Err(Error::Other(format!(
-                    "{source}:{n}: {} fields, but the header has {}",
-                    fields.len(),
-                    header.len()
-                )));
-            }
-            rows.push((n, fields));
-        }
-        Ok(Table {
-            source: source.into(),
-            header,
-            rows,
-        })
-    }
-
-    fn column(&self, name: &str) -> Result<usize> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| {
-            Error::Other(format!(
-                "{}: no column '{name}' in the header ({})",
-                self.source,
-                self.header.join(",")
-            ))
-        })
-    }
-
-    /// Field `col` of row `row` as a number; empty gives None.
-    fn number(&self, row: usize, col: usize) -> Result<Option<f64>> {
-        let (n, f) = &self.rows[row];
-        let s = &f[col];
-        if s.is_empty() {
-            return Ok(None);
-        }
-        s.parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .map(Some)
-            .ok_or_else(|| {
-                Error::Other(format!(
-                    "{}:{n}: {}: '{s}' is not a number",
-                    self.source, self.header[col]
-                ))
-            })
-    }
+fn in_file(source: &str) -> impl Fn(TableError) -> Error + '_ {
+    move |e| Error::Other(e.colon_style(source))
 }
 
-/// Reads a `results.csv` written by [`write_results`] (extra columns are ignored).
+/// Reads a `results.csv` written by [`write_results`] (extra columns are ignored; see
+/// [`ResultRow`] for the columns that may be missing).
 pub fn read_results(path: &Path) -> Result<Vec<ResultRow>> {
-    let t = Table::read(path)?;
-    let c = |n: &str| t.column(n);
-    let (ct, cm, cb, ch, chf, chs, cpf, ckm, cpc, ckc, cst, cwc) = (
-        c("test")?,
-        c("material")?,
-        c("beta")?,
-        c("h0_mm")?,
-        c("h_f_mm")?,
-        c("h_f_surface_mm")?,
-        c("packing_fraction")?,
-        c("max_kinetic_j")?,
-        c("potential_at_first_contact_j")?,
-        c("kinetic_at_first_contact_j")?,
-        c("steps")?,
-        c("wall_clock_s")?,
-    );
-    let opt = |n: &str| t.header.iter().position(|h| h == n);
-    let (cd, cp, cf, cr, cs, crep) = (
-        opt("damping"),
-        opt("particles"),
-        opt("first_floor_contact_real_s"),
-        opt("reached_target"),
-        opt("seed"),
-        opt("replicate"),
-    );
-    let mut out = Vec::new();
-    for k in 0..t.rows.len() {
-        let (n, f) = &t.rows[k];
-        let need = |col: usize| -> Result<f64> {
-            t.number(k, col)?
-                .ok_or_else(|| Error::Other(format!("{}:{n}: {}: empty", t.source, t.header[col])))
-        };
-        let nan = |col: usize| -> Result<f64> { Ok(t.number(k, col)?.unwrap_or(f64::NAN)) };
-        out.push(ResultRow {
-            test: f[ct].clone(),
-            material: f[cm].clone(),
-            beta: need(cb)?,
-            h0_mm: need(ch)?,
-            h_f_mm: need(chf)?,
-            h_f_surface_mm: nan(chs)?,
-            packing_fraction: nan(cpf)?,
-            max_kinetic_j: nan(ckm)?,
-            potential_at_first_contact_j: nan(cpc)?,
-            kinetic_at_first_contact_j: nan(ckc)?,
-            steps: nan(cst)?.max(0.0) as u64,
-            wall_clock_s: nan(cwc)?,
-            damping: cd.map(|c| f[c].clone()).unwrap_or_default(),
-            particles: match cp {
-                Some(c) => nan(c)?.max(0.0) as usize,
-                None => 0,
-            },
-            first_floor_contact_real_s: match cf {
-                Some(c) => nan(c)?,
-                None => f64::NAN,
-            },
-            reached_target: cr.map(|c| f[c] == "true").unwrap_or(true),
-            seed: match cs {
-                Some(c) if !f[c].is_empty() => Some(f[c].parse::<u64>().map_err(|_| {
-                    Error::Other(format!(
-                        "{}:{n}: seed: '{}' is not a whole number >= 0",
-                        t.source, f[c]
-                    ))
-                })?),
-                _ => None,
-            },
-            replicate: match crep {
-                Some(c) => f[c]
-                    .parse::<usize>()
-                    .ok()
-                    .filter(|&r| r >= 1)
-                    .ok_or_else(|| {
-                        Error::Other(format!(
-                            "{}:{n}: replicate: '{}' is not a whole number >= 1",
-                            t.source, f[c]
-                        ))
-                    })?,
-                None => replicate_of(&f[ct]),
-            },
-        });
-    }
-    Ok(out)
+    let (text, source) = read_text(path)?;
+    parse_results(&text, &source)
+}
+
+/// [`read_results`] from text; `source` names it in errors.
+pub fn parse_results(text: &str, source: &str) -> Result<Vec<ResultRow>> {
+    let t = table::parse::<ResultRow>(text).map_err(in_file(source))?;
+    Ok(t.rows
+        .into_iter()
+        .map(|(_, mut r)| {
+            if r.replicate == 0 {
+                r.replicate = replicate_of(&r.test);
+            }
+            r
+        })
+        .collect())
 }
 
 /// One measured final height: a row of the user's `material,h0_mm,h_f_mm,sd_mm` file.
@@ -459,39 +394,38 @@ pub struct Measured {
 /// empty are single repeats, averaged per material and height (at least two are needed for a
 /// sample SD). Materials `aluminum`/`aluminium` are the same.
 pub fn read_measured(path: &Path) -> Result<Vec<Measured>> {
-    let t = Table::read(path)?;
-    parse_measured(&t)
+    let (text, source) = read_text(path)?;
+    parse_measured_str(&text, &source)
+}
+
+/// A row of a measured-heights file as written (the four columns must be there; empty
+/// numbers are None).
+#[derive(Deserialize)]
+struct MeasuredLine {
+    material: String,
+    #[serde(deserialize_with = "table::opt_num::deserialize")]
+    h0_mm: Option<f64>,
+    #[serde(deserialize_with = "table::opt_num::deserialize")]
+    h_f_mm: Option<f64>,
+    #[serde(deserialize_with = "table::opt_num::deserialize")]
+    sd_mm: Option<f64>,
 }
 
 /// [`read_measured`] from text; `source` names it in errors.
 pub fn parse_measured_str(text: &str, source: &str) -> Result<Vec<Measured>> {
-    parse_measured(&Table::parse(text, source)?)
-}
-
-fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
-    let (cm, ch, chf, csd) = (
-        t.column("material")?,
-        t.column("h0_mm")?,
-        t.column("h_f_mm")?,
-        t.column("sd_mm")?,
-    );
+    let t = table::parse::<MeasuredLine>(text).map_err(in_file(source))?;
     let mut out: Vec<Measured> = Vec::new();
     let mut repeats: Vec<(String, f64, Vec<f64>, usize)> = Vec::new();
-    for k in 0..t.rows.len() {
-        let (n, f) = &t.rows[k];
+    for (n, f) in t.rows {
         let here =
-            |field: &str, what: String| Error::Other(format!("{}:{n}: {field}: {what}", t.source));
-        let material = match f[cm].as_str() {
+            |field: &str, what: String| Error::Other(format!("{source}:{n}: {field}: {what}"));
+        let material = match f.material.as_str() {
             "aluminum" => "aluminium".to_string(),
             m if !m.is_empty() => m.to_string(),
             _ => return Err(here("material", "empty".into())),
         };
-        let h0 = t
-            .number(k, ch)?
-            .ok_or_else(|| here("h0_mm", "empty".into()))?;
-        let hf = t
-            .number(k, chf)?
-            .ok_or_else(|| here("h_f_mm", "empty".into()))?;
+        let h0 = f.h0_mm.ok_or_else(|| here("h0_mm", "empty".into()))?;
+        let hf = f.h_f_mm.ok_or_else(|| here("h_f_mm", "empty".into()))?;
         if h0 <= 0.0 {
             return Err(here(
                 "h0_mm",
@@ -504,7 +438,7 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
                 format!("{hf} is out of range (allowed: > 0)"),
             ));
         }
-        match t.number(k, csd)? {
+        match f.sd_mm {
             Some(sd) if sd > 0.0 => {
                 if repeats.iter().any(|r| r.0 == material && r.1 == h0)
                     || out.iter().any(|m| m.material == material && m.h0_mm == h0)
@@ -537,7 +471,7 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
                 }
                 match repeats.iter_mut().find(|r| r.0 == material && r.1 == h0) {
                     Some(r) => r.2.push(hf),
-                    None => repeats.push((material, h0, vec![hf], *n)),
+                    None => repeats.push((material, h0, vec![hf], n)),
                 }
             }
         }
@@ -545,8 +479,7 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
     for (material, h0, v, line) in repeats {
         if v.len() < 2 {
             return Err(Error::Other(format!(
-                "{}:{line}: sd_mm: empty, and {material} at {h0} mm has a single repeat (give sd_mm, or at least two repeats)",
-                t.source
+                "{source}:{line}: sd_mm: empty, and {material} at {h0} mm has a single repeat (give sd_mm, or at least two repeats)"
             )));
         }
         let n = v.len() as f64;
@@ -554,8 +487,7 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
         if var <= 0.0 {
             return Err(Error::Other(format!(
-                "{}:{line}: h_f_mm: the {} repeats of {material} at {h0} mm are identical, so their SD is zero (give sd_mm)",
-                t.source,
+                "{source}:{line}: h_f_mm: the {} repeats of {material} at {h0} mm are identical, so their SD is zero (give sd_mm)",
                 v.len()
             )));
         }
@@ -568,7 +500,7 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
         });
     }
     if out.is_empty() {
-        return Err(Error::Other(format!("{}: no measurements", t.source)));
+        return Err(Error::Other(format!("{source}: no measurements")));
     }
     Ok(out)
 }
@@ -576,8 +508,19 @@ fn parse_measured(t: &Table) -> Result<Vec<Measured>> {
 /// Reads the named numeric columns of a CSV file with a header (e.g. a run's `series.csv` or
 /// `first_contact.csv`); empty or non-numeric fields read as NaN. Returns one vector per name.
 pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
-    let t = Table::read(path)?;
-    let cols: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
+    let (text, source) = read_text(path)?;
+    let t = table::records(&text).map_err(in_file(&source))?;
+    let cols: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            t.header.iter().position(|h| h == n).ok_or_else(|| {
+                in_file(&source)(TableError::MissingColumn {
+                    name: n.to_string(),
+                    header: t.header.join(","),
+                })
+            })
+        })
+        .collect::<Result<_>>()?;
     Ok(cols
         .iter()
         .map(|&c| {
@@ -649,6 +592,201 @@ mod tests {
         assert_eq!(s[1].h_f_mm.sd, None);
         assert_eq!(s[0].h_f_surface_mm.n, 0);
         assert_eq!(s[0].packing_fraction.sd, Some(0.0));
+    }
+
+    /// A row with awkward values: NaN, None, tiny and huge numbers, digits that need all 17.
+    fn awkward(k: u64) -> ResultRow {
+        let x = (k as f64 + 1.0) / 7.0;
+        ResultRow {
+            test: format!("TA{k}b.r2"),
+            material: "aluminium".into(),
+            beta: 0.1 + 0.2 * x,
+            h0_mm: 225.0,
+            h_f_mm: 164.57 + x,
+            h_f_surface_mm: if k % 2 == 0 { f64::NAN } else { 1e-7 / x },
+            packing_fraction: 0.6 + 1e-17,
+            max_kinetic_j: 6.02214076e23 * x,
+            potential_at_first_contact_j: -2.2250738585072014e-308,
+            kinetic_at_first_contact_j: -0.0,
+            steps: u64::MAX - k,
+            wall_clock_s: 1.0 / 3.0,
+            damping: "paper".into(),
+            particles: 1500,
+            first_floor_contact_real_s: f64::NAN,
+            reached_target: k % 3 != 0,
+            seed: (k % 2 == 1).then_some(k),
+            replicate: 2,
+        }
+    }
+
+    /// The results.csv line as versions before the csv crate wrote it (`ResultRow::csv`).
+    fn old_line(r: &ResultRow) -> String {
+        let f = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.test,
+            r.material,
+            f(r.beta),
+            f(r.h0_mm),
+            f(r.h_f_mm),
+            f(r.h_f_surface_mm),
+            f(r.packing_fraction),
+            f(r.max_kinetic_j),
+            f(r.potential_at_first_contact_j),
+            f(r.kinetic_at_first_contact_j),
+            r.steps,
+            f(r.wall_clock_s),
+            r.damping,
+            r.particles,
+            f(r.first_floor_contact_real_s),
+            r.reached_target,
+            r.seed.map(|s| s.to_string()).unwrap_or_default(),
+            r.replicate
+        )
+    }
+
+    fn same_bits(a: &ResultRow, b: &ResultRow) -> bool {
+        let n = |r: &ResultRow| {
+            [
+                r.beta,
+                r.h0_mm,
+                r.h_f_mm,
+                r.h_f_surface_mm,
+                r.packing_fraction,
+                r.max_kinetic_j,
+                r.potential_at_first_contact_j,
+                r.kinetic_at_first_contact_j,
+                r.wall_clock_s,
+                r.first_floor_contact_real_s,
+            ]
+            .map(f64::to_bits)
+        };
+        let rest = |r: &ResultRow| {
+            (
+                r.test.clone(),
+                r.material.clone(),
+                r.steps,
+                r.damping.clone(),
+                r.particles,
+                r.reached_target,
+                r.seed,
+                r.replicate,
+            )
+        };
+        n(a) == n(b) && rest(a) == rest(b)
+    }
+
+    #[test]
+    fn results_rows_round_trip_exactly_in_the_old_text() {
+        let rows: Vec<ResultRow> = (0..6).map(awkward).collect();
+        let dir = std::env::temp_dir().join(format!("grainfall-results-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("results.csv");
+        write_results(&path, &rows).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        // The header of the versions before, and each line as they wrote it.
+        let old_header = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target,seed,replicate";
+        let want: String = std::iter::once(old_header.to_string())
+            .chain(rows.iter().map(old_line))
+            .map(|l| l + "\n")
+            .collect();
+        assert_eq!(text, want);
+        let back = read_results(&path).unwrap();
+        assert_eq!(back.len(), rows.len());
+        for (a, b) in rows.iter().zip(&back) {
+            // -0 is written "-0" and reads back as -0: every bit survives, NaNs included.
+            assert!(same_bits(a, b), "{a:?}\n{b:?}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn old_results_files_load_with_defaults() {
+        // Before damping, particles, ...: the columns up to wall_clock_s, in another order,
+        // with a comment and a blank line.
+        let text = "# a sweep of version 0.0\nmaterial,test,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s\n\nsteel,TS1a.r3,0.002,225,160.5,,0.61,0.3,0.2,0.1,1200,4.5\n";
+        let r = &parse_results(text, "old.csv").unwrap()[0];
+        assert_eq!((r.test.as_str(), r.material.as_str()), ("TS1a.r3", "steel"));
+        assert_eq!((r.replicate, r.seed, r.reached_target), (3, None, true));
+        assert_eq!((r.steps, r.particles, r.damping.as_str()), (1200, 0, ""));
+        assert!(r.h_f_surface_mm.is_nan() && r.first_floor_contact_real_s.is_nan());
+    }
+
+    #[test]
+    fn bad_results_name_file_line_and_column() {
+        let head = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,seed,replicate\n";
+        let good = "T1,steel,0.002,225,160,,,,,,10,1,,1\n";
+        for (row, want) in [
+            ("T2,steel,0.002,225,16x0,,,,,,10,1,,1", "r.csv:3: h_f_mm: '16x0' is not a number"),
+            ("T2,steel,,225,160,,,,,,10,1,,1", "r.csv:3: beta: empty"),
+            ("T2,steel,0.002,225,160,,,,,,1O,1,,1", "r.csv:3: steps: '1O' is not a number"),
+            ("T2,steel,0.002,225,160,,,,,,10,1,-1,1", "r.csv:3: seed: '-1' is not a whole number >= 0"),
+            ("T2,steel,0.002,225,160,,,,,,10,1,,0", "r.csv:3: replicate: '0' is not a whole number >= 1"),
+            ("T2,steel,0.002,225,160", "r.csv:3: 5 fields, but the header has 14"),
+        ] {
+            let e = parse_results(&format!("{head}{good}{row}\n"), "r.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{e} lacks {want}");
+        }
+        let e = parse_results("test,material,beta\nT,steel,1\n", "r.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.csv: no column 'h0_mm' in the header (test,material,beta)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn summary_csv_keeps_its_columns_and_text() {
+        let mut rows: Vec<ResultRow> = (0..4).map(awkward).collect();
+        rows[3].beta = rows[0].beta;
+        let s = summarize(&rows);
+        let dir = std::env::temp_dir().join(format!("grainfall-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.csv");
+        write_summary(&path, &s).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        // As versions before the csv crate wrote it.
+        let f = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        let st = |s: &Stats| {
+            format!(
+                "{},{},{},{}",
+                f(s.mean),
+                s.sd.map(f).unwrap_or_default(),
+                f(s.min),
+                f(s.max)
+            )
+        };
+        let mut want = String::from("material,beta,h0_mm,n,h_f_mean_mm,h_f_sd_mm,h_f_min_mm,h_f_max_mm,h_f_surface_mean_mm,h_f_surface_sd_mm,h_f_surface_min_mm,h_f_surface_max_mm,packing_fraction_mean,packing_fraction_sd,packing_fraction_min,packing_fraction_max\n");
+        for r in &s {
+            want += &format!(
+                "{},{},{},{},{},{},{}\n",
+                r.material,
+                r.beta,
+                r.h0_mm,
+                r.n,
+                st(&r.h_f_mm),
+                st(&r.h_f_surface_mm),
+                st(&r.packing_fraction)
+            );
+        }
+        assert_eq!(s.len(), 3);
+        assert_eq!(text, want);
     }
 
     #[test]
