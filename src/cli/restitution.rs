@@ -6,10 +6,11 @@ use clap::Args;
 use grainfall::contact::damping::{MassProportional, StiffnessSource};
 use grainfall::contact::DampingModel;
 use grainfall::io::plot::{self, Plot, Series, Style};
+use grainfall::io::table;
 use grainfall::material::PairProps;
 use grainfall::protocol::impact::{run_impact, ImpactResult, ImpactSpec, Target};
 use grainfall::Material;
-use std::fmt::Write as _;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// The readings of the damping model compared by `--damping all`.
@@ -78,6 +79,26 @@ struct Row {
     r: ImpactResult,
 }
 
+/// A row of `restitution.csv` (numbers as `{}` prints them).
+#[derive(Serialize, Deserialize)]
+struct CsvLine {
+    /// The reading of the damping model.
+    damping: String,
+    material: String,
+    /// `plate` or `sphere`.
+    target: String,
+    #[serde(with = "table::display")]
+    beta: f64,
+    #[serde(with = "table::display")]
+    speed_m_s: f64,
+    #[serde(with = "table::display")]
+    restitution: f64,
+    #[serde(with = "table::display")]
+    restitution_struck: f64,
+    #[serde(with = "table::display")]
+    contact_time_s: f64,
+}
+
 /// Runs `grainfall restitution`.
 pub fn restitution_cmd(a: RestitutionArgs) -> Result<()> {
     let materials: Vec<Material> = match a.material.as_str() {
@@ -132,29 +153,25 @@ pub fn restitution_cmd(a: RestitutionArgs) -> Result<()> {
             }
         }
     }
-    let mut csv = String::from(
-        "damping,material,target,beta,speed_m_s,restitution,restitution_struck,contact_time_s\n",
-    );
-    for w in &rows {
-        let r = &w.r;
-        let t = match r.target {
-            Target::Plate => "plate",
-            Target::Sphere => "sphere",
-        };
-        let _ = writeln!(
-            csv,
-            "{},{},{t},{},{},{},{},{}",
-            w.reading,
-            r.material,
-            r.beta,
-            r.speed_m_s,
-            r.restitution,
-            r.restitution_struck,
-            r.contact_time_s
-        );
-    }
+    let lines: Vec<CsvLine> = rows
+        .iter()
+        .map(|w| CsvLine {
+            damping: w.reading.clone(),
+            material: w.r.material.clone(),
+            target: match w.r.target {
+                Target::Plate => "plate",
+                Target::Sphere => "sphere",
+            }
+            .into(),
+            beta: w.r.beta,
+            speed_m_s: w.r.speed_m_s,
+            restitution: w.r.restitution,
+            restitution_struck: w.r.restitution_struck,
+            contact_time_s: w.r.contact_time_s,
+        })
+        .collect();
     let path = a.out.join("restitution.csv");
-    grainfall::io::write_atomically(&path, |w| w.write_all(csv.as_bytes()))?;
+    grainfall::io::write_atomically(&path, |w| table::write(w, &lines))?;
 
     let find = |reading: &str, mat: &str, t: Target, b: f64| {
         rows.iter()

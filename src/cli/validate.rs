@@ -5,11 +5,11 @@ use super::figures::{base64, esc};
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use grainfall::io::plot::{self, Plot, Series, Style};
-use grainfall::io::write_atomically;
+use grainfall::io::{table, write_atomically};
 use grainfall::protocol::validate::{
     run_validation, Row, Summary, TestReport, ValidateOptions, Validation,
 };
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -46,56 +46,61 @@ struct Json<'a> {
     tests: Vec<JsonTest<'a>>,
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-fn num(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x}")
-    } else {
-        String::new()
-    }
+/// A row of `test<N>.csv`: one comparison of a [`Row`] (numbers as `{}` prints them, NaN as
+/// an empty field).
+#[derive(Serialize, Deserialize)]
+struct CsvLine {
+    test: u32,
+    material: String,
+    x_name: String,
+    #[serde(with = "table::num")]
+    x: f64,
+    quantity: String,
+    #[serde(with = "table::num")]
+    simulated: f64,
+    #[serde(with = "table::num")]
+    reference: f64,
+    source: String,
+    #[serde(with = "table::num")]
+    error: f64,
+    /// `absolute` or `relative`.
+    error_kind: String,
+    #[serde(with = "table::opt_num")]
+    tolerance: Option<f64>,
+    /// `pass`, `FAIL`, or empty for a comparison without a tolerance.
+    pass: String,
 }
 
 fn write_csv(path: &Path, t: &TestReport) -> Result<()> {
-    write_atomically(path, |w| {
-        writeln!(
-            w,
-            "test,material,x_name,x,quantity,simulated,reference,source,error,error_kind,tolerance,pass"
-        )?;
-        for r in &t.rows {
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{},{},{},{},{},{}",
-                t.number,
-                csv_field(&r.material),
-                csv_field(&r.x_name),
-                num(r.x),
-                csv_field(&r.quantity),
-                num(r.simulated),
-                num(r.reference),
-                csv_field(&r.source),
-                num(r.error),
-                if r.absolute_error {
-                    "absolute"
-                } else {
-                    "relative"
-                },
-                r.tolerance.map(num).unwrap_or_default(),
-                match r.pass {
-                    Some(true) => "pass",
-                    Some(false) => "FAIL",
-                    None => "",
-                }
-            )?;
-        }
-        Ok(())
-    })?;
+    let lines: Vec<CsvLine> = t
+        .rows
+        .iter()
+        .map(|r| CsvLine {
+            test: t.number,
+            material: r.material.clone(),
+            x_name: r.x_name.clone(),
+            x: r.x,
+            quantity: r.quantity.clone(),
+            simulated: r.simulated,
+            reference: r.reference,
+            source: r.source.clone(),
+            error: r.error,
+            error_kind: if r.absolute_error {
+                "absolute"
+            } else {
+                "relative"
+            }
+            .into(),
+            tolerance: r.tolerance,
+            pass: match r.pass {
+                Some(true) => "pass",
+                Some(false) => "FAIL",
+                None => "",
+            }
+            .into(),
+        })
+        .collect();
+    write_atomically(path, |w| table::write(w, &lines))?;
     Ok(())
 }
 
@@ -294,4 +299,90 @@ pub fn validate_cmd(a: ValidateArgs) -> Result<()> {
         bail!("{failed} validation checks failed (see the FAIL rows of the CSV files)");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `test<N>.csv` as versions before the csv crate wrote it.
+    fn old_text(t: &TestReport) -> String {
+        let field = |s: &str| {
+            if s.contains([',', '"', '\n']) {
+                format!("\"{}\"", s.replace('"', "\"\""))
+            } else {
+                s.to_string()
+            }
+        };
+        let num = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        let mut out = String::from("test,material,x_name,x,quantity,simulated,reference,source,error,error_kind,tolerance,pass\n");
+        for r in &t.rows {
+            out += &format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                t.number,
+                field(&r.material),
+                field(&r.x_name),
+                num(r.x),
+                field(&r.quantity),
+                num(r.simulated),
+                num(r.reference),
+                field(&r.source),
+                num(r.error),
+                if r.absolute_error {
+                    "absolute"
+                } else {
+                    "relative"
+                },
+                r.tolerance.map(num).unwrap_or_default(),
+                match r.pass {
+                    Some(true) => "pass",
+                    Some(false) => "FAIL",
+                    None => "",
+                }
+            );
+        }
+        out
+    }
+
+    #[test]
+    fn validation_csv_keeps_its_text() {
+        let row = |k: u32, source: &str| Row {
+            material: "Al alloy".into(),
+            x_name: "overlap (µm)".into(),
+            x: k as f64 / 3.0,
+            quantity: "normal force, on loading \"kN\"".into(),
+            simulated: if k == 1 { f64::NAN } else { 1e-9 * k as f64 },
+            reference: 225.0,
+            source: source.into(),
+            error: 0.1 + 0.2,
+            absolute_error: k.is_multiple_of(2),
+            tolerance: (k > 0).then_some(0.05),
+            pass: [None, Some(true), Some(false)][k as usize % 3],
+            regime: String::new(),
+        };
+        let t = TestReport {
+            number: 4,
+            title: "t".into(),
+            rows: vec![
+                row(0, "Chung & Ooi (2011), Fig. 5"),
+                row(1, "theory"),
+                row(2, "line\nbreak"),
+            ],
+            figures: Vec::new(),
+            notes: Vec::new(),
+        };
+        let dir = std::env::temp_dir().join(format!("grainfall-vcsv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("test4.csv");
+        write_csv(&path, &t).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(text, old_text(&t));
+    }
 }

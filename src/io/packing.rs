@@ -17,10 +17,12 @@ use crate::contact::ContactModel;
 use crate::error::{Error, Result};
 use crate::io::sample::Sample;
 use crate::io::scenario::Scenario;
+use crate::io::table::{self, TableError};
 use crate::math::Vec3;
 use crate::observe::measure_height;
 use crate::protocol::prepare::PreparationReport;
 use crate::sim::Simulation;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -147,71 +149,135 @@ fn strip(line: &str) -> &str {
     line.split('#').next().unwrap_or("").trim()
 }
 
+/// A row of a CSV packing: `id,x,y,z,radius` and, where the file has them, `vx,vy,vz` (m,
+/// m/s). Numbers are written with 17 significant digits (`{:.16e}`), which read back to the
+/// same bits; reading, every number must be finite.
+#[derive(Serialize, Deserialize)]
+struct CsvSphere {
+    #[serde(deserialize_with = "csv_integer")]
+    id: i64,
+    #[serde(with = "csv_g17")]
+    x: f64,
+    #[serde(with = "csv_g17")]
+    y: f64,
+    #[serde(with = "csv_g17")]
+    z: f64,
+    #[serde(with = "csv_g17")]
+    radius: f64,
+    #[serde(default, with = "csv_g17_opt")]
+    vx: Option<f64>,
+    #[serde(default, with = "csv_g17_opt")]
+    vy: Option<f64>,
+    #[serde(default, with = "csv_g17_opt")]
+    vz: Option<f64>,
+}
+
+fn csv_integer<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<i64, D::Error> {
+    let s = String::deserialize(d)?;
+    s.parse::<i64>()
+        .map_err(|_| serde::de::Error::custom(format!("'{s}' is not an integer")))
+}
+
+mod csv_g17 {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&super::g17(*x))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let s = String::deserialize(d)?;
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(serde::de::Error::custom(format!(
+                "'{s}' is not a finite number"
+            ))),
+        }
+    }
+}
+
+mod csv_g17_opt {
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match x {
+            Some(v) => super::csv_g17::serialize(v, s),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        super::csv_g17::deserialize(d).map(Some)
+    }
+}
+
 /// Reads a CSV packing; `name` is used in error messages.
 pub fn read_csv(text: &str, name: &str) -> Result<Packing> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(k, l)| (k + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (hline, header) = lines.next().ok_or_else(|| {
-        Error::Other(format!(
+    let in_file = |e: TableError| match e {
+        TableError::Empty => Error::Other(format!(
             "{name}: empty file (expected a header id,x,y,z,radius)"
-        ))
-    })?;
-    let cols: Vec<&str> = header.split(',').map(|c| c.trim()).collect();
-    let find = |c: &str| cols.iter().position(|h| *h == c);
-    let mut idx = [0usize; 5];
-    for (k, c) in ["id", "x", "y", "z", "radius"].iter().enumerate() {
-        idx[k] = find(c).ok_or_else(|| {
-            at(
+        )),
+        TableError::FieldCount { line, got, want } => {
+            at(name, line, format!("{got} fields, the header has {want}"))
+        }
+        TableError::Field {
+            line,
+            column,
+            name: col,
+            message,
+        } => at(name, line, format!("column {column} ({col}): {message}")),
+        TableError::MissingColumn { name: col, header } => Error::Other(format!(
+            "{name}: the header has no column '{col}' ({header})"
+        )),
+        TableError::Other {
+            line: Some(line),
+            message,
+        } => at(name, line, message),
+        TableError::Other {
+            line: None,
+            message,
+        } => Error::Other(format!("{name}: {message}")),
+    };
+    let raw = table::records(text).map_err(in_file)?;
+    let hline = raw.header_line;
+    let has = |c: &str| raw.header.iter().any(|h| h == c);
+    for c in ["id", "x", "y", "z", "radius"] {
+        if !has(c) {
+            return Err(at(
                 name,
                 hline,
                 format!("the header has no column '{c}' (expected id,x,y,z,radius[,vx,vy,vz])"),
-            )
-        })?;
-    }
-    let v: Vec<Option<usize>> = ["vx", "vy", "vz"].iter().map(|c| find(c)).collect();
-    let vel = match (v[0], v[1], v[2]) {
-        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
-        (None, None, None) => None,
-        _ => {
-            return Err(at(
-                name,
-                hline,
-                "give all three of vx, vy, vz or none of them",
-            ))
-        }
-    };
-    let mut spheres = Vec::new();
-    for (ln, l) in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        if f.len() != cols.len() {
-            return Err(at(
-                name,
-                ln,
-                format!("{} fields, the header has {}", f.len(), cols.len()),
             ));
         }
-        let num = |k: usize| number(name, ln, k + 1, cols[k], f[k]);
-        let id = integer(name, ln, idx[0] + 1, "id", f[idx[0]])?;
-        let pos = Vec3::new(num(idx[1])?, num(idx[2])?, num(idx[3])?);
-        let radius = num(idx[4])?;
-        let vel = match vel {
-            Some([a, b, c]) => Vec3::new(num(a)?, num(b)?, num(c)?),
-            None => Vec3::ZERO,
-        };
-        spheres.push((
-            ln,
-            PackedSphere {
-                id,
-                pos,
-                radius,
-                vel,
-                omega: Vec3::ZERO,
-            },
+    }
+    let v = ["vx", "vy", "vz"].map(has);
+    if v.iter().any(|&b| b) && !v.iter().all(|&b| b) {
+        return Err(at(
+            name,
+            hline,
+            "give all three of vx, vy, vz or none of them",
         ));
     }
+    let rows = raw.deserialize::<CsvSphere>().map_err(in_file)?.rows;
+    let spheres = rows
+        .into_iter()
+        .map(|(ln, s)| {
+            let vel = match (s.vx, s.vy, s.vz) {
+                (Some(x), Some(y), Some(z)) => Vec3::new(x, y, z),
+                _ => Vec3::ZERO,
+            };
+            (
+                ln,
+                PackedSphere {
+                    id: s.id,
+                    pos: Vec3::new(s.x, s.y, s.z),
+                    radius: s.radius,
+                    vel,
+                    omega: Vec3::ZERO,
+                },
+            )
+        })
+        .collect();
     finish(name, spheres, None)
 }
 
@@ -585,22 +651,21 @@ fn g17(v: f64) -> String {
 
 /// The CSV text of a packing: `id,x,y,z,radius,vx,vy,vz`, m and m/s, 17 significant digits.
 pub fn write_csv(p: &Packing) -> String {
-    let mut out = String::from("id,x,y,z,radius,vx,vy,vz\n");
-    for s in &p.spheres {
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{}",
-            s.id,
-            g17(s.pos.x),
-            g17(s.pos.y),
-            g17(s.pos.z),
-            g17(s.radius),
-            g17(s.vel.x),
-            g17(s.vel.y),
-            g17(s.vel.z)
-        );
-    }
-    out
+    let rows: Vec<CsvSphere> = p
+        .spheres
+        .iter()
+        .map(|s| CsvSphere {
+            id: s.id,
+            x: s.pos.x,
+            y: s.pos.y,
+            z: s.pos.z,
+            radius: s.radius,
+            vx: Some(s.vel.x),
+            vy: Some(s.vel.y),
+            vz: Some(s.vel.z),
+        })
+        .collect();
+    table::to_string(&rows)
 }
 
 /// The LAMMPS data file (`atom_style sphere`, units si) of a packing in the box `lo..hi` (m)

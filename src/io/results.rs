@@ -110,9 +110,9 @@ fn seed<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<u64>, D::
     if s.is_empty() {
         return Ok(None);
     }
-    s.parse::<u64>().map(Some).map_err(|_| {
-        serde::de::Error::custom(format!("'{s}' is not a whole number >= 0"))
-    })
+    s.parse::<u64>()
+        .map(Some)
+        .map_err(|_| serde::de::Error::custom(format!("'{s}' is not a whole number >= 0")))
 }
 
 /// A replicate number (>= 1; 0 stands for a missing column until [`parse_results`] fills it
@@ -603,7 +603,11 @@ mod tests {
             beta: 0.1 + 0.2 * x,
             h0_mm: 225.0,
             h_f_mm: 164.57 + x,
-            h_f_surface_mm: if k % 2 == 0 { f64::NAN } else { 1e-7 / x },
+            h_f_surface_mm: if k.is_multiple_of(2) {
+                f64::NAN
+            } else {
+                1e-7 / x
+            },
             packing_fraction: 0.6 + 1e-17,
             max_kinetic_j: 6.02214076e23 * x,
             potential_at_first_contact_j: -2.2250738585072014e-308,
@@ -613,7 +617,7 @@ mod tests {
             damping: "paper".into(),
             particles: 1500,
             first_floor_contact_real_s: f64::NAN,
-            reached_target: k % 3 != 0,
+            reached_target: !k.is_multiple_of(3),
             seed: (k % 2 == 1).then_some(k),
             replicate: 2,
         }
@@ -723,12 +727,27 @@ mod tests {
         let head = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,seed,replicate\n";
         let good = "T1,steel,0.002,225,160,,,,,,10,1,,1\n";
         for (row, want) in [
-            ("T2,steel,0.002,225,16x0,,,,,,10,1,,1", "r.csv:3: h_f_mm: '16x0' is not a number"),
+            (
+                "T2,steel,0.002,225,16x0,,,,,,10,1,,1",
+                "r.csv:3: h_f_mm: '16x0' is not a number",
+            ),
             ("T2,steel,,225,160,,,,,,10,1,,1", "r.csv:3: beta: empty"),
-            ("T2,steel,0.002,225,160,,,,,,1O,1,,1", "r.csv:3: steps: '1O' is not a number"),
-            ("T2,steel,0.002,225,160,,,,,,10,1,-1,1", "r.csv:3: seed: '-1' is not a whole number >= 0"),
-            ("T2,steel,0.002,225,160,,,,,,10,1,,0", "r.csv:3: replicate: '0' is not a whole number >= 1"),
-            ("T2,steel,0.002,225,160", "r.csv:3: 5 fields, but the header has 14"),
+            (
+                "T2,steel,0.002,225,160,,,,,,1O,1,,1",
+                "r.csv:3: steps: '1O' is not a number",
+            ),
+            (
+                "T2,steel,0.002,225,160,,,,,,10,1,-1,1",
+                "r.csv:3: seed: '-1' is not a whole number >= 0",
+            ),
+            (
+                "T2,steel,0.002,225,160,,,,,,10,1,,0",
+                "r.csv:3: replicate: '0' is not a whole number >= 1",
+            ),
+            (
+                "T2,steel,0.002,225,160",
+                "r.csv:3: 5 fields, but the header has 14",
+            ),
         ] {
             let e = parse_results(&format!("{head}{good}{row}\n"), "r.csv")
                 .unwrap_err()

@@ -171,20 +171,27 @@ pub fn records(text: &str) -> Result<Table<csv::StringRecord>, TableError> {
 
 /// The rows of `text` read as `T` by the header's column names.
 pub fn parse<T: DeserializeOwned>(text: &str) -> Result<Table<T>, TableError> {
-    let raw = records(text)?;
-    let names = csv::StringRecord::from(raw.header.clone());
-    let mut rows = Vec::with_capacity(raw.rows.len());
-    for (line, rec) in &raw.rows {
-        match rec.deserialize::<T>(Some(&names)) {
-            Ok(v) => rows.push((*line, v)),
-            Err(e) => return Err(field_error::<T>(&e, *line, rec, &raw.header)),
+    records(text)?.deserialize()
+}
+
+impl Table<csv::StringRecord> {
+    /// The rows read as `T` by the header's column names (for a caller that checks the
+    /// header first).
+    pub fn deserialize<T: DeserializeOwned>(self) -> Result<Table<T>, TableError> {
+        let names = csv::StringRecord::from(self.header.clone());
+        let mut rows = Vec::with_capacity(self.rows.len());
+        for (line, rec) in &self.rows {
+            match rec.deserialize::<T>(Some(&names)) {
+                Ok(v) => rows.push((*line, v)),
+                Err(e) => return Err(field_error::<T>(&e, *line, rec, &self.header)),
+            }
         }
+        Ok(Table {
+            header: self.header,
+            header_line: self.header_line,
+            rows,
+        })
     }
-    Ok(Table {
-        header: raw.header,
-        header_line: raw.header_line,
-        rows,
-    })
 }
 
 fn field_error<T: DeserializeOwned>(
@@ -204,7 +211,10 @@ fn field_error<T: DeserializeOwned>(
     // carries no field, but their messages name the field's text.
     let message = match err.kind() {
         csv::DeserializeErrorKind::Message(m) => m.clone(),
-        k => format!("'{}': {k}", err.field().and_then(|i| rec.get(i as usize)).unwrap_or("")),
+        k => format!(
+            "'{}': {k}",
+            err.field().and_then(|i| rec.get(i as usize)).unwrap_or("")
+        ),
     };
     if let Some(name) = message
         .strip_prefix("missing field `")
@@ -315,6 +325,24 @@ pub mod num {
     /// Reads a finite number, or NaN from an empty field.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(super::opt_num::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// Numbers as `{}` prints them, NaN and infinities included (`NaN`, `inf`), for tables that
+/// have always written them so; reading accepts any text Rust reads as an `f64`.
+pub mod display {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Writes `{x}`.
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(x)
+    }
+
+    /// Reads any `f64` text.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse::<f64>()
+            .map_err(|_| serde::de::Error::custom(format!("'{s}' is not a number")))
     }
 }
 

@@ -26,7 +26,7 @@ use crate::error::{Error, Result};
 use crate::material::{Material, PairProps};
 use crate::protocol::impact::{beta_for_restitution, run_impact, ImpactResult, ImpactSpec, Target};
 use crate::walls::WallMaterial;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Name of the reference in every row compared with the paper's curves.
 pub const PAPER: &str = "Chung & Ooi (2011), digitised (Kratos DEMApplication tests)";
@@ -464,26 +464,48 @@ fn shape(
     });
 }
 
+/// A file of digitised reference data: its name (for errors) and its text.
+type Reference = (&'static str, &'static str);
+
+/// The [`Reference`] of a file in `tests/data/chung_ooi/`, built into the program.
+macro_rules! reference {
+    ($file:literal) => {
+        (
+            concat!("tests/data/chung_ooi/", $file),
+            include_str!(concat!("../../tests/data/chung_ooi/", $file)),
+        )
+    };
+}
+
 /// A digitised curve: (series, points).
 type Digitised = Vec<(String, Vec<(f64, f64)>)>;
 
-/// Parses one of the `tests/data/chung_ooi/` files (`series,x,y`).
-fn digitised(text: &str) -> Digitised {
+/// A point of a digitised curve: a row of the `tests/data/chung_ooi/` files.
+#[derive(Deserialize)]
+struct DigitisedPoint {
+    series: String,
+    #[serde(with = "crate::io::table::required_num")]
+    x: f64,
+    #[serde(with = "crate::io::table::required_num")]
+    y: f64,
+}
+
+/// Parses one of the `tests/data/chung_ooi/` files (`series,x,y`, points grouped by series in
+/// the order the series first appear); `name` names it in errors.
+fn digitised((name, text): Reference) -> Result<Digitised> {
+    let t = crate::io::table::parse::<DigitisedPoint>(text)
+        .map_err(|e| Error::Other(e.colon_style(name)))?;
     let mut out: Digitised = Vec::new();
-    for line in text.lines().skip(1) {
-        let mut f = line.split(',');
-        let (Some(s), Some(x), Some(y)) = (f.next(), f.next(), f.next()) else {
-            continue;
-        };
-        let (Ok(x), Ok(y)) = (x.trim().parse::<f64>(), y.trim().parse::<f64>()) else {
-            continue;
-        };
-        match out.iter_mut().find(|(name, _)| name == s) {
-            Some((_, pts)) => pts.push((x, y)),
-            None => out.push((s.to_string(), vec![(x, y)])),
+    for (_, p) in t.rows {
+        match out.iter_mut().find(|(s, _)| *s == p.series) {
+            Some((_, pts)) => pts.push((p.x, p.y)),
+            None => out.push((p.series, vec![(p.x, p.y)])),
         }
     }
-    out
+    if out.is_empty() {
+        return Err(Error::Other(format!("{name}: no digitised points")));
+    }
+    Ok(out)
 }
 
 fn series_of<'a>(d: &'a Digitised, name: &str) -> &'a [(f64, f64)] {
@@ -572,11 +594,9 @@ fn slip_after(r: &ImpactResult) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Tests 1 and 2: elastic normal impacts against Hertz.
 
-const T1_FORCE_OVERLAP: &str =
-    include_str!("../../tests/data/chung_ooi/test1_force_overlap_glass.csv");
-const T1_FORCE_TIME: &str = include_str!("../../tests/data/chung_ooi/test1_force_time_glass.csv");
-const T2_FORCE_OVERLAP: &str =
-    include_str!("../../tests/data/chung_ooi/test2_force_overlap_al_alloy.csv");
+const T1_FORCE_OVERLAP: Reference = reference!("test1_force_overlap_glass.csv");
+const T1_FORCE_TIME: Reference = reference!("test1_force_time_glass.csv");
+const T2_FORCE_OVERLAP: Reference = reference!("test2_force_overlap_al_alloy.csv");
 
 /// Hertz checks of one elastic impact: contact time, peak overlap, peak force within 1%.
 fn hertz_rows(rows: &mut Vec<Row>, r: &ImpactResult, name: &str, x_name: &str, x: f64) {
@@ -686,8 +706,8 @@ fn elastic_test(
     number: u32,
     title: &str,
     cases: Vec<(Material, ImpactSpec)>,
-    paper_fd: (&str, &str),
-    paper_ft: Option<(&str, &str)>,
+    paper_fd: (&str, Reference),
+    paper_ft: Option<(&str, Reference)>,
 ) -> Result<TestReport> {
     let mut rows = Vec::new();
     let (mut fd, mut ft) = (Vec::new(), Vec::new());
@@ -699,7 +719,7 @@ fn elastic_test(
         let (e_star, r_eff, _) = spec.effective();
         let sim_fd = trace_fd(&r);
         if paper_fd.0 == m.name {
-            let d = digitised(paper_fd.1);
+            let d = digitised(paper_fd.1)?;
             let pts = series_of(&d, &d[0].0).to_vec();
             for &(x, y) in &pts {
                 if let Some(s) = interp(&loading(&sim_fd), x) {
@@ -723,7 +743,7 @@ fn elastic_test(
         }
         if let Some((name, text)) = paper_ft {
             if name == m.name {
-                let d = digitised(text);
+                let d = digitised(text)?;
                 ft.push(series(
                     &format!("{}, Chung & Ooi (digitised)", m.name),
                     series_of(&d, &d[0].0).to_vec(),
@@ -922,9 +942,9 @@ pub fn test3(quick: bool) -> Result<TestReport> {
 // ---------------------------------------------------------------------------------------------
 // Test 4: oblique impacts at constant speed.
 
-const T4_ET: &str = include_str!("../../tests/data/chung_ooi/test4_tangential_restitution.csv");
-const T4_SPIN: &str = include_str!("../../tests/data/chung_ooi/test4_rebound_spin.csv");
-const T4_ANGLE: &str = include_str!("../../tests/data/chung_ooi/test4_rebound_angle.csv");
+const T4_ET: Reference = reference!("test4_tangential_restitution.csv");
+const T4_SPIN: Reference = reference!("test4_rebound_spin.csv");
+const T4_ANGLE: Reference = reference!("test4_rebound_angle.csv");
 
 /// Incident angles of test 4, degrees.
 pub fn test4_angles(quick: bool) -> Vec<f64> {
@@ -1065,9 +1085,9 @@ pub fn test4(quick: bool) -> Result<TestReport> {
     let mut rows = Vec::new();
     let mut notes = Vec::new();
     let (mu, e) = (0.092, 0.98);
-    let et_paper = digitised(T4_ET);
-    let spin_paper = digitised(T4_SPIN);
-    let angle_paper = digitised(T4_ANGLE);
+    let et_paper = digitised(T4_ET)?;
+    let spin_paper = digitised(T4_SPIN)?;
+    let angle_paper = digitised(T4_ANGLE)?;
     let (mut f_et, mut f_w, mut f_a) = (Vec::new(), Vec::new(), Vec::new());
     let x_name = "incident angle (deg)";
     for (m, paper_name) in [(al_oxide(), "Oxide"), (al_alloy(mu), "Alloy")] {
@@ -1240,7 +1260,7 @@ pub fn test4(quick: bool) -> Result<TestReport> {
 // ---------------------------------------------------------------------------------------------
 // Test 5: constant normal speed, varying tangential speed.
 
-const T5_SPIN: &str = include_str!("../../tests/data/chung_ooi/test5_rebound_spin.csv");
+const T5_SPIN: Reference = reference!("test5_rebound_spin.csv");
 
 /// Normalised incident angles psi_1 = Vt/(mu Vn) of test 5.
 pub fn test5_psis(quick: bool) -> Vec<f64> {
@@ -1267,7 +1287,7 @@ pub fn test5_impact(m: &Material, psi: f64) -> Result<ImpactResult> {
 pub fn test5(quick: bool) -> Result<TestReport> {
     let mut rows = Vec::new();
     let mut notes = Vec::new();
-    let paper = digitised(T5_SPIN);
+    let paper = digitised(T5_SPIN)?;
     let (mut f_u, mut f_w) = (Vec::new(), Vec::new());
     let x_name = "Vt/(mu Vn)";
     let e = 1.0;
@@ -1385,8 +1405,8 @@ pub fn test5(quick: bool) -> Result<TestReport> {
 // ---------------------------------------------------------------------------------------------
 // Tests 6 and 8: spinning sphere, no tangential velocity.
 
-const T6_RATIO: &str = include_str!("../../tests/data/chung_ooi/test6_contact_velocity_ratio.csv");
-const T8_RECOIL: &str = include_str!("../../tests/data/chung_ooi/test8_recoil_tangent.csv");
+const T6_RATIO: Reference = reference!("test6_contact_velocity_ratio.csv");
+const T8_RECOIL: Reference = reference!("test8_recoil_tangent.csv");
 
 /// Initial spins w0 of tests 6–8, rad/s: (Vn / R) tan(theta) for theta = 5, 10, ... 85 deg
 /// (0.175 to 22.9 rad/s), as in Kratos' set-up of the paper's tests.
@@ -1429,8 +1449,8 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
     let mut rows = Vec::new();
     let mut notes = Vec::new();
     let e = 0.5;
-    let ratio_paper = digitised(T6_RATIO);
-    let recoil_paper = digitised(T8_RECOIL);
+    let ratio_paper = digitised(T6_RATIO)?;
+    let recoil_paper = digitised(T8_RECOIL)?;
     let (mut f_r, mut f_t) = (Vec::new(), Vec::new());
     let (xr, xt) = ("3.5 mu (1+e) Vn/(R w0)", "R w0/Vn");
     for (m, pname) in [(al_alloy(0.4), "Al. alloy"), (nylon(), "Nylon")] {
@@ -1740,6 +1760,35 @@ mod tests {
         // int_0^1 (1 - x^p)^(1/2) dx = Gamma(1 + 1/p) Gamma(3/2) / Gamma(1/p + 3/2), p = 5/2:
         // 0.887264 * 0.886227 / 0.961766 = 0.817576.
         assert!((hertz_overlap_weight() - 0.817_576).abs() < 1e-5);
+    }
+
+    #[test]
+    fn every_digitised_point_is_read() {
+        for r in [
+            T1_FORCE_OVERLAP,
+            T1_FORCE_TIME,
+            T2_FORCE_OVERLAP,
+            T4_ET,
+            T4_SPIN,
+            T4_ANGLE,
+            T5_SPIN,
+            T6_RATIO,
+            T8_RECOIL,
+        ] {
+            let d = digitised(r).unwrap();
+            let points: usize = d.iter().map(|(_, p)| p.len()).sum();
+            let lines = r.1.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
+            assert_eq!(points, lines, "{}", r.0);
+            assert!(
+                d.iter().all(|(s, p)| !s.is_empty() && p.len() >= 2),
+                "{}",
+                r.0
+            );
+        }
+        let e = digitised(("t.csv", "series,x,y\na,1,2\na,1,zz\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("t.csv:3: y: 'zz' is not a number"), "{e}");
     }
 
     #[test]
