@@ -4,9 +4,12 @@
 //! ends with the same summary.json, series.csv and snapshots as an uninterrupted drop; a
 //! checkpoint truncated at every tenth of its length is rejected with a clear error.
 
+mod common;
+
 use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
+use grainfall::particles::ParticleSet;
 use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
 use grainfall::protocol::{Monitor, Quiet, ResumePoint};
 use grainfall::Simulation;
@@ -42,25 +45,17 @@ fn work_dir() -> PathBuf {
 fn state_bits(s: &Simulation) -> Vec<u64> {
     let p = &s.particles;
     let mut v = vec![s.steps, s.time.to_bits()];
-    for i in 0..p.len() {
-        v.push(p.id[i] as u64);
-        for x in [p.pos.get(i), p.vel.get(i), p.omega.get(i), p.force.get(i)] {
-            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
-        }
-    }
-    for h in s
-        .contacts
-        .pair_hist
-        .iter()
-        .chain(s.contacts.wall_hist.iter())
-    {
-        v.extend([
-            h.xi.x.to_bits(),
-            h.xi.y.to_bits(),
-            h.xi.z.to_bits(),
-            h.k_t.to_bits(),
-        ]);
-    }
+    v.extend(p.id.iter().map(|&id| id as u64));
+    v.extend(common::sphere_bits(
+        s,
+        &[
+            ParticleSet::pos,
+            ParticleSet::vel,
+            ParticleSet::omega,
+            ParticleSet::force,
+        ],
+    ));
+    v.extend(common::history_bits(s, true, true));
     for w in &s.walls.walls {
         v.extend([w.point.z.to_bits(), w.force.z.to_bits()]);
     }

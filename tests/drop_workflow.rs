@@ -3,9 +3,12 @@
 //! continues bit-identically; a drop keeps every sphere, ends in equilibrium, and its h_f lies
 //! between the lowest and highest top-of-sphere elevations.
 
+mod common;
+
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{max_overlap_ratio, measure_height};
+use grainfall::particles::ParticleSet;
 use grainfall::protocol::drop::drop_test;
 use grainfall::protocol::prepare::prepare;
 use grainfall::protocol::Quiet;
@@ -28,26 +31,8 @@ fn prepared() -> &'static (Simulation, grainfall::protocol::prepare::Preparation
 }
 
 fn state_bits(s: &Simulation) -> Vec<u64> {
-    let p = &s.particles;
-    let mut v = Vec::new();
-    for i in 0..p.len() {
-        for x in [p.pos.get(i), p.vel.get(i), p.omega.get(i)] {
-            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
-        }
-    }
-    for h in s
-        .contacts
-        .pair_hist
-        .iter()
-        .chain(s.contacts.wall_hist.iter())
-    {
-        v.extend([
-            h.xi.x.to_bits(),
-            h.xi.y.to_bits(),
-            h.xi.z.to_bits(),
-            h.k_t.to_bits(),
-        ]);
-    }
+    let mut v = common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega]);
+    v.extend(common::history_bits(s, true, true));
     v
 }
 

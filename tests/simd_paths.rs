@@ -5,7 +5,10 @@
 //! through neighbour-list rebuilds and a moving wall. It also checks the default path against
 //! the scalar reference law pair by pair.
 
+mod common;
+
 use grainfall::contact::{ContactModel, DampingModel, Hooke, NormalModel, TangentialModel};
+use grainfall::particles::ParticleSet;
 use grainfall::pipeline::SimdPath;
 use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
@@ -32,26 +35,17 @@ fn pile(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation 
 }
 
 fn bits(s: &Simulation) -> Vec<u64> {
-    let p = &s.particles;
-    let mut v = Vec::new();
-    for i in 0..p.len() {
-        for x in [p.pos(i), p.vel(i), p.omega(i), p.force(i), p.torque(i)] {
-            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
-        }
-    }
-    for h in s
-        .contacts
-        .pair_hist
-        .iter()
-        .chain(s.contacts.wall_hist.iter())
-    {
-        v.extend([
-            h.xi.x.to_bits(),
-            h.xi.y.to_bits(),
-            h.xi.z.to_bits(),
-            h.k_t.to_bits(),
-        ]);
-    }
+    let mut v = common::sphere_bits(
+        s,
+        &[
+            ParticleSet::pos,
+            ParticleSet::vel,
+            ParticleSet::omega,
+            ParticleSet::force,
+            ParticleSet::torque,
+        ],
+    );
+    v.extend(common::history_bits(s, true, true));
     let l = &s.ledger;
     v.extend([
         l.damping.to_bits(),

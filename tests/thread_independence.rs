@@ -2,7 +2,10 @@
 //! threads (forces are summed in an order fixed by the data, never by the threads), through
 //! neighbour-list rebuilds and a moving wall.
 
+mod common;
+
 use grainfall::contact::ContactModel;
+use grainfall::particles::ParticleSet;
 use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
 
@@ -21,16 +24,8 @@ fn pile(threads: usize) -> Simulation {
 }
 
 fn bits(s: &Simulation) -> Vec<u64> {
-    let p = &s.particles;
-    let mut v = Vec::new();
-    for i in 0..p.len() {
-        for x in [p.pos.get(i), p.vel.get(i), p.omega.get(i)] {
-            v.extend([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]);
-        }
-    }
-    for h in s.contacts.pair_hist.iter() {
-        v.extend([h.xi.x.to_bits(), h.xi.y.to_bits(), h.xi.z.to_bits()]);
-    }
+    let mut v = common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega]);
+    v.extend(common::history_bits(s, false, false));
     v.push(s.ledger.damping.to_bits());
     v.push(s.ledger.friction.to_bits());
     v
