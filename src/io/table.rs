@@ -459,4 +459,81 @@ mod tests {
         );
         assert_eq!(records("# only\n\n").unwrap_err(), TableError::Empty);
     }
+
+    use proptest::prelude::*;
+
+    /// Pieces of CSV text: the column names the readers look for, numbers good and bad,
+    /// quotes, comments, separators and line breaks.
+    fn piece() -> impl Strategy<Value = String> {
+        prop_oneof![
+            prop::sample::select(vec![
+                "test",
+                "material",
+                "beta",
+                "h0_mm",
+                "h_f_mm",
+                "sd_mm",
+                "steps",
+                "seed",
+                "replicate",
+                "reached_target",
+                "id",
+                "x",
+                "y",
+                "z",
+                "radius",
+                "vx",
+                "series",
+            ])
+            .prop_map(str::to_string),
+            any::<f64>().prop_map(|v| v.to_string()),
+            any::<i64>().prop_map(|v| v.to_string()),
+            prop::sample::select(vec![
+                ",", ",", ",", "\n", "\n", "\r\n", "\"", "#", " ", "", "true", "inf", "NaN", "-",
+                "e", "1e400", "\u{0}", "ü",
+            ])
+            .prop_map(str::to_string),
+        ]
+    }
+
+    fn finite_or_nan() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            any::<f64>().prop_filter("finite", |v| v.is_finite()),
+            Just(f64::NAN),
+            Just(-0.0),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        #[test]
+        fn the_csv_readers_never_panic(head in prop::collection::vec(piece(), 0..12),
+                                      body in prop::collection::vec(piece(), 0..60)) {
+            let text = head.concat() + "\n" + &body.concat();
+            for e in [
+                crate::io::results::parse_results(&text, "f.csv").err(),
+                crate::io::results::parse_measured_str(&text, "f.csv").err(),
+                crate::io::packing::read_csv(&text, "f.csv").err(),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                prop_assert!(e.to_string().starts_with("f.csv"), "{e}");
+            }
+            let _ = records(&text);
+        }
+
+        #[test]
+        fn a_row_of_any_numbers_reads_back_to_the_same_bits(
+            x in finite_or_nan(), y in finite_or_nan(), name in "[a-z ,\"]{0,8}"
+        ) {
+            let rows = vec![Row { name: name.clone(), x, y: y.is_finite().then_some(y) }];
+            let back = parse::<Row>(&to_string(&rows)).unwrap();
+            let r = &back.rows[0].1;
+            prop_assert_eq!(r.x.to_bits(), x.to_bits());
+            prop_assert_eq!(r.y.map(f64::to_bits), rows[0].y.map(f64::to_bits));
+            prop_assert_eq!(&r.name, name.trim());
+        }
+    }
 }
