@@ -3,12 +3,12 @@
 //! unbalanced force ratio falls below the target after the first floor contact.
 
 use crate::error::{Error, Result};
-use crate::guard::{Guard, GuardLimits};
+use crate::guard::Guard;
 use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, energy, measure_height, unbalanced_force_ratio};
 use crate::pipeline::EnergyLedger;
-use crate::protocol::prepare::MIN_EQUILIBRIUM_COORDINATION;
+use crate::protocol::setup::{auto_threads, guard_of, set_dt, MIN_EQUILIBRIUM_COORDINATION};
 use crate::protocol::{Monitor, Progress, ResumePoint};
 use crate::sim::Simulation;
 use crate::walls::Wall;
@@ -210,24 +210,6 @@ pub struct DropState {
     pub dt_start_s: f64,
 }
 
-/// The guard of scenario `sc`.
-pub fn guard_of(sc: &Scenario) -> Guard {
-    Guard::new(GuardLimits {
-        max_overlap_fraction: sc.checks.max_overlap_fraction,
-        max_energy_created_fraction: sc.checks.max_energy_created_fraction,
-    })
-}
-
-/// Sets dt = `sc.physics.dt_fraction` t_R (fractions above 1 only when the scenario's
-/// `checks.max_dt_fraction` allowed them).
-pub fn set_dt(sim: &mut Simulation, sc: &Scenario) -> Result<f64> {
-    if sc.physics.dt_fraction > 1.0 && sc.physics.dt_fraction <= sc.checks.max_dt_fraction {
-        sim.set_dt_fraction_unchecked(sc.physics.dt_fraction)
-    } else {
-        sim.set_dt_fraction(sc.physics.dt_fraction)
-    }
-}
-
 /// Runs the drop of `sample` (a prepared sample at rest in its prism, from
 /// [`crate::protocol::prepare::prepare`]) with the drop settings of `sc`.
 pub fn drop_test(
@@ -326,10 +308,7 @@ pub fn continue_drop(
         .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
     let started = Instant::now();
     let wall_before = st.wall_clock_s;
-    sim.set_threads(crate::protocol::prepare::auto_threads(
-        sc.physics.threads,
-        sim.particles.len(),
-    ))?;
+    sim.set_threads(auto_threads(sc.physics.threads, sim.particles.len()))?;
     let floor = sim
         .walls
         .index("floor")

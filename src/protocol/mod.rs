@@ -9,6 +9,7 @@ pub mod impact;
 pub mod pile;
 pub mod prepare;
 pub mod servo;
+pub mod setup;
 pub mod validate;
 
 use crate::error::Result;
