@@ -28,7 +28,7 @@ fn dir() -> PathBuf {
 /// A valid (placed, not prepared) sample and a checkpoint of the same state, as bytes.
 fn valid_files() -> (Vec<u8>, Vec<u8>) {
     let sc = scenario();
-    let (sim, state) = start_prepare(&sc).unwrap();
+    let (sim, state) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
     let cp = checkpoint::encode(
         "prepare",
         &sc,
@@ -141,7 +141,7 @@ fn bad_sample_files_are_named_errors() {
 #[test]
 fn a_consistent_checksum_over_an_inconsistent_state_is_refused() {
     let sc = scenario();
-    let (mut sim, _) = start_prepare(&sc).unwrap();
+    let (mut sim, _) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
     sim.contacts.pair_i = vec![0];
     sim.contacts.pair_j = vec![100_000];
     sim.contacts.pair_hist = vec![Default::default()].into();

@@ -119,7 +119,7 @@ fn reference() -> &'static Reference {
             at: vec![2500, 40_000, 105_200, 250_000],
             taken: Vec::new(),
         };
-        let (sim, report) = prepare(&sc, &mut taker).unwrap();
+        let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
         Reference {
             sim,
             report,
@@ -164,7 +164,8 @@ fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
         let Stage::Prepare(st) = cp.stage else {
             panic!("{label}: not a preparation checkpoint")
         };
-        let (sim, report) = continue_prepare(cp.sim, st, &sc, &mut Quiet).unwrap();
+        let (sim, report) =
+            continue_prepare(cp.sim, st, &sc.preparation_settings().unwrap(), &mut Quiet).unwrap();
         println!(
             "resumed from {label} ({} bytes) on {} threads: identical",
             bytes.len(),

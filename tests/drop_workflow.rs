@@ -24,7 +24,7 @@ fn scenario() -> Scenario {
 fn prepared() -> &'static (Simulation, grainfall::protocol::prepare::PreparationReport) {
     static S: OnceLock<(Simulation, grainfall::protocol::prepare::PreparationReport)> =
         OnceLock::new();
-    S.get_or_init(|| prepare(&scenario(), &mut Quiet).unwrap())
+    S.get_or_init(|| prepare(&scenario().preparation_settings().unwrap(), &mut Quiet).unwrap())
 }
 
 fn state_bits(s: &Simulation) -> Vec<u64> {
@@ -120,7 +120,7 @@ fn a_sample_read_back_continues_bit_identically() {
 fn a_drop_keeps_its_spheres_and_settles() {
     let (sim, _) = prepared();
     let sc = scenario();
-    let (after, r) = drop_test(sim.clone(), &sc, &mut Quiet).unwrap();
+    let (after, r) = drop_test(sim.clone(), &sc.drop_settings().unwrap(), &mut Quiet).unwrap();
     println!("h_f {:.2} mm, surface {:.2} mm, packing {:.4}, steps {}, ratio {:.2e}, first contact {:?} s real", r.h_f_mm, r.h_f_surface_mm, r.packing_fraction, r.steps, r.final_ratio, r.first_floor_contact_real_s);
     assert_eq!(after.particles.len(), sc.particles.count);
     let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);

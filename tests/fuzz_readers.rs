@@ -152,7 +152,7 @@ fn files() -> &'static (Vec<u8>, Vec<u8>) {
         sc.container.depth_mm = 30.0;
         sc.container.height_mm = 30.0;
         sc.preparation.top_wall_raised_mm = 100.0;
-        let (mut sim, state) = start_prepare(&sc).unwrap();
+        let (mut sim, state) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
         sim.run(200).unwrap();
         let cp = checkpoint::encode(
             "prepare",

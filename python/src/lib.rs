@@ -1037,11 +1037,13 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
     }
     sc.validate()
         .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    let settings = sc.preparation_settings().map_err(py_err)?;
     py.detach(|| {
         guarded(|| {
             let mut mon = SignalMonitor::new();
             let (sim, preparation) =
-                grainfall::protocol::prepare::prepare(&sc, &mut mon).map_err(|e| mon.error(e))?;
+                grainfall::protocol::prepare::prepare(&settings, &mut mon)
+                    .map_err(|e| mon.error(e))?;
             Ok(Sample {
                 inner: EngineSample {
                     program_version: format!("grainfall {} (python)", env!("CARGO_PKG_VERSION")),
@@ -1089,11 +1091,12 @@ fn drop_json(
         name.unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
     sc.validate()
         .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    let settings = sc.drop_settings().map_err(py_err)?;
     let sim = sample.inner.sim.clone();
     py.detach(|| {
         guarded(|| {
             let mut mon = SignalMonitor::new();
-            let (sim, r) = grainfall::protocol::drop::drop_test(sim, &sc, &mut mon)
+            let (sim, r) = grainfall::protocol::drop::drop_test(sim, &settings, &mut mon)
                 .map_err(|e| mon.error(e))?;
             let json =
                 serde_json::to_string(&r).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

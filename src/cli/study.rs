@@ -765,11 +765,13 @@ fn prepare_sample(
         OutputState::default(),
         Some(cps),
     )?;
+    let settings = sc.preparation_settings()?;
     let (sim, st) = match from {
         Some(x) => x,
-        None => start_prepare(sc)?,
+        None => start_prepare(&settings)?,
     };
-    let (sim, rep) = continue_prepare(sim, st, sc, &mut mon).map_err(|e| explain(e, &mon))?;
+    let (sim, rep) =
+        continue_prepare(sim, st, &settings, &mut mon).map_err(|e| explain(e, &mon))?;
     mon.finish()?;
     print_preparation(&rep, sc);
     Ok(Sample {
@@ -817,11 +819,13 @@ fn run_drop(
         restored,
         Some(cps),
     )?;
+    let settings = sc.drop_settings()?;
     let (sim, st) = match start {
         Ok(x) => x,
-        Err(sim) => start_drop(sim, sc, &mut mon).map_err(|e| explain(e, &mon))?,
+        Err(sim) => start_drop(sim, &settings, &mut mon).map_err(|e| explain(e, &mon))?,
     };
-    let (sim, result) = continue_drop(sim, st, sc, &mut mon).map_err(|e| explain(e, &mon))?;
+    let (sim, result) =
+        continue_drop(sim, st, &settings, &mut mon).map_err(|e| explain(e, &mon))?;
     let rows = mon.finish()?;
     let summary = serde_json::json!({
         "test": result.test,

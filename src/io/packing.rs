@@ -839,7 +839,7 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
         sim.particles.set_omega(slot, s.omega);
     }
     sim.params.skin = sc.physics.skin_fraction * r_mean;
-    crate::protocol::setup::set_dt(&mut sim, &sc)?;
+    crate::protocol::setup::set_dt(&mut sim, &sc.run_settings())?;
     sim.set_threads(crate::protocol::setup::auto_threads(sc.physics.threads, n))?;
     sim.refresh_forces()?;
     let hr = measure_height(&sim, [0.0, size.x, 0.0, size.y], 0.0, 2.0 * r_mean);

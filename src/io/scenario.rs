@@ -6,7 +6,11 @@
 //! converted to SI metres inside.
 
 use crate::contact::DampingModel;
+use crate::guard::GuardLimits;
 use crate::material::Material;
+use crate::protocol::drop::DropSettings;
+use crate::protocol::prepare::PreparationSettings;
+use crate::protocol::setup::{Prism, RunSettings};
 use crate::walls::WallMaterial;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -706,6 +710,88 @@ impl Scenario {
             .as_deref()
             .unwrap_or(&self.physics.damping);
         DampingModel::from_name(name, self.physics.beta_preparation)
+    }
+
+    /// The engine settings of a run: time step, gravity, threads, instability guard (not
+    /// validated: [`Scenario::preparation_settings`] and [`Scenario::drop_settings`] are).
+    pub fn run_settings(&self) -> RunSettings {
+        RunSettings {
+            dt_fraction: self.physics.dt_fraction,
+            max_dt_fraction: self.checks.max_dt_fraction,
+            gravity_m_s2: self.physics.gravity_m_s2,
+            threads: self.physics.threads,
+            guard: GuardLimits {
+                max_overlap_fraction: self.checks.max_overlap_fraction,
+                max_energy_created_fraction: self.checks.max_energy_created_fraction,
+            },
+            guard_every_steps: self.checks.every_steps,
+        }
+    }
+
+    /// The prism of `[container]`, m.
+    pub fn prism(&self) -> Prism {
+        Prism {
+            width: self.container.width_mm * 1e-3,
+            depth: self.container.depth_mm * 1e-3,
+            height: self.container.height_mm * 1e-3,
+        }
+    }
+
+    /// The preparation's settings, after checking every range (the error names the field
+    /// and the allowed range).
+    pub fn preparation_settings(&self) -> crate::Result<PreparationSettings> {
+        self.validate()
+            .map_err(|(f, m)| crate::Error::Other(format!("{f}: {m}")))?;
+        let (p, pr) = (&self.particles, &self.preparation);
+        Ok(PreparationSettings {
+            run: self.run_settings(),
+            prism: self.prism(),
+            material: self.material()?,
+            friction_preparation: self.material.friction_preparation,
+            damping: self.damping_preparation()?,
+            wall: self.wall_material().unwrap_or_default(),
+            count: p.count,
+            radius: p.radius_mm * 1e-3,
+            radius_spread: p.radius_spread,
+            initial_radius: p.initial_radius_mm * 1e-3,
+            seed: p.seed,
+            skin_fraction: self.physics.skin_fraction,
+            ratio_target: pr.ratio_target,
+            growth_steps: pr.growth_steps,
+            top_wall_raised: pr.top_wall_raised_mm * 1e-3,
+            top_stress_pa: pr.top_stress_kpa.map(|t| t * 1e3),
+            press_speed_m_s: pr.press_speed_m_s,
+            check_every_steps: pr.check_every_steps,
+            min_steps_per_phase: pr.min_steps_per_phase,
+            max_steps_per_phase: pr.max_steps_per_phase,
+        })
+    }
+
+    /// The drop's settings, after checking every range (the error names the field and the
+    /// allowed range).
+    pub fn drop_settings(&self) -> crate::Result<DropSettings> {
+        self.validate()
+            .map_err(|(f, m)| crate::Error::Other(format!("{f}: {m}")))?;
+        let d = &self.drop;
+        Ok(DropSettings {
+            run: self.run_settings(),
+            name: self.name.clone(),
+            prism: self.prism(),
+            diameter: 2.0 * self.particles.radius_mm * 1e-3,
+            friction: self.material()?.friction,
+            damping: self.damping(self.physics.beta)?,
+            damping_name: self.physics.damping.clone(),
+            beta: self.physics.beta,
+            h0_mm: d.h0_mm,
+            adaptive_max_fraction: self.timestep.adaptive.then_some(self.timestep.max_fraction),
+            mass_scaling: self.physics.mass_scaling,
+            max_real_time_s: d.max_real_time_s,
+            ratio_target: d.ratio_target,
+            kinetic_fraction: d.kinetic_fraction,
+            check_every_steps: d.check_every_steps,
+            series_every_steps: self.output.series_every_steps,
+            vtk_every_real_s: self.output.vtk_every_real_s,
+        })
     }
 
     /// The scenario with its run-control settings (checkpoint intervals, check limits, worker

@@ -2,18 +2,61 @@
 //! remove the support, and let the spheres fall into the prism onto the real floor until the
 //! unbalanced force ratio falls below the target after the first floor contact.
 
+use crate::contact::DampingModel;
 use crate::error::{Error, Result};
 use crate::guard::Guard;
-use crate::io::scenario::Scenario;
 use crate::math::Vec3;
 use crate::observe::{coordination, energy, measure_height, unbalanced_force_ratio};
 use crate::pipeline::EnergyLedger;
-use crate::protocol::setup::{auto_threads, guard_of, set_dt, MIN_EQUILIBRIUM_COORDINATION};
+use crate::protocol::setup::{
+    auto_threads, guard_of, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
+};
 use crate::protocol::{Monitor, Progress, ResumePoint};
 use crate::sim::Simulation;
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
+
+/// Everything a drop needs (built from a scenario file by `Scenario::drop_settings`, which
+/// checks every range). SI units, except the drop height, which the result reports as given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DropSettings {
+    /// Time step, gravity, threads, instability guard.
+    pub run: RunSettings,
+    /// Test name, for the result.
+    pub name: String,
+    /// The prism the sample was prepared in (its floor area and column grid), m.
+    pub prism: Prism,
+    /// Nominal sphere diameter, m (the column width of the height measurement).
+    pub diameter: f64,
+    /// Sphere friction in the drop.
+    pub friction: f64,
+    /// The damping model of the drop.
+    pub damping: DampingModel,
+    /// Its keyword, for the result (e.g. `paper`).
+    pub damping_name: String,
+    /// Its damping ratio, for the result.
+    pub beta: f64,
+    /// Drop height h0: the lift of the sample's floor above the real floor, mm.
+    pub h0_mm: f64,
+    /// Upper bound of the adaptive time step over t_R (None: the fixed step).
+    pub adaptive_max_fraction: Option<f64>,
+    /// Mass-scaling factor L of the density: real-equivalent time is t / sqrt(L).
+    pub mass_scaling: f64,
+    /// Safety limit of the drop's duration, real-equivalent s.
+    pub max_real_time_s: f64,
+    /// The drop ends when the unbalanced force ratio is below this after the first floor
+    /// contact ...
+    pub ratio_target: f64,
+    /// ... and the kinetic energy is below this fraction of its peak.
+    pub kinetic_fraction: f64,
+    /// Steps between the end checks.
+    pub check_every_steps: u64,
+    /// Steps between time-series rows.
+    pub series_every_steps: u64,
+    /// Real-equivalent seconds between interval snapshots (0: none).
+    pub vtk_every_real_s: f64,
+}
 
 /// One row of a drop's time series (energies relative to the real floor at z = 0).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -210,43 +253,41 @@ pub struct DropState {
     pub dt_start_s: f64,
 }
 
-/// Runs the drop of `sample` (a prepared sample at rest in its prism, from
-/// [`crate::protocol::prepare::prepare`]) with the drop settings of `sc`.
+/// Runs the drop of `sim` (a prepared sample at rest in its prism, from
+/// [`crate::protocol::prepare::prepare`]) with `settings`.
 pub fn drop_test(
     sim: Simulation,
-    sc: &Scenario,
+    settings: &DropSettings,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, DropResult)> {
-    let (sim, state) = start_drop(sim, sc, monitor)?;
-    continue_drop(sim, state, sc, monitor)
+    let (sim, state) = start_drop(sim, settings, monitor)?;
+    continue_drop(sim, state, settings, monitor)
 }
 
 /// The drop's set-up: lifts the sample, removes the support, sets the drop's physics; returns
 /// the state at the release, to run with [`continue_drop`].
 pub fn start_drop(
     mut sim: Simulation,
-    sc: &Scenario,
+    s: &DropSettings,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, DropState)> {
-    sc.validate()
-        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
-    let h0 = sc.drop.h0_mm * 1e-3;
+    let h0 = s.h0_mm * 1e-3;
     lift(&mut sim, h0)?;
-    sim.params.model.damping = sc.damping(sc.physics.beta)?;
-    sim.materials[0].friction = sc.material()?.friction;
-    sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
-    set_dt(&mut sim, sc)?;
+    sim.params.model.damping = s.damping;
+    sim.materials[0].friction = s.friction;
+    sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
+    set_dt(&mut sim, &s.run)?;
     let support = sim.walls.index("support").expect("lift adds it");
     sim.walls.walls[support].active = false;
     sim.invalidate();
-    let adaptive_max_fraction = sc.timestep.adaptive.then_some(sc.timestep.max_fraction);
+    let adaptive_max_fraction = s.adaptive_max_fraction;
     let adaptive = sim.set_adaptive_dt(adaptive_max_fraction)?;
     let dt = sim.params.dt;
-    let root_l = sc.physics.mass_scaling.sqrt();
+    let root_l = s.mass_scaling.sqrt();
     // The time limit counts; with an adaptive step the count allows for its smallest dt.
     let dt_floor = adaptive.map_or(dt, |a| a.dt_min);
-    let max_steps = (sc.drop.max_real_time_s * root_l / dt_floor).ceil() as u64;
-    let mut guard = guard_of(sc);
+    let max_steps = (s.max_real_time_s * root_l / dt_floor).ceil() as u64;
+    let mut guard = guard_of(&s.run);
     guard.reset_energy(&sim);
     let state = DropState {
         steps: 0,
@@ -263,7 +304,7 @@ pub fn start_drop(
         dt_range_s: (dt, dt),
         dt_start_s: dt,
     };
-    guard_of(sc).check(&sim)?;
+    guard_of(&s.run).check(&sim)?;
     monitor.snapshot("start", &sim);
     // The first row is the state at the release: the prepared sample, at rest in its contacts
     // (so the coordination and energy histories start from the prepared state).
@@ -301,14 +342,12 @@ fn series_row(sim: &Simulation, t: f64, root_l: f64, ledger0: &EnergyLedger) -> 
 pub fn continue_drop(
     mut sim: Simulation,
     mut st: DropState,
-    sc: &Scenario,
+    s: &DropSettings,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, DropResult)> {
-    sc.validate()
-        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
     let started = Instant::now();
     let wall_before = st.wall_clock_s;
-    sim.set_threads(auto_threads(sc.physics.threads, sim.particles.len()))?;
+    sim.set_threads(auto_threads(s.run.threads, sim.particles.len()))?;
     let floor = sim
         .walls
         .index("floor")
@@ -323,14 +362,14 @@ pub fn continue_drop(
     // across checkpoints.
     sim.dt_range = Some(st.dt_range_s);
     let dt = st.dt_start_s;
-    let root_l = sc.physics.mass_scaling.sqrt();
+    let root_l = s.mass_scaling.sqrt();
     let max_steps = st.max_steps;
-    let max_time = sc.drop.max_real_time_s * root_l;
-    let series_every = sc.output.series_every_steps;
-    let check_every = sc.drop.check_every_steps;
-    let guard_every = sc.checks.every_steps;
-    let vtk_every = if sc.output.vtk_every_real_s > 0.0 {
-        ((sc.output.vtk_every_real_s * root_l / dt).round() as u64).max(1)
+    let max_time = s.max_real_time_s * root_l;
+    let series_every = s.series_every_steps;
+    let check_every = s.check_every_steps;
+    let guard_every = s.run.guard_every_steps;
+    let vtk_every = if s.vtk_every_real_s > 0.0 {
+        ((s.vtk_every_real_s * root_l / dt).round() as u64).max(1)
     } else {
         u64::MAX
     };
@@ -395,8 +434,8 @@ pub fn continue_drop(
             st.max_kinetic_j = st.max_kinetic_j.max(ke);
             let packed = coordination(&sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
             if st.first_contact.is_some()
-                && st.ratio < sc.drop.ratio_target
-                && ke < sc.drop.kinetic_fraction * st.max_kinetic_j
+                && st.ratio < s.ratio_target
+                && ke < s.kinetic_fraction * st.max_kinetic_j
                 && packed
             {
                 st.reached = true;
@@ -416,20 +455,14 @@ pub fn continue_drop(
         monitor.series_row(&r);
     }
     monitor.snapshot("final", &sim);
-    let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
-    let hr = measure_height(
-        &sim,
-        [0.0, w, 0.0, d],
-        0.0,
-        2.0 * sc.particles.radius_mm * 1e-3,
-    );
+    let hr = measure_height(&sim, s.prism.floor(), 0.0, s.diameter);
     let sim_time = sim.time - t_start;
     let result = DropResult {
-        test: sc.name.clone(),
+        test: s.name.clone(),
         material: sim.materials[0].name.clone(),
-        damping: sc.physics.damping.clone(),
-        beta: sc.physics.beta,
-        h0_mm: sc.drop.h0_mm,
+        damping: s.damping_name.clone(),
+        beta: s.beta,
+        h0_mm: s.h0_mm,
         particles: sim.particles.len(),
         h_f_mm: hr.h_f * 1e3,
         h_f_surface_mm: hr.h_f_surface * 1e3,

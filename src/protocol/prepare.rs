@@ -9,22 +9,77 @@
 //! support) belongs to each drop, so that one sample serves every drop height (see
 //! [`crate::protocol::drop`]).
 
-use crate::contact::ContactModel;
+use crate::contact::{ContactModel, DampingModel};
 use crate::error::{Error, Result};
 use crate::guard::Guard;
-use crate::io::scenario::Scenario;
+use crate::material::Material;
 use crate::math::Vec3;
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
 use crate::protocol::servo::Press;
 use crate::protocol::setup::{
-    auto_threads, guard_of, phase_report, set_dt, MIN_EQUILIBRIUM_COORDINATION,
+    auto_threads, guard_of, phase_report, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
 };
 use crate::protocol::{Monitor, PhaseReport, Progress, ResumePoint};
 use crate::sim::Simulation;
+use crate::walls::WallMaterial;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
+
+/// Everything a preparation needs, in SI units (built from a scenario file by
+/// `Scenario::preparation_settings`, which checks every range).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PreparationSettings {
+    /// Time step, gravity (switched on in phase 1), threads, instability guard.
+    pub run: RunSettings,
+    /// The prism, m.
+    pub prism: Prism,
+    /// The sphere material, with the friction of phase 2 on.
+    pub material: Material,
+    /// Friction during phase 1 (growth and the first equilibria).
+    pub friction_preparation: f64,
+    /// The damping model during the preparation.
+    pub damping: DampingModel,
+    /// What the walls are made of.
+    pub wall: WallMaterial,
+    /// Number of spheres.
+    pub count: usize,
+    /// Final (nominal) radius, m.
+    pub radius: f64,
+    /// Relative radius spread: each radius is radius * (1 + spread * u), u uniform in [-1, 1].
+    pub radius_spread: f64,
+    /// Radius at the random placement, m; the spheres then grow to `radius`.
+    pub initial_radius: f64,
+    /// Seed of the random placement.
+    pub seed: u64,
+    /// Verlet skin over the final radius.
+    pub skin_fraction: f64,
+    /// Equilibrium when the unbalanced force ratio is at most this.
+    pub ratio_target: f64,
+    /// Steps over which the spheres grow from the initial to the final radius.
+    pub growth_steps: u64,
+    /// Height the top wall is raised to in phase 2, m.
+    pub top_wall_raised: f64,
+    /// Phase-1 top-wall stress, Pa: the top wall presses to it (None: the top wall stays at the
+    /// prism height).
+    pub top_stress_pa: Option<f64>,
+    /// Speed of the pressing top wall, m/s.
+    pub press_speed_m_s: f64,
+    /// Steps between equilibrium checks.
+    pub check_every_steps: u64,
+    /// Fewest steps in an equilibrium phase.
+    pub min_steps_per_phase: u64,
+    /// Most steps in an equilibrium phase (reaching it is reported).
+    pub max_steps_per_phase: u64,
+}
+
+impl PreparationSettings {
+    /// The nominal sphere diameter, m (the column width of the height measurement).
+    pub fn diameter(&self) -> f64 {
+        2.0 * self.radius
+    }
+}
 
 /// The preparation's figures, phase by phase (default: empty, for a state not prepared here).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -49,36 +104,27 @@ pub struct PreparationReport {
     pub wall_clock_s: f64,
 }
 
-/// Builds the simulation of a scenario's prism with its spheres randomly placed at the
-/// initial radius (no overlap, none touching a wall), no gravity, the preparation friction and
-/// damping.
-pub fn place(sc: &Scenario) -> Result<Simulation> {
-    sc.validate()
-        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
-    let mut mat = sc.material()?;
-    mat.friction = sc.material.friction_preparation;
+/// Builds the simulation of the prism with its spheres randomly placed at the initial radius
+/// (no overlap, none touching a wall), no gravity, the preparation friction and damping.
+pub fn place(s: &PreparationSettings) -> Result<Simulation> {
+    let mut mat = s.material.clone();
+    mat.friction = s.friction_preparation;
     let model = ContactModel {
-        damping: sc.damping_preparation()?,
+        damping: s.damping,
         ..Default::default()
     };
     let mut sim = Simulation::new(model, Vec3::ZERO);
     let m = sim.add_material(mat)?;
-    let (w, d, h) = (
-        sc.container.width_mm * 1e-3,
-        sc.container.depth_mm * 1e-3,
-        sc.container.height_mm * 1e-3,
-    );
+    let (w, d, h) = (s.prism.width, s.prism.depth, s.prism.height);
     sim.walls.add_box(Vec3::ZERO, Vec3::new(w, d, h))?;
-    let wall = sc.wall_material().unwrap_or_default();
     for wl in sim.walls.walls.iter_mut() {
-        wl.material = wall;
+        wl.material = s.wall;
     }
-    let p = &sc.particles;
-    let r_final = p.radius_mm * 1e-3;
-    let shrink = p.initial_radius_mm / p.radius_mm;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(p.seed);
-    let radii: Vec<f64> = (0..p.count)
-        .map(|_| r_final * (1.0 + p.radius_spread * rng.random_range(-1.0..=1.0)) * shrink)
+    let r_final = s.radius;
+    let shrink = s.initial_radius / s.radius;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(s.seed);
+    let radii: Vec<f64> = (0..s.count)
+        .map(|_| r_final * (1.0 + s.radius_spread * rng.random_range(-1.0..=1.0)) * shrink)
         .collect();
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
     // Random sequential addition with a cell grid for the overlap checks.
@@ -89,7 +135,7 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
         (h / cell).ceil().max(1.0) as usize,
     ];
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
-    let mut placed: Vec<(Vec3, f64)> = Vec::with_capacity(p.count);
+    let mut placed: Vec<(Vec3, f64)> = Vec::with_capacity(s.count);
     let cell_of = |q: Vec3| -> [usize; 3] {
         [
             ((q.x / cell) as usize).min(dims[0] - 1),
@@ -130,7 +176,7 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
             Error::Other(format!(
                 "particles.count: could not place sphere {} of {} without overlap after {max_attempts} tries: more spheres than fit the container at the initial radius",
                 k + 1,
-                p.count
+                s.count
             ))
         })?;
         let [cx, cy, cz] = cell_of(q);
@@ -140,9 +186,9 @@ pub fn place(sc: &Scenario) -> Result<Simulation> {
     for (q, r) in placed {
         sim.add_sphere(q, r, m)?;
     }
-    sim.params.skin = sc.physics.skin_fraction * r_final;
-    set_dt(&mut sim, sc)?;
-    sim.set_threads(auto_threads(sc.physics.threads, p.count))?;
+    sim.params.skin = s.skin_fraction * r_final;
+    set_dt(&mut sim, &s.run)?;
+    sim.set_threads(auto_threads(s.run.threads, s.count))?;
     Ok(sim)
 }
 
@@ -222,34 +268,33 @@ pub struct PrepareState {
     pub guard: Guard,
 }
 
-/// Prepares the sample of scenario `sc` (phases 1 and 2).
+/// Prepares the sample of `settings` (phases 1 and 2).
 pub fn prepare(
-    sc: &Scenario,
+    settings: &PreparationSettings,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, PreparationReport)> {
-    let (sim, state) = start_prepare(sc)?;
-    continue_prepare(sim, state, sc, monitor)
+    let (sim, state) = start_prepare(settings)?;
+    continue_prepare(sim, state, settings, monitor)
 }
 
 /// Places the spheres and sets up the growth: the state at the start of the preparation, to
 /// run with [`continue_prepare`].
-pub fn start_prepare(sc: &Scenario) -> Result<(Simulation, PrepareState)> {
-    let mut sim = place(sc)?;
-    let pr = &sc.preparation;
+pub fn start_prepare(s: &PreparationSettings) -> Result<(Simulation, PrepareState)> {
+    let mut sim = place(s)?;
     // Phase 1a: growth from the initial to the final radius, in small increments. With a
     // target top-wall stress the top wall first moves up to where the grown spheres fill only
     // GROWTH_SOLID_FRACTION, so they cannot jam while growing.
-    let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
+    let (w, d) = (s.prism.width, s.prism.depth);
     let top = sim.walls.index("top");
-    if let (Some(_), Some(top)) = (pr.top_stress_kpa, top) {
-        let scale3 = (sc.particles.radius_mm / sc.particles.initial_radius_mm).powi(3);
+    if let (Some(_), Some(top)) = (s.top_stress_pa, top) {
+        let scale3 = (s.radius / s.initial_radius).powi(3);
         let solid: f64 = sim
             .particles
             .radius
             .iter()
             .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * scale3)
             .sum();
-        let h = (solid / (w * d * GROWTH_SOLID_FRACTION)).max(sc.container.height_mm * 1e-3);
+        let h = (solid / (w * d * GROWTH_SOLID_FRACTION)).max(s.prism.height);
         sim.walls.walls[top].point.z = h;
         sim.walls.walls[top].area = Some(w * d);
         sim.invalidate();
@@ -272,7 +317,7 @@ pub fn start_prepare(sc: &Scenario) -> Result<(Simulation, PrepareState)> {
         top_stress_phase2_kpa: 0.0,
         wall_clock_s: 0.0,
         phase_wall_clock_s: 0.0,
-        guard: guard_of(sc),
+        guard: guard_of(&s.run),
     };
     Ok((sim, state))
 }
@@ -281,12 +326,10 @@ pub fn start_prepare(sc: &Scenario) -> Result<(Simulation, PrepareState)> {
 pub fn continue_prepare(
     mut sim: Simulation,
     mut st: PrepareState,
-    sc: &Scenario,
+    s: &PreparationSettings,
     monitor: &mut dyn Monitor,
 ) -> Result<(Simulation, PreparationReport)> {
-    sc.validate()
-        .map_err(|(f, m)| Error::Other(format!("{f}: {m}")))?;
-    sim.set_threads(auto_threads(sc.physics.threads, sim.particles.len()))?;
+    sim.set_threads(auto_threads(s.run.threads, sim.particles.len()))?;
     if st.initial_radius_by_id.len() != sim.particles.len() {
         return Err(Error::Other(
             "prepare: the saved initial radii do not match the spheres".into(),
@@ -296,7 +339,7 @@ pub fn continue_prepare(
     let wall_before = st.wall_clock_s;
     let mut phase_started = Instant::now();
     let mut phase_before = st.phase_wall_clock_s;
-    let pr = &sc.preparation;
+    let pr = s;
     let top = sim.walls.index("top");
     let top_stress = |sim: &Simulation| {
         sim.walls
@@ -307,7 +350,7 @@ pub fn continue_prepare(
     };
     let growth = pr.growth_steps.max(1);
     let chunk = 10u64;
-    let scale = sc.particles.radius_mm / sc.particles.initial_radius_mm;
+    let scale = s.radius / s.initial_radius;
     loop {
         // A resumable point: between chunks, after their observations.
         if monitor.checkpoint_due(sim.steps) {
@@ -325,7 +368,7 @@ pub fn continue_prepare(
             PrepStage::Done => break,
             PrepStage::Growth => {
                 if st.steps >= growth {
-                    set_dt(&mut sim, sc)?;
+                    set_dt(&mut sim, &s.run)?;
                     st.ratio = unbalanced_force_ratio(&sim);
                     Some(true)
                 } else {
@@ -349,7 +392,7 @@ pub fn continue_prepare(
                             &sim,
                         );
                     }
-                    if st.steps % sc.checks.every_steps < chunk {
+                    if st.steps % s.run.guard_every_steps < chunk {
                         st.guard.check(&sim)?;
                     }
                     None
@@ -422,10 +465,19 @@ pub fn continue_prepare(
         // The stage ended: report it, then enter the next one.
         st.guard.check(&sim)?;
         let wall = phase_before + phase_started.elapsed().as_secs_f64();
-        let r = phase_report(&sim, sc, stage.name(), st.steps, st.ratio, reached, wall);
+        let r = phase_report(
+            &sim,
+            &s.prism,
+            s.diameter(),
+            stage.name(),
+            st.steps,
+            st.ratio,
+            reached,
+            wall,
+        );
         monitor.phase_done(&r);
         st.phases.push(r);
-        let pressing = pr.top_stress_kpa.is_some() && top.is_some();
+        let pressing = pr.top_stress_pa.is_some() && top.is_some();
         let next = match stage {
             PrepStage::Growth if pressing => PrepStage::Gravity,
             PrepStage::Growth => PrepStage::Equilibrium,
@@ -451,13 +503,13 @@ pub fn continue_prepare(
         // The next stage's set-up.
         match next {
             PrepStage::Gravity | PrepStage::GravityAfter => {
-                sim.params.gravity = Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2);
+                sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
                 sim.invalidate_forces();
             }
             PrepStage::Press => {
                 st.press = Some(Press {
                     wall: top.expect("pressing needs a top wall"),
-                    target_pa: pr.top_stress_kpa.unwrap_or(0.0) * 1e3,
+                    target_pa: pr.top_stress_pa.unwrap_or(0.0),
                     speed: pr.press_speed_m_s,
                     hold_steps: 500,
                     held: 0,
@@ -465,12 +517,12 @@ pub fn continue_prepare(
                 st.press_reached = false;
             }
             PrepStage::Friction => {
-                sim.materials[0].friction = sc.material()?.friction;
+                sim.materials[0].friction = s.material.friction;
                 sim.invalidate_forces();
             }
             PrepStage::Raised => {
                 if let Some(top) = sim.walls.by_name_mut("top") {
-                    top.point.z = pr.top_wall_raised_mm * 1e-3;
+                    top.point.z = pr.top_wall_raised;
                 }
                 sim.invalidate();
             }
@@ -494,16 +546,7 @@ pub fn continue_prepare(
         floor_stress_kpa: last.floor_stress_kpa.unwrap_or(0.0),
         weight_stress_kpa: last.weight_stress_kpa,
         packing_fraction: last.packing_fraction,
-        height_mm: {
-            let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
-            measure_height(
-                &sim,
-                [0.0, w, 0.0, d],
-                0.0,
-                2.0 * sc.particles.radius_mm * 1e-3,
-            )
-            .h_f * 1e3
-        },
+        height_mm: measure_height(&sim, s.prism.floor(), 0.0, s.diameter()).h_f * 1e3,
         prism_height_phase1_mm: st.prism_height_phase1_mm,
         wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
         phases: st.phases,

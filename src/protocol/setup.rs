@@ -3,26 +3,72 @@
 
 use crate::error::Result;
 use crate::guard::{Guard, GuardLimits};
-use crate::io::scenario::Scenario;
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
 use crate::protocol::{Monitor, PhaseReport, Progress};
 use crate::sim::Simulation;
 
-/// The guard of scenario `sc`.
-pub fn guard_of(sc: &Scenario) -> Guard {
-    Guard::new(GuardLimits {
-        max_overlap_fraction: sc.checks.max_overlap_fraction,
-        max_energy_created_fraction: sc.checks.max_energy_created_fraction,
-    })
+/// The engine settings every protocol run needs: time step, gravity, threads and the
+/// instability guard (built from a scenario's `[physics]` and `[checks]` by
+/// `Scenario::run_settings`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSettings {
+    /// Time step over the Rayleigh time t_R.
+    pub dt_fraction: f64,
+    /// Largest `dt_fraction` accepted; above 1 only to test the instability detection.
+    pub max_dt_fraction: f64,
+    /// Gravitational acceleration along -z, m/s^2 (its magnitude).
+    pub gravity_m_s2: f64,
+    /// Worker threads (0: automatic, see [`auto_threads`]). Results do not depend on it.
+    pub threads: usize,
+    /// Limits of the instability detection.
+    pub guard: GuardLimits,
+    /// Steps between instability checks (outputs and checkpoints are always checked first).
+    pub guard_every_steps: u64,
 }
 
-/// Sets dt = `sc.physics.dt_fraction` t_R (fractions above 1 only when the scenario's
-/// `checks.max_dt_fraction` allowed them).
-pub fn set_dt(sim: &mut Simulation, sc: &Scenario) -> Result<f64> {
-    if sc.physics.dt_fraction > 1.0 && sc.physics.dt_fraction <= sc.checks.max_dt_fraction {
-        sim.set_dt_fraction_unchecked(sc.physics.dt_fraction)
+impl Default for RunSettings {
+    fn default() -> Self {
+        RunSettings {
+            dt_fraction: 0.2,
+            max_dt_fraction: 1.0,
+            gravity_m_s2: 9.81e-3,
+            threads: 0,
+            guard: GuardLimits::default(),
+            guard_every_steps: 100,
+        }
+    }
+}
+
+/// The prism [0, width] x [0, depth] x [0, height] a sample is prepared in, m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prism {
+    /// Along x, m.
+    pub width: f64,
+    /// Along y, m.
+    pub depth: f64,
+    /// Height of the top wall during preparation, m.
+    pub height: f64,
+}
+
+impl Prism {
+    /// The floor's extent `[x0, x1, y0, y1]`, m, as the height measurement takes it.
+    pub fn floor(&self) -> [f64; 4] {
+        [0.0, self.width, 0.0, self.depth]
+    }
+}
+
+/// The instability guard of `run`.
+pub fn guard_of(run: &RunSettings) -> Guard {
+    Guard::new(run.guard)
+}
+
+/// Sets dt = `run.dt_fraction` t_R (fractions above 1 only when `run.max_dt_fraction` allows
+/// them).
+pub fn set_dt(sim: &mut Simulation, run: &RunSettings) -> Result<f64> {
+    if run.dt_fraction > 1.0 && run.dt_fraction <= run.max_dt_fraction {
+        sim.set_dt_fraction_unchecked(run.dt_fraction)
     } else {
-        sim.set_dt_fraction(sc.physics.dt_fraction)
+        sim.set_dt_fraction(run.dt_fraction)
     }
 }
 
@@ -90,27 +136,25 @@ fn kpa(stress_pa: Option<f64>) -> Option<f64> {
     stress_pa.map(|s| s * 1e-3)
 }
 
-/// The phase report of the current state.
+/// The phase report of the current state in `prism`; `diameter` (m) is the column width of the
+/// height measurement (the nominal sphere diameter).
+#[allow(clippy::too_many_arguments)]
 pub fn phase_report(
     sim: &Simulation,
-    sc: &Scenario,
+    prism: &Prism,
+    diameter: f64,
     name: &str,
     steps: u64,
     ratio: f64,
     reached: bool,
     wall_clock_s: f64,
 ) -> PhaseReport {
-    let (w, d) = (sc.container.width_mm * 1e-3, sc.container.depth_mm * 1e-3);
+    let (w, d) = (prism.width, prism.depth);
     let floor = sim.walls.by_name("floor");
     let floor_z = floor.map(|f| f.point.z).unwrap_or(0.0);
     let top = sim.walls.by_name("top").filter(|t| t.active);
     let weight: f64 = sim.particles.mass.iter().sum::<f64>() * -sim.params.gravity.z;
-    let hr = measure_height(
-        sim,
-        [0.0, w, 0.0, d],
-        floor_z,
-        2.0 * sc.particles.radius_mm * 1e-3,
-    );
+    let hr = measure_height(sim, prism.floor(), floor_z, diameter);
     PhaseReport {
         name: name.to_string(),
         steps,
