@@ -5,6 +5,7 @@
 use grainfall::io::checkpoint::{self, OutputState};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
+use grainfall::protocol::prepare::Preparation;
 use grainfall::protocol::prepare::{start_prepare, PreparationReport};
 use grainfall::protocol::ResumePoint;
 use std::path::{Path, PathBuf};
@@ -34,7 +35,7 @@ fn valid_files() -> (Vec<u8>, Vec<u8>) {
         &sc,
         None,
         &OutputState::default(),
-        ResumePoint::Prepare {
+        ResumePoint::<Preparation> {
             sim: &sim,
             state: &state,
         },

@@ -7,7 +7,7 @@
 use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
-use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
+use grainfall::protocol::prepare::{continue_prepare, prepare, Preparation, PreparationReport};
 use grainfall::protocol::{Monitor, Quiet, ResumePoint};
 use grainfall::Simulation;
 use rand::{RngExt, SeedableRng};
@@ -92,14 +92,12 @@ struct Taker {
     taken: Vec<(String, Vec<u8>)>,
 }
 
-impl Monitor for Taker {
+impl Monitor<Preparation> for Taker {
     fn checkpoint_due(&mut self, steps: u64) -> bool {
         self.at.first().is_some_and(|&s| steps >= s)
     }
-    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
-        let ResumePoint::Prepare { sim, state } = point else {
-            panic!("not a preparation")
-        };
+    fn checkpoint(&mut self, point: ResumePoint<Preparation>) -> grainfall::Result<()> {
+        let (sim, state) = (point.sim, point.state);
         let label = format!("{} step {}", state.stage.name(), sim.steps);
         let bytes = checkpoint::encode("prepare", &self.sc, None, &OutputState::default(), point)?;
         self.taken.push((label, bytes));

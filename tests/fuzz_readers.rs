@@ -8,6 +8,7 @@ use grainfall::io::checkpoint::{self, Checkpoint, OutputState};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::protocol::prepare::start_prepare;
+use grainfall::protocol::prepare::Preparation;
 use grainfall::protocol::ResumePoint;
 use proptest::prelude::*;
 use std::sync::OnceLock;
@@ -159,7 +160,7 @@ fn files() -> &'static (Vec<u8>, Vec<u8>) {
             &sc,
             None,
             &OutputState::default(),
-            ResumePoint::Prepare {
+            ResumePoint::<Preparation> {
                 sim: &sim,
                 state: &state,
             },

@@ -14,7 +14,7 @@ use grainfall::contact::{ContactModel, DampingModel, Hertz, Hooke, NormalModel, 
 use grainfall::io::sample::Sample as EngineSample;
 use grainfall::io::scenario::{paper, Scenario};
 use grainfall::protocol::impact::{beta_for_restitution, run_impact, ImpactSpec, Target};
-use grainfall::protocol::{Monitor, ResumePoint};
+use grainfall::protocol::{Monitor, Protocol, ResumePoint};
 use grainfall::walls::{Wall, WallMaterial};
 use grainfall::{Error, Material as EngineMaterial, Simulation as EngineSimulation, Vec3};
 use numpy::ndarray::Array2;
@@ -988,16 +988,14 @@ impl SignalMonitor {
     }
 }
 
-impl Monitor for SignalMonitor {
+impl<P: Protocol> Monitor<P> for SignalMonitor {
     fn checkpoint_due(&mut self, _steps: u64) -> bool {
         self.last.elapsed() >= SIGNAL_CHECK_EVERY
     }
-    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+    fn checkpoint(&mut self, point: ResumePoint<P>) -> grainfall::Result<()> {
         self.last = Instant::now();
         if let Err(e) = check_signals() {
-            let step = match point {
-                ResumePoint::Prepare { sim, .. } | ResumePoint::Drop { sim, .. } => sim.steps,
-            };
+            let step = point.sim.steps;
             self.err = Some(e);
             return Err(Error::Interrupted {
                 step,

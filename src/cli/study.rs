@@ -2,13 +2,16 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
+use grainfall::io::checkpoint::Checkpointed;
 use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::plot::{self, Plot, RefLine, Series, Style};
 use grainfall::io::sample::{write_atomic, Sample};
 use grainfall::io::scenario::{paper, Scenario};
 use grainfall::io::vtk::write_vtp;
 use grainfall::observe::{measure_height, state_hash};
+use grainfall::protocol::drop::DropTest;
 use grainfall::protocol::drop::{continue_drop, start_drop, DropResult, DropState, SeriesRow};
+use grainfall::protocol::prepare::Preparation;
 use grainfall::protocol::prepare::{
     continue_prepare, start_prepare, PreparationReport, PrepareState,
 };
@@ -392,7 +395,7 @@ impl RunMonitor {
         Ok(std::mem::take(&mut self.state.series_rows))
     }
 
-    fn write_checkpoint(&mut self, point: ResumePoint) -> Result<()> {
+    fn write_checkpoint<P: Checkpointed>(&mut self, point: ResumePoint<P>) -> Result<()> {
         self.flush()?;
         if let Some(dir) = &self.out {
             self.state
@@ -402,9 +405,7 @@ impl RunMonitor {
         let Some(cp) = self.checkpoints.as_mut() else {
             return Ok(());
         };
-        let sim = match point {
-            ResumePoint::Prepare { sim, .. } | ResumePoint::Drop { sim, .. } => sim,
-        };
+        let sim = point.sim;
         let t = Instant::now();
         let bytes = checkpoint::encode(
             &cp.command,
@@ -445,7 +446,22 @@ impl RunMonitor {
     }
 }
 
-impl Monitor for RunMonitor {
+/// The protocols the run monitor serves, with their series rows.
+trait Rows: Checkpointed {
+    fn series(row: &Self::Row) -> Option<&SeriesRow>;
+}
+impl Rows for Preparation {
+    fn series(_: &()) -> Option<&SeriesRow> {
+        None
+    }
+}
+impl Rows for DropTest {
+    fn series(row: &SeriesRow) -> Option<&SeriesRow> {
+        Some(row)
+    }
+}
+
+impl<P: Rows> Monitor<P> for RunMonitor {
     fn progress(&mut self, p: &Progress, sim: &Simulation) {
         if p.phase != self.phase {
             self.phase = p.phase.to_string();
@@ -528,7 +544,8 @@ impl Monitor for RunMonitor {
         }
     }
 
-    fn series_row(&mut self, row: &SeriesRow) {
+    fn series_row(&mut self, row: &P::Row) {
+        let Some(row) = P::series(row) else { return };
         // The guard runs before every row; this is the last line of defence for the file.
         if row.csv().contains("NaN") {
             self.keep(Err(anyhow!(
@@ -548,7 +565,7 @@ impl Monitor for RunMonitor {
         self.checkpoints.as_ref().is_some_and(|c| c.due(steps))
     }
 
-    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+    fn checkpoint(&mut self, point: ResumePoint<P>) -> grainfall::Result<()> {
         self.write_checkpoint(point)
             .map_err(|e| match e.downcast::<grainfall::Error>() {
                 Ok(e) => e,

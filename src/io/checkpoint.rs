@@ -19,9 +19,9 @@ use crate::io::scenario::Scenario;
 use crate::io::vtk::PvdIndex;
 use crate::math::Vec3;
 use crate::pipeline::{ContactForce, ForceColumns, ObservedForces};
-use crate::protocol::drop::{DropState, SeriesRow};
-use crate::protocol::prepare::{PreparationReport, PrepareState};
-use crate::protocol::ResumePoint;
+use crate::protocol::drop::{DropState, DropTest, SeriesRow};
+use crate::protocol::prepare::{Preparation, PreparationReport, PrepareState};
+use crate::protocol::{Protocol, ResumePoint};
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -98,24 +98,42 @@ struct ObservedRef<'a> {
     contacts_pw: &'a [u16],
 }
 
+/// A [`Stage`] by reference (encodes exactly as one).
 #[derive(Serialize)]
-enum StageRef<'a> {
+pub enum StageRef<'a> {
+    /// Inside the preparation.
     Prepare(&'a PrepareState),
+    /// Inside the drop.
     Drop(&'a DropState),
 }
 
+/// A protocol whose state a checkpoint file can hold (one [`Stage`] per protocol).
+pub trait Checkpointed: Protocol {
+    /// The stage of `state`.
+    fn stage(state: &Self::State) -> StageRef<'_>;
+}
+
+impl Checkpointed for Preparation {
+    fn stage(state: &PrepareState) -> StageRef<'_> {
+        StageRef::Prepare(state)
+    }
+}
+
+impl Checkpointed for DropTest {
+    fn stage(state: &DropState) -> StageRef<'_> {
+        StageRef::Drop(state)
+    }
+}
+
 /// Encodes a checkpoint of `point` with its header, without copying the state.
-pub fn encode(
+pub fn encode<P: Checkpointed>(
     command: &str,
     scenario: &Scenario,
     preparation: Option<&PreparationReport>,
     output: &OutputState,
-    point: ResumePoint,
+    point: ResumePoint<P>,
 ) -> Result<Vec<u8>> {
-    let (stage, sim) = match point {
-        ResumePoint::Prepare { sim, state } => (StageRef::Prepare(state), sim),
-        ResumePoint::Drop { sim, state } => (StageRef::Drop(state), sim),
-    };
+    let (stage, sim) = (P::stage(point.state), point.sim);
     let empty = ForceColumns::default();
     let r = CheckpointRef {
         program_version: env!("CARGO_PKG_VERSION"),
@@ -154,24 +172,18 @@ pub fn encode(
 impl Checkpoint {
     /// Encodes the checkpoint with its header.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let point = match &self.stage {
-            Stage::Prepare(state) => ResumePoint::Prepare {
-                sim: &self.sim,
-                state,
-            },
-            Stage::Drop(state) => ResumePoint::Drop {
-                sim: &self.sim,
-                state,
-            },
-        };
-        // (`observed` is in `sim` after loading: encode writes it from there.)
-        encode(
+        let (c, s, p, o) = (
             &self.command,
             &self.scenario,
             self.preparation.as_ref(),
             &self.output,
-            point,
-        )
+        );
+        let sim = &self.sim;
+        // (`observed` is in `sim` after loading: encode writes it from there.)
+        match &self.stage {
+            Stage::Prepare(state) => encode(c, s, p, o, ResumePoint::<Preparation> { sim, state }),
+            Stage::Drop(state) => encode(c, s, p, o, ResumePoint::<DropTest> { sim, state }),
+        }
     }
 
     /// Decodes a checkpoint; `name` is used in error messages. The frame, the checksum and the

@@ -11,7 +11,7 @@ use crate::pipeline::EnergyLedger;
 use crate::protocol::setup::{
     auto_threads, guard_of, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
 };
-use crate::protocol::{Monitor, Progress, ResumePoint};
+use crate::protocol::{Monitor, Progress, Protocol, ResumePoint};
 use crate::sim::Simulation;
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
@@ -56,6 +56,15 @@ pub struct DropSettings {
     pub series_every_steps: u64,
     /// Real-equivalent seconds between interval snapshots (0: none).
     pub vtk_every_real_s: f64,
+}
+
+/// The drop protocol's types, for its monitors.
+pub struct DropTest;
+
+impl Protocol for DropTest {
+    type Row = SeriesRow;
+    type State = DropState;
+    type Result = DropResult;
 }
 
 /// One row of a drop's time series (energies relative to the real floor at z = 0).
@@ -258,7 +267,7 @@ pub struct DropState {
 pub fn drop_test(
     sim: Simulation,
     settings: &DropSettings,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<DropTest>,
 ) -> Result<(Simulation, DropResult)> {
     let (sim, state) = start_drop(sim, settings, monitor)?;
     continue_drop(sim, state, settings, monitor)
@@ -269,7 +278,7 @@ pub fn drop_test(
 pub fn start_drop(
     mut sim: Simulation,
     s: &DropSettings,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<DropTest>,
 ) -> Result<(Simulation, DropState)> {
     let h0 = s.h0_mm * 1e-3;
     lift(&mut sim, h0)?;
@@ -343,7 +352,7 @@ pub fn continue_drop(
     mut sim: Simulation,
     mut st: DropState,
     s: &DropSettings,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<DropTest>,
 ) -> Result<(Simulation, DropResult)> {
     let started = Instant::now();
     let wall_before = st.wall_clock_s;
@@ -382,7 +391,7 @@ pub fn continue_drop(
             st.guard.check(&sim)?;
             st.wall_clock_s = wall_before + started.elapsed().as_secs_f64();
             st.dt_range_s = sim.dt_range.unwrap_or(st.dt_range_s);
-            monitor.checkpoint(ResumePoint::Drop {
+            monitor.checkpoint(ResumePoint {
                 sim: &sim,
                 state: &st,
             })?;
@@ -486,5 +495,6 @@ pub fn continue_drop(
         hit_max_time: !reached,
         wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
     };
+    monitor.finished(&sim, &result)?;
     Ok((sim, result))
 }

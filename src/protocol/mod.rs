@@ -56,16 +56,31 @@ pub struct PhaseReport {
     pub coordination: f64,
 }
 
-/// Receives a protocol's reports. Every method defaults to doing nothing.
-pub trait Monitor {
+/// A protocol's own types, as its monitors see them. Each protocol names them with a marker
+/// type of its own (an empty struct implementing this trait), so that this module need not
+/// know its children: a new protocol declares its types in its own file and runs against any
+/// [`Monitor`] of them.
+pub trait Protocol {
+    /// One row of its time series (`()` when it has none).
+    type Row;
+    /// Everything besides the simulation that a resumed run needs (saved in checkpoints).
+    type State;
+    /// What it measured, handed to [`Monitor::finished`] at its end.
+    type Result;
+}
+
+/// Receives the reports of a protocol `P`. Every method defaults to doing nothing, so a
+/// monitor implements only what it uses; several combine into one with
+/// `grainfall::io::monitors::Monitors`.
+pub trait Monitor<P: Protocol> {
     /// Called at every equilibrium check.
     fn progress(&mut self, _p: &Progress, _sim: &Simulation) {}
     /// Called when a phase ends.
     fn phase_done(&mut self, _report: &PhaseReport) {}
     /// Called when the protocol wants a snapshot of the state (`label`: e.g. "first_contact").
     fn snapshot(&mut self, _label: &str, _sim: &Simulation) {}
-    /// Called with each new time-series row of a drop.
-    fn series_row(&mut self, _row: &drop::SeriesRow) {}
+    /// Called with each new row of the protocol's time series.
+    fn series_row(&mut self, _row: &P::Row) {}
     /// Asked at every point the protocol can be resumed from (between steps, after the
     /// observations of the last one), with the simulation's step counter: whether the monitor
     /// wants the state now. Keep it cheap: it may be asked every step.
@@ -75,30 +90,32 @@ pub trait Monitor {
     /// Given everything needed to resume the protocol, when [`Monitor::checkpoint_due`] said
     /// yes (the state has passed the instability checks). An error stops the protocol with it
     /// (e.g. [`crate::Error::Interrupted`] once a checkpoint for a SIGINT is written).
-    fn checkpoint(&mut self, _point: ResumePoint) -> Result<()> {
+    fn checkpoint(&mut self, _point: ResumePoint<P>) -> Result<()> {
+        Ok(())
+    }
+    /// Called once when the protocol has ended, with the final state and its result (after
+    /// the last snapshot and series row). An error (e.g. an output that could not be written)
+    /// is the protocol's error.
+    fn finished(&mut self, _sim: &Simulation, _result: &P::Result) -> Result<()> {
         Ok(())
     }
 }
 
-/// A point a protocol can be resumed from: the simulation and the protocol's own state.
-#[derive(Clone, Copy)]
-pub enum ResumePoint<'a> {
-    /// Inside the preparation.
-    Prepare {
-        /// The state.
-        sim: &'a Simulation,
-        /// Where the preparation is.
-        state: &'a prepare::PrepareState,
-    },
-    /// Inside a drop.
-    Drop {
-        /// The state.
-        sim: &'a Simulation,
-        /// Where the drop is.
-        state: &'a drop::DropState,
-    },
+/// A point protocol `P` can be resumed from: the simulation and the protocol's own state.
+pub struct ResumePoint<'a, P: Protocol> {
+    /// The state.
+    pub sim: &'a Simulation,
+    /// Where the protocol is.
+    pub state: &'a P::State,
 }
+
+impl<P: Protocol> Clone for ResumePoint<'_, P> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<P: Protocol> Copy for ResumePoint<'_, P> {}
 
 /// A monitor that ignores everything.
 pub struct Quiet;
-impl Monitor for Quiet {}
+impl<P: Protocol> Monitor<P> for Quiet {}

@@ -19,7 +19,7 @@ use crate::protocol::servo::Press;
 use crate::protocol::setup::{
     auto_threads, guard_of, phase_report, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
 };
-use crate::protocol::{Monitor, PhaseReport, Progress, ResumePoint};
+use crate::protocol::{Monitor, PhaseReport, Progress, Protocol, ResumePoint};
 use crate::sim::Simulation;
 use crate::walls::WallMaterial;
 use rand::{RngExt, SeedableRng};
@@ -79,6 +79,15 @@ impl PreparationSettings {
     pub fn diameter(&self) -> f64 {
         2.0 * self.radius
     }
+}
+
+/// The preparation protocol's types, for its monitors.
+pub struct Preparation;
+
+impl Protocol for Preparation {
+    type Row = ();
+    type State = PrepareState;
+    type Result = PreparationReport;
 }
 
 /// The preparation's figures, phase by phase (default: empty, for a state not prepared here).
@@ -271,7 +280,7 @@ pub struct PrepareState {
 /// Prepares the sample of `settings` (phases 1 and 2).
 pub fn prepare(
     settings: &PreparationSettings,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<Preparation>,
 ) -> Result<(Simulation, PreparationReport)> {
     let (sim, state) = start_prepare(settings)?;
     continue_prepare(sim, state, settings, monitor)
@@ -327,7 +336,7 @@ pub fn continue_prepare(
     mut sim: Simulation,
     mut st: PrepareState,
     s: &PreparationSettings,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<Preparation>,
 ) -> Result<(Simulation, PreparationReport)> {
     sim.set_threads(auto_threads(s.run.threads, sim.particles.len()))?;
     if st.initial_radius_by_id.len() != sim.particles.len() {
@@ -357,7 +366,7 @@ pub fn continue_prepare(
             st.guard.check(&sim)?;
             st.wall_clock_s = wall_before + started.elapsed().as_secs_f64();
             st.phase_wall_clock_s = phase_before + phase_started.elapsed().as_secs_f64();
-            monitor.checkpoint(ResumePoint::Prepare {
+            monitor.checkpoint(ResumePoint {
                 sim: &sim,
                 state: &st,
             })?;
@@ -551,5 +560,6 @@ pub fn continue_prepare(
         wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
         phases: st.phases,
     };
+    monitor.finished(&sim, &report)?;
     Ok((sim, report))
 }

@@ -4,7 +4,7 @@
 use crate::error::Result;
 use crate::guard::{Guard, GuardLimits};
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
-use crate::protocol::{Monitor, PhaseReport, Progress};
+use crate::protocol::{Monitor, PhaseReport, Progress, Protocol};
 use crate::sim::Simulation;
 
 /// The engine settings every protocol run needs: time step, gravity, threads and the
@@ -99,14 +99,14 @@ pub fn auto_threads(requested: usize, n: usize) -> usize {
 /// after at least `min` steps) with at least [`MIN_EQUILIBRIUM_COORDINATION`], or `max` steps
 /// have passed. Returns (steps, ratio, reached).
 #[allow(clippy::too_many_arguments)]
-pub fn run_to_equilibrium(
+pub fn run_to_equilibrium<P: Protocol>(
     sim: &mut Simulation,
     phase: &str,
     target: f64,
     check: u64,
     min: u64,
     max: u64,
-    monitor: &mut dyn Monitor,
+    monitor: &mut dyn Monitor<P>,
 ) -> Result<(u64, f64, bool)> {
     let mut steps = 0;
     let mut ratio = f64::INFINITY;
