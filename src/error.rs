@@ -31,9 +31,92 @@ pub enum Error {
         /// Where the checkpoint is and how to continue.
         message: String,
     },
+    /// An input (a scenario, a setting) failed its checks: names the field, the value, the
+    /// allowed range, and the file and line when known.
+    #[error(transparent)]
+    Invalid(Box<ValidationError>),
     /// Anything else, with a message that says what went wrong.
     #[error("{0}")]
     Other(String),
+}
+
+/// An input value that failed its checks, e.g. `particles.radius_mm = -1` in a scenario file.
+/// Displays as `FILE:LINE: FIELD: MESSAGE` (file and line when known), for example
+/// `run.toml:3: particles.radius_mm: -1 is out of range (allowed: radius > 0 mm)`.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[error("{}{field}: {message}", where_(file, line))]
+pub struct ValidationError {
+    /// The field, as a user writes it (`section.key` in a scenario).
+    pub field: String,
+    /// The value given, printed.
+    pub value: String,
+    /// The allowed range or values, in words.
+    pub allowed: String,
+    /// What is wrong, with the allowed range (the text users see after the field).
+    pub message: String,
+    /// The file the value came from, when known.
+    pub file: Option<String>,
+    /// Its line (1-based), when known.
+    pub line: Option<usize>,
+}
+
+impl From<ValidationError> for Error {
+    fn from(e: ValidationError) -> Error {
+        Error::Invalid(Box::new(e))
+    }
+}
+
+impl From<Box<ValidationError>> for Error {
+    fn from(e: Box<ValidationError>) -> Error {
+        Error::Invalid(e)
+    }
+}
+
+fn where_(file: &Option<String>, line: &Option<usize>) -> String {
+    match (file, line) {
+        (Some(f), Some(l)) => format!("{f}:{l}: "),
+        (Some(f), None) => format!("{f}: "),
+        _ => String::new(),
+    }
+}
+
+impl ValidationError {
+    /// A value out of its range: "VALUE is out of range (allowed: ALLOWED)".
+    pub fn range(field: &str, value: impl std::fmt::Display, allowed: &str) -> ValidationError {
+        let value = value.to_string();
+        ValidationError {
+            message: format!("{value} is out of range (allowed: {allowed})"),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+            file: None,
+            line: None,
+        }
+    }
+
+    /// A value that is not one of the allowed words (or otherwise wrong), with its own message.
+    pub fn new(
+        field: &str,
+        value: impl std::fmt::Display,
+        allowed: &str,
+        message: String,
+    ) -> ValidationError {
+        ValidationError {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+            message,
+            file: None,
+            line: None,
+        }
+    }
+
+    /// The error with the file (and line, when known) it came from.
+    pub fn in_file(mut self, file: &str, line: Option<usize>) -> ValidationError {
+        self.file = Some(file.into());
+        self.line = line;
+        self
+    }
 }
 
 /// Result alias of the engine.

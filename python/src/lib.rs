@@ -1033,8 +1033,7 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
     if let Some(t) = threads {
         sc.physics.threads = t;
     }
-    sc.validate()
-        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    sc.validate().map_err(|e| py_err(e.into()))?;
     let settings = sc.preparation_settings().map_err(py_err)?;
     py.detach(|| {
         guarded(|| {
@@ -1087,8 +1086,7 @@ fn drop_json(
     }
     sc.name =
         name.unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
-    sc.validate()
-        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    sc.validate().map_err(|e| py_err(e.into()))?;
     let settings = sc.drop_settings().map_err(py_err)?;
     let sim = sample.inner.sim.clone();
     py.detach(|| {

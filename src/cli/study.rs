@@ -168,7 +168,7 @@ impl Common {
             sc.container.width_mm *= f;
             sc.container.depth_mm *= f;
         }
-        sc.validate().map_err(|(f, m)| anyhow!("{f}: {m}"))?;
+        sc.validate()?;
         Ok(())
     }
 }
@@ -1172,7 +1172,7 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
     sc.name = a
         .name
         .unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
-    sc.validate().map_err(|(f, m)| anyhow!("{f}: {m}"))?;
+    sc.validate()?;
     probe_dir(&a.out)?;
     let cp_path = a.out.join(CHECKPOINT_FILE);
     let start = match start_point(

@@ -204,7 +204,7 @@ impl Checkpoint {
         c.sim.restore_observed(observed)?;
         c.scenario
             .validate_stored()
-            .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
+            .map_err(|e| Error::Other(format!("its scenario: {e}")))?;
         // The scenario's [timestep] is not in the binary scenario; the drop's state has it.
         if let Stage::Drop(d) = &c.stage {
             if let Some(f) = d.adaptive_max_fraction {

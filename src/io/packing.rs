@@ -815,9 +815,8 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     let r_fit = (0.3 * volume / (n as f64 * 4.0 / 3.0 * std::f64::consts::PI)).cbrt()
         / (1.0 + sc.particles.radius_spread);
     sc.particles.initial_radius_mm = (r_fit * 1e3).min(sc.particles.radius_mm);
-    sc.validate().map_err(|(f, m)| {
-        Error::Other(format!("{name}: the imported sample's scenario: {f}: {m}"))
-    })?;
+    sc.validate()
+        .map_err(|e| Error::Other(format!("{name}: the imported sample's scenario: {e}")))?;
 
     let mat = sc.material()?;
     let model = ContactModel {

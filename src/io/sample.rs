@@ -159,7 +159,7 @@ impl Sample {
         s.sim.validate_state()?;
         s.scenario
             .validate_stored()
-            .map_err(|(f, m)| Error::Other(format!("its scenario: {f}: {m}")))?;
+            .map_err(|e| Error::Other(format!("its scenario: {e}")))?;
         Ok(s)
     }
 

@@ -6,6 +6,7 @@
 //! converted to SI metres inside.
 
 use crate::contact::DampingModel;
+use crate::error::ValidationError;
 use crate::guard::GuardLimits;
 use crate::material::Material;
 use crate::protocol::drop::DropSettings;
@@ -410,43 +411,60 @@ impl Scenario {
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
         let sc: Scenario = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
-        sc.validate().map_err(|(field, message)| ScenarioError {
+        sc.validate().map_err(|e| ScenarioError {
             file: file.into(),
-            line: locate(text, &field),
-            field,
-            message,
+            line: locate(text, &e.field),
+            field: e.field.clone(),
+            message: e.message.clone(),
         })?;
         Ok(sc)
     }
 
-    /// Checks every range; on failure gives (`section.key`, message with the allowed range).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks every range; the error names the field (`section.key`), the value and the
+    /// allowed range (no file: [`Scenario::from_str_named`] adds it, with the line). Boxed, as
+    /// errors are rare and results are passed around often.
+    pub fn validate(&self) -> Result<(), Box<ValidationError>> {
         fn bad(
             field: &str,
             value: impl std::fmt::Display,
             allowed: &str,
-        ) -> Result<(), (String, String)> {
-            Err((
-                field.into(),
-                format!("{value} is out of range (allowed: {allowed})"),
-            ))
+        ) -> Result<(), Box<ValidationError>> {
+            Err(Box::new(ValidationError::range(field, value, allowed)))
         }
         let m = &self.material;
         if Material::by_name(&m.base).is_none() {
-            return Err((
-                "material.base".into(),
+            return Err(Box::new(ValidationError::new(
+                "material.base",
+                &m.base,
+                "aluminium, steel",
                 format!("unknown material '{}' (allowed: aluminium, steel)", m.base),
-            ));
+            )));
         }
         let mat = self.material().map_err(|e| {
             let s = e.to_string();
-            let key = s.split(' ').next().unwrap_or("").to_string();
+            let (key, value, allowed) = match &e {
+                crate::Error::Param {
+                    field,
+                    value,
+                    allowed,
+                } => (field.clone(), value.clone(), allowed.clone()),
+                _ => (
+                    s.split(' ').next().unwrap_or("").to_string(),
+                    String::new(),
+                    String::new(),
+                ),
+            };
             let key = match key.as_str() {
                 "shear_modulus" => "shear_modulus_pa",
                 "density" => "density_kg_m3",
                 k => k,
             };
-            (format!("material.{key}"), s)
+            Box::new(ValidationError::new(
+                &format!("material.{key}"),
+                value,
+                &allowed,
+                s,
+            ))
         })?;
         let fp = m.friction_preparation;
         if !(fp.is_finite() && fp >= 0.0) {
@@ -489,10 +507,12 @@ impl Scenario {
             }
         }
         if self.wall_material().is_none() {
-            return Err((
-                "container.wall".into(),
+            return Err(Box::new(ValidationError::new(
+                "container.wall",
+                &c.wall,
+                "same, rigid",
                 format!("unknown wall material '{}' (allowed: same, rigid)", c.wall),
-            ));
+            )));
         }
         // At the initial radius, random placement fails well before a solid fraction of 0.35.
         let r0 = p.initial_radius_mm * (1.0 + p.radius_spread);
@@ -546,17 +566,21 @@ impl Scenario {
             );
         }
         // A word, not a number: say which words are allowed rather than "out of range".
-        let unknown = |d: &str| {
-            format!(
-                "'{d}' is not a damping model (allowed: paper, paper-no-rotation, tsuji, tsuji-particle-mass, none)"
-            )
+        let unknown = |field: &str, d: &str| {
+            let allowed = "paper, paper-no-rotation, tsuji, tsuji-particle-mass, none";
+            Box::new(ValidationError::new(
+                field,
+                d,
+                allowed,
+                format!("'{d}' is not a damping model (allowed: {allowed})"),
+            ))
         };
         if DampingModel::from_name(&ph.damping, 0.0).is_err() {
-            return Err(("physics.damping".into(), unknown(&ph.damping)));
+            return Err(unknown("physics.damping", &ph.damping));
         }
         if let Some(d) = &ph.damping_preparation {
             if DampingModel::from_name(d, 0.0).is_err() {
-                return Err(("physics.damping_preparation".into(), unknown(d)));
+                return Err(unknown("physics.damping_preparation", d));
             }
         }
         for (k, v) in [
@@ -671,7 +695,7 @@ impl Scenario {
     /// sections are not stored, so a time step above 1 t_R that `checks.max_dt_fraction`
     /// allowed when the file was written is accepted here (a command using it must allow it
     /// again).
-    pub fn validate_stored(&self) -> Result<(), (String, String)> {
+    pub fn validate_stored(&self) -> Result<(), Box<ValidationError>> {
         let mut s = self.clone();
         if s.physics.dt_fraction.is_finite() {
             s.checks.max_dt_fraction = s.physics.dt_fraction.clamp(1.0, 100.0);
@@ -740,8 +764,7 @@ impl Scenario {
     /// The preparation's settings, after checking every range (the error names the field
     /// and the allowed range).
     pub fn preparation_settings(&self) -> crate::Result<PreparationSettings> {
-        self.validate()
-            .map_err(|(f, m)| crate::Error::Other(format!("{f}: {m}")))?;
+        self.validate()?;
         let (p, pr) = (&self.particles, &self.preparation);
         Ok(PreparationSettings {
             run: self.run_settings(),
@@ -770,8 +793,7 @@ impl Scenario {
     /// The drop's settings, after checking every range (the error names the field and the
     /// allowed range).
     pub fn drop_settings(&self) -> crate::Result<DropSettings> {
-        self.validate()
-            .map_err(|(f, m)| crate::Error::Other(format!("{f}: {m}")))?;
+        self.validate()?;
         let d = &self.drop;
         Ok(DropSettings {
             run: self.run_settings(),
@@ -1024,6 +1046,35 @@ mod tests {
         let e = Scenario::from_str_named("[particles]\ncolour = 1\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
         assert_eq!(e.line, Some(2));
+    }
+
+    #[test]
+    fn validation_errors_are_typed_and_convert_into_the_engine_error() {
+        let mut sc = Scenario::default();
+        sc.physics.beta = 1.5;
+        let e = sc.validate().unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.value.as_str(), e.allowed.as_str()),
+            ("physics.beta", "1.5", "0 <= beta <= 1")
+        );
+        let shown = "physics.beta: 1.5 is out of range (allowed: 0 <= beta <= 1)";
+        assert_eq!(e.to_string(), shown);
+        assert_eq!(
+            (*e).clone().in_file("s.toml", Some(7)).to_string(),
+            format!("s.toml:7: {shown}")
+        );
+        // Through `?` into crate::Error, the message is kept whole.
+        let err = sc.drop_settings().unwrap_err();
+        assert!(matches!(err, crate::Error::Invalid(_)));
+        assert_eq!(err.to_string(), shown);
+        sc.physics.beta = 0.002;
+        sc.physics.damping = "viscous".into();
+        let e = sc.validate().unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.value.as_str()),
+            ("physics.damping", "viscous")
+        );
+        assert!(e.message.contains("allowed: paper,"), "{e}");
     }
 
     #[test]
