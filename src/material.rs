@@ -193,6 +193,14 @@ impl PairProps {
     }
 }
 
+/// Mass of a sphere of density `density` (kg/m^3) and radius `r` (m), kg: the density times
+/// [`crate::math::sphere_volume`]. Evaluated as `density * 4 / 3 * pi * r^3` from the left, the
+/// order the particle set has always used, so that masses keep their bits.
+#[inline]
+pub fn sphere_mass(density: f64, r: f64) -> f64 {
+    density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+}
+
 /// Effective radius R* = R1 R2 / (R1 + R2) of two spheres, m. A wall is a sphere of infinite
 /// radius: use [`f64::INFINITY`] for it and get R* = R1.
 pub fn effective_radius(r1: f64, r2: f64) -> f64 {

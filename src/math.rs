@@ -171,9 +171,22 @@ impl MulAssign<f64> for Vec3 {
     }
 }
 
+/// Volume of a sphere of radius `r` (m): 4/3 pi r^3, m^3.
+#[inline]
+pub fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sphere_volume_is_four_thirds_pi_r_cubed() {
+        // A sphere of radius 1 m: 4.18879... m^3; of 2 m: eight times that.
+        assert!((sphere_volume(1.0) - 4.188_790_204_786_391).abs() < 1e-15);
+        assert_eq!(sphere_volume(2.0), 8.0 * sphere_volume(1.0));
+    }
 
     #[test]
     fn cross_follows_right_hand_rule() {

@@ -19,6 +19,7 @@
 use crate::error::{Error, Result};
 use crate::material::PairProps;
 use crate::sim::Simulation;
+use crate::walls::WallMaterial;
 
 /// Largest relative growth of dt from one step to the next.
 pub const GROWTH: f64 = 1.02;
@@ -65,7 +66,7 @@ impl AdaptiveDt {
             for b in &sim.materials {
                 e_max = e_max.max(PairProps::between(a, b).e_star);
             }
-            e_max = e_max.max(PairProps::against_rigid(a, a.friction).e_star);
+            e_max = e_max.max(WallMaterial::Rigid.pair_props(a).e_star);
         }
         let (m_eff, r_eff) = (0.5 * m_min, 0.5 * r_min);
         let dt_max = max_fraction * t_r;

@@ -5,6 +5,7 @@
 //! switched off, and records the total force the spheres exert on it at each step.
 
 use crate::error::{Error, Result};
+use crate::material::{Material, PairProps};
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +17,17 @@ pub enum WallMaterial {
     SameAsParticle,
     /// A rigid wall: E* = E/(1 - nu^2) of the sphere's material.
     Rigid,
+}
+
+impl WallMaterial {
+    /// Pair properties of a sphere of material `m` against a wall of this material (a rigid
+    /// wall takes the sphere's friction).
+    pub fn pair_props(self, m: &Material) -> PairProps {
+        match self {
+            WallMaterial::SameAsParticle => PairProps::between(m, m),
+            WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
+        }
+    }
 }
 
 /// One plane wall.
@@ -151,5 +163,31 @@ impl WallSet {
             self.add(w);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wall_pair_properties_follow_the_wall_material() {
+        // Like materials: E* = E / (2 (1 - nu^2)) = G / (1 - nu); a rigid wall has twice that,
+        // E / (1 - nu^2) = 2 G / (1 - nu). Both take the sphere's friction.
+        let m = Material::paper_aluminium();
+        let same = WallMaterial::SameAsParticle.pair_props(&m);
+        let rigid = WallMaterial::Rigid.pair_props(&m);
+        let like = m.shear_modulus / (1.0 - m.poisson);
+        assert!(
+            (same.e_star - like).abs() <= 1e-12 * like,
+            "{}",
+            same.e_star
+        );
+        assert!(
+            (rigid.e_star - 2.0 * like).abs() <= 1e-12 * like,
+            "{}",
+            rigid.e_star
+        );
+        assert_eq!((same.friction, rigid.friction), (m.friction, m.friction));
     }
 }

@@ -20,7 +20,7 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
         .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
     let r: f64 = 0.004;
     // Start at the static Hertz overlap so there is no bounce.
-    let mass = mat.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let mass = grainfall::material::sphere_mass(mat.density, r);
     let e_star = mat.shear_modulus / (1.0 - mat.poisson);
     let delta = (mass * g / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
     let s = sim

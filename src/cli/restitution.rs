@@ -58,7 +58,7 @@ pub struct RestitutionArgs {
 /// constant, as in codes that freeze k.
 pub fn static_reference_stiffness(m: &Material, radius: f64) -> f64 {
     let e = PairProps::between(m, m).e_star;
-    let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let mass = grainfall::material::sphere_mass(m.density, radius);
     let f = mass * SCALED_GRAVITY;
     let delta = (3.0 * f / (4.0 * e * radius.sqrt())).powf(2.0 / 3.0);
     2.0 * e * (radius * delta).sqrt()

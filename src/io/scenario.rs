@@ -9,6 +9,7 @@ use crate::contact::DampingModel;
 use crate::error::ValidationError;
 use crate::guard::GuardLimits;
 use crate::material::Material;
+use crate::math::sphere_volume;
 use crate::protocol::drop::DropSettings;
 use crate::protocol::prepare::PreparationSettings;
 use crate::protocol::setup::{Prism, RunSettings};
@@ -516,7 +517,7 @@ impl Scenario {
         }
         // At the initial radius, random placement fails well before a solid fraction of 0.35.
         let r0 = p.initial_radius_mm * (1.0 + p.radius_spread);
-        let solid = p.count as f64 * 4.0 / 3.0 * std::f64::consts::PI * r0.powi(3);
+        let solid = p.count as f64 * sphere_volume(r0);
         let free = (c.width_mm - 2.0 * r0) * (c.depth_mm - 2.0 * r0) * (c.height_mm - 2.0 * r0);
         if free <= 0.0 || solid / (c.width_mm * c.depth_mm * c.height_mm) > 0.35 {
             return bad(
@@ -524,7 +525,7 @@ impl Scenario {
                 p.count,
                 &format!(
                     "at most {} spheres of radius {} mm fit the container for random placement (solid fraction 0.35)",
-                    (0.35 * c.width_mm * c.depth_mm * c.height_mm / (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3))) as u64,
+                    (0.35 * c.width_mm * c.depth_mm * c.height_mm / sphere_volume(r0)) as u64,
                     p.initial_radius_mm
                 ),
             );

@@ -2,7 +2,6 @@
 
 use crate::material::{effective_radius, PairProps};
 use crate::sim::Simulation;
-use crate::walls::WallMaterial;
 use serde::Serialize;
 
 /// Energies at one instant, J. Potential energy is -sum m g.x (zero at the origin).
@@ -78,10 +77,7 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         let overlap = p.radius[i] - wall.distance(p.pos.get(i));
         if wall.active && overlap > 0.0 {
             let m = &sim.materials[p.material[i] as usize];
-            let props = match wall.material {
-                WallMaterial::SameAsParticle => PairProps::between(m, m),
-                WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
-            };
+            let props = wall.material.pair_props(m);
             r.elastic += model.elastic_energy(&props, p.radius[i], overlap, c.wall_hist.get(k).xi);
         }
     }

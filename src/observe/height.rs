@@ -1,5 +1,6 @@
 //! Final-height and packing measures of a deposited sample (spec section 5).
 
+use crate::math::sphere_volume;
 use crate::sim::Simulation;
 use serde::Serialize;
 
@@ -45,7 +46,7 @@ pub fn measure_height(
         if q.x < x0 || q.x > x1 || q.y < y0 || q.y > y1 || q.z < floor_z {
             continue;
         }
-        solid += 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
+        solid += sphere_volume(p.radius[i]);
         let cx = (((q.x - x0) / wx) as usize).min(nx - 1);
         let cy = (((q.y - y0) / wy) as usize).min(ny - 1);
         let c = &mut best[cx + nx * cy];
@@ -88,7 +89,7 @@ pub fn measure_height(
         for i in 0..p.len() {
             let q = p.pos.get(i);
             if q.x > ix0 && q.x < ix1 && q.y > iy0 && q.y < iy1 && q.z > iz0 && q.z < iz1 {
-                inner += 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
+                inner += sphere_volume(p.radius[i]);
             }
         }
     }

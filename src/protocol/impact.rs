@@ -4,7 +4,7 @@
 
 use crate::contact::{ContactModel, DampingModel};
 use crate::error::{Error, Result};
-use crate::material::{effective_mass, effective_radius, Material, PairProps};
+use crate::material::{effective_mass, effective_radius, sphere_mass, Material, PairProps};
 use crate::math::Vec3;
 use crate::sim::Simulation;
 use crate::walls::{Wall, WallMaterial};
@@ -220,10 +220,7 @@ impl ImpactSpec {
         let mass = self.striker_mass();
         match self.target {
             Target::Plate => {
-                let props = match self.wall {
-                    WallMaterial::SameAsParticle => PairProps::between(m, m),
-                    WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
-                };
+                let props = self.wall.pair_props(m);
                 (props.e_star, self.radius, mass)
             }
             Target::Sphere => {
@@ -268,10 +265,6 @@ fn prefix(what: &str, e: Error) -> Error {
         },
         other => other,
     }
-}
-
-fn sphere_mass(density: f64, r: f64) -> f64 {
-    density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
 }
 
 /// Closed-form undamped Hertz impact (e.g. Johnson, Contact Mechanics, 1985, section 11.4).

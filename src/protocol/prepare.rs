@@ -13,7 +13,7 @@ use crate::contact::{ContactModel, DampingModel};
 use crate::error::{Error, Result};
 use crate::guard::Guard;
 use crate::material::Material;
-use crate::math::Vec3;
+use crate::math::{sphere_volume, Vec3};
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
 use crate::protocol::servo::Press;
 use crate::protocol::setup::{
@@ -301,7 +301,7 @@ pub fn start_prepare(s: &PreparationSettings) -> Result<(Simulation, PrepareStat
             .particles
             .radius
             .iter()
-            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * scale3)
+            .map(|&r| sphere_volume(r) * scale3)
             .sum();
         let h = (solid / (w * d * GROWTH_SOLID_FRACTION)).max(s.prism.height);
         sim.walls.walls[top].point.z = h;
