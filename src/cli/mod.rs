@@ -6,6 +6,7 @@ mod calibrate;
 mod figures;
 mod impact;
 mod packing;
+mod progress;
 mod restitution;
 mod study;
 mod sweep;

@@ -64,49 +64,27 @@ impl ResultRow {
     /// The row of a drop's `summary.json` (as written by `grainfall drop`); `source` names the
     /// file in errors.
     pub fn from_summary(v: &serde_json::Value, source: &str) -> Result<ResultRow> {
-        let num = |k: &str| -> Result<f64> {
-            match v.get(k) {
-                Some(serde_json::Value::Null) => Ok(f64::NAN),
-                Some(x) => x.as_f64().ok_or_else(|| bad(source, k, "not a number")),
-                None => Err(bad(source, k, "missing")),
-            }
-        };
-        let text = |k: &str| -> Result<String> {
-            v.get(k)
-                .and_then(|x| x.as_str())
-                .map(str::to_string)
-                .ok_or_else(|| bad(source, k, "missing or not text"))
-        };
-        let test = text("test")?;
-        let seed = match v.get("seed") {
-            None | Some(serde_json::Value::Null) => None,
-            Some(x) => Some(
-                x.as_u64()
-                    .ok_or_else(|| bad(source, "seed", "not a whole number >= 0"))?,
-            ),
-        };
+        let s = crate::io::monitors::summary::DropSummary::from_value(v, source)?;
+        let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
         Ok(ResultRow {
-            replicate: replicate_of(&test),
-            seed,
-            test,
-            material: text("material")?,
-            beta: num("beta")?,
-            h0_mm: num("h0_mm")?,
-            h_f_mm: num("h_f_mm")?,
-            h_f_surface_mm: num("h_f_surface_mm")?,
-            packing_fraction: num("packing_fraction")?,
-            max_kinetic_j: num("max_kinetic_j")?,
-            potential_at_first_contact_j: num("potential_at_first_contact_j")?,
-            kinetic_at_first_contact_j: num("kinetic_at_first_contact_j")?,
-            steps: num("steps")? as u64,
-            wall_clock_s: num("wall_clock_s")?,
-            damping: text("damping")?,
-            particles: num("particles")? as usize,
-            first_floor_contact_real_s: num("first_floor_contact_real_s")?,
-            reached_target: v
-                .get("reached_target")
-                .and_then(|x| x.as_bool())
-                .ok_or_else(|| bad(source, "reached_target", "missing or not true/false"))?,
+            replicate: replicate_of(&s.test),
+            seed: s.seed,
+            material: s.material,
+            beta: s.beta,
+            h0_mm: s.h0_mm,
+            h_f_mm: s.h_f_mm,
+            h_f_surface_mm: s.h_f_surface_mm,
+            packing_fraction: s.packing_fraction,
+            max_kinetic_j: s.max_kinetic_j,
+            potential_at_first_contact_j: nan(s.potential_at_first_contact_j),
+            kinetic_at_first_contact_j: nan(s.kinetic_at_first_contact_j),
+            steps: s.steps,
+            wall_clock_s: s.wall_clock_s,
+            damping: s.damping,
+            particles: s.particles,
+            first_floor_contact_real_s: nan(s.first_floor_contact_real_s),
+            reached_target: s.reached_target,
+            test: s.test,
         })
     }
 
@@ -141,10 +119,6 @@ impl ResultRow {
             self.replicate
         )
     }
-}
-
-fn bad(source: &str, field: &str, what: &str) -> Error {
-    Error::Other(format!("{source}: {field}: {what}"))
 }
 
 /// Writes `results.csv` atomically.

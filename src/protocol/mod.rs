@@ -16,6 +16,21 @@ use crate::error::Result;
 use crate::sim::Simulation;
 use serde::Serialize;
 
+/// Serde glue for numbers of reports that may be NaN or infinite: JSON writes those as `null`,
+/// and this reads a `null` back as NaN (binary formats such as sample files are unchanged).
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    /// Deserializes an `f64`, a JSON `null` as NaN.
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        if d.is_human_readable() {
+            Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+        } else {
+            <f64 as Deserialize>::deserialize(d)
+        }
+    }
+}
+
 /// Progress of one protocol phase, for progress bars.
 #[derive(Clone, Debug)]
 pub struct Progress<'a> {
@@ -37,10 +52,13 @@ pub struct PhaseReport {
     /// Steps taken.
     pub steps: u64,
     /// Simulated time of the phase, s.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub sim_time_s: f64,
     /// Wall-clock time of the phase, s.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub wall_clock_s: f64,
     /// Unbalanced force ratio at the end.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub ratio: f64,
     /// Whether the equilibrium target was reached (false: stopped at the step limit).
     pub reached: bool,
@@ -49,10 +67,13 @@ pub struct PhaseReport {
     /// Normal stress on the floor, kPa.
     pub floor_stress_kpa: Option<f64>,
     /// Weight of the spheres over the floor area, kPa.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub weight_stress_kpa: f64,
     /// Solid fraction of the sample (column-rule height).
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub packing_fraction: f64,
     /// Contacts per sphere (sphere-sphere).
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub coordination: f64,
 }
 

@@ -96,20 +96,28 @@ pub struct PreparationReport {
     /// One report per phase, in order.
     pub phases: Vec<PhaseReport>,
     /// Top-wall stress at the end of phase 1 (before gravity), kPa (paper: 0.302 SA, 0.625 SS).
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub top_stress_phase1_kpa: f64,
     /// Top-wall stress at the end of phase 2's friction step, kPa (paper: 0.215 SA, 0.447 SS).
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub top_stress_phase2_kpa: f64,
     /// Floor stress with the top wall raised, kPa.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub floor_stress_kpa: f64,
     /// Weight of the spheres over the floor area, kPa.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub weight_stress_kpa: f64,
     /// Solid fraction of the prepared sample.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub packing_fraction: f64,
     /// Height of the prepared sample (column rule), mm.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub height_mm: f64,
     /// Height of the top wall at the end of phase 1, mm (moved by the servo, if any).
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub prism_height_phase1_mm: f64,
     /// Wall-clock time of the whole preparation, s.
+    #[serde(deserialize_with = "crate::protocol::nullable::f64")]
     pub wall_clock_s: f64,
 }
 
