@@ -10,7 +10,7 @@ use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::particles::ParticleSet;
-use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
+use grainfall::protocol::prepare::{continue_prepare, prepare, Preparation, PreparationReport};
 use grainfall::protocol::{Monitor, Quiet, ResumePoint};
 use grainfall::Simulation;
 use rand::{RngExt, SeedableRng};
@@ -87,14 +87,12 @@ struct Taker {
     taken: Vec<(String, Vec<u8>)>,
 }
 
-impl Monitor for Taker {
+impl Monitor<Preparation> for Taker {
     fn checkpoint_due(&mut self, steps: u64) -> bool {
         self.at.first().is_some_and(|&s| steps >= s)
     }
-    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
-        let ResumePoint::Prepare { sim, state } = point else {
-            panic!("not a preparation")
-        };
+    fn checkpoint(&mut self, point: ResumePoint<Preparation>) -> grainfall::Result<()> {
+        let (sim, state) = (point.sim, point.state);
         let label = format!("{} step {}", state.stage.name(), sim.steps);
         let bytes = checkpoint::encode("prepare", &self.sc, None, &OutputState::default(), point)?;
         self.taken.push((label, bytes));
@@ -114,7 +112,7 @@ fn reference() -> &'static Reference {
             at: vec![2500, 40_000, 105_200, 250_000],
             taken: Vec::new(),
         };
-        let (sim, report) = prepare(&sc, &mut taker).unwrap();
+        let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
         Reference {
             sim,
             report,
@@ -159,7 +157,8 @@ fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
         let Stage::Prepare(st) = cp.stage else {
             panic!("{label}: not a preparation checkpoint")
         };
-        let (sim, report) = continue_prepare(cp.sim, st, &sc, &mut Quiet).unwrap();
+        let (sim, report) =
+            continue_prepare(cp.sim, st, &sc.preparation_settings().unwrap(), &mut Quiet).unwrap();
         println!(
             "resumed from {label} ({} bytes) on {} threads: identical",
             bytes.len(),

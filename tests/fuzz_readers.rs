@@ -8,6 +8,7 @@ use grainfall::io::checkpoint::{self, Checkpoint, OutputState};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::protocol::prepare::start_prepare;
+use grainfall::protocol::prepare::Preparation;
 use grainfall::protocol::ResumePoint;
 use proptest::prelude::*;
 use std::sync::OnceLock;
@@ -152,14 +153,14 @@ fn files() -> &'static (Vec<u8>, Vec<u8>) {
         sc.container.depth_mm = 30.0;
         sc.container.height_mm = 30.0;
         sc.preparation.top_wall_raised_mm = 100.0;
-        let (mut sim, state) = start_prepare(&sc).unwrap();
+        let (mut sim, state) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
         sim.run(200).unwrap();
         let cp = checkpoint::encode(
             "prepare",
             &sc,
             None,
             &OutputState::default(),
-            ResumePoint::Prepare {
+            ResumePoint::<Preparation> {
                 sim: &sim,
                 state: &state,
             },

@@ -14,7 +14,7 @@ use grainfall::contact::{ContactModel, DampingModel, Hertz, Hooke, NormalModel, 
 use grainfall::io::sample::Sample as EngineSample;
 use grainfall::io::scenario::{paper, Scenario};
 use grainfall::protocol::impact::{beta_for_restitution, run_impact, ImpactSpec, Target};
-use grainfall::protocol::{Monitor, ResumePoint};
+use grainfall::protocol::{Monitor, Protocol, ResumePoint};
 use grainfall::walls::{Wall, WallMaterial};
 use grainfall::{Error, Material as EngineMaterial, Simulation as EngineSimulation, Vec3};
 use numpy::ndarray::Array2;
@@ -988,16 +988,14 @@ impl SignalMonitor {
     }
 }
 
-impl Monitor for SignalMonitor {
+impl<P: Protocol> Monitor<P> for SignalMonitor {
     fn checkpoint_due(&mut self, _steps: u64) -> bool {
         self.last.elapsed() >= SIGNAL_CHECK_EVERY
     }
-    fn checkpoint(&mut self, point: ResumePoint) -> grainfall::Result<()> {
+    fn checkpoint(&mut self, point: ResumePoint<P>) -> grainfall::Result<()> {
         self.last = Instant::now();
         if let Err(e) = check_signals() {
-            let step = match point {
-                ResumePoint::Prepare { sim, .. } | ResumePoint::Drop { sim, .. } => sim.steps,
-            };
+            let step = point.sim.steps;
             self.err = Some(e);
             return Err(Error::Interrupted {
                 step,
@@ -1035,13 +1033,14 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
     if let Some(t) = threads {
         sc.physics.threads = t;
     }
-    sc.validate()
-        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    sc.validate().map_err(|e| py_err(e.into()))?;
+    let settings = sc.preparation_settings().map_err(py_err)?;
     py.detach(|| {
         guarded(|| {
             let mut mon = SignalMonitor::new();
             let (sim, preparation) =
-                grainfall::protocol::prepare::prepare(&sc, &mut mon).map_err(|e| mon.error(e))?;
+                grainfall::protocol::prepare::prepare(&settings, &mut mon)
+                    .map_err(|e| mon.error(e))?;
             Ok(Sample {
                 inner: EngineSample {
                     program_version: format!("grainfall {} (python)", env!("CARGO_PKG_VERSION")),
@@ -1087,13 +1086,13 @@ fn drop_json(
     }
     sc.name =
         name.unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
-    sc.validate()
-        .map_err(|(f, m)| value_err(format!("{f}: {m}")))?;
+    sc.validate().map_err(|e| py_err(e.into()))?;
+    let settings = sc.drop_settings().map_err(py_err)?;
     let sim = sample.inner.sim.clone();
     py.detach(|| {
         guarded(|| {
             let mut mon = SignalMonitor::new();
-            let (sim, r) = grainfall::protocol::drop::drop_test(sim, &sc, &mut mon)
+            let (sim, r) = grainfall::protocol::drop::drop_test(sim, &settings, &mut mon)
                 .map_err(|e| mon.error(e))?;
             let json =
                 serde_json::to_string(&r).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

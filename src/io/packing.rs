@@ -889,9 +889,8 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     let r_fit = (0.3 * volume / (n as f64 * 4.0 / 3.0 * std::f64::consts::PI)).cbrt()
         / (1.0 + sc.particles.radius_spread);
     sc.particles.initial_radius_mm = (r_fit * 1e3).min(sc.particles.radius_mm);
-    sc.validate().map_err(|(f, m)| {
-        Error::Other(format!("{name}: the imported sample's scenario: {f}: {m}"))
-    })?;
+    sc.validate()
+        .map_err(|e| Error::Other(format!("{name}: the imported sample's scenario: {e}")))?;
 
     let mat = sc.material()?;
     let model = ContactModel {
@@ -913,11 +912,8 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
         sim.particles.set_omega(slot, s.omega);
     }
     sim.params.skin = sc.physics.skin_fraction * r_mean;
-    crate::protocol::drop::set_dt(&mut sim, &sc)?;
-    sim.set_threads(crate::protocol::prepare::auto_threads(
-        sc.physics.threads,
-        n,
-    ))?;
+    crate::protocol::setup::set_dt(&mut sim, &sc.run_settings())?;
+    sim.set_threads(crate::protocol::setup::auto_threads(sc.physics.threads, n))?;
     sim.refresh_forces()?;
     let hr = measure_height(&sim, [0.0, size.x, 0.0, size.y], 0.0, 2.0 * r_mean);
     let weight: f64 = sim.particles.mass.iter().sum::<f64>() * sc.physics.gravity_m_s2;
