@@ -88,18 +88,15 @@ fn parse_threads(s: &str) -> std::result::Result<usize, String> {
 /// files accept); `grainfall drop --help` lists them with what each one is.
 fn damping_models() -> clap::builder::PossibleValuesParser {
     use clap::builder::PossibleValue;
-    clap::builder::PossibleValuesParser::new([
-        PossibleValue::new("paper")
-            .aliases(["mass", "mass-proportional"])
-            .help("the paper's mass-proportional damping: c = 2 beta sqrt(m k) on the absolute velocity and spin of each sphere that touches something"),
-        PossibleValue::new("paper-no-rotation").help("as paper, spin undamped"),
-        PossibleValue::new("tsuji")
-            .alias("dashpot")
-            .help("Tsuji dashpot on the relative normal velocity, c_n = 2 beta sqrt(m* k_n)"),
-        PossibleValue::new("tsuji-particle-mass")
-            .help("as tsuji, with the particle mass instead of m*"),
-        PossibleValue::new("none").help("no damping"),
-    ])
+    clap::builder::PossibleValuesParser::new(
+        grainfall::contact::damping::DAMPING_MODELS
+            .iter()
+            .map(|&(name, aliases, help)| {
+                PossibleValue::new(name)
+                    .aliases(aliases.iter().copied())
+                    .help(help)
+            }),
+    )
 }
 
 /// Checkpoint and resume options of the long commands.

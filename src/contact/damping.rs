@@ -103,6 +103,38 @@ impl ContactDashpot {
     }
 }
 
+/// The damping models by keyword, as scenario files, `--damping` and Python take them:
+/// (keyword, aliases, what it is). [`DampingModel::from_name`] builds each; a new model is a
+/// variant, its arm there and its row here.
+pub const DAMPING_MODELS: &[(&str, &[&str], &str)] = &[
+    (
+        "paper",
+        &["mass", "mass-proportional"],
+        "the paper's mass-proportional damping: c = 2 beta sqrt(m k) on the absolute velocity and spin of each sphere that touches something",
+    ),
+    ("paper-no-rotation", &[], "as paper, spin undamped"),
+    (
+        "tsuji",
+        &["dashpot"],
+        "Tsuji dashpot on the relative normal velocity, c_n = 2 beta sqrt(m* k_n)",
+    ),
+    (
+        "tsuji-particle-mass",
+        &[],
+        "as tsuji, with the particle mass instead of m*",
+    ),
+    ("none", &[], "no damping"),
+];
+
+/// The keywords of [`DAMPING_MODELS`], comma-separated (for messages naming what is allowed).
+pub fn damping_names() -> String {
+    DAMPING_MODELS
+        .iter()
+        .map(|m| m.0)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The damping law of a contact model.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum DampingModel {
@@ -146,7 +178,7 @@ impl DampingModel {
             other => Err(Error::param(
                 "damping",
                 other,
-                "one of paper, paper-no-rotation, tsuji, tsuji-particle-mass, none",
+                &format!("one of {}", damping_names()),
             )),
         }
     }
@@ -216,5 +248,22 @@ mod tests {
         let e = DampingModel::from_name("paper", -0.1).unwrap_err();
         assert!(e.to_string().contains("beta"));
         assert!(DampingModel::from_name("bogus", 0.1).is_err());
+    }
+
+    #[test]
+    fn every_listed_keyword_and_alias_builds_its_model() {
+        for &(name, aliases, _) in DAMPING_MODELS {
+            let m = DampingModel::from_name(name, 0.01).unwrap();
+            for a in aliases {
+                assert_eq!(DampingModel::from_name(a, 0.01).unwrap(), m, "{a}");
+            }
+        }
+        let e = DampingModel::from_name("bogus", 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("paper, paper-no-rotation, tsuji, tsuji-particle-mass, none"),
+            "{e}"
+        );
     }
 }

@@ -568,11 +568,11 @@ impl Scenario {
         }
         // A word, not a number: say which words are allowed rather than "out of range".
         let unknown = |field: &str, d: &str| {
-            let allowed = "paper, paper-no-rotation, tsuji, tsuji-particle-mass, none";
+            let allowed = crate::contact::damping::damping_names();
             Box::new(ValidationError::new(
                 field,
                 d,
-                allowed,
+                &allowed,
                 format!("'{d}' is not a damping model (allowed: {allowed})"),
             ))
         };

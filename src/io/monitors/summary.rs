@@ -297,7 +297,10 @@ pub(crate) mod tests {
         let row = crate::io::results::ResultRow::from_summary(&v, "summary.json").unwrap();
         assert_eq!((row.h_f_mm, row.steps, row.seed), (12.5, 1000, Some(7)));
         assert!(row.kinetic_at_first_contact_j.is_nan());
-        assert_eq!(row.first_floor_contact_real_s, r.first_floor_contact_real_s.unwrap());
+        assert_eq!(
+            row.first_floor_contact_real_s,
+            r.first_floor_contact_real_s.unwrap()
+        );
         // A missing key the results need is named.
         let mut w = v.clone();
         w.as_object_mut().unwrap().remove("h_f_mm");
