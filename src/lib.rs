@@ -15,7 +15,13 @@
 //! - [`contact`] — the contact law, one small type per sub-model: [`contact::normal`] (Hertz),
 //!   [`contact::tangential`] (Mindlin + Coulomb), [`contact::damping`] (paper, Tsuji, none);
 //! - [`observe`] — read-only observers (energies, coordination, unbalanced force ratio);
-//! - [`protocol`] — study protocols written on the public API (the normal impact);
+//! - [`protocol`] — study protocols written on the public API (impact, preparation, drop):
+//!   typed settings in (e.g. [`protocol::drop::DropSettings`]), results out, reports through a
+//!   [`protocol::Monitor`] generic over each protocol's own types ([`protocol::Protocol`]);
+//!   the pieces they share are in [`protocol::setup`];
+//! - [`io`] — the edges: scenario files become typed settings
+//!   ([`io::scenario::Scenario::drop_settings`]), and the run folder's files are monitors in
+//!   [`io::monitors`], one per kind of file, combined by [`io::monitors::Monitors`];
 //! - [`guard`] — instability detection between steps;
 //! - [`Simulation`] — the handle that ties them together.
 //!
