@@ -51,7 +51,7 @@ pub struct BenchArgs {
     simd: String,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 240,000 steps), ramp (the same lattice collapsed at real gravity,
-    /// which then is lowered to the study's; about 17,000 steps), or auto (ramp from 20000
+    /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
     /// spheres on, lattice below). Each is cached under its own name.
     #[arg(long, default_value = "auto")]
     settle: String,
@@ -192,24 +192,27 @@ fn lattice_settle(n: usize) -> Result<Simulation> {
     Ok(sim)
 }
 
-/// Settles by the gravity ramp, in about 17,000 steps whatever N (the pile's height does not
-/// change with N).
+/// Settles by the gravity ramp, in about 16,000 steps whatever N (the pile's height does not
+/// change with N): 16,000 for 48000 spheres, 17,000 for 6000.
 ///
 /// 1. Collapse at real gravity. In the rigid limit (overlaps far below the radius at either
 ///    gravity) the collapse of the lattice under gravity g with velocities v is the same motion
 ///    as under G with velocities v sqrt(G/g), only sqrt(G/g) times faster: the Hertz dashpot's
 ///    restitution does not depend on the impact speed, and friction has no scale. So the
 ///    lattice collapses at G = 9.81 m/s^2 with the lattice pile's velocities times sqrt(1000)
-///    (about 7000 steps instead of 240,000), until it is in equilibrium there.
+///    (6000 to 7000 steps instead of 240,000), until it is in equilibrium there.
 /// 2. Gravity is lowered to the study's by a factor 10 every 3000 steps (90 chunks of 100
 ///    steps). At the study's gravity a contact's overlap is about 2e-8 m, so a velocity of
 ///    2e-5 m/s already opens it: the ramp must take the pile's kinetic energy down with the
-///    load. The contact dashpot does not damp the pile's slow collective motion, and a strong
-///    velocity damping makes it creep (overdamped); a global velocity quench does it (the
-///    "quick-min" of energy minimisation): before each step, where the power of the undamped
-///    resultants on the spheres' velocities is negative, all velocities and spins are set to
-///    zero. The ramp in 4500 steps lost contacts (4.33 per sphere against 4.44 for the 6000
-///    pile) and in 3000 more so (4.20).
+///    load. The contact dashpot does not damp the pile's slow collective motion (on 6000
+///    spheres, with the dashpot alone, the pile then took 45,000 steps to come back to
+///    equilibrium and still lost 0.05 contacts per sphere with 7 neighbour rebuilds in 1000
+///    timed steps), and a strong velocity damping makes it creep (the paper's damping at beta
+///    0.3: 41,000 steps). A global velocity quench does it (the "quick-min" of energy
+///    minimisation): before each step, where the power of the undamped resultants on the
+///    spheres' velocities is negative, all velocities and spins are set to zero. On 6000
+///    spheres the quenched ramp in 9000 steps gives 4.44 sphere contacts per sphere (the
+///    lattice pile: 4.41); in 4500 steps 4.33, in 3000 steps 4.20 (still settling).
 /// 3. Held at the study's gravity, still quenched, until in equilibrium (unbalanced force
 ///    ratio below 0.02, as the lattice pile): 1000 steps for 6000 spheres.
 ///
@@ -254,6 +257,12 @@ fn ramp_settle(n: usize) -> Result<Simulation> {
         }
     }
     report(&sim, "held at the study's gravity");
+    if !settled(&sim) {
+        eprintln!(
+            "bench: warning: the pile is not in equilibrium after {} steps",
+            sim.steps
+        );
+    }
     Ok(sim)
 }
 
