@@ -50,7 +50,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "auto")]
     simd: String,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
-    /// jittered lattice; about 240,000 steps), ramp (the same lattice collapsed at real gravity,
+    /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
     /// spheres on, lattice below). Each is cached under its own name.
     #[arg(long, default_value = "auto")]
@@ -77,7 +77,7 @@ const SETTLED_UFR: f64 = 0.02;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Settle {
     /// At the study's gravity from a jittered lattice (the 6000 pile; slow: its free fall and
-    /// collapse at 1/1000 g take about 240,000 steps).
+    /// collapse at 1/1000 g take about 230,000 steps).
     Lattice,
     /// The same lattice collapsed at real gravity (velocities scaled to match), gravity then
     /// lowered step by step to the study's, then held until it is in equilibrium.
@@ -177,7 +177,7 @@ fn settled_pile(n: usize, cache: &std::path::Path, settle: Settle) -> Result<(Si
 }
 
 /// Settles at the study's gravity from the lattice with velocities up to 0.01 m/s: about
-/// 240,000 steps for 6000 spheres (most of them the slow free fall and collapse).
+/// 230,000 steps for 6000 spheres (most of them the slow free fall and collapse).
 fn lattice_settle(n: usize) -> Result<Simulation> {
     let mut sim = pile_scene(n, G_STUDY, 0.01)?;
     let mut steps = 0;
@@ -200,7 +200,7 @@ fn lattice_settle(n: usize) -> Result<Simulation> {
 ///    as under G with velocities v sqrt(G/g), only sqrt(G/g) times faster: the Hertz dashpot's
 ///    restitution does not depend on the impact speed, and friction has no scale. So the
 ///    lattice collapses at G = 9.81 m/s^2 with the lattice pile's velocities times sqrt(1000)
-///    (6000 to 7000 steps instead of 240,000), until it is in equilibrium there.
+///    (6000 to 7000 steps instead of 230,000), until it is in equilibrium there.
 /// 2. Gravity is lowered to the study's by a factor 10 every 3000 steps (90 chunks of 100
 ///    steps). At the study's gravity a contact's overlap is about 2e-8 m, so a velocity of
 ///    2e-5 m/s already opens it: the ramp must take the pile's kinetic energy down with the
