@@ -12,9 +12,9 @@ use std::time::{Duration, Instant};
 
 const SWEEP: &str = "tests/data/concurrency.toml";
 /// The stale timeout of these tests, seconds (300 by default). A live holder whose heartbeat
-/// (a quarter of this) is held up for longer loses its lock by design; 4 s leaves room for a
-/// loaded 2-core machine (at 2 s, one run in several under a load of 8 saw a second takeover).
-const STALE_S: &str = "4";
+/// (a quarter of this) is held up for longer loses its lock by design; 3 s leaves room for a
+/// loaded 2-core machine.
+const STALE_S: &str = "3";
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("grainfall-conc-{tag}-{}", std::process::id()));
@@ -210,7 +210,7 @@ fn killed_lock_holders_are_taken_over_after_the_timeout_and_the_sweep_finishes_t
         takeovers, 1,
         "the stale lock was taken over {takeovers} times"
     );
-    assert!(t0.elapsed() >= Duration::from_secs(4));
+    assert!(t0.elapsed() >= Duration::from_secs(3));
     let prep = read(&prep_log);
     let resumed = prep
         .lines()

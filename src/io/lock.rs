@@ -438,7 +438,7 @@ fn heartbeat(
 pub enum Event {
     /// The lock is held by someone else (said when first seen and when the holder changes).
     Waiting(Seen),
-    /// The lock is stale and is being taken over.
+    /// The lock was stale and this task has removed it (it takes the lock next).
     TakingOver(Seen),
 }
 
@@ -511,16 +511,20 @@ pub fn acquire(
                 let gone = seen.info.as_ref().is_some_and(holder_gone);
                 match unchanged_since {
                     _ if gone && last.is_some() => {
-                        report(Event::TakingOver(seen.clone()));
+                        // Reported by the one task whose rename won, not by every task
+                        // that found the lock stale at the same moment.
                         if break_stale(path, &seen)? {
+                            report(Event::TakingOver(seen.clone()));
                             took_over = Some(Box::new(seen));
                         }
                         last = None;
                         continue;
                     }
                     Some(t) if t.elapsed() >= timing.stale => {
-                        report(Event::TakingOver(seen.clone()));
+                        // Reported by the one task whose rename won, not by every task
+                        // that found the lock stale at the same moment.
                         if break_stale(path, &seen)? {
+                            report(Event::TakingOver(seen.clone()));
                             took_over = Some(Box::new(seen));
                         }
                         last = None;
