@@ -7,7 +7,8 @@
 //! Hooke, optional Tsuji dashpot, simplified Mindlin with Coulomb cap) with its branches made
 //! selects: a pair that does not touch is evaluated at zero overlap, which gives exactly the
 //! released history's stiffening source, and its outputs are set to zero. Sphere–wall pairs
-//! are few and run through the scalar law.
+//! run through the same law with their own geometry (the wall as a body of infinite radius
+//! and mass), eight or four at a time too.
 
 use super::simd::{Lanes, Scalar, SimdPath, V, V3};
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
