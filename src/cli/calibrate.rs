@@ -106,7 +106,7 @@ fn planned_sweep(base: &SweepFile, dir: &Path, plan: &Plan) -> Result<SweepFile>
         sw.seeds = None;
     }
     sw.validate()
-        .map_err(|(f, m)| anyhow!("the refined sweep: {f}: {m}"))?;
+        .map_err(|e| anyhow!("the refined sweep: {}: {}", e.field, e.message))?;
     Ok(sw)
 }
 

@@ -27,6 +27,7 @@
 //! (`TA3b` is aluminium, beta 0.002, h0 425 mm).
 
 use super::scenario::{locate_key, read_text, toml_error, ScenarioError};
+use crate::error::ValidationError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -124,7 +125,8 @@ impl SweepFile {
     /// Parses and checks sweep text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<SweepFile, ScenarioError> {
         let sw: SweepFile = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
-        sw.validate().map_err(|(field, message)| {
+        sw.validate().map_err(|e| {
+            let ValidationError { field, message, .. } = *e;
             // Keys of [[samples]] are looked up from the first such table on.
             let from = match field.strip_prefix("samples.") {
                 Some(_) => text
@@ -143,38 +145,46 @@ impl SweepFile {
         Ok(sw)
     }
 
-    /// Checks every field; on failure gives (field, message with the allowed range).
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let bad = |f: &str, m: String| Err((f.to_string(), m));
+    /// Checks every field; on failure names the field, the value and the allowed range.
+    pub fn validate(&self) -> Result<(), Box<ValidationError>> {
+        let bad = |f: &str, v: &dyn std::fmt::Display, m: String| {
+            let allowed = m
+                .split_once("(allowed: ")
+                .map_or(String::new(), |(_, a)| a.trim_end_matches(')').to_string());
+            Err(Box::new(ValidationError::new(f, v, &allowed, m)))
+        };
         let word = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric());
         if !word(&self.name.replace(['-', '_'], "x")) {
             return bad(
                 "name",
+                &self.name,
                 format!("'{}' must be letters, digits, - or _", self.name),
             );
         }
         if !(self.prefix.is_empty() || word(&self.prefix)) {
             return bad(
                 "prefix",
+                &self.prefix,
                 format!("'{}' must be letters and digits", self.prefix),
             );
         }
         if let Some(d) = &self.damping {
             if let Err(e) = crate::contact::DampingModel::from_name(d, 0.0) {
-                return bad("damping", e.to_string());
+                return bad("damping", d, e.to_string());
             }
         }
         for (field, list) in [("betas", &self.betas), ("h0_mm", &self.h0_mm)] {
             if list.is_empty() || list.len() > MAX_LEVELS {
                 return bad(
                     field,
+                    &list.len(),
                     format!("{} values (allowed: 1 to {MAX_LEVELS})", list.len()),
                 );
             }
             for (k, v) in list.iter().enumerate() {
                 for w in &list[..k] {
                     if w == v {
-                        return bad(field, format!("{v} is listed twice"));
+                        return bad(field, v, format!("{v} is listed twice"));
                     }
                 }
             }
@@ -183,6 +193,7 @@ impl SweepFile {
             if !(b.is_finite() && (0.0..=1.0).contains(&b)) {
                 return bad(
                     "betas",
+                    &b,
                     format!("{b} is out of range (allowed: 0 <= beta <= 1)"),
                 );
             }
@@ -191,6 +202,7 @@ impl SweepFile {
             if !(h.is_finite() && h > 0.0 && h <= 1.0e5) {
                 return bad(
                     "h0_mm",
+                    &h,
                     format!("{h} is out of range (allowed: 0 < h0_mm <= 100000)"),
                 );
             }
@@ -198,6 +210,7 @@ impl SweepFile {
         if self.samples.is_empty() {
             return bad(
                 "samples",
+                &"none",
                 "no [[samples]] given (allowed: at least one)".into(),
             );
         }
@@ -205,15 +218,21 @@ impl SweepFile {
             if !word(&s.name) {
                 return bad(
                     "samples.name",
+                    &s.name,
                     format!("'{}' must be letters and digits", s.name),
                 );
             }
             if self.samples[..k].iter().any(|o| o.name == s.name) {
-                return bad("samples.name", format!("'{}' is used twice", s.name));
+                return bad(
+                    "samples.name",
+                    &s.name,
+                    format!("'{}' is used twice", s.name),
+                );
             }
             if s.sample_file.is_some() && (s.seeds.is_some() || self.seeds.is_some()) {
                 return bad(
                     "samples.sample_file",
+                    &s.name,
                     format!(
                         "sample '{}' gives a sample_file, which holds one packing: it cannot have seeds (allowed: sample_file or seeds)",
                         s.name
@@ -223,6 +242,7 @@ impl SweepFile {
             if s.scenario.is_empty() {
                 return bad(
                     "samples.scenario",
+                    &"",
                     "empty (allowed: a file or paper:SA, paper:SS)".into(),
                 );
             }
@@ -237,12 +257,13 @@ impl SweepFile {
             if list.is_empty() || list.len() > MAX_SEEDS {
                 return bad(
                     field,
+                    &list.len(),
                     format!("{} seeds (allowed: 1 to {MAX_SEEDS})", list.len()),
                 );
             }
             for (k, v) in list.iter().enumerate() {
                 if list[..k].contains(v) {
-                    return bad(field, format!("seed {v} is listed twice"));
+                    return bad(field, v, format!("seed {v} is listed twice"));
                 }
             }
         }

@@ -307,6 +307,70 @@ where
     String::from_utf8(out).expect("CSV of UTF-8 strings")
 }
 
+/// A number as the time series and snapshot tables write it: nine decimals in scientific
+/// notation (`1.234567890e-3`), infinities as `inf` and `-inf`, NaN as `NaN`.
+pub fn sci9_text(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.9e}")
+    } else if x.is_nan() {
+        "NaN".into()
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+/// [`sci9_text`] as a serde field format, for row types that exist only as table lines; reads
+/// any text Rust reads as an `f64`.
+pub mod sci9 {
+    use serde::{Deserializer, Serializer};
+
+    /// Writes [`super::sci9_text`].
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&super::sci9_text(*x))
+    }
+
+    /// Reads any `f64` text.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        super::display::deserialize(d)
+    }
+}
+
+/// The header line of `T`'s columns (no newline).
+pub fn header<'de, T: Deserialize<'de>>() -> String {
+    columns::<T>().join(",")
+}
+
+/// `row` as one CSV line (no newline) with every field written by `fmt`, for a row type whose
+/// fields are all numbers and which is also stored elsewhere in its own form (a checkpoint, a
+/// JSON result), so that its fields cannot carry a table format. The csv crate writes each
+/// number as the shortest text that reads back to its bits, which is read back here and
+/// handed to `fmt`. Fails (naming the column) on a field that is not a number.
+pub fn numbers_line<'de, T>(row: &T, fmt: fn(f64) -> String) -> Result<String, String>
+where
+    T: Serialize + Deserialize<'de>,
+{
+    let mut wtr = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    wtr.serialize(row).map_err(|e| e.to_string())?;
+    let bytes = wtr.into_inner().map_err(|e| e.to_string())?;
+    let text = String::from_utf8(bytes).map_err(|e| e.to_string())?;
+    let names = columns::<T>();
+    let mut out = Vec::with_capacity(names.len());
+    for (k, field) in text.trim_end_matches(['\r', '\n']).split(',').enumerate() {
+        let x: f64 = field.parse().map_err(|_| {
+            format!(
+                "column {}: '{field}' is not a number",
+                names.get(k).copied().unwrap_or("?")
+            )
+        })?;
+        out.push(fmt(x));
+    }
+    Ok(out.join(","))
+}
+
 /// Numbers as `{}` prints them (the shortest text that reads back to the same bits, without
 /// an exponent), NaN and infinities as an empty field; an empty field reads as NaN, any other
 /// field must be a finite number.

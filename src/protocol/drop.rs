@@ -96,43 +96,6 @@ pub struct SeriesRow {
     pub unbalanced_ratio: f64,
 }
 
-impl SeriesRow {
-    /// Column names of the CSV file, in field order.
-    pub const HEADER: &'static str = "t_s,t_real_s,potential_j,kinetic_j,rotational_j,total_j,elastic_j,damping_j,friction_j,coordination,wall_coordination,unbalanced_ratio";
-
-    /// The row as CSV (an infinite value, such as the ratio before any contact, is written as
-    /// `inf`; a NaN as `NaN`, which the run refuses to write).
-    pub fn csv(&self) -> String {
-        let f = |x: f64| {
-            if x.is_finite() {
-                format!("{x:.9e}")
-            } else if x.is_nan() {
-                "NaN".into()
-            } else if x > 0.0 {
-                "inf".into()
-            } else {
-                "-inf".into()
-            }
-        };
-        [
-            self.t_s,
-            self.t_real_s,
-            self.potential_j,
-            self.kinetic_j,
-            self.rotational_j,
-            self.total_j,
-            self.elastic_j,
-            self.damping_j,
-            self.friction_j,
-            self.coordination,
-            self.wall_coordination,
-            self.unbalanced_ratio,
-        ]
-        .map(f)
-        .join(",")
-    }
-}
-
 /// What a drop measured.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DropResult {

@@ -4,13 +4,27 @@
 use super::{Kept, Output};
 use crate::error::Result;
 use crate::io::sample::write_atomic;
+use crate::io::table;
 use crate::io::vtk::write_vtp;
 use crate::protocol::{Monitor, Protocol, ResumePoint};
 use crate::sim::Simulation;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Header of `first_contact.csv`.
-pub const HEADER: &str = "id,x_m,y_m,z_m,radius_m";
+/// One line of `first_contact.csv`: a sphere's id, position and radius (its fields are the
+/// columns).
+#[derive(Serialize, Deserialize)]
+struct SphereLine {
+    id: u32,
+    #[serde(with = "table::sci9")]
+    x_m: f64,
+    #[serde(with = "table::sci9")]
+    y_m: f64,
+    #[serde(with = "table::sci9")]
+    z_m: f64,
+    #[serde(with = "table::sci9")]
+    radius_m: f64,
+}
 
 /// Writes the two files at the `first_contact` snapshot (nothing at the others).
 pub struct FirstContact {
@@ -30,16 +44,20 @@ impl FirstContact {
 
 /// The spheres of `sim` as CSV: the header, then one line per sphere in slot order.
 pub fn spheres_csv(sim: &Simulation) -> String {
-    let mut s = format!("{HEADER}\n");
     let p = &sim.particles;
-    for i in 0..p.len() {
-        let q = p.pos(i);
-        s += &format!(
-            "{},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            p.id[i], q.x, q.y, q.z, p.radius[i]
-        );
-    }
-    s
+    let rows: Vec<SphereLine> = (0..p.len())
+        .map(|i| {
+            let q = p.pos(i);
+            SphereLine {
+                id: p.id[i],
+                x_m: q.x,
+                y_m: q.y,
+                z_m: q.z,
+                radius_m: p.radius[i],
+            }
+        })
+        .collect();
+    table::to_string(&rows)
 }
 
 impl<P: Protocol> Monitor<P> for FirstContact {
@@ -82,8 +100,17 @@ mod tests {
         Monitor::<DropTest>::snapshot(&mut m, "first_contact", &sim);
         let text = std::fs::read_to_string(dir.join("first_contact.csv")).unwrap();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines[0], HEADER);
+        assert_eq!(lines[0], "id,x_m,y_m,z_m,radius_m");
         assert_eq!(lines.len(), 1 + sim.particles.len());
+        // The text the hand-written writer gave: `{:.9e}` numbers.
+        let q = sim.particles.pos(0);
+        assert_eq!(
+            lines[1],
+            format!(
+                "{},{:.9e},{:.9e},{:.9e},{:.9e}",
+                sim.particles.id[0], q.x, q.y, q.z, sim.particles.radius[0]
+            )
+        );
         // Each line reads back as the sphere's values to the 10 digits written.
         for (i, line) in lines[1..].iter().enumerate() {
             let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
