@@ -10,7 +10,7 @@
 //! run through the same law with their own geometry (the wall as a body of infinite radius
 //! and mass), eight or four at a time too.
 
-use super::simd::{Lanes, Scalar, SimdPath, V, V3};
+use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V, V3};
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
@@ -359,41 +359,17 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     S::store(c.energy[1].add(k), stiff.0);
 }
 
-/// The law for list positions `lo..hi`: full blocks of `S::N`, then the rest one by one with
-/// the same generic code, so the bits do not depend on where a block boundary falls.
-#[inline(always)]
-unsafe fn pair_range<S: Lanes>(c: &PairCtx, lo: usize, hi: usize) {
-    let mut k = lo;
-    while k + S::N <= hi {
-        pair_block::<S>(c, k);
-        k += S::N;
-    }
-    while k < hi {
-        pair_block::<Scalar>(c, k);
-        k += 1;
+impl Blocks for PairCtx {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(&self, k: usize) {
+        pair_block::<S>(self, k)
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pair_range_avx2(c: &PairCtx, lo: usize, hi: usize) {
-    pair_range::<super::simd::Avx2>(c, lo, hi)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn pair_range_avx512(c: &PairCtx, lo: usize, hi: usize) {
-    pair_range::<super::simd::Avx512>(c, lo, hi)
-}
-
-/// Runs the law on list positions `lo..hi` with the chosen instruction set.
-unsafe fn pair_range_on(path: SimdPath, c: &PairCtx, lo: usize, hi: usize) {
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => pair_range_avx512(c, lo, hi),
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => pair_range_avx2(c, lo, hi),
-        _ => pair_range::<Scalar>(c, lo, hi),
+impl Blocks for WallCtx {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(&self, k: usize) {
+        wall_block::<S>(self, k)
     }
 }
 
@@ -513,7 +489,7 @@ pub(super) fn pair_pass(
         let hi = (lo + CONTACT_CHUNK).min(n);
         // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
         // were checked above and the path was checked against the CPU when it was chosen.
-        unsafe { pair_range_on(path, ctx, lo, hi) };
+        unsafe { run_blocks(path, ctx, lo, hi) };
         let mut acc = [0.0; 2];
         // The kernel wrote these positions just now, on this thread.
         let (s0, s1) = unsafe {
@@ -595,43 +571,6 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
             kt_over_kn,
         },
     );
-}
-
-/// As [`pair_range`], for sphere–wall pairs.
-#[inline(always)]
-unsafe fn wall_range<S: Lanes>(c: &WallCtx, lo: usize, hi: usize) {
-    let mut k = lo;
-    while k + S::N <= hi {
-        wall_block::<S>(c, k);
-        k += S::N;
-    }
-    while k < hi {
-        wall_block::<Scalar>(c, k);
-        k += 1;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn wall_range_avx2(c: &WallCtx, lo: usize, hi: usize) {
-    wall_range::<super::simd::Avx2>(c, lo, hi)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn wall_range_avx512(c: &WallCtx, lo: usize, hi: usize) {
-    wall_range::<super::simd::Avx512>(c, lo, hi)
-}
-
-/// Runs the sphere–wall law on list positions `lo..hi` with the chosen instruction set.
-unsafe fn wall_range_on(path: SimdPath, c: &WallCtx, lo: usize, hi: usize) {
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => wall_range_avx512(c, lo, hi),
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => wall_range_avx2(c, lo, hi),
-        _ => wall_range::<Scalar>(c, lo, hi),
-    }
 }
 
 /// The walls as columns for the sphere–wall kernel (a handful of rows, refilled every pass).
@@ -761,7 +700,7 @@ pub(super) fn wall_pass(
         let hi = (lo + CONTACT_CHUNK).min(n);
         // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
         // were checked above and the path was checked against the CPU when it was chosen.
-        unsafe { wall_range_on(path, ctx, lo, hi) };
+        unsafe { run_blocks(path, ctx, lo, hi) };
         // SAFETY: `ch` is this job's own chunk; the kernel wrote positions lo..hi just now,
         // on this thread.
         let (o, s0, s1, f, t, kn, dmp) = unsafe {

@@ -3,7 +3,7 @@
 //! second half kick. Every sum is in an order fixed by the data, never by the threads.
 
 use super::integrate::Cols;
-use super::simd::{Lanes, Scalar, SimdPath, V};
+use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
 use super::{Pipeline, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
@@ -267,58 +267,42 @@ impl Pipeline {
     }
 }
 
-/// Forces of spheres `lo..hi` as if they touched nothing: gravity alone, as the gather's
-/// loop computes it (`Vec3::ZERO + g m`), also into `res` (indexed from `lo`); zero torque and
+/// Spheres that touch nothing: gravity alone, as the gather's loop computes it
+/// (`Vec3::ZERO + g m`), also into the resultants `res` (indexed from `lo`); zero torque and
 /// stiffness.
-#[inline(always)]
-unsafe fn quiet<S: Lanes>(
-    c: &Cols,
+struct Quiet<'a> {
+    c: &'a Cols,
     kmax: *mut f64,
-    lo: usize,
-    hi: usize,
     g: Vec3,
-    res: &mut [Vec3],
-) {
+    lo: usize,
+    res: *mut Vec3,
+}
+
+impl Blocks for Quiet<'_> {
     #[inline(always)]
-    unsafe fn block<S: Lanes>(c: &Cols, kmax: *mut f64, i: usize, g: Vec3, res: &mut [Vec3]) {
+    unsafe fn block<S: Lanes>(&self, i: usize) {
+        let c = self.c;
         let zero = V::<S>::splat(0.0);
         let m = V::<S>(S::load(c.mass.add(i)));
         let mut out = [[0.0f64; 8]; 3];
-        for (a, ga) in [g.x, g.y, g.z].into_iter().enumerate() {
+        for (a, ga) in [self.g.x, self.g.y, self.g.z].into_iter().enumerate() {
             let f = zero + V::splat(ga) * m;
             S::store(c.force[a].add(i), f.0);
             S::store(out[a].as_mut_ptr(), f.0);
             S::store(c.torque[a].add(i), zero.0);
         }
-        S::store(kmax.add(i), zero.0);
-        for (q, r) in res.iter_mut().take(S::N).enumerate() {
+        S::store(self.kmax.add(i), zero.0);
+        let res = std::slice::from_raw_parts_mut(self.res.add(i - self.lo), S::N);
+        for (q, r) in res.iter_mut().enumerate() {
             *r = Vec3::new(out[0][q], out[1][q], out[2][q]);
         }
     }
-    let mut i = lo;
-    while i + S::N <= hi {
-        block::<S>(c, kmax, i, g, &mut res[i - lo..]);
-        i += S::N;
-    }
-    while i < hi {
-        block::<Scalar>(c, kmax, i, g, &mut res[i - lo..]);
-        i += 1;
-    }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn quiet_avx2(c: &Cols, kmax: *mut f64, lo: usize, hi: usize, g: Vec3, res: &mut [Vec3]) {
-    quiet::<super::simd::Avx2>(c, kmax, lo, hi, g, res)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn quiet_avx512(c: &Cols, kmax: *mut f64, lo: usize, hi: usize, g: Vec3, res: &mut [Vec3]) {
-    quiet::<super::simd::Avx512>(c, kmax, lo, hi, g, res)
-}
-
-/// [`quiet`] with the chosen instruction set: spheres `lo..hi` (`res.len() == hi - lo`).
+/// [`Quiet`] for spheres `lo..hi` with the chosen instruction set (`res.len() == hi - lo`).
+///
+/// # Safety
+/// As [`run_blocks`]: the spheres are in bounds of the columns and of `kmax`.
 unsafe fn quiet_on(
     path: SimdPath,
     c: &Cols,
@@ -329,11 +313,12 @@ unsafe fn quiet_on(
     res: &mut [Vec3],
 ) {
     assert!(res.len() == hi - lo);
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => quiet_avx512(c, kmax, lo, hi, g, res),
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => quiet_avx2(c, kmax, lo, hi, g, res),
-        _ => quiet::<Scalar>(c, kmax, lo, hi, g, res),
-    }
+    let q = Quiet {
+        c,
+        kmax,
+        g,
+        lo,
+        res: res.as_mut_ptr(),
+    };
+    run_blocks(path, &q, lo, hi);
 }

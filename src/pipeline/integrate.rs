@@ -6,7 +6,7 @@
 //! - [`damp_and_kick`]: the paper's particle damping on the gathered forces and the second
 //!   half kick, with each sphere's damping power.
 
-use super::simd::{Lanes, Scalar, SimdPath, V, V3};
+use super::simd::{run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
 use crate::columns::Vec3Column;
 use crate::contact::{MassProportional, StiffnessSource};
 use crate::particles::ParticleSet;
@@ -331,29 +331,14 @@ unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
     }
 }
 
-#[inline(always)]
-unsafe fn kick_range<S: Lanes>(c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
-    let mut i = lo;
-    while i + S::N <= hi {
-        kick_block::<S>(c, k, i);
-        i += S::N;
-    }
-    while i < hi {
-        kick_block::<Scalar>(c, k, i);
-        i += 1;
-    }
-}
+/// The damping and kick as a [`Blocks`] kernel over spheres.
+struct Kick<'a>(&'a Cols, &'a KickCtx);
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn kick_avx2(c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
-    kick_range::<super::simd::Avx2>(c, k, lo, hi)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn kick_avx512(c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
-    kick_range::<super::simd::Avx512>(c, k, lo, hi)
+impl Blocks for Kick<'_> {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(&self, i: usize) {
+        kick_block::<S>(self.0, self.1, i)
+    }
 }
 
 /// Damping and second half kick of spheres `lo..hi`.
@@ -361,11 +346,5 @@ unsafe fn kick_avx512(c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
 /// # Safety
 /// As for [`drift`]; `kmax` and `power` have at least `hi` entries.
 pub(super) unsafe fn damp_and_kick(path: SimdPath, c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => kick_avx512(c, k, lo, hi),
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => kick_avx2(c, k, lo, hi),
-        _ => kick_range::<Scalar>(c, k, lo, hi),
-    }
+    run_blocks(path, &Kick(c, k), lo, hi)
 }

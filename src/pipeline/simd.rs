@@ -158,6 +158,59 @@ pub unsafe trait Lanes: Copy {
     fn bits(m: Self::M) -> u32;
 }
 
+/// A kernel over consecutive positions (contacts in list order, or spheres): `block::<S>(k)`
+/// handles the `S::N` positions from `k`. [`run_blocks`] runs it over a range with the chosen
+/// instruction set.
+pub(super) trait Blocks {
+    /// Positions `k..k + S::N`.
+    ///
+    /// # Safety
+    /// As [`Lanes`]: the positions are in bounds of every column the kernel touches, and `S`'s
+    /// instruction set is available.
+    unsafe fn block<S: Lanes>(&self, k: usize);
+}
+
+/// Positions `lo..hi`: full blocks of `S::N`, then the rest one by one with the same generic
+/// code, so the bits do not depend on where a block boundary falls.
+#[inline(always)]
+unsafe fn blocks_range<B: Blocks, S: Lanes>(b: &B, lo: usize, hi: usize) {
+    let mut k = lo;
+    while k + S::N <= hi {
+        b.block::<S>(k);
+        k += S::N;
+    }
+    while k < hi {
+        b.block::<Scalar>(k);
+        k += 1;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn blocks_avx2<B: Blocks>(b: &B, lo: usize, hi: usize) {
+    blocks_range::<B, Avx2>(b, lo, hi)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn blocks_avx512<B: Blocks>(b: &B, lo: usize, hi: usize) {
+    blocks_range::<B, Avx512>(b, lo, hi)
+}
+
+/// Runs `b` over positions `lo..hi` with the instruction set `path`.
+///
+/// # Safety
+/// `path` was checked against the CPU, and `lo..hi` is in bounds of what `b` touches.
+pub(super) unsafe fn run_blocks<B: Blocks>(path: SimdPath, b: &B, lo: usize, hi: usize) {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => blocks_avx512(b, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => blocks_avx2(b, lo, hi),
+        _ => blocks_range::<B, Scalar>(b, lo, hi),
+    }
+}
+
 /// One lane: plain f64 code.
 #[derive(Clone, Copy, Debug)]
 pub struct Scalar;
