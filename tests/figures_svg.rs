@@ -9,21 +9,14 @@
 //! fails too. Data are the markers (`<circle>`), the series lines (`<polyline>` of stroke width
 //! 2) and the box marks (black filled `<rect>`) drawn before the legend.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 fn grainfall(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
-        .args(args)
-        .output()
-        .expect("grainfall runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "grainfall {args:?} failed:\n{text}");
+    let (ok, text) = common::grainfall(args);
+    assert!(ok, "grainfall {args:?} failed:\n{text}");
     text
 }
 

@@ -2,21 +2,10 @@
 //! short drops), results.csv with seed and replicate columns, summary.csv with the scatter,
 //! figures with error bars, and a calibration that counts the scatter between packings.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn grainfall(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
-        .args(args)
-        .output()
-        .expect("grainfall runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (out.status.success(), text)
-}
+use common::grainfall;
+use std::path::PathBuf;
 
 fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap();

@@ -1,21 +1,11 @@
 //! The quick sweep end to end through the command line: sweep, resume after a deleted case,
 //! figures, calibration on synthetic measurements, the HTML report and restitution.
 
+mod common;
+
+use common::grainfall;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn grainfall(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
-        .args(args)
-        .output()
-        .expect("grainfall runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (out.status.success(), text)
-}
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("grainfall-{tag}-{}", std::process::id()));

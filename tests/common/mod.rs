@@ -66,3 +66,18 @@ pub fn expected_failures(dir: &str) -> Vec<(PathBuf, String)> {
         })
         .collect()
 }
+
+/// Runs the `grainfall` binary of this build with `args`: whether it succeeded, and its
+/// standard output followed by its standard error.
+pub fn grainfall(args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(args)
+        .output()
+        .expect("grainfall runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.success(), text)
+}
