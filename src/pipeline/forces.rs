@@ -715,9 +715,9 @@ pub(super) fn wall_pass(
                     col(&cols.force[2]),
                 ],
                 [
-                    col(&cols.torque_i[0]),
-                    col(&cols.torque_i[1]),
-                    col(&cols.torque_i[2]),
+                    col(&cols.torque[0]),
+                    col(&cols.torque[1]),
+                    col(&cols.torque[2]),
                 ],
                 col(&cols.stiffness),
                 col(&cols.damping),

@@ -35,31 +35,20 @@ impl Pipeline {
         let g = params.gravity;
         let half = 0.5 * dt;
         let damping = params.model.damping.particle_damping();
-        let (own_start, adj_start, adj, wall_start) = (
-            &self.own_start,
-            &self.adj_start,
-            &self.adj,
-            &self.wall_start,
-        );
+        let (adj_start, adj, wall_start) = (&self.adj_start, &self.adj, &self.wall_start);
         let np = self.pair_forces.len();
-        // The index was built for this list (`build_adjacency`): every entry of `adj` is a
-        // pair index below `np`, and the ranges cover 0..np. Checked here once, so the loops
-        // below can index without a check per entry.
+        // The index was built for this list (`build_adjacency`): every entry of `adj` is below
+        // 2 np (a pair index, plus np for the pairs where the sphere is j). Checked here once,
+        // so the loops below can index without a check per entry.
         assert!(self.adj_valid && self.adj_pairs == np);
-        assert!(own_start.len() == n + 1 && adj_start.len() == n + 1);
-        assert!(own_start[n] as usize == np && adj_start[n] as usize == adj.len());
+        assert!(adj_start.len() == n + 1 && adj_start[n] as usize == adj.len());
         assert!(wall_start.len() == n + 1 && wall_start[n] as usize == self.wall_forces.len());
         let pf = &self.pair_forces;
         let (pfx, pfy, pfz) = (&pf.force[0][..np], &pf.force[1][..np], &pf.force[2][..np]);
-        let ti = [
-            &pf.torque_i[0][..np],
-            &pf.torque_i[1][..np],
-            &pf.torque_i[2][..np],
-        ];
-        let tj = [
-            &pf.torque_j[0][..np],
-            &pf.torque_j[1][..np],
-            &pf.torque_j[2][..np],
+        let tq = [
+            &pf.torque[0][..2 * np],
+            &pf.torque[1][..2 * np],
+            &pf.torque[2][..2 * np],
         ];
         let pk = &pf.stiffness[..np];
         let wf = &self.wall_forces;
@@ -124,14 +113,13 @@ impl Pipeline {
                     let mut kmax = 0.0f64;
                     let mut npp = 0u16;
                     // In list order: first the pairs where this sphere is j (their i is smaller,
-                    // so they come first in the sorted list), then its own contiguous range.
+                    // so they come first in the sorted list), then its own, one loop over its
+                    // entries (see `Pipeline::adj`). As j, the force enters with its sign
+                    // flipped: f + (-1 F) is f - F, bit for bit.
                     // Branch-free: a pair that does not touch has zero force and torque.
-                    // SAFETY: `adj` holds pair indices below `np` (checked above); every column
-                    // has length `np`.
-                    // SAFETY (the index reads below): i < n, and the index arrays have n + 1
-                    // entries (checked above).
                     // A sphere the kernel did not mark touches no other: its pairs add nothing.
                     let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
+                    // SAFETY: i < n, and the index has n + 1 entries (checked above).
                     let (a0, a1) = unsafe {
                         (
                             *adj_start.get_unchecked(i) as usize,
@@ -139,46 +127,26 @@ impl Pipeline {
                         )
                     };
                     let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                    for &q in unsafe { adj.get_unchecked(a0..a1) } {
-                        let q = q as usize;
-                        unsafe {
-                            let stiff = *pk.get_unchecked(q);
-                            npp += (stiff > 0.0) as u16;
-                            kmax = if stiff > kmax { stiff } else { kmax };
-                            f -= Vec3::new(
-                                *pfx.get_unchecked(q),
-                                *pfy.get_unchecked(q),
-                                *pfz.get_unchecked(q),
-                            );
-                            t += Vec3::new(
-                                *tj[0].get_unchecked(q),
-                                *tj[1].get_unchecked(q),
-                                *tj[2].get_unchecked(q),
-                            );
-                        }
-                    }
-                    let (o0, o1) = unsafe {
-                        (
-                            *own_start.get_unchecked(i) as usize,
-                            *own_start.get_unchecked(i + 1) as usize,
-                        )
-                    };
-                    let (o0, o1) = if skip { (0, 0) } else { (o0, o1) };
-                    for q in o0..o1 {
-                        // SAFETY: own ranges lie within 0..np (checked above).
+                    // SAFETY: the entries are below 2 np (checked above); the force and
+                    // stiffness columns have np entries, the torque columns 2 np.
+                    for &e in unsafe { adj.get_unchecked(a0..a1) } {
+                        let e = e as usize;
+                        let as_j = e >= np;
+                        let q = if as_j { e - np } else { e };
+                        let sign = if as_j { -1.0 } else { 1.0 };
                         unsafe {
                             let stiff = *pk.get_unchecked(q);
                             npp += (stiff > 0.0) as u16;
                             kmax = if stiff > kmax { stiff } else { kmax };
                             f += Vec3::new(
-                                *pfx.get_unchecked(q),
-                                *pfy.get_unchecked(q),
-                                *pfz.get_unchecked(q),
+                                *pfx.get_unchecked(q) * sign,
+                                *pfy.get_unchecked(q) * sign,
+                                *pfz.get_unchecked(q) * sign,
                             );
                             t += Vec3::new(
-                                *ti[0].get_unchecked(q),
-                                *ti[1].get_unchecked(q),
-                                *ti[2].get_unchecked(q),
+                                *tq[0].get_unchecked(e),
+                                *tq[1].get_unchecked(e),
+                                *tq[2].get_unchecked(e),
                             );
                         }
                     }

@@ -171,10 +171,10 @@ impl Serialize for ForceColumns {
 pub struct ForceColumns {
     /// Force on sphere i, N: x, y, z.
     pub force: [Vec<f64>; 3],
-    /// Torque on sphere i, N m: x, y, z.
-    pub torque_i: [Vec<f64>; 3],
-    /// Torque on sphere j, N m: x, y, z.
-    pub torque_j: [Vec<f64>; 3],
+    /// Torques, N m: x, y, z; each column holds every contact's torque on sphere i, then
+    /// every contact's torque on sphere j (length twice the number of contacts), so that the
+    /// gather reads both roles through one index.
+    torque: [Vec<f64>; 3],
     /// Normal stiffness, N/m (0 when not touching).
     pub stiffness: Vec<f64>,
     /// Normal force of a contact dashpot, N.
@@ -193,10 +193,12 @@ impl ForceColumns {
     /// Contact `k`'s result.
     #[inline]
     pub fn get(&self, k: usize) -> ContactForce {
-        let v = |c: &[Vec<f64>; 3]| Vec3::new(c[0][k], c[1][k], c[2][k]);
+        let v = |c: &[Vec<f64>; 3], off: usize| {
+            Vec3::new(c[0][off + k], c[1][off + k], c[2][off + k])
+        };
         ContactForce {
-            force: v(&self.force),
-            torque: [v(&self.torque_i), v(&self.torque_j)],
+            force: v(&self.force, 0),
+            torque: [v(&self.torque, 0), v(&self.torque, self.len())],
             stiffness: self.stiffness[k],
             damping: self.damping[k],
         }
@@ -214,23 +216,22 @@ impl ForceColumns {
         self.resize(0);
         self.resize(v.len());
         for (k, cf) in v.iter().enumerate() {
+            let n = v.len();
             for c in 0..3 {
                 self.force[c][k] = cf.force.get(c);
-                self.torque_i[c][k] = cf.torque[0].get(c);
-                self.torque_j[c][k] = cf.torque[1].get(c);
+                self.torque[c][k] = cf.torque[0].get(c);
+                self.torque[c][n + k] = cf.torque[1].get(c);
             }
             self.stiffness[k] = cf.stiffness;
             self.damping[k] = cf.damping;
         }
     }
     fn resize(&mut self, n: usize) {
-        for c in self
-            .force
-            .iter_mut()
-            .chain(&mut self.torque_i)
-            .chain(&mut self.torque_j)
-        {
+        for c in &mut self.force {
             c.resize(n, 0.0);
+        }
+        for c in &mut self.torque {
+            c.resize(2 * n, 0.0);
         }
         self.stiffness.resize(n, 0.0);
         self.damping.resize(n, 0.0);
@@ -238,19 +239,22 @@ impl ForceColumns {
     /// Column pointers in the kernel's output order.
     #[allow(clippy::wrong_self_convention)]
     fn columns_mut(&mut self) -> [*mut f64; 11] {
+        let n = self.len();
         let [f0, f1, f2] = &mut self.force;
-        let [a0, a1, a2] = &mut self.torque_i;
-        let [b0, b1, b2] = &mut self.torque_j;
+        let [a0, a1, a2] = &mut self.torque;
+        let (a0, a1, a2) = (a0.as_mut_ptr(), a1.as_mut_ptr(), a2.as_mut_ptr());
+        // SAFETY (the `add`s): the torque columns have 2 n entries.
+        let (b0, b1, b2) = unsafe { (a0.add(n), a1.add(n), a2.add(n)) };
         [
             f0.as_mut_ptr(),
             f1.as_mut_ptr(),
             f2.as_mut_ptr(),
-            a0.as_mut_ptr(),
-            a1.as_mut_ptr(),
-            a2.as_mut_ptr(),
-            b0.as_mut_ptr(),
-            b1.as_mut_ptr(),
-            b2.as_mut_ptr(),
+            a0,
+            a1,
+            a2,
+            b0,
+            b1,
+            b2,
             self.stiffness.as_mut_ptr(),
             self.damping.as_mut_ptr(),
         ]
@@ -266,12 +270,12 @@ pub struct Pipeline {
     pub pair_forces: ForceColumns,
     /// Per particle–wall contact forces of the last evaluation.
     pub wall_forces: Vec<ContactForce>,
-    /// For each sphere, the range of pairs in which it is the first sphere (i): the half
-    /// list is sorted by (i, j), so they are contiguous.
-    own_start: Vec<u32>,
-    /// For each sphere, the range into `adj` of the pairs in which it is the second (j).
+    /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
-    /// Pair indices per sphere as j, in list order.
+    /// Each sphere's pairs in the order its sums take them: first those where it is j, as
+    /// `np + k` (k the list position; its torque is the second half of the torque columns),
+    /// then those where it is i, as `k` (the half list is sorted by (i, j), so a sphere's
+    /// pairs as j all come before its pairs as i in list order).
     adj: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,

@@ -134,26 +134,31 @@ impl Pipeline {
         // sphere's pairs as i are one contiguous range, and come after all its pairs as j.
         contacts.sort_if_needed();
         let np = contacts.pair_i.len();
-        self.own_start.clear();
-        self.own_start.resize(n + 1, 0);
+        assert!(2 * np < u32::MAX as usize, "contact list too long for u32 entries");
         self.adj_start.clear();
         self.adj_start.resize(n + 1, 0);
         for k in 0..np {
-            self.own_start[contacts.pair_i[k] as usize + 1] += 1;
+            self.adj_start[contacts.pair_i[k] as usize + 1] += 1;
             self.adj_start[contacts.pair_j[k] as usize + 1] += 1;
         }
         for i in 0..n {
-            self.own_start[i + 1] += self.own_start[i];
             self.adj_start[i + 1] += self.adj_start[i];
         }
         self.adj.clear();
         self.adj.resize(self.adj_start[n] as usize, 0);
         self.tmp_a.clear();
         self.tmp_a.extend_from_slice(&self.adj_start[..n]);
+        // As j first (every pair with this sphere as j has a smaller i, so it comes earlier in
+        // the list), then as i, both in list order.
         for k in 0..np {
             let j = contacts.pair_j[k] as usize;
-            self.adj[self.tmp_a[j] as usize] = k as u32;
+            self.adj[self.tmp_a[j] as usize] = (np + k) as u32;
             self.tmp_a[j] += 1;
+        }
+        for k in 0..np {
+            let i = contacts.pair_i[k] as usize;
+            self.adj[self.tmp_a[i] as usize] = k as u32;
+            self.tmp_a[i] += 1;
         }
         self.adj_pairs = np;
         self.build_wall_index(n, contacts);
