@@ -30,7 +30,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 #[derive(Clone, Copy)]
 struct LawCtx {
     hist: [*mut f64; 4],
-    out: [*mut f64; 11],
+    out: [*mut f64; 15],
     energy: [*mut f64; 2],
     dt: f64,
     hooke: Option<f64>,
@@ -43,7 +43,7 @@ impl LawCtx {
     fn of(model: &ContactModel, dt: f64) -> LawCtx {
         LawCtx {
             hist: [std::ptr::null_mut(); 4],
-            out: [std::ptr::null_mut(); 11],
+            out: [std::ptr::null_mut(); 15],
             energy: [std::ptr::null_mut(); 2],
             dt,
             hooke: match model.normal {
@@ -71,6 +71,8 @@ struct PairCtx {
     radius: *const f64,
     mass: *const f64,
     material: *const u16,
+    /// Number of spheres (the length of every sphere column).
+    np: usize,
     nmat: usize,
     e_star: *const f64,
     friction: *const f64,
@@ -146,6 +148,25 @@ unsafe fn gather3<S: Lanes>(col: [*const f64; 3], idx: S::I) -> V3<S> {
     )
 }
 
+/// `col` at `idx`, from one load where [`Lanes::near`] found the indices consecutive.
+#[inline(always)]
+unsafe fn gi<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: *const f64) -> V<S> {
+    match near {
+        Some((lo, p)) => V(S::load_near(col, lo, p)),
+        None => V(S::gather(col, idx)),
+    }
+}
+
+/// [`gi`] for x, y and z columns.
+#[inline(always)]
+unsafe fn gi3<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: [*const f64; 3]) -> V3<S> {
+    V3::new(
+        gi::<S>(idx, near, col[0]),
+        gi::<S>(idx, near, col[1]),
+        gi::<S>(idx, near, col[2]),
+    )
+}
+
 /// The law for the `S::N` pairs starting at list position `k`.
 #[inline(always)]
 unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
@@ -154,9 +175,12 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     let ii = S::load_idx(c.pi.add(k));
     let jj = S::load_idx(c.pj.add(k));
     // 1. geometry.
-    let pa = gather3::<S>(c.pos, ii);
+    // The first spheres of a block are few and consecutive (the list is sorted by i): one
+    // load and a permute each where they fit in one vector.
+    let near = S::near(ii, c.np);
+    let pa = gi3::<S>(ii, near, c.pos);
     let pb = gather3::<S>(c.pos, jj);
-    let ri = V::<S>(S::gather(c.radius, ii));
+    let ri = gi::<S>(ii, near, c.radius);
     let rj = V::<S>(S::gather(c.radius, jj));
     let d = pb - pa;
     let sum = ri + rj;
@@ -173,12 +197,12 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     let overlap = V::select(touch, sum - dist, zero);
     let li = ri - half * overlap;
     let lj = rj - half * overlap;
-    let va = gather3::<S>(c.vel, ii);
+    let va = gi3::<S>(ii, near, c.vel);
     let vb = gather3::<S>(c.vel, jj);
-    let wa = gather3::<S>(c.omega, ii);
+    let wa = gi3::<S>(ii, near, c.omega);
     let wb = gather3::<S>(c.omega, jj);
     let rel = (va - vb) + (wa.scale(li) + wb.scale(lj)).cross(n);
-    let mi = V::<S>(S::gather(c.mass, ii));
+    let mi = gi::<S>(ii, near, c.mass);
     let mj = V::<S>(S::gather(c.mass, jj));
     let r_eff = ri * rj / (ri + rj);
     let m_dash = match c.law.dashpot {
@@ -349,8 +373,10 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     let w = n.cross(tangential);
     let ti = w.scale(li);
     let tj = w.scale(lj);
+    let fj = -force;
     let outs = [
-        force.x, force.y, force.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, damping,
+        force.x, force.y, force.z, fj.x, fj.y, fj.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, k_n,
+        damping,
     ];
     for (col, v) in c.out.iter().zip(outs) {
         S::store(col.add(k), V::select(touch, v, zero).0);
@@ -458,6 +484,7 @@ pub(super) fn pair_pass(
         radius: ps.radius.as_ptr(),
         mass: ps.mass.as_ptr(),
         material: ps.material.as_ptr(),
+        np,
         nmat,
         e_star: tables.e_star.as_ptr(),
         friction: tables.friction.as_ptr(),

@@ -44,13 +44,17 @@ impl Pipeline {
         assert!(adj_start.len() == n + 1 && adj_start[n] as usize == adj.len());
         assert!(wall_start.len() == n + 1 && wall_start[n] as usize == self.wall_forces.len());
         let pf = &self.pair_forces;
-        let (pfx, pfy, pfz) = (&pf.force[0][..np], &pf.force[1][..np], &pf.force[2][..np]);
+        let fc = [
+            &pf.force[0][..2 * np],
+            &pf.force[1][..2 * np],
+            &pf.force[2][..2 * np],
+        ];
         let tq = [
             &pf.torque[0][..2 * np],
             &pf.torque[1][..2 * np],
             &pf.torque[2][..2 * np],
         ];
-        let pk = &pf.stiffness[..np];
+        let pk = &pf.stiffness[..2 * np];
         let wf = &self.wall_forces;
         self.kmax.resize(n, 0.0);
         self.power.resize(n, 0.0);
@@ -114,8 +118,7 @@ impl Pipeline {
                     let mut npp = 0u16;
                     // In list order: first the pairs where this sphere is j (their i is smaller,
                     // so they come first in the sorted list), then its own, one loop over its
-                    // entries (see `Pipeline::adj`). As j, the force enters with its sign
-                    // flipped: f + (-1 F) is f - F, bit for bit.
+                    // entries (see `Pipeline::adj` and `ForceColumns`).
                     // Branch-free: a pair that does not touch has zero force and torque.
                     // A sphere the kernel did not mark touches no other: its pairs add nothing.
                     let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
@@ -127,21 +130,17 @@ impl Pipeline {
                         )
                     };
                     let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                    // SAFETY: the entries are below 2 np (checked above); the force and
-                    // stiffness columns have np entries, the torque columns 2 np.
+                    // SAFETY: the entries are below 2 np (checked above), the columns' length.
                     for &e in unsafe { adj.get_unchecked(a0..a1) } {
                         let e = e as usize;
-                        let as_j = e >= np;
-                        let q = if as_j { e - np } else { e };
-                        let sign = if as_j { -1.0 } else { 1.0 };
                         unsafe {
-                            let stiff = *pk.get_unchecked(q);
+                            let stiff = *pk.get_unchecked(e);
                             npp += (stiff > 0.0) as u16;
                             kmax = if stiff > kmax { stiff } else { kmax };
                             f += Vec3::new(
-                                *pfx.get_unchecked(q) * sign,
-                                *pfy.get_unchecked(q) * sign,
-                                *pfz.get_unchecked(q) * sign,
+                                *fc[0].get_unchecked(e),
+                                *fc[1].get_unchecked(e),
+                                *fc[2].get_unchecked(e),
                             );
                             t += Vec3::new(
                                 *tq[0].get_unchecked(e),

@@ -167,35 +167,47 @@ impl Serialize for ForceColumns {
 /// Per-contact results of the last evaluation, one column per component, in list order
 /// (the batched kernel stores them as vectors). [`ForceColumns::get`] gives one contact's
 /// [`ContactForce`].
+///
+/// The force, torque and stiffness columns hold each contact twice: first as seen by sphere
+/// i (force on i, torque on i), then as seen by sphere j (force on j, which is the negated
+/// force on i; torque on j), so that the gather sums both roles through one index with one
+/// loop. Negation is exact, and f + (-F) is f - F bit for bit.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ForceColumns {
-    /// Force on sphere i, N: x, y, z.
-    pub force: [Vec<f64>; 3],
-    /// Torques, N m: x, y, z; each column holds every contact's torque on sphere i, then
-    /// every contact's torque on sphere j (length twice the number of contacts), so that the
-    /// gather reads both roles through one index.
+    /// Force on sphere i, then on sphere j, N: x, y, z (2 n entries each).
+    force: [Vec<f64>; 3],
+    /// Torque on sphere i, then on sphere j, N m: x, y, z (2 n entries each).
     torque: [Vec<f64>; 3],
-    /// Normal stiffness, N/m (0 when not touching).
-    pub stiffness: Vec<f64>,
-    /// Normal force of a contact dashpot, N.
-    pub damping: Vec<f64>,
+    /// Normal stiffness, N/m (0 when not touching), twice over (2 n entries).
+    stiffness: Vec<f64>,
+    /// Normal force of a contact dashpot, N (n entries).
+    damping: Vec<f64>,
 }
 
 impl ForceColumns {
     /// Number of contacts.
     pub fn len(&self) -> usize {
-        self.stiffness.len()
+        self.damping.len()
     }
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.stiffness.is_empty()
+        self.damping.is_empty()
+    }
+    /// Contact `k`'s normal stiffness, N/m (0 when not touching).
+    #[inline]
+    pub fn stiffness(&self, k: usize) -> f64 {
+        self.stiffness[k]
+    }
+    /// Contact `k`'s dashpot force, N (0 without one).
+    #[inline]
+    pub fn damping(&self, k: usize) -> f64 {
+        self.damping[k]
     }
     /// Contact `k`'s result.
     #[inline]
     pub fn get(&self, k: usize) -> ContactForce {
-        let v = |c: &[Vec<f64>; 3], off: usize| {
-            Vec3::new(c[0][off + k], c[1][off + k], c[2][off + k])
-        };
+        let v =
+            |c: &[Vec<f64>; 3], off: usize| Vec3::new(c[0][off + k], c[1][off + k], c[2][off + k]);
         ContactForce {
             force: v(&self.force, 0),
             torque: [v(&self.torque, 0), v(&self.torque, self.len())],
@@ -219,45 +231,52 @@ impl ForceColumns {
             let n = v.len();
             for c in 0..3 {
                 self.force[c][k] = cf.force.get(c);
+                self.force[c][n + k] = -cf.force.get(c);
                 self.torque[c][k] = cf.torque[0].get(c);
                 self.torque[c][n + k] = cf.torque[1].get(c);
             }
             self.stiffness[k] = cf.stiffness;
+            self.stiffness[n + k] = cf.stiffness;
             self.damping[k] = cf.damping;
         }
     }
     fn resize(&mut self, n: usize) {
-        for c in &mut self.force {
-            c.resize(n, 0.0);
-        }
-        for c in &mut self.torque {
+        for c in self.force.iter_mut().chain(&mut self.torque) {
             c.resize(2 * n, 0.0);
         }
-        self.stiffness.resize(n, 0.0);
+        self.stiffness.resize(2 * n, 0.0);
         self.damping.resize(n, 0.0);
     }
-    /// Column pointers in the kernel's output order.
+    /// Column pointers in the kernel's output order: force on i (x, y, z), force on j, torque
+    /// on i, torque on j, stiffness as i and as j, dashpot force.
     #[allow(clippy::wrong_self_convention)]
-    fn columns_mut(&mut self) -> [*mut f64; 11] {
+    fn columns_mut(&mut self) -> [*mut f64; 15] {
         let n = self.len();
         let [f0, f1, f2] = &mut self.force;
         let [a0, a1, a2] = &mut self.torque;
+        let (f0, f1, f2) = (f0.as_mut_ptr(), f1.as_mut_ptr(), f2.as_mut_ptr());
         let (a0, a1, a2) = (a0.as_mut_ptr(), a1.as_mut_ptr(), a2.as_mut_ptr());
-        // SAFETY (the `add`s): the torque columns have 2 n entries.
-        let (b0, b1, b2) = unsafe { (a0.add(n), a1.add(n), a2.add(n)) };
-        [
-            f0.as_mut_ptr(),
-            f1.as_mut_ptr(),
-            f2.as_mut_ptr(),
-            a0,
-            a1,
-            a2,
-            b0,
-            b1,
-            b2,
-            self.stiffness.as_mut_ptr(),
-            self.damping.as_mut_ptr(),
-        ]
+        let k = self.stiffness.as_mut_ptr();
+        // SAFETY (the `add`s): these columns have 2 n entries.
+        unsafe {
+            [
+                f0,
+                f1,
+                f2,
+                f0.add(n),
+                f1.add(n),
+                f2.add(n),
+                a0,
+                a1,
+                a2,
+                a0.add(n),
+                a1.add(n),
+                a2.add(n),
+                k,
+                k.add(n),
+                self.damping.as_mut_ptr(),
+            ]
+        }
     }
 }
 

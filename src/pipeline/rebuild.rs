@@ -134,7 +134,10 @@ impl Pipeline {
         // sphere's pairs as i are one contiguous range, and come after all its pairs as j.
         contacts.sort_if_needed();
         let np = contacts.pair_i.len();
-        assert!(2 * np < u32::MAX as usize, "contact list too long for u32 entries");
+        assert!(
+            2 * np < u32::MAX as usize,
+            "contact list too long for u32 entries"
+        );
         self.adj_start.clear();
         self.adj_start.resize(n + 1, 0);
         for k in 0..np {

@@ -132,6 +132,14 @@ pub unsafe trait Lanes: Copy {
     unsafe fn load_idx(p: *const u32) -> Self::I;
     /// Lane l = `base[idx[l]]`.
     unsafe fn gather(base: *const f64, idx: Self::I) -> Self::F;
+    /// A permutation of `N` consecutive values (see [`Lanes::near`]).
+    type P: Copy;
+    /// Where every index of `idx` lies in `lo..lo + N` with `lo + N <= len`: `lo` and the
+    /// permutation that [`Lanes::load_near`] applies; `None` otherwise.
+    fn near(idx: Self::I, len: usize) -> Option<(usize, Self::P)>;
+    /// Lane l = `base[lo + p[l]]`: what [`Lanes::gather`] gives for indices from
+    /// [`Lanes::near`], by one load and one permute.
+    unsafe fn load_near(base: *const f64, lo: usize, p: Self::P) -> Self::F;
     /// a + b.
     fn add(a: Self::F, b: Self::F) -> Self::F;
     /// a - b.
@@ -240,6 +248,15 @@ unsafe impl Lanes for Scalar {
     unsafe fn gather(base: *const f64, idx: u32) -> f64 {
         *base.add(idx as usize)
     }
+    type P = ();
+    #[inline(always)]
+    fn near(idx: u32, len: usize) -> Option<(usize, ())> {
+        ((idx as usize) < len).then_some((idx as usize, ()))
+    }
+    #[inline(always)]
+    unsafe fn load_near(base: *const f64, lo: usize, _: ()) -> f64 {
+        *base.add(lo)
+    }
     #[inline(always)]
     fn add(a: f64, b: f64) -> f64 {
         a + b
@@ -333,6 +350,30 @@ mod x86 {
         unsafe fn gather(base: *const f64, idx: __m128i) -> __m256d {
             _mm256_i32gather_pd::<8>(base, idx)
         }
+        type P = __m256i;
+        #[inline(always)]
+        fn near(idx: __m128i, len: usize) -> Option<(usize, __m256i)> {
+            unsafe {
+                let sw = _mm_shuffle_epi32::<0b01001110>(idx);
+                let (mut a, mut b) = (_mm_min_epu32(idx, sw), _mm_max_epu32(idx, sw));
+                a = _mm_min_epu32(a, _mm_shuffle_epi32::<0b10110001>(a));
+                b = _mm_max_epu32(b, _mm_shuffle_epi32::<0b10110001>(b));
+                let lo = _mm_cvtsi128_si32(a) as u32 as usize;
+                let hi = _mm_cvtsi128_si32(b) as u32 as usize;
+                (hi < lo + 4 && lo + 4 <= len).then(|| {
+                    // Lane l takes the two 32-bit halves 2 r and 2 r + 1 of element r.
+                    let rel = _mm_sub_epi32(idx, _mm_set1_epi32(lo as i32));
+                    let t = _mm256_slli_epi64::<1>(_mm256_cvtepu32_epi64(rel));
+                    let odd = _mm256_add_epi64(t, _mm256_set1_epi64x(1));
+                    (lo, _mm256_or_si256(t, _mm256_slli_epi64::<32>(odd)))
+                })
+            }
+        }
+        #[inline(always)]
+        unsafe fn load_near(base: *const f64, lo: usize, p: __m256i) -> __m256d {
+            let v = _mm256_castpd_ps(_mm256_loadu_pd(base.add(lo)));
+            _mm256_castps_pd(_mm256_permutevar8x32_ps(v, p))
+        }
         #[inline(always)]
         fn add(a: __m256d, b: __m256d) -> __m256d {
             unsafe { _mm256_add_pd(a, b) }
@@ -413,6 +454,28 @@ mod x86 {
         #[inline(always)]
         unsafe fn gather(base: *const f64, idx: __m256i) -> __m512d {
             _mm512_i32gather_pd::<8>(idx, base)
+        }
+        type P = __m512i;
+        #[inline(always)]
+        fn near(idx: __m256i, len: usize) -> Option<(usize, __m512i)> {
+            unsafe {
+                let sw = _mm256_permute2x128_si256::<1>(idx, idx);
+                let (mut a, mut b) = (_mm256_min_epu32(idx, sw), _mm256_max_epu32(idx, sw));
+                a = _mm256_min_epu32(a, _mm256_shuffle_epi32::<0b01001110>(a));
+                b = _mm256_max_epu32(b, _mm256_shuffle_epi32::<0b01001110>(b));
+                a = _mm256_min_epu32(a, _mm256_shuffle_epi32::<0b10110001>(a));
+                b = _mm256_max_epu32(b, _mm256_shuffle_epi32::<0b10110001>(b));
+                let lo = _mm256_cvtsi256_si32(a) as u32 as usize;
+                let hi = _mm256_cvtsi256_si32(b) as u32 as usize;
+                (hi < lo + 8 && lo + 8 <= len).then(|| {
+                    let rel = _mm256_sub_epi32(idx, _mm256_set1_epi32(lo as i32));
+                    (lo, _mm512_cvtepu32_epi64(rel))
+                })
+            }
+        }
+        #[inline(always)]
+        unsafe fn load_near(base: *const f64, lo: usize, p: __m512i) -> __m512d {
+            _mm512_permutexvar_pd(p, _mm512_loadu_pd(base.add(lo)))
         }
         #[inline(always)]
         fn add(a: __m512d, b: __m512d) -> __m512d {
@@ -602,5 +665,95 @@ impl<S: Lanes> Sub for V3<S> {
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
         V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+impl<S: Lanes> Neg for V3<S> {
+    type Output = V3<S>;
+    /// Exact negation of each component (see [`V`]'s `neg`).
+    #[inline(always)]
+    fn neg(self) -> Self {
+        V3::new(-self.x, -self.y, -self.z)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The widest lane count.
+    const MAX_N: usize = 8;
+
+    /// `near` finds exactly the index sets that fit in one vector from their smallest index,
+    /// and `load_near` then gives what `gather` gives, on every path this CPU has.
+    fn check_near<S: Lanes>(path: SimdPath) {
+        let len = 40;
+        let col: Vec<f64> = (0..len).map(|k| 1.5 * k as f64 - 7.25).collect();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |m: u32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % m as u64) as u32
+        };
+        let (mut found, mut missed) = (0, 0);
+        for case in 0..4000 {
+            // Sorted runs (as the pair list's i), shuffled ones, spread ones, and ones at the end.
+            let lo = next(len as u32);
+            let span = [S::N as u32, S::N as u32 + 3, len as u32][case % 3];
+            let mut idx = [0u32; MAX_N];
+            for v in idx.iter_mut().take(S::N) {
+                *v = (lo + next(span)).min(len as u32 - 1);
+            }
+            if case % 2 == 0 {
+                idx[..S::N].sort_unstable();
+            }
+            let (mn, mx) = (
+                idx[..S::N].iter().min().unwrap(),
+                idx[..S::N].iter().max().unwrap(),
+            );
+            let fits = (*mx as usize) < *mn as usize + S::N && *mn as usize + S::N <= len;
+            // SAFETY: the indices are below `len`; `path` is supported (checked by the caller).
+            unsafe {
+                let i = S::load_idx(idx.as_ptr());
+                let want = S::gather(col.as_ptr(), i);
+                let mut a = [0.0; MAX_N];
+                let mut b = [0.0; MAX_N];
+                S::store(a.as_mut_ptr(), want);
+                match S::near(i, len) {
+                    Some((l, p)) => {
+                        assert!(fits, "{path:?}: near for {:?}", &idx[..S::N]);
+                        assert_eq!(l, *mn as usize);
+                        S::store(b.as_mut_ptr(), S::load_near(col.as_ptr(), l, p));
+                        assert_eq!(a, b, "{path:?}: {:?}", &idx[..S::N]);
+                        found += 1;
+                    }
+                    None => {
+                        assert!(!fits, "{path:?}: missed {:?}", &idx[..S::N]);
+                        missed += 1;
+                    }
+                }
+            }
+        }
+        // One lane is always near; wider ones must see both outcomes.
+        assert!(
+            found > 100 && (S::N == 1 || missed > 100),
+            "{path:?}: {found}, {missed}"
+        );
+    }
+
+    #[test]
+    fn near_loads_match_gathers_on_every_path() {
+        for path in SimdPath::all_supported() {
+            // Only paths this CPU supports (the intrinsics need the CPU to have them).
+            match path {
+                SimdPath::Scalar => check_near::<Scalar>(path),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => check_near::<Avx2>(path),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => check_near::<Avx512>(path),
+                #[allow(unreachable_patterns)]
+                _ => {}
+            }
+        }
     }
 }
