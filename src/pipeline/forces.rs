@@ -32,6 +32,8 @@ struct LawCtx {
     hist: [*mut f64; 4],
     out: [*mut f64; 15],
     energy: [*mut f64; 2],
+    /// The outputs' known-zero flags, one per contact (see `ForceColumns`).
+    zero: *mut u8,
     dt: f64,
     hooke: Option<f64>,
     /// 2 beta of a contact dashpot, and whether it uses the particle mass.
@@ -45,6 +47,7 @@ impl LawCtx {
             hist: [std::ptr::null_mut(); 4],
             out: [std::ptr::null_mut(); 15],
             energy: [std::ptr::null_mut(); 2],
+            zero: std::ptr::null_mut(),
             dt,
             hooke: match model.normal {
                 NormalModel::Hertz(_) => None,
@@ -268,14 +271,39 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
 unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
     let zero = V::<S>::splat(0.0);
     if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
-        for col in c.out {
-            S::store(col.add(k), zero.0);
+        // A block that stayed apart since it last wrote its zeros has nothing to write.
+        if !zero_flags::<S>(c.zero, k) {
+            for col in c.out {
+                S::store(col.add(k), zero.0);
+            }
+            S::store(c.energy[0].add(k), zero.0);
+            S::store(c.energy[1].add(k), zero.0);
+            set_zero_flags::<S>(c.zero, k, true);
         }
-        S::store(c.energy[0].add(k), zero.0);
-        S::store(c.energy[1].add(k), zero.0);
         return true;
     }
     false
+}
+
+/// Whether the outputs of the `S::N` contacts from `k` are all known to be zero.
+#[inline(always)]
+unsafe fn zero_flags<S: Lanes>(p: *const u8, k: usize) -> bool {
+    match S::N {
+        8 => std::ptr::read_unaligned(p.add(k) as *const u64) == 0x0101_0101_0101_0101,
+        4 => std::ptr::read_unaligned(p.add(k) as *const u32) == 0x0101_0101,
+        _ => (0..S::N).all(|l| *p.add(k + l) == 1),
+    }
+}
+
+/// Marks the outputs of the `S::N` contacts from `k` as known zero, or not.
+#[inline(always)]
+unsafe fn set_zero_flags<S: Lanes>(p: *mut u8, k: usize, zero: bool) {
+    let b = zero as u8;
+    match S::N {
+        8 => std::ptr::write_unaligned(p.add(k) as *mut u64, 0x0101_0101_0101_0101 * b as u64),
+        4 => std::ptr::write_unaligned(p.add(k) as *mut u32, 0x0101_0101 * b as u32),
+        _ => (0..S::N).for_each(|l| *p.add(k + l) = b),
+    }
 }
 
 /// The contact law for the `S::N` contacts at list position `k` of `c`'s columns: Hertz or
@@ -383,6 +411,7 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     }
     S::store(c.energy[0].add(k), slip.0);
     S::store(c.energy[1].add(k), stiff.0);
+    set_zero_flags::<S>(c.zero, k, false);
 }
 
 impl Blocks for PairCtx {
@@ -434,14 +463,6 @@ impl Clone for Marks {
     }
 }
 
-/// Per-contact scratch: the two energy terms of each contact (slip, stiffening), summed in
-/// list order afterwards so that the ledger does not depend on the lane width.
-#[derive(Clone, Debug, Default)]
-pub(super) struct EnergyColumns {
-    slip: Vec<f64>,
-    stiff: Vec<f64>,
-}
-
 /// Evaluates every sphere–sphere pair of the list; `partials` gets each chunk's (slip,
 /// stiffening) energies, summed in list order.
 #[allow(clippy::too_many_arguments)]
@@ -455,7 +476,6 @@ pub(super) fn pair_pass(
     pair_j: &[u32],
     hist: &mut HistoryColumns,
     out: &mut ForceColumns,
-    scratch: &mut EnergyColumns,
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
     touched: Option<&[AtomicU8]>,
@@ -469,8 +489,6 @@ pub(super) fn pair_pass(
     let nmat = tables.n;
     assert!(ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
     out.resize(n);
-    scratch.slip.resize(n, 0.0);
-    scratch.stiff.resize(n, 0.0);
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -497,7 +515,8 @@ pub(super) fn pair_pass(
                 hist.k.as_mut_ptr(),
             ],
             out: out.columns_mut(),
-            energy: [scratch.slip.as_mut_ptr(), scratch.stiff.as_mut_ptr()],
+            energy: [out.slip.as_mut_ptr(), out.stiff.as_mut_ptr()],
+            zero: out.zero.as_mut_ptr(),
             ..LawCtx::of(model, dt)
         },
         touched: touched.map(|t| {
@@ -509,7 +528,7 @@ pub(super) fn pair_pass(
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     let nchunks = partials.len();
     let parts = Parts::new(partials);
-    let (slip, stiff) = (&scratch.slip, &scratch.stiff);
+    let (slip, stiff) = (&out.slip, &out.stiff);
     let ctx = &ctx;
     crew.for_each(nchunks, &|ch| {
         let lo = ch * CONTACT_CHUNK;
@@ -610,7 +629,6 @@ pub(super) struct WallColumns {
     material: Vec<u32>,
     /// The kernel's per-contact outputs, before they are copied into the contact list.
     out: ForceColumns,
-    energy: EnergyColumns,
 }
 
 impl WallColumns {
@@ -668,8 +686,6 @@ pub(super) fn wall_pass(
     let row0 = if uniform { first_row } else { 0 };
     let w = &mut *scratch;
     w.out.resize(n);
-    w.energy.slip.resize(n, 0.0);
-    w.energy.stiff.resize(n, 0.0);
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -709,7 +725,8 @@ pub(super) fn wall_pass(
                 hist.k.as_mut_ptr(),
             ],
             out: w.out.columns_mut(),
-            energy: [w.energy.slip.as_mut_ptr(), w.energy.stiff.as_mut_ptr()],
+            energy: [w.out.slip.as_mut_ptr(), w.out.stiff.as_mut_ptr()],
+            zero: w.out.zero.as_mut_ptr(),
             ..LawCtx::of(model, dt)
         },
     };
@@ -720,7 +737,7 @@ pub(super) fn wall_pass(
     let nchunks = partials.len();
     let parts = Parts::new(partials);
     let outs = Parts::new(out);
-    let (cols, slip, stiff) = (&w.out, &w.energy.slip, &w.energy.stiff);
+    let (cols, slip, stiff) = (&w.out, &w.out.slip, &w.out.stiff);
     let ctx = &ctx;
     crew.for_each(nchunks, &|ch| {
         let lo = ch * CONTACT_CHUNK;
@@ -880,6 +897,74 @@ mod tests {
     use crate::team::Team;
     use rand::{RngExt, SeedableRng};
 
+    /// The known-zero flags never leave stale outputs: listed pairs apart write zeros once;
+    /// results put back by hand, or a pair that touched, are rewritten when they part again.
+    #[test]
+    fn blocks_that_stay_apart_keep_exact_zero_outputs() {
+        let al = Material::paper_aluminium();
+        let mut ps = ParticleSet::new();
+        let n = 40;
+        for s in 0..n {
+            ps.add_sphere(Vec3::new(0.01 * s as f64, 0.0, 0.0), 0.004, &al, 0)
+                .unwrap();
+        }
+        let pi: Vec<u32> = (0..n as u32 - 1).collect();
+        let pj: Vec<u32> = (1..n as u32).collect();
+        let model = ContactModel::default();
+        let mut tables = PropTables::default();
+        tables.refresh(std::slice::from_ref(&al));
+        for path in SimdPath::all_supported() {
+            let mut hist = HistoryColumns::default();
+            for _ in 0..pi.len() {
+                hist.push(History::default());
+            }
+            let mut out = ForceColumns::default();
+            let mut partials = Vec::new();
+            let mut pass = |ps: &ParticleSet, out: &mut ForceColumns, hist: &mut HistoryColumns| {
+                Team::new(1).scope(|crew| {
+                    pair_pass(
+                        crew,
+                        path,
+                        &model,
+                        &tables,
+                        ps,
+                        &pi,
+                        &pj,
+                        hist,
+                        out,
+                        &mut partials,
+                        2.7e-5,
+                        None,
+                    )
+                })
+            };
+            let all_zero = |out: &ForceColumns| out.iter().all(|c| c == ContactForce::default());
+            pass(&ps, &mut out, &mut hist);
+            assert!(all_zero(&out), "{path:?}: apart");
+            let junk = ContactForce {
+                force: Vec3::new(1.0, 2.0, 3.0),
+                torque: [Vec3::new(4.0, 5.0, 6.0), Vec3::new(7.0, 8.0, 9.0)],
+                stiffness: 10.0,
+                damping: 11.0,
+            };
+            out.set_from(&vec![junk; pi.len()]);
+            pass(&ps, &mut out, &mut hist);
+            assert!(all_zero(&out), "{path:?}: after set_from");
+            // Every pair touches (overlap 1 mm), then all part again.
+            let mut touching = ps.clone();
+            for s in 0..n {
+                touching.set_pos(s, Vec3::new(0.007 * s as f64, 0.0, 0.0));
+            }
+            pass(&touching, &mut out, &mut hist);
+            assert!(out.iter().all(|c| c.stiffness > 0.0), "{path:?}: touching");
+            for k in 0..pi.len() {
+                hist.set(k, History::default());
+            }
+            pass(&ps, &mut out, &mut hist);
+            assert!(all_zero(&out), "{path:?}: parted");
+        }
+    }
+
     /// Random pairs: touching, separated with a live history (released this step), sliding and
     /// sticking; the batched kernel on every supported path must give the reference law's bits.
     #[test]
@@ -965,7 +1050,6 @@ mod tests {
             for path in SimdPath::all_supported() {
                 let mut hist = hist0.clone();
                 let mut out = ForceColumns::default();
-                let mut scratch = EnergyColumns::default();
                 let mut partials = Vec::new();
                 let marks: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
                 Team::new(1).scope(|crew| {
@@ -979,7 +1063,6 @@ mod tests {
                         &pj,
                         &mut hist,
                         &mut out,
-                        &mut scratch,
                         &mut partials,
                         dt,
                         Some(&marks),

@@ -172,7 +172,7 @@ impl Serialize for ForceColumns {
 /// i (force on i, torque on i), then as seen by sphere j (force on j, which is the negated
 /// force on i; torque on j), so that the gather sums both roles through one index with one
 /// loop. Negation is exact, and f + (-F) is f - F bit for bit.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct ForceColumns {
     /// Force on sphere i, then on sphere j, N: x, y, z (2 n entries each).
     force: [Vec<f64>; 3],
@@ -182,6 +182,24 @@ pub struct ForceColumns {
     stiffness: Vec<f64>,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
+    /// The kernel's energy terms per contact, J: friction slip and Mindlin stiffening (summed
+    /// in list order afterwards, so that the ledger does not depend on the lane width).
+    slip: Vec<f64>,
+    stiff: Vec<f64>,
+    /// 1 where every output and energy term of the contact at that position is known to be
+    /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
+    /// Cleared whenever anything else writes the columns.
+    zero: Vec<u8>,
+}
+
+impl PartialEq for ForceColumns {
+    /// The same results (the kernel's scratch is not compared).
+    fn eq(&self, o: &Self) -> bool {
+        self.force == o.force
+            && self.torque == o.torque
+            && self.stiffness == o.stiffness
+            && self.damping == o.damping
+    }
 }
 
 impl ForceColumns {
@@ -241,11 +259,19 @@ impl ForceColumns {
         }
     }
     fn resize(&mut self, n: usize) {
+        if n == self.len() && self.zero.len() == n {
+            return;
+        }
         for c in self.force.iter_mut().chain(&mut self.torque) {
             c.resize(2 * n, 0.0);
         }
         self.stiffness.resize(2 * n, 0.0);
         self.damping.resize(n, 0.0);
+        self.slip.resize(n, 0.0);
+        self.stiff.resize(n, 0.0);
+        // The second halves moved: nothing is known to be zero any more.
+        self.zero.clear();
+        self.zero.resize(n, 0);
     }
     /// Column pointers in the kernel's output order: force on i (x, y, z), force on j, torque
     /// on i, torque on j, stiffness as i and as j, dashpot force.
@@ -334,7 +360,6 @@ pub struct Pipeline {
     touching_entries: usize,
     /// Builds of the sphere–wall list alone so far.
     pub wall_builds: u64,
-    energy_scratch: forces::EnergyColumns,
     wall_scratch: forces::WallColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
@@ -557,7 +582,6 @@ impl Pipeline {
             &contacts.pair_j,
             &mut contacts.pair_hist,
             &mut self.pair_forces,
-            &mut self.energy_scratch,
             &mut self.partial_a,
             dt_hist,
             if self.use_marks {
