@@ -18,7 +18,7 @@ use crate::io::sample::{decode_framed, encode_framed};
 use crate::io::scenario::Scenario;
 use crate::io::vtk::PvdIndex;
 use crate::math::Vec3;
-use crate::pipeline::{ContactForce, ForceColumns, ObservedForces};
+use crate::pipeline::{ForceColumns, ObservedForces};
 use crate::protocol::drop::{DropState, DropTest, SeriesRow};
 use crate::protocol::prepare::{Preparation, PreparationReport, PrepareState};
 use crate::protocol::{Protocol, ResumePoint};
@@ -92,7 +92,7 @@ struct CheckpointRef<'a> {
 #[derive(Serialize)]
 struct ObservedRef<'a> {
     pair_forces: &'a ForceColumns,
-    wall_forces: &'a [ContactForce],
+    wall_forces: &'a ForceColumns,
     resultant: &'a [Vec3],
     contacts_pp: &'a [u16],
     contacts_pw: &'a [u16],
@@ -156,7 +156,7 @@ pub fn encode<P: Checkpointed>(
             } else {
                 ObservedRef {
                     pair_forces: &empty,
-                    wall_forces: &[],
+                    wall_forces: &empty,
                     resultant: &[],
                     contacts_pp: &[],
                     contacts_pw: &[],

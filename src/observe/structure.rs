@@ -68,7 +68,7 @@ pub fn unbalanced_force_ratio(sim: &Simulation) -> f64 {
     }
     let mut sum_contact = 0.0;
     let mut count = 0u64;
-    for cf in pl.pair_forces.iter().chain(pl.wall_forces.iter().copied()) {
+    for cf in pl.pair_forces.iter().chain(pl.wall_forces.iter()) {
         if cf.stiffness > 0.0 {
             sum_contact += cf.force.norm();
             count += 1;

@@ -17,9 +17,13 @@ use crate::contact::{
     ContactInput, ContactModel, DashpotMass, History, NormalModel, TangentialModel,
 };
 use crate::material::PairProps;
+
+#[cfg(test)]
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
-use crate::team::{Crew, Parts};
+#[cfg(test)]
+use crate::team::Crew;
+use crate::team::Parts;
 use crate::walls::WallSet;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -39,6 +43,8 @@ struct LawCtx {
     /// 2 beta of a contact dashpot, and whether it uses the particle mass.
     dashpot: Option<(f64, bool)>,
     mindlin: bool,
+    /// Whether the second body is a wall (its torque entry is then exactly zero).
+    wall: bool,
 }
 
 impl LawCtx {
@@ -58,6 +64,7 @@ impl LawCtx {
                 .contact_dashpot()
                 .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
             mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
+            wall: false,
         }
     }
 }
@@ -65,7 +72,7 @@ impl LawCtx {
 /// Raw views of everything the batched pair kernel reads (see [`LawCtx`] for what it
 /// writes).
 #[derive(Clone, Copy)]
-struct PairCtx {
+pub(super) struct PairCtx {
     pi: *const u32,
     pj: *const u32,
     pos: [*const f64; 3],
@@ -92,7 +99,7 @@ unsafe impl Send for PairCtx {}
 /// Raw views of everything the batched sphere–wall kernel reads: the spheres, and the walls
 /// as columns (a wall's index is its row).
 #[derive(Clone, Copy)]
-struct WallCtx {
+pub(super) struct WallCtx {
     wp: *const u32,
     ww: *const u32,
     pos: [*const f64; 3],
@@ -400,7 +407,8 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     }
     let w = n.cross(tangential);
     let ti = w.scale(li);
-    let tj = w.scale(lj);
+    // A wall has no torque entry (w times a zero lever arm could be -0).
+    let tj = if c.wall { V3::zero() } else { w.scale(lj) };
     let fj = -force;
     let outs = [
         force.x, force.y, force.z, fj.x, fj.y, fj.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, k_n,
@@ -463,31 +471,89 @@ impl Clone for Marks {
     }
 }
 
-/// Evaluates every sphere–sphere pair of the list; `partials` gets each chunk's (slip,
+/// One parallel pass of a batched kernel over a contact list, in chunks of [`CONTACT_CHUNK`]
+/// contacts: each chunk checks its own indices (so the kernel's gathers stay in bounds),
+/// runs the kernel, and sums its (slip, stiffening) energies in list order. Built by
+/// [`pair_job`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
+pub(super) struct ContactJob<'a, C: Blocks> {
+    ctx: C,
+    path: SimdPath,
+    n: usize,
+    /// Index columns and the bound each entry must stay below.
+    checks: [(&'a [u32], u64); 2],
+    slip: *const f64,
+    stiff: *const f64,
+    parts: Parts<'a, [f64; 2]>,
+}
+
+// SAFETY: every chunk writes only its own list positions and its own partial (see `LawCtx`).
+unsafe impl<C: Blocks> Sync for ContactJob<'_, C> {}
+
+impl<C: Blocks> ContactJob<'_, C> {
+    /// Number of chunks.
+    pub(super) fn chunks(&self) -> usize {
+        self.n.div_ceil(CONTACT_CHUNK)
+    }
+
+    /// Chunk `ch` (each chunk exactly once per pass).
+    pub(super) fn run(&self, ch: usize) {
+        let lo = ch * CONTACT_CHUNK;
+        let hi = (lo + CONTACT_CHUNK).min(self.n);
+        for (col, bound) in &self.checks {
+            assert!(
+                max_index(self.path, &col[lo..hi]) < *bound,
+                "a contact list entry out of range"
+            );
+        }
+        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; its indices
+        // were checked just above and the path was checked against the CPU when it was chosen.
+        unsafe { run_blocks(self.path, &self.ctx, lo, hi) };
+        let mut acc = [0.0; 2];
+        // SAFETY: the kernel wrote these positions just now, on this thread.
+        let (s0, s1) = unsafe {
+            (
+                std::slice::from_raw_parts(self.slip.add(lo), hi - lo),
+                std::slice::from_raw_parts(self.stiff.add(lo), hi - lo),
+            )
+        };
+        for (a, b) in s0.iter().zip(s1) {
+            acc[0] += a;
+            acc[1] += b;
+        }
+        // SAFETY: `ch` is this job's own chunk.
+        unsafe { self.parts.chunk(ch, 1)[0] = acc };
+    }
+
+    /// Runs every chunk on `crew` (one phase).
+    #[cfg(test)]
+    pub(super) fn run_all(&self, crew: &Crew) {
+        crew.for_each(self.chunks(), &|c| self.run(c));
+    }
+}
+
+/// The pass over every sphere–sphere pair of the list; `partials` gets each chunk's (slip,
 /// stiffening) energies, summed in list order.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn pair_pass(
-    crew: &Crew,
+pub(super) fn pair_job<'a>(
     path: SimdPath,
     model: &ContactModel,
-    tables: &PropTables,
-    ps: &ParticleSet,
-    pair_i: &[u32],
-    pair_j: &[u32],
-    hist: &mut HistoryColumns,
-    out: &mut ForceColumns,
-    partials: &mut Vec<[f64; 2]>,
+    tables: &'a PropTables,
+    ps: &'a ParticleSet,
+    pair_i: &'a [u32],
+    pair_j: &'a [u32],
+    hist: &'a mut HistoryColumns,
+    out: &'a mut ForceColumns,
+    partials: &'a mut Vec<[f64; 2]>,
     dt: f64,
-    touched: Option<&[AtomicU8]>,
-) {
+    touched: Option<&'a [AtomicU8]>,
+) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
     let np = ps.len();
     assert!(ps.is_consistent());
-    // Indices are checked once here, so the kernel's gathers stay in bounds.
-    assert!(max_index(path, pair_i).max(max_index(path, pair_j)) < np as u64 || n == 0);
     let nmat = tables.n;
-    assert!(ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
+    // Only the per-pair property rows (several materials) read the spheres' materials.
+    assert!(nmat == 1 || ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
     out.resize(n);
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
@@ -526,31 +592,38 @@ pub(super) fn pair_pass(
     };
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-    let nchunks = partials.len();
-    let parts = Parts::new(partials);
-    let (slip, stiff) = (&out.slip, &out.stiff);
-    let ctx = &ctx;
-    crew.for_each(nchunks, &|ch| {
-        let lo = ch * CONTACT_CHUNK;
-        let hi = (lo + CONTACT_CHUNK).min(n);
-        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
-        // were checked above and the path was checked against the CPU when it was chosen.
-        unsafe { run_blocks(path, ctx, lo, hi) };
-        let mut acc = [0.0; 2];
-        // The kernel wrote these positions just now, on this thread.
-        let (s0, s1) = unsafe {
-            (
-                std::slice::from_raw_parts(slip.as_ptr().add(lo), hi - lo),
-                std::slice::from_raw_parts(stiff.as_ptr().add(lo), hi - lo),
-            )
-        };
-        for (a, b) in s0.iter().zip(s1) {
-            acc[0] += a;
-            acc[1] += b;
-        }
-        // SAFETY: `ch` is this job's own chunk.
-        unsafe { parts.chunk(ch, 1)[0] = acc };
-    });
+    ContactJob {
+        ctx,
+        path,
+        n,
+        checks: [(pair_i, np as u64), (pair_j, np as u64)],
+        slip: out.slip.as_ptr(),
+        stiff: out.stiff.as_ptr(),
+        parts: Parts::new(partials),
+    }
+}
+
+/// [`pair_job`] run as one phase on `crew`.
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn pair_pass(
+    crew: &Crew,
+    path: SimdPath,
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    pair_i: &[u32],
+    pair_j: &[u32],
+    hist: &mut HistoryColumns,
+    out: &mut ForceColumns,
+    partials: &mut Vec<[f64; 2]>,
+    dt: f64,
+    touched: Option<&[AtomicU8]>,
+) {
+    pair_job(
+        path, model, tables, ps, pair_i, pair_j, hist, out, partials, dt, touched,
+    )
+    .run_all(crew);
 }
 
 /// The law for the `S::N` sphere–wall pairs starting at list position `k`: the geometry of
@@ -627,8 +700,6 @@ pub(super) struct WallColumns {
     vel: [Vec<f64>; 3],
     active: Vec<f64>,
     material: Vec<u32>,
-    /// The kernel's per-contact outputs, before they are copied into the contact list.
-    out: ForceColumns,
 }
 
 impl WallColumns {
@@ -655,37 +726,35 @@ impl WallColumns {
     }
 }
 
-/// Evaluates every sphere–wall pair through the batched kernel, in parallel chunks.
+/// The pass over every sphere–wall pair, writing `out`; `partials` gets each chunk's (slip,
+/// stiffening) energies, summed in list order.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn wall_pass(
-    crew: &Crew,
+pub(super) fn wall_job<'a>(
     path: SimdPath,
     model: &ContactModel,
-    tables: &PropTables,
-    ps: &ParticleSet,
+    tables: &'a PropTables,
+    ps: &'a ParticleSet,
     walls: &WallSet,
-    wall_p: &[u32],
-    wall_w: &[u32],
-    hist: &mut HistoryColumns,
-    out: &mut Vec<ContactForce>,
-    scratch: &mut WallColumns,
-    partials: &mut Vec<[f64; 2]>,
+    wall_p: &'a [u32],
+    wall_w: &'a [u32],
+    hist: &'a mut HistoryColumns,
+    out: &'a mut ForceColumns,
+    scratch: &'a mut WallColumns,
+    partials: &'a mut Vec<[f64; 2]>,
     dt: f64,
-) {
+) -> ContactJob<'a, WallCtx> {
     let n = wall_p.len();
     assert!(wall_w.len() == n && hist.len() == n && hist.is_consistent());
     assert!(ps.is_consistent());
-    // Indices are checked once here, so the kernel's gathers stay in bounds.
-    assert!(max_index(path, wall_p) < ps.len() as u64 || n == 0);
-    assert!(max_index(path, wall_w) < walls.len() as u64 || n == 0);
     let nmat = tables.n;
-    assert!(ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
     scratch.fill(walls);
     let uniform = nmat == 1 && scratch.material.windows(2).all(|w| w[0] == w[1]);
+    // Only the per-pair property rows read the spheres' materials.
+    assert!(uniform || ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
     let first_row = scratch.material.first().copied().unwrap_or(0) as usize;
     let row0 = if uniform { first_row } else { 0 };
-    let w = &mut *scratch;
-    w.out.resize(n);
+    let w = &*scratch;
+    out.resize(n);
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -724,65 +793,49 @@ pub(super) fn wall_pass(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
-            out: w.out.columns_mut(),
-            energy: [w.out.slip.as_mut_ptr(), w.out.stiff.as_mut_ptr()],
-            zero: w.out.zero.as_mut_ptr(),
+            out: out.columns_mut(),
+            energy: [out.slip.as_mut_ptr(), out.stiff.as_mut_ptr()],
+            zero: out.zero.as_mut_ptr(),
+            wall: true,
             ..LawCtx::of(model, dt)
         },
     };
     assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);
-    out.resize(n, ContactForce::default());
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-    let nchunks = partials.len();
-    let parts = Parts::new(partials);
-    let outs = Parts::new(out);
-    let (cols, slip, stiff) = (&w.out, &w.out.slip, &w.out.stiff);
-    let ctx = &ctx;
-    crew.for_each(nchunks, &|ch| {
-        let lo = ch * CONTACT_CHUNK;
-        let hi = (lo + CONTACT_CHUNK).min(n);
-        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the indices
-        // were checked above and the path was checked against the CPU when it was chosen.
-        unsafe { run_blocks(path, ctx, lo, hi) };
-        // SAFETY: `ch` is this job's own chunk; the kernel wrote positions lo..hi just now,
-        // on this thread.
-        let (o, s0, s1, f, t, kn, dmp) = unsafe {
-            let col = |c: &Vec<f64>| std::slice::from_raw_parts(c.as_ptr().add(lo), hi - lo);
-            (
-                outs.chunk(ch, CONTACT_CHUNK),
-                col(slip),
-                col(stiff),
-                [
-                    col(&cols.force[0]),
-                    col(&cols.force[1]),
-                    col(&cols.force[2]),
-                ],
-                [
-                    col(&cols.torque[0]),
-                    col(&cols.torque[1]),
-                    col(&cols.torque[2]),
-                ],
-                col(&cols.stiffness),
-                col(&cols.damping),
-            )
-        };
-        for (q, cf) in o.iter_mut().enumerate() {
-            *cf = ContactForce {
-                force: Vec3::new(f[0][q], f[1][q], f[2][q]),
-                torque: [Vec3::new(t[0][q], t[1][q], t[2][q]), Vec3::ZERO],
-                stiffness: kn[q],
-                damping: dmp[q],
-            };
-        }
-        let mut acc = [0.0; 2];
-        for (a, b) in s0.iter().zip(s1) {
-            acc[0] += a;
-            acc[1] += b;
-        }
-        // SAFETY: `ch` is this job's own chunk.
-        unsafe { parts.chunk(ch, 1)[0] = acc };
-    });
+    ContactJob {
+        ctx,
+        path,
+        n,
+        checks: [(wall_p, ps.len() as u64), (wall_w, walls.len() as u64)],
+        slip: out.slip.as_ptr(),
+        stiff: out.stiff.as_ptr(),
+        parts: Parts::new(partials),
+    }
+}
+
+/// [`wall_job`] run as one phase on `crew`.
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn wall_pass(
+    crew: &Crew,
+    path: SimdPath,
+    model: &ContactModel,
+    tables: &PropTables,
+    ps: &ParticleSet,
+    walls: &WallSet,
+    wall_p: &[u32],
+    wall_w: &[u32],
+    hist: &mut HistoryColumns,
+    out: &mut ForceColumns,
+    scratch: &mut WallColumns,
+    partials: &mut Vec<[f64; 2]>,
+    dt: f64,
+) {
+    wall_job(
+        path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
+    )
+    .run_all(crew);
 }
 
 /// The scalar reference for one sphere–wall pair: the force of wall `w` on sphere `i` by
@@ -1209,7 +1262,7 @@ mod tests {
                 );
                 for path in SimdPath::all_supported() {
                     let mut hist = hist0.clone();
-                    let mut out = Vec::new();
+                    let mut out = ForceColumns::default();
                     let mut scratch = WallColumns::default();
                     let mut partials = Vec::new();
                     Team::new(1).scope(|crew| {
@@ -1241,9 +1294,9 @@ mod tests {
                     };
                     for (k, w) in want.iter().enumerate() {
                         assert!(
-                            bits(&out[k]) == bits(w),
+                            bits(&out.get(k)) == bits(w),
                             "{nmat} materials, rigid wall {rigid_wall}, {damping}, {path:?}, entry {k}: {:?} vs {w:?}",
-                            out[k]
+                            out.get(k)
                         );
                     }
                     assert!(

@@ -156,7 +156,8 @@ impl Pipeline {
                             *wall_start.get_unchecked(i + 1) as usize,
                         )
                     };
-                    for cf in &wf[w0..w1] {
+                    for q in w0..w1 {
+                        let cf = wf.get(q);
                         npw += (cf.stiffness > 0.0) as u16;
                         kmax = if cf.stiffness > kmax {
                             cf.stiffness

@@ -313,8 +313,9 @@ pub struct Pipeline {
     tables: PropTables,
     /// Per-contact forces of the last evaluation (same order as the contact set's pairs).
     pub pair_forces: ForceColumns,
-    /// Per particle–wall contact forces of the last evaluation.
-    pub wall_forces: Vec<ContactForce>,
+    /// Per particle–wall contact forces of the last evaluation (the wall is the second body;
+    /// its torque entry is zero).
+    pub wall_forces: ForceColumns,
     /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
     /// Each sphere's pairs in the order its sums take them: first those where it is j, as
@@ -403,7 +404,7 @@ impl Pipeline {
     pub fn observed(&self) -> ObservedForces {
         ObservedForces {
             pair_forces: self.pair_forces.to_vec(),
-            wall_forces: self.wall_forces.clone(),
+            wall_forces: self.wall_forces.to_vec(),
             resultant: self.resultant.clone(),
             contacts_pp: self.contacts_pp.clone(),
             contacts_pw: self.contacts_pw.clone(),
@@ -413,7 +414,7 @@ impl Pipeline {
     /// Puts back what the observers read, as saved by [`Pipeline::observed`].
     pub fn restore_observed(&mut self, o: ObservedForces) {
         self.pair_forces.set_from(&o.pair_forces);
-        self.wall_forces = o.wall_forces;
+        self.wall_forces.set_from(&o.wall_forces);
         self.resultant = o.resultant;
         self.contacts_pp = o.contacts_pp;
         self.contacts_pw = o.contacts_pw;
@@ -572,8 +573,8 @@ impl Pipeline {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
-        forces::pair_pass(
-            crew,
+        // The sphere pairs and the sphere–wall pairs in one phase (one barrier).
+        let pair_job = forces::pair_job(
             path,
             model,
             &self.tables,
@@ -590,8 +591,7 @@ impl Pipeline {
                 None
             },
         );
-        forces::wall_pass(
-            crew,
+        let wall_job = forces::wall_job(
             path,
             model,
             &self.tables,
@@ -605,12 +605,21 @@ impl Pipeline {
             &mut self.partial_b,
             dt_hist,
         );
+        let np_chunks = pair_job.chunks();
+        crew.for_each(np_chunks + wall_job.chunks(), &|c| {
+            if c < np_chunks {
+                pair_job.run(c)
+            } else {
+                wall_job.run(c - np_chunks)
+            }
+        });
         // Wall totals, in wall-pair order.
         for w in walls.walls.iter_mut() {
             w.force = Vec3::ZERO;
         }
+        let wf = &self.wall_forces.force;
         for (k, &w) in contacts.wall_w.iter().enumerate() {
-            walls.walls[w as usize].force -= self.wall_forces[k].force;
+            walls.walls[w as usize].force -= Vec3::new(wf[0][k], wf[1][k], wf[2][k]);
         }
         self.gather_and_kick(crew, params, particles, dt_hist, kick);
         // Summed as u64 lanes, which vectorise.
@@ -665,10 +674,10 @@ impl Pipeline {
                 sum += damping * (ps.vel(i) - ps.vel(j)).dot(d) / d.norm();
             }
         }
-        for (k, cf) in self.wall_forces.iter().enumerate() {
-            if cf.damping != 0.0 {
+        for (k, &damping) in self.wall_forces.damping.iter().enumerate() {
+            if damping != 0.0 {
                 let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
-                sum -= cf.damping * (ps.vel(i) - w.velocity).dot(w.normal);
+                sum -= damping * (ps.vel(i) - w.velocity).dot(w.normal);
             }
         }
         sum

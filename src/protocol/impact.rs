@@ -475,7 +475,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     let forces = |s: &Simulation| -> (f64, f64) {
         let pl = s.pipeline();
         let mut f = Vec3::ZERO;
-        for c in pl.pair_forces.iter().chain(pl.wall_forces.iter().copied()) {
+        for c in pl.pair_forces.iter().chain(pl.wall_forces.iter()) {
             f += c.force;
         }
         let n = normal(s);
