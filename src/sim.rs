@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use crate::material::Material;
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
-use crate::pipeline::{EnergyLedger, Pipeline, StepParams};
+use crate::pipeline::{EnergyLedger, Pipeline, Sets, StepParams};
 use crate::team::{Crew, Team};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
@@ -344,12 +344,14 @@ impl Simulation {
     fn step_inner(&mut self, crew: &Crew) {
         self.pipeline.step(
             crew,
-            &self.params,
-            &self.materials,
-            &mut self.particles,
-            &mut self.walls,
-            &mut self.contacts,
-            &mut self.ledger,
+            Sets {
+                params: &self.params,
+                materials: &self.materials,
+                particles: &mut self.particles,
+                walls: &mut self.walls,
+                contacts: &mut self.contacts,
+                ledger: &mut self.ledger,
+            },
             &mut self.forces_stale,
         );
         self.steps += 1;
@@ -436,12 +438,14 @@ impl Simulation {
         self.with_crew(|s, crew| {
             s.pipeline.step_evaluate_only(
                 crew,
-                &s.params,
-                &s.materials,
-                &mut s.particles,
-                &mut s.walls,
-                &mut s.contacts,
-                &mut s.ledger,
+                Sets {
+                    params: &s.params,
+                    materials: &s.materials,
+                    particles: &mut s.particles,
+                    walls: &mut s.walls,
+                    contacts: &mut s.contacts,
+                    ledger: &mut s.ledger,
+                },
             );
             s.forces_stale = false;
         });

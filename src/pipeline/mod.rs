@@ -386,6 +386,24 @@ pub struct ObservedForces {
     pub contacts_pw: Vec<u16>,
 }
 
+/// The sets a step reads and advances (rapier-style: the data, apart from the pipeline that
+/// steps it): the parameters and materials it reads, the spheres, walls, contacts and energy
+/// ledger it advances.
+pub struct Sets<'a> {
+    /// Time step, gravity, contact law and skin.
+    pub params: &'a StepParams,
+    /// The materials, by index.
+    pub materials: &'a [Material],
+    /// The spheres.
+    pub particles: &'a mut ParticleSet,
+    /// The walls.
+    pub walls: &'a mut WallSet,
+    /// The contact lists and their histories.
+    pub contacts: &'a mut ContactSet,
+    /// The energy bookkeeping.
+    pub ledger: &'a mut EnergyLedger,
+}
+
 impl Pipeline {
     /// Largest (contact stiffness / sphere mass), 1/s², and largest squared sphere speed
     /// (half-step velocities), m²/s², of the last evaluation; zeros unless `track_dt` is set.
@@ -422,24 +440,31 @@ impl Pipeline {
 
     /// Advances the state by one step. `forces_stale` asks for a force evaluation at the
     /// current state first (after the state was set or edited by hand).
-    #[allow(clippy::too_many_arguments)]
-    pub fn step(
-        &mut self,
-        crew: &Crew,
-        params: &StepParams,
-        materials: &[Material],
-        particles: &mut ParticleSet,
-        walls: &mut WallSet,
-        contacts: &mut ContactSet,
-        ledger: &mut EnergyLedger,
-        forces_stale: &mut bool,
-    ) {
+    pub fn step(&mut self, crew: &Crew, sets: Sets<'_>, forces_stale: &mut bool) {
+        let Sets {
+            params,
+            materials,
+            particles,
+            walls,
+            contacts,
+            ledger,
+        } = sets;
         let dt = params.dt;
         // Only an explicit request re-evaluates: a state read back from a file carries the
         // forces of its last step, and re-evaluating them would not be bit-identical.
         if *forces_stale {
             self.evaluate(
-                crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
+                crew,
+                Sets {
+                    params,
+                    materials,
+                    particles,
+                    walls,
+                    contacts,
+                    ledger,
+                },
+                0.0,
+                false,
             );
             *forces_stale = false;
         }
@@ -515,46 +540,40 @@ impl Pipeline {
         }
         // 4-5. forces, gather, second half kick.
         self.evaluate(
-            crew, params, materials, particles, walls, contacts, ledger, dt, true,
+            crew,
+            Sets {
+                params,
+                materials,
+                particles,
+                walls,
+                contacts,
+                ledger,
+            },
+            dt,
+            true,
         );
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
-    #[allow(clippy::too_many_arguments)]
-    pub fn step_evaluate_only(
-        &mut self,
-        crew: &Crew,
-        params: &StepParams,
-        materials: &[Material],
-        particles: &mut ParticleSet,
-        walls: &mut WallSet,
-        contacts: &mut ContactSet,
-        ledger: &mut EnergyLedger,
-    ) {
-        if contacts.needs_rebuild {
-            self.rebuild(params, particles, walls, contacts);
+    pub fn step_evaluate_only(&mut self, crew: &Crew, sets: Sets<'_>) {
+        if sets.contacts.needs_rebuild {
+            self.rebuild(sets.params, sets.particles, sets.walls, sets.contacts);
         }
-        self.evaluate(
-            crew, params, materials, particles, walls, contacts, ledger, 0.0, false,
-        );
+        self.evaluate(crew, sets, 0.0, false);
     }
 
     /// Computes all forces at the current positions with the current (half-step) velocities;
     /// advances contact history by `dt_hist` (0: evaluate only). With `kick`, finishes the step
     /// with the second half kick and accounts the step's dissipation in the ledger.
-    #[allow(clippy::too_many_arguments)]
-    fn evaluate(
-        &mut self,
-        crew: &Crew,
-        params: &StepParams,
-        materials: &[Material],
-        particles: &mut ParticleSet,
-        walls: &mut WallSet,
-        contacts: &mut ContactSet,
-        ledger: &mut EnergyLedger,
-        dt_hist: f64,
-        kick: bool,
-    ) {
+    fn evaluate(&mut self, crew: &Crew, sets: Sets<'_>, dt_hist: f64, kick: bool) {
+        let Sets {
+            params,
+            materials,
+            particles,
+            walls,
+            contacts,
+            ledger,
+        } = sets;
         let n = particles.len();
         if contacts.pos_at_build.len() != n || contacts.wall_at_build.len() != walls.len() {
             self.rebuild(params, particles, walls, contacts);
