@@ -56,6 +56,16 @@ impl Pipeline {
         ];
         let pk = &pf.stiffness[..2 * np];
         let wf = &self.wall_forces;
+        let nw = wf.len();
+        let (wfc, wtq, wk) = (
+            [&wf.force[0][..nw], &wf.force[1][..nw], &wf.force[2][..nw]],
+            [
+                &wf.torque[0][..nw],
+                &wf.torque[1][..nw],
+                &wf.torque[2][..nw],
+            ],
+            &wf.stiffness[..nw],
+        );
         self.kmax.resize(n, 0.0);
         self.power.resize(n, 0.0);
         let cols = super::integrate::Cols::of(particles);
@@ -156,16 +166,23 @@ impl Pipeline {
                             *wall_start.get_unchecked(i + 1) as usize,
                         )
                     };
+                    // SAFETY: the wall ranges lie within the wall pairs (checked above).
                     for q in w0..w1 {
-                        let cf = wf.get(q);
-                        npw += (cf.stiffness > 0.0) as u16;
-                        kmax = if cf.stiffness > kmax {
-                            cf.stiffness
-                        } else {
-                            kmax
-                        };
-                        f += cf.force;
-                        t += cf.torque[0];
+                        unsafe {
+                            let stiff = *wk.get_unchecked(q);
+                            npw += (stiff > 0.0) as u16;
+                            kmax = if stiff > kmax { stiff } else { kmax };
+                            f += Vec3::new(
+                                *wfc[0].get_unchecked(q),
+                                *wfc[1].get_unchecked(q),
+                                *wfc[2].get_unchecked(q),
+                            );
+                            t += Vec3::new(
+                                *wtq[0].get_unchecked(q),
+                                *wtq[1].get_unchecked(q),
+                                *wtq[2].get_unchecked(q),
+                            );
+                        }
                     }
                     // SAFETY: i < n = mass.len().
                     let m = unsafe { *mass.get_unchecked(i) };
