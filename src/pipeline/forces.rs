@@ -35,7 +35,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 struct LawCtx {
     hist: [*mut f64; 4],
     out: [*mut f64; 15],
-    energy: [*mut f64; 2],
+    /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
+    /// [`EnergySums`]); set per chunk by [`ContactJob::run`].
+    sums: *mut EnergySums,
     /// The outputs' known-zero flags, one per contact (see `ForceColumns`).
     zero: *mut u8,
     dt: f64,
@@ -52,7 +54,7 @@ impl LawCtx {
         LawCtx {
             hist: [std::ptr::null_mut(); 4],
             out: [std::ptr::null_mut(); 15],
-            energy: [std::ptr::null_mut(); 2],
+            sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
             dt,
             hooke: match model.normal {
@@ -283,8 +285,6 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
             for col in c.out {
                 S::store(col.add(k), zero.0);
             }
-            S::store(c.energy[0].add(k), zero.0);
-            S::store(c.energy[1].add(k), zero.0);
             set_zero_flags::<S>(c.zero, k, true);
         }
         return true;
@@ -417,8 +417,16 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     for (col, v) in c.out.iter().zip(outs) {
         S::store(col.add(k), V::select(touch, v, zero).0);
     }
-    S::store(c.energy[0].add(k), slip.0);
-    S::store(c.energy[1].add(k), stiff.0);
+    // Each contact's energies go to the running sum of its list position mod 8, in list order
+    // within each (a block of N lanes starts at a multiple of N within the chunk, and the
+    // chunks at multiples of 8): the same sums whatever the lane width. Apart blocks add
+    // nothing, which is what adding their zeros would do (a sum that starts at +0 is never -0).
+    let sums = &mut *c.sums;
+    let l = k % 8;
+    for (acc, v) in sums.0.iter_mut().zip([slip, stiff]) {
+        let p = acc.as_mut_ptr().add(l);
+        S::store(p, (V::<S>(S::load(p)) + v).0);
+    }
     set_zero_flags::<S>(c.zero, k, false);
 }
 
@@ -471,25 +479,62 @@ impl Clone for Marks {
     }
 }
 
+/// A chunk's running (slip, stiffening) energy sums, J, one per list position mod 8, each in
+/// list order; [`EnergySums::total`] combines them in a fixed order.
+#[derive(Clone, Copy, Default)]
+pub(super) struct EnergySums([[f64; 8]; 2]);
+
+impl EnergySums {
+    /// Adds the energies of the contact at list position `k` (the reference order).
+    #[cfg(test)]
+    fn add(&mut self, k: usize, e: [f64; 2]) {
+        self.0[0][k % 8] += e[0];
+        self.0[1][k % 8] += e[1];
+    }
+    /// (slip, stiffening) of the chunk: the eight sums combined pairwise, in a fixed order.
+    fn total(&self) -> [f64; 2] {
+        self.0
+            .map(|a| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])))
+    }
+}
+
+/// Gives a kernel context its chunk's energy sums.
+pub(super) trait WithSums: Blocks + Copy {
+    /// The context, summing into `sums`.
+    fn with_sums(self, sums: *mut EnergySums) -> Self;
+}
+
+impl WithSums for PairCtx {
+    fn with_sums(mut self, sums: *mut EnergySums) -> Self {
+        self.law.sums = sums;
+        self
+    }
+}
+
+impl WithSums for WallCtx {
+    fn with_sums(mut self, sums: *mut EnergySums) -> Self {
+        self.law.sums = sums;
+        self
+    }
+}
+
 /// One parallel pass of a batched kernel over a contact list, in chunks of [`CONTACT_CHUNK`]
 /// contacts: each chunk checks its own indices (so the kernel's gathers stay in bounds),
 /// runs the kernel, and sums its (slip, stiffening) energies in list order. Built by
 /// [`pair_job`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
-pub(super) struct ContactJob<'a, C: Blocks> {
+pub(super) struct ContactJob<'a, C: WithSums> {
     ctx: C,
     path: SimdPath,
     n: usize,
     /// Index columns and the bound each entry must stay below.
     checks: [(&'a [u32], u64); 2],
-    slip: *const f64,
-    stiff: *const f64,
     parts: Parts<'a, [f64; 2]>,
 }
 
 // SAFETY: every chunk writes only its own list positions and its own partial (see `LawCtx`).
-unsafe impl<C: Blocks> Sync for ContactJob<'_, C> {}
+unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
-impl<C: Blocks> ContactJob<'_, C> {
+impl<C: WithSums> ContactJob<'_, C> {
     /// Number of chunks.
     pub(super) fn chunks(&self) -> usize {
         self.n.div_ceil(CONTACT_CHUNK)
@@ -505,23 +550,14 @@ impl<C: Blocks> ContactJob<'_, C> {
                 "a contact list entry out of range"
             );
         }
+        let mut sums = EnergySums::default();
+        let ctx = self.ctx.with_sums(&mut sums);
         // SAFETY: chunk `ch` owns list positions lo..hi of every output column; its indices
-        // were checked just above and the path was checked against the CPU when it was chosen.
-        unsafe { run_blocks(self.path, &self.ctx, lo, hi) };
-        let mut acc = [0.0; 2];
-        // SAFETY: the kernel wrote these positions just now, on this thread.
-        let (s0, s1) = unsafe {
-            (
-                std::slice::from_raw_parts(self.slip.add(lo), hi - lo),
-                std::slice::from_raw_parts(self.stiff.add(lo), hi - lo),
-            )
-        };
-        for (a, b) in s0.iter().zip(s1) {
-            acc[0] += a;
-            acc[1] += b;
-        }
+        // were checked just above and the path was checked against the CPU when it was chosen;
+        // `sums` is this chunk's own.
+        unsafe { run_blocks(self.path, &ctx, lo, hi) };
         // SAFETY: `ch` is this job's own chunk.
-        unsafe { self.parts.chunk(ch, 1)[0] = acc };
+        unsafe { self.parts.chunk(ch, 1)[0] = sums.total() };
     }
 
     /// Runs every chunk on `crew` (one phase).
@@ -581,7 +617,6 @@ pub(super) fn pair_job<'a>(
                 hist.k.as_mut_ptr(),
             ],
             out: out.columns_mut(),
-            energy: [out.slip.as_mut_ptr(), out.stiff.as_mut_ptr()],
             zero: out.zero.as_mut_ptr(),
             ..LawCtx::of(model, dt)
         },
@@ -597,8 +632,6 @@ pub(super) fn pair_job<'a>(
         path,
         n,
         checks: [(pair_i, np as u64), (pair_j, np as u64)],
-        slip: out.slip.as_ptr(),
-        stiff: out.stiff.as_ptr(),
         parts: Parts::new(partials),
     }
 }
@@ -794,7 +827,6 @@ pub(super) fn wall_job<'a>(
                 hist.k.as_mut_ptr(),
             ],
             out: out.columns_mut(),
-            energy: [out.slip.as_mut_ptr(), out.stiff.as_mut_ptr()],
             zero: out.zero.as_mut_ptr(),
             wall: true,
             ..LawCtx::of(model, dt)
@@ -808,8 +840,6 @@ pub(super) fn wall_job<'a>(
         path,
         n,
         checks: [(wall_p, ps.len() as u64), (wall_w, walls.len() as u64)],
-        slip: out.slip.as_ptr(),
-        stiff: out.stiff.as_ptr(),
         parts: Parts::new(partials),
     }
 }
@@ -1078,22 +1108,18 @@ mod tests {
             // The reference, pair by pair.
             let mut want = Vec::new();
             let mut want_hist = hist0.clone();
-            let mut want_acc = vec![[0.0; 2]; pi.len().div_ceil(CONTACT_CHUNK)];
+            let mut want_sums = vec![EnergySums::default(); pi.len().div_ceil(CONTACT_CHUNK)];
             for k in 0..pi.len() {
+                let mut acc = [0.0; 2];
                 let mut h = want_hist.get(k);
                 let (i, j) = (pi[k] as usize, pj[k] as usize);
                 want.push(pair_force_reference(
-                    &model,
-                    &props,
-                    &ps,
-                    i,
-                    j,
-                    &mut h,
-                    dt,
-                    &mut want_acc[k / CONTACT_CHUNK],
+                    &model, &props, &ps, i, j, &mut h, dt, &mut acc,
                 ));
                 want_hist.set(k, h);
+                want_sums[k / CONTACT_CHUNK].add(k, acc);
             }
+            let want_acc: Vec<[f64; 2]> = want_sums.iter().map(|s| s.total()).collect();
             let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
             assert!(
                 touching > 20 && touching < pi.len(),
@@ -1238,8 +1264,9 @@ mod tests {
                 };
                 let mut want = Vec::new();
                 let mut want_hist = hist0.clone();
-                let mut want_acc = vec![[0.0; 2]; wp.len().div_ceil(CONTACT_CHUNK)];
+                let mut want_sums = vec![EnergySums::default(); wp.len().div_ceil(CONTACT_CHUNK)];
                 for k in 0..wp.len() {
+                    let mut acc = [0.0; 2];
                     let mut h = want_hist.get(k);
                     want.push(wall_force_reference(
                         &model,
@@ -1250,10 +1277,12 @@ mod tests {
                         ww[k] as usize,
                         &mut h,
                         dt,
-                        &mut want_acc[k / CONTACT_CHUNK],
+                        &mut acc,
                     ));
                     want_hist.set(k, h);
+                    want_sums[k / CONTACT_CHUNK].add(k, acc);
                 }
+                let want_acc: Vec<[f64; 2]> = want_sums.iter().map(|s| s.total()).collect();
                 let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
                 assert!(
                     touching > 20 && touching < wp.len(),

@@ -182,11 +182,7 @@ pub struct ForceColumns {
     stiffness: Vec<f64>,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
-    /// The kernel's energy terms per contact, J: friction slip and Mindlin stiffening (summed
-    /// in list order afterwards, so that the ledger does not depend on the lane width).
-    slip: Vec<f64>,
-    stiff: Vec<f64>,
-    /// 1 where every output and energy term of the contact at that position is known to be
+    /// 1 where every output of the contact at that position is known to be
     /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
     /// Cleared whenever anything else writes the columns.
     zero: Vec<u8>,
@@ -267,8 +263,6 @@ impl ForceColumns {
         }
         self.stiffness.resize(2 * n, 0.0);
         self.damping.resize(n, 0.0);
-        self.slip.resize(n, 0.0);
-        self.stiff.resize(n, 0.0);
         // The second halves moved: nothing is known to be zero any more.
         self.zero.clear();
         self.zero.resize(n, 0);
