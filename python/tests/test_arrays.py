@@ -88,16 +88,24 @@ def test_walls_and_velocities():
 
 def test_ctrl_c_interrupts_a_long_step():
     import _thread
+    import signal
     import threading
     import time
 
+    # A process started in the background by a non-interactive shell inherits SIGINT as
+    # ignored, and Python then installs no handler: interrupt_main would do nothing and the
+    # step would run for hours. Python's own handler is what a terminal user has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     sim = gf.Simulation()
     sim.add_sphere([0.0, 0.0, 1.0], 0.004)
     sim.set_dt_fraction(0.2)
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     t0 = time.time()
-    with pytest.raises(KeyboardInterrupt):
-        sim.step(10**12)  # hours of work without the interrupt
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.step(10**12)  # hours of work without the interrupt
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert time.time() - t0 < 10.0
     assert 0 < sim.steps < 10**12
