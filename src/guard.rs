@@ -97,8 +97,17 @@ impl Guard {
             step,
             message: format!("{what}; {}", likely_cause(sim)),
         };
-        // 1. Non-finite values.
-        for i in 0..p.len() {
+        // 1. Non-finite values: a quick pass over the columns (a sum is finite only if every
+        // term is, unless it overflows, which is worth the detailed look as well), then, only
+        // when that fails, the sphere and the quantity.
+        let finite = [&p.pos, &p.vel, &p.omega, &p.force, &p.torque]
+            .iter()
+            .all(|c| {
+                [&c.x, &c.y, &c.z]
+                    .iter()
+                    .all(|v| v.iter().sum::<f64>().is_finite())
+            });
+        for i in (0..p.len()).filter(|_| !finite) {
             for (name, v) in [
                 ("position", p.pos.get(i)),
                 ("velocity", p.vel.get(i)),
@@ -229,5 +238,42 @@ fn short(x: f64) -> String {
         format!("{x:.3}")
     } else {
         format!("{x:.3e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::ContactModel;
+    use crate::material::Material;
+    use crate::math::Vec3;
+
+    /// A non-finite value anywhere is found and named (the quick pass over the columns must
+    /// not hide it), and a finite state passes.
+    #[test]
+    fn a_non_finite_value_is_named_with_its_sphere_and_quantity() {
+        let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+        let m = sim.add_material(Material::paper_aluminium()).unwrap();
+        for k in 0..20 {
+            sim.add_sphere(Vec3::new(0.01 * k as f64, 0.0, 0.1), 0.004, m)
+                .unwrap();
+        }
+        let guard = Guard::new(GuardLimits::default());
+        assert!(guard.check(&sim).is_ok());
+        for (what, bad) in [("velocity", f64::NAN), ("angular velocity", f64::INFINITY)] {
+            let mut s = sim.clone();
+            let v = Vec3::new(0.0, bad, 0.0);
+            if what == "velocity" {
+                s.particles.set_vel(13, v);
+            } else {
+                s.particles.set_omega(13, v);
+            }
+            let e = guard.check(&s).unwrap_err().to_string();
+            let id = s.particles.id[13];
+            assert!(
+                e.contains(&format!("sphere {id} has a non-finite {what}")),
+                "{e}"
+            );
+        }
     }
 }

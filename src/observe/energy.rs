@@ -59,16 +59,20 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
     }
     let model = &sim.params.model;
     let c = &sim.contacts;
+    // The pair properties once per pair of materials, not once per contact (the same values:
+    // `PairProps::between` is a function of the two materials).
+    let mats = &sim.materials;
+    let nm = mats.len();
+    let table: Vec<PairProps> = (0..nm * nm)
+        .map(|ab| PairProps::between(&mats[ab / nm], &mats[ab % nm]))
+        .collect();
     for k in 0..c.pair_i.len() {
         let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
         let overlap = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
         if overlap > 0.0 {
-            let props = PairProps::between(
-                &sim.materials[p.material[i] as usize],
-                &sim.materials[p.material[j] as usize],
-            );
+            let props = &table[p.material[i] as usize * nm + p.material[j] as usize];
             let r_eff = effective_radius(p.radius[i], p.radius[j]);
-            r.elastic += model.elastic_energy(&props, r_eff, overlap, c.pair_hist.get(k).xi);
+            r.elastic += model.elastic_energy(props, r_eff, overlap, c.pair_hist.get(k).xi);
         }
     }
     for k in 0..c.wall_p.len() {
