@@ -28,7 +28,7 @@ use crate::walls::WallSet;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// What the contact law of the batched kernels writes, and its settings: the per-contact
-/// history, outputs and energy terms as columns in list order. Each chunk of
+/// history and outputs as columns in list order, and the chunk's energy sums. Each chunk of
 /// [`CONTACT_CHUNK`] contacts is touched by one thread only, which is what makes sharing the
 /// pointers sound.
 #[derive(Clone, Copy)]
