@@ -71,20 +71,41 @@ impl LawCtx {
     }
 }
 
-/// Raw views of everything the batched pair kernel reads (see [`LawCtx`] for what it
-/// writes).
+/// Raw views of the sphere columns the kernels read (every column has `n` entries).
 #[derive(Clone, Copy)]
-pub(super) struct PairCtx {
-    pi: *const u32,
-    pj: *const u32,
+pub(super) struct SphereCols {
     pos: [*const f64; 3],
     vel: [*const f64; 3],
     omega: [*const f64; 3],
     radius: *const f64,
     mass: *const f64,
     material: *const u16,
-    /// Number of spheres (the length of every sphere column).
-    np: usize,
+    /// Number of spheres.
+    n: usize,
+}
+
+impl SphereCols {
+    fn of(ps: &ParticleSet) -> SphereCols {
+        let c3 = |c: &crate::columns::Vec3Column| [c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()];
+        SphereCols {
+            pos: c3(&ps.pos),
+            vel: c3(&ps.vel),
+            omega: c3(&ps.omega),
+            radius: ps.radius.as_ptr(),
+            mass: ps.mass.as_ptr(),
+            material: ps.material.as_ptr(),
+            n: ps.len(),
+        }
+    }
+}
+
+/// Raw views of everything the batched pair kernel reads (see [`LawCtx`] for what it
+/// writes).
+#[derive(Clone, Copy)]
+pub(super) struct PairCtx {
+    pi: *const u32,
+    pj: *const u32,
+    s: SphereCols,
     nmat: usize,
     e_star: *const f64,
     friction: *const f64,
@@ -104,12 +125,7 @@ unsafe impl Send for PairCtx {}
 pub(super) struct WallCtx {
     wp: *const u32,
     ww: *const u32,
-    pos: [*const f64; 3],
-    vel: [*const f64; 3],
-    omega: [*const f64; 3],
-    radius: *const f64,
-    mass: *const f64,
-    material: *const u16,
+    s: SphereCols,
     normal: [*const f64; 3],
     point: [*const f64; 3],
     wall_vel: [*const f64; 3],
@@ -189,11 +205,11 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     // 1. geometry.
     // The first spheres of a block are few and consecutive (the list is sorted by i): one
     // load and a permute each where they fit in one vector.
-    let near = S::near(ii, c.np);
-    let pa = gi3::<S>(ii, near, c.pos);
-    let pb = gather3::<S>(c.pos, jj);
-    let ri = gi::<S>(ii, near, c.radius);
-    let rj = V::<S>(S::gather(c.radius, jj));
+    let near = S::near(ii, c.s.n);
+    let pa = gi3::<S>(ii, near, c.s.pos);
+    let pb = gather3::<S>(c.s.pos, jj);
+    let ri = gi::<S>(ii, near, c.s.radius);
+    let rj = V::<S>(S::gather(c.s.radius, jj));
     let d = pb - pa;
     let sum = ri + rj;
     let dist2 = d.norm2();
@@ -209,13 +225,13 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     let overlap = V::select(touch, sum - dist, zero);
     let li = ri - half * overlap;
     let lj = rj - half * overlap;
-    let va = gi3::<S>(ii, near, c.vel);
-    let vb = gather3::<S>(c.vel, jj);
-    let wa = gi3::<S>(ii, near, c.omega);
-    let wb = gather3::<S>(c.omega, jj);
+    let va = gi3::<S>(ii, near, c.s.vel);
+    let vb = gather3::<S>(c.s.vel, jj);
+    let wa = gi3::<S>(ii, near, c.s.omega);
+    let wb = gather3::<S>(c.s.omega, jj);
     let rel = (va - vb) + (wa.scale(li) + wb.scale(lj)).cross(n);
-    let mi = gi::<S>(ii, near, c.mass);
-    let mj = V::<S>(S::gather(c.mass, jj));
+    let mi = gi::<S>(ii, near, c.s.mass);
+    let mj = V::<S>(S::gather(c.s.mass, jj));
     let r_eff = ri * rj / (ri + rj);
     let m_dash = match c.law.dashpot {
         Some((_, true)) => half * (mi + mj),
@@ -232,8 +248,8 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
         // Several materials: the pair's row of the property table, looked up lane by lane.
         let mut row = [0u32; 8];
         for (l, r) in row.iter_mut().enumerate().take(S::N) {
-            let a = *c.material.add(*c.pi.add(k + l) as usize) as usize;
-            let b = *c.material.add(*c.pj.add(k + l) as usize) as usize;
+            let a = *c.s.material.add(*c.pi.add(k + l) as usize) as usize;
+            let b = *c.s.material.add(*c.pj.add(k + l) as usize) as usize;
             *r = (a * c.nmat + b) as u32;
         }
         let row = S::load_idx(row.as_ptr());
@@ -594,17 +610,7 @@ pub(super) fn pair_job<'a>(
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
-        pos: [ps.pos.x.as_ptr(), ps.pos.y.as_ptr(), ps.pos.z.as_ptr()],
-        vel: [ps.vel.x.as_ptr(), ps.vel.y.as_ptr(), ps.vel.z.as_ptr()],
-        omega: [
-            ps.omega.x.as_ptr(),
-            ps.omega.y.as_ptr(),
-            ps.omega.z.as_ptr(),
-        ],
-        radius: ps.radius.as_ptr(),
-        mass: ps.mass.as_ptr(),
-        material: ps.material.as_ptr(),
-        np,
+        s: SphereCols::of(ps),
         nmat,
         e_star: tables.e_star.as_ptr(),
         friction: tables.friction.as_ptr(),
@@ -667,8 +673,8 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let zero = V::<S>::splat(0.0);
     let ii = S::load_idx(c.wp.add(k));
     let ww = S::load_idx(c.ww.add(k));
-    let pa = gather3::<S>(c.pos, ii);
-    let ri = V::<S>(S::gather(c.radius, ii));
+    let pa = gather3::<S>(c.s.pos, ii);
+    let ri = V::<S>(S::gather(c.s.radius, ii));
     let normal = gather3::<S>(c.normal, ww);
     let point = gather3::<S>(c.point, ww);
     let active = V::<S>(S::gather(c.active, ww));
@@ -682,11 +688,11 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let n = normal.scale(V::splat(-1.0));
     let overlap = V::select(touch, ri - gap, zero);
     let li = ri - overlap;
-    let va = gather3::<S>(c.vel, ii);
-    let wa = gather3::<S>(c.omega, ii);
+    let va = gather3::<S>(c.s.vel, ii);
+    let wa = gather3::<S>(c.s.omega, ii);
     let wv = gather3::<S>(c.wall_vel, ww);
     let rel = (va - wv) + wa.scale(li).cross(n);
-    let m = V::<S>(S::gather(c.mass, ii));
+    let m = V::<S>(S::gather(c.s.mass, ii));
     let (e_star, friction, kt_over_kn) = if c.uniform {
         (
             V::<S>::splat(*c.e_star),
@@ -696,7 +702,7 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     } else {
         let mut row = [0u32; 8];
         for (l, r) in row.iter_mut().enumerate().take(S::N) {
-            let a = *c.material.add(*c.wp.add(k + l) as usize) as u32;
+            let a = *c.s.material.add(*c.wp.add(k + l) as usize) as u32;
             *r = 2 * a + *c.wall_mat.add(*c.ww.add(k + l) as usize);
         }
         let row = S::load_idx(row.as_ptr());
@@ -791,16 +797,7 @@ pub(super) fn wall_job<'a>(
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
-        pos: [ps.pos.x.as_ptr(), ps.pos.y.as_ptr(), ps.pos.z.as_ptr()],
-        vel: [ps.vel.x.as_ptr(), ps.vel.y.as_ptr(), ps.vel.z.as_ptr()],
-        omega: [
-            ps.omega.x.as_ptr(),
-            ps.omega.y.as_ptr(),
-            ps.omega.z.as_ptr(),
-        ],
-        radius: ps.radius.as_ptr(),
-        mass: ps.mass.as_ptr(),
-        material: ps.material.as_ptr(),
+        s: SphereCols::of(ps),
         normal: [
             w.normal[0].as_ptr(),
             w.normal[1].as_ptr(),

@@ -398,6 +398,20 @@ pub struct Sets<'a> {
     pub ledger: &'a mut EnergyLedger,
 }
 
+impl Sets<'_> {
+    /// The same sets, borrowed for a shorter while.
+    pub fn reborrow(&mut self) -> Sets<'_> {
+        Sets {
+            params: self.params,
+            materials: self.materials,
+            particles: self.particles,
+            walls: self.walls,
+            contacts: self.contacts,
+            ledger: self.ledger,
+        }
+    }
+}
+
 impl Pipeline {
     /// Largest (contact stiffness / sphere mass), 1/s², and largest squared sphere speed
     /// (half-step velocities), m²/s², of the last evaluation; zeros unless `track_dt` is set.
@@ -434,34 +448,21 @@ impl Pipeline {
 
     /// Advances the state by one step. `forces_stale` asks for a force evaluation at the
     /// current state first (after the state was set or edited by hand).
-    pub fn step(&mut self, crew: &Crew, sets: Sets<'_>, forces_stale: &mut bool) {
-        let Sets {
-            params,
-            materials,
-            particles,
-            walls,
-            contacts,
-            ledger,
-        } = sets;
-        let dt = params.dt;
+    pub fn step(&mut self, crew: &Crew, mut sets: Sets<'_>, forces_stale: &mut bool) {
         // Only an explicit request re-evaluates: a state read back from a file carries the
         // forces of its last step, and re-evaluating them would not be bit-identical.
         if *forces_stale {
-            self.evaluate(
-                crew,
-                Sets {
-                    params,
-                    materials,
-                    particles,
-                    walls,
-                    contacts,
-                    ledger,
-                },
-                0.0,
-                false,
-            );
+            self.evaluate(crew, sets.reborrow(), 0.0, false);
             *forces_stale = false;
         }
+        let Sets {
+            params,
+            particles,
+            walls,
+            contacts,
+            ..
+        } = sets.reborrow();
+        let dt = params.dt;
         // 1. half kick and drift, tracking the largest displacement since the last build.
         let n = particles.len();
         let path = self.path();
@@ -533,19 +534,7 @@ impl Pipeline {
             self.rebuild_walls(particles, walls, contacts);
         }
         // 4-5. forces, gather, second half kick.
-        self.evaluate(
-            crew,
-            Sets {
-                params,
-                materials,
-                particles,
-                walls,
-                contacts,
-                ledger,
-            },
-            dt,
-            true,
-        );
+        self.evaluate(crew, sets, dt, true);
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
