@@ -341,9 +341,10 @@ impl Simulation {
         Ok(())
     }
 
-    fn step_inner(&mut self, crew: &Crew) {
-        self.pipeline.step(
-            crew,
+    /// The pipeline and the sets it steps, borrowed apart.
+    fn split(&mut self) -> (&mut Pipeline, Sets<'_>, &mut bool) {
+        (
+            &mut self.pipeline,
             Sets {
                 params: &self.params,
                 materials: &self.materials,
@@ -353,7 +354,12 @@ impl Simulation {
                 ledger: &mut self.ledger,
             },
             &mut self.forces_stale,
-        );
+        )
+    }
+
+    fn step_inner(&mut self, crew: &Crew) {
+        let (pipeline, sets, forces_stale) = self.split();
+        pipeline.step(crew, sets, forces_stale);
         self.steps += 1;
         self.time += self.params.dt;
         if let Some(a) = self.adaptive {
@@ -436,18 +442,9 @@ impl Simulation {
         self.check_ready()?;
         self.forces_stale = true;
         self.with_crew(|s, crew| {
-            s.pipeline.step_evaluate_only(
-                crew,
-                Sets {
-                    params: &s.params,
-                    materials: &s.materials,
-                    particles: &mut s.particles,
-                    walls: &mut s.walls,
-                    contacts: &mut s.contacts,
-                    ledger: &mut s.ledger,
-                },
-            );
-            s.forces_stale = false;
+            let (pipeline, sets, forces_stale) = s.split();
+            pipeline.step_evaluate_only(crew, sets);
+            *forces_stale = false;
         });
         Ok(())
     }

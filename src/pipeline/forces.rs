@@ -977,6 +977,27 @@ mod tests {
     use crate::team::Team;
     use rand::{RngExt, SeedableRng};
 
+    /// `n` contact histories: 70% live (a tangential displacement of up to 5 um and a
+    /// stiffness of 1e5..1.1e6 N/m), the rest empty.
+    fn random_histories(rng: &mut rand_xoshiro::Xoshiro256PlusPlus, n: usize) -> HistoryColumns {
+        let mut h = HistoryColumns::default();
+        for _ in 0..n {
+            h.push(if rng.random::<f64>() < 0.7 {
+                History {
+                    xi: Vec3::new(
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                        (rng.random::<f64>() - 0.5) * 1e-5,
+                    ),
+                    k_t: 1e5 + 1e6 * rng.random::<f64>(),
+                }
+            } else {
+                History::default()
+            });
+        }
+        h
+    }
+
     /// The known-zero flags never leave stale outputs: listed pairs apart write zeros once;
     /// results put back by hand, or a pair that touched, are rewritten when they part again.
     #[test]
@@ -1076,23 +1097,7 @@ mod tests {
                 }
             }
         }
-        let mut hist0 = HistoryColumns::default();
-        for _ in 0..pi.len() {
-            let live = rng.random::<f64>() < 0.7;
-            let h = if live {
-                History {
-                    xi: Vec3::new(
-                        (rng.random::<f64>() - 0.5) * 1e-5,
-                        (rng.random::<f64>() - 0.5) * 1e-5,
-                        (rng.random::<f64>() - 0.5) * 1e-5,
-                    ),
-                    k_t: 1e5 + 1e6 * rng.random::<f64>(),
-                }
-            } else {
-                History::default()
-            };
-            hist0.push(h);
-        }
+        let hist0 = random_histories(&mut rng, pi.len());
         let dt = 2.7e-5;
         for damping in ["paper", "tsuji", "tsuji-particle-mass"] {
             let model = ContactModel {
@@ -1235,22 +1240,7 @@ mod tests {
                     }
                 }
             }
-            let mut hist0 = HistoryColumns::default();
-            for _ in 0..wp.len() {
-                let h = if rng.random::<f64>() < 0.7 {
-                    History {
-                        xi: Vec3::new(
-                            (rng.random::<f64>() - 0.5) * 1e-5,
-                            (rng.random::<f64>() - 0.5) * 1e-5,
-                            (rng.random::<f64>() - 0.5) * 1e-5,
-                        ),
-                        k_t: 1e5 + 1e6 * rng.random::<f64>(),
-                    }
-                } else {
-                    History::default()
-                };
-                hist0.push(h);
-            }
+            let hist0 = random_histories(&mut rng, wp.len());
             let dt = 2.7e-5;
             let mut tables = PropTables::default();
             tables.refresh(&mats[..nmat]);

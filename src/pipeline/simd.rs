@@ -319,6 +319,26 @@ mod x86 {
     use super::Lanes;
     use std::arch::x86_64::*;
 
+    /// The smallest lane of `a` and the largest of `b` (four u32 lanes each): the end of the
+    /// index range reductions of both `near`s.
+    #[inline(always)]
+    fn min_max_u32x4(a: __m128i, b: __m128i) -> (usize, usize) {
+        // SAFETY: SSE4.1 integer operations, which every AVX2 CPU has (only reached from the
+        // AVX2 and AVX-512 paths).
+        unsafe {
+            let (mut a, mut b) = (
+                _mm_min_epu32(a, _mm_shuffle_epi32::<0b01001110>(a)),
+                _mm_max_epu32(b, _mm_shuffle_epi32::<0b01001110>(b)),
+            );
+            a = _mm_min_epu32(a, _mm_shuffle_epi32::<0b10110001>(a));
+            b = _mm_max_epu32(b, _mm_shuffle_epi32::<0b10110001>(b));
+            (
+                _mm_cvtsi128_si32(a) as u32 as usize,
+                _mm_cvtsi128_si32(b) as u32 as usize,
+            )
+        }
+    }
+
     /// Four lanes of AVX2.
     #[derive(Clone, Copy, Debug)]
     pub struct Avx2;
@@ -354,12 +374,7 @@ mod x86 {
         #[inline(always)]
         fn near(idx: __m128i, len: usize) -> Option<(usize, __m256i)> {
             unsafe {
-                let sw = _mm_shuffle_epi32::<0b01001110>(idx);
-                let (mut a, mut b) = (_mm_min_epu32(idx, sw), _mm_max_epu32(idx, sw));
-                a = _mm_min_epu32(a, _mm_shuffle_epi32::<0b10110001>(a));
-                b = _mm_max_epu32(b, _mm_shuffle_epi32::<0b10110001>(b));
-                let lo = _mm_cvtsi128_si32(a) as u32 as usize;
-                let hi = _mm_cvtsi128_si32(b) as u32 as usize;
+                let (lo, hi) = min_max_u32x4(idx, idx);
                 (hi < lo + 4 && lo + 4 <= len).then(|| {
                     // Lane l takes the two 32-bit halves 2 r and 2 r + 1 of element r.
                     let rel = _mm_sub_epi32(idx, _mm_set1_epi32(lo as i32));
@@ -459,14 +474,11 @@ mod x86 {
         #[inline(always)]
         fn near(idx: __m256i, len: usize) -> Option<(usize, __m512i)> {
             unsafe {
-                let sw = _mm256_permute2x128_si256::<1>(idx, idx);
-                let (mut a, mut b) = (_mm256_min_epu32(idx, sw), _mm256_max_epu32(idx, sw));
-                a = _mm256_min_epu32(a, _mm256_shuffle_epi32::<0b01001110>(a));
-                b = _mm256_max_epu32(b, _mm256_shuffle_epi32::<0b01001110>(b));
-                a = _mm256_min_epu32(a, _mm256_shuffle_epi32::<0b10110001>(a));
-                b = _mm256_max_epu32(b, _mm256_shuffle_epi32::<0b10110001>(b));
-                let lo = _mm256_cvtsi256_si32(a) as u32 as usize;
-                let hi = _mm256_cvtsi256_si32(b) as u32 as usize;
+                let (l, h) = (
+                    _mm256_castsi256_si128(idx),
+                    _mm256_extracti128_si256::<1>(idx),
+                );
+                let (lo, hi) = min_max_u32x4(_mm_min_epu32(l, h), _mm_max_epu32(l, h));
                 (hi < lo + 8 && lo + 8 <= len).then(|| {
                     let rel = _mm256_sub_epi32(idx, _mm256_set1_epi32(lo as i32));
                     (lo, _mm512_cvtepu32_epi64(rel))
