@@ -357,9 +357,10 @@ impl Simulation {
         )
     }
 
-    fn step_inner(&mut self, crew: &Crew) {
+    /// One step; `go_on` as for [`Pipeline::step`].
+    fn step_inner(&mut self, crew: &Crew, go_on: &dyn Fn(&WallSet) -> bool) {
         let (pipeline, sets, forces_stale) = self.split();
-        pipeline.step(crew, sets, forces_stale);
+        pipeline.step(crew, sets, forces_stale, go_on);
         self.steps += 1;
         self.time += self.params.dt;
         if let Some(a) = self.adaptive {
@@ -408,15 +409,36 @@ impl Simulation {
         self.run(1)
     }
 
-    /// Advances by `n` steps.
+    /// Advances by `n` steps. Nothing reads the state between them, so each step's gather
+    /// may do the next one's drift (the same bits, one pass fewer).
     pub fn run(&mut self, n: u64) -> Result<()> {
+        self.run_until(n, |_, _| false).map(|_| ())
+    }
+
+    /// Advances by up to `n` steps, stopping after the first step for which `stop` holds;
+    /// `stop` is given the walls, with that step's wall forces, and the time after the step,
+    /// s. Returns the number of steps taken. As in [`Simulation::run`], nothing reads the state
+    /// between these steps.
+    pub fn run_until(&mut self, n: u64, stop: impl Fn(&WallSet, f64) -> bool) -> Result<u64> {
         self.check_ready()?;
-        self.with_crew(|s, crew| {
-            for _ in 0..n {
-                s.step_inner(crew);
+        Ok(self.with_crew(|s, crew| {
+            let mut k = 0;
+            while k < n {
+                k += 1;
+                let time_after = s.time + s.params.dt;
+                let last = k == n;
+                let stopped = std::cell::Cell::new(false);
+                s.step_inner(crew, &|w| {
+                    let halt = stop(w, time_after);
+                    stopped.set(halt);
+                    !halt && !last
+                });
+                if stopped.get() {
+                    break;
+                }
             }
-        });
-        Ok(())
+            k
+        }))
     }
 
     /// Advances by `n` steps, calling `hook` before each (a protocol's per-step control, such as
@@ -430,7 +452,8 @@ impl Simulation {
         self.with_crew(|s, crew| {
             for _ in 0..n {
                 hook(s);
-                s.step_inner(crew);
+                // The hook reads and changes the state before each step.
+                s.step_inner(crew, &|_| false);
             }
         });
         Ok(())

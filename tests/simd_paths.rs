@@ -13,7 +13,8 @@ use grainfall::pipeline::SimdPath;
 use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
 
-fn pile(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation {
+/// The stirred pile, before its steps.
+fn pile_setup(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation {
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
     let m = sim.add_material(Material::paper_aluminium()).unwrap();
     // 999 spheres: the pair list's length is not a multiple of the lane count, so the tail
@@ -30,6 +31,12 @@ fn pile(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation 
     sim.set_dt_fraction(0.2).unwrap();
     sim.set_threads(1).unwrap();
     sim.set_simd(path).unwrap();
+    sim
+}
+
+/// The stirred pile after 400 steps.
+fn pile(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation {
+    let mut sim = pile_setup(model, two_materials, path);
     sim.run(400).unwrap();
     sim
 }
@@ -105,6 +112,43 @@ fn every_simd_path_gives_the_same_bits() {
             assert!(
                 want == bits(&pile(model, two, p)),
                 "{name}: {p:?} differs from the scalar path"
+            );
+        }
+    }
+}
+
+/// `run(n)` lets each step's gather do the next step's first half kick and drift, and
+/// `run_until` stops after the step its predicate names: both leave exactly the bits of the
+/// same steps taken one by one, on every path, for the paper's law and for one whose drift
+/// cannot run ahead (a contact dashpot, whose work is taken from end-of-step velocities).
+#[test]
+fn a_run_gives_the_bits_of_its_steps_taken_one_by_one() {
+    let all = models();
+    for (name, model, two) in [all[0], all[2]] {
+        for p in SimdPath::all_supported() {
+            // A hook before each step may read or change the state: these steps are taken one
+            // by one, each with its own drift.
+            let mut one = pile_setup(model, two, p);
+            one.run_with(400, |_| {}).unwrap();
+            let want = bits(&one);
+            assert!(
+                want == bits(&pile(model, two, p)),
+                "{name}, {p:?}: run(400) differs from 400 single steps"
+            );
+            let mut until = pile_setup(model, two, p);
+            let (t0, dt) = (until.time, until.params.dt);
+            let k = until.run_until(400, |_, t| t > t0 + 149.5 * dt).unwrap();
+            assert_eq!(
+                k, 150,
+                "{name}, {p:?}: run_until stops after the step it names"
+            );
+            for _ in 0..50 {
+                until.step().unwrap();
+            }
+            assert_eq!(until.run_until(200, |_, _| false).unwrap(), 200);
+            assert!(
+                want == bits(&until),
+                "{name}, {p:?}: two run_until calls differ from 400 single steps"
             );
         }
     }

@@ -13,7 +13,9 @@ use std::sync::atomic::Ordering;
 impl Pipeline {
     /// Gathers contact forces per sphere into `particles.force`/`torque` and the observers'
     /// buffers; with `kick`, applies the second half kick of `0.5 dt` and records each chunk's
-    /// damping power in `partial_p`.
+    /// damping power in `partial_p`. With `drift` (and `kick`), goes on with the next step's
+    /// first half kick and drift, of the same dt, measuring displacements from those
+    /// references into `partial_drift`.
     pub(super) fn gather_and_kick(
         &mut self,
         crew: &Crew,
@@ -21,7 +23,9 @@ impl Pipeline {
         particles: &mut ParticleSet,
         dt: f64,
         kick: bool,
+        drift: Option<&super::integrate::Refs>,
     ) {
+        assert!(kick || drift.is_none());
         let n = particles.len();
         self.resultant.resize(n, Vec3::ZERO);
         self.contacts_pp.resize(n, 0);
@@ -87,6 +91,12 @@ impl Pipeline {
         let cpw = Parts::new(&mut self.contacts_pw);
         let dissip = Parts::new(&mut self.partial_p);
         let dts = Parts::new(&mut self.partial_dt);
+        self.partial_drift.clear();
+        if drift.is_some() {
+            self.partial_drift
+                .resize(nchunks, super::integrate::DriftStats::EMPTY);
+        }
+        let drifts = Parts::new(&mut self.partial_drift);
         let (cols, kctx) = (&cols, &kctx);
         crew.for_each(nchunks, &|c| {
             const P: usize = PARTICLE_CHUNK;
@@ -237,8 +247,18 @@ impl Pipeline {
             // the next step's first; under velocity Verlet its work over both is exactly
             // F_d . v(n+1) dt. Each sphere's F_d . v(n+1) + M_d . omega(n+1) is summed in
             // sphere order, so the ledger does not depend on the lane width.
-            // SAFETY: spheres base..hi are this chunk's; `path` was checked against the CPU.
-            unsafe { super::integrate::damp_and_kick(path, cols, kctx, base, hi) };
+            // SAFETY: spheres base..hi are this chunk's; `path` was checked against the CPU;
+            // the references have n entries (as the drift's); chunk c of the drift stats
+            // is this job's.
+            unsafe {
+                match drift {
+                    Some(refs) => {
+                        drifts.chunk(c, 1)[0] =
+                            super::integrate::kick_and_drift(path, cols, kctx, refs, base, hi, dt)
+                    }
+                    None => super::integrate::damp_and_kick(path, cols, kctx, base, hi),
+                }
+            }
             let mut acc = 0.0;
             if kick {
                 // SAFETY: written just now by this thread for this chunk.

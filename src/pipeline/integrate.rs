@@ -4,7 +4,9 @@
 //! - [`drift`]: the first half kick and the drift, v += F/m dt/2, omega += T/I dt/2,
 //!   x += v dt, and the largest squared displacement since the last neighbour build;
 //! - [`damp_and_kick`]: the paper's particle damping on the gathered forces and the second
-//!   half kick, with each sphere's damping power.
+//!   half kick, with each sphere's damping power;
+//! - [`kick_and_drift`]: both, one after the other, in one pass (the next step's drift done
+//!   by this step's gather, with one division by the mass and the inertia fewer).
 
 use super::simd::{run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
 use crate::columns::Vec3Column;
@@ -133,17 +135,19 @@ fn vmin<S: Lanes>(a: V<S>, b: V<S>) -> V<S> {
     V::select(b.lt(a), b, a)
 }
 
-/// The drift for spheres `i..i + S::N`, folding their displacements into `acc`.
+/// The drift for spheres `i..i + S::N` from their kicked velocities `v` and spins `w`:
+/// stores them, moves the spheres by `v dt` and folds their displacements into `acc`.
 #[inline(always)]
-unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &mut Acc<S>) {
-    let half = V::<S>::splat(0.5 * dt);
-    let dt = V::<S>::splat(dt);
-    let m = V::<S>(S::load(c.mass.add(i)));
-    let inertia = V::<S>(S::load(c.inertia.add(i)));
-    // New values go through locals and are stored once.
-    let v = load3::<S>(ro(c.vel), i) + load3::<S>(ro(c.force), i).scale(half / m);
+unsafe fn advance<S: Lanes>(
+    c: &Cols,
+    refs: &Refs,
+    i: usize,
+    v: V3<S>,
+    w: V3<S>,
+    dt: V<S>,
+    acc: &mut Acc<S>,
+) {
     store3(c.vel, i, v);
-    let w = load3::<S>(ro(c.omega), i) + load3::<S>(ro(c.torque), i).scale(half / inertia);
     store3(c.omega, i, w);
     let x = load3::<S>(ro(c.pos), i) + v.scale(dt);
     store3(c.pos, i, x);
@@ -164,14 +168,59 @@ unsafe fn drift_block<S: Lanes>(c: &Cols, refs: &Refs, i: usize, dt: f64, acc: &
     }
 }
 
-#[inline(always)]
-unsafe fn drift_range<S: Lanes>(
-    c: &Cols,
-    refs: &Refs,
-    lo: usize,
-    hi: usize,
+/// A pass over spheres that ends in a drift, block by block (see [`fold_range`]).
+trait Drifting {
+    /// Spheres `i..i + S::N`, folding their displacements into `acc`.
+    ///
+    /// # Safety
+    /// As [`drift`].
+    unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>);
+}
+
+/// The first half kick and the drift.
+struct Drift<'a> {
+    c: &'a Cols,
+    refs: &'a Refs,
     dt: f64,
-) -> DriftStats {
+}
+
+impl Drifting for Drift<'_> {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
+        let c = self.c;
+        let half = V::<S>::splat(0.5 * self.dt);
+        let m = V::<S>(S::load(c.mass.add(i)));
+        let inertia = V::<S>(S::load(c.inertia.add(i)));
+        let v = load3::<S>(ro(c.vel), i) + load3::<S>(ro(c.force), i).scale(half / m);
+        let w = load3::<S>(ro(c.omega), i) + load3::<S>(ro(c.torque), i).scale(half / inertia);
+        advance(c, self.refs, i, v, w, V::splat(self.dt), acc);
+    }
+}
+
+/// Damping and the second half kick of one step, then the first half kick and the drift of
+/// the next (with the same dt): the values of [`damp_and_kick`] followed by [`drift`], bit
+/// for bit, with one pass over the spheres and one division by the mass and the inertia
+/// fewer.
+struct KickDrift<'a> {
+    c: &'a Cols,
+    k: &'a KickCtx,
+    refs: &'a Refs,
+    dt: f64,
+}
+
+impl Drifting for KickDrift<'_> {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
+        let k = kick_core::<S>(self.c, self.k, i);
+        // `half / m` of the drift is the kick's: the same dt.
+        let v = k.v + k.f.scale(k.half_over_m);
+        let w = k.w + k.t.scale(k.half_over_i);
+        advance(self.c, self.refs, i, v, w, V::splat(self.dt), acc);
+    }
+}
+
+#[inline(always)]
+unsafe fn fold_range<S: Lanes, D: Drifting>(d: &D, lo: usize, hi: usize) -> DriftStats {
     let z = V::<S>::splat(0.0);
     let (inf, ninf) = (
         V::<S>::splat(f64::INFINITY),
@@ -192,11 +241,11 @@ unsafe fn drift_range<S: Lanes>(
     };
     let mut i = lo;
     while i + S::N <= hi {
-        drift_block::<S>(c, refs, i, dt, &mut acc);
+        d.block::<S>(i, &mut acc);
         i += S::N;
     }
     while i < hi {
-        drift_block::<Scalar>(c, refs, i, dt, &mut one);
+        d.block::<Scalar>(i, &mut one);
         i += 1;
     }
     let lanes = |v: V<S>| {
@@ -237,14 +286,25 @@ pub(super) struct Refs {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn drift_avx2(c: &Cols, r: &Refs, lo: usize, hi: usize, dt: f64) -> DriftStats {
-    drift_range::<super::simd::Avx2>(c, r, lo, hi, dt)
+unsafe fn fold_avx2<D: Drifting>(d: &D, lo: usize, hi: usize) -> DriftStats {
+    fold_range::<super::simd::Avx2, D>(d, lo, hi)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn drift_avx512(c: &Cols, r: &Refs, lo: usize, hi: usize, dt: f64) -> DriftStats {
-    drift_range::<super::simd::Avx512>(c, r, lo, hi, dt)
+unsafe fn fold_avx512<D: Drifting>(d: &D, lo: usize, hi: usize) -> DriftStats {
+    fold_range::<super::simd::Avx512, D>(d, lo, hi)
+}
+
+/// `d` over spheres `lo..hi` with the instruction set `path`.
+unsafe fn fold_on<D: Drifting>(path: SimdPath, d: &D, lo: usize, hi: usize) -> DriftStats {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => fold_avx512(d, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => fold_avx2(d, lo, hi),
+        _ => fold_range::<Scalar, D>(d, lo, hi),
+    }
 }
 
 /// Drift of spheres `lo..hi`; returns what they moved since the reference positions.
@@ -260,13 +320,26 @@ pub(super) unsafe fn drift(
     hi: usize,
     dt: f64,
 ) -> DriftStats {
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => drift_avx512(c, refs, lo, hi, dt),
-        #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => drift_avx2(c, refs, lo, hi, dt),
-        _ => drift_range::<Scalar>(c, refs, lo, hi, dt),
-    }
+    fold_on(path, &Drift { c, refs, dt }, lo, hi)
+}
+
+/// [`damp_and_kick`] of spheres `lo..hi`, then the next step's [`drift`] with the same `dt`
+/// (the kick's is `k.half`, half of it); returns what they moved since the reference
+/// positions.
+///
+/// # Safety
+/// As [`damp_and_kick`] and [`drift`].
+pub(super) unsafe fn kick_and_drift(
+    path: SimdPath,
+    c: &Cols,
+    k: &KickCtx,
+    refs: &Refs,
+    lo: usize,
+    hi: usize,
+    dt: f64,
+) -> DriftStats {
+    assert!(k.kick && 0.5 * dt == k.half);
+    fold_on(path, &KickDrift { c, k, refs, dt }, lo, hi)
 }
 
 /// What the second half of the step needs besides the columns.
@@ -287,11 +360,26 @@ pub(super) struct KickCtx {
 unsafe impl Send for KickCtx {}
 unsafe impl Sync for KickCtx {}
 
+/// What [`kick_core`] leaves for the store or for the drift that follows.
+struct Kicked<S: Lanes> {
+    /// Force and torque with the damping, N and N m (stored).
+    f: V3<S>,
+    t: V3<S>,
+    /// Velocity and spin after the second half kick (not stored), m/s and rad/s.
+    v: V3<S>,
+    w: V3<S>,
+    /// `0.5 dt / m` and `0.5 dt / I` of the kick.
+    half_over_m: V<S>,
+    half_over_i: V<S>,
+}
+
 /// Damping and the second half kick for spheres `i..i + S::N`: exactly the per-sphere code
 /// it replaces (F_d = -c v with c = 2 beta sqrt(m k) while the sphere touches something,
-/// M_d = -c (I/m) omega; then v += F/m dt/2, omega += T/I dt/2).
+/// M_d = -c (I/m) omega; then v += F/m dt/2, omega += T/I dt/2). Stores the damped force and
+/// torque and the damping power; the new velocities are left to the caller (with `k.kick`;
+/// without it they are the old ones).
 #[inline(always)]
-unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
+unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
     let zero = V::<S>::splat(0.0);
     let m = V::<S>(S::load(c.mass.add(i)));
     let inertia = V::<S>(S::load(c.inertia.add(i)));
@@ -321,13 +409,38 @@ unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
     let t = load3::<S>(ro(c.torque), i) + td;
     store3(c.force, i, f);
     store3(c.torque, i, t);
+    if !k.kick {
+        return Kicked {
+            f,
+            t,
+            v,
+            w,
+            half_over_m: zero,
+            half_over_i: zero,
+        };
+    }
+    let half = V::<S>::splat(k.half);
+    let (half_over_m, half_over_i) = (half / m, half / inertia);
+    let v1 = v + f.scale(half_over_m);
+    let w1 = w + t.scale(half_over_i);
+    S::store(k.power.add(i), (fd.dot(v1) + td.dot(w1)).0);
+    Kicked {
+        f,
+        t,
+        v: v1,
+        w: w1,
+        half_over_m,
+        half_over_i,
+    }
+}
+
+/// [`kick_core`] with the new velocities stored.
+#[inline(always)]
+unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
+    let r = kick_core::<S>(c, k, i);
     if k.kick {
-        let half = V::<S>::splat(k.half);
-        let v1 = v + f.scale(half / m);
-        let w1 = w + t.scale(half / inertia);
-        store3(c.vel, i, v1);
-        store3(c.omega, i, w1);
-        S::store(k.power.add(i), (fd.dot(v1) + td.dot(w1)).0);
+        store3(c.vel, i, r.v);
+        store3(c.omega, i, r.w);
     }
 }
 

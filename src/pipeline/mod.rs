@@ -11,7 +11,9 @@
 //! 4. contact forces, in parallel, one entry per contact (half list): no two threads write the
 //!    same place, so there are no atomics or locks;
 //! 5. each sphere gathers its contacts' forces in a fixed order, adds gravity and damping, and
-//!    gets its second half kick.
+//!    gets its second half kick; in a run of steps that nothing reads between
+//!    (`Simulation::run`, `run_until`), it goes on with the next step's stage 1 while the
+//!    sphere is in cache, which gives the same bits one pass and one barrier sooner.
 //!
 //! Every sum is taken in an order fixed by the data, never by the threads, so the state after
 //! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
@@ -343,6 +345,8 @@ pub struct Pipeline {
     /// Each sphere's damping power in the last step, W (scratch).
     power: Vec<f64>,
     partial_drift: Vec<integrate::DriftStats>,
+    /// The drift the last step's gather did for the step after it, if it did.
+    pre_drift: Option<PreDrift>,
     /// Sphere positions at the last build of the sphere–wall list, m (valid only with
     /// `wall_ref_valid`; scratch: after a load the wall list is simply rebuilt once, which
     /// does not change the state, since a listed pair that does not touch adds nothing).
@@ -361,6 +365,16 @@ pub struct Pipeline {
     /// Never let the touch marks skip work (they change only the work, never the bits: a
     /// test compares runs with and without them).
     pub no_touch_marks: bool,
+}
+
+/// A first half kick and drift done at the end of a step's gather for the step after it (the
+/// caller takes that step straight away): what the drift measured, whether it had the
+/// sphere–wall references, and its dt, s.
+#[derive(Clone, Copy, Debug)]
+struct PreDrift {
+    stats: integrate::DriftStats,
+    wall_ref_ok: bool,
+    dt: f64,
 }
 
 /// What the observers read from the last force evaluation (contact forces, resultants and
@@ -448,11 +462,29 @@ impl Pipeline {
 
     /// Advances the state by one step. `forces_stale` asks for a force evaluation at the
     /// current state first (after the state was set or edited by hand).
-    pub fn step(&mut self, crew: &Crew, mut sets: Sets<'_>, forces_stale: &mut bool) {
+    ///
+    /// `go_on` says, from the walls' forces of this step, whether the caller takes the next
+    /// step straight away with nothing read or changed in between (same dt included). The
+    /// gather may then do that step's first half kick and drift while its spheres are in
+    /// cache, which leaves the same bits one pass and one barrier sooner, but leaves the
+    /// spheres' positions and velocities half a step ahead until the next `step` call. A
+    /// caller that answers true must call `step` next.
+    pub fn step(
+        &mut self,
+        crew: &Crew,
+        mut sets: Sets<'_>,
+        forces_stale: &mut bool,
+        go_on: &dyn Fn(&WallSet) -> bool,
+    ) {
+        let pre = self.pre_drift.take();
         // Only an explicit request re-evaluates: a state read back from a file carries the
         // forces of its last step, and re-evaluating them would not be bit-identical.
         if *forces_stale {
-            self.evaluate(crew, sets.reborrow(), 0.0, false);
+            assert!(
+                pre.is_none(),
+                "the state changed between two steps taken as one run"
+            );
+            self.evaluate(crew, sets.reborrow(), 0.0, false, &|_| false);
             *forces_stale = false;
         }
         let Sets {
@@ -463,23 +495,16 @@ impl Pipeline {
             ..
         } = sets.reborrow();
         let dt = params.dt;
-        // 1. half kick and drift, tracking the largest displacement since the last build.
+        // 1. half kick and drift, tracking the largest displacement since the last build
+        // (done by the last step's gather if it could).
         let n = particles.len();
         let path = self.path();
         let nchunks = n.div_ceil(PARTICLE_CHUNK);
-        let stats = {
-            let col = |c: &crate::columns::Vec3Column| {
-                (c.len() == n && c.is_consistent())
-                    .then(|| integrate::Build([c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()]))
-            };
-            let refs = integrate::Refs {
-                pairs: col(&contacts.pos_at_build),
-                walls: if self.wall_ref_valid {
-                    col(&self.wall_ref)
-                } else {
-                    None
-                },
-            };
+        let (stats, wall_ref_ok) = if let Some(p) = pre {
+            assert!(p.dt == dt, "dt changed between two steps taken as one run");
+            (p.stats, p.wall_ref_ok)
+        } else {
+            let refs = self.drift_refs(n, contacts);
             let cols = integrate::Cols::of(particles);
             let (cols, refs) = (&cols, &refs);
             self.partial_drift.clear();
@@ -495,14 +520,8 @@ impl Pipeline {
                     partial.chunk(c, 1)[0] = integrate::drift(path, cols, refs, lo, hi, dt);
                 }
             });
-            let wall_ref_ok = refs.walls.is_some();
-            let s = self
-                .partial_drift
-                .iter()
-                .fold(integrate::DriftStats::EMPTY, |a, &b| a.merge(b));
-            (s, wall_ref_ok)
+            (self.drift_total(), refs.walls.is_some())
         };
-        let (stats, wall_ref_ok) = stats;
         // 2. walls move.
         for w in walls.walls.iter_mut() {
             w.point += w.velocity * dt;
@@ -534,7 +553,31 @@ impl Pipeline {
             self.rebuild_walls(particles, walls, contacts);
         }
         // 4-5. forces, gather, second half kick.
-        self.evaluate(crew, sets, dt, true);
+        self.evaluate(crew, sets, dt, true, go_on);
+    }
+
+    /// The positions the drift measures displacements from: those of the last full build,
+    /// and of the last sphere–wall build where they are kept.
+    fn drift_refs(&self, n: usize, contacts: &ContactSet) -> integrate::Refs {
+        let col = |c: &crate::columns::Vec3Column| {
+            (c.len() == n && c.is_consistent())
+                .then(|| integrate::Build([c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()]))
+        };
+        integrate::Refs {
+            pairs: col(&contacts.pos_at_build),
+            walls: if self.wall_ref_valid {
+                col(&self.wall_ref)
+            } else {
+                None
+            },
+        }
+    }
+
+    /// The drift's measurements over all chunks.
+    fn drift_total(&self) -> integrate::DriftStats {
+        self.partial_drift
+            .iter()
+            .fold(integrate::DriftStats::EMPTY, |a, &b| a.merge(b))
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
@@ -542,13 +585,21 @@ impl Pipeline {
         if sets.contacts.needs_rebuild {
             self.rebuild(sets.params, sets.particles, sets.walls, sets.contacts);
         }
-        self.evaluate(crew, sets, 0.0, false);
+        self.evaluate(crew, sets, 0.0, false, &|_| false);
     }
 
     /// Computes all forces at the current positions with the current (half-step) velocities;
     /// advances contact history by `dt_hist` (0: evaluate only). With `kick`, finishes the step
-    /// with the second half kick and accounts the step's dissipation in the ledger.
-    fn evaluate(&mut self, crew: &Crew, sets: Sets<'_>, dt_hist: f64, kick: bool) {
+    /// with the second half kick and accounts the step's dissipation in the ledger; then, where
+    /// `go_on` says so (see [`Pipeline::step`]), does the next step's drift.
+    fn evaluate(
+        &mut self,
+        crew: &Crew,
+        sets: Sets<'_>,
+        dt_hist: f64,
+        kick: bool,
+        go_on: &dyn Fn(&WallSet) -> bool,
+    ) {
         let Sets {
             params,
             materials,
@@ -623,7 +674,20 @@ impl Pipeline {
         for (k, &w) in contacts.wall_w.iter().enumerate() {
             walls.walls[w as usize].force -= Vec3::new(wf[0][k], wf[1][k], wf[2][k]);
         }
-        self.gather_and_kick(crew, params, particles, dt_hist, kick);
+        // The contact dashpots' work is taken from the end-of-step velocities below, and an
+        // adaptive dt changes after the step: neither lets the drift run ahead.
+        // `go_on` is asked once a step, whatever the answer is used for.
+        let drift_next =
+            kick && go_on(walls) && model.damping.contact_dashpot().is_none() && !self.track_dt;
+        let refs = drift_next.then(|| self.drift_refs(n, contacts));
+        self.gather_and_kick(crew, params, particles, dt_hist, kick, refs.as_ref());
+        if let Some(r) = refs {
+            self.pre_drift = Some(PreDrift {
+                stats: self.drift_total(),
+                wall_ref_ok: r.walls.is_some(),
+                dt: dt_hist,
+            });
+        }
         // Summed as u64 lanes, which vectorise.
         self.touching_entries =
             self.contacts_pp.iter().map(|&c| c as u64).sum::<u64>() as usize / 2;

@@ -310,6 +310,15 @@ fn series_row(sim: &Simulation, t: f64, root_l: f64, ledger0: &EnergyLedger) -> 
     }
 }
 
+/// Steps from `done` to the next multiple of `every` (an `every` of 0 never comes).
+fn steps_to_multiple(done: u64, every: u64) -> u64 {
+    if every == 0 {
+        u64::MAX
+    } else {
+        every - done % every
+    }
+}
+
 /// Runs a drop from `st` (from [`start_drop`], or a checkpoint) to its end.
 pub fn continue_drop(
     mut sim: Simulation,
@@ -362,8 +371,18 @@ pub fn continue_drop(
         if st.reached || st.steps >= max_steps || sim.time - st.t_start_s >= max_time {
             break;
         }
-        sim.step()?;
-        st.steps += 1;
+        // Up to the next step that something looks at: a multiple of an output's or check's
+        // period, the step limit, the time limit or the first floor contact. Nothing reads
+        // the state in between (see `Simulation::run_until`).
+        let next = [series_every, vtk_every, guard_every, check_every]
+            .into_iter()
+            .map(|every| steps_to_multiple(st.steps, every))
+            .fold(max_steps - st.steps, u64::min);
+        let watch_floor = st.first_contact.is_none();
+        st.steps += sim.run_until(next, |walls, time| {
+            (watch_floor && walls.walls[floor].force.norm2() > 0.0)
+                || time - st.t_start_s >= max_time
+        })?;
         let steps = st.steps;
         let t = sim.time - t_start;
         let contact_now = st.first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0;
