@@ -10,6 +10,9 @@ use crate::particles::ParticleSet;
 use crate::team::{Crew, Parts};
 use std::sync::atomic::Ordering;
 
+// The damping power sums below start each chunk at a multiple of 8.
+const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
+
 impl Pipeline {
     /// Gathers contact forces per sphere into `particles.force`/`torque` and the observers'
     /// buffers; with `kick`, applies the second half kick of `0.5 dt` and records each chunk's
@@ -259,14 +262,21 @@ impl Pipeline {
                     None => super::integrate::damp_and_kick(path, cols, kctx, base, hi),
                 }
             }
-            let mut acc = 0.0;
+            // Eight running sums, by sphere index mod 8 (a chunk starts at a multiple of 8),
+            // each in sphere order, combined pairwise in a fixed order: the same whatever the
+            // lane width, without one long chain of dependent subtractions.
+            let mut acc = [0.0f64; 8];
             if kick {
                 // SAFETY: written just now by this thread for this chunk.
-                for &p in unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) } {
-                    acc -= p;
+                let power = unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) };
+                for block in power.chunks(8) {
+                    for (a, &p) in acc.iter_mut().zip(block) {
+                        *a -= p;
+                    }
                 }
             }
-            *dissip = acc;
+            *dissip =
+                ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
             *dts = [k_over_m, v2];
         });
     }
