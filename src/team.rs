@@ -322,6 +322,11 @@ fn worker(shared: &Shared, t: usize) {
 }
 
 impl Crew<'_> {
+    /// Whether the phases run on the calling thread alone (a team of one).
+    pub fn is_serial(&self) -> bool {
+        self.shared.is_none()
+    }
+
     /// Runs `f(c)` exactly once for every chunk `c` in `0..nchunks` (at most [`MAX_CHUNKS`]),
     /// spread over the team in contiguous blocks, and returns when all have run. A phase of
     /// one chunk runs on the calling thread alone.

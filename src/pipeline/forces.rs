@@ -85,6 +85,20 @@ pub(super) struct SphereCols {
 }
 
 impl SphereCols {
+    /// The columns of `n` spheres that `c` points to (`Cols::of` of a consistent set).
+    pub(super) fn of_cols(c: &super::integrate::Cols, n: usize) -> SphereCols {
+        let ro = |p: [*mut f64; 3]| p.map(|q| q as *const f64);
+        SphereCols {
+            pos: ro(c.pos),
+            vel: ro(c.vel),
+            omega: ro(c.omega),
+            radius: c.radius,
+            mass: c.mass,
+            material: c.material,
+            n,
+        }
+    }
+
     fn of(ps: &ParticleSet) -> SphereCols {
         let c3 = |c: &crate::columns::Vec3Column| [c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()];
         SphereCols {
@@ -550,6 +564,13 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 // SAFETY: every chunk writes only its own list positions and its own partial (see `LawCtx`).
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
+impl ContactJob<'_, PairCtx> {
+    /// Where the kernel writes its results (see `ForceColumns::columns_mut`).
+    pub(super) fn outputs(&self) -> [*mut f64; 15] {
+        self.ctx.law.out
+    }
+}
+
 impl<C: WithSums> ContactJob<'_, C> {
     /// Number of chunks.
     pub(super) fn chunks(&self) -> usize {
@@ -599,18 +620,63 @@ pub(super) fn pair_job<'a>(
     dt: f64,
     touched: Option<&'a [AtomicU8]>,
 ) -> ContactJob<'a, PairCtx> {
-    let n = pair_i.len();
-    assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
-    let np = ps.len();
+    check_spheres(ps, tables);
+    // SAFETY: the columns are those of `ps`, borrowed for the job's life.
+    unsafe {
+        pair_job_on(
+            path,
+            model,
+            tables,
+            SphereCols::of(ps),
+            pair_i,
+            pair_j,
+            hist,
+            out,
+            partials,
+            dt,
+            touched,
+        )
+    }
+}
+
+/// What the pair kernel needs of the spheres besides their columns: consistent columns and,
+/// with several materials, every material in the property table.
+pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
     assert!(ps.is_consistent());
     let nmat = tables.n;
     // Only the per-pair property rows (several materials) read the spheres' materials.
-    assert!(nmat == 1 || ps.material.iter().all(|&m| (m as usize) < nmat) || n == 0);
+    assert!(nmat == 1 || ps.material.iter().all(|&m| (m as usize) < nmat) || ps.is_empty());
+}
+
+/// [`pair_job`] over the sphere columns `s`.
+///
+/// # Safety
+/// `s` points to the columns of a set that passed [`check_spheres`] with `tables`, alive for
+/// the job's life, whose spheres' position, velocity, spin, radius, mass and material nothing
+/// writes while a chunk that reads them runs.
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn pair_job_on<'a>(
+    path: SimdPath,
+    model: &ContactModel,
+    tables: &'a PropTables,
+    s: SphereCols,
+    pair_i: &'a [u32],
+    pair_j: &'a [u32],
+    hist: &'a mut HistoryColumns,
+    out: &'a mut ForceColumns,
+    partials: &'a mut Vec<[f64; 2]>,
+    dt: f64,
+    touched: Option<&'a [AtomicU8]>,
+) -> ContactJob<'a, PairCtx> {
+    let n = pair_i.len();
+    assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
+    let np = s.n;
+    let nmat = tables.n;
     out.resize(n);
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
-        s: SphereCols::of(ps),
+        s,
         nmat,
         e_star: tables.e_star.as_ptr(),
         friction: tables.friction.as_ptr(),

@@ -2,23 +2,21 @@
 //! per-sphere contact index), adds gravity and the paper's particle damping, and gets its
 //! second half kick. Every sum is in an order fixed by the data, never by the threads.
 
-use super::integrate::Cols;
+use super::integrate::{Cols, DriftStats, KickCtx, Refs};
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
-use super::{Pipeline, StepParams, PARTICLE_CHUNK};
+use super::{ForceColumns, Pipeline, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
 use crate::team::{Crew, Parts};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 // The damping power sums below start each chunk at a multiple of 8.
 const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
 
 impl Pipeline {
-    /// Gathers contact forces per sphere into `particles.force`/`torque` and the observers'
-    /// buffers; with `kick`, applies the second half kick of `0.5 dt` and records each chunk's
-    /// damping power in `partial_p`. With `drift` (and `kick`), goes on with the next step's
-    /// first half kick and drift, of the same dt, measuring displacements from those
-    /// references into `partial_drift`.
+    /// [`Pipeline::gather_job`] of the sphere pairs' results in `pair_forces`, run as one
+    /// phase on `crew`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn gather_and_kick(
         &mut self,
         crew: &Crew,
@@ -26,10 +24,124 @@ impl Pipeline {
         particles: &mut ParticleSet,
         dt: f64,
         kick: bool,
-        drift: Option<&super::integrate::Refs>,
+        drift: Option<Refs>,
     ) {
-        assert!(kick || drift.is_none());
         let n = particles.len();
+        let cols = Cols::of(particles);
+        let pairs = Results::of(&self.pair_forces);
+        // The marks move out for the job's while, which borrows the rest of the pipeline.
+        let touched = std::mem::take(&mut self.touched);
+        let marks = self.use_marks.then_some(&touched.0[..]);
+        {
+            let job = self.gather_job(params, cols, n, dt, kick, drift, pairs, marks);
+            crew.for_each(job.chunks(), &|c| job.run(c));
+        }
+        self.touched = touched;
+    }
+}
+
+/// Raw views of contact results as the gather reads them (see [`ForceColumns`]): force and
+/// torque x, y, z and the stiffness, `2 contacts` entries each (the pairs' second halves are
+/// the results as sphere j sees them; the walls' are unused).
+#[derive(Clone, Copy)]
+pub(super) struct Results {
+    force: [*const f64; 3],
+    torque: [*const f64; 3],
+    stiffness: *const f64,
+    contacts: usize,
+}
+
+impl Results {
+    /// The results in `f`.
+    pub(super) fn of(f: &ForceColumns) -> Results {
+        let n = f.len();
+        assert!(f.stiffness.len() == 2 * n);
+        assert!(f.force.iter().chain(&f.torque).all(|c| c.len() == 2 * n));
+        Results {
+            force: [0, 1, 2].map(|a| f.force[a].as_ptr()),
+            torque: [0, 1, 2].map(|a| f.torque[a].as_ptr()),
+            stiffness: f.stiffness.as_ptr(),
+            contacts: n,
+        }
+    }
+
+    /// The results a kernel writes through `out` (in the order of
+    /// `ForceColumns::columns_mut`) for `contacts` contacts.
+    pub(super) fn of_outputs(out: &[*mut f64; 15], contacts: usize) -> Results {
+        Results {
+            force: [out[0], out[1], out[2]].map(|p| p as *const f64),
+            torque: [out[6], out[7], out[8]].map(|p| p as *const f64),
+            stiffness: out[12] as *const f64,
+            contacts,
+        }
+    }
+
+    /// The columns as slices of `2 contacts` entries.
+    ///
+    /// # Safety
+    /// The pointed-to columns are alive, and nothing writes them while the slices are used.
+    unsafe fn slices<'a>(&self) -> ([&'a [f64]; 3], [&'a [f64]; 3], &'a [f64]) {
+        let m = 2 * self.contacts;
+        let sl = |p: *const f64| std::slice::from_raw_parts(p, m);
+        (self.force.map(sl), self.torque.map(sl), sl(self.stiffness))
+    }
+}
+
+/// One pass of the gather, damping and kick (and, with `drift`, the next step's drift), in
+/// chunks of [`PARTICLE_CHUNK`] spheres: built by [`Pipeline::gather_job`], it holds the
+/// borrows of the buffers it writes. Chunk c reads only the results of the contacts of its
+/// spheres and writes only its spheres, so chunks may run in any order once those results
+/// are in (on a team, after the contact phase; alone, right after the kernel has passed the
+/// pairs of the chunk's last sphere).
+pub(super) struct GatherJob<'a> {
+    n: usize,
+    path: SimdPath,
+    g: Vec3,
+    track_dt: bool,
+    kick: bool,
+    dt: f64,
+    drift: Option<Refs>,
+    cols: Cols,
+    kctx: KickCtx,
+    pairs: Results,
+    walls: Results,
+    adj_start: &'a [u32],
+    adj: &'a [u32],
+    wall_start: &'a [u32],
+    marks: Option<&'a [AtomicU8]>,
+    res: Parts<'a, Vec3>,
+    cpp: Parts<'a, u16>,
+    cpw: Parts<'a, u16>,
+    dissip: Parts<'a, f64>,
+    dts: Parts<'a, [f64; 2]>,
+    drifts: Parts<'a, DriftStats>,
+}
+
+// SAFETY: each chunk writes only its own spheres and its own partials (see `run`); the
+// results it reads are not written while the job runs a chunk that reads them.
+unsafe impl Sync for GatherJob<'_> {}
+
+impl Pipeline {
+    /// The gather of contact forces per sphere into the sphere columns' force and torque and
+    /// the observers' buffers, from the sphere pairs' results `pairs` and the walls' (in
+    /// `wall_forces`); with `kick`, the second half kick of `0.5 dt`, each chunk's damping
+    /// power going to `partial_p`. With `drift` (and `kick`), the next step's first half kick
+    /// and drift, of the same dt, measuring displacements from those references into
+    /// `partial_drift`. `cols` are the sphere columns (`n` spheres); `marks`, where the kernel
+    /// marked the spheres that touch another (see `use_marks`).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn gather_job<'a>(
+        &'a mut self,
+        params: &StepParams,
+        cols: Cols,
+        n: usize,
+        dt: f64,
+        kick: bool,
+        drift: Option<Refs>,
+        pairs: Results,
+        marks: Option<&'a [AtomicU8]>,
+    ) -> GatherJob<'a> {
+        assert!(kick || drift.is_none());
         self.resultant.resize(n, Vec3::ZERO);
         self.contacts_pp.resize(n, 0);
         self.contacts_pw.resize(n, 0);
@@ -38,247 +150,274 @@ impl Pipeline {
         self.partial_p.resize(nchunks, 0.0);
         self.partial_dt.clear();
         self.partial_dt.resize(nchunks, [0.0; 2]);
-        let track_dt = self.track_dt;
-        let g = params.gravity;
-        let half = 0.5 * dt;
-        let damping = params.model.damping.particle_damping();
-        let (adj_start, adj, wall_start) = (&self.adj_start, &self.adj, &self.wall_start);
-        let np = self.pair_forces.len();
+        let np = pairs.contacts;
         // The index was built for this list (`build_adjacency`): every entry of `adj` is below
         // 2 np (a pair index, plus np for the pairs where the sphere is j). Checked here once,
-        // so the loops below can index without a check per entry.
+        // so the loops can index without a check per entry.
         assert!(self.adj_valid && self.adj_pairs == np);
-        assert!(adj_start.len() == n + 1 && adj_start[n] as usize == adj.len());
-        assert!(wall_start.len() == n + 1 && wall_start[n] as usize == self.wall_forces.len());
-        let pf = &self.pair_forces;
-        let fc = [
-            &pf.force[0][..2 * np],
-            &pf.force[1][..2 * np],
-            &pf.force[2][..2 * np],
-        ];
-        let tq = [
-            &pf.torque[0][..2 * np],
-            &pf.torque[1][..2 * np],
-            &pf.torque[2][..2 * np],
-        ];
-        let pk = &pf.stiffness[..2 * np];
-        let wf = &self.wall_forces;
-        let nw = wf.len();
-        let (wfc, wtq, wk) = (
-            [&wf.force[0][..nw], &wf.force[1][..nw], &wf.force[2][..nw]],
-            [
-                &wf.torque[0][..nw],
-                &wf.torque[1][..nw],
-                &wf.torque[2][..nw],
-            ],
-            &wf.stiffness[..nw],
+        assert!(self.adj_start.len() == n + 1 && self.adj_start[n] as usize == self.adj.len());
+        assert!(
+            self.wall_start.len() == n + 1 && self.wall_start[n] as usize == self.wall_forces.len()
         );
-        self.kmax.resize(n, 0.0);
-        self.power.resize(n, 0.0);
-        let cols = super::integrate::Cols::of(particles);
-        let mass = &particles.mass[..n];
-        let kctx = super::integrate::KickCtx {
-            kmax: self.kmax.as_mut_ptr(),
-            power: self.power.as_mut_ptr(),
-            damping,
-            kick,
-            half,
-        };
-        let path = self.path();
-        let marks = self.use_marks.then_some(&self.touched.0[..]);
         if let Some(m) = marks {
             assert!(m.len() == n);
         }
-        let res = Parts::new(&mut self.resultant);
-        let cpp = Parts::new(&mut self.contacts_pp);
-        let cpw = Parts::new(&mut self.contacts_pw);
-        let dissip = Parts::new(&mut self.partial_p);
-        let dts = Parts::new(&mut self.partial_dt);
+        self.kmax.resize(n, 0.0);
+        self.power.resize(n, 0.0);
+        let kctx = KickCtx {
+            kmax: self.kmax.as_mut_ptr(),
+            power: self.power.as_mut_ptr(),
+            damping: params.model.damping.particle_damping(),
+            kick,
+            half: 0.5 * dt,
+        };
         self.partial_drift.clear();
         if drift.is_some() {
-            self.partial_drift
-                .resize(nchunks, super::integrate::DriftStats::EMPTY);
+            self.partial_drift.resize(nchunks, DriftStats::EMPTY);
         }
-        let drifts = Parts::new(&mut self.partial_drift);
-        let (cols, kctx) = (&cols, &kctx);
-        crew.for_each(nchunks, &|c| {
-            const P: usize = PARTICLE_CHUNK;
-            // SAFETY: `c` is this job's own chunk.
-            let (res, cpp, cpw, dissip, dts) = unsafe {
-                (
-                    res.chunk(c, P),
-                    cpp.chunk(c, P),
-                    cpw.chunk(c, P),
-                    &mut dissip.chunk(c, 1)[0],
-                    &mut dts.chunk(c, 1)[0],
-                )
-            };
-            let base = c * PARTICLE_CHUNK;
-            let hi = base + res.len();
-            let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
-            // A dilute state (the marks are on): every sphere first gets the force of one in
-            // free flight, gravity alone, by vector code that writes exactly what the loop
-            // below would; the loop then does only the spheres that touch another (by the
-            // marks) or have wall pairs.
-            let prefilled = marks.is_some() && !track_dt;
-            let res_len = res.len();
-            if prefilled {
-                // SAFETY: spheres base..hi are this chunk's; the columns have n entries; the
-                // path was checked against the CPU.
-                unsafe { quiet_on(path, cols, kctx.kmax, base, hi, g, res) };
-                cpp.fill(0);
-                cpw.fill(0);
-            }
-            // One sphere's sums (written once, used by both loops below).
-            macro_rules! sphere {
-                ($k:expr) => {{
-                    let i = base + $k;
-                    let mut f = Vec3::ZERO;
-                    let mut t = Vec3::ZERO;
-                    // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
-                    // this is f64::max without its NaN handling.
-                    let mut kmax = 0.0f64;
-                    let mut npp = 0u16;
-                    // In list order: first the pairs where this sphere is j (their i is smaller,
-                    // so they come first in the sorted list), then its own, one loop over its
-                    // entries (see `Pipeline::adj` and `ForceColumns`).
-                    // Branch-free: a pair that does not touch has zero force and torque.
-                    // A sphere the kernel did not mark touches no other: its pairs add nothing.
-                    let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
-                    // SAFETY: i < n, and the index has n + 1 entries (checked above).
-                    let (a0, a1) = unsafe {
-                        (
-                            *adj_start.get_unchecked(i) as usize,
-                            *adj_start.get_unchecked(i + 1) as usize,
-                        )
-                    };
-                    let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                    // SAFETY: the entries are below 2 np (checked above), the columns' length.
-                    for &e in unsafe { adj.get_unchecked(a0..a1) } {
-                        let e = e as usize;
-                        unsafe {
-                            let stiff = *pk.get_unchecked(e);
-                            npp += (stiff > 0.0) as u16;
-                            kmax = if stiff > kmax { stiff } else { kmax };
-                            f += Vec3::new(
-                                *fc[0].get_unchecked(e),
-                                *fc[1].get_unchecked(e),
-                                *fc[2].get_unchecked(e),
-                            );
-                            t += Vec3::new(
-                                *tq[0].get_unchecked(e),
-                                *tq[1].get_unchecked(e),
-                                *tq[2].get_unchecked(e),
-                            );
-                        }
-                    }
-                    let mut npw = 0u16;
-                    let (w0, w1) = unsafe {
-                        (
-                            *wall_start.get_unchecked(i) as usize,
-                            *wall_start.get_unchecked(i + 1) as usize,
-                        )
-                    };
-                    // SAFETY: the wall ranges lie within the wall pairs (checked above).
-                    for q in w0..w1 {
-                        unsafe {
-                            let stiff = *wk.get_unchecked(q);
-                            npw += (stiff > 0.0) as u16;
-                            kmax = if stiff > kmax { stiff } else { kmax };
-                            f += Vec3::new(
-                                *wfc[0].get_unchecked(q),
-                                *wfc[1].get_unchecked(q),
-                                *wfc[2].get_unchecked(q),
-                            );
-                            t += Vec3::new(
-                                *wtq[0].get_unchecked(q),
-                                *wtq[1].get_unchecked(q),
-                                *wtq[2].get_unchecked(q),
-                            );
-                        }
-                    }
-                    // SAFETY: i < n = mass.len().
-                    let m = unsafe { *mass.get_unchecked(i) };
-                    if track_dt {
-                        k_over_m = k_over_m.max(kmax / m);
-                        // SAFETY: sphere i belongs to this chunk; the columns have n entries.
-                        let v = unsafe {
-                            Vec3::new(
-                                *cols.vel[0].add(i),
-                                *cols.vel[1].add(i),
-                                *cols.vel[2].add(i),
-                            )
-                        };
-                        v2 = v2.max(v.norm2());
-                    }
-                    f += g * m;
-                    res[$k] = f;
-                    cpp[$k] = npp;
-                    cpw[$k] = npw;
-                    // SAFETY: as above; the damping and kick below read these back.
+        GatherJob {
+            n,
+            path: self.path(),
+            g: params.gravity,
+            track_dt: self.track_dt,
+            kick,
+            dt,
+            drift,
+            cols,
+            kctx,
+            pairs,
+            walls: Results::of(&self.wall_forces),
+            adj_start: &self.adj_start,
+            adj: &self.adj,
+            wall_start: &self.wall_start,
+            marks,
+            res: Parts::new(&mut self.resultant),
+            cpp: Parts::new(&mut self.contacts_pp),
+            cpw: Parts::new(&mut self.contacts_pw),
+            dissip: Parts::new(&mut self.partial_p),
+            dts: Parts::new(&mut self.partial_dt),
+            drifts: Parts::new(&mut self.partial_drift),
+        }
+    }
+}
+
+impl GatherJob<'_> {
+    /// Number of chunks.
+    pub(super) fn chunks(&self) -> usize {
+        self.n.div_ceil(PARTICLE_CHUNK)
+    }
+
+    /// Chunk `c` (each chunk exactly once per pass), once the results of every contact of its
+    /// spheres are in, and before any contact that reads its spheres is evaluated again.
+    pub(super) fn run(&self, c: usize) {
+        let GatherJob {
+            n,
+            path,
+            g,
+            track_dt,
+            kick,
+            dt,
+            drift,
+            ref cols,
+            ref kctx,
+            ref pairs,
+            ref walls,
+            adj_start,
+            adj,
+            wall_start,
+            marks,
+            ref res,
+            ref cpp,
+            ref cpw,
+            ref dissip,
+            ref dts,
+            ref drifts,
+        } = *self;
+        let drift = drift.as_ref();
+        // SAFETY: the results are alive and not written during this chunk (see `GatherJob`);
+        // the mass column has n entries.
+        let ((fc, tq, pk), (wfc, wtq, wk), mass) = unsafe {
+            (
+                pairs.slices(),
+                walls.slices(),
+                std::slice::from_raw_parts(cols.mass, n),
+            )
+        };
+        const P: usize = PARTICLE_CHUNK;
+        // SAFETY: `c` is this job's own chunk.
+        let (res, cpp, cpw, dissip, dts) = unsafe {
+            (
+                res.chunk(c, P),
+                cpp.chunk(c, P),
+                cpw.chunk(c, P),
+                &mut dissip.chunk(c, 1)[0],
+                &mut dts.chunk(c, 1)[0],
+            )
+        };
+        let base = c * PARTICLE_CHUNK;
+        let hi = base + res.len();
+        let (mut k_over_m, mut v2) = (0.0f64, 0.0f64);
+        // A dilute state (the marks are on): every sphere first gets the force of one in
+        // free flight, gravity alone, by vector code that writes exactly what the loop
+        // below would; the loop then does only the spheres that touch another (by the
+        // marks) or have wall pairs.
+        let prefilled = marks.is_some() && !track_dt;
+        let res_len = res.len();
+        if prefilled {
+            // SAFETY: spheres base..hi are this chunk's; the columns have n entries; the
+            // path was checked against the CPU.
+            unsafe { quiet_on(path, cols, kctx.kmax, base, hi, g, res) };
+            cpp.fill(0);
+            cpw.fill(0);
+        }
+        // One sphere's sums (written once, used by both loops below).
+        macro_rules! sphere {
+            ($k:expr) => {{
+                let i = base + $k;
+                let mut f = Vec3::ZERO;
+                let mut t = Vec3::ZERO;
+                // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
+                // this is f64::max without its NaN handling.
+                let mut kmax = 0.0f64;
+                let mut npp = 0u16;
+                // In list order: first the pairs where this sphere is j (their i is smaller,
+                // so they come first in the sorted list), then its own, one loop over its
+                // entries (see `Pipeline::adj` and `ForceColumns`).
+                // Branch-free: a pair that does not touch has zero force and torque.
+                // A sphere the kernel did not mark touches no other: its pairs add nothing.
+                let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
+                // SAFETY: i < n, and the index has n + 1 entries (checked above).
+                let (a0, a1) = unsafe {
+                    (
+                        *adj_start.get_unchecked(i) as usize,
+                        *adj_start.get_unchecked(i + 1) as usize,
+                    )
+                };
+                let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
+                // SAFETY: the entries are below 2 np (checked above), the columns' length.
+                for &e in unsafe { adj.get_unchecked(a0..a1) } {
+                    let e = e as usize;
                     unsafe {
-                        *kctx.kmax.add(i) = kmax;
-                        *cols.force[0].add(i) = f.x;
-                        *cols.force[1].add(i) = f.y;
-                        *cols.force[2].add(i) = f.z;
-                        *cols.torque[0].add(i) = t.x;
-                        *cols.torque[1].add(i) = t.y;
-                        *cols.torque[2].add(i) = t.z;
-                    }
-                }};
-            }
-            if prefilled {
-                for k in 0..res_len {
-                    let i = base + k;
-                    // Prefilled, touching no sphere and without wall pairs: nothing to add
-                    // to the free-flight force.
-                    // SAFETY: i < n; marks and wall_start have n and n + 1 entries.
-                    let quiet = unsafe {
-                        marks.is_some_and(|m| m.get_unchecked(i).load(Ordering::Relaxed) == 0)
-                            && *wall_start.get_unchecked(i) == *wall_start.get_unchecked(i + 1)
-                    };
-                    if !quiet {
-                        sphere!(k);
+                        let stiff = *pk.get_unchecked(e);
+                        npp += (stiff > 0.0) as u16;
+                        kmax = if stiff > kmax { stiff } else { kmax };
+                        f += Vec3::new(
+                            *fc[0].get_unchecked(e),
+                            *fc[1].get_unchecked(e),
+                            *fc[2].get_unchecked(e),
+                        );
+                        t += Vec3::new(
+                            *tq[0].get_unchecked(e),
+                            *tq[1].get_unchecked(e),
+                            *tq[2].get_unchecked(e),
+                        );
                     }
                 }
-            } else {
-                for k in 0..res_len {
+                let mut npw = 0u16;
+                let (w0, w1) = unsafe {
+                    (
+                        *wall_start.get_unchecked(i) as usize,
+                        *wall_start.get_unchecked(i + 1) as usize,
+                    )
+                };
+                // SAFETY: the wall ranges lie within the wall pairs (checked above).
+                for q in w0..w1 {
+                    unsafe {
+                        let stiff = *wk.get_unchecked(q);
+                        npw += (stiff > 0.0) as u16;
+                        kmax = if stiff > kmax { stiff } else { kmax };
+                        f += Vec3::new(
+                            *wfc[0].get_unchecked(q),
+                            *wfc[1].get_unchecked(q),
+                            *wfc[2].get_unchecked(q),
+                        );
+                        t += Vec3::new(
+                            *wtq[0].get_unchecked(q),
+                            *wtq[1].get_unchecked(q),
+                            *wtq[2].get_unchecked(q),
+                        );
+                    }
+                }
+                // SAFETY: i < n = mass.len().
+                let m = unsafe { *mass.get_unchecked(i) };
+                if track_dt {
+                    k_over_m = k_over_m.max(kmax / m);
+                    // SAFETY: sphere i belongs to this chunk; the columns have n entries.
+                    let v = unsafe {
+                        Vec3::new(
+                            *cols.vel[0].add(i),
+                            *cols.vel[1].add(i),
+                            *cols.vel[2].add(i),
+                        )
+                    };
+                    v2 = v2.max(v.norm2());
+                }
+                f += g * m;
+                res[$k] = f;
+                cpp[$k] = npp;
+                cpw[$k] = npw;
+                // SAFETY: as above; the damping and kick below read these back.
+                unsafe {
+                    *kctx.kmax.add(i) = kmax;
+                    *cols.force[0].add(i) = f.x;
+                    *cols.force[1].add(i) = f.y;
+                    *cols.force[2].add(i) = f.z;
+                    *cols.torque[0].add(i) = t.x;
+                    *cols.torque[1].add(i) = t.y;
+                    *cols.torque[2].add(i) = t.z;
+                }
+            }};
+        }
+        if prefilled {
+            for k in 0..res_len {
+                let i = base + k;
+                // Prefilled, touching no sphere and without wall pairs: nothing to add
+                // to the free-flight force.
+                // SAFETY: i < n; marks and wall_start have n and n + 1 entries.
+                let quiet = unsafe {
+                    marks.is_some_and(|m| m.get_unchecked(i).load(Ordering::Relaxed) == 0)
+                        && *wall_start.get_unchecked(i) == *wall_start.get_unchecked(i + 1)
+                };
+                if !quiet {
                     sphere!(k);
                 }
             }
-            // The damping force F_d evaluated here acts in this step's second half kick and
-            // the next step's first; under velocity Verlet its work over both is exactly
-            // F_d . v(n+1) dt. Each sphere's F_d . v(n+1) + M_d . omega(n+1) is summed in
-            // sphere order, so the ledger does not depend on the lane width.
-            // SAFETY: spheres base..hi are this chunk's; `path` was checked against the CPU;
-            // the references have n entries (as the drift's); chunk c of the drift stats
-            // is this job's.
-            unsafe {
-                match drift {
-                    Some(refs) => {
-                        drifts.chunk(c, 1)[0] =
-                            super::integrate::kick_and_drift(path, cols, kctx, refs, base, hi, dt)
-                    }
-                    None => super::integrate::damp_and_kick(path, cols, kctx, base, hi),
+        } else {
+            for k in 0..res_len {
+                sphere!(k);
+            }
+        }
+        // The damping force F_d evaluated here acts in this step's second half kick and
+        // the next step's first; under velocity Verlet its work over both is exactly
+        // F_d . v(n+1) dt. Each sphere's F_d . v(n+1) + M_d . omega(n+1) is summed in
+        // sphere order, so the ledger does not depend on the lane width.
+        // SAFETY: spheres base..hi are this chunk's; `path` was checked against the CPU;
+        // the references have n entries (as the drift's); chunk c of the drift stats
+        // is this job's.
+        unsafe {
+            match drift {
+                Some(refs) => {
+                    drifts.chunk(c, 1)[0] =
+                        super::integrate::kick_and_drift(path, cols, kctx, refs, base, hi, dt)
+                }
+                None => super::integrate::damp_and_kick(path, cols, kctx, base, hi),
+            }
+        }
+        // Eight running sums, by sphere index mod 8 (a chunk starts at a multiple of 8),
+        // each in sphere order, combined pairwise in a fixed order: the same whatever the
+        // lane width, without one long chain of dependent subtractions.
+        let mut acc = [0.0f64; 8];
+        if kick {
+            // SAFETY: written just now by this thread for this chunk.
+            let power = unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) };
+            for block in power.chunks(8) {
+                for (a, &p) in acc.iter_mut().zip(block) {
+                    *a -= p;
                 }
             }
-            // Eight running sums, by sphere index mod 8 (a chunk starts at a multiple of 8),
-            // each in sphere order, combined pairwise in a fixed order: the same whatever the
-            // lane width, without one long chain of dependent subtractions.
-            let mut acc = [0.0f64; 8];
-            if kick {
-                // SAFETY: written just now by this thread for this chunk.
-                let power = unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) };
-                for block in power.chunks(8) {
-                    for (a, &p) in acc.iter_mut().zip(block) {
-                        *a -= p;
-                    }
-                }
-            }
-            *dissip =
-                ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-            *dts = [k_over_m, v2];
-        });
+        }
+        *dissip = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+        *dts = [k_over_m, v2];
     }
 }
 

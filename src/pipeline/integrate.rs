@@ -23,6 +23,8 @@ pub(super) struct Cols {
     pub torque: [*mut f64; 3],
     pub mass: *const f64,
     pub inertia: *const f64,
+    pub radius: *const f64,
+    pub material: *const u16,
 }
 
 impl Cols {
@@ -39,6 +41,8 @@ impl Cols {
             torque: p(&mut ps.torque),
             mass: ps.mass.as_ptr(),
             inertia: ps.inertia.as_ptr(),
+            radius: ps.radius.as_ptr(),
+            material: ps.material.as_ptr(),
         }
     }
 }

@@ -330,6 +330,9 @@ pub struct Pipeline {
     /// Particle–wall contacts per sphere in the last evaluation.
     pub contacts_pw: Vec<u16>,
     adj_valid: bool,
+    /// Whether the index's list has i < j in every pair and is sorted by i: then a sphere's
+    /// pairs all come before those of any later sphere as i (see `Pipeline::evaluate`).
+    half_ordered: bool,
     /// Whether the gather records [`Pipeline::dt_stats`] (for an adaptive time step).
     pub track_dt: bool,
     partial_dt: Vec<[f64; 2]>,
@@ -626,24 +629,7 @@ impl Pipeline {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
-        // The sphere pairs and the sphere–wall pairs in one phase (one barrier).
-        let pair_job = forces::pair_job(
-            path,
-            model,
-            &self.tables,
-            particles,
-            &contacts.pair_i,
-            &contacts.pair_j,
-            &mut contacts.pair_hist,
-            &mut self.pair_forces,
-            &mut self.partial_a,
-            dt_hist,
-            if self.use_marks {
-                Some(&self.touched.0[..])
-            } else {
-                None
-            },
-        );
+        let marks = self.use_marks.then_some(&self.touched.0[..]);
         let wall_job = forces::wall_job(
             path,
             model,
@@ -658,14 +644,40 @@ impl Pipeline {
             &mut self.partial_b,
             dt_hist,
         );
-        let np_chunks = pair_job.chunks();
-        crew.for_each(np_chunks + wall_job.chunks(), &|c| {
-            if c < np_chunks {
-                pair_job.run(c)
-            } else {
-                wall_job.run(c - np_chunks)
-            }
+        // Alone, with a half list sorted by i, the gather of a chunk of spheres can follow the
+        // kernel as soon as it has passed the pairs of the chunk's last sphere (their results
+        // are then still in cache): the sphere–wall pairs first, then the pairs and the gather
+        // interleaved. On a team, the sphere pairs and the sphere–wall pairs in one phase (one
+        // barrier), then the gather in another. The same chunks do the same work either way.
+        let serial = crew.is_serial() && self.half_ordered;
+        let pair_job = (!serial).then(|| {
+            forces::pair_job(
+                path,
+                model,
+                &self.tables,
+                particles,
+                &contacts.pair_i,
+                &contacts.pair_j,
+                &mut contacts.pair_hist,
+                &mut self.pair_forces,
+                &mut self.partial_a,
+                dt_hist,
+                marks,
+            )
         });
+        match &pair_job {
+            Some(pj) => {
+                let np_chunks = pj.chunks();
+                crew.for_each(np_chunks + wall_job.chunks(), &|c| {
+                    if c < np_chunks {
+                        pj.run(c)
+                    } else {
+                        wall_job.run(c - np_chunks)
+                    }
+                });
+            }
+            None => (0..wall_job.chunks()).for_each(|c| wall_job.run(c)),
+        }
         // Wall totals, in wall-pair order.
         for w in walls.walls.iter_mut() {
             w.force = Vec3::ZERO;
@@ -675,12 +687,16 @@ impl Pipeline {
             walls.walls[w as usize].force -= Vec3::new(wf[0][k], wf[1][k], wf[2][k]);
         }
         // The contact dashpots' work is taken from the end-of-step velocities below, and an
-        // adaptive dt changes after the step: neither lets the drift run ahead.
-        // `go_on` is asked once a step, whatever the answer is used for.
+        // adaptive dt changes after the step: neither lets the drift run ahead. `go_on` is
+        // asked once a step, whatever the answer is used for.
         let drift_next =
             kick && go_on(walls) && model.damping.contact_dashpot().is_none() && !self.track_dt;
         let refs = drift_next.then(|| self.drift_refs(n, contacts));
-        self.gather_and_kick(crew, params, particles, dt_hist, kick, refs.as_ref());
+        if serial {
+            self.pairs_then_gather(params, particles, contacts, dt_hist, kick, refs);
+        } else {
+            self.gather_and_kick(crew, params, particles, dt_hist, kick, refs);
+        }
         if let Some(r) = refs {
             self.pre_drift = Some(PreDrift {
                 stats: self.drift_total(),
@@ -718,6 +734,72 @@ impl Pipeline {
 }
 
 impl Pipeline {
+    /// The sphere pairs' kernel and the gather on this thread alone, interleaved: before
+    /// chunk c of the spheres is gathered, the kernel has run every chunk of the list that
+    /// holds a pair of a sphere up to the chunk's last (the list is sorted by i with i < j:
+    /// then every pair of those spheres, as i or as j, is done), and no pair of a later chunk
+    /// reads a sphere the gather has moved. The same chunks do the same work as on a team.
+    fn pairs_then_gather(
+        &mut self,
+        params: &StepParams,
+        particles: &mut ParticleSet,
+        contacts: &mut ContactSet,
+        dt: f64,
+        kick: bool,
+        drift: Option<integrate::Refs>,
+    ) {
+        assert!(self.half_ordered);
+        let n = particles.len();
+        let path = self.path();
+        forces::check_spheres(particles, &self.tables);
+        let cols = integrate::Cols::of(particles);
+        // What the pair job borrows moves out for the while (the gather job borrows the rest
+        // of the pipeline).
+        let mut pair_forces = std::mem::take(&mut self.pair_forces);
+        let mut partial_a = std::mem::take(&mut self.partial_a);
+        let tables = std::mem::take(&mut self.tables);
+        let touched = std::mem::take(&mut self.touched);
+        {
+            let marks = self.use_marks.then_some(&touched.0[..]);
+            let pair_i = &contacts.pair_i;
+            // SAFETY: `cols` are the columns of `particles`, checked above, which nothing else
+            // touches until both jobs are done; the gather writes only spheres of chunks whose
+            // pairs are all done, and no later pair reads them (see above).
+            let pair_job = unsafe {
+                forces::pair_job_on(
+                    path,
+                    &params.model,
+                    &tables,
+                    forces::SphereCols::of_cols(&cols, n),
+                    pair_i,
+                    &contacts.pair_j,
+                    &mut contacts.pair_hist,
+                    &mut pair_forces,
+                    &mut partial_a,
+                    dt,
+                    marks,
+                )
+            };
+            let pairs = gather::Results::of_outputs(&pair_job.outputs(), pair_i.len());
+            let gather = self.gather_job(params, cols, n, dt, kick, drift, pairs, marks);
+            let (pair_chunks, mut next) = (pair_job.chunks(), 0);
+            for c in 0..gather.chunks() {
+                let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
+                let needed = pair_i.partition_point(|&i| i < end);
+                while next < pair_chunks && next * CONTACT_CHUNK < needed {
+                    pair_job.run(next);
+                    next += 1;
+                }
+                gather.run(c);
+            }
+            (next..pair_chunks).for_each(|ch| pair_job.run(ch));
+        }
+        self.pair_forces = pair_forces;
+        self.partial_a = partial_a;
+        self.tables = tables;
+        self.touched = touched;
+    }
+
     /// The instruction set to run: the chosen one where the CPU has it (a state moved to
     /// another machine falls back to scalar code, which gives the same bits).
     fn path(&self) -> SimdPath {

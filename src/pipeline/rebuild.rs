@@ -164,6 +164,8 @@ impl Pipeline {
             self.tmp_a[i] += 1;
         }
         self.adj_pairs = np;
+        let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
+        self.half_ordered = (0..np).all(|k| pi[k] < pj[k] && (k == 0 || pi[k - 1] <= pi[k]));
         self.build_wall_index(n, contacts);
         self.adj_valid = true;
     }
