@@ -295,7 +295,7 @@ where
     wtr.flush()
 }
 
-/// [`write`] into a string.
+/// [`write()`] into a string.
 pub fn to_string<T>(rows: &[T]) -> String
 where
     T: Serialize + DeserializeOwned,

@@ -99,7 +99,8 @@ impl SphereCols {
         }
     }
 
-    fn of(ps: &ParticleSet) -> SphereCols {
+    /// The columns of `ps` (valid while `ps` is neither moved nor changed in length).
+    pub(super) fn of(ps: &ParticleSet) -> SphereCols {
         let c3 = |c: &crate::columns::Vec3Column| [c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()];
         SphereCols {
             pos: c3(&ps.pos),
@@ -551,7 +552,7 @@ impl WithSums for WallCtx {
 /// One parallel pass of a batched kernel over a contact list, in chunks of [`CONTACT_CHUNK`]
 /// contacts: each chunk checks its own indices (so the kernel's gathers stay in bounds),
 /// runs the kernel, and sums its (slip, stiffening) energies in list order. Built by
-/// [`pair_job`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
+/// [`pair_job_on`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
 pub(super) struct ContactJob<'a, C: WithSums> {
     ctx: C,
     path: SimdPath,
@@ -604,41 +605,6 @@ impl<C: WithSums> ContactJob<'_, C> {
     }
 }
 
-/// The pass over every sphere–sphere pair of the list; `partials` gets each chunk's (slip,
-/// stiffening) energies, summed in list order.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn pair_job<'a>(
-    path: SimdPath,
-    model: &ContactModel,
-    tables: &'a PropTables,
-    ps: &'a ParticleSet,
-    pair_i: &'a [u32],
-    pair_j: &'a [u32],
-    hist: &'a mut HistoryColumns,
-    out: &'a mut ForceColumns,
-    partials: &'a mut Vec<[f64; 2]>,
-    dt: f64,
-    touched: Option<&'a [AtomicU8]>,
-) -> ContactJob<'a, PairCtx> {
-    check_spheres(ps, tables);
-    // SAFETY: the columns are those of `ps`, borrowed for the job's life.
-    unsafe {
-        pair_job_on(
-            path,
-            model,
-            tables,
-            SphereCols::of(ps),
-            pair_i,
-            pair_j,
-            hist,
-            out,
-            partials,
-            dt,
-            touched,
-        )
-    }
-}
-
 /// What the pair kernel needs of the spheres besides their columns: consistent columns and,
 /// with several materials, every material in the property table.
 pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
@@ -648,7 +614,8 @@ pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
     assert!(nmat == 1 || ps.material.iter().all(|&m| (m as usize) < nmat) || ps.is_empty());
 }
 
-/// [`pair_job`] over the sphere columns `s`.
+/// The pass over every sphere–sphere pair of the list, reading the sphere columns `s`;
+/// `partials` gets each chunk's (slip, stiffening) energies, summed in list order.
 ///
 /// # Safety
 /// `s` points to the columns of a set that passed [`check_spheres`] with `tables`, alive for
@@ -708,7 +675,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     }
 }
 
-/// [`pair_job`] run as one phase on `crew`.
+/// [`pair_job_on`] over the columns of `ps`, run as one phase on `crew`.
 #[cfg(test)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pair_pass(
@@ -725,9 +692,23 @@ pub(super) fn pair_pass(
     dt: f64,
     touched: Option<&[AtomicU8]>,
 ) {
-    pair_job(
-        path, model, tables, ps, pair_i, pair_j, hist, out, partials, dt, touched,
-    )
+    check_spheres(ps, tables);
+    // SAFETY: the columns of `ps`, checked just above, borrowed until the pass is done.
+    unsafe {
+        pair_job_on(
+            path,
+            model,
+            tables,
+            SphereCols::of(ps),
+            pair_i,
+            pair_j,
+            hist,
+            out,
+            partials,
+            dt,
+            touched,
+        )
+    }
     .run_all(crew);
 }
 

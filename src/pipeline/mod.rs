@@ -652,12 +652,17 @@ impl Pipeline {
         // interleaved. On a team, the sphere pairs and the sphere–wall pairs in one phase (one
         // barrier), then the gather in another. The same chunks do the same work either way.
         let serial = crew.is_serial() && self.half_ordered;
-        let pair_job = (!serial).then(|| {
-            forces::pair_job(
+        if !serial {
+            forces::check_spheres(particles, &self.tables);
+        }
+        // SAFETY: the columns of `particles`, checked just above, which nothing changes until
+        // the job is done (the gather runs after it).
+        let pair_job = (!serial).then(|| unsafe {
+            forces::pair_job_on(
                 path,
                 model,
                 &self.tables,
-                particles,
+                forces::SphereCols::of(particles),
                 &contacts.pair_i,
                 &contacts.pair_j,
                 &mut contacts.pair_hist,
