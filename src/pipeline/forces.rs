@@ -1045,6 +1045,29 @@ mod tests {
         h
     }
 
+    /// The scalar reference over `len` contacts from the histories `hist0`, one contact at a
+    /// time by `law(k, history, energies)`: the results, the histories after, and each
+    /// chunk's (slip, stiffening) totals. Checks that some contacts touch and some do not.
+    fn reference_pass(
+        len: usize,
+        hist0: &HistoryColumns,
+        mut law: impl FnMut(usize, &mut History, &mut [f64; 2]) -> ContactForce,
+    ) -> (Vec<ContactForce>, HistoryColumns, Vec<[f64; 2]>) {
+        let mut want = Vec::new();
+        let mut want_hist = hist0.clone();
+        let mut sums = vec![EnergySums::default(); len.div_ceil(CONTACT_CHUNK)];
+        for k in 0..len {
+            let mut acc = [0.0; 2];
+            let mut h = want_hist.get(k);
+            want.push(law(k, &mut h, &mut acc));
+            want_hist.set(k, h);
+            sums[k / CONTACT_CHUNK].add(k, acc);
+        }
+        let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
+        assert!(touching > 20 && touching < len, "{touching} of {len}");
+        (want, want_hist, sums.iter().map(|s| s.total()).collect())
+    }
+
     /// The known-zero flags never leave stale outputs: listed pairs apart write zeros once;
     /// results put back by hand, or a pair that touched, are rewritten when they part again.
     #[test]
@@ -1155,26 +1178,10 @@ mod tests {
             tables.refresh(std::slice::from_ref(&al));
             let props = PairProps::between(&al, &al);
             // The reference, pair by pair.
-            let mut want = Vec::new();
-            let mut want_hist = hist0.clone();
-            let mut want_sums = vec![EnergySums::default(); pi.len().div_ceil(CONTACT_CHUNK)];
-            for k in 0..pi.len() {
-                let mut acc = [0.0; 2];
-                let mut h = want_hist.get(k);
+            let (want, want_hist, want_acc) = reference_pass(pi.len(), &hist0, |k, h, acc| {
                 let (i, j) = (pi[k] as usize, pj[k] as usize);
-                want.push(pair_force_reference(
-                    &model, &props, &ps, i, j, &mut h, dt, &mut acc,
-                ));
-                want_hist.set(k, h);
-                want_sums[k / CONTACT_CHUNK].add(k, acc);
-            }
-            let want_acc: Vec<[f64; 2]> = want_sums.iter().map(|s| s.total()).collect();
-            let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
-            assert!(
-                touching > 20 && touching < pi.len(),
-                "{touching} of {}",
-                pi.len()
-            );
+                pair_force_reference(&model, &props, &ps, i, j, h, dt, acc)
+            });
             for path in SimdPath::all_supported() {
                 let mut hist = hist0.clone();
                 let mut out = ForceColumns::default();
@@ -1296,33 +1303,10 @@ mod tests {
                     damping: DampingModel::from_name(damping, 0.3).unwrap(),
                     ..Default::default()
                 };
-                let mut want = Vec::new();
-                let mut want_hist = hist0.clone();
-                let mut want_sums = vec![EnergySums::default(); wp.len().div_ceil(CONTACT_CHUNK)];
-                for k in 0..wp.len() {
-                    let mut acc = [0.0; 2];
-                    let mut h = want_hist.get(k);
-                    want.push(wall_force_reference(
-                        &model,
-                        &tables,
-                        &ps,
-                        &walls,
-                        wp[k] as usize,
-                        ww[k] as usize,
-                        &mut h,
-                        dt,
-                        &mut acc,
-                    ));
-                    want_hist.set(k, h);
-                    want_sums[k / CONTACT_CHUNK].add(k, acc);
-                }
-                let want_acc: Vec<[f64; 2]> = want_sums.iter().map(|s| s.total()).collect();
-                let touching = want.iter().filter(|c| c.stiffness > 0.0).count();
-                assert!(
-                    touching > 20 && touching < wp.len(),
-                    "{touching} of {}",
-                    wp.len()
-                );
+                let (want, want_hist, want_acc) = reference_pass(wp.len(), &hist0, |k, h, acc| {
+                    let (i, w) = (wp[k] as usize, ww[k] as usize);
+                    wall_force_reference(&model, &tables, &ps, &walls, i, w, h, dt, acc)
+                });
                 for path in SimdPath::all_supported() {
                     let mut hist = hist0.clone();
                     let mut out = ForceColumns::default();
