@@ -6,39 +6,11 @@ use super::integrate::{Cols, DriftStats, KickCtx, Refs};
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
 use super::{ForceColumns, Pipeline, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
-use crate::particles::ParticleSet;
-use crate::team::{Crew, Parts};
+use crate::team::Parts;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 // The damping power sums below start each chunk at a multiple of 8.
 const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
-
-impl Pipeline {
-    /// [`Pipeline::gather_job`] of the sphere pairs' results in `pair_forces`, run as one
-    /// phase on `crew`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn gather_and_kick(
-        &mut self,
-        crew: &Crew,
-        params: &StepParams,
-        particles: &mut ParticleSet,
-        dt: f64,
-        kick: bool,
-        drift: Option<Refs>,
-    ) {
-        let n = particles.len();
-        let cols = Cols::of(particles);
-        let pairs = Results::of(&self.pair_forces);
-        // The marks move out for the job's while, which borrows the rest of the pipeline.
-        let touched = std::mem::take(&mut self.touched);
-        let marks = self.use_marks.then_some(&touched.0[..]);
-        {
-            let job = self.gather_job(params, cols, n, dt, kick, drift, pairs, marks);
-            crew.for_each(job.chunks(), &|c| job.run(c));
-        }
-        self.touched = touched;
-    }
-}
 
 /// Raw views of contact results as the gather reads them (see [`ForceColumns`]): force and
 /// torque x, y, z and the stiffness, `2 contacts` entries each (the pairs' second halves are
@@ -296,22 +268,9 @@ impl GatherJob<'_> {
                 let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
                 // SAFETY: the entries are below 2 np (checked above), the columns' length.
                 for &e in unsafe { adj.get_unchecked(a0..a1) } {
-                    let e = e as usize;
-                    unsafe {
-                        let stiff = *pk.get_unchecked(e);
-                        npp += (stiff > 0.0) as u16;
-                        kmax = if stiff > kmax { stiff } else { kmax };
-                        f += Vec3::new(
-                            *fc[0].get_unchecked(e),
-                            *fc[1].get_unchecked(e),
-                            *fc[2].get_unchecked(e),
-                        );
-                        t += Vec3::new(
-                            *tq[0].get_unchecked(e),
-                            *tq[1].get_unchecked(e),
-                            *tq[2].get_unchecked(e),
-                        );
-                    }
+                    // SAFETY: as above.
+                    npp +=
+                        unsafe { add_entry((fc, tq, pk), e as usize, &mut f, &mut t, &mut kmax) };
                 }
                 let mut npw = 0u16;
                 let (w0, w1) = unsafe {
@@ -322,21 +281,8 @@ impl GatherJob<'_> {
                 };
                 // SAFETY: the wall ranges lie within the wall pairs (checked above).
                 for q in w0..w1 {
-                    unsafe {
-                        let stiff = *wk.get_unchecked(q);
-                        npw += (stiff > 0.0) as u16;
-                        kmax = if stiff > kmax { stiff } else { kmax };
-                        f += Vec3::new(
-                            *wfc[0].get_unchecked(q),
-                            *wfc[1].get_unchecked(q),
-                            *wfc[2].get_unchecked(q),
-                        );
-                        t += Vec3::new(
-                            *wtq[0].get_unchecked(q),
-                            *wtq[1].get_unchecked(q),
-                            *wtq[2].get_unchecked(q),
-                        );
-                    }
+                    // SAFETY: as above.
+                    npw += unsafe { add_entry((wfc, wtq, wk), q, &mut f, &mut t, &mut kmax) };
                 }
                 // SAFETY: i < n = mass.len().
                 let m = unsafe { *mass.get_unchecked(i) };
@@ -419,6 +365,36 @@ impl GatherJob<'_> {
         *dissip = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
         *dts = [k_over_m, v2];
     }
+}
+
+/// Adds entry `e` of a contact list's results (force, torque and stiffness columns) to a
+/// sphere's force `f`, torque `t` and largest stiffness `kmax` (as `if k > kmax`: stiffnesses
+/// are >= 0 and finite, so this is f64::max without its NaN handling); returns 1 if the
+/// contact touches, else 0.
+///
+/// # Safety
+/// `e` is below the columns' length.
+#[inline(always)]
+unsafe fn add_entry(
+    (fc, tq, pk): ([&[f64]; 3], [&[f64]; 3], &[f64]),
+    e: usize,
+    f: &mut Vec3,
+    t: &mut Vec3,
+    kmax: &mut f64,
+) -> u16 {
+    let stiff = *pk.get_unchecked(e);
+    *kmax = if stiff > *kmax { stiff } else { *kmax };
+    *f += Vec3::new(
+        *fc[0].get_unchecked(e),
+        *fc[1].get_unchecked(e),
+        *fc[2].get_unchecked(e),
+    );
+    *t += Vec3::new(
+        *tq[0].get_unchecked(e),
+        *tq[1].get_unchecked(e),
+        *tq[2].get_unchecked(e),
+    );
+    (stiff > 0.0) as u16
 }
 
 /// Spheres that touch nothing: gravity alone, as the gather's loop computes it

@@ -382,6 +382,30 @@ struct PreDrift {
     dt: f64,
 }
 
+/// The sphere pairs' kernel and the gather on this thread alone, interleaved: before chunk c
+/// of the `n` spheres is gathered, the kernel has run every chunk of the list that holds a pair
+/// of a sphere up to the chunk's last (the list `pair_i` is sorted by i with i < j: then every
+/// pair of those spheres, as i or as j, is done), and no pair of a later chunk reads a sphere
+/// the gather has moved. The same chunks do the same work as on a team.
+fn interleave(
+    pair_job: &forces::ContactJob<'_, forces::PairCtx>,
+    gather: &gather::GatherJob<'_>,
+    pair_i: &[u32],
+    n: usize,
+) {
+    let (pair_chunks, mut next) = (pair_job.chunks(), 0);
+    for c in 0..gather.chunks() {
+        let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
+        let needed = pair_i.partition_point(|&i| i < end);
+        while next < pair_chunks && next * CONTACT_CHUNK < needed {
+            pair_job.run(next);
+            next += 1;
+        }
+        gather.run(c);
+    }
+    (next..pair_chunks).for_each(|ch| pair_job.run(ch));
+}
+
 /// What the observers read from the last force evaluation (contact forces, resultants and
 /// contact counts): saved in checkpoints, because it cannot be re-evaluated bit-identically
 /// (velocity-dependent forces were taken at the half-step velocities).
@@ -509,7 +533,7 @@ impl Pipeline {
             assert!(p.dt == dt, "dt changed between two steps taken as one run");
             (p.stats, p.wall_ref_ok)
         } else {
-            let refs = self.drift_refs(n, contacts);
+            let refs = self.drift_refs(n, &contacts.pos_at_build);
             let cols = integrate::Cols::of(particles);
             let (cols, refs) = (&cols, &refs);
             self.partial_drift.clear();
@@ -563,13 +587,13 @@ impl Pipeline {
 
     /// The positions the drift measures displacements from: those of the last full build,
     /// and of the last sphere–wall build where they are kept.
-    fn drift_refs(&self, n: usize, contacts: &ContactSet) -> integrate::Refs {
+    fn drift_refs(&self, n: usize, pos_at_build: &crate::columns::Vec3Column) -> integrate::Refs {
         let col = |c: &crate::columns::Vec3Column| {
             (c.len() == n && c.is_consistent())
                 .then(|| integrate::Build([c.x.as_ptr(), c.y.as_ptr(), c.z.as_ptr()]))
         };
         integrate::Refs {
-            pairs: col(&contacts.pos_at_build),
+            pairs: col(pos_at_build),
             walls: if self.wall_ref_valid {
                 col(&self.wall_ref)
             } else {
@@ -631,11 +655,19 @@ impl Pipeline {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
-        let marks = self.use_marks.then_some(&self.touched.0[..]);
+        // What the pair job borrows moves out for the pass (the gather job borrows the rest
+        // of the pipeline); it comes back below.
+        let mut pair_forces = std::mem::take(&mut self.pair_forces);
+        let mut partial_a = std::mem::take(&mut self.partial_a);
+        let tables = std::mem::take(&mut self.tables);
+        let touched = std::mem::take(&mut self.touched);
+        let marks = self.use_marks.then_some(&touched.0[..]);
+        forces::check_spheres(particles, &tables);
+        let cols = integrate::Cols::of(particles);
         let wall_job = forces::wall_job(
             path,
             model,
-            &self.tables,
+            &tables,
             particles,
             walls,
             &contacts.wall_p,
@@ -646,44 +678,42 @@ impl Pipeline {
             &mut self.partial_b,
             dt_hist,
         );
+        let pair_i = &contacts.pair_i;
+        // SAFETY: `cols` are the columns of `particles`, checked above, which nothing else
+        // touches until both jobs are done; the gather writes only spheres of chunks whose
+        // pairs are all done, and no later pair reads them (see `interleave`).
+        let pair_job = unsafe {
+            forces::pair_job_on(
+                path,
+                model,
+                &tables,
+                forces::SphereCols::of_cols(&cols, n),
+                pair_i,
+                &contacts.pair_j,
+                &mut contacts.pair_hist,
+                &mut pair_forces,
+                &mut partial_a,
+                dt_hist,
+                marks,
+            )
+        };
         // Alone, with a half list sorted by i, the gather of a chunk of spheres can follow the
         // kernel as soon as it has passed the pairs of the chunk's last sphere (their results
         // are then still in cache): the sphere–wall pairs first, then the pairs and the gather
         // interleaved. On a team, the sphere pairs and the sphere–wall pairs in one phase (one
         // barrier), then the gather in another. The same chunks do the same work either way.
         let serial = crew.is_serial() && self.half_ordered;
-        if !serial {
-            forces::check_spheres(particles, &self.tables);
-        }
-        // SAFETY: the columns of `particles`, checked just above, which nothing changes until
-        // the job is done (the gather runs after it).
-        let pair_job = (!serial).then(|| unsafe {
-            forces::pair_job_on(
-                path,
-                model,
-                &self.tables,
-                forces::SphereCols::of(particles),
-                &contacts.pair_i,
-                &contacts.pair_j,
-                &mut contacts.pair_hist,
-                &mut self.pair_forces,
-                &mut self.partial_a,
-                dt_hist,
-                marks,
-            )
-        });
-        match &pair_job {
-            Some(pj) => {
-                let np_chunks = pj.chunks();
-                crew.for_each(np_chunks + wall_job.chunks(), &|c| {
-                    if c < np_chunks {
-                        pj.run(c)
-                    } else {
-                        wall_job.run(c - np_chunks)
-                    }
-                });
-            }
-            None => (0..wall_job.chunks()).for_each(|c| wall_job.run(c)),
+        if serial {
+            (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
+        } else {
+            let np_chunks = pair_job.chunks();
+            crew.for_each(np_chunks + wall_job.chunks(), &|c| {
+                if c < np_chunks {
+                    pair_job.run(c)
+                } else {
+                    wall_job.run(c - np_chunks)
+                }
+            });
         }
         // Wall totals, in wall-pair order.
         for w in walls.walls.iter_mut() {
@@ -698,12 +728,20 @@ impl Pipeline {
         // asked once a step, whatever the answer is used for.
         let drift_next =
             kick && go_on(walls) && model.damping.contact_dashpot().is_none() && !self.track_dt;
-        let refs = drift_next.then(|| self.drift_refs(n, contacts));
-        if serial {
-            self.pairs_then_gather(params, particles, contacts, dt_hist, kick, refs);
-        } else {
-            self.gather_and_kick(crew, params, particles, dt_hist, kick, refs);
+        let refs = drift_next.then(|| self.drift_refs(n, &contacts.pos_at_build));
+        {
+            let pairs = gather::Results::of_outputs(&pair_job.outputs(), pair_i.len());
+            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+            if serial {
+                interleave(&pair_job, &gather, pair_i, n);
+            } else {
+                crew.for_each(gather.chunks(), &|c| gather.run(c));
+            }
         }
+        self.pair_forces = pair_forces;
+        self.partial_a = partial_a;
+        self.tables = tables;
+        self.touched = touched;
         if let Some(r) = refs {
             self.pre_drift = Some(PreDrift {
                 stats: self.drift_total(),
@@ -741,72 +779,6 @@ impl Pipeline {
 }
 
 impl Pipeline {
-    /// The sphere pairs' kernel and the gather on this thread alone, interleaved: before
-    /// chunk c of the spheres is gathered, the kernel has run every chunk of the list that
-    /// holds a pair of a sphere up to the chunk's last (the list is sorted by i with i < j:
-    /// then every pair of those spheres, as i or as j, is done), and no pair of a later chunk
-    /// reads a sphere the gather has moved. The same chunks do the same work as on a team.
-    fn pairs_then_gather(
-        &mut self,
-        params: &StepParams,
-        particles: &mut ParticleSet,
-        contacts: &mut ContactSet,
-        dt: f64,
-        kick: bool,
-        drift: Option<integrate::Refs>,
-    ) {
-        assert!(self.half_ordered);
-        let n = particles.len();
-        let path = self.path();
-        forces::check_spheres(particles, &self.tables);
-        let cols = integrate::Cols::of(particles);
-        // What the pair job borrows moves out for the while (the gather job borrows the rest
-        // of the pipeline).
-        let mut pair_forces = std::mem::take(&mut self.pair_forces);
-        let mut partial_a = std::mem::take(&mut self.partial_a);
-        let tables = std::mem::take(&mut self.tables);
-        let touched = std::mem::take(&mut self.touched);
-        {
-            let marks = self.use_marks.then_some(&touched.0[..]);
-            let pair_i = &contacts.pair_i;
-            // SAFETY: `cols` are the columns of `particles`, checked above, which nothing else
-            // touches until both jobs are done; the gather writes only spheres of chunks whose
-            // pairs are all done, and no later pair reads them (see above).
-            let pair_job = unsafe {
-                forces::pair_job_on(
-                    path,
-                    &params.model,
-                    &tables,
-                    forces::SphereCols::of_cols(&cols, n),
-                    pair_i,
-                    &contacts.pair_j,
-                    &mut contacts.pair_hist,
-                    &mut pair_forces,
-                    &mut partial_a,
-                    dt,
-                    marks,
-                )
-            };
-            let pairs = gather::Results::of_outputs(&pair_job.outputs(), pair_i.len());
-            let gather = self.gather_job(params, cols, n, dt, kick, drift, pairs, marks);
-            let (pair_chunks, mut next) = (pair_job.chunks(), 0);
-            for c in 0..gather.chunks() {
-                let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
-                let needed = pair_i.partition_point(|&i| i < end);
-                while next < pair_chunks && next * CONTACT_CHUNK < needed {
-                    pair_job.run(next);
-                    next += 1;
-                }
-                gather.run(c);
-            }
-            (next..pair_chunks).for_each(|ch| pair_job.run(ch));
-        }
-        self.pair_forces = pair_forces;
-        self.partial_a = partial_a;
-        self.tables = tables;
-        self.touched = touched;
-    }
-
     /// The instruction set to run: the chosen one where the CPU has it (a state moved to
     /// another machine falls back to scalar code, which gives the same bits).
     fn path(&self) -> SimdPath {
