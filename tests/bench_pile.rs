@@ -117,3 +117,54 @@ fn ramp_pile_is_settled_stable_and_cached() {
     assert_eq!(first["state_hash"], second["state_hash"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--segments` times the same steps in parts: the state is the one of an untimed run of
+/// those steps (the same hash as one segment), each segment has its rate, and the best is
+/// no smaller than the median; a count of 0 or above --steps is refused by name.
+#[test]
+fn segments_time_the_same_steps_in_parts() {
+    let base = [
+        "--case",
+        "lattice",
+        "--particles",
+        "500",
+        "--steps",
+        "100",
+        "--json",
+    ];
+    let run = |segments: &str| {
+        let mut args = base.to_vec();
+        args.extend(["--segments", segments]);
+        let (code, out, err) = bench(&args);
+        assert_eq!(code, 0, "--segments {segments}: {err}");
+        json(&out)
+    };
+    let one = run("1");
+    let seven = run("7");
+    assert_eq!(one["state_hash"], seven["state_hash"]);
+    assert_eq!(one["steps"], seven["steps"]);
+    let rates = seven["segment_particle_steps_per_s"].as_array().unwrap();
+    assert_eq!(rates.len(), 7);
+    assert!(rates.iter().all(|r| r.as_f64().unwrap() > 0.0));
+    let (best, median) = (
+        seven["best_segment_particle_steps_per_s"].as_f64().unwrap(),
+        seven["median_segment_particle_steps_per_s"]
+            .as_f64()
+            .unwrap(),
+    );
+    assert!(
+        best >= median && median > 0.0,
+        "best {best}, median {median}"
+    );
+    for bad in ["0", "101"] {
+        let mut args = base.to_vec();
+        args.extend(["--segments", bad]);
+        let (code, _, err) = bench(&args);
+        assert_ne!(code, 0, "--segments {bad} exited 0");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            err.contains(&format!("--segments {bad}")) && err.contains("1 to --steps, 100"),
+            "--segments {bad}: {err}"
+        );
+    }
+}

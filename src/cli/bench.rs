@@ -32,6 +32,12 @@ pub struct BenchArgs {
     /// Timed steps.
     #[arg(long, default_value_t = 2000)]
     steps: u64,
+    /// Time the steps in this many equal segments as well (1 to --steps), and report each
+    /// segment's rate, their median and the best: on a machine whose speed drifts, the best
+    /// segment is the steadiest figure for comparing two builds. The steps and the state are
+    /// the same whatever the count.
+    #[arg(long, default_value_t = 1)]
+    segments: u64,
     /// Folder for the cached settled piles.
     #[arg(long, default_value = "target/grainfall-bench")]
     cache: PathBuf,
@@ -379,6 +385,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
         bail!("--particles and --steps must be at least 1");
     }
+    if a.segments == 0 || a.segments > a.steps {
+        bail!(
+            "--segments {}: out of range (allowed: 1 to --steps, {})",
+            a.segments,
+            a.steps
+        );
+    }
     match a.case.as_str() {
         "pile" | "lattice" | "fall" => {}
         other => bail!("--case {other}: unknown case (allowed: pile, fall, lattice)"),
@@ -431,9 +444,23 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let builds0 = sim.contacts.builds;
     let wall_builds0 = sim.pipeline().wall_builds;
     let t = Instant::now();
-    sim.run(a.steps)?;
+    let mut segment_rates = Vec::with_capacity(a.segments as usize);
+    for s in 0..a.segments {
+        // Segment s ends at step (s + 1) steps / segments, so the segments add up to --steps.
+        let n = (s + 1) * a.steps / a.segments - s * a.steps / a.segments;
+        let ts = Instant::now();
+        sim.run(n)?;
+        segment_rates.push(particles as f64 * n as f64 / ts.elapsed().as_secs_f64());
+    }
     let secs = t.elapsed().as_secs_f64();
     let rate = particles as f64 * a.steps as f64 / secs;
+    let mut sorted = segment_rates.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = if sorted.len() % 2 == 1 {
+        sorted[sorted.len() / 2]
+    } else {
+        0.5 * (sorted[sorted.len() / 2 - 1] + sorted[sorted.len() / 2])
+    };
     let c = coordination(&sim);
     let ufr = unbalanced_force_ratio(&sim);
     let finite = |x: f64| x.is_finite().then_some(x);
@@ -447,6 +474,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "dt_s": sim.params.dt,
         "wall_s": secs,
         "particle_steps_per_s": rate,
+        "segments": a.segments,
+        "segment_particle_steps_per_s": segment_rates,
+        "median_segment_particle_steps_per_s": median,
+        "best_segment_particle_steps_per_s": sorted.last(),
         "mean_contacts_per_particle": c.particles,
         "contacts_per_particle_at_start": c0.particles,
         "unbalanced_force_ratio_at_start": finite(ufr0),
@@ -478,6 +509,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
             "{} {} spheres, {} threads, {}, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere at the start, {:.2} at the end, {} rebuilds, state {})",
             a.case, particles, a.threads, sim.simd().name(), a.steps, rate, c0.particles, c.particles, out["neighbor_rebuilds"], out["state_hash"]
         );
+        if a.segments > 1 {
+            println!(
+                "{} segments: median {:.3e}, best {:.3e} particle-steps/s",
+                a.segments,
+                median,
+                sorted.last().copied().unwrap_or(rate)
+            );
+        }
     }
     Ok(())
 }

@@ -11,7 +11,7 @@
 //! and mass), eight or four at a time too.
 
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V, V3};
-use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
+use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK, OUTPUTS};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
     ContactInput, ContactModel, DashpotMass, History, NormalModel, TangentialModel,
@@ -34,7 +34,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 #[derive(Clone, Copy)]
 struct LawCtx {
     hist: [*mut f64; 4],
-    out: [*mut f64; 15],
+    out: [*mut f64; OUTPUTS],
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
     /// [`EnergySums`]); set per chunk by [`ContactJob::run`].
     sums: *mut EnergySums,
@@ -53,7 +53,7 @@ impl LawCtx {
     fn of(model: &ContactModel, dt: f64) -> LawCtx {
         LawCtx {
             hist: [std::ptr::null_mut(); 4],
-            out: [std::ptr::null_mut(); 15],
+            out: [std::ptr::null_mut(); OUTPUTS],
             sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
             dt,
@@ -440,10 +440,8 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     let ti = w.scale(li);
     // A wall has no torque entry (w times a zero lever arm could be -0).
     let tj = if c.wall { V3::zero() } else { w.scale(lj) };
-    let fj = -force;
     let outs = [
-        force.x, force.y, force.z, fj.x, fj.y, fj.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, k_n,
-        damping,
+        force.x, force.y, force.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, damping,
     ];
     for (col, v) in c.out.iter().zip(outs) {
         S::store(col.add(k), V::select(touch, v, zero).0);
@@ -567,7 +565,7 @@ unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
     /// Where the kernel writes its results (see `ForceColumns::columns_mut`).
-    pub(super) fn outputs(&self) -> [*mut f64; 15] {
+    pub(super) fn outputs(&self) -> [*mut f64; OUTPUTS] {
         self.ctx.law.out
     }
 }

@@ -4,7 +4,7 @@
 
 use super::integrate::{Cols, DriftStats, KickCtx, Refs};
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
-use super::{ForceColumns, Pipeline, StepParams, PARTICLE_CHUNK};
+use super::{ForceColumns, Pipeline, StepParams, OUTPUTS, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::team::Parts;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -12,9 +12,10 @@ use std::sync::atomic::{AtomicU8, Ordering};
 // The damping power sums below start each chunk at a multiple of 8.
 const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
 
-/// Raw views of contact results as the gather reads them (see [`ForceColumns`]): force and
-/// torque x, y, z and the stiffness, `2 contacts` entries each (the pairs' second halves are
-/// the results as sphere j sees them; the walls' are unused).
+/// Raw views of contact results as the gather reads them (see [`ForceColumns`]): force
+/// (on the first body) x, y, z and the stiffness, `contacts` entries each, and the torque
+/// x, y, z, `2 contacts` entries each (on the first body, then on the second; the walls'
+/// second halves are unused).
 #[derive(Clone, Copy)]
 pub(super) struct Results {
     force: [*const f64; 3],
@@ -27,8 +28,8 @@ impl Results {
     /// The results in `f`.
     pub(super) fn of(f: &ForceColumns) -> Results {
         let n = f.len();
-        assert!(f.stiffness.len() == 2 * n);
-        assert!(f.force.iter().chain(&f.torque).all(|c| c.len() == 2 * n));
+        assert!(f.stiffness.len() == n && f.force.iter().all(|c| c.len() == n));
+        assert!(f.torque.iter().all(|c| c.len() == 2 * n));
         Results {
             force: [0, 1, 2].map(|a| f.force[a].as_ptr()),
             torque: [0, 1, 2].map(|a| f.torque[a].as_ptr()),
@@ -39,24 +40,43 @@ impl Results {
 
     /// The results a kernel writes through `out` (in the order of
     /// `ForceColumns::columns_mut`) for `contacts` contacts.
-    pub(super) fn of_outputs(out: &[*mut f64; 15], contacts: usize) -> Results {
+    pub(super) fn of_outputs(out: &[*mut f64; OUTPUTS], contacts: usize) -> Results {
         Results {
             force: [out[0], out[1], out[2]].map(|p| p as *const f64),
-            torque: [out[6], out[7], out[8]].map(|p| p as *const f64),
-            stiffness: out[12] as *const f64,
+            torque: [out[3], out[4], out[5]].map(|p| p as *const f64),
+            stiffness: out[9] as *const f64,
             contacts,
         }
     }
 
-    /// The columns as slices of `2 contacts` entries.
+    /// The columns as slices (see [`Results`] for their lengths).
     ///
     /// # Safety
     /// The pointed-to columns are alive, and nothing writes them while the slices are used.
-    unsafe fn slices<'a>(&self) -> ([&'a [f64]; 3], [&'a [f64]; 3], &'a [f64]) {
-        let m = 2 * self.contacts;
+    unsafe fn slices<'a>(&self) -> Entries<'a> {
+        let m = self.contacts;
         let sl = |p: *const f64| std::slice::from_raw_parts(p, m);
-        (self.force.map(sl), self.torque.map(sl), sl(self.stiffness))
+        let sl2 = |p: *const f64| std::slice::from_raw_parts(p, 2 * m);
+        Entries {
+            force: self.force.map(sl),
+            torque: self.torque.map(sl2),
+            stiffness: sl(self.stiffness),
+            contacts: m,
+        }
     }
+}
+
+/// The bit of an index entry that says the sphere is the contact's second body (the rest of
+/// the entry is the contact's list position).
+pub(super) const SECOND: u32 = 1 << 31;
+
+/// [`Results`] as slices.
+#[derive(Clone, Copy)]
+struct Entries<'a> {
+    force: [&'a [f64]; 3],
+    torque: [&'a [f64]; 3],
+    stiffness: &'a [f64],
+    contacts: usize,
 }
 
 /// One pass of the gather, damping and kick (and, with `drift`, the next step's drift), in
@@ -123,9 +143,9 @@ impl Pipeline {
         self.partial_dt.clear();
         self.partial_dt.resize(nchunks, [0.0; 2]);
         let np = pairs.contacts;
-        // The index was built for this list (`build_adjacency`): every entry of `adj` is below
-        // 2 np (a pair index, plus np for the pairs where the sphere is j). Checked here once,
-        // so the loops can index without a check per entry.
+        // The index was built for this list (`build_adjacency`): every entry of `adj` is a
+        // list position below np, with or without the bit `SECOND`. Checked here once, so the
+        // loops can index without a check per entry.
         assert!(self.adj_valid && self.adj_pairs == np);
         assert!(self.adj_start.len() == n + 1 && self.adj_start[n] as usize == self.adj.len());
         assert!(
@@ -208,7 +228,7 @@ impl GatherJob<'_> {
         let drift = drift.as_ref();
         // SAFETY: the results are alive and not written during this chunk (see `GatherJob`);
         // the mass column has n entries.
-        let ((fc, tq, pk), (wfc, wtq, wk), mass) = unsafe {
+        let (pe, we, mass) = unsafe {
             (
                 pairs.slices(),
                 walls.slices(),
@@ -266,11 +286,13 @@ impl GatherJob<'_> {
                     )
                 };
                 let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                // SAFETY: the entries are below 2 np (checked above), the columns' length.
+                // One loop over both roles, the role a bit of the entry (two loops cost a
+                // mispredicted loop exit more per sphere).
+                // SAFETY: the entries' positions are below np (checked above), the columns'
+                // length.
                 for &e in unsafe { adj.get_unchecked(a0..a1) } {
                     // SAFETY: as above.
-                    npp +=
-                        unsafe { add_entry((fc, tq, pk), e as usize, &mut f, &mut t, &mut kmax) };
+                    npp += unsafe { add_entry(pe, e, &mut f, &mut t, &mut kmax) };
                 }
                 let mut npw = 0u16;
                 let (w0, w1) = unsafe {
@@ -282,7 +304,7 @@ impl GatherJob<'_> {
                 // SAFETY: the wall ranges lie within the wall pairs (checked above).
                 for q in w0..w1 {
                     // SAFETY: as above.
-                    npw += unsafe { add_entry((wfc, wtq, wk), q, &mut f, &mut t, &mut kmax) };
+                    npw += unsafe { add_entry(we, q as u32, &mut f, &mut t, &mut kmax) };
                 }
                 // SAFETY: i < n = mass.len().
                 let m = unsafe { *mass.get_unchecked(i) };
@@ -367,32 +389,33 @@ impl GatherJob<'_> {
     }
 }
 
-/// Adds entry `e` of a contact list's results (force, torque and stiffness columns) to a
-/// sphere's force `f`, torque `t` and largest stiffness `kmax` (as `if k > kmax`: stiffnesses
-/// are >= 0 and finite, so this is f64::max without its NaN handling); returns 1 if the
-/// contact touches, else 0.
+/// Adds the results (in `r`) of the contact of index entry `entry` (see [`SECOND`]) to a
+/// sphere's force `f`, torque `t` and largest stiffness `kmax` (as `if k > kmax`:
+/// stiffnesses are >= 0 and finite, so this is f64::max without its NaN handling), as the
+/// contact's first body or its second, which gets the negated force (its sign bit flipped,
+/// which negation is: the bits of subtracting it) and the second half's torque; returns 1 if
+/// the contact touches, else 0.
 ///
 /// # Safety
-/// `e` is below the columns' length.
+/// The entry's position is below `r.contacts`.
 #[inline(always)]
-unsafe fn add_entry(
-    (fc, tq, pk): ([&[f64]; 3], [&[f64]; 3], &[f64]),
-    e: usize,
-    f: &mut Vec3,
-    t: &mut Vec3,
-    kmax: &mut f64,
-) -> u16 {
-    let stiff = *pk.get_unchecked(e);
+unsafe fn add_entry(r: Entries<'_>, entry: u32, f: &mut Vec3, t: &mut Vec3, kmax: &mut f64) -> u16 {
+    let e = (entry & !SECOND) as usize;
+    let second = (entry >> 31) as u64;
+    let stiff = *r.stiffness.get_unchecked(e);
     *kmax = if stiff > *kmax { stiff } else { *kmax };
+    let sign = second << 63;
+    let neg = |x: f64| f64::from_bits(x.to_bits() ^ sign);
     *f += Vec3::new(
-        *fc[0].get_unchecked(e),
-        *fc[1].get_unchecked(e),
-        *fc[2].get_unchecked(e),
+        neg(*r.force[0].get_unchecked(e)),
+        neg(*r.force[1].get_unchecked(e)),
+        neg(*r.force[2].get_unchecked(e)),
     );
+    let q = e + second as usize * r.contacts;
     *t += Vec3::new(
-        *tq[0].get_unchecked(e),
-        *tq[1].get_unchecked(e),
-        *tq[2].get_unchecked(e),
+        *r.torque[0].get_unchecked(q),
+        *r.torque[1].get_unchecked(q),
+        *r.torque[2].get_unchecked(q),
     );
     (stiff > 0.0) as u16
 }

@@ -172,17 +172,17 @@ impl Serialize for ForceColumns {
 /// (the batched kernel stores them as vectors). [`ForceColumns::get`] gives one contact's
 /// [`ContactForce`].
 ///
-/// The force, torque and stiffness columns hold each contact twice: first as seen by sphere
-/// i (force on i, torque on i), then as seen by sphere j (force on j, which is the negated
-/// force on i; torque on j), so that the gather sums both roles through one index with one
-/// loop. Negation is exact, and f + (-F) is f - F bit for bit.
+/// The force and stiffness columns hold each contact once, as seen by sphere i: the force on
+/// sphere j is the negated force on i, and the gather subtracts it (f - F, which is what
+/// adding a stored -F would give, bit for bit). The torque columns hold each contact twice:
+/// first on sphere i, then on sphere j (their lever arms differ).
 #[derive(Clone, Debug, Default)]
 pub struct ForceColumns {
-    /// Force on sphere i, then on sphere j, N: x, y, z (2 n entries each).
+    /// Force on sphere i, N: x, y, z (n entries each).
     force: [Vec<f64>; 3],
     /// Torque on sphere i, then on sphere j, N m: x, y, z (2 n entries each).
     torque: [Vec<f64>; 3],
-    /// Normal stiffness, N/m (0 when not touching), twice over (2 n entries).
+    /// Normal stiffness, N/m (0 when not touching; n entries).
     stiffness: Vec<f64>,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
@@ -249,12 +249,10 @@ impl ForceColumns {
             let n = v.len();
             for c in 0..3 {
                 self.force[c][k] = cf.force.get(c);
-                self.force[c][n + k] = -cf.force.get(c);
                 self.torque[c][k] = cf.torque[0].get(c);
                 self.torque[c][n + k] = cf.torque[1].get(c);
             }
             self.stiffness[k] = cf.stiffness;
-            self.stiffness[n + k] = cf.stiffness;
             self.damping[k] = cf.damping;
         }
     }
@@ -262,47 +260,48 @@ impl ForceColumns {
         if n == self.len() && self.zero.len() == n {
             return;
         }
-        for c in self.force.iter_mut().chain(&mut self.torque) {
+        for c in &mut self.force {
+            c.resize(n, 0.0);
+        }
+        for c in &mut self.torque {
             c.resize(2 * n, 0.0);
         }
-        self.stiffness.resize(2 * n, 0.0);
+        self.stiffness.resize(n, 0.0);
         self.damping.resize(n, 0.0);
         // The second halves moved: nothing is known to be zero any more.
         self.zero.clear();
         self.zero.resize(n, 0);
     }
-    /// Column pointers in the kernel's output order: force on i (x, y, z), force on j, torque
-    /// on i, torque on j, stiffness as i and as j, dashpot force.
+    /// Column pointers in the kernel's output order (see [`OUTPUTS`]): force on i (x, y, z),
+    /// torque on i, torque on j, stiffness, dashpot force.
     #[allow(clippy::wrong_self_convention)]
-    fn columns_mut(&mut self) -> [*mut f64; 15] {
+    fn columns_mut(&mut self) -> [*mut f64; OUTPUTS] {
         let n = self.len();
         let [f0, f1, f2] = &mut self.force;
         let [a0, a1, a2] = &mut self.torque;
         let (f0, f1, f2) = (f0.as_mut_ptr(), f1.as_mut_ptr(), f2.as_mut_ptr());
         let (a0, a1, a2) = (a0.as_mut_ptr(), a1.as_mut_ptr(), a2.as_mut_ptr());
-        let k = self.stiffness.as_mut_ptr();
-        // SAFETY (the `add`s): these columns have 2 n entries.
+        // SAFETY (the `add`s): the torque columns have 2 n entries.
         unsafe {
             [
                 f0,
                 f1,
                 f2,
-                f0.add(n),
-                f1.add(n),
-                f2.add(n),
                 a0,
                 a1,
                 a2,
                 a0.add(n),
                 a1.add(n),
                 a2.add(n),
-                k,
-                k.add(n),
+                self.stiffness.as_mut_ptr(),
                 self.damping.as_mut_ptr(),
             ]
         }
     }
 }
+
+/// Number of per-contact output columns the kernels write (see [`ForceColumns::columns_mut`]).
+pub(super) const OUTPUTS: usize = 11;
 
 /// Scratch space of the stepping; holds no state that is not derivable from the sets.
 #[derive(Clone, Debug, Default)]
@@ -317,9 +316,9 @@ pub struct Pipeline {
     /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
     /// Each sphere's pairs in the order its sums take them: first those where it is j, as
-    /// `np + k` (k the list position; its torque is the second half of the torque columns),
-    /// then those where it is i, as `k` (the half list is sorted by (i, j), so a sphere's
-    /// pairs as j all come before its pairs as i in list order).
+    /// `k | gather::SECOND` (k the list position), then those where it is i, as `k`, each in
+    /// list order (the half list is sorted by (i, j), so a sphere's pairs as j all come before
+    /// its pairs as i in list order).
     adj: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
