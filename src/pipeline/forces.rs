@@ -11,7 +11,7 @@
 //! and mass), eight or four at a time too.
 
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V, V3};
-use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK, OUTPUTS};
+use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
     ContactInput, ContactModel, DashpotMass, History, NormalModel, TangentialModel,
@@ -34,7 +34,13 @@ use std::sync::atomic::{AtomicU8, Ordering};
 #[derive(Clone, Copy)]
 struct LawCtx {
     hist: [*mut f64; 4],
-    out: [*mut f64; OUTPUTS],
+    /// The results' records (see `ForceColumns`), as f64s: the first body's at `8 k`, the
+    /// second's at `8 (n + k)`.
+    rec: *mut f64,
+    /// Number of contacts of the list, n.
+    n: usize,
+    /// The dashpot forces, n.
+    damping: *mut f64,
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
     /// [`EnergySums`]); set per chunk by [`ContactJob::run`].
     sums: *mut EnergySums,
@@ -53,7 +59,9 @@ impl LawCtx {
     fn of(model: &ContactModel, dt: f64) -> LawCtx {
         LawCtx {
             hist: [std::ptr::null_mut(); 4],
-            out: [std::ptr::null_mut(); OUTPUTS],
+            rec: std::ptr::null_mut(),
+            n: 0,
+            damping: std::ptr::null_mut(),
             sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
             dt,
@@ -313,9 +321,12 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
     if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
         // A block that stayed apart since it last wrote its zeros has nothing to write.
         if !zero_flags::<S>(c.zero, k) {
-            for col in c.out {
-                S::store(col.add(k), zero.0);
+            let z = [zero.0; 8];
+            S::store_records(c.rec.add(8 * k), z);
+            if !c.wall {
+                S::store_records(c.rec.add(8 * (c.n + k)), z);
             }
+            S::store(c.damping.add(k), zero.0);
             set_zero_flags::<S>(c.zero, k, true);
         }
         return true;
@@ -438,14 +449,27 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     }
     let w = n.cross(tangential);
     let ti = w.scale(li);
-    // A wall has no torque entry (w times a zero lever arm could be -0).
-    let tj = if c.wall { V3::zero() } else { w.scale(lj) };
-    let outs = [
-        force.x, force.y, force.z, ti.x, ti.y, ti.z, tj.x, tj.y, tj.z, k_n, damping,
-    ];
-    for (col, v) in c.out.iter().zip(outs) {
-        S::store(col.add(k), V::select(touch, v, zero).0);
+    let on = |v: V<S>| V::select(touch, v, zero).0;
+    let k_n = V(on(k_n));
+    let count = V::select(k_n.gt(zero), V::splat(1.0), zero).0;
+    let rows = |f: V3<S>, t: V3<S>| {
+        [
+            on(f.x),
+            on(f.y),
+            on(f.z),
+            on(t.x),
+            on(t.y),
+            on(t.z),
+            k_n.0,
+            count,
+        ]
+    };
+    S::store_records(c.rec.add(8 * k), rows(force, ti));
+    // A wall has no record of its own.
+    if !c.wall {
+        S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, w.scale(lj)));
     }
+    S::store(c.damping.add(k), on(damping));
     // Each contact's energies go to the running sum of its list position mod 8, in list order
     // within each (a block of N lanes starts at a multiple of N within the chunk, and the
     // chunks at multiples of 8): the same sums whatever the lane width. Apart blocks add
@@ -564,9 +588,10 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
-    /// Where the kernel writes its results (see `ForceColumns::columns_mut`).
-    pub(super) fn outputs(&self) -> [*mut f64; OUTPUTS] {
-        self.ctx.law.out
+    /// Where the kernel writes its results' records (see `ForceColumns`), and how many
+    /// contacts they are for.
+    pub(super) fn records(&self) -> (*const super::Record, usize) {
+        (self.ctx.law.rec as *const super::Record, self.ctx.law.n)
     }
 }
 
@@ -638,6 +663,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     let np = s.n;
     let nmat = tables.n;
     out.resize(n);
+    let (rec, damping) = out.outputs_mut();
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -653,7 +679,9 @@ pub(super) unsafe fn pair_job_on<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
-            out: out.columns_mut(),
+            rec,
+            n: out.len(),
+            damping,
             zero: out.zero.as_mut_ptr(),
             ..LawCtx::of(model, dt)
         },
@@ -839,6 +867,7 @@ pub(super) fn wall_job<'a>(
     let row0 = if uniform { first_row } else { 0 };
     let w = &*scratch;
     out.resize(n);
+    let (rec, damping) = out.outputs_mut();
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -868,7 +897,9 @@ pub(super) fn wall_job<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
-            out: out.columns_mut(),
+            rec,
+            n: out.len(),
+            damping,
             zero: out.zero.as_mut_ptr(),
             wall: true,
             ..LawCtx::of(model, dt)

@@ -4,7 +4,7 @@
 
 use super::integrate::{Cols, DriftStats, KickCtx, Refs};
 use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
-use super::{ForceColumns, Pipeline, StepParams, OUTPUTS, PARTICLE_CHUNK};
+use super::{ForceColumns, Pipeline, Record, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::team::Parts;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -12,71 +12,37 @@ use std::sync::atomic::{AtomicU8, Ordering};
 // The damping power sums below start each chunk at a multiple of 8.
 const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
 
-/// Raw views of contact results as the gather reads them (see [`ForceColumns`]): force
-/// (on the first body) x, y, z and the stiffness, `contacts` entries each, and the torque
-/// x, y, z, `2 contacts` entries each (on the first body, then on the second; the walls'
-/// second halves are unused).
+/// Raw views of contact results as the gather reads them: the records of `contacts`
+/// contacts, `2 contacts` of them (see [`ForceColumns`]; the walls' second halves are unused).
 #[derive(Clone, Copy)]
 pub(super) struct Results {
-    force: [*const f64; 3],
-    torque: [*const f64; 3],
-    stiffness: *const f64,
+    rec: *const Record,
     contacts: usize,
 }
 
 impl Results {
     /// The results in `f`.
     pub(super) fn of(f: &ForceColumns) -> Results {
-        let n = f.len();
-        assert!(f.stiffness.len() == n && f.force.iter().all(|c| c.len() == n));
-        assert!(f.torque.iter().all(|c| c.len() == 2 * n));
+        assert!(f.rec.len() == 2 * f.len());
         Results {
-            force: [0, 1, 2].map(|a| f.force[a].as_ptr()),
-            torque: [0, 1, 2].map(|a| f.torque[a].as_ptr()),
-            stiffness: f.stiffness.as_ptr(),
-            contacts: n,
+            rec: f.rec.as_ptr(),
+            contacts: f.len(),
         }
     }
 
-    /// The results a kernel writes through `out` (in the order of
-    /// `ForceColumns::columns_mut`) for `contacts` contacts.
-    pub(super) fn of_outputs(out: &[*mut f64; OUTPUTS], contacts: usize) -> Results {
-        Results {
-            force: [out[0], out[1], out[2]].map(|p| p as *const f64),
-            torque: [out[3], out[4], out[5]].map(|p| p as *const f64),
-            stiffness: out[9] as *const f64,
-            contacts,
-        }
+    /// The results a kernel writes through `rec` (see `ContactJob::records`) for
+    /// `contacts` contacts.
+    pub(super) fn of_records((rec, contacts): (*const Record, usize)) -> Results {
+        Results { rec, contacts }
     }
 
-    /// The columns as slices (see [`Results`] for their lengths).
+    /// The records as a slice.
     ///
     /// # Safety
-    /// The pointed-to columns are alive, and nothing writes them while the slices are used.
-    unsafe fn slices<'a>(&self) -> Entries<'a> {
-        let m = self.contacts;
-        let sl = |p: *const f64| std::slice::from_raw_parts(p, m);
-        let sl2 = |p: *const f64| std::slice::from_raw_parts(p, 2 * m);
-        Entries {
-            force: self.force.map(sl),
-            torque: self.torque.map(sl2),
-            stiffness: sl(self.stiffness),
-            contacts: m,
-        }
+    /// The pointed-to records are alive, and nothing writes them while the slice is used.
+    unsafe fn slice<'a>(&self) -> &'a [Record] {
+        std::slice::from_raw_parts(self.rec, 2 * self.contacts)
     }
-}
-
-/// The bit of an index entry that says the sphere is the contact's second body (the rest of
-/// the entry is the contact's list position).
-pub(super) const SECOND: u32 = 1 << 31;
-
-/// [`Results`] as slices.
-#[derive(Clone, Copy)]
-struct Entries<'a> {
-    force: [&'a [f64]; 3],
-    torque: [&'a [f64]; 3],
-    stiffness: &'a [f64],
-    contacts: usize,
 }
 
 /// One pass of the gather, damping and kick (and, with `drift`, the next step's drift), in
@@ -143,9 +109,9 @@ impl Pipeline {
         self.partial_dt.clear();
         self.partial_dt.resize(nchunks, [0.0; 2]);
         let np = pairs.contacts;
-        // The index was built for this list (`build_adjacency`): every entry of `adj` is a
-        // list position below np, with or without the bit `SECOND`. Checked here once, so the
-        // loops can index without a check per entry.
+        // The index was built for this list (`build_adjacency`): every entry of `adj` is below
+        // 2 np (a pair index, plus np for the pairs where the sphere is j). Checked here once,
+        // so the loops can index without a check per entry.
         assert!(self.adj_valid && self.adj_pairs == np);
         assert!(self.adj_start.len() == n + 1 && self.adj_start[n] as usize == self.adj.len());
         assert!(
@@ -202,6 +168,32 @@ impl GatherJob<'_> {
     /// Chunk `c` (each chunk exactly once per pass), once the results of every contact of its
     /// spheres are in, and before any contact that reads its spheres is evaluated again.
     pub(super) fn run(&self, c: usize) {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(job: &GatherJob<'_>, c: usize) {
+            job.chunk(c)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        unsafe fn avx512(job: &GatherJob<'_>, c: usize) {
+            job.chunk(c)
+        }
+        // The sums are the same additions whatever the instruction set; the wider ones add a
+        // record in fewer instructions.
+        match self.path {
+            // SAFETY: the path was checked against the CPU when it was chosen.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => unsafe { avx512(self, c) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => unsafe { avx2(self, c) },
+            _ => self.chunk(c),
+        }
+    }
+
+    /// The body of [`GatherJob::run`].
+    #[inline(always)]
+    fn chunk(&self, c: usize) {
         let GatherJob {
             n,
             path,
@@ -230,8 +222,8 @@ impl GatherJob<'_> {
         // the mass column has n entries.
         let (pe, we, mass) = unsafe {
             (
-                pairs.slices(),
-                walls.slices(),
+                pairs.slice(),
+                walls.slice(),
                 std::slice::from_raw_parts(cols.mass, n),
             )
         };
@@ -266,12 +258,10 @@ impl GatherJob<'_> {
         macro_rules! sphere {
             ($k:expr) => {{
                 let i = base + $k;
-                let mut f = Vec3::ZERO;
-                let mut t = Vec3::ZERO;
-                // The largest stiffness, as `if k > kmax`: stiffnesses are >= 0 and finite, so
-                // this is f64::max without its NaN handling.
+                // Force, torque, (unused) and touching count, summed record by record; and
+                // the largest stiffness.
+                let mut acc = [0.0f64; 8];
                 let mut kmax = 0.0f64;
-                let mut npp = 0u16;
                 // In list order: first the pairs where this sphere is j (their i is smaller,
                 // so they come first in the sorted list), then its own, one loop over its
                 // entries (see `Pipeline::adj` and `ForceColumns`).
@@ -286,15 +276,13 @@ impl GatherJob<'_> {
                     )
                 };
                 let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                // One loop over both roles, the role a bit of the entry (two loops cost a
-                // mispredicted loop exit more per sphere).
-                // SAFETY: the entries' positions are below np (checked above), the columns'
-                // length.
+                // SAFETY: the entries are below 2 np (checked above), the records' number.
                 for &e in unsafe { adj.get_unchecked(a0..a1) } {
                     // SAFETY: as above.
-                    npp += unsafe { add_entry(pe, e, &mut f, &mut t, &mut kmax) };
+                    unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
                 }
-                let mut npw = 0u16;
+                let npp = acc[7] as u16;
+                acc[7] = 0.0;
                 let (w0, w1) = unsafe {
                     (
                         *wall_start.get_unchecked(i) as usize,
@@ -304,8 +292,11 @@ impl GatherJob<'_> {
                 // SAFETY: the wall ranges lie within the wall pairs (checked above).
                 for q in w0..w1 {
                     // SAFETY: as above.
-                    npw += unsafe { add_entry(we, q as u32, &mut f, &mut t, &mut kmax) };
+                    unsafe { add_record(we.get_unchecked(q), &mut acc, &mut kmax) };
                 }
+                let npw = acc[7] as u16;
+                let mut f = Vec3::new(acc[0], acc[1], acc[2]);
+                let t = Vec3::new(acc[3], acc[4], acc[5]);
                 // SAFETY: i < n = mass.len().
                 let m = unsafe { *mass.get_unchecked(i) };
                 if track_dt {
@@ -389,35 +380,17 @@ impl GatherJob<'_> {
     }
 }
 
-/// Adds the results (in `r`) of the contact of index entry `entry` (see [`SECOND`]) to a
-/// sphere's force `f`, torque `t` and largest stiffness `kmax` (as `if k > kmax`:
-/// stiffnesses are >= 0 and finite, so this is f64::max without its NaN handling), as the
-/// contact's first body or its second, which gets the negated force (its sign bit flipped,
-/// which negation is: the bits of subtracting it) and the second half's torque; returns 1 if
-/// the contact touches, else 0.
-///
-/// # Safety
-/// The entry's position is below `r.contacts`.
+/// Adds a contact's record (as one of its bodies sees it) to a sphere's sums `acc`, value by
+/// value (force, torque, unused, touching count: the same additions, in the same order, as
+/// one sum per component), and its stiffness to the largest so far, `kmax` (as `if k >
+/// kmax`: stiffnesses are >= 0 and finite, so this is f64::max without its NaN handling).
 #[inline(always)]
-unsafe fn add_entry(r: Entries<'_>, entry: u32, f: &mut Vec3, t: &mut Vec3, kmax: &mut f64) -> u16 {
-    let e = (entry & !SECOND) as usize;
-    let second = (entry >> 31) as u64;
-    let stiff = *r.stiffness.get_unchecked(e);
+fn add_record(r: &Record, acc: &mut [f64; 8], kmax: &mut f64) {
+    for (a, &x) in acc.iter_mut().zip(&r.0) {
+        *a += x;
+    }
+    let stiff = r.0[6];
     *kmax = if stiff > *kmax { stiff } else { *kmax };
-    let sign = second << 63;
-    let neg = |x: f64| f64::from_bits(x.to_bits() ^ sign);
-    *f += Vec3::new(
-        neg(*r.force[0].get_unchecked(e)),
-        neg(*r.force[1].get_unchecked(e)),
-        neg(*r.force[2].get_unchecked(e)),
-    );
-    let q = e + second as usize * r.contacts;
-    *t += Vec3::new(
-        *r.torque[0].get_unchecked(q),
-        *r.torque[1].get_unchecked(q),
-        *r.torque[2].get_unchecked(q),
-    );
-    (stiff > 0.0) as u16
 }
 
 /// Spheres that touch nothing: gravity alone, as the gather's loop computes it

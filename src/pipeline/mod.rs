@@ -168,37 +168,38 @@ impl Serialize for ForceColumns {
     }
 }
 
-/// Per-contact results of the last evaluation, one column per component, in list order
-/// (the batched kernel stores them as vectors). [`ForceColumns::get`] gives one contact's
-/// [`ContactForce`].
+/// One contact's results as one of its bodies sees them, laid out for the gather (one
+/// aligned 64-byte load): force on the body (x, y, z), N; torque on it (x, y, z), N m; the
+/// normal stiffness, N/m (0 when not touching); and 1 where the stiffness is above 0, else 0
+/// (summed, it counts a sphere's touching contacts exactly).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+pub(super) struct Record(pub [f64; 8]);
+
+/// Per-contact results of the last evaluation, in list order. [`ForceColumns::get`] gives
+/// one contact's [`ContactForce`].
 ///
-/// The force and stiffness columns hold each contact once, as seen by sphere i: the force on
-/// sphere j is the negated force on i, and the gather subtracts it (f - F, which is what
-/// adding a stored -F would give, bit for bit). The torque columns hold each contact twice:
-/// first on sphere i, then on sphere j (their lever arms differ).
+/// Each contact has two [`Record`]s: first as sphere i sees it (force on i, torque on i),
+/// then, `n` records on, as sphere j sees it (force on j, which is the negated force on i;
+/// torque on j), so that the gather sums both roles through one index with one loop.
+/// Negation is exact, and f + (-F) is f - F bit for bit. (A wall, the second body of its
+/// pairs, has no second record written: its are left zero.)
 #[derive(Clone, Debug, Default)]
 pub struct ForceColumns {
-    /// Force on sphere i, N: x, y, z (n entries each).
-    force: [Vec<f64>; 3],
-    /// Torque on sphere i, then on sphere j, N m: x, y, z (2 n entries each).
-    torque: [Vec<f64>; 3],
-    /// Normal stiffness, N/m (0 when not touching; n entries).
-    stiffness: Vec<f64>,
+    /// 2 n records: as the first body sees each contact, then as the second does.
+    rec: Vec<Record>,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
     /// 1 where every output of the contact at that position is known to be
     /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
-    /// Cleared whenever anything else writes the columns.
+    /// Cleared whenever anything else writes the results.
     zero: Vec<u8>,
 }
 
 impl PartialEq for ForceColumns {
     /// The same results (the kernel's scratch is not compared).
     fn eq(&self, o: &Self) -> bool {
-        self.force == o.force
-            && self.torque == o.torque
-            && self.stiffness == o.stiffness
-            && self.damping == o.damping
+        self.rec == o.rec && self.damping == o.damping
     }
 }
 
@@ -214,22 +215,27 @@ impl ForceColumns {
     /// Contact `k`'s normal stiffness, N/m (0 when not touching).
     #[inline]
     pub fn stiffness(&self, k: usize) -> f64 {
-        self.stiffness[k]
+        self.rec[k].0[6]
     }
     /// Contact `k`'s dashpot force, N (0 without one).
     #[inline]
     pub fn damping(&self, k: usize) -> f64 {
         self.damping[k]
     }
+    /// The force of contact `k` on its first body, N.
+    #[inline]
+    pub fn force(&self, k: usize) -> Vec3 {
+        let r = &self.rec[k].0;
+        Vec3::new(r[0], r[1], r[2])
+    }
     /// Contact `k`'s result.
     #[inline]
     pub fn get(&self, k: usize) -> ContactForce {
-        let v =
-            |c: &[Vec<f64>; 3], off: usize| Vec3::new(c[0][off + k], c[1][off + k], c[2][off + k]);
+        let t = |r: &Record| Vec3::new(r.0[3], r.0[4], r.0[5]);
         ContactForce {
-            force: v(&self.force, 0),
-            torque: [v(&self.torque, 0), v(&self.torque, self.len())],
-            stiffness: self.stiffness[k],
+            force: self.force(k),
+            torque: [t(&self.rec[k]), t(&self.rec[self.len() + k])],
+            stiffness: self.stiffness(k),
             damping: self.damping[k],
         }
     }
@@ -245,14 +251,12 @@ impl ForceColumns {
     pub fn set_from(&mut self, v: &[ContactForce]) {
         self.resize(0);
         self.resize(v.len());
+        let n = v.len();
         for (k, cf) in v.iter().enumerate() {
-            let n = v.len();
-            for c in 0..3 {
-                self.force[c][k] = cf.force.get(c);
-                self.torque[c][k] = cf.torque[0].get(c);
-                self.torque[c][n + k] = cf.torque[1].get(c);
-            }
-            self.stiffness[k] = cf.stiffness;
+            let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
+            let (f, [ti, tj]) = (cf.force, cf.torque);
+            self.rec[k] = Record([f.x, f.y, f.z, ti.x, ti.y, ti.z, cf.stiffness, touching]);
+            self.rec[n + k] = Record([-f.x, -f.y, -f.z, tj.x, tj.y, tj.z, cf.stiffness, touching]);
             self.damping[k] = cf.damping;
         }
     }
@@ -260,48 +264,19 @@ impl ForceColumns {
         if n == self.len() && self.zero.len() == n {
             return;
         }
-        for c in &mut self.force {
-            c.resize(n, 0.0);
-        }
-        for c in &mut self.torque {
-            c.resize(2 * n, 0.0);
-        }
-        self.stiffness.resize(n, 0.0);
+        // Refilled, not kept: the second halves moved, and a wall's are never written.
+        self.rec.clear();
+        self.rec.resize(2 * n, Record::default());
         self.damping.resize(n, 0.0);
-        // The second halves moved: nothing is known to be zero any more.
+        // Nothing is known to be zero any more.
         self.zero.clear();
         self.zero.resize(n, 0);
     }
-    /// Column pointers in the kernel's output order (see [`OUTPUTS`]): force on i (x, y, z),
-    /// torque on i, torque on j, stiffness, dashpot force.
-    #[allow(clippy::wrong_self_convention)]
-    fn columns_mut(&mut self) -> [*mut f64; OUTPUTS] {
-        let n = self.len();
-        let [f0, f1, f2] = &mut self.force;
-        let [a0, a1, a2] = &mut self.torque;
-        let (f0, f1, f2) = (f0.as_mut_ptr(), f1.as_mut_ptr(), f2.as_mut_ptr());
-        let (a0, a1, a2) = (a0.as_mut_ptr(), a1.as_mut_ptr(), a2.as_mut_ptr());
-        // SAFETY (the `add`s): the torque columns have 2 n entries.
-        unsafe {
-            [
-                f0,
-                f1,
-                f2,
-                a0,
-                a1,
-                a2,
-                a0.add(n),
-                a1.add(n),
-                a2.add(n),
-                self.stiffness.as_mut_ptr(),
-                self.damping.as_mut_ptr(),
-            ]
-        }
+    /// Where the kernels write: the records (2 n) as f64s, and the dashpot forces (n).
+    fn outputs_mut(&mut self) -> (*mut f64, *mut f64) {
+        (self.rec.as_mut_ptr() as *mut f64, self.damping.as_mut_ptr())
     }
 }
-
-/// Number of per-contact output columns the kernels write (see [`ForceColumns::columns_mut`]).
-pub(super) const OUTPUTS: usize = 11;
 
 /// Scratch space of the stepping; holds no state that is not derivable from the sets.
 #[derive(Clone, Debug, Default)]
@@ -316,9 +291,10 @@ pub struct Pipeline {
     /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
     /// Each sphere's pairs in the order its sums take them: first those where it is j, as
-    /// `k | gather::SECOND` (k the list position), then those where it is i, as `k`, each in
-    /// list order (the half list is sorted by (i, j), so a sphere's pairs as j all come before
-    /// its pairs as i in list order).
+    /// `np + k` (k the list position; its record is the second one of the pair's, see
+    /// [`ForceColumns`]), then those where it is i, as `k`, each in list order (the half list
+    /// is sorted by (i, j), so a sphere's pairs as j all come before its pairs as i in list
+    /// order).
     adj: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
@@ -718,9 +694,8 @@ impl Pipeline {
         for w in walls.walls.iter_mut() {
             w.force = Vec3::ZERO;
         }
-        let wf = &self.wall_forces.force;
         for (k, &w) in contacts.wall_w.iter().enumerate() {
-            walls.walls[w as usize].force -= Vec3::new(wf[0][k], wf[1][k], wf[2][k]);
+            walls.walls[w as usize].force -= self.wall_forces.force(k);
         }
         // The contact dashpots' work is taken from the end-of-step velocities below, and an
         // adaptive dt changes after the step: neither lets the drift run ahead. `go_on` is
@@ -729,7 +704,7 @@ impl Pipeline {
             kick && go_on(walls) && model.damping.contact_dashpot().is_none() && !self.track_dt;
         let refs = drift_next.then(|| self.drift_refs(n, &contacts.pos_at_build));
         {
-            let pairs = gather::Results::of_outputs(&pair_job.outputs(), pair_i.len());
+            let pairs = gather::Results::of_records(pair_job.records());
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             if serial {
                 interleave(&pair_job, &gather, pair_i, n);

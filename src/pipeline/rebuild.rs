@@ -155,7 +155,7 @@ impl Pipeline {
         // the list), then as i, both in list order.
         for k in 0..np {
             let j = contacts.pair_j[k] as usize;
-            self.adj[self.tmp_a[j] as usize] = k as u32 | super::gather::SECOND;
+            self.adj[self.tmp_a[j] as usize] = (np + k) as u32;
             self.tmp_a[j] += 1;
         }
         for k in 0..np {

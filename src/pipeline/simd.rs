@@ -164,6 +164,9 @@ pub unsafe trait Lanes: Copy {
     fn all(m: Self::M) -> bool;
     /// The lanes of `m` as bits (lane l is bit l).
     fn bits(m: Self::M) -> u32;
+    /// Stores `N` records of eight values, record l at `p + 8 l` holding lane l of each of
+    /// `rows` in order (a transpose; the values' bits are untouched).
+    unsafe fn store_records(p: *mut f64, rows: [Self::F; 8]);
 }
 
 /// A kernel over consecutive positions (contacts in list order, or spheres): `block::<S>(k)`
@@ -309,6 +312,12 @@ unsafe impl Lanes for Scalar {
     fn bits(m: bool) -> u32 {
         m as u32
     }
+    #[inline(always)]
+    unsafe fn store_records(p: *mut f64, rows: [f64; 8]) {
+        for (v, x) in rows.into_iter().enumerate() {
+            *p.add(v) = x;
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -437,6 +446,23 @@ mod x86 {
         fn bits(m: __m256d) -> u32 {
             unsafe { _mm256_movemask_pd(m) as u32 }
         }
+        #[inline(always)]
+        unsafe fn store_records(p: *mut f64, r: [__m256d; 8]) {
+            // Two 4 x 4 transposes: rows 0-3 give each record's first half, rows 4-7 its
+            // second.
+            for h in 0..2 {
+                let [r0, r1, r2, r3] = [r[4 * h], r[4 * h + 1], r[4 * h + 2], r[4 * h + 3]];
+                let t0 = _mm256_unpacklo_pd(r0, r1);
+                let t1 = _mm256_unpackhi_pd(r0, r1);
+                let t2 = _mm256_unpacklo_pd(r2, r3);
+                let t3 = _mm256_unpackhi_pd(r2, r3);
+                let q = p.add(4 * h);
+                _mm256_storeu_pd(q, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                _mm256_storeu_pd(q.add(8), _mm256_permute2f128_pd::<0x20>(t1, t3));
+                _mm256_storeu_pd(q.add(16), _mm256_permute2f128_pd::<0x31>(t0, t2));
+                _mm256_storeu_pd(q.add(24), _mm256_permute2f128_pd::<0x31>(t1, t3));
+            }
+        }
     }
 
     /// Eight lanes of AVX-512F.
@@ -536,6 +562,42 @@ mod x86 {
         #[inline(always)]
         fn bits(m: __mmask8) -> u32 {
             m as u32
+        }
+        #[inline(always)]
+        unsafe fn store_records(p: *mut f64, r: [__m512d; 8]) {
+            // An 8 x 8 transpose in three rounds: pairs of rows interleaved within 128-bit
+            // chunks, then chunks of two such within 256-bit halves, then the halves.
+            let a: [__m512d; 8] = [
+                _mm512_unpacklo_pd(r[0], r[1]),
+                _mm512_unpackhi_pd(r[0], r[1]),
+                _mm512_unpacklo_pd(r[2], r[3]),
+                _mm512_unpackhi_pd(r[2], r[3]),
+                _mm512_unpacklo_pd(r[4], r[5]),
+                _mm512_unpackhi_pd(r[4], r[5]),
+                _mm512_unpacklo_pd(r[6], r[7]),
+                _mm512_unpackhi_pd(r[6], r[7]),
+            ];
+            let even = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+            let odd = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+            // b[0]: lanes 0 and 4 of rows 0-3; b[1]: lanes 1 and 5; b[2]: 2 and 6; b[3]: 3
+            // and 7; b[4..8] the same of rows 4-7.
+            let b: [__m512d; 8] = [
+                _mm512_permutex2var_pd(a[0], even, a[2]),
+                _mm512_permutex2var_pd(a[1], even, a[3]),
+                _mm512_permutex2var_pd(a[0], odd, a[2]),
+                _mm512_permutex2var_pd(a[1], odd, a[3]),
+                _mm512_permutex2var_pd(a[4], even, a[6]),
+                _mm512_permutex2var_pd(a[5], even, a[7]),
+                _mm512_permutex2var_pd(a[4], odd, a[6]),
+                _mm512_permutex2var_pd(a[5], odd, a[7]),
+            ];
+            for l in 0..4 {
+                _mm512_storeu_pd(p.add(8 * l), _mm512_shuffle_f64x2::<0x44>(b[l], b[l + 4]));
+                _mm512_storeu_pd(
+                    p.add(8 * (l + 4)),
+                    _mm512_shuffle_f64x2::<0xee>(b[l], b[l + 4]),
+                );
+            }
         }
     }
 }
