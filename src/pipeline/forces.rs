@@ -10,7 +10,7 @@
 //! run through the same law with their own geometry (the wall as a body of infinite radius
 //! and mass), eight or four at a time too.
 
-use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V, V3};
+use super::simd::{run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
@@ -221,6 +221,16 @@ unsafe fn gi3<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: [*const f64
 /// The law for the `S::N` pairs starting at list position `k`.
 #[inline(always)]
 unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
+    if let Some(g) = pair_geometry::<S>(c, k) {
+        law::<S>(&c.law, k, g);
+    }
+}
+
+/// The geometry of the `S::N` pairs at list position `k` (the first stage of
+/// [`pair_block`]); None where the block is done (none touches, none has a history to
+/// release: see [`untouched`]).
+#[inline(always)]
+unsafe fn pair_geometry<S: Lanes>(c: &PairCtx, k: usize) -> Option<Geometry<S>> {
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let ii = S::load_idx(c.pi.add(k));
@@ -241,7 +251,7 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
     // outputs are zero and their history stays as it is, as the full law below would leave
     // them, so a block of them is done here.
     if untouched::<S>(&c.law, k, touch) {
-        return;
+        return None;
     }
     let dist = dist2.sqrt();
     let n = d.scale(V::splat(1.0) / dist);
@@ -293,23 +303,19 @@ unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
             (*t.add(*c.pj.add(k + l) as usize)).store(1, Ordering::Relaxed);
         }
     }
-    law::<S>(
-        &c.law,
-        k,
-        Geometry {
-            touch,
-            n,
-            overlap,
-            li,
-            lj,
-            rel,
-            r_eff,
-            m_dash,
-            e_star,
-            friction,
-            kt_over_kn,
-        },
-    );
+    Some(Geometry {
+        touch,
+        n,
+        overlap,
+        li,
+        lj,
+        rel,
+        r_eff,
+        m_dash,
+        e_star,
+        friction,
+        kt_over_kn,
+    })
 }
 
 /// A block of contacts none of which touches, none with a history to release (most listed
@@ -487,6 +493,34 @@ impl Blocks for PairCtx {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, k: usize) {
         pair_block::<S>(self, k)
+    }
+
+    /// Software-pipelined: the geometry of the next block (gathers, a square root and a
+    /// division: a long chain of latencies) is issued before the law of this one, so the two
+    /// chains overlap. The blocks' laws run in list order with the same operations, so the
+    /// bits are those of `block` one block after another.
+    #[inline(always)]
+    unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize) {
+        let mut k = lo;
+        if k + S::N <= hi {
+            let mut cur = pair_geometry::<S>(self, k);
+            while k + 2 * S::N <= hi {
+                let next = pair_geometry::<S>(self, k + S::N);
+                if let Some(g) = cur {
+                    law::<S>(&self.law, k, g);
+                }
+                cur = next;
+                k += S::N;
+            }
+            if let Some(g) = cur {
+                law::<S>(&self.law, k, g);
+            }
+            k += S::N;
+        }
+        while k < hi {
+            pair_block::<Scalar>(self, k);
+            k += 1;
+        }
     }
 }
 

@@ -179,12 +179,26 @@ pub(super) trait Blocks {
     /// As [`Lanes`]: the positions are in bounds of every column the kernel touches, and `S`'s
     /// instruction set is available.
     unsafe fn block<S: Lanes>(&self, k: usize);
+
+    /// Positions `lo..hi`: full blocks of `S::N`, then the rest one by one with the same
+    /// generic code, so the bits do not depend on where a block boundary falls. A kernel may
+    /// reorder the work of its blocks (not their results) by overriding this.
+    ///
+    /// # Safety
+    /// As [`Blocks::block`], for every position of `lo..hi`.
+    #[inline(always)]
+    unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize)
+    where
+        Self: Sized,
+    {
+        blocks_range::<Self, S>(self, lo, hi)
+    }
 }
 
 /// Positions `lo..hi`: full blocks of `S::N`, then the rest one by one with the same generic
 /// code, so the bits do not depend on where a block boundary falls.
 #[inline(always)]
-unsafe fn blocks_range<B: Blocks, S: Lanes>(b: &B, lo: usize, hi: usize) {
+pub(super) unsafe fn blocks_range<B: Blocks, S: Lanes>(b: &B, lo: usize, hi: usize) {
     let mut k = lo;
     while k + S::N <= hi {
         b.block::<S>(k);
@@ -199,13 +213,13 @@ unsafe fn blocks_range<B: Blocks, S: Lanes>(b: &B, lo: usize, hi: usize) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn blocks_avx2<B: Blocks>(b: &B, lo: usize, hi: usize) {
-    blocks_range::<B, Avx2>(b, lo, hi)
+    b.range::<Avx2>(lo, hi)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn blocks_avx512<B: Blocks>(b: &B, lo: usize, hi: usize) {
-    blocks_range::<B, Avx512>(b, lo, hi)
+    b.range::<Avx512>(lo, hi)
 }
 
 /// Runs `b` over positions `lo..hi` with the instruction set `path`.
@@ -218,7 +232,7 @@ pub(super) unsafe fn run_blocks<B: Blocks>(path: SimdPath, b: &B, lo: usize, hi:
         SimdPath::Avx512 => blocks_avx512(b, lo, hi),
         #[cfg(target_arch = "x86_64")]
         SimdPath::Avx2 => blocks_avx2(b, lo, hi),
-        _ => blocks_range::<B, Scalar>(b, lo, hi),
+        _ => b.range::<Scalar>(lo, hi),
     }
 }
 
