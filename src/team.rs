@@ -13,6 +13,10 @@
 //! simply done by them. Waiting threads spin briefly, then yield the core, and after about a
 //! millisecond without work they sleep until the next phase.
 //!
+//! A phase may be led ([`Crew::for_each_led`]): the calling thread first runs work of its own
+//! that the chunks do not touch (and that need not be `Send`), then joins the others, who
+//! have started on the chunks and take the leader's block while it is busy.
+//!
 //! Results never depend on the team: a phase is a list of chunks fixed by the data, each chunk
 //! writes only its own outputs, and whatever is summed over chunks is summed in chunk order
 //! afterwards.
@@ -322,6 +326,11 @@ fn worker(shared: &Shared, t: usize) {
 }
 
 impl Crew<'_> {
+    /// Number of threads the phases run on.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
     /// Whether the phases run on the calling thread alone (a team of one).
     pub fn is_serial(&self) -> bool {
         self.shared.is_none()
@@ -331,9 +340,22 @@ impl Crew<'_> {
     /// spread over the team in contiguous blocks, and returns when all have run. A phase of
     /// one chunk runs on the calling thread alone.
     pub fn for_each(&self, nchunks: usize, f: &(dyn Fn(usize) + Sync)) {
+        if nchunks <= 1 || self.shared.is_none() {
+            return (0..nchunks).for_each(f);
+        }
+        self.for_each_led(nchunks, || {}, f)
+    }
+
+    /// As [`Crew::for_each`], but the calling thread first runs `lead` (which need not be
+    /// `Send` or `Sync`: it runs on this thread alone, while the others start on the chunks)
+    /// and then joins them. `lead` must not touch what the chunks touch.
+    pub fn for_each_led(&self, nchunks: usize, lead: impl FnOnce(), f: &(dyn Fn(usize) + Sync)) {
         let shared = match self.shared {
-            Some(s) if nchunks > 1 => s,
-            _ => return (0..nchunks).for_each(f),
+            Some(s) if nchunks > 0 => s,
+            _ => {
+                lead();
+                return (0..nchunks).for_each(f);
+            }
         };
         assert!(nchunks <= MAX_CHUNKS, "too many chunks in a phase");
         // SAFETY (of the erased lifetime): workers call the job only for a chunk of this phase
@@ -357,10 +379,15 @@ impl Crew<'_> {
         };
         shared.epoch.store(epoch, Ordering::SeqCst);
         shared.wake();
+        // A panic in `lead` waits for the chunks (they borrow what this frame holds).
+        let led = catch_unwind(AssertUnwindSafe(lead));
         run_share(shared, epoch as u64 & PHASE_MASK, 0, job);
         wait_until(|| shared.done.load(Ordering::Acquire) == nchunks);
         if shared.panicked.swap(false, Ordering::AcqRel) {
             panic!("a chunk of a parallel phase of the stepping panicked");
+        }
+        if let Err(e) = led {
+            std::panic::resume_unwind(e);
         }
     }
 }
@@ -404,6 +431,54 @@ impl<'a, T> Parts<'a, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_led_phase_runs_its_lead_once_on_the_caller_and_every_chunk_once() {
+        for threads in 1..=3 {
+            for nchunks in [0, 1, 2, 37] {
+                let mut out = vec![0u32; 37 * 4];
+                let caller = std::thread::current().id();
+                let mut led_on = Vec::new();
+                Team::new(threads).scope(|crew| {
+                    for _ in 0..20 {
+                        let parts = Parts::new(&mut out);
+                        crew.for_each_led(
+                            nchunks,
+                            || led_on.push(std::thread::current().id()),
+                            &|c| {
+                                // SAFETY: `c` is this job's own chunk.
+                                for v in unsafe { parts.chunk(c, 4) } {
+                                    *v += 1;
+                                }
+                            },
+                        );
+                    }
+                });
+                assert_eq!(
+                    led_on,
+                    vec![caller; 20],
+                    "threads {threads}, {nchunks} chunks"
+                );
+                let ran = out.iter().filter(|&&v| v == 20).count();
+                assert_eq!(ran, 4 * nchunks, "threads {threads}, {nchunks} chunks");
+                assert!(out.iter().all(|&v| v == 0 || v == 20));
+            }
+        }
+    }
+
+    #[test]
+    fn a_panic_in_the_lead_reaches_the_caller_after_the_chunks() {
+        let done = AtomicUsize::new(0);
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            Team::new(2).scope(|crew| {
+                crew.for_each_led(8, || panic!("lead"), &|_| {
+                    done.fetch_add(1, Ordering::SeqCst);
+                })
+            })
+        }));
+        assert!(r.is_err());
+        assert_eq!(done.load(Ordering::SeqCst), 8);
+    }
 
     #[test]
     fn every_chunk_runs_once_for_any_team() {

@@ -278,6 +278,13 @@ impl ForceColumns {
     }
 }
 
+/// The share of the spheres, times the team's size, whose pairs and gather the calling
+/// thread interleaves while the others run the later pairs (see `Pipeline::evaluate`): small
+/// enough that the leader, who also runs the sphere–wall pairs, finishes before the others
+/// (they then take its remaining share of the later pairs), so the balance comes from the
+/// stealing; large enough that a good part of the gather finds its results in cache.
+const LEAD_SHARE: f64 = 0.6;
+
 /// Scratch space of the stepping; holds no state that is not derivable from the sets.
 #[derive(Clone, Debug, Default)]
 pub struct Pipeline {
@@ -357,19 +364,23 @@ struct PreDrift {
     dt: f64,
 }
 
-/// The sphere pairs' kernel and the gather on this thread alone, interleaved: before chunk c
-/// of the `n` spheres is gathered, the kernel has run every chunk of the list that holds a pair
-/// of a sphere up to the chunk's last (the list `pair_i` is sorted by i with i < j: then every
-/// pair of those spheres, as i or as j, is done), and no pair of a later chunk reads a sphere
-/// the gather has moved. The same chunks do the same work as on a team.
+/// The sphere pairs' kernel and the gather on this thread, interleaved, for the first
+/// `gather_chunks` chunks of the `n` spheres and the first `pair_chunks` chunks of the list
+/// (those that hold a pair of one of those spheres as i): before chunk c of the spheres is
+/// gathered, the kernel has run every chunk of the list that holds a pair of a sphere up to the
+/// chunk's last (the list `pair_i` is sorted by i with i < j: then every pair of those spheres,
+/// as i or as j, is done), and no pair of a later chunk reads a sphere the gather has moved.
+/// The same chunks do the same work as on a team.
 fn interleave(
     pair_job: &forces::ContactJob<'_, forces::PairCtx>,
     gather: &gather::GatherJob<'_>,
     pair_i: &[u32],
     n: usize,
+    gather_chunks: usize,
+    pair_chunks: usize,
 ) {
-    let (pair_chunks, mut next) = (pair_job.chunks(), 0);
-    for c in 0..gather.chunks() {
+    let mut next = 0;
+    for c in 0..gather_chunks {
         let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
         let needed = pair_i.partition_point(|&i| i < end);
         while next < pair_chunks && next * CONTACT_CHUNK < needed {
@@ -577,6 +588,29 @@ impl Pipeline {
         }
     }
 
+    /// The sphere–wall results summed into the walls' forces, in wall-pair order; then
+    /// whether this step's gather also does the next step's drift (`go_on`, the caller's
+    /// answer, and neither a contact dashpot, whose work is taken from end-of-step
+    /// velocities, nor an adaptive dt, which changes after the step): its references if so.
+    fn wall_totals(
+        &self,
+        walls: &mut WallSet,
+        wall_w: &[u32],
+        pos_at_build: &crate::columns::Vec3Column,
+        model: &ContactModel,
+        n: usize,
+        go_on: bool,
+    ) -> Option<integrate::Refs> {
+        for w in walls.walls.iter_mut() {
+            w.force = Vec3::ZERO;
+        }
+        for (k, &w) in wall_w.iter().enumerate() {
+            walls.walls[w as usize].force -= self.wall_forces.force(k);
+        }
+        let drift_next = go_on && model.damping.contact_dashpot().is_none() && !self.track_dt;
+        drift_next.then(|| self.drift_refs(n, pos_at_build))
+    }
+
     /// The drift's measurements over all chunks.
     fn drift_total(&self) -> integrate::DriftStats {
         self.partial_drift
@@ -639,20 +673,6 @@ impl Pipeline {
         let marks = self.use_marks.then_some(&touched.0[..]);
         forces::check_spheres(particles, &tables);
         let cols = integrate::Cols::of(particles);
-        let wall_job = forces::wall_job(
-            path,
-            model,
-            &tables,
-            particles,
-            walls,
-            &contacts.wall_p,
-            &contacts.wall_w,
-            &mut contacts.wall_hist,
-            &mut self.wall_forces,
-            &mut self.wall_scratch,
-            &mut self.partial_b,
-            dt_hist,
-        );
         let pair_i = &contacts.pair_i;
         // SAFETY: `cols` are the columns of `particles`, checked above, which nothing else
         // touches until both jobs are done; the gather writes only spheres of chunks whose
@@ -672,46 +692,107 @@ impl Pipeline {
                 marks,
             )
         };
-        // Alone, with a half list sorted by i, the gather of a chunk of spheres can follow the
-        // kernel as soon as it has passed the pairs of the chunk's last sphere (their results
-        // are then still in cache): the sphere–wall pairs first, then the pairs and the gather
-        // interleaved. On a team, the sphere pairs and the sphere–wall pairs in one phase (one
-        // barrier), then the gather in another. The same chunks do the same work either way.
-        let serial = crew.is_serial() && self.half_ordered;
-        if serial {
-            (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
-        } else {
-            let np_chunks = pair_job.chunks();
-            crew.for_each(np_chunks + wall_job.chunks(), &|c| {
-                if c < np_chunks {
-                    pair_job.run(c)
-                } else {
-                    wall_job.run(c - np_chunks)
-                }
-            });
-        }
-        // Wall totals, in wall-pair order.
-        for w in walls.walls.iter_mut() {
-            w.force = Vec3::ZERO;
-        }
-        for (k, &w) in contacts.wall_w.iter().enumerate() {
-            walls.walls[w as usize].force -= self.wall_forces.force(k);
-        }
-        // The contact dashpots' work is taken from the end-of-step velocities below, and an
-        // adaptive dt changes after the step: neither lets the drift run ahead. `go_on` is
-        // asked once a step, whatever the answer is used for.
-        let drift_next =
-            kick && go_on(walls) && model.damping.contact_dashpot().is_none() && !self.track_dt;
-        let refs = drift_next.then(|| self.drift_refs(n, &contacts.pos_at_build));
-        {
-            let pairs = gather::Results::of_records(pair_job.records());
-            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-            if serial {
-                interleave(&pair_job, &gather, pair_i, n);
+        let pairs = gather::Results::of_records(pair_job.records());
+        let (np_chunks, gather_chunks) = (pair_job.chunks(), n.div_ceil(PARTICLE_CHUNK));
+        // With a half list sorted by i, the gather of a chunk of spheres can follow the kernel
+        // as soon as it has passed the pairs of the chunk's last sphere (their results are then
+        // still in cache), and the pairs of later spheres never read it. So the calling thread
+        // leads: the sphere–wall pairs, then the pairs and the gather of the first `lead`
+        // chunks of spheres interleaved; meanwhile the rest of the team runs the later pairs,
+        // which read only later spheres, and takes over the leader's share of them when done.
+        // The later spheres are gathered in a second phase by everyone. Alone, the leader does
+        // it all. Without the order, or on a team in a dilute state (where the sphere–wall
+        // pairs are a larger part of the work and the leader would finish last), the pairs
+        // and sphere–wall pairs go in one phase, the gather in another. The same chunks do
+        // the same work either way.
+        let lead = (self.half_ordered && (crew.is_serial() || !self.use_marks)).then(|| {
+            if crew.is_serial() {
+                gather_chunks
             } else {
-                crew.for_each(gather.chunks(), &|c| gather.run(c));
+                (gather_chunks as f64 * LEAD_SHARE / crew.threads() as f64) as usize
             }
-        }
+        });
+        let refs = match lead {
+            Some(sc) if sc > 0 => {
+                let s = (sc * PARTICLE_CHUNK).min(n) as u32;
+                let pa = pair_i
+                    .partition_point(|&i| i < s)
+                    .div_ceil(CONTACT_CHUNK)
+                    .min(np_chunks);
+                let mut slot = None;
+                let me = &mut *self;
+                crew.for_each_led(
+                    np_chunks - pa,
+                    || {
+                        let wall_job = forces::wall_job(
+                            path,
+                            model,
+                            &tables,
+                            particles,
+                            walls,
+                            &contacts.wall_p,
+                            &contacts.wall_w,
+                            &mut contacts.wall_hist,
+                            &mut me.wall_forces,
+                            &mut me.wall_scratch,
+                            &mut me.partial_b,
+                            dt_hist,
+                        );
+                        (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
+                        let refs = me.wall_totals(
+                            walls,
+                            &contacts.wall_w,
+                            &contacts.pos_at_build,
+                            model,
+                            n,
+                            kick && go_on(walls),
+                        );
+                        let gather =
+                            me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+                        interleave(&pair_job, &gather, pair_i, n, sc, pa);
+                        slot = Some((gather, refs));
+                    },
+                    &|c| pair_job.run(pa + c),
+                );
+                let (gather, refs) = slot.expect("the leader ran");
+                crew.for_each(gather_chunks - sc, &|c| gather.run(sc + c));
+                refs
+            }
+            _ => {
+                let wall_job = forces::wall_job(
+                    path,
+                    model,
+                    &tables,
+                    particles,
+                    walls,
+                    &contacts.wall_p,
+                    &contacts.wall_w,
+                    &mut contacts.wall_hist,
+                    &mut self.wall_forces,
+                    &mut self.wall_scratch,
+                    &mut self.partial_b,
+                    dt_hist,
+                );
+                crew.for_each(np_chunks + wall_job.chunks(), &|c| {
+                    if c < np_chunks {
+                        pair_job.run(c)
+                    } else {
+                        wall_job.run(c - np_chunks)
+                    }
+                });
+                let refs = self.wall_totals(
+                    walls,
+                    &contacts.wall_w,
+                    &contacts.pos_at_build,
+                    model,
+                    n,
+                    kick && go_on(walls),
+                );
+                let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+                crew.for_each(gather.chunks(), &|c| gather.run(c));
+                refs
+            }
+        };
         self.pair_forces = pair_forces;
         self.partial_a = partial_a;
         self.tables = tables;
