@@ -179,7 +179,7 @@ pub(super) struct Record(pub [f64; 8]);
 /// Per-contact results of the last evaluation, in list order. [`ForceColumns::get`] gives
 /// one contact's [`ContactForce`].
 ///
-/// Each contact has two [`Record`]s: first as sphere i sees it (force on i, torque on i),
+/// Each contact has two records (`Record`): first as sphere i sees it (force on i, torque on i),
 /// then, `n` records on, as sphere j sees it (force on j, which is the negated force on i;
 /// torque on j), so that the gather sums both roles through one index with one loop.
 /// Negation is exact, and f + (-F) is f - F bit for bit. (A wall, the second body of its
@@ -712,6 +712,38 @@ impl Pipeline {
                 (gather_chunks as f64 * LEAD_SHARE / crew.threads() as f64) as usize
             }
         });
+        // The sphere–wall job, and the wall totals with the drift decision, for the pipeline
+        // `$me` (the pipeline itself, or the leader's borrow of it).
+        macro_rules! wall_job {
+            ($me:expr) => {
+                forces::wall_job(
+                    path,
+                    model,
+                    &tables,
+                    particles,
+                    walls,
+                    &contacts.wall_p,
+                    &contacts.wall_w,
+                    &mut contacts.wall_hist,
+                    &mut $me.wall_forces,
+                    &mut $me.wall_scratch,
+                    &mut $me.partial_b,
+                    dt_hist,
+                )
+            };
+        }
+        macro_rules! wall_totals {
+            ($me:expr) => {
+                $me.wall_totals(
+                    walls,
+                    &contacts.wall_w,
+                    &contacts.pos_at_build,
+                    model,
+                    n,
+                    kick && go_on(walls),
+                )
+            };
+        }
         let refs = match lead {
             Some(sc) if sc > 0 => {
                 let s = (sc * PARTICLE_CHUNK).min(n) as u32;
@@ -724,29 +756,9 @@ impl Pipeline {
                 crew.for_each_led(
                     np_chunks - pa,
                     || {
-                        let wall_job = forces::wall_job(
-                            path,
-                            model,
-                            &tables,
-                            particles,
-                            walls,
-                            &contacts.wall_p,
-                            &contacts.wall_w,
-                            &mut contacts.wall_hist,
-                            &mut me.wall_forces,
-                            &mut me.wall_scratch,
-                            &mut me.partial_b,
-                            dt_hist,
-                        );
+                        let wall_job = wall_job!(me);
                         (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
-                        let refs = me.wall_totals(
-                            walls,
-                            &contacts.wall_w,
-                            &contacts.pos_at_build,
-                            model,
-                            n,
-                            kick && go_on(walls),
-                        );
+                        let refs = wall_totals!(me);
                         let gather =
                             me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
                         interleave(&pair_job, &gather, pair_i, n, sc, pa);
@@ -759,20 +771,7 @@ impl Pipeline {
                 refs
             }
             _ => {
-                let wall_job = forces::wall_job(
-                    path,
-                    model,
-                    &tables,
-                    particles,
-                    walls,
-                    &contacts.wall_p,
-                    &contacts.wall_w,
-                    &mut contacts.wall_hist,
-                    &mut self.wall_forces,
-                    &mut self.wall_scratch,
-                    &mut self.partial_b,
-                    dt_hist,
-                );
+                let wall_job = wall_job!(self);
                 crew.for_each(np_chunks + wall_job.chunks(), &|c| {
                     if c < np_chunks {
                         pair_job.run(c)
@@ -780,14 +779,7 @@ impl Pipeline {
                         wall_job.run(c - np_chunks)
                     }
                 });
-                let refs = self.wall_totals(
-                    walls,
-                    &contacts.wall_w,
-                    &contacts.pos_at_build,
-                    model,
-                    n,
-                    kick && go_on(walls),
-                );
+                let refs = wall_totals!(self);
                 let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
                 crew.for_each(gather.chunks(), &|c| gather.run(c));
                 refs
