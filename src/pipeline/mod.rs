@@ -15,7 +15,9 @@
 //!    (`Simulation::run`, `run_until`), it goes on with the next step's stage 1 while the
 //!    sphere is in cache, which gives the same bits one pass and one barrier sooner. On one
 //!    thread, stages 4 and 5 interleave by chunks: a chunk of spheres is gathered as soon as
-//!    the kernel has passed the pairs of its last sphere (the half list is sorted by i).
+//!    the kernel has passed the pairs of its last sphere (the half list is sorted by i); on a
+//!    team, the calling thread does so for the first spheres while the others run the later
+//!    pairs (see `Pipeline::evaluate`).
 //!
 //! Every sum is taken in an order fixed by the data, never by the threads, so the state after
 //! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
