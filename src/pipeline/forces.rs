@@ -136,6 +136,59 @@ pub(super) struct PairCtx {
     law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
+    /// The radius and mass every sphere has, where all have the same (see [`Alike`]).
+    alike: Option<Alike>,
+}
+
+/// One radius and one mass shared by every sphere (the paper's spheres: one size, one
+/// material), and what the law derives from them, computed once with the operations the
+/// kernel would apply lane by lane (so the same bits): the kernel takes them as constants
+/// instead of loading the radii and masses of both spheres of every pair and dividing.
+#[derive(Clone, Copy, Debug)]
+struct Alike {
+    /// Radius, m.
+    r: f64,
+    /// r + r, m.
+    sum: f64,
+    /// (r + r)^2, m^2.
+    sum2: f64,
+    /// Effective radius r r / (r + r), m.
+    r_eff: f64,
+    /// Mass of a contact dashpot (see `pair_geometry`), kg.
+    m_dash: f64,
+}
+
+impl Alike {
+    /// The shared radius and mass of `s`'s spheres, if there are any and all are alike
+    /// (bit for bit).
+    ///
+    /// # Safety
+    /// `s`'s radius and mass columns have `s.n` entries.
+    unsafe fn of(s: &SphereCols, dashpot: Option<(f64, bool)>) -> Option<Alike> {
+        let radius = std::slice::from_raw_parts(s.radius, s.n);
+        let mass = std::slice::from_raw_parts(s.mass, s.n);
+        let (&r, &m) = (radius.first()?, mass.first()?);
+        // Without an early exit, so that it vectorises.
+        let same = |v: &[f64], x: f64| {
+            let x = x.to_bits();
+            v.iter().fold(0, |a, y| a | (y.to_bits() ^ x)) == 0
+        };
+        if !(same(radius, r) && same(mass, m)) {
+            return None;
+        }
+        let sum = r + r;
+        Some(Alike {
+            r,
+            sum,
+            sum2: sum * sum,
+            r_eff: r * r / (r + r),
+            m_dash: match dashpot {
+                Some((_, true)) => 0.5 * (m + m),
+                Some((_, false)) => m * m / (m + m),
+                None => 0.0,
+            },
+        })
+    }
 }
 
 // SAFETY: see the type's comment; the pointed-to buffers outlive the pass.
@@ -220,33 +273,56 @@ unsafe fn gi3<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: [*const f64
 
 /// The law for the `S::N` pairs starting at list position `k`.
 #[inline(always)]
-unsafe fn pair_block<S: Lanes>(c: &PairCtx, k: usize) {
-    if let Some(g) = pair_geometry::<S>(c, k) {
+unsafe fn pair_block<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) {
+    if let Some(g) = pair_geometry::<S, ALIKE>(c, k) {
         law::<S>(&c.law, k, g);
     }
 }
 
 /// The geometry of the `S::N` pairs at list position `k` (the first stage of
 /// [`pair_block`]); None where the block is done (none touches, none has a history to
-/// release: see [`untouched`]).
+/// release: see [`untouched`]). With `ALIKE`, every sphere has the radius and mass of
+/// `c.alike`, which must be set.
 #[inline(always)]
-unsafe fn pair_geometry<S: Lanes>(c: &PairCtx, k: usize) -> Option<Geometry<S>> {
+unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> Option<Geometry<S>> {
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let ii = S::load_idx(c.pi.add(k));
     let jj = S::load_idx(c.pj.add(k));
+    let alike = if ALIKE {
+        c.alike.unwrap_unchecked()
+    } else {
+        Alike {
+            r: 0.0,
+            sum: 0.0,
+            sum2: 0.0,
+            r_eff: 0.0,
+            m_dash: 0.0,
+        }
+    };
     // 1. geometry.
     // The first spheres of a block are few and consecutive (the list is sorted by i): one
     // load and a permute each where they fit in one vector.
     let near = S::near(ii, c.s.n);
     let pa = gi3::<S>(ii, near, c.s.pos);
     let pb = gather3::<S>(c.s.pos, jj);
-    let ri = gi::<S>(ii, near, c.s.radius);
-    let rj = V::<S>(S::gather(c.s.radius, jj));
+    let (ri, rj) = if ALIKE {
+        (V::splat(alike.r), V::splat(alike.r))
+    } else {
+        (
+            gi::<S>(ii, near, c.s.radius),
+            V::<S>(S::gather(c.s.radius, jj)),
+        )
+    };
     let d = pb - pa;
-    let sum = ri + rj;
+    let sum = if ALIKE { V::splat(alike.sum) } else { ri + rj };
+    let sum2 = if ALIKE {
+        V::splat(alike.sum2)
+    } else {
+        sum * sum
+    };
     let dist2 = d.norm2();
-    let touch = dist2.lt(sum * sum);
+    let touch = dist2.lt(sum2);
     // Pairs listed but apart, none with a history to release (most of a dilute fall): their
     // outputs are zero and their history stays as it is, as the full law below would leave
     // them, so a block of them is done here.
@@ -263,13 +339,17 @@ unsafe fn pair_geometry<S: Lanes>(c: &PairCtx, k: usize) -> Option<Geometry<S>> 
     let wa = gi3::<S>(ii, near, c.s.omega);
     let wb = gather3::<S>(c.s.omega, jj);
     let rel = (va - vb) + (wa.scale(li) + wb.scale(lj)).cross(n);
-    let mi = gi::<S>(ii, near, c.s.mass);
-    let mj = V::<S>(S::gather(c.s.mass, jj));
-    let r_eff = ri * rj / (ri + rj);
-    let m_dash = match c.law.dashpot {
-        Some((_, true)) => half * (mi + mj),
-        Some((_, false)) => mi * mj / (mi + mj),
-        None => zero,
+    let (r_eff, m_dash) = if ALIKE {
+        (V::splat(alike.r_eff), V::splat(alike.m_dash))
+    } else {
+        let mi = gi::<S>(ii, near, c.s.mass);
+        let mj = V::<S>(S::gather(c.s.mass, jj));
+        let m_dash = match c.law.dashpot {
+            Some((_, true)) => half * (mi + mj),
+            Some((_, false)) => mi * mj / (mi + mj),
+            None => zero,
+        };
+        (ri * rj / (ri + rj), m_dash)
     };
     let (e_star, friction, kt_over_kn) = if c.nmat == 1 {
         (
@@ -492,7 +572,11 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
 impl Blocks for PairCtx {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, k: usize) {
-        pair_block::<S>(self, k)
+        if self.alike.is_some() {
+            pair_block::<S, true>(self, k)
+        } else {
+            pair_block::<S, false>(self, k)
+        }
     }
 
     /// Software-pipelined: the geometry of the next block (gathers, a square root and a
@@ -501,26 +585,36 @@ impl Blocks for PairCtx {
     /// bits are those of `block` one block after another.
     #[inline(always)]
     unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize) {
-        let mut k = lo;
-        if k + S::N <= hi {
-            let mut cur = pair_geometry::<S>(self, k);
-            while k + 2 * S::N <= hi {
-                let next = pair_geometry::<S>(self, k + S::N);
-                if let Some(g) = cur {
-                    law::<S>(&self.law, k, g);
-                }
-                cur = next;
-                k += S::N;
-            }
+        if self.alike.is_some() {
+            pair_range::<S, true>(self, lo, hi)
+        } else {
+            pair_range::<S, false>(self, lo, hi)
+        }
+    }
+}
+
+/// [`Blocks::range`] of the pair kernel, with `ALIKE` as in [`pair_geometry`].
+#[inline(always)]
+unsafe fn pair_range<S: Lanes, const ALIKE: bool>(c: &PairCtx, lo: usize, hi: usize) {
+    let mut k = lo;
+    if k + S::N <= hi {
+        let mut cur = pair_geometry::<S, ALIKE>(c, k);
+        while k + 2 * S::N <= hi {
+            let next = pair_geometry::<S, ALIKE>(c, k + S::N);
             if let Some(g) = cur {
-                law::<S>(&self.law, k, g);
+                law::<S>(&c.law, k, g);
             }
+            cur = next;
             k += S::N;
         }
-        while k < hi {
-            pair_block::<Scalar>(self, k);
-            k += 1;
+        if let Some(g) = cur {
+            law::<S>(&c.law, k, g);
         }
+        k += S::N;
+    }
+    while k < hi {
+        pair_block::<Scalar, ALIKE>(c, k);
+        k += 1;
     }
 }
 
@@ -698,7 +792,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     let nmat = tables.n;
     out.resize(n);
     let (rec, damping) = out.outputs_mut();
-    let ctx = PairCtx {
+    let mut ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
         s,
@@ -723,7 +817,10 @@ pub(super) unsafe fn pair_job_on<'a>(
             assert!(t.len() == np);
             t.as_ptr()
         }),
+        alike: None,
     };
+    // SAFETY: `s` has `np` spheres (the caller's guarantee).
+    ctx.alike = Alike::of(&ctx.s, ctx.law.dashpot);
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     ContactJob {
@@ -1200,9 +1297,16 @@ mod tests {
     }
 
     /// Random pairs: touching, separated with a live history (released this step), sliding and
-    /// sticking; the batched kernel on every supported path must give the reference law's bits.
+    /// sticking; the batched kernel on every supported path must give the reference law's bits,
+    /// with radii of all sizes and with one radius (the kernel's constants, see `Alike`).
     #[test]
     fn batched_kernel_matches_the_scalar_law_bit_for_bit() {
+        for alike in [false, true] {
+            kernel_matches_the_scalar_law(alike);
+        }
+    }
+
+    fn kernel_matches_the_scalar_law(alike: bool) {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(42);
         let al = Material::paper_aluminium();
         let mut ps = ParticleSet::new();
@@ -1213,13 +1317,22 @@ mod tests {
                 rng.random::<f64>() * 0.02,
                 rng.random::<f64>() * 0.02,
             );
-            let s = ps
-                .add_sphere(p, 0.003 + 0.002 * rng.random::<f64>(), &al, 0)
-                .unwrap();
+            let r = if alike {
+                0.004
+            } else {
+                0.003 + 0.002 * rng.random::<f64>()
+            };
+            let s = ps.add_sphere(p, r, &al, 0).unwrap();
             let mut r = || rng.random::<f64>() - 0.5;
             ps.set_vel(s, Vec3::new(r(), r(), r()));
             ps.set_omega(s, Vec3::new(100.0 * r(), 100.0 * r(), 100.0 * r()));
         }
+        // SAFETY: the columns of `ps`, which has n spheres.
+        let constants = unsafe { Alike::of(&SphereCols::of(&ps), None) };
+        assert!(
+            constants.is_some() == alike,
+            "the kernel's constants where one radius"
+        );
         let (mut pi, mut pj) = (Vec::new(), Vec::new());
         for i in 0..n as u32 {
             for j in i + 1..n as u32 {
