@@ -281,7 +281,7 @@ impl Backoff {
 
 /// Waits until `done()` holds (see [`Backoff`]).
 #[inline]
-fn wait_until(done: impl Fn() -> bool) {
+pub(crate) fn wait_until(done: impl Fn() -> bool) {
     let mut b = Backoff::new();
     while !done() {
         b.snooze();

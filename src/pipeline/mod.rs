@@ -16,8 +16,8 @@
 //!    sphere is in cache, which gives the same bits one pass and one barrier sooner. On one
 //!    thread, stages 4 and 5 interleave by chunks: a chunk of spheres is gathered as soon as
 //!    the kernel has passed the pairs of its last sphere (the half list is sorted by i); on a
-//!    team, the calling thread does so for the first spheres while the others run the later
-//!    pairs (see `Pipeline::evaluate`).
+//!    team, each thread does so in a share of the list and of the spheres of its own, as soon
+//!    as the pairs of the others that read its spheres are done (see `schedule::Shares`).
 //!
 //! Every sum is taken in an order fixed by the data, never by the threads, so the state after
 //! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
@@ -27,6 +27,7 @@ mod forces;
 mod gather;
 mod integrate;
 mod rebuild;
+mod schedule;
 mod simd;
 
 pub use forces::pair_force_reference;
@@ -280,13 +281,6 @@ impl ForceColumns {
     }
 }
 
-/// The share of the spheres, times the team's size, whose pairs and gather the calling
-/// thread interleaves while the others run the later pairs (see `Pipeline::evaluate`): small
-/// enough that the leader, who also runs the sphere–wall pairs, finishes before the others
-/// (they then take its remaining share of the later pairs), so the balance comes from the
-/// stealing; large enough that a good part of the gather finds its results in cache.
-const LEAD_SHARE: f64 = 0.6;
-
 /// Scratch space of the stepping; holds no state that is not derivable from the sets.
 #[derive(Clone, Debug, Default)]
 pub struct Pipeline {
@@ -307,6 +301,12 @@ pub struct Pipeline {
     adj: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
+    /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
+    /// of its spheres (as i or as j), and 1 + the last; (u32::MAX, 0) where none does.
+    readers: Vec<(u32, u32)>,
+    /// How much of the pair list the leader's share gives the others (see `Shares::new`),
+    /// adjusted each pass towards balance: a schedule, never the bits.
+    share_bias: f64,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -364,34 +364,6 @@ struct PreDrift {
     stats: integrate::DriftStats,
     wall_ref_ok: bool,
     dt: f64,
-}
-
-/// The sphere pairs' kernel and the gather on this thread, interleaved, for the first
-/// `gather_chunks` chunks of the `n` spheres and the first `pair_chunks` chunks of the list
-/// (those that hold a pair of one of those spheres as i): before chunk c of the spheres is
-/// gathered, the kernel has run every chunk of the list that holds a pair of a sphere up to the
-/// chunk's last (the list `pair_i` is sorted by i with i < j: then every pair of those spheres,
-/// as i or as j, is done), and no pair of a later chunk reads a sphere the gather has moved.
-/// The same chunks do the same work as on a team.
-fn interleave(
-    pair_job: &forces::ContactJob<'_, forces::PairCtx>,
-    gather: &gather::GatherJob<'_>,
-    pair_i: &[u32],
-    n: usize,
-    gather_chunks: usize,
-    pair_chunks: usize,
-) {
-    let mut next = 0;
-    for c in 0..gather_chunks {
-        let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
-        let needed = pair_i.partition_point(|&i| i < end);
-        while next < pair_chunks && next * CONTACT_CHUNK < needed {
-            pair_job.run(next);
-            next += 1;
-        }
-        gather.run(c);
-    }
-    (next..pair_chunks).for_each(|ch| pair_job.run(ch));
 }
 
 /// What the observers read from the last force evaluation (contact forces, resultants and
@@ -698,22 +670,16 @@ impl Pipeline {
         let (np_chunks, gather_chunks) = (pair_job.chunks(), n.div_ceil(PARTICLE_CHUNK));
         // With a half list sorted by i, the gather of a chunk of spheres can follow the kernel
         // as soon as it has passed the pairs of the chunk's last sphere (their results are then
-        // still in cache), and the pairs of later spheres never read it. So the calling thread
-        // leads: the sphere–wall pairs, then the pairs and the gather of the first `lead`
-        // chunks of spheres interleaved; meanwhile the rest of the team runs the later pairs,
-        // which read only later spheres, and takes over the leader's share of them when done.
-        // The later spheres are gathered in a second phase by everyone. Alone, the leader does
-        // it all. Without the order, or on a team in a dilute state (where the sphere–wall
-        // pairs are a larger part of the work and the leader would finish last), the pairs
-        // and sphere–wall pairs go in one phase, the gather in another. The same chunks do
-        // the same work either way.
-        let lead = (self.half_ordered && (crew.is_serial() || !self.use_marks)).then(|| {
-            if crew.is_serial() {
-                gather_chunks
-            } else {
-                (gather_chunks as f64 * LEAD_SHARE / crew.threads() as f64) as usize
-            }
-        });
+        // still in cache), and the pairs of later spheres never read it. Alone, the calling
+        // thread runs the sphere–wall pairs, then interleaves the pairs and the gather of all
+        // the spheres (`interleave`). A team splits the list and the spheres into one share
+        // per thread, each interleaving its own pairs and gathers (see `schedule::Shares`; the calling
+        // thread's also has the sphere–wall pairs first), all in one phase. Without the
+        // order, or on a team in a dilute state (where the sphere–wall pairs are a larger part
+        // of the work), the pairs and sphere–wall pairs go in one phase, the gather in
+        // another. The same chunks do the same work either way.
+        let serial = self.half_ordered && crew.is_serial();
+        let split = self.half_ordered && !crew.is_serial() && !self.use_marks;
         // The sphere–wall job, and the wall totals with the drift decision, for the pipeline
         // `$me` (the pipeline itself, or the leader's borrow of it).
         macro_rules! wall_job {
@@ -746,46 +712,57 @@ impl Pipeline {
                 )
             };
         }
-        let refs = match lead {
-            Some(sc) if sc > 0 => {
-                let s = (sc * PARTICLE_CHUNK).min(n) as u32;
-                let pa = pair_i
-                    .partition_point(|&i| i < s)
-                    .div_ceil(CONTACT_CHUNK)
-                    .min(np_chunks);
-                let mut slot = None;
-                let me = &mut *self;
-                crew.for_each_led(
-                    np_chunks - pa,
-                    || {
+        let refs = if serial {
+            {
+                let wall_job = wall_job!(self);
+                (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
+            }
+            let refs = wall_totals!(self);
+            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+            schedule::interleave(&pair_job, &gather, pair_i, n, gather_chunks, np_chunks);
+            refs
+        } else if split {
+            let readers = std::mem::take(&mut self.readers);
+            let shares = schedule::Shares::new(
+                crew.threads(),
+                pair_i,
+                np_chunks,
+                n,
+                &readers,
+                self.share_bias,
+            );
+            let mut slot = None;
+            let me = &mut *self;
+            crew.for_each_led(
+                crew.threads() - 1,
+                || {
+                    shares.lead(&pair_job, || {
                         let wall_job = wall_job!(me);
                         (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
                         let refs = wall_totals!(me);
-                        let gather =
-                            me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-                        interleave(&pair_job, &gather, pair_i, n, sc, pa);
-                        slot = Some((gather, refs));
-                    },
-                    &|c| pair_job.run(pa + c),
-                );
-                let (gather, refs) = slot.expect("the leader ran");
-                crew.for_each(gather_chunks - sc, &|c| gather.run(sc + c));
-                refs
-            }
-            _ => {
-                let wall_job = wall_job!(self);
-                crew.for_each(np_chunks + wall_job.chunks(), &|c| {
-                    if c < np_chunks {
-                        pair_job.run(c)
-                    } else {
-                        wall_job.run(c - np_chunks)
-                    }
-                });
-                let refs = wall_totals!(self);
-                let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-                crew.for_each(gather.chunks(), &|c| gather.run(c));
-                refs
-            }
+                        slot = Some(refs);
+                        me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks)
+                    })
+                },
+                &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
+            );
+            self.share_bias = shares.next_bias(self.share_bias);
+            drop(shares);
+            self.readers = readers;
+            slot.expect("the leader ran")
+        } else {
+            let wall_job = wall_job!(self);
+            crew.for_each(np_chunks + wall_job.chunks(), &|c| {
+                if c < np_chunks {
+                    pair_job.run(c)
+                } else {
+                    wall_job.run(c - np_chunks)
+                }
+            });
+            let refs = wall_totals!(self);
+            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+            crew.for_each(gather.chunks(), &|c| gather.run(c));
+            refs
         };
         self.pair_forces = pair_forces;
         self.partial_a = partial_a;

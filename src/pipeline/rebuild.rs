@@ -163,6 +163,7 @@ impl Pipeline {
             self.adj[self.tmp_a[i] as usize] = k as u32;
             self.tmp_a[i] += 1;
         }
+        super::schedule::readers(&contacts.pair_i, &contacts.pair_j, n, &mut self.readers);
         self.adj_pairs = np;
         let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
         self.half_ordered = (0..np).all(|k| pi[k] < pj[k] && (k == 0 || pi[k - 1] <= pi[k]));
