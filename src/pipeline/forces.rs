@@ -10,7 +10,7 @@
 //! run through the same law with their own geometry (the wall as a body of infinite radius
 //! and mass), eight or four at a time too.
 
-use super::simd::{run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
+use super::simd::{all_bits_equal, run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
@@ -164,16 +164,11 @@ impl Alike {
     ///
     /// # Safety
     /// `s`'s radius and mass columns have `s.n` entries.
-    unsafe fn of(s: &SphereCols, dashpot: Option<(f64, bool)>) -> Option<Alike> {
+    unsafe fn of(s: &SphereCols, path: SimdPath, dashpot: Option<(f64, bool)>) -> Option<Alike> {
         let radius = std::slice::from_raw_parts(s.radius, s.n);
         let mass = std::slice::from_raw_parts(s.mass, s.n);
         let (&r, &m) = (radius.first()?, mass.first()?);
-        // Without an early exit, so that it vectorises.
-        let same = |v: &[f64], x: f64| {
-            let x = x.to_bits();
-            v.iter().fold(0, |a, y| a | (y.to_bits() ^ x)) == 0
-        };
-        if !(same(radius, r) && same(mass, m)) {
+        if !(all_bits_equal(path, (radius, r)) && all_bits_equal(path, (mass, m))) {
             return None;
         }
         let sum = r + r;
@@ -820,7 +815,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         alike: None,
     };
     // SAFETY: `s` has `np` spheres (the caller's guarantee).
-    ctx.alike = Alike::of(&ctx.s, ctx.law.dashpot);
+    ctx.alike = Alike::of(&ctx.s, path, ctx.law.dashpot);
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     ContactJob {
@@ -1328,7 +1323,7 @@ mod tests {
             ps.set_omega(s, Vec3::new(100.0 * r(), 100.0 * r(), 100.0 * r()));
         }
         // SAFETY: the columns of `ps`, which has n spheres.
-        let constants = unsafe { Alike::of(&SphereCols::of(&ps), None) };
+        let constants = unsafe { Alike::of(&SphereCols::of(&ps), SimdPath::Scalar, None) };
         assert!(
             constants.is_some() == alike,
             "the kernel's constants where one radius"

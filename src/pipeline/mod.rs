@@ -304,9 +304,6 @@ pub struct Pipeline {
     /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
     /// of its spheres (as i or as j), and 1 + the last; (u32::MAX, 0) where none does.
     readers: Vec<(u32, u32)>,
-    /// How much of the pair list the leader's share gives the others (see `Shares::new`),
-    /// adjusted each pass towards balance: a schedule, never the bits.
-    share_bias: f64,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -723,14 +720,7 @@ impl Pipeline {
             refs
         } else if split {
             let readers = std::mem::take(&mut self.readers);
-            let shares = schedule::Shares::new(
-                crew.threads(),
-                pair_i,
-                np_chunks,
-                n,
-                &readers,
-                self.share_bias,
-            );
+            let shares = schedule::Shares::new(crew.threads(), pair_i, np_chunks, n, &readers);
             let mut slot = None;
             let me = &mut *self;
             crew.for_each_led(
@@ -746,7 +736,6 @@ impl Pipeline {
                 },
                 &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
             );
-            self.share_bias = shares.next_bias(self.share_bias);
             drop(shares);
             self.readers = readers;
             slot.expect("the leader ran")
@@ -775,9 +764,8 @@ impl Pipeline {
                 dt: dt_hist,
             });
         }
-        // Summed as u64 lanes, which vectorise.
-        self.touching_entries =
-            self.contacts_pp.iter().map(|&c| c as u64).sum::<u64>() as usize / 2;
+        // Summed as u64 lanes, which vectorise (AVX2 where the path allows).
+        self.touching_entries = simd::sum_u16(path, &self.contacts_pp) as usize / 2;
         if kick {
             let dt = dt_hist;
             let mut damp = 0.0;

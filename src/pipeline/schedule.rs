@@ -69,211 +69,244 @@ pub(super) fn interleave(
     (next..pair_chunks).for_each(|ch| pair_job.run(ch));
 }
 
-/// How much of the list the leader's share moves to the others' from one pass to the next,
-/// towards balance (see [`Shares::next_bias`]).
-const BIAS_STEP: f64 = 0.004;
+/// A share's chunks of the pair list not yet claimed, `front..back`, in one word, so that
+/// its owner (at one end) and a thread that steals (at the other) never claim the same.
+struct Span(AtomicU64);
 
-/// How far one share of a team has gone through its chunks of the pair list (see
-/// [`Shares`]), on a cache-line pair of its own: its thread writes it while the others read
-/// it.
-#[derive(Debug, Default)]
-#[repr(align(128))]
-struct Progress(AtomicUsize);
+impl Span {
+    fn new(front: usize, back: usize) -> Span {
+        Span(AtomicU64::new(((back as u64) << 32) | front as u64))
+    }
 
-/// The shares of a team's pass over the pairs and the gather: share t runs the chunks
-/// `pairs[t]..pairs[t + 1]` of the list and gathers the chunks `spheres[t]..spheres[t + 1]` of
-/// the spheres, each chunk of spheres as soon as the gather is published (after the
-/// sphere–wall pairs, which the gather sums and which read the spheres) and every chunk of
-/// the list that reads one of its spheres (see [`readers`]) is done, whichever share
-/// runs it; chunks of pairs meanwhile. So no pair reads a sphere the gather has moved, and
-/// every result a gather sums is in.
+    /// Claims the chunk at the front, or at the back.
+    fn claim(&self, at_back: bool) -> Option<usize> {
+        let mut cur = self.0.load(Ordering::Acquire);
+        loop {
+            let (front, back) = (cur & 0xffff_ffff, cur >> 32);
+            if front >= back {
+                return None;
+            }
+            let (next, got) = if at_back {
+                (((back - 1) << 32) | front, back - 1)
+            } else {
+                ((back << 32) | (front + 1), front)
+            };
+            match self
+                .0
+                .compare_exchange_weak(cur, next, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return Some(got as usize),
+                Err(v) => cur = v,
+            }
+        }
+    }
+}
+
+/// The shares of a team's pass over the pairs and the gather, one per thread, in one phase.
+/// Share t owns a part of the chunks of the list (its [`Span`]) and the chunks
+/// `spheres[t]..spheres[t + 1]` of the spheres. A chunk of spheres may be gathered once the
+/// gather is published (after the sphere–wall pairs, which the gather sums and which read the spheres) and every chunk of
+/// the list that may read one of its spheres (the range [`readers`] gives) is done. So no pair
+/// reads a sphere the gather has moved, and every result a gather sums is in.
 ///
-/// The last share runs its pairs in list order, so it gathers each chunk of spheres right after
-/// their pairs, whose results are still in its core's cache; the others run theirs from last to
-/// first, so that the pairs that read a later share's spheres (which sit mostly at the end of
-/// a share, the list being sorted by i along a space-filling curve) are done first, and gather
-/// after. A share waits only on earlier ones (a sphere's pairs have no later sphere as i) and
-/// on the gather being published, so the pass ends.
+/// A thread first does its own share: the next of its chunks of spheres that may be gathered,
+/// else its next chunk of pairs. The last share runs its pairs in list order, so it gathers
+/// each chunk of spheres right after their pairs, whose results are still in its core's cache;
+/// the others run theirs from last to first, so that the pairs that read a later share's
+/// spheres (which sit mostly at the end of a share, the list being sorted by i along a
+/// space-filling curve) are done first, and gather after. With its own share done, a thread
+/// takes another's chunks of pairs from the end that share reaches last, then its chunks of
+/// spheres that may be gathered: so the threads end together whatever the machine does. Every
+/// chunk is claimed once (its pairs through the share's [`Span`], a chunk of spheres by its
+/// flag); a pass ends when every chunk of spheres is gathered, which needs every chunk of pairs
+/// done.
 pub(super) struct Shares<'a> {
-    pairs: Vec<usize>,
     spheres: Vec<usize>,
     readers: &'a [(u32, u32)],
-    progress: Vec<Progress>,
-    /// Whether a thread has taken the share.
+    spans: Vec<Span>,
+    /// Per chunk of the list: run.
+    pair_done: Vec<AtomicBool>,
+    /// Per chunk of spheres: claimed by a thread that gathers it.
     claimed: Vec<AtomicBool>,
-    /// Shares finished (or given up after a panic).
-    finished: AtomicUsize,
+    /// Chunks of spheres gathered.
+    gathered: AtomicUsize,
+    /// Threads inside [`Shares::take`].
+    active: AtomicUsize,
+    /// Set when the pass is over: a thread that comes late does nothing.
+    closed: AtomicBool,
     /// The gather (a `G` of [`Shares::lead`]), once the sphere–wall pairs are done; it
-    /// outlives every share that reads it.
+    /// outlives every thread that reads it.
     gather: AtomicPtr<()>,
-    /// Set when the leader panicked: the shares stop.
+    /// Set when a chunk or the leader panicked: the threads stop.
     poisoned: AtomicBool,
-    /// When each share finished, ns after `start`.
-    ends: Vec<AtomicU64>,
-    start: std::time::Instant,
 }
 
 impl Shares<'_> {
-    /// `threads` shares of the list `pair_i` (sorted by i, `chunks` chunks of it) for `n`
-    /// spheres, cut at chunks of spheres: of about equal parts, but for the first share (the
-    /// leader's, who also runs the sphere–wall pairs), which is smaller by `bias` times the
-    /// list.
+    /// `threads` shares of about equal parts of the list `pair_i` (sorted by i, `chunks`
+    /// chunks of it) for `n` spheres, cut at chunks of spheres.
     pub(super) fn new<'a>(
         threads: usize,
         pair_i: &[u32],
         chunks: usize,
         n: usize,
         readers: &'a [(u32, u32)],
-        bias: f64,
     ) -> Shares<'a> {
         let np = pair_i.len();
         let sphere_chunks = n.div_ceil(PARTICLE_CHUNK);
         let mut spheres = vec![0; threads + 1];
         let mut pairs = vec![0; threads + 1];
         for t in 1..threads {
-            // The others share what the first does not take.
-            let first = 1.0 / threads as f64 - bias;
-            let f = first + (1.0 - first) * (t - 1) as f64 / (threads - 1) as f64;
-            let cut = (f.clamp(0.0, 1.0) * np as f64) as usize;
-            let s = pair_i.get(cut).map_or(n, |&i| i as usize);
+            let s = pair_i.get(t * np / threads).map_or(n, |&i| i as usize);
             spheres[t] = (s / PARTICLE_CHUNK).clamp(spheres[t - 1], sphere_chunks);
             let first = pair_i.partition_point(|&i| (i as usize) < spheres[t] * PARTICLE_CHUNK);
             pairs[t] = first.div_ceil(CONTACT_CHUNK).clamp(pairs[t - 1], chunks);
         }
         spheres[threads] = sphere_chunks;
         pairs[threads] = chunks;
+        assert!(chunks < u32::MAX as usize);
         Shares {
-            pairs,
+            spans: (0..threads)
+                .map(|t| Span::new(pairs[t], pairs[t + 1]))
+                .collect(),
             spheres,
             readers,
-            progress: (0..threads).map(|_| Progress::default()).collect(),
-            claimed: (0..threads).map(|_| AtomicBool::new(false)).collect(),
-            finished: AtomicUsize::new(0),
+            pair_done: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
+            claimed: (0..sphere_chunks).map(|_| AtomicBool::new(false)).collect(),
+            gathered: AtomicUsize::new(0),
+            active: AtomicUsize::new(0),
+            closed: AtomicBool::new(false),
             gather: AtomicPtr::new(std::ptr::null_mut()),
             poisoned: AtomicBool::new(false),
-            ends: (0..threads).map(|_| Default::default()).collect(),
-            start: std::time::Instant::now(),
         }
-    }
-
-    /// The leader's share's bias for the next pass (see [`Shares::new`]), from this pass's:
-    /// a step towards the first share finishing with the last of the others.
-    pub(super) fn next_bias(&self, bias: f64) -> f64 {
-        let end = |t: usize| self.ends[t].load(Ordering::Acquire);
-        let others = (1..self.ends.len()).map(end).max().unwrap_or(0);
-        let step = if end(0) > others {
-            BIAS_STEP
-        } else {
-            -BIAS_STEP
-        };
-        (bias + step).clamp(-0.5, 0.5)
     }
 
     /// Whether share `u` runs its pairs from last to first.
     fn backwards(&self, u: usize) -> bool {
-        u + 1 < self.progress.len()
+        u + 1 < self.spans.len()
     }
 
-    /// Whether every chunk of the list that reads a sphere of chunk `c` is done.
-    fn pairs_done(&self, c: usize) -> bool {
-        let (first, end) = self.readers[c];
-        let (first, end) = (first as usize, end as usize);
-        self.progress.iter().enumerate().all(|(u, p)| {
-            let (lo, hi) = (self.pairs[u], self.pairs[u + 1]);
-            // How many of its chunks the share must have run: up to the last reader, or
-            // (backwards) down to the first.
-            let need = if end <= lo || first >= hi {
-                0
-            } else if self.backwards(u) {
-                hi - first.max(lo)
-            } else {
-                end.min(hi) - lo
-            };
-            need == 0 || p.0.load(Ordering::Acquire) >= need
-        })
-    }
-
-    /// Runs share `t` if no thread has taken it yet.
-    pub(super) fn take<G: RunChunk>(&self, t: usize, pair_job: &impl RunChunk) {
-        if self.claimed[t].swap(true, Ordering::AcqRel) {
-            return;
+    /// Whether every chunk of the list that may read a sphere of chunk `c` is done; `from[c]`
+    /// is where this thread's last look found the first one not done (the flags only ever
+    /// get set in a pass).
+    fn ready(&self, c: usize, from: &mut [u32]) -> bool {
+        let end = self.readers[c].1;
+        let f = &mut from[c];
+        while *f < end && self.pair_done[*f as usize].load(Ordering::Acquire) {
+            *f += 1;
         }
-        // Counted finished however it ends; after a panic also counted done, so that no
-        // other share waits for it forever (the phase then reports the panic).
-        struct Finish<'s, 'a>(&'s Shares<'a>, usize);
-        impl Drop for Finish<'_, '_> {
+        *f >= end
+    }
+
+    /// Does share `t`, then helps the others, until the pass is over.
+    pub(super) fn take<G: RunChunk>(&self, t: usize, pair_job: &impl RunChunk) {
+        // Counted inside until it leaves; a panic stops every thread.
+        struct Leave<'s, 'a>(&'s Shares<'a>);
+        impl Drop for Leave<'_, '_> {
             fn drop(&mut self) {
                 if std::thread::panicking() {
-                    self.0.progress[self.1]
-                        .0
-                        .store(usize::MAX, Ordering::Release);
+                    self.0.poisoned.store(true, Ordering::SeqCst);
                 }
-                let ns = self.0.start.elapsed().as_nanos() as u64;
-                self.0.ends[self.1].store(ns, Ordering::Release);
-                self.0.finished.fetch_add(1, Ordering::AcqRel);
+                self.0.active.fetch_sub(1, Ordering::SeqCst);
             }
         }
-        let _finish = Finish(self, t);
-        let (p0, p1) = (self.pairs[t], self.pairs[t + 1]);
-        let back = self.backwards(t);
-        let pair_step = |done: &mut usize| {
-            let ch = if back { p1 - 1 - *done } else { p0 + *done };
+        self.active.fetch_add(1, Ordering::SeqCst);
+        let _leave = Leave(self);
+        if self.closed.load(Ordering::SeqCst) {
+            return;
+        }
+        let threads = self.spans.len();
+        let total = self.claimed.len();
+        // Where the readers of each chunk of spheres not yet seen done start.
+        let mut from: Vec<u32> = self.readers.iter().map(|r| r.0.min(r.1)).collect();
+        let run_pairs = |ch: usize| {
             pair_job.run(ch);
-            *done += 1;
-            self.progress[t].0.store(*done, Ordering::Release);
+            self.pair_done[ch].store(true, Ordering::Release);
         };
-        let mut done = 0;
+        let gather_one = |gather: *mut (), c: usize| {
+            if !self.claimed[c].swap(true, Ordering::AcqRel) {
+                // SAFETY: published by `lead`, which keeps it alive until no thread is in
+                // `take`.
+                unsafe { (*(gather as *const G)).run(c) };
+                self.gathered.fetch_add(1, Ordering::AcqRel);
+            }
+        };
         let (c0, c1) = (self.spheres[t], self.spheres[t + 1]);
-        // The chunks of spheres not yet gathered, from `c` on (any ready one goes next: the
-        // order of the gathers does not change what each writes).
-        let mut gathered = vec![false; c1 - c0];
-        let mut c = c0;
-        let next_ready = |c: usize, gathered: &[bool]| {
-            (c..c1).find(|&d| !gathered[d - c0] && self.pairs_done(d))
-        };
-        while c < c1 {
-            let gather = self.gather.load(Ordering::Acquire);
+        let mut own = c0;
+        let mut idle = 0u32;
+        loop {
             if self.poisoned.load(Ordering::Acquire) {
                 return;
             }
-            let ready = if gather.is_null() {
-                None
-            } else {
-                next_ready(c, &gathered)
-            };
-            if let Some(d) = ready {
-                // SAFETY: published by `lead`, which keeps it alive until every share is
-                // finished.
-                unsafe { (*(gather as *const G)).run(d) };
-                gathered[d - c0] = true;
-                while c < c1 && gathered[c - c0] {
-                    c += 1;
-                }
-            } else if done < p1 - p0 {
-                pair_step(&mut done);
-            } else {
-                crate::team::wait_until(|| {
-                    self.poisoned.load(Ordering::Acquire)
-                        || (!self.gather.load(Ordering::Acquire).is_null()
-                            && next_ready(c, &gathered).is_some())
-                });
+            let gather = self.gather.load(Ordering::Acquire);
+            while own < c1 && self.claimed[own].load(Ordering::Acquire) {
+                own += 1;
             }
-        }
-        while done < p1 - p0 {
-            pair_step(&mut done);
+            // 1. Own share: the next chunk of spheres, else the next chunk of pairs.
+            if !gather.is_null() && own < c1 && self.ready(own, &mut from) {
+                gather_one(gather, own);
+                idle = 0;
+                continue;
+            }
+            if let Some(ch) = self.spans[t].claim(self.backwards(t)) {
+                run_pairs(ch);
+                idle = 0;
+                continue;
+            }
+            if !gather.is_null() {
+                if let Some(c) = (own..c1)
+                    .find(|&c| !self.claimed[c].load(Ordering::Acquire) && self.ready(c, &mut from))
+                {
+                    gather_one(gather, c);
+                    idle = 0;
+                    continue;
+                }
+            }
+            // 2. The others': pairs from the end their owner reaches last, then spheres.
+            let steal = (1..threads)
+                .map(|o| (t + o) % threads)
+                .find_map(|u| self.spans[u].claim(!self.backwards(u)));
+            if let Some(ch) = steal {
+                run_pairs(ch);
+                idle = 0;
+                continue;
+            }
+            if !gather.is_null() {
+                if let Some(c) = (0..total)
+                    .rev()
+                    .find(|&c| !self.claimed[c].load(Ordering::Acquire) && self.ready(c, &mut from))
+                {
+                    gather_one(gather, c);
+                    idle = 0;
+                    continue;
+                }
+            }
+            if self.gathered.load(Ordering::Acquire) == total {
+                return;
+            }
+            // Nothing to do yet: spin a little, then let a thread that has work have the core
+            // (the team may have more threads than the machine has cores).
+            idle += 1;
+            if idle < 64 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+            continue;
         }
     }
 
     /// The leader's part, on the calling thread: `walls` (the sphere–wall pairs and what
-    /// builds the gather), then the gather published, then share 0 and any share no thread
-    /// has taken; returns once every share is finished, so the gather outlives them.
-    /// The leader's and the others' `G` must be the same type.
+    /// builds the gather), then the gather published, then share 0 and the others' help;
+    /// returns once the pass is over and no thread is in [`Shares::take`], so the gather
+    /// outlives them. The leader's and the others' `G` must be the same type.
     pub(super) fn lead<G: RunChunk>(&self, pair_job: &impl RunChunk, walls: impl FnOnce() -> G) {
+        // Declared before `gather`, so dropped after it is gone; but `Stop` below is dropped
+        // first, and waits for every thread to leave.
         struct Poison<'s, 'a>(&'s Shares<'a>);
         impl Drop for Poison<'_, '_> {
             fn drop(&mut self) {
                 if std::thread::panicking() {
-                    self.0.poisoned.store(true, Ordering::Release);
+                    self.0.poisoned.store(true, Ordering::SeqCst);
                 }
             }
         }
@@ -282,28 +315,22 @@ impl Shares<'_> {
         self.gather
             .store(&gather as *const G as *mut (), Ordering::Release);
         drop(poison);
-        // Declared after `gather`, so dropped before it: if a share of the leader's panics,
-        // the shares stop, none starts any more, and those running end before the gather
-        // goes.
+        // Declared after `gather`, so dropped before it: closes the pass (stopping it after a
+        // panic) and waits until no thread is in `take` (one that comes later sees it
+        // closed: both sides use sequentially consistent order).
         struct Stop<'s, 'a>(&'s Shares<'a>);
         impl Drop for Stop<'_, '_> {
             fn drop(&mut self) {
                 let s = self.0;
                 if std::thread::panicking() {
-                    s.poisoned.store(true, Ordering::Release);
-                    for c in &s.claimed {
-                        if !c.swap(true, Ordering::AcqRel) {
-                            s.finished.fetch_add(1, Ordering::AcqRel);
-                        }
-                    }
+                    s.poisoned.store(true, Ordering::SeqCst);
                 }
-                crate::team::wait_until(|| s.finished.load(Ordering::Acquire) == s.progress.len());
+                s.closed.store(true, Ordering::SeqCst);
+                crate::team::wait_until(|| s.active.load(Ordering::SeqCst) == 0);
             }
         }
         let _stop = Stop(self);
-        for t in 0..self.progress.len() {
-            self.take::<G>(t, pair_job);
-        }
+        self.take::<G>(0, pair_job);
     }
 }
 
@@ -411,7 +438,7 @@ mod tests {
             let chunks = pi.len().div_ceil(CONTACT_CHUNK);
             let spheres = n.div_ceil(PARTICLE_CHUNK);
             for threads in 1..=4 {
-                for bias in [0.0, 0.2, -0.2, 0.5] {
+                {
                     let check = Check {
                         pair_i: &pi,
                         pair_j: &pj,
@@ -419,7 +446,7 @@ mod tests {
                         gathered: (0..spheres).map(|_| AtomicBool::new(false)).collect(),
                         runs: AtomicUsize::new(0),
                     };
-                    let shares = Shares::new(threads, &pi, chunks, n, &rd, bias);
+                    let shares = Shares::new(threads, &pi, chunks, n, &rd);
                     let (pairs, gather) = (Pairs(&check), Gather(&check));
                     Team::new(threads).scope(|crew| {
                         crew.for_each_led(
@@ -432,10 +459,8 @@ mod tests {
                     assert_eq!(
                         check.runs.load(Ordering::SeqCst),
                         chunks + spheres,
-                        "n {n}, {threads} threads, bias {bias}"
+                        "n {n}, {threads} threads"
                     );
-                    let b = shares.next_bias(bias);
-                    assert!((b - bias).abs() <= BIAS_STEP + 1e-12 && b.abs() <= 0.5);
                 }
             }
         }
@@ -460,7 +485,7 @@ mod tests {
         let chunks = pi.len().div_ceil(CONTACT_CHUNK);
         for threads in 1..=3 {
             for bad in [0, chunks / 2, chunks - 1, usize::MAX] {
-                let shares = Shares::new(threads, &pi, chunks, n, &rd, 0.0);
+                let shares = Shares::new(threads, &pi, chunks, n, &rd);
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     Team::new(threads).scope(|crew| {
                         crew.for_each_led(

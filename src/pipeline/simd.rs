@@ -236,6 +236,46 @@ pub(super) unsafe fn run_blocks<B: Blocks>(path: SimdPath, b: &B, lo: usize, hi:
     }
 }
 
+/// Defines `$name(path, $arg) -> $ret` as `$body`, compiled for AVX2 where `path` allows it
+/// (an AVX-512 path's CPU has AVX2): for the reductions over whole columns that the serial
+/// parts of a step do, which the compiler then vectorises four lanes wide.
+macro_rules! column_reduction {
+    ($(#[$doc:meta])* $name:ident($arg:ident: $ty:ty) -> $ret:ty $body:block) => {
+        $(#[$doc])*
+        pub(super) fn $name(path: SimdPath, $arg: $ty) -> $ret {
+            #[inline(always)]
+            fn plain($arg: $ty) -> $ret $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn avx2($arg: $ty) -> $ret {
+                plain($arg)
+            }
+            match path {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: the path was checked against the CPU when it was chosen.
+                SimdPath::Avx2 | SimdPath::Avx512 => unsafe { avx2($arg) },
+                _ => plain($arg),
+            }
+        }
+    };
+}
+
+column_reduction! {
+    /// Whether every value of `v.0` has the bits of `v.1`.
+    all_bits_equal(v: (&[f64], f64)) -> bool {
+        let x = v.1.to_bits();
+        // Without an early exit, so that it vectorises.
+        v.0.iter().fold(0, |a, y| a | (y.to_bits() ^ x)) == 0
+    }
+}
+
+column_reduction! {
+    /// The sum of `v`.
+    sum_u16(v: &[u16]) -> u64 {
+        v.iter().map(|&c| c as u64).sum()
+    }
+}
+
 /// One lane: plain f64 code.
 #[derive(Clone, Copy, Debug)]
 pub struct Scalar;
