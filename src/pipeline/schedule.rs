@@ -350,7 +350,20 @@ mod tests {
         runs: AtomicUsize,
     }
 
-    impl Check<'_> {
+    impl<'a> Check<'a> {
+        fn new(pair_i: &'a [u32], pair_j: &'a [u32], n: usize) -> Check<'a> {
+            let chunks = pair_i.len().div_ceil(CONTACT_CHUNK);
+            Check {
+                pair_i,
+                pair_j,
+                pairs_done: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
+                gathered: (0..n.div_ceil(PARTICLE_CHUNK))
+                    .map(|_| AtomicBool::new(false))
+                    .collect(),
+                runs: AtomicUsize::new(0),
+            }
+        }
+
         fn chunk_of(s: u32) -> usize {
             s as usize / PARTICLE_CHUNK
         }
@@ -427,7 +440,7 @@ mod tests {
         pairs.into_iter().unzip()
     }
 
-    /// On teams of 1 to 4, with every bias: each chunk of pairs and of spheres runs once, in
+    /// On teams of 1 to 4: each chunk of pairs and of spheres runs once, in
     /// an order that keeps every pair before the gather of its spheres, and after none.
     #[test]
     fn shares_run_every_chunk_once_in_a_safe_order() {
@@ -438,30 +451,21 @@ mod tests {
             let chunks = pi.len().div_ceil(CONTACT_CHUNK);
             let spheres = n.div_ceil(PARTICLE_CHUNK);
             for threads in 1..=4 {
-                {
-                    let check = Check {
-                        pair_i: &pi,
-                        pair_j: &pj,
-                        pairs_done: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
-                        gathered: (0..spheres).map(|_| AtomicBool::new(false)).collect(),
-                        runs: AtomicUsize::new(0),
-                    };
-                    let shares = Shares::new(threads, &pi, chunks, n, &rd);
-                    let (pairs, gather) = (Pairs(&check), Gather(&check));
-                    Team::new(threads).scope(|crew| {
-                        crew.for_each_led(
-                            threads - 1,
-                            || shares.lead(&pairs, || Gather(&check)),
-                            &|c| shares.take::<Gather>(c + 1, &pairs),
-                        )
-                    });
-                    let _ = &gather;
-                    assert_eq!(
-                        check.runs.load(Ordering::SeqCst),
-                        chunks + spheres,
-                        "n {n}, {threads} threads"
-                    );
-                }
+                let check = Check::new(&pi, &pj, n);
+                let shares = Shares::new(threads, &pi, chunks, n, &rd);
+                let pairs = Pairs(&check);
+                Team::new(threads).scope(|crew| {
+                    crew.for_each_led(
+                        threads - 1,
+                        || shares.lead(&pairs, || Gather(&check)),
+                        &|c| shares.take::<Gather>(c + 1, &pairs),
+                    )
+                });
+                assert_eq!(
+                    check.runs.load(Ordering::SeqCst),
+                    chunks + spheres,
+                    "n {n}, {threads} threads"
+                );
             }
         }
     }
@@ -516,13 +520,7 @@ mod tests {
         let (pi, pj) = list(n, 9);
         let chunks = pi.len().div_ceil(CONTACT_CHUNK);
         let spheres = n.div_ceil(PARTICLE_CHUNK);
-        let check = Check {
-            pair_i: &pi,
-            pair_j: &pj,
-            pairs_done: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
-            gathered: (0..spheres).map(|_| AtomicBool::new(false)).collect(),
-            runs: AtomicUsize::new(0),
-        };
+        let check = Check::new(&pi, &pj, n);
         interleave(&Pairs(&check), &Gather(&check), &pi, n, spheres, chunks);
         assert_eq!(check.runs.load(Ordering::SeqCst), chunks + spheres);
     }
