@@ -304,6 +304,8 @@ pub struct Pipeline {
     /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
     /// of its spheres (as i or as j), and 1 + the last; (u32::MAX, 0) where none does.
     readers: Vec<(u32, u32)>,
+    /// The team's shares' state, kept between steps (see `schedule::ShareBuffers`).
+    share_bufs: schedule::ShareBuffers,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -664,7 +666,7 @@ impl Pipeline {
             )
         };
         let pairs = gather::Results::of_records(pair_job.records());
-        let (np_chunks, gather_chunks) = (pair_job.chunks(), n.div_ceil(PARTICLE_CHUNK));
+        let np_chunks = pair_job.chunks();
         // With a half list sorted by i, the gather of a chunk of spheres can follow the kernel
         // as soon as it has passed the pairs of the chunk's last sphere (their results are then
         // still in cache), and the pairs of later spheres never read it. Alone, the calling
@@ -716,27 +718,37 @@ impl Pipeline {
             }
             let refs = wall_totals!(self);
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-            schedule::interleave(&pair_job, &gather, pair_i, n, gather_chunks, np_chunks);
+            schedule::interleave(&pair_job, &gather, pair_i, n);
             refs
         } else if split {
             let readers = std::mem::take(&mut self.readers);
-            let shares = schedule::Shares::new(crew.threads(), pair_i, np_chunks, n, &readers);
+            let mut bufs = std::mem::take(&mut self.share_bufs);
             let mut slot = None;
-            let me = &mut *self;
-            crew.for_each_led(
-                crew.threads() - 1,
-                || {
-                    shares.lead(&pair_job, || {
-                        let wall_job = wall_job!(me);
-                        (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
-                        let refs = wall_totals!(me);
-                        slot = Some(refs);
-                        me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks)
-                    })
-                },
-                &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
-            );
-            drop(shares);
+            {
+                let shares = schedule::Shares::new(
+                    &mut bufs,
+                    crew.threads(),
+                    pair_i,
+                    np_chunks,
+                    n,
+                    &readers,
+                );
+                let me = &mut *self;
+                crew.for_each_led(
+                    crew.threads() - 1,
+                    || {
+                        shares.lead(&pair_job, || {
+                            let wall_job = wall_job!(me);
+                            (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
+                            let refs = wall_totals!(me);
+                            slot = Some(refs);
+                            me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks)
+                        })
+                    },
+                    &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
+                );
+            }
+            self.share_bufs = bufs;
             self.readers = readers;
             slot.expect("the leader ran")
         } else {

@@ -5,7 +5,7 @@
 //! gather of the sphere's chunk, which moves it.
 
 use super::{CONTACT_CHUNK, PARTICLE_CHUNK};
-use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 
 /// A job of chunks run one by one (the pair kernel's chunks of the list, the gather's of the
 /// spheres).
@@ -41,23 +41,20 @@ pub(super) fn readers(pair_i: &[u32], pair_j: &[u32], n: usize, out: &mut Vec<(u
     }
 }
 
-/// The sphere pairs' kernel and the gather on this thread, interleaved, for the first
-/// `gather_chunks` chunks of the `n` spheres and the first `pair_chunks` chunks of the list
-/// (those that hold a pair of one of those spheres as i): before chunk c of the spheres is
-/// gathered, the kernel has run every chunk of the list that holds a pair of a sphere up to the
-/// chunk's last (the list `pair_i` is sorted by i with i < j: then every pair of those spheres,
-/// as i or as j, is done), and no pair of a later chunk reads a sphere the gather has moved.
-/// The same chunks do the same work as on a team.
+/// The sphere pairs' kernel and the gather of `n` spheres on this thread, interleaved: before
+/// chunk c of the spheres is gathered, the kernel has run every chunk of the list that holds a
+/// pair of a sphere up to the chunk's last (the list `pair_i` is sorted by i with i < j: then
+/// every pair of those spheres, as i or as j, is done), and no pair of a later chunk reads a
+/// sphere the gather has moved. The same chunks do the same work as on a team.
 pub(super) fn interleave(
     pair_job: &impl RunChunk,
     gather: &impl RunChunk,
     pair_i: &[u32],
     n: usize,
-    gather_chunks: usize,
-    pair_chunks: usize,
 ) {
+    let pair_chunks = pair_i.len().div_ceil(CONTACT_CHUNK);
     let mut next = 0;
-    for c in 0..gather_chunks {
+    for c in 0..n.div_ceil(PARTICLE_CHUNK) {
         let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
         let needed = pair_i.partition_point(|&i| i < end);
         while next < pair_chunks && next * CONTACT_CHUNK < needed {
@@ -71,6 +68,7 @@ pub(super) fn interleave(
 
 /// A share's chunks of the pair list not yet claimed, `front..back`, in one word, so that
 /// its owner (at one end) and a thread that steals (at the other) never claim the same.
+#[derive(Debug)]
 struct Span(AtomicU64);
 
 impl Span {
@@ -121,13 +119,8 @@ impl Span {
 /// flag); a pass ends when every chunk of spheres is gathered, which needs every chunk of pairs
 /// done.
 pub(super) struct Shares<'a> {
-    spheres: Vec<usize>,
+    b: &'a ShareBuffers,
     readers: &'a [(u32, u32)],
-    spans: Vec<Span>,
-    /// Per chunk of the list: run.
-    pair_done: Vec<AtomicBool>,
-    /// Per chunk of spheres: claimed by a thread that gathers it.
-    claimed: Vec<AtomicBool>,
     /// Chunks of spheres gathered.
     gathered: AtomicUsize,
     /// Threads inside [`Shares::take`].
@@ -141,10 +134,41 @@ pub(super) struct Shares<'a> {
     poisoned: AtomicBool,
 }
 
+/// The state of [`Shares`] that is reset for each pass and kept between them, so that a step
+/// allocates nothing once the buffers have grown (scratch: a clone starts empty).
+#[derive(Debug, Default)]
+pub(super) struct ShareBuffers {
+    /// First chunk of spheres of each share, and the end.
+    spheres: Vec<usize>,
+    /// First chunk of the list of each share, and the end (the spans' starting points).
+    pairs: Vec<usize>,
+    spans: Vec<Span>,
+    /// Per chunk of the list: run.
+    pair_done: Vec<AtomicBool>,
+    /// Per chunk of spheres: claimed by a thread that gathers it.
+    claimed: Vec<AtomicBool>,
+    /// Per chunk of spheres: a chunk of the list below which every reader is known done (it
+    /// only grows in a pass, since the done flags are only ever set).
+    from: Vec<AtomicU32>,
+}
+
+impl Clone for ShareBuffers {
+    fn clone(&self) -> Self {
+        ShareBuffers::default()
+    }
+}
+
+/// `v` as `n` values `f()`, in the room it has.
+fn refill<T>(v: &mut Vec<T>, n: usize, f: impl Fn(usize) -> T) {
+    v.clear();
+    v.extend((0..n).map(f));
+}
+
 impl Shares<'_> {
     /// `threads` shares of about equal parts of the list `pair_i` (sorted by i, `chunks`
     /// chunks of it) for `n` spheres, cut at chunks of spheres.
     pub(super) fn new<'a>(
+        b: &'a mut ShareBuffers,
         threads: usize,
         pair_i: &[u32],
         chunks: usize,
@@ -153,8 +177,10 @@ impl Shares<'_> {
     ) -> Shares<'a> {
         let np = pair_i.len();
         let sphere_chunks = n.div_ceil(PARTICLE_CHUNK);
-        let mut spheres = vec![0; threads + 1];
-        let mut pairs = vec![0; threads + 1];
+        assert!(chunks < u32::MAX as usize && readers.len() == sphere_chunks);
+        refill(&mut b.spheres, threads + 1, |_| 0);
+        refill(&mut b.pairs, threads + 1, |_| 0);
+        let (spheres, pairs) = (&mut b.spheres, &mut b.pairs);
         for t in 1..threads {
             let s = pair_i.get(t * np / threads).map_or(n, |&i| i as usize);
             spheres[t] = (s / PARTICLE_CHUNK).clamp(spheres[t - 1], sphere_chunks);
@@ -163,15 +189,16 @@ impl Shares<'_> {
         }
         spheres[threads] = sphere_chunks;
         pairs[threads] = chunks;
-        assert!(chunks < u32::MAX as usize);
+        let pairs = &b.pairs;
+        refill(&mut b.spans, threads, |t| Span::new(pairs[t], pairs[t + 1]));
+        refill(&mut b.pair_done, chunks, |_| AtomicBool::new(false));
+        refill(&mut b.claimed, sphere_chunks, |_| AtomicBool::new(false));
+        refill(&mut b.from, sphere_chunks, |c| {
+            AtomicU32::new(readers[c].0.min(readers[c].1))
+        });
         Shares {
-            spans: (0..threads)
-                .map(|t| Span::new(pairs[t], pairs[t + 1]))
-                .collect(),
-            spheres,
+            b,
             readers,
-            pair_done: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
-            claimed: (0..sphere_chunks).map(|_| AtomicBool::new(false)).collect(),
             gathered: AtomicUsize::new(0),
             active: AtomicUsize::new(0),
             closed: AtomicBool::new(false),
@@ -182,19 +209,22 @@ impl Shares<'_> {
 
     /// Whether share `u` runs its pairs from last to first.
     fn backwards(&self, u: usize) -> bool {
-        u + 1 < self.spans.len()
+        u + 1 < self.b.spans.len()
     }
 
-    /// Whether every chunk of the list that may read a sphere of chunk `c` is done; `from[c]`
-    /// is where this thread's last look found the first one not done (the flags only ever
-    /// get set in a pass).
-    fn ready(&self, c: usize, from: &mut [u32]) -> bool {
+    /// Whether every chunk of the list that may read a sphere of chunk `c` is done (looked at
+    /// from where any thread's last look found the first one not done).
+    fn ready(&self, c: usize) -> bool {
         let end = self.readers[c].1;
-        let f = &mut from[c];
-        while *f < end && self.pair_done[*f as usize].load(Ordering::Acquire) {
-            *f += 1;
+        let from = &self.b.from[c];
+        // Acquire and release: a thread that skips the flags below the mark another has set
+        // sees the results that thread saw done.
+        let mut f = from.load(Ordering::Acquire);
+        while f < end && self.b.pair_done[f as usize].load(Ordering::Acquire) {
+            f += 1;
         }
-        *f >= end
+        from.fetch_max(f, Ordering::AcqRel);
+        f >= end
     }
 
     /// Does share `t`, then helps the others, until the pass is over.
@@ -214,23 +244,21 @@ impl Shares<'_> {
         if self.closed.load(Ordering::SeqCst) {
             return;
         }
-        let threads = self.spans.len();
-        let total = self.claimed.len();
-        // Where the readers of each chunk of spheres not yet seen done start.
-        let mut from: Vec<u32> = self.readers.iter().map(|r| r.0.min(r.1)).collect();
+        let threads = self.b.spans.len();
+        let total = self.b.claimed.len();
         let run_pairs = |ch: usize| {
             pair_job.run(ch);
-            self.pair_done[ch].store(true, Ordering::Release);
+            self.b.pair_done[ch].store(true, Ordering::Release);
         };
         let gather_one = |gather: *mut (), c: usize| {
-            if !self.claimed[c].swap(true, Ordering::AcqRel) {
+            if !self.b.claimed[c].swap(true, Ordering::AcqRel) {
                 // SAFETY: published by `lead`, which keeps it alive until no thread is in
                 // `take`.
                 unsafe { (*(gather as *const G)).run(c) };
                 self.gathered.fetch_add(1, Ordering::AcqRel);
             }
         };
-        let (c0, c1) = (self.spheres[t], self.spheres[t + 1]);
+        let (c0, c1) = (self.b.spheres[t], self.b.spheres[t + 1]);
         let mut own = c0;
         let mut idle = 0u32;
         loop {
@@ -238,23 +266,23 @@ impl Shares<'_> {
                 return;
             }
             let gather = self.gather.load(Ordering::Acquire);
-            while own < c1 && self.claimed[own].load(Ordering::Acquire) {
+            while own < c1 && self.b.claimed[own].load(Ordering::Acquire) {
                 own += 1;
             }
             // 1. Own share: the next chunk of spheres, else the next chunk of pairs.
-            if !gather.is_null() && own < c1 && self.ready(own, &mut from) {
+            if !gather.is_null() && own < c1 && self.ready(own) {
                 gather_one(gather, own);
                 idle = 0;
                 continue;
             }
-            if let Some(ch) = self.spans[t].claim(self.backwards(t)) {
+            if let Some(ch) = self.b.spans[t].claim(self.backwards(t)) {
                 run_pairs(ch);
                 idle = 0;
                 continue;
             }
             if !gather.is_null() {
-                if let Some(c) = (own..c1)
-                    .find(|&c| !self.claimed[c].load(Ordering::Acquire) && self.ready(c, &mut from))
+                if let Some(c) =
+                    (own..c1).find(|&c| !self.b.claimed[c].load(Ordering::Acquire) && self.ready(c))
                 {
                     gather_one(gather, c);
                     idle = 0;
@@ -264,7 +292,7 @@ impl Shares<'_> {
             // 2. The others': pairs from the end their owner reaches last, then spheres.
             let steal = (1..threads)
                 .map(|o| (t + o) % threads)
-                .find_map(|u| self.spans[u].claim(!self.backwards(u)));
+                .find_map(|u| self.b.spans[u].claim(!self.backwards(u)));
             if let Some(ch) = steal {
                 run_pairs(ch);
                 idle = 0;
@@ -273,7 +301,7 @@ impl Shares<'_> {
             if !gather.is_null() {
                 if let Some(c) = (0..total)
                     .rev()
-                    .find(|&c| !self.claimed[c].load(Ordering::Acquire) && self.ready(c, &mut from))
+                    .find(|&c| !self.b.claimed[c].load(Ordering::Acquire) && self.ready(c))
                 {
                     gather_one(gather, c);
                     idle = 0;
@@ -444,6 +472,8 @@ mod tests {
     /// an order that keeps every pair before the gather of its spheres, and after none.
     #[test]
     fn shares_run_every_chunk_once_in_a_safe_order() {
+        // One set of buffers for every pass, as the pipeline keeps it.
+        let mut bufs = ShareBuffers::default();
         for (n, seed) in [(3000, 1), (700, 2), (256, 3), (1, 4), (0, 5)] {
             let (pi, pj) = list(n, seed);
             let mut rd = Vec::new();
@@ -452,7 +482,7 @@ mod tests {
             let spheres = n.div_ceil(PARTICLE_CHUNK);
             for threads in 1..=4 {
                 let check = Check::new(&pi, &pj, n);
-                let shares = Shares::new(threads, &pi, chunks, n, &rd);
+                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd);
                 let pairs = Pairs(&check);
                 Team::new(threads).scope(|crew| {
                     crew.for_each_led(
@@ -487,9 +517,10 @@ mod tests {
         let mut rd = Vec::new();
         readers(&pi, &pj, n, &mut rd);
         let chunks = pi.len().div_ceil(CONTACT_CHUNK);
+        let mut bufs = ShareBuffers::default();
         for threads in 1..=3 {
             for bad in [0, chunks / 2, chunks - 1, usize::MAX] {
-                let shares = Shares::new(threads, &pi, chunks, n, &rd);
+                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd);
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     Team::new(threads).scope(|crew| {
                         crew.for_each_led(
@@ -521,7 +552,7 @@ mod tests {
         let chunks = pi.len().div_ceil(CONTACT_CHUNK);
         let spheres = n.div_ceil(PARTICLE_CHUNK);
         let check = Check::new(&pi, &pj, n);
-        interleave(&Pairs(&check), &Gather(&check), &pi, n, spheres, chunks);
+        interleave(&Pairs(&check), &Gather(&check), &pi, n);
         assert_eq!(check.runs.load(Ordering::SeqCst), chunks + spheres);
     }
 }
