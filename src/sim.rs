@@ -517,6 +517,13 @@ impl Simulation {
         self.pipeline.no_touch_marks = !on;
     }
 
+    /// Lets the kernel fold the sphere pairs' results where every sphere has one radius (on
+    /// by default: it writes and reads one record per contact instead of two). It changes
+    /// only the work, never the bits; off is for tests and benchmarks that check this.
+    pub fn set_folding(&mut self, on: bool) {
+        self.pipeline.no_folding = !on;
+    }
+
     /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).
     pub fn pipeline(&self) -> &Pipeline {
         &self.pipeline

@@ -154,6 +154,31 @@ fn a_run_gives_the_bits_of_its_steps_taken_one_by_one() {
     }
 }
 
+/// Where every sphere has one radius the kernel writes one record per contact and the gather
+/// negates the force for the second body (folding): the bits are those of the two records
+/// written out, on every path, through rebuilds and for the law with a contact dashpot too.
+#[test]
+fn folded_results_give_the_bits_of_both_records_written() {
+    let all = models();
+    for (name, model, two) in [all[0], all[2], all[4]] {
+        for p in SimdPath::all_supported() {
+            let folded = pile(model, two, p);
+            assert!(
+                folded.pipeline().pair_forces.folded(),
+                "{name}, {p:?}: one radius folds the results"
+            );
+            let mut sim = pile_setup(model, two, p);
+            sim.set_folding(false);
+            sim.run(400).unwrap();
+            assert!(!sim.pipeline().pair_forces.folded());
+            assert!(
+                bits(&folded) == bits(&sim),
+                "{name}, {p:?}: folded results change the bits"
+            );
+        }
+    }
+}
+
 #[test]
 fn an_unsupported_or_unknown_path_is_refused_with_the_allowed_ones() {
     let e = SimdPath::from_name("sse9").unwrap_err().to_string();

@@ -51,8 +51,9 @@ struct LawCtx {
     /// 2 beta of a contact dashpot, and whether it uses the particle mass.
     dashpot: Option<(f64, bool)>,
     mindlin: bool,
-    /// Whether the second body is a wall (its torque entry is then exactly zero).
-    wall: bool,
+    /// Whether the second body's records are written: not for a wall, which has none, nor
+    /// where the results are folded (see `ForceColumns`).
+    second: bool,
 }
 
 impl LawCtx {
@@ -74,7 +75,7 @@ impl LawCtx {
                 .contact_dashpot()
                 .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
             mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
-            wall: false,
+            second: true,
         }
     }
 }
@@ -404,7 +405,7 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
         if !zero_flags::<S>(c.zero, k) {
             let z = [zero.0; 8];
             S::store_records(c.rec.add(8 * k), z);
-            if !c.wall {
+            if c.second {
                 S::store_records(c.rec.add(8 * (c.n + k)), z);
             }
             S::store(c.damping.add(k), zero.0);
@@ -546,8 +547,8 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         ]
     };
     S::store_records(c.rec.add(8 * k), rows(force, ti));
-    // A wall has no record of its own.
-    if !c.wall {
+    // A wall has no record of its own; folded results leave the second body's unwritten.
+    if c.second {
         S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, w.scale(lj)));
     }
     S::store(c.damping.add(k), on(damping));
@@ -711,10 +712,11 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
-    /// Where the kernel writes its results' records (see `ForceColumns`), and how many
-    /// contacts they are for.
-    pub(super) fn records(&self) -> (*const super::Record, usize) {
-        (self.ctx.law.rec as *const super::Record, self.ctx.law.n)
+    /// Where the kernel writes its results' records (see `ForceColumns`), how many
+    /// contacts they are for, and whether they are folded.
+    pub(super) fn records(&self) -> (*const super::Record, usize, bool) {
+        let l = &self.ctx.law;
+        (l.rec as *const super::Record, l.n, !l.second)
     }
 }
 
@@ -780,14 +782,20 @@ pub(super) unsafe fn pair_job_on<'a>(
     partials: &'a mut Vec<[f64; 2]>,
     dt: f64,
     touched: Option<&'a [AtomicU8]>,
+    fold: bool,
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
     let np = s.n;
     let nmat = tables.n;
+    let law = LawCtx::of(model, dt);
+    // SAFETY: `s` has `np` spheres (the caller's guarantee).
+    let alike = Alike::of(&s, path, law.dashpot);
     out.resize(n);
+    // Alike spheres have the same lever arm on both sides of a contact, bit for bit.
+    out.fold(fold && alike.is_some());
     let (rec, damping) = out.outputs_mut();
-    let mut ctx = PairCtx {
+    let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
         s,
@@ -806,16 +814,15 @@ pub(super) unsafe fn pair_job_on<'a>(
             n: out.len(),
             damping,
             zero: out.zero.as_mut_ptr(),
-            ..LawCtx::of(model, dt)
+            second: !out.folded,
+            ..law
         },
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
         }),
-        alike: None,
+        alike,
     };
-    // SAFETY: `s` has `np` spheres (the caller's guarantee).
-    ctx.alike = Alike::of(&ctx.s, path, ctx.law.dashpot);
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     ContactJob {
@@ -859,6 +866,7 @@ pub(super) fn pair_pass(
             partials,
             dt,
             touched,
+            true,
         )
     }
     .run_all(crew);
@@ -1027,7 +1035,7 @@ pub(super) fn wall_job<'a>(
             n: out.len(),
             damping,
             zero: out.zero.as_mut_ptr(),
-            wall: true,
+            second: false,
             ..LawCtx::of(model, dt)
         },
     };
@@ -1276,6 +1284,14 @@ mod tests {
             out.set_from(&vec![junk; pi.len()]);
             pass(&ps, &mut out, &mut hist);
             assert!(all_zero(&out), "{path:?}: after set_from");
+            assert!(out.folded(), "{path:?}: one radius folds the results");
+            // Folded, the second records kept the junk; unfolded again (one radius differs),
+            // they must not be taken as known to be zero.
+            let mut unlike = ps.clone();
+            unlike.radius[n / 2] = 0.0041;
+            pass(&unlike, &mut out, &mut hist);
+            assert!(!out.folded(), "{path:?}: two radii do not fold");
+            assert!(all_zero(&out), "{path:?}: unfolded after folded");
             // Every pair touches (overlap 1 mm), then all part again.
             let mut touching = ps.clone();
             for s in 0..n {
@@ -1381,6 +1397,7 @@ mod tests {
                         want_marks[pj[k] as usize] = 1;
                     }
                 }
+                assert!(out.folded() == alike, "{damping}, {path:?}: folding");
                 let got_marks: Vec<u8> = marks.iter().map(|m| m.load(Ordering::Relaxed)).collect();
                 assert!(
                     got_marks == want_marks,

@@ -18,6 +18,8 @@ const _: () = assert!(PARTICLE_CHUNK.is_multiple_of(8));
 pub(super) struct Results {
     rec: *const Record,
     contacts: usize,
+    /// Whether the second records are unwritten (see [`ForceColumns`]).
+    folded: bool,
 }
 
 impl Results {
@@ -27,13 +29,18 @@ impl Results {
         Results {
             rec: f.rec.as_ptr(),
             contacts: f.len(),
+            folded: f.folded,
         }
     }
 
     /// The results a kernel writes through `rec` (see `ContactJob::records`) for
-    /// `contacts` contacts.
-    pub(super) fn of_records((rec, contacts): (*const Record, usize)) -> Results {
-        Results { rec, contacts }
+    /// `contacts` contacts, folded or not.
+    pub(super) fn of_records((rec, contacts, folded): (*const Record, usize, bool)) -> Results {
+        Results {
+            rec,
+            contacts,
+            folded,
+        }
     }
 
     /// The records as a slice.
@@ -64,6 +71,7 @@ pub(super) struct GatherJob<'a> {
     pairs: Results,
     walls: Results,
     adj_start: &'a [u32],
+    adj_mid: &'a [u32],
     adj: &'a [u32],
     wall_start: &'a [u32],
     marks: Option<&'a [AtomicU8]>,
@@ -114,6 +122,7 @@ impl Pipeline {
         // so the loops can index without a check per entry.
         assert!(self.adj_valid && self.adj_pairs == np);
         assert!(self.adj_start.len() == n + 1 && self.adj_start[n] as usize == self.adj.len());
+        assert!(self.adj_mid.len() == n);
         assert!(
             self.wall_start.len() == n + 1 && self.wall_start[n] as usize == self.wall_forces.len()
         );
@@ -146,6 +155,7 @@ impl Pipeline {
             pairs,
             walls: Results::of(&self.wall_forces),
             adj_start: &self.adj_start,
+            adj_mid: &self.adj_mid,
             adj: &self.adj,
             wall_start: &self.wall_start,
             marks,
@@ -207,6 +217,7 @@ impl GatherJob<'_> {
             ref pairs,
             ref walls,
             adj_start,
+            adj_mid,
             adj,
             wall_start,
             marks,
@@ -227,6 +238,8 @@ impl GatherJob<'_> {
                 std::slice::from_raw_parts(cols.mass, n),
             )
         };
+        // The index's entries are u32s (see `Pipeline::adj`), so the count fits one.
+        let np = pairs.contacts as u32;
         const P: usize = PARTICLE_CHUNK;
         // SAFETY: `c` is this job's own chunk.
         let (res, cpp, cpw, dissip, dts) = unsafe {
@@ -268,18 +281,36 @@ impl GatherJob<'_> {
                 // Branch-free: a pair that does not touch has zero force and torque.
                 // A sphere the kernel did not mark touches no other: its pairs add nothing.
                 let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
-                // SAFETY: i < n, and the index has n + 1 entries (checked above).
-                let (a0, a1) = unsafe {
+                // SAFETY: i < n, and the index has n + 1 entries (checked above), its middles
+                // n, each between its sphere's start and end (by construction).
+                let (a0, am, a1) = unsafe {
                     (
                         *adj_start.get_unchecked(i) as usize,
+                        *adj_mid.get_unchecked(i) as usize,
                         *adj_start.get_unchecked(i + 1) as usize,
                     )
                 };
-                let (a0, a1) = if skip { (0, 0) } else { (a0, a1) };
-                // SAFETY: the entries are below 2 np (checked above), the records' number.
-                for &e in unsafe { adj.get_unchecked(a0..a1) } {
-                    // SAFETY: as above.
-                    unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
+                let (a0, am, a1) = if skip { (0, 0, 0) } else { (a0, am, a1) };
+                if pairs.folded {
+                    // SAFETY: the entries as j are at least np and below 2 np (by
+                    // construction), so each less np is a record written.
+                    for &e in unsafe { adj.get_unchecked(a0..am) } {
+                        // SAFETY: as above.
+                        unsafe {
+                            add_negated(pe.get_unchecked((e - np) as usize), &mut acc, &mut kmax)
+                        };
+                    }
+                    // SAFETY: the entries as i are below np.
+                    for &e in unsafe { adj.get_unchecked(am..a1) } {
+                        // SAFETY: as above.
+                        unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
+                    }
+                } else {
+                    // SAFETY: the entries are below 2 np (checked above), the records' number.
+                    for &e in unsafe { adj.get_unchecked(a0..a1) } {
+                        // SAFETY: as above.
+                        unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
+                    }
                 }
                 let npp = acc[7] as u16;
                 acc[7] = 0.0;
@@ -387,6 +418,23 @@ impl GatherJob<'_> {
 #[inline(always)]
 fn add_record(r: &Record, acc: &mut [f64; 8], kmax: &mut f64) {
     for (a, &x) in acc.iter_mut().zip(&r.0) {
+        *a += x;
+    }
+    let stiff = r.0[6];
+    *kmax = if stiff > *kmax { stiff } else { *kmax };
+}
+
+/// [`add_record`] of the second body's role in folded results, whose record is the first
+/// body's with the force negated: the force is subtracted, which is adding its negation bit
+/// for bit. (An untouched record's force is +0, and so is the second one's where it is
+/// written: subtracting +0 adds -0, which is the same as adding +0 to a sum that started at +0
+/// and so never holds -0.)
+#[inline(always)]
+fn add_negated(r: &Record, acc: &mut [f64; 8], kmax: &mut f64) {
+    for (a, &x) in acc[..3].iter_mut().zip(&r.0[..3]) {
+        *a -= x;
+    }
+    for (a, &x) in acc[3..].iter_mut().zip(&r.0[3..]) {
         *a += x;
     }
     let stiff = r.0[6];

@@ -187,10 +187,19 @@ pub(super) struct Record(pub [f64; 8]);
 /// torque on j), so that the gather sums both roles through one index with one loop.
 /// Negation is exact, and f + (-F) is f - F bit for bit. (A wall, the second body of its
 /// pairs, has no second record written: its are left zero.)
+///
+/// Where every sphere has the same radius (`folded`), both bodies' lever arms are the same
+/// bits, so the second record would be the first with its force negated: the kernel then
+/// writes only the first, and the gather negates the force of a second body's entry as it
+/// adds it. That halves the records written and read per step.
 #[derive(Clone, Debug, Default)]
 pub struct ForceColumns {
-    /// 2 n records: as the first body sees each contact, then as the second does.
+    /// 2 n records: as the first body sees each contact, then as the second does (the second
+    /// n unused while `folded`).
     rec: Vec<Record>,
+    /// Whether the second records are left unwritten, the second body's result being the
+    /// first's with the force negated.
+    folded: bool,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
     /// 1 where every output of the contact at that position is known to be
@@ -202,7 +211,7 @@ pub struct ForceColumns {
 impl PartialEq for ForceColumns {
     /// The same results (the kernel's scratch is not compared).
     fn eq(&self, o: &Self) -> bool {
-        self.rec == o.rec && self.damping == o.damping
+        self.len() == o.len() && self.iter().eq(o.iter())
     }
 }
 
@@ -214,6 +223,10 @@ impl ForceColumns {
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.damping.is_empty()
+    }
+    /// Whether the last evaluation folded the results (see the type's comment).
+    pub fn folded(&self) -> bool {
+        self.folded
     }
     /// Contact `k`'s normal stiffness, N/m (0 when not touching).
     #[inline]
@@ -237,7 +250,10 @@ impl ForceColumns {
         let t = |r: &Record| Vec3::new(r.0[3], r.0[4], r.0[5]);
         ContactForce {
             force: self.force(k),
-            torque: [t(&self.rec[k]), t(&self.rec[self.len() + k])],
+            torque: [
+                t(&self.rec[k]),
+                t(&self.rec[if self.folded { k } else { self.len() + k }]),
+            ],
             stiffness: self.stiffness(k),
             damping: self.damping[k],
         }
@@ -254,6 +270,7 @@ impl ForceColumns {
     pub fn set_from(&mut self, v: &[ContactForce]) {
         self.resize(0);
         self.resize(v.len());
+        self.folded = false;
         let n = v.len();
         for (k, cf) in v.iter().enumerate() {
             let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
@@ -274,6 +291,15 @@ impl ForceColumns {
         // Nothing is known to be zero any more.
         self.zero.clear();
         self.zero.resize(n, 0);
+    }
+    /// Whether the kernel about to write the results leaves the second records unwritten
+    /// (see the type's comment).
+    fn fold(&mut self, folded: bool) {
+        if self.folded && !folded {
+            // The second records are stale: no block may be skipped as known to be zero.
+            self.zero.fill(0);
+        }
+        self.folded = folded;
     }
     /// Where the kernels write: the records (2 n) as f64s, and the dashpot forces (n).
     fn outputs_mut(&mut self) -> (*mut f64, *mut f64) {
@@ -299,6 +325,9 @@ pub struct Pipeline {
     /// is sorted by (i, j), so a sphere's pairs as j all come before its pairs as i in list
     /// order).
     adj: Vec<u32>,
+    /// For each sphere, where its entries as i start in `adj` (those from `adj_start` up to
+    /// here are its entries as j, each at least `np`).
+    adj_mid: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
     /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
@@ -353,6 +382,9 @@ pub struct Pipeline {
     /// Never let the touch marks skip work (they change only the work, never the bits: a
     /// test compares runs with and without them).
     pub no_touch_marks: bool,
+    /// Never fold the sphere pairs' results (see [`ForceColumns`]): folding changes only the
+    /// work, never the bits, and a test compares runs with and without it.
+    pub no_folding: bool,
 }
 
 /// A first half kick and drift done at the end of a step's gather for the step after it (the
@@ -663,6 +695,7 @@ impl Pipeline {
                 &mut partial_a,
                 dt_hist,
                 marks,
+                !self.no_folding,
             )
         };
         let pairs = gather::Results::of_records(pair_job.records());

@@ -158,6 +158,8 @@ impl Pipeline {
             self.adj[self.tmp_a[j] as usize] = (np + k) as u32;
             self.tmp_a[j] += 1;
         }
+        self.adj_mid.clear();
+        self.adj_mid.extend_from_slice(&self.tmp_a);
         for k in 0..np {
             let i = contacts.pair_i[k] as usize;
             self.adj[self.tmp_a[i] as usize] = k as u32;
