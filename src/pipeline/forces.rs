@@ -39,7 +39,7 @@ struct LawCtx {
     rec: *mut f64,
     /// Number of contacts of the list, n.
     n: usize,
-    /// The dashpot forces, n.
+    /// The dashpot forces, n; null without a dashpot (they are then zero, and left so).
     damping: *mut f64,
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
     /// [`EnergySums`]); set per chunk by [`ContactJob::run`].
@@ -408,7 +408,9 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
             if c.second {
                 S::store_records(c.rec.add(8 * (c.n + k)), z);
             }
-            S::store(c.damping.add(k), zero.0);
+            if !c.damping.is_null() {
+                S::store(c.damping.add(k), zero.0);
+            }
             set_zero_flags::<S>(c.zero, k, true);
         }
         return true;
@@ -551,7 +553,9 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     if c.second {
         S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, w.scale(lj)));
     }
-    S::store(c.damping.add(k), on(damping));
+    if !c.damping.is_null() {
+        S::store(c.damping.add(k), on(damping));
+    }
     // Each contact's energies go to the running sum of its list position mod 8, in list order
     // within each (a block of N lanes starts at a multiple of N within the chunk, and the
     // chunks at multiples of 8): the same sums whatever the lane width. Apart blocks add
@@ -794,7 +798,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     out.resize(n);
     // Alike spheres have the same lever arm on both sides of a contact, bit for bit.
     out.fold(fold && alike.is_some());
-    let (rec, damping) = out.outputs_mut();
+    let (rec, damping) = out.outputs_mut(law.dashpot.is_some());
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -1001,7 +1005,7 @@ pub(super) fn wall_job<'a>(
     let row0 = if uniform { first_row } else { 0 };
     let w = &*scratch;
     out.resize(n);
-    let (rec, damping) = out.outputs_mut();
+    let (rec, damping) = out.outputs_mut(model.damping.contact_dashpot().is_some());
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -1232,7 +1236,8 @@ mod tests {
     }
 
     /// The known-zero flags never leave stale outputs: listed pairs apart write zeros once;
-    /// results put back by hand, or a pair that touched, are rewritten when they part again.
+    /// results put back by hand, or a pair that touched, are rewritten when they part again;
+    /// a law without a dashpot zeroes dashpot forces put back by hand, then leaves them.
     #[test]
     fn blocks_that_stay_apart_keep_exact_zero_outputs() {
         let al = Material::paper_aluminium();

@@ -202,6 +202,9 @@ pub struct ForceColumns {
     folded: bool,
     /// Normal force of a contact dashpot, N (n entries).
     damping: Vec<f64>,
+    /// Whether every dashpot force is known to be zero (a law without a dashpot then leaves
+    /// the column as it is instead of writing its zeros each step).
+    damping_zero: bool,
     /// 1 where every output of the contact at that position is known to be
     /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
     /// Cleared whenever anything else writes the results.
@@ -271,6 +274,7 @@ impl ForceColumns {
         self.resize(0);
         self.resize(v.len());
         self.folded = false;
+        self.damping_zero = false;
         let n = v.len();
         for (k, cf) in v.iter().enumerate() {
             let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
@@ -301,9 +305,21 @@ impl ForceColumns {
         }
         self.folded = folded;
     }
-    /// Where the kernels write: the records (2 n) as f64s, and the dashpot forces (n).
-    fn outputs_mut(&mut self) -> (*mut f64, *mut f64) {
-        (self.rec.as_mut_ptr() as *mut f64, self.damping.as_mut_ptr())
+    /// Where the kernels write: the records (2 n) as f64s, and the dashpot forces (n), for a
+    /// law with a dashpot or not. Without one the dashpot forces are zero: they are set so
+    /// once, and the pointer to them is null (the kernel writes none).
+    fn outputs_mut(&mut self, dashpot: bool) -> (*mut f64, *mut f64) {
+        let damping = if dashpot {
+            self.damping_zero = false;
+            self.damping.as_mut_ptr()
+        } else {
+            if !self.damping_zero {
+                self.damping.fill(0.0);
+                self.damping_zero = true;
+            }
+            std::ptr::null_mut()
+        };
+        (self.rec.as_mut_ptr() as *mut f64, damping)
     }
 }
 
