@@ -3,7 +3,7 @@
 //! second half kick. Every sum is in an order fixed by the data, never by the threads.
 
 use super::integrate::{Cols, DriftStats, KickCtx, Refs};
-use super::simd::{run_blocks, Blocks, Lanes, SimdPath, V};
+use super::simd::{run_blocks, Blocks, Lanes, RecordSums, SimdPath, V};
 use super::{ForceColumns, Pipeline, Record, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
 use crate::team::Parts;
@@ -181,12 +181,12 @@ impl GatherJob<'_> {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         unsafe fn avx2(job: &GatherJob<'_>, c: usize) {
-            job.chunk(c)
+            job.chunk::<super::simd::Avx2>(c)
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f")]
         unsafe fn avx512(job: &GatherJob<'_>, c: usize) {
-            job.chunk(c)
+            job.chunk::<super::simd::Avx512>(c)
         }
         // The sums are the same additions whatever the instruction set; the wider ones add a
         // record in fewer instructions.
@@ -197,13 +197,13 @@ impl GatherJob<'_> {
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
             SimdPath::Avx2 => unsafe { avx2(self, c) },
-            _ => self.chunk(c),
+            _ => self.chunk::<super::simd::Scalar>(c),
         }
     }
 
     /// The body of [`GatherJob::run`].
     #[inline(always)]
-    fn chunk(&self, c: usize) {
+    fn chunk<R: RecordSums>(&self, c: usize) {
         let GatherJob {
             n,
             path,
@@ -271,13 +271,13 @@ impl GatherJob<'_> {
         macro_rules! sphere {
             ($k:expr) => {{
                 let i = base + $k;
-                // Force, torque, (unused) and touching count, summed record by record; and
-                // the largest stiffness.
-                let mut acc = [0.0f64; 8];
-                let mut kmax = 0.0f64;
+                // Force, torque, (unused) and touching count, summed record by record; and,
+                // lane by lane, the largest value, of which lane 6 is the largest stiffness.
+                let mut acc = R::zero();
+                let mut kacc = R::zero();
                 // In list order: first the pairs where this sphere is j (their i is smaller,
-                // so they come first in the sorted list), then its own, one loop over its
-                // entries (see `Pipeline::adj` and `ForceColumns`).
+                // so they come first in the sorted list), then its own (see `Pipeline::adj`
+                // and `ForceColumns`).
                 // Branch-free: a pair that does not touch has zero force and torque.
                 // A sphere the kernel did not mark touches no other: its pairs add nothing.
                 let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
@@ -291,29 +291,38 @@ impl GatherJob<'_> {
                     )
                 };
                 let (a0, am, a1) = if skip { (0, 0, 0) } else { (a0, am, a1) };
+                let rec = |k: usize| pe.as_ptr().wrapping_add(k) as *const f64;
                 if pairs.folded {
+                    // The second body's record is the first's with the force negated, which
+                    // is what is added (the sign bit flipped; the kernel's own negation, for
+                    // unfolded results, leaves a NaN's sign: only a NaN force, which the
+                    // instability check stops, could tell the two apart). An untouched
+                    // record's force is +0, as the second one's would be: adding -0 is the same
+                    // as adding +0 to a sum that started at +0 and so never holds -0.
                     // SAFETY: the entries as j are at least np and below 2 np (by
                     // construction), so each less np is a record written.
                     for &e in unsafe { adj.get_unchecked(a0..am) } {
+                        let r = rec((e - np) as usize);
                         // SAFETY: as above.
-                        unsafe {
-                            add_negated(pe.get_unchecked((e - np) as usize), &mut acc, &mut kmax)
-                        };
+                        unsafe { (acc, kacc) = (R::sub_force(acc, r), R::max(kacc, r)) };
                     }
                     // SAFETY: the entries as i are below np.
                     for &e in unsafe { adj.get_unchecked(am..a1) } {
+                        let r = rec(e as usize);
                         // SAFETY: as above.
-                        unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
+                        unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
                     }
                 } else {
+                    // One loop over both roles' records.
                     // SAFETY: the entries are below 2 np (checked above), the records' number.
                     for &e in unsafe { adj.get_unchecked(a0..a1) } {
+                        let r = rec(e as usize);
                         // SAFETY: as above.
-                        unsafe { add_record(pe.get_unchecked(e as usize), &mut acc, &mut kmax) };
+                        unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
                     }
                 }
-                let npp = acc[7] as u16;
-                acc[7] = 0.0;
+                // Counts are small integers, exact in f64: the walls' is the total less this.
+                let npp = R::out(acc)[7];
                 let (w0, w1) = unsafe {
                     (
                         *wall_start.get_unchecked(i) as usize,
@@ -322,10 +331,13 @@ impl GatherJob<'_> {
                 };
                 // SAFETY: the wall ranges lie within the wall pairs (checked above).
                 for q in w0..w1 {
+                    let r = we.as_ptr().wrapping_add(q) as *const f64;
                     // SAFETY: as above.
-                    unsafe { add_record(we.get_unchecked(q), &mut acc, &mut kmax) };
+                    unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
                 }
-                let npw = acc[7] as u16;
+                let (acc, kmax) = (R::out(acc), R::out(kacc)[6]);
+                let npw = (acc[7] - npp) as u16;
+                let npp = npp as u16;
                 let mut f = Vec3::new(acc[0], acc[1], acc[2]);
                 let t = Vec3::new(acc[3], acc[4], acc[5]);
                 // SAFETY: i < n = mass.len().
@@ -409,36 +421,6 @@ impl GatherJob<'_> {
         *dissip = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
         *dts = [k_over_m, v2];
     }
-}
-
-/// Adds a contact's record (as one of its bodies sees it) to a sphere's sums `acc`, value by
-/// value (force, torque, unused, touching count: the same additions, in the same order, as
-/// one sum per component), and its stiffness to the largest so far, `kmax` (as `if k >
-/// kmax`: stiffnesses are >= 0 and finite, so this is f64::max without its NaN handling).
-#[inline(always)]
-fn add_record(r: &Record, acc: &mut [f64; 8], kmax: &mut f64) {
-    for (a, &x) in acc.iter_mut().zip(&r.0) {
-        *a += x;
-    }
-    let stiff = r.0[6];
-    *kmax = if stiff > *kmax { stiff } else { *kmax };
-}
-
-/// [`add_record`] of the second body's role in folded results, whose record is the first
-/// body's with the force negated: the force is subtracted, which is adding its negation bit
-/// for bit. (An untouched record's force is +0, and so is the second one's where it is
-/// written: subtracting +0 adds -0, which is the same as adding +0 to a sum that started at +0
-/// and so never holds -0.)
-#[inline(always)]
-fn add_negated(r: &Record, acc: &mut [f64; 8], kmax: &mut f64) {
-    for (a, &x) in acc[..3].iter_mut().zip(&r.0[..3]) {
-        *a -= x;
-    }
-    for (a, &x) in acc[3..].iter_mut().zip(&r.0[3..]) {
-        *a += x;
-    }
-    let stiff = r.0[6];
-    *kmax = if stiff > *kmax { stiff } else { *kmax };
 }
 
 /// Spheres that touch nothing: gravity alone, as the gather's loop computes it

@@ -169,6 +169,67 @@ pub unsafe trait Lanes: Copy {
     unsafe fn store_records(p: *mut f64, rows: [Self::F; 8]);
 }
 
+/// Sums of the gather's 64-byte records (eight f64s, see `ForceColumns`) in registers of one
+/// instruction set: each lane's sum is the same additions in the same order on every set, so
+/// the bits are those of eight scalar sums. Also the lane-by-lane largest value (`r > k ? r :
+/// k`, the compare-select of the scalar code).
+///
+/// # Safety
+/// As for [`Lanes`]: a record pointer is valid for eight f64s, and an implementation's
+/// methods run only on a CPU with its instruction set.
+pub unsafe trait RecordSums: Copy {
+    /// Eight running values.
+    type Acc: Copy;
+    /// Eight +0s.
+    fn zero() -> Self::Acc;
+    /// `acc + r`, lane by lane.
+    unsafe fn add(acc: Self::Acc, r: *const f64) -> Self::Acc;
+    /// `acc + (-r)` in lanes 0–2 (the force: the sign bit of r flipped, which for any r but a
+    /// NaN is `acc - r`), `acc + r` in the others.
+    unsafe fn sub_force(acc: Self::Acc, r: *const f64) -> Self::Acc;
+    /// `r > k ? r : k`, lane by lane.
+    unsafe fn max(k: Self::Acc, r: *const f64) -> Self::Acc;
+    /// The eight values.
+    fn out(acc: Self::Acc) -> [f64; 8];
+}
+
+// SAFETY: plain code.
+unsafe impl RecordSums for Scalar {
+    type Acc = [f64; 8];
+    #[inline(always)]
+    fn zero() -> [f64; 8] {
+        [0.0; 8]
+    }
+    #[inline(always)]
+    unsafe fn add(mut acc: [f64; 8], r: *const f64) -> [f64; 8] {
+        for (l, a) in acc.iter_mut().enumerate() {
+            *a += *r.add(l);
+        }
+        acc
+    }
+    #[inline(always)]
+    unsafe fn sub_force(mut acc: [f64; 8], r: *const f64) -> [f64; 8] {
+        for (l, a) in acc.iter_mut().enumerate() {
+            let x = *r.add(l);
+            // `-x` flips the sign bit, as the vector paths do.
+            *a += if l < 3 { -x } else { x };
+        }
+        acc
+    }
+    #[inline(always)]
+    unsafe fn max(mut k: [f64; 8], r: *const f64) -> [f64; 8] {
+        for (l, a) in k.iter_mut().enumerate() {
+            let x = *r.add(l);
+            *a = if x > *a { x } else { *a };
+        }
+        k
+    }
+    #[inline(always)]
+    fn out(acc: [f64; 8]) -> [f64; 8] {
+        acc
+    }
+}
+
 /// A kernel over consecutive positions (contacts in list order, or spheres): `block::<S>(k)`
 /// handles the `S::N` positions from `k`. [`run_blocks`] runs it over a range with the chosen
 /// instruction set.
@@ -656,6 +717,88 @@ mod x86 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod x86_records {
+    use super::{Avx2, Avx512, RecordSums};
+    use std::arch::x86_64::*;
+
+    // SAFETY (whole impl): only reached from the gather's AVX2 instantiation, after AVX2 was
+    // detected.
+    unsafe impl RecordSums for Avx2 {
+        type Acc = (__m256d, __m256d);
+        #[inline(always)]
+        fn zero() -> (__m256d, __m256d) {
+            unsafe { (_mm256_setzero_pd(), _mm256_setzero_pd()) }
+        }
+        #[inline(always)]
+        unsafe fn add(a: (__m256d, __m256d), r: *const f64) -> (__m256d, __m256d) {
+            (
+                _mm256_add_pd(a.0, _mm256_loadu_pd(r)),
+                _mm256_add_pd(a.1, _mm256_loadu_pd(r.add(4))),
+            )
+        }
+        #[inline(always)]
+        unsafe fn sub_force(a: (__m256d, __m256d), r: *const f64) -> (__m256d, __m256d) {
+            let sign = _mm256_castsi256_pd(_mm256_set_epi64x(0, i64::MIN, i64::MIN, i64::MIN));
+            (
+                _mm256_add_pd(a.0, _mm256_xor_pd(_mm256_loadu_pd(r), sign)),
+                _mm256_add_pd(a.1, _mm256_loadu_pd(r.add(4))),
+            )
+        }
+        #[inline(always)]
+        unsafe fn max(k: (__m256d, __m256d), r: *const f64) -> (__m256d, __m256d) {
+            // MAXPD gives its first operand where it is greater, else the second.
+            (
+                _mm256_max_pd(_mm256_loadu_pd(r), k.0),
+                _mm256_max_pd(_mm256_loadu_pd(r.add(4)), k.1),
+            )
+        }
+        #[inline(always)]
+        fn out(a: (__m256d, __m256d)) -> [f64; 8] {
+            let mut o = [0.0; 8];
+            // SAFETY: o holds eight f64s.
+            unsafe {
+                _mm256_storeu_pd(o.as_mut_ptr(), a.0);
+                _mm256_storeu_pd(o.as_mut_ptr().add(4), a.1);
+            }
+            o
+        }
+    }
+
+    // SAFETY (whole impl): only reached from the gather's AVX-512 instantiation, after
+    // AVX-512F was detected.
+    unsafe impl RecordSums for Avx512 {
+        type Acc = __m512d;
+        #[inline(always)]
+        fn zero() -> __m512d {
+            unsafe { _mm512_setzero_pd() }
+        }
+        #[inline(always)]
+        unsafe fn add(a: __m512d, r: *const f64) -> __m512d {
+            _mm512_add_pd(a, _mm512_loadu_pd(r))
+        }
+        #[inline(always)]
+        unsafe fn sub_force(a: __m512d, r: *const f64) -> __m512d {
+            // The sign bit flipped off the sum's chain of dependent additions.
+            let sign = _mm512_set_epi64(0, 0, 0, 0, 0, i64::MIN, i64::MIN, i64::MIN);
+            let x = _mm512_xor_si512(_mm512_castpd_si512(_mm512_loadu_pd(r)), sign);
+            _mm512_add_pd(a, _mm512_castsi512_pd(x))
+        }
+        #[inline(always)]
+        unsafe fn max(k: __m512d, r: *const f64) -> __m512d {
+            // MAXPD gives its first operand where it is greater, else the second.
+            _mm512_max_pd(_mm512_loadu_pd(r), k)
+        }
+        #[inline(always)]
+        fn out(a: __m512d) -> [f64; 8] {
+            let mut o = [0.0; 8];
+            // SAFETY: o holds eight f64s.
+            unsafe { _mm512_storeu_pd(o.as_mut_ptr(), a) };
+            o
+        }
+    }
+}
+
 /// N lanes with arithmetic operators, so kernels read like the scalar law.
 #[derive(Clone, Copy)]
 pub struct V<S: Lanes>(pub S::F);
@@ -882,6 +1025,121 @@ mod tests {
                 #[allow(unreachable_patterns)]
                 _ => {}
             }
+        }
+    }
+
+    /// The records' sums on path `R` over `recs` (every third added as the second body's,
+    /// the rest as the first's) and their lane-by-lane maxima, as bits.
+    fn record_sums<R: RecordSums>(recs: &[[f64; 8]]) -> ([u64; 8], [u64; 8]) {
+        let (mut acc, mut k) = (R::zero(), R::zero());
+        for (q, r) in recs.iter().enumerate() {
+            // SAFETY: each record holds eight f64s; the path is supported (the caller checks).
+            unsafe {
+                acc = if q % 3 == 2 {
+                    R::sub_force(acc, r.as_ptr())
+                } else {
+                    R::add(acc, r.as_ptr())
+                };
+                k = R::max(k, r.as_ptr());
+            }
+        }
+        (R::out(acc).map(bits), R::out(k).map(bits))
+    }
+
+    /// The bits of `x`, every NaN as one: Rust's arithmetic leaves a NaN's sign unspecified
+    /// (LLVM may turn `a + (-b)` into `a - b`), so a NaN must stay a NaN, its sign aside.
+    fn bits(x: f64) -> u64 {
+        if x.is_nan() {
+            f64::NAN.to_bits()
+        } else {
+            x.to_bits()
+        }
+    }
+
+    /// Every path's record sums and maxima have the bits of the plain code's, with signed
+    /// zeros, equal values and a NaN among the records (and with none: the NaN-free sums are
+    /// checked apart, so that the NaN cannot hide them).
+    #[test]
+    fn record_sums_match_the_plain_code_on_every_path() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let specials = [0.0, -0.0, 1.0, -1.0, 1e-300, f64::NAN];
+        let recs: Vec<[f64; 8]> = (0..200)
+            .map(|_| {
+                std::array::from_fn(|_| {
+                    let u = next();
+                    if u % 5 == 0 {
+                        specials[(u >> 8) as usize % specials.len()]
+                    } else {
+                        (u >> 11) as f64 / (1u64 << 40) as f64 - 2048.0
+                    }
+                })
+            })
+            .collect();
+        // Sums and maxima of the plain code, written out.
+        let mut want_sum = [0.0f64; 8];
+        let mut want_max = [0.0f64; 8];
+        for (q, r) in recs.iter().enumerate() {
+            for l in 0..8 {
+                if q % 3 == 2 && l < 3 {
+                    want_sum[l] += -r[l];
+                } else {
+                    want_sum[l] += r[l];
+                }
+                want_max[l] = if r[l] > want_max[l] {
+                    r[l]
+                } else {
+                    want_max[l]
+                };
+            }
+        }
+        let want = (want_sum.map(bits), want_max.map(bits));
+        assert!(
+            want.0.contains(&f64::NAN.to_bits()),
+            "a NaN reaches the sums"
+        );
+        check_record_sums(&recs, want);
+        // Without the NaNs, every sum and maximum is a number.
+        let clean: Vec<[f64; 8]> = recs
+            .iter()
+            .map(|r| r.map(|x| if x.is_nan() { 0.5 } else { x }))
+            .collect();
+        let mut want_sum = [0.0f64; 8];
+        let mut want_max = [0.0f64; 8];
+        for (q, r) in clean.iter().enumerate() {
+            for l in 0..8 {
+                if q % 3 == 2 && l < 3 {
+                    want_sum[l] -= r[l];
+                } else {
+                    want_sum[l] += r[l];
+                }
+                want_max[l] = if r[l] > want_max[l] {
+                    r[l]
+                } else {
+                    want_max[l]
+                };
+            }
+        }
+        assert!(want_sum.iter().all(|x| !x.is_nan() && *x != 0.0));
+        check_record_sums(&clean, (want_sum.map(bits), want_max.map(bits)));
+    }
+
+    fn check_record_sums(recs: &[[f64; 8]], want: ([u64; 8], [u64; 8])) {
+        assert_eq!(record_sums::<Scalar>(recs), want, "scalar");
+        for path in SimdPath::all_supported() {
+            let got = match path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => record_sums::<Avx2>(recs),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => record_sums::<Avx512>(recs),
+                _ => continue,
+            };
+            assert_eq!(got, want, "{path:?}");
         }
     }
 }
