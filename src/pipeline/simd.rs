@@ -1081,24 +1081,7 @@ mod tests {
                 })
             })
             .collect();
-        // Sums and maxima of the plain code, written out.
-        let mut want_sum = [0.0f64; 8];
-        let mut want_max = [0.0f64; 8];
-        for (q, r) in recs.iter().enumerate() {
-            for l in 0..8 {
-                if q % 3 == 2 && l < 3 {
-                    want_sum[l] += -r[l];
-                } else {
-                    want_sum[l] += r[l];
-                }
-                want_max[l] = if r[l] > want_max[l] {
-                    r[l]
-                } else {
-                    want_max[l]
-                };
-            }
-        }
-        let want = (want_sum.map(bits), want_max.map(bits));
+        let want = plain_sums(&recs);
         assert!(
             want.0.contains(&f64::NAN.to_bits()),
             "a NaN reaches the sums"
@@ -1109,24 +1092,22 @@ mod tests {
             .iter()
             .map(|r| r.map(|x| if x.is_nan() { 0.5 } else { x }))
             .collect();
-        let mut want_sum = [0.0f64; 8];
-        let mut want_max = [0.0f64; 8];
-        for (q, r) in clean.iter().enumerate() {
+        let want = plain_sums(&clean);
+        assert!(want.0.iter().all(|&x| x != bits(f64::NAN) && x != 0));
+        check_record_sums(&clean, want);
+    }
+
+    /// The sums and maxima of [`record_sums`], written out in plain code.
+    fn plain_sums(recs: &[[f64; 8]]) -> ([u64; 8], [u64; 8]) {
+        let mut sum = [0.0f64; 8];
+        let mut max = [0.0f64; 8];
+        for (q, r) in recs.iter().enumerate() {
             for l in 0..8 {
-                if q % 3 == 2 && l < 3 {
-                    want_sum[l] -= r[l];
-                } else {
-                    want_sum[l] += r[l];
-                }
-                want_max[l] = if r[l] > want_max[l] {
-                    r[l]
-                } else {
-                    want_max[l]
-                };
+                sum[l] += if q % 3 == 2 && l < 3 { -r[l] } else { r[l] };
+                max[l] = if r[l] > max[l] { r[l] } else { max[l] };
             }
         }
-        assert!(want_sum.iter().all(|x| !x.is_nan() && *x != 0.0));
-        check_record_sums(&clean, (want_sum.map(bits), want_max.map(bits)));
+        (sum.map(bits), max.map(bits))
     }
 
     fn check_record_sums(recs: &[[f64; 8]], want: ([u64; 8], [u64; 8])) {
