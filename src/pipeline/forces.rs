@@ -1005,7 +1005,8 @@ pub(super) fn wall_job<'a>(
     let row0 = if uniform { first_row } else { 0 };
     let w = &*scratch;
     out.resize(n);
-    let (rec, damping) = out.outputs_mut(model.damping.contact_dashpot().is_some());
+    let law = LawCtx::of(model, dt);
+    let (rec, damping) = out.outputs_mut(law.dashpot.is_some());
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -1040,7 +1041,7 @@ pub(super) fn wall_job<'a>(
             damping,
             zero: out.zero.as_mut_ptr(),
             second: false,
-            ..LawCtx::of(model, dt)
+            ..law
         },
     };
     assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);

@@ -291,35 +291,29 @@ impl GatherJob<'_> {
                     )
                 };
                 let (a0, am, a1) = if skip { (0, 0, 0) } else { (a0, am, a1) };
+                // Unfolded, every entry names its own record (a second body's at np + k):
+                // one loop over both roles.
+                let am = if pairs.folded { am } else { a0 };
                 let rec = |k: usize| pe.as_ptr().wrapping_add(k) as *const f64;
-                if pairs.folded {
-                    // The second body's record is the first's with the force negated, which
-                    // is what is added (the sign bit flipped; the kernel's own negation, for
-                    // unfolded results, leaves a NaN's sign: only a NaN force, which the
-                    // instability check stops, could tell the two apart). An untouched
-                    // record's force is +0, as the second one's would be: adding -0 is the same
-                    // as adding +0 to a sum that started at +0 and so never holds -0.
-                    // SAFETY: the entries as j are at least np and below 2 np (by
-                    // construction), so each less np is a record written.
-                    for &e in unsafe { adj.get_unchecked(a0..am) } {
-                        let r = rec((e - np) as usize);
-                        // SAFETY: as above.
-                        unsafe { (acc, kacc) = (R::sub_force(acc, r), R::max(kacc, r)) };
-                    }
-                    // SAFETY: the entries as i are below np.
-                    for &e in unsafe { adj.get_unchecked(am..a1) } {
-                        let r = rec(e as usize);
-                        // SAFETY: as above.
-                        unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
-                    }
-                } else {
-                    // One loop over both roles' records.
-                    // SAFETY: the entries are below 2 np (checked above), the records' number.
-                    for &e in unsafe { adj.get_unchecked(a0..a1) } {
-                        let r = rec(e as usize);
-                        // SAFETY: as above.
-                        unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
-                    }
+                // Folded, the second body's record is the first's with the force negated,
+                // which is what is added (the sign bit flipped; the kernel's own negation, for
+                // unfolded results, leaves a NaN's sign: only a NaN force, which the
+                // instability check stops, could tell the two apart). An untouched record's
+                // force is +0, as the second one's would be: adding -0 is the same as adding
+                // +0 to a sum that started at +0 and so never holds -0.
+                // SAFETY: folded, the entries as j are at least np and below 2 np (by
+                // construction), so each less np is a record written.
+                for &e in unsafe { adj.get_unchecked(a0..am) } {
+                    let r = rec((e - np) as usize);
+                    // SAFETY: as above.
+                    unsafe { (acc, kacc) = (R::sub_force(acc, r), R::max(kacc, r)) };
+                }
+                // SAFETY: the entries are below 2 np (checked above), the records' number;
+                // folded, those as i are below np.
+                for &e in unsafe { adj.get_unchecked(am..a1) } {
+                    let r = rec(e as usize);
+                    // SAFETY: as above.
+                    unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
                 }
                 // Counts are small integers, exact in f64: the walls' is the total less this.
                 let npp = R::out(acc)[7];
