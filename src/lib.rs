@@ -45,6 +45,7 @@ pub mod analysis;
 pub mod columns;
 pub mod contact;
 pub mod error;
+pub mod format;
 pub mod guard;
 pub mod io;
 pub mod material;

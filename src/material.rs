@@ -29,6 +29,10 @@ pub struct Material {
     pub density: f64,
     /// Coulomb friction coefficient mu (>= 0), used for contacts with spheres and walls.
     pub friction: f64,
+    /// Rolling friction coefficient mu_r (>= 0, dimensionless; default 0), used by a rolling
+    /// resistance model ([`crate::contact::RollingModel`]): the torque is mu_r R* F_n.
+    #[serde(default, with = "crate::format::since_v2")]
+    pub rolling_friction: f64,
 }
 
 impl Material {
@@ -47,6 +51,7 @@ impl Material {
             poisson,
             density,
             friction,
+            rolling_friction: 0.0,
         };
         m.validate()?;
         Ok(m)
@@ -74,6 +79,18 @@ impl Material {
         if self.friction < 0.0 {
             return Err(Error::param("friction", self.friction, "friction >= 0"));
         }
+        check_finite(
+            "rolling_friction",
+            self.rolling_friction,
+            "rolling_friction >= 0",
+        )?;
+        if self.rolling_friction < 0.0 {
+            return Err(Error::param(
+                "rolling_friction",
+                self.rolling_friction,
+                "rolling_friction >= 0",
+            ));
+        }
         Ok(())
     }
 
@@ -86,6 +103,7 @@ impl Material {
             poisson: 0.34,
             density: 2.70e6,
             friction: 0.18,
+            rolling_friction: 0.0,
         }
     }
 
@@ -98,6 +116,7 @@ impl Material {
             poisson: 0.26,
             density: 7.85e6,
             friction: 0.15,
+            rolling_friction: 0.0,
         }
     }
 
@@ -159,6 +178,8 @@ pub struct PairProps {
     pub g_star: f64,
     /// Friction coefficient of the pair.
     pub friction: f64,
+    /// Rolling friction coefficient of the pair (the geometric mean, as for friction).
+    pub rolling_friction: f64,
     /// Tangential over normal stiffness, 4 G*/E* (= 2(1-nu)/(2-nu) for like materials).
     pub kt_over_kn: f64,
 }
@@ -171,6 +192,13 @@ impl PairProps {
             1.0 / (a.inv_g_star_part() + b.inv_g_star_part()),
             (a.friction * b.friction).sqrt(),
         )
+        .with_rolling_friction((a.rolling_friction * b.rolling_friction).sqrt())
+    }
+
+    /// These properties with the rolling friction `mu_r`.
+    pub fn with_rolling_friction(mut self, mu_r: f64) -> PairProps {
+        self.rolling_friction = mu_r;
+        self
     }
 
     /// Pair properties from E* (Pa), G* (Pa) and a friction coefficient.
@@ -179,17 +207,20 @@ impl PairProps {
             e_star,
             g_star,
             friction,
+            rolling_friction: 0.0,
             kt_over_kn: 4.0 * g_star / e_star,
         }
     }
 
-    /// Pair properties of a sphere material against a rigid body with friction `friction`.
+    /// Pair properties of a sphere material against a rigid body with friction `friction`
+    /// (and the sphere's rolling friction).
     pub fn against_rigid(a: &Material, friction: f64) -> PairProps {
         PairProps::new(
             1.0 / a.inv_e_star_part(),
             1.0 / a.inv_g_star_part(),
             friction,
         )
+        .with_rolling_friction(a.rolling_friction)
     }
 }
 

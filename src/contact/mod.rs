@@ -5,7 +5,9 @@
 //! 2. normal elastic force and stiffness ([`normal`]);
 //! 3. normal damping, for contact dashpots ([`damping`]); the total normal force is clamped at
 //!    zero so a contact never pulls;
-//! 4. Coulomb limit mu F_n and tangential spring-slider ([`tangential`]).
+//! 4. Coulomb limit mu F_n and tangential spring-slider ([`tangential`]), with an optional
+//!    tangential dashpot inside the cap ([`tangential_damping`]);
+//! 5. rolling resistance ([`rolling`]), a torque on the relative rolling.
 //!
 //! The paper's mass-proportional damping acts on particles, not contacts: the contact law only
 //! reports the contact's normal stiffness so the pipeline can find each particle's stiffest.
@@ -13,18 +15,23 @@
 pub mod damping;
 pub mod history;
 pub mod normal;
+pub mod rolling;
 pub mod tangential;
+pub mod tangential_damping;
 
 pub use damping::{ContactDashpot, DampingModel, DashpotMass, MassProportional, StiffnessSource};
 pub use history::{ContactSet, History, HistoryColumns};
 pub use normal::{Hertz, Hooke, NormalEval, NormalModel};
-pub use tangential::{Mindlin, TangentialModel};
+pub use rolling::RollingModel;
+pub use tangential::{Mindlin, MindlinHistory, TangentialModel};
+pub use tangential_damping::TangentialDamping;
 
 use crate::material::PairProps;
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
-/// The complete contact law: one normal, one tangential and one damping sub-model.
+/// The complete contact law: one normal, one tangential, one damping, one tangential
+/// damping and one rolling sub-model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactModel {
     /// Elastic normal law (Hertz by default).
@@ -33,6 +40,32 @@ pub struct ContactModel {
     pub tangential: TangentialModel,
     /// Damping law (the paper's mass-proportional model by default).
     pub damping: DampingModel,
+    /// Tangential dashpot (none by default).
+    #[serde(default, with = "crate::format::since_v2")]
+    pub tangential_damping: TangentialDamping,
+    /// Rolling resistance (none by default).
+    #[serde(default, with = "crate::format::since_v2")]
+    pub rolling: RollingModel,
+}
+
+/// The settings of [`ContactModel::options`]: what the tangential, tangential damping and
+/// rolling sub-models are, apart from the damping model (which protocols set on their own).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactOptions {
+    /// Tangential law.
+    pub tangential: TangentialModel,
+    /// Tangential dashpot.
+    pub tangential_damping: TangentialDamping,
+    /// Rolling resistance.
+    pub rolling: RollingModel,
+}
+
+impl ContactOptions {
+    /// Whether these are the paper's law's options (Mindlin, no tangential damping, no
+    /// rolling resistance).
+    pub fn is_paper(&self) -> bool {
+        *self == ContactOptions::default()
+    }
 }
 
 /// What the contact law needs to know about one touching pair.
@@ -52,6 +85,10 @@ pub struct ContactInput {
     pub m_particle: f64,
     /// Effective moduli and friction.
     pub props: PairProps,
+    /// Spin of i less the partner's, rad/s (for rolling resistance).
+    pub rel_spin: Vec3,
+    /// Reduced moment of inertia I_i I_j / (I_i + I_j) (I_i against a wall), kg m^2.
+    pub i_red: f64,
 }
 
 /// The contact law's answer for one pair and one step.
@@ -70,6 +107,12 @@ pub struct ContactOutput {
     /// Normal force of the contact dashpot, N (positive: repulsive); its work is accounted by
     /// the pipeline with the end-of-step velocities.
     pub damping_force: f64,
+    /// Force of the tangential dashpot on sphere i, N (part of `tangential`), accounted as
+    /// `damping_force` is.
+    pub tangential_damping: Vec3,
+    /// Rolling resistance torque on sphere i, N m (the partner gets the opposite), accounted
+    /// with the end-of-step spins.
+    pub rolling_torque: Vec3,
 }
 
 impl ContactModel {
@@ -82,8 +125,9 @@ impl ContactModel {
         // Approach speed along n (positive while the overlap grows).
         let v_n = c.rel_velocity.dot(n);
         let mut f_n = el.force;
+        let mut cn = 0.0;
         if let Some(d) = self.damping.contact_dashpot() {
-            let cn = d.coefficient(c.m_eff, c.m_particle, el.stiffness);
+            cn = d.coefficient(c.m_eff, c.m_particle, el.stiffness);
             f_n = (el.force + cn * v_n).max(0.0);
         }
         let mut out = ContactOutput {
@@ -93,41 +137,166 @@ impl ContactModel {
             slip_energy: 0.0,
             stiffening_energy: 0.0,
             damping_force: f_n - el.force,
+            tangential_damping: Vec3::ZERO,
+            rolling_torque: Vec3::ZERO,
         };
-        if let TangentialModel::Mindlin(_) = self.tangential {
+        if let Some(h) = self.tangential.history() {
             let v_t = c.rel_velocity - n * v_n;
             let k_t = Mindlin::stiffness(el.stiffness, c.props.kt_over_kn);
-            let t = Mindlin::update(hist, n, v_t, dt, k_t, c.props.friction * f_n);
+            let f_max = c.props.friction * f_n;
+            let t = if self.plain_mindlin() {
+                Mindlin::update(hist, n, v_t, dt, k_t, f_max)
+            } else {
+                let eta = self.tangential_eta(cn, c, k_t);
+                let g = Mindlin::update_general(hist, n, v_t, dt, k_t, f_max, h, eta, true);
+                out.tangential_damping = g.damping;
+                g.eval
+            };
             out.force += t.force;
             out.tangential = t.force;
             out.slip_energy = t.slip_energy;
             out.stiffening_energy = t.stiffening_energy;
         }
+        if self.rolling == RollingModel::ConstantTorque {
+            out.rolling_torque = rolling::constant_torque(
+                c.rel_spin,
+                n,
+                c.props.rolling_friction,
+                c.r_eff,
+                f_n,
+                c.i_red,
+                dt,
+            );
+        }
         out
+    }
+
+    /// Whether the tangential law is the paper's simplified Mindlin spring with no dashpot
+    /// (the law whose bits the paper's runs keep).
+    #[inline(always)]
+    pub fn plain_mindlin(&self) -> bool {
+        matches!(self.tangential, TangentialModel::Mindlin(_)) && !self.tangential_damping.is_some()
+    }
+
+    /// 2 beta_t of a Tsuji tangential dashpot (its beta, or the damping model's).
+    pub fn tangential_two_beta(&self) -> f64 {
+        match self.tangential_damping {
+            TangentialDamping::Tsuji(b) => 2.0 * b.unwrap_or(self.damping.beta()),
+            _ => 0.0,
+        }
+    }
+
+    /// Whether a Tsuji tangential dashpot (or the normal contact dashpot) takes the particle
+    /// mass instead of m*.
+    pub fn dashpot_particle_mass(&self) -> bool {
+        matches!(self.damping.contact_dashpot(), Some(d) if d.mass == DashpotMass::Particle)
+    }
+
+    /// The tangential dashpot coefficient eta_t, kg/s, from the normal dashpot's `cn` and the
+    /// tangential stiffness `k_t`.
+    #[inline(always)]
+    fn tangential_eta(&self, cn: f64, c: &ContactInput, k_t: f64) -> f64 {
+        match self.tangential_damping {
+            TangentialDamping::None => 0.0,
+            TangentialDamping::XGammat(x) => x * cn,
+            TangentialDamping::Tsuji(_) => {
+                let m = if self.dashpot_particle_mass() {
+                    c.m_particle
+                } else {
+                    c.m_eff
+                };
+                self.tangential_two_beta() * (m * k_t).sqrt()
+            }
+        }
+    }
+
+    /// The sub-models apart from the normal law and the damping model.
+    pub fn options(&self) -> ContactOptions {
+        ContactOptions {
+            tangential: self.tangential,
+            tangential_damping: self.tangential_damping,
+            rolling: self.rolling,
+        }
+    }
+
+    /// This model with the sub-models of `o`.
+    pub fn with_options(mut self, o: ContactOptions) -> ContactModel {
+        self.tangential = o.tangential;
+        self.tangential_damping = o.tangential_damping;
+        self.rolling = o.rolling;
+        self
+    }
+
+    /// Checks that the sub-models fit together: LAMMPS' tangential damping needs a normal
+    /// contact dashpot, and a tangential dashpot needs a tangential spring.
+    pub fn check(&self) -> crate::error::Result<()> {
+        use crate::error::Error;
+        if let TangentialDamping::XGammat(_) = self.tangential_damping {
+            if self.damping.contact_dashpot().is_none() {
+                return Err(Error::param(
+                    "tangential_damping",
+                    "x_gammat",
+                    "x_gammat with a contact dashpot (damping = tsuji or tsuji-particle-mass); with another damping model use tangential_damping = tsuji",
+                ));
+            }
+        }
+        if self.tangential_damping.is_some() && self.tangential.history().is_none() {
+            return Err(Error::param(
+                "tangential_damping",
+                self.tangential_damping.name(),
+                "none with a frictionless tangential law",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether a step's dissipation needs the end-of-step velocities (a contact dashpot,
+    /// tangential damping or rolling resistance: their work is taken with them).
+    pub fn needs_end_velocities(&self) -> bool {
+        self.damping.contact_dashpot().is_some()
+            || self.tangential_damping.is_some()
+            || self.rolling != RollingModel::None
     }
 
     /// Forgets the history of a pair that does not touch; returns the stiffening source of a
     /// contact that opened this step (see [`Mindlin::release`]), J.
     #[inline(always)]
     pub fn release(&self, hist: &mut History, n: Vec3, rel_velocity: Vec3, dt: f64) -> f64 {
+        // A frictionless law keeps no history (and the kernel leaves it as it is).
+        if self.tangential.history().is_none() {
+            return 0.0;
+        }
         if hist.k_t == 0.0 {
             *hist = History::default();
             return 0.0;
         }
         let v_t = rel_velocity - n * rel_velocity.dot(n);
-        Mindlin::release(hist, n, v_t, dt)
+        match self.tangential.history() {
+            Some(h) if !self.plain_mindlin() => {
+                Mindlin::update_general(hist, n, v_t, dt, 0.0, 0.0, h, 0.0, false)
+                    .eval
+                    .stiffening_energy
+            }
+            _ => Mindlin::release(hist, n, v_t, dt),
+        }
     }
 
-    /// Elastic energy stored in a contact at overlap `overlap` (m) with history `xi` (m), J:
-    /// normal U_n plus tangential k_t |xi|^2 / 2.
+    /// Elastic energy stored in a contact at overlap `overlap` (m) with history `xi` (m, or N
+    /// for a force history), J: normal U_n plus tangential k_t |xi|^2 / 2 (|F_t|^2 / (2 k_t)).
     pub fn elastic_energy(&self, props: &PairProps, r_eff: f64, overlap: f64, xi: Vec3) -> f64 {
         let u_n = self.normal.energy(props.e_star, r_eff, overlap);
-        let u_t = match self.tangential {
-            TangentialModel::Mindlin(_) => {
+        let u_t = match self.tangential.history() {
+            Some(h) => {
                 let k_n = self.normal.eval(props.e_star, r_eff, overlap).stiffness;
-                0.5 * Mindlin::stiffness(k_n, props.kt_over_kn) * xi.norm2()
+                let k_t = Mindlin::stiffness(k_n, props.kt_over_kn);
+                if h.force {
+                    // The history is the force: U = |F_t|^2 / (2 k_t).
+                    0.5 * xi.norm2() / k_t
+                } else {
+                    0.5 * k_t * xi.norm2()
+                }
             }
-            TangentialModel::Frictionless => 0.0,
+            None => 0.0,
         };
         u_n + u_t
     }

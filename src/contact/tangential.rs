@@ -7,6 +7,15 @@
 //! current tangent plane (its length kept), incremented by the relative tangential velocity
 //! times dt, and capped by Coulomb's law |F_t| <= mu F_n; the energy the slider takes is the
 //! friction dissipation.
+//!
+//! LAMMPS' variants of `pair granular`'s `tangential` keyword ([`MindlinHistory`], one row each
+//! of [`TANGENTIAL_MODELS`]): `mindlin/force` keeps the tangential *force* as the history and
+//! increments it by -k_t v_t dt (Thornton et al. 2013, Eq. 18: a stiffness change then does not
+//! change the force at once); `mindlin_rescale` and `mindlin_rescale/force` scale the history by
+//! a/a_old when the contact radius a shrinks (unloading), since the displacement a smaller
+//! contact can hold is smaller. A tangential dashpot ([`crate::contact::TangentialDamping`])
+//! adds -eta_t v_t inside the Coulomb cap, as LAMMPS does: when spring plus dashpot exceed
+//! mu F_n, the total is scaled to the cap and the spring keeps the rest.
 
 use crate::contact::history::History;
 use crate::math::Vec3;
@@ -96,6 +105,142 @@ impl Mindlin {
     }
 }
 
+/// Which history a Mindlin spring keeps and whether it is rescaled on unloading (LAMMPS'
+/// `mindlin`, `mindlin/force`, `mindlin_rescale`, `mindlin_rescale/force`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MindlinHistory {
+    /// The history is the tangential force, N, incremented by -k_t v_t dt (else the
+    /// displacement, m, incremented by v_t dt).
+    pub force: bool,
+    /// The history is scaled by a/a_old (= k_t/k_old) when the contact radius shrinks.
+    pub rescale: bool,
+}
+
+/// The result of [`Mindlin::update_general`]: [`TangentialEval`] and the dashpot's share.
+#[derive(Clone, Copy, Debug)]
+pub struct GeneralEval {
+    /// Total tangential force (spring and dashpot, capped), its energies.
+    pub eval: TangentialEval,
+    /// The tangential dashpot's force -eta_t v_t on sphere i, N (its work is taken by the
+    /// pipeline with the end-of-step velocities).
+    pub damping: Vec3,
+}
+
+impl Mindlin {
+    /// One step of any Mindlin variant, with a tangential dashpot of coefficient `eta` (kg/s;
+    /// 0 for none): the history `hist` (a displacement, or a force with `h.force`) is rotated
+    /// into the tangent plane, rescaled on unloading with `h.rescale`, incremented, and the
+    /// spring plus dashpot force is capped at `f_max` (N). `touching` is false for a contact
+    /// that has just opened (then `k_t` is 0 and only the stiffening source counts).
+    ///
+    /// Energy: the spring did the trapezoidal work W = -(f_prev + f_s).ds / 2 on the spheres'
+    /// relative displacement ds, with f_prev the spring force applied last step and f_s this
+    /// step's; the stiffening source S = U_trial - U_0 + (f_prev + f_trial).ds / 2 is what
+    /// an uncapped step would give beyond that work (the variants are not conservative), and the
+    /// slip dissipation D = U_trial - U + (f_trial - f_s).ds / 2 is zero unless the cap acts.
+    /// Written operation for operation as the batched kernel, so both give the same bits.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn update_general(
+        hist: &mut History,
+        n: Vec3,
+        v_t: Vec3,
+        dt: f64,
+        k_t: f64,
+        f_max: f64,
+        h: MindlinHistory,
+        eta: f64,
+        touching: bool,
+    ) -> GeneralEval {
+        let k_old = hist.k_t;
+        let x_old = rotate_into_plane(hist.xi, n);
+        let (f_prev, u0) = if h.force {
+            let u0 = if k_old > 0.0 {
+                0.5 * x_old.norm2() / k_old
+            } else {
+                0.0
+            };
+            (x_old, u0)
+        } else {
+            (x_old * (-k_old), 0.5 * k_old * x_old.norm2())
+        };
+        let h0 = if h.rescale && k_t < k_old {
+            x_old * (k_t / k_old)
+        } else {
+            x_old
+        };
+        let ds = v_t * dt;
+        let (x_tr, f_tr, u_tr) = if h.force {
+            if touching {
+                let f = h0 - ds * k_t;
+                (f, f, 0.5 * f.norm2() / k_t)
+            } else {
+                (Vec3::ZERO, Vec3::ZERO, 0.0)
+            }
+        } else {
+            let x = h0 + ds;
+            (x, x * (-k_t), 0.5 * k_t * x.norm2())
+        };
+        let stiffening_energy = u_tr - u0 + 0.5 * (f_prev + f_tr).dot(ds);
+        let f_d = v_t * (-eta);
+        let f_tot = f_tr + f_d;
+        let f2 = f_tot.norm2();
+        let (x, f, slip_energy) = if f2 > f_max * f_max {
+            let f = f_tot * (f_max / f2.sqrt());
+            let f_s = f - f_d;
+            let (x, u1) = if h.force {
+                (f_s, 0.5 * f_s.norm2() / k_t)
+            } else {
+                let x = f_s / (-k_t);
+                (x, 0.5 * k_t * x.norm2())
+            };
+            (x, f, u_tr - u1 + 0.5 * (f_tr - f_s).dot(ds))
+        } else {
+            (x_tr, f_tot, 0.0)
+        };
+        if touching {
+            hist.xi = x;
+            hist.k_t = k_t;
+        } else {
+            *hist = History::default();
+        }
+        GeneralEval {
+            eval: TangentialEval {
+                force: f,
+                slip_energy,
+                stiffening_energy,
+            },
+            damping: f_d,
+        }
+    }
+}
+
+/// The tangential laws by keyword, as scenario files, `--tangential` and Python take them:
+/// (keyword, aliases, what it is). [`TangentialModel::from_name`] builds each.
+pub const TANGENTIAL_MODELS: &[(&str, &[&str], &str)] = &[
+    (
+        "mindlin",
+        &[],
+        "simplified Mindlin, k_t = 8 G* a, displacement history, Coulomb cap (the paper's law)",
+    ),
+    (
+        "mindlin_rescale",
+        &[],
+        "as mindlin, the displacement history scaled by a/a_old when the contact radius shrinks (LAMMPS mindlin_rescale)",
+    ),
+    (
+        "mindlin/force",
+        &["mindlin_force"],
+        "as mindlin, the history is the force, incremented by -k_t v_t dt (LAMMPS mindlin/force)",
+    ),
+    (
+        "mindlin_rescale/force",
+        &["mindlin_rescale_force"],
+        "mindlin/force with the force history scaled by a/a_old on unloading (LAMMPS mindlin_rescale/force)",
+    ),
+    ("frictionless", &["none"], "no tangential force"),
+];
+
 /// Rotates `xi` into the plane normal to `n`, keeping its length, so that a rolling or turning
 /// contact neither gains nor loses stored energy.
 #[inline(always)]
@@ -120,6 +265,59 @@ pub enum TangentialModel {
     Mindlin(Mindlin),
     /// No tangential force at all.
     Frictionless,
+    /// A LAMMPS variant of the Mindlin spring (force history, rescaling on unloading).
+    MindlinVariant(MindlinHistory),
+}
+
+impl TangentialModel {
+    /// Builds a law from its keyword (see [`TANGENTIAL_MODELS`]).
+    pub fn from_name(name: &str) -> crate::error::Result<TangentialModel> {
+        let v = |force, rescale| TangentialModel::MindlinVariant(MindlinHistory { force, rescale });
+        match name {
+            "mindlin" => Ok(TangentialModel::Mindlin(Mindlin)),
+            "mindlin_rescale" => Ok(v(false, true)),
+            "mindlin/force" | "mindlin_force" => Ok(v(true, false)),
+            "mindlin_rescale/force" | "mindlin_rescale_force" => Ok(v(true, true)),
+            "frictionless" | "none" => Ok(TangentialModel::Frictionless),
+            other => Err(crate::error::Error::param(
+                "tangential",
+                other,
+                &format!(
+                    "one of {}",
+                    TANGENTIAL_MODELS
+                        .iter()
+                        .map(|m| m.0)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+        }
+    }
+
+    /// The keyword of this law (the first column of [`TANGENTIAL_MODELS`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            TangentialModel::Mindlin(_) => "mindlin",
+            TangentialModel::Frictionless => "frictionless",
+            TangentialModel::MindlinVariant(h) => match (h.force, h.rescale) {
+                (false, false) => "mindlin",
+                (false, true) => "mindlin_rescale",
+                (true, false) => "mindlin/force",
+                (true, true) => "mindlin_rescale/force",
+            },
+        }
+    }
+
+    /// The Mindlin spring's history, if the law has one (the paper's law: displacement, no
+    /// rescaling).
+    #[inline]
+    pub fn history(&self) -> Option<MindlinHistory> {
+        match self {
+            TangentialModel::Mindlin(_) => Some(MindlinHistory::default()),
+            TangentialModel::MindlinVariant(h) => Some(*h),
+            TangentialModel::Frictionless => None,
+        }
+    }
 }
 
 impl Default for TangentialModel {

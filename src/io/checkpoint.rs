@@ -29,7 +29,7 @@ use std::path::Path;
 /// First bytes of a checkpoint file.
 pub const MAGIC: &[u8] = b"GRAINFALL-CHECKPOINT\n";
 /// Version of the checkpoint format this program writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = crate::format::CURRENT;
 
 /// The protocol's stage and progress.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -190,7 +190,14 @@ impl Checkpoint {
     /// state's consistency are checked; the program version is not (see
     /// [`Checkpoint::check_resumable`]).
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Checkpoint> {
-        let payload = decode_framed(bytes, MAGIC, FORMAT_VERSION, "checkpoint", name)?;
+        // A resume needs the program that wrote the checkpoint, so only this layout is read.
+        let (payload, _) = decode_framed(
+            bytes,
+            MAGIC,
+            FORMAT_VERSION..=FORMAT_VERSION,
+            "checkpoint",
+            name,
+        )?;
         Checkpoint::from_payload(payload).map_err(|e| Error::Other(format!("{name}: {e}")))
     }
 

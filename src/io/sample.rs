@@ -16,8 +16,9 @@ use std::path::Path;
 
 /// First bytes of a sample file.
 pub const MAGIC: &[u8] = b"GRAINFALL-SAMPLE\n";
-/// Version of the sample file format this program writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the sample file format this program writes; it reads this one and every
+/// earlier one (see [`crate::format`]).
+pub const FORMAT_VERSION: u32 = crate::format::CURRENT;
 
 /// A prepared sample.
 #[derive(Serialize, Deserialize)]
@@ -65,15 +66,16 @@ const KNOWN_MAGICS: [(&[u8], &str); 2] = [
     (crate::io::checkpoint::MAGIC, "a grainfall checkpoint"),
 ];
 
-/// Checks the frame of `bytes` (see [`encode_framed`]) and returns the payload. `what` names
-/// the kind of file ("sample", "checkpoint") and `name` the file, in errors.
+/// Checks the frame of `bytes` (see [`encode_framed`]) and returns the payload and its format
+/// version, one of `versions`. `what` names the kind of file ("sample", "checkpoint") and
+/// `name` the file, in errors.
 pub(crate) fn decode_framed<'a>(
     bytes: &'a [u8],
     magic: &[u8],
-    version: u32,
+    versions: std::ops::RangeInclusive<u32>,
     what: &str,
     name: &str,
-) -> Result<&'a [u8]> {
+) -> Result<(&'a [u8], u32)> {
     let err = |m: String| Error::Other(format!("{name}: {m}"));
     if bytes.len() < magic.len() || &bytes[..magic.len()] != magic {
         if bytes.is_empty() {
@@ -108,9 +110,14 @@ pub(crate) fn decode_framed<'a>(
         u64::from_le_bytes(b)
     };
     let found = u32_at(magic.len());
-    if found != version {
+    if !versions.contains(&found) {
+        let reads = if versions.start() == versions.end() {
+            format!("version {}", versions.end())
+        } else {
+            format!("versions {} to {}", versions.start(), versions.end())
+        };
         return Err(err(format!(
-            "{what} format version {found}; this grainfall ({}) reads version {version}",
+            "{what} format version {found}; this grainfall ({}) reads {reads}",
             env!("CARGO_PKG_VERSION")
         )));
     }
@@ -132,7 +139,7 @@ pub(crate) fn decode_framed<'a>(
     if fnv1a(payload) != sum {
         return Err(err("corrupt: checksum mismatch".into()));
     }
-    Ok(payload)
+    Ok((payload, found))
 }
 
 impl Sample {
@@ -147,8 +154,9 @@ impl Sample {
     /// consistency and the scenario validated, so a sample that decodes can be run.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Sample> {
         let err = |m: String| Error::Other(format!("{name}: {m}"));
-        let payload = decode_framed(bytes, MAGIC, FORMAT_VERSION, "sample", name)?;
-        Sample::from_payload(payload).map_err(|e| err(e.to_string()))
+        let (payload, version) = decode_framed(bytes, MAGIC, 1..=FORMAT_VERSION, "sample", name)?;
+        crate::format::reading(version, || Sample::from_payload(payload))
+            .map_err(|e| err(e.to_string()))
     }
 
     /// Decodes the payload of a sample file (no frame) and checks it; public for fuzzing the

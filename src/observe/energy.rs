@@ -24,6 +24,10 @@ pub struct EnergyReport {
     /// Energy the tangential springs gained from their stiffness changes so far (see
     /// [`crate::pipeline::EnergyLedger::stiffening`]).
     pub stiffening: f64,
+    /// Energy dissipated by tangential dashpots so far.
+    pub tangential_damping: f64,
+    /// Energy dissipated by rolling resistance so far.
+    pub rolling: f64,
 }
 
 impl EnergyReport {
@@ -35,7 +39,12 @@ impl EnergyReport {
     /// The balance that stays constant: mechanical + elastic + dissipated - wall work -
     /// spring stiffening.
     pub fn balance(&self) -> f64 {
-        self.mechanical() + self.elastic + self.damping + self.friction
+        self.mechanical()
+            + self.elastic
+            + self.damping
+            + self.friction
+            + self.tangential_damping
+            + self.rolling
             - self.wall_work
             - self.stiffening
     }
@@ -50,6 +59,8 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         friction: sim.ledger.friction,
         wall_work: sim.ledger.wall_work,
         stiffening: sim.ledger.stiffening,
+        tangential_damping: sim.ledger.tangential_damping,
+        rolling: sim.ledger.rolling,
         ..Default::default()
     };
     for i in 0..p.len() {

@@ -14,7 +14,8 @@ use super::simd::{all_bits_equal, run_blocks, Blocks, Lanes, Scalar, SimdPath, V
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
-    ContactInput, ContactModel, DashpotMass, History, NormalModel, TangentialModel,
+    ContactInput, ContactModel, DashpotMass, History, MindlinHistory, NormalModel, RollingModel,
+    TangentialDamping,
 };
 use crate::material::PairProps;
 
@@ -50,7 +51,22 @@ struct LawCtx {
     hooke: Option<f64>,
     /// 2 beta of a contact dashpot, and whether it uses the particle mass.
     dashpot: Option<(f64, bool)>,
+    /// The mass the dashpots use, where there is one (normal or Tsuji tangential): whether it
+    /// is the particle mass (else m*).
+    dash_mass: Option<bool>,
+    /// Whether there is a Mindlin spring at all.
     mindlin: bool,
+    /// Whether it is the paper's (displacement history, no rescaling, no dashpot): the law of
+    /// the paper's bits; else `law_general` with `flavour` and `tdamp`.
+    plain: bool,
+    flavour: MindlinHistory,
+    tdamp: TDamp,
+    /// The tangential dashpot forces (x, y, z columns, n each); null without one.
+    tdamp_out: [*mut f64; 3],
+    /// Constant-torque rolling resistance.
+    rolling: bool,
+    /// The rolling torques on the first body (x, y, z columns); null without rolling.
+    roll_out: [*mut f64; 3],
     /// Whether the second body's records are written: not for a wall, which has none, nor
     /// where the results are folded (see `ForceColumns`).
     second: bool,
@@ -74,10 +90,46 @@ impl LawCtx {
                 .damping
                 .contact_dashpot()
                 .map(|d| (2.0 * d.beta, d.mass == DashpotMass::Particle)),
-            mindlin: matches!(model.tangential, TangentialModel::Mindlin(_)),
+            dash_mass: match (model.damping.contact_dashpot(), model.tangential_damping) {
+                (Some(d), _) => Some(d.mass == DashpotMass::Particle),
+                (None, TangentialDamping::Tsuji(_)) => Some(false),
+                (None, _) => None,
+            },
+            mindlin: model.tangential.history().is_some(),
+            plain: model.plain_mindlin(),
+            flavour: model.tangential.history().unwrap_or_default(),
+            tdamp: match model.tangential_damping {
+                TangentialDamping::None => TDamp::None,
+                TangentialDamping::XGammat(x) => TDamp::XGammat(x),
+                TangentialDamping::Tsuji(_) => TDamp::Tsuji(model.tangential_two_beta()),
+            },
+            tdamp_out: [std::ptr::null_mut(); 3],
+            rolling: model.rolling == RollingModel::ConstantTorque,
+            roll_out: [std::ptr::null_mut(); 3],
             second: true,
         }
     }
+
+    /// Where the kernel writes, from `out`'s columns sized for this law.
+    fn with_outputs(self, o: super::Outputs) -> LawCtx {
+        LawCtx {
+            rec: o.rec,
+            damping: o.damping,
+            tdamp_out: o.tdamp,
+            roll_out: o.roll,
+            ..self
+        }
+    }
+}
+
+/// The tangential dashpot's form, as the kernel takes it.
+#[derive(Clone, Copy, Debug)]
+enum TDamp {
+    None,
+    /// eta_t = x eta_n.
+    XGammat(f64),
+    /// eta_t = (2 beta_t) sqrt(m k_t), with 2 beta_t.
+    Tsuji(f64),
 }
 
 /// Raw views of the sphere columns the kernels read (every column has `n` entries).
@@ -88,6 +140,7 @@ pub(super) struct SphereCols {
     omega: [*const f64; 3],
     radius: *const f64,
     mass: *const f64,
+    inertia: *const f64,
     material: *const u16,
     /// Number of spheres.
     n: usize,
@@ -103,6 +156,7 @@ impl SphereCols {
             omega: ro(c.omega),
             radius: c.radius,
             mass: c.mass,
+            inertia: c.inertia,
             material: c.material,
             n,
         }
@@ -117,6 +171,7 @@ impl SphereCols {
             omega: c3(&ps.omega),
             radius: ps.radius.as_ptr(),
             mass: ps.mass.as_ptr(),
+            inertia: ps.inertia.as_ptr(),
             material: ps.material.as_ptr(),
             n: ps.len(),
         }
@@ -134,6 +189,7 @@ pub(super) struct PairCtx {
     e_star: *const f64,
     friction: *const f64,
     kt_over_kn: *const f64,
+    rolling_friction: *const f64,
     law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
@@ -157,6 +213,8 @@ struct Alike {
     r_eff: f64,
     /// Mass of a contact dashpot (see `pair_geometry`), kg.
     m_dash: f64,
+    /// Reduced inertia I I / (I + I), kg m^2 (with rolling resistance; else 0).
+    i_red: f64,
 }
 
 impl Alike {
@@ -165,12 +223,21 @@ impl Alike {
     ///
     /// # Safety
     /// `s`'s radius and mass columns have `s.n` entries.
-    unsafe fn of(s: &SphereCols, path: SimdPath, dashpot: Option<(f64, bool)>) -> Option<Alike> {
+    unsafe fn of(s: &SphereCols, path: SimdPath, law: &LawCtx) -> Option<Alike> {
         let radius = std::slice::from_raw_parts(s.radius, s.n);
         let mass = std::slice::from_raw_parts(s.mass, s.n);
         let (&r, &m) = (radius.first()?, mass.first()?);
         if !(all_bits_equal(path, (radius, r)) && all_bits_equal(path, (mass, m))) {
             return None;
+        }
+        let mut i_red = 0.0;
+        if law.rolling {
+            let inertia = std::slice::from_raw_parts(s.inertia, s.n);
+            let i = inertia[0];
+            if !all_bits_equal(path, (inertia, i)) {
+                return None;
+            }
+            i_red = i * i / (i + i);
         }
         let sum = r + r;
         Some(Alike {
@@ -178,11 +245,12 @@ impl Alike {
             sum,
             sum2: sum * sum,
             r_eff: r * r / (r + r),
-            m_dash: match dashpot {
-                Some((_, true)) => 0.5 * (m + m),
-                Some((_, false)) => m * m / (m + m),
+            m_dash: match law.dash_mass {
+                Some(true) => 0.5 * (m + m),
+                Some(false) => m * m / (m + m),
                 None => 0.0,
             },
+            i_red,
         })
     }
 }
@@ -210,6 +278,7 @@ pub(super) struct WallCtx {
     e_star: *const f64,
     friction: *const f64,
     kt_over_kn: *const f64,
+    rolling_friction: *const f64,
     law: LawCtx,
 }
 
@@ -236,6 +305,11 @@ struct Geometry<S: Lanes> {
     e_star: V<S>,
     friction: V<S>,
     kt_over_kn: V<S>,
+    /// Spin of the first body less the second's, rad/s (with rolling resistance; else 0).
+    w_rel: V3<S>,
+    /// Reduced inertia, kg m^2, and rolling friction (with rolling resistance; else 0).
+    i_red: V<S>,
+    mu_r: V<S>,
 }
 
 /// Gathers the vectors at `idx` from x, y and z columns.
@@ -294,6 +368,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
             sum2: 0.0,
             r_eff: 0.0,
             m_dash: 0.0,
+            i_red: 0.0,
         }
     };
     // 1. geometry.
@@ -340,18 +415,28 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
     } else {
         let mi = gi::<S>(ii, near, c.s.mass);
         let mj = V::<S>(S::gather(c.s.mass, jj));
-        let m_dash = match c.law.dashpot {
-            Some((_, true)) => half * (mi + mj),
-            Some((_, false)) => mi * mj / (mi + mj),
+        let m_dash = match c.law.dash_mass {
+            Some(true) => half * (mi + mj),
+            Some(false) => mi * mj / (mi + mj),
             None => zero,
         };
         (ri * rj / (ri + rj), m_dash)
     };
-    let (e_star, friction, kt_over_kn) = if c.nmat == 1 {
+    let (w_rel, i_red) = if !c.law.rolling {
+        (V3::zero(), zero)
+    } else if ALIKE {
+        (wa - wb, V::splat(alike.i_red))
+    } else {
+        let ia = gi::<S>(ii, near, c.s.inertia);
+        let ib = V::<S>(S::gather(c.s.inertia, jj));
+        (wa - wb, ia * ib / (ia + ib))
+    };
+    let (e_star, friction, kt_over_kn, mu_r) = if c.nmat == 1 {
         (
             V::<S>::splat(*c.e_star),
             V::<S>::splat(*c.friction),
             V::<S>::splat(*c.kt_over_kn),
+            V::<S>::splat(*c.rolling_friction),
         )
     } else {
         // Several materials: the pair's row of the property table, looked up lane by lane.
@@ -366,6 +451,11 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
             V(S::gather(c.e_star, row)),
             V(S::gather(c.friction, row)),
             V(S::gather(c.kt_over_kn, row)),
+            if c.law.rolling {
+                V(S::gather(c.rolling_friction, row))
+            } else {
+                zero
+            },
         )
     };
     if let Some(t) = c.touched {
@@ -391,6 +481,9 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
         e_star,
         friction,
         kt_over_kn,
+        w_rel,
+        i_red,
+        mu_r,
     })
 }
 
@@ -410,6 +503,11 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
             }
             if !c.damping.is_null() {
                 S::store(c.damping.add(k), zero.0);
+            }
+            for p in c.tdamp_out.iter().chain(&c.roll_out) {
+                if !p.is_null() {
+                    S::store(p.add(k), zero.0);
+                }
             }
             set_zero_flags::<S>(c.zero, k, true);
         }
@@ -440,9 +538,10 @@ unsafe fn set_zero_flags<S: Lanes>(p: *mut u8, k: usize, zero: bool) {
 }
 
 /// The contact law for the `S::N` contacts at list position `k` of `c`'s columns: Hertz or
-/// Hooke, the optional contact dashpot, simplified Mindlin with its Coulomb cap, with branches
-/// as selects (a contact that does not touch is evaluated at zero overlap, which gives exactly
-/// the released history's stiffening source, and its outputs are set to zero).
+/// Hooke, the optional contact dashpot, simplified Mindlin with its Coulomb cap (or a variant
+/// with a tangential dashpot, [`law_general`]), the optional rolling torque, with branches as
+/// selects (a contact that does not touch is evaluated at zero overlap, which gives exactly the
+/// released history's stiffening source, and its outputs are set to zero).
 #[inline(always)]
 unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     let zero = V::<S>::splat(0.0);
@@ -459,6 +558,9 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         e_star,
         friction,
         kt_over_kn,
+        w_rel,
+        i_red,
+        mu_r,
     } = g;
     // 2. normal elastic force and stiffness.
     let (f_el, k_n) = match c.hooke {
@@ -474,14 +576,16 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     // 3. contact dashpot, total normal force clamped at zero.
     let v_n = rel.dot(n);
     let mut f_n = f_el;
+    let mut cn = zero;
     if let Some((two_beta, _)) = c.dashpot {
-        let cn = V::splat(two_beta) * (m_dash * k_n).sqrt();
+        cn = V::splat(two_beta) * (m_dash * k_n).sqrt();
         f_n = (f_el + cn * v_n).max(zero);
     }
     let mut force = n.scale(-f_n);
     let damping = f_n - f_el;
     // 4. simplified Mindlin with Coulomb cap (see `Mindlin::update`).
     let mut tangential = V3::<S>::zero();
+    let mut f_d = V3::<S>::zero();
     let (mut slip, mut stiff) = (zero, zero);
     if c.mindlin {
         let v_t = rel - n.scale(v_n);
@@ -499,26 +603,37 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
         let x_old = V3::select(len2.eq(zero), xi, rotated);
         let ds = v_t.scale(V::splat(c.dt));
-        let x_trial = x_old + ds;
-        let f_trial = x_trial.scale(-k_t);
-        let f2 = f_trial.norm2();
-        stiff = half * (k_t - k_old) * x_old.dot(x_trial);
-        let slide = f2.gt(f_max * f_max);
-        // Most blocks of a resting pile have no sliding lane: the cap (a division and a
-        // square root) is skipped for them, which leaves exactly the trial values the selects
-        // below would keep.
-        let (x, f) = if S::any(slide) {
-            let scale = f_max / f2.sqrt();
-            let x = V3::select(slide, x_trial.scale(scale), x_trial);
-            let f = V3::select(slide, f_trial.scale(scale), f_trial);
-            let d_slip = half * (x_old.scale(k_old) + x.scale(k_t)).dot(ds)
-                - half * k_t * x.norm2()
-                + half * k_old * x_old.norm2()
-                + stiff;
-            slip = V::select(slide, d_slip, zero);
-            (x, f)
+        let (x, f) = if c.plain {
+            let x_trial = x_old + ds;
+            let f_trial = x_trial.scale(-k_t);
+            let f2 = f_trial.norm2();
+            stiff = half * (k_t - k_old) * x_old.dot(x_trial);
+            let slide = f2.gt(f_max * f_max);
+            // Most blocks of a resting pile have no sliding lane: the cap (a division and a
+            // square root) is skipped for them, which leaves exactly the trial values the
+            // selects below would keep.
+            if S::any(slide) {
+                let scale = f_max / f2.sqrt();
+                let x = V3::select(slide, x_trial.scale(scale), x_trial);
+                let f = V3::select(slide, f_trial.scale(scale), f_trial);
+                let d_slip = half * (x_old.scale(k_old) + x.scale(k_t)).dot(ds)
+                    - half * k_t * x.norm2()
+                    + half * k_old * x_old.norm2()
+                    + stiff;
+                slip = V::select(slide, d_slip, zero);
+                (x, f)
+            } else {
+                (x_trial, f_trial)
+            }
         } else {
-            (x_trial, f_trial)
+            let eta = match c.tdamp {
+                TDamp::None => zero,
+                TDamp::XGammat(x) => V::splat(x) * cn,
+                TDamp::Tsuji(two_beta_t) => V::splat(two_beta_t) * (m_dash * k_t).sqrt(),
+            };
+            let t = law_general(c.flavour, touch, x_old, k_old, k_t, ds, v_t, eta, f_max);
+            (slip, stiff, f_d) = (t.slip, t.stiff, t.f_d);
+            (t.x, t.f)
         };
         // Touching: the new displacement; released this step: zero; apart before and after:
         // left as it was (zero, as the engine writes it).
@@ -532,7 +647,22 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         tangential = f;
     }
     let w = n.cross(tangential);
-    let ti = w.scale(li);
+    let (mut ti, mut tj) = (w.scale(li), w.scale(lj));
+    // 5. rolling resistance (see `rolling::constant_torque`).
+    let mut roll = V3::<S>::zero();
+    if c.rolling {
+        let w_r = w_rel - n.scale(w_rel.dot(n));
+        let wr = w_r.norm2().sqrt();
+        let m_max = mu_r * r_eff * f_n;
+        let m = if c.dt > 0.0 {
+            (i_red * wr / V::splat(c.dt)).min(m_max)
+        } else {
+            m_max
+        };
+        roll = V3::select(wr.gt(zero), w_r.scale(-(m / wr)), V3::zero());
+        ti = ti + roll;
+        tj = tj - roll;
+    }
     let on = |v: V<S>| V::select(touch, v, zero).0;
     let k_n = V(on(k_n));
     let count = V::select(k_n.gt(zero), V::splat(1.0), zero).0;
@@ -551,10 +681,20 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     S::store_records(c.rec.add(8 * k), rows(force, ti));
     // A wall has no record of its own; folded results leave the second body's unwritten.
     if c.second {
-        S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, w.scale(lj)));
+        S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, tj));
     }
     if !c.damping.is_null() {
         S::store(c.damping.add(k), on(damping));
+    }
+    if !c.tdamp_out[0].is_null() {
+        for (p, v) in c.tdamp_out.iter().zip([f_d.x, f_d.y, f_d.z]) {
+            S::store(p.add(k), on(v));
+        }
+    }
+    if !c.roll_out[0].is_null() {
+        for (p, v) in c.roll_out.iter().zip([roll.x, roll.y, roll.z]) {
+            S::store(p.add(k), on(v));
+        }
     }
     // Each contact's energies go to the running sum of its list position mod 8, in list order
     // within each (a block of N lanes starts at a multiple of N within the chunk, and the
@@ -567,6 +707,84 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         S::store(p, (V::<S>(S::load(p)) + v).0);
     }
     set_zero_flags::<S>(c.zero, k, false);
+}
+
+/// What [`law_general`] gives: the new history, the tangential force (spring and dashpot), the
+/// dashpot's share, and the (slip, stiffening) energies, J.
+struct General<S: Lanes> {
+    x: V3<S>,
+    f: V3<S>,
+    f_d: V3<S>,
+    slip: V<S>,
+    stiff: V<S>,
+}
+
+/// The Mindlin variants and the tangential dashpot: [`crate::contact::Mindlin::update_general`]
+/// lane by lane, operation for operation (see there for the energies), from the rotated
+/// history `x_old`, the old and new stiffness, the displacement increment `ds`, the tangential
+/// velocity `v_t`, the dashpot coefficient `eta` and the cap `f_max`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn law_general<S: Lanes>(
+    h: MindlinHistory,
+    touch: S::M,
+    x_old: V3<S>,
+    k_old: V<S>,
+    k_t: V<S>,
+    ds: V3<S>,
+    v_t: V3<S>,
+    eta: V<S>,
+    f_max: V<S>,
+) -> General<S> {
+    let zero = V::<S>::splat(0.0);
+    let half = V::<S>::splat(0.5);
+    let (f_prev, u0) = if h.force {
+        let u0 = V::select(k_old.gt(zero), half * x_old.norm2() / k_old, zero);
+        (x_old, u0)
+    } else {
+        (x_old.scale(-k_old), half * k_old * x_old.norm2())
+    };
+    let h0 = if h.rescale {
+        V3::select(k_t.lt(k_old), x_old.scale(k_t / k_old), x_old)
+    } else {
+        x_old
+    };
+    let (x_tr, f_tr, u_tr) = if h.force {
+        let f = V3::select(touch, h0 - ds.scale(k_t), V3::zero());
+        (f, f, V::select(touch, half * f.norm2() / k_t, zero))
+    } else {
+        let x = h0 + ds;
+        (x, x.scale(-k_t), half * k_t * x.norm2())
+    };
+    let stiff = u_tr - u0 + half * (f_prev + f_tr).dot(ds);
+    let f_d = v_t.scale(-eta);
+    let f_tot = f_tr + f_d;
+    let f2 = f_tot.norm2();
+    // A contact apart has f_max = 0 and f_tot = 0 (k_t and eta are 0): it never slides.
+    let slide = f2.gt(f_max * f_max);
+    let (x, f, slip) = if S::any(slide) {
+        let f = V3::select(slide, f_tot.scale(f_max / f2.sqrt()), f_tot);
+        let f_s = V3::select(slide, f - f_d, f_tr);
+        let (x, u1) = if h.force {
+            (V3::select(slide, f_s, x_tr), half * f_s.norm2() / k_t)
+        } else {
+            let nk = -k_t;
+            let xs = V3::new(f_s.x / nk, f_s.y / nk, f_s.z / nk);
+            let x = V3::select(slide, xs, x_tr);
+            (x, half * k_t * x.norm2())
+        };
+        let d = u_tr - u1 + half * (f_tr - f_s).dot(ds);
+        (x, f, V::select(slide, d, zero))
+    } else {
+        (x_tr, f_tot, zero)
+    };
+    General {
+        x,
+        f,
+        f_d,
+        slip,
+        stiff,
+    }
 }
 
 impl Blocks for PairCtx {
@@ -794,11 +1012,12 @@ pub(super) unsafe fn pair_job_on<'a>(
     let nmat = tables.n;
     let law = LawCtx::of(model, dt);
     // SAFETY: `s` has `np` spheres (the caller's guarantee).
-    let alike = Alike::of(&s, path, law.dashpot);
+    let alike = Alike::of(&s, path, &law);
     out.resize(n);
-    // Alike spheres have the same lever arm on both sides of a contact, bit for bit.
-    out.fold(fold && alike.is_some());
-    let (rec, damping) = out.outputs_mut(law.dashpot.is_some());
+    // Alike spheres have the same lever arm on both sides of a contact, bit for bit; a
+    // rolling torque is not the same on both.
+    out.fold(fold && alike.is_some() && !law.rolling);
+    let outputs = out.outputs_mut(model);
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -807,6 +1026,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         e_star: tables.e_star.as_ptr(),
         friction: tables.friction.as_ptr(),
         kt_over_kn: tables.kt_over_kn.as_ptr(),
+        rolling_friction: tables.rolling_friction.as_ptr(),
         law: LawCtx {
             hist: [
                 hist.x.as_mut_ptr(),
@@ -814,13 +1034,12 @@ pub(super) unsafe fn pair_job_on<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
-            rec,
             n: out.len(),
-            damping,
             zero: out.zero.as_mut_ptr(),
             second: !out.folded,
             ..law
-        },
+        }
+        .with_outputs(outputs),
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
@@ -904,11 +1123,12 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let wv = gather3::<S>(c.wall_vel, ww);
     let rel = (va - wv) + wa.scale(li).cross(n);
     let m = V::<S>(S::gather(c.s.mass, ii));
-    let (e_star, friction, kt_over_kn) = if c.uniform {
+    let (e_star, friction, kt_over_kn, mu_r) = if c.uniform {
         (
             V::<S>::splat(*c.e_star),
             V::<S>::splat(*c.friction),
             V::<S>::splat(*c.kt_over_kn),
+            V::<S>::splat(*c.rolling_friction),
         )
     } else {
         let mut row = [0u32; 8];
@@ -921,7 +1141,17 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
             V(S::gather(c.e_star, row)),
             V(S::gather(c.friction, row)),
             V(S::gather(c.kt_over_kn, row)),
+            if c.law.rolling {
+                V(S::gather(c.rolling_friction, row))
+            } else {
+                zero
+            },
         )
+    };
+    let (w_rel, i_red) = if c.law.rolling {
+        (wa, V(S::gather(c.s.inertia, ii)))
+    } else {
+        (V3::zero(), zero)
     };
     law::<S>(
         &c.law,
@@ -938,6 +1168,9 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
             e_star,
             friction,
             kt_over_kn,
+            w_rel,
+            i_red,
+            mu_r,
         },
     );
 }
@@ -1006,7 +1239,7 @@ pub(super) fn wall_job<'a>(
     let w = &*scratch;
     out.resize(n);
     let law = LawCtx::of(model, dt);
-    let (rec, damping) = out.outputs_mut(law.dashpot.is_some());
+    let outputs = out.outputs_mut(model);
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -1029,6 +1262,7 @@ pub(super) fn wall_job<'a>(
         e_star: unsafe { tables.wall_e_star.as_ptr().add(row0) },
         friction: unsafe { tables.wall_friction.as_ptr().add(row0) },
         kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
+        rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
         law: LawCtx {
             hist: [
                 hist.x.as_mut_ptr(),
@@ -1036,13 +1270,12 @@ pub(super) fn wall_job<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
-            rec,
             n: out.len(),
-            damping,
             zero: out.zero.as_mut_ptr(),
             second: false,
             ..law
-        },
+        }
+        .with_outputs(outputs),
     };
     assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);
     partials.clear();
@@ -1120,13 +1353,19 @@ pub(crate) fn wall_force_reference(
         m_eff: m,
         m_particle: m,
         props: *tables.wall(ps.material[i], wall.material),
+        rel_spin: ps.omega(i),
+        i_red: ps.inertia[i],
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;
     acc[1] += out.stiffening_energy;
+    let mut ti = n.cross(out.tangential) * li;
+    if model.rolling != RollingModel::None {
+        ti += out.rolling_torque;
+    }
     ContactForce {
         force: out.force,
-        torque: [n.cross(out.tangential) * li, Vec3::ZERO],
+        torque: [ti, Vec3::ZERO],
         stiffness: out.stiffness,
         damping: out.damping_force,
     }
@@ -1163,6 +1402,7 @@ pub fn pair_force_reference(
     let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     let rel = ps.vel(i) - ps.vel(j) + (ps.omega(i) * li + ps.omega(j) * lj).cross(n);
     let (mi, mj) = (ps.mass[i], ps.mass[j]);
+    let (ia, ib) = (ps.inertia[i], ps.inertia[j]);
     let input = ContactInput {
         normal: n,
         overlap,
@@ -1171,14 +1411,20 @@ pub fn pair_force_reference(
         m_eff: mi * mj / (mi + mj),
         m_particle: 0.5 * (mi + mj),
         props: *props,
+        rel_spin: ps.omega(i) - ps.omega(j),
+        i_red: ia * ib / (ia + ib),
     };
     let out = model.evaluate(&input, xi, dt);
     acc[0] += out.slip_energy;
     acc[1] += out.stiffening_energy;
     let w = n.cross(out.tangential);
+    let mut torque = [w * li, w * lj];
+    if model.rolling != RollingModel::None {
+        torque = [torque[0] + out.rolling_torque, torque[1] - out.rolling_torque];
+    }
     ContactForce {
         force: out.force,
-        torque: [w * li, w * lj],
+        torque,
         stiffness: out.stiffness,
         damping: out.damping_force,
     }
@@ -1191,6 +1437,47 @@ mod tests {
     use crate::material::Material;
     use crate::team::Team;
     use rand::{RngExt, SeedableRng};
+
+    /// The laws the kernel tests run: each damping model with the paper's tangential law,
+    /// then the Mindlin variants, tangential dashpots and rolling resistance.
+    fn test_models() -> Vec<(String, ContactModel)> {
+        use crate::contact::{RollingModel, TangentialDamping, TangentialModel};
+        let d = |name: &str| DampingModel::from_name(name, 0.3).unwrap();
+        let t = |name: &str| TangentialModel::from_name(name).unwrap();
+        let mut v: Vec<(String, ContactModel)> = ["paper", "tsuji", "tsuji-particle-mass"]
+            .map(|name| {
+                (
+                    name.to_string(),
+                    ContactModel {
+                        damping: d(name),
+                        ..Default::default()
+                    },
+                )
+            })
+            .into();
+        for (damping, tangential, td, rolling) in [
+            ("tsuji", "mindlin", TangentialDamping::XGammat(0.7), RollingModel::None),
+            ("paper", "mindlin", TangentialDamping::Tsuji(None), RollingModel::None),
+            ("tsuji-particle-mass", "mindlin", TangentialDamping::Tsuji(Some(0.2)), RollingModel::None),
+            ("tsuji", "mindlin_rescale", TangentialDamping::None, RollingModel::None),
+            ("paper", "mindlin/force", TangentialDamping::None, RollingModel::None),
+            ("tsuji", "mindlin_rescale/force", TangentialDamping::XGammat(1.0), RollingModel::None),
+            ("paper", "mindlin", TangentialDamping::None, RollingModel::ConstantTorque),
+            ("tsuji", "mindlin/force", TangentialDamping::Tsuji(None), RollingModel::ConstantTorque),
+            ("tsuji", "frictionless", TangentialDamping::None, RollingModel::ConstantTorque),
+        ] {
+            let model = ContactModel {
+                damping: d(damping),
+                tangential: t(tangential),
+                tangential_damping: td,
+                rolling,
+                ..Default::default()
+            };
+            model.check().unwrap();
+            v.push((format!("{damping} {tangential} {td:?} {rolling:?}"), model));
+        }
+        v
+    }
 
     /// `n` contact histories: 70% live (a tangential displacement of up to 5 um and a
     /// stiffness of 1e5..1.1e6 N/m), the rest empty.
@@ -1325,7 +1612,8 @@ mod tests {
 
     fn kernel_matches_the_scalar_law(alike: bool) {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(42);
-        let al = Material::paper_aluminium();
+        let mut al = Material::paper_aluminium();
+        al.rolling_friction = 0.05;
         let mut ps = ParticleSet::new();
         let n = 203;
         for _ in 0..n {
@@ -1345,7 +1633,13 @@ mod tests {
             ps.set_omega(s, Vec3::new(100.0 * r(), 100.0 * r(), 100.0 * r()));
         }
         // SAFETY: the columns of `ps`, which has n spheres.
-        let constants = unsafe { Alike::of(&SphereCols::of(&ps), SimdPath::Scalar, None) };
+        let constants = unsafe {
+            Alike::of(
+                &SphereCols::of(&ps),
+                SimdPath::Scalar,
+                &LawCtx::of(&ContactModel::default(), 0.0),
+            )
+        };
         assert!(
             constants.is_some() == alike,
             "the kernel's constants where one radius"
@@ -1362,11 +1656,7 @@ mod tests {
         }
         let hist0 = random_histories(&mut rng, pi.len());
         let dt = 2.7e-5;
-        for damping in ["paper", "tsuji", "tsuji-particle-mass"] {
-            let model = ContactModel {
-                damping: DampingModel::from_name(damping, 0.3).unwrap(),
-                ..Default::default()
-            };
+        for (damping, model) in test_models() {
             let mut tables = PropTables::default();
             tables.refresh(std::slice::from_ref(&al));
             let props = PairProps::between(&al, &al);
@@ -1403,7 +1693,8 @@ mod tests {
                         want_marks[pj[k] as usize] = 1;
                     }
                 }
-                assert!(out.folded() == alike, "{damping}, {path:?}: folding");
+                let folds = alike && model.rolling == crate::contact::RollingModel::None;
+                assert!(out.folded() == folds, "{damping}, {path:?}: folding");
                 let got_marks: Vec<u8> = marks.iter().map(|m| m.load(Ordering::Relaxed)).collect();
                 assert!(
                     got_marks == want_marks,
@@ -1439,7 +1730,9 @@ mod tests {
     fn batched_wall_kernel_matches_the_scalar_law_bit_for_bit() {
         use crate::walls::{Wall, WallMaterial};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
-        let mats = [Material::paper_aluminium(), Material::paper_steel()];
+        let mut mats = [Material::paper_aluminium(), Material::paper_steel()];
+        mats[0].rolling_friction = 0.05;
+        mats[1].rolling_friction = 0.02;
         // One material and walls alike: the uniform path; then a rigid wall; then two materials.
         for (nmat, rigid_wall) in [(1usize, false), (1, true), (2, true)] {
             let mut walls = WallSet::default();
@@ -1492,11 +1785,7 @@ mod tests {
             let dt = 2.7e-5;
             let mut tables = PropTables::default();
             tables.refresh(&mats[..nmat]);
-            for damping in ["paper", "tsuji", "tsuji-particle-mass"] {
-                let model = ContactModel {
-                    damping: DampingModel::from_name(damping, 0.3).unwrap(),
-                    ..Default::default()
-                };
+            for (damping, model) in test_models() {
                 let (want, want_hist, want_acc) = reference_pass(wp.len(), &hist0, |k, h, acc| {
                     let (i, w) = (wp[k] as usize, ww[k] as usize);
                     wall_force_reference(&model, &tables, &ps, &walls, i, w, h, dt, acc)

@@ -81,6 +81,12 @@ pub struct EnergyLedger {
     /// Energy the tangential springs gained because their stiffness follows the contact
     /// radius (simplified Mindlin is not conservative), J; a source term of the balance.
     pub stiffening: f64,
+    /// Energy taken by tangential dashpots, J.
+    #[serde(default, with = "crate::format::since_v2")]
+    pub tangential_damping: f64,
+    /// Energy taken by rolling resistance, J.
+    #[serde(default, with = "crate::format::since_v2")]
+    pub rolling: f64,
 }
 
 /// Force of one contact, as computed in the per-contact pass.
@@ -105,11 +111,13 @@ pub(crate) struct PropTables {
     e_star: Vec<f64>,
     friction: Vec<f64>,
     kt_over_kn: Vec<f64>,
+    rolling_friction: Vec<f64>,
     walls: Vec<[PairProps; 2]>,
     /// Sphere–wall pairs as columns for the batched kernel: row 2 a + [`PropTables::wall_row`].
     wall_e_star: Vec<f64>,
     wall_friction: Vec<f64>,
     wall_kt_over_kn: Vec<f64>,
+    wall_rolling_friction: Vec<f64>,
 }
 
 impl PropTables {
@@ -122,16 +130,19 @@ impl PropTables {
         self.e_star.clear();
         self.friction.clear();
         self.kt_over_kn.clear();
+        self.rolling_friction.clear();
         self.walls.clear();
         self.wall_e_star.clear();
         self.wall_friction.clear();
         self.wall_kt_over_kn.clear();
+        self.wall_rolling_friction.clear();
         for a in materials {
             for b in materials {
                 let p = PairProps::between(a, b);
                 self.e_star.push(p.e_star);
                 self.friction.push(p.friction);
                 self.kt_over_kn.push(p.kt_over_kn);
+                self.rolling_friction.push(p.rolling_friction);
             }
             let w = [
                 PairProps::between(a, a),
@@ -141,6 +152,7 @@ impl PropTables {
                 self.wall_e_star.push(p.e_star);
                 self.wall_friction.push(p.friction);
                 self.wall_kt_over_kn.push(p.kt_over_kn);
+                self.wall_rolling_friction.push(p.rolling_friction);
             }
             self.walls.push(w);
         }
@@ -209,6 +221,21 @@ pub struct ForceColumns {
     /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
     /// Cleared whenever anything else writes the results.
     zero: Vec<u8>,
+    /// Force of the tangential dashpot on the first body (x, y, z; n each, or empty without
+    /// one), N: its work is taken with the end-of-step velocities.
+    tdamp: [Vec<f64>; 3],
+    /// Rolling resistance torque on the first body (x, y, z; n each, or empty), N m.
+    roll: [Vec<f64>; 3],
+}
+
+/// Where the kernels write (see [`ForceColumns::outputs_mut`]); a null pointer for a column
+/// the law does not have.
+#[derive(Clone, Copy)]
+pub(crate) struct Outputs {
+    rec: *mut f64,
+    damping: *mut f64,
+    tdamp: [*mut f64; 3],
+    roll: [*mut f64; 3],
 }
 
 impl PartialEq for ForceColumns {
@@ -240,6 +267,22 @@ impl ForceColumns {
     #[inline]
     pub fn damping(&self, k: usize) -> f64 {
         self.damping[k]
+    }
+    /// Contact `k`'s tangential dashpot force on its first body, N (zero without one).
+    #[inline]
+    pub fn tangential_damping(&self, k: usize) -> Vec3 {
+        match &self.tdamp {
+            [x, y, z] if x.len() == self.len() => Vec3::new(x[k], y[k], z[k]),
+            _ => Vec3::ZERO,
+        }
+    }
+    /// Contact `k`'s rolling resistance torque on its first body, N m (zero without one).
+    #[inline]
+    pub fn rolling_torque(&self, k: usize) -> Vec3 {
+        match &self.roll {
+            [x, y, z] if x.len() == self.len() => Vec3::new(x[k], y[k], z[k]),
+            _ => Vec3::ZERO,
+        }
     }
     /// The force of contact `k` on its first body, N.
     #[inline]
@@ -292,6 +335,9 @@ impl ForceColumns {
         self.rec.clear();
         self.rec.resize(2 * n, Record::default());
         self.damping.resize(n, 0.0);
+        for c in self.tdamp.iter_mut().chain(&mut self.roll) {
+            c.clear();
+        }
         // Nothing is known to be zero any more.
         self.zero.clear();
         self.zero.resize(n, 0);
@@ -305,10 +351,13 @@ impl ForceColumns {
         }
         self.folded = folded;
     }
-    /// Where the kernels write: the records (2 n) as f64s, and the dashpot forces (n), for a
-    /// law with a dashpot or not. Without one the dashpot forces are zero: they are set so
-    /// once, and the pointer to them is null (the kernel writes none).
-    fn outputs_mut(&mut self, dashpot: bool) -> (*mut f64, *mut f64) {
+    /// Where the kernels write for `model`: the records (2 n) as f64s, the dashpot forces (n),
+    /// and the tangential dashpot forces and rolling torques (3 n each) where the law has them.
+    /// Without a dashpot the dashpot forces are zero: they are set so once, and the pointer to
+    /// them is null (the kernel writes none). The tangential and rolling columns exist only
+    /// while the law has them (made anew, with nothing known to be zero, when it gets them).
+    fn outputs_mut(&mut self, model: &ContactModel) -> Outputs {
+        let dashpot = model.damping.contact_dashpot().is_some();
         let damping = if dashpot {
             self.damping_zero = false;
             self.damping.as_mut_ptr()
@@ -319,7 +368,37 @@ impl ForceColumns {
             }
             std::ptr::null_mut()
         };
-        (self.rec.as_mut_ptr() as *mut f64, damping)
+        let n = self.len();
+        let columns = |cols: &mut [Vec<f64>; 3], on: bool, zero: &mut Vec<u8>| {
+            if !on {
+                cols.iter_mut().for_each(Vec::clear);
+                return [std::ptr::null_mut(); 3];
+            }
+            if cols[0].len() != n {
+                cols.iter_mut().for_each(|c| {
+                    c.clear();
+                    c.resize(n, 0.0);
+                });
+                zero.fill(0);
+            }
+            [0, 1, 2].map(|a| cols[a].as_mut_ptr())
+        };
+        let tdamp = columns(
+            &mut self.tdamp,
+            model.tangential_damping.is_some() && model.tangential.history().is_some(),
+            &mut self.zero,
+        );
+        let roll = columns(
+            &mut self.roll,
+            model.rolling != crate::contact::RollingModel::None,
+            &mut self.zero,
+        );
+        Outputs {
+            rec: self.rec.as_mut_ptr() as *mut f64,
+            damping,
+            tdamp,
+            roll,
+        }
     }
 }
 
@@ -611,8 +690,9 @@ impl Pipeline {
 
     /// The sphere–wall results summed into the walls' forces, in wall-pair order; then
     /// whether this step's gather also does the next step's drift (`go_on`, the caller's
-    /// answer, and neither a contact dashpot, whose work is taken from end-of-step
-    /// velocities, nor an adaptive dt, which changes after the step): its references if so.
+    /// answer, and neither a contact dashpot, a tangential dashpot nor rolling resistance,
+    /// whose work is taken from end-of-step velocities, nor an adaptive dt, which changes
+    /// after the step): its references if so.
     fn wall_totals(
         &self,
         walls: &mut WallSet,
@@ -628,7 +708,7 @@ impl Pipeline {
         for (k, &w) in wall_w.iter().enumerate() {
             walls.walls[w as usize].force -= self.wall_forces.force(k);
         }
-        let drift_next = go_on && model.damping.contact_dashpot().is_none() && !self.track_dt;
+        let drift_next = go_on && !model.needs_end_velocities() && !self.track_dt;
         drift_next.then(|| self.drift_refs(n, pos_at_build))
     }
 
@@ -840,6 +920,11 @@ impl Pipeline {
             if model.damping.contact_dashpot().is_some() {
                 damp += self.dashpot_work(particles, walls, contacts);
             }
+            if model.tangential_damping.is_some() || model.rolling != crate::contact::RollingModel::None {
+                let [t, r] = self.tangential_rolling_work(particles, walls, contacts);
+                ledger.tangential_damping += t * dt;
+                ledger.rolling += r * dt;
+            }
             for p in &self.partial_p {
                 damp += p;
             }
@@ -883,5 +968,43 @@ impl Pipeline {
             }
         }
         sum
+    }
+
+    /// Energy taken by tangential dashpots and by rolling resistance in the step just
+    /// finished, J / dt each: each dashpot force against the end-of-step relative velocity of
+    /// the contact points, each rolling torque against the end-of-step relative spin (exact
+    /// under velocity Verlet, as for the normal dashpot).
+    fn tangential_rolling_work(&self, ps: &ParticleSet, walls: &WallSet, c: &ContactSet) -> [f64; 2] {
+        let (mut t, mut r) = (0.0, 0.0);
+        let pf = &self.pair_forces;
+        for k in 0..pf.len() {
+            let (fd, m) = (pf.tangential_damping(k), pf.rolling_torque(k));
+            if fd == Vec3::ZERO && m == Vec3::ZERO {
+                continue;
+            }
+            let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
+            let d = ps.pos(j) - ps.pos(i);
+            let dist = d.norm();
+            let n = d * (1.0 / dist);
+            let overlap = ps.radius[i] + ps.radius[j] - dist;
+            let (li, lj) = (ps.radius[i] - 0.5 * overlap, ps.radius[j] - 0.5 * overlap);
+            let v = ps.vel(i) - ps.vel(j) + (ps.omega(i) * li + ps.omega(j) * lj).cross(n);
+            t -= fd.dot(v);
+            r -= m.dot(ps.omega(i) - ps.omega(j));
+        }
+        let wf = &self.wall_forces;
+        for k in 0..wf.len() {
+            let (fd, m) = (wf.tangential_damping(k), wf.rolling_torque(k));
+            if fd == Vec3::ZERO && m == Vec3::ZERO {
+                continue;
+            }
+            let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
+            let n = -w.normal;
+            let li = ps.radius[i] - (ps.radius[i] - w.distance(ps.pos(i)));
+            let v = ps.vel(i) - w.velocity + (ps.omega(i) * li).cross(n);
+            t -= fd.dot(v);
+            r -= m.dot(ps.omega(i));
+        }
+        [t, r]
     }
 }

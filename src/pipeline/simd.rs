@@ -819,6 +819,11 @@ impl<S: Lanes> V<S> {
     pub fn max(self, o: Self) -> Self {
         V(S::select(S::gt(self.0, o.0), self.0, o.0))
     }
+    /// `if self < o { self } else { o }`.
+    #[inline(always)]
+    pub fn min(self, o: Self) -> Self {
+        V(S::select(S::lt(self.0, o.0), self.0, o.0))
+    }
     /// Lane-wise `self > o`.
     #[inline(always)]
     pub fn gt(self, o: Self) -> S::M {

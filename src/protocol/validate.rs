@@ -232,6 +232,7 @@ pub fn material(name: &str, e: f64, nu: f64, density: f64, friction: f64) -> Mat
         poisson: nu,
         density,
         friction,
+        rolling_friction: 0.0,
     }
 }
 
