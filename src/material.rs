@@ -146,6 +146,13 @@ impl Material {
         Ok(self)
     }
 
+    /// This material with the rolling friction `mu_r` where given, validated.
+    pub fn with_rolling_friction(mut self, mu_r: Option<f64>) -> Result<Material> {
+        self.rolling_friction = mu_r.unwrap_or(self.rolling_friction);
+        self.validate()?;
+        Ok(self)
+    }
+
     /// Young's modulus E = 2 G (1 + nu), Pa.
     pub fn young(&self) -> f64 {
         2.0 * self.shear_modulus * (1.0 + self.poisson)

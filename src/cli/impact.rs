@@ -88,6 +88,8 @@ pub struct ImpactArgs {
     /// Sphere targets: hold the target fixed.
     #[arg(long)]
     target_fixed: bool,
+    #[command(flatten)]
+    contact: super::contact::ContactArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -132,6 +134,9 @@ fn spec_of(a: &ImpactArgs) -> Result<ImpactSpec> {
     let mut material = base
         .with_overrides(shear, a.poisson, a.density, a.friction)
         .map_err(|e| anyhow!("--{e}"))?;
+    material = material
+        .with_rolling_friction(a.contact.rolling_friction)
+        .map_err(|e| anyhow!("--{e}"))?;
     if overridden {
         material.name = format!("custom (from {})", material.name);
     }
@@ -148,6 +153,17 @@ fn spec_of(a: &ImpactArgs) -> Result<ImpactSpec> {
     spec.spin = a.spin_rad_s;
     spec.radius = a.radius_mm * 1e-3;
     spec.damping = damping;
+    spec.contact = a
+        .contact
+        .options(spec.contact)
+        .map_err(|e| anyhow!("--{e}"))?;
+    grainfall::ContactModel {
+        damping,
+        ..Default::default()
+    }
+    .with_options(spec.contact)
+    .check()
+    .map_err(|e| anyhow!("--{e}"))?;
     spec.wall = wall;
     spec.dt = a.dt_s;
     if let Some(d) = a.target_density {
@@ -211,6 +227,11 @@ pub fn run(a: ImpactArgs) -> Result<()> {
     println!(
         "  peak force         {:.6e} N   (Hertz {:.6e} N)",
         r.max_force_n, r.hertz.max_force_n
+    );
+    let d = &r.dissipation;
+    println!(
+        "  dissipated         damping {:.4e} J, friction {:.4e} J, tangential dashpot {:.4e} J, rolling {:.4e} J",
+        d.damping_j, d.friction_j, d.tangential_damping_j, d.rolling_j
     );
     println!("  dt {:.3e} s, {} steps", r.dt_s, r.steps);
     Ok(())

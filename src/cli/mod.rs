@@ -3,6 +3,7 @@
 
 mod bench;
 mod calibrate;
+mod contact;
 mod figures;
 mod impact;
 mod packing;

@@ -220,6 +220,8 @@ pub struct DropArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = parse_threads)]
     threads: Option<usize>,
     #[command(flatten)]
+    contact: super::contact::ContactArgs,
+    #[command(flatten)]
     checkpoint: CheckpointArgs,
 }
 
@@ -507,6 +509,7 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
         sc.timestep.adaptive = true;
         sc.timestep.max_fraction = f;
     }
+    a.contact.apply(&mut sc);
     a.checkpoint.apply(&mut sc);
     sc.name = a
         .name

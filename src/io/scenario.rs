@@ -86,6 +86,9 @@ pub struct MaterialSection {
     pub friction: Option<f64>,
     /// Friction in preparation phase 1 (default 0.01).
     pub friction_preparation: f64,
+    /// Rolling friction mu_r, for `physics.rolling` (default: the base's, 0).
+    #[serde(with = "crate::format::since_v2")]
+    pub rolling_friction: Option<f64>,
 }
 
 /// `[particles]`.
@@ -145,6 +148,28 @@ pub struct PhysicsSection {
     /// Worker threads (0: automatic, one per 1000 spheres, at most one per core; default 0).
     /// Results do not depend on it.
     pub threads: usize,
+    /// Tangential law: mindlin, mindlin_rescale, mindlin/force, mindlin_rescale/force,
+    /// frictionless (default mindlin, the paper's).
+    #[serde(with = "crate::format::since_v2")]
+    pub tangential: String,
+    /// Tangential dashpot: none, x_gammat (LAMMPS: x_gammat times the normal dashpot's
+    /// coefficient; needs damping = tsuji), tsuji (EDEM: 2 beta_t sqrt(m* k_t)) (default none).
+    #[serde(with = "crate::format::since_v2")]
+    pub tangential_damping: String,
+    /// LAMMPS' x_gammat, eta_t / eta_n (>= 0; default 1), for tangential_damping = x_gammat.
+    #[serde(with = "crate::format::since_v2")]
+    pub x_gammat: f64,
+    /// beta_t of tangential_damping = tsuji (0 ..= 1; default: `beta`).
+    #[serde(with = "crate::format::since_v2")]
+    pub tangential_beta: Option<f64>,
+    /// Tangential restitution e for tangential_damping = tsuji, instead of tangential_beta:
+    /// beta_t = sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2) (0 < e <= 1).
+    #[serde(with = "crate::format::since_v2")]
+    pub tangential_restitution: Option<f64>,
+    /// Rolling resistance: none, constant-torque (torque mu_r R* F_n against the rolling,
+    /// mu_r = material.rolling_friction) (default none).
+    #[serde(with = "crate::format::since_v2")]
+    pub rolling: String,
 }
 
 /// `[preparation]`.
@@ -314,6 +339,7 @@ impl Default for MaterialSection {
             density_kg_m3: None,
             friction: None,
             friction_preparation: 0.01,
+            rolling_friction: None,
         }
     }
 }
@@ -350,6 +376,12 @@ impl Default for PhysicsSection {
             damping_preparation: None,
             mass_scaling: 1000.0,
             threads: 0,
+            tangential: "mindlin".into(),
+            tangential_damping: "none".into(),
+            x_gammat: 1.0,
+            tangential_beta: None,
+            tangential_restitution: None,
+            rolling: "none".into(),
         }
     }
 }
@@ -598,6 +630,93 @@ impl Scenario {
         if ph.threads > 1024 {
             return bad("physics.threads", ph.threads, "0 ..= 1024");
         }
+        // The contact sub-models: each keyword and number, then whether they fit the damping
+        // of the drop and of the preparation.
+        let word = |field: &str, given: &str, table: &[(&str, &[&str], &str)]| {
+            let allowed = table.iter().map(|m| m.0).collect::<Vec<_>>().join(", ");
+            Box::new(ValidationError::new(
+                field,
+                given,
+                &allowed,
+                format!("'{given}' is not one of: {allowed}"),
+            ))
+        };
+        if crate::contact::TangentialModel::from_name(&ph.tangential).is_err() {
+            return Err(word(
+                "physics.tangential",
+                &ph.tangential,
+                crate::contact::tangential::TANGENTIAL_MODELS,
+            ));
+        }
+        if crate::contact::RollingModel::from_name(&ph.rolling).is_err() {
+            return Err(word(
+                "physics.rolling",
+                &ph.rolling,
+                crate::contact::rolling::ROLLING_MODELS,
+            ));
+        }
+        let td = crate::contact::tangential_damping::TANGENTIAL_DAMPING_MODELS;
+        if !td
+            .iter()
+            .any(|m| m.0 == ph.tangential_damping || m.1.contains(&ph.tangential_damping.as_str()))
+        {
+            return Err(word("physics.tangential_damping", &ph.tangential_damping, td));
+        }
+        if !(ph.x_gammat.is_finite() && ph.x_gammat >= 0.0) {
+            return bad("physics.x_gammat", ph.x_gammat, ">= 0");
+        }
+        if let Some(b) = ph.tangential_beta {
+            if !(b.is_finite() && (0.0..=1.0).contains(&b)) {
+                return bad("physics.tangential_beta", b, "0 <= beta <= 1");
+            }
+            if ph.tangential_restitution.is_some() {
+                return bad(
+                    "physics.tangential_beta",
+                    b,
+                    "absent when physics.tangential_restitution is given (one of the two)",
+                );
+            }
+        }
+        if let Some(e) = ph.tangential_restitution {
+            if !(e.is_finite() && e > 0.0 && e <= 1.0) {
+                return bad("physics.tangential_restitution", e, "0 < e <= 1");
+            }
+        }
+        if let Some(mu_r) = self.material.rolling_friction {
+            if !(mu_r.is_finite() && mu_r >= 0.0) {
+                return bad("material.rolling_friction", mu_r, ">= 0");
+            }
+        }
+        let opts = self.contact_options().map_err(|e| {
+            Box::new(ValidationError::range(
+                "physics.tangential_damping",
+                &ph.tangential_damping,
+                &e.to_string(),
+            ))
+        })?;
+        for (field, damping) in [
+            ("physics.damping", DampingModel::from_name(&ph.damping, ph.beta)),
+            (
+                "physics.damping_preparation",
+                DampingModel::from_name(
+                    ph.damping_preparation.as_deref().unwrap_or(&ph.damping),
+                    ph.beta_preparation,
+                ),
+            ),
+        ] {
+            let model = crate::contact::ContactModel {
+                damping: damping.unwrap_or_default(),
+                ..Default::default()
+            }
+            .with_options(opts);
+            if let Err(e) = model.check() {
+                return bad(
+                    "physics.tangential_damping",
+                    &ph.tangential_damping,
+                    &format!("{e} (with {field})"),
+                );
+            }
+        }
         let pr = &self.preparation;
         if !(pr.ratio_target.is_finite() && pr.ratio_target > 0.0 && pr.ratio_target < 1.0) {
             return bad("preparation.ratio_target", pr.ratio_target, "0 < ratio < 1");
@@ -709,7 +828,8 @@ impl Scenario {
         let m = &self.material;
         let mat = Material::by_name(&m.base)
             .ok_or_else(|| crate::Error::param("material.base", &m.base, "aluminium or steel"))?
-            .with_overrides(m.shear_modulus_pa, m.poisson, m.density_kg_m3, m.friction)?;
+            .with_overrides(m.shear_modulus_pa, m.poisson, m.density_kg_m3, m.friction)?
+            .with_rolling_friction(m.rolling_friction)?;
         Ok(mat)
     }
 
@@ -720,6 +840,22 @@ impl Scenario {
             "rigid" => Some(WallMaterial::Rigid),
             _ => None,
         }
+    }
+
+    /// The contact sub-models of `[physics]` (tangential law, tangential dashpot, rolling
+    /// resistance).
+    pub fn contact_options(&self) -> crate::Result<crate::contact::ContactOptions> {
+        let ph = &self.physics;
+        Ok(crate::contact::ContactOptions {
+            tangential: crate::contact::TangentialModel::from_name(&ph.tangential)?,
+            tangential_damping: crate::contact::TangentialDamping::from_name(
+                &ph.tangential_damping,
+                ph.x_gammat,
+                ph.tangential_beta,
+                ph.tangential_restitution,
+            )?,
+            rolling: crate::contact::RollingModel::from_name(&ph.rolling)?,
+        })
     }
 
     /// The drop's damping model.
@@ -773,6 +909,7 @@ impl Scenario {
             material: self.material()?,
             friction_preparation: self.material.friction_preparation,
             damping: self.damping_preparation()?,
+            contact: self.contact_options()?,
             wall: self.wall_material().unwrap_or_default(),
             count: p.count,
             radius: p.radius_mm * 1e-3,
@@ -802,6 +939,8 @@ impl Scenario {
             prism: self.prism(),
             diameter: 2.0 * self.particles.radius_mm * 1e-3,
             friction: self.material()?.friction,
+            rolling_friction: self.material()?.rolling_friction,
+            contact: self.contact_options()?,
             damping: self.damping(self.physics.beta)?,
             damping_name: self.physics.damping.clone(),
             beta: self.physics.beta,

@@ -31,6 +31,10 @@ pub struct DropSettings {
     pub diameter: f64,
     /// Sphere friction in the drop.
     pub friction: f64,
+    /// Sphere rolling friction in the drop (for a rolling resistance model).
+    pub rolling_friction: f64,
+    /// The drop's tangential law, tangential dashpot and rolling resistance.
+    pub contact: crate::contact::ContactOptions,
     /// The damping model of the drop.
     pub damping: DampingModel,
     /// Its keyword, for the result (e.g. `paper`).
@@ -246,7 +250,10 @@ pub fn start_drop(
     let h0 = s.h0_mm * 1e-3;
     lift(&mut sim, h0)?;
     sim.params.model.damping = s.damping;
+    sim.params.model = sim.params.model.with_options(s.contact);
+    sim.params.model.check()?;
     sim.materials[0].friction = s.friction;
+    sim.materials[0].rolling_friction = s.rolling_friction;
     sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
     set_dt(&mut sim, &s.run)?;
     let support = sim.walls.index("support").expect("lift adds it");

@@ -2,7 +2,7 @@
 //! gravity. Checks the contact and damping laws against Hertz theory and gives the restitution
 //! coefficient of the paper's Fig. 8.
 
-use crate::contact::{ContactModel, DampingModel};
+use crate::contact::{ContactModel, ContactOptions, DampingModel};
 use crate::error::{Error, Result};
 use crate::material::{effective_mass, effective_radius, sphere_mass, Material, PairProps};
 use crate::math::Vec3;
@@ -65,6 +65,9 @@ pub struct ImpactSpec {
     pub radius: f64,
     /// Damping model.
     pub damping: DampingModel,
+    /// Tangential law, tangential dashpot and rolling resistance (default: the paper's law;
+    /// the rolling friction is the materials').
+    pub contact: ContactOptions,
     /// Wall material for plate impacts.
     pub wall: WallMaterial,
     /// Sphere targets: the target's material (None: the striker's).
@@ -97,6 +100,7 @@ impl ImpactSpec {
             spin: 0.0,
             radius: 0.004,
             damping: DampingModel::from_name("paper", beta)?,
+            contact: ContactOptions::default(),
             wall: WallMaterial::SameAsParticle,
             target_material: None,
             target_radius: None,
@@ -390,9 +394,27 @@ pub struct ImpactResult {
     pub steps: u64,
     /// The undamped Hertz theory of this impact.
     pub hertz: HertzImpact,
+    /// Where the energy went, J: normal damping, friction slip, the tangential dashpot,
+    /// rolling resistance, and the tangential springs' stiffening source.
+    pub dissipation: Dissipation,
     /// The contact's time history (only with [`ImpactSpec::trace`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub trace: Vec<TracePoint>,
+}
+
+/// The energy ledger of one impact, J (see [`crate::pipeline::EnergyLedger`]).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Dissipation {
+    /// Taken by damping (particle or normal contact dashpot).
+    pub damping_j: f64,
+    /// Taken by friction slip.
+    pub friction_j: f64,
+    /// Taken by the tangential dashpot.
+    pub tangential_damping_j: f64,
+    /// Taken by rolling resistance.
+    pub rolling_j: f64,
+    /// Gained by the tangential springs from their stiffness changes (a source).
+    pub stiffening_j: f64,
 }
 
 /// Runs one impact.
@@ -407,7 +429,9 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     let model = ContactModel {
         damping: spec.damping,
         ..Default::default()
-    };
+    }
+    .with_options(spec.contact);
+    model.check()?;
     let mut sim = Simulation::new(model, Vec3::ZERO);
     let mat = sim.add_material(spec.material.clone())?;
     // Start a few steps before contact so the approach is resolved from its first instant.
@@ -611,6 +635,13 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
         dt_s: dt,
         steps: sim.steps,
         hertz: theory,
+        dissipation: Dissipation {
+            damping_j: sim.ledger.damping,
+            friction_j: sim.ledger.friction,
+            tangential_damping_j: sim.ledger.tangential_damping,
+            rolling_j: sim.ledger.rolling,
+            stiffening_j: sim.ledger.stiffening,
+        },
         trace,
     })
 }

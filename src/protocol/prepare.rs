@@ -41,6 +41,8 @@ pub struct PreparationSettings {
     pub friction_preparation: f64,
     /// The damping model during the preparation.
     pub damping: DampingModel,
+    /// The tangential law, tangential dashpot and rolling resistance.
+    pub contact: crate::contact::ContactOptions,
     /// What the walls are made of.
     pub wall: WallMaterial,
     /// Number of spheres.
@@ -129,7 +131,9 @@ pub fn place(s: &PreparationSettings) -> Result<Simulation> {
     let model = ContactModel {
         damping: s.damping,
         ..Default::default()
-    };
+    }
+    .with_options(s.contact);
+    model.check()?;
     let mut sim = Simulation::new(model, Vec3::ZERO);
     let m = sim.add_material(mat)?;
     let (w, d, h) = (s.prism.width, s.prism.depth, s.prism.height);
