@@ -26,6 +26,15 @@ pub struct ValidateArgs {
     /// A subset fast enough for CI: fewer angles, spins and restitutions per test.
     #[arg(long)]
     quick: bool,
+    /// A named set of contact options: paper (the default: simplified Mindlin, no tangential
+    /// damping, no rolling resistance) or dem-benchmark (Kratos' Hertz-Mindlin, whose results
+    /// are the benchmark's digitised curves: `--tangential mindlin_rescale/force
+    /// --tangential-damping tsuji`, a tangential dashpot with the normal dashpot's beta). The
+    /// options below change what it sets.
+    #[arg(long, default_value = "paper")]
+    contact_preset: String,
+    #[command(flatten)]
+    contact: super::contact::ContactArgs,
 }
 
 #[derive(Serialize)]
@@ -42,6 +51,9 @@ struct Json<'a> {
     grainfall: &'static str,
     reference: &'static str,
     quick: bool,
+    /// The contact options the impacts ran with.
+    contact: grainfall::contact::ContactOptions,
+    contact_preset: &'a str,
     passed: bool,
     tests: Vec<JsonTest<'a>>,
 }
@@ -243,9 +255,17 @@ pub fn validate_cmd(a: ValidateArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("--out: cannot create {}", a.out.display()))?;
+    let preset = grainfall::contact::ContactOptions::preset(&a.contact_preset)
+        .map_err(|e| anyhow!("--{e}"))?;
+    let contact = a.contact.options(preset).map_err(|e| anyhow!("--{e}"))?;
+    if a.contact.rolling_friction.is_some() {
+        bail!("--rolling-friction: not used by validate (Chung & Ooi's tests have no rolling resistance)");
+    }
+    eprintln!("contact: {}", contact.describe());
     let opts = ValidateOptions {
         tests,
         quick: a.quick,
+        contact,
     };
     let start = Instant::now();
     let v =
@@ -261,6 +281,8 @@ pub fn validate_cmd(a: ValidateArgs) -> Result<()> {
         grainfall: env!("CARGO_PKG_VERSION"),
         reference: "Chung & Ooi (2011), Granular Matter 13: 643-656",
         quick: v.quick,
+        contact,
+        contact_preset: &a.contact_preset,
         passed: v.passed(),
         tests: v
             .tests

@@ -60,7 +60,62 @@ pub struct ContactOptions {
     pub rolling: RollingModel,
 }
 
+/// Named sets of contact options: (name, what it sets). [`ContactOptions::preset`] builds
+/// each.
+pub const CONTACT_PRESETS: &[(&str, &str)] = &[
+    (
+        "paper",
+        "the paper's law: simplified Mindlin, no tangential damping, no rolling resistance",
+    ),
+    (
+        "dem-benchmark",
+        "Kratos' Hertz-Mindlin (DEM_D_Hertz_viscous_Coulomb, the benchmark's reference results): force history rescaled on unloading (tangential = mindlin_rescale/force) and a Tsuji tangential dashpot of the normal dashpot's beta (tangential_damping = tsuji), no rolling resistance",
+    ),
+];
+
 impl ContactOptions {
+    /// The options of a preset of [`CONTACT_PRESETS`].
+    pub fn preset(name: &str) -> crate::error::Result<ContactOptions> {
+        match name {
+            "paper" => Ok(ContactOptions::default()),
+            "dem-benchmark" => Ok(ContactOptions {
+                tangential: TangentialModel::MindlinVariant(MindlinHistory {
+                    force: true,
+                    rescale: true,
+                }),
+                tangential_damping: TangentialDamping::Tsuji(None),
+                rolling: RollingModel::None,
+            }),
+            other => Err(crate::error::Error::param(
+                "contact-preset",
+                other,
+                &format!(
+                    "one of {}",
+                    CONTACT_PRESETS
+                        .iter()
+                        .map(|p| p.0)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+        }
+    }
+
+    /// A short description, e.g. `mindlin, tangential damping tsuji, rolling none`.
+    pub fn describe(&self) -> String {
+        let td = match self.tangential_damping {
+            TangentialDamping::None => "none".to_string(),
+            TangentialDamping::XGammat(x) => format!("x_gammat {x}"),
+            TangentialDamping::Tsuji(None) => "tsuji (beta_t = beta)".to_string(),
+            TangentialDamping::Tsuji(Some(b)) => format!("tsuji (beta_t = {b})"),
+        };
+        format!(
+            "tangential {}, tangential damping {td}, rolling {}",
+            self.tangential.name(),
+            self.rolling.name()
+        )
+    }
+
     /// Whether these are the paper's law's options (Mindlin, no tangential damping, no
     /// rolling resistance).
     pub fn is_paper(&self) -> bool {
@@ -148,7 +203,9 @@ impl ContactModel {
                 Mindlin::update(hist, n, v_t, dt, k_t, f_max)
             } else {
                 let eta = self.tangential_eta(cn, c, k_t);
-                let g = Mindlin::update_general(hist, n, v_t, dt, k_t, f_max, h, eta, true);
+                let lammps_cap = matches!(self.tangential_damping, TangentialDamping::XGammat(_));
+                let g =
+                    Mindlin::update_general(hist, n, v_t, dt, k_t, f_max, h, eta, lammps_cap, true);
                 out.tangential_damping = g.damping;
                 g.eval
             };
@@ -273,7 +330,7 @@ impl ContactModel {
         let v_t = rel_velocity - n * rel_velocity.dot(n);
         match self.tangential.history() {
             Some(h) if !self.plain_mindlin() => {
-                Mindlin::update_general(hist, n, v_t, dt, 0.0, 0.0, h, 0.0, false)
+                Mindlin::update_general(hist, n, v_t, dt, 0.0, 0.0, h, 0.0, false, false)
                     .eval
                     .stiffening_energy
             }

@@ -121,8 +121,8 @@ pub struct MindlinHistory {
 pub struct GeneralEval {
     /// Total tangential force (spring and dashpot, capped), its energies.
     pub eval: TangentialEval,
-    /// The tangential dashpot's force -eta_t v_t on sphere i, N (its work is taken by the
-    /// pipeline with the end-of-step velocities).
+    /// The tangential dashpot's force on sphere i (-eta_t v_t, or less where the cap acts),
+    /// N (its work is taken by the pipeline with the end-of-step velocities).
     pub damping: Vec3,
 }
 
@@ -132,6 +132,13 @@ impl Mindlin {
     /// into the tangent plane, rescaled on unloading with `h.rescale`, incremented, and the
     /// spring plus dashpot force is capped at `f_max` (N). `touching` is false for a contact
     /// that has just opened (then `k_t` is 0 and only the stiffening source counts).
+    ///
+    /// The cap: with `lammps_cap` (LAMMPS' `x_gammat`), spring plus dashpot are scaled to
+    /// `f_max` and the history is set so that the spring holds that less the dashpot; else
+    /// Kratos' rule (`DEM_D_Hertz_viscous_Coulomb`, whose results are the digitised reference
+    /// curves of Chung & Ooi's benchmark): the spring keeps its trial force while the dashpot
+    /// shrinks to fill the cap, and a spring that exceeds the cap alone slides with the
+    /// dashpot off.
     ///
     /// Energy: the spring did the trapezoidal work W = -(f_prev + f_s).ds / 2 on the spheres'
     /// relative displacement ds, with f_prev the spring force applied last step and f_s this
@@ -150,6 +157,7 @@ impl Mindlin {
         f_max: f64,
         h: MindlinHistory,
         eta: f64,
+        lammps_cap: bool,
         touching: bool,
     ) -> GeneralEval {
         let k_old = hist.k_t;
@@ -185,18 +193,39 @@ impl Mindlin {
         let f_d = v_t * (-eta);
         let f_tot = f_tr + f_d;
         let f2 = f_tot.norm2();
-        let (x, f, slip_energy) = if f2 > f_max * f_max {
-            let f = f_tot * (f_max / f2.sqrt());
-            let f_s = f - f_d;
-            let (x, u1) = if h.force {
-                (f_s, 0.5 * f_s.norm2() / k_t)
+        let (x, f, f_d, slip_energy) = if f2 > f_max * f_max {
+            let (x, f_s, f_d) = if lammps_cap {
+                // LAMMPS: the total scaled to the cap, the spring holds the rest.
+                let f = f_tot * (f_max / f2.sqrt());
+                let f_s = f - f_d;
+                let x = if h.force { f_s } else { f_s / (-k_t) };
+                (x, f_s, f_d)
             } else {
-                let x = f_s / (-k_t);
-                (x, 0.5 * k_t * x.norm2())
+                // Kratos (the benchmark's reference): the spring keeps its trial force and the
+                // dashpot shrinks to fill the cap, unless the spring alone exceeds the cap (then
+                // it is scaled to it and the dashpot is off); a dashpot against the spring and
+                // stronger than it takes the cap plus the spring's force.
+                let el = f_tr.norm2().sqrt();
+                let vd = f_d.norm2().sqrt();
+                let against = f_tr.dot(f_d) < 0.0;
+                let spring_slides = if against { vd < el } else { el > f_max };
+                if spring_slides {
+                    let s = f_max / el;
+                    let x = if h.force { f_tr * s } else { x_tr * s };
+                    (x, f_tr * s, Vec3::ZERO)
+                } else {
+                    let fill = if against { f_max + el } else { f_max - el };
+                    (x_tr, f_tr, f_d * (fill / vd))
+                }
             };
-            (x, f, u_tr - u1 + 0.5 * (f_tr - f_s).dot(ds))
+            let u1 = if h.force {
+                0.5 * f_s.norm2() / k_t
+            } else {
+                0.5 * k_t * x.norm2()
+            };
+            (x, f_s + f_d, f_d, u_tr - u1 + 0.5 * (f_tr - f_s).dot(ds))
         } else {
-            (x_tr, f_tot, 0.0)
+            (x_tr, f_tot, f_d, 0.0)
         };
         if touching {
             hist.xi = x;

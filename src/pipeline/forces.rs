@@ -631,7 +631,10 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
                 TDamp::XGammat(x) => V::splat(x) * cn,
                 TDamp::Tsuji(two_beta_t) => V::splat(two_beta_t) * (m_dash * k_t).sqrt(),
             };
-            let t = law_general(c.flavour, touch, x_old, k_old, k_t, ds, v_t, eta, f_max);
+            let lammps_cap = matches!(c.tdamp, TDamp::XGammat(_));
+            let t = law_general(
+                c.flavour, touch, x_old, k_old, k_t, ds, v_t, eta, f_max, lammps_cap,
+            );
             (slip, stiff, f_d) = (t.slip, t.stiff, t.f_d);
             (t.x, t.f)
         };
@@ -735,6 +738,7 @@ unsafe fn law_general<S: Lanes>(
     v_t: V3<S>,
     eta: V<S>,
     f_max: V<S>,
+    lammps_cap: bool,
 ) -> General<S> {
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
@@ -762,21 +766,50 @@ unsafe fn law_general<S: Lanes>(
     let f2 = f_tot.norm2();
     // A contact apart has f_max = 0 and f_tot = 0 (k_t and eta are 0): it never slides.
     let slide = f2.gt(f_max * f_max);
-    let (x, f, slip) = if S::any(slide) {
-        let f = V3::select(slide, f_tot.scale(f_max / f2.sqrt()), f_tot);
-        let f_s = V3::select(slide, f - f_d, f_tr);
-        let (x, u1) = if h.force {
-            (V3::select(slide, f_s, x_tr), half * f_s.norm2() / k_t)
+    let (x, f, f_d, slip) = if S::any(slide) {
+        let (x, f_s, f_dc) = if lammps_cap {
+            let f = f_tot.scale(f_max / f2.sqrt());
+            let f_s = f - f_d;
+            let x = if h.force {
+                f_s
+            } else {
+                let nk = -k_t;
+                V3::new(f_s.x / nk, f_s.y / nk, f_s.z / nk)
+            };
+            (x, f_s, f_d)
         } else {
-            let nk = -k_t;
-            let xs = V3::new(f_s.x / nk, f_s.y / nk, f_s.z / nk);
-            let x = V3::select(slide, xs, x_tr);
-            (x, half * k_t * x.norm2())
+            let el = f_tr.norm2().sqrt();
+            let vd = f_d.norm2().sqrt();
+            let against = f_tr.dot(f_d).lt(zero);
+            let one = V::<S>::splat(1.0);
+            let yes = |m: S::M| V::select(m, one, zero);
+            let spring_slides = V::select(against, yes(vd.lt(el)), yes(el.gt(f_max))).gt(half);
+            let sc = f_max / el;
+            let x_sl = if h.force {
+                f_tr.scale(sc)
+            } else {
+                x_tr.scale(sc)
+            };
+            let fill = V::select(against, f_max + el, f_max - el);
+            (
+                V3::select(spring_slides, x_sl, x_tr),
+                V3::select(spring_slides, f_tr.scale(sc), f_tr),
+                V3::select(spring_slides, V3::zero(), f_d.scale(fill / vd)),
+            )
+        };
+        let x = V3::select(slide, x, x_tr);
+        let f_s = V3::select(slide, f_s, f_tr);
+        let f_dc = V3::select(slide, f_dc, f_d);
+        let u1 = if h.force {
+            half * f_s.norm2() / k_t
+        } else {
+            half * k_t * x.norm2()
         };
         let d = u_tr - u1 + half * (f_tr - f_s).dot(ds);
-        (x, f, V::select(slide, d, zero))
+        let f = V3::select(slide, f_s + f_dc, f_tot);
+        (x, f, f_dc, V::select(slide, d, zero))
     } else {
-        (x_tr, f_tot, zero)
+        (x_tr, f_tot, f_d, zero)
     };
     General {
         x,
@@ -1420,7 +1453,10 @@ pub fn pair_force_reference(
     let w = n.cross(out.tangential);
     let mut torque = [w * li, w * lj];
     if model.rolling != RollingModel::None {
-        torque = [torque[0] + out.rolling_torque, torque[1] - out.rolling_torque];
+        torque = [
+            torque[0] + out.rolling_torque,
+            torque[1] - out.rolling_torque,
+        ];
     }
     ContactForce {
         force: out.force,
@@ -1456,15 +1492,60 @@ mod tests {
             })
             .into();
         for (damping, tangential, td, rolling) in [
-            ("tsuji", "mindlin", TangentialDamping::XGammat(0.7), RollingModel::None),
-            ("paper", "mindlin", TangentialDamping::Tsuji(None), RollingModel::None),
-            ("tsuji-particle-mass", "mindlin", TangentialDamping::Tsuji(Some(0.2)), RollingModel::None),
-            ("tsuji", "mindlin_rescale", TangentialDamping::None, RollingModel::None),
-            ("paper", "mindlin/force", TangentialDamping::None, RollingModel::None),
-            ("tsuji", "mindlin_rescale/force", TangentialDamping::XGammat(1.0), RollingModel::None),
-            ("paper", "mindlin", TangentialDamping::None, RollingModel::ConstantTorque),
-            ("tsuji", "mindlin/force", TangentialDamping::Tsuji(None), RollingModel::ConstantTorque),
-            ("tsuji", "frictionless", TangentialDamping::None, RollingModel::ConstantTorque),
+            (
+                "tsuji",
+                "mindlin",
+                TangentialDamping::XGammat(0.7),
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin",
+                TangentialDamping::Tsuji(None),
+                RollingModel::None,
+            ),
+            (
+                "tsuji-particle-mass",
+                "mindlin",
+                TangentialDamping::Tsuji(Some(0.2)),
+                RollingModel::None,
+            ),
+            (
+                "tsuji",
+                "mindlin_rescale",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin/force",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
+            (
+                "tsuji",
+                "mindlin_rescale/force",
+                TangentialDamping::XGammat(1.0),
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin",
+                TangentialDamping::None,
+                RollingModel::ConstantTorque,
+            ),
+            (
+                "tsuji",
+                "mindlin/force",
+                TangentialDamping::Tsuji(None),
+                RollingModel::ConstantTorque,
+            ),
+            (
+                "tsuji",
+                "frictionless",
+                TangentialDamping::None,
+                RollingModel::ConstantTorque,
+            ),
         ] {
             let model = ContactModel {
                 damping: d(damping),

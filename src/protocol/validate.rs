@@ -21,7 +21,7 @@
 //! The protocol runs impacts only; it writes no file (the command line writes the CSV, plots,
 //! JSON and HTML from the [`Validation`] it returns).
 
-use crate::contact::DampingModel;
+use crate::contact::{ContactOptions, DampingModel};
 use crate::error::{Error, Result};
 use crate::material::{Material, PairProps};
 use crate::protocol::impact::{beta_for_restitution, run_impact, ImpactResult, ImpactSpec, Target};
@@ -42,6 +42,28 @@ pub struct ValidateOptions {
     pub tests: Vec<u32>,
     /// A CI-sized subset: fewer angles, spins and restitutions per test.
     pub quick: bool,
+    /// The contact sub-models every impact runs with (the normal dashpot is each test's
+    /// Tsuji dashpot, or none where the test is elastic).
+    pub contact: ContactOptions,
+}
+
+thread_local! {
+    /// The contact options of the tests running on this thread (see [`with_contact`]).
+    static CONTACT: std::cell::Cell<ContactOptions> =
+        std::cell::Cell::new(ContactOptions::default());
+}
+
+/// Runs `f` with every impact that [`plate_spec`] describes (all the tests' impacts) taking
+/// the contact options `c`; the paper's law before and after.
+pub fn with_contact<R>(c: ContactOptions, f: impl FnOnce() -> R) -> R {
+    struct Restore(ContactOptions);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            CONTACT.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(CONTACT.with(|x| x.replace(c)));
+    f()
 }
 
 /// One comparison: a simulated value beside a reference.
@@ -199,6 +221,10 @@ impl Validation {
 
 /// Runs the chosen tests; `progress` is told each test number as it starts.
 pub fn run_validation(opts: &ValidateOptions, progress: &mut dyn FnMut(u32)) -> Result<Validation> {
+    with_contact(opts.contact, || run_tests(opts, progress))
+}
+
+fn run_tests(opts: &ValidateOptions, progress: &mut dyn FnMut(u32)) -> Result<Validation> {
     let mut tests = Vec::new();
     for &n in &opts.tests {
         progress(n);
@@ -283,6 +309,7 @@ pub fn plate_spec(m: Material, r: f64) -> ImpactSpec {
     s.radius = r;
     s.wall = WallMaterial::Rigid;
     s.damping = DampingModel::from_name("tsuji", 0.0).expect("beta 0 is valid");
+    s.contact = CONTACT.with(|c| c.get());
     s
 }
 
