@@ -37,6 +37,8 @@ fn main() {
             m_eff: 0.36,
             m_particle: 0.72,
             props,
+            rel_spin: Vec3::new(3.0, -1.0, 0.5),
+            i_red: 1e-6,
         })
         .collect();
     let mut hist = vec![History::default(); n];

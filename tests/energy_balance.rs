@@ -11,15 +11,21 @@ use grainfall::protocol::pile::LatticeFill;
 use grainfall::{Material, Simulation, Vec3};
 
 fn pour(damping: DampingModel) -> (f64, f64, f64) {
-    let model = ContactModel {
+    let (dissipated, worst, friction, _) = pour_with(ContactModel {
         damping,
         ..Default::default()
-    };
+    });
+    (dissipated, worst, friction)
+}
+
+/// The pour with `model` (the spheres' rolling friction 0.1): (all dissipation, worst balance
+/// error, friction, tangential dashpot + rolling), each over the initial mechanical energy.
+fn pour_with(model: ContactModel) -> (f64, f64, f64, f64) {
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
     // A soft material keeps the step count small; the laws are the same as for metal.
-    let mat = sim
-        .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.3).unwrap())
-        .unwrap();
+    let mut m = Material::new("soft", 5e7, 0.3, 2500.0, 0.3).unwrap();
+    m.rolling_friction = 0.1;
+    let mat = sim.add_material(m).unwrap();
     let (w, r) = (0.03, 0.002);
     sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, 0.2)).unwrap();
     LatticeFill {
@@ -50,7 +56,68 @@ fn pour(damping: DampingModel) -> (f64, f64, f64) {
         "stiffening source: {:.2e} of the initial energy",
         e.stiffening / scale
     );
-    ((e.damping + e.friction) / scale, worst, e.friction / scale)
+    let new_terms = (e.tangential_damping + e.rolling) / scale;
+    (
+        (e.damping + e.friction) / scale + new_terms,
+        worst,
+        e.friction / scale,
+        new_terms,
+    )
+}
+
+/// The contact options beyond the paper's law: each variant's dissipation is its own ledger
+/// term, and the balance closes as tightly as for the paper's law.
+#[test]
+fn energy_balances_with_tangential_dashpots_rolling_resistance_and_mindlin_variants() {
+    use grainfall::contact::{RollingModel, TangentialDamping, TangentialModel};
+    let cases = [
+        (
+            "tsuji",
+            "mindlin",
+            TangentialDamping::XGammat(1.0),
+            RollingModel::None,
+        ),
+        (
+            "paper",
+            "mindlin_rescale/force",
+            TangentialDamping::Tsuji(Some(0.3)),
+            RollingModel::ConstantTorque,
+        ),
+        (
+            "tsuji",
+            "mindlin/force",
+            TangentialDamping::Tsuji(None),
+            RollingModel::None,
+        ),
+        (
+            "paper",
+            "mindlin_rescale",
+            TangentialDamping::None,
+            RollingModel::ConstantTorque,
+        ),
+    ];
+    for (damping, tangential, td, rolling) in cases {
+        let model = ContactModel {
+            damping: DampingModel::from_name(damping, 0.1).unwrap(),
+            tangential: TangentialModel::from_name(tangential).unwrap(),
+            tangential_damping: td,
+            rolling,
+            ..Default::default()
+        };
+        let (dissipated, drift, friction, new_terms) = pour_with(model);
+        println!("{damping} {tangential} {td:?} {rolling:?}: dissipated {dissipated:.3} (friction {friction:.3}, tangential dashpot + rolling {new_terms:.3}), worst balance error {drift:.2e}");
+        assert!(dissipated > 0.2, "too little dissipated ({dissipated})");
+        if td.is_some() || rolling != RollingModel::None {
+            assert!(
+                new_terms > 0.002,
+                "the new terms took only {new_terms}: not tested"
+            );
+        }
+        assert!(
+            drift < 0.005,
+            "{damping} {tangential}: energy balance off by {drift}"
+        );
+    }
 }
 
 #[test]

@@ -90,10 +90,14 @@ def impact(**options):
     restitution (finds beta), damping ("paper", "paper-no-rotation", "tsuji",
     "tsuji-particle-mass", "none"), wall ("same"/"rigid"), radius_mm (4), dt_s,
     shear_modulus_pa or youngs_modulus_pa, poisson, density, friction, target_radius_mm,
-    target_density, target_speed, target_spin_rad_s, target_fixed, trace.
+    target_density, target_speed, target_spin_rad_s, target_fixed, trace; the contact
+    sub-models tangential ("mindlin", "mindlin_rescale", "mindlin/force",
+    "mindlin_rescale/force"), tangential_damping ("none", "x_gammat", "tsuji") with x_gammat,
+    tangential_beta or tangential_restitution, rolling ("none", "constant-torque") and
+    rolling_friction.
 
     Returns a Result with the fields of ``grainfall impact --json`` (restitution,
-    contact_time_s, max_overlap_m, max_force_n, hertz, ...).
+    contact_time_s, max_overlap_m, max_force_n, hertz, dissipation, ...).
     """
     return Result(_json.loads(_native.impact_json(**options)))
 
@@ -145,18 +149,24 @@ def prepare(scenario=None, threads=None):
 
 
 def drop(sample, beta=None, h0_mm=None, damping=None, dt_fraction=None, threads=None,
-         name=None):
+         name=None, **contact):
     """Drops a prepared sample like ``grainfall drop`` (the options override its scenario).
+
+    ``contact`` takes the contact sub-models of ``grainfall drop``: ``tangential``
+    (mindlin, mindlin_rescale, mindlin/force, mindlin_rescale/force), ``tangential_damping``
+    (none, x_gammat, tsuji) with ``x_gammat``, ``tangential_beta`` or
+    ``tangential_restitution``, ``rolling`` (none, constant-torque) and ``rolling_friction``.
 
     Returns a Result with the fields of the drop's summary (h_f_mm, packing_fraction,
     first_floor_contact_s, ...); its ``simulation`` attribute is not a field: use
     ``drop_with_state`` to get the final state too.
     """
-    return drop_with_state(sample, beta, h0_mm, damping, dt_fraction, threads, name)[0]
+    return drop_with_state(sample, beta, h0_mm, damping, dt_fraction, threads, name,
+                           **contact)[0]
 
 
 def drop_with_state(sample, beta=None, h0_mm=None, damping=None, dt_fraction=None,
-                    threads=None, name=None):
+                    threads=None, name=None, **contact):
     """Like ``drop``, returning (Result, final Simulation)."""
     js, sim = _native.drop_json(
         sample,
@@ -166,5 +176,6 @@ def drop_with_state(sample, beta=None, h0_mm=None, damping=None, dt_fraction=Non
         dt_fraction=dt_fraction,
         threads=threads,
         name=name,
+        **contact,
     )
     return Result(_json.loads(js)), sim

@@ -10,7 +10,10 @@
 //!   about every 50 ms of work, raising `KeyboardInterrupt` between steps;
 //! - arrays are numpy copies in SI units, rows in sphere-id order (row k is sphere id k).
 
-use grainfall::contact::{ContactModel, DampingModel, Hertz, Hooke, NormalModel, TangentialModel};
+use grainfall::contact::{
+    ContactModel, ContactOptions, DampingModel, Hertz, Hooke, NormalModel, RollingModel,
+    TangentialDamping, TangentialModel,
+};
 use grainfall::io::sample::Sample as EngineSample;
 use grainfall::io::scenario::{paper, Scenario};
 use grainfall::protocol::impact::{beta_for_restitution, run_impact, ImpactSpec, Target};
@@ -122,21 +125,30 @@ struct Material {
 
 #[pymethods]
 impl Material {
-    /// A custom material: shear modulus G (Pa), Poisson's ratio nu, density (kg/m^3), friction.
+    /// A custom material: shear modulus G (Pa), Poisson's ratio nu, density (kg/m^3), friction,
+    /// and the rolling friction mu_r (>= 0, for `rolling = "constant-torque"`; default 0).
     #[new]
-    #[pyo3(signature = (shear_modulus_pa, poisson, density, friction, name = "custom"))]
+    #[pyo3(signature = (shear_modulus_pa, poisson, density, friction, name = "custom", rolling_friction = 0.0))]
     fn new(
         shear_modulus_pa: f64,
         poisson: f64,
         density: f64,
         friction: f64,
         name: &str,
+        rolling_friction: f64,
     ) -> PyResult<Material> {
         guarded(|| {
             let inner = EngineMaterial::new(name, shear_modulus_pa, poisson, density, friction)
+                .and_then(|m| m.with_rolling_friction(Some(rolling_friction)))
                 .map_err(py_err)?;
             Ok(Material { inner })
         })
+    }
+
+    /// The rolling friction coefficient mu_r.
+    #[getter]
+    fn rolling_friction(&self) -> f64 {
+        self.inner.rolling_friction
     }
 
     /// The paper's aluminium (mass-scaled density).
@@ -241,7 +253,35 @@ fn contact_model(
         normal,
         tangential,
         damping,
+        ..Default::default()
     })
+}
+
+/// The contact sub-models from the keywords that `Simulation`, `impact` and `drop` share
+/// (None: the paper's law).
+fn contact_options(
+    tangential: Option<&str>,
+    tangential_damping: Option<&str>,
+    x_gammat: Option<f64>,
+    tangential_beta: Option<f64>,
+    tangential_restitution: Option<f64>,
+    rolling: Option<&str>,
+) -> PyResult<ContactOptions> {
+    let mut o = ContactOptions::default();
+    if let Some(t) = tangential {
+        o.tangential = TangentialModel::from_name(t).map_err(py_err)?;
+    }
+    o.tangential_damping = TangentialDamping::from_name(
+        tangential_damping.unwrap_or("none"),
+        x_gammat.unwrap_or(1.0),
+        tangential_beta,
+        tangential_restitution,
+    )
+    .map_err(py_err)?;
+    if let Some(r) = rolling {
+        o.rolling = RollingModel::from_name(r).map_err(py_err)?;
+    }
+    Ok(o)
 }
 
 impl Simulation {
@@ -341,19 +381,43 @@ impl Simulation {
     /// An empty simulation. `contact`: hertz-mindlin (default; Hertz normal, simplified Mindlin
     /// with Coulomb friction), hertz-frictionless, or hooke (with `stiffness`, N/m); `damping`:
     /// paper, paper-no-rotation, tsuji, tsuji-particle-mass or none, with ratio `beta`;
-    /// `gravity` in m/s^2.
+    /// `gravity` in m/s^2. `tangential`: mindlin (default), mindlin_rescale, mindlin/force,
+    /// mindlin_rescale/force; `tangential_damping`: none (default), x_gammat (with `x_gammat`,
+    /// needs damping = tsuji), tsuji (with `tangential_beta` or `tangential_restitution`);
+    /// `rolling`: none (default), constant-torque (the materials' `rolling_friction`).
     #[new]
-    #[pyo3(signature = (contact = "hertz-mindlin", damping = "paper", beta = 0.002, gravity = [0.0, 0.0, -9.81], stiffness = None))]
+    #[pyo3(signature = (contact = "hertz-mindlin", damping = "paper", beta = 0.002, gravity = [0.0, 0.0, -9.81], stiffness = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         contact: &str,
         damping: &str,
         beta: f64,
         gravity: [f64; 3],
         stiffness: Option<f64>,
+        tangential: Option<&str>,
+        tangential_damping: Option<&str>,
+        x_gammat: Option<f64>,
+        tangential_beta: Option<f64>,
+        tangential_restitution: Option<f64>,
+        rolling: Option<&str>,
     ) -> PyResult<Simulation> {
         guarded(|| {
             let d = DampingModel::from_name(damping, beta).map_err(py_err)?;
-            let model = contact_model(contact, stiffness, d)?;
+            let mut model = contact_model(contact, stiffness, d)?;
+            let o = contact_options(
+                tangential,
+                tangential_damping,
+                x_gammat,
+                tangential_beta,
+                tangential_restitution,
+                rolling,
+            )?;
+            if tangential.is_some() {
+                model.tangential = o.tangential;
+            }
+            model.tangential_damping = o.tangential_damping;
+            model.rolling = o.rolling;
+            model.check().map_err(py_err)?;
             Ok(Simulation {
                 inner: EngineSimulation::new(model, vec3("gravity", gravity)?),
             })
@@ -1056,7 +1120,7 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
 /// Drops a sample (phase 3 and the drop); the options override the sample's scenario like
 /// `grainfall drop`'s. Returns the drop's result as a JSON string and the final state.
 #[pyfunction]
-#[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None))]
+#[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None, rolling_friction = None))]
 #[allow(clippy::too_many_arguments)]
 fn drop_json(
     py: Python<'_>,
@@ -1067,8 +1131,37 @@ fn drop_json(
     dt_fraction: Option<f64>,
     threads: Option<usize>,
     name: Option<String>,
+    tangential: Option<String>,
+    tangential_damping: Option<String>,
+    x_gammat: Option<f64>,
+    tangential_beta: Option<f64>,
+    tangential_restitution: Option<f64>,
+    rolling: Option<String>,
+    rolling_friction: Option<f64>,
 ) -> PyResult<(String, Simulation)> {
     let mut sc = sample.inner.scenario.clone();
+    {
+        let ph = &mut sc.physics;
+        if let Some(t) = tangential {
+            ph.tangential = t;
+        }
+        if let Some(t) = tangential_damping {
+            ph.tangential_damping = t;
+        }
+        if let Some(x) = x_gammat {
+            ph.x_gammat = x;
+        }
+        if tangential_beta.is_some() || tangential_restitution.is_some() {
+            ph.tangential_beta = tangential_beta;
+            ph.tangential_restitution = tangential_restitution;
+        }
+        if let Some(r) = rolling {
+            ph.rolling = r;
+        }
+    }
+    if let Some(mu_r) = rolling_friction {
+        sc.material.rolling_friction = Some(mu_r);
+    }
     if let Some(b) = beta {
         sc.physics.beta = b;
     }
@@ -1134,7 +1227,9 @@ fn positive(name: &str, v: Option<f64>) -> PyResult<()> {
     beta = None, restitution = None, damping = "paper", wall = "same", radius_mm = 4.0,
     dt_s = None, shear_modulus_pa = None, youngs_modulus_pa = None, poisson = None,
     density = None, friction = None, target_radius_mm = None, target_density = None,
-    target_speed = 0.0, target_spin_rad_s = 0.0, target_fixed = false, trace = false
+    target_speed = 0.0, target_spin_rad_s = 0.0, target_fixed = false, trace = false,
+    tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None,
+    tangential_restitution = None, rolling = None, rolling_friction = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn impact_json(
@@ -1161,7 +1256,22 @@ fn impact_json(
     target_spin_rad_s: f64,
     target_fixed: bool,
     trace: bool,
+    tangential: Option<&str>,
+    tangential_damping: Option<&str>,
+    x_gammat: Option<f64>,
+    tangential_beta: Option<f64>,
+    tangential_restitution: Option<f64>,
+    rolling: Option<&str>,
+    rolling_friction: Option<f64>,
 ) -> PyResult<String> {
+    let contact = contact_options(
+        tangential,
+        tangential_damping,
+        x_gammat,
+        tangential_beta,
+        tangential_restitution,
+        rolling,
+    )?;
     let base = match material {
         Some(m) => material_arg(m)?,
         None => EngineMaterial::paper_aluminium(),
@@ -1192,6 +1302,7 @@ fn impact_json(
         guarded(|| {
             let mut m = base
                 .with_overrides(shear, poisson, density, friction)
+                .and_then(|m| m.with_rolling_friction(rolling_friction))
                 .map_err(py_err)?;
             if overridden {
                 m.name = format!("custom (from {})", m.name);
@@ -1212,6 +1323,14 @@ fn impact_json(
             spec.spin = spin_rad_s;
             spec.radius = radius_mm * 1e-3;
             spec.damping = d;
+            spec.contact = contact;
+            ContactModel {
+                damping: d,
+                ..Default::default()
+            }
+            .with_options(contact)
+            .check()
+            .map_err(py_err)?;
             spec.wall = wall;
             spec.dt = dt_s;
             spec.trace = trace;

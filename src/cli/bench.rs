@@ -61,6 +61,12 @@ pub struct BenchArgs {
     /// spheres on, lattice below). Each is cached under its own name.
     #[arg(long, default_value = "auto")]
     settle: String,
+    /// Damping model of the timed steps: paper (beta 0.002, the study's drop) or tsuji (beta
+    /// 0.3: a contact dashpot, needed by --tangential-damping x_gammat).
+    #[arg(long, default_value = "paper")]
+    damping: String,
+    #[command(flatten)]
+    contact: super::contact::ContactArgs,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -404,8 +410,18 @@ pub fn run(a: BenchArgs) -> Result<()> {
         (None, _) => settled_pile(a.particles, &a.cache, settle)?,
     };
     let particles = sim.particles.len();
-    sim.params.model.damping = DampingModel::from_name("paper", 0.002)?;
+    sim.params.model.damping = match a.damping.as_str() {
+        "paper" => DampingModel::from_name("paper", 0.002)?,
+        "tsuji" => DampingModel::from_name("tsuji", 0.3)?,
+        other => bail!("--damping {other}: unknown (allowed: paper, tsuji)"),
+    };
+    sim.params.model = sim
+        .params
+        .model
+        .with_options(a.contact.options(Default::default())?);
+    sim.params.model.check()?;
     sim.materials[0].friction = 0.18;
+    sim.materials[0].rolling_friction = a.contact.rolling_friction.unwrap_or(0.0);
     if let Some(s) = sim.walls.index("support") {
         sim.walls.walls[s].active = false;
     }

@@ -1,0 +1,183 @@
+//! The contact sub-models beyond the paper's law, each against its analytic result:
+//!
+//! - constant-torque rolling resistance: a sphere rolling on a plane decelerates at
+//!   (5/7) mu_r g and stops after v0^2 / (2 a), then stays at rest (no chatter);
+//! - the tangential dashpots (Tsuji/EDEM and LAMMPS' x_gammat): a sphere resting on a plane and
+//!   nudged sideways oscillates on its tangential spring with the damping ratio the dashpot's
+//!   coefficient gives the contact point's mass, m/3.5.
+//!
+//! Derivations. Rolling without slip on a plane, with the rolling torque M = mu_r R F_n
+//! (R* = R against a wall, F_n = m g) against the spin and the friction force F at the contact
+//! point: m a = -F and I alpha = F R - M with a = alpha R give a (m + I/R^2) = -M/R, so
+//! a = -mu_r m g / (1.4 m) = -(5/7) mu_r g. The contact point of a sphere on a plane moves at
+//! s' = v + R w (for the sign convention where rolling has s' = 0); the tangential force F acts
+//! on both: m v' = -F, I w' = -F R, so s'' = -F (1/m + R^2/I) = -3.5 F/m: an oscillator of mass
+//! m/3.5 on the spring k_t with the dashpot c_t, damping ratio zeta = c_t / (2 sqrt(k_t m/3.5)).
+//! The lever arm is R - delta in grainfall, which moves these by delta/R (3e-4 here).
+
+use grainfall::contact::{ContactModel, DampingModel, RollingModel, TangentialDamping};
+use grainfall::material::PairProps;
+use grainfall::walls::Wall;
+use grainfall::{Material, Simulation, Vec3};
+
+const G: f64 = 9.81;
+const R: f64 = 0.005;
+
+/// A soft sphere (short runs; the laws are those of metal) of friction `mu` and rolling
+/// friction `mu_r` resting on a floor at its static Hertz overlap, under gravity.
+fn resting_sphere(model: ContactModel, mu: f64, mu_r: f64) -> (Simulation, f64) {
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -G));
+    let mut m = Material::new("soft", 5e7, 0.3, 2500.0, mu).unwrap();
+    m.rolling_friction = mu_r;
+    let e_star = PairProps::between(&m, &m).e_star;
+    let mat = sim.add_material(m).unwrap();
+    let s = sim.add_sphere(Vec3::new(0.0, 0.0, R), R, mat).unwrap();
+    let mass = sim.particles.mass[s];
+    // F = (4/3) E* sqrt(R) delta^1.5 = m g.
+    let delta = (3.0 * mass * G / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0);
+    sim.particles.set_pos(s, Vec3::new(0.0, 0.0, R - delta));
+    sim.walls
+        .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+    sim.set_dt_fraction(0.1).unwrap();
+    sim.invalidate();
+    (sim, delta)
+}
+
+#[test]
+fn constant_torque_rolling_decelerates_at_five_sevenths_mu_r_g_and_stops_for_good() {
+    let mu_r = 0.05;
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
+        rolling: RollingModel::ConstantTorque,
+        ..Default::default()
+    };
+    let (mut sim, delta) = resting_sphere(model, 0.5, mu_r);
+    let v0 = 0.05;
+    // Rolling along +x without slip: the contact point (at -R z) is at rest, v + w x (-R z) = 0.
+    sim.particles.set_vel(0, Vec3::new(v0, 0.0, 0.0));
+    sim.particles
+        .set_omega(0, Vec3::new(0.0, v0 / (R - delta), 0.0));
+    let a_theory = 5.0 / 7.0 * mu_r * G;
+    let t_stop = v0 / a_theory;
+    let dt = sim.params.dt;
+    // The deceleration between 10% and 70% of the stopping time.
+    let (t1, t2) = (0.1 * t_stop, 0.7 * t_stop);
+    sim.run((t1 / dt).round() as u64).unwrap();
+    let (ta, va) = (sim.time, sim.particles.vel(0).x);
+    sim.run(((t2 - t1) / dt).round() as u64).unwrap();
+    let (tb, vb) = (sim.time, sim.particles.vel(0).x);
+    let a = (va - vb) / (tb - ta);
+    println!(
+        "deceleration {a:.6} m/s^2, (5/7) mu_r g = {a_theory:.6} (ratio {:.5})",
+        a / a_theory
+    );
+    assert!(
+        (a / a_theory - 1.0).abs() < 0.01,
+        "deceleration {a} vs {a_theory}"
+    );
+    // Well past the stop: the distance is v0^2 / (2 a), and the sphere is at rest.
+    sim.run((0.6 * t_stop / dt).round() as u64).unwrap();
+    let x_stop = sim.particles.pos(0).x;
+    let x_theory = v0 * v0 / (2.0 * a_theory);
+    println!(
+        "stopped after {:.6} mm (v0^2/(2a) = {:.6} mm)",
+        1e3 * x_stop,
+        1e3 * x_theory
+    );
+    assert!(
+        (x_stop / x_theory - 1.0).abs() < 0.01,
+        "stop distance {x_stop} vs {x_theory}"
+    );
+    let (v, w) = (sim.particles.vel(0), sim.particles.omega(0));
+    sim.run((0.3 * t_stop / dt).round() as u64).unwrap();
+    let drift = (sim.particles.pos(0).x - x_stop).abs();
+    println!(
+        "at rest: |v| {:.2e} m/s, |w| {:.2e} rad/s, drift {drift:.2e} m",
+        v.norm(),
+        w.norm()
+    );
+    assert!(
+        v.x.abs() < 1e-4 * v0 && w.y.abs() * R < 1e-4 * v0,
+        "still rolling: {v:?} {w:?}"
+    );
+    assert!(drift < 1e-4 * x_theory, "crept {drift} m at rest");
+    // Its work is the rolling term of the ledger: all of the kinetic energy (less what the
+    // normal dashpot and the friction took, which here is little).
+    let ke0 = 0.5 * sim.particles.mass[0] * v0 * v0 * 1.4;
+    println!(
+        "rolling term {:.4e} J of the initial kinetic energy {ke0:.4e} J",
+        sim.ledger.rolling
+    );
+    assert!(
+        (sim.ledger.rolling / ke0 - 1.0).abs() < 0.02,
+        "rolling energy {}",
+        sim.ledger.rolling
+    );
+}
+
+/// The successive peaks of the tangential contact force of the floor on the sphere after a
+/// sideways nudge, with their times.
+fn tangential_ringdown(model: ContactModel) -> (Vec<(f64, f64)>, Simulation, f64) {
+    let (mut sim, delta) = resting_sphere(model, 1.0, 0.0);
+    sim.particles.set_vel(0, Vec3::new(1e-4, 0.0, 0.0));
+    let mut peaks = Vec::new();
+    let mut last = [0.0f64; 3];
+    for _ in 0..40_000 {
+        sim.step().unwrap();
+        let f = sim.pipeline().wall_forces.get(0).force.x;
+        last = [last[1], last[2], f];
+        if last[1].abs() > last[0].abs() && last[1].abs() >= last[2].abs() && last[1] != 0.0 {
+            peaks.push((sim.time - sim.params.dt, last[1]));
+        }
+        if peaks.len() == 9 {
+            break;
+        }
+    }
+    (peaks, sim, delta)
+}
+
+#[test]
+fn tangential_dashpots_damp_the_contact_points_oscillation_as_their_coefficients_say() {
+    for (name, td, damping) in [
+        ("tsuji", TangentialDamping::Tsuji(Some(0.05)), "tsuji"),
+        ("x_gammat", TangentialDamping::XGammat(0.5), "tsuji"),
+    ] {
+        let beta_n = 0.1;
+        let model = ContactModel {
+            damping: DampingModel::from_name(damping, beta_n).unwrap(),
+            tangential_damping: td,
+            ..Default::default()
+        };
+        let (peaks, sim, delta) = tangential_ringdown(model);
+        assert!(peaks.len() == 9, "{name}: {} peaks", peaks.len());
+        let m = sim.particles.mass[0];
+        let mat = &sim.materials[0];
+        let p = PairProps::between(mat, mat);
+        let k_n = 2.0 * p.e_star * (R * delta).sqrt();
+        let k_t = k_n * p.kt_over_kn;
+        let c_t = match td {
+            TangentialDamping::Tsuji(Some(b)) => 2.0 * b * (m * k_t).sqrt(),
+            TangentialDamping::XGammat(x) => x * 2.0 * beta_n * (m * k_n).sqrt(),
+            _ => unreachable!(),
+        };
+        let m_t = m / 3.5;
+        let zeta = c_t / (2.0 * (k_t * m_t).sqrt());
+        let omega_d = (k_t / m_t).sqrt() * (1.0 - zeta * zeta).sqrt();
+        // Peaks of alternating sign half a damped period apart, shrinking by
+        // exp(-zeta omega_n T/2) each.
+        let half_period = std::f64::consts::PI / omega_d;
+        let ratio_theory = (-zeta * (k_t / m_t).sqrt() * half_period).exp();
+        let n = peaks.len() - 1;
+        let period = (peaks[n].0 - peaks[1].0) / (n - 1) as f64;
+        let ratio = (peaks[n].1.abs() / peaks[1].1.abs()).powf(1.0 / (n - 1) as f64);
+        println!(
+            "{name}: zeta {zeta:.4}; half period {period:.4e} s (theory {half_period:.4e}), peak ratio {ratio:.5} (theory {ratio_theory:.5})"
+        );
+        assert!((period / half_period - 1.0).abs() < 0.01, "{name}: period");
+        assert!((ratio / ratio_theory - 1.0).abs() < 0.01, "{name}: decay");
+        assert!(
+            sim.ledger.tangential_damping > 0.0,
+            "{name}: no dashpot energy"
+        );
+    }
+}

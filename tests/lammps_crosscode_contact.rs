@@ -1,0 +1,208 @@
+//! Cross-code check of the contact sub-models against LAMMPS' `fix wall/gran granular`: one
+//! sphere hits the floor plane obliquely in both codes with each of LAMMPS' Mindlin variants
+//! (`mindlin`, `mindlin_rescale`, `mindlin/force`, `mindlin_rescale/force`), without and with
+//! LAMMPS' tangential dashpot (`x_gammat` 0 and 1, grainfall's `--tangential-damping
+//! x_gammat`), a Tsuji normal dashpot and Coulomb friction, at three incidence angles (from
+//! sticking to gross sliding). The rebound's tangential velocity, spin and normal velocity must
+//! agree.
+//!
+//! Tolerances: the normal rebound within 0.1% (the normal laws are the same; Velocity Verlet
+//! places the contact's ends to a step in both). The tangential velocity and the spin within
+//! 2%: LAMMPS' wall takes the whole radius R as the lever arm from the centre to the contact,
+//! grainfall R - delta (delta_max/R = 1e-3 here, printed), which changes the contact point's
+//! velocity and the torque; and the first step of a contact differs by LAMMPS' `shrmag == 0`
+//! rule (a contact without history that exceeds the cap gets no tangential force). The
+//! differences measured are printed; they are 0.2-1.3% today.
+//!
+//! Skipped, with a message, where LAMMPS is not installed (Debian's `lammps` package, or
+//! `GRAINFALL_LAMMPS` naming the executable). The input is `scripts/crosscode/oblique.in.lmp`.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn lammps() -> Option<PathBuf> {
+    let candidates: Vec<PathBuf> = match std::env::var_os("GRAINFALL_LAMMPS") {
+        Some(p) => vec![PathBuf::from(p)],
+        None => std::env::var_os("PATH")
+            .map(|p| {
+                std::env::split_paths(&p)
+                    .flat_map(|d| ["lmp", "lmp_serial", "lmp_mpi"].map(|n| d.join(n)))
+                    .collect()
+            })
+            .unwrap_or_default(),
+    };
+    candidates.into_iter().find(|p| {
+        Command::new(p)
+            .arg("-h")
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).contains("GRANULAR"))
+            .unwrap_or(false)
+    })
+}
+
+/// The Tsuji et al. (1992) fit LAMMPS' `damping tsuji` uses, and the grainfall beta of the
+/// same law (see `tests/lammps_crosscode.rs`).
+fn beta_of_lammps_e(e: f64) -> f64 {
+    let alpha = 1.2728 - 4.2783 * e + 11.087 * e.powi(2) - 22.348 * e.powi(3) + 27.467 * e.powi(4)
+        - 18.022 * e.powi(5)
+        + 4.8218 * e.powi(6);
+    alpha / (2.0 * 1.5f64.sqrt())
+}
+
+const G_PA: f64 = 26e9;
+const NU: f64 = 0.34;
+const RHO: f64 = 2.7e6;
+const R: f64 = 0.004;
+const MU: f64 = 0.18;
+const E_IN: f64 = 0.8;
+const VN: f64 = 0.1;
+const DT: f64 = 1.39e-6;
+
+/// grainfall's oblique impact: (rebound vx, vz, spin w_y about +y, delta_max/R).
+fn grainfall(tangential: &str, x_gammat: f64, vt: f64) -> (f64, f64, f64, f64) {
+    let mut args: Vec<String> = [
+        "impact",
+        "--json",
+        "--damping",
+        "tsuji",
+        "--wall",
+        "same",
+        "--radius-mm",
+        "4",
+    ]
+    .map(String::from)
+    .to_vec();
+    let num = |a: &mut Vec<String>, k: &str, v: f64| a.extend([k.to_string(), format!("{v:e}")]);
+    num(&mut args, "--beta", beta_of_lammps_e(E_IN));
+    num(&mut args, "--shear-modulus-pa", G_PA);
+    num(&mut args, "--poisson", NU);
+    num(&mut args, "--density", RHO);
+    num(&mut args, "--friction", MU);
+    num(&mut args, "--speed", VN.hypot(vt));
+    num(&mut args, "--angle-deg", vt.atan2(VN).to_degrees());
+    num(&mut args, "--dt-s", DT);
+    args.extend(["--tangential".into(), tangential.into()]);
+    if x_gammat > 0.0 {
+        args.extend(["--tangential-damping".into(), "x_gammat".into()]);
+        num(&mut args, "--x-gammat", x_gammat);
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = |k: &str| v[k].as_f64().unwrap();
+    // grainfall's spin W is about -y (see ImpactSpec).
+    (
+        f("rebound_tangential_velocity_m_s"),
+        f("rebound_normal_velocity_m_s"),
+        -f("rebound_spin_rad_s"),
+        f("max_overlap_m") / R,
+    )
+}
+
+/// LAMMPS' oblique impact: (rebound vx, vz, w_y).
+fn lammps_run(lmp: &Path, tangential: &str, x_gammat: f64, vt: f64, dir: &Path) -> [f64; 3] {
+    std::fs::create_dir_all(dir).unwrap();
+    let vars = [
+        ("G", format!("{G_PA:e}")),
+        ("nu", NU.to_string()),
+        ("rho", format!("{RHO:e}")),
+        ("R", format!("{R:e}")),
+        ("vn", VN.to_string()),
+        ("vt", vt.to_string()),
+        ("e", E_IN.to_string()),
+        ("mu", MU.to_string()),
+        ("tang", tangential.to_string()),
+        ("xg", x_gammat.to_string()),
+        ("dt", format!("{DT:e}")),
+        ("nsteps", "2000".to_string()),
+        ("out", dir.display().to_string()),
+    ];
+    let mut cmd = Command::new(lmp);
+    cmd.arg("-in")
+        .arg(root().join("scripts/crosscode/oblique.in.lmp"))
+        .args(["-log", "none", "-screen", "none"])
+        .current_dir(dir);
+    for (k, v) in &vars {
+        cmd.args(["-var", k, v]);
+    }
+    let o = cmd.output().unwrap();
+    assert!(
+        o.status.success(),
+        "LAMMPS failed: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("oblique.txt")).unwrap();
+    let last = text.lines().last().unwrap();
+    let f: Vec<f64> = last
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    [f[0], f[1], f[2]]
+}
+
+#[test]
+fn lammps_mindlin_variants_and_tangential_damping_match_grainfall() {
+    let Some(lmp) = lammps() else {
+        eprintln!(
+            "lammps_mindlin_variants_and_tangential_damping_match_grainfall: skipped, LAMMPS \
+             with the GRANULAR package is not installed (Debian's `lammps` package, or set \
+             GRAINFALL_LAMMPS to the lmp executable)"
+        );
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("grainfall-xc-oblique-{}", std::process::id()));
+    let mut worst = [0.0f64; 3];
+    for tangential in [
+        "mindlin",
+        "mindlin_rescale",
+        "mindlin/force",
+        "mindlin_rescale/force",
+    ] {
+        for x_gammat in [0.0, 1.0] {
+            // Incidence 5.7, 26.6 and 63.4 degrees: sticking, mixed, gross sliding.
+            for vt in [0.01, 0.05, 0.2] {
+                let sub = dir.join(format!("{}-{x_gammat}-{vt}", tangential.replace('/', "_")));
+                let l = lammps_run(&lmp, tangential, x_gammat, vt, &sub);
+                let (vx, vz, wy, d_r) = grainfall(tangential, x_gammat, vt);
+                let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+                let (ex, ez, ew) = (rel(vx, l[0]), rel(vz, l[1]), rel(wy, l[2]));
+                eprintln!(
+                    "{tangential:22} x_gammat {x_gammat} vt {vt}: vx {vx:.6} / {:.6} ({:.2}%), \
+                     vz {vz:.6} / {:.6} ({:.3}%), wy {wy:.5} / {:.5} ({:.2}%), delta_max/R {d_r:.1e}",
+                    l[0],
+                    100.0 * ex,
+                    l[1],
+                    100.0 * ez,
+                    l[2],
+                    100.0 * ew
+                );
+                assert!(
+                    ez < 1e-3,
+                    "{tangential} x_gammat {x_gammat} vt {vt}: normal rebound"
+                );
+                assert!(
+                    ex < 0.02,
+                    "{tangential} x_gammat {x_gammat} vt {vt}: tangential velocity"
+                );
+                assert!(ew < 0.02, "{tangential} x_gammat {x_gammat} vt {vt}: spin");
+                worst = [worst[0].max(ex), worst[1].max(ez), worst[2].max(ew)];
+            }
+        }
+    }
+    eprintln!(
+        "worst: tangential velocity {:.2}%, normal {:.3}%, spin {:.2}%",
+        100.0 * worst[0],
+        100.0 * worst[1],
+        100.0 * worst[2]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
