@@ -123,7 +123,8 @@ impl ValidationError {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    /// Builds a [`Error::Param`] error.
+    /// Builds a [`Error::Param`] error. Give `value` in the user's terms: a vector as
+    /// `format!("{v} m")` (Vec3's `Display`, `(NaN, 0, 0.1) m`), not its `Debug` form.
     pub fn param(field: &str, value: impl std::fmt::Display, allowed: &str) -> Error {
         Error::Param {
             field: field.to_string(),
@@ -139,5 +140,36 @@ pub(crate) fn check_finite(field: &str, value: f64, allowed: &str) -> Result<()>
         Ok(())
     } else {
         Err(Error::param(field, value, allowed))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::walls::{Wall, WallSet};
+    use crate::{ContactModel, Material, Simulation, Vec3};
+
+    #[test]
+    fn vectors_in_messages_read_as_numbers_with_their_unit() {
+        let mut sim = Simulation::new(ContactModel::default(), Vec3::ZERO);
+        let m = sim.add_material(Material::paper_aluminium()).unwrap();
+        let e = sim
+            .add_sphere(Vec3::new(f64::NAN, 0.0, 0.1), 0.004, m)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "position = (NaN, 0, 0.1) m is out of range (allowed: finite coordinates)"
+        );
+        let e = Wall::new("floor", Vec3::ZERO, Vec3::ZERO).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "wall floor: normal = (0, 0, 0) is out of range (allowed: a non-zero finite vector)"
+        );
+        let e = WallSet::new()
+            .add_box(Vec3::ZERO, Vec3::new(0.1, 0.0, 0.1))
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("(0, 0, 0) m .. (0.1, 0, 0.1) m"),
+            "{e}"
+        );
     }
 }

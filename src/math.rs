@@ -171,6 +171,50 @@ impl MulAssign<f64> for Vec3 {
     }
 }
 
+/// For messages: `(x, y, z)`, each component as `f64` prints it (the shortest form that reads
+/// back to the same value: `(NaN, 0, 0.1)`), or with a precision (`{:.3}`) rounded to that
+/// many decimals with trailing zeros dropped, as [`fmt_decimals`] does. No unit: the caller
+/// adds it (`format!("{pos} m")`).
+impl std::fmt::Display for Vec3 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = |x: f64| match f.precision() {
+            Some(d) => fmt_decimals(x, d),
+            None => fmt_decimals(x, usize::MAX),
+        };
+        write!(f, "({}, {}, {})", c(self.x), c(self.y), c(self.z))
+    }
+}
+
+/// A number for a message: rounded to at most `decimals` decimals, trailing zeros (and a
+/// trailing point) dropped, so `24.100000000000005` at 3 decimals reads `24.1` and `50.0`
+/// reads `50`; `usize::MAX` keeps the shortest form that reads back to the same value
+/// (in exponent form below 1e-4 and from 1e16 on: `2e-7`, not `0.0000002`). Non-finite values
+/// read `NaN`, `inf`, `-inf`; a rounded `-0` reads `0`.
+pub fn fmt_decimals(x: f64, decimals: usize) -> String {
+    if !x.is_finite() {
+        return x.to_string();
+    }
+    let s = if decimals == usize::MAX {
+        if x == 0.0 || (1e-4..1e16).contains(&x.abs()) {
+            x.to_string()
+        } else {
+            format!("{x:e}")
+        }
+    } else {
+        format!("{x:.decimals$}")
+    };
+    let s = if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
 /// Volume of a sphere of radius `r` (m): 4/3 pi r^3, m^3.
 #[inline]
 pub fn sphere_volume(r: f64) -> f64 {
@@ -186,6 +230,26 @@ mod tests {
         // A sphere of radius 1 m: 4.18879... m^3; of 2 m: eight times that.
         assert!((sphere_volume(1.0) - 4.188_790_204_786_391).abs() < 1e-15);
         assert_eq!(sphere_volume(2.0), 8.0 * sphere_volume(1.0));
+    }
+
+    #[test]
+    fn vectors_and_numbers_read_as_a_user_writes_them() {
+        let v = Vec3::new(f64::NAN, 0.0, 0.1);
+        assert_eq!(v.to_string(), "(NaN, 0, 0.1)");
+        assert_eq!(
+            format!("{} m", Vec3::new(-1.5, f64::INFINITY, 2e-7)),
+            "(-1.5, inf, 2e-7) m"
+        );
+        let w = Vec3::new(24.100000000000005, 1.0 / 3.0, -1e-9);
+        assert_eq!(format!("{w:.3}"), "(24.1, 0.333, 0)");
+        assert_eq!(fmt_decimals(24.100000000000005, 3), "24.1");
+        assert_eq!(fmt_decimals(50.0, 3), "50");
+        assert_eq!(
+            fmt_decimals(0.30000000000000004, usize::MAX),
+            "0.30000000000000004"
+        );
+        assert_eq!(fmt_decimals(1234.5678, 2), "1234.57");
+        assert_eq!(fmt_decimals(f64::NAN, 2), "NaN");
     }
 
     #[test]

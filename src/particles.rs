@@ -109,7 +109,7 @@ impl ParticleSet {
         if !pos.is_finite() {
             return Err(Error::param(
                 "position",
-                format!("{pos:?}"),
+                format!("{pos} m"),
                 "finite coordinates",
             ));
         }

@@ -58,14 +58,14 @@ impl Wall {
         if !(n.is_finite() && n > 0.0) {
             return Err(Error::param(
                 &format!("wall {name}: normal"),
-                format!("{normal:?}"),
+                format!("{normal}"),
                 "a non-zero finite vector",
             ));
         }
         if !point.is_finite() {
             return Err(Error::param(
                 &format!("wall {name}: point"),
-                format!("{point:?}"),
+                format!("{point} m"),
                 "finite coordinates",
             ));
         }
@@ -145,7 +145,7 @@ impl WallSet {
         if !(d.x > 0.0 && d.y > 0.0 && d.z > 0.0) {
             return Err(Error::param(
                 "box",
-                format!("{lo:?}..{hi:?}"),
+                format!("{lo} m .. {hi} m"),
                 "hi > lo in every direction",
             ));
         }

@@ -206,3 +206,28 @@ fn bad_files_and_packings_are_refused_by_line_column_or_id() {
     assert!(e.contains("missing.sample"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_import_message_reads_in_millimetres_at_a_sensible_precision() {
+    // 24.1 mm becomes 0.0241 m inside and 24.100000000000005 mm again on the way out: the
+    // message rounds to the micrometre and drops trailing zeros.
+    let d = dir("message");
+    std::fs::write(d.join("in.csv"), stack_csv()).unwrap();
+    let o = grainfall(&[
+        "import",
+        &p(&d, "in.csv"),
+        "--format",
+        "csv",
+        "--container-mm",
+        "24.1,24.1,50",
+        "--scenario",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny.toml"),
+        "--out",
+        &p(&d, "s.sample"),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("imported 18 spheres from"), "{e}");
+    assert!(e.contains("into a 24.1 x 24.1 x 50 mm prism"), "{e}");
+    assert!(!e.contains("00000"), "{e}");
+}

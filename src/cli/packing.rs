@@ -8,6 +8,7 @@ use grainfall::io::packing::{
 };
 use grainfall::io::sample::{write_atomic, Sample};
 use grainfall::io::scenario::Scenario;
+use grainfall::math::fmt_decimals;
 use grainfall::Vec3;
 use std::path::{Path, PathBuf};
 
@@ -114,18 +115,14 @@ pub fn import_cmd(a: ImportArgs) -> Result<()> {
         "imported {} spheres from {} into a {} x {} x {} mm prism{}: packing fraction {:.4}, height {:.2} mm; wrote {}",
         sample.sim.particles.len(),
         a.file.display(),
-        c.width_mm,
-        c.depth_mm,
-        c.height_mm,
+        // to the micrometre: the mm values come from metres and carry their rounding
+        fmt_decimals(c.width_mm, 3),
+        fmt_decimals(c.depth_mm, 3),
+        fmt_decimals(c.height_mm, 3),
         if shift == Vec3::ZERO {
             String::new()
         } else {
-            format!(
-                " (moved by {:.6}, {:.6}, {:.6} mm)",
-                shift.x * 1e3,
-                shift.y * 1e3,
-                shift.z * 1e3
-            )
+            format!(" (moved by {:.3} mm)", shift * 1e3)
         },
         sample.preparation.packing_fraction,
         sample.preparation.height_mm,

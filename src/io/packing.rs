@@ -854,7 +854,7 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     };
     if !(hi.x > lo.x && hi.y > lo.y && hi.z > lo.z) {
         return Err(Error::Other(format!(
-            "{name}: the box is empty ({lo:?} .. {hi:?})"
+            "{name}: the box is empty ({lo} m .. {hi} m)"
         )));
     }
     check_packing(p, lo, hi, name)?;

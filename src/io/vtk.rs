@@ -1,5 +1,7 @@
 //! VTK output that ParaView (and VisIt) open: one XML PolyData file (`.vtp`) per snapshot and
-//! a `.pvd` collection that strings the snapshots into a time series.
+//! a `.pvd` collection that strings the snapshots into a time series; the spheres
+//! ([`write_vtp`]) and the walls ([`write_walls_vtp`]: each plane clipped to the container as
+//! one polygon) are two series side by side.
 //!
 //! The data arrays are binary by default (base64 inline, uncompressed, `header_type="UInt64"`:
 //! bit-exact, and 0.72 of the ASCII size on a 70-sphere sample: a float takes 10.7 characters
@@ -174,6 +176,292 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
     })
 }
 
+/// The box the walls are drawn in, m: the bounding box of the spheres (centre ± radius) and
+/// of the points of the active walls, so that a prism of walls (`WallSet::add_box`, the
+/// study's container) is its own box, and a side wall reaches from the floor to the top of the
+/// spheres once the top wall is gone. An axis of no extent (a lone floor) is widened by half
+/// the largest extent (0.05 m without one) on each side. None when there is nothing to
+/// bound (no spheres and no active wall).
+pub fn container_box(sim: &Simulation) -> Option<(Vec3, Vec3)> {
+    let p = &sim.particles;
+    let mut lo = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut hi = -lo;
+    for i in 0..p.len() {
+        let (c, r) = (p.pos(i), p.radius[i]);
+        let r = Vec3::new(r, r, r);
+        lo = lo.min(c - r);
+        hi = hi.max(c + r);
+    }
+    for w in sim.walls.walls.iter().filter(|w| w.active) {
+        lo = lo.min(w.point);
+        hi = hi.max(w.point);
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    let d = hi - lo;
+    let widest = d.x.max(d.y).max(d.z);
+    let pad = if widest > 0.0 { 0.5 * widest } else { 0.05 };
+    let widen = |l: &mut f64, h: &mut f64| {
+        if *h - *l <= 1e-12 * widest {
+            *l -= pad;
+            *h += pad;
+        }
+    };
+    widen(&mut lo.x, &mut hi.x);
+    widen(&mut lo.y, &mut hi.y);
+    widen(&mut lo.z, &mut hi.z);
+    Some((lo, hi))
+}
+
+/// The plane through `point` with unit `normal`, clipped to the box `lo..hi`: the corners of
+/// the convex polygon where they meet, counter-clockwise seen from the side the normal points
+/// to (the spheres' side). Empty when the plane misses the box or only touches an edge or a
+/// corner of it.
+pub fn clip_plane_to_box(point: Vec3, normal: Vec3, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
+    let corner = |k: usize| {
+        Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    let eps = 1e-12 * (hi - lo).norm();
+    let dist = |c: Vec3| {
+        let d = (c - point).dot(normal);
+        if d.abs() <= eps {
+            0.0
+        } else {
+            d
+        }
+    };
+    let mut pts: Vec<Vec3> = Vec::new();
+    let add = |q: Vec3, pts: &mut Vec<Vec3>| {
+        if !pts.iter().any(|p| (*p - q).norm() <= eps) {
+            pts.push(q);
+        }
+    };
+    // The twelve edges: corner pairs that differ in one bit.
+    for a in 0..8usize {
+        for bit in [1usize, 2, 4] {
+            let b = a | bit;
+            if b == a {
+                continue;
+            }
+            let (ca, cb) = (corner(a), corner(b));
+            let (da, db) = (dist(ca), dist(cb));
+            if da == 0.0 {
+                add(ca, &mut pts);
+            }
+            if db == 0.0 {
+                add(cb, &mut pts);
+            }
+            if da * db < 0.0 {
+                add(ca + (cb - ca) * (da / (da - db)), &mut pts);
+            }
+        }
+    }
+    if pts.len() < 3 {
+        return Vec::new();
+    }
+    // Order by angle about the centroid in a basis (u, v) of the plane with u x v = normal.
+    let centre = pts.iter().fold(Vec3::ZERO, |s, p| s + *p) / pts.len() as f64;
+    let helper = if normal.x.abs() < 0.9 {
+        Vec3::X
+    } else {
+        Vec3::Y
+    };
+    let u = normal.cross(helper);
+    let u = u / u.norm();
+    let v = normal.cross(u);
+    let angle = |p: &Vec3| {
+        let d = *p - centre;
+        d.dot(v).atan2(d.dot(u))
+    };
+    pts.sort_by(|a, b| angle(a).total_cmp(&angle(b)));
+    pts
+}
+
+/// The part of the convex polygon `poly` on the side of the plane (`point`, `normal`) that the
+/// normal points to (Sutherland–Hodgman for one plane: the order of the corners is kept).
+pub fn clip_polygon(poly: &[Vec3], point: Vec3, normal: Vec3) -> Vec<Vec3> {
+    let scale = poly
+        .iter()
+        .map(|q| (*q - point).norm())
+        .fold(0.0f64, f64::max);
+    let eps = 1e-12 * scale;
+    let d = |q: Vec3| (q - point).dot(normal);
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for (k, &a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        let (da, db) = (d(a), d(b));
+        if da >= -eps {
+            out.push(a);
+        }
+        if (da < -eps && db > eps) || (da > eps && db < -eps) {
+            out.push(a + (b - a) * (da / (da - db)));
+        }
+    }
+    if out.len() < 3 {
+        out.clear();
+    }
+    out
+}
+
+/// One polygon per active wall, as [`write_walls_vtp`] draws it: `(index in the wall set,
+/// corners)`. Each plane is clipped to [`container_box`] and then to the spheres' side of every
+/// other active wall that is not parallel to it, so the walls of a prism meet at its edges and
+/// the side walls end at a top wall wherever it has moved to (a parallel wall, such as the
+/// drop's support above the real floor, does not cut another). Walls that end up with no area
+/// are left out.
+pub fn wall_polygons(sim: &Simulation) -> Vec<(usize, Vec<Vec3>)> {
+    let Some((lo, hi)) = container_box(sim) else {
+        return Vec::new();
+    };
+    let walls = &sim.walls.walls;
+    let mut out = Vec::new();
+    for (k, w) in walls.iter().enumerate() {
+        if !w.active {
+            continue;
+        }
+        let mut poly = clip_plane_to_box(w.point, w.normal, lo, hi);
+        for (j, o) in walls.iter().enumerate() {
+            if j == k || !o.active || w.normal.dot(o.normal).abs() > 1.0 - 1e-9 {
+                continue;
+            }
+            if poly.is_empty() {
+                break;
+            }
+            poly = clip_polygon(&poly, o.point, o.normal);
+        }
+        if !poly.is_empty() {
+            out.push((k, poly));
+        }
+    }
+    out
+}
+
+/// Writes one VTK XML PolyData file (`.vtp`) of the walls of `sim` as they are now: one
+/// polygon per active wall, its plane clipped to the container ([`wall_polygons`]; moving walls
+/// where they are at this time, switched-off walls left out). The cell data arrays are:
+///
+/// - `wall` (Int32, the wall's index in the simulation's wall set);
+/// - `name` (String, the wall's name: `floor`, `top`, `x-`, ...);
+/// - `normal` (3 × Float64, the unit normal, pointing towards the spheres);
+/// - `velocity` (3 × Float64, m/s);
+/// - `force` (3 × Float64, N: the force of the spheres on the wall in the last step).
+///
+/// The field data holds `TimeValue` (the simulated time, s) and `Step`, as in [`write_vtp`].
+/// Written atomically, with the same checks (no non-finite value is written).
+pub fn write_walls_vtp(path: &Path, sim: &Simulation) -> Result<()> {
+    write_walls_vtp_with(path, sim, VtkEncoding::Binary)
+}
+
+/// [`write_walls_vtp`] with the numeric data arrays in the given encoding (the names are
+/// always ASCII, as VTK writes string arrays).
+pub fn write_walls_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> Result<()> {
+    let fail =
+        |what: String| Error::Other(format!("cannot write VTK file {}: {what}", path.display()));
+    if !sim.time.is_finite() {
+        return Err(fail(format!(
+            "the simulated time is not finite ({})",
+            sim.time
+        )));
+    }
+    for w in sim.walls.walls.iter().filter(|w| w.active) {
+        for (what, v) in [
+            ("point", w.point),
+            ("normal", w.normal),
+            ("velocity", w.velocity),
+            ("force", w.force),
+        ] {
+            if !v.is_finite() {
+                return Err(fail(format!(
+                    "wall '{}' has a non-finite {what} {v}",
+                    w.name
+                )));
+            }
+        }
+    }
+    let (mut points, mut connectivity, mut offsets) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut index, mut names) = (Vec::new(), Vec::new());
+    let (mut normal, mut velocity, mut force) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, poly) in wall_polygons(sim) {
+        let w = &sim.walls.walls[k];
+        for q in &poly {
+            if !q.is_finite() {
+                return Err(fail(format!(
+                    "wall '{}' has a non-finite corner {q} (the container box is not finite)",
+                    w.name
+                )));
+            }
+            connectivity.push((points.len() / 3) as i64);
+            points.extend([q.x, q.y, q.z]);
+        }
+        offsets.push(connectivity.len() as i64);
+        index.push(i32::try_from(k).unwrap_or(i32::MAX));
+        names.push(w.name.as_str());
+        normal.extend([w.normal.x, w.normal.y, w.normal.z]);
+        velocity.extend([w.velocity.x, w.velocity.y, w.velocity.z]);
+        force.extend([w.force.x, w.force.y, w.force.z]);
+    }
+    let (np, nc) = (points.len() / 3, index.len());
+
+    crate::io::write_atomically(path, |w| {
+        writeln!(w, r#"<?xml version="1.0"?>"#)?;
+        writeln!(
+            w,
+            r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
+        )?;
+        writeln!(w, "  <PolyData>")?;
+        writeln!(w, "    <FieldData>")?;
+        writeln!(
+            w,
+            r#"      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{:e}</DataArray>"#,
+            sim.time
+        )?;
+        writeln!(
+            w,
+            r#"      <DataArray type="Int64" Name="Step" NumberOfTuples="1" format="ascii">{}</DataArray>"#,
+            sim.steps.min(i64::MAX as u64)
+        )?;
+        writeln!(w, "    </FieldData>")?;
+        writeln!(
+            w,
+            r#"    <Piece NumberOfPoints="{np}" NumberOfVerts="0" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="{nc}">"#
+        )?;
+        writeln!(w, r#"      <CellData Scalars="wall" Normals="normal">"#)?;
+        let e = encoding;
+        write_array(w, e, "wall", 1, Column::I32(&index))?;
+        // VTK's string arrays: each string as its byte values, ended by a 0.
+        writeln!(
+            w,
+            r#"        <Array type="String" Name="name" NumberOfTuples="{nc}" format="ascii">"#
+        )?;
+        let codes: Vec<String> = names
+            .iter()
+            .flat_map(|n| n.bytes().chain([0]).map(|b| b.to_string()))
+            .collect();
+        writeln!(w, "{}", codes.join(" "))?;
+        writeln!(w, "        </Array>")?;
+        write_array(w, e, "normal", 3, Column::F64(&normal))?;
+        write_array(w, e, "velocity", 3, Column::F64(&velocity))?;
+        write_array(w, e, "force", 3, Column::F64(&force))?;
+        writeln!(w, "      </CellData>")?;
+        writeln!(w, "      <Points>")?;
+        write_array(w, e, "Points", 3, Column::F64(&points))?;
+        writeln!(w, "      </Points>")?;
+        writeln!(w, "      <Polys>")?;
+        write_array(w, e, "connectivity", 1, Column::I64(&connectivity))?;
+        write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
+        writeln!(w, "      </Polys>")?;
+        writeln!(w, "    </Piece>")?;
+        writeln!(w, "  </PolyData>")?;
+        writeln!(w, "</VTKFile>")?;
+        Ok(())
+    })
+}
+
 /// An index of `.vtp` snapshots for a ParaView `.pvd` collection file (a time series).
 ///
 /// Collect one entry per snapshot with [`PvdIndex::push`], then write the collection with
@@ -300,7 +588,7 @@ fn check_vec3s(v: &[Vec3], array: &str, ids: &[u32]) -> std::result::Result<(), 
     {
         None => Ok(()),
         Some(i) => Err(format!(
-            "array '{array}' has a non-finite value ({:?}) at sphere slot {i} (id {})",
+            "array '{array}' has a non-finite value {} at sphere slot {i} (id {})",
             v[i], ids[i]
         )),
     }
@@ -690,6 +978,179 @@ mod tests {
         let body = &body[..body.find('<').unwrap()].trim();
         assert_eq!(unbase64(body).len(), 8 + 24);
         assert_eq!(&unbase64(body)[..8], &24u64.to_le_bytes());
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    /// A 20 x 20 x 30 mm box of walls with one sphere in it, its top wall moving down.
+    fn boxed_sim() -> Simulation {
+        let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+        let m = sim.add_material(Material::paper_aluminium()).unwrap();
+        sim.add_sphere(Vec3::new(0.01, 0.01, 0.004), 0.004, m)
+            .unwrap();
+        sim.walls
+            .add_box(Vec3::ZERO, Vec3::new(0.02, 0.02, 0.03))
+            .unwrap();
+        sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, -0.1);
+        sim.set_dt_fraction(0.2).unwrap();
+        sim
+    }
+
+    /// The polygons of a walls file: (name, corners), with the file's structure checked.
+    fn read_walls(xml: &str) -> Vec<(String, Vec<Vec3>)> {
+        assert!(xml.starts_with("<?xml"));
+        for tag in [
+            "VTKFile", "PolyData", "Piece", "CellData", "Points", "Polys",
+        ] {
+            assert_eq!(xml.matches(&format!("<{tag}")).count(), 1, "<{tag}");
+            assert_eq!(xml.matches(&format!("</{tag}>")).count(), 1, "</{tag}>");
+        }
+        let piece = &xml[xml.find("<Piece").unwrap()..];
+        let piece = &piece[..piece.find('>').unwrap()];
+        let np: usize = attr(piece, "NumberOfPoints").unwrap().parse().unwrap();
+        let nc: usize = attr(piece, "NumberOfPolys").unwrap().parse().unwrap();
+        let arrays = data_arrays(xml);
+        let f = |name: &str| -> Vec<f64> {
+            array(&arrays, name)
+                .iter()
+                .map(|v| v.parse().unwrap())
+                .collect()
+        };
+        let points = f("Points");
+        let (conn, offs) = (f("connectivity"), f("offsets"));
+        assert_eq!(points.len(), 3 * np);
+        assert_eq!(
+            (offs.len(), f("wall").len(), f("force").len()),
+            (nc, nc, 3 * nc)
+        );
+        assert_eq!(offs.last().copied().unwrap_or(0.0) as usize, conn.len());
+        // The names: a String array, each name's bytes ended by a 0.
+        let s = xml.find(r#"<Array type="String" Name="name""#).unwrap();
+        let body = &xml[s..];
+        let body = &body[body.find('>').unwrap() + 1..body.find("</Array>").unwrap()];
+        let bytes: Vec<u8> = body
+            .split_whitespace()
+            .map(|b| b.parse().unwrap())
+            .collect();
+        let names: Vec<String> = bytes
+            .split(|&b| b == 0)
+            .take(nc)
+            .map(|n| String::from_utf8(n.to_vec()).unwrap())
+            .collect();
+        assert_eq!(bytes.iter().filter(|&&b| b == 0).count(), nc);
+        let mut start = 0;
+        names
+            .into_iter()
+            .zip(&offs)
+            .map(|(n, &end)| {
+                let corners = conn[start..end as usize]
+                    .iter()
+                    .map(|&c| {
+                        let c = c as usize;
+                        Vec3::new(points[3 * c], points[3 * c + 1], points[3 * c + 2])
+                    })
+                    .collect();
+                start = end as usize;
+                (n, corners)
+            })
+            .collect()
+    }
+
+    /// Twice the area vector of a polygon (its corners' cross products summed).
+    fn area2(p: &[Vec3]) -> Vec3 {
+        (0..p.len()).fold(Vec3::ZERO, |s, k| s + p[k].cross(p[(k + 1) % p.len()]))
+    }
+
+    #[test]
+    fn planes_are_clipped_to_the_box_counter_clockwise_about_their_normal() {
+        let (lo, hi) = (Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0));
+        let z = clip_plane_to_box(Vec3::new(0.0, 0.0, 1.5), Vec3::Z, lo, hi);
+        assert_eq!(z.len(), 4);
+        assert!(z.iter().all(|p| p.z == 1.5));
+        assert_eq!(area2(&z), Vec3::new(0.0, 0.0, 4.0)); // 1 x 2, counter-clockwise about +z
+        let face = clip_plane_to_box(hi, -Vec3::X, lo, hi);
+        assert_eq!(face.len(), 4);
+        assert!((area2(&face) - Vec3::new(-12.0, 0.0, 0.0)).norm() < 1e-12);
+        // Through the centre of a cube, normal (1, 1, 1): a regular hexagon.
+        let n = Vec3::new(1.0, 1.0, 1.0) / 3f64.sqrt();
+        let hex = clip_plane_to_box(Vec3::new(0.5, 0.5, 0.5), n, lo, Vec3::new(1.0, 1.0, 1.0));
+        assert_eq!(hex.len(), 6);
+        for p in &hex {
+            assert!((*p - Vec3::new(0.5, 0.5, 0.5)).dot(n).abs() < 1e-15);
+        }
+        assert!(area2(&hex).dot(n) > 0.0);
+        // Missing the box, or touching it only at a corner: nothing.
+        assert!(clip_plane_to_box(Vec3::new(0.0, 0.0, 4.0), Vec3::Z, lo, hi).is_empty());
+        assert!(clip_plane_to_box(hi, n, lo, hi).is_empty());
+        // The half of a square on the normal's side.
+        let half = clip_polygon(&z, Vec3::new(0.25, 0.0, 0.0), -Vec3::X);
+        assert_eq!(half.len(), 4);
+        assert!(half.iter().all(|p| p.x <= 0.25));
+        assert!((area2(&half) - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn walls_are_written_as_the_container_with_moving_walls_where_they_are() {
+        let dir = temp_dir("walls");
+        let mut sim = boxed_sim();
+        sim.run(40).unwrap();
+        let top_z = sim.walls.by_name("top").unwrap().point.z;
+        assert!(top_z < 0.03, "the top wall moved: {top_z}");
+        for encoding in [VtkEncoding::Binary, VtkEncoding::Ascii] {
+            let path = dir.join("walls.vtp");
+            write_walls_vtp_with(&path, &sim, encoding).unwrap();
+            let polys = read_walls(&fs::read_to_string(&path).unwrap());
+            let names: Vec<&str> = polys.iter().map(|(n, _)| n.as_str()).collect();
+            assert_eq!(names, ["x-", "x+", "y-", "y+", "floor", "top"]);
+            for (name, corners) in &polys {
+                assert_eq!(corners.len(), 4, "{name}");
+                let w = sim.walls.by_name(name).unwrap();
+                // each polygon lies in its plane, faces the spheres, and spans the box
+                for c in corners {
+                    assert!(w.distance(*c).abs() < 1e-15, "{name}: {c}");
+                    assert!(
+                        c.x >= 0.0 && c.x <= 0.02 && c.z >= 0.0 && c.z <= top_z,
+                        "{c}"
+                    );
+                }
+                assert!(area2(corners).dot(w.normal) > 0.0, "{name}");
+            }
+            let x_minus = &polys[0].1;
+            let z_max = x_minus.iter().map(|c| c.z).fold(0.0, f64::max);
+            assert_eq!(z_max, top_z, "the side walls end at the moved top wall");
+            let top = &polys[5].1;
+            assert!(top.iter().all(|c| c.z == top_z));
+        }
+        // A switched-off wall is left out; the side walls then reach the spheres' top or the
+        // highest wall point (the box's corner where add_box put x+, y+).
+        sim.walls.by_name_mut("top").unwrap().active = false;
+        let path = dir.join("open.vtp");
+        write_walls_vtp(&path, &sim).unwrap();
+        let polys = read_walls(&fs::read_to_string(&path).unwrap());
+        assert_eq!(polys.len(), 5);
+        let z_max = polys[0].1.iter().map(|c| c.z).fold(0.0, f64::max);
+        assert_eq!(z_max, 0.03);
+        // No walls, no spheres: an empty but valid file.
+        let empty = Simulation::new(ContactModel::default(), Vec3::ZERO);
+        write_walls_vtp(&path, &empty).unwrap();
+        assert!(read_walls(&fs::read_to_string(&path).unwrap()).is_empty());
+        // A lone floor under one sphere: a square around it.
+        let floor = read_walls(&{
+            write_walls_vtp(&path, &small_sim()).unwrap();
+            fs::read_to_string(&path).unwrap()
+        });
+        assert_eq!(floor.len(), 1);
+        assert_eq!(floor[0].1.len(), 4);
+        // A non-finite wall is refused by name, and no file is written.
+        let mut bad = boxed_sim();
+        bad.walls.by_name_mut("x+").unwrap().velocity.y = f64::NAN;
+        let e = write_walls_vtp(&dir.join("bad.vtp"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("x+") && e.contains("velocity") && e.contains("(0, NaN, 0)"),
+            "{e}"
+        );
+        assert!(!dir.join("bad.vtp").exists());
         let _ = fs::remove_dir_all(&dir);
     }
 

@@ -1,10 +1,12 @@
-//! VTK snapshots: `vtk/particles_NNNN_LABEL.vtp` at every snapshot a protocol asks for, and the
-//! ParaView index `vtk/particles.pvd` (rewritten at every checkpoint and at the end).
+//! VTK snapshots: `vtk/particles_NNNN_LABEL.vtp` (the spheres) and `vtk/walls_NNNN_LABEL.vtp`
+//! (the walls, each plane clipped to the container as one polygon) at every snapshot a protocol
+//! asks for, and the ParaView indexes `vtk/particles.pvd` and `vtk/walls.pvd` (rewritten at
+//! every checkpoint and at the end). Open both in ParaView to see the spheres in their box.
 
 use super::{Kept, Output};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::OutputState;
-use crate::io::vtk::{write_vtp, PvdIndex};
+use crate::io::vtk::{write_vtp, write_walls_vtp, PvdIndex};
 use crate::protocol::{Monitor, Protocol, ResumePoint};
 use crate::sim::Simulation;
 use std::path::{Path, PathBuf};
@@ -43,9 +45,28 @@ impl VtkSnapshots {
         &self.pvd
     }
 
+    /// The walls' index: the spheres' entries with `walls_` for `particles_` (the two series
+    /// share numbers, labels and times, so a checkpoint keeps only the spheres' index).
+    pub fn walls_index(&self) -> PvdIndex {
+        let mut walls = PvdIndex::new();
+        for (t, name) in self.pvd.entries() {
+            walls.push(*t, walls_file(name));
+        }
+        walls
+    }
+
     fn write_index(&mut self) -> Result<()> {
         self.error.take()?;
-        self.pvd.write(&self.dir.join("particles.pvd"))
+        self.pvd.write(&self.dir.join("particles.pvd"))?;
+        self.walls_index().write(&self.dir.join("walls.pvd"))
+    }
+}
+
+/// The walls' snapshot beside a spheres' snapshot `particles_NNNN_LABEL.vtp`.
+fn walls_file(particles: &str) -> String {
+    match particles.strip_prefix("particles_") {
+        Some(rest) => format!("walls_{rest}"),
+        None => format!("walls_{particles}"),
     }
 }
 
@@ -56,7 +77,8 @@ impl<P: Protocol> Monitor<P> for VtkSnapshots {
         }
         let name = format!("particles_{:04}_{label}.vtp", self.snapshots);
         self.snapshots += 1;
-        let r = write_vtp(&self.dir.join(&name), sim);
+        let r = write_vtp(&self.dir.join(&name), sim)
+            .and_then(|()| write_walls_vtp(&self.dir.join(walls_file(&name)), sim));
         self.pvd.push((sim.time - self.t0_s) / self.root_l, name);
         self.error.keep(r);
     }
@@ -105,6 +127,17 @@ mod tests {
         }
         let pvd = std::fs::read_to_string(dir.join("vtk/particles.pvd")).unwrap();
         assert!(pvd.contains("particles_0001_final.vtp"), "{pvd}");
+        // The walls beside them: the same numbers, labels and times.
+        let walls = std::fs::read_to_string(dir.join("vtk/walls.pvd")).unwrap();
+        assert!(walls.contains(r#"file="walls_0000_start.vtp""#), "{walls}");
+        assert!(walls.contains(r#"file="walls_0001_final.vtp""#), "{walls}");
+        assert_eq!(
+            walls.replace("walls_", "particles_"),
+            pvd,
+            "the two indexes differ only in their file names"
+        );
+        let floor = std::fs::read_to_string(dir.join("vtk/walls_0001_final.vtp")).unwrap();
+        assert!(floor.contains(r#"NumberOfPolys="1""#), "{floor}");
         // Resumed: the numbering and the release time go on.
         let mut out = OutputState::default();
         Output::<DropTest>::save(&v, &mut out);
