@@ -257,7 +257,10 @@ pub fn clip_plane_to_box(point: Vec3, normal: Vec3, lo: Vec3, hi: Vec3) -> Vec<V
                 add(cb, &mut pts);
             }
             if da * db < 0.0 {
-                add(ca + (cb - ca) * (da / (da - db)), &mut pts);
+                add(
+                    onto_plane(ca + (cb - ca) * (da / (da - db)), point, normal),
+                    &mut pts,
+                );
             }
         }
     }
@@ -282,6 +285,12 @@ pub fn clip_plane_to_box(point: Vec3, normal: Vec3, lo: Vec3, hi: Vec3) -> Vec<V
     pts
 }
 
+/// `q` moved along `normal` onto the plane through `point`: an intersection's rounding error
+/// taken off (exactly, for a plane normal to an axis).
+fn onto_plane(q: Vec3, point: Vec3, normal: Vec3) -> Vec3 {
+    q - normal * (q - point).dot(normal)
+}
+
 /// The part of the convex polygon `poly` on the side of the plane (`point`, `normal`) that the
 /// normal points to (Sutherland–Hodgman for one plane: the order of the corners is kept).
 pub fn clip_polygon(poly: &[Vec3], point: Vec3, normal: Vec3) -> Vec<Vec3> {
@@ -299,7 +308,7 @@ pub fn clip_polygon(poly: &[Vec3], point: Vec3, normal: Vec3) -> Vec<Vec3> {
             out.push(a);
         }
         if (da < -eps && db > eps) || (da > eps && db < -eps) {
-            out.push(a + (b - a) * (da / (da - db)));
+            out.push(onto_plane(a + (b - a) * (da / (da - db)), point, normal));
         }
     }
     if out.len() < 3 {
