@@ -3,7 +3,7 @@
 //! | monitor | writes |
 //! |---|---|
 //! | [`series::SeriesCsv`] | `series.csv`, the drop's time series |
-//! | [`vtk::VtkSnapshots`] | `vtk/particles_NNNN_LABEL.vtp` and the index `vtk/particles.pvd` |
+//! | [`vtk::VtkSnapshots`] | `vtk/particles_NNNN_LABEL.vtp`, `vtk/walls_NNNN_LABEL.vtp` and their indexes `vtk/particles.pvd`, `vtk/walls.pvd` |
 //! | [`first_contact::FirstContact`] | `first_contact.csv` and `vtk/first_contact.vtp` |
 //! | [`summary::Summary`] | `summary.json` (the [`summary::DropSummary`] of the drop) |
 //! | `plots::Plots` (feature `plots`) | `energies`, `coordination`, `profile` (.png, .svg) |

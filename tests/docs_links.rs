@@ -1,0 +1,254 @@
+//! The documentation holds together: every relative link and image in README.md and docs/**.md
+//! points at a file that exists, and docs/guide.md documents every section and key a scenario
+//! file accepts, with the default the code has.
+//!
+//! The keys come from the code itself (the default scenario serialized: every field of every
+//! section, `None` options as nulls), so a key added to `src/io/scenario.rs` fails this test
+//! until its row is in the guide's table for its section.
+
+use std::path::{Path, PathBuf};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// README.md and every `.md` file under docs/, sorted.
+fn pages() -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                out.push(p);
+            }
+        }
+    }
+    let root = Path::new(ROOT);
+    let mut v = vec![root.join("README.md")];
+    walk(&root.join("docs"), &mut v);
+    v.sort();
+    v
+}
+
+/// The text of a page with fenced code blocks and inline code spans blanked out (a link
+/// inside code is an example, not a link), line numbers kept.
+fn prose(text: &str) -> Vec<String> {
+    let mut fenced = false;
+    text.lines()
+        .map(|line| {
+            if line.trim_start().starts_with("```") {
+                fenced = !fenced;
+                return String::new();
+            }
+            if fenced {
+                return String::new();
+            }
+            let mut out = String::with_capacity(line.len());
+            let mut in_code = false;
+            for c in line.chars() {
+                if c == '`' {
+                    in_code = !in_code;
+                    out.push(' ');
+                } else {
+                    out.push(if in_code { ' ' } else { c });
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The targets of the inline links and images (`[text](target)`, `![alt](target "title")`)
+/// and of the reference definitions (`[name]: target`) of one line.
+fn link_targets(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = line;
+    while let Some(k) = rest.find("](") {
+        let after = &rest[k + 2..];
+        // up to the matching ')' (a target may hold balanced parentheses)
+        let mut depth = 0usize;
+        let mut end = None;
+        for (i, c) in after.char_indices() {
+            match c {
+                '(' => depth += 1,
+                ')' if depth == 0 => {
+                    end = Some(i);
+                    break;
+                }
+                ')' => depth -= 1,
+                _ => {}
+            }
+        }
+        let Some(end) = end else { break };
+        let target = after[..end].trim();
+        let target = target.split_whitespace().next().unwrap_or("");
+        let target = target.trim_start_matches('<').trim_end_matches('>');
+        out.push(target.to_string());
+        rest = &after[end..];
+    }
+    let t = line.trim_start();
+    if t.starts_with('[') {
+        if let Some(k) = t.find("]:") {
+            if let Some(target) = t[k + 2..].split_whitespace().next() {
+                out.push(target.to_string());
+            }
+        }
+    }
+    out
+}
+
+/// Whether a link leaves the repository or stays on its page.
+fn is_external_or_anchor(target: &str) -> bool {
+    target.is_empty()
+        || target.starts_with('#')
+        || target.starts_with("http://")
+        || target.starts_with("https://")
+        || target.starts_with("mailto:")
+}
+
+#[test]
+fn relative_links_and_images_point_at_files_that_exist() {
+    let root = Path::new(ROOT);
+    let mut broken = Vec::new();
+    let mut checked = 0;
+    let pages = pages();
+    assert!(pages.len() >= 6, "README.md and docs/*.md: {pages:?}");
+    for page in &pages {
+        let text = std::fs::read_to_string(page).unwrap();
+        let dir = page.parent().unwrap();
+        for (n, line) in prose(&text).iter().enumerate() {
+            for target in link_targets(line) {
+                if is_external_or_anchor(&target) {
+                    continue;
+                }
+                let file = target.split('#').next().unwrap();
+                let file = file.split('?').next().unwrap();
+                checked += 1;
+                if !dir.join(file).exists() {
+                    broken.push(format!(
+                        "{}:{}: {target}",
+                        page.strip_prefix(root).unwrap().display(),
+                        n + 1
+                    ));
+                }
+            }
+        }
+    }
+    assert!(checked > 20, "only {checked} links found: is the parser blind?");
+    assert!(
+        broken.is_empty(),
+        "broken relative links (file:line: target):\n  {}",
+        broken.join("\n  ")
+    );
+}
+
+#[test]
+fn the_link_parser_finds_what_it_must_and_nothing_else() {
+    let l = "see [the guide](docs/guide.md#scenario-files), ![a plot](p.png \"title\") and [x](https://e.org)";
+    assert_eq!(
+        link_targets(l),
+        ["docs/guide.md#scenario-files", "p.png", "https://e.org"]
+    );
+    assert_eq!(link_targets("[ref]: ../a(b).md"), ["../a(b).md"]);
+    assert_eq!(link_targets("[a](f(1).md) text"), ["f(1).md"]);
+    let p = prose("a `[no](x.md)` b\n```\n[no](y.md)\n```\n[yes](z.md)");
+    let found: Vec<String> = p.iter().flat_map(|l| link_targets(l)).collect();
+    assert_eq!(found, ["z.md"]);
+    assert!(is_external_or_anchor("#top") && !is_external_or_anchor("guide.md#top"));
+}
+
+/// The rows of the markdown tables under the heading that contains `heading`, up to the next
+/// heading of the same or a higher level: first cell (without backticks) -> the row's cells.
+fn table_rows(guide: &str, heading: &str) -> Option<Vec<(String, Vec<String>)>> {
+    let lines: Vec<&str> = guide.lines().collect();
+    let start = lines
+        .iter()
+        .position(|l| l.starts_with('#') && l.contains(heading))?;
+    let level = lines[start].chars().take_while(|&c| c == '#').count();
+    let mut rows = Vec::new();
+    for l in &lines[start + 1..] {
+        if l.starts_with('#') && l.chars().take_while(|&c| c == '#').count() <= level {
+            break;
+        }
+        let t = l.trim();
+        if t.starts_with('|') && !t.starts_with("|---") {
+            let cells: Vec<String> = t
+                .trim_matches('|')
+                .split('|')
+                .map(|c| c.trim().to_string())
+                .collect();
+            let key = cells[0].trim_matches('`').to_string();
+            rows.push((key, cells));
+        }
+    }
+    Some(rows)
+}
+
+/// Whether the guide's default cell says the code's default: the same number (the cell's
+/// first word, so `0.302 kPa` or `9.81e-3` match), the same word or string, or, for an
+/// option the code leaves unset (`null`), anything but a bare number.
+fn default_matches(cell: &str, value: &serde_json::Value) -> bool {
+    let word = cell
+        .split_whitespace()
+        .next()
+        .unwrap_or("")
+        .trim_matches(|c| c == '`' || c == '"' || c == ',' || c == ';');
+    match value {
+        serde_json::Value::Number(n) => word.parse::<f64>().ok() == n.as_f64(),
+        serde_json::Value::String(s) => word == s,
+        serde_json::Value::Bool(b) => word == b.to_string(),
+        serde_json::Value::Null => !cell.is_empty() && word.parse::<f64>().is_err(),
+        _ => false,
+    }
+}
+
+#[test]
+fn the_guide_documents_every_scenario_section_and_key_with_its_default() {
+    let guide = std::fs::read_to_string(Path::new(ROOT).join("docs/guide.md")).unwrap();
+    let defaults = serde_json::to_value(grainfall::io::scenario::Scenario::default()).unwrap();
+    let serde_json::Value::Object(top) = defaults else {
+        panic!("a scenario serializes as a table")
+    };
+    let mut missing = Vec::new();
+    let mut keys = 0;
+    let mut check = |heading: &str, section: &str, key: &str, value: &serde_json::Value| {
+        keys += 1;
+        let Some(rows) = table_rows(&guide, heading) else {
+            missing.push(format!("no heading with {heading} (for {section}{key})"));
+            return;
+        };
+        match rows.iter().find(|(k, _)| k == key) {
+            None => missing.push(format!("{section}{key}: no row under the heading {heading}")),
+            Some((_, cells)) => {
+                // | key | unit | default | range | meaning |
+                let cell = cells.get(2).map(String::as_str).unwrap_or("");
+                if !default_matches(cell, value) {
+                    missing.push(format!(
+                        "{section}{key}: the guide's default is '{cell}', the code's {value}"
+                    ));
+                }
+            }
+        }
+    };
+    for (name, value) in &top {
+        match value {
+            serde_json::Value::Object(section) => {
+                let heading = format!("`[{name}]`");
+                for (key, v) in section {
+                    check(&heading, &format!("{name}."), key, v);
+                }
+            }
+            v => check("Top-level keys", "", name, v),
+        }
+    }
+    assert!(keys > 50, "only {keys} keys: did the scenario change shape?");
+    assert!(
+        missing.is_empty(),
+        "docs/guide.md does not document these scenario keys as the code has them \
+         (each section a heading with `[section]`, each key a row | `key` | unit | default | \
+         range | meaning |):\n  {}",
+        missing.join("\n  ")
+    );
+}
