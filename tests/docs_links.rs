@@ -1,6 +1,7 @@
 //! The documentation holds together: every relative link and image in README.md and docs/**.md
-//! points at a file that exists, and docs/guide.md documents every section and key a scenario
-//! file accepts, with the default the code has.
+//! points at a file that exists (and an anchor into a markdown page at one of its headings),
+//! and docs/guide.md documents every section and key a scenario file accepts, with the default
+//! the code has.
 //!
 //! The keys come from the code itself (the default scenario serialized: every field of every
 //! section, `None` options as nulls), so a key added to `src/io/scenario.rs` fails this test
@@ -119,13 +120,65 @@ fn normalize(path: &Path) -> PathBuf {
     out
 }
 
-/// Whether a link leaves the repository or stays on its page.
+/// Whether a link leaves the repository or stays on its page (the test still checks an anchor
+/// on its page against the page's headings).
 fn is_external_or_anchor(target: &str) -> bool {
     target.is_empty()
         || target.starts_with('#')
         || target.starts_with("http://")
         || target.starts_with("https://")
         || target.starts_with("mailto:")
+}
+
+/// The anchors GitHub gives the headings of a markdown page: the heading's text lowercased,
+/// everything but letters, digits, `-`, `_` and spaces dropped, spaces made `-`; a repeated
+/// anchor gets `-1`, `-2`, ... (fenced code is not a heading).
+fn anchors(text: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
+    let mut fenced = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        }
+        if fenced || !line.starts_with('#') {
+            continue;
+        }
+        let title = line.trim_start_matches('#');
+        if !title.starts_with(' ') {
+            continue;
+        }
+        let slug: String = title
+            .trim()
+            .to_lowercase()
+            .chars()
+            .filter(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | ' '))
+            .map(|c| if c == ' ' { '-' } else { c })
+            .collect();
+        let n = seen.iter().filter(|a| *a == &slug).count();
+        out.push(if n == 0 {
+            slug.clone()
+        } else {
+            format!("{slug}-{n}")
+        });
+        seen.push(slug);
+    }
+    out
+}
+
+#[test]
+fn anchors_are_made_as_github_makes_them() {
+    let page = "# A title\n## Chung & Ooi (2011): `grainfall validate`\n```\n# not a heading\n```\n## Where the curves part, and why\n## A title\n## A title extra\n#nope";
+    assert_eq!(
+        anchors(page),
+        [
+            "a-title",
+            "chung--ooi-2011-grainfall-validate",
+            "where-the-curves-part-and-why",
+            "a-title-1",
+            "a-title-extra"
+        ]
+    );
 }
 
 #[test]
@@ -140,13 +193,29 @@ fn relative_links_and_images_point_at_files_that_exist() {
         let dir = page.parent().unwrap();
         for (n, line) in prose(&text).iter().enumerate() {
             for target in link_targets(line) {
-                if is_external_or_anchor(&target) {
+                if is_external_or_anchor(&target) && !target.starts_with('#') {
                     continue;
                 }
-                let file = target.split('#').next().unwrap();
+                let (file, anchor) = target.split_once('#').unwrap_or((&target, ""));
                 let file = file.split('?').next().unwrap();
                 checked += 1;
-                let path = dir.join(file);
+                let path = if file.is_empty() {
+                    page.clone()
+                } else {
+                    dir.join(file)
+                };
+                // An anchor into a markdown page must be one of its headings.
+                if !anchor.is_empty() && path.extension().is_some_and(|x| x == "md") {
+                    if let Ok(target_text) = std::fs::read_to_string(&path) {
+                        if !anchors(&target_text).iter().any(|a| a == anchor) {
+                            broken.push(format!(
+                                "{}:{}: {target} (no heading with that anchor)",
+                                page.strip_prefix(root).unwrap().display(),
+                                n + 1
+                            ));
+                        }
+                    }
+                }
                 let landing = LANDING_ELSEWHERE
                     .iter()
                     .any(|p| normalize(&path) == normalize(&root.join(p)));
