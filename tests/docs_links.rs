@@ -270,7 +270,9 @@ fn table_rows(guide: &str, heading: &str) -> Option<Vec<(String, Vec<String>)>> 
         }
         let t = l.trim();
         if t.starts_with('|') && !t.starts_with("|---") {
+            // `\|` is a pipe inside a cell, not a cell's end
             let cells: Vec<String> = t
+                .replace("\\|", "\u{1}")
                 .trim_matches('|')
                 .split('|')
                 .map(|c| c.trim().to_string())

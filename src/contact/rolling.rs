@@ -112,11 +112,17 @@ mod tests {
         let n = Vec3::Z;
         // Rolling about x at 10 rad/s, twisting about z (ignored).
         let m = constant_torque(Vec3::new(10.0, 0.0, 3.0), n, 0.1, 0.004, 2.0, 1e-9, 1e-6);
-        assert!((m.x + 0.1 * 0.004 * 2.0).abs() < 1e-18 && m.y == 0.0 && m.z == 0.0, "{m:?}");
+        assert!(
+            (m.x + 0.1 * 0.004 * 2.0).abs() < 1e-18 && m.y == 0.0 && m.z == 0.0,
+            "{m:?}"
+        );
         // A slow spin: the torque only stops it (I* w / dt).
         let m = constant_torque(Vec3::new(1e-6, 0.0, 0.0), n, 0.1, 0.004, 2.0, 1e-9, 1e-6);
         assert!((m.x + 1e-9 * 1e-6 / 1e-6).abs() < 1e-24, "{m:?}");
-        assert_eq!(constant_torque(Vec3::ZERO, n, 0.1, 0.004, 2.0, 1e-9, 1e-6), Vec3::ZERO);
+        assert_eq!(
+            constant_torque(Vec3::ZERO, n, 0.1, 0.004, 2.0, 1e-9, 1e-6),
+            Vec3::ZERO
+        );
         assert!(RollingModel::from_name("bogus")
             .unwrap_err()
             .to_string()

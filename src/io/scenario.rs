@@ -660,7 +660,11 @@ impl Scenario {
             .iter()
             .any(|m| m.0 == ph.tangential_damping || m.1.contains(&ph.tangential_damping.as_str()))
         {
-            return Err(word("physics.tangential_damping", &ph.tangential_damping, td));
+            return Err(word(
+                "physics.tangential_damping",
+                &ph.tangential_damping,
+                td,
+            ));
         }
         if !(ph.x_gammat.is_finite() && ph.x_gammat >= 0.0) {
             return bad("physics.x_gammat", ph.x_gammat, ">= 0");
@@ -695,7 +699,10 @@ impl Scenario {
             ))
         })?;
         for (field, damping) in [
-            ("physics.damping", DampingModel::from_name(&ph.damping, ph.beta)),
+            (
+                "physics.damping",
+                DampingModel::from_name(&ph.damping, ph.beta),
+            ),
             (
                 "physics.damping_preparation",
                 DampingModel::from_name(

@@ -1420,7 +1420,10 @@ pub fn pair_force_reference(
     let w = n.cross(out.tangential);
     let mut torque = [w * li, w * lj];
     if model.rolling != RollingModel::None {
-        torque = [torque[0] + out.rolling_torque, torque[1] - out.rolling_torque];
+        torque = [
+            torque[0] + out.rolling_torque,
+            torque[1] - out.rolling_torque,
+        ];
     }
     ContactForce {
         force: out.force,
@@ -1456,15 +1459,60 @@ mod tests {
             })
             .into();
         for (damping, tangential, td, rolling) in [
-            ("tsuji", "mindlin", TangentialDamping::XGammat(0.7), RollingModel::None),
-            ("paper", "mindlin", TangentialDamping::Tsuji(None), RollingModel::None),
-            ("tsuji-particle-mass", "mindlin", TangentialDamping::Tsuji(Some(0.2)), RollingModel::None),
-            ("tsuji", "mindlin_rescale", TangentialDamping::None, RollingModel::None),
-            ("paper", "mindlin/force", TangentialDamping::None, RollingModel::None),
-            ("tsuji", "mindlin_rescale/force", TangentialDamping::XGammat(1.0), RollingModel::None),
-            ("paper", "mindlin", TangentialDamping::None, RollingModel::ConstantTorque),
-            ("tsuji", "mindlin/force", TangentialDamping::Tsuji(None), RollingModel::ConstantTorque),
-            ("tsuji", "frictionless", TangentialDamping::None, RollingModel::ConstantTorque),
+            (
+                "tsuji",
+                "mindlin",
+                TangentialDamping::XGammat(0.7),
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin",
+                TangentialDamping::Tsuji(None),
+                RollingModel::None,
+            ),
+            (
+                "tsuji-particle-mass",
+                "mindlin",
+                TangentialDamping::Tsuji(Some(0.2)),
+                RollingModel::None,
+            ),
+            (
+                "tsuji",
+                "mindlin_rescale",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin/force",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
+            (
+                "tsuji",
+                "mindlin_rescale/force",
+                TangentialDamping::XGammat(1.0),
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin",
+                TangentialDamping::None,
+                RollingModel::ConstantTorque,
+            ),
+            (
+                "tsuji",
+                "mindlin/force",
+                TangentialDamping::Tsuji(None),
+                RollingModel::ConstantTorque,
+            ),
+            (
+                "tsuji",
+                "frictionless",
+                TangentialDamping::None,
+                RollingModel::ConstantTorque,
+            ),
         ] {
             let model = ContactModel {
                 damping: d(damping),

@@ -920,7 +920,9 @@ impl Pipeline {
             if model.damping.contact_dashpot().is_some() {
                 damp += self.dashpot_work(particles, walls, contacts);
             }
-            if model.tangential_damping.is_some() || model.rolling != crate::contact::RollingModel::None {
+            if model.tangential_damping.is_some()
+                || model.rolling != crate::contact::RollingModel::None
+            {
                 let [t, r] = self.tangential_rolling_work(particles, walls, contacts);
                 ledger.tangential_damping += t * dt;
                 ledger.rolling += r * dt;
@@ -974,7 +976,12 @@ impl Pipeline {
     /// finished, J / dt each: each dashpot force against the end-of-step relative velocity of
     /// the contact points, each rolling torque against the end-of-step relative spin (exact
     /// under velocity Verlet, as for the normal dashpot).
-    fn tangential_rolling_work(&self, ps: &ParticleSet, walls: &WallSet, c: &ContactSet) -> [f64; 2] {
+    fn tangential_rolling_work(
+        &self,
+        ps: &ParticleSet,
+        walls: &WallSet,
+        c: &ContactSet,
+    ) -> [f64; 2] {
         let (mut t, mut r) = (0.0, 0.0);
         let pf = &self.pair_forces;
         for k in 0..pf.len() {
