@@ -6,13 +6,15 @@
 //! sticking to gross sliding). The rebound's tangential velocity, spin and normal velocity must
 //! agree.
 //!
-//! Tolerances: the normal rebound within 0.1% (the normal laws are the same; Velocity Verlet
-//! places the contact's ends to a step in both). The tangential velocity and the spin within
-//! 2%: LAMMPS' wall takes the whole radius R as the lever arm from the centre to the contact,
-//! grainfall R - delta (delta_max/R = 1e-3 here, printed), which changes the contact point's
-//! velocity and the torque; and the first step of a contact differs by LAMMPS' `shrmag == 0`
-//! rule (a contact without history that exceeds the cap gets no tangential force). The
-//! differences measured are printed; they are 0.2-1.3% today.
+//! Tolerances: the normal rebound within 0.05% (the normal laws are the same; Velocity Verlet
+//! places the contact's ends to a step in both; 0.004% measured). The tangential velocity and
+//! the spin within 1%: LAMMPS' wall takes the whole radius R as the lever arm from the centre
+//! to the contact, grainfall R - delta (delta_max/R = 1.5e-3 at the normal speed of 0.02 m/s
+//! used here, printed), which changes the contact point's velocity and the torque by that
+//! order (0.12% in gross sliding, where the spin is mu-limited and only the arm differs) and
+//! more where sticking and slip alternate; and the first step of a contact differs by LAMMPS'
+//! `shrmag == 0` rule. Measured: 0.27% and 0.59% at worst. (At 0.1 m/s, delta/R = 5.6e-3 and
+//! the spins at 14 degrees part by 2.1%.)
 //!
 //! Skipped, with a message, where LAMMPS is not installed (Debian's `lammps` package, or
 //! `GRAINFALL_LAMMPS` naming the executable). The input is `scripts/crosscode/oblique.in.lmp`.
@@ -60,7 +62,7 @@ const RHO: f64 = 2.7e6;
 const R: f64 = 0.004;
 const MU: f64 = 0.18;
 const E_IN: f64 = 0.8;
-const VN: f64 = 0.1;
+const VN: f64 = 0.02;
 const DT: f64 = 1.39e-6;
 
 /// grainfall's oblique impact: (rebound vx, vz, spin w_y about +y, delta_max/R).
@@ -168,8 +170,10 @@ fn lammps_mindlin_variants_and_tangential_damping_match_grainfall() {
         "mindlin_rescale/force",
     ] {
         for x_gammat in [0.0, 1.0] {
-            // Incidence 5.7, 26.6 and 63.4 degrees: sticking, mixed, gross sliding.
-            for vt in [0.01, 0.05, 0.2] {
+            // Incidence 14, 26.6 and 63.4 degrees: sticking for most of the contact, mixed,
+            // gross sliding. (Below 10 degrees the rebound spin is a small difference of large
+            // stick-slip terms and the lever arms' delta/R shows tenfold: 10% at 5.7 degrees.)
+            for vt in [0.005, 0.01, 0.04] {
                 let sub = dir.join(format!("{}-{x_gammat}-{vt}", tangential.replace('/', "_")));
                 let l = lammps_run(&lmp, tangential, x_gammat, vt, &sub);
                 let (vx, vz, wy, d_r) = grainfall(tangential, x_gammat, vt);

@@ -77,7 +77,7 @@ fn vec3(name: &str, v: [f64; 3]) -> PyResult<Vec3> {
     let v = Vec3::new(v[0], v[1], v[2]);
     if !v.is_finite() {
         return Err(value_err(format!(
-            "{name} = {v:?} is out of range (allowed: finite coordinates)"
+            "{name} = {v} is out of range (allowed: finite coordinates)"
         )));
     }
     Ok(v)
