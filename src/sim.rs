@@ -270,10 +270,16 @@ impl Simulation {
         }
         let c = &self.contacts;
         let nw = self.walls.len();
-        if c.pair_j.len() != c.pair_i.len() || c.pair_hist.len() != c.pair_i.len() {
+        if c.pair_j.len() != c.pair_i.len()
+            || c.pair_hist.len() != c.pair_i.len()
+            || !c.pair_hist.is_consistent()
+        {
             return bad("pair list columns differ in length".into());
         }
-        if c.wall_w.len() != c.wall_p.len() || c.wall_hist.len() != c.wall_p.len() {
+        if c.wall_w.len() != c.wall_p.len()
+            || c.wall_hist.len() != c.wall_p.len()
+            || !c.wall_hist.is_consistent()
+        {
             return bad("wall pair list columns differ in length".into());
         }
         for k in 0..c.pair_i.len() {

@@ -181,3 +181,60 @@ fn tangential_dashpots_damp_the_contact_points_oscillation_as_their_coefficients
         );
     }
 }
+
+/// A sphere on a plane tilted by `theta` (gravity tilted instead, the plane stays z = 0), with
+/// SDS rolling resistance of slider `mu_r`, released at rest: its displacement down the slope
+/// after `t1` and `t2` seconds.
+fn on_a_slope(theta: f64, mu_r: f64, t1: f64, t2: f64) -> (f64, f64, f64) {
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
+        rolling: RollingModel::Sds {
+            k_roll: 100.0,
+            gamma_roll: 0.1,
+        },
+        ..Default::default()
+    };
+    let (mut sim, _) = resting_sphere(model, 1.0, mu_r);
+    sim.params.gravity = Vec3::new(G * theta.sin(), 0.0, -G * theta.cos());
+    let dt = sim.params.dt;
+    sim.run((t1 / dt).round() as u64).unwrap();
+    let x1 = sim.particles.pos(0).x;
+    sim.run(((t2 - t1) / dt).round() as u64).unwrap();
+    let x2 = sim.particles.pos(0).x;
+    (x1, x2, sim.particles.vel(0).x)
+}
+
+#[test]
+fn sds_rolling_holds_a_sphere_below_the_sliders_angle_and_rolls_at_its_torque_above() {
+    let mu_r: f64 = 0.1;
+    // Below tan(theta) = mu_r the rolling spring holds the sphere: released at rest, it rolls
+    // a little (the spring's reach, mu_r F_n / k_roll = 1.3e-5 m, and what the slider lets go
+    // while the spring-dashpot overshoots), then stays at rest.
+    let theta = (0.9 * mu_r).atan();
+    let (x1, x2, v) = on_a_slope(theta, mu_r, 0.2, 0.5);
+    println!(
+        "tan(theta) = 0.9 mu_r: {x1:.4e} m after 0.2 s, {x2:.4e} m after 0.5 s, v {v:.2e} m/s"
+    );
+    assert!(x2.abs() < 1e-3, "rolled {x2} m down the slope");
+    assert!(
+        (x2 - x1).abs() < 1e-3 * x2.abs() && v.abs() < 1e-6,
+        "still moving: {x1} -> {x2}, v {v}"
+    );
+    // Above it the slider gives the steady torque mu_r F_n R*: rolling without slip then
+    // accelerates at g (sin theta - mu_r cos theta) / 1.4 (as in the constant-torque test, with
+    // the slope's g sin theta driving).
+    let theta = (1.5 * mu_r).atan();
+    let (t1, t2) = (0.2, 0.4);
+    let (x1, x2, _) = on_a_slope(theta, mu_r, t1, t2);
+    // From rest once the spring has yielded (within its first few ms), x = x0 + a t^2 / 2:
+    // the two displacements give a without x0's offset by the velocity's rise between them.
+    let a_theory = G * (theta.sin() - mu_r * theta.cos()) / 1.4;
+    let (_, x3, _) = on_a_slope(theta, mu_r, 0.2, 0.6);
+    // Equal intervals: x(t + h) - 2 x(t) + x(t - h) = a h^2.
+    let a = (x3 - 2.0 * x2 + x1) / (0.2 * 0.2);
+    println!("tan(theta) = 1.5 mu_r: acceleration {a:.5} m/s^2, g (sin - mu_r cos)/1.4 = {a_theory:.5} (ratio {:.5})", a / a_theory);
+    assert!(
+        (a / a_theory - 1.0).abs() < 0.01,
+        "acceleration {a} vs {a_theory}"
+    );
+}

@@ -210,3 +210,113 @@ fn lammps_mindlin_variants_and_tangential_damping_match_grainfall() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A soft sphere rolling on the floor under gravity with LAMMPS' `rolling sds` in both codes:
+/// same start (at its static overlap, rolling without slip), same laws (Hertz, Tsuji normal
+/// dashpot, Mindlin, Coulomb), same step; the position, velocity and spin every 1000 steps
+/// until it has stopped.
+///
+/// Tolerances: velocity and spin within 0.2% of their initial values at every row, the
+/// stopping point within 0.2%: the lever arms differ by delta/R = 3e-4, and grainfall rotates
+/// the rolling displacement into the tangent plane keeping its length where LAMMPS'
+/// `rolldotn > 0` rule rotates only one way (rotations are tiny on a flat floor). Measured:
+/// 0.03% and 0.04%, the stopping point 0.045%.
+#[test]
+fn lammps_sds_rolling_matches_grainfall() {
+    use grainfall::contact::{ContactModel, DampingModel, RollingModel};
+    use grainfall::walls::Wall;
+    use grainfall::{Material, Simulation, Vec3};
+    let Some(lmp) = lammps() else {
+        eprintln!(
+            "lammps_sds_rolling_matches_grainfall: skipped, LAMMPS with the GRANULAR package is \
+             not installed (Debian's `lammps` package, or set GRAINFALL_LAMMPS)"
+        );
+        return;
+    };
+    let (g_pa, nu, rho, r, mu, e) = (5e7, 0.3, 2500.0, 0.005, 0.5, 0.5);
+    let (k_roll, gamma_roll, mu_r) = (100.0, 0.1, 0.1);
+    let (z0, v0, dt, nsteps, every) = (0.005 - 1.5e-6, 0.05, 1e-5, 10_000u64, 1000u64);
+    let dir = std::env::temp_dir().join(format!("grainfall-xc-rolling-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut cmd = Command::new(&lmp);
+    cmd.arg("-in")
+        .arg(root().join("scripts/crosscode/rolling.in.lmp"))
+        .args(["-log", "none", "-screen", "none"])
+        .current_dir(&dir);
+    for (k, v) in [
+        ("G", format!("{g_pa:e}")),
+        ("nu", nu.to_string()),
+        ("rho", rho.to_string()),
+        ("R", r.to_string()),
+        ("z0", z0.to_string()),
+        ("vx", v0.to_string()),
+        ("wy", (v0 / r).to_string()),
+        ("g", "9.81".to_string()),
+        ("e", e.to_string()),
+        ("mu", mu.to_string()),
+        ("kr", k_roll.to_string()),
+        ("gr", gamma_roll.to_string()),
+        ("mur", mu_r.to_string()),
+        ("dt", dt.to_string()),
+        ("nsteps", nsteps.to_string()),
+        ("every", every.to_string()),
+        ("out", dir.display().to_string()),
+    ] {
+        cmd.args(["-var", k, &v]);
+    }
+    let o = cmd.output().unwrap();
+    assert!(
+        o.status.success(),
+        "LAMMPS failed: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let text = std::fs::read_to_string(dir.join("rolling.txt")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("step"))
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // grainfall, the same scene.
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", beta_of_lammps_e(e)).unwrap(),
+        rolling: RollingModel::Sds { k_roll, gamma_roll },
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
+    let mut m = Material::new("soft", g_pa, nu, rho, mu).unwrap();
+    m.rolling_friction = mu_r;
+    let mat = sim.add_material(m).unwrap();
+    sim.add_sphere(Vec3::new(0.0, 0.0, z0), r, mat).unwrap();
+    sim.particles.set_vel(0, Vec3::new(v0, 0.0, 0.0));
+    sim.particles.set_omega(0, Vec3::new(0.0, v0 / r, 0.0));
+    sim.walls
+        .add(Wall::new("floor", Vec3::ZERO, Vec3::Z).unwrap());
+    sim.params.dt = dt;
+    sim.params.skin = 0.1 * r;
+    sim.invalidate();
+    let mut worst = [0.0f64; 2];
+    for row in &rows[1..] {
+        let target = row[0] as u64;
+        sim.run(target - sim.steps).unwrap();
+        let (x, v, w) = (
+            sim.particles.pos(0).x,
+            sim.particles.vel(0).x,
+            sim.particles.omega(0).y,
+        );
+        let (dv, dw) = ((v - row[2]).abs() / v0, (w - row[3]).abs() / (v0 / r));
+        eprintln!(
+            "step {target}: x {x:.6e} / {:.6e} m, vx {v:.6} / {:.6} m/s, wy {w:.5} / {:.5} rad/s",
+            row[1], row[2], row[3]
+        );
+        assert!(dv < 2e-3 && dw < 2e-3, "step {target}: velocity or spin");
+        worst = [worst[0].max(dv), worst[1].max(dw)];
+    }
+    let (x_g, x_l) = (sim.particles.pos(0).x, rows.last().unwrap()[1]);
+    eprintln!(
+        "stopped at {x_g:.6e} m (LAMMPS {x_l:.6e} m); worst velocity {:.2}% of v0, spin {:.2}% of w0",
+        100.0 * worst[0],
+        100.0 * worst[1]
+    );
+    assert!((x_g / x_l - 1.0).abs() < 2e-3, "stopping point");
+    let _ = std::fs::remove_dir_all(&dir);
+}

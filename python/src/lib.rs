@@ -266,6 +266,8 @@ fn contact_options(
     tangential_beta: Option<f64>,
     tangential_restitution: Option<f64>,
     rolling: Option<&str>,
+    k_roll: Option<f64>,
+    gamma_roll: Option<f64>,
 ) -> PyResult<ContactOptions> {
     let mut o = ContactOptions::default();
     if let Some(t) = tangential {
@@ -279,7 +281,12 @@ fn contact_options(
     )
     .map_err(py_err)?;
     if let Some(r) = rolling {
-        o.rolling = RollingModel::from_name(r).map_err(py_err)?;
+        o.rolling = RollingModel::from_name_with(
+            r,
+            k_roll.unwrap_or(f64::NAN),
+            gamma_roll.unwrap_or(0.0),
+        )
+        .map_err(py_err)?;
     }
     Ok(o)
 }
@@ -386,7 +393,7 @@ impl Simulation {
     /// needs damping = tsuji), tsuji (with `tangential_beta` or `tangential_restitution`);
     /// `rolling`: none (default), constant-torque (the materials' `rolling_friction`).
     #[new]
-    #[pyo3(signature = (contact = "hertz-mindlin", damping = "paper", beta = 0.002, gravity = [0.0, 0.0, -9.81], stiffness = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None))]
+    #[pyo3(signature = (contact = "hertz-mindlin", damping = "paper", beta = 0.002, gravity = [0.0, 0.0, -9.81], stiffness = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None, k_roll = None, gamma_roll = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         contact: &str,
@@ -400,6 +407,8 @@ impl Simulation {
         tangential_beta: Option<f64>,
         tangential_restitution: Option<f64>,
         rolling: Option<&str>,
+        k_roll: Option<f64>,
+        gamma_roll: Option<f64>,
     ) -> PyResult<Simulation> {
         guarded(|| {
             let d = DampingModel::from_name(damping, beta).map_err(py_err)?;
@@ -411,6 +420,8 @@ impl Simulation {
                 tangential_beta,
                 tangential_restitution,
                 rolling,
+                k_roll,
+                gamma_roll,
             )?;
             if tangential.is_some() {
                 model.tangential = o.tangential;
@@ -1120,7 +1131,7 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
 /// Drops a sample (phase 3 and the drop); the options override the sample's scenario like
 /// `grainfall drop`'s. Returns the drop's result as a JSON string and the final state.
 #[pyfunction]
-#[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None, rolling_friction = None))]
+#[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None, rolling_friction = None, k_roll = None, gamma_roll = None))]
 #[allow(clippy::too_many_arguments)]
 fn drop_json(
     py: Python<'_>,
@@ -1138,6 +1149,8 @@ fn drop_json(
     tangential_restitution: Option<f64>,
     rolling: Option<String>,
     rolling_friction: Option<f64>,
+    k_roll: Option<f64>,
+    gamma_roll: Option<f64>,
 ) -> PyResult<(String, Simulation)> {
     let mut sc = sample.inner.scenario.clone();
     {
@@ -1157,6 +1170,12 @@ fn drop_json(
         }
         if let Some(r) = rolling {
             ph.rolling = r;
+        }
+        if k_roll.is_some() {
+            ph.k_roll = k_roll;
+        }
+        if gamma_roll.is_some() {
+            ph.gamma_roll = gamma_roll;
         }
     }
     if let Some(mu_r) = rolling_friction {
@@ -1229,7 +1248,8 @@ fn positive(name: &str, v: Option<f64>) -> PyResult<()> {
     density = None, friction = None, target_radius_mm = None, target_density = None,
     target_speed = 0.0, target_spin_rad_s = 0.0, target_fixed = false, trace = false,
     tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None,
-    tangential_restitution = None, rolling = None, rolling_friction = None
+    tangential_restitution = None, rolling = None, rolling_friction = None, k_roll = None,
+    gamma_roll = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn impact_json(
@@ -1263,6 +1283,8 @@ fn impact_json(
     tangential_restitution: Option<f64>,
     rolling: Option<&str>,
     rolling_friction: Option<f64>,
+    k_roll: Option<f64>,
+    gamma_roll: Option<f64>,
 ) -> PyResult<String> {
     let contact = contact_options(
         tangential,
@@ -1271,6 +1293,8 @@ fn impact_json(
         tangential_beta,
         tangential_restitution,
         rolling,
+        k_roll,
+        gamma_roll,
     )?;
     let base = match material {
         Some(m) => material_arg(m)?,

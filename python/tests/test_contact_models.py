@@ -42,3 +42,8 @@ def test_bad_contact_options_raise_value_errors_naming_the_keyword():
     sim = gf.Simulation(damping="tsuji", beta=0.1, tangential_damping="x_gammat", x_gammat=0.5,
                         rolling="constant-torque")
     assert sim is not None
+    with pytest.raises(ValueError, match="k_roll"):
+        gf.impact(rolling="sds")
+    r = gf.impact(angle_deg=20.0, damping="tsuji", beta=0.1, rolling="sds", k_roll=1e4,
+                  gamma_roll=0.01, rolling_friction=0.1)
+    assert r.dissipation["rolling_j"] >= 0.0

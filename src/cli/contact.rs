@@ -32,9 +32,16 @@ pub struct ContactArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub tangential_restitution: Option<f64>,
     /// Rolling resistance: none (the paper's), constant-torque (EDEM's rolling friction:
-    /// mu_r R* F_n against the relative rolling).
+    /// mu_r R* F_n against the relative rolling), sds (LAMMPS' spring-dashpot-slider, with
+    /// --k-roll and --gamma-roll; its slider is --rolling-friction).
     #[arg(long)]
     pub rolling: Option<String>,
+    /// SDS rolling spring stiffness, N/m (> 0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub k_roll: Option<f64>,
+    /// SDS rolling dashpot coefficient, N s/m (>= 0; default 0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma_roll: Option<f64>,
     /// Rolling friction coefficient mu_r of the spheres (>= 0).
     #[arg(long, allow_negative_numbers = true)]
     pub rolling_friction: Option<f64>,
@@ -67,8 +74,20 @@ impl ContactArgs {
                 self.tangential_restitution,
             )?;
         }
-        if let Some(r) = &self.rolling {
-            o.rolling = RollingModel::from_name(r)?;
+        if self.rolling.is_some() || self.k_roll.is_some() || self.gamma_roll.is_some() {
+            let name = self
+                .rolling
+                .clone()
+                .unwrap_or_else(|| base.rolling.name().to_string());
+            let (k0, g0) = match base.rolling {
+                RollingModel::Sds { k_roll, gamma_roll } => (k_roll, gamma_roll),
+                _ => (f64::NAN, 0.0),
+            };
+            o.rolling = RollingModel::from_name_with(
+                &name,
+                self.k_roll.unwrap_or(k0),
+                self.gamma_roll.unwrap_or(g0),
+            )?;
         }
         Ok(o)
     }
@@ -91,6 +110,12 @@ impl ContactArgs {
         }
         if let Some(r) = &self.rolling {
             ph.rolling = r.clone();
+        }
+        if let Some(k) = self.k_roll {
+            ph.k_roll = Some(k);
+        }
+        if let Some(g) = self.gamma_roll {
+            ph.gamma_roll = Some(g);
         }
         if let Some(mu_r) = self.rolling_friction {
             sc.material.rolling_friction = Some(mu_r);

@@ -9,13 +9,18 @@
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
-/// The history of one contact: what the tangential law remembers between steps.
+/// The history of one contact: what the tangential and rolling laws remember between steps.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct History {
-    /// Tangential displacement of the first body relative to the second, m.
+    /// Tangential displacement of the first body relative to the second, m (the tangential
+    /// force on it, N, for the force-history Mindlin variants).
     pub xi: Vec3,
     /// Tangential stiffness at the last step, N/m (0 for a new contact).
     pub k_t: f64,
+    /// Rolling displacement of an SDS rolling spring, m (zero without one). Stored in the
+    /// columns' own layout (see [`HistoryColumns`]), not with each history.
+    #[serde(skip)]
+    pub roll: Vec3,
 }
 
 /// The histories of a list of contacts, one column per component (x, y, z of xi, and k_t), so
@@ -31,6 +36,11 @@ pub struct HistoryColumns {
     pub z: Vec<f64>,
     /// k_t at the last step, N/m.
     pub k: Vec<f64>,
+    /// Whether `roll` is kept.
+    roll_on: bool,
+    /// Rolling displacement (x, y, z), m: empty without an SDS rolling spring, else one per
+    /// contact.
+    pub roll: [Vec<f64>; 3],
 }
 
 impl HistoryColumns {
@@ -50,29 +60,59 @@ impl HistoryColumns {
         History {
             xi: Vec3::new(self.x[k], self.y[k], self.z[k]),
             k_t: self.k[k],
+            roll: if self.has_roll() {
+                Vec3::new(self.roll[0][k], self.roll[1][k], self.roll[2][k])
+            } else {
+                Vec3::ZERO
+            },
         }
     }
-    /// Sets the history of contact `k`.
+    /// Sets the history of contact `k` (its rolling displacement where the columns keep one).
     #[inline]
     pub fn set(&mut self, k: usize, h: History) {
         self.x[k] = h.xi.x;
         self.y[k] = h.xi.y;
         self.z[k] = h.xi.z;
         self.k[k] = h.k_t;
+        if self.has_roll() {
+            self.roll[0][k] = h.roll.x;
+            self.roll[1][k] = h.roll.y;
+            self.roll[2][k] = h.roll.z;
+        }
     }
-    /// Appends a history.
+    /// Appends a history (its rolling displacement where the columns keep one).
     pub fn push(&mut self, h: History) {
+        let keep_roll = self.has_roll();
         self.x.push(h.xi.x);
         self.y.push(h.xi.y);
         self.z.push(h.xi.z);
         self.k.push(h.k_t);
+        if keep_roll {
+            self.roll[0].push(h.roll.x);
+            self.roll[1].push(h.roll.y);
+            self.roll[2].push(h.roll.z);
+        }
     }
-    /// Removes every history (keeping the capacity).
+    /// Whether the columns keep rolling displacements (see [`HistoryColumns::keep_roll`]).
+    #[inline]
+    pub fn has_roll(&self) -> bool {
+        self.roll_on
+    }
+    /// Keeps rolling displacements (zero where there were none) or drops them.
+    pub fn keep_roll(&mut self, on: bool) {
+        self.roll_on = on;
+        let n = if on { self.len() } else { 0 };
+        for c in &mut self.roll {
+            c.resize(n, 0.0);
+        }
+    }
+    /// Removes every history (keeping the capacity and whether rolling is kept).
     pub fn clear(&mut self) {
         self.x.clear();
         self.y.clear();
         self.z.clear();
         self.k.clear();
+        self.roll.iter_mut().for_each(Vec::clear);
     }
     /// Resizes to `n` contacts, new ones with zero history.
     pub fn resize(&mut self, n: usize) {
@@ -80,15 +120,32 @@ impl HistoryColumns {
         self.y.resize(n, 0.0);
         self.z.resize(n, 0.0);
         self.k.resize(n, 0.0);
+        if self.roll_on {
+            self.roll.iter_mut().for_each(|c| c.resize(n, 0.0));
+        }
     }
     /// The histories in list order.
     pub fn iter(&self) -> impl Iterator<Item = History> + '_ {
         (0..self.len()).map(|k| self.get(k))
     }
-    /// Whether all four columns have the same length.
+    /// Whether all columns have the same length (the rolling ones: that, or none kept).
     pub fn is_consistent(&self) -> bool {
         let n = self.k.len();
-        self.x.len() == n && self.y.len() == n && self.z.len() == n
+        let r = if self.roll_on { n } else { 0 };
+        self.x.len() == n
+            && self.y.len() == n
+            && self.z.len() == n
+            && self.roll.iter().all(|c| c.len() == r)
+    }
+
+    /// `v` as columns, keeping rolling displacements if `roll`.
+    pub fn from_histories(v: Vec<History>, roll: bool) -> HistoryColumns {
+        let mut c = HistoryColumns::default();
+        c.keep_roll(roll);
+        for h in v {
+            c.push(h);
+        }
+        c
     }
 }
 
@@ -102,20 +159,46 @@ impl From<Vec<History>> for HistoryColumns {
     }
 }
 
+/// The histories as a list of [`History`] (the layout sample and checkpoint files have always
+/// had), then, from layout version 2 on, the rolling displacements (empty without them).
 impl Serialize for HistoryColumns {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeSeq;
-        let mut seq = s.serialize_seq(Some(self.len()))?;
-        for h in self.iter() {
-            seq.serialize_element(&h)?;
+        use serde::ser::SerializeTuple;
+        struct List<'a>(&'a HistoryColumns);
+        impl Serialize for List<'_> {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                use serde::ser::SerializeSeq;
+                let mut seq = s.serialize_seq(Some(self.0.len()))?;
+                for h in self.0.iter() {
+                    seq.serialize_element(&h)?;
+                }
+                seq.end()
+            }
         }
-        seq.end()
+        let mut t = s.serialize_tuple(2)?;
+        t.serialize_element(&List(self))?;
+        t.serialize_element(&self.roll)?;
+        t.end()
     }
 }
 
 impl<'de> Deserialize<'de> for HistoryColumns {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        Ok(Vec::<History>::deserialize(d)?.into())
+        if !d.is_human_readable() && crate::format::read_version() < 2 {
+            return Ok(Vec::<History>::deserialize(d)?.into());
+        }
+        let (list, roll) = <(Vec<History>, [Vec<f64>; 3])>::deserialize(d)?;
+        let mut c: HistoryColumns = list.into();
+        let n = c.len();
+        if roll.iter().all(|r| r.len() == n) && n > 0 && !roll[0].is_empty() {
+            c.roll_on = true;
+            c.roll = roll;
+        } else if roll.iter().any(|r| !r.is_empty()) {
+            return Err(serde::de::Error::custom(
+                "rolling displacements of another length than the histories",
+            ));
+        }
+        Ok(c)
     }
 }
 
@@ -244,7 +327,8 @@ impl ContactSet {
         pp.sort_unstable_by_key(|&(a, b, _)| (a, b));
         self.pair_i = pp.iter().map(|p| p.0).collect();
         self.pair_j = pp.iter().map(|p| p.1).collect();
-        self.pair_hist = pp.iter().map(|p| p.2).collect::<Vec<_>>().into();
+        let roll = self.pair_hist.has_roll();
+        self.pair_hist = HistoryColumns::from_histories(pp.iter().map(|p| p.2).collect(), roll);
         let mut wp: Vec<(u32, u32, History)> = (0..self.wall_p.len())
             .map(|k| {
                 (
@@ -257,7 +341,8 @@ impl ContactSet {
         wp.sort_unstable_by_key(|&(a, b, _)| (a, b));
         self.wall_p = wp.iter().map(|p| p.0).collect();
         self.wall_w = wp.iter().map(|p| p.1).collect();
-        self.wall_hist = wp.iter().map(|p| p.2).collect::<Vec<_>>().into();
+        let roll = self.wall_hist.has_roll();
+        self.wall_hist = HistoryColumns::from_histories(wp.iter().map(|p| p.2).collect(), roll);
         let old = std::mem::take(&mut self.pos_at_build);
         if !old.is_empty() {
             self.pos_at_build.resize(old.len(), Vec3::ZERO);
@@ -285,6 +370,7 @@ fn merge_history(
     let (oa, ob, oxi) = old;
     let (na, nb) = new;
     out_xi.clear();
+    out_xi.keep_roll(oxi.has_roll());
     out_xi.resize(na.len());
     let mut k = 0;
     for m in 0..na.len() {
@@ -308,7 +394,11 @@ mod tests {
             pair_i: vec![0, 0, 1],
             pair_j: vec![1, 2, 2],
             pair_hist: [Vec3::X, Vec3::Y, Vec3::Z]
-                .map(|xi| History { xi, k_t: 1.0 })
+                .map(|xi| History {
+                    xi,
+                    k_t: 1.0,
+                    ..Default::default()
+                })
                 .to_vec()
                 .into(),
             ..Default::default()

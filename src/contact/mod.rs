@@ -214,16 +214,34 @@ impl ContactModel {
             out.slip_energy = t.slip_energy;
             out.stiffening_energy = t.stiffening_energy;
         }
-        if self.rolling == RollingModel::ConstantTorque {
-            out.rolling_torque = rolling::constant_torque(
-                c.rel_spin,
-                n,
-                c.props.rolling_friction,
-                c.r_eff,
-                f_n,
-                c.i_red,
-                dt,
-            );
+        match self.rolling {
+            RollingModel::None => {}
+            RollingModel::ConstantTorque => {
+                out.rolling_torque = rolling::constant_torque(
+                    c.rel_spin,
+                    n,
+                    c.props.rolling_friction,
+                    c.r_eff,
+                    f_n,
+                    c.i_red,
+                    dt,
+                );
+            }
+            RollingModel::Sds { k_roll, gamma_roll } => {
+                let (torque, psi) = rolling::sds(
+                    hist.roll,
+                    c.rel_spin,
+                    n,
+                    c.props.rolling_friction,
+                    c.r_eff,
+                    f_n,
+                    k_roll,
+                    gamma_roll,
+                    dt,
+                );
+                out.rolling_torque = torque;
+                hist.roll = psi;
+            }
         }
         out
     }
@@ -319,8 +337,10 @@ impl ContactModel {
     /// contact that opened this step (see [`Mindlin::release`]), J.
     #[inline(always)]
     pub fn release(&self, hist: &mut History, n: Vec3, rel_velocity: Vec3, dt: f64) -> f64 {
-        // A frictionless law keeps no history (and the kernel leaves it as it is).
+        // A frictionless law keeps no tangential history (and the kernel leaves it as it is);
+        // a rolling displacement is forgotten.
         if self.tangential.history().is_none() {
+            hist.roll = Vec3::ZERO;
             return 0.0;
         }
         if hist.k_t == 0.0 {

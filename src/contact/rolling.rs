@@ -11,20 +11,41 @@
 //! rest. The regularisation used here has no parameter: the torque is limited to what stops the
 //! relative rolling within the step, |M_r| <= I* |w_r| / dt, with I* = I_i I_j / (I_i + I_j)
 //! (the sphere's I against a wall), so a contact that stops rolling stays at rest instead of
-//! spinning back. Its work is its own term of the energy ledger
-//! ([`crate::pipeline::EnergyLedger::rolling`]).
+//! spinning back.
+//!
+//! **Spring–dashpot–slider** (`sds`; LAMMPS' `rolling sds k_roll gamma_roll mu_roll`, Luding
+//! 2008, Wang et al. 2015): a rolling displacement psi, rotated into the tangent plane each step
+//! (its length kept) and incremented by the rolling velocity v_r = R* (w_i - w_j) x n times dt;
+//! the rolling "force" F_r = -k_roll psi - gamma_roll v_r, capped at mu_r F_n as the tangential
+//! force is by Coulomb (LAMMPS' rule: the spring is set so that it plus the dashpot make the
+//! cap), gives the torque R* n x F_r on the first body and its opposite on the second. At rest
+//! the spring holds a sphere on a slope up to tan(theta) = mu_r (the slider's limit); in steady
+//! rolling the torque is mu_r F_n R*.
+//!
+//! The work of either model's torque is its own term of the energy ledger
+//! ([`crate::pipeline::EnergyLedger::rolling`]): all of it is dissipated for the constant
+//! torque; for SDS it is the dissipation plus what the rolling spring holds at that moment (it
+//! gives that back, and it is nothing once the contacts have opened).
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// The rolling resistance of a contact model.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub enum RollingModel {
     /// No rolling resistance (the paper's law; default).
     #[default]
     None,
     /// Constant directional torque mu_r R* F_n, limited to stop the rolling within a step.
     ConstantTorque,
+    /// Spring–dashpot–slider (LAMMPS `rolling sds`): stiffness k_roll, N/m, and damping
+    /// gamma_roll, N s/m; the slider is the pair's rolling friction.
+    Sds {
+        /// Rolling spring stiffness, N/m (> 0).
+        k_roll: f64,
+        /// Rolling dashpot coefficient, N s/m (>= 0).
+        gamma_roll: f64,
+    },
 }
 
 /// The rolling resistance models by keyword, as scenario files, `--rolling` and Python take
@@ -36,14 +57,46 @@ pub const ROLLING_MODELS: &[(&str, &[&str], &str)] = &[
         &["cdt", "constant_torque"],
         "EDEM's rolling friction: M = -mu_r R* F_n w_r/|w_r|, at most what stops the rolling within a step",
     ),
+    (
+        "sds",
+        &[],
+        "LAMMPS' spring-dashpot-slider: F_r = -k_roll psi - gamma_roll v_r capped at mu_r F_n, torque R* n x F_r (with k_roll, gamma_roll)",
+    ),
 ];
 
 impl RollingModel {
-    /// Builds a model from its keyword (see [`ROLLING_MODELS`]).
+    /// Builds a model from its keyword (see [`ROLLING_MODELS`]); `sds` takes `k_roll` (N/m,
+    /// > 0) and `gamma_roll` (N s/m, >= 0).
+    pub fn from_name_with(name: &str, k_roll: f64, gamma_roll: f64) -> Result<RollingModel> {
+        match name {
+            "sds" => {
+                if !(k_roll.is_finite() && k_roll > 0.0) {
+                    return Err(Error::param("k_roll", k_roll, "k_roll > 0 N/m"));
+                }
+                if !(gamma_roll.is_finite() && gamma_roll >= 0.0) {
+                    return Err(Error::param(
+                        "gamma_roll",
+                        gamma_roll,
+                        "gamma_roll >= 0 N s/m",
+                    ));
+                }
+                Ok(RollingModel::Sds { k_roll, gamma_roll })
+            }
+            other => RollingModel::from_name(other),
+        }
+    }
+
+    /// Builds a model without parameters from its keyword (see [`ROLLING_MODELS`]; `sds` needs
+    /// [`RollingModel::from_name_with`]).
     pub fn from_name(name: &str) -> Result<RollingModel> {
         match name {
             "none" => Ok(RollingModel::None),
             "constant-torque" | "cdt" | "constant_torque" => Ok(RollingModel::ConstantTorque),
+            "sds" => Err(Error::param(
+                "rolling",
+                "sds",
+                "sds with k_roll and gamma_roll (--k-roll, --gamma-roll; physics.k_roll, physics.gamma_roll)",
+            )),
             other => Err(Error::param(
                 "rolling",
                 other,
@@ -64,8 +117,42 @@ impl RollingModel {
         match self {
             RollingModel::None => "none",
             RollingModel::ConstantTorque => "constant-torque",
+            RollingModel::Sds { .. } => "sds",
         }
     }
+}
+
+/// The SDS law for one contact: (torque on the first body, N m; the new rolling displacement,
+/// m) from the rolling displacement `psi` (m), the relative spin `w_rel` (rad/s), the unit
+/// normal `n`, rolling friction `mu_r`, effective radius `r_eff` (m), normal force `f_n` (N),
+/// `k_roll` (N/m), `gamma_roll` (N s/m) and step `dt` (s). Written operation for operation as
+/// the batched kernel.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn sds(
+    psi: crate::math::Vec3,
+    w_rel: crate::math::Vec3,
+    n: crate::math::Vec3,
+    mu_r: f64,
+    r_eff: f64,
+    f_n: f64,
+    k_roll: f64,
+    gamma_roll: f64,
+    dt: f64,
+) -> (crate::math::Vec3, crate::math::Vec3) {
+    let v_r = w_rel.cross(n) * r_eff;
+    let psi0 = crate::contact::tangential::rotate_into_plane(psi, n);
+    let psi1 = psi0 + v_r * dt;
+    let f = psi1 * (-k_roll) - v_r * gamma_roll;
+    let cap = mu_r * f_n;
+    let f2 = f.norm2();
+    let (psi, f) = if f2 > cap * cap {
+        let f = f * (cap / f2.sqrt());
+        ((f + v_r * gamma_roll) / (-k_roll), f)
+    } else {
+        (psi1, f)
+    };
+    (n.cross(f) * r_eff, psi)
 }
 
 /// The constant-torque law for one contact: the torque on the first body, N m, for a relative

@@ -273,7 +273,7 @@ pub const TANGENTIAL_MODELS: &[(&str, &[&str], &str)] = &[
 /// Rotates `xi` into the plane normal to `n`, keeping its length, so that a rolling or turning
 /// contact neither gains nor loses stored energy.
 #[inline(always)]
-fn rotate_into_plane(xi: Vec3, n: Vec3) -> Vec3 {
+pub(crate) fn rotate_into_plane(xi: Vec3, n: Vec3) -> Vec3 {
     let len2 = xi.norm2();
     if len2 == 0.0 {
         return xi;
@@ -364,6 +364,7 @@ mod tests {
         let mut h = History {
             xi: Vec3::new(1e-6, 0.0, 1e-7),
             k_t: 1e5,
+            ..Default::default()
         };
         let e = Mindlin::update(&mut h, Vec3::Z, Vec3::ZERO, 1e-6, 1e5, 1e9);
         assert!(h.xi.z.abs() < 1e-20);

@@ -167,9 +167,16 @@ pub struct PhysicsSection {
     #[serde(with = "crate::format::since_v2")]
     pub tangential_restitution: Option<f64>,
     /// Rolling resistance: none, constant-torque (torque mu_r R* F_n against the rolling,
-    /// mu_r = material.rolling_friction) (default none).
+    /// mu_r = material.rolling_friction), sds (LAMMPS' spring-dashpot-slider, with k_roll and
+    /// gamma_roll; the slider is mu_r) (default none).
     #[serde(with = "crate::format::since_v2")]
     pub rolling: String,
+    /// SDS rolling spring stiffness, N/m (> 0; needed by rolling = sds).
+    #[serde(with = "crate::format::since_v2")]
+    pub k_roll: Option<f64>,
+    /// SDS rolling dashpot coefficient, N s/m (>= 0; default 0).
+    #[serde(with = "crate::format::since_v2")]
+    pub gamma_roll: Option<f64>,
 }
 
 /// `[preparation]`.
@@ -382,6 +389,8 @@ impl Default for PhysicsSection {
             tangential_beta: None,
             tangential_restitution: None,
             rolling: "none".into(),
+            k_roll: None,
+            gamma_roll: None,
         }
     }
 }
@@ -648,12 +657,30 @@ impl Scenario {
                 crate::contact::tangential::TANGENTIAL_MODELS,
             ));
         }
-        if crate::contact::RollingModel::from_name(&ph.rolling).is_err() {
-            return Err(word(
-                "physics.rolling",
-                &ph.rolling,
-                crate::contact::rolling::ROLLING_MODELS,
-            ));
+        let rolling_table = crate::contact::rolling::ROLLING_MODELS;
+        if !rolling_table
+            .iter()
+            .any(|m| m.0 == ph.rolling || m.1.contains(&ph.rolling.as_str()))
+        {
+            return Err(word("physics.rolling", &ph.rolling, rolling_table));
+        }
+        if ph.rolling == "sds" {
+            match ph.k_roll {
+                Some(k) if k.is_finite() && k > 0.0 => {}
+                Some(k) => return bad("physics.k_roll", k, "> 0 N/m"),
+                None => {
+                    return bad(
+                        "physics.k_roll",
+                        "absent",
+                        "> 0 N/m (rolling = sds needs its spring stiffness)",
+                    )
+                }
+            }
+        }
+        if let Some(g) = ph.gamma_roll {
+            if !(g.is_finite() && g >= 0.0) {
+                return bad("physics.gamma_roll", g, ">= 0 N s/m");
+            }
         }
         let td = crate::contact::tangential_damping::TANGENTIAL_DAMPING_MODELS;
         if !td
@@ -861,7 +888,11 @@ impl Scenario {
                 ph.tangential_beta,
                 ph.tangential_restitution,
             )?,
-            rolling: crate::contact::RollingModel::from_name(&ph.rolling)?,
+            rolling: crate::contact::RollingModel::from_name_with(
+                &ph.rolling,
+                ph.k_roll.unwrap_or(f64::NAN),
+                ph.gamma_roll.unwrap_or(0.0),
+            )?,
         })
     }
 

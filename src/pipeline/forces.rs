@@ -63,8 +63,13 @@ struct LawCtx {
     tdamp: TDamp,
     /// The tangential dashpot forces (x, y, z columns, n each); null without one.
     tdamp_out: [*mut f64; 3],
-    /// Constant-torque rolling resistance.
+    /// Rolling resistance of either kind (the spins, inertia and rolling friction are read).
     rolling: bool,
+    /// The SDS rolling spring's (k_roll, gamma_roll), where it is the model (else the
+    /// constant torque, where `rolling`).
+    sds: Option<(f64, f64)>,
+    /// The rolling displacements (x, y, z columns, n each); null without SDS.
+    roll_hist: [*mut f64; 3],
     /// The rolling torques on the first body (x, y, z columns); null without rolling.
     roll_out: [*mut f64; 3],
     /// Whether the second body's records are written: not for a wall, which has none, nor
@@ -104,7 +109,12 @@ impl LawCtx {
                 TangentialDamping::Tsuji(_) => TDamp::Tsuji(model.tangential_two_beta()),
             },
             tdamp_out: [std::ptr::null_mut(); 3],
-            rolling: model.rolling == RollingModel::ConstantTorque,
+            rolling: model.rolling != RollingModel::None,
+            sds: match model.rolling {
+                RollingModel::Sds { k_roll, gamma_roll } => Some((k_roll, gamma_roll)),
+                _ => None,
+            },
+            roll_hist: [std::ptr::null_mut(); 3],
             roll_out: [std::ptr::null_mut(); 3],
             second: true,
         }
@@ -493,7 +503,18 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
 #[inline(always)]
 unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
     let zero = V::<S>::splat(0.0);
-    if !S::any(touch) && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero))) {
+    // An SDS rolling displacement left by a contact that has just opened must be forgotten by
+    // the full law (only a frictionless law leaves k_t at 0 while it is there).
+    let no_roll = || {
+        c.roll_hist[0].is_null()
+            || c.roll_hist
+                .iter()
+                .all(|p| S::all(V::<S>(S::load(p.add(k))).eq(zero)))
+    };
+    if !S::any(touch)
+        && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero)))
+        && no_roll()
+    {
         // A block that stayed apart since it last wrote its zeros has nothing to write.
         if !zero_flags::<S>(c.zero, k) {
             let z = [zero.0; 8];
@@ -653,7 +674,42 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     let (mut ti, mut tj) = (w.scale(li), w.scale(lj));
     // 5. rolling resistance (see `rolling::constant_torque`).
     let mut roll = V3::<S>::zero();
-    if c.rolling {
+    if let Some((k_roll, gamma_roll)) = c.sds {
+        // See `rolling::sds`.
+        let v_r = w_rel.cross(n).scale(r_eff);
+        let psi = V3::new(
+            V::<S>(S::load(c.roll_hist[0].add(k))),
+            V(S::load(c.roll_hist[1].add(k))),
+            V(S::load(c.roll_hist[2].add(k))),
+        );
+        let len2 = psi.norm2();
+        let p = psi - n.scale(psi.dot(n));
+        let p2 = p.norm2();
+        let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
+        let psi0 = V3::select(len2.eq(zero), psi, rotated);
+        let g = V::splat(gamma_roll);
+        let psi1 = psi0 + v_r.scale(V::splat(c.dt));
+        let f = psi1.scale(-V::splat(k_roll)) - v_r.scale(g);
+        let cap = mu_r * f_n;
+        let f2 = f.norm2();
+        let slide = f2.gt(cap * cap);
+        let (psi, f) = if S::any(slide) {
+            let fc = f.scale(cap / f2.sqrt());
+            let a = fc + v_r.scale(g);
+            let nk = V::splat(-k_roll);
+            let pc = V3::new(a.x / nk, a.y / nk, a.z / nk);
+            (V3::select(slide, pc, psi1), V3::select(slide, fc, f))
+        } else {
+            (psi1, f)
+        };
+        let kept = V3::select(touch, psi, V3::zero());
+        S::store(c.roll_hist[0].add(k), kept.x.0);
+        S::store(c.roll_hist[1].add(k), kept.y.0);
+        S::store(c.roll_hist[2].add(k), kept.z.0);
+        roll = n.cross(f).scale(r_eff);
+        ti = ti + roll;
+        tj = tj - roll;
+    } else if c.rolling {
         let w_r = w_rel - n.scale(w_rel.dot(n));
         let wr = w_r.norm2().sqrt();
         let m_max = mu_r * r_eff * f_n;
@@ -1008,6 +1064,15 @@ impl<C: WithSums> ContactJob<'_, C> {
     }
 }
 
+/// The rolling displacement columns of `hist` for the kernel, null where it keeps none.
+fn roll_ptrs(hist: &mut HistoryColumns) -> [*mut f64; 3] {
+    if hist.has_roll() {
+        [0, 1, 2].map(|a| hist.roll[a].as_mut_ptr())
+    } else {
+        [std::ptr::null_mut(); 3]
+    }
+}
+
 /// What the pair kernel needs of the spheres besides their columns: consistent columns and,
 /// with several materials, every material in the property table.
 pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
@@ -1040,10 +1105,11 @@ pub(super) unsafe fn pair_job_on<'a>(
     fold: bool,
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
+    let law = LawCtx::of(model, dt);
+    hist.keep_roll(law.sds.is_some());
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
     let np = s.n;
     let nmat = tables.n;
-    let law = LawCtx::of(model, dt);
     // SAFETY: `s` has `np` spheres (the caller's guarantee).
     let alike = Alike::of(&s, path, &law);
     out.resize(n);
@@ -1067,6 +1133,7 @@ pub(super) unsafe fn pair_job_on<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
+            roll_hist: roll_ptrs(hist),
             n: out.len(),
             zero: out.zero.as_mut_ptr(),
             second: !out.folded,
@@ -1260,6 +1327,7 @@ pub(super) fn wall_job<'a>(
     dt: f64,
 ) -> ContactJob<'a, WallCtx> {
     let n = wall_p.len();
+    hist.keep_roll(matches!(model.rolling, RollingModel::Sds { .. }));
     assert!(wall_w.len() == n && hist.len() == n && hist.is_consistent());
     assert!(ps.is_consistent());
     let nmat = tables.n;
@@ -1303,6 +1371,7 @@ pub(super) fn wall_job<'a>(
                 hist.z.as_mut_ptr(),
                 hist.k.as_mut_ptr(),
             ],
+            roll_hist: roll_ptrs(hist),
             n: out.len(),
             zero: out.zero.as_mut_ptr(),
             second: false,
@@ -1480,6 +1549,10 @@ mod tests {
         use crate::contact::{RollingModel, TangentialDamping, TangentialModel};
         let d = |name: &str| DampingModel::from_name(name, 0.3).unwrap();
         let t = |name: &str| TangentialModel::from_name(name).unwrap();
+        let sds = RollingModel::Sds {
+            k_roll: 3e4,
+            gamma_roll: 0.5,
+        };
         let mut v: Vec<(String, ContactModel)> = ["paper", "tsuji", "tsuji-particle-mass"]
             .map(|name| {
                 (
@@ -1546,6 +1619,14 @@ mod tests {
                 TangentialDamping::None,
                 RollingModel::ConstantTorque,
             ),
+            ("paper", "mindlin", TangentialDamping::None, sds),
+            (
+                "tsuji",
+                "mindlin_rescale/force",
+                TangentialDamping::Tsuji(None),
+                sds,
+            ),
+            ("tsuji", "frictionless", TangentialDamping::None, sds),
         ] {
             let model = ContactModel {
                 damping: d(damping),
@@ -1558,6 +1639,24 @@ mod tests {
             v.push((format!("{damping} {tangential} {td:?} {rolling:?}"), model));
         }
         v
+    }
+
+    /// `h` with rolling displacements of up to 1 um where `model` keeps them (SDS): live where
+    /// the tangential history is, so that released ones are forgotten too.
+    fn with_rolls(h: &HistoryColumns, model: &ContactModel) -> HistoryColumns {
+        let mut h = h.clone();
+        if matches!(model.rolling, crate::contact::RollingModel::Sds { .. }) {
+            h.keep_roll(true);
+            for k in 0..h.len() {
+                let mut e = h.get(k);
+                if e.k_t != 0.0 {
+                    let a = k as f64;
+                    e.roll = Vec3::new(a.sin(), a.cos(), (1.7 * a).sin()) * 1e-6;
+                }
+                h.set(k, e);
+            }
+        }
+        h
     }
 
     /// `n` contact histories: 70% live (a tangential displacement of up to 5 um and a
@@ -1573,6 +1672,7 @@ mod tests {
                         (rng.random::<f64>() - 0.5) * 1e-5,
                     ),
                     k_t: 1e5 + 1e6 * rng.random::<f64>(),
+                    ..Default::default()
                 }
             } else {
                 History::default()
@@ -1738,6 +1838,7 @@ mod tests {
         let hist0 = random_histories(&mut rng, pi.len());
         let dt = 2.7e-5;
         for (damping, model) in test_models() {
+            let hist0 = with_rolls(&hist0, &model);
             let mut tables = PropTables::default();
             tables.refresh(std::slice::from_ref(&al));
             let props = PairProps::between(&al, &al);
@@ -1867,6 +1968,7 @@ mod tests {
             let mut tables = PropTables::default();
             tables.refresh(&mats[..nmat]);
             for (damping, model) in test_models() {
+                let hist0 = with_rolls(&hist0, &model);
                 let (want, want_hist, want_acc) = reference_pass(wp.len(), &hist0, |k, h, acc| {
                     let (i, w) = (wp[k] as usize, ww[k] as usize);
                     wall_force_reference(&model, &tables, &ps, &walls, i, w, h, dt, acc)
