@@ -61,8 +61,9 @@ struct LawCtx {
     plain: bool,
     flavour: MindlinHistory,
     tdamp: TDamp,
-    /// The tangential dashpot forces (x, y, z columns, n each); null without one.
-    tdamp_out: [*mut f64; 3],
+    /// The tangential dashpot forces and their torques on both bodies (see `ForceColumns`: nine
+    /// columns, n each); null without one.
+    tdamp_out: [*mut f64; 9],
     /// Rolling resistance of either kind (the spins, inertia and rolling friction are read).
     rolling: bool,
     /// The SDS rolling spring's (k_roll, gamma_roll), where it is the model (else the
@@ -108,7 +109,7 @@ impl LawCtx {
                 TangentialDamping::XGammat(x) => TDamp::XGammat(x),
                 TangentialDamping::Tsuji(_) => TDamp::Tsuji(model.tangential_two_beta()),
             },
-            tdamp_out: [std::ptr::null_mut(); 3],
+            tdamp_out: [std::ptr::null_mut(); 9],
             rolling: model.rolling != RollingModel::None,
             sds: match model.rolling {
                 RollingModel::Sds { k_roll, gamma_roll } => Some((k_roll, gamma_roll)),
@@ -296,9 +297,62 @@ pub(super) struct WallCtx {
 unsafe impl Sync for WallCtx {}
 unsafe impl Send for WallCtx {}
 
+/// What rolling resistance reads of `S::N` contacts: nothing without it ([`NoRoll`], so the
+/// paper's law carries nothing more through the kernel's pipeline), else [`Roll`].
+trait RollIn<S: Lanes>: Copy {
+    /// Whether there is rolling resistance.
+    const ON: bool;
+    /// The same for one lane (the scalar tail of a range).
+    type Tail: RollIn<Scalar>;
+    /// From the relative spin (first body's less the second's, rad/s), the reduced inertia
+    /// (kg m^2) and the rolling friction.
+    fn make(w_rel: V3<S>, i_red: V<S>, mu_r: V<S>) -> Self;
+    /// (relative spin, reduced inertia, rolling friction).
+    fn get(&self) -> (V3<S>, V<S>, V<S>);
+}
+
+/// No rolling resistance: nothing read.
+#[derive(Clone, Copy)]
+struct NoRoll;
+
+impl<S: Lanes> RollIn<S> for NoRoll {
+    const ON: bool = false;
+    type Tail = NoRoll;
+    #[inline(always)]
+    fn make(_: V3<S>, _: V<S>, _: V<S>) -> Self {
+        NoRoll
+    }
+    #[inline(always)]
+    fn get(&self) -> (V3<S>, V<S>, V<S>) {
+        let z = V::splat(0.0);
+        (V3::zero(), z, z)
+    }
+}
+
+/// Rolling resistance's inputs.
+#[derive(Clone, Copy)]
+struct Roll<S: Lanes> {
+    w_rel: V3<S>,
+    i_red: V<S>,
+    mu_r: V<S>,
+}
+
+impl<S: Lanes> RollIn<S> for Roll<S> {
+    const ON: bool = true;
+    type Tail = Roll<Scalar>;
+    #[inline(always)]
+    fn make(w_rel: V3<S>, i_red: V<S>, mu_r: V<S>) -> Self {
+        Roll { w_rel, i_red, mu_r }
+    }
+    #[inline(always)]
+    fn get(&self) -> (V3<S>, V<S>, V<S>) {
+        (self.w_rel, self.i_red, self.mu_r)
+    }
+}
+
 /// The geometry and properties of `S::N` contacts, whatever the bodies: what the law needs.
 #[derive(Clone, Copy)]
-struct Geometry<S: Lanes> {
+struct Geometry<S: Lanes, R: RollIn<S>> {
     touch: S::M,
     /// Unit normal from the first body towards the second.
     n: V3<S>,
@@ -315,11 +369,8 @@ struct Geometry<S: Lanes> {
     e_star: V<S>,
     friction: V<S>,
     kt_over_kn: V<S>,
-    /// Spin of the first body less the second's, rad/s (with rolling resistance; else 0).
-    w_rel: V3<S>,
-    /// Reduced inertia, kg m^2, and rolling friction (with rolling resistance; else 0).
-    i_red: V<S>,
-    mu_r: V<S>,
+    /// What rolling resistance reads.
+    roll: R,
 }
 
 /// Gathers the vectors at `idx` from x, y and z columns.
@@ -353,9 +404,12 @@ unsafe fn gi3<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: [*const f64
 
 /// The law for the `S::N` pairs starting at list position `k`.
 #[inline(always)]
-unsafe fn pair_block<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) {
-    if let Some(g) = pair_geometry::<S, ALIKE>(c, k) {
-        law::<S>(&c.law, k, g);
+unsafe fn pair_block<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: bool>(
+    c: &PairCtx,
+    k: usize,
+) {
+    if let Some(g) = pair_geometry::<S, ALIKE, R>(c, k) {
+        law::<S, R, PLAIN>(&c.law, k, g);
     }
 }
 
@@ -364,7 +418,10 @@ unsafe fn pair_block<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) {
 /// release: see [`untouched`]). With `ALIKE`, every sphere has the radius and mass of
 /// `c.alike`, which must be set.
 #[inline(always)]
-unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> Option<Geometry<S>> {
+unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
+    c: &PairCtx,
+    k: usize,
+) -> Option<Geometry<S, R>> {
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let ii = S::load_idx(c.pi.add(k));
@@ -432,7 +489,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
         };
         (ri * rj / (ri + rj), m_dash)
     };
-    let (w_rel, i_red) = if !c.law.rolling {
+    let (w_rel, i_red) = if !R::ON {
         (V3::zero(), zero)
     } else if ALIKE {
         (wa - wb, V::splat(alike.i_red))
@@ -461,13 +518,14 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
             V(S::gather(c.e_star, row)),
             V(S::gather(c.friction, row)),
             V(S::gather(c.kt_over_kn, row)),
-            if c.law.rolling {
+            if R::ON {
                 V(S::gather(c.rolling_friction, row))
             } else {
                 zero
             },
         )
     };
+    let roll = R::make(w_rel, i_red, mu_r);
     if let Some(t) = c.touched {
         // Both spheres of a touching pair touch something. Several threads may mark the same
         // sphere; they all write 1, so the marks do not depend on the order.
@@ -491,9 +549,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool>(c: &PairCtx, k: usize) -> O
         e_star,
         friction,
         kt_over_kn,
-        w_rel,
-        i_red,
-        mu_r,
+        roll,
     })
 }
 
@@ -564,7 +620,11 @@ unsafe fn set_zero_flags<S: Lanes>(p: *mut u8, k: usize, zero: bool) {
 /// selects (a contact that does not touch is evaluated at zero overlap, which gives exactly the
 /// released history's stiffening source, and its outputs are set to zero).
 #[inline(always)]
-unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
+/// With `R` = [`Roll`] (which must be where `c.rolling`), the rolling resistance; `PLAIN`
+/// must be `c.plain` (the paper's tangential law is then compiled alone, as it was before the
+/// options came).
+unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g: Geometry<S, R>) {
+    debug_assert!(PLAIN == c.plain && R::ON == c.rolling);
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let Geometry {
@@ -579,9 +639,7 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         e_star,
         friction,
         kt_over_kn,
-        w_rel,
-        i_red,
-        mu_r,
+        roll: roll_in,
     } = g;
     // 2. normal elastic force and stiffness.
     let (f_el, k_n) = match c.hooke {
@@ -624,7 +682,7 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
         let x_old = V3::select(len2.eq(zero), xi, rotated);
         let ds = v_t.scale(V::splat(c.dt));
-        let (x, f) = if c.plain {
+        let (x, f) = if PLAIN {
             let x_trial = x_old + ds;
             let f_trial = x_trial.scale(-k_t);
             let f2 = f_trial.norm2();
@@ -674,7 +732,9 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
     let (mut ti, mut tj) = (w.scale(li), w.scale(lj));
     // 5. rolling resistance (see `rolling::constant_torque`).
     let mut roll = V3::<S>::zero();
-    if let Some((k_roll, gamma_roll)) = c.sds {
+    let (w_rel, i_red, mu_r) = roll_in.get();
+    if !R::ON {
+    } else if let Some((k_roll, gamma_roll)) = c.sds {
         // See `rolling::sds`.
         let v_r = w_rel.cross(n).scale(r_eff);
         let psi = V3::new(
@@ -709,7 +769,7 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         roll = n.cross(f).scale(r_eff);
         ti = ti + roll;
         tj = tj - roll;
-    } else if c.rolling {
+    } else {
         let w_r = w_rel - n.scale(w_rel.dot(n));
         let wr = w_r.norm2().sqrt();
         let m_max = mu_r * r_eff * f_n;
@@ -746,7 +806,10 @@ unsafe fn law<S: Lanes>(c: &LawCtx, k: usize, g: Geometry<S>) {
         S::store(c.damping.add(k), on(damping));
     }
     if !c.tdamp_out[0].is_null() {
-        for (p, v) in c.tdamp_out.iter().zip([f_d.x, f_d.y, f_d.z]) {
+        let wd = n.cross(f_d);
+        let (a, b) = (wd.scale(li), wd.scale(lj));
+        let v = [f_d.x, f_d.y, f_d.z, a.x, a.y, a.z, b.x, b.y, b.z];
+        for (p, v) in c.tdamp_out.iter().zip(v) {
             S::store(p.add(k), on(v));
         }
     }
@@ -876,14 +939,28 @@ unsafe fn law_general<S: Lanes>(
     }
 }
 
+/// Calls `$f::<S, ALIKE, R, PLAIN>$args` with the instantiation that `$c`'s spheres and law
+/// need (one radius or several; rolling resistance or none; the paper's tangential law or
+/// another).
+macro_rules! pair_dispatch {
+    ($c:expr, $f:ident, $s:ty, $args:tt) => {
+        match ($c.alike.is_some(), $c.law.rolling, $c.law.plain) {
+            (true, false, true) => $f::<$s, true, NoRoll, true> $args,
+            (false, false, true) => $f::<$s, false, NoRoll, true> $args,
+            (true, true, true) => $f::<$s, true, Roll<$s>, true> $args,
+            (false, true, true) => $f::<$s, false, Roll<$s>, true> $args,
+            (true, false, false) => $f::<$s, true, NoRoll, false> $args,
+            (false, false, false) => $f::<$s, false, NoRoll, false> $args,
+            (true, true, false) => $f::<$s, true, Roll<$s>, false> $args,
+            (false, true, false) => $f::<$s, false, Roll<$s>, false> $args,
+        }
+    };
+}
+
 impl Blocks for PairCtx {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, k: usize) {
-        if self.alike.is_some() {
-            pair_block::<S, true>(self, k)
-        } else {
-            pair_block::<S, false>(self, k)
-        }
+        pair_dispatch!(self, pair_block, S, (self, k))
     }
 
     /// Software-pipelined: the geometry of the next block (gathers, a square root and a
@@ -892,35 +969,35 @@ impl Blocks for PairCtx {
     /// bits are those of `block` one block after another.
     #[inline(always)]
     unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize) {
-        if self.alike.is_some() {
-            pair_range::<S, true>(self, lo, hi)
-        } else {
-            pair_range::<S, false>(self, lo, hi)
-        }
+        pair_dispatch!(self, pair_range, S, (self, lo, hi))
     }
 }
 
 /// [`Blocks::range`] of the pair kernel, with `ALIKE` as in [`pair_geometry`].
 #[inline(always)]
-unsafe fn pair_range<S: Lanes, const ALIKE: bool>(c: &PairCtx, lo: usize, hi: usize) {
+unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: bool>(
+    c: &PairCtx,
+    lo: usize,
+    hi: usize,
+) {
     let mut k = lo;
     if k + S::N <= hi {
-        let mut cur = pair_geometry::<S, ALIKE>(c, k);
+        let mut cur = pair_geometry::<S, ALIKE, R>(c, k);
         while k + 2 * S::N <= hi {
-            let next = pair_geometry::<S, ALIKE>(c, k + S::N);
+            let next = pair_geometry::<S, ALIKE, R>(c, k + S::N);
             if let Some(g) = cur {
-                law::<S>(&c.law, k, g);
+                law::<S, R, PLAIN>(&c.law, k, g);
             }
             cur = next;
             k += S::N;
         }
         if let Some(g) = cur {
-            law::<S>(&c.law, k, g);
+            law::<S, R, PLAIN>(&c.law, k, g);
         }
         k += S::N;
     }
     while k < hi {
-        pair_block::<Scalar, ALIKE>(c, k);
+        pair_block::<Scalar, ALIKE, R::Tail, PLAIN>(c, k);
         k += 1;
     }
 }
@@ -1253,26 +1330,34 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     } else {
         (V3::zero(), zero)
     };
-    law::<S>(
-        &c.law,
-        k,
-        Geometry {
-            touch,
-            n,
-            overlap,
-            li,
-            lj: zero,
-            rel,
-            r_eff: ri,
-            m_dash: m,
-            e_star,
-            friction,
-            kt_over_kn,
-            w_rel,
-            i_red,
-            mu_r,
-        },
-    );
+    macro_rules! geometry {
+        ($roll:expr) => {
+            Geometry {
+                touch,
+                n,
+                overlap,
+                li,
+                lj: zero,
+                rel,
+                r_eff: ri,
+                m_dash: m,
+                e_star,
+                friction,
+                kt_over_kn,
+                roll: $roll,
+            }
+        };
+    }
+    match (c.law.rolling, c.law.plain) {
+        (true, true) => {
+            law::<S, Roll<S>, true>(&c.law, k, geometry!(Roll::make(w_rel, i_red, mu_r)))
+        }
+        (true, false) => {
+            law::<S, Roll<S>, false>(&c.law, k, geometry!(Roll::make(w_rel, i_red, mu_r)))
+        }
+        (false, true) => law::<S, NoRoll, true>(&c.law, k, geometry!(NoRoll)),
+        (false, false) => law::<S, NoRoll, false>(&c.law, k, geometry!(NoRoll)),
+    }
 }
 
 /// The walls as columns for the sphere–wall kernel (a handful of rows, refilled every pass).

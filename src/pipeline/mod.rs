@@ -221,9 +221,11 @@ pub struct ForceColumns {
     /// zero (written so by the kernel): a block of pairs that stays apart then writes nothing.
     /// Cleared whenever anything else writes the results.
     zero: Vec<u8>,
-    /// Force of the tangential dashpot on the first body (x, y, z; n each, or empty without
-    /// one), N: its work is taken with the end-of-step velocities.
-    tdamp: [Vec<f64>; 3],
+    /// Force of the tangential dashpot on the first body (x, y, z), N, then its torque arms on
+    /// the two bodies, l_i n x f and l_j n x f (x, y, z each), N m: n each, or empty without a
+    /// tangential dashpot. Its work is taken with the end-of-step velocities from these (the
+    /// kernel knows the arms; the end-of-step pass then needs no geometry).
+    tdamp: [Vec<f64>; 9],
     /// Rolling resistance torque on the first body (x, y, z; n each, or empty), N m.
     roll: [Vec<f64>; 3],
 }
@@ -234,7 +236,7 @@ pub struct ForceColumns {
 pub(crate) struct Outputs {
     rec: *mut f64,
     damping: *mut f64,
-    tdamp: [*mut f64; 3],
+    tdamp: [*mut f64; 9],
     roll: [*mut f64; 3],
 }
 
@@ -272,7 +274,7 @@ impl ForceColumns {
     #[inline]
     pub fn tangential_damping(&self, k: usize) -> Vec3 {
         match &self.tdamp {
-            [x, y, z] if x.len() == self.len() => Vec3::new(x[k], y[k], z[k]),
+            [x, y, z, ..] if x.len() == self.len() => Vec3::new(x[k], y[k], z[k]),
             _ => Vec3::ZERO,
         }
     }
@@ -369,10 +371,15 @@ impl ForceColumns {
             std::ptr::null_mut()
         };
         let n = self.len();
-        let columns = |cols: &mut [Vec<f64>; 3], on: bool, zero: &mut Vec<u8>| {
+        fn columns<const C: usize>(
+            cols: &mut [Vec<f64>; C],
+            on: bool,
+            zero: &mut [u8],
+            n: usize,
+        ) -> [*mut f64; C] {
             if !on {
                 cols.iter_mut().for_each(Vec::clear);
-                return [std::ptr::null_mut(); 3];
+                return [std::ptr::null_mut(); C];
             }
             if cols[0].len() != n {
                 cols.iter_mut().for_each(|c| {
@@ -381,17 +388,19 @@ impl ForceColumns {
                 });
                 zero.fill(0);
             }
-            [0, 1, 2].map(|a| cols[a].as_mut_ptr())
-        };
+            std::array::from_fn(|a| cols[a].as_mut_ptr())
+        }
         let tdamp = columns(
             &mut self.tdamp,
             model.tangential_damping.is_some() && model.tangential.history().is_some(),
             &mut self.zero,
+            n,
         );
         let roll = columns(
             &mut self.roll,
             model.rolling != crate::contact::RollingModel::None,
             &mut self.zero,
+            n,
         );
         Outputs {
             rec: self.rec.as_mut_ptr() as *mut f64,
@@ -982,36 +991,53 @@ impl Pipeline {
         walls: &WallSet,
         c: &ContactSet,
     ) -> [f64; 2] {
+        fn col(v: &crate::columns::Vec3Column) -> [&[f64]; 3] {
+            [&v.x[..], &v.y[..], &v.z[..]]
+        }
+        let (vel, omega) = (col(&ps.vel), col(&ps.omega));
+        let at = |c: &[&[f64]; 3], i: usize| Vec3::new(c[0][i], c[1][i], c[2][i]);
         let (mut t, mut r) = (0.0, 0.0);
-        let pf = &self.pair_forces;
-        for k in 0..pf.len() {
-            let (fd, m) = (pf.tangential_damping(k), pf.rolling_torque(k));
-            if fd == Vec3::ZERO && m == Vec3::ZERO {
-                continue;
+        // Each contact's dashpot force f on the first body and its torques a on it and b on
+        // the second: the power is f.(v_i - v_j) + a.w_i + b.w_j (a wall moves at its velocity
+        // and has no spin).
+        let wall_v: Vec<Vec3> = walls.walls.iter().map(|w| w.velocity).collect();
+        let mut tangential = |fc: &ForceColumns, first: &[u32], second: Result<&[u32], &[u32]>| {
+            let d = &fc.tdamp;
+            if d[0].len() != fc.len() || fc.is_empty() {
+                return;
             }
-            let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-            let d = ps.pos(j) - ps.pos(i);
-            let dist = d.norm();
-            let n = d * (1.0 / dist);
-            let overlap = ps.radius[i] + ps.radius[j] - dist;
-            let (li, lj) = (ps.radius[i] - 0.5 * overlap, ps.radius[j] - 0.5 * overlap);
-            let v = ps.vel(i) - ps.vel(j) + (ps.omega(i) * li + ps.omega(j) * lj).cross(n);
-            t -= fd.dot(v);
-            r -= m.dot(ps.omega(i) - ps.omega(j));
-        }
-        let wf = &self.wall_forces;
-        for k in 0..wf.len() {
-            let (fd, m) = (wf.tangential_damping(k), wf.rolling_torque(k));
-            if fd == Vec3::ZERO && m == Vec3::ZERO {
-                continue;
+            let v3 = |o: usize, k: usize| Vec3::new(d[o][k], d[o + 1][k], d[o + 2][k]);
+            for (k, &i) in first.iter().enumerate() {
+                let i = i as usize;
+                let (f, a) = (v3(0, k), v3(3, k));
+                let mut p = f.dot(at(&vel, i)) + a.dot(at(&omega, i));
+                match second {
+                    Ok(second) => {
+                        let j = second[k] as usize;
+                        p += -f.dot(at(&vel, j)) + v3(6, k).dot(at(&omega, j));
+                    }
+                    Err(wall) => p += -f.dot(wall_v[wall[k] as usize]),
+                }
+                t -= p;
             }
-            let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
-            let n = -w.normal;
-            let li = ps.radius[i] - (ps.radius[i] - w.distance(ps.pos(i)));
-            let v = ps.vel(i) - w.velocity + (ps.omega(i) * li).cross(n);
-            t -= fd.dot(v);
-            r -= m.dot(ps.omega(i));
-        }
+        };
+        tangential(&self.pair_forces, &c.pair_i, Ok(&c.pair_j));
+        tangential(&self.wall_forces, &c.wall_p, Err(&c.wall_w));
+        let mut rolling = |fc: &ForceColumns, first: &[u32], second: Option<&[u32]>| {
+            let m = &fc.roll;
+            if m[0].len() != fc.len() || fc.is_empty() {
+                return;
+            }
+            for (k, &i) in first.iter().enumerate() {
+                let mut w = at(&omega, i as usize);
+                if let Some(second) = second {
+                    w -= at(&omega, second[k] as usize);
+                }
+                r -= Vec3::new(m[0][k], m[1][k], m[2][k]).dot(w);
+            }
+        };
+        rolling(&self.pair_forces, &c.pair_i, Some(&c.pair_j));
+        rolling(&self.wall_forces, &c.wall_p, None);
         [t, r]
     }
 }
