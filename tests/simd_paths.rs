@@ -7,7 +7,10 @@
 
 mod common;
 
-use grainfall::contact::{ContactModel, DampingModel, Hooke, NormalModel, TangentialModel};
+use grainfall::contact::{
+    ContactModel, DampingModel, Hooke, NormalModel, RollingModel, TangentialDamping,
+    TangentialModel,
+};
 use grainfall::particles::ParticleSet;
 use grainfall::pipeline::SimdPath;
 use grainfall::protocol::pile::compressed_lattice;
@@ -16,12 +19,17 @@ use grainfall::{Material, Simulation, Vec3};
 /// The stirred pile, before its steps.
 fn pile_setup(model: ContactModel, two_materials: bool, path: SimdPath) -> Simulation {
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81));
-    let m = sim.add_material(Material::paper_aluminium()).unwrap();
+    // Rolling friction for the laws with rolling resistance (the others do not read it).
+    let mut al = Material::paper_aluminium();
+    al.rolling_friction = 0.05;
+    let m = sim.add_material(al).unwrap();
     // 999 spheres: the pair list's length is not a multiple of the lane count, so the tail
     // (pairs handled one by one) is exercised too.
     compressed_lattice(&mut sim, m, 999, 0.004, 9, 9, 0.3, 7).unwrap();
     if two_materials {
-        let s = sim.add_material(Material::paper_steel()).unwrap();
+        let mut st = Material::paper_steel();
+        st.rolling_friction = 0.03;
+        let s = sim.add_material(st).unwrap();
         for i in (0..sim.particles.len()).step_by(3) {
             sim.particles.material[i] = s;
         }
@@ -59,6 +67,8 @@ fn bits(s: &Simulation) -> Vec<u64> {
         l.friction.to_bits(),
         l.stiffening.to_bits(),
         l.wall_work.to_bits(),
+        l.tangential_damping.to_bits(),
+        l.rolling.to_bits(),
     ]);
     v
 }
@@ -81,6 +91,17 @@ fn models() -> Vec<(&'static str, ContactModel, bool)> {
         damping: DampingModel::from_name("paper", 0.05).unwrap(),
         ..Default::default()
     };
+    let options = |damping: &str, tangential: &str, td, rolling| ContactModel {
+        damping: DampingModel::from_name(damping, 0.2).unwrap(),
+        tangential: TangentialModel::from_name(tangential).unwrap(),
+        tangential_damping: td,
+        rolling,
+        ..Default::default()
+    };
+    let sds = RollingModel::Sds {
+        k_roll: 2e4,
+        gamma_roll: 0.05,
+    };
     vec![
         ("paper", ContactModel::default(), false),
         ("paper, two materials", ContactModel::default(), true),
@@ -88,6 +109,31 @@ fn models() -> Vec<(&'static str, ContactModel, bool)> {
         ("tsuji particle mass, two materials", tsuji_pm, true),
         ("hooke", hooke, false),
         ("frictionless", frictionless, false),
+        (
+            "dem-benchmark's law, SDS rolling, two materials",
+            options(
+                "tsuji",
+                "mindlin_rescale/force",
+                TangentialDamping::Tsuji(None),
+                sds,
+            ),
+            true,
+        ),
+        (
+            "x_gammat, constant-torque rolling",
+            options(
+                "tsuji",
+                "mindlin",
+                TangentialDamping::XGammat(1.0),
+                RollingModel::ConstantTorque,
+            ),
+            false,
+        ),
+        (
+            "paper damping, mindlin/force, SDS",
+            options("paper", "mindlin/force", TangentialDamping::None, sds),
+            false,
+        ),
     ]
 }
 
@@ -104,7 +150,8 @@ fn every_simd_path_gives_the_same_bits() {
             "{name}: the run must rebuild the list"
         );
         assert!(
-            reference.ledger.friction > 0.0 || name == "frictionless",
+            // (LAMMPS' cap with x_gammat can make the slip term negative: see physics.md.)
+            reference.ledger.friction != 0.0 || name == "frictionless",
             "{name}: contacts must slide, so the Coulomb branch is exercised"
         );
         let want = bits(&reference);

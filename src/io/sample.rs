@@ -162,8 +162,11 @@ impl Sample {
     /// Decodes the payload of a sample file (no frame) and checks it; public for fuzzing the
     /// decoder past the checksum.
     pub fn from_payload(payload: &[u8]) -> Result<Sample> {
-        let s: Sample = postcard::from_bytes(payload)
+        let mut s: Sample = postcard::from_bytes(payload)
             .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
+        if crate::format::read_version() < 2 {
+            s.scenario.physics.set_v1_defaults();
+        }
         s.sim.validate_state()?;
         s.scenario
             .validate_stored()

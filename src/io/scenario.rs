@@ -371,6 +371,23 @@ impl Default for ContainerSection {
         }
     }
 }
+impl PhysicsSection {
+    /// Gives the keys added in layout version 2 (the contact options) the defaults a version-1
+    /// file was written with: a file without them read their type's zero (see
+    /// [`crate::format`]).
+    pub(crate) fn set_v1_defaults(&mut self) {
+        let d = PhysicsSection::default();
+        self.tangential = d.tangential;
+        self.tangential_damping = d.tangential_damping;
+        self.x_gammat = d.x_gammat;
+        self.tangential_beta = d.tangential_beta;
+        self.tangential_restitution = d.tangential_restitution;
+        self.rolling = d.rolling;
+        self.k_roll = d.k_roll;
+        self.gamma_roll = d.gamma_roll;
+    }
+}
+
 impl Default for PhysicsSection {
     fn default() -> Self {
         PhysicsSection {

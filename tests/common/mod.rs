@@ -36,6 +36,8 @@ pub fn history_bits(s: &Simulation, with_walls: bool, with_k_t: bool) -> Vec<u64
         if with_k_t {
             v.push(h.k_t.to_bits());
         }
+        // An SDS rolling spring's displacement (zero without one).
+        v.extend([h.roll.x.to_bits(), h.roll.y.to_bits(), h.roll.z.to_bits()]);
     }
     v
 }
