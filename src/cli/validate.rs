@@ -174,7 +174,12 @@ pub fn table(v: &Validation) -> String {
     s
 }
 
-fn html(v: &Validation, pngs: &[(u32, PathBuf, String)], table_md: &str) -> Result<String> {
+fn html(
+    v: &Validation,
+    pngs: &[(u32, PathBuf, String)],
+    table_md: &str,
+    contact: &str,
+) -> Result<String> {
     let mut h = String::new();
     h += "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>grainfall validate</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}td.n{text-align:right}tr.fail{background:#fdd}img{max-width:100%}</style></head><body>\n";
     let _ = writeln!(
@@ -187,6 +192,7 @@ fn html(v: &Validation, pngs: &[(u32, PathBuf, String)], table_md: &str) -> Resu
         "<p>Y. C. Chung, J. Y. Ooi, Benchmark tests for verifying discrete element modelling codes at particle impact level, Granular Matter 13 (2011) 643&ndash;656. Checks against theory pass within their tolerance; the deviation from the paper's digitised curves (Kratos' measure, sum |sim &minus; ref| / sum |ref|) is reported, not judged.{}</p>",
         if v.quick { " <b>Quick subset.</b>" } else { "" }
     );
+    let _ = writeln!(h, "<p>Contact options: {}.</p>", esc(contact));
     h += "<table><tr><th>test</th><th>what</th><th>checks</th><th>failed</th><th>worst error vs theory (quantity)</th><th>deviation from the paper's curves: all (gross sliding / sticking)</th></tr>\n";
     for line in table_md.lines().skip(2) {
         let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
@@ -301,7 +307,12 @@ pub fn validate_cmd(a: ValidateArgs) -> Result<()> {
         w.write_all(text.as_bytes())
     })?;
     let table_md = table(&v);
-    let page = html(&v, &pngs, &table_md)?;
+    let page = html(
+        &v,
+        &pngs,
+        &table_md,
+        &format!("{} ({})", a.contact_preset, contact.describe()),
+    )?;
     write_atomically(&a.out.join("validation.html"), |w| {
         w.write_all(page.as_bytes())
     })?;
