@@ -111,6 +111,10 @@ pub struct DropResult {
     pub damping: String,
     /// Damping ratio of the drop.
     pub beta: f64,
+    /// The contact sub-models of the drop, in words (`tangential mindlin, tangential damping
+    /// none, rolling none` for the paper's law), with the rolling friction where it is used.
+    #[serde(default)]
+    pub contact: String,
     /// Drop height, mm.
     pub h0_mm: f64,
     /// Number of spheres.
@@ -460,6 +464,15 @@ pub fn continue_drop(
         material: sim.materials[0].name.clone(),
         damping: s.damping_name.clone(),
         beta: s.beta,
+        contact: if s.contact.rolling == crate::contact::RollingModel::None {
+            s.contact.describe()
+        } else {
+            format!(
+                "{}, rolling friction {}",
+                s.contact.describe(),
+                s.rolling_friction
+            )
+        },
         h0_mm: s.h0_mm,
         particles: sim.particles.len(),
         h_f_mm: hr.h_f * 1e3,

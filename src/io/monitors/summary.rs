@@ -199,6 +199,7 @@ pub(crate) mod tests {
         DropResult {
             test: "T".into(),
             material: "aluminium".into(),
+            contact: String::new(),
             damping: "paper".into(),
             beta: 0.002,
             h0_mm: 425.0,
