@@ -71,6 +71,16 @@ fn parse_particles(s: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// One time of `--snapshot-at-real-s`: a finite number of seconds, at least 0.
+fn parse_time(s: &str) -> std::result::Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        _ => Err(format!(
+            "'{s}' is not a time (allowed: real-equivalent seconds since the release, >= 0, e.g. 0,0.126,0.21)"
+        )),
+    }
+}
+
 /// `--threads T`: a whole number of at least 0 (0: automatic).
 fn parse_threads(s: &str) -> std::result::Result<usize, String> {
     match s.trim().parse::<i64>() {
@@ -220,7 +230,29 @@ pub struct DropArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = parse_threads)]
     threads: Option<usize>,
     #[command(flatten)]
+    snapshots: SnapshotArgs,
+    #[command(flatten)]
     checkpoint: CheckpointArgs,
+}
+
+/// Snapshot options of `drop` and `run`.
+#[derive(Args, Debug, Clone)]
+pub struct SnapshotArgs {
+    /// Also write VTK snapshots at these real-equivalent times since the release, s,
+    /// comma-separated (output.snapshot_times_real_s; e.g. the paper's Fig. 9:
+    /// 0,0.126,0.210,0.269,0.295,0.320,0.379,0.463,0.632,0.800). Each is the first state at or
+    /// after the time where the drop stops for its checks (at most checks.every_steps steps
+    /// later).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_parser = parse_time)]
+    snapshot_at_real_s: Option<Vec<f64>>,
+}
+
+impl SnapshotArgs {
+    fn apply(&self, sc: &mut Scenario) {
+        if let Some(t) = &self.snapshot_at_real_s {
+            sc.output.snapshot_times_real_s = t.clone();
+        }
+    }
 }
 
 /// `grainfall run`.
@@ -231,6 +263,8 @@ pub struct RunArgs {
     /// Run folder to write (default: runs/NAME).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    snapshots: SnapshotArgs,
     #[command(flatten)]
     common: Common,
 }
@@ -358,7 +392,10 @@ fn run_drop(
     let root_l = sc.physics.mass_scaling.sqrt();
     let mut outputs = Monitors::new()
         .with(ProgressLog::new(root_l))
-        .with(VtkSnapshots::create(out, &restored, root_l)?)
+        .with(
+            VtkSnapshots::create(out, &restored, root_l)?
+                .at_real_times(&sc.output.snapshot_times_real_s),
+        )
         .with(SeriesCsv::create(out, &restored)?)
         .with(FirstContact::new(out))
         .with(Summary::new(out, sc.particles.seed, preparation.clone()));
@@ -508,6 +545,7 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
         sc.timestep.max_fraction = f;
     }
     a.checkpoint.apply(&mut sc);
+    a.snapshots.apply(&mut sc);
     sc.name = a
         .name
         .unwrap_or_else(|| format!("{}-beta{}-h{}", sc.name, sc.physics.beta, sc.drop.h0_mm));
@@ -535,6 +573,7 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
 /// `grainfall run`.
 pub fn run_cmd(a: RunArgs) -> Result<()> {
     let mut sc = load_scenario(&a.scenario)?;
+    a.snapshots.apply(&mut sc);
     a.common.apply(&mut sc)?;
     let out = a
         .out

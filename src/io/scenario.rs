@@ -197,6 +197,9 @@ pub struct DropSection {
     pub max_real_time_s: f64,
 }
 
+/// Most entries of `output.snapshot_times_real_s`.
+pub const MAX_SNAPSHOT_TIMES: usize = 100_000;
+
 /// `[output]`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -208,6 +211,16 @@ pub struct OutputSection {
     pub vtk_every_real_s: f64,
     /// Whether to draw PNG/SVG plots (default true).
     pub plots: bool,
+    /// Real-equivalent times since the release at which a drop writes a VTK snapshot, s
+    /// (default none), e.g. the paper's Fig. 9: `[0, 0.126, 0.210, 0.269, 0.295, 0.320,
+    /// 0.379, 0.463, 0.632, 0.800]`. Each time gets the first snapshot at or after it, at a
+    /// point where the drop's loop stops anyway, so at most `checks.every_steps` steps (100,
+    /// 0.09 ms real-equivalent in the paper's drops) late; a time already served by another
+    /// snapshot (the start, an interval one, the first floor contact) gets no second file.
+    /// Times after the drop's end are not written. Run control: it changes no result, and
+    /// sample and checkpoint files do not keep it (`drop --snapshot-at-real-s` sets it).
+    #[serde(with = "run_control")]
+    pub snapshot_times_real_s: Vec<f64>,
 }
 
 /// `[checkpoint]`: when the long commands write the checkpoint of their run (see the README,
@@ -384,6 +397,7 @@ impl Default for OutputSection {
             series_every_steps: 500,
             vtk_every_real_s: 0.05,
             plots: true,
+            snapshot_times_real_s: Vec::new(),
         }
     }
 }
@@ -661,6 +675,24 @@ impl Scenario {
         if !(o.vtk_every_real_s.is_finite() && o.vtk_every_real_s >= 0.0) {
             return bad("output.vtk_every_real_s", o.vtk_every_real_s, ">= 0 s");
         }
+        if o.snapshot_times_real_s.len() > MAX_SNAPSHOT_TIMES {
+            return bad(
+                "output.snapshot_times_real_s",
+                format!("{} times", o.snapshot_times_real_s.len()),
+                &format!("at most {MAX_SNAPSHOT_TIMES} times"),
+            );
+        }
+        if let Some(t) = o
+            .snapshot_times_real_s
+            .iter()
+            .find(|t| !(t.is_finite() && **t >= 0.0))
+        {
+            return bad(
+                "output.snapshot_times_real_s",
+                t,
+                "times >= 0 s (real-equivalent, since the release)",
+            );
+        }
         let cp = &self.checkpoint;
         if !(cp.every_wall_s.is_finite() && cp.every_wall_s >= 0.0) {
             return bad(
@@ -818,12 +850,13 @@ impl Scenario {
     }
 
     /// The scenario with its run-control settings (checkpoint intervals, check limits, worker
-    /// threads) set to their defaults: two scenarios that agree here give bit-identical runs.
+    /// threads, snapshot times) set to their defaults: two scenarios that agree here give bit-identical runs.
     pub fn physics_only(&self) -> Scenario {
         let mut s = self.clone();
         s.checkpoint = CheckpointSection::default();
         s.checks = ChecksSection::default();
         s.physics.threads = 0;
+        s.output.snapshot_times_real_s.clear();
         s
     }
 

@@ -28,7 +28,8 @@ use std::path::{Path, PathBuf};
 /// - `spin` (3 × Float64, angular velocity, rad/s);
 /// - `contacts` (Int32, sphere–sphere plus sphere–wall contacts in the last force evaluation);
 /// - `wall_contacts` (Int32, sphere–wall contacts in the last force evaluation);
-/// - `id` (Int32, the sphere's stable id).
+/// - `id` (Int32, the sphere's stable id);
+/// - `material` (Int32, the index of the sphere's material in the simulation's table).
 ///
 /// Contact counts are 0 when no force evaluation has happened yet. The field data holds
 /// `TimeValue` (the simulated time, s) and `Step` (steps taken).
@@ -112,6 +113,10 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         .collect();
     let wall_contacts: Vec<i32> = (0..n).map(|i| count(&pl.contacts_pw, i)).collect();
     let ids: Vec<i32> = p.id.iter().map(|&id| id as i32).collect();
+    // An empty column (a state built without materials) reads as material 0.
+    let materials: Vec<i32> = (0..n)
+        .map(|i| p.material.get(i).map_or(0, |&m| i32::from(m)))
+        .collect();
     let connectivity: Vec<i64> = (0..n as i64).collect();
     let offsets: Vec<i64> = (1..=n as i64).collect();
     let vec3s = |v: Vec<Vec3>| -> Vec<f64> { v.iter().flat_map(|a| [a.x, a.y, a.z]).collect() };
@@ -156,6 +161,7 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         write_array(w, e, "contacts", 1, Column::I32(&contacts))?;
         write_array(w, e, "wall_contacts", 1, Column::I32(&wall_contacts))?;
         write_array(w, e, "id", 1, Column::I32(&ids))?;
+        write_array(w, e, "material", 1, Column::I32(&materials))?;
         writeln!(w, "      </PointData>")?;
 
         writeln!(w, "      <Points>")?;
@@ -406,6 +412,385 @@ fn base64(data: &[u8]) -> String {
     out
 }
 
+/// One snapshot read back from a `.vtp` file of [`write_vtp`] (or any VTK XML PolyData file
+/// with inline ASCII or uncompressed binary arrays). SI units, as written: positions and radii
+/// in m, velocities in (simulated) m/s, the time in simulated s.
+///
+/// `pos` and `radius` are always there (one entry per sphere); the other arrays are `None`
+/// when the file lacks them (`material` is missing in files of grainfall 0.1 before `render`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VtpSnapshot {
+    /// `TimeValue` of the field data: the simulated time, s (NaN when the file has none).
+    pub time_s: f64,
+    /// `Step` of the field data: steps taken, when the file has it.
+    pub step: Option<i64>,
+    /// Sphere centres (`Points`), m.
+    pub pos: Vec<[f64; 3]>,
+    /// Radii, m.
+    pub radius: Vec<f64>,
+    /// Velocities, simulated m/s.
+    pub velocity: Option<Vec<[f64; 3]>>,
+    /// Sphere–sphere plus sphere–wall contacts of each sphere.
+    pub contacts: Option<Vec<i32>>,
+    /// Stable sphere ids.
+    pub id: Option<Vec<i32>>,
+    /// Index of each sphere's material in the run's material table.
+    pub material: Option<Vec<i32>>,
+}
+
+impl VtpSnapshot {
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether the snapshot has no sphere.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+}
+
+/// Reads a `.vtp` snapshot (see [`VtpSnapshot`]).
+///
+/// # Errors
+/// An error naming the file if it cannot be read, is not VTK XML PolyData, uses an encoding
+/// this reader does not support (appended or compressed data, big-endian), lacks `Points` or
+/// `radius`, has an array whose length does not match the number of points, or holds a
+/// value that is not finite.
+pub fn read_vtp(path: &Path) -> Result<VtpSnapshot> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read VTK file {}: {e}", path.display())))?;
+    parse_vtp(&text).map_err(|m| Error::Other(format!("VTK file {}: {m}", path.display())))
+}
+
+/// Parses the text of a `.vtp` file; the error says what is wrong (without the file name).
+pub fn parse_vtp(text: &str) -> std::result::Result<VtpSnapshot, String> {
+    let head = tag_at(text, "VTKFile").ok_or("not a VTK XML file (no <VTKFile> element)")?;
+    match attr_of(head, "type") {
+        Some("PolyData") => {}
+        other => {
+            return Err(format!(
+                "VTKFile type is {}, expected PolyData",
+                other.unwrap_or("missing")
+            ))
+        }
+    }
+    if attr_of(head, "byte_order").is_some_and(|b| b != "LittleEndian") {
+        return Err("big-endian data are not supported (only LittleEndian)".into());
+    }
+    if attr_of(head, "compressor").is_some() {
+        return Err("compressed data are not supported (write the file uncompressed)".into());
+    }
+    let header_bytes = match attr_of(head, "header_type").unwrap_or("UInt32") {
+        "UInt32" => 4,
+        "UInt64" => 8,
+        h => return Err(format!("header_type {h} is not supported (UInt32, UInt64)")),
+    };
+    if text.contains("<AppendedData") {
+        return Err("appended data are not supported (only inline ascii or binary arrays)".into());
+    }
+    let piece = tag_at(text, "Piece").ok_or("no <Piece> element")?;
+    let n: usize = attr_of(piece, "NumberOfPoints")
+        .ok_or("<Piece> has no NumberOfPoints")?
+        .trim()
+        .parse()
+        .map_err(|_| "<Piece> NumberOfPoints is not a whole number".to_string())?;
+
+    let mut snap = VtpSnapshot {
+        time_s: f64::NAN,
+        ..VtpSnapshot::default()
+    };
+    let mut rest = text;
+    while let Some(start) = rest.find("<DataArray") {
+        let after = &rest[start..];
+        let open_end = after.find('>').ok_or("a <DataArray> tag is not closed")?;
+        let tag = &after[..open_end];
+        let name = attr_of(tag, "Name").unwrap_or("").to_string();
+        let (body, next) = if tag.ends_with('/') {
+            ("", &after[open_end + 1..])
+        } else {
+            let close = after
+                .find("</DataArray>")
+                .ok_or_else(|| format!("array '{name}' is not closed"))?;
+            (
+                &after[open_end + 1..close],
+                &after[close + "</DataArray>".len()..],
+            )
+        };
+        rest = next;
+        let wanted = [
+            "TimeValue",
+            "Step",
+            "Points",
+            "radius",
+            "velocity",
+            "contacts",
+            "id",
+            "material",
+        ];
+        if !wanted.contains(&name.as_str()) {
+            continue;
+        }
+        let values =
+            array_values(tag, body, header_bytes).map_err(|m| format!("array '{name}': {m}"))?;
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "array '{name}' has a non-finite value ({}) at entry {i}",
+                values[i]
+            ));
+        }
+        let comps: usize = attr_of(tag, "NumberOfComponents")
+            .unwrap_or("1")
+            .trim()
+            .parse()
+            .map_err(|_| format!("array '{name}': NumberOfComponents is not a whole number"))?;
+        let per_point = |want: usize| -> std::result::Result<(), String> {
+            if comps != want || values.len() != n * want {
+                Err(format!(
+                    "array '{name}' has {} values in {comps} component(s), expected {} ({n} points x {want})",
+                    values.len(),
+                    n * want
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let triples = |v: &[f64]| v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>();
+        let ints = |v: &[f64]| v.iter().map(|&x| x as i32).collect::<Vec<_>>();
+        match name.as_str() {
+            "TimeValue" => snap.time_s = *values.first().ok_or("array 'TimeValue' is empty")?,
+            "Step" => snap.step = values.first().map(|&s| s as i64),
+            "Points" => {
+                per_point(3)?;
+                snap.pos = triples(&values);
+            }
+            "radius" => {
+                per_point(1)?;
+                if let Some(i) = values.iter().position(|&r| r <= 0.0) {
+                    return Err(format!(
+                        "array 'radius' has a radius {} <= 0 at point {i}",
+                        values[i]
+                    ));
+                }
+                snap.radius = values;
+            }
+            "velocity" => {
+                per_point(3)?;
+                snap.velocity = Some(triples(&values));
+            }
+            "contacts" => {
+                per_point(1)?;
+                snap.contacts = Some(ints(&values));
+            }
+            "id" => {
+                per_point(1)?;
+                snap.id = Some(ints(&values));
+            }
+            _ => {
+                per_point(1)?;
+                snap.material = Some(ints(&values));
+            }
+        }
+    }
+    if snap.pos.len() != n {
+        return Err(format!("no 'Points' array for the {n} points"));
+    }
+    if snap.radius.len() != n {
+        return Err(format!("no 'radius' array for the {n} points"));
+    }
+    Ok(snap)
+}
+
+/// The text of the first `<name ...>` opening tag in `xml` (without the angle brackets).
+fn tag_at<'a>(xml: &'a str, name: &str) -> Option<&'a str> {
+    let open = format!("<{name}");
+    let mut from = 0;
+    while let Some(k) = xml[from..].find(&open) {
+        let s = from + k;
+        let after = &xml[s + open.len()..];
+        // `<Piece` must not match `<PieceX`.
+        if after.starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
+            let end = after.find('>')?;
+            return Some(&xml[s + 1..s + open.len() + end]);
+        }
+        from = s + open.len();
+    }
+    None
+}
+
+/// The value of attribute `name` in an opening tag's text.
+fn attr_of<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!("{name}=\"");
+    let mut from = 0;
+    while let Some(k) = tag[from..].find(&key) {
+        let s = from + k;
+        // A whole attribute name: preceded by white space.
+        if tag[..s].ends_with(char::is_whitespace) {
+            let start = s + key.len();
+            let len = tag[start..].find('"')?;
+            return Some(&tag[start..start + len]);
+        }
+        from = s + key.len();
+    }
+    None
+}
+
+/// The values of one `<DataArray>` (ascii, or inline uncompressed binary with a byte-count
+/// header of `header_bytes`), as f64.
+fn array_values(
+    tag: &str,
+    body: &str,
+    header_bytes: usize,
+) -> std::result::Result<Vec<f64>, String> {
+    let ty = attr_of(tag, "type").ok_or("no type")?;
+    let size = match ty {
+        "Int8" | "UInt8" => 1,
+        "Int16" | "UInt16" => 2,
+        "Int32" | "UInt32" | "Float32" => 4,
+        "Int64" | "UInt64" | "Float64" => 8,
+        t => return Err(format!("type {t} is not supported")),
+    };
+    match attr_of(tag, "format").unwrap_or("ascii") {
+        "ascii" => body
+            .split_whitespace()
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| format!("'{v}' is not a number"))
+            })
+            .collect(),
+        "binary" => {
+            let bytes = unbase64(body.trim())?;
+            if bytes.len() < header_bytes {
+                return Err("binary data shorter than its header".into());
+            }
+            let (head, data) = bytes.split_at(header_bytes);
+            let mut h = [0u8; 8];
+            h[..header_bytes].copy_from_slice(head);
+            let count = u64::from_le_bytes(h) as usize;
+            if count > data.len() || count % size != 0 {
+                return Err(format!(
+                    "binary header says {count} bytes, the data hold {} (values of {size} bytes)",
+                    data.len()
+                ));
+            }
+            let data = &data[..count];
+            let mut b = [0u8; 8];
+            Ok(data
+                .chunks(size)
+                .map(|c| {
+                    b[..size].copy_from_slice(c);
+                    match ty {
+                        "Float64" => f64::from_le_bytes(b),
+                        "Float32" => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                        "Int8" => b[0] as i8 as f64,
+                        "UInt8" => b[0] as f64,
+                        "Int16" => i16::from_le_bytes([b[0], b[1]]) as f64,
+                        "UInt16" => u16::from_le_bytes([b[0], b[1]]) as f64,
+                        "Int32" => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                        "UInt32" => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                        "Int64" => i64::from_le_bytes(b) as f64,
+                        _ => u64::from_le_bytes(b) as f64,
+                    }
+                })
+                .collect())
+        }
+        f => Err(format!("format {f} is not supported (ascii, binary)")),
+    }
+}
+
+/// Decodes standard base64 (RFC 4648). Each group of four characters may end in padding, so
+/// a header and data encoded as two streams one after the other decode too.
+fn unbase64(s: &str) -> std::result::Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(s.len() / 4 * 3);
+    let mut group = [0u8; 4];
+    let mut k = 0;
+    let mut pad = 0;
+    for c in s.bytes().filter(|c| !c.is_ascii_whitespace()) {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            b'=' => {
+                pad += 1;
+                0
+            }
+            _ => return Err(format!("'{}' is not a base64 character", c as char)),
+        };
+        if pad > 0 && c != b'=' {
+            return Err("base64 padding in the middle of a group".into());
+        }
+        group[k] = v;
+        k += 1;
+        if k == 4 {
+            if pad > 2 {
+                return Err("bad base64 padding".into());
+            }
+            let v = (u32::from(group[0]) << 18)
+                | (u32::from(group[1]) << 12)
+                | (u32::from(group[2]) << 6)
+                | u32::from(group[3]);
+            out.extend_from_slice(&v.to_be_bytes()[1..4 - pad]);
+            k = 0;
+            pad = 0;
+        }
+    }
+    if k != 0 {
+        return Err("base64 data end inside a group of four characters".into());
+    }
+    Ok(out)
+}
+
+/// Reads a `.pvd` collection (as [`PvdIndex::write`] writes it): one `(time, file)` entry per
+/// `<DataSet>`, in file order, the file names as written (relative to the `.pvd`'s folder).
+///
+/// # Errors
+/// An error naming the file if it cannot be read, is not a VTK Collection, or has a
+/// `<DataSet>` without a `file` or with a `timestep` that is not a finite number.
+pub fn read_pvd(path: &Path) -> Result<PvdIndex> {
+    let fail = |m: String| Error::Other(format!("PVD file {}: {m}", path.display()));
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read PVD file {}: {e}", path.display())))?;
+    let head = tag_at(&text, "VTKFile").ok_or_else(|| fail("not a VTK XML file".into()))?;
+    if attr_of(head, "type") != Some("Collection") {
+        return Err(fail("VTKFile type is not Collection".into()));
+    }
+    let mut idx = PvdIndex::new();
+    let mut rest = text.as_str();
+    let mut k = 0;
+    while let Some(s) = rest.find("<DataSet") {
+        let after = &rest[s..];
+        let end = after
+            .find('>')
+            .ok_or_else(|| fail(format!("DataSet {k} is not closed")))?;
+        let tag = &after[..end];
+        let file = attr_of(tag, "file")
+            .filter(|f| !f.is_empty())
+            .ok_or_else(|| fail(format!("DataSet {k} has no file")))?;
+        let t: f64 = attr_of(tag, "timestep")
+            .unwrap_or("0")
+            .trim()
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite())
+            .ok_or_else(|| fail(format!("DataSet {k} ('{file}') has no finite timestep")))?;
+        idx.push(t, xml_unescape(file));
+        rest = &after[end..];
+        k += 1;
+    }
+    Ok(idx)
+}
+
+/// Undoes [`xml_escape`] (and numeric character references are left as they are).
+fn xml_unescape(s: &str) -> String {
+    s.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&amp;", "&")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -601,10 +986,12 @@ mod tests {
             "contacts",
             "wall_contacts",
             "id",
+            "material",
             "Points",
         ] {
             array(&arrays, name);
         }
+        assert_eq!(array(&arrays, "material"), ["0", "0", "0"]);
         assert_eq!(array(&arrays, "contacts"), ["0", "0", "0"]);
         assert_eq!(array(&arrays, "id"), ["0", "1", "2"]);
         assert_eq!(array(&arrays, "offsets"), ["1", "2", "3"]);
@@ -664,8 +1051,8 @@ mod tests {
         let bin = data_arrays(&xb);
         let asc = data_arrays(&xa);
         // every point and cell array is binary in one file, ASCII in the other
-        assert_eq!(xb.matches(r#"format="binary""#).count(), 9);
-        assert_eq!(xa.matches(r#"format="ascii""#).count(), 11);
+        assert_eq!(xb.matches(r#"format="binary""#).count(), 10);
+        assert_eq!(xa.matches(r#"format="ascii""#).count(), 12);
         assert_eq!(bin.len(), asc.len());
         for ((tb, vb), (ta, va)) in bin.iter().zip(&asc) {
             assert_eq!(attr(tb, "Name"), attr(ta, "Name"));
@@ -795,6 +1182,88 @@ mod tests {
         idx.push(f64::NAN, "bad.vtp");
         let e = idx.write(&path).unwrap_err().to_string();
         assert!(e.contains("run.pvd") && e.contains("bad.vtp"), "{e}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn vtp_reads_back_as_written_in_both_encodings() {
+        let dir = temp_dir("read");
+        let mut sim = small_sim();
+        sim.set_dt_fraction(0.2).unwrap();
+        sim.run(3).unwrap();
+        sim.particles
+            .set_vel(0, Vec3::new(0.1 + 0.2, 1.0 / 3.0, -5e-324));
+        for encoding in [VtkEncoding::Binary, VtkEncoding::Ascii] {
+            let path = dir.join("r.vtp");
+            write_vtp_with(&path, &sim, encoding).unwrap();
+            let snap = read_vtp(&path).unwrap();
+            let p = &sim.particles;
+            assert_eq!(snap.len(), 3);
+            assert_eq!(snap.time_s.to_bits(), sim.time.to_bits());
+            assert_eq!(snap.step, Some(3));
+            for i in 0..3 {
+                let (x, v) = (p.pos.get(i), p.vel.get(i));
+                assert_eq!(snap.pos[i], [x.x, x.y, x.z]);
+                assert_eq!(snap.velocity.as_ref().unwrap()[i], [v.x, v.y, v.z]);
+                assert_eq!(snap.radius[i], p.radius[i]);
+            }
+            assert_eq!(snap.contacts.as_deref(), Some(&[2, 2, 0][..]));
+            assert_eq!(snap.id.as_deref(), Some(&[0, 1, 2][..]));
+            assert_eq!(snap.material.as_deref(), Some(&[0, 0, 0][..]));
+        }
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn corrupt_vtp_files_give_errors_that_name_the_file_and_the_array() {
+        let dir = temp_dir("corrupt");
+        let path = dir.join("ok.vtp");
+        write_vtp_with(&path, &small_sim(), VtkEncoding::Ascii).unwrap();
+        let good = fs::read_to_string(&path).unwrap();
+        let bad = dir.join("bad.vtp");
+        let cases: [(String, &str); 6] = [
+            (String::new(), "no <VTKFile>"),
+            (good[..good.len() / 2].to_string(), "not closed"),
+            (good.replace("Name=\"radius\"", "Name=\"r\""), "no 'radius'"),
+            (good.replacen("4e-3", "nan", 1), "non-finite"),
+            (good.replacen("4e-3", "x4", 1), "'x4' is not a number"),
+            (
+                good.replace("NumberOfPoints=\"3\"", "NumberOfPoints=\"4\""),
+                "expected 12",
+            ),
+        ];
+        for (text, want) in cases {
+            fs::write(&bad, text).unwrap();
+            let e = read_vtp(&bad).unwrap_err().to_string();
+            assert!(e.contains("bad.vtp") && e.contains(want), "{want}: {e}");
+        }
+        let e = read_vtp(&dir.join("missing.vtp")).unwrap_err().to_string();
+        assert!(e.contains("missing.vtp"), "{e}");
+        // A broken binary array.
+        write_vtp(&path, &small_sim()).unwrap();
+        let good = fs::read_to_string(&path).unwrap();
+        let k = good.find("Name=\"radius\"").unwrap();
+        let body = k + good[k..].find('>').unwrap() + 10;
+        let mut broken = good.clone();
+        broken.replace_range(body..body + 1, "*");
+        fs::write(&bad, broken).unwrap();
+        let e = read_vtp(&bad).unwrap_err().to_string();
+        assert!(e.contains("'radius'") && e.contains("base64"), "{e}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn pvd_reads_back_as_written() {
+        let dir = temp_dir("pvdread");
+        let mut idx = PvdIndex::new();
+        idx.push(0.0, "a.vtp");
+        idx.push(0.126, "a&b.vtp");
+        let path = dir.join("run.pvd");
+        idx.write(&path).unwrap();
+        assert_eq!(read_pvd(&path).unwrap(), idx);
+        fs::write(&path, "<VTKFile type=\"PolyData\">").unwrap();
+        let e = read_pvd(&path).unwrap_err().to_string();
+        assert!(e.contains("run.pvd") && e.contains("Collection"), "{e}");
         let _ = fs::remove_dir_all(&dir);
     }
 }

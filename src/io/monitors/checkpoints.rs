@@ -79,6 +79,11 @@ pub struct Checkpoints<'a, P: Checkpointed> {
     outputs: Monitors<'a, P>,
     log: bool,
     last_written: Option<(u64, usize, f64)>,
+    /// Whether the point `checkpoint_due` last said yes to is a checkpoint by the policy
+    /// (true until asked, so that a direct `checkpoint` call writes one) ...
+    file_due: bool,
+    /// ... and whether an output wants to look at its state ([`Output::wants_state`]).
+    look_due: bool,
 }
 
 impl<'a, P: Checkpointed> Checkpoints<'a, P> {
@@ -101,6 +106,8 @@ impl<'a, P: Checkpointed> Checkpoints<'a, P> {
             outputs,
             log: false,
             last_written: None,
+            file_due: true,
+            look_due: false,
         }
     }
 
@@ -135,9 +142,19 @@ impl<P: Checkpointed> Monitor<P> for Checkpoints<'_, P> {
         self.outputs.series_row(row);
     }
     fn checkpoint_due(&mut self, steps: u64) -> bool {
-        self.policy.due(steps)
+        self.file_due = self.policy.due(steps);
+        self.look_due = self.outputs.wants_state(steps);
+        self.file_due || self.look_due
     }
     fn checkpoint(&mut self, point: ResumePoint<P>) -> Result<()> {
+        // An output's look (a snapshot at a given time) comes first, so that a checkpoint at
+        // the same point saves it.
+        if std::mem::take(&mut self.look_due) {
+            self.outputs.look(point)?;
+        }
+        if !std::mem::replace(&mut self.file_due, true) {
+            return Ok(());
+        }
         // The outputs first flush their files, so the checkpoint never runs ahead of them.
         self.outputs.checkpoint(point)?;
         let mut out = OutputState::default();

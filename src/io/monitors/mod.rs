@@ -32,6 +32,19 @@ use crate::sim::Simulation;
 pub trait Output<P: Protocol>: Monitor<P> {
     /// Adds this output's progress to `out`.
     fn save(&self, _out: &mut OutputState) {}
+    /// Asked at every point the protocol can be resumed from, with the simulation's step
+    /// counter: whether this output wants to look at the state there (for a snapshot at a
+    /// given time, say) without a checkpoint being written. Keep it cheap: it may be asked
+    /// every step. Default: never.
+    fn wants_state(&mut self, _steps: u64) -> bool {
+        false
+    }
+    /// The state at a resumable point where some output said [`Output::wants_state`]
+    /// (every output is shown it, so each checks for itself whether it is due), before a
+    /// checkpoint at the same point saves the outputs' state. An error stops the protocol.
+    fn look(&mut self, _point: ResumePoint<P>) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Several outputs as one monitor: every report goes to each, in order. A checkpoint is due
@@ -98,6 +111,17 @@ impl<P: Protocol> Monitor<P> for Monitors<'_, P> {
 impl<P: Protocol> Output<P> for Monitors<'_, P> {
     fn save(&self, out: &mut OutputState) {
         self.list.iter().for_each(|m| m.save(out));
+    }
+    fn wants_state(&mut self, steps: u64) -> bool {
+        // Every member is asked, as in `checkpoint_due`.
+        let mut wants = false;
+        for m in self.list.iter_mut() {
+            wants |= m.wants_state(steps);
+        }
+        wants
+    }
+    fn look(&mut self, point: ResumePoint<P>) -> Result<()> {
+        self.list.iter_mut().try_for_each(|m| m.look(point))
     }
 }
 

@@ -1,17 +1,24 @@
-//! VTK snapshots: `vtk/particles_NNNN_LABEL.vtp` at every snapshot a protocol asks for, and the
-//! ParaView index `vtk/particles.pvd` (rewritten at every checkpoint and at the end).
+//! VTK snapshots: `vtk/particles_NNNN_LABEL.vtp` at every snapshot a protocol asks for and at
+//! given real-equivalent times (`LABEL` `time`), and the ParaView index `vtk/particles.pvd`
+//! (rewritten at every checkpoint and at the end).
 
 use super::{Kept, Output};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::OutputState;
 use crate::io::vtk::{write_vtp, PvdIndex};
-use crate::protocol::{Monitor, Protocol, ResumePoint};
+use crate::protocol::{Monitor, Progress, Protocol, ResumePoint};
 use crate::sim::Simulation;
 use std::path::{Path, PathBuf};
 
 /// Writes the snapshots of a run into `DIR/vtk/` and their index. Times in the index are
 /// real-equivalent seconds since the `start` snapshot (the drop's release), as in
 /// `series.csv`.
+///
+/// With [`VtkSnapshots::at_real_times`] it also writes a snapshot at each of the given times:
+/// at the first resumable point of the protocol (the drop stops there for its outputs and
+/// checks at least every `checks.every_steps` steps) whose time is at most half a step before
+/// it, unless another snapshot already serves it (one at or after the time, within half a
+/// step, and before the next resumable point).
 pub struct VtkSnapshots {
     dir: PathBuf,
     pvd: PvdIndex,
@@ -19,6 +26,12 @@ pub struct VtkSnapshots {
     t0_s: f64,
     root_l: f64,
     error: Kept,
+    /// The times still to write, real-equivalent s since the release, latest first.
+    pending: Vec<f64>,
+    /// The last state seen: its step counter, real-equivalent time since the release (s) and
+    /// step (real-equivalent s), to tell when the next time is near (None after a resume
+    /// until a state is seen).
+    seen: Option<(u64, f64, f64)>,
 }
 
 impl VtkSnapshots {
@@ -35,7 +48,64 @@ impl VtkSnapshots {
             t0_s: restored.t0_s,
             root_l,
             error: Kept::default(),
+            pending: Vec::new(),
+            seen: None,
         })
+    }
+
+    /// Also writes a snapshot at each of `times_real_s` (real-equivalent s since the release;
+    /// any order, repeats ignored). After a resume, the times the restored index already
+    /// reached count as written.
+    pub fn at_real_times(mut self, times_real_s: &[f64]) -> VtkSnapshots {
+        let mut t: Vec<f64> = times_real_s
+            .iter()
+            .copied()
+            .filter(|t| t.is_finite())
+            .collect();
+        t.sort_by(|a, b| b.total_cmp(a));
+        t.dedup();
+        self.pending = t;
+        if let Some(last) = self.pvd.entries().iter().map(|e| e.0).reduce(f64::max) {
+            // Exactly reached ones go now; those within half a step once the step is known.
+            self.pending.retain(|&t| t > last);
+        }
+        self
+    }
+
+    /// The real-equivalent time since the release of `sim`, s.
+    fn real_time(&self, sim: &Simulation) -> f64 {
+        (sim.time - self.t0_s) / self.root_l
+    }
+
+    /// Remembers `sim` as the last state seen, and drops the pending times that a snapshot
+    /// of it, if `written`, serves.
+    fn see(&mut self, sim: &Simulation, written: bool) {
+        let t = self.real_time(sim);
+        let half_step = 0.5 * sim.params.dt / self.root_l;
+        let resumed = self.seen.is_none();
+        self.seen = Some((sim.steps, t, sim.params.dt / self.root_l));
+        if written {
+            while self.pending.last().is_some_and(|&p| p <= t + half_step) {
+                self.pending.pop();
+            }
+        } else if resumed {
+            // The first state after a resume: a restored snapshot within half a step of a
+            // time served it.
+            let last = self.pvd.entries().iter().map(|e| e.0).reduce(f64::max);
+            if let Some(last) = last {
+                while self.pending.last().is_some_and(|&p| p <= last + half_step) {
+                    self.pending.pop();
+                }
+            }
+        }
+    }
+
+    fn write(&mut self, label: &str, sim: &Simulation) {
+        let name = format!("particles_{:04}_{label}.vtp", self.snapshots);
+        self.snapshots += 1;
+        let r = write_vtp(&self.dir.join(&name), sim);
+        self.pvd.push(self.real_time(sim), name);
+        self.error.keep(r);
     }
 
     /// The index so far.
@@ -50,15 +120,17 @@ impl VtkSnapshots {
 }
 
 impl<P: Protocol> Monitor<P> for VtkSnapshots {
+    fn progress(&mut self, _p: &Progress, sim: &Simulation) {
+        if !self.pending.is_empty() {
+            self.see(sim, false);
+        }
+    }
     fn snapshot(&mut self, label: &str, sim: &Simulation) {
         if label == "start" {
             self.t0_s = sim.time;
         }
-        let name = format!("particles_{:04}_{label}.vtp", self.snapshots);
-        self.snapshots += 1;
-        let r = write_vtp(&self.dir.join(&name), sim);
-        self.pvd.push((sim.time - self.t0_s) / self.root_l, name);
-        self.error.keep(r);
+        self.write(label, sim);
+        self.see(sim, true);
     }
     fn checkpoint(&mut self, _point: ResumePoint<P>) -> Result<()> {
         self.write_index()
@@ -73,6 +145,31 @@ impl<P: Protocol> Output<P> for VtkSnapshots {
         out.pvd = self.pvd.clone();
         out.snapshots = self.snapshots;
         out.t0_s = self.t0_s;
+    }
+    fn wants_state(&mut self, steps: u64) -> bool {
+        let Some(&next) = self.pending.last() else {
+            return false;
+        };
+        match self.seen {
+            // After a resume: look once to learn the time.
+            None => true,
+            // The step is the one of the last state seen: exact for a fixed step, and an
+            // adaptive one is checked in `look`.
+            Some((s0, t0, dt)) => t0 + steps.saturating_sub(s0) as f64 * dt >= next - 0.5 * dt,
+        }
+    }
+    fn look(&mut self, point: ResumePoint<P>) -> Result<()> {
+        let sim = point.sim;
+        // First the state is seen (after a resume this drops the times already served) ...
+        self.see(sim, false);
+        let t = self.real_time(sim);
+        let half_step = 0.5 * sim.params.dt / self.root_l;
+        // ... then it is written if the next time has come.
+        if self.pending.last().is_some_and(|&p| t >= p - half_step) {
+            self.write("time", sim);
+            self.see(sim, true);
+        }
+        self.error.take()
     }
 }
 
