@@ -7,6 +7,7 @@ mod figures;
 mod impact;
 mod packing;
 mod progress;
+mod render;
 mod restitution;
 mod study;
 mod sweep;
@@ -56,6 +57,8 @@ enum Command {
     Export(packing::ExportArgs),
     /// Throughput benchmark in particle-steps per second on a settled pile or a fall.
     Bench(bench::BenchArgs),
+    /// Pictures of a run's spheres from its VTK snapshots: PNG frames and an animated GIF.
+    Render(render::RenderArgs),
 }
 
 /// Parses the arguments and runs the command; returns the process exit status.
@@ -84,6 +87,7 @@ pub fn main() -> ExitCode {
         Command::Import(a) => packing::import_cmd(a),
         Command::Export(a) => packing::export_cmd(a),
         Command::Bench(a) => bench::run(a),
+        Command::Render(a) => render::render_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,4 @@
-//! Input and output at the edges: scenario files, sample files, CSV, VTK, plots.
+//! Input and output at the edges: scenario files, sample files, CSV, VTK, plots, pictures.
 
 pub mod checkpoint;
 pub mod lock;
@@ -6,6 +6,8 @@ pub mod monitors;
 pub mod packing;
 #[cfg(feature = "plots")]
 pub mod plot;
+#[cfg(feature = "plots")]
+pub mod render;
 pub mod results;
 pub mod sample;
 pub mod scenario;
