@@ -2,7 +2,9 @@
 
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use grainfall::io::render::{render_run, ColorBy, RenderOptions, View, HEIGHT_PX_RANGE};
+use grainfall::io::render::{
+    render_run, ColorBy, RenderOptions, RenderOutputs, View, HEIGHT_PX_RANGE,
+};
 use std::path::PathBuf;
 
 /// The view, as `--view` spells it.
@@ -48,6 +50,10 @@ pub struct RenderArgs {
     /// Also write the frames as an animated GIF here (a .gif file name).
     #[arg(long)]
     animation: Option<PathBuf>,
+    /// Also draw all frames side by side in one PNG here, lettered (a), (b), ... with their
+    /// times (as the paper's Fig. 9).
+    #[arg(long)]
+    montage: Option<PathBuf>,
     /// How long the animation shows each frame, ms.
     #[arg(long, default_value_t = 400)]
     frame_ms: u32,
@@ -119,19 +125,24 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
         time_scale,
     };
     let started = std::time::Instant::now();
-    let report = render_run(
-        &a.run,
-        &a.out,
-        &opts,
-        a.at_real_s.as_deref(),
-        a.animation.as_deref(),
-        a.frame_ms,
-    )?;
+    let outputs = RenderOutputs {
+        dir: &a.out,
+        animation: a.animation.as_deref(),
+        montage: a.montage.as_deref(),
+        frame_ms: a.frame_ms,
+    };
+    let report = render_run(&a.run, &opts, a.at_real_s.as_deref(), &outputs)?;
     for f in &report.frames {
-        let asked = f
-            .requested_real_s
-            .map(|t| format!(" (asked {t} s)"))
-            .unwrap_or_default();
+        // A snapshot far from the time asked (the drop ended before it, or no snapshot was
+        // written near it) is said so.
+        let asked = match f.requested_real_s {
+            Some(t) if (t - f.t_real_s).abs() > 1e-3 => format!(
+                " (asked {t} s: the nearest snapshot is {:.4} s away)",
+                (t - f.t_real_s).abs()
+            ),
+            Some(t) => format!(" (asked {t} s)"),
+            None => String::new(),
+        };
         eprintln!(
             "{}: {} at t = {:.4} s real-equivalent{asked}",
             f.png.display(),
@@ -155,10 +166,10 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             _ => "",
         },
         a.out.display(),
-        a.animation
-            .as_ref()
-            .map(|p| format!(", animation {}", p.display()))
-            .unwrap_or_default(),
+        [("animation", &a.animation), ("montage", &a.montage)]
+            .iter()
+            .filter_map(|(what, p)| p.as_ref().map(|p| format!(", {what} {}", p.display())))
+            .collect::<String>(),
         started.elapsed().as_secs_f64()
     );
     Ok(())

@@ -268,7 +268,7 @@ const BACKGROUND: [u8; 3] = [255, 255, 255];
 const INK: [u8; 3] = [25, 25, 25];
 /// Margins around the drawing: above (two lines of label), below (scale bar), left, pixels.
 const TOP: u32 = 62;
-const BOTTOM: u32 = 58;
+const BOTTOM: u32 = 74;
 const LEFT: u32 = 24;
 /// Width of the panel right of the drawing (colour bar or legend), pixels.
 const PANEL: u32 = 150;
@@ -395,8 +395,14 @@ impl Scene {
         if floor {
             lo[1] = lo[1].min(0.0);
         }
-        let pad = 0.02 * span.max(1e-9);
+        // A margin of 2 % of each side and half the largest radius, so that a narrow
+        // column is not framed by the other side's margin.
+        let r_max = snapshots
+            .iter()
+            .flat_map(|s| s.radius.iter().copied())
+            .fold(0.0, f64::max);
         for k in 0..2 {
+            let pad = 0.02 * (hi[k] - lo[k]) + 0.5 * r_max;
             lo[k] -= pad;
             hi[k] += pad;
         }
@@ -529,14 +535,104 @@ impl Scene {
     pub fn draw(&self, s: &VtpSnapshot, t_real_s: f64, kind: Option<&str>) -> Result<RgbImage> {
         let (w, h) = (self.width, self.height);
         let mut px = Canvas::new(w, h, BACKGROUND);
+        let mut texts = Vec::new();
+        self.draw_spheres(&mut px, s, self.origin[0]);
+        let region_w = (self.hi[0] - self.lo[0]) * self.scale;
+        self.draw_legend(&mut px, &mut texts, self.origin[0] + region_w + 22.0);
+        self.draw_frame_labels(&mut texts, self.origin[0], w);
+        let kind = kind.map(|k| format!(" ({k})")).unwrap_or_default();
+        texts.push(Label::new(
+            format!(
+                "t = {t_real_s:.3} s real-equivalent{kind}, {} spheres",
+                s.len()
+            ),
+            10.0,
+            34.0,
+            FONT,
+            Anchor::Start,
+            Anchor::Start,
+        ));
+        px.text(&texts)?;
+        RgbImage::from_raw(w, h, px.buf)
+            .ok_or_else(|| Error::Other("render: frame buffer of the wrong size".into()))
+    }
 
+    /// Draws the snapshots `frames` `(snapshot, real-equivalent time s)` side by side in one
+    /// picture, as the paper's Fig. 9: each column lettered (a), (b), ... with its time
+    /// below, one colour bar and one scale bar for all. Its height is the frames' height; its
+    /// width grows with the number of columns.
+    ///
+    /// # Errors
+    /// An error if there is no frame or the picture would be wider than 30000 pixels.
+    pub fn draw_montage(&self, frames: &[(&VtpSnapshot, f64)]) -> Result<RgbImage> {
+        if frames.is_empty() {
+            return Err(Error::Other(
+                "render: a montage needs at least one frame".into(),
+            ));
+        }
+        let region_w = (self.hi[0] - self.lo[0]) * self.scale;
+        // Room for the time under each column.
+        let col_w = (region_w + 16.0).max(72.0).ceil();
+        let n = frames.len() as f64;
+        let width = (f64::from(LEFT) + n * col_w + f64::from(PANEL)).max(f64::from(MIN_WIDTH));
+        if width > 30_000.0 {
+            return Err(Error::Other(format!(
+                "render: a montage of {} frames would be {width:.0} pixels wide (at most \
+                 30000): choose fewer frames or a smaller --height-px",
+                frames.len()
+            )));
+        }
+        let (w, h) = (width as u32, self.height);
+        let mut px = Canvas::new(w, h, BACKGROUND);
+        let mut texts = Vec::new();
+        for (k, (s, t)) in frames.iter().enumerate() {
+            let col = f64::from(LEFT) + k as f64 * col_w;
+            let left = col + (col_w - region_w) / 2.0;
+            self.draw_spheres(&mut px, s, left);
+            let mid = col + col_w / 2.0;
+            texts.push(Label::new(
+                format!("({})", letter(k)),
+                mid,
+                f64::from(TOP) - 4.0,
+                FONT,
+                Anchor::Middle,
+                Anchor::End,
+            ));
+            texts.push(Label::new(
+                format!("{t:.3} s"),
+                mid,
+                f64::from(h - BOTTOM) + 2.0,
+                FONT,
+                Anchor::Middle,
+                Anchor::Start,
+            ));
+        }
+        self.draw_legend(&mut px, &mut texts, f64::from(LEFT) + n * col_w + 22.0);
+        self.draw_frame_labels(&mut texts, f64::from(LEFT), w);
+        texts.push(Label::new(
+            format!(
+                "{} spheres; under each picture its real-equivalent time since the release",
+                frames[0].0.len()
+            ),
+            f64::from(w) - 8.0,
+            f64::from(h) - 24.0,
+            FONT - 2.0,
+            Anchor::End,
+            Anchor::End,
+        ));
+        px.text(&texts)?;
+        RgbImage::from_raw(w, h, px.buf)
+            .ok_or_else(|| Error::Other("render: montage buffer of the wrong size".into()))
+    }
+
+    /// The floor and the spheres of `s`, the drawn region's left edge at pixel `left`.
+    fn draw_spheres(&self, px: &mut Canvas, s: &VtpSnapshot, left: f64) {
+        let shift = left - self.origin[0];
+        let region_w = (self.hi[0] - self.lo[0]) * self.scale;
         if self.floor {
             let (_, y0) = self.project([0.0, 0.0, 0.0]);
-            let x0 = self.origin[0];
-            let x1 = x0 + (self.hi[0] - self.lo[0]) * self.scale;
-            px.fill_rect(x0, y0, x1, y0 + 4.0, [120, 120, 120]);
+            px.fill_rect(left, y0, left + region_w, y0 + 4.0, [120, 120, 120]);
         }
-
         // Far to near: the painter's algorithm.
         let depth = |i: usize| match self.opts.view {
             View::Side => -s.pos[i][1],
@@ -547,18 +643,19 @@ impl Scene {
         for i in order {
             let (cx, cy) = self.project(s.pos[i]);
             px.disc(
-                cx,
+                cx + shift,
                 cy,
                 s.radius[i] * self.scale,
                 self.color(self.value(s, i)),
             );
         }
+    }
 
-        // The panel: colour bar or material legend, then the scale bar.
-        let panel_x = self.origin[0] + (self.hi[0] - self.lo[0]) * self.scale + 22.0;
+    /// The colour bar (or material legend) with its label, at pixel column `panel_x`.
+    fn draw_legend(&self, px: &mut Canvas, texts: &mut Vec<Label>, panel_x: f64) {
+        let h = self.height;
         let bar_top = f64::from(TOP) + 28.0;
         let bar_h = (f64::from(h - TOP - BOTTOM) - 40.0).clamp(40.0, 320.0);
-        let mut texts: Vec<Label> = Vec::new();
         texts.push(Label::new(
             self.field_label(),
             panel_x - 4.0,
@@ -590,41 +687,51 @@ impl Scene {
                     Anchor::Middle,
                 ));
             }
-        } else {
-            let (a, b) = self.range;
-            let bw = 18.0;
-            for row in 0..bar_h.round() as u32 {
-                let f = 1.0 - (f64::from(row) + 0.5) / bar_h;
-                let y = bar_top + f64::from(row);
-                px.fill_rect(panel_x, y, panel_x + bw, y + 1.0, viridis(f));
-            }
-            px.frame(panel_x, bar_top, panel_x + bw, bar_top + bar_h, INK);
-            let integer = self.opts.color == ColorBy::Contacts;
-            for (v, label) in ticks(a, b, integer) {
-                let y = bar_top + (b - v) / (b - a) * bar_h;
-                px.fill_rect(panel_x + bw, y - 0.5, panel_x + bw + 5.0, y + 0.5, INK);
-                texts.push(Label::new(
-                    label,
-                    panel_x + bw + 8.0,
-                    y,
-                    FONT,
-                    Anchor::Start,
-                    Anchor::Middle,
-                ));
-            }
+            return;
         }
-        // Scale bar: the largest 1-2-5 length within 40 % of the drawing's width.
-        let region_w_mm = (self.hi[0] - self.lo[0]) * 1e3;
-        let bar_mm = nice_below(0.4 * region_w_mm);
+        let (a, b) = self.range;
+        let bw = 18.0;
+        for row in 0..bar_h.round() as u32 {
+            let f = 1.0 - (f64::from(row) + 0.5) / bar_h;
+            let y = bar_top + f64::from(row);
+            px.fill_rect(panel_x, y, panel_x + bw, y + 1.0, viridis(f));
+        }
+        px.frame(panel_x, bar_top, panel_x + bw, bar_top + bar_h, INK);
+        let integer = self.opts.color == ColorBy::Contacts;
+        for (v, label) in ticks(a, b, integer) {
+            let y = bar_top + (b - v) / (b - a) * bar_h;
+            px.fill_rect(panel_x + bw, y - 0.5, panel_x + bw + 5.0, y + 0.5, INK);
+            texts.push(Label::new(
+                label,
+                panel_x + bw + 8.0,
+                y,
+                FONT,
+                Anchor::Start,
+                Anchor::Middle,
+            ));
+        }
+    }
+
+    /// The title, the scale bar (starting at pixel column `left`) and the view's note of a
+    /// picture `w` pixels wide. The scale bar goes on the canvas when the labels are drawn.
+    fn draw_frame_labels(&self, texts: &mut Vec<Label>, left: f64, w: u32) {
+        let h = self.height;
+        // Scale bar: the largest 1-2-5 length within 30 % of the picture's width (at most
+        // 500 pixels).
+        let bar_mm = nice_below((0.3 * f64::from(w)).min(500.0) / self.scale * 1e3);
         let len = bar_mm * 1e-3 * self.scale;
-        let sx = self.origin[0];
-        let sy = f64::from(h - BOTTOM) + 18.0;
-        px.fill_rect(sx, sy, sx + len, sy + 3.0, INK);
-        px.fill_rect(sx, sy - 4.0, sx + 1.5, sy + 7.0, INK);
-        px.fill_rect(sx + len - 1.5, sy - 4.0, sx + len, sy + 7.0, INK);
+        let sy = f64::from(h - BOTTOM) + 34.0;
+        texts.push(Label::rule(left, sy, left + len, sy + 3.0));
+        texts.push(Label::rule(left, sy - 4.0, left + 1.5, sy + 7.0));
+        texts.push(Label::rule(
+            left + len - 1.5,
+            sy - 4.0,
+            left + len,
+            sy + 7.0,
+        ));
         texts.push(Label::new(
             format!("{} mm", fmt_number(bar_mm)),
-            sx + len + 8.0,
+            left + len + 8.0,
             sy + 1.5,
             FONT,
             Anchor::Start,
@@ -637,7 +744,7 @@ impl Scene {
         texts.push(Label::new(
             view,
             f64::from(w) - 8.0,
-            f64::from(h) - 8.0,
+            f64::from(h) - 6.0,
             FONT - 2.0,
             Anchor::End,
             Anchor::End,
@@ -650,21 +757,16 @@ impl Scene {
             Anchor::Start,
             Anchor::Start,
         ));
-        let kind = kind.map(|k| format!(" ({k})")).unwrap_or_default();
-        texts.push(Label::new(
-            format!(
-                "t = {t_real_s:.3} s real-equivalent{kind}, {} spheres",
-                s.len()
-            ),
-            10.0,
-            34.0,
-            FONT,
-            Anchor::Start,
-            Anchor::Start,
-        ));
-        px.text(&texts)?;
-        RgbImage::from_raw(w, h, px.buf)
-            .ok_or_else(|| Error::Other("render: frame buffer of the wrong size".into()))
+    }
+}
+
+/// The letter of column `k` of a montage: a, b, ..., z, then aa, ab, ...
+fn letter(k: usize) -> String {
+    let a = |i: usize| char::from(b'a' + (i % 26) as u8);
+    if k < 26 {
+        a(k).to_string()
+    } else {
+        format!("{}{}", a(k / 26 - 1), a(k))
     }
 }
 
@@ -833,6 +935,10 @@ impl Canvas {
         let font = font()?;
         let ink = INK.map(f64::from);
         for label in texts {
+            if let Some([x0, y0, x1, y1]) = label.rule {
+                self.fill_rect(x0, y0, x1, y1, INK);
+                continue;
+            }
             let scaled = font.as_scaled(PxScale::from(label.size as f32));
             // Lay out along a baseline at 0, then anchor.
             let mut glyphs = Vec::new();
@@ -891,8 +997,10 @@ enum Anchor {
     End,
 }
 
-/// A line of text in a frame.
+/// A line of text in a frame, or (with `rule`) a filled rectangle in ink.
 struct Label {
+    /// Rectangle (x0, y0, x1, y1) to fill instead of text.
+    rule: Option<[f64; 4]>,
     text: String,
     x: f64,
     y: f64,
@@ -903,8 +1011,17 @@ struct Label {
 }
 
 impl Label {
+    /// A rectangle filled in ink.
+    fn rule(x0: f64, y0: f64, x1: f64, y1: f64) -> Label {
+        Label {
+            rule: Some([x0, y0, x1, y1]),
+            ..Label::new("", 0.0, 0.0, FONT, Anchor::Start, Anchor::Start)
+        }
+    }
+
     fn new(text: impl Into<String>, x: f64, y: f64, size: f64, h: Anchor, v: Anchor) -> Label {
         Label {
+            rule: None,
             text: text.into(),
             x,
             y,
@@ -996,22 +1113,33 @@ pub struct RenderReport {
     pub time_scale: Option<f64>,
 }
 
+/// What [`render_run`] writes.
+#[derive(Clone, Copy, Debug)]
+pub struct RenderOutputs<'a> {
+    /// The folder of the frames (created): `frame_000.png`, `frame_001.png`, ... in order,
+    /// and `frames.csv` listing each frame's snapshot and times.
+    pub dir: &'a Path,
+    /// An animated GIF of the frames (a `.gif` path), each shown `frame_ms` ms.
+    pub animation: Option<&'a Path>,
+    /// All frames side by side in one PNG ([`Scene::draw_montage`]).
+    pub montage: Option<&'a Path>,
+    /// How long the animation shows each frame, ms.
+    pub frame_ms: u32,
+}
+
 /// Renders the snapshots of `run` nearest the times `at` (real-equivalent s; every snapshot
-/// when None) into `out_dir` (created): `frame_000.png`, `frame_001.png`, ... in order, and
-/// `frames.csv` listing each frame's snapshot and times; with `animation`, also an animated
-/// GIF of the frames there, each shown `frame_ms` ms.
+/// when None) with `opts` into `out` (see [`RenderOutputs`]).
 ///
 /// # Errors
 /// As [`open_run`], [`Scene::new`], [`read_vtp`] (a missing or corrupt snapshot names its
 /// file); an `animation` path that does not end in `.gif`; a file that cannot be written.
 pub fn render_run(
     run: &Path,
-    out_dir: &Path,
     opts: &RenderOptions,
     at: Option<&[f64]>,
-    animation: Option<&Path>,
-    frame_ms: u32,
+    out: &RenderOutputs,
 ) -> Result<RenderReport> {
+    let (out_dir, animation, frame_ms) = (out.dir, out.animation, out.frame_ms);
     if let Some(a) = animation {
         let gif = a.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));
         if !gif {
@@ -1078,6 +1206,13 @@ pub fn render_run(
     })?;
     if let Some(a) = animation {
         save_gif(&images, a, frame_ms)?;
+    }
+    if let Some(m) = out.montage {
+        let columns: Vec<(&VtpSnapshot, f64)> = chosen
+            .iter()
+            .map(|&k| (by_index(k), snaps.index[k].0))
+            .collect();
+        save_png(&scene.draw_montage(&columns)?, m)?;
     }
     Ok(RenderReport {
         frames,

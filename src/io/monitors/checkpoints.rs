@@ -430,4 +430,55 @@ mod tests {
         let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
         assert_eq!(text.lines().count(), 3);
     }
+
+    #[test]
+    fn an_output_can_look_at_a_point_without_a_checkpoint_there() {
+        use crate::io::monitors::vtk::VtkSnapshots;
+        let dir = temp_dir("checkpoints-look");
+        let sc = tiny();
+        let (sim, _) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
+        let (mut sim, state) = crate::protocol::drop::start_drop(
+            sim,
+            &sc.drop_settings().unwrap(),
+            &mut crate::protocol::Quiet,
+        )
+        .unwrap();
+        let path = dir.join("checkpoint.bin");
+        let root_l = sc.physics.mass_scaling.sqrt();
+        let dt = sim.params.dt / root_l;
+        let vtk = VtkSnapshots::create(&dir, &OutputState::default(), root_l)
+            .unwrap()
+            .at_real_times(&[10.0 * dt]);
+        let mut c = Checkpoints::<DropTest>::new(
+            &path,
+            "drop",
+            &sc,
+            Some(PreparationReport::default()),
+            Policy::new(0, 0.0, Arc::new(AtomicBool::new(false))),
+            Monitors::new().with(vtk),
+        );
+        c.snapshot("start", &sim);
+        // The first point: a checkpoint by the policy, no snapshot yet.
+        assert!(c.checkpoint_due(sim.steps));
+        c.checkpoint(ResumePoint {
+            sim: &sim,
+            state: &state,
+        })
+        .unwrap();
+        assert!(path.is_file());
+        remove(&path).unwrap();
+        sim.run(8).unwrap();
+        assert!(!c.checkpoint_due(sim.steps));
+        sim.run(2).unwrap();
+        // At 10 steps the snapshot is due, a checkpoint is not.
+        assert!(c.checkpoint_due(sim.steps));
+        c.checkpoint(ResumePoint {
+            sim: &sim,
+            state: &state,
+        })
+        .unwrap();
+        assert!(!path.exists(), "no checkpoint file at a look-only point");
+        assert!(dir.join("vtk/particles_0001_time.vtp").is_file());
+        assert!(!c.checkpoint_due(sim.steps + 100));
+    }
 }

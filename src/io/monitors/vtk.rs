@@ -210,4 +210,93 @@ mod tests {
         assert_eq!(w.index().entries()[2].1, "particles_0002_interval.vtp");
         assert_eq!(w.index().entries()[2].0, (sim.time - t0) / 10.0);
     }
+
+    fn state() -> crate::protocol::drop::DropState {
+        crate::protocol::drop::DropState {
+            steps: 0,
+            max_steps: 0,
+            first_contact: None,
+            max_kinetic_j: 0.0,
+            ratio: 0.0,
+            reached: false,
+            ledger0: Default::default(),
+            t_start_s: 0.0,
+            wall_clock_s: 0.0,
+            guard: crate::guard::Guard::new(Default::default()),
+            adaptive_max_fraction: None,
+            dt_range_s: (0.0, 0.0),
+            dt_start_s: 0.0,
+        }
+    }
+
+    /// Steps `sim` by 2 to `until` steps after the release (`s0`), showing `v` every
+    /// resumable point that it wants.
+    fn step_to(v: &mut VtkSnapshots, sim: &mut Simulation, s0: u64, until: u64) {
+        let st = state();
+        while sim.steps < s0 + until {
+            sim.run(2).unwrap();
+            if Output::<DropTest>::wants_state(v, sim.steps) {
+                let point = ResumePoint {
+                    sim: &*sim,
+                    state: &st,
+                };
+                Output::<DropTest>::look(v, point).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn snapshots_at_given_times_come_at_the_first_point_after_and_resume() {
+        let dir = temp_dir("vtk-times");
+        let mut sim = small_sim();
+        let root_l = 10.0;
+        let dt = sim.params.dt / root_l;
+        // 0 is served by the start; 5.2 steps (twice) at step 6, the first resumable point
+        // no more than half a step before it; 11.6 steps at 12; 1000 s never comes.
+        let times = [5.2 * dt, 0.0, 11.6 * dt, 5.2 * dt, 1e3];
+        let mut v = VtkSnapshots::create(&dir, &OutputState::default(), root_l)
+            .unwrap()
+            .at_real_times(&times);
+        let s0 = sim.steps;
+        Monitor::<DropTest>::snapshot(&mut v, "start", &sim);
+        step_to(&mut v, &mut sim, s0, 12);
+        let names: Vec<&str> = v.index().entries().iter().map(|e| e.1.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "particles_0000_start.vtp",
+                "particles_0001_time.vtp",
+                "particles_0002_time.vtp"
+            ]
+        );
+        let t: Vec<f64> = v.index().entries().iter().map(|e| e.0).collect();
+        for (got, steps) in t.iter().zip([0.0, 6.0, 12.0]) {
+            assert!(
+                (got - steps * dt).abs() < 1e-9 * dt.max(*got),
+                "{got} vs {steps} steps"
+            );
+        }
+        // Resumed from here: 12.3 steps was served by the snapshot at 12 (half a step);
+        // 14 and 16.4 come at 14 and 16; nothing is written twice.
+        let mut out = OutputState::default();
+        Output::<DropTest>::save(&v, &mut out);
+        let mut w = VtkSnapshots::create(&dir, &out, root_l)
+            .unwrap()
+            .at_real_times(&[0.0, 5.2 * dt, 11.6 * dt, 12.3 * dt, 14.0 * dt, 16.4 * dt]);
+        step_to(&mut w, &mut sim, s0, 20);
+        let names: Vec<&str> = w.index().entries().iter().map(|e| e.1.as_str()).collect();
+        assert_eq!(names.len(), 5, "{names:?}");
+        assert_eq!(
+            names[3..],
+            ["particles_0003_time.vtp", "particles_0004_time.vtp"]
+        );
+        let t: Vec<f64> = w.index().entries().iter().map(|e| e.0).collect();
+        assert!(
+            (t[3] - 14.0 * dt).abs() < 1e-9 && (t[4] - 16.0 * dt).abs() < 1e-9,
+            "{t:?}"
+        );
+        for n in names {
+            assert!(dir.join("vtk").join(n).is_file(), "{n}");
+        }
+    }
 }
