@@ -208,6 +208,7 @@ fn frames_decode_and_the_gif_has_one_frame_per_snapshot() {
     run_folder(&dir, &frames, &[0.0, 0.1, 0.2, 0.3], 1.0);
     let out = dir.join("frames");
     let gif = out.join("drop.gif");
+    let montage = dir.join("montage.png");
     let (ok, text) = grainfall(&[
         "render",
         dir.to_str().unwrap(),
@@ -215,6 +216,8 @@ fn frames_decode_and_the_gif_has_one_frame_per_snapshot() {
         out.to_str().unwrap(),
         "--animation",
         gif.to_str().unwrap(),
+        "--montage",
+        montage.to_str().unwrap(),
         "--height-px",
         "300",
     ]);
@@ -233,6 +236,10 @@ fn frames_decode_and_the_gif_has_one_frame_per_snapshot() {
     let gif_frames = decoder.into_frames().collect_frames().unwrap();
     assert_eq!(gif_frames.len(), 4);
     assert_eq!(gif_frames[0].buffer().dimensions(), size.unwrap());
+    // The montage: the four side by side, as high as a frame and wider.
+    let m = image::open(&montage).unwrap().to_rgb8();
+    assert_eq!(m.height(), 300);
+    assert!(m.width() > size.unwrap().0, "{} px", m.width());
 
     // Nearest snapshots to given times, in the order given, listed in frames.csv.
     let out2 = dir.join("at");

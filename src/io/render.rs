@@ -811,10 +811,10 @@ fn fmt_number(x: f64) -> String {
     s.to_string()
 }
 
-/// Ticks of a colour bar from `a` to `b`: about five at 1-2-5 steps (whole numbers when
+/// Ticks of a colour bar from `a` to `b`: three to seven at 1-2-5 steps (whole numbers when
 /// `integer`), with their labels (the same decimals on each).
 fn ticks(a: f64, b: f64, integer: bool) -> Vec<(f64, String)> {
-    let raw = (b - a) / 5.0;
+    let raw = (b - a) / 6.0;
     let e = 10f64.powf(raw.log10().floor());
     let mut step = [1.0, 2.0, 5.0, 10.0]
         .into_iter()
@@ -864,9 +864,9 @@ impl Canvas {
             return;
         }
         let k = 3 * (y as usize * self.w as usize + x as usize);
-        for ch in 0..3 {
-            let old = f64::from(self.buf[k + ch]);
-            self.buf[k + ch] = (old + a.min(1.0) * (c[ch] - old)).round().clamp(0.0, 255.0) as u8;
+        for (px, new) in self.buf[k..k + 3].iter_mut().zip(c) {
+            let old = f64::from(*px);
+            *px = (old + a.min(1.0) * (new - old)).round().clamp(0.0, 255.0) as u8;
         }
     }
 

@@ -667,7 +667,7 @@ fn array_values(
             let mut h = [0u8; 8];
             h[..header_bytes].copy_from_slice(head);
             let count = u64::from_le_bytes(h) as usize;
-            if count > data.len() || count % size != 0 {
+            if count > data.len() || !count.is_multiple_of(size) {
                 return Err(format!(
                     "binary header says {count} bytes, the data hold {} (values of {size} bytes)",
                     data.len()
@@ -1229,7 +1229,7 @@ mod tests {
             (good.replacen("4e-3", "x4", 1), "'x4' is not a number"),
             (
                 good.replace("NumberOfPoints=\"3\"", "NumberOfPoints=\"4\""),
-                "expected 12",
+                "expected 4 (4 points",
             ),
         ];
         for (text, want) in cases {
