@@ -320,6 +320,22 @@ fn missing_and_corrupt_snapshots_are_errors_that_name_them() {
         !ok && text.contains("particles_0001_interval.vtp") && text.contains("Piece"),
         "{text}"
     );
+    // A region far wider than high would be too large a frame.
+    let wide = dir.join("wide");
+    run_folder(
+        &wide,
+        &[sim_of(&[
+            ([0.0, 0.0, 0.01], 0.004, [0.0; 3]),
+            ([100.0, 0.0, 0.01], 0.004, [0.0; 3]),
+        ])],
+        &[0.0],
+        1.0,
+    );
+    let (ok, text) = grainfall(&["render", wide.to_str().unwrap(), "--out", o]);
+    assert!(
+        !ok && text.contains("pixels wide") && text.contains("--height-px"),
+        "{text}"
+    );
     // Options out of range name themselves.
     for (args, want) in [
         (&["--height-px", "5"][..], "--height-px"),

@@ -57,7 +57,7 @@ pub struct RenderArgs {
     /// How long the animation shows each frame, ms.
     #[arg(long, default_value_t = 400)]
     frame_ms: u32,
-    /// Height of each frame, pixels (100 to 8000; the width follows from the view).
+    /// Height of each frame, pixels (200 to 8000; the width follows from the view).
     #[arg(long, default_value_t = 900)]
     height_px: u32,
     /// Colour range LOW,HIGH in the field's unit (m/s, mm, contacts; default: from the

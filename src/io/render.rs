@@ -80,7 +80,7 @@ pub struct RenderOptions {
     pub view: View,
     /// The colouring.
     pub color: ColorBy,
-    /// Height of every frame, pixels (100 ..= 8000); the width follows from the view.
+    /// Height of every frame, pixels (200 ..= 8000); the width follows from the view.
     pub height_px: u32,
     /// The colour range (low, high) in the field's display unit (m/s, mm, contacts); None:
     /// from the chosen snapshots. Ignored for `material`.
@@ -104,8 +104,8 @@ impl Default for RenderOptions {
     }
 }
 
-/// Smallest and largest frame height, pixels.
-pub const HEIGHT_PX_RANGE: (u32, u32) = (100, 8000);
+/// Smallest and largest frame height, pixels (the labels take 136 of them).
+pub const HEIGHT_PX_RANGE: (u32, u32) = (200, 8000);
 
 /// A run folder's snapshots, as listed by its index.
 #[derive(Clone, Debug, PartialEq)]
@@ -274,6 +274,8 @@ const LEFT: u32 = 24;
 const PANEL: u32 = 150;
 /// Narrowest frame, pixels (the labels must fit).
 const MIN_WIDTH: u32 = 440;
+/// Widest frame or montage, pixels.
+const MAX_WIDTH: u32 = 30_000;
 /// Font sizes, pixels.
 const FONT_TITLE: f64 = 19.0;
 const FONT: f64 = 15.0;
@@ -408,7 +410,19 @@ impl Scene {
         }
         let draw_h = f64::from(opts.height_px - TOP - BOTTOM).max(10.0);
         let scale = draw_h / (hi[1] - lo[1]);
-        let draw_w = ((hi[0] - lo[0]) * scale).ceil() as u32;
+        let draw_w = ((hi[0] - lo[0]) * scale).ceil();
+        // A region much wider than high would make a frame too large to hold.
+        if draw_w > f64::from(MAX_WIDTH - LEFT - PANEL) {
+            return Err(Error::Other(format!(
+                "render: the {} view of {} is {:.0} pixels wide at {} pixels high (at most \
+                 {MAX_WIDTH}): choose a smaller --height-px or the other view",
+                opts.view.name(),
+                run.pvd.display(),
+                draw_w + f64::from(LEFT + PANEL),
+                opts.height_px
+            )));
+        }
+        let draw_w = draw_w as u32;
         let width = (LEFT + draw_w + PANEL).max(MIN_WIDTH);
         // A narrow drawing is centred in the room the labels need.
         let left = f64::from(LEFT) + f64::from(width - (LEFT + draw_w + PANEL)) / 2.0;
@@ -564,6 +578,7 @@ impl Scene {
     ///
     /// # Errors
     /// An error if there is no frame or the picture would be wider than 30000 pixels.
+    /// (Each column is as wide as the drawn region, at least 72 pixels.)
     pub fn draw_montage(&self, frames: &[(&VtpSnapshot, f64)]) -> Result<RgbImage> {
         if frames.is_empty() {
             return Err(Error::Other(
@@ -575,10 +590,10 @@ impl Scene {
         let col_w = (region_w + 16.0).max(72.0).ceil();
         let n = frames.len() as f64;
         let width = (f64::from(LEFT) + n * col_w + f64::from(PANEL)).max(f64::from(MIN_WIDTH));
-        if width > 30_000.0 {
+        if width > f64::from(MAX_WIDTH) {
             return Err(Error::Other(format!(
                 "render: a montage of {} frames would be {width:.0} pixels wide (at most \
-                 30000): choose fewer frames or a smaller --height-px",
+                 {MAX_WIDTH}): choose fewer frames or a smaller --height-px",
                 frames.len()
             )));
         }
