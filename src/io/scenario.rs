@@ -213,11 +213,11 @@ pub struct OutputSection {
     pub plots: bool,
     /// Real-equivalent times since the release at which a drop writes a VTK snapshot, s
     /// (default none), e.g. the paper's Fig. 9: `[0, 0.126, 0.210, 0.269, 0.295, 0.320,
-    /// 0.379, 0.463, 0.632, 0.800]`. Each time gets the first snapshot at or after it, at a
-    /// point where the drop's loop stops anyway, so at most `checks.every_steps` steps (100,
-    /// 0.09 ms real-equivalent in the paper's drops) late; a time already served by another
-    /// snapshot (the start, an interval one, the first floor contact) gets no second file.
-    /// Times after the drop's end are not written. Run control: it changes no result, and
+    /// 0.379, 0.463, 0.632, 0.800]`. Each time gets the first snapshot at or after it (or
+    /// within half a step before it), at a point where the drop's loop stops anyway, so at
+    /// most `checks.every_steps` steps (100, 0.09 ms real-equivalent in the paper's drops)
+    /// late; a time already served by another snapshot (the start, an interval one, the
+    /// first floor contact) gets no second file. Times after the drop's end are not written. Run control: it changes no result, and
     /// sample and checkpoint files do not keep it (`drop --snapshot-at-real-s` sets it).
     #[serde(with = "run_control")]
     pub snapshot_times_real_s: Vec<f64>,
