@@ -230,6 +230,8 @@ pub struct DropArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = parse_threads)]
     threads: Option<usize>,
     #[command(flatten)]
+    contact: super::contact::ContactArgs,
+    #[command(flatten)]
     snapshots: SnapshotArgs,
     #[command(flatten)]
     checkpoint: CheckpointArgs,
@@ -544,6 +546,7 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
         sc.timestep.adaptive = true;
         sc.timestep.max_fraction = f;
     }
+    a.contact.apply(&mut sc);
     a.checkpoint.apply(&mut sc);
     a.snapshots.apply(&mut sc);
     sc.name = a

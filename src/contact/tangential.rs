@@ -7,6 +7,15 @@
 //! current tangent plane (its length kept), incremented by the relative tangential velocity
 //! times dt, and capped by Coulomb's law |F_t| <= mu F_n; the energy the slider takes is the
 //! friction dissipation.
+//!
+//! LAMMPS' variants of `pair granular`'s `tangential` keyword ([`MindlinHistory`], one row each
+//! of [`TANGENTIAL_MODELS`]): `mindlin/force` keeps the tangential *force* as the history and
+//! increments it by -k_t v_t dt (Thornton et al. 2013, Eq. 18: a stiffness change then does not
+//! change the force at once); `mindlin_rescale` and `mindlin_rescale/force` scale the history by
+//! a/a_old when the contact radius a shrinks (unloading), since the displacement a smaller
+//! contact can hold is smaller. A tangential dashpot ([`crate::contact::TangentialDamping`])
+//! adds -eta_t v_t inside the Coulomb cap, as LAMMPS does: when spring plus dashpot exceed
+//! mu F_n, the total is scaled to the cap and the spring keeps the rest.
 
 use crate::contact::history::History;
 use crate::math::Vec3;
@@ -96,10 +105,175 @@ impl Mindlin {
     }
 }
 
+/// Which history a Mindlin spring keeps and whether it is rescaled on unloading (LAMMPS'
+/// `mindlin`, `mindlin/force`, `mindlin_rescale`, `mindlin_rescale/force`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MindlinHistory {
+    /// The history is the tangential force, N, incremented by -k_t v_t dt (else the
+    /// displacement, m, incremented by v_t dt).
+    pub force: bool,
+    /// The history is scaled by a/a_old (= k_t/k_old) when the contact radius shrinks.
+    pub rescale: bool,
+}
+
+/// The result of [`Mindlin::update_general`]: [`TangentialEval`] and the dashpot's share.
+#[derive(Clone, Copy, Debug)]
+pub struct GeneralEval {
+    /// Total tangential force (spring and dashpot, capped), its energies.
+    pub eval: TangentialEval,
+    /// The tangential dashpot's force on sphere i (-eta_t v_t, or less where the cap acts),
+    /// N (its work is taken by the pipeline with the end-of-step velocities).
+    pub damping: Vec3,
+}
+
+impl Mindlin {
+    /// One step of any Mindlin variant, with a tangential dashpot of coefficient `eta` (kg/s;
+    /// 0 for none): the history `hist` (a displacement, or a force with `h.force`) is rotated
+    /// into the tangent plane, rescaled on unloading with `h.rescale`, incremented, and the
+    /// spring plus dashpot force is capped at `f_max` (N). `touching` is false for a contact
+    /// that has just opened (then `k_t` is 0 and only the stiffening source counts).
+    ///
+    /// The cap: with `lammps_cap` (LAMMPS' `x_gammat`), spring plus dashpot are scaled to
+    /// `f_max` and the history is set so that the spring holds that less the dashpot; else
+    /// Kratos' rule (`DEM_D_Hertz_viscous_Coulomb`, whose results are the digitised reference
+    /// curves of Chung & Ooi's benchmark): the spring keeps its trial force while the dashpot
+    /// shrinks to fill the cap, and a spring that exceeds the cap alone slides with the
+    /// dashpot off.
+    ///
+    /// Energy: the spring did the trapezoidal work W = -(f_prev + f_s).ds / 2 on the spheres'
+    /// relative displacement ds, with f_prev the spring force applied last step and f_s this
+    /// step's; the stiffening source S = U_trial - U_0 + (f_prev + f_trial).ds / 2 is what
+    /// an uncapped step would give beyond that work (the variants are not conservative), and the
+    /// slip dissipation D = U_trial - U + (f_trial - f_s).ds / 2 is zero unless the cap acts.
+    /// Written operation for operation as the batched kernel, so both give the same bits.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn update_general(
+        hist: &mut History,
+        n: Vec3,
+        v_t: Vec3,
+        dt: f64,
+        k_t: f64,
+        f_max: f64,
+        h: MindlinHistory,
+        eta: f64,
+        lammps_cap: bool,
+        touching: bool,
+    ) -> GeneralEval {
+        let k_old = hist.k_t;
+        let x_old = rotate_into_plane(hist.xi, n);
+        let (f_prev, u0) = if h.force {
+            let u0 = if k_old > 0.0 {
+                0.5 * x_old.norm2() / k_old
+            } else {
+                0.0
+            };
+            (x_old, u0)
+        } else {
+            (x_old * (-k_old), 0.5 * k_old * x_old.norm2())
+        };
+        let h0 = if h.rescale && k_t < k_old {
+            x_old * (k_t / k_old)
+        } else {
+            x_old
+        };
+        let ds = v_t * dt;
+        let (x_tr, f_tr, u_tr) = if h.force {
+            if touching {
+                let f = h0 - ds * k_t;
+                (f, f, 0.5 * f.norm2() / k_t)
+            } else {
+                (Vec3::ZERO, Vec3::ZERO, 0.0)
+            }
+        } else {
+            let x = h0 + ds;
+            (x, x * (-k_t), 0.5 * k_t * x.norm2())
+        };
+        let stiffening_energy = u_tr - u0 + 0.5 * (f_prev + f_tr).dot(ds);
+        let f_d = v_t * (-eta);
+        let f_tot = f_tr + f_d;
+        let f2 = f_tot.norm2();
+        let (x, f, f_d, slip_energy) = if f2 > f_max * f_max {
+            let (x, f_s, f_d) = if lammps_cap {
+                // LAMMPS: the total scaled to the cap, the spring holds the rest.
+                let f = f_tot * (f_max / f2.sqrt());
+                let f_s = f - f_d;
+                let x = if h.force { f_s } else { f_s / (-k_t) };
+                (x, f_s, f_d)
+            } else {
+                // Kratos (the benchmark's reference): the spring keeps its trial force and the
+                // dashpot shrinks to fill the cap, unless the spring alone exceeds the cap (then
+                // it is scaled to it and the dashpot is off); a dashpot against the spring and
+                // stronger than it takes the cap plus the spring's force.
+                let el = f_tr.norm2().sqrt();
+                let vd = f_d.norm2().sqrt();
+                let against = f_tr.dot(f_d) < 0.0;
+                let spring_slides = if against { vd < el } else { el > f_max };
+                if spring_slides {
+                    let s = f_max / el;
+                    let x = if h.force { f_tr * s } else { x_tr * s };
+                    (x, f_tr * s, Vec3::ZERO)
+                } else {
+                    let fill = if against { f_max + el } else { f_max - el };
+                    (x_tr, f_tr, f_d * (fill / vd))
+                }
+            };
+            let u1 = if h.force {
+                0.5 * f_s.norm2() / k_t
+            } else {
+                0.5 * k_t * x.norm2()
+            };
+            (x, f_s + f_d, f_d, u_tr - u1 + 0.5 * (f_tr - f_s).dot(ds))
+        } else {
+            (x_tr, f_tot, f_d, 0.0)
+        };
+        if touching {
+            hist.xi = x;
+            hist.k_t = k_t;
+        } else {
+            *hist = History::default();
+        }
+        GeneralEval {
+            eval: TangentialEval {
+                force: f,
+                slip_energy,
+                stiffening_energy,
+            },
+            damping: f_d,
+        }
+    }
+}
+
+/// The tangential laws by keyword, as scenario files, `--tangential` and Python take them:
+/// (keyword, aliases, what it is). [`TangentialModel::from_name`] builds each.
+pub const TANGENTIAL_MODELS: &[(&str, &[&str], &str)] = &[
+    (
+        "mindlin",
+        &[],
+        "simplified Mindlin, k_t = 8 G* a, displacement history, Coulomb cap (the paper's law)",
+    ),
+    (
+        "mindlin_rescale",
+        &[],
+        "as mindlin, the displacement history scaled by a/a_old when the contact radius shrinks (LAMMPS mindlin_rescale)",
+    ),
+    (
+        "mindlin/force",
+        &["mindlin_force"],
+        "as mindlin, the history is the force, incremented by -k_t v_t dt (LAMMPS mindlin/force)",
+    ),
+    (
+        "mindlin_rescale/force",
+        &["mindlin_rescale_force"],
+        "mindlin/force with the force history scaled by a/a_old on unloading (LAMMPS mindlin_rescale/force)",
+    ),
+    ("frictionless", &["none"], "no tangential force"),
+];
+
 /// Rotates `xi` into the plane normal to `n`, keeping its length, so that a rolling or turning
 /// contact neither gains nor loses stored energy.
 #[inline(always)]
-fn rotate_into_plane(xi: Vec3, n: Vec3) -> Vec3 {
+pub(crate) fn rotate_into_plane(xi: Vec3, n: Vec3) -> Vec3 {
     let len2 = xi.norm2();
     if len2 == 0.0 {
         return xi;
@@ -120,6 +294,59 @@ pub enum TangentialModel {
     Mindlin(Mindlin),
     /// No tangential force at all.
     Frictionless,
+    /// A LAMMPS variant of the Mindlin spring (force history, rescaling on unloading).
+    MindlinVariant(MindlinHistory),
+}
+
+impl TangentialModel {
+    /// Builds a law from its keyword (see [`TANGENTIAL_MODELS`]).
+    pub fn from_name(name: &str) -> crate::error::Result<TangentialModel> {
+        let v = |force, rescale| TangentialModel::MindlinVariant(MindlinHistory { force, rescale });
+        match name {
+            "mindlin" => Ok(TangentialModel::Mindlin(Mindlin)),
+            "mindlin_rescale" => Ok(v(false, true)),
+            "mindlin/force" | "mindlin_force" => Ok(v(true, false)),
+            "mindlin_rescale/force" | "mindlin_rescale_force" => Ok(v(true, true)),
+            "frictionless" | "none" => Ok(TangentialModel::Frictionless),
+            other => Err(crate::error::Error::param(
+                "tangential",
+                other,
+                &format!(
+                    "one of {}",
+                    TANGENTIAL_MODELS
+                        .iter()
+                        .map(|m| m.0)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+        }
+    }
+
+    /// The keyword of this law (the first column of [`TANGENTIAL_MODELS`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            TangentialModel::Mindlin(_) => "mindlin",
+            TangentialModel::Frictionless => "frictionless",
+            TangentialModel::MindlinVariant(h) => match (h.force, h.rescale) {
+                (false, false) => "mindlin",
+                (false, true) => "mindlin_rescale",
+                (true, false) => "mindlin/force",
+                (true, true) => "mindlin_rescale/force",
+            },
+        }
+    }
+
+    /// The Mindlin spring's history, if the law has one (the paper's law: displacement, no
+    /// rescaling).
+    #[inline]
+    pub fn history(&self) -> Option<MindlinHistory> {
+        match self {
+            TangentialModel::Mindlin(_) => Some(MindlinHistory::default()),
+            TangentialModel::MindlinVariant(h) => Some(*h),
+            TangentialModel::Frictionless => None,
+        }
+    }
 }
 
 impl Default for TangentialModel {
@@ -137,6 +364,7 @@ mod tests {
         let mut h = History {
             xi: Vec3::new(1e-6, 0.0, 1e-7),
             k_t: 1e5,
+            ..Default::default()
         };
         let e = Mindlin::update(&mut h, Vec3::Z, Vec3::ZERO, 1e-6, 1e5, 1e9);
         assert!(h.xi.z.abs() < 1e-20);
