@@ -9,10 +9,11 @@ mod common;
 
 use common::grainfall;
 use grainfall::io::render::{
-    open_run, viridis, ColorBy, RenderOptions, Scene, View, MATERIAL_COLORS,
+    load_walls, open_run, viridis, ColorBy, RenderOptions, Scene, View, MATERIAL_COLORS,
 };
-use grainfall::io::vtk::{read_pvd, read_vtp, write_vtp, PvdIndex};
+use grainfall::io::vtk::{read_pvd, read_vtp, write_vtp, write_walls_vtp, PvdIndex};
 use grainfall::math::Vec3;
+use grainfall::walls::Wall;
 use grainfall::{ContactModel, Material, Simulation};
 use std::path::{Path, PathBuf};
 
@@ -123,6 +124,63 @@ fn a_sphere_is_drawn_where_it_is_to_scale_on_the_background() {
             let floor = scene.project([0.1, 0.0, 0.0]);
             assert_ne!(pixel(&img, (floor.0, floor.1 + 1.0)), [255, 255, 255]);
         }
+    }
+}
+
+#[test]
+fn walls_seen_edge_on_are_drawn_where_they_are() {
+    let dir = temp_dir("walls");
+    let mut sim = sim_of(&[([0.025, 0.025, 0.03], 0.004, [0.0; 3])]);
+    for (name, p, n) in [
+        ("floor", Vec3::ZERO, Vec3::Z),
+        ("x-", Vec3::ZERO, Vec3::X),
+        ("x+", Vec3::new(0.05, 0.0, 0.0), -Vec3::X),
+        ("y-", Vec3::ZERO, Vec3::Y),
+        ("y+", Vec3::new(0.0, 0.05, 0.0), -Vec3::Y),
+    ] {
+        sim.walls.add(Wall::new(name, p, n).unwrap());
+    }
+    run_folder(&dir, std::slice::from_ref(&sim), &[0.0], 1.0);
+    write_walls_vtp(&dir.join("vtk/walls_0000_interval.vtp"), &sim).unwrap();
+    let run = open_run(&dir).unwrap();
+    assert!(run.walls[0].is_some());
+    let snap = read_vtp(&run.index[0].1).unwrap();
+    let walls = load_walls(&run, &[0]).unwrap().remove(0).unwrap();
+    let grey = [120, 120, 120];
+    for view in [View::Side, View::Top] {
+        let opts = RenderOptions {
+            view,
+            height_px: 400,
+            ..RenderOptions::default()
+        };
+        let scene = Scene::with_walls(&run, &[&snap], &[&walls], &opts).unwrap();
+        let img = scene
+            .draw_with_walls(&snap, Some(&walls), 0.0, None)
+            .unwrap();
+        // The side walls x = 0 and x = 0.05 in both views (the y walls face the viewer in the
+        // side view and are not drawn over the spheres); the floor from the side.
+        let z_mid = 0.02;
+        for x in [0.0, 0.05] {
+            let at = scene.project([x, 0.01, z_mid]);
+            assert_eq!(pixel(&img, at), grey, "{view:?}: wall at x = {x}");
+        }
+        if view == View::Side {
+            assert_eq!(pixel(&img, scene.project([0.01, 0.0, 0.0])), grey, "floor");
+        } else {
+            assert_eq!(
+                pixel(&img, scene.project([0.01, 0.05, 0.0])),
+                grey,
+                "y+ from above"
+            );
+        }
+        // Inside the box, away from the sphere: background; the sphere: its colour.
+        assert_eq!(
+            pixel(&img, scene.project([0.01, 0.01, 0.01])),
+            [255, 255, 255],
+            "{view:?}"
+        );
+        let centre = pixel(&img, scene.project([0.025, 0.025, 0.03]));
+        assert!(near(centre, viridis(0.0), 6), "{view:?}: {centre:?}");
     }
 }
 

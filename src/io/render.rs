@@ -19,7 +19,7 @@
 //! `ab_glyph` (which plotters uses too), so no system font is needed.
 
 use crate::error::{Error, Result};
-use crate::io::vtk::{read_pvd, read_vtp, VtpSnapshot};
+use crate::io::vtk::{read_pvd, read_vtp, read_walls_vtp, VtpSnapshot, WallPolygon};
 use crate::io::write_atomically;
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use image::codecs::gif::{GifEncoder, Repeat};
@@ -117,6 +117,8 @@ pub struct RunSnapshots {
     /// `(real-equivalent time since the release s, .vtp file)` of each snapshot, in index
     /// order.
     pub index: Vec<(f64, PathBuf)>,
+    /// The walls' snapshot beside each (`walls_NNNN_LABEL.vtp`), where the run wrote one.
+    pub walls: Vec<Option<PathBuf>>,
     /// The test name of `summary.json`, when there is one.
     pub test: Option<String>,
     /// The material name of `summary.json` (the drop's material 0), when there is one.
@@ -159,10 +161,18 @@ pub fn open_run(run: &Path) -> Result<RunSnapshots> {
         )));
     }
     let base = pvd.parent().map(Path::to_path_buf).unwrap_or_default();
-    let index = idx
+    let index: Vec<(f64, PathBuf)> = idx
         .entries()
         .iter()
         .map(|(t, f)| (*t, base.join(f)))
+        .collect();
+    let walls = index
+        .iter()
+        .map(|(_, f)| {
+            let name = f.file_name()?.to_str()?;
+            let w = f.with_file_name(format!("walls_{}", name.strip_prefix("particles_")?));
+            w.is_file().then_some(w)
+        })
         .collect();
     // summary.json sits in the run folder, the .pvd's parent's parent.
     let summary = base
@@ -192,6 +202,7 @@ pub fn open_run(run: &Path) -> Result<RunSnapshots> {
         run: run.to_path_buf(),
         pvd,
         index,
+        walls,
         test: text("test"),
         material: text("material"),
         time_scale,
@@ -220,6 +231,21 @@ pub fn select(times: &[f64], at: Option<&[f64]>) -> Vec<usize> {
 /// Reads the snapshot files `index` of `run` (errors name the file).
 pub fn load(run: &RunSnapshots, index: &[usize]) -> Result<Vec<VtpSnapshot>> {
     index.iter().map(|&k| read_vtp(&run.index[k].1)).collect()
+}
+
+/// Reads the walls beside the snapshots `index` of `run` (None where the run wrote none;
+/// errors name the file).
+pub fn load_walls(run: &RunSnapshots, index: &[usize]) -> Result<Vec<Option<Vec<WallPolygon>>>> {
+    index
+        .iter()
+        .map(|&k| {
+            run.walls
+                .get(k)
+                .and_then(Option::as_ref)
+                .map(|p| read_walls_vtp(p))
+                .transpose()
+        })
+        .collect()
 }
 
 /// The viridis colour map at `f` (0 ..= 1, clamped): matplotlib's values at tenths,
@@ -264,8 +290,10 @@ pub const MATERIAL_COLORS: [[u8; 3]; 10] = [
 
 /// Background of the frames.
 const BACKGROUND: [u8; 3] = [255, 255, 255];
-/// Colour of text, scale bar and floor.
+/// Colour of text and scale bar.
 const INK: [u8; 3] = [25, 25, 25];
+/// Colour of the walls (and the floor).
+const WALL: [u8; 3] = [120, 120, 120];
 /// Margins around the drawing: above (two lines of label), below (scale bar), left, pixels.
 const TOP: u32 = 62;
 const BOTTOM: u32 = 74;
@@ -323,6 +351,20 @@ impl Scene {
     pub fn new(
         run: &RunSnapshots,
         snapshots: &[&VtpSnapshot],
+        opts: &RenderOptions,
+    ) -> Result<Scene> {
+        Scene::with_walls(run, snapshots, &[], opts)
+    }
+
+    /// [`Scene::new`] that also frames `walls` (the walls of the snapshots, as far as they
+    /// are seen edge-on: the prism's sides and floor from the side, its sides from above).
+    ///
+    /// # Errors
+    /// As [`Scene::new`].
+    pub fn with_walls(
+        run: &RunSnapshots,
+        snapshots: &[&VtpSnapshot],
+        walls: &[&[WallPolygon]],
         opts: &RenderOptions,
     ) -> Result<Scene> {
         let (hmin, hmax) = HEIGHT_PX_RANGE;
@@ -383,6 +425,19 @@ impl Scene {
                     hi[k] = hi[k].max(q[k] + r);
                 }
                 low_z = low_z.min(p[2] - r);
+            }
+        }
+        for w in walls
+            .iter()
+            .flat_map(|w| w.iter())
+            .filter(|w| edge_on(opts.view, w))
+        {
+            for c in &w.corners {
+                let q = view_xy(opts.view, *c);
+                for k in 0..2 {
+                    lo[k] = lo[k].min(q[k]);
+                    hi[k] = hi[k].max(q[k]);
+                }
             }
         }
         if !lo[0].is_finite() {
@@ -547,10 +602,26 @@ impl Scene {
     /// # Errors
     /// An error if the text cannot be drawn (the embedded font failed to load).
     pub fn draw(&self, s: &VtpSnapshot, t_real_s: f64, kind: Option<&str>) -> Result<RgbImage> {
+        self.draw_with_walls(s, None, t_real_s, kind)
+    }
+
+    /// [`Scene::draw`] with the snapshot's `walls` drawn as grey lines where they are seen
+    /// edge-on (without walls, the floor z = 0 is drawn in the side view when every sphere is
+    /// above it).
+    ///
+    /// # Errors
+    /// As [`Scene::draw`].
+    pub fn draw_with_walls(
+        &self,
+        s: &VtpSnapshot,
+        walls: Option<&[WallPolygon]>,
+        t_real_s: f64,
+        kind: Option<&str>,
+    ) -> Result<RgbImage> {
         let (w, h) = (self.width, self.height);
         let mut px = Canvas::new(w, h, BACKGROUND);
         let mut texts = Vec::new();
-        self.draw_spheres(&mut px, s, self.origin[0]);
+        self.draw_spheres(&mut px, s, walls, self.origin[0]);
         let region_w = (self.hi[0] - self.lo[0]) * self.scale;
         self.draw_legend(&mut px, &mut texts, self.origin[0] + region_w + 22.0);
         self.draw_frame_labels(&mut texts, self.origin[0], w);
@@ -579,7 +650,10 @@ impl Scene {
     /// # Errors
     /// An error if there is no frame or the picture would be wider than 30000 pixels.
     /// (Each column is as wide as the drawn region, at least 72 pixels.)
-    pub fn draw_montage(&self, frames: &[(&VtpSnapshot, f64)]) -> Result<RgbImage> {
+    pub fn draw_montage(
+        &self,
+        frames: &[(&VtpSnapshot, Option<&[WallPolygon]>, f64)],
+    ) -> Result<RgbImage> {
         if frames.is_empty() {
             return Err(Error::Other(
                 "render: a montage needs at least one frame".into(),
@@ -600,10 +674,10 @@ impl Scene {
         let (w, h) = (width as u32, self.height);
         let mut px = Canvas::new(w, h, BACKGROUND);
         let mut texts = Vec::new();
-        for (k, (s, t)) in frames.iter().enumerate() {
+        for (k, (s, walls, t)) in frames.iter().enumerate() {
             let col = f64::from(LEFT) + k as f64 * col_w;
             let left = col + (col_w - region_w) / 2.0;
-            self.draw_spheres(&mut px, s, left);
+            self.draw_spheres(&mut px, s, *walls, left);
             let mid = col + col_w / 2.0;
             texts.push(Label::new(
                 format!("({})", letter(k)),
@@ -640,13 +714,31 @@ impl Scene {
             .ok_or_else(|| Error::Other("render: montage buffer of the wrong size".into()))
     }
 
-    /// The floor and the spheres of `s`, the drawn region's left edge at pixel `left`.
-    fn draw_spheres(&self, px: &mut Canvas, s: &VtpSnapshot, left: f64) {
+    /// The walls (or the floor) and the spheres of `s`, the drawn region's left edge at pixel
+    /// `left`.
+    fn draw_spheres(
+        &self,
+        px: &mut Canvas,
+        s: &VtpSnapshot,
+        walls: Option<&[WallPolygon]>,
+        left: f64,
+    ) {
         let shift = left - self.origin[0];
         let region_w = (self.hi[0] - self.lo[0]) * self.scale;
-        if self.floor {
+        if let Some(walls) = walls {
+            for w in walls.iter().filter(|w| edge_on(self.opts.view, w)) {
+                let n = w.corners.len();
+                for k in 0..n {
+                    let (a, b) = (
+                        self.project(w.corners[k]),
+                        self.project(w.corners[(k + 1) % n]),
+                    );
+                    px.line((a.0 + shift, a.1), (b.0 + shift, b.1), 3.0, WALL);
+                }
+            }
+        } else if self.floor {
             let (_, y0) = self.project([0.0, 0.0, 0.0]);
-            px.fill_rect(left, y0, left + region_w, y0 + 4.0, [120, 120, 120]);
+            px.fill_rect(left, y0, left + region_w, y0 + 4.0, WALL);
         }
         // Far to near: the painter's algorithm.
         let depth = |i: usize| match self.opts.view {
@@ -794,6 +886,16 @@ fn time_scale_of_index(run: &RunSnapshots) -> Option<f64> {
     (s.is_finite() && s > 0.0).then_some(s)
 }
 
+/// Whether wall `w` is seen edge-on in `view` (its normal across the line of sight), so that
+/// it is drawn as a line rather than hiding the spheres behind it.
+fn edge_on(view: View, w: &WallPolygon) -> bool {
+    let along = match view {
+        View::Side => w.normal[1],
+        View::Top => w.normal[2],
+    };
+    along.abs() < 0.5
+}
+
 /// The two picture coordinates of `p` in `view` (m).
 fn view_xy(view: View, p: [f64; 3]) -> [f64; 2] {
     match view {
@@ -897,6 +999,18 @@ impl Canvas {
         }
     }
 
+    /// A line from `a` to `b` (pixels), `width` pixels wide.
+    fn line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, c: [u8; 3]) {
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        let steps = len.ceil().max(1.0) as usize;
+        let h = width / 2.0;
+        for k in 0..=steps {
+            let f = k as f64 / steps as f64;
+            let (x, y) = (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1));
+            self.fill_rect(x - h, y - h, x + h, y + h, c);
+        }
+    }
+
     /// A one-pixel outline of the rectangle.
     fn frame(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, c: [u8; 3]) {
         self.fill_rect(x0 - 1.0, y0 - 1.0, x1 + 1.0, y0, c);
@@ -905,9 +1019,10 @@ impl Canvas {
         self.fill_rect(x1, y0, x1 + 1.0, y1, c);
     }
 
-    /// A sphere of radius `r` pixels centred at (cx, cy), base colour `c`: shaded by
-    /// [`LIGHT`] so that its centre has exactly `c`, the lit side brightening towards white,
-    /// the rim darker, the edge anti-aliased over one pixel.
+    /// A sphere of radius `r` pixels centred at (cx, cy), base colour `c`, shaded by
+    /// [`LIGHT`]: its centre has exactly `c` (the colour its value maps to), the side away
+    /// from the light is darker, a highlight on the lit side brightens towards white, the rim
+    /// is darker, and the edge is anti-aliased over one pixel.
     fn disc(&mut self, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
         let base = c.map(f64::from);
         let norm = (LIGHT[0] * LIGHT[0] + LIGHT[1] * LIGHT[1] + LIGHT[2] * LIGHT[2]).sqrt();
@@ -933,10 +1048,13 @@ impl Canvas {
                 // The rim darker, so that touching spheres stay apart.
                 let rim = ((d - (r - 1.2)) / 1.2).clamp(0.0, 1.0);
                 k *= 1.0 - 0.3 * rim;
+                // The highlight starts a little off the centre, so that the centre's
+                // neighbourhood keeps the base colour (the colour a value maps to).
                 let col = if k <= 1.0 {
                     base.map(|v| v * k)
                 } else {
-                    let w = 0.6 * (k - 1.0) / (brightest - 1.0);
+                    let from = 1.0 + 0.25 * (brightest - 1.0);
+                    let w = 0.6 * ((k - from) / (brightest - from)).max(0.0);
                     base.map(|v| v + w * (255.0 - v))
                 };
                 self.blend(i, j, col, cover);
@@ -1180,16 +1298,20 @@ pub fn render_run(
     unique.sort_unstable();
     unique.dedup();
     let loaded = load(&snaps, &unique)?;
+    let loaded_walls = load_walls(&snaps, &unique)?;
+    let walls_of = |k: usize| loaded_walls[unique.binary_search(&k).expect("loaded")].as_deref();
+    let all_walls: Vec<&[WallPolygon]> = loaded_walls.iter().flatten().map(Vec::as_slice).collect();
     let by_index = |k: usize| &loaded[unique.binary_search(&k).expect("loaded")];
     let all: Vec<&VtpSnapshot> = loaded.iter().collect();
-    let scene = Scene::new(&snaps, &all, opts)?;
+    let scene = Scene::with_walls(&snaps, &all, &all_walls, opts)?;
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::Other(format!("cannot create {}: {e}", out_dir.display())))?;
     let mut frames = Vec::with_capacity(chosen.len());
     let mut images = Vec::new();
     for (n, &k) in chosen.iter().enumerate() {
         let (t, file) = &snaps.index[k];
-        let img = scene.draw(by_index(k), *t, snapshot_kind(file).as_deref())?;
+        let img =
+            scene.draw_with_walls(by_index(k), walls_of(k), *t, snapshot_kind(file).as_deref())?;
         let png = out_dir.join(format!("frame_{n:03}.png"));
         save_png(&img, &png)?;
         if animation.is_some() {
@@ -1223,9 +1345,9 @@ pub fn render_run(
         save_gif(&images, a, frame_ms)?;
     }
     if let Some(m) = out.montage {
-        let columns: Vec<(&VtpSnapshot, f64)> = chosen
+        let columns: Vec<(&VtpSnapshot, Option<&[WallPolygon]>, f64)> = chosen
             .iter()
-            .map(|&k| (by_index(k), snaps.index[k].0))
+            .map(|&k| (by_index(k), walls_of(k), snaps.index[k].0))
             .collect();
         save_png(&scene.draw_montage(&columns)?, m)?;
     }

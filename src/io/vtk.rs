@@ -1039,6 +1039,106 @@ fn unbase64(s: &str) -> std::result::Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// One wall read back from a walls `.vtp` file of [`write_walls_vtp`]: its polygon (the
+/// plane clipped to the container) and its unit normal, m.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallPolygon {
+    /// The unit normal (towards the spheres).
+    pub normal: [f64; 3],
+    /// The polygon's corners, m, in order.
+    pub corners: Vec<[f64; 3]>,
+}
+
+/// Reads the wall polygons of a walls `.vtp` file (see [`write_walls_vtp`]).
+///
+/// # Errors
+/// As [`read_vtp`]: an error naming the file if it cannot be read, is not VTK XML PolyData
+/// in a supported encoding, lacks `Points`, `connectivity`, `offsets` or `normal`, or has
+/// indices or lengths that do not fit together.
+pub fn read_walls_vtp(path: &Path) -> Result<Vec<WallPolygon>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read VTK file {}: {e}", path.display())))?;
+    parse_walls_vtp(&text).map_err(|m| Error::Other(format!("VTK file {}: {m}", path.display())))
+}
+
+/// Parses the text of a walls `.vtp` file; the error says what is wrong.
+fn parse_walls_vtp(text: &str) -> std::result::Result<Vec<WallPolygon>, String> {
+    let head = tag_at(text, "VTKFile").ok_or("not a VTK XML file (no <VTKFile> element)")?;
+    if attr_of(head, "type") != Some("PolyData") {
+        return Err("VTKFile type is not PolyData".into());
+    }
+    if attr_of(head, "compressor").is_some() || text.contains("<AppendedData") {
+        return Err("compressed or appended data are not supported".into());
+    }
+    let header_bytes = match attr_of(head, "header_type").unwrap_or("UInt32") {
+        "UInt64" => 8,
+        _ => 4,
+    };
+    let mut arrays: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut rest = text;
+    while let Some(start) = rest.find("<DataArray") {
+        let after = &rest[start..];
+        let open_end = after.find('>').ok_or("a <DataArray> tag is not closed")?;
+        let tag = &after[..open_end];
+        let name = attr_of(tag, "Name").unwrap_or("").to_string();
+        let close = after
+            .find("</DataArray>")
+            .ok_or_else(|| format!("array '{name}' is not closed"))?;
+        if ["Points", "connectivity", "offsets", "normal"].contains(&name.as_str()) {
+            let v = array_values(tag, &after[open_end + 1..close], header_bytes)
+                .map_err(|m| format!("array '{name}': {m}"))?;
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(format!("array '{name}' has a non-finite value"));
+            }
+            arrays.push((name, v));
+        }
+        rest = &after[close + "</DataArray>".len()..];
+    }
+    let get = |n: &str| {
+        arrays
+            .iter()
+            .find(|a| a.0 == n)
+            .map(|a| a.1.as_slice())
+            .ok_or_else(|| format!("no '{n}' array"))
+    };
+    let (points, conn, offsets, normals) = (
+        get("Points")?,
+        get("connectivity")?,
+        get("offsets")?,
+        get("normal")?,
+    );
+    if points.len() % 3 != 0 || normals.len() != 3 * offsets.len() {
+        return Err(format!(
+            "{} point values and {} normal values for {} polygons do not fit",
+            points.len(),
+            normals.len(),
+            offsets.len()
+        ));
+    }
+    let mut walls = Vec::with_capacity(offsets.len());
+    let mut from = 0usize;
+    for (k, &end) in offsets.iter().enumerate() {
+        let end = end as usize;
+        if end < from || end > conn.len() {
+            return Err(format!("polygon {k}: offset {end} out of order or range"));
+        }
+        let mut corners = Vec::with_capacity(end - from);
+        for &c in &conn[from..end] {
+            let c = c as usize;
+            if 3 * c + 2 >= points.len() {
+                return Err(format!("polygon {k}: point index {c} out of range"));
+            }
+            corners.push([points[3 * c], points[3 * c + 1], points[3 * c + 2]]);
+        }
+        walls.push(WallPolygon {
+            normal: [normals[3 * k], normals[3 * k + 1], normals[3 * k + 2]],
+            corners,
+        });
+        from = end;
+    }
+    Ok(walls)
+}
+
 /// Reads a `.pvd` collection (as [`PvdIndex::write`] writes it): one `(time, file)` entry per
 /// `<DataSet>`, in file order, the file names as written (relative to the `.pvd`'s folder).
 ///
@@ -1734,6 +1834,33 @@ mod tests {
         fs::write(&path, "<VTKFile type=\"PolyData\">").unwrap();
         let e = read_pvd(&path).unwrap_err().to_string();
         assert!(e.contains("run.pvd") && e.contains("Collection"), "{e}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn walls_read_back_as_written() {
+        let dir = temp_dir("wallsread");
+        let mut sim = small_sim();
+        sim.walls
+            .add(Wall::new("x-", Vec3::new(-0.01, 0.0, 0.0), Vec3::X).unwrap());
+        for encoding in [VtkEncoding::Binary, VtkEncoding::Ascii] {
+            let path = dir.join("w.vtp");
+            write_walls_vtp_with(&path, &sim, encoding).unwrap();
+            let walls = read_walls_vtp(&path).unwrap();
+            let polys = wall_polygons(&sim);
+            assert_eq!(walls.len(), polys.len());
+            for (w, (k, poly)) in walls.iter().zip(&polys) {
+                let n = sim.walls.walls[*k].normal;
+                assert_eq!(w.normal, [n.x, n.y, n.z]);
+                let corners: Vec<[f64; 3]> = poly.iter().map(|q| [q.x, q.y, q.z]).collect();
+                assert_eq!(w.corners, corners);
+            }
+        }
+        fs::write(dir.join("bad.vtp"), "<VTKFile type=\"PolyData\">").unwrap();
+        let e = read_walls_vtp(&dir.join("bad.vtp"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.vtp") && e.contains("no 'Points'"), "{e}");
         let _ = fs::remove_dir_all(&dir);
     }
 }
