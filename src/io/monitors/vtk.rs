@@ -16,11 +16,12 @@ use std::path::{Path, PathBuf};
 /// real-equivalent seconds since the `start` snapshot (the drop's release), as in
 /// `series.csv`.
 ///
-/// With [`VtkSnapshots::at_real_times`] it also writes a snapshot at each of the given times:
-/// at the first resumable point of the protocol (the drop stops there for its outputs and
-/// checks at least every `checks.every_steps` steps) whose time is at most half a step before
-/// it, unless another snapshot already serves it (one at or after the time, within half a
-/// step, and before the next resumable point).
+/// With [`VtkSnapshots::at_real_times`] it also writes a snapshot (`LABEL` `time`) at each of
+/// the given times: at the first resumable point of the protocol (the drop stops there for
+/// its outputs and checks, at least every `checks.every_steps` steps) whose time is no more
+/// than half a step before it, unless another snapshot (start, interval, first contact) comes
+/// first at such a time, which then serves it. Resumable points are seen through
+/// [`Output::wants_state`] and [`Output::look`], which change nothing in the run.
 pub struct VtkSnapshots {
     dir: PathBuf,
     pvd: PvdIndex,
