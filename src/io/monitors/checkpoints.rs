@@ -79,6 +79,11 @@ pub struct Checkpoints<'a, P: Checkpointed> {
     outputs: Monitors<'a, P>,
     log: bool,
     last_written: Option<(u64, usize, f64)>,
+    /// Whether the point `checkpoint_due` last said yes to is a checkpoint by the policy
+    /// (true until asked, so that a direct `checkpoint` call writes one) ...
+    file_due: bool,
+    /// ... and whether an output wants to look at its state ([`Output::wants_state`]).
+    look_due: bool,
 }
 
 impl<'a, P: Checkpointed> Checkpoints<'a, P> {
@@ -101,6 +106,8 @@ impl<'a, P: Checkpointed> Checkpoints<'a, P> {
             outputs,
             log: false,
             last_written: None,
+            file_due: true,
+            look_due: false,
         }
     }
 
@@ -135,9 +142,19 @@ impl<P: Checkpointed> Monitor<P> for Checkpoints<'_, P> {
         self.outputs.series_row(row);
     }
     fn checkpoint_due(&mut self, steps: u64) -> bool {
-        self.policy.due(steps)
+        self.file_due = self.policy.due(steps);
+        self.look_due = self.outputs.wants_state(steps);
+        self.file_due || self.look_due
     }
     fn checkpoint(&mut self, point: ResumePoint<P>) -> Result<()> {
+        // An output's look (a snapshot at a given time) comes first, so that a checkpoint at
+        // the same point saves it.
+        if std::mem::take(&mut self.look_due) {
+            self.outputs.look(point)?;
+        }
+        if !std::mem::replace(&mut self.file_due, true) {
+            return Ok(());
+        }
         // The outputs first flush their files, so the checkpoint never runs ahead of them.
         self.outputs.checkpoint(point)?;
         let mut out = OutputState::default();
@@ -412,5 +429,56 @@ mod tests {
         // series.csv was flushed before the checkpoint was written.
         let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
         assert_eq!(text.lines().count(), 3);
+    }
+
+    #[test]
+    fn an_output_can_look_at_a_point_without_a_checkpoint_there() {
+        use crate::io::monitors::vtk::VtkSnapshots;
+        let dir = temp_dir("checkpoints-look");
+        let sc = tiny();
+        let (sim, _) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
+        let (mut sim, state) = crate::protocol::drop::start_drop(
+            sim,
+            &sc.drop_settings().unwrap(),
+            &mut crate::protocol::Quiet,
+        )
+        .unwrap();
+        let path = dir.join("checkpoint.bin");
+        let root_l = sc.physics.mass_scaling.sqrt();
+        let dt = sim.params.dt / root_l;
+        let vtk = VtkSnapshots::create(&dir, &OutputState::default(), root_l)
+            .unwrap()
+            .at_real_times(&[10.0 * dt]);
+        let mut c = Checkpoints::<DropTest>::new(
+            &path,
+            "drop",
+            &sc,
+            Some(PreparationReport::default()),
+            Policy::new(0, 0.0, Arc::new(AtomicBool::new(false))),
+            Monitors::new().with(vtk),
+        );
+        c.snapshot("start", &sim);
+        // The first point: a checkpoint by the policy, no snapshot yet.
+        assert!(c.checkpoint_due(sim.steps));
+        c.checkpoint(ResumePoint {
+            sim: &sim,
+            state: &state,
+        })
+        .unwrap();
+        assert!(path.is_file());
+        remove(&path).unwrap();
+        sim.run(8).unwrap();
+        assert!(!c.checkpoint_due(sim.steps));
+        sim.run(2).unwrap();
+        // At 10 steps the snapshot is due, a checkpoint is not.
+        assert!(c.checkpoint_due(sim.steps));
+        c.checkpoint(ResumePoint {
+            sim: &sim,
+            state: &state,
+        })
+        .unwrap();
+        assert!(!path.exists(), "no checkpoint file at a look-only point");
+        assert!(dir.join("vtk/particles_0001_time.vtp").is_file());
+        assert!(!c.checkpoint_due(sim.steps + 100));
     }
 }
