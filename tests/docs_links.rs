@@ -14,7 +14,7 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// Pages linked before they land: written on another branch at the same time (the render
 /// command's page). A link to one is accepted while the file is absent and checked like any
 /// other once it exists; drop the entry when it has landed.
-const LANDING_ELSEWHERE: &[&str] = &["docs/render.md"];
+const LANDING_ELSEWHERE: &[&str] = &[];
 
 /// README.md and every `.md` file under docs/, sorted.
 fn pages() -> Vec<PathBuf> {
