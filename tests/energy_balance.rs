@@ -95,6 +95,15 @@ fn energy_balances_with_tangential_dashpots_rolling_resistance_and_mindlin_varia
             TangentialDamping::None,
             RollingModel::ConstantTorque,
         ),
+        (
+            "tsuji",
+            "mindlin",
+            TangentialDamping::Tsuji(None),
+            RollingModel::Sds {
+                k_roll: 2e3,
+                gamma_roll: 0.05,
+            },
+        ),
     ];
     for (damping, tangential, td, rolling) in cases {
         let model = ContactModel {
