@@ -9,6 +9,7 @@ mod impact;
 mod packing;
 mod progress;
 mod restitution;
+mod scenario;
 mod study;
 mod sweep;
 mod validate;
@@ -31,6 +32,9 @@ enum Command {
     Impact(impact::ImpactArgs),
     /// Restitution against beta for sphere-plate and sphere-sphere impacts (Fig. 8).
     Restitution(restitution::RestitutionArgs),
+    /// Scenario files: `init` writes a complete, commented one; `check` validates one and prints
+    /// its resolved settings.
+    Scenario(scenario::ScenarioArgs),
     /// Prepare a sample (spec section 4, phases 1-2) and write it to a sample file.
     Prepare(study::PrepareArgs),
     /// Drop a prepared sample from a height and measure the final height.
@@ -72,6 +76,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Impact(a) => impact::run(a),
         Command::Restitution(a) => restitution::restitution_cmd(a),
+        Command::Scenario(a) => scenario::scenario_cmd(a),
         Command::Prepare(a) => study::prepare_cmd(a),
         Command::Drop(a) => study::drop_cmd(a),
         Command::Run(a) => study::run_cmd(a),

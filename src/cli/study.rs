@@ -26,39 +26,15 @@ use std::sync::Arc;
 
 /// Where a scenario comes from: a file, or `paper:SA`, `paper:SS`, `paper:TA3b`, ...
 pub fn load_scenario(spec: &str) -> Result<Scenario> {
-    if let Some(name) = spec.strip_prefix("paper:") {
-        return match name {
-            "SA" => Ok(Scenario::from_str_named(
-                paper::SA_TOML,
-                "scenarios/paper/sa.toml",
-            )?),
-            "SS" => Ok(Scenario::from_str_named(
-                paper::SS_TOML,
-                "scenarios/paper/ss.toml",
-            )?),
-            _ => paper::test(name).map_err(|e| anyhow!(e)),
-        };
+    if spec.starts_with("paper:") {
+        return paper::preset(spec).map_err(|e| anyhow!(e));
     }
     Ok(Scenario::from_file(Path::new(spec))?)
 }
 
-/// The built-in demo: the paper's aluminium drop at a quarter of the size (1500 spheres, the
-/// cross-section halved to 65 x 65 mm so the pile keeps its height), h0 = 225 mm, beta 0.002,
-/// with a quicker preparation (50000 growth steps, preparation dashpot beta 0.5).
+/// The built-in demo (see [`paper::demo`]).
 pub fn demo_scenario() -> Scenario {
-    let mut sc = Scenario::from_str_named(paper::SA_TOML, "scenarios/paper/sa.toml")
-        .expect("built-in scenario is valid");
-    sc.name = "demo".into();
-    sc.particles.count = 1500;
-    sc.container.width_mm = 65.0;
-    sc.container.depth_mm = 65.0;
-    sc.drop.h0_mm = 225.0;
-    sc.output.vtk_every_real_s = 0.05;
-    // A quicker preparation (the drop's physics is the paper's): half the growth steps and a
-    // stronger preparation dashpot, so the demo finishes in a few minutes on two cores.
-    sc.preparation.growth_steps = 50_000;
-    sc.physics.beta_preparation = 0.5;
-    sc
+    paper::demo()
 }
 
 /// `--particles N`: a whole number of at least 1 (a negative number is read as a value, so the

@@ -1173,6 +1173,68 @@ pub mod paper {
     /// The paper's sample SS (steel), as a scenario file.
     pub const SS_TOML: &str = include_str!("../../scenarios/paper/ss.toml");
 
+    /// The built-in demo: the paper's aluminium drop at a quarter of the size (1500 spheres,
+    /// the cross-section halved to 65 x 65 mm so the pile keeps its height), h0 = 225 mm, beta
+    /// 0.002, with a quicker preparation (50000 growth steps, preparation dashpot beta 0.5).
+    pub fn demo() -> Scenario {
+        let mut sc = Scenario::from_str_named(SA_TOML, "scenarios/paper/sa.toml")
+            .expect("built-in scenario is valid");
+        sc.name = "demo".into();
+        sc.particles.count = 1500;
+        sc.container.width_mm = 65.0;
+        sc.container.depth_mm = 65.0;
+        sc.drop.h0_mm = 225.0;
+        sc.output.vtk_every_real_s = 0.05;
+        // A quicker preparation (the drop's physics is the paper's): half the growth steps and
+        // a stronger preparation dashpot, so the demo finishes in a few minutes on two cores.
+        sc.preparation.growth_steps = 50_000;
+        sc.physics.beta_preparation = 0.5;
+        sc
+    }
+
+    /// The named presets of [`preset`]: (name, what it is).
+    pub const PRESETS: &[(&str, &str)] = &[
+        (
+            "paper:SA",
+            "the paper's sample SA: 6000 aluminium spheres (scenarios/paper/sa.toml)",
+        ),
+        (
+            "paper:SS",
+            "the paper's sample SS: 6000 steel spheres (scenarios/paper/ss.toml)",
+        ),
+        (
+            "paper:T<A|S><1..5><a..h>",
+            "one of the paper's 80 tests, e.g. paper:TA3b (SA dropped at beta 0.002 from 425 mm)",
+        ),
+        (
+            "demo",
+            "the built-in demo: 1500 aluminium spheres dropped from 225 mm (`grainfall demo`)",
+        ),
+        (
+            "default",
+            "the code's defaults: what an empty scenario file gives",
+        ),
+    ];
+
+    /// A named scenario: `paper:SA`, `paper:SS`, a paper test (`paper:TA3b`), `demo` or
+    /// `default`; an unknown name is an error listing the allowed ones.
+    pub fn preset(name: &str) -> Result<Scenario, String> {
+        let allowed = || PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ");
+        match name {
+            "paper:SA" => Scenario::from_str_named(SA_TOML, "scenarios/paper/sa.toml")
+                .map_err(|e| e.to_string()),
+            "paper:SS" => Scenario::from_str_named(SS_TOML, "scenarios/paper/ss.toml")
+                .map_err(|e| e.to_string()),
+            "demo" => Ok(demo()),
+            "default" => Ok(Scenario::default()),
+            _ => match name.strip_prefix("paper:") {
+                Some(t) if t.starts_with('T') => test(t)
+                    .map_err(|e| format!("unknown preset '{name}': {e}; allowed: {}", allowed())),
+                _ => Err(format!("unknown preset '{name}' (allowed: {})", allowed())),
+            },
+        }
+    }
+
     /// The 80 test names, in Table 2/3 order.
     pub fn all_tests() -> Vec<String> {
         let mut v = Vec::new();
