@@ -116,7 +116,34 @@ fn array_n<'py>(
         .map_err(|_| value_err(format!("{name}: expected a one-dimensional array")))
 }
 
-/// A material: shear modulus (Pa), Poisson's ratio, density (kg/m^3) and sliding friction.
+/// A sphere material: shear modulus, Poisson's ratio, density, sliding and rolling friction.
+///
+/// Material(shear_modulus_pa, poisson, density, friction, name="custom", rolling_friction=0.0)
+///
+/// Parameters
+/// ----------
+/// shear_modulus_pa : float
+///     Shear modulus G, Pa (> 0).
+/// poisson : float
+///     Poisson's ratio nu (-1 < nu < 0.5).
+/// density : float
+///     Density, kg/m^3 (> 0; the paper's materials are mass-scaled by 1000).
+/// friction : float
+///     Coulomb sliding friction coefficient mu (>= 0), for contacts with spheres and walls.
+/// name : str
+///     A name for reports (default "custom").
+/// rolling_friction : float
+///     Rolling friction coefficient mu_r (>= 0, default 0), used by
+///     ``rolling="constant-torque"`` (the torque mu_r R* F_n) and as the slider of
+///     ``rolling="sds"``.
+///
+/// Raises
+/// ------
+/// ValueError
+///     A value out of its range (the message names it and the allowed range).
+///
+/// ``Material.paper_aluminium()``, ``Material.paper_steel()`` and
+/// ``Material.by_name("steel")`` give the paper's materials.
 #[pyclass(name = "Material", module = "grainfall", from_py_object)]
 #[derive(Clone)]
 struct Material {
@@ -125,8 +152,9 @@ struct Material {
 
 #[pymethods]
 impl Material {
-    /// A custom material: shear modulus G (Pa), Poisson's ratio nu, density (kg/m^3), friction,
-    /// and the rolling friction mu_r (>= 0, for `rolling = "constant-torque"`; default 0).
+    /// A custom material: shear modulus G (`shear_modulus_pa`, Pa), Poisson's ratio nu
+    /// (`poisson`), `density` (kg/m^3), sliding `friction`, `name` and the rolling friction
+    /// mu_r (`rolling_friction`, >= 0; default 0). Raises ValueError on a value out of range.
     #[new]
     #[pyo3(signature = (shear_modulus_pa, poisson, density, friction, name = "custom", rolling_friction = 0.0))]
     fn new(
@@ -145,13 +173,14 @@ impl Material {
         })
     }
 
-    /// The rolling friction coefficient mu_r.
+    /// The rolling friction coefficient mu_r (dimensionless, >= 0).
     #[getter]
     fn rolling_friction(&self) -> f64 {
         self.inner.rolling_friction
     }
 
-    /// The paper's aluminium (mass-scaled density).
+    /// The paper's aluminium: G 26 GPa, nu 0.34, density 2.70e6 kg/m^3 (x1000 mass-scaled),
+    /// friction 0.18. Returns a Material.
     #[staticmethod]
     fn paper_aluminium() -> Material {
         Material {
@@ -159,7 +188,8 @@ impl Material {
         }
     }
 
-    /// The paper's steel (mass-scaled density).
+    /// The paper's steel: G 80 GPa, nu 0.26, density 7.85e6 kg/m^3 (x1000 mass-scaled),
+    /// friction 0.15. Returns a Material.
     #[staticmethod]
     fn paper_steel() -> Material {
         Material {
@@ -167,7 +197,21 @@ impl Material {
         }
     }
 
-    /// `aluminium` or `steel`.
+    /// A built-in material by its name.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     "aluminium" or "steel" (the paper's, mass-scaled densities).
+    ///
+    /// Returns
+    /// -------
+    /// Material
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown name (the message lists the allowed ones).
     #[staticmethod]
     fn by_name(name: &str) -> PyResult<Material> {
         EngineMaterial::by_name(name)
@@ -179,22 +223,27 @@ impl Material {
             })
     }
 
+    /// The material's name (e.g. "aluminium").
     #[getter]
     fn name(&self) -> String {
         self.inner.name.clone()
     }
+    /// Shear modulus G, Pa.
     #[getter]
     fn shear_modulus_pa(&self) -> f64 {
         self.inner.shear_modulus
     }
+    /// Poisson's ratio nu.
     #[getter]
     fn poisson(&self) -> f64 {
         self.inner.poisson
     }
+    /// Density, kg/m^3.
     #[getter]
     fn density(&self) -> f64 {
         self.inner.density
     }
+    /// Coulomb sliding friction coefficient mu.
     #[getter]
     fn friction(&self) -> f64 {
         self.inner.friction
@@ -204,7 +253,18 @@ impl Material {
     fn youngs_modulus_pa(&self) -> f64 {
         self.inner.young()
     }
-    /// Rayleigh time of a sphere of radius `radius` (m), s.
+    /// Rayleigh time of a sphere of this material, t_R = pi R sqrt(rho/G) / (0.1631 nu +
+    /// 0.8766).
+    ///
+    /// Parameters
+    /// ----------
+    /// radius : float
+    ///     Sphere radius R, m.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     t_R, s (the time step is usually a fraction of it, 0.2 in the paper).
     fn rayleigh_time(&self, radius: f64) -> f64 {
         self.inner.rayleigh_time(radius)
     }
@@ -220,7 +280,59 @@ impl Material {
 
 /// A DEM simulation: spheres, plane walls, the contact law, gravity and the time step.
 ///
-/// Arrays are copies in SI units with rows in sphere-id order (row k is sphere id k).
+/// Simulation(contact="hertz-mindlin", damping="paper", beta=0.002, gravity=[0, 0, -9.81],
+/// stiffness=None, tangential=None, tangential_damping=None, x_gammat=None,
+/// tangential_beta=None, tangential_restitution=None, rolling=None, k_roll=None,
+/// gamma_roll=None)
+///
+/// An empty simulation: add materials, spheres and walls, set the time step
+/// (``set_dt_fraction``), then ``step`` or ``run``. Arrays are copies in SI units with rows
+/// in sphere-id order (row k is sphere id k). Keywords left at None keep the paper's law.
+///
+/// Parameters
+/// ----------
+/// contact : str
+///     Normal and tangential law: "hertz-mindlin" (default; Hertz normal, simplified Mindlin
+///     tangential with Coulomb friction), "hertz-frictionless", or "hooke" (a linear spring
+///     of ``stiffness``, frictionless).
+/// damping : str
+///     Damping model: "paper" (mass-proportional, the paper's), "paper-no-rotation", "tsuji"
+///     (contact dashpot), "tsuji-particle-mass" or "none".
+/// beta : float
+///     Damping ratio of the damping model (0 <= beta <= 1; default 0.002).
+/// gravity : sequence of 3 floats
+///     Gravitational acceleration, m/s^2 (default [0, 0, -9.81]).
+/// stiffness : float or None
+///     Spring stiffness of contact="hooke", N/m (> 0).
+/// tangential : str or None
+///     Tangential law: "mindlin" (default: the paper's simplified Mindlin with Coulomb
+///     friction), "mindlin_rescale" (LAMMPS: the history rescaled by a/a_old as the contact
+///     shrinks), "mindlin/force", "mindlin_rescale/force" (the history kept as a force), or
+///     "frictionless".
+/// tangential_damping : str or None
+///     Tangential dashpot: "none" (default, the paper's law), "x_gammat" (LAMMPS: eta_t =
+///     x_gammat eta_n; needs damping="tsuji") or "tsuji" (EDEM: eta_t = 2 beta_t sqrt(m* k_t)).
+/// x_gammat : float or None
+///     LAMMPS' eta_t / eta_n (>= 0, default 1), for tangential_damping="x_gammat".
+/// tangential_beta : float or None
+///     beta_t of tangential_damping="tsuji" (0 <= beta_t <= 1; default: beta).
+/// tangential_restitution : float or None
+///     Instead of tangential_beta, a tangential restitution e (0 < e <= 1): beta_t =
+///     sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2).
+/// rolling : str or None
+///     Rolling resistance: "none" (default), "constant-torque" (EDEM: a torque mu_r R* F_n
+///     against the rolling, mu_r the materials' rolling_friction) or "sds" (LAMMPS'
+///     spring-dashpot-slider, with k_roll and gamma_roll; the slider is mu_r).
+/// k_roll : float or None
+///     SDS rolling spring stiffness, N/m (> 0; needed by rolling="sds").
+/// gamma_roll : float or None
+///     SDS rolling dashpot coefficient, N s/m (>= 0, default 0).
+///
+/// Raises
+/// ------
+/// ValueError
+///     An unknown name or a value out of range, or options that do not fit together (the
+///     message names the keyword and what is allowed).
 #[pyclass(name = "Simulation", module = "grainfall")]
 struct Simulation {
     inner: EngineSimulation,
@@ -435,7 +547,21 @@ impl Simulation {
         })
     }
 
-    /// Adds a material; returns its index (for `add_sphere`).
+    /// Adds a material.
+    ///
+    /// Parameters
+    /// ----------
+    /// material : Material
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     Its index, the `material` argument of `add_sphere` and `add_spheres`.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     Too many materials.
     fn add_material(&mut self, material: Material) -> PyResult<u16> {
         guarded(|| {
             self.inner
@@ -444,9 +570,29 @@ impl Simulation {
         })
     }
 
-    /// Adds one sphere at `position` (m) of radius `radius` (m) and material index `material`
-    /// (from `add_material`; a simulation without materials gets the paper's aluminium as
-    /// material 0); returns its id.
+    /// Adds one sphere.
+    ///
+    /// Parameters
+    /// ----------
+    /// position : sequence of 3 floats
+    ///     Centre, m.
+    /// radius : float
+    ///     Radius, m (> 0).
+    /// material : int
+    ///     Material index from `add_material` (default 0; a simulation without materials
+    ///     gets the paper's aluminium as material 0).
+    /// velocity : sequence of 3 floats or None
+    ///     Initial velocity, m/s (default at rest).
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     The sphere's id (its row in every array).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     A non-finite position or velocity, a radius out of range, an unknown material.
     #[pyo3(signature = (position, radius, material = 0, velocity = None))]
     fn add_sphere(
         &mut self,
@@ -473,8 +619,26 @@ impl Simulation {
         })
     }
 
-    /// Adds spheres from an (N, 3) array of positions (m) and N radii (m) (or one radius for
-    /// all); returns their ids as an array.
+    /// Adds many spheres at once.
+    ///
+    /// Parameters
+    /// ----------
+    /// positions : array_like, shape (N, 3)
+    ///     Centres, m.
+    /// radii : float or array_like, shape (N,)
+    ///     Radii, m (> 0): one per sphere, or one for all.
+    /// material : int
+    ///     Material index from `add_material` (default 0).
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray of uint32, shape (N,)
+    ///     The new spheres' ids.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     Arrays of the wrong shape, or a sphere out of range (the message names its row).
     #[pyo3(signature = (positions, radii, material = 0))]
     fn add_spheres<'py>(
         &mut self,
@@ -520,9 +684,33 @@ impl Simulation {
         Ok(PyArray1::from_vec(py, ids))
     }
 
-    /// Adds a plane wall through `point` (m) with `normal` pointing towards the spheres,
-    /// moving at `velocity` (m/s); `rigid`: E* from the sphere alone (else the wall is of the
-    /// sphere's material); `area` (m^2) for stress reports.
+    /// Adds a plane wall.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     A new wall name (e.g. "floor").
+    /// point : sequence of 3 floats
+    ///     A point of the plane, m.
+    /// normal : sequence of 3 floats
+    ///     The normal, pointing towards the spheres (normalised here).
+    /// velocity : sequence of 3 floats
+    ///     Wall velocity, m/s (default at rest); the engine moves it every step.
+    /// rigid : bool
+    ///     True: a rigid wall, E* from the sphere alone; False (default): the wall is of the
+    ///     sphere's material.
+    /// area : float or None
+    ///     Wall area, m^2 (> 0), for stress reports.
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     The wall's index.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     A name in use, a zero normal, a non-finite vector or an area out of range.
     #[pyo3(signature = (name, point, normal, velocity = [0.0, 0.0, 0.0], rigid = false, area = None))]
     fn add_wall(
         &mut self,
@@ -559,7 +747,19 @@ impl Simulation {
         })
     }
 
-    /// Adds the six walls of the box [lo, hi] (m): x-, x+, y-, y+, floor, top.
+    /// Adds the six walls of the box [lo, hi], named x-, x+, y-, y+, floor and top.
+    ///
+    /// Parameters
+    /// ----------
+    /// lo : sequence of 3 floats
+    ///     The lowest corner, m.
+    /// hi : sequence of 3 floats
+    ///     The highest corner, m (above lo on every axis).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An empty box or a wall name in use.
     fn add_box(&mut self, lo: [f64; 3], hi: [f64; 3]) -> PyResult<()> {
         guarded(|| {
             self.inner
@@ -571,7 +771,7 @@ impl Simulation {
         })
     }
 
-    /// Names of the walls, in order.
+    /// Names of the walls, in the order they were added (list of str).
     #[getter]
     fn wall_names(&self) -> Vec<String> {
         self.inner
@@ -582,8 +782,23 @@ impl Simulation {
             .collect()
     }
 
-    /// A wall's state: point (m), normal, velocity (m/s), force the spheres exert on it in the
-    /// last step (N), area (m^2 or None), active, and normal stress (Pa or None).
+    /// A wall's state.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     The wall's name (see `wall_names`).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     name, point (m), normal, velocity (m/s), force the spheres exert on it in the last
+    ///     step (N), area (m^2 or None), active (bool) and normal_stress_pa (Pa or None).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown wall (the message lists the walls).
     fn wall(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
         let w = &self.inner.walls.walls[self.wall_index(name)?];
         let d = pyo3::types::PyDict::new(py);
@@ -599,14 +814,38 @@ impl Simulation {
         Ok(d.into_any().unbind())
     }
 
-    /// Sets a wall's velocity (m/s); the engine moves it every step.
+    /// Sets a wall's velocity; the engine moves it every step.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     The wall's name.
+    /// velocity : sequence of 3 floats
+    ///     Velocity, m/s.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown wall or a non-finite velocity.
     fn set_wall_velocity(&mut self, name: &str, velocity: [f64; 3]) -> PyResult<()> {
         let k = self.wall_index(name)?;
         self.inner.walls.walls[k].velocity = vec3("velocity", velocity)?;
         Ok(())
     }
 
-    /// Places a wall through `point` (m).
+    /// Moves a wall's plane through a point (its normal is kept).
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     The wall's name.
+    /// point : sequence of 3 floats
+    ///     The new point of the plane, m.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown wall or a non-finite point.
     fn set_wall_point(&mut self, name: &str, point: [f64; 3]) -> PyResult<()> {
         let k = self.wall_index(name)?;
         self.inner.walls.walls[k].point = vec3("point", point)?;
@@ -614,7 +853,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Switches a wall on or off.
+    /// Switches a wall on or off (an inactive wall exerts no force).
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     The wall's name.
+    /// active : bool
+    ///     True: on.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown wall.
     fn set_wall_active(&mut self, name: &str, active: bool) -> PyResult<()> {
         let k = self.wall_index(name)?;
         self.inner.walls.walls[k].active = active;
@@ -622,7 +873,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sets the damping model by name and its ratio beta.
+    /// Sets the damping model.
+    ///
+    /// Parameters
+    /// ----------
+    /// damping : str
+    ///     "paper", "paper-no-rotation", "tsuji", "tsuji-particle-mass" or "none".
+    /// beta : float
+    ///     Damping ratio (0 <= beta <= 1).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown model or beta out of range.
     fn set_damping(&mut self, damping: &str, beta: f64) -> PyResult<()> {
         guarded(|| {
             self.inner.params.model.damping =
@@ -632,7 +895,7 @@ impl Simulation {
         })
     }
 
-    /// Gravity, m/s^2.
+    /// Gravitational acceleration, m/s^2, as [gx, gy, gz] (settable; ValueError if not finite).
     #[getter]
     fn gravity(&self) -> [f64; 3] {
         let g = self.inner.params.gravity;
@@ -645,12 +908,27 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sets dt to `fraction` of the shortest Rayleigh time (0 < fraction <= 1); returns dt, s.
+    /// Sets the time step to a fraction of the shortest Rayleigh time of the spheres.
+    ///
+    /// Parameters
+    /// ----------
+    /// fraction : float
+    ///     dt / t_R (0 < fraction <= 1; the paper's is 0.2).
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The time step dt, s.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     A fraction out of range, or no spheres yet.
     fn set_dt_fraction(&mut self, fraction: f64) -> PyResult<f64> {
         guarded(|| self.inner.set_dt_fraction(fraction).map_err(py_err))
     }
 
-    /// Time step, s.
+    /// Time step dt, s (settable; ValueError unless > 0).
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.params.dt
@@ -669,19 +947,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Shortest Rayleigh time of the spheres, s.
+    /// Shortest Rayleigh time of the spheres, s (infinite without spheres).
     #[getter]
     fn rayleigh_time(&self) -> f64 {
         self.inner.rayleigh_time()
     }
 
-    /// Simulated time, s.
+    /// Simulated time since the start, s.
     #[getter]
     fn time(&self) -> f64 {
         self.inner.time
     }
 
-    /// Steps taken.
+    /// Steps taken since the start (int).
     #[getter]
     fn steps(&self) -> u64 {
         self.inner.steps
@@ -692,7 +970,8 @@ impl Simulation {
         self.inner.particles.len()
     }
 
-    /// Worker threads (0 when set: one per core); results are the same bits for any number.
+    /// Worker threads (int, settable; setting 0 means one per core). Results are the same bits
+    /// for any number.
     #[getter]
     fn threads(&self) -> usize {
         self.inner.threads()
@@ -702,13 +981,46 @@ impl Simulation {
         self.inner.set_threads(n).map_err(py_err)
     }
 
-    /// Advances by `n` steps (GIL released; Ctrl-C raises KeyboardInterrupt between steps).
+    /// Advances by whole steps, with the GIL released.
+    ///
+    /// Parameters
+    /// ----------
+    /// n : int
+    ///     Steps (default 1).
+    ///
+    /// Raises
+    /// ------
+    /// RuntimeError
+    ///     The run went unstable (the message names the step, the sphere and the likely cause).
+    /// KeyboardInterrupt
+    ///     Ctrl-C, between steps.
+    /// ValueError
+    ///     No time step set yet, or another bad state.
     #[pyo3(signature = (n = 1))]
     fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
         self.run_steps(py, n)
     }
 
-    /// Advances by `seconds` of simulated time (rounded up to whole steps); returns the steps.
+    /// Advances by a span of simulated time, rounded up to whole steps (GIL released).
+    ///
+    /// Parameters
+    /// ----------
+    /// seconds : float
+    ///     Simulated time to advance, s (>= 0).
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     The steps taken.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     seconds out of range, or no time step set yet.
+    /// RuntimeError
+    ///     The run went unstable.
+    /// KeyboardInterrupt
+    ///     Ctrl-C, between steps.
     fn run(&mut self, py: Python<'_>, seconds: f64) -> PyResult<u64> {
         let dt = self.inner.params.dt;
         if !(seconds.is_finite() && seconds >= 0.0) {
@@ -726,47 +1038,60 @@ impl Simulation {
         Ok(n)
     }
 
-    /// Sphere centres, m, shape (N, 3).
+    /// Sphere centres, m: a numpy array of shape (N, 3), rows in id order.
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         self.column(py, |p, s| p.pos(s))
     }
-    /// Velocities, m/s, shape (N, 3).
+    /// Velocities, m/s: a numpy array of shape (N, 3), rows in id order.
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         self.column(py, |p, s| p.vel(s))
     }
-    /// Angular velocities, rad/s, shape (N, 3).
+    /// Angular velocities, rad/s: a numpy array of shape (N, 3), rows in id order.
     fn spins<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         self.column(py, |p, s| p.omega(s))
     }
-    /// Forces of the last evaluation (contacts, walls, gravity, damping), N, shape (N, 3).
+    /// Forces of the last evaluation (contacts, walls, gravity, damping), N: a numpy array of
+    /// shape (N, 3), rows in id order (evaluated first if stale; RuntimeError if that fails).
     fn forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.ensure_forces()?;
         Ok(self.column(py, |p, s| p.force(s)))
     }
-    /// Torques of the last evaluation, N m, shape (N, 3).
+    /// Torques of the last evaluation, N m: a numpy array of shape (N, 3), rows in id order.
     fn torques<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.ensure_forces()?;
         Ok(self.column(py, |p, s| p.torque(s)))
     }
-    /// Radii, m, shape (N,).
+    /// Radii, m: a numpy array of shape (N,).
     fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.scalar_column(py, |p, s| p.radius[s])
     }
-    /// Masses, kg, shape (N,).
+    /// Masses, kg: a numpy array of shape (N,).
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.scalar_column(py, |p, s| p.mass[s])
     }
-    /// Material index of each sphere, shape (N,).
+    /// Material index of each sphere: a numpy array (float64) of shape (N,).
     fn material_indices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.scalar_column(py, |p, s| p.material[s] as f64)
     }
-    /// Sphere ids, shape (N,): 0 .. N-1, the row order of every array.
+    /// Sphere ids: a numpy array (uint32) of shape (N,), 0 .. N-1, the row order of every array.
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
         let n = self.inner.particles.len() as u32;
         PyArray1::from_vec(py, (0..n).collect())
     }
 
-    /// Sets the velocity of sphere `id`, m/s.
+    /// Sets one sphere's velocity.
+    ///
+    /// Parameters
+    /// ----------
+    /// id : int
+    ///     The sphere's id.
+    /// velocity : sequence of 3 floats
+    ///     Velocity, m/s.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An id out of range or a non-finite velocity.
     fn set_velocity(&mut self, id: u32, velocity: [f64; 3]) -> PyResult<()> {
         let s = self.slot(id)?;
         self.inner.particles.set_vel(s, vec3("velocity", velocity)?);
@@ -774,7 +1099,17 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sets every velocity from an (N, 3) array, m/s (rows in id order).
+    /// Sets every sphere's velocity.
+    ///
+    /// Parameters
+    /// ----------
+    /// v : array_like, shape (N, 3)
+    ///     Velocities, m/s, rows in id order.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     The wrong shape or a non-finite value (the message names the row).
     fn set_velocities<'py>(&mut self, py: Python<'py>, v: &Bound<'py, PyAny>) -> PyResult<()> {
         let a = array_n3(py, "velocities", v)?;
         let a = a.as_array();
@@ -797,7 +1132,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sets the angular velocity of sphere `id`, rad/s.
+    /// Sets one sphere's angular velocity.
+    ///
+    /// Parameters
+    /// ----------
+    /// id : int
+    ///     The sphere's id.
+    /// omega : sequence of 3 floats
+    ///     Angular velocity, rad/s.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An id out of range or a non-finite value.
     fn set_spin(&mut self, id: u32, omega: [f64; 3]) -> PyResult<()> {
         let s = self.slot(id)?;
         self.inner.particles.set_omega(s, vec3("omega", omega)?);
@@ -805,7 +1152,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Moves sphere `id` to `position`, m.
+    /// Moves one sphere.
+    ///
+    /// Parameters
+    /// ----------
+    /// id : int
+    ///     The sphere's id.
+    /// position : sequence of 3 floats
+    ///     The new centre, m.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An id out of range or a non-finite position.
     fn set_position(&mut self, id: u32, position: [f64; 3]) -> PyResult<()> {
         let s = self.slot(id)?;
         self.inner.particles.set_pos(s, vec3("position", position)?);
@@ -813,8 +1172,13 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sphere–sphere contacts of the last evaluation, as a dict of arrays: `i`, `j` (ids,
-    /// i < j in slot order), `overlap` (m), `force` (N, on sphere i, shape (K, 3)).
+    /// Sphere–sphere contacts of the last evaluation (evaluated first if stale).
+    ///
+    /// Returns
+    /// -------
+    /// dict of numpy arrays
+    ///     ``i``, ``j``: the ids of the K touching pairs; ``overlap``: m, shape (K,);
+    ///     ``force``: the force on sphere i, N, shape (K, 3).
     fn contacts<'py>(&mut self, py: Python<'py>) -> PyResult<Py<PyAny>> {
         self.ensure_forces()?;
         let sim = &self.inner;
@@ -851,8 +1215,14 @@ impl Simulation {
         Ok(d.into_any().unbind())
     }
 
-    /// Energies, J: kinetic, rotational, potential, elastic, damping, friction, wall_work,
-    /// stiffening, plus mechanical and balance.
+    /// The energy ledger, J.
+    ///
+    /// Returns
+    /// -------
+    /// dict of float
+    ///     kinetic, rotational, potential, elastic (stored in contacts), damping, friction
+    ///     (dissipated so far), wall_work, stiffening, plus mechanical and balance (what
+    ///     the terms leave unexplained: near 0 in a healthy run).
     fn energy(&mut self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.ensure_forces()?;
         let e = grainfall::observe::energy(&self.inner);
@@ -863,26 +1233,43 @@ impl Simulation {
         Ok(d)
     }
 
-    /// Coordination numbers (contacts per sphere): {"particles": ..., "walls": ...}.
+    /// Coordination numbers, contacts per sphere.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     {"particles": sphere-sphere contacts per sphere, "walls": wall contacts per sphere}.
     fn coordination(&mut self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.ensure_forces()?;
         to_python(py, &grainfall::observe::coordination(&self.inner))
     }
 
-    /// Unbalanced force ratio (mean resultant over mean contact force).
+    /// Unbalanced force ratio: the mean resultant force on a sphere over the mean contact
+    /// force (float; near 0 at rest, the study's equilibrium test).
     fn unbalanced_force_ratio(&mut self) -> PyResult<f64> {
         self.ensure_forces()?;
         Ok(grainfall::observe::unbalanced_force_ratio(&self.inner))
     }
 
-    /// Largest overlap over the smaller radius of its pair.
+    /// Largest overlap of a contact over the smaller radius of its pair (float, dimensionless).
     fn max_overlap_ratio(&mut self) -> PyResult<f64> {
         self.ensure_forces()?;
         Ok(grainfall::observe::max_overlap_ratio(&self.inner))
     }
 
-    /// Writes the state as a ParaView .vtp file (data arrays base64 binary, or ASCII with
-    /// `binary=False`).
+    /// Writes the state as a ParaView .vtp file (spheres as points with radius, velocity, ...).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///     The file to write.
+    /// binary : bool
+    ///     True (default): data arrays base64 binary; False: ASCII.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     The file cannot be written.
     #[pyo3(signature = (path, binary = true))]
     fn write_vtp(&self, path: &str, binary: bool) -> PyResult<()> {
         use grainfall::io::vtk::{write_vtp_with, VtkEncoding};
@@ -894,7 +1281,7 @@ impl Simulation {
         guarded(|| write_vtp_with(Path::new(path), &self.inner, e).map_err(py_err))
     }
 
-    /// An independent copy.
+    /// An independent copy of the whole simulation (returns a Simulation).
     fn copy(&self) -> Simulation {
         Simulation {
             inner: self.inner.clone(),
@@ -912,8 +1299,11 @@ impl Simulation {
     }
 }
 
-/// A prepared sample: the state at rest in its prism, the scenario and the preparation's
-/// figures (the files of `grainfall prepare`).
+/// A prepared sample: the state at rest in its prism, the scenario it was prepared from and
+/// the preparation's figures (what `grainfall prepare` writes to a .sample file).
+///
+/// Made by ``grainfall.prepare(...)``, ``Sample.load(path)`` or ``Sample.import_packing(...)``;
+/// dropped by ``grainfall.drop(sample, ...)``. ``len(sample)`` is its number of spheres.
 #[pyclass(name = "Sample", module = "grainfall")]
 struct Sample {
     inner: EngineSample,
@@ -922,6 +1312,20 @@ struct Sample {
 #[pymethods]
 impl Sample {
     /// Reads a sample file.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///     A .sample file (from ``grainfall prepare``, ``Sample.save`` or ``grainfall import``).
+    ///
+    /// Returns
+    /// -------
+    /// Sample
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     The file cannot be read, is damaged, or is of an unknown version.
     #[staticmethod]
     fn load(py: Python<'_>, path: &str) -> PyResult<Sample> {
         let inner =
@@ -929,12 +1333,23 @@ impl Sample {
         Ok(Sample { inner })
     }
 
-    /// Writes the sample file (atomically).
+    /// Writes the sample file (atomically: a crash leaves the old file or the new one).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///     The file to write.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     The file cannot be written.
     fn save(&self, path: &str) -> PyResult<()> {
         guarded(|| self.inner.save(Path::new(path)).map_err(py_err))
     }
 
-    /// A copy of the sample's state as a Simulation.
+    /// A copy of the sample's state as a Simulation (settable: replaces the state, after
+    /// checking it; ValueError if it is not a valid state).
     #[getter]
     fn simulation(&self) -> Simulation {
         Simulation {
@@ -950,22 +1365,47 @@ impl Sample {
         Ok(())
     }
 
-    /// The scenario it was prepared from, as a dict.
+    /// The scenario it was prepared from, as a dict of sections (the keys of a scenario file).
     #[getter]
     fn scenario(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         to_python(py, &self.inner.scenario)
     }
 
-    /// The preparation's figures, as a dict.
+    /// The preparation's figures (stresses, height, packing fraction, phases), as a dict.
     #[getter]
     fn preparation(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         to_python(py, &self.inner.preparation)
     }
 
-    /// A sample of a packing file, like `grainfall import`: `format` csv, lammps-data or
-    /// lammps-dump; `container_mm` (W, D, H) the prism [0, W] x [0, D] x [0, H] (default: the
-    /// LAMMPS box or the spheres' bounding box, moved to the origin); `scenario` a scenario
-    /// file for the physics and drop settings (default: the paper's aluminium study).
+    /// A sample from a packing file of another code, like ``grainfall import``.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///     The packing file.
+    /// format : str
+    ///     "csv" (id, x, y, z, radius in m), "lammps-data" or "lammps-dump".
+    /// material : str
+    ///     "aluminium" (default) or "steel".
+    /// wall : str
+    ///     Wall material: "same" (default, the spheres') or "rigid".
+    /// container_mm : sequence of 3 floats or None
+    ///     (W, D, H), mm: the prism [0, W] x [0, D] x [0, H] (default: the LAMMPS box or the
+    ///     spheres' bounding box, moved to the origin).
+    /// scenario : str or None
+    ///     A scenario file or "paper:SA", ... for the physics and drop settings (default: the
+    ///     paper's aluminium study).
+    /// name : str or None
+    ///     The sample's name (default: the file's stem).
+    ///
+    /// Returns
+    /// -------
+    /// Sample
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unreadable file, an unknown format or material, spheres outside the container.
     #[staticmethod]
     #[pyo3(signature = (path, format, material = "aluminium", wall = "same", container_mm = None, scenario = None, name = None))]
     #[allow(clippy::too_many_arguments)]
@@ -1006,7 +1446,19 @@ impl Sample {
         })
     }
 
-    /// Writes the spheres as csv or lammps-data, like `grainfall export`.
+    /// Writes the spheres as a packing file, like ``grainfall export``.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///     The file to write.
+    /// format : str
+    ///     "csv" or "lammps-data".
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     An unknown format or a file that cannot be written.
     fn export(&self, path: &str, format: &str) -> PyResult<()> {
         use grainfall::io::packing::{packing_of, write_csv, write_lammps_data};
         guarded(|| {
@@ -1029,6 +1481,7 @@ impl Sample {
         })
     }
 
+    /// Number of spheres.
     fn __len__(&self) -> usize {
         self.inner.sim.particles.len()
     }
@@ -1099,8 +1552,30 @@ fn scenario_of(spec: Option<&str>) -> PyResult<Scenario> {
     Scenario::from_file(Path::new(spec)).map_err(|e| value_err(e.to_string()))
 }
 
-/// Prepares a sample (spec section 4, phases 1-2) from a scenario path, `paper:SA`, ... or the
-/// default; returns the Sample.
+/// Prepares a sample (the study's phases 1-2): random placement, growth, settling.
+///
+/// The Python wrapper ``grainfall.prepare`` calls this.
+///
+/// Parameters
+/// ----------
+/// scenario : str or None
+///     A scenario TOML path, "paper:SA", "paper:SS", a paper test ("paper:TA3b"), or None for
+///     the built-in default (the paper's aluminium sample).
+/// threads : int or None
+///     Worker threads (0: automatic; results do not depend on it).
+///
+/// Returns
+/// -------
+/// Sample
+///
+/// Raises
+/// ------
+/// ValueError
+///     A bad scenario (the message names the file, line and field).
+/// RuntimeError
+///     The preparation went unstable.
+/// KeyboardInterrupt
+///     Ctrl-C.
 #[pyfunction]
 #[pyo3(signature = (scenario = None, threads = None))]
 fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> PyResult<Sample> {
@@ -1128,8 +1603,66 @@ fn prepare(py: Python<'_>, scenario: Option<&str>, threads: Option<usize>) -> Py
     })
 }
 
-/// Drops a sample (phase 3 and the drop); the options override the sample's scenario like
-/// `grainfall drop`'s. Returns the drop's result as a JSON string and the final state.
+/// Drops a sample (phase 3 and the drop) and returns the result as JSON and the final state.
+///
+/// The Python wrappers ``grainfall.drop`` and ``grainfall.drop_with_state`` call this; every
+/// keyword left at None keeps the sample's scenario, like ``grainfall drop``'s options.
+///
+/// Parameters
+/// ----------
+/// sample : Sample
+///     A prepared sample.
+/// beta : float or None
+///     Damping ratio of the drop (0 <= beta <= 1).
+/// h0_mm : float or None
+///     Drop height h0, mm (0 ..= 100000).
+/// damping : str or None
+///     Damping model: "paper", "paper-no-rotation", "tsuji", "tsuji-particle-mass", "none".
+/// dt_fraction : float or None
+///     Time step over the Rayleigh time (0 < f <= 1).
+/// threads : int or None
+///     Worker threads (0: automatic).
+/// name : str or None
+///     The run's name (default: the sample's with beta and h0).
+/// tangential : str or None
+///     Tangential law: "mindlin" (default: the paper's simplified Mindlin with Coulomb
+///     friction), "mindlin_rescale" (LAMMPS: the history rescaled by a/a_old as the contact
+///     shrinks), "mindlin/force", "mindlin_rescale/force" (the history kept as a force), or
+///     "frictionless".
+/// tangential_damping : str or None
+///     Tangential dashpot: "none" (default, the paper's law), "x_gammat" (LAMMPS: eta_t =
+///     x_gammat eta_n; needs damping="tsuji") or "tsuji" (EDEM: eta_t = 2 beta_t sqrt(m* k_t)).
+/// x_gammat : float or None
+///     LAMMPS' eta_t / eta_n (>= 0, default 1), for tangential_damping="x_gammat".
+/// tangential_beta : float or None
+///     beta_t of tangential_damping="tsuji" (0 <= beta_t <= 1; default: beta).
+/// tangential_restitution : float or None
+///     Instead of tangential_beta, a tangential restitution e (0 < e <= 1): beta_t =
+///     sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2).
+/// rolling : str or None
+///     Rolling resistance: "none" (default), "constant-torque" (EDEM: a torque mu_r R* F_n
+///     against the rolling, mu_r = rolling_friction) or "sds" (LAMMPS'
+///     spring-dashpot-slider, with k_roll and gamma_roll; the slider is mu_r).
+/// k_roll : float or None
+///     SDS rolling spring stiffness, N/m (> 0; needed by rolling="sds").
+/// gamma_roll : float or None
+///     SDS rolling dashpot coefficient, N s/m (>= 0, default 0).
+/// rolling_friction : float or None
+///     Rolling friction mu_r (>= 0; default the sample's material's).
+///
+/// Returns
+/// -------
+/// tuple of (str, Simulation)
+///     The drop's summary as JSON, and the final state.
+///
+/// Raises
+/// ------
+/// ValueError
+///     A value out of range (the message names the field and the allowed range).
+/// RuntimeError
+///     The drop went unstable.
+/// KeyboardInterrupt
+///     Ctrl-C.
 #[pyfunction]
 #[pyo3(signature = (sample, beta = None, h0_mm = None, damping = None, dt_fraction = None, threads = None, name = None, tangential = None, tangential_damping = None, x_gammat = None, tangential_beta = None, tangential_restitution = None, rolling = None, rolling_friction = None, k_roll = None, gamma_roll = None))]
 #[allow(clippy::too_many_arguments)]
@@ -1238,8 +1771,96 @@ fn positive(name: &str, v: Option<f64>) -> PyResult<()> {
     Ok(())
 }
 
-/// One impact, with the options of `grainfall impact` as keywords; returns the JSON of
-/// `grainfall impact --json`.
+/// One impact of a sphere on a plate or a sphere (no gravity), as ``grainfall impact``.
+///
+/// The Python wrapper ``grainfall.impact`` calls this and reads the JSON into a Result.
+///
+/// Parameters
+/// ----------
+/// material : str, Material or None
+///     "aluminium" (default), "steel" or a Material.
+/// target : str
+///     "plate" (default) or "sphere".
+/// speed : float
+///     Impact speed, m/s (default 0.1).
+/// angle_deg : float
+///     Incidence angle from the surface normal, degrees (default 0: a normal impact; < 90).
+/// spin_rad_s : float
+///     Initial spin of the striker about the axis normal to the plane of incidence, rad/s
+///     (default 0; positive: backspin).
+/// beta : float or None
+///     Damping ratio (default 0.002); not with restitution.
+/// restitution : float or None
+///     A normal restitution to reach (0 < e <= 1), instead of beta: the beta that gives it
+///     is found by bisection and reported.
+/// damping : str
+///     Damping model (default "paper"; "paper-no-rotation", "tsuji", "tsuji-particle-mass",
+///     "none").
+/// wall : str
+///     Plate material: "same" (default) or "rigid".
+/// radius_mm : float
+///     Sphere radius, mm (default 4).
+/// dt_s : float or None
+///     Time step, s (default: 1/500 of the Hertz contact time).
+/// shear_modulus_pa : float or None
+///     Overrides the material's shear modulus G, Pa.
+/// youngs_modulus_pa : float or None
+///     Instead of shear_modulus_pa, Young's modulus E, Pa.
+/// poisson : float or None
+///     Overrides Poisson's ratio.
+/// density : float or None
+///     Overrides the density, kg/m^3.
+/// friction : float or None
+///     Overrides the sliding friction.
+/// target_radius_mm : float or None
+///     Radius of a target sphere, mm (default: the sphere's).
+/// target_density : float or None
+///     Density of a target sphere, kg/m^3 (default: the sphere's).
+/// target_speed : float
+///     Speed of a target sphere towards the sphere, m/s (default 0).
+/// target_spin_rad_s : float
+///     Spin of a target sphere, rad/s (default 0).
+/// target_fixed : bool
+///     Hold a target sphere in place (default False).
+/// trace : bool
+///     Keep the contact's time history in the result's trace (default False).
+/// tangential : str or None
+///     Tangential law: "mindlin" (default: the paper's simplified Mindlin with Coulomb
+///     friction), "mindlin_rescale" (LAMMPS: the history rescaled by a/a_old as the contact
+///     shrinks), "mindlin/force", "mindlin_rescale/force" (the history kept as a force), or
+///     "frictionless".
+/// tangential_damping : str or None
+///     Tangential dashpot: "none" (default, the paper's law), "x_gammat" (LAMMPS: eta_t =
+///     x_gammat eta_n; needs damping="tsuji") or "tsuji" (EDEM: eta_t = 2 beta_t sqrt(m* k_t)).
+/// x_gammat : float or None
+///     LAMMPS' eta_t / eta_n (>= 0, default 1), for tangential_damping="x_gammat".
+/// tangential_beta : float or None
+///     beta_t of tangential_damping="tsuji" (0 <= beta_t <= 1; default: beta).
+/// tangential_restitution : float or None
+///     Instead of tangential_beta, a tangential restitution e (0 < e <= 1): beta_t =
+///     sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2).
+/// rolling : str or None
+///     Rolling resistance: "none" (default), "constant-torque" (EDEM: a torque mu_r R* F_n
+///     against the rolling, mu_r the materials' rolling_friction) or "sds" (LAMMPS'
+///     spring-dashpot-slider, with k_roll and gamma_roll; the slider is mu_r).
+/// k_roll : float or None
+///     SDS rolling spring stiffness, N/m (> 0; needed by rolling="sds").
+/// gamma_roll : float or None
+///     SDS rolling dashpot coefficient, N s/m (>= 0, default 0).
+/// rolling_friction : float or None
+///     Rolling friction mu_r (>= 0; default the material's).
+///
+/// Returns
+/// -------
+/// str
+///     The JSON of ``grainfall impact --json``.
+///
+/// Raises
+/// ------
+/// ValueError
+///     A value out of range or options that do not fit together.
+/// RuntimeError
+///     The impact went unstable.
 #[pyfunction]
 #[pyo3(signature = (
     material = None, target = "plate", speed = 0.1, angle_deg = 0.0, spin_rad_s = 0.0,
