@@ -371,6 +371,7 @@ fn contact_model(
 
 /// The contact sub-models from the keywords that `Simulation`, `impact` and `drop` share
 /// (None: the paper's law).
+#[allow(clippy::too_many_arguments)]
 fn contact_options(
     tangential: Option<&str>,
     tangential_damping: Option<&str>,
