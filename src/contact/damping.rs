@@ -128,11 +128,7 @@ pub const DAMPING_MODELS: &[(&str, &[&str], &str)] = &[
 
 /// The keywords of [`DAMPING_MODELS`], comma-separated (for messages naming what is allowed).
 pub fn damping_names() -> String {
-    DAMPING_MODELS
-        .iter()
-        .map(|m| m.0)
-        .collect::<Vec<_>>()
-        .join(", ")
+    crate::contact::keywords(DAMPING_MODELS)
 }
 
 /// The damping law of a contact model.

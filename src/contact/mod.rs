@@ -27,6 +27,19 @@ pub use tangential::{Mindlin, MindlinHistory, TangentialModel};
 pub use tangential_damping::TangentialDamping;
 
 use crate::material::PairProps;
+
+/// A sub-model's keyword table: (keyword, aliases, what it is), one row per model.
+pub type Registry = [(&'static str, &'static [&'static str], &'static str)];
+
+/// The keywords of a sub-model's table, comma-separated (for messages naming what is allowed).
+pub fn keywords(table: &Registry) -> String {
+    table.iter().map(|m| m.0).collect::<Vec<_>>().join(", ")
+}
+
+/// Whether `name` is a keyword or an alias of `table`.
+pub fn is_keyword(table: &Registry, name: &str) -> bool {
+    table.iter().any(|m| m.0 == name || m.1.contains(&name))
+}
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 

@@ -100,14 +100,7 @@ impl RollingModel {
             other => Err(Error::param(
                 "rolling",
                 other,
-                &format!(
-                    "one of {}",
-                    ROLLING_MODELS
-                        .iter()
-                        .map(|m| m.0)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                &format!("one of {}", crate::contact::keywords(ROLLING_MODELS)),
             )),
         }
     }

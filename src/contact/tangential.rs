@@ -311,14 +311,7 @@ impl TangentialModel {
             other => Err(crate::error::Error::param(
                 "tangential",
                 other,
-                &format!(
-                    "one of {}",
-                    TANGENTIAL_MODELS
-                        .iter()
-                        .map(|m| m.0)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                &format!("one of {}", crate::contact::keywords(TANGENTIAL_MODELS)),
             )),
         }
     }

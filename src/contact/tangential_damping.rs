@@ -105,11 +105,7 @@ impl TangentialDamping {
                 other,
                 &format!(
                     "one of {}",
-                    TANGENTIAL_DAMPING_MODELS
-                        .iter()
-                        .map(|m| m.0)
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    crate::contact::keywords(TANGENTIAL_DAMPING_MODELS)
                 ),
             )),
         }

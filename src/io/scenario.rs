@@ -672,8 +672,8 @@ impl Scenario {
         }
         // The contact sub-models: each keyword and number, then whether they fit the damping
         // of the drop and of the preparation.
-        let word = |field: &str, given: &str, table: &[(&str, &[&str], &str)]| {
-            let allowed = table.iter().map(|m| m.0).collect::<Vec<_>>().join(", ");
+        let word = |field: &str, given: &str, table: &crate::contact::Registry| {
+            let allowed = crate::contact::keywords(table);
             Box::new(ValidationError::new(
                 field,
                 given,
@@ -689,10 +689,7 @@ impl Scenario {
             ));
         }
         let rolling_table = crate::contact::rolling::ROLLING_MODELS;
-        if !rolling_table
-            .iter()
-            .any(|m| m.0 == ph.rolling || m.1.contains(&ph.rolling.as_str()))
-        {
+        if !crate::contact::is_keyword(rolling_table, &ph.rolling) {
             return Err(word("physics.rolling", &ph.rolling, rolling_table));
         }
         if ph.rolling == "sds" {
@@ -714,10 +711,7 @@ impl Scenario {
             }
         }
         let td = crate::contact::tangential_damping::TANGENTIAL_DAMPING_MODELS;
-        if !td
-            .iter()
-            .any(|m| m.0 == ph.tangential_damping || m.1.contains(&ph.tangential_damping.as_str()))
-        {
+        if !crate::contact::is_keyword(td, &ph.tangential_damping) {
             return Err(word(
                 "physics.tangential_damping",
                 &ph.tangential_damping,
