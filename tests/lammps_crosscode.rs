@@ -31,6 +31,9 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::{beta_of_lammps_e, lammps};
+
 /// The input restitution given to LAMMPS' `damping tsuji`.
 const LAMMPS_E_IN: f64 = 0.8;
 /// Impact speed of the one-sphere impacts, m/s (about what the drops' spheres hit the floor
@@ -42,30 +45,6 @@ const SERIES_EVERY: u64 = 500;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The LAMMPS executable, if one with the GRANULAR package is installed.
-fn lammps() -> Option<PathBuf> {
-    let candidates: Vec<PathBuf> = match std::env::var_os("GRAINFALL_LAMMPS") {
-        Some(p) => vec![PathBuf::from(p)],
-        None => {
-            let path = std::env::var_os("PATH").unwrap_or_default();
-            std::env::split_paths(&path)
-                .flat_map(|d| ["lmp", "lmp_serial", "lmp_mpi"].map(|n| d.join(n)))
-                .filter(|p| p.is_file())
-                .collect()
-        }
-    };
-    candidates.into_iter().find(|p| {
-        Command::new(p)
-            .arg("-h")
-            .output()
-            .map(|o| {
-                let h = String::from_utf8_lossy(&o.stdout);
-                h.contains("granular") && h.contains("wall/gran")
-            })
-            .unwrap_or(false)
-    })
 }
 
 /// The version line of LAMMPS' help text.
@@ -234,20 +213,6 @@ fn lammps_impact(lmp: &Path, ph: &Physics, dt: f64, t_contact: f64, dir: &Path) 
     let last = rows.last().unwrap();
     assert!(last.0 > 0.0 && last.1 > 0.0, "the sphere did not rebound");
     (last.1 / IMPACT_SPEED, in_contact)
-}
-
-/// The Tsuji et al. (1992) fit of the dashpot coefficient to the restitution that LAMMPS'
-/// `damping tsuji` uses: c_n = alpha(e) sqrt(m* k), with k = F_n / delta = (4/3) E* a.
-fn tsuji_alpha(e: f64) -> f64 {
-    1.2728 - 4.2783 * e + 11.087 * e.powi(2) - 22.348 * e.powi(3) + 27.467 * e.powi(4)
-        - 18.022 * e.powi(5)
-        + 4.8218 * e.powi(6)
-}
-
-/// grainfall's Tsuji dashpot is c_n = 2 beta sqrt(m* k_n) with the tangent stiffness
-/// k_n = 2 E* a = 1.5 F_n / delta, so the same law has beta = alpha / (2 sqrt(1.5)).
-fn beta_of_lammps_e(e: f64) -> f64 {
-    tsuji_alpha(e) / (2.0 * 1.5f64.sqrt())
 }
 
 #[test]

@@ -23,37 +23,11 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::{beta_of_lammps_e, lammps};
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn lammps() -> Option<PathBuf> {
-    let candidates: Vec<PathBuf> = match std::env::var_os("GRAINFALL_LAMMPS") {
-        Some(p) => vec![PathBuf::from(p)],
-        None => std::env::var_os("PATH")
-            .map(|p| {
-                std::env::split_paths(&p)
-                    .flat_map(|d| ["lmp", "lmp_serial", "lmp_mpi"].map(|n| d.join(n)))
-                    .collect()
-            })
-            .unwrap_or_default(),
-    };
-    candidates.into_iter().find(|p| {
-        Command::new(p)
-            .arg("-h")
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).contains("GRANULAR"))
-            .unwrap_or(false)
-    })
-}
-
-/// The Tsuji et al. (1992) fit LAMMPS' `damping tsuji` uses, and the grainfall beta of the
-/// same law (see `tests/lammps_crosscode.rs`).
-fn beta_of_lammps_e(e: f64) -> f64 {
-    let alpha = 1.2728 - 4.2783 * e + 11.087 * e.powi(2) - 22.348 * e.powi(3) + 27.467 * e.powi(4)
-        - 18.022 * e.powi(5)
-        + 4.8218 * e.powi(6);
-    alpha / (2.0 * 1.5f64.sqrt())
 }
 
 const G_PA: f64 = 26e9;

@@ -5,6 +5,7 @@
 use grainfall::particles::ParticleSet;
 use grainfall::{Simulation, Vec3};
 use std::path::PathBuf;
+use std::process::Command;
 
 /// A per-sphere vector of the state (`ParticleSet::pos`, `vel`, `omega`, `force`, `torque`).
 pub type Of = fn(&ParticleSet, usize) -> Vec3;
@@ -82,4 +83,42 @@ pub fn grainfall(args: &[&str]) -> (bool, String) {
         String::from_utf8_lossy(&out.stderr)
     );
     (out.status.success(), text)
+}
+
+/// The LAMMPS executable, if one with the GRANULAR package is installed.
+pub fn lammps() -> Option<PathBuf> {
+    let candidates: Vec<PathBuf> = match std::env::var_os("GRAINFALL_LAMMPS") {
+        Some(p) => vec![PathBuf::from(p)],
+        None => {
+            let path = std::env::var_os("PATH").unwrap_or_default();
+            std::env::split_paths(&path)
+                .flat_map(|d| ["lmp", "lmp_serial", "lmp_mpi"].map(|n| d.join(n)))
+                .filter(|p| p.is_file())
+                .collect()
+        }
+    };
+    candidates.into_iter().find(|p| {
+        Command::new(p)
+            .arg("-h")
+            .output()
+            .map(|o| {
+                let h = String::from_utf8_lossy(&o.stdout);
+                h.contains("granular") && h.contains("wall/gran")
+            })
+            .unwrap_or(false)
+    })
+}
+
+/// The Tsuji et al. (1992) fit of the dashpot coefficient to the restitution that LAMMPS'
+/// `damping tsuji` uses: c_n = alpha(e) sqrt(m* k), with k = F_n / delta = (4/3) E* a.
+pub fn tsuji_alpha(e: f64) -> f64 {
+    1.2728 - 4.2783 * e + 11.087 * e.powi(2) - 22.348 * e.powi(3) + 27.467 * e.powi(4)
+        - 18.022 * e.powi(5)
+        + 4.8218 * e.powi(6)
+}
+
+/// grainfall's Tsuji dashpot is c_n = 2 beta sqrt(m* k_n) with the tangent stiffness
+/// k_n = 2 E* a = 1.5 F_n / delta, so the same law has beta = alpha / (2 sqrt(1.5)).
+pub fn beta_of_lammps_e(e: f64) -> f64 {
+    tsuji_alpha(e) / (2.0 * 1.5f64.sqrt())
 }
