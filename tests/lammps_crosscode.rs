@@ -385,24 +385,64 @@ fn read_rows(path: &Path, sep: char) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The contact options of the drops (`GRAINFALL_XC_CONTACT`): `paper` (the default: Mindlin,
+/// no tangential damping, no rolling resistance) or `options`, LAMMPS' `mindlin_rescale/force`
+/// with `x_gammat` 1 and `rolling sds` 1e5 N/m, 50 N s/m, mu_r 0.05 in both codes: (grainfall's
+/// `drop` options, LAMMPS' variables).
+fn xc_contact() -> (Vec<String>, Vec<(&'static str, String)>) {
+    match std::env::var("GRAINFALL_XC_CONTACT").as_deref() {
+        Err(_) | Ok("paper") => (Vec::new(), Vec::new()),
+        Ok("options") => (
+            [
+                "--tangential",
+                "mindlin_rescale/force",
+                "--tangential-damping",
+                "x_gammat",
+                "--x-gammat",
+                "1",
+                "--rolling",
+                "sds",
+                "--k-roll",
+                "1e5",
+                "--gamma-roll",
+                "50",
+                "--rolling-friction",
+                "0.05",
+            ]
+            .map(String::from)
+            .to_vec(),
+            vec![
+                ("tang", "mindlin_rescale/force".to_string()),
+                ("xg", "1.0".to_string()),
+                ("roll", "rolling sds 1e5 50 0.05".to_string()),
+            ],
+        ),
+        Ok(other) => panic!("GRAINFALL_XC_CONTACT = {other}: paper or options"),
+    }
+}
+
 /// The grainfall drop of `sample` (Tsuji dashpot `beta`, from `h0_mm`) into `dir`.
 fn grainfall_drop(sample: &Path, beta: f64, h0_mm: f64, dir: &Path) -> (DropRun, Value) {
     let _ = std::fs::remove_dir_all(dir);
-    grainfall(&[
+    let extra = xc_contact().0;
+    let (beta, h0_mm) = (beta.to_string(), h0_mm.to_string());
+    let mut args: Vec<&str> = vec![
         "drop",
         "--sample",
         sample.to_str().unwrap(),
         "--damping",
         "tsuji",
         "--beta",
-        &beta.to_string(),
+        &beta,
         "--h0-mm",
-        &h0_mm.to_string(),
+        &h0_mm,
         "--threads",
         "1",
         "--out",
         dir.to_str().unwrap(),
-    ]);
+    ];
+    args.extend(extra.iter().map(String::as_str));
+    grainfall(&args);
     let s: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     // t_s, t_real_s, potential_j, kinetic_j, rotational_j, ...
@@ -457,7 +497,10 @@ fn lammps_drop(
             ("g", format!("{:e}", ph.gravity)),
             ("e", LAMMPS_E_IN.to_string()),
             ("out", dir.display().to_string()),
-        ],
+        ]
+        .into_iter()
+        .chain(xc_contact().1)
+        .collect::<Vec<_>>(),
         dir,
     );
     // t_s kinetic_j rotational_j potential_j lowest_bottom_m
@@ -645,9 +688,13 @@ fn lammps_drop_matches_grainfall() {
              differs by at most {before:.2e} (relative); h_f {:.3} / {:.3} mm",
             g.t_contact, l.t_contact, g.h_f_mm, l.h_f_mm
         );
-        // The first floor contact is found at the end of a step in both codes: the same step.
+        // The first floor contact is found at the end of a step in both codes: the same step
+        // for the paper's law; within one step with the options, whose rolling displacements
+        // the codes rotate into the tangent plane differently (LAMMPS only where psi.n > 0),
+        // which the falling sample's lowest sphere can feel by a step.
+        let steps = if xc_contact().1.is_empty() { 0.5 } else { 1.5 };
         assert!(
-            (g.t_contact - l.t_contact).abs() < 0.5 * dt,
+            (g.t_contact - l.t_contact).abs() < steps * dt,
             "seed {seed}: first floor contact at {} s (grainfall) and {} s (LAMMPS), dt {dt} s",
             g.t_contact,
             l.t_contact
