@@ -1000,7 +1000,6 @@ impl Pipeline {
         // Each contact's dashpot force f on the first body and its torques a on it and b on
         // the second: the power is f.(v_i - v_j) + a.w_i + b.w_j (a wall moves at its velocity
         // and has no spin).
-        let wall_v: Vec<Vec3> = walls.walls.iter().map(|w| w.velocity).collect();
         let mut tangential = |fc: &ForceColumns, first: &[u32], second: Result<&[u32], &[u32]>| {
             let d = &fc.tdamp;
             if d[0].len() != fc.len() || fc.is_empty() {
@@ -1016,7 +1015,7 @@ impl Pipeline {
                         let j = second[k] as usize;
                         p += -f.dot(at(&vel, j)) + v3(6, k).dot(at(&omega, j));
                     }
-                    Err(wall) => p += -f.dot(wall_v[wall[k] as usize]),
+                    Err(wall) => p += -f.dot(walls.walls[wall[k] as usize].velocity),
                 }
                 t -= p;
             }
