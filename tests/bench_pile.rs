@@ -168,3 +168,31 @@ fn segments_time_the_same_steps_in_parts() {
         );
     }
 }
+
+/// The JSON names the machine: figures from an AVX2-only machine and an AVX-512 one must never
+/// be compared by mistake, so the flags are the process's own detection, consistent with the
+/// instruction set the kernel chose.
+#[test]
+fn json_records_the_machine() {
+    let (code, out, err) = bench(&[
+        "--case",
+        "lattice",
+        "--particles",
+        "200",
+        "--steps",
+        "10",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j = json(&out);
+    let flags = j["cpu_flags"].as_object().expect("cpu_flags object");
+    for k in ["avx2", "avx512f", "fma"] {
+        assert!(flags[k].is_boolean(), "cpu_flags.{k} = {}", flags[k]);
+    }
+    assert!(j["logical_cpus"].as_u64().unwrap() >= 1);
+    match j["simd"].as_str().unwrap() {
+        "avx512" => assert_eq!(flags["avx512f"], true),
+        "avx2" => assert_eq!(flags["avx2"], true),
+        _ => {}
+    }
+}

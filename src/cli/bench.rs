@@ -363,6 +363,28 @@ fn cpu_model() -> Option<String> {
     Some(line.split_once(':')?.1.trim().to_string())
 }
 
+/// The CPU features that decide which kernel path runs and how fast, as the running process
+/// detects them (so a figure from an AVX2-only machine is never mistaken for an AVX-512 one).
+fn cpu_flags() -> serde_json::Value {
+    #[cfg(target_arch = "x86_64")]
+    {
+        serde_json::json!({
+            "avx2": std::arch::is_x86_feature_detected!("avx2"),
+            "avx512f": std::arch::is_x86_feature_detected!("avx512f"),
+            "fma": std::arch::is_x86_feature_detected!("fma"),
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        serde_json::json!({ "avx2": false, "avx512f": false, "fma": false })
+    }
+}
+
+/// The logical CPUs this process may run on (its affinity mask and cgroup quota included).
+fn logical_cpus() -> Option<usize> {
+    std::thread::available_parallelism().ok().map(|n| n.get())
+}
+
 fn peak_memory_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -487,6 +509,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "threads": a.threads,
         "simd": sim.simd().name(),
         "cpu": cpu_model(),
+        "cpu_flags": cpu_flags(),
+        "logical_cpus": logical_cpus(),
         "dt_s": sim.params.dt,
         "wall_s": secs,
         "particle_steps_per_s": rate,
@@ -524,6 +548,26 @@ pub fn run(a: BenchArgs) -> Result<()> {
         println!(
             "{} {} spheres, {} threads, {}, {} steps: {:.3e} particle-steps/s ({:.2} contacts/sphere at the start, {:.2} at the end, {} rebuilds, state {})",
             a.case, particles, a.threads, sim.simd().name(), a.steps, rate, c0.particles, c.particles, out["neighbor_rebuilds"], out["state_hash"]
+        );
+        let flags = out["cpu_flags"]
+            .as_object()
+            .map(|m| {
+                m.iter()
+                    .filter(|(_, v)| v.as_bool() == Some(true))
+                    .map(|(k, _)| k.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .unwrap_or_default();
+        println!(
+            "machine: {} ({}; {} logical CPUs)",
+            cpu_model().unwrap_or_else(|| "unknown CPU".into()),
+            if flags.is_empty() {
+                "no avx2/avx512f/fma"
+            } else {
+                &flags
+            },
+            logical_cpus().map_or("?".into(), |n| n.to_string())
         );
         if a.segments > 1 {
             println!(
