@@ -152,3 +152,37 @@ fn a_drop_keeps_its_spheres_and_settles() {
         "first contact at {t} s, free fall {t_ff} s"
     );
 }
+
+/// The paper's SA sample at 400 spheres in a prism scaled as `--particles 400` scales it
+/// (33.6 mm wide, four diameters): growth jams the narrow prism (the walls lower the packing
+/// fraction a random packing reaches), so the top wall starts phase 1's press on a packing that
+/// already carries some 300 kPa. The press must back off to the paper's 0.302 kPa before
+/// pressing, as on a full-size sample, rather than stop at once and leave the sample a
+/// thousand times over the target (as it did).
+#[test]
+fn a_narrow_prism_is_pressed_down_to_the_target_not_left_jammed() {
+    let mut sc = grainfall::io::scenario::paper::preset("paper:SA").unwrap();
+    let f = (400.0 / sc.particles.count as f64).sqrt();
+    sc.particles.count = 400;
+    sc.container.width_mm *= f;
+    sc.container.depth_mm *= f;
+    let (_, rep) = prepare(&sc.preparation_settings().unwrap(), &mut Quiet).unwrap();
+    let target_kpa = 0.302;
+    let after_growth = rep.phases.iter().find(|p| p.name == "1: gravity").unwrap();
+    println!(
+        "top stress after gravity {:?} kPa, after phase 1 {:.4} kPa",
+        after_growth.top_stress_kpa, rep.top_stress_phase1_kpa
+    );
+    assert!(
+        after_growth.top_stress_kpa.unwrap() > 10.0 * target_kpa,
+        "the case no longer starts jammed: it tests nothing"
+    );
+    // After the press the packing relaxes under the stopped wall (full-size samples keep
+    // 0.001-0.025 kPa: docs/physics.md), so the bound is that of a press that stopped at the
+    // target, not a tolerance on a stress the protocol does not keep.
+    assert!(
+        rep.top_stress_phase1_kpa > 0.0 && rep.top_stress_phase1_kpa < 2.0 * target_kpa,
+        "top stress after phase 1 {} kPa, target {target_kpa}",
+        rep.top_stress_phase1_kpa
+    );
+}

@@ -20,7 +20,10 @@ pub struct HeightReport {
     /// Solid volume over A h_f.
     pub packing_fraction: f64,
     /// Solid fraction of the interior region at least two diameters from the side walls, the
-    /// floor and h_f (sphere volumes counted by centre).
+    /// floor and h_f (sphere volumes counted by centre); NaN where that region is less than
+    /// two diameters across in any direction, where counting whole spheres by centre in a
+    /// slab thinner than a sphere reads fractions above one (a 400-sphere prism of the paper's
+    /// spheres, 33.6 mm wide, leaves a 1.6 mm slab that read 1.46).
     pub packing_fraction_interior: f64,
     /// The top-layer spheres: (x, y, top elevation above the floor), m.
     pub top_layer: Vec<(f64, f64, f64)>,
@@ -85,7 +88,9 @@ pub fn measure_height(
         floor_z + h_f - m,
     );
     let mut inner = 0.0;
-    if ix1 > ix0 && iy1 > iy0 && iz1 > iz0 {
+    let wide_enough = |a: f64, b: f64| b - a >= 2.0 * diameter;
+    let measurable = wide_enough(ix0, ix1) && wide_enough(iy0, iy1) && wide_enough(iz0, iz1);
+    if measurable {
         for i in 0..p.len() {
             let q = p.pos.get(i);
             if q.x > ix0 && q.x < ix1 && q.y > iy0 && q.y < iy1 && q.z > iz0 && q.z < iz1 {
@@ -100,11 +105,69 @@ pub fn measure_height(
         top_max,
         top_min,
         packing_fraction: if h_f > 0.0 { solid / (area * h_f) } else { 0.0 },
-        packing_fraction_interior: if inner_vol > 0.0 {
+        packing_fraction_interior: if measurable && inner_vol > 0.0 {
             inner / inner_vol
         } else {
             f64::NAN
         },
         top_layer,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::ContactModel;
+    use crate::material::Material;
+    use crate::math::Vec3;
+
+    /// A simple cubic stack of spheres of diameter d touching, `n` by `n` columns `layers`
+    /// high, in a rectangle exactly `n` d wide.
+    fn cubic(n: usize, layers: usize, d: f64) -> (Simulation, [f64; 4]) {
+        let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+        let m = sim.add_material(Material::paper_aluminium()).unwrap();
+        for k in 0..layers {
+            for j in 0..n {
+                for i in 0..n {
+                    let c = |a: usize| (a as f64 + 0.5) * d;
+                    sim.add_sphere(Vec3::new(c(i), c(j), c(k)), 0.5 * d, m)
+                        .unwrap();
+                }
+            }
+        }
+        (sim, [0.0, n as f64 * d, 0.0, n as f64 * d])
+    }
+
+    #[test]
+    fn interior_of_a_wide_cubic_stack_is_pi_over_six() {
+        // 10 columns wide, 12 high: the interior is 6 d x 6 d x 8 d; counting by centre in a
+        // region whose faces fall between sphere layers gives the lattice's pi/6 exactly
+        // (rounding aside).
+        let d = 0.008;
+        let (sim, rect) = cubic(10, 12, d);
+        let r = measure_height(&sim, rect, 0.0, d);
+        assert!((r.h_f - 12.0 * d).abs() < 1e-12, "h_f {}", r.h_f);
+        let want = std::f64::consts::PI / 6.0;
+        assert!(
+            (r.packing_fraction_interior - want).abs() < 1e-9,
+            "interior {} against pi/6",
+            r.packing_fraction_interior
+        );
+        assert!((r.packing_fraction - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn interior_thinner_than_two_diameters_is_not_measured() {
+        // 5 columns wide: 2 d from each wall leaves a slab one diameter across, where whole
+        // spheres counted by centre would read twice the lattice's fraction.
+        let d = 0.008;
+        let (sim, rect) = cubic(5, 12, d);
+        let r = measure_height(&sim, rect, 0.0, d);
+        assert!(
+            r.packing_fraction_interior.is_nan(),
+            "{}",
+            r.packing_fraction_interior
+        );
+        assert!((r.packing_fraction - std::f64::consts::PI / 6.0).abs() < 1e-9);
     }
 }

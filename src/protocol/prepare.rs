@@ -528,12 +528,15 @@ pub fn continue_prepare(
                 sim.invalidate_forces();
             }
             PrepStage::Press => {
+                let wall = top.expect("pressing needs a top wall");
+                let target_pa = pr.top_stress_pa.unwrap_or(0.0);
                 st.press = Some(Press {
-                    wall: top.expect("pressing needs a top wall"),
-                    target_pa: pr.top_stress_pa.unwrap_or(0.0),
+                    wall,
+                    target_pa,
                     speed: pr.press_speed_m_s,
                     hold_steps: 500,
                     held: 0,
+                    relieving: sim.walls.walls[wall].normal_stress().unwrap_or(0.0) > target_pa,
                 });
                 st.press_reached = false;
             }

@@ -1,5 +1,6 @@
 //! A press: a wall that advances at a constant speed until the normal stress it carries
-//! stays at a target for a while, then stops (a seating load applied by a slow plate, strain-controlled, so
+//! stays at a target for a while, then stops (backing off first where it starts above the
+//! target) (a seating load applied by a slow plate, strain-controlled, so
 //! there is no feedback loop to oscillate).
 
 use crate::sim::Simulation;
@@ -19,6 +20,12 @@ pub struct Press {
     pub hold_steps: u32,
     /// Consecutive steps at or above the target so far.
     pub held: u32,
+    /// Whether the wall first backs off: set where the press starts on a packing that already
+    /// carries more than the target (growth in a prism a few diameters wide jams it, since the
+    /// walls lower the packing fraction a random packing reaches), cleared once the stress has
+    /// fallen to the target, after which the wall presses as usual.
+    #[serde(default)]
+    pub relieving: bool,
 }
 
 impl Press {
@@ -26,7 +33,15 @@ impl Press {
     /// Returns true when the target is reached.
     pub fn update(&mut self, sim: &mut Simulation) -> bool {
         let w = &mut sim.walls.walls[self.wall];
-        if w.normal_stress().unwrap_or(0.0) >= self.target_pa {
+        let stress = w.normal_stress().unwrap_or(0.0);
+        if self.relieving {
+            if stress > self.target_pa {
+                w.velocity = -w.normal * self.speed;
+                return false;
+            }
+            self.relieving = false;
+        }
+        if stress >= self.target_pa {
             self.held += 1;
         } else {
             self.held = 0;
