@@ -995,27 +995,42 @@ impl Pipeline {
             [&v.x[..], &v.y[..], &v.z[..]]
         }
         let (vel, omega) = (col(&ps.vel), col(&ps.omega));
-        let at = |c: &[&[f64]; 3], i: usize| Vec3::new(c[0][i], c[1][i], c[2][i]);
+        // The body's vector dotted with a column triple's row, in Vec3::dot's order (so the
+        // ledger's bits do not depend on how this pass is written).
+        #[inline(always)]
+        fn dot(c: &[&[f64]; 3], i: usize, a: f64, b: f64, d: f64) -> f64 {
+            a * c[0][i] + b * c[1][i] + d * c[2][i]
+        }
         let (mut t, mut r) = (0.0, 0.0);
         // Each contact's dashpot force f on the first body and its torques a on it and b on
         // the second: the power is f.(v_i - v_j) + a.w_i + b.w_j (a wall moves at its velocity
-        // and has no spin).
+        // and has no spin). The columns are walked together, so only the bodies' rows are
+        // looked up at random.
         let mut tangential = |fc: &ForceColumns, first: &[u32], second: Result<&[u32], &[u32]>| {
             let d = &fc.tdamp;
-            if d[0].len() != fc.len() || fc.is_empty() {
+            let n = fc.len();
+            if d[0].len() != n || n == 0 || first.len() != n {
                 return;
             }
-            let v3 = |o: usize, k: usize| Vec3::new(d[o][k], d[o + 1][k], d[o + 2][k]);
-            for (k, &i) in first.iter().enumerate() {
-                let i = i as usize;
-                let (f, a) = (v3(0, k), v3(3, k));
-                let mut p = f.dot(at(&vel, i)) + a.dot(at(&omega, i));
+            let d: [&[f64]; 9] = std::array::from_fn(|o| &d[o][..n]);
+            for k in 0..n {
+                let (fx, fy, fz) = (d[0][k], d[1][k], d[2][k]);
+                // Listed pairs apart and sliding-free rows carry no dashpot force (the kernel
+                // writes zeros there; with the torques zero too, their power adds nothing).
+                if fx == 0.0 && fy == 0.0 && fz == 0.0 {
+                    continue;
+                }
+                let i = first[k] as usize;
+                let mut p = dot(&vel, i, fx, fy, fz) + dot(&omega, i, d[3][k], d[4][k], d[5][k]);
                 match second {
                     Ok(second) => {
                         let j = second[k] as usize;
-                        p += -f.dot(at(&vel, j)) + v3(6, k).dot(at(&omega, j));
+                        p += -dot(&vel, j, fx, fy, fz) + dot(&omega, j, d[6][k], d[7][k], d[8][k]);
                     }
-                    Err(wall) => p += -f.dot(walls.walls[wall[k] as usize].velocity),
+                    Err(wall) => {
+                        let v = walls.walls[wall[k] as usize].velocity;
+                        p += -(fx * v.x + fy * v.y + fz * v.z);
+                    }
                 }
                 t -= p;
             }
@@ -1024,15 +1039,24 @@ impl Pipeline {
         tangential(&self.wall_forces, &c.wall_p, Err(&c.wall_w));
         let mut rolling = |fc: &ForceColumns, first: &[u32], second: Option<&[u32]>| {
             let m = &fc.roll;
-            if m[0].len() != fc.len() || fc.is_empty() {
+            let n = fc.len();
+            if m[0].len() != n || n == 0 || first.len() != n {
                 return;
             }
-            for (k, &i) in first.iter().enumerate() {
-                let mut w = at(&omega, i as usize);
-                if let Some(second) = second {
-                    w -= at(&omega, second[k] as usize);
+            let m: [&[f64]; 3] = std::array::from_fn(|o| &m[o][..n]);
+            for k in 0..n {
+                if m[0][k] == 0.0 && m[1][k] == 0.0 && m[2][k] == 0.0 {
+                    continue;
                 }
-                r -= Vec3::new(m[0][k], m[1][k], m[2][k]).dot(w);
+                let i = first[k] as usize;
+                let (mut wx, mut wy, mut wz) = (omega[0][i], omega[1][i], omega[2][i]);
+                if let Some(second) = second {
+                    let j = second[k] as usize;
+                    wx -= omega[0][j];
+                    wy -= omega[1][j];
+                    wz -= omega[2][j];
+                }
+                r -= m[0][k] * wx + m[1][k] * wy + m[2][k] * wz;
             }
         };
         rolling(&self.pair_forces, &c.pair_i, Some(&c.pair_j));
