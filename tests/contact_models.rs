@@ -238,3 +238,82 @@ fn sds_rolling_holds_a_sphere_below_the_sliders_angle_and_rolls_at_its_torque_ab
         "acceleration {a} vs {a_theory}"
     );
 }
+
+/// One Mindlin–Deresiewicz step (`tangential = mindlin_deresiewicz`) of the scalar law at a
+/// contact of normal z, stiffness `k` and slip limit `f_max`, displaced by `ds` along x:
+/// (force along x, slip energy).
+fn md_step(h: &mut grainfall::contact::History, ds: f64, k: f64, f_max: f64) -> (f64, f64) {
+    use grainfall::contact::{Mindlin, TangentialModel};
+    let dt = 1e-6;
+    let flavour = TangentialModel::MindlinDeresiewicz.history().unwrap();
+    let v = Vec3::new(ds / dt, 0.0, 0.0);
+    let g = Mindlin::update_general(h, Vec3::Z, v, dt, k, f_max, flavour, 0.0, false, true);
+    (g.eval.force.x, g.eval.slip_energy)
+}
+
+/// Mindlin & Deresiewicz (1953) at constant normal force N, initial tangent stiffness
+/// k = 8 G* a, slip limit mu N: loading from rest follows T = mu N (1 - (1 - k s / (1.5 mu N))^1.5)
+/// (full sliding at s = 1.5 mu N / k), unloading from (s_a, T_a) and reloading from
+/// (-s_a, -T_a) follow the loading curve doubled (Masing): T = T_a - 2 mu N (1 - (1 - k (s_a - s)
+/// / (3 mu N))^1.5), and the closed loop dissipates (Johnson 1985, Eq. 7.60, with
+/// 9 mu^2 N^2 C / (10 a) = 7.2 mu^2 N^2 / k for the compliance C = 8 a / k)
+/// W = 7.2 mu^2 N^2 / k [1 - (1 - x)^(5/3) - (5x/6)(1 + (1 - x)^(2/3))], x = T_a / (mu N).
+///
+/// Tolerances. The law advances dT/ds = k theta(T) with theta taken at the start of each step
+/// (forward Euler), whose global error on a branch is at most (ds/2) k (1 - theta_end): with
+/// 20000 steps per s_a and x = 0.8 (theta_end = 0.2^(1/3) = 0.58) that is 1.1e-5 mu N on
+/// loading and twice that on the doubled branches; the curves are checked to 1e-4 mu N. The
+/// ledger's slip energy over the loop is the trapezoidal work of that discrete path, so its
+/// error is the curve error times the loop's width, 4 s_a 2e-5 mu N / W = 1e-4 of W here;
+/// checked to 1e-3.
+#[test]
+fn mindlin_deresiewicz_follows_the_loading_unloading_curves_and_dissipates_the_hysteresis_loop() {
+    let (mu_n, k) = (3.0f64, 1e6f64);
+    let x = 0.8f64;
+    let s_a = 1.5 * mu_n / k * (1.0 - (1.0 - x).powf(2.0 / 3.0));
+    let t_a = x * mu_n;
+    let n = 20000;
+    let ds = s_a / n as f64;
+    let mut h = grainfall::contact::History::default();
+    let load = |s: f64| mu_n * (1.0 - (1.0 - k * s / (1.5 * mu_n)).powf(1.5));
+    let branch = |d: f64| 2.0 * mu_n * (1.0 - (1.0 - k * d / (3.0 * mu_n)).powf(1.5));
+    let mut worst: f64 = 0.0;
+    let mut s = 0.0;
+    for _ in 0..n {
+        let (f, _) = md_step(&mut h, ds, k, mu_n);
+        s += ds;
+        worst = worst.max((-f - load(s)).abs());
+    }
+    let mut loop_slip = 0.0;
+    for (sign, reference) in [(-1.0, 0), (1.0, 1)] {
+        for _ in 0..2 * n {
+            let (f, d) = md_step(&mut h, sign * ds, k, mu_n);
+            s += sign * ds;
+            loop_slip += d;
+            // The force on the first body is -T.
+            let t = if reference == 0 {
+                t_a - branch(s_a - s)
+            } else {
+                -t_a + branch(s + s_a)
+            };
+            worst = worst.max((-f - t).abs());
+        }
+    }
+    let w = 7.2 * mu_n * mu_n / k
+        * (1.0 - (1.0 - x).powf(5.0 / 3.0) - 5.0 * x / 6.0 * (1.0 + (1.0 - x).powf(2.0 / 3.0)));
+    let rel = (loop_slip - w).abs() / w;
+    println!(
+        "Mindlin-Deresiewicz cycle to T_a = {x} mu N: worst force error {:.2e} mu N, loop dissipation {loop_slip:.4e} J against {w:.4e} J ({rel:.1e})",
+        worst / mu_n
+    );
+    assert!(
+        worst < 1e-4 * mu_n,
+        "force off the Mindlin-Deresiewicz curves by {worst} N"
+    );
+    assert!(
+        rel < 1e-3,
+        "hysteresis loop dissipates {loop_slip} J, theory {w} J"
+    );
+    // Below full sliding the loop closes: the force is back at -T_a.
+    assert!((md_step(&mut h, 0.0, k, mu_n).0 + t_a).abs() < 1e-4 * mu_n);
+}

@@ -96,6 +96,18 @@ fn energy_balances_with_tangential_dashpots_rolling_resistance_and_mindlin_varia
             RollingModel::ConstantTorque,
         ),
         (
+            "paper",
+            "mindlin_deresiewicz",
+            TangentialDamping::None,
+            RollingModel::None,
+        ),
+        (
+            "tsuji",
+            "mindlin_deresiewicz",
+            TangentialDamping::Tsuji(None),
+            RollingModel::ConstantTorque,
+        ),
+        (
             "tsuji",
             "mindlin",
             TangentialDamping::Tsuji(None),

@@ -134,6 +134,26 @@ fn models() -> Vec<(&'static str, ContactModel, bool)> {
             options("paper", "mindlin/force", TangentialDamping::None, sds),
             false,
         ),
+        (
+            "mindlin_deresiewicz, tsuji dashpot, constant-torque rolling, two materials",
+            options(
+                "tsuji",
+                "mindlin_deresiewicz",
+                TangentialDamping::Tsuji(None),
+                RollingModel::ConstantTorque,
+            ),
+            true,
+        ),
+        (
+            "paper damping, mindlin_deresiewicz",
+            options(
+                "paper",
+                "mindlin_deresiewicz",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
+            false,
+        ),
     ]
 }
 

@@ -95,6 +95,7 @@ impl ContactOptions {
                 tangential: TangentialModel::MindlinVariant(MindlinHistory {
                     force: true,
                     rescale: true,
+                    micro_slip: false,
                 }),
                 tangential_damping: TangentialDamping::Tsuji(None),
                 rolling: RollingModel::None,
@@ -333,6 +334,17 @@ impl ContactModel {
                 "tangential_damping",
                 self.tangential_damping.name(),
                 "none with a frictionless tangential law",
+            ));
+        }
+        // The Mindlin–Deresiewicz law keeps its last load reversal in the columns of the SDS
+        // rolling spring's displacement (one more history vector for the one law that needs it).
+        if self.tangential == TangentialModel::MindlinDeresiewicz
+            && matches!(self.rolling, RollingModel::Sds { .. })
+        {
+            return Err(Error::param(
+                "rolling",
+                "sds",
+                "none or constant-torque with tangential mindlin_deresiewicz",
             ));
         }
         Ok(())

@@ -106,7 +106,8 @@ impl Mindlin {
 }
 
 /// Which history a Mindlin spring keeps and whether it is rescaled on unloading (LAMMPS'
-/// `mindlin`, `mindlin/force`, `mindlin_rescale`, `mindlin_rescale/force`).
+/// `mindlin`, `mindlin/force`, `mindlin_rescale`, `mindlin_rescale/force`), and whether its
+/// stiffness follows Mindlin–Deresiewicz's micro-slip (`mindlin_deresiewicz`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MindlinHistory {
     /// The history is the tangential force, N, incremented by -k_t v_t dt (else the
@@ -114,6 +115,12 @@ pub struct MindlinHistory {
     pub force: bool,
     /// The history is scaled by a/a_old (= k_t/k_old) when the contact radius shrinks.
     pub rescale: bool,
+    /// Mindlin–Deresiewicz micro-slip (with `force`): the increment is -theta k_t v_t dt,
+    /// theta^3 = 1 - |F - F_r| / (c mu F_n), with F_r the force at the last load reversal
+    /// (kept in [`History::roll`], so not with SDS rolling; zero, and c = 1, on virgin loading; c = 2 after a reversal,
+    /// Masing's rule). See [`Mindlin::micro_slip`].
+    #[serde(default)]
+    pub micro_slip: bool,
 }
 
 /// The result of [`Mindlin::update_general`]: [`TangentialEval`] and the dashpot's share.
@@ -145,6 +152,11 @@ impl Mindlin {
     /// step's; the stiffening source S = U_trial - U_0 + (f_prev + f_trial).ds / 2 is what
     /// an uncapped step would give beyond that work (the variants are not conservative), and the
     /// slip dissipation D = U_trial - U + (f_trial - f_s).ds / 2 is zero unless the cap acts.
+    /// With `h.micro_slip` (Mindlin–Deresiewicz), the trial force is
+    /// [`Mindlin::micro_slip`]'s and the energy the softer spring does not store is slip (the
+    /// micro-slip annulus's friction): D = U_el - U + (f_el - f_s).ds / 2, with f_el, U_el the
+    /// full-stiffness trial's, and S is that trial's stiffening source.
+    ///
     /// Written operation for operation as the batched kernel, so both give the same bits.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -190,6 +202,17 @@ impl Mindlin {
             (x, x * (-k_t), 0.5 * k_t * x.norm2())
         };
         let stiffening_energy = u_tr - u0 + 0.5 * (f_prev + f_tr).dot(ds);
+        // Mindlin–Deresiewicz: the softer trial replaces the full-stiffness one (kept as
+        // (f_el, u_el) for the slip energy); the reversal point is rotated as the force is.
+        let (x_tr, f_tr, u_tr, f_el, u_el) = if h.micro_slip && touching {
+            let r_old = rotate_into_plane(hist.roll, n);
+            let (f, r) = Mindlin::micro_slip(h0, r_old, ds, k_t, f_max);
+            hist.roll = r;
+            (f, f, 0.5 * f.norm2() / k_t, f_tr, u_tr)
+        } else {
+            (x_tr, f_tr, u_tr, f_tr, u_tr)
+        };
+        let micro = u_el - u_tr + 0.5 * (f_el - f_tr).dot(ds);
         let f_d = v_t * (-eta);
         let f_tot = f_tr + f_d;
         let f2 = f_tot.norm2();
@@ -223,9 +246,9 @@ impl Mindlin {
             } else {
                 0.5 * k_t * x.norm2()
             };
-            (x, f_s + f_d, f_d, u_tr - u1 + 0.5 * (f_tr - f_s).dot(ds))
+            (x, f_s + f_d, f_d, u_el - u1 + 0.5 * (f_el - f_s).dot(ds))
         } else {
-            (x_tr, f_tot, f_d, 0.0)
+            (x_tr, f_tot, f_d, if h.micro_slip { micro } else { 0.0 })
         };
         if touching {
             hist.xi = x;
@@ -241,6 +264,44 @@ impl Mindlin {
             },
             damping: f_d,
         }
+    }
+}
+
+impl Mindlin {
+    /// One Mindlin–Deresiewicz step of the force history at constant-or-varying normal force
+    /// (Mindlin & Deresiewicz 1953; the incremental form of Thornton 1991 and Thornton, Cummins
+    /// & Cleary 2011, Eq. 13–15, without their mu dF_n (1 - theta) term): from the force `f`
+    /// (N, on sphere i, rotated into the tangent plane) and the last load reversal `r` (N; zero
+    /// before the first), the displacement increment `ds` (m), the initial tangent stiffness
+    /// `k_t` = 8 G* a (N/m) and the slip limit `f_max` = mu F_n (N), returns the trial force
+    /// f - theta k_t ds and the reversal point.
+    ///
+    /// The load reverses when the increment -k_t ds points against f - r: r becomes f.
+    /// theta^3 = 1 - |f - r| / (c f_max), c = 1 on virgin loading (r = 0) and 2 after a
+    /// reversal (Masing's rule: the unloading curve is the loading curve doubled), clamped at 0
+    /// (the Coulomb cap then decides). At constant normal force this integrates Mindlin and
+    /// Deresiewicz's curves: loading F = mu F_n (1 - (1 - k_t s / (1.5 mu F_n))^1.5), unloading
+    /// from (s*, F*) F = F* - 2 mu F_n (1 - (1 - k_t (s* - s) / (3 mu F_n))^1.5).
+    #[inline(always)]
+    pub fn micro_slip(f: Vec3, r: Vec3, ds: Vec3, k_t: f64, f_max: f64) -> (Vec3, Vec3) {
+        let inc = ds * (-k_t);
+        let reverses = inc.dot(f - r) < 0.0;
+        let r = if reverses { f } else { r };
+        let virgin = r.x == 0.0 && r.y == 0.0 && r.z == 0.0;
+        let c = if virgin { 1.0 } else { 2.0 };
+        let dev = (f - r).norm2().sqrt();
+        let t3 = if f_max > 0.0 {
+            // As the kernel's compare-select (not f64::max), for the same bits at 0.
+            let t = 1.0 - dev / (c * f_max);
+            if t > 0.0 {
+                t
+            } else {
+                0.0
+            }
+        } else {
+            1.0
+        };
+        (f + inc * t3.cbrt(), r)
     }
 }
 
@@ -266,6 +327,11 @@ pub const TANGENTIAL_MODELS: &[(&str, &[&str], &str)] = &[
         "mindlin_rescale/force",
         &["mindlin_rescale_force"],
         "mindlin/force with the force history scaled by a/a_old on unloading (LAMMPS mindlin_rescale/force)",
+    ),
+    (
+        "mindlin_deresiewicz",
+        &["md"],
+        "Mindlin-Deresiewicz micro-slip (Thornton et al. 2011's MD model, Masing's rule): force history, stiffness 8 G* a theta, theta^3 = 1 - |F - F_r|/(c mu F_n) from the last load reversal F_r (c = 1 on virgin loading, 2 after a reversal); not with rolling sds",
     ),
     ("frictionless", &["none"], "no tangential force"),
 ];
@@ -296,17 +362,27 @@ pub enum TangentialModel {
     Frictionless,
     /// A LAMMPS variant of the Mindlin spring (force history, rescaling on unloading).
     MindlinVariant(MindlinHistory),
+    /// Mindlin–Deresiewicz micro-slip with Masing's rule (force history; see
+    /// [`Mindlin::micro_slip`]).
+    MindlinDeresiewicz,
 }
 
 impl TangentialModel {
     /// Builds a law from its keyword (see [`TANGENTIAL_MODELS`]).
     pub fn from_name(name: &str) -> crate::error::Result<TangentialModel> {
-        let v = |force, rescale| TangentialModel::MindlinVariant(MindlinHistory { force, rescale });
+        let v = |force, rescale| {
+            TangentialModel::MindlinVariant(MindlinHistory {
+                force,
+                rescale,
+                micro_slip: false,
+            })
+        };
         match name {
             "mindlin" => Ok(TangentialModel::Mindlin(Mindlin)),
             "mindlin_rescale" => Ok(v(false, true)),
             "mindlin/force" | "mindlin_force" => Ok(v(true, false)),
             "mindlin_rescale/force" | "mindlin_rescale_force" => Ok(v(true, true)),
+            "mindlin_deresiewicz" | "md" => Ok(TangentialModel::MindlinDeresiewicz),
             "frictionless" | "none" => Ok(TangentialModel::Frictionless),
             other => Err(crate::error::Error::param(
                 "tangential",
@@ -321,6 +397,7 @@ impl TangentialModel {
         match self {
             TangentialModel::Mindlin(_) => "mindlin",
             TangentialModel::Frictionless => "frictionless",
+            TangentialModel::MindlinDeresiewicz => "mindlin_deresiewicz",
             TangentialModel::MindlinVariant(h) => match (h.force, h.rescale) {
                 (false, false) => "mindlin",
                 (false, true) => "mindlin_rescale",
@@ -337,6 +414,11 @@ impl TangentialModel {
         match self {
             TangentialModel::Mindlin(_) => Some(MindlinHistory::default()),
             TangentialModel::MindlinVariant(h) => Some(*h),
+            TangentialModel::MindlinDeresiewicz => Some(MindlinHistory {
+                force: true,
+                rescale: false,
+                micro_slip: true,
+            }),
             TangentialModel::Frictionless => None,
         }
     }

@@ -769,11 +769,13 @@ impl Scenario {
             }
             .with_options(opts);
             if let Err(e) = model.check() {
-                return bad(
-                    "physics.tangential_damping",
-                    &ph.tangential_damping,
-                    &format!("{e} (with {field})"),
-                );
+                let (key, given) = match &e {
+                    crate::error::Error::Param { field, .. } if field == "rolling" => {
+                        ("physics.rolling", &ph.rolling)
+                    }
+                    _ => ("physics.tangential_damping", &ph.tangential_damping),
+                };
+                return bad(key, given, &format!("{e} (with {field})"));
             }
         }
         let pr = &self.preparation;

@@ -711,9 +711,31 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
                 TDamp::Tsuji(two_beta_t) => V::splat(two_beta_t) * (m_dash * k_t).sqrt(),
             };
             let lammps_cap = matches!(c.tdamp, TDamp::XGammat(_));
+            // Mindlin–Deresiewicz's last load reversal, in the SDS spring's columns (see
+            // `ContactOptions::checked`), rotated as the history is.
+            let r_old = if c.flavour.micro_slip {
+                let r = V3::new(
+                    V::<S>(S::load(c.roll_hist[0].add(k))),
+                    V(S::load(c.roll_hist[1].add(k))),
+                    V(S::load(c.roll_hist[2].add(k))),
+                );
+                let len2 = r.norm2();
+                let p = r - n.scale(r.dot(n));
+                let p2 = p.norm2();
+                let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
+                V3::select(len2.eq(zero), r, rotated)
+            } else {
+                V3::zero()
+            };
             let t = law_general(
-                c.flavour, touch, x_old, k_old, k_t, ds, v_t, eta, f_max, lammps_cap,
+                c.flavour, touch, x_old, k_old, k_t, ds, v_t, eta, f_max, lammps_cap, r_old,
             );
+            if c.flavour.micro_slip {
+                let kept = V3::select(touch, t.r, V3::zero());
+                S::store(c.roll_hist[0].add(k), kept.x.0);
+                S::store(c.roll_hist[1].add(k), kept.y.0);
+                S::store(c.roll_hist[2].add(k), kept.z.0);
+            }
             (slip, stiff, f_d) = (t.slip, t.stiff, t.f_d);
             (t.x, t.f)
         };
@@ -839,6 +861,47 @@ struct General<S: Lanes> {
     f_d: V3<S>,
     slip: V<S>,
     stiff: V<S>,
+    /// Mindlin–Deresiewicz's last load reversal (zero for the other variants).
+    r: V3<S>,
+}
+
+/// [`crate::contact::Mindlin::micro_slip`] lane by lane, operation for operation (the cube
+/// root taken lane by lane with `f64::cbrt`, as the scalar law takes it).
+#[inline(always)]
+unsafe fn micro_slip<S: Lanes>(
+    f: V3<S>,
+    r: V3<S>,
+    ds: V3<S>,
+    k_t: V<S>,
+    f_max: V<S>,
+) -> (V3<S>, V3<S>) {
+    let zero = V::<S>::splat(0.0);
+    let one = V::<S>::splat(1.0);
+    let inc = ds.scale(-k_t);
+    let reverses = inc.dot(f - r).lt(zero);
+    let r = V3::select(reverses, f, r);
+    let virgin_c = V::select(
+        r.x.eq(zero),
+        V::select(
+            r.y.eq(zero),
+            V::select(r.z.eq(zero), one, V::splat(2.0)),
+            V::splat(2.0),
+        ),
+        V::splat(2.0),
+    );
+    let dev = (f - r).norm2().sqrt();
+    let t3 = V::select(
+        f_max.gt(zero),
+        (one - dev / (virgin_c * f_max)).max(zero),
+        one,
+    );
+    let mut buf = [0.0f64; 8];
+    S::store(buf.as_mut_ptr(), t3.0);
+    for b in buf.iter_mut().take(S::N) {
+        *b = b.cbrt();
+    }
+    let theta = V::<S>(S::load(buf.as_ptr()));
+    (f + inc.scale(theta), r)
 }
 
 /// The Mindlin variants and the tangential dashpot: [`crate::contact::Mindlin::update_general`]
@@ -858,6 +921,7 @@ unsafe fn law_general<S: Lanes>(
     eta: V<S>,
     f_max: V<S>,
     lammps_cap: bool,
+    r_old: V3<S>,
 ) -> General<S> {
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
@@ -880,6 +944,19 @@ unsafe fn law_general<S: Lanes>(
         (x, x.scale(-k_t), half * k_t * x.norm2())
     };
     let stiff = u_tr - u0 + half * (f_prev + f_tr).dot(ds);
+    let (x_tr, f_tr, u_tr, f_el, u_el, r) = if h.micro_slip {
+        let (f, r) = micro_slip(h0, r_old, ds, k_t, f_max);
+        let f = V3::select(touch, f, V3::zero());
+        let u = V::select(touch, half * f.norm2() / k_t, zero);
+        (f, f, u, f_tr, u_tr, r)
+    } else {
+        (x_tr, f_tr, u_tr, f_tr, u_tr, V3::zero())
+    };
+    let rest = if h.micro_slip {
+        u_el - u_tr + half * (f_el - f_tr).dot(ds)
+    } else {
+        zero
+    };
     let f_d = v_t.scale(-eta);
     let f_tot = f_tr + f_d;
     let f2 = f_tot.norm2();
@@ -924,11 +1001,11 @@ unsafe fn law_general<S: Lanes>(
         } else {
             half * k_t * x.norm2()
         };
-        let d = u_tr - u1 + half * (f_tr - f_s).dot(ds);
+        let d = u_el - u1 + half * (f_el - f_s).dot(ds);
         let f = V3::select(slide, f_s + f_dc, f_tot);
-        (x, f, f_dc, V::select(slide, d, zero))
+        (x, f, f_dc, V::select(slide, d, rest))
     } else {
-        (x_tr, f_tot, f_d, zero)
+        (x_tr, f_tot, f_d, rest)
     };
     General {
         x,
@@ -936,6 +1013,7 @@ unsafe fn law_general<S: Lanes>(
         f_d,
         slip,
         stiff,
+        r,
     }
 }
 
@@ -1183,7 +1261,7 @@ pub(super) unsafe fn pair_job_on<'a>(
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     let law = LawCtx::of(model, dt);
-    hist.keep_roll(law.sds.is_some());
+    hist.keep_roll(law.sds.is_some() || law.flavour.micro_slip);
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
     let np = s.n;
     let nmat = tables.n;
@@ -1412,7 +1490,10 @@ pub(super) fn wall_job<'a>(
     dt: f64,
 ) -> ContactJob<'a, WallCtx> {
     let n = wall_p.len();
-    hist.keep_roll(matches!(model.rolling, RollingModel::Sds { .. }));
+    hist.keep_roll(
+        matches!(model.rolling, RollingModel::Sds { .. })
+            || model.tangential.history().is_some_and(|h| h.micro_slip),
+    );
     assert!(wall_w.len() == n && hist.len() == n && hist.is_consistent());
     assert!(ps.is_consistent());
     let nmat = tables.n;
@@ -1712,6 +1793,24 @@ mod tests {
                 sds,
             ),
             ("tsuji", "frictionless", TangentialDamping::None, sds),
+            (
+                "tsuji",
+                "mindlin_deresiewicz",
+                TangentialDamping::Tsuji(None),
+                RollingModel::ConstantTorque,
+            ),
+            (
+                "tsuji",
+                "mindlin_deresiewicz",
+                TangentialDamping::XGammat(1.0),
+                RollingModel::None,
+            ),
+            (
+                "paper",
+                "mindlin_deresiewicz",
+                TangentialDamping::None,
+                RollingModel::None,
+            ),
         ] {
             let model = ContactModel {
                 damping: d(damping),
@@ -1726,11 +1825,14 @@ mod tests {
         v
     }
 
-    /// `h` with rolling displacements of up to 1 um where `model` keeps them (SDS): live where
-    /// the tangential history is, so that released ones are forgotten too.
+    /// `h` with rolling displacements of up to 1 um where `model` keeps them (SDS), or
+    /// Mindlin–Deresiewicz load reversals of up to 1 uN: live where the tangential history is,
+    /// so that released ones are forgotten too.
     fn with_rolls(h: &HistoryColumns, model: &ContactModel) -> HistoryColumns {
         let mut h = h.clone();
-        if matches!(model.rolling, crate::contact::RollingModel::Sds { .. }) {
+        if matches!(model.rolling, crate::contact::RollingModel::Sds { .. })
+            || model.tangential.history().is_some_and(|t| t.micro_slip)
+        {
             h.keep_roll(true);
             for k in 0..h.len() {
                 let mut e = h.get(k);
