@@ -147,8 +147,9 @@ def impact(**options):
     tangential : str, optional
         Tangential law: "mindlin" (the paper's simplified Mindlin with Coulomb friction),
         "mindlin_rescale" (LAMMPS: the history rescaled as the contact shrinks),
-        "mindlin/force", "mindlin_rescale/force" (the history kept as a force) or
-        "frictionless".
+        "mindlin/force", "mindlin_rescale/force" (the history kept as a force),
+        "mindlin_deresiewicz" (micro-slip with Masing's rule, Thornton et al. 2011; not
+        with rolling="sds") or "frictionless".
     tangential_damping : str, optional
         Tangential dashpot: "none" (the paper's law), "x_gammat" (LAMMPS: eta_t = x_gammat
         eta_n; needs damping="tsuji") or "tsuji" (EDEM: eta_t = 2 beta_t sqrt(m* k_t)).
@@ -299,8 +300,9 @@ def drop(sample, beta=None, h0_mm=None, damping=None, dt_fraction=None, threads=
     tangential : str, optional
         Tangential law: "mindlin" (the paper's simplified Mindlin with Coulomb friction),
         "mindlin_rescale" (LAMMPS: the history rescaled as the contact shrinks),
-        "mindlin/force", "mindlin_rescale/force" (the history kept as a force) or
-        "frictionless".
+        "mindlin/force", "mindlin_rescale/force" (the history kept as a force),
+        "mindlin_deresiewicz" (micro-slip with Masing's rule, Thornton et al. 2011; not
+        with rolling="sds") or "frictionless".
     tangential_damping : str, optional
         Tangential dashpot: "none" (the paper's law), "x_gammat" (LAMMPS: eta_t = x_gammat
         eta_n; needs damping="tsuji") or "tsuji" (EDEM: eta_t = 2 beta_t sqrt(m* k_t)).

@@ -10,7 +10,8 @@ use grainfall::io::scenario::Scenario;
 #[derive(Args, Debug, Clone, Default)]
 pub struct ContactArgs {
     /// Tangential law: mindlin (the paper's), mindlin_rescale, mindlin/force,
-    /// mindlin_rescale/force (LAMMPS' variants), frictionless.
+    /// mindlin_rescale/force (LAMMPS' variants), mindlin_deresiewicz (micro-slip with
+    /// Masing's rule, Thornton et al. 2011; not with --rolling sds), frictionless.
     #[arg(long)]
     pub tangential: Option<String>,
     /// Tangential dashpot inside the Coulomb cap: none (the paper's), x_gammat (LAMMPS: eta_t =
