@@ -769,13 +769,16 @@ impl Scenario {
             }
             .with_options(opts);
             if let Err(e) = model.check() {
-                let (key, given) = match &e {
-                    crate::error::Error::Param { field, .. } if field == "rolling" => {
-                        ("physics.rolling", &ph.rolling)
+                if let crate::error::Error::Param { field, allowed, .. } = &e {
+                    if field == "rolling" {
+                        return bad("physics.rolling", &ph.rolling, allowed);
                     }
-                    _ => ("physics.tangential_damping", &ph.tangential_damping),
-                };
-                return bad(key, given, &format!("{e} (with {field})"));
+                }
+                return bad(
+                    "physics.tangential_damping",
+                    &ph.tangential_damping,
+                    &format!("{e} (with {field})"),
+                );
             }
         }
         let pr = &self.preparation;
