@@ -350,6 +350,18 @@ impl ContactModel {
         Ok(())
     }
 
+    /// What the history's second vector (the `roll` columns) holds under this law: the SDS
+    /// rolling displacement (m), Mindlin–Deresiewicz's last load reversal (N), or nothing.
+    pub fn second_history(&self) -> Option<&'static str> {
+        if matches!(self.rolling, RollingModel::Sds { .. }) {
+            Some("sds rolling displacement")
+        } else if self.tangential == TangentialModel::MindlinDeresiewicz {
+            Some("mindlin_deresiewicz load reversal")
+        } else {
+            None
+        }
+    }
+
     /// Whether a step's dissipation needs the end-of-step velocities (a contact dashpot,
     /// tangential damping or rolling resistance: their work is taken with them).
     pub fn needs_end_velocities(&self) -> bool {

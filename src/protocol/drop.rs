@@ -254,8 +254,15 @@ pub fn start_drop(
     let h0 = s.h0_mm * 1e-3;
     lift(&mut sim, h0)?;
     sim.params.model.damping = s.damping;
+    let prepared = sim.params.model.second_history();
     sim.params.model = sim.params.model.with_options(s.contact);
     sim.params.model.check()?;
+    // A rolling displacement is not a load reversal: where the drop's law reads the second
+    // history vector otherwise than the preparation's wrote it, it starts from zero.
+    if prepared != sim.params.model.second_history() {
+        sim.contacts.pair_hist.keep_roll(false);
+        sim.contacts.wall_hist.keep_roll(false);
+    }
     sim.materials[0].friction = s.friction;
     sim.materials[0].rolling_friction = s.rolling_friction;
     sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
