@@ -95,6 +95,7 @@ impl ContactOptions {
                 tangential: TangentialModel::MindlinVariant(MindlinHistory {
                     force: true,
                     rescale: true,
+                    micro_slip: false,
                 }),
                 tangential_damping: TangentialDamping::Tsuji(None),
                 rolling: RollingModel::None,
@@ -335,7 +336,30 @@ impl ContactModel {
                 "none with a frictionless tangential law",
             ));
         }
+        // The Mindlin–Deresiewicz law keeps its last load reversal in the columns of the SDS
+        // rolling spring's displacement (one more history vector for the one law that needs it).
+        if self.tangential == TangentialModel::MindlinDeresiewicz
+            && matches!(self.rolling, RollingModel::Sds { .. })
+        {
+            return Err(Error::param(
+                "rolling",
+                "sds",
+                "none or constant-torque with tangential mindlin_deresiewicz",
+            ));
+        }
         Ok(())
+    }
+
+    /// What the history's second vector (the `roll` columns) holds under this law: the SDS
+    /// rolling displacement (m), Mindlin–Deresiewicz's last load reversal (N), or nothing.
+    pub fn second_history(&self) -> Option<&'static str> {
+        if matches!(self.rolling, RollingModel::Sds { .. }) {
+            Some("sds rolling displacement")
+        } else if self.tangential == TangentialModel::MindlinDeresiewicz {
+            Some("mindlin_deresiewicz load reversal")
+        } else {
+            None
+        }
     }
 
     /// Whether a step's dissipation needs the end-of-step velocities (a contact dashpot,

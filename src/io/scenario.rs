@@ -769,6 +769,11 @@ impl Scenario {
             }
             .with_options(opts);
             if let Err(e) = model.check() {
+                if let crate::error::Error::Param { field, allowed, .. } = &e {
+                    if field == "rolling" {
+                        return bad("physics.rolling", &ph.rolling, allowed);
+                    }
+                }
                 return bad(
                     "physics.tangential_damping",
                     &ph.tangential_damping,
