@@ -196,3 +196,28 @@ fn json_records_the_machine() {
         _ => {}
     }
 }
+
+/// A reader that stops early (`grainfall bench | head -1`) ends the command quietly, as it
+/// ends a Unix tool, instead of a panic printing to the closed pipe.
+#[test]
+fn a_closed_pipe_is_not_a_panic() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args([
+            "bench",
+            "--case",
+            "lattice",
+            "--particles",
+            "200",
+            "--steps",
+            "10",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run grainfall bench");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for grainfall bench");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
