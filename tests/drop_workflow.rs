@@ -186,3 +186,50 @@ fn a_narrow_prism_is_pressed_down_to_the_target_not_left_jammed() {
         rep.top_stress_phase1_kpa
     );
 }
+
+/// A sample prepared with the paper's displacement history and dropped with a force history
+/// (`--tangential mindlin/force`) carries its tangential forces into the drop: each history
+/// is converted with its contact's k_t, F = -k_t xi. After one step the spheres' torques, set
+/// by the tangential forces of the settled packing, differ between the two laws only by that
+/// step's change of k_t, (k_old - k_new) xi, as the release shifts the overlaps (3.5e-4 of the
+/// largest torque here); read as a force unconverted, the displacement (m) left the torques
+/// off by their own size.
+#[test]
+fn a_force_history_drop_reads_a_displacement_history_sample() {
+    use grainfall::contact::tangential::MindlinHistory;
+    use grainfall::contact::TangentialModel;
+    use grainfall::protocol::drop::start_drop;
+    let (sim, _) = prepared();
+    let sc = scenario();
+    let torques = |force: bool| {
+        let mut s = sc.drop_settings().unwrap();
+        if force {
+            s.contact.tangential = TangentialModel::MindlinVariant(MindlinHistory {
+                force: true,
+                rescale: false,
+                micro_slip: false,
+            });
+        }
+        let (mut d, _) = start_drop(sim.clone(), &s, &mut Quiet).unwrap();
+        d.run(1).unwrap();
+        (0..d.particles.len())
+            .map(|i| d.particles.torque.get(i))
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (torques(false), torques(true));
+    let scale = a.iter().map(|t| t.norm()).fold(0.0, f64::max);
+    assert!(
+        scale > 0.0,
+        "no tangential forces in the sample: it tests nothing"
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (*x - *y).norm())
+        .fold(0.0, f64::max);
+    println!("largest torque {scale:.3e} N m, largest difference {worst:.3e}");
+    assert!(
+        worst < 1e-2 * scale,
+        "torques differ by {worst} (largest {scale})"
+    );
+}

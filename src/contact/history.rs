@@ -106,6 +106,25 @@ impl HistoryColumns {
             c.resize(n, 0.0);
         }
     }
+    /// Rewrites each tangential history from a displacement xi (m) to the force it carries,
+    /// F = -k_t xi (N), or back (`to_force` false: xi = -F / k_t), with each contact's k_t of
+    /// its last step, so that a law of the other kind reads the same spring force. A contact
+    /// with no stiffness yet (k_t = 0) carries no force and keeps a zero history.
+    pub fn reinterpret_tangential(&mut self, to_force: bool) {
+        for x in [&mut self.x, &mut self.y, &mut self.z] {
+            for (v, &k) in x.iter_mut().zip(&self.k) {
+                *v = if k > 0.0 {
+                    if to_force {
+                        -k * *v
+                    } else {
+                        -*v / k
+                    }
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
     /// Removes every history (keeping the capacity and whether rolling is kept).
     pub fn clear(&mut self) {
         self.x.clear();

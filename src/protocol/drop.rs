@@ -255,8 +255,20 @@ pub fn start_drop(
     lift(&mut sim, h0)?;
     sim.params.model.damping = s.damping;
     let prepared = sim.params.model.second_history();
+    let force_before = sim.params.model.tangential.history().map(|h| h.force);
     sim.params.model = sim.params.model.with_options(s.contact);
     sim.params.model.check()?;
+    // A sample prepared with a displacement history and dropped with a force history (or the
+    // reverse) carries the same spring forces into the drop, converted with each contact's k_t.
+    if let (Some(a), Some(b)) = (
+        force_before,
+        sim.params.model.tangential.history().map(|h| h.force),
+    ) {
+        if a != b {
+            sim.contacts.pair_hist.reinterpret_tangential(b);
+            sim.contacts.wall_hist.reinterpret_tangential(b);
+        }
+    }
     // A rolling displacement is not a load reversal: where the drop's law reads the second
     // history vector otherwise than the preparation's wrote it, it starts from zero.
     if prepared != sim.params.model.second_history() {
