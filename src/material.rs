@@ -153,6 +153,12 @@ impl Material {
         Ok(self)
     }
 
+    /// The shear modulus G = E / (2 (1 + nu)), Pa, of a Young's modulus `e` (Pa) and Poisson's
+    /// ratio `nu`.
+    pub fn shear_of_young(e: f64, nu: f64) -> f64 {
+        e / (2.0 * (1.0 + nu))
+    }
+
     /// Young's modulus E = 2 G (1 + nu), Pa.
     pub fn young(&self) -> f64 {
         2.0 * self.shear_modulus * (1.0 + self.poisson)
@@ -189,6 +195,43 @@ pub struct PairProps {
     pub rolling_friction: f64,
     /// Tangential over normal stiffness, 4 G*/E* (= 2(1-nu)/(2-nu) for like materials).
     pub kt_over_kn: f64,
+    /// Damping ratio of the pair's contact dashpot, where a [`PairOverride`] sets one (None:
+    /// the contact model's beta).
+    #[serde(default)]
+    pub beta: Option<f64>,
+}
+
+/// An override of the mixed properties of one pair of materials, as LIGGGHTS' per-pair
+/// matrices give them (a scenario's `[[pairs]]` entry, its restitution already turned into the
+/// beta that gives it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairOverride {
+    /// The two materials, by index in the simulation's material table (either order; the
+    /// same index twice for the contacts of one material).
+    pub materials: [u16; 2],
+    /// Friction coefficient of the pair (None: the geometric mean of the two).
+    pub friction: Option<f64>,
+    /// Damping ratio beta of the pair's contact dashpot (None: the contact model's). Only a
+    /// contact dashpot (`tsuji` damping) has a per-pair beta.
+    pub beta: Option<f64>,
+}
+
+impl PairOverride {
+    /// Whether this override is for the pair of materials `a` and `b` (either order).
+    pub fn is_for(&self, a: u16, b: u16) -> bool {
+        self.materials == [a, b] || self.materials == [b, a]
+    }
+
+    /// `p` with this override's friction and beta where it has them.
+    pub fn apply(&self, mut p: PairProps) -> PairProps {
+        if let Some(f) = self.friction {
+            p.friction = f;
+        }
+        if let Some(b) = self.beta {
+            p.beta = Some(b);
+        }
+        p
+    }
 }
 
 impl PairProps {
@@ -216,6 +259,7 @@ impl PairProps {
             friction,
             rolling_friction: 0.0,
             kt_over_kn: 4.0 * g_star / e_star,
+            beta: None,
         }
     }
 

@@ -87,6 +87,7 @@ impl Simulation {
                 model,
                 skin: 0.0,
                 reorder: true,
+                pairs: Vec::new(),
             },
             ledger: EnergyLedger::default(),
             time: 0.0,

@@ -17,15 +17,32 @@ pub enum WallMaterial {
     SameAsParticle,
     /// A rigid wall: E* = E/(1 - nu^2) of the sphere's material.
     Rigid,
+    /// A wall of the simulation's material with this index (a scenario's `wall = "steel"`):
+    /// E*, G* and friction mixed from the sphere's material and the wall's as for two spheres.
+    Material(u16),
 }
 
 impl WallMaterial {
     /// Pair properties of a sphere of material `m` against a wall of this material (a rigid
-    /// wall takes the sphere's friction).
+    /// wall takes the sphere's friction). A wall of a material of the table is taken as the
+    /// sphere's own here: use [`WallMaterial::pair_props_in`] for it.
     pub fn pair_props(self, m: &Material) -> PairProps {
         match self {
-            WallMaterial::SameAsParticle => PairProps::between(m, m),
+            WallMaterial::SameAsParticle | WallMaterial::Material(_) => PairProps::between(m, m),
             WallMaterial::Rigid => PairProps::against_rigid(m, m.friction),
+        }
+    }
+
+    /// Pair properties of a sphere of material `m` against a wall of this material, a
+    /// [`WallMaterial::Material`] looked up in `materials` (the simulation's table; an index
+    /// outside it is taken as the sphere's own material).
+    pub fn pair_props_in(self, m: &Material, materials: &[Material]) -> PairProps {
+        match self {
+            WallMaterial::Material(k) => match materials.get(k as usize) {
+                Some(w) => PairProps::between(m, w),
+                None => PairProps::between(m, m),
+            },
+            other => other.pair_props(m),
         }
     }
 }

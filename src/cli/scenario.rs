@@ -147,10 +147,29 @@ fn summary(sc: &Scenario) -> Result<String> {
     let drop = sc.drop_settings()?;
     let p = &sc.particles;
     let ph = &sc.physics;
+    let table = sc.extended_table()?;
     let smallest = p.radius_mm * (1.0 - p.radius_spread) * 1e-3;
     let smallest_initial = p.initial_radius_mm * (1.0 - p.radius_spread) * 1e-3;
-    let t_r = m.rayleigh_time(smallest);
-    let t_r0 = m.rayleigh_time(smallest_initial);
+    let (t_r, t_r0) = match &table {
+        Some(t) => {
+            let (lo, f) = if t.components.is_empty() {
+                (smallest, p.initial_radius_mm / p.radius_mm)
+            } else {
+                let lo = t
+                    .components
+                    .iter()
+                    .map(|c| 0.5 * c.law.limits().0)
+                    .fold(f64::INFINITY, f64::min);
+                (lo, sc.initial_radius_fraction())
+            };
+            let t_r = t.materials[..t.sphere_materials]
+                .iter()
+                .map(|m| m.rayleigh_time(lo))
+                .fold(f64::INFINITY, f64::min);
+            (t_r, t_r * f)
+        }
+        None => (m.rayleigh_time(smallest), m.rayleigh_time(smallest_initial)),
+    };
     let dt = ph.dt_fraction * t_r;
     let real = |t: f64| sc.real_time(t);
     let c = &sc.container;
@@ -168,24 +187,80 @@ fn summary(sc: &Scenario) -> Result<String> {
             num(m.rolling_friction)
         ),
     ));
+    if let Some(t) = &table {
+        rows.clear();
+        for (k, m) in t.materials.iter().enumerate() {
+            rows.push((
+                if k < t.sphere_materials {
+                    "material"
+                } else {
+                    "wall material"
+                },
+                format!(
+                    "{}: E {} Pa (G {} Pa), nu {}, density {} kg/m^3, friction {}, rolling friction {}",
+                    m.name,
+                    num(m.young()),
+                    num(m.shear_modulus),
+                    num(m.poisson),
+                    num(m.density),
+                    num(m.friction),
+                    num(m.rolling_friction)
+                ),
+            ));
+        }
+        for o in &drop.pairs {
+            let n = |k: u16| t.materials[k as usize].name.clone();
+            rows.push((
+                "pair",
+                format!(
+                    "{}-{}: friction {}, beta {}",
+                    n(o.materials[0]),
+                    n(o.materials[1]),
+                    o.friction.map(num).unwrap_or_else(|| "mixed".into()),
+                    o.beta.map(num).unwrap_or_else(|| "the drop's".into())
+                ),
+            ));
+        }
+    }
     rows.push((
         "walls",
-        match c.wall.as_str() {
-            "rigid" => "rigid".to_string(),
+        match (c.wall.as_str(), sc.wall_material()) {
+            ("rigid", _) => "rigid".to_string(),
+            (_, Some(grainfall::walls::WallMaterial::Material(_))) => {
+                format!("of {} (mixed with each sphere material)", c.wall)
+            }
             _ => "of the spheres' material".to_string(),
         },
     ));
-    rows.push((
-        "spheres",
-        format!(
-            "{} of radius {} mm (spread {}), placed at radius {} mm, seed {}",
-            p.count,
-            num(p.radius_mm),
-            num(p.radius_spread),
-            num(p.initial_radius_mm),
-            p.seed
-        ),
-    ));
+    if let Some(g) = drop.grading.as_ref().filter(|g| !g.components.is_empty()) {
+        let pct = |q| grainfall::psd::requested_mass_percentile(&g.components, q) * 1e3;
+        rows.push((
+            "spheres",
+            format!(
+                "{} in {} size classes or components (fractions by mass): d10 {} mm, d50 {} mm, d90 {} mm by mass; placed at {} of their final radius, seed {}",
+                p.count,
+                g.components.len(),
+                num(pct(0.1)),
+                num(pct(0.5)),
+                num(pct(0.9)),
+                num(sc.initial_radius_fraction()),
+                p.seed
+            ),
+        ));
+        rows.push(("h_f", g.column_rule.clone()));
+    } else {
+        rows.push((
+            "spheres",
+            format!(
+                "{} of radius {} mm (spread {}), placed at radius {} mm, seed {}",
+                p.count,
+                num(p.radius_mm),
+                num(p.radius_spread),
+                num(p.initial_radius_mm),
+                p.seed
+            ),
+        ));
+    }
     rows.push((
         "prism",
         format!(

@@ -194,7 +194,9 @@ impl ContactModel {
         let v_n = c.rel_velocity.dot(n);
         let mut f_n = el.force;
         let mut cn = 0.0;
-        if let Some(d) = self.damping.contact_dashpot() {
+        if let Some(mut d) = self.damping.contact_dashpot() {
+            // A pair of materials may have a beta of its own (`[[pairs]]`).
+            d.beta = c.props.beta.unwrap_or(d.beta);
             cn = d.coefficient(c.m_eff, c.m_particle, el.stiffness);
             f_n = (el.force + cn * v_n).max(0.0);
         }

@@ -2,6 +2,7 @@
 
 pub mod checkpoint;
 pub mod lock;
+pub mod materials;
 pub mod monitors;
 pub mod packing;
 #[cfg(feature = "plots")]

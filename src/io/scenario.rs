@@ -23,8 +23,14 @@ use std::path::Path;
 pub struct Scenario {
     /// A name for reports (e.g. "SA").
     pub name: String,
-    /// The sphere material.
+    /// The sphere material (of files without `[[materials]]`) and the preparation friction.
     pub material: MaterialSection,
+    /// `[[materials]]`: named materials of spheres and walls (default none: `[material]`).
+    #[serde(with = "crate::format::since_v3")]
+    pub materials: Vec<MaterialEntry>,
+    /// `[[pairs]]`: overrides of the mixed properties of pairs of materials (default none).
+    #[serde(with = "crate::format::since_v3")]
+    pub pairs: Vec<PairEntry>,
     /// Sphere count and size.
     pub particles: ParticlesSection,
     /// The prism the sample is prepared in.
@@ -91,6 +97,96 @@ pub struct MaterialSection {
     pub rolling_friction: Option<f64>,
 }
 
+/// A `[[materials]]` entry: a named material of spheres or walls, in SI units. Either a
+/// `preset` (the paper's `aluminium` or `steel`) with overrides, or every property given.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialEntry {
+    /// The name other keys use (`particles.material`, `container.wall`, `[[pairs]]`).
+    pub name: String,
+    /// Start from a built-in material: `aluminium` or `steel` (the paper's, mass-scaled).
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Young's modulus E, Pa (or `shear_modulus_pa`; one of the two).
+    #[serde(default)]
+    pub youngs_modulus_pa: Option<f64>,
+    /// Shear modulus G, Pa (or `youngs_modulus_pa`).
+    #[serde(default)]
+    pub shear_modulus_pa: Option<f64>,
+    /// Poisson's ratio.
+    #[serde(default)]
+    pub poisson: Option<f64>,
+    /// Density as simulated, kg/m^3: the real one with `physics.mass_scaling = 1`, or the
+    /// real one times L with `mass_scaling = L` (the presets are x1000).
+    #[serde(default)]
+    pub density_kg_m3: Option<f64>,
+    /// Coulomb friction coefficient (pairs mix it as the geometric mean).
+    #[serde(default)]
+    pub friction: Option<f64>,
+    /// Rolling friction mu_r (default 0, or the preset's).
+    #[serde(default)]
+    pub rolling_friction: Option<f64>,
+}
+
+/// A `[[pairs]]` entry: the properties of the contacts of two materials, instead of the
+/// mixed ones.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PairEntry {
+    /// The two materials' names (the same name twice for one material's own contacts).
+    pub materials: Vec<String>,
+    /// Friction coefficient of the pair.
+    #[serde(default)]
+    pub friction: Option<f64>,
+    /// Normal restitution of the pair in the drop (needs a contact dashpot, damping tsuji):
+    /// turned into the pair's beta by simulated impacts.
+    #[serde(default)]
+    pub restitution: Option<f64>,
+    /// Damping ratio of the pair's contact dashpot in the drop (or `restitution`).
+    #[serde(default)]
+    pub beta: Option<f64>,
+}
+
+/// A row of `particles.sieve`: a size class of a grading curve (a lab's sieve table).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SieveRow {
+    /// The class's material (default: `particles.material`).
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Smaller sieve size, mm.
+    pub d_min_mm: f64,
+    /// Larger sieve size, mm.
+    pub d_max_mm: f64,
+    /// Fraction of the sample's mass in this class (the rows sum to 1).
+    pub mass_fraction: f64,
+}
+
+/// A row of `particles.blend`: one material's continuous distribution and its share of the
+/// mass, for mixtures.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BlendRow {
+    /// The component's material.
+    pub material: String,
+    /// single, uniform, normal or lognormal.
+    pub distribution: String,
+    /// Median diameter by number, mm (single: the diameter).
+    #[serde(default)]
+    pub d50_mm: Option<f64>,
+    /// normal: standard deviation over d50; lognormal: standard deviation of ln d.
+    #[serde(default)]
+    pub spread: Option<f64>,
+    /// Lower truncation limit, mm.
+    #[serde(default)]
+    pub d_min_mm: Option<f64>,
+    /// Upper truncation limit, mm.
+    #[serde(default)]
+    pub d_max_mm: Option<f64>,
+    /// Fraction of the sample's mass (the rows sum to 1).
+    pub mass_fraction: f64,
+}
+
 /// `[particles]`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -106,6 +202,38 @@ pub struct ParticlesSection {
     pub initial_radius_mm: f64,
     /// Seed of the random placement (default 1).
     pub seed: u64,
+    /// The spheres' material, a `[[materials]]` name or a preset (default: the first
+    /// `[[materials]]` entry, or `[material]` without any).
+    #[serde(with = "crate::format::since_v3")]
+    pub material: Option<String>,
+    /// Size distribution: single, uniform, normal, lognormal (default none: `radius_mm` and
+    /// `radius_spread`).
+    #[serde(with = "crate::format::since_v3")]
+    pub distribution: Option<String>,
+    /// Median diameter by number, mm (single: the diameter).
+    #[serde(with = "crate::format::since_v3")]
+    pub d50_mm: Option<f64>,
+    /// normal: standard deviation over d50; lognormal: standard deviation of ln d.
+    #[serde(with = "crate::format::since_v3")]
+    pub spread: Option<f64>,
+    /// Lower truncation limit, mm (normal: default d50 (1 - 3 spread); lognormal:
+    /// d50 exp(-3 spread); needed by uniform).
+    #[serde(with = "crate::format::since_v3")]
+    pub d_min_mm: Option<f64>,
+    /// Upper truncation limit, mm (default as `d_min_mm`, with +3).
+    #[serde(with = "crate::format::since_v3")]
+    pub d_max_mm: Option<f64>,
+    /// A grading curve: size classes with mass fractions (default none).
+    #[serde(with = "crate::format::since_v3")]
+    pub sieve: Vec<SieveRow>,
+    /// A mixture: one continuous distribution per material, with mass fractions (default
+    /// none).
+    #[serde(with = "crate::format::since_v3")]
+    pub blend: Vec<BlendRow>,
+    /// With a distribution, each sphere is placed at this fraction of its final radius, then
+    /// grows to it (default 0.75, the paper's 3 mm of 4 mm).
+    #[serde(with = "crate::format::since_v3")]
+    pub initial_radius_fraction: Option<f64>,
 }
 
 /// `[container]`: the prism [0, width] x [0, depth] x [0, height].
@@ -118,7 +246,8 @@ pub struct ContainerSection {
     pub depth_mm: f64,
     /// Height of the top wall during preparation, mm (default 154 for SA, 150 for SS).
     pub height_mm: f64,
-    /// Wall material: `same` (the spheres') or `rigid` (default same).
+    /// Wall material: `same` (the spheres'), `rigid`, or a material's name (a
+    /// `[[materials]]` entry or a preset) (default same).
     pub wall: String,
 }
 
@@ -338,6 +467,8 @@ impl Default for Scenario {
         Scenario {
             name: "SA".into(),
             material: MaterialSection::default(),
+            materials: Vec::new(),
+            pairs: Vec::new(),
             particles: ParticlesSection::default(),
             container: ContainerSection::default(),
             physics: PhysicsSection::default(),
@@ -371,6 +502,15 @@ impl Default for ParticlesSection {
             radius_spread: 0.0,
             initial_radius_mm: 3.0,
             seed: 1,
+            material: None,
+            distribution: None,
+            d50_mm: None,
+            spread: None,
+            d_min_mm: None,
+            d_max_mm: None,
+            sieve: Vec::new(),
+            blend: Vec::new(),
+            initial_radius_fraction: None,
         }
     }
 }
@@ -486,7 +626,8 @@ impl Scenario {
         let sc: Scenario = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
         sc.validate().map_err(|e| ScenarioError {
             file: file.into(),
-            line: locate(text, &e.field),
+            line: crate::io::materials::locate_entry(text, &e.field)
+                .or_else(|| locate(text, &e.field)),
             field: e.field.clone(),
             message: e.message.clone(),
         })?;
@@ -544,6 +685,12 @@ impl Scenario {
             return bad("material.friction_preparation", fp, "friction >= 0");
         }
         let _ = mat;
+        // Named materials, pairs and size distributions (None for files without them).
+        let table = if crate::io::materials::is_extended(self) {
+            Some(crate::io::materials::material_table(self)?)
+        } else {
+            None
+        };
         let p = &self.particles;
         if p.count == 0 || p.count > 50_000_000 {
             return bad("particles.count", p.count, "1 ..= 50000000");
@@ -569,7 +716,27 @@ impl Scenario {
             );
         }
         let c = &self.container;
-        let dmax = 2.0 * p.radius_mm * (1.0 + p.radius_spread);
+        let components = table
+            .as_ref()
+            .map(|t| t.components.as_slice())
+            .unwrap_or(&[]);
+        let dmax = if components.is_empty() {
+            2.0 * p.radius_mm * (1.0 + p.radius_spread)
+        } else {
+            components
+                .iter()
+                .map(|c| c.law.limits().1 * 1e3)
+                .fold(0.0, f64::max)
+        };
+        if let Some(f) = p.initial_radius_fraction {
+            if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+                return bad(
+                    "particles.initial_radius_fraction",
+                    f,
+                    "0 < initial/final radius <= 1",
+                );
+            }
+        }
         for (k, v) in [
             ("container.width_mm", c.width_mm),
             ("container.depth_mm", c.depth_mm),
@@ -579,7 +746,7 @@ impl Scenario {
                 return bad(k, v, &format!("wider than one sphere diameter ({dmax} mm)"));
             }
         }
-        if self.wall_material().is_none() {
+        if table.is_none() && self.wall_material().is_none() {
             return Err(Box::new(ValidationError::new(
                 "container.wall",
                 &c.wall,
@@ -588,8 +755,20 @@ impl Scenario {
             )));
         }
         // At the initial radius, random placement fails well before a solid fraction of 0.35.
-        let r0 = p.initial_radius_mm * (1.0 + p.radius_spread);
-        let solid = p.count as f64 * sphere_volume(r0);
+        let (r0, solid) = if components.is_empty() {
+            let r0 = p.initial_radius_mm * (1.0 + p.radius_spread);
+            (r0, p.count as f64 * sphere_volume(r0))
+        } else {
+            // The expected solid volume of the drawn spheres at their initial radii.
+            let f = self.initial_radius_fraction();
+            let n = crate::psd::counts(components, p.count);
+            let v: f64 = components
+                .iter()
+                .zip(&n)
+                .map(|(c, &k)| k as f64 * c.law.mean_d3() * 1e9 * std::f64::consts::PI / 6.0)
+                .sum();
+            (0.5 * dmax * f, v * f * f * f)
+        };
         let free = (c.width_mm - 2.0 * r0) * (c.depth_mm - 2.0 * r0) * (c.height_mm - 2.0 * r0);
         if free <= 0.0 || solid / (c.width_mm * c.depth_mm * c.height_mm) > 0.35 {
             return bad(
@@ -597,8 +776,17 @@ impl Scenario {
                 p.count,
                 &format!(
                     "at most {} spheres of radius {} mm fit the container for random placement (solid fraction 0.35)",
-                    (0.35 * c.width_mm * c.depth_mm * c.height_mm / sphere_volume(r0)) as u64,
-                    p.initial_radius_mm
+                    if components.is_empty() {
+                        (0.35 * c.width_mm * c.depth_mm * c.height_mm / sphere_volume(r0)) as u64
+                    } else {
+                        (0.35 * c.width_mm * c.depth_mm * c.height_mm * p.count as f64 / solid)
+                            as u64
+                    },
+                    if components.is_empty() {
+                        p.initial_radius_mm
+                    } else {
+                        r0
+                    }
                 ),
             );
         }
@@ -910,13 +1098,75 @@ impl Scenario {
         Ok(mat)
     }
 
-    /// The wall material keyword, parsed.
+    /// The wall material keyword, parsed (a material's name gives its index in
+    /// [`Scenario::material_table`]).
     pub fn wall_material(&self) -> Option<WallMaterial> {
         match self.container.wall.as_str() {
             "same" => Some(WallMaterial::SameAsParticle),
             "rigid" => Some(WallMaterial::Rigid),
-            _ => None,
+            _ => crate::io::materials::material_table(self)
+                .ok()
+                .map(|t| t.wall),
         }
+    }
+
+    /// The resolved materials, wall, pairs and size distribution (see
+    /// [`crate::io::materials`]).
+    pub fn material_table(
+        &self,
+    ) -> Result<crate::io::materials::MaterialTable, Box<ValidationError>> {
+        crate::io::materials::material_table(self)
+    }
+
+    /// The resolved table of a scenario that uses named materials, pairs or a distribution
+    /// (None for one that does not: it runs exactly as before they existed).
+    pub fn extended_table(&self) -> crate::Result<Option<crate::io::materials::MaterialTable>> {
+        if crate::io::materials::is_extended(self) {
+            Ok(Some(self.material_table()?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The drop's pair overrides of `t`, each restitution turned into the beta of the drop's
+    /// damping model that gives it: bisection on simulated normal impacts of the pair's two
+    /// materials ([`crate::protocol::impact::beta_for_restitution`]). With a contact dashpot
+    /// on the reduced mass, Hertz contacts have a restitution that depends on beta alone, so
+    /// this beta holds at every speed and size.
+    pub fn pair_overrides(
+        &self,
+        t: &crate::io::materials::MaterialTable,
+    ) -> crate::Result<Vec<crate::material::PairOverride>> {
+        use crate::protocol::impact::{beta_for_restitution, ImpactSpec, Target};
+        let mut out = Vec::new();
+        for (o, e) in &t.pairs {
+            let mut o = o.clone();
+            if let Some(e) = e {
+                let a = t.materials[o.materials[0] as usize].clone();
+                let b = t.materials[o.materials[1] as usize].clone();
+                let mut spec = ImpactSpec::new(a, Target::Sphere, 0.1, 0.0)?;
+                spec.damping = self.damping(0.0)?;
+                spec.target_material = Some(b);
+                spec.radius = 0.5 * self.drop_settings_diameter(t);
+                o.beta = Some(beta_for_restitution(&spec, *e)?.0);
+            }
+            out.push(o);
+        }
+        Ok(out)
+    }
+
+    /// The nominal diameter of `t`'s spheres, m: the requested mass-median, or `radius_mm`'s.
+    fn drop_settings_diameter(&self, t: &crate::io::materials::MaterialTable) -> f64 {
+        if t.components.is_empty() {
+            2.0 * self.particles.radius_mm * 1e-3
+        } else {
+            crate::psd::requested_mass_percentile(&t.components, 0.5)
+        }
+    }
+
+    /// Placement radius over final radius of a distribution's spheres (default 0.75).
+    pub fn initial_radius_fraction(&self) -> f64 {
+        self.particles.initial_radius_fraction.unwrap_or(0.75)
     }
 
     /// The contact sub-models of `[physics]` (tangential law, tangential dashpot, rolling
@@ -984,18 +1234,58 @@ impl Scenario {
     pub fn preparation_settings(&self) -> crate::Result<PreparationSettings> {
         self.validate()?;
         let (p, pr) = (&self.particles, &self.preparation);
+        let table = self.extended_table()?;
+        let (material, more_materials, wall, pairs) = match &table {
+            Some(t) => (
+                t.materials[0].clone(),
+                t.materials[1..].to_vec(),
+                t.wall,
+                // A pair's beta is the drop's; its friction holds from phase 2 on.
+                t.pairs
+                    .iter()
+                    .map(|(o, _)| crate::material::PairOverride {
+                        beta: None,
+                        ..o.clone()
+                    })
+                    .collect(),
+            ),
+            None => (
+                self.material()?,
+                Vec::new(),
+                self.wall_material().unwrap_or_default(),
+                Vec::new(),
+            ),
+        };
+        let components = table
+            .as_ref()
+            .map(|t| t.components.as_slice())
+            .unwrap_or(&[]);
+        let (spheres, radius, initial_radius) = if components.is_empty() {
+            (None, p.radius_mm * 1e-3, p.initial_radius_mm * 1e-3)
+        } else {
+            let drawn = crate::psd::draw(components, p.count, p.seed);
+            let r = 0.5 * crate::psd::requested_mass_percentile(components, 0.5);
+            (
+                Some(drawn.into_iter().map(|(d, k)| (0.5 * d, k)).collect()),
+                r,
+                r * self.initial_radius_fraction(),
+            )
+        };
         Ok(PreparationSettings {
             run: self.run_settings(),
             prism: self.prism(),
-            material: self.material()?,
+            material,
             friction_preparation: self.material.friction_preparation,
+            more_materials,
+            spheres,
+            pairs,
             damping: self.damping_preparation()?,
             contact: self.contact_options()?,
-            wall: self.wall_material().unwrap_or_default(),
+            wall,
             count: p.count,
-            radius: p.radius_mm * 1e-3,
+            radius,
             radius_spread: p.radius_spread,
-            initial_radius: p.initial_radius_mm * 1e-3,
+            initial_radius,
             seed: p.seed,
             skin_fraction: self.physics.skin_fraction,
             ratio_target: pr.ratio_target,
@@ -1014,13 +1304,70 @@ impl Scenario {
     pub fn drop_settings(&self) -> crate::Result<DropSettings> {
         self.validate()?;
         let d = &self.drop;
+        let table = self.extended_table()?;
+        let first = match &table {
+            Some(t) => t.materials[0].clone(),
+            None => self.material()?,
+        };
+        let mut diameter = 2.0 * self.particles.radius_mm * 1e-3;
+        let grading = match &table {
+            Some(t) => {
+                let (rule, bounds) = if t.components.is_empty() {
+                    (
+                        format!(
+                            "columns of one diameter, {} mm",
+                            2.0 * self.particles.radius_mm
+                        ),
+                        Vec::new(),
+                    )
+                } else {
+                    // h_f's columns are as wide as the mass-median diameter: the size most
+                    // of the sample's mass is near (d90 columns would average the surface
+                    // over more spheres but miss its dips).
+                    let pct = |q| crate::psd::requested_mass_percentile(&t.components, q);
+                    diameter = pct(0.5);
+                    let mut bounds: Vec<f64> = if self.particles.sieve.is_empty() {
+                        vec![pct(0.1), diameter, pct(0.9)]
+                    } else {
+                        let mut b: Vec<f64> =
+                            t.components.iter().map(|c| c.law.limits().1).collect();
+                        b.sort_by(f64::total_cmp);
+                        b.dedup();
+                        b.pop();
+                        b
+                    };
+                    bounds.dedup();
+                    (
+                        format!(
+                            "columns of d50 by mass, {:.3} mm (the requested grading's)",
+                            diameter * 1e3
+                        ),
+                        bounds,
+                    )
+                };
+                Some(crate::protocol::drop::GradingSettings {
+                    components: t.components.clone(),
+                    names: t.names(),
+                    column_rule: rule,
+                    class_bounds: bounds,
+                })
+            }
+            None => None,
+        };
+        let (more_materials, pairs) = match &table {
+            Some(t) => (t.materials[1..].to_vec(), self.pair_overrides(t)?),
+            None => (Vec::new(), Vec::new()),
+        };
         Ok(DropSettings {
             run: self.run_settings(),
             name: self.name.clone(),
             prism: self.prism(),
-            diameter: 2.0 * self.particles.radius_mm * 1e-3,
-            friction: self.material()?.friction,
-            rolling_friction: self.material()?.rolling_friction,
+            diameter,
+            friction: first.friction,
+            rolling_friction: first.rolling_friction,
+            more_materials,
+            pairs,
+            grading,
             contact: self.contact_options()?,
             damping: self.damping(self.physics.beta)?,
             damping_name: self.physics.damping.clone(),

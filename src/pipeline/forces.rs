@@ -201,6 +201,8 @@ pub(super) struct PairCtx {
     friction: *const f64,
     kt_over_kn: *const f64,
     rolling_friction: *const f64,
+    /// 2 beta of each pair's contact dashpot (0 without one).
+    two_beta: *const f64,
     law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
@@ -282,14 +284,18 @@ pub(super) struct WallCtx {
     wall_vel: [*const f64; 3],
     /// 1 for an active wall, 0 for one switched off.
     active: *const f64,
-    /// Row of the wall's material in the wall property columns (0: the sphere's own, 1: rigid).
+    /// Row of the wall's material in the wall property columns (0: the sphere's own, 1: rigid,
+    /// 2 + k: material k).
     wall_mat: *const u32,
+    /// Wall rows per sphere material.
+    wall_stride: u32,
     /// Whether every sphere–wall pair has the properties of row 0 (one material, walls alike).
     uniform: bool,
     e_star: *const f64,
     friction: *const f64,
     kt_over_kn: *const f64,
     rolling_friction: *const f64,
+    two_beta: *const f64,
     law: LawCtx,
 }
 
@@ -369,6 +375,8 @@ struct Geometry<S: Lanes, R: RollIn<S>> {
     e_star: V<S>,
     friction: V<S>,
     kt_over_kn: V<S>,
+    /// 2 beta of the contact dashpot (unused without one).
+    two_beta: V<S>,
     /// What rolling resistance reads.
     roll: R,
 }
@@ -498,12 +506,13 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
         let ib = V::<S>(S::gather(c.s.inertia, jj));
         (wa - wb, ia * ib / (ia + ib))
     };
-    let (e_star, friction, kt_over_kn, mu_r) = if c.nmat == 1 {
+    let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.nmat == 1 {
         (
             V::<S>::splat(*c.e_star),
             V::<S>::splat(*c.friction),
             V::<S>::splat(*c.kt_over_kn),
             V::<S>::splat(*c.rolling_friction),
+            V::<S>::splat(*c.two_beta),
         )
     } else {
         // Several materials: the pair's row of the property table, looked up lane by lane.
@@ -520,6 +529,11 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
             V(S::gather(c.kt_over_kn, row)),
             if R::ON {
                 V(S::gather(c.rolling_friction, row))
+            } else {
+                zero
+            },
+            if c.law.dashpot.is_some() {
+                V(S::gather(c.two_beta, row))
             } else {
                 zero
             },
@@ -549,6 +563,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
         e_star,
         friction,
         kt_over_kn,
+        two_beta,
         roll,
     })
 }
@@ -639,6 +654,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         e_star,
         friction,
         kt_over_kn,
+        two_beta,
         roll: roll_in,
     } = g;
     // 2. normal elastic force and stiffness.
@@ -656,8 +672,8 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
     let v_n = rel.dot(n);
     let mut f_n = f_el;
     let mut cn = zero;
-    if let Some((two_beta, _)) = c.dashpot {
-        cn = V::splat(two_beta) * (m_dash * k_n).sqrt();
+    if c.dashpot.is_some() {
+        cn = two_beta * (m_dash * k_n).sqrt();
         f_n = (f_el + cn * v_n).max(zero);
     }
     let mut force = n.scale(-f_n);
@@ -1203,6 +1219,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         friction: tables.friction.as_ptr(),
         kt_over_kn: tables.kt_over_kn.as_ptr(),
         rolling_friction: tables.rolling_friction.as_ptr(),
+        two_beta: tables.two_beta.as_ptr(),
         law: LawCtx {
             hist: [
                 hist.x.as_mut_ptr(),
@@ -1300,18 +1317,19 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let wv = gather3::<S>(c.wall_vel, ww);
     let rel = (va - wv) + wa.scale(li).cross(n);
     let m = V::<S>(S::gather(c.s.mass, ii));
-    let (e_star, friction, kt_over_kn, mu_r) = if c.uniform {
+    let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.uniform {
         (
             V::<S>::splat(*c.e_star),
             V::<S>::splat(*c.friction),
             V::<S>::splat(*c.kt_over_kn),
             V::<S>::splat(*c.rolling_friction),
+            V::<S>::splat(*c.two_beta),
         )
     } else {
         let mut row = [0u32; 8];
         for (l, r) in row.iter_mut().enumerate().take(S::N) {
             let a = *c.s.material.add(*c.wp.add(k + l) as usize) as u32;
-            *r = 2 * a + *c.wall_mat.add(*c.ww.add(k + l) as usize);
+            *r = a * c.wall_stride + *c.wall_mat.add(*c.ww.add(k + l) as usize);
         }
         let row = S::load_idx(row.as_ptr());
         (
@@ -1320,6 +1338,11 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
             V(S::gather(c.kt_over_kn, row)),
             if c.law.rolling {
                 V(S::gather(c.rolling_friction, row))
+            } else {
+                zero
+            },
+            if c.law.dashpot.is_some() {
+                V(S::gather(c.two_beta, row))
             } else {
                 zero
             },
@@ -1344,6 +1367,7 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
                 e_star,
                 friction,
                 kt_over_kn,
+                two_beta,
                 roll: $roll,
             }
         };
@@ -1443,12 +1467,14 @@ pub(super) fn wall_job<'a>(
         wall_vel: [w.vel[0].as_ptr(), w.vel[1].as_ptr(), w.vel[2].as_ptr()],
         active: w.active.as_ptr(),
         wall_mat: w.material.as_ptr(),
+        wall_stride: tables.wall_stride() as u32,
         uniform,
-        // SAFETY (of the offsets): the wall columns have 2 rows per material.
+        // SAFETY (of the offsets): the wall columns have 2 + n rows per material.
         e_star: unsafe { tables.wall_e_star.as_ptr().add(row0) },
         friction: unsafe { tables.wall_friction.as_ptr().add(row0) },
         kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
         rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
+        two_beta: unsafe { tables.wall_two_beta.as_ptr().add(row0) },
         law: LawCtx {
             hist: [
                 hist.x.as_mut_ptr(),
@@ -1464,7 +1490,14 @@ pub(super) fn wall_job<'a>(
         }
         .with_outputs(outputs),
     };
-    assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);
+    assert!(tables.wall_e_star.len() == tables.wall_stride() * nmat || n == 0);
+    assert!(
+        scratch
+            .material
+            .iter()
+            .all(|&r| (r as usize) < tables.wall_stride())
+            || n == 0
+    );
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
     ContactJob {
@@ -1805,7 +1838,7 @@ mod tests {
         let pj: Vec<u32> = (1..n as u32).collect();
         let model = ContactModel::default();
         let mut tables = PropTables::default();
-        tables.refresh(std::slice::from_ref(&al));
+        tables.refresh(std::slice::from_ref(&al), &[], None);
         for path in SimdPath::all_supported() {
             let mut hist = HistoryColumns::default();
             for _ in 0..pi.len() {
@@ -1925,7 +1958,11 @@ mod tests {
         for (damping, model) in test_models() {
             let hist0 = with_rolls(&hist0, &model);
             let mut tables = PropTables::default();
-            tables.refresh(std::slice::from_ref(&al));
+            tables.refresh(
+                std::slice::from_ref(&al),
+                &[],
+                model.damping.contact_dashpot().map(|d| d.beta),
+            );
             let props = PairProps::between(&al, &al);
             // The reference, pair by pair.
             let (want, want_hist, want_acc) = reference_pass(pi.len(), &hist0, |k, h, acc| {
@@ -2014,6 +2051,17 @@ mod tests {
             );
             let mut moving = Wall::new("moving", Vec3::new(0.0, 0.02, 0.0), -Vec3::Y).unwrap();
             moving.velocity = Vec3::new(0.01, -0.3, 0.02);
+            // With two materials, a wall of the second material with a pair override
+            // (`[[pairs]]` friction and beta) for the spheres of the first.
+            let mut pairs = Vec::new();
+            if nmat == 2 {
+                moving.material = WallMaterial::Material(1);
+                pairs.push(crate::material::PairOverride {
+                    materials: [0, 1],
+                    friction: Some(0.4),
+                    beta: Some(0.25),
+                });
+            }
             walls.add(moving);
             let mut off = Wall::new("off", Vec3::new(0.0, 0.0, 0.0), Vec3::X).unwrap();
             off.active = false;
@@ -2051,8 +2099,12 @@ mod tests {
             let hist0 = random_histories(&mut rng, wp.len());
             let dt = 2.7e-5;
             let mut tables = PropTables::default();
-            tables.refresh(&mats[..nmat]);
             for (damping, model) in test_models() {
+                tables.refresh(
+                    &mats[..nmat],
+                    &pairs,
+                    model.damping.contact_dashpot().map(|d| d.beta),
+                );
                 let hist0 = with_rolls(&hist0, &model);
                 let (want, want_hist, want_acc) = reference_pass(wp.len(), &hist0, |k, h, acc| {
                     let (i, w) = (wp[k] as usize, ww[k] as usize);

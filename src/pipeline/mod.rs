@@ -34,7 +34,7 @@ pub use forces::pair_force_reference;
 pub use simd::SimdPath;
 
 use crate::contact::{ContactModel, ContactSet};
-use crate::material::{Material, PairProps};
+use crate::material::{Material, PairOverride, PairProps};
 use crate::math::Vec3;
 use crate::neighbor::CellGrid;
 use crate::particles::ParticleSet;
@@ -63,6 +63,10 @@ pub struct StepParams {
     /// A speed setting, not state: it is not stored in sample files and is on after a load.
     #[serde(skip, default = "default_reorder")]
     pub reorder: bool,
+    /// Overrides of the mixed properties of pairs of materials (a scenario's `[[pairs]]`;
+    /// default none).
+    #[serde(default, with = "crate::format::since_v3")]
+    pub pairs: Vec<PairOverride>,
 }
 
 fn default_reorder() -> bool {
@@ -102,68 +106,111 @@ pub struct ContactForce {
     pub damping: f64,
 }
 
-/// Pair property tables: sphere pairs as columns (e_star, friction, kt_over_kn, row a * n + b)
-/// for the batched kernel, and sphere–wall pairs. Rebuilt only when the materials change.
+/// Pair property tables: sphere pairs as columns (e_star, friction, kt_over_kn, 2 beta of the
+/// contact dashpot; row a * n + b) for the batched kernel, and sphere–wall pairs. Rebuilt only
+/// when the materials, the pair overrides or the dashpot's beta change.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PropTables {
     n: usize,
     materials: Vec<Material>,
+    pairs: Vec<PairOverride>,
+    beta: Option<f64>,
     e_star: Vec<f64>,
     friction: Vec<f64>,
     kt_over_kn: Vec<f64>,
     rolling_friction: Vec<f64>,
-    walls: Vec<[PairProps; 2]>,
-    /// Sphere–wall pairs as columns for the batched kernel: row 2 a + [`PropTables::wall_row`].
+    two_beta: Vec<f64>,
+    walls: Vec<Vec<PairProps>>,
+    /// Sphere–wall pairs as columns for the batched kernel: row a * (2 + n) +
+    /// [`PropTables::wall_row`].
     wall_e_star: Vec<f64>,
     wall_friction: Vec<f64>,
     wall_kt_over_kn: Vec<f64>,
     wall_rolling_friction: Vec<f64>,
+    wall_two_beta: Vec<f64>,
 }
 
 impl PropTables {
-    fn refresh(&mut self, materials: &[Material]) {
-        if self.n == materials.len() && self.materials == materials {
+    /// Rebuilds the tables for `materials`, the pair overrides `pairs` and the contact
+    /// dashpot's beta (None without a dashpot), if any of them changed.
+    fn refresh(&mut self, materials: &[Material], pairs: &[PairOverride], beta: Option<f64>) {
+        if self.n == materials.len()
+            && self.materials == materials
+            && self.pairs == pairs
+            && self.beta == beta
+        {
             return;
         }
         self.n = materials.len();
         self.materials = materials.to_vec();
-        self.e_star.clear();
-        self.friction.clear();
-        self.kt_over_kn.clear();
-        self.rolling_friction.clear();
+        self.pairs = pairs.to_vec();
+        self.beta = beta;
+        for c in [
+            &mut self.e_star,
+            &mut self.friction,
+            &mut self.kt_over_kn,
+            &mut self.rolling_friction,
+            &mut self.two_beta,
+            &mut self.wall_e_star,
+            &mut self.wall_friction,
+            &mut self.wall_kt_over_kn,
+            &mut self.wall_rolling_friction,
+            &mut self.wall_two_beta,
+        ] {
+            c.clear();
+        }
         self.walls.clear();
-        self.wall_e_star.clear();
-        self.wall_friction.clear();
-        self.wall_kt_over_kn.clear();
-        self.wall_rolling_friction.clear();
-        for a in materials {
-            for b in materials {
-                let p = PairProps::between(a, b);
+        let overridden = |a: usize, b: usize, p: PairProps| {
+            pairs
+                .iter()
+                .filter(|o| o.is_for(a as u16, b as u16))
+                .fold(p, |p, o| o.apply(p))
+        };
+        // The dashpot's 2 beta as the kernel has always formed it (2.0 * beta), so that a
+        // table without overrides gives the bits of the one-beta law.
+        let two_beta = |p: &PairProps| match beta {
+            Some(b) => 2.0 * p.beta.unwrap_or(b),
+            None => 0.0,
+        };
+        for (ia, a) in materials.iter().enumerate() {
+            for (ib, b) in materials.iter().enumerate() {
+                let p = overridden(ia, ib, PairProps::between(a, b));
                 self.e_star.push(p.e_star);
                 self.friction.push(p.friction);
                 self.kt_over_kn.push(p.kt_over_kn);
                 self.rolling_friction.push(p.rolling_friction);
+                self.two_beta.push(two_beta(&p));
             }
-            let w = [
+            let mut w = vec![
                 PairProps::between(a, a),
                 PairProps::against_rigid(a, a.friction),
             ];
+            for (ib, b) in materials.iter().enumerate() {
+                w.push(overridden(ia, ib, PairProps::between(a, b)));
+            }
             for p in &w {
                 self.wall_e_star.push(p.e_star);
                 self.wall_friction.push(p.friction);
                 self.wall_kt_over_kn.push(p.kt_over_kn);
                 self.wall_rolling_friction.push(p.rolling_friction);
+                self.wall_two_beta.push(two_beta(p));
             }
             self.walls.push(w);
         }
     }
-    /// Row of a wall material in each material's pair of wall rows.
+    /// Row of a wall material in each material's wall rows (of which there are 2 + n).
     #[inline(always)]
     fn wall_row(m: WallMaterial) -> usize {
         match m {
             WallMaterial::SameAsParticle => 0,
             WallMaterial::Rigid => 1,
+            WallMaterial::Material(k) => 2 + k as usize,
         }
+    }
+    /// Wall rows per sphere material: the sphere's own, rigid, then each material's.
+    #[inline(always)]
+    fn wall_stride(&self) -> usize {
+        2 + self.n
     }
     #[cfg(test)]
     fn wall(&self, a: u16, m: WallMaterial) -> &PairProps {
@@ -763,7 +810,11 @@ impl Pipeline {
         if !self.adj_valid {
             self.build_adjacency(n, contacts);
         }
-        self.tables.refresh(materials);
+        self.tables.refresh(
+            materials,
+            &params.pairs,
+            params.model.damping.contact_dashpot().map(|d| d.beta),
+        );
         let model = &params.model;
         let path = self.path();
         // In a dilute state most listed pairs are apart; the kernel then marks the spheres

@@ -33,6 +33,14 @@ pub struct DropSettings {
     pub friction: f64,
     /// Sphere rolling friction in the drop (for a rolling resistance model).
     pub rolling_friction: f64,
+    /// The materials after the first (index 1 on) with their friction and rolling friction
+    /// in the drop (empty: one material).
+    pub more_materials: Vec<crate::material::Material>,
+    /// Overrides of pairs of materials in the drop (friction, beta).
+    pub pairs: Vec<crate::material::PairOverride>,
+    /// The sample's size distribution and how h_f's columns are sized, for the summary
+    /// (None: one nominal diameter, as the paper's samples).
+    pub grading: Option<GradingSettings>,
     /// The drop's tangential law, tangential dashpot and rolling resistance.
     pub contact: crate::contact::ContactOptions,
     /// The damping model of the drop.
@@ -60,6 +68,101 @@ pub struct DropSettings {
     pub series_every_steps: u64,
     /// Real-equivalent seconds between interval snapshots (0: none).
     pub vtk_every_real_s: f64,
+}
+
+/// A polydisperse or mixed sample's report settings: its requested distribution and the
+/// column rule of h_f.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GradingSettings {
+    /// The requested components (empty: one size).
+    pub components: Vec<crate::psd::Component>,
+    /// The materials' names, by index.
+    pub names: Vec<String>,
+    /// The rule, in words (e.g. "columns of d50 by mass = 2.61 mm").
+    pub column_rule: String,
+    /// Size classes of the segregation report, m (bounds between classes).
+    pub class_bounds: Vec<f64>,
+}
+
+/// Mean height of one group of spheres (a material, or a size class) before and after the
+/// drop: segregation shows as groups whose mean heights move apart.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SegregationRow {
+    /// The group: `material NAME` or `d A-B mm`.
+    pub group: String,
+    /// Spheres in the group.
+    pub count: usize,
+    /// Mean height of the group's centres above the sample's floor before the drop, mm.
+    pub mean_height_before_mm: f64,
+    /// Mean height above the real floor after the drop, mm.
+    pub mean_height_after_mm: f64,
+    /// The same over the sample's mean height before and after (1: no segregation).
+    pub relative_before: f64,
+    /// After the drop, over the whole sample's mean height.
+    pub relative_after: f64,
+}
+
+/// The materials and size distribution of a drop's sample (in its summary).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SampleReport {
+    /// How h_f's columns are sized.
+    pub column_rule: String,
+    /// The drawn distribution against the requested one (None: one size).
+    pub grading: Option<crate::psd::GradingReport>,
+    /// Mean heights of each material and size class before and after the drop.
+    pub segregation: Vec<SegregationRow>,
+}
+
+/// (group, count, mean height m) of each material and size class of `sim`'s spheres, heights
+/// above `floor_z` (m).
+pub fn group_heights(
+    sim: &Simulation,
+    g: &GradingSettings,
+    floor_z: f64,
+) -> Vec<(String, usize, f64)> {
+    let ps = &sim.particles;
+    let mut groups: Vec<(String, usize, f64)> = Vec::new();
+    let mut add = |name: String, z: f64| match groups.iter_mut().find(|x| x.0 == name) {
+        Some(x) => {
+            x.1 += 1;
+            x.2 += z;
+        }
+        None => groups.push((name, 1, z)),
+    };
+    // Groups in a fixed order (materials by index, classes by size) whatever the slots' order.
+    let mut order: Vec<usize> = (0..ps.len()).collect();
+    order.sort_by_key(|&i| ps.id[i]);
+    for &i in &order {
+        let z = ps.pos(i).z - floor_z;
+        if g.names.len() > 1 {
+            let name = g
+                .names
+                .get(ps.material[i] as usize)
+                .cloned()
+                .unwrap_or_default();
+            add(format!("material {name}"), z);
+        }
+        let d = 2.0 * ps.radius[i];
+        let k = g.class_bounds.iter().filter(|&&b| d > b).count();
+        let lo = if k == 0 {
+            None
+        } else {
+            Some(g.class_bounds[k - 1])
+        };
+        let hi = g.class_bounds.get(k).copied();
+        let label = match (lo, hi) {
+            (None, Some(h)) => format!("d <= {:.3} mm", h * 1e3),
+            (Some(l), None) => format!("d > {:.3} mm", l * 1e3),
+            (Some(l), Some(h)) => format!("d {:.3}-{:.3} mm", l * 1e3, h * 1e3),
+            (None, None) => "all".into(),
+        };
+        add(label, z);
+    }
+    groups.sort_by(|a, b| a.0.cmp(&b.0));
+    groups
+        .into_iter()
+        .map(|(n, c, z)| (n, c, z / c as f64))
+        .collect()
 }
 
 /// The drop protocol's types, for its monitors.
@@ -162,6 +265,10 @@ pub struct DropResult {
     pub hit_max_time: bool,
     /// Wall-clock time of the drop, s.
     pub wall_clock_s: f64,
+    /// A polydisperse or mixed sample's distribution, column rule and segregation (None for
+    /// one size and one material).
+    #[serde(default)]
+    pub sample: Option<SampleReport>,
 }
 
 /// Phase 3: lifts the whole sample by `h0` (m) with its floor, which becomes the support
@@ -231,6 +338,10 @@ pub struct DropState {
     pub dt_range_s: (f64, f64),
     /// The first step's dt, s (sets the snapshot interval in steps).
     pub dt_start_s: f64,
+    /// Mean heights of the groups of [`group_heights`] before the drop (empty without a
+    /// grading).
+    #[serde(default, with = "crate::format::since_v3")]
+    pub heights_before: Vec<(String, usize, f64)>,
 }
 
 /// Runs the drop of `sim` (a prepared sample at rest in its prism, from
@@ -252,12 +363,28 @@ pub fn start_drop(
     monitor: &mut dyn Monitor<DropTest>,
 ) -> Result<(Simulation, DropState)> {
     let h0 = s.h0_mm * 1e-3;
+    let heights_before = match &s.grading {
+        Some(g) => group_heights(&sim, g, 0.0),
+        None => Vec::new(),
+    };
     lift(&mut sim, h0)?;
     sim.params.model.damping = s.damping;
     sim.params.model = sim.params.model.with_options(s.contact);
     sim.params.model.check()?;
     sim.materials[0].friction = s.friction;
     sim.materials[0].rolling_friction = s.rolling_friction;
+    for (k, more) in s.more_materials.iter().enumerate() {
+        let m = sim.materials.get_mut(k + 1).ok_or_else(|| {
+            Error::Other(format!(
+                "drop: the sample has {} materials, the scenario {}",
+                k + 1,
+                s.more_materials.len() + 1
+            ))
+        })?;
+        m.friction = more.friction;
+        m.rolling_friction = more.rolling_friction;
+    }
+    sim.params.pairs = s.pairs.clone();
     sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
     set_dt(&mut sim, &s.run)?;
     let support = sim.walls.index("support").expect("lift adds it");
@@ -286,6 +413,7 @@ pub fn start_drop(
         adaptive_max_fraction,
         dt_range_s: (dt, dt),
         dt_start_s: dt,
+        heights_before,
     };
     guard_of(&s.run).check(&sim)?;
     monitor.snapshot("start", &sim);
@@ -496,7 +624,62 @@ pub fn continue_drop(
         reached_target: reached,
         hit_max_time: !reached,
         wall_clock_s: wall_before + started.elapsed().as_secs_f64(),
+        sample: s
+            .grading
+            .as_ref()
+            .map(|g| sample_report(&sim, g, &st.heights_before)),
     };
     monitor.finished(&sim, &result)?;
     Ok((sim, result))
+}
+
+/// The sample report of a finished drop: the drawn grading against the requested one, the
+/// column rule, and the groups' mean heights before (`before`) and now.
+fn sample_report(
+    sim: &Simulation,
+    g: &GradingSettings,
+    before: &[(String, usize, f64)],
+) -> SampleReport {
+    let after = group_heights(sim, g, 0.0);
+    let mean = |rows: &[(String, usize, f64)]| {
+        // Every sphere is in one size class: the classes' rows give the sample's mean.
+        let (n, z) = rows
+            .iter()
+            .filter(|r| !r.0.starts_with("material"))
+            .fold((0usize, 0.0), |(n, z), r| (n + r.1, z + r.2 * r.1 as f64));
+        z / n.max(1) as f64
+    };
+    let (mb, ma) = (mean(before), mean(&after));
+    let segregation = after
+        .iter()
+        .map(|(name, n, za)| {
+            let zb = before
+                .iter()
+                .find(|b| &b.0 == name)
+                .map(|b| b.2)
+                .unwrap_or(f64::NAN);
+            SegregationRow {
+                group: name.clone(),
+                count: *n,
+                mean_height_before_mm: zb * 1e3,
+                mean_height_after_mm: za * 1e3,
+                relative_before: zb / mb,
+                relative_after: za / ma,
+            }
+        })
+        .collect();
+    let grading = (!g.components.is_empty()).then(|| {
+        let ps = &sim.particles;
+        let mut drawn: Vec<(u32, f64, u16)> = (0..ps.len())
+            .map(|i| (ps.id[i], 2.0 * ps.radius[i], ps.material[i]))
+            .collect();
+        drawn.sort_by_key(|x| x.0);
+        let drawn: Vec<(f64, u16)> = drawn.into_iter().map(|x| (x.1, x.2)).collect();
+        crate::psd::GradingReport::of(&g.components, &drawn, &g.names)
+    });
+    SampleReport {
+        column_rule: g.column_rule.clone(),
+        grading,
+        segregation,
+    }
 }

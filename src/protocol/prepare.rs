@@ -39,6 +39,15 @@ pub struct PreparationSettings {
     pub material: Material,
     /// Friction during phase 1 (growth and the first equilibria).
     pub friction_preparation: f64,
+    /// The material table after `material` (index 0): a mixture's other sphere materials and
+    /// a wall material of its own, with the friction of phase 2 on (empty: one material).
+    pub more_materials: Vec<Material>,
+    /// The spheres' final radii (m) and material indices, drawn from a size distribution
+    /// (None: `count` radii from `radius` and `radius_spread`).
+    pub spheres: Option<Vec<(f64, u16)>>,
+    /// Overrides of pairs of materials from phase 2 on (their friction: a pair's beta is
+    /// the drop's).
+    pub pairs: Vec<crate::material::PairOverride>,
     /// The damping model during the preparation.
     pub damping: DampingModel,
     /// The tangential law, tangential dashpot and rolling resistance.
@@ -136,6 +145,11 @@ pub fn place(s: &PreparationSettings) -> Result<Simulation> {
     model.check()?;
     let mut sim = Simulation::new(model, Vec3::ZERO);
     let m = sim.add_material(mat)?;
+    for more in &s.more_materials {
+        let mut more = more.clone();
+        more.friction = s.friction_preparation;
+        sim.add_material(more)?;
+    }
     let (w, d, h) = (s.prism.width, s.prism.depth, s.prism.height);
     sim.walls.add_box(Vec3::ZERO, Vec3::new(w, d, h))?;
     for wl in sim.walls.walls.iter_mut() {
@@ -144,9 +158,19 @@ pub fn place(s: &PreparationSettings) -> Result<Simulation> {
     let r_final = s.radius;
     let shrink = s.initial_radius / s.radius;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(s.seed);
-    let radii: Vec<f64> = (0..s.count)
-        .map(|_| r_final * (1.0 + s.radius_spread * rng.random_range(-1.0..=1.0)) * shrink)
-        .collect();
+    let (radii, materials): (Vec<f64>, Vec<u16>) = match &s.spheres {
+        // A distribution's radii were drawn from a stream of their own; placing them in
+        // their (shuffled) order puts a mixture's materials and sizes at random.
+        Some(list) => list.iter().map(|&(r, k)| (r * shrink, k)).unzip(),
+        None => (0..s.count)
+            .map(|_| {
+                (
+                    r_final * (1.0 + s.radius_spread * rng.random_range(-1.0..=1.0)) * shrink,
+                    m,
+                )
+            })
+            .unzip(),
+    };
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
     // Random sequential addition with a cell grid for the overlap checks.
     let cell = 2.0 * r_max;
@@ -197,15 +221,15 @@ pub fn place(s: &PreparationSettings) -> Result<Simulation> {
             Error::Other(format!(
                 "particles.count: could not place sphere {} of {} without overlap after {max_attempts} tries: more spheres than fit the container at the initial radius",
                 k + 1,
-                s.count
+                radii.len()
             ))
         })?;
         let [cx, cy, cz] = cell_of(q);
         grid[cx + dims[0] * (cy + dims[1] * cz)].push(placed.len() as u32);
         placed.push((q, r));
     }
-    for (q, r) in placed {
-        sim.add_sphere(q, r, m)?;
+    for ((q, r), k) in placed.into_iter().zip(materials) {
+        sim.add_sphere(q, r, k)?;
     }
     sim.params.skin = s.skin_fraction * r_final;
     set_dt(&mut sim, &s.run)?;
@@ -539,6 +563,10 @@ pub fn continue_prepare(
             }
             PrepStage::Friction => {
                 sim.materials[0].friction = s.material.friction;
+                for (k, more) in s.more_materials.iter().enumerate() {
+                    sim.materials[k + 1].friction = more.friction;
+                }
+                sim.params.pairs = s.pairs.clone();
                 sim.invalidate_forces();
             }
             PrepStage::Raised => {

@@ -98,6 +98,10 @@ pub struct DropSummary {
     /// Version of grainfall that wrote the file.
     #[serde(default)]
     pub grainfall_version: String,
+    /// A polydisperse or mixed sample's grading (drawn against requested), column rule and
+    /// segregation (absent for one size and one material).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample: Option<crate::protocol::drop::SampleReport>,
 }
 
 impl DropSummary {
@@ -141,6 +145,7 @@ impl DropSummary {
             state_hash: format!("{:016x}", state_hash(sim)),
             preparation: preparation.clone(),
             grainfall_version: env!("CARGO_PKG_VERSION").into(),
+            sample: r.sample,
         }
     }
 
@@ -225,6 +230,7 @@ pub(crate) mod tests {
             reached_target: false,
             hit_max_time: true,
             wall_clock_s: 0.25,
+            sample: None,
         }
     }
 
