@@ -81,6 +81,9 @@ pub struct ImpactSpec {
     /// Sphere targets: hold the target fixed (it is given [`FIXED_DENSITY_FACTOR`] times its
     /// density); refused with a target speed.
     pub target_fixed: bool,
+    /// Sphere targets: an override of the pair's friction and beta (a scenario's
+    /// `[[pairs]]`; its material indices are ignored: the striker's and the target's).
+    pub pair: Option<crate::material::PairOverride>,
     /// Keep the time history of the contact in [`ImpactResult::trace`].
     pub trace: bool,
     /// Time step, s; None: 1/500 of the Hertz contact time.
@@ -107,6 +110,7 @@ impl ImpactSpec {
             target_speed: 0.0,
             target_spin: 0.0,
             target_fixed: false,
+            pair: None,
             trace: false,
             dt: None,
         })
@@ -163,12 +167,13 @@ impl ImpactSpec {
             || self.target_radius.is_some()
             || self.target_speed != 0.0
             || self.target_spin != 0.0
-            || self.target_fixed;
+            || self.target_fixed
+            || self.pair.is_some();
         if self.target == Target::Plate && sphere_only {
             return Err(Error::param(
                 "target",
                 "plate",
-                "sphere when a target radius, density, speed, spin or fixed is given",
+                "sphere when a target radius, density, speed, spin, fixed or pair is given",
             ));
         }
         if let Some(m) = &self.target_material {
@@ -441,7 +446,11 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
     let target_mat = spec.target_material();
     let friction = match spec.target {
         Target::Plate => spec.material.friction,
-        Target::Sphere => (spec.material.friction * target_mat.friction).sqrt(),
+        Target::Sphere => spec
+            .pair
+            .as_ref()
+            .and_then(|p| p.friction)
+            .unwrap_or((spec.material.friction * target_mat.friction).sqrt()),
     };
     match spec.target {
         Target::Plate => {
@@ -456,6 +465,12 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
                 tm.density *= FIXED_DENSITY_FACTOR;
             }
             let tmat = sim.add_material(tm)?;
+            if let Some(p) = &spec.pair {
+                sim.params.pairs = vec![crate::material::PairOverride {
+                    materials: [mat, tmat],
+                    ..p.clone()
+                }];
+            }
             struck = Some(sim.add_sphere(Vec3::ZERO, r2, tmat)?);
             // Start the striker back along x by what it travels before the first touch, so the
             // line of centres is along z when the spheres meet.
@@ -612,7 +627,11 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult> {
         tangential_speed_m_s: vt,
         spin_rad_s: spec.spin,
         friction,
-        beta: spec.damping.beta(),
+        beta: spec
+            .pair
+            .as_ref()
+            .and_then(|p| p.beta)
+            .unwrap_or(spec.damping.beta()),
         restitution,
         normal_restitution: restitution,
         restitution_struck,
