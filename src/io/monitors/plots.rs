@@ -188,6 +188,70 @@ pub fn draw_plots(
             ..Default::default()
         },
         &out.join("profile"),
+    )?;
+    if let Some(g) = s.grading.as_ref().filter(|g| !g.components.is_empty()) {
+        draw_grading(sim, g, &s.name, out)?;
+    }
+    Ok(())
+}
+
+/// `grading`: the sample's grading curve, the mass fraction passing each diameter, drawn
+/// (from the spheres) against requested (from the scenario's distribution).
+fn draw_grading(
+    sim: &Simulation,
+    g: &crate::protocol::drop::GradingSettings,
+    name: &str,
+    out: &Path,
+) -> Result<()> {
+    let mut d: Vec<f64> = sim.particles.radius.iter().map(|r| 2.0 * r).collect();
+    d.sort_by(f64::total_cmp);
+    let total: f64 = d.iter().map(|x| x * x * x).sum();
+    let mut acc = 0.0;
+    let mut drawn = Vec::with_capacity(d.len());
+    for &x in &d {
+        acc += x * x * x;
+        drawn.push((x * 1e3, 100.0 * acc / total));
+    }
+    let (lo, hi) = g
+        .components
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), c| {
+            let (a, b) = c.law.limits();
+            (l.min(a), h.max(b))
+        });
+    let at: Vec<f64> = (0..=200)
+        .map(|k| lo + (hi - lo) * k as f64 / 200.0)
+        .collect();
+    let requested: Vec<(f64, f64)> = at
+        .iter()
+        .zip(crate::psd::requested_mass_passing(&g.components, &at))
+        .map(|(x, f)| (x * 1e3, 100.0 * f))
+        .collect();
+    let series = [
+        Series {
+            label: "requested (the scenario's distribution)".into(),
+            points: requested,
+        },
+        Series {
+            label: format!("drawn ({} spheres)", d.len()),
+            points: drawn,
+        },
+    ];
+    let note = format!(
+        "Mass fraction of the sample in spheres of at most each diameter (a lab's grading curve: fractions by mass). {}.",
+        g.column_rule
+    );
+    save_plot(
+        &Plot {
+            title: &format!("{name}: grading curve, drawn against requested"),
+            x_label: "sphere diameter (mm)",
+            y_label: "mass passing (%)",
+            series: &series,
+            style: Style::Line,
+            note: &note,
+            ..Default::default()
+        },
+        &out.join("grading"),
     )
 }
 

@@ -260,6 +260,7 @@ mod tests {
             adaptive_max_fraction: None,
             dt_range_s: (0.0, 0.0),
             dt_start_s: 0.0,
+            heights_before: Vec::new(),
         }
     }
 
