@@ -213,7 +213,7 @@ pub fn counts(components: &[Component], count: usize) -> Vec<usize> {
 pub fn draw(components: &[Component], count: usize, seed: u64) -> Vec<(f64, u16)> {
     // A stream of its own, so that the placement's stream (seeded with `seed`) is the one
     // monodisperse samples have always had.
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5eed_0f_d1a3_e7e5);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x005e_ed0f_d1a3_e7e5);
     let mut out = Vec::with_capacity(count);
     for (c, n) in components.iter().zip(counts(components, count)) {
         for _ in 0..n {

@@ -329,7 +329,7 @@ pub fn material_table(sc: &Scenario) -> VResult<MaterialTable> {
                 Some(r.d_min_mm),
                 Some(r.d_max_mm),
             )?;
-            if !(r.d_max_mm > r.d_min_mm) {
+            if r.d_max_mm <= r.d_min_mm {
                 return bad(&f("d_max_mm"), r.d_max_mm, "> d_min_mm");
             }
             if !(r.mass_fraction.is_finite() && r.mass_fraction > 0.0 && r.mass_fraction <= 1.0) {

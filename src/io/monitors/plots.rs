@@ -238,7 +238,7 @@ fn draw_grading(
         },
     ];
     let note = format!(
-        "Mass fraction of the sample in spheres of at most each diameter (a lab's grading curve: fractions by mass). {}.",
+        "Mass fraction of the sample in spheres of at most each diameter (a lab's grading curve: fractions by mass). h_f: {}.",
         g.column_rule
     );
     save_plot(
