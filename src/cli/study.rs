@@ -332,6 +332,31 @@ fn prepare_sample(
     let (sim, rep) =
         continue_prepare(sim, st, &settings, &mut mon).map_err(|e| explain(e, &mon))?;
     print_preparation(&rep, &sc.material.base, sc.preparation.top_stress_kpa);
+    if let Some(t) = sc.extended_table()?.filter(|t| !t.components.is_empty()) {
+        let ps = &sim.particles;
+        let mut drawn: Vec<(u32, f64, u16)> = (0..ps.len())
+            .map(|i| (ps.id[i], 2.0 * ps.radius[i], ps.material[i]))
+            .collect();
+        drawn.sort_by_key(|x| x.0);
+        let drawn: Vec<(f64, u16)> = drawn.into_iter().map(|x| (x.1, x.2)).collect();
+        let g = grainfall::psd::GradingReport::of(&t.components, &drawn, &t.names());
+        let [a, b, c] = g.requested_d10_d50_d90_mm;
+        let [x, y, z] = g.drawn_d10_d50_d90_mm;
+        eprintln!(
+            "  grading by mass: d10 / d50 / d90 drawn {x:.3} / {y:.3} / {z:.3} mm, requested {a:.3} / {b:.3} / {c:.3} mm"
+        );
+        for k in &g.classes {
+            eprintln!(
+                "    {} {:.3}-{:.3} mm: {} spheres, mass fraction {:.4} (requested {:.4})",
+                k.material,
+                k.d_min_mm,
+                k.d_max_mm,
+                k.count,
+                k.mass_fraction_drawn,
+                k.mass_fraction_requested
+            );
+        }
+    }
     Ok(Sample {
         program_version: env!("CARGO_PKG_VERSION").to_string(),
         scenario: sc.clone(),
