@@ -269,6 +269,25 @@ impl Simulation {
         for m in &self.materials {
             m.validate()?;
         }
+        for w in &self.walls.walls {
+            if let crate::walls::WallMaterial::Material(k) = w.material {
+                if k as usize >= self.materials.len() {
+                    return bad(format!("wall {} has material {k}", w.name));
+                }
+            }
+        }
+        let nm = self.materials.len();
+        if let Some(o) = self.params.pairs.iter().find(|o| {
+            o.materials.iter().any(|&k| k as usize >= nm)
+                || o.friction.is_some_and(|f| !(f.is_finite() && f >= 0.0))
+                || o.beta
+                    .is_some_and(|b| !(b.is_finite() && (0.0..=1.0).contains(&b)))
+        }) {
+            return bad(format!(
+                "a pair override has materials {:?} (of {nm}), friction {:?}, beta {:?}",
+                o.materials, o.friction, o.beta
+            ));
+        }
         let c = &self.contacts;
         let nw = self.walls.len();
         if c.pair_j.len() != c.pair_i.len()

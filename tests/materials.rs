@@ -394,3 +394,39 @@ fn the_glass_beads_example_resolves_as_written() {
         drop.diameter
     );
 }
+
+#[test]
+fn an_imported_packing_takes_the_scenarios_named_materials_and_wall() {
+    use grainfall::io::packing::{read_csv, sample_from_packing, ImportSettings};
+    let mut csv = String::from("id,x,y,z,radius\n");
+    for k in 0..8 {
+        let (x, y, z) = ((k % 2) as f64, ((k / 2) % 2) as f64, (k / 4) as f64);
+        csv += &format!(
+            "{k},{},{},{},0.00125\n",
+            0.00125 + 0.0026 * x,
+            0.00125 + 0.0026 * y,
+            0.00125 + 0.0026 * z
+        );
+    }
+    let p = read_csv(&csv, "p.csv").unwrap();
+    let settings = ImportSettings {
+        scenario: scenario("examples/scenarios/glass-beads.toml"),
+        container: None,
+        source: "p.csv".into(),
+    };
+    let (mut sample, _) = sample_from_packing(&p, &settings).unwrap();
+    let names: Vec<&str> = sample
+        .sim
+        .materials
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(names, ["glass", "steel"]);
+    assert!(sample
+        .sim
+        .walls
+        .walls
+        .iter()
+        .all(|w| w.material == grainfall::walls::WallMaterial::Material(1)));
+    sample.sim.run(10).unwrap();
+}

@@ -889,18 +889,42 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     let r_fit = (0.3 * volume / (n as f64 * 4.0 / 3.0 * std::f64::consts::PI)).cbrt()
         / (1.0 + sc.particles.radius_spread);
     sc.particles.initial_radius_mm = (r_fit * 1e3).min(sc.particles.radius_mm);
+    // The packing gives the sizes: a distribution of the scenario does not apply (its
+    // materials do: the spheres are of `particles.material`, the walls of `container.wall`).
+    let p_sc = &mut sc.particles;
+    p_sc.distribution = None;
+    p_sc.d50_mm = None;
+    p_sc.spread = None;
+    p_sc.d_min_mm = None;
+    p_sc.d_max_mm = None;
+    p_sc.sieve.clear();
+    p_sc.blend.clear();
+    p_sc.initial_radius_fraction = None;
     sc.validate()
         .map_err(|e| Error::Other(format!("{name}: the imported sample's scenario: {e}")))?;
 
-    let mat = sc.material()?;
+    let table = sc.extended_table()?;
+    let (mat, more) = match &table {
+        Some(t) => (t.materials[0].clone(), t.materials[1..].to_vec()),
+        None => (sc.material()?, Vec::new()),
+    };
     let model = ContactModel {
         damping: sc.damping(sc.physics.beta)?,
         ..Default::default()
     };
     let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -sc.physics.gravity_m_s2));
     let m = sim.add_material(mat)?;
+    for x in more {
+        sim.add_material(x)?;
+    }
+    if let Some(t) = &table {
+        sim.params.pairs = sc.pair_overrides(t)?;
+    }
     sim.walls.add_box(Vec3::ZERO, size)?;
-    let wall = sc.wall_material().unwrap_or_default();
+    let wall = match &table {
+        Some(t) => t.wall,
+        None => sc.wall_material().unwrap_or_default(),
+    };
     for w in sim.walls.walls.iter_mut() {
         w.material = wall;
     }

@@ -179,6 +179,13 @@ impl ImpactSpec {
         if let Some(m) = &self.target_material {
             m.validate().map_err(|e| prefix("target", e))?;
         }
+        if let WallMaterial::Material(_) = self.wall {
+            return Err(Error::param(
+                "wall",
+                "a material of a table",
+                "same or rigid (an impact has no material table for its plate)",
+            ));
+        }
         if let Some(r) = self.target_radius {
             if !(r.is_finite() && r > 0.0) {
                 return Err(Error::param("target_radius", r, "radius > 0 m"));
