@@ -18,14 +18,7 @@ thread_local! {
 
 /// Runs `f` (a decode) with the layout of version `version`, then restores the current one.
 pub fn reading<R>(version: u32, f: impl FnOnce() -> R) -> R {
-    struct Restore(u32);
-    impl Drop for Restore {
-        fn drop(&mut self) {
-            READING.with(|r| r.set(self.0));
-        }
-    }
-    let _restore = Restore(READING.with(|r| r.replace(version)));
-    f()
+    crate::scoped::with(&READING, version, f)
 }
 
 /// The version being decoded on this thread ([`CURRENT`] outside [`reading`]).

@@ -55,6 +55,7 @@ pub mod observe;
 pub mod particles;
 pub mod pipeline;
 pub mod protocol;
+pub mod scoped;
 pub mod sim;
 pub mod team;
 pub mod timestep;

@@ -1687,34 +1687,17 @@ fn drop_json(
     gamma_roll: Option<f64>,
 ) -> PyResult<(String, Simulation)> {
     let mut sc = sample.inner.scenario.clone();
-    {
-        let ph = &mut sc.physics;
-        if let Some(t) = tangential {
-            ph.tangential = t;
-        }
-        if let Some(t) = tangential_damping {
-            ph.tangential_damping = t;
-        }
-        if let Some(x) = x_gammat {
-            ph.x_gammat = x;
-        }
-        if tangential_beta.is_some() || tangential_restitution.is_some() {
-            ph.tangential_beta = tangential_beta;
-            ph.tangential_restitution = tangential_restitution;
-        }
-        if let Some(r) = rolling {
-            ph.rolling = r;
-        }
-        if k_roll.is_some() {
-            ph.k_roll = k_roll;
-        }
-        if gamma_roll.is_some() {
-            ph.gamma_roll = gamma_roll;
-        }
-    }
-    if let Some(mu_r) = rolling_friction {
-        sc.material.rolling_friction = Some(mu_r);
-    }
+    sc.set_contact_keywords(&grainfall::io::scenario::ContactKeywords {
+        tangential,
+        tangential_damping,
+        x_gammat,
+        tangential_beta,
+        tangential_restitution,
+        rolling,
+        k_roll,
+        gamma_roll,
+        rolling_friction,
+    });
     if let Some(b) = beta {
         sc.physics.beta = b;
     }

@@ -2,8 +2,8 @@
 
 use anyhow::Result;
 use clap::Args;
-use grainfall::contact::{ContactOptions, RollingModel, TangentialDamping, TangentialModel};
-use grainfall::io::scenario::Scenario;
+use grainfall::contact::ContactOptions;
+use grainfall::io::scenario::{ContactKeywords, Scenario};
 
 /// `--tangential`, `--tangential-damping` and `--rolling` with their parameters. Each left out
 /// keeps what the run had (the scenario's, or the paper's law).
@@ -48,77 +48,28 @@ pub struct ContactArgs {
 }
 
 impl ContactArgs {
+    /// The options given, as the library's keywords.
+    fn keywords(&self) -> ContactKeywords {
+        ContactKeywords {
+            tangential: self.tangential.clone(),
+            tangential_damping: self.tangential_damping.clone(),
+            x_gammat: self.x_gammat,
+            tangential_beta: self.tangential_beta,
+            tangential_restitution: self.tangential_restitution,
+            rolling: self.rolling.clone(),
+            k_roll: self.k_roll,
+            gamma_roll: self.gamma_roll,
+            rolling_friction: self.rolling_friction,
+        }
+    }
+
     /// The options given, over `base`.
     pub fn options(&self, base: ContactOptions) -> Result<ContactOptions> {
-        let mut o = base;
-        if let Some(t) = &self.tangential {
-            o.tangential = TangentialModel::from_name(t)?;
-        }
-        if self.tangential_damping.is_some()
-            || self.x_gammat.is_some()
-            || self.tangential_beta.is_some()
-            || self.tangential_restitution.is_some()
-        {
-            let name = match (&self.tangential_damping, base.tangential_damping) {
-                (Some(n), _) => n.clone(),
-                (None, b) => b.name().to_string(),
-            };
-            let x = match base.tangential_damping {
-                TangentialDamping::XGammat(x) => x,
-                _ => 1.0,
-            };
-            o.tangential_damping = TangentialDamping::from_name(
-                &name,
-                self.x_gammat.unwrap_or(x),
-                self.tangential_beta,
-                self.tangential_restitution,
-            )?;
-        }
-        if self.rolling.is_some() || self.k_roll.is_some() || self.gamma_roll.is_some() {
-            let name = self
-                .rolling
-                .clone()
-                .unwrap_or_else(|| base.rolling.name().to_string());
-            let (k0, g0) = match base.rolling {
-                RollingModel::Sds { k_roll, gamma_roll } => (k_roll, gamma_roll),
-                _ => (f64::NAN, 0.0),
-            };
-            o.rolling = RollingModel::from_name_with(
-                &name,
-                self.k_roll.unwrap_or(k0),
-                self.gamma_roll.unwrap_or(g0),
-            )?;
-        }
-        Ok(o)
+        Ok(self.keywords().options(base)?)
     }
 
     /// Writes the options given into a scenario's `[physics]` and `material.rolling_friction`.
     pub fn apply(&self, sc: &mut Scenario) {
-        let ph = &mut sc.physics;
-        if let Some(t) = &self.tangential {
-            ph.tangential = t.clone();
-        }
-        if let Some(t) = &self.tangential_damping {
-            ph.tangential_damping = t.clone();
-        }
-        if let Some(x) = self.x_gammat {
-            ph.x_gammat = x;
-        }
-        if self.tangential_beta.is_some() || self.tangential_restitution.is_some() {
-            ph.tangential_beta = self.tangential_beta;
-            ph.tangential_restitution = self.tangential_restitution;
-        }
-        if let Some(r) = &self.rolling {
-            ph.rolling = r.clone();
-        }
-        if let Some(k) = self.k_roll {
-            ph.k_roll = Some(k);
-        }
-        if let Some(g) = self.gamma_roll {
-            ph.gamma_roll = Some(g);
-        }
-        if let Some(mu_r) = self.rolling_friction {
-            sc.material.rolling_friction = Some(mu_r);
-        }
+        sc.set_contact_keywords(&self.keywords());
     }
 }

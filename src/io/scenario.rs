@@ -474,6 +474,84 @@ pub struct ScenarioError {
     pub message: String,
 }
 
+/// The contact keywords a command line or a Python call gives over a scenario's or a run's
+/// contact law: the `[physics]` keys of the tangential law, the tangential dashpot and rolling
+/// resistance, and `material.rolling_friction` (the units are those keys'). Each `None` keeps
+/// what the scenario (or the base options) had.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactKeywords {
+    /// `physics.tangential`.
+    pub tangential: Option<String>,
+    /// `physics.tangential_damping`.
+    pub tangential_damping: Option<String>,
+    /// `physics.x_gammat`.
+    pub x_gammat: Option<f64>,
+    /// `physics.tangential_beta`.
+    pub tangential_beta: Option<f64>,
+    /// `physics.tangential_restitution`.
+    pub tangential_restitution: Option<f64>,
+    /// `physics.rolling`.
+    pub rolling: Option<String>,
+    /// `physics.k_roll`, N/m.
+    pub k_roll: Option<f64>,
+    /// `physics.gamma_roll`, N s/m.
+    pub gamma_roll: Option<f64>,
+    /// `material.rolling_friction`.
+    pub rolling_friction: Option<f64>,
+}
+
+impl ContactKeywords {
+    /// The keywords given, over `base` (the rolling friction is a material's, so it is not
+    /// among the options). A dashpot parameter given alone keeps `base`'s dashpot; a rolling
+    /// parameter given alone keeps `base`'s rolling model.
+    pub fn options(
+        &self,
+        base: crate::contact::ContactOptions,
+    ) -> crate::Result<crate::contact::ContactOptions> {
+        use crate::contact::{RollingModel, TangentialDamping, TangentialModel};
+        let mut o = base;
+        if let Some(t) = &self.tangential {
+            o.tangential = TangentialModel::from_name(t)?;
+        }
+        if self.tangential_damping.is_some()
+            || self.x_gammat.is_some()
+            || self.tangential_beta.is_some()
+            || self.tangential_restitution.is_some()
+        {
+            let name = match &self.tangential_damping {
+                Some(n) => n.as_str(),
+                None => base.tangential_damping.name(),
+            };
+            let x = match base.tangential_damping {
+                TangentialDamping::XGammat(x) => x,
+                _ => 1.0,
+            };
+            o.tangential_damping = TangentialDamping::from_name(
+                name,
+                self.x_gammat.unwrap_or(x),
+                self.tangential_beta,
+                self.tangential_restitution,
+            )?;
+        }
+        if self.rolling.is_some() || self.k_roll.is_some() || self.gamma_roll.is_some() {
+            let name = match &self.rolling {
+                Some(n) => n.as_str(),
+                None => base.rolling.name(),
+            };
+            let (k0, g0) = match base.rolling {
+                RollingModel::Sds { k_roll, gamma_roll } => (k_roll, gamma_roll),
+                _ => (f64::NAN, 0.0),
+            };
+            o.rolling = RollingModel::from_name_with(
+                name,
+                self.k_roll.unwrap_or(k0),
+                self.gamma_roll.unwrap_or(g0),
+            )?;
+        }
+        Ok(o)
+    }
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
@@ -937,6 +1015,38 @@ impl Scenario {
                 ph.gamma_roll.unwrap_or(0.0),
             )?,
         })
+    }
+
+    /// Writes the contact keywords given into `[physics]` and `material.rolling_friction`
+    /// (not validated: [`Scenario::validate`] checks them with the rest). A tangential beta or
+    /// restitution given replaces both, since the two exclude each other.
+    pub fn set_contact_keywords(&mut self, k: &ContactKeywords) {
+        let ph = &mut self.physics;
+        if let Some(t) = &k.tangential {
+            ph.tangential = t.clone();
+        }
+        if let Some(t) = &k.tangential_damping {
+            ph.tangential_damping = t.clone();
+        }
+        if let Some(x) = k.x_gammat {
+            ph.x_gammat = x;
+        }
+        if k.tangential_beta.is_some() || k.tangential_restitution.is_some() {
+            ph.tangential_beta = k.tangential_beta;
+            ph.tangential_restitution = k.tangential_restitution;
+        }
+        if let Some(r) = &k.rolling {
+            ph.rolling = r.clone();
+        }
+        if k.k_roll.is_some() {
+            ph.k_roll = k.k_roll;
+        }
+        if k.gamma_roll.is_some() {
+            ph.gamma_roll = k.gamma_roll;
+        }
+        if k.rolling_friction.is_some() {
+            self.material.rolling_friction = k.rolling_friction;
+        }
     }
 
     /// The drop's damping model.

@@ -130,6 +130,18 @@ impl ImpactSpec {
         (self.speed * a.cos(), self.speed * a.sin())
     }
 
+    /// The same bodies, materials and damping hitting head-on at this description's normal
+    /// speed: no tangential velocity and no spins (the impact that tunes beta, or that traces
+    /// the normal force alone).
+    pub fn head_on(&self) -> ImpactSpec {
+        let mut s = self.clone();
+        let (vn, _) = self.velocity_components();
+        s.set_velocity(vn, 0.0);
+        s.spin = 0.0;
+        s.target_spin = 0.0;
+        s
+    }
+
     /// This description, checked: every value in its range (the error names the field).
     pub fn checked(self) -> Result<ImpactSpec> {
         self.validate()?;
@@ -299,14 +311,30 @@ impl HertzImpact {
 /// int_0^1 dx / sqrt(1 - x^(5/2)) (= 1.47164...), by Simpson's rule after the substitution
 /// x = 1 - u^2 that removes the endpoint singularity.
 pub fn hertz_time_integral() -> f64 {
-    let f = |u: f64| -> f64 {
+    simpson_unit(|u: f64| -> f64 {
         if u == 0.0 {
             // limit of 2u / sqrt(1 - (1-u^2)^(5/2)) as u -> 0 is 2/sqrt(5/2)
             return 2.0 / 2.5f64.sqrt();
         }
         let x = 1.0 - u * u;
         2.0 * u / (1.0 - x.powf(2.5)).sqrt()
-    };
+    })
+}
+
+/// int_0^1 sqrt(1 - x^(5/2)) dx (= Gamma(7/5) Gamma(3/2) / Gamma(19/10) = 0.81758), the
+/// Hertz impact's mean overlap over the peak overlap with the force as weight (see
+/// [`crate::protocol::validate::arm_factor`]), by Simpson's rule after the substitution
+/// x = 1 - u^2 (which makes the integrand smooth at x = 1).
+pub fn hertz_overlap_weight() -> f64 {
+    simpson_unit(|u: f64| -> f64 {
+        let x = 1.0 - u * u;
+        2.0 * u * (1.0 - x.powf(2.5)).max(0.0).sqrt()
+    })
+}
+
+/// Simpson's rule for int_0^1 f(u) du on 2000 intervals (the Hertz integrals' integrands are
+/// smooth after their substitution, so this is exact to far below 1e-9).
+fn simpson_unit(f: impl Fn(f64) -> f64) -> f64 {
     let n = 2000;
     let h = 1.0 / n as f64;
     let mut s = f(0.0) + f(1.0);
@@ -666,11 +694,7 @@ pub fn beta_for_restitution(spec: &ImpactSpec, e: f64) -> Result<(f64, f64)> {
             "1 with damping none (choose a damping model to get e < 1)",
         ));
     }
-    let mut s = spec.clone();
-    let (vn, _) = spec.velocity_components();
-    s.set_velocity(vn, 0.0);
-    s.spin = 0.0;
-    s.target_spin = 0.0;
+    let mut s = spec.head_on();
     s.trace = false;
     let mut restitution_at = |beta: f64| -> Result<f64> {
         s.damping.set_beta(beta)?;
@@ -712,4 +736,16 @@ fn parabolic_peak(y: [f64; 3]) -> f64 {
     }
     let s = 0.5 * (y[0] - y[2]) / denom;
     y[1] - 0.25 * (y[0] - y[2]) * s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlap_weight_is_the_beta_function_value() {
+        // int_0^1 (1 - x^p)^(1/2) dx = Gamma(1 + 1/p) Gamma(3/2) / Gamma(1/p + 3/2), p = 5/2:
+        // 0.887264 * 0.886227 / 0.961766 = 0.817576.
+        assert!((hertz_overlap_weight() - 0.817_576).abs() < 1e-5);
+    }
 }
