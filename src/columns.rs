@@ -234,6 +234,96 @@ impl<'de> Deserialize<'de> for Vec3Column {
     }
 }
 
+/// A column of slots (the spheres or walls a contact list names) that knows, since it last
+/// changed, one more than its largest entry: the batched kernels load through these entries
+/// without bounds checks, and [`IndexColumn::all_below`] proves them in range with one scan
+/// after each change (a neighbour rebuild, a renumbering, an edit) and none on the passes in
+/// between. Reading is through `Deref` to `[u32]`; every way to change the entries (`DerefMut`,
+/// [`IndexColumn::swap_vec`], assignment) forgets the bound. Serialised as a plain list of u32.
+#[derive(Clone, Default)]
+pub struct IndexColumn {
+    v: Vec<u32>,
+    /// 1 + the largest entry (0 when empty), if known since the last change.
+    bound: Option<u64>,
+}
+
+impl IndexColumn {
+    /// Whether every entry is below `n`: the known bound, or one scan that makes it known.
+    pub fn all_below(&mut self, n: usize) -> bool {
+        let v = &self.v;
+        let bound = *self
+            .bound
+            .get_or_insert_with(|| v.iter().max().map_or(0, |&m| m as u64 + 1));
+        bound <= n as u64
+    }
+
+    /// Swaps the entries with `other`'s (a rebuilt list in scratch space; no allocation).
+    pub fn swap_vec(&mut self, other: &mut Vec<u32>) {
+        std::mem::swap(&mut self.v, other);
+        self.bound = None;
+    }
+}
+
+impl Deref for IndexColumn {
+    type Target = [u32];
+    fn deref(&self) -> &[u32] {
+        &self.v
+    }
+}
+
+impl DerefMut for IndexColumn {
+    fn deref_mut(&mut self) -> &mut [u32] {
+        self.bound = None;
+        &mut self.v
+    }
+}
+
+impl PartialEq for IndexColumn {
+    /// The same entries (whether the bound is known is not compared).
+    fn eq(&self, o: &Self) -> bool {
+        self.v == o.v
+    }
+}
+
+impl std::fmt::Debug for IndexColumn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.v.fmt(f)
+    }
+}
+
+impl From<Vec<u32>> for IndexColumn {
+    fn from(v: Vec<u32>) -> IndexColumn {
+        IndexColumn { v, bound: None }
+    }
+}
+
+impl<'a> IntoIterator for &'a IndexColumn {
+    type Item = &'a u32;
+    type IntoIter = std::slice::Iter<'a, u32>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.v.iter()
+    }
+}
+
+impl FromIterator<u32> for IndexColumn {
+    fn from_iter<I: IntoIterator<Item = u32>>(it: I) -> IndexColumn {
+        IndexColumn::from(it.into_iter().collect::<Vec<u32>>())
+    }
+}
+
+impl Serialize for IndexColumn {
+    /// As a plain list of u32 (the layout of `Vec<u32>`).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.v.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for IndexColumn {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<IndexColumn, D::Error> {
+        Ok(Vec::<u32>::deserialize(d)?.into())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,5 +352,22 @@ mod tests {
             postcard::to_allocvec(&vs).unwrap()
         );
         assert_eq!(col.to_vec(), vs);
+    }
+
+    #[test]
+    fn an_index_column_forgets_its_bound_when_it_changes() {
+        let mut c = IndexColumn::from(vec![3, 1, 2]);
+        assert!(c.all_below(4) && !c.all_below(3));
+        c[0] = 7;
+        assert!(!c.all_below(4) && c.all_below(8));
+        let mut other = vec![0, 9];
+        c.swap_vec(&mut other);
+        assert!(!c.all_below(8) && c.all_below(10));
+        assert_eq!(other, vec![7, 1, 2]);
+        let mut empty = IndexColumn::default();
+        assert!(empty.all_below(0));
+        let bytes = postcard::to_allocvec(&c).unwrap();
+        assert_eq!(bytes, postcard::to_allocvec(&vec![0u32, 9]).unwrap());
+        assert_eq!(postcard::from_bytes::<IndexColumn>(&bytes).unwrap(), c);
     }
 }

@@ -143,8 +143,8 @@ fn bad_sample_files_are_named_errors() {
 fn a_consistent_checksum_over_an_inconsistent_state_is_refused() {
     let sc = scenario();
     let (mut sim, _) = start_prepare(&sc.preparation_settings().unwrap()).unwrap();
-    sim.contacts.pair_i = vec![0];
-    sim.contacts.pair_j = vec![100_000];
+    sim.contacts.pair_i = vec![0].into();
+    sim.contacts.pair_j = vec![100_000].into();
     sim.contacts.pair_hist = vec![Default::default()].into();
     let (good, _) = valid_files();
     let mut s = Sample::from_bytes(&good, "good").unwrap();

@@ -6,6 +6,7 @@
 //! list is rebuilt the history of every surviving pair is carried over by a merge of the two
 //! sorted lists.
 
+use crate::columns::IndexColumn;
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -207,15 +208,15 @@ impl<'de> Deserialize<'de> for HistoryColumns {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ContactSet {
     /// First sphere (slot) of each pair.
-    pub pair_i: Vec<u32>,
+    pub pair_i: IndexColumn,
     /// Second sphere (slot) of each pair, > `pair_i`.
-    pub pair_j: Vec<u32>,
+    pub pair_j: IndexColumn,
     /// Tangential history of each pair.
     pub pair_hist: HistoryColumns,
     /// Sphere (slot) of each particle–wall pair.
-    pub wall_p: Vec<u32>,
+    pub wall_p: IndexColumn,
     /// Wall index of each particle–wall pair.
-    pub wall_w: Vec<u32>,
+    pub wall_w: IndexColumn,
     /// Tangential history of each particle–wall pair.
     pub wall_hist: HistoryColumns,
     /// Sphere positions at the last neighbour build, m.
@@ -241,6 +242,16 @@ impl ContactSet {
         self.pair_i.len()
     }
 
+    /// Whether every pair names spheres below `spheres` and every sphere–wall pair a sphere
+    /// below `spheres` and a wall below `walls`: what the batched kernels need to read the
+    /// lists unchecked. A scan of a column only after it changed (see [`IndexColumn`]).
+    pub fn indices_in_range(&mut self, spheres: usize, walls: usize) -> bool {
+        self.pair_i.all_below(spheres)
+            && self.pair_j.all_below(spheres)
+            && self.wall_p.all_below(spheres)
+            && self.wall_w.all_below(walls)
+    }
+
     /// Replaces the particle–particle pairs by `new_i`/`new_j` (sorted by (i, j)), carrying
     /// over the history of the pairs present in both lists. `new_xi` is scratch space that
     /// becomes the old history buffer (no allocation once capacities have grown).
@@ -255,8 +266,8 @@ impl ContactSet {
             (new_i, new_j),
             new_xi,
         );
-        std::mem::swap(&mut self.pair_i, new_i);
-        std::mem::swap(&mut self.pair_j, new_j);
+        self.pair_i.swap_vec(new_i);
+        self.pair_j.swap_vec(new_j);
         std::mem::swap(&mut self.pair_hist, new_xi);
     }
 
@@ -272,8 +283,8 @@ impl ContactSet {
             (new_p, new_w),
             new_xi,
         );
-        std::mem::swap(&mut self.wall_p, new_p);
-        std::mem::swap(&mut self.wall_w, new_w);
+        self.wall_p.swap_vec(new_p);
+        self.wall_w.swap_vec(new_w);
         std::mem::swap(&mut self.wall_hist, new_xi);
     }
 
@@ -391,8 +402,8 @@ mod tests {
     #[test]
     fn history_survives_a_rebuild_and_new_pairs_start_at_zero() {
         let mut c = ContactSet {
-            pair_i: vec![0, 0, 1],
-            pair_j: vec![1, 2, 2],
+            pair_i: vec![0, 0, 1].into(),
+            pair_j: vec![1, 2, 2].into(),
             pair_hist: [Vec3::X, Vec3::Y, Vec3::Z]
                 .map(|xi| History {
                     xi,

@@ -1009,26 +1009,6 @@ impl Blocks for WallCtx {
     }
 }
 
-/// The largest entry of `v` (0 when empty), vectorised where the CPU allows.
-fn max_index(path: SimdPath, v: &[u32]) -> u64 {
-    #[inline(always)]
-    fn plain(v: &[u32]) -> u64 {
-        v.iter().copied().max().unwrap_or(0) as u64
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn avx2(v: &[u32]) -> u64 {
-        plain(v)
-    }
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: the path was checked against the CPU when it was chosen (AVX-512F CPUs
-        // have AVX2).
-        SimdPath::Avx2 | SimdPath::Avx512 => unsafe { avx2(v) },
-        _ => plain(v),
-    }
-}
-
 /// One mark per sphere: whether it touches another sphere (see `Pipeline::use_marks`).
 #[derive(Debug, Default)]
 pub(super) struct Marks(pub Vec<AtomicU8>);
@@ -1084,15 +1064,14 @@ impl WithSums for WallCtx {
 }
 
 /// One parallel pass of a batched kernel over a contact list, in chunks of [`CONTACT_CHUNK`]
-/// contacts: each chunk checks its own indices (so the kernel's gathers stay in bounds),
-/// runs the kernel, and sums its (slip, stiffening) energies in list order. Built by
-/// [`pair_job_on`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
+/// contacts: each chunk runs the kernel and sums its (slip, stiffening) energies in list
+/// order. Built by [`pair_job_on`] or [`wall_job`], whose callers prove the list's entries in
+/// range (so the kernel's gathers stay in bounds), it holds the borrows of what the kernel
+/// reads and writes.
 pub(super) struct ContactJob<'a, C: WithSums> {
     ctx: C,
     path: SimdPath,
     n: usize,
-    /// Index columns and the bound each entry must stay below.
-    checks: [(&'a [u32], u64); 2],
     parts: Parts<'a, [f64; 2]>,
 }
 
@@ -1118,16 +1097,10 @@ impl<C: WithSums> ContactJob<'_, C> {
     pub(super) fn run(&self, ch: usize) {
         let lo = ch * CONTACT_CHUNK;
         let hi = (lo + CONTACT_CHUNK).min(self.n);
-        for (col, bound) in &self.checks {
-            assert!(
-                max_index(self.path, &col[lo..hi]) < *bound,
-                "a contact list entry out of range"
-            );
-        }
         let mut sums = EnergySums::default();
         let ctx = self.ctx.with_sums(&mut sums);
-        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; its indices
-        // were checked just above and the path was checked against the CPU when it was chosen;
+        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the job's
+        // builder had its indices proven in range (see `pair_job_on`, `wall_job`) and the path was checked against the CPU when it was chosen;
         // `sums` is this chunk's own.
         unsafe { run_blocks(self.path, &ctx, lo, hi) };
         // SAFETY: `ch` is this job's own chunk.
@@ -1165,7 +1138,8 @@ pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
 /// # Safety
 /// `s` points to the columns of a set that passed [`check_spheres`] with `tables`, alive for
 /// the job's life, whose spheres' position, velocity, spin, radius, mass and material nothing
-/// writes while a chunk that reads them runs.
+/// writes while a chunk that reads them runs; every entry of `pair_i` and `pair_j` is below
+/// `s.n` (`ContactSet::indices_in_range`: the kernel reads through them unchecked).
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn pair_job_on<'a>(
     path: SimdPath,
@@ -1229,7 +1203,6 @@ pub(super) unsafe fn pair_job_on<'a>(
         ctx,
         path,
         n,
-        checks: [(pair_i, np as u64), (pair_j, np as u64)],
         parts: Parts::new(partials),
     }
 }
@@ -1252,7 +1225,13 @@ pub(super) fn pair_pass(
     touched: Option<&[AtomicU8]>,
 ) {
     check_spheres(ps, tables);
-    // SAFETY: the columns of `ps`, checked just above, borrowed until the pass is done.
+    let n = ps.len() as u32;
+    assert!(
+        pair_i.iter().chain(pair_j).all(|&s| s < n),
+        "a pair out of range"
+    );
+    // SAFETY: the columns of `ps` and the pairs, checked just above, borrowed until the pass
+    // is done.
     unsafe {
         pair_job_on(
             path,
@@ -1396,8 +1375,12 @@ impl WallColumns {
 
 /// The pass over every sphere–wall pair, writing `out`; `partials` gets each chunk's (slip,
 /// stiffening) energies, summed in list order.
+///
+/// # Safety
+/// Every entry of `wall_p` is below `ps.len()` and every entry of `wall_w` below
+/// `walls.len()` (`ContactSet::indices_in_range`: the kernel reads through them unchecked).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn wall_job<'a>(
+pub(super) unsafe fn wall_job<'a>(
     path: SimdPath,
     model: &ContactModel,
     tables: &'a PropTables,
@@ -1471,7 +1454,6 @@ pub(super) fn wall_job<'a>(
         ctx,
         path,
         n,
-        checks: [(wall_p, ps.len() as u64), (wall_w, walls.len() as u64)],
         parts: Parts::new(partials),
     }
 }
@@ -1494,9 +1476,17 @@ pub(super) fn wall_pass(
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
 ) {
-    wall_job(
-        path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
-    )
+    assert!(
+        wall_p.iter().all(|&p| (p as usize) < ps.len())
+            && wall_w.iter().all(|&w| (w as usize) < walls.len()),
+        "a sphere-wall pair out of range"
+    );
+    // SAFETY: the pairs, checked just above.
+    unsafe {
+        wall_job(
+            path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
+        )
+    }
     .run_all(crew);
 }
 

@@ -763,6 +763,13 @@ impl Pipeline {
         if !self.adj_valid {
             self.build_adjacency(n, contacts);
         }
+        // The kernels read through the lists' entries unchecked. Each column proves its
+        // entries in range with one scan after it changes (a rebuild, a renumbering, an edit)
+        // and keeps the bound, so the passes between rebuilds compare two numbers.
+        assert!(
+            contacts.indices_in_range(n, walls.len()),
+            "a contact list entry out of range"
+        );
         self.tables.refresh(materials);
         let model = &params.model;
         let path = self.path();
@@ -784,8 +791,8 @@ impl Pipeline {
         forces::check_spheres(particles, &tables);
         let cols = integrate::Cols::of(particles);
         let pair_i = &contacts.pair_i;
-        // SAFETY: `cols` are the columns of `particles`, checked above, which nothing else
-        // touches until both jobs are done; the gather writes only spheres of chunks whose
+        // SAFETY: `cols` are the columns of `particles`, checked above, and the pairs are in
+        // range (asserted above); nothing else touches the columns until both jobs are done; the gather writes only spheres of chunks whose
         // pairs are all done, and no later pair reads them (see `interleave`).
         let pair_job = unsafe {
             forces::pair_job_on(
@@ -819,22 +826,25 @@ impl Pipeline {
         let split = self.half_ordered && !crew.is_serial() && !self.use_marks;
         // The sphere–wall job, and the wall totals with the drift decision, for the pipeline
         // `$me` (the pipeline itself, or the leader's borrow of it).
+        // SAFETY (of each expansion): the sphere–wall pairs are in range (asserted above).
         macro_rules! wall_job {
             ($me:expr) => {
-                forces::wall_job(
-                    path,
-                    model,
-                    &tables,
-                    particles,
-                    walls,
-                    &contacts.wall_p,
-                    &contacts.wall_w,
-                    &mut contacts.wall_hist,
-                    &mut $me.wall_forces,
-                    &mut $me.wall_scratch,
-                    &mut $me.partial_b,
-                    dt_hist,
-                )
+                unsafe {
+                    forces::wall_job(
+                        path,
+                        model,
+                        &tables,
+                        particles,
+                        walls,
+                        &contacts.wall_p,
+                        &contacts.wall_w,
+                        &mut contacts.wall_hist,
+                        &mut $me.wall_forces,
+                        &mut $me.wall_scratch,
+                        &mut $me.partial_b,
+                        dt_hist,
+                    )
+                }
             };
         }
         macro_rules! wall_totals {
