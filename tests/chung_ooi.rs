@@ -15,7 +15,8 @@ use grainfall::contact::DampingModel;
 use grainfall::protocol::impact::{run_impact, ImpactSpec, Target};
 use grainfall::protocol::validate::{
     self, al_alloy, al_oxide, arm_factor, kappa, nylon, plate_spec, psi_gross, rigid_oblique,
-    shape_checks_test4, spin_impact, steel, test4_impact, test5_impact, test7_impact, tune, HERTZ,
+    shape_checks_test4, spin_impact, spin_spec, steel, test4_impact, test5_impact, test7_impact,
+    tune, HERTZ,
 };
 use std::process::Command;
 
@@ -226,15 +227,7 @@ fn tests_6_and_8_gross_sliding_matches_the_rigid_body_solution() {
     // w' = w0 - (5/2) mu (1+e) Vn (m*/m)/R.
     for big in [None, Some(1000.0)] {
         for m in [al_alloy(0.4), nylon()] {
-            let mut s = plate_spec(m.clone(), 0.1);
-            s.speed = 0.2;
-            if let Some(f) = big {
-                s.target = Target::Sphere;
-                let mut tm = m.clone();
-                tm.density *= f;
-                s.target_material = Some(tm);
-                s.target_radius = Some(0.5);
-            }
+            let mut s = spin_spec(&m, big);
             let (beta, _) = tune(&mut s, 0.5).unwrap();
             let (_, _, m_eff) = s.effective();
             let mr = m_eff / s.striker_mass();

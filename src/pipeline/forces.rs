@@ -131,6 +131,32 @@ impl LawCtx {
             ..self
         }
     }
+
+    /// This law of `model` bound to the histories `hist` it advances and the results `out`
+    /// it writes (sized for the list), the second records too where `second`.
+    fn bound_to(
+        self,
+        model: &ContactModel,
+        hist: &mut HistoryColumns,
+        out: &mut ForceColumns,
+        second: bool,
+    ) -> LawCtx {
+        let outputs = out.outputs_mut(model);
+        LawCtx {
+            hist: [
+                hist.x.as_mut_ptr(),
+                hist.y.as_mut_ptr(),
+                hist.z.as_mut_ptr(),
+                hist.k.as_mut_ptr(),
+            ],
+            roll_hist: roll_ptrs(hist),
+            n: out.len(),
+            zero: out.zero.as_mut_ptr(),
+            second,
+            ..self
+        }
+        .with_outputs(outputs)
+    }
 }
 
 /// The tangential dashpot's form, as the kernel takes it.
@@ -1167,7 +1193,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     // Alike spheres have the same lever arm on both sides of a contact, bit for bit; a
     // rolling torque is not the same on both.
     out.fold(fold && alike.is_some() && !law.rolling);
-    let outputs = out.outputs_mut(model);
+    let second = !out.folded;
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -1177,20 +1203,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         friction: tables.friction.as_ptr(),
         kt_over_kn: tables.kt_over_kn.as_ptr(),
         rolling_friction: tables.rolling_friction.as_ptr(),
-        law: LawCtx {
-            hist: [
-                hist.x.as_mut_ptr(),
-                hist.y.as_mut_ptr(),
-                hist.z.as_mut_ptr(),
-                hist.k.as_mut_ptr(),
-            ],
-            roll_hist: roll_ptrs(hist),
-            n: out.len(),
-            zero: out.zero.as_mut_ptr(),
-            second: !out.folded,
-            ..law
-        }
-        .with_outputs(outputs),
+        law: law.bound_to(model, hist, out, second),
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
@@ -1408,7 +1421,6 @@ pub(super) unsafe fn wall_job<'a>(
     let w = &*scratch;
     out.resize(n);
     let law = LawCtx::of(model, dt);
-    let outputs = out.outputs_mut(model);
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -1432,20 +1444,7 @@ pub(super) unsafe fn wall_job<'a>(
         friction: unsafe { tables.wall_friction.as_ptr().add(row0) },
         kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
         rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
-        law: LawCtx {
-            hist: [
-                hist.x.as_mut_ptr(),
-                hist.y.as_mut_ptr(),
-                hist.z.as_mut_ptr(),
-                hist.k.as_mut_ptr(),
-            ],
-            roll_hist: roll_ptrs(hist),
-            n: out.len(),
-            zero: out.zero.as_mut_ptr(),
-            second: false,
-            ..law
-        }
-        .with_outputs(outputs),
+        law: law.bound_to(model, hist, out, false),
     };
     assert!(tables.wall_e_star.len() == 2 * nmat || n == 0);
     partials.clear();

@@ -45,7 +45,7 @@ pub use report::{Figure, FigureSeries, Row, Summary, TestReport, Validation, HER
 pub use setup::{
     al_alloy, al_oxide, kappa, material, nylon, plate_spec, steel, tune, with_contact,
 };
-pub use spin::{spin_impact, spins, test6, test7, test7_impact, test8};
+pub use spin::{spin_impact, spin_spec, spins, test6, test7, test7_impact, test8};
 pub use theory::{arm_factor, psi_gross, rigid_oblique, stick_bound};
 
 use crate::contact::ContactOptions;

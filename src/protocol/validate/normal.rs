@@ -4,7 +4,7 @@
 use super::reference::{
     digitised, interp, series_of, Reference, T1_FORCE_OVERLAP, T1_FORCE_TIME, T2_FORCE_OVERLAP,
 };
-use super::report::{check, figure, series, FigureSeries, Row, TestReport, HERTZ, PAPER};
+use super::report::{at, figure, series, FigureSeries, Row, TestReport, HERTZ};
 use super::setup::{
     al_alloy_t2, al_oxide, cast_iron, glass, limestone, mg_alloy, plate_spec, tune,
 };
@@ -20,50 +20,23 @@ use crate::protocol::impact::{run_impact, ImpactResult, ImpactSpec, Target};
 fn hertz_rows(rows: &mut Vec<Row>, r: &ImpactResult, name: &str, x_name: &str, x: f64) {
     let h = r.hertz;
     let tol = Some(0.01);
-    check(
-        rows,
-        name,
-        x_name,
-        x,
+    let mut here = at(rows, name, x_name, x);
+    here.check(
         "contact time (s)",
         r.contact_time_s,
         h.contact_time_s,
         HERTZ,
         tol,
     );
-    check(
-        rows,
-        name,
-        x_name,
-        x,
+    here.check(
         "peak overlap (m)",
         r.max_overlap_m,
         h.max_overlap_m,
         HERTZ,
         tol,
     );
-    check(
-        rows,
-        name,
-        x_name,
-        x,
-        "peak force (N)",
-        r.max_force_n,
-        h.max_force_n,
-        HERTZ,
-        tol,
-    );
-    check(
-        rows,
-        name,
-        x_name,
-        x,
-        "normal restitution",
-        r.restitution,
-        1.0,
-        HERTZ,
-        tol,
-    );
+    here.check("peak force (N)", r.max_force_n, h.max_force_n, HERTZ, tol);
+    here.check("normal restitution", r.restitution, 1.0, HERTZ, tol);
 }
 
 /// Hertz force–overlap curve F = (4/3) E* sqrt(R*) delta^1.5 up to the peak, in (µm, kN).
@@ -141,20 +114,8 @@ fn elastic_test(
             let pts = series_of(&d, &d[0].0).to_vec();
             for &(x, y) in &pts {
                 if let Some(s) = interp(&loading(&sim_fd), x) {
-                    rows.push(Row {
-                        material: m.name.clone(),
-                        x_name: "overlap (µm)".into(),
-                        x,
-                        quantity: "normal force on loading (kN)".into(),
-                        simulated: s,
-                        reference: y,
-                        source: PAPER.into(),
-                        error: (s - y).abs(),
-                        absolute_error: true,
-                        tolerance: None,
-                        pass: None,
-                        regime: String::new(),
-                    });
+                    let loading_force = "normal force on loading (kN)";
+                    at(&mut rows, &m.name, "overlap (µm)", x).paper(loading_force, s, y, "");
                 }
             }
             fd.push(series(&format!("{}, Chung & Ooi (digitised)", m.name), pts));
@@ -289,39 +250,19 @@ pub fn test3(quick: bool) -> Result<TestReport> {
         let r_slow = run_impact(&slow)?;
         let tol = Some(0.01);
         let src = "input restitution";
-        check(
-            &mut rows,
-            "Al oxide (beta by bisection)",
-            x_name,
-            e,
-            "output restitution",
-            r_ox.restitution,
-            e,
-            src,
-            tol,
-        );
-        check(
-            &mut rows,
-            "cast iron (Al oxide's beta)",
-            x_name,
-            e,
-            "output restitution",
-            r_ci.restitution,
-            e,
-            src,
-            tol,
-        );
-        check(
-            &mut rows,
-            "Al oxide at 0.39 m/s (same beta)",
-            x_name,
-            e,
-            "output restitution",
-            r_slow.restitution,
-            e,
-            src,
-            tol,
-        );
+        for (material, r) in [
+            ("Al oxide (beta by bisection)", &r_ox),
+            ("cast iron (Al oxide's beta)", &r_ci),
+            ("Al oxide at 0.39 m/s (same beta)", &r_slow),
+        ] {
+            at(&mut rows, material, x_name, e).check(
+                "output restitution",
+                r.restitution,
+                e,
+                src,
+                tol,
+            );
+        }
         pts_ox.push((e, r_ox.restitution));
         pts_ci.push((e, r_ci.restitution));
         pts_slow.push((e, r_slow.restitution));

@@ -4,7 +4,7 @@
 //! throughout and against the derived shape of the curves where it sticks.
 
 use super::reference::{against_paper, digitised, series_of, T4_ANGLE, T4_ET, T4_SPIN, T5_SPIN};
-use super::report::{check, figure, series, shape, Row, TestReport, RIGID};
+use super::report::{at, figure, series, with_rigid, Row, TestReport};
 use super::setup::{
     al_alloy, al_oxide, kappa, normal_trace, plate_spec, polyethylene, steel, tune,
 };
@@ -71,11 +71,7 @@ pub fn shape_checks_test4(
             (f64::NAN, f64::INFINITY),
             |b, p| if p.1 < b.1 { p } else { b },
         );
-    shape(
-        &mut rows,
-        name,
-        x_name,
-        amin,
+    at(&mut rows, name, x_name, amin).shape(
         &format!("angle of the e_t minimum (deg), > theta_0 = {theta_0:.2}"),
         amin,
         theta_0,
@@ -86,22 +82,14 @@ pub fn shape_checks_test4(
         .windows(2)
         .map(|w| w[1].0 - w[0].0)
         .fold(0.0f64, f64::max);
-    shape(
-        &mut rows,
-        name,
-        x_name,
-        amin,
+    at(&mut rows, name, x_name, amin).shape(
         &format!("angle of the e_t minimum (deg), <= theta_g = {theta_g:.2} (+ one grid step)"),
         amin,
         theta_g,
         amin <= theta_g + h,
     );
     let bound = 1.0 - (1.0 + e) / psi_gross(kappa, e);
-    shape(
-        &mut rows,
-        name,
-        x_name,
-        amin,
+    at(&mut rows, name, x_name, amin).shape(
         "minimum e_t, <= 1 - (1+e)/psi_g (< 5/7)",
         emin,
         bound,
@@ -109,22 +97,14 @@ pub fn shape_checks_test4(
     );
     for (a, r) in results {
         if *a > theta_c {
-            shape(
-                &mut rows,
-                name,
-                x_name,
-                *a,
+            at(&mut rows, name, x_name, *a).shape(
                 &format!("rebound angle (deg) above theta_c = {theta_c:.2}: > 0"),
                 r.rebound_angle_deg,
                 0.0,
                 r.rebound_angle_deg > 0.0,
             );
         } else if *a > theta_g {
-            shape(
-                &mut rows,
-                name,
-                x_name,
-                *a,
+            at(&mut rows, name, x_name, *a).shape(
                 &format!(
                     "rebound angle (deg) in (theta_g, theta_c] = ({theta_g:.2}, {theta_c:.2}]: < 0"
                 ),
@@ -189,40 +169,10 @@ pub fn test4(quick: bool) -> Result<TestReport> {
                 ret.push((*a, r_et));
                 rw.push((*a, r_w));
                 rang.push((*a, r_ang));
-                let tol = Some(0.01);
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    *a,
-                    "tangential restitution",
-                    et_sim,
-                    r_et,
-                    RIGID,
-                    tol,
-                );
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    *a,
-                    "rebound spin (rad/s)",
-                    r.rebound_spin_rad_s,
-                    r_w,
-                    RIGID,
-                    tol,
-                );
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    *a,
-                    "rebound angle (deg)",
-                    r.rebound_angle_deg,
-                    r_ang,
-                    RIGID,
-                    tol,
-                );
+                let mut here = at(&mut rows, &m.name, x_name, *a);
+                here.rigid("tangential restitution", et_sim, r_et);
+                here.rigid("rebound spin (rad/s)", r.rebound_spin_rad_s, r_w);
+                here.rigid("rebound angle (deg)", r.rebound_angle_deg, r_ang);
             }
         }
         rows.extend(shape_checks_test4(&m.name, &results, mu, e, k));
@@ -261,21 +211,9 @@ pub fn test4(quick: bool) -> Result<TestReport> {
             f_w.push(series("Al oxide, Chung & Ooi", p_w.to_vec()));
             f_a.push(series("Al oxide, Chung & Ooi", p_a.to_vec()));
         }
-        f_et.push(series(&format!("{}, grainfall", m.name), et));
-        f_et.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            ret,
-        ));
-        f_w.push(series(&format!("{}, grainfall", m.name), w));
-        f_w.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            rw,
-        ));
-        f_a.push(series(&format!("{}, grainfall", m.name), ang));
-        f_a.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            rang,
-        ));
+        with_rigid(&mut f_et, &m.name, et, ret);
+        with_rigid(&mut f_w, &m.name, w, rw);
+        with_rigid(&mut f_a, &m.name, ang, rang);
     }
     f_et.insert(
         0,
@@ -372,45 +310,18 @@ pub fn test5(quick: bool) -> Result<TestReport> {
                 let w_ref = -2.5 * (1.0 + e_sim) * arm;
                 ru.push((psi, u_ref));
                 rw.push((psi, w_ref));
-                let tol = Some(0.01);
+                let mut here = at(&mut rows, &m.name, x_name, psi);
                 // Near psi = 7 the recoil passes through zero; compare it on the scale of 1.
-                let u_err_ref = if u_ref.abs() < 1.0 { 0.0 } else { u_ref };
-                if u_err_ref == 0.0 {
-                    check(
-                        &mut rows,
-                        &m.name,
-                        x_name,
-                        psi,
+                if u_ref.abs() < 1.0 {
+                    here.rigid(
                         "(Vt' + R w')/(mu Vn') (absolute, near 0)",
                         u_sim - u_ref,
                         0.0,
-                        RIGID,
-                        tol,
                     );
                 } else {
-                    check(
-                        &mut rows,
-                        &m.name,
-                        x_name,
-                        psi,
-                        "(Vt' + R w')/(mu Vn')",
-                        u_sim,
-                        u_ref,
-                        RIGID,
-                        tol,
-                    );
+                    here.rigid("(Vt' + R w')/(mu Vn')", u_sim, u_ref);
                 }
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    psi,
-                    "R w'/(mu Vn)",
-                    w_sim,
-                    w_ref,
-                    RIGID,
-                    tol,
-                );
+                here.rigid("R w'/(mu Vn)", w_sim, w_ref);
             }
         }
         let p = series_of(&paper, pname);
@@ -418,16 +329,8 @@ pub fn test5(quick: bool) -> Result<TestReport> {
             x > psi_g
         });
         f_w.push(series(&format!("{}, Chung & Ooi", m.name), p.to_vec()));
-        f_u.push(series(&format!("{}, grainfall", m.name), u));
-        f_u.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            ru,
-        ));
-        f_w.push(series(&format!("{}, grainfall", m.name), w));
-        f_w.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            rw,
-        ));
+        with_rigid(&mut f_u, &m.name, u, ru);
+        with_rigid(&mut f_w, &m.name, w, rw);
     }
     f_w.push(series(
         "FEM (Chung & Ooi)",

@@ -2,7 +2,7 @@
 //! and built into the program: the files, their reading, and the comparison of a simulated
 //! series with one of them.
 
-use super::report::{Row, PAPER};
+use super::report::{at, Row};
 use crate::error::{Error, Result};
 use serde::Deserialize;
 
@@ -93,20 +93,7 @@ pub(super) fn against_paper(
             } else {
                 "sticking"
             };
-            rows.push(Row {
-                material: material.into(),
-                x_name: x_name.into(),
-                x,
-                quantity: quantity.into(),
-                simulated: y,
-                reference: r,
-                source: PAPER.into(),
-                error: (y - r).abs(),
-                absolute_error: true,
-                tolerance: None,
-                pass: None,
-                regime: regime.into(),
-            });
+            at(rows, material, x_name, x).paper(quantity, y, r, regime);
         }
     }
 }

@@ -167,66 +167,83 @@ fn rel(sim: f64, reference: f64) -> f64 {
     (sim - reference).abs() / reference.abs()
 }
 
-#[allow(clippy::too_many_arguments)]
-pub(super) fn check(
-    rows: &mut Vec<Row>,
-    material: &str,
-    x_name: &str,
+/// Where the rows of one comparison go and what they stand at: the material and the abscissa
+/// (what it is, with its unit, and its value).
+pub(super) struct At<'a> {
+    rows: &'a mut Vec<Row>,
+    material: &'a str,
+    x_name: &'a str,
     x: f64,
-    quantity: &str,
-    simulated: f64,
-    reference: f64,
-    source: &str,
-    tolerance: Option<f64>,
-) {
-    let absolute = reference == 0.0;
-    let error = if absolute {
-        (simulated - reference).abs()
-    } else {
-        rel(simulated, reference)
-    };
-    rows.push(Row {
-        material: material.into(),
-        x_name: x_name.into(),
-        x,
-        quantity: quantity.into(),
-        simulated,
-        reference,
-        source: source.into(),
-        error,
-        absolute_error: absolute,
-        tolerance,
-        pass: tolerance.map(|t| error <= t),
-        regime: String::new(),
-    });
 }
 
-/// A shape check: `ok` says whether `simulated` satisfies the bound `reference`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn shape(
-    rows: &mut Vec<Row>,
-    material: &str,
-    x_name: &str,
-    x: f64,
-    quantity: &str,
-    simulated: f64,
-    reference: f64,
-    ok: bool,
-) {
-    rows.push(Row {
-        material: material.into(),
-        x_name: x_name.into(),
+/// The rows of `material` at `x` (`x_name`: what x is, with its unit), added to `rows`.
+pub(super) fn at<'a>(rows: &'a mut Vec<Row>, material: &'a str, x_name: &'a str, x: f64) -> At<'a> {
+    At {
+        rows,
+        material,
+        x_name,
         x,
-        quantity: quantity.into(),
-        simulated,
-        reference,
-        source: "derived bound (sticking / micro-slip regime)".into(),
-        error: (simulated - reference).abs(),
-        absolute_error: true,
-        tolerance: Some(0.0),
-        pass: Some(ok),
-        regime: String::new(),
-    });
+    }
+}
+
+impl At<'_> {
+    /// Adds a row reported only, its error absolute; the caller makes it a check.
+    fn push(&mut self, quantity: &str, simulated: f64, reference: f64, source: &str) -> &mut Row {
+        self.rows.push(Row {
+            material: self.material.into(),
+            x_name: self.x_name.into(),
+            x: self.x,
+            quantity: quantity.into(),
+            simulated,
+            reference,
+            source: source.into(),
+            error: (simulated - reference).abs(),
+            absolute_error: true,
+            tolerance: None,
+            pass: None,
+            regime: String::new(),
+        });
+        self.rows.last_mut().expect("a row was just added")
+    }
+
+    /// A check of `simulated` against `reference` from `source`: the error relative (absolute
+    /// against a reference of zero), passing within `tolerance` (None: reported only).
+    pub(super) fn check(
+        &mut self,
+        quantity: &str,
+        simulated: f64,
+        reference: f64,
+        source: &str,
+        tolerance: Option<f64>,
+    ) {
+        let row = self.push(quantity, simulated, reference, source);
+        if reference != 0.0 {
+            row.absolute_error = false;
+            row.error = rel(simulated, reference);
+        }
+        row.tolerance = tolerance;
+        row.pass = tolerance.map(|t| row.error <= t);
+    }
+
+    /// A check against the rigid-body impulse theory of gross sliding, within 1% (the
+    /// benchmark's standard for a closed form).
+    pub(super) fn rigid(&mut self, quantity: &str, simulated: f64, reference: f64) {
+        self.check(quantity, simulated, reference, RIGID, Some(0.01));
+    }
+
+    /// A shape check: `ok` says whether `simulated` satisfies the bound `bound`.
+    pub(super) fn shape(&mut self, quantity: &str, simulated: f64, bound: f64, ok: bool) {
+        let source = "derived bound (sticking / micro-slip regime)";
+        let row = self.push(quantity, simulated, bound, source);
+        row.tolerance = Some(0.0);
+        row.pass = Some(ok);
+    }
+
+    /// A point against the paper's digitised curve, reported only; `regime` is grainfall's
+    /// regime there (`gross sliding` or `sticking`; empty where no regime applies).
+    pub(super) fn paper(&mut self, quantity: &str, simulated: f64, reference: f64, regime: &str) {
+        self.push(quantity, simulated, reference, PAPER).regime = regime.into();
+    }
 }
 
 pub(super) fn series(label: &str, points: Vec<(f64, f64)>) -> FigureSeries {
@@ -234,6 +251,21 @@ pub(super) fn series(label: &str, points: Vec<(f64, f64)>) -> FigureSeries {
         label: label.into(),
         points,
     }
+}
+
+/// grainfall's series of `material` and, beside it, the rigid-body theory's (where the
+/// contact slides throughout).
+pub(super) fn with_rigid(
+    figure: &mut Vec<FigureSeries>,
+    material: &str,
+    grainfall: Vec<(f64, f64)>,
+    rigid: Vec<(f64, f64)>,
+) {
+    figure.push(series(&format!("{material}, grainfall"), grainfall));
+    figure.push(series(
+        &format!("{material}, rigid body (gross sliding)"),
+        rigid,
+    ));
 }
 
 pub(super) fn figure(stem: &str, title: &str, x: &str, y: &str, s: Vec<FigureSeries>) -> Figure {

@@ -3,7 +3,7 @@
 //! counter-spinning spheres, whose contact points move together (test 7).
 
 use super::reference::{against_paper, digitised, series_of, T6_RATIO, T8_RECOIL};
-use super::report::{check, figure, series, TestReport, RIGID};
+use super::report::{at, figure, series, with_rigid, TestReport};
 use super::setup::{al_alloy, copper, kappa, normal_trace, nylon, plate_spec, tune};
 use super::theory::{arm_factor, psi_gross, slip_after, stick_bound};
 use crate::error::Result;
@@ -38,7 +38,10 @@ pub fn spin_impact(m: &Material, big: Option<f64>, beta: f64, w0: f64) -> Result
     run_impact(&s)
 }
 
-fn spin_spec(m: &Material, big: Option<f64>) -> ImpactSpec {
+/// The impact of tests 6 (`big = None`) and 8 (`big = Some(factor)`) without its spin and
+/// dashpot: `m` (R = 0.1 m) at 0.2 m/s onto a rigid plane, or onto a free sphere of radius
+/// 0.5 m and `factor` times the density.
+pub fn spin_spec(m: &Material, big: Option<f64>) -> ImpactSpec {
     let mut s = plate_spec(m.clone(), 0.1);
     s.speed = 0.2;
     if let Some(factor) = big {
@@ -106,54 +109,18 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
                 let ref_w = w0 - 2.5 * jt * mr / radius * arm1;
                 r_ratio.push((chi, ref_ratio));
                 r_recoil.push((u0 / vn, ref_recoil));
-                let tol = Some(0.01);
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    w0,
+                let mut here = at(&mut rows, &m.name, x_name, w0);
+                here.rigid(
                     "centre tangential velocity Vt' (m/s)",
                     r.rebound_tangential_velocity_m_s,
                     ref_vt,
-                    RIGID,
-                    tol,
                 );
-                check(
-                    &mut rows,
-                    &m.name,
-                    x_name,
-                    w0,
-                    "rebound spin w' (rad/s)",
-                    r.rebound_spin_rad_s,
-                    ref_w,
-                    RIGID,
-                    tol,
-                );
+                here.rigid("rebound spin w' (rad/s)", r.rebound_spin_rad_s, ref_w);
                 if ref_ratio.abs() > 0.1 {
-                    check(
-                        &mut rows,
-                        &m.name,
-                        x_name,
-                        w0,
-                        "-(Vt' + R w')/(R w0)",
-                        y_ratio,
-                        ref_ratio,
-                        RIGID,
-                        tol,
-                    );
+                    here.rigid("-(Vt' + R w')/(R w0)", y_ratio, ref_ratio);
                 }
                 if ref_recoil.abs() > 0.5 {
-                    check(
-                        &mut rows,
-                        &m.name,
-                        x_name,
-                        w0,
-                        "tan recoil (Vt' + R w')/Vn'",
-                        y_recoil,
-                        ref_recoil,
-                        RIGID,
-                        tol,
-                    );
+                    here.rigid("tan recoil (Vt' + R w')/Vn'", y_recoil, ref_recoil);
                 }
             }
         }
@@ -176,16 +143,8 @@ fn spin_test(number: u32, big: Option<f64>, quick: bool) -> Result<TestReport> {
             );
             f_r.push(series(&format!("{}, Chung & Ooi", m.name), p.to_vec()));
         }
-        f_r.push(series(&format!("{}, grainfall", m.name), ratio));
-        f_r.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            r_ratio,
-        ));
-        f_t.push(series(&format!("{}, grainfall", m.name), recoil.clone()));
-        f_t.push(series(
-            &format!("{}, rigid body (gross sliding)", m.name),
-            r_recoil,
-        ));
+        with_rigid(&mut f_r, &m.name, ratio, r_ratio);
+        with_rigid(&mut f_t, &m.name, recoil.clone(), r_recoil);
         let pname8 = if big.is_none() {
             "Sphere vs rigid surface (Test 6)"
         } else {
@@ -297,26 +256,21 @@ pub fn test7(quick: bool) -> Result<TestReport> {
             let r = test7_impact(&m, beta, w0)?;
             v.push((w0, r.rebound_tangential_velocity_m_s));
             w.push((w0, r.rebound_spin_rad_s));
-            check(
-                &mut rows,
-                &m.name,
-                x_name,
-                w0,
+            let no_slip = "no slip (contact points move together)";
+            let mut here = at(&mut rows, &m.name, x_name, w0);
+            let vt = r.rebound_tangential_velocity_m_s;
+            here.check(
                 "centre tangential velocity Vt' (m/s, absolute)",
-                r.rebound_tangential_velocity_m_s,
+                vt,
                 0.0,
-                "no slip (contact points move together)",
+                no_slip,
                 Some(1e-9),
             );
-            check(
-                &mut rows,
-                &m.name,
-                x_name,
-                w0,
+            here.check(
                 "rebound spin w' (rad/s)",
                 r.rebound_spin_rad_s,
                 w0,
-                "no slip (contact points move together)",
+                no_slip,
                 Some(0.01),
             );
         }
