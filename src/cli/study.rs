@@ -264,6 +264,13 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
     if let Some(f) = FLAG.get() {
         return Ok(Arc::clone(f));
     }
+    let f = signal_flag()?;
+    Ok(Arc::clone(FLAG.get_or_init(|| f)))
+}
+
+/// A new flag that SIGINT and SIGTERM set; a second signal ends the process at once (exit
+/// status 130 or 143, as a shell reports a process ended by the signal).
+pub(super) fn signal_flag() -> Result<Arc<AtomicBool>> {
     let f = Arc::new(AtomicBool::new(false));
     for (sig, code) in [
         (signal_hook::consts::SIGINT, 130),
@@ -274,7 +281,7 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
         signal_hook::flag::register(sig, Arc::clone(&f))
             .context("cannot install the signal handler")?;
     }
-    Ok(Arc::clone(FLAG.get_or_init(|| f)))
+    Ok(f)
 }
 
 /// A protocol's error, with where the last good checkpoint is when the run became unstable.

@@ -563,17 +563,7 @@ fn open_sweep(path: &Path, out: &Path) -> Result<(SweepFile, Vec<SampleSource>)>
 /// children (which get the signal too) write their checkpoints and stop, and the sweep ends
 /// with an error once they have. A second signal ends the sweep at once (its children with it).
 fn sweep_stop_flag() -> Result<Arc<AtomicBool>> {
-    let f = Arc::new(AtomicBool::new(false));
-    for (sig, code) in [
-        (signal_hook::consts::SIGINT, 130),
-        (signal_hook::consts::SIGTERM, 143),
-    ] {
-        signal_hook::flag::register_conditional_shutdown(sig, code, Arc::clone(&f))
-            .context("cannot install the signal handler")?;
-        signal_hook::flag::register(sig, Arc::clone(&f))
-            .context("cannot install the signal handler")?;
-    }
-    Ok(f)
+    super::study::signal_flag()
 }
 
 /// Runs `cases` on `jobs` workers; returns the names of those that failed and the cases left

@@ -128,25 +128,7 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         vec3s(p.pos.to_vec()),
     );
 
-    crate::io::write_atomically(path, |w| {
-        writeln!(w, r#"<?xml version="1.0"?>"#)?;
-        writeln!(
-            w,
-            r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
-        )?;
-        writeln!(w, "  <PolyData>")?;
-        writeln!(w, "    <FieldData>")?;
-        writeln!(
-            w,
-            r#"      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{:e}</DataArray>"#,
-            sim.time
-        )?;
-        writeln!(
-            w,
-            r#"      <DataArray type="Int64" Name="Step" NumberOfTuples="1" format="ascii">{}</DataArray>"#,
-            sim.steps.min(i64::MAX as u64)
-        )?;
-        writeln!(w, "    </FieldData>")?;
+    write_polydata(path, sim, |w| {
         writeln!(
             w,
             r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">"#
@@ -175,10 +157,7 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
         writeln!(w, "      </Verts>")?;
 
-        writeln!(w, "    </Piece>")?;
-        writeln!(w, "  </PolyData>")?;
-        writeln!(w, "</VTKFile>")?;
-        Ok(())
+        writeln!(w, "    </Piece>")
     })
 }
 
@@ -422,25 +401,7 @@ pub fn write_walls_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding
     }
     let (np, nc) = (points.len() / 3, index.len());
 
-    crate::io::write_atomically(path, |w| {
-        writeln!(w, r#"<?xml version="1.0"?>"#)?;
-        writeln!(
-            w,
-            r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
-        )?;
-        writeln!(w, "  <PolyData>")?;
-        writeln!(w, "    <FieldData>")?;
-        writeln!(
-            w,
-            r#"      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{:e}</DataArray>"#,
-            sim.time
-        )?;
-        writeln!(
-            w,
-            r#"      <DataArray type="Int64" Name="Step" NumberOfTuples="1" format="ascii">{}</DataArray>"#,
-            sim.steps.min(i64::MAX as u64)
-        )?;
-        writeln!(w, "    </FieldData>")?;
+    write_polydata(path, sim, |w| {
         writeln!(
             w,
             r#"    <Piece NumberOfPoints="{np}" NumberOfVerts="0" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="{nc}">"#
@@ -470,10 +431,7 @@ pub fn write_walls_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding
         write_array(w, e, "connectivity", 1, Column::I64(&connectivity))?;
         write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
         writeln!(w, "      </Polys>")?;
-        writeln!(w, "    </Piece>")?;
-        writeln!(w, "  </PolyData>")?;
-        writeln!(w, "</VTKFile>")?;
-        Ok(())
+        writeln!(w, "    </Piece>")
     })
 }
 
@@ -569,6 +527,39 @@ impl PvdIndex {
             Ok(())
         })
     }
+}
+
+/// Writes `path` atomically as a VTK PolyData file holding `sim`'s time and step (ParaView's
+/// `TimeValue` and our `Step`) and the one piece that `piece` writes.
+fn write_polydata(
+    path: &Path,
+    sim: &Simulation,
+    piece: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    crate::io::write_atomically(path, |w| {
+        writeln!(w, r#"<?xml version="1.0"?>"#)?;
+        writeln!(
+            w,
+            r#"<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
+        )?;
+        writeln!(w, "  <PolyData>")?;
+        writeln!(w, "    <FieldData>")?;
+        writeln!(
+            w,
+            r#"      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{:e}</DataArray>"#,
+            sim.time
+        )?;
+        writeln!(
+            w,
+            r#"      <DataArray type="Int64" Name="Step" NumberOfTuples="1" format="ascii">{}</DataArray>"#,
+            sim.steps.min(i64::MAX as u64)
+        )?;
+        writeln!(w, "    </FieldData>")?;
+        piece(w)?;
+        writeln!(w, "  </PolyData>")?;
+        writeln!(w, "</VTKFile>")?;
+        Ok(())
+    })
 }
 
 /// The folder of `path` (`.` for a bare file name).
