@@ -128,7 +128,13 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         vec3s(p.pos.to_vec()),
     );
 
-    write_polydata(path, sim, |w| {
+    let g = Geometry {
+        points: &points,
+        cells: "Verts",
+        connectivity: &connectivity,
+        offsets: &offsets,
+    };
+    write_polydata(path, sim, encoding, g, |w| {
         writeln!(
             w,
             r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">"#
@@ -146,18 +152,7 @@ pub fn write_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding) -> R
         write_array(w, e, "wall_contacts", 1, Column::I32(&wall_contacts))?;
         write_array(w, e, "id", 1, Column::I32(&ids))?;
         write_array(w, e, "material", 1, Column::I32(&materials))?;
-        writeln!(w, "      </PointData>")?;
-
-        writeln!(w, "      <Points>")?;
-        write_array(w, e, "Points", 3, Column::F64(&points))?;
-        writeln!(w, "      </Points>")?;
-
-        writeln!(w, "      <Verts>")?;
-        write_array(w, e, "connectivity", 1, Column::I64(&connectivity))?;
-        write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
-        writeln!(w, "      </Verts>")?;
-
-        writeln!(w, "    </Piece>")
+        writeln!(w, "      </PointData>")
     })
 }
 
@@ -401,7 +396,13 @@ pub fn write_walls_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding
     }
     let (np, nc) = (points.len() / 3, index.len());
 
-    write_polydata(path, sim, |w| {
+    let g = Geometry {
+        points: &points,
+        cells: "Polys",
+        connectivity: &connectivity,
+        offsets: &offsets,
+    };
+    write_polydata(path, sim, encoding, g, |w| {
         writeln!(
             w,
             r#"    <Piece NumberOfPoints="{np}" NumberOfVerts="0" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="{nc}">"#
@@ -423,15 +424,7 @@ pub fn write_walls_vtp_with(path: &Path, sim: &Simulation, encoding: VtkEncoding
         write_array(w, e, "normal", 3, Column::F64(&normal))?;
         write_array(w, e, "velocity", 3, Column::F64(&velocity))?;
         write_array(w, e, "force", 3, Column::F64(&force))?;
-        writeln!(w, "      </CellData>")?;
-        writeln!(w, "      <Points>")?;
-        write_array(w, e, "Points", 3, Column::F64(&points))?;
-        writeln!(w, "      </Points>")?;
-        writeln!(w, "      <Polys>")?;
-        write_array(w, e, "connectivity", 1, Column::I64(&connectivity))?;
-        write_array(w, e, "offsets", 1, Column::I64(&offsets))?;
-        writeln!(w, "      </Polys>")?;
-        writeln!(w, "    </Piece>")
+        writeln!(w, "      </CellData>")
     })
 }
 
@@ -529,12 +522,25 @@ impl PvdIndex {
     }
 }
 
+/// The geometry of a PolyData piece: its points (x, y, z each, m) and its cells, of one kind
+/// (`Verts` or `Polys`), as VTK's connectivity (point numbers) and offsets (where each cell
+/// ends in the connectivity).
+struct Geometry<'a> {
+    points: &'a [f64],
+    cells: &'static str,
+    connectivity: &'a [i64],
+    offsets: &'a [i64],
+}
+
 /// Writes `path` atomically as a VTK PolyData file holding `sim`'s time and step (ParaView's
-/// `TimeValue` and our `Step`) and the one piece that `piece` writes.
+/// `TimeValue` and our `Step`) and one piece: its opening tag and data arrays as `data`
+/// writes them, then its geometry `g` in `encoding`.
 fn write_polydata(
     path: &Path,
     sim: &Simulation,
-    piece: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    encoding: VtkEncoding,
+    g: Geometry<'_>,
+    data: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
     crate::io::write_atomically(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
@@ -555,7 +561,16 @@ fn write_polydata(
             sim.steps.min(i64::MAX as u64)
         )?;
         writeln!(w, "    </FieldData>")?;
-        piece(w)?;
+        data(w)?;
+        let e = encoding;
+        writeln!(w, "      <Points>")?;
+        write_array(w, e, "Points", 3, Column::F64(g.points))?;
+        writeln!(w, "      </Points>")?;
+        writeln!(w, "      <{}>", g.cells)?;
+        write_array(w, e, "connectivity", 1, Column::I64(g.connectivity))?;
+        write_array(w, e, "offsets", 1, Column::I64(g.offsets))?;
+        writeln!(w, "      </{}>", g.cells)?;
+        writeln!(w, "    </Piece>")?;
         writeln!(w, "  </PolyData>")?;
         writeln!(w, "</VTKFile>")?;
         Ok(())
