@@ -56,6 +56,7 @@ pub mod particles;
 pub mod pipeline;
 pub mod protocol;
 pub mod psd;
+pub mod scoped;
 pub mod sim;
 pub mod team;
 pub mod timestep;

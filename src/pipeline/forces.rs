@@ -131,6 +131,32 @@ impl LawCtx {
             ..self
         }
     }
+
+    /// This law of `model` bound to the histories `hist` it advances and the results `out`
+    /// it writes (sized for the list), the second records too where `second`.
+    fn bound_to(
+        self,
+        model: &ContactModel,
+        hist: &mut HistoryColumns,
+        out: &mut ForceColumns,
+        second: bool,
+    ) -> LawCtx {
+        let outputs = out.outputs_mut(model);
+        LawCtx {
+            hist: [
+                hist.x.as_mut_ptr(),
+                hist.y.as_mut_ptr(),
+                hist.z.as_mut_ptr(),
+                hist.k.as_mut_ptr(),
+            ],
+            roll_hist: roll_ptrs(hist),
+            n: out.len(),
+            zero: out.zero.as_mut_ptr(),
+            second,
+            ..self
+        }
+        .with_outputs(outputs)
+    }
 }
 
 /// The tangential dashpot's form, as the kernel takes it.
@@ -1103,26 +1129,6 @@ impl Blocks for WallCtx {
     }
 }
 
-/// The largest entry of `v` (0 when empty), vectorised where the CPU allows.
-fn max_index(path: SimdPath, v: &[u32]) -> u64 {
-    #[inline(always)]
-    fn plain(v: &[u32]) -> u64 {
-        v.iter().copied().max().unwrap_or(0) as u64
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn avx2(v: &[u32]) -> u64 {
-        plain(v)
-    }
-    match path {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: the path was checked against the CPU when it was chosen (AVX-512F CPUs
-        // have AVX2).
-        SimdPath::Avx2 | SimdPath::Avx512 => unsafe { avx2(v) },
-        _ => plain(v),
-    }
-}
-
 /// One mark per sphere: whether it touches another sphere (see `Pipeline::use_marks`).
 #[derive(Debug, Default)]
 pub(super) struct Marks(pub Vec<AtomicU8>);
@@ -1178,15 +1184,14 @@ impl WithSums for WallCtx {
 }
 
 /// One parallel pass of a batched kernel over a contact list, in chunks of [`CONTACT_CHUNK`]
-/// contacts: each chunk checks its own indices (so the kernel's gathers stay in bounds),
-/// runs the kernel, and sums its (slip, stiffening) energies in list order. Built by
-/// [`pair_job_on`] or [`wall_job`], it holds the borrows of what the kernel reads and writes.
+/// contacts: each chunk runs the kernel and sums its (slip, stiffening) energies in list
+/// order. Built by [`pair_job_on`] or [`wall_job`], whose callers prove the list's entries in
+/// range (so the kernel's gathers stay in bounds), it holds the borrows of what the kernel
+/// reads and writes.
 pub(super) struct ContactJob<'a, C: WithSums> {
     ctx: C,
     path: SimdPath,
     n: usize,
-    /// Index columns and the bound each entry must stay below.
-    checks: [(&'a [u32], u64); 2],
     parts: Parts<'a, [f64; 2]>,
 }
 
@@ -1212,16 +1217,10 @@ impl<C: WithSums> ContactJob<'_, C> {
     pub(super) fn run(&self, ch: usize) {
         let lo = ch * CONTACT_CHUNK;
         let hi = (lo + CONTACT_CHUNK).min(self.n);
-        for (col, bound) in &self.checks {
-            assert!(
-                max_index(self.path, &col[lo..hi]) < *bound,
-                "a contact list entry out of range"
-            );
-        }
         let mut sums = EnergySums::default();
         let ctx = self.ctx.with_sums(&mut sums);
-        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; its indices
-        // were checked just above and the path was checked against the CPU when it was chosen;
+        // SAFETY: chunk `ch` owns list positions lo..hi of every output column; the job's
+        // builder had its indices proven in range (see `pair_job_on`, `wall_job`) and the path was checked against the CPU when it was chosen;
         // `sums` is this chunk's own.
         unsafe { run_blocks(self.path, &ctx, lo, hi) };
         // SAFETY: `ch` is this job's own chunk.
@@ -1259,7 +1258,8 @@ pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
 /// # Safety
 /// `s` points to the columns of a set that passed [`check_spheres`] with `tables`, alive for
 /// the job's life, whose spheres' position, velocity, spin, radius, mass and material nothing
-/// writes while a chunk that reads them runs.
+/// writes while a chunk that reads them runs; every entry of `pair_i` and `pair_j` is below
+/// `s.n` (`ContactSet::indices_in_range`: the kernel reads through them unchecked).
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn pair_job_on<'a>(
     path: SimdPath,
@@ -1287,7 +1287,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     // Alike spheres have the same lever arm on both sides of a contact, bit for bit; a
     // rolling torque is not the same on both.
     out.fold(fold && alike.is_some() && !law.rolling);
-    let outputs = out.outputs_mut(model);
+    let second = !out.folded;
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
@@ -1298,20 +1298,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         kt_over_kn: tables.kt_over_kn.as_ptr(),
         rolling_friction: tables.rolling_friction.as_ptr(),
         two_beta: tables.two_beta.as_ptr(),
-        law: LawCtx {
-            hist: [
-                hist.x.as_mut_ptr(),
-                hist.y.as_mut_ptr(),
-                hist.z.as_mut_ptr(),
-                hist.k.as_mut_ptr(),
-            ],
-            roll_hist: roll_ptrs(hist),
-            n: out.len(),
-            zero: out.zero.as_mut_ptr(),
-            second: !out.folded,
-            ..law
-        }
-        .with_outputs(outputs),
+        law: law.bound_to(model, hist, out, second),
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
@@ -1324,7 +1311,6 @@ pub(super) unsafe fn pair_job_on<'a>(
         ctx,
         path,
         n,
-        checks: [(pair_i, np as u64), (pair_j, np as u64)],
         parts: Parts::new(partials),
     }
 }
@@ -1347,7 +1333,13 @@ pub(super) fn pair_pass(
     touched: Option<&[AtomicU8]>,
 ) {
     check_spheres(ps, tables);
-    // SAFETY: the columns of `ps`, checked just above, borrowed until the pass is done.
+    let n = ps.len() as u32;
+    assert!(
+        pair_i.iter().chain(pair_j).all(|&s| s < n),
+        "a pair out of range"
+    );
+    // SAFETY: the columns of `ps` and the pairs, checked just above, borrowed until the pass
+    // is done.
     unsafe {
         pair_job_on(
             path,
@@ -1498,8 +1490,12 @@ impl WallColumns {
 
 /// The pass over every sphere–wall pair, writing `out`; `partials` gets each chunk's (slip,
 /// stiffening) energies, summed in list order.
+///
+/// # Safety
+/// Every entry of `wall_p` is below `ps.len()` and every entry of `wall_w` below
+/// `walls.len()` (`ContactSet::indices_in_range`: the kernel reads through them unchecked).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn wall_job<'a>(
+pub(super) unsafe fn wall_job<'a>(
     path: SimdPath,
     model: &ContactModel,
     tables: &'a PropTables,
@@ -1530,7 +1526,6 @@ pub(super) fn wall_job<'a>(
     let w = &*scratch;
     out.resize(n);
     let law = LawCtx::of(model, dt);
-    let outputs = out.outputs_mut(model);
     let ctx = WallCtx {
         wp: wall_p.as_ptr(),
         ww: wall_w.as_ptr(),
@@ -1556,20 +1551,7 @@ pub(super) fn wall_job<'a>(
         kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
         rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
         two_beta: unsafe { tables.wall_two_beta.as_ptr().add(row0) },
-        law: LawCtx {
-            hist: [
-                hist.x.as_mut_ptr(),
-                hist.y.as_mut_ptr(),
-                hist.z.as_mut_ptr(),
-                hist.k.as_mut_ptr(),
-            ],
-            roll_hist: roll_ptrs(hist),
-            n: out.len(),
-            zero: out.zero.as_mut_ptr(),
-            second: false,
-            ..law
-        }
-        .with_outputs(outputs),
+        law: law.bound_to(model, hist, out, false),
     };
     assert!(tables.wall_e_star.len() == tables.wall_stride() * nmat || n == 0);
     assert!(
@@ -1585,7 +1567,6 @@ pub(super) fn wall_job<'a>(
         ctx,
         path,
         n,
-        checks: [(wall_p, ps.len() as u64), (wall_w, walls.len() as u64)],
         parts: Parts::new(partials),
     }
 }
@@ -1608,9 +1589,17 @@ pub(super) fn wall_pass(
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
 ) {
-    wall_job(
-        path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
-    )
+    assert!(
+        wall_p.iter().all(|&p| (p as usize) < ps.len())
+            && wall_w.iter().all(|&w| (w as usize) < walls.len()),
+        "a sphere-wall pair out of range"
+    );
+    // SAFETY: the pairs, checked just above.
+    unsafe {
+        wall_job(
+            path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
+        )
+    }
     .run_all(crew);
 }
 
