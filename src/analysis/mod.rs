@@ -2,4 +2,5 @@
 //! adaptive refinement.
 
 pub mod calibrate;
+pub mod posterior;
 pub mod refine;

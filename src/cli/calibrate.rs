@@ -39,12 +39,34 @@ pub struct CalibrateArgs {
     /// Confidence of the interval on beta (0 < c < 1; default 0.6827: chi² <= chi²_min + 1).
     #[arg(long, allow_negative_numbers = true, default_value_t = DEFAULT_CONFIDENCE)]
     confidence: f64,
+    /// Calibrate several parameters at once with a posterior (needs --refine, --out and a
+    /// --prior for each): comma-separated, of beta, friction, rolling_friction.
+    #[arg(long, value_delimiter = ',', requires = "refine")]
+    params: Option<Vec<String>>,
+    /// With --params: the prior box of one parameter, NAME=LO:HI (uniform) or NAME=log:LO:HI
+    /// (log-uniform, for a range over decades); once per parameter.
+    #[arg(long, requires = "params")]
+    prior: Vec<String>,
+    /// With --params: drops run at a time by each round's sweep (its --jobs; default 1).
+    #[arg(long, requires = "params")]
+    jobs: Option<usize>,
 }
 
 /// Runs `grainfall calibrate`.
 pub fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     grainfall::analysis::calibrate::delta_chi2(a.confidence)
         .map_err(|e| anyhow!("--confidence: {e}"))?;
+    if let Some(params) = &a.params {
+        return super::posterior::posterior_cmd(
+            params,
+            &a.prior,
+            a.refine.as_deref().expect("clap requires --refine"),
+            &a.measured,
+            a.budget,
+            a.out.as_deref(),
+            a.jobs,
+        );
+    }
     let measured = read_measured(&a.measured)?;
     if let Some(sweep) = &a.refine {
         return refine_cmd(&a, sweep, &measured);
@@ -72,7 +94,7 @@ struct RefineState {
 
 /// The sweep of `plan`: `base` (paths made absolute) with the plan's betas, and with more
 /// replicates the seeds of each sample extended by the next unused numbers.
-fn planned_sweep(base: &SweepFile, dir: &Path, plan: &Plan) -> Result<SweepFile> {
+pub(super) fn planned_sweep(base: &SweepFile, dir: &Path, plan: &Plan) -> Result<SweepFile> {
     let mut sw = base.clone();
     sw.betas = plan.betas.clone();
     let abs = |p: &str| super::sweep::resolve(dir, p);

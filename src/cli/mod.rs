@@ -7,6 +7,7 @@ mod contact;
 mod figures;
 mod impact;
 mod packing;
+mod posterior;
 mod progress;
 mod render;
 mod restitution;

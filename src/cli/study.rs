@@ -185,6 +185,11 @@ pub struct DropArgs {
     /// Damping model of the drop (default: the sample's scenario, physics.damping).
     #[arg(long, value_parser = damping_models())]
     damping: Option<String>,
+    /// Sphere friction coefficient of the drop (>= 0; default: the sample's scenario,
+    /// material.friction). The sample is reused as prepared (its preparation friction is
+    /// material.friction_preparation), so one sample serves every friction.
+    #[arg(long, allow_negative_numbers = true)]
+    friction: Option<f64>,
     /// Time step over the Rayleigh time (default: the sample's scenario).
     #[arg(long, allow_negative_numbers = true)]
     dt_fraction: Option<f64>,
@@ -508,6 +513,9 @@ pub fn drop_cmd(a: DropArgs) -> Result<()> {
     }
     if let Some(d) = a.damping {
         sc.physics.damping = d;
+    }
+    if let Some(mu) = a.friction {
+        sc.material.friction = Some(mu);
     }
     if let Some(t) = a.threads {
         sc.physics.threads = t;

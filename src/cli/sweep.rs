@@ -495,6 +495,12 @@ fn drop_child(
     if let Some(d) = &ctx.sw.damping {
         cmd.arg("--damping").arg(d);
     }
+    if let Some(f) = c.friction {
+        cmd.arg("--friction").arg(format!("{f}"));
+    }
+    if let Some(f) = c.rolling_friction {
+        cmd.arg("--rolling-friction").arg(format!("{f}"));
+    }
     if resume {
         cmd.arg("--resume");
     }

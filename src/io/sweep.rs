@@ -8,6 +8,8 @@
 //! h0_mm = [100.0, 150.0, 225.0] # lettered a, b, c, ... in this order
 //!
 //! # seeds = [1, 2, 3]          # optional: replicates, one sample per particles.seed
+//! # frictions = [0.2, 0.3]     # optional: the drop's friction, one value or one per beta
+//! # rolling_frictions = [0.05] # optional: the drop's rolling friction, likewise
 //!
 //! [[samples]]
 //! name = "Q"                   # one letter or word, used in the case names
@@ -34,6 +36,10 @@ use std::path::Path;
 /// Most betas or heights a sweep may list (the letters a..z name the heights).
 pub const MAX_LEVELS: usize = 26;
 
+/// Most betas a sweep may list when it gives `frictions` or `rolling_frictions` one per beta:
+/// the design points of a calibration (numbered, so the letters do not limit them).
+pub const MAX_POINTS: usize = 999;
+
 /// A parsed and checked sweep file.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -50,6 +56,15 @@ pub struct SweepFile {
     pub betas: Vec<f64>,
     /// Drop heights, mm, in case-letter order.
     pub h0_mm: Vec<f64>,
+    /// Sphere friction of the drops: one value for every case, or one per beta (the k-th
+    /// beta's cases drop with the k-th friction: design points of `calibrate --params`);
+    /// None: each sample's scenario decides.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frictions: Option<Vec<f64>>,
+    /// Rolling friction mu_r of the drops, as `frictions` (needs a rolling resistance model in
+    /// the samples' scenarios).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_frictions: Option<Vec<f64>>,
     /// Random seeds of the replicates of every sample (None: one sample each, its scenario's
     /// own seed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -113,6 +128,10 @@ pub struct SweepCase {
     pub beta: f64,
     /// Drop height, mm.
     pub h0_mm: f64,
+    /// Sphere friction of the drop (None: the scenario's).
+    pub friction: Option<f64>,
+    /// Rolling friction of the drop (None: the scenario's).
+    pub rolling_friction: Option<f64>,
 }
 
 impl SweepFile {
@@ -173,19 +192,54 @@ impl SweepFile {
                 return bad("damping", d, e.to_string());
             }
         }
+        // With a friction (or rolling friction) per beta, a beta is a design point: the same
+        // beta may come back with another friction, and the letters do not limit the count.
+        let n_b = self.betas.len();
+        let per_beta = |l: &Option<Vec<f64>>| l.as_ref().is_some_and(|l| l.len() > 1);
+        let paired = per_beta(&self.frictions) || per_beta(&self.rolling_frictions);
         for (field, list) in [("betas", &self.betas), ("h0_mm", &self.h0_mm)] {
-            if list.is_empty() || list.len() > MAX_LEVELS {
+            let most = if paired && field == "betas" {
+                MAX_POINTS
+            } else {
+                MAX_LEVELS
+            };
+            if list.is_empty() || list.len() > most {
                 return bad(
                     field,
                     &list.len(),
-                    format!("{} values (allowed: 1 to {MAX_LEVELS})", list.len()),
+                    format!("{} values (allowed: 1 to {most})", list.len()),
                 );
             }
             for (k, v) in list.iter().enumerate() {
-                for w in &list[..k] {
-                    if w == v {
+                for (j, w) in list[..k].iter().enumerate() {
+                    if w == v && !(field == "betas" && self.point(k) != self.point(j)) {
                         return bad(field, v, format!("{v} is listed twice"));
                     }
+                }
+            }
+        }
+        for (field, list) in [
+            ("frictions", &self.frictions),
+            ("rolling_frictions", &self.rolling_frictions),
+        ] {
+            let Some(list) = list else { continue };
+            if list.len() != 1 && list.len() != n_b {
+                return bad(
+                    field,
+                    &list.len(),
+                    format!(
+                        "{} values for {n_b} betas (allowed: 1, for every case, or {n_b}, one per beta)",
+                        list.len()
+                    ),
+                );
+            }
+            for &f in list {
+                if !(f.is_finite() && (0.0..=10.0).contains(&f)) {
+                    return bad(
+                        field,
+                        &f,
+                        format!("{f} is out of range (allowed: 0 <= value <= 10)"),
+                    );
                 }
             }
         }
@@ -283,6 +337,12 @@ impl SweepFile {
             && self.damping == old.damping
             && self.h0_mm == old.h0_mm
             && self.betas.starts_with(&old.betas)
+            && grows(&old.frictions, &self.frictions, old.betas.len())
+            && grows(
+                &old.rolling_frictions,
+                &self.rolling_frictions,
+                old.betas.len(),
+            )
             && self.samples.len() == old.samples.len()
             && self
                 .samples
@@ -295,6 +355,16 @@ impl SweepFile {
                         && a.sample_file == b.sample_file
                         && prefix(old.seeds_of(k), self.seeds_of(k))
                 })
+    }
+
+    /// The (friction, rolling friction) of beta number `k` (0-based; None: the scenario's).
+    pub fn point(&self, k: usize) -> (Option<f64>, Option<f64>) {
+        let at = |l: &Option<Vec<f64>>| {
+            l.as_ref()
+                .and_then(|l| if l.len() == 1 { l.first() } else { l.get(k) })
+                .copied()
+        };
+        (at(&self.frictions), at(&self.rolling_frictions))
     }
 
     /// The seeds of sample `k` (None: the scenario's own, one replicate).
@@ -338,7 +408,10 @@ impl SweepFile {
                         bi + 1,
                         (b'a' + hi as u8) as char
                     );
+                    let (friction, rolling_friction) = self.point(bi);
                     v.push(SweepCase {
+                        friction,
+                        rolling_friction,
                         index: v.len(),
                         name: replicate_name(&base, rep.replicate),
                         sample: rep.sample,
@@ -376,6 +449,17 @@ impl SweepFile {
                     cases[0].name
                 )
             })
+    }
+}
+
+/// Whether the per-beta list `new` keeps what `old` gave the first `n` betas.
+fn grows(old: &Option<Vec<f64>>, new: &Option<Vec<f64>>, n: usize) -> bool {
+    match (old, new) {
+        (None, None) => true,
+        (Some(a), Some(b)) if a.len() == 1 && b.len() == 1 => a == b,
+        (Some(a), Some(b)) if a.len() == 1 => b[..n.min(b.len())].iter().all(|x| *x == a[0]),
+        (Some(a), Some(b)) => b.starts_with(a),
+        _ => false,
     }
 }
 

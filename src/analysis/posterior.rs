@@ -1,0 +1,1161 @@
+//! Calibration of several contact parameters at once (beta, friction, rolling friction) with a
+//! posterior, by sequential design: a Halton design over the prior box first, then rounds drawn
+//! from the posterior (see docs/validation.md, "Calibration of several parameters").
+//!
+//! - **Prior**: a box per parameter, uniform, or log-uniform where it spans decades (beta).
+//!   Inside, every parameter is mapped to the unit interval (`u`, linear in the value or in
+//!   its logarithm); the design, the surrogate and the posterior grid live in those
+//!   coordinates.
+//! - **Data**: targets, each one observable (h_f, the surface-rule height, the packing
+//!   fraction) of one material at one drop height, with its measurement SD.
+//! - **Surrogate**: per target a quadratic response surface in `u` (a full quadratic, or a
+//!   linear one while there are too few points), least squares weighted by the replicates of
+//!   each point. DEM responses to beta (in log) and friction are smooth and monotone over the
+//!   boxes a user gives, and a quadratic has few coefficients, so a few dozen drops fix it
+//!   (a Gaussian process would interpolate the packing scatter instead of smoothing it). Its
+//!   error is checked against held-back simulations: the leave-one-out residuals (exact for a
+//!   linear smoother, r_i / (1 - h_ii)); the part of their mean square that the scatter
+//!   between packings does not explain is added to the variance as model error.
+//! - **Likelihood**: Gaussian per target, variance SD_measured² + SD_sim²/n + s_model²: the
+//!   measurement's SD, the scatter between packings (pooled over the design points with
+//!   replicates, as the one-beta calibration does; every design point drops the same n
+//!   prepared packings, so their offset is shared and does not average out over points) and
+//!   the surrogate's model error.
+//! - **Posterior**: on a grid over the unit box (cell centres, 2001 cells for one parameter,
+//!   121² for two, 41³ for three), normalised; marginal quantiles for ci68 / ci95, means, SDs,
+//!   correlations in `u` (log beta for a log prior), and the highest-density region for the
+//!   joint credible region.
+//! - **Next round**: new design points drawn from the grid posterior (a cell by its mass,
+//!   then a uniform point inside it: importance resampling), one in four from the Halton
+//!   sequence over the whole box instead, so the surrogate stays checked away from the mode.
+//! - **Convergence**: every parameter's posterior mean moved by less than 0.2 posterior SD
+//!   and its SD by less than 20% since the previous round.
+
+use crate::error::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The parameters a calibration can fit, in the order posterior.json lists them.
+pub const PARAMETERS: [&str; 3] = ["beta", "friction", "rolling_friction"];
+
+/// Shape of a prior box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// Uniform in the value.
+    Linear,
+    /// Uniform in the logarithm of the value (log-uniform).
+    Log,
+}
+
+/// The prior of one parameter: a box `lo ..= hi` in its own unit (beta and the frictions are
+/// dimensionless).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Prior {
+    /// Parameter name (one of [`PARAMETERS`]).
+    pub name: String,
+    /// Lower end of the box.
+    pub lo: f64,
+    /// Upper end of the box.
+    pub hi: f64,
+    /// Uniform or log-uniform.
+    pub scale: Scale,
+}
+
+impl Prior {
+    /// Parses `name=lo:hi` or `name=log:lo:hi` (as `--prior` takes it).
+    pub fn parse(spec: &str) -> Result<Prior> {
+        let bad = |m: String| Error::Other(format!("--prior {spec}: {m}"));
+        let (name, rest) = spec.split_once('=').ok_or_else(|| {
+            bad("expected NAME=LO:HI or NAME=log:LO:HI (e.g. beta=log:0.0005:0.01)".into())
+        })?;
+        let name = name.trim();
+        if !PARAMETERS.contains(&name) {
+            return Err(bad(format!(
+                "unknown parameter '{name}' (allowed: {})",
+                PARAMETERS.join(", ")
+            )));
+        }
+        let parts: Vec<&str> = rest.split(':').map(str::trim).collect();
+        let (scale, nums) = match parts.as_slice() {
+            ["log", a, b] => (Scale::Log, [*a, *b]),
+            ["lin" | "linear", a, b] | [a, b] => (Scale::Linear, [*a, *b]),
+            _ => {
+                return Err(bad(
+                    "expected LO:HI or log:LO:HI (allowed scales: log, linear)".into(),
+                ))
+            }
+        };
+        let num = |s: &str| {
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(format!("'{s}' is not a number")))
+        };
+        let (lo, hi) = (num(nums[0])?, num(nums[1])?);
+        let p = Prior {
+            name: name.into(),
+            lo,
+            hi,
+            scale,
+        };
+        p.check().map_err(|e| bad(e.to_string()))?;
+        Ok(p)
+    }
+
+    /// Checks the box against the parameter's range.
+    pub fn check(&self) -> Result<()> {
+        let (lo, hi) = (self.lo, self.hi);
+        let top = if self.name == "beta" { 1.0 } else { 10.0 };
+        if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi <= top && lo < hi) {
+            return Err(Error::Other(format!(
+                "{}: box {lo} … {hi} is out of range (allowed: 0 <= lo < hi <= {top})",
+                self.name
+            )));
+        }
+        if self.scale == Scale::Log && lo <= 0.0 {
+            return Err(Error::Other(format!(
+                "{}: a log prior needs lo > 0 (got {lo}; allowed: 0 < lo < hi)",
+                self.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// The unit coordinate of value `x` (0 at `lo`, 1 at `hi`).
+    pub fn to_unit(&self, x: f64) -> f64 {
+        match self.scale {
+            Scale::Linear => (x - self.lo) / (self.hi - self.lo),
+            Scale::Log => (x / self.lo).ln() / (self.hi / self.lo).ln(),
+        }
+    }
+
+    /// The value at unit coordinate `u`.
+    pub fn from_unit(&self, u: f64) -> f64 {
+        match self.scale {
+            Scale::Linear => self.lo + u * (self.hi - self.lo),
+            Scale::Log => self.lo * (self.hi / self.lo).powf(u),
+        }
+    }
+}
+
+/// The radical inverse of `index` in `base`: the Halton sequence's coordinate.
+pub fn halton(mut index: usize, base: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while index > 0 {
+        f /= base as f64;
+        r += f * (index % base) as f64;
+        index /= base;
+    }
+    r
+}
+
+/// Point `k` of the `d`-dimensional Halton design in the unit box (bases 2, 3, 5; the
+/// sequence starts at index 1, skipping the corner at the origin).
+pub fn halton_point(k: usize, d: usize) -> Vec<f64> {
+    const BASES: [usize; 3] = [2, 3, 5];
+    (0..d).map(|j| halton(k + 1, BASES[j])).collect()
+}
+
+/// Which simulated quantity a target compares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Observable {
+    /// Final height by the column rule, mm.
+    HF,
+    /// Final height by the (highest + lowest)/2 rule, mm.
+    HFSurface,
+    /// Solid fraction over A h_f.
+    PackingFraction,
+}
+
+impl Observable {
+    /// Its name in files and plots.
+    pub fn name(self) -> &'static str {
+        match self {
+            Observable::HF => "h_f_mm",
+            Observable::HFSurface => "h_f_surface_mm",
+            Observable::PackingFraction => "packing_fraction",
+        }
+    }
+}
+
+/// One measured quantity: an observable of a material at a drop height with its SD.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// What is measured.
+    pub observable: Observable,
+    /// Material name.
+    pub material: String,
+    /// Drop height, mm.
+    pub h0_mm: f64,
+    /// Measured mean, in the observable's unit.
+    pub value: f64,
+    /// Its measurement SD, same unit (> 0).
+    pub sd: f64,
+}
+
+/// One finished drop at a design point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    /// Parameter values, in the order of the priors.
+    pub params: Vec<f64>,
+    /// Material name.
+    pub material: String,
+    /// Drop height, mm.
+    pub h0_mm: f64,
+    /// Final height (column rule), mm.
+    pub h_f_mm: f64,
+    /// Final height (surface rule), mm.
+    pub h_f_surface_mm: f64,
+    /// Packing fraction.
+    pub packing_fraction: f64,
+}
+
+impl Run {
+    fn value(&self, o: Observable) -> f64 {
+        match o {
+            Observable::HF => self.h_f_mm,
+            Observable::HFSurface => self.h_f_surface_mm,
+            Observable::PackingFraction => self.packing_fraction,
+        }
+    }
+}
+
+/// One parameter's posterior, as posterior.json gives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Marginal {
+    /// Posterior mean, in the parameter's unit.
+    pub mean: f64,
+    /// Posterior SD.
+    pub sd: f64,
+    /// Central 68.27% credible interval (equal tails).
+    pub ci68: [f64; 2],
+    /// Central 95% credible interval.
+    pub ci95: [f64; 2],
+}
+
+/// `DIR/posterior.json`: the posterior summary, the simulated samples with their likelihood
+/// weights, the drops it took and whether the rounds converged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PosteriorFile {
+    /// Per parameter (named as in [`PARAMETERS`]), its marginal.
+    pub parameters: BTreeMap<String, Marginal>,
+    /// Correlation matrix of the parameters, in the order of `parameters` (alphabetical: the
+    /// order of [`PARAMETERS`]), in the prior's coordinates (log beta for a log prior).
+    pub correlation: Vec<Vec<f64>>,
+    /// The simulated design points: parameter values and `weight`, the normalised likelihood
+    /// of the point's own simulated means.
+    pub samples: Vec<BTreeMap<String, f64>>,
+    /// Drops simulated.
+    pub drops: usize,
+    /// Whether the posterior stopped moving before the budget was spent.
+    pub converged: bool,
+}
+
+/// The surrogate of one target and how well it predicts held-back points.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SurrogateCheck {
+    /// Observable.
+    pub observable: Observable,
+    /// Material.
+    pub material: String,
+    /// Drop height, mm.
+    pub h0_mm: f64,
+    /// Terms of the regression (1 + d linear, 1 + d + d(d+1)/2 quadratic).
+    pub terms: usize,
+    /// RMS leave-one-out error against the held-back design points' means.
+    pub loo_rms: f64,
+    /// Model error added to the variance: the part of the leave-one-out mean square the
+    /// scatter between packings does not explain.
+    pub model_sd: f64,
+    /// Scatter between packings (SD of single runs; None: no replicates).
+    pub sim_sd: Option<f64>,
+}
+
+/// A posterior computed from the runs so far.
+#[derive(Clone, Debug)]
+pub struct Posterior {
+    /// The priors, in [`PARAMETERS`] order.
+    pub priors: Vec<Prior>,
+    /// Cells per dimension of the grid.
+    pub cells: usize,
+    /// Normalised posterior mass per grid cell (row-major, the first parameter slowest).
+    pub mass: Vec<f64>,
+    /// Summary per parameter.
+    pub marginals: Vec<Marginal>,
+    /// Mean and SD in unit coordinates, per parameter (for convergence).
+    pub unit_mean_sd: Vec<(f64, f64)>,
+    /// Correlation matrix in unit coordinates.
+    pub correlation: Vec<Vec<f64>>,
+    /// The design points (values) with their likelihood weights.
+    pub samples: Vec<(Vec<f64>, f64)>,
+    /// Surrogate checks, per target.
+    pub surrogates: Vec<SurrogateCheck>,
+    /// Per target, the fitted mean and its 1-SD band (the likelihood's SD less the
+    /// measurement's) at the posterior mean, and per design point the simulated mean.
+    pub fits: Vec<Fit>,
+    /// Warnings in words: ridges, unconstrained parameters, a poor surrogate.
+    pub notes: Vec<String>,
+    /// Drops used.
+    pub drops: usize,
+}
+
+/// An observable's fit against one parameter: for the report's fit plots.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Fit {
+    /// The target.
+    pub target: Target,
+    /// The surrogate at the posterior mean.
+    pub at_mean: f64,
+    /// The model's SD there (scatter of the simulated mean and model error).
+    pub band_sd: f64,
+    /// Per design point: parameter values and the simulated mean.
+    pub points: Vec<(Vec<f64>, f64)>,
+    /// The surrogate along each parameter (the others at their posterior means): (value,
+    /// prediction) pairs.
+    pub curves: Vec<Vec<(f64, f64)>>,
+}
+
+/// Number of regression terms in `d` dimensions.
+fn terms(d: usize, quadratic: bool) -> usize {
+    if quadratic {
+        1 + d + d * (d + 1) / 2
+    } else {
+        1 + d
+    }
+}
+
+/// The regression features at unit point `u` (centred at 0.5).
+fn features(u: &[f64], quadratic: bool, out: &mut Vec<f64>) {
+    out.clear();
+    out.push(1.0);
+    for &x in u {
+        out.push(x - 0.5);
+    }
+    if quadratic {
+        for i in 0..u.len() {
+            for j in i..u.len() {
+                out.push((u[i] - 0.5) * (u[j] - 0.5));
+            }
+        }
+    }
+}
+
+/// Solves the symmetric positive definite `a x = b` (n × n, row-major) by Cholesky; None when
+/// it is singular.
+fn cholesky_solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                if s <= 1e-12 * a[i * n + i].abs().max(1e-300) {
+                    return None;
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    let mut y = b.to_vec();
+    for i in 0..n {
+        for k in 0..i {
+            y[i] -= l[i * n + k] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            y[i] -= l[k * n + i] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    Some(y)
+}
+
+/// A weighted least-squares response surface.
+struct Surface {
+    quadratic: bool,
+    coef: Vec<f64>,
+}
+
+impl Surface {
+    /// Fits `y` at unit points `u` with weights `w`; also returns the leave-one-out residuals.
+    fn fit(u: &[Vec<f64>], y: &[f64], w: &[f64], quadratic: bool) -> Option<(Surface, Vec<f64>)> {
+        let d = u[0].len();
+        let p = terms(d, quadratic);
+        let mut ata = vec![0.0; p * p];
+        let mut aty = vec![0.0; p];
+        let mut f = Vec::with_capacity(p);
+        for ((x, &yi), &wi) in u.iter().zip(y).zip(w) {
+            features(x, quadratic, &mut f);
+            for i in 0..p {
+                aty[i] += wi * f[i] * yi;
+                for j in 0..p {
+                    ata[i * p + j] += wi * f[i] * f[j];
+                }
+            }
+        }
+        let coef = cholesky_solve(&ata, &aty, p)?;
+        let s = Surface { quadratic, coef };
+        // Leave-one-out residual r_i / (1 - h_ii), h_ii = w_i f_i' (A'WA)^-1 f_i.
+        let mut loo = Vec::with_capacity(u.len());
+        for ((x, &yi), &wi) in u.iter().zip(y).zip(w) {
+            features(x, quadratic, &mut f);
+            let z = cholesky_solve(&ata, &f, p)?;
+            let h: f64 = wi * f.iter().zip(&z).map(|(a, b)| a * b).sum::<f64>();
+            let r = yi - s.at(x);
+            loo.push(if h < 1.0 - 1e-9 {
+                r / (1.0 - h)
+            } else {
+                f64::NAN
+            });
+        }
+        Some((s, loo))
+    }
+
+    fn at(&self, u: &[f64]) -> f64 {
+        let mut f = Vec::with_capacity(self.coef.len());
+        features(u, self.quadratic, &mut f);
+        f.iter().zip(&self.coef).map(|(a, b)| a * b).sum()
+    }
+}
+
+/// One design point's runs per target.
+struct Point {
+    params: Vec<f64>,
+    unit: Vec<f64>,
+    /// Per target: mean, count, sample variance.
+    cells: Vec<Option<(f64, usize, Option<f64>)>>,
+}
+
+fn same(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300)
+}
+
+/// Cells per dimension of the posterior grid.
+pub fn grid_cells(d: usize) -> usize {
+    match d {
+        1 => 2001,
+        2 => 121,
+        _ => 41,
+    }
+}
+
+/// The posterior of `priors` given `targets` and the `runs` so far.
+///
+/// # Errors
+/// No target, no run inside the prior box, too few design points inside it for a surface,
+/// or a target no design point simulated.
+pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<Posterior> {
+    let d = priors.len();
+    if d == 0 || d > 3 {
+        return Err(Error::Other(format!(
+            "{d} parameters (allowed: 1 to 3 of {})",
+            PARAMETERS.join(", ")
+        )));
+    }
+    if targets.is_empty() {
+        return Err(Error::Other("no measurements to calibrate against".into()));
+    }
+    // Design points inside the box (a point on its edge counts).
+    let inside = |p: &[f64]| {
+        priors.iter().zip(p).all(|(pr, &x)| {
+            let u = pr.to_unit(x);
+            (-1e-9..=1.0 + 1e-9).contains(&u)
+        })
+    };
+    let mut points: Vec<Point> = Vec::new();
+    let mut outside = 0usize;
+    for r in runs {
+        if !inside(&r.params) {
+            outside += 1;
+            continue;
+        }
+        if !points
+            .iter()
+            .any(|p| p.params.iter().zip(&r.params).all(|(a, b)| same(*a, *b)))
+        {
+            points.push(Point {
+                params: r.params.clone(),
+                unit: priors
+                    .iter()
+                    .zip(&r.params)
+                    .map(|(pr, &x)| pr.to_unit(x).clamp(0.0, 1.0))
+                    .collect(),
+                cells: Vec::new(),
+            });
+        }
+    }
+    if points.is_empty() {
+        let box_text: Vec<String> = priors
+            .iter()
+            .map(|p| format!("{} {} … {}", p.name, p.lo, p.hi))
+            .collect();
+        return Err(Error::Other(format!(
+            "the prior box ({}) excludes every simulated point ({outside} drops outside it): widen the box or simulate inside it",
+            box_text.join(", ")
+        )));
+    }
+    for p in &mut points {
+        p.cells = targets
+            .iter()
+            .map(|t| {
+                let v: Vec<f64> = runs
+                    .iter()
+                    .filter(|r| {
+                        r.material == t.material
+                            && same(r.h0_mm, t.h0_mm)
+                            && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
+                    })
+                    .map(|r| r.value(t.observable))
+                    .filter(|x| x.is_finite())
+                    .collect();
+                if v.is_empty() {
+                    return None;
+                }
+                let n = v.len();
+                let m = v.iter().sum::<f64>() / n as f64;
+                let var = (n > 1)
+                    .then(|| v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64);
+                Some((m, n, var))
+            })
+            .collect();
+    }
+    let drops = runs.iter().filter(|r| inside(&r.params)).count();
+    // Per target: pooled scatter, surface, model error, replicates.
+    let mut surfaces = Vec::new();
+    let mut checks = Vec::new();
+    let mut base_var = Vec::new();
+    for (j, t) in targets.iter().enumerate() {
+        let have: Vec<&Point> = points.iter().filter(|p| p.cells[j].is_some()).collect();
+        let (mut ss, mut dof) = (0.0, 0usize);
+        for p in &have {
+            let (_, n, var) = p.cells[j].unwrap();
+            if let Some(v) = var {
+                ss += v * (n - 1) as f64;
+                dof += n - 1;
+            }
+        }
+        let sim_sd = (dof > 0).then(|| (ss / dof as f64).sqrt());
+        let quadratic = have.len() >= terms(d, true) + 2;
+        if have.len() < terms(d, false) + 1 {
+            return Err(Error::Other(format!(
+                "{} of {} at h0 = {} mm: {} design point(s) inside the prior box simulated it; the surrogate needs at least {}",
+                t.observable.name(),
+                t.material,
+                t.h0_mm,
+                have.len(),
+                terms(d, false) + 1
+            )));
+        }
+        let u: Vec<Vec<f64>> = have.iter().map(|p| p.unit.clone()).collect();
+        let y: Vec<f64> = have.iter().map(|p| p.cells[j].unwrap().0).collect();
+        let w: Vec<f64> = have.iter().map(|p| p.cells[j].unwrap().1 as f64).collect();
+        let fitted = Surface::fit(&u, &y, &w, quadratic)
+            .or_else(|| Surface::fit(&u, &y, &w, false))
+            .ok_or_else(|| {
+                Error::Other(format!(
+                    "{} of {} at h0 = {} mm: the design points do not determine a response surface (all on a line?)",
+                    t.observable.name(),
+                    t.material,
+                    t.h0_mm
+                ))
+            })?;
+        let (s, loo) = fitted;
+        let n_min = have
+            .iter()
+            .map(|p| p.cells[j].unwrap().1)
+            .min()
+            .unwrap_or(1);
+        let sd2 = sim_sd.map_or(0.0, |s| s * s);
+        let finite: Vec<(f64, f64)> = loo
+            .iter()
+            .zip(&w)
+            .filter(|(e, _)| e.is_finite())
+            .map(|(e, w)| (*e, *w))
+            .collect();
+        let loo_ms = finite.iter().map(|(e, _)| e * e).sum::<f64>() / finite.len().max(1) as f64;
+        // The scatter's share of a held-back point's error: its mean's variance, SD²/n.
+        let scatter_ms =
+            finite.iter().map(|(_, w)| sd2 / w).sum::<f64>() / finite.len().max(1) as f64;
+        let model_sd = (loo_ms - scatter_ms).max(0.0).sqrt();
+        checks.push(SurrogateCheck {
+            observable: t.observable,
+            material: t.material.clone(),
+            h0_mm: t.h0_mm,
+            terms: s.coef.len(),
+            loo_rms: loo_ms.sqrt(),
+            model_sd,
+            sim_sd,
+        });
+        base_var.push(t.sd * t.sd + sd2 / n_min as f64 + model_sd * model_sd);
+        surfaces.push(s);
+    }
+    // The grid posterior.
+    let g = grid_cells(d);
+    let total = g.pow(d as u32);
+    let mut logp = vec![0.0; total];
+    let mut u = vec![0.0; d];
+    for (k, lp) in logp.iter_mut().enumerate() {
+        unit_of_cell(k, g, d, &mut u);
+        let mut c = 0.0;
+        for ((s, t), v) in surfaces.iter().zip(targets).zip(&base_var) {
+            c += (s.at(&u) - t.value).powi(2) / v;
+        }
+        *lp = -0.5 * c;
+    }
+    let top = logp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut mass: Vec<f64> = logp.iter().map(|l| (l - top).exp()).collect();
+    let z: f64 = mass.iter().sum();
+    mass.iter_mut().for_each(|m| *m /= z);
+    // Moments in unit coordinates.
+    let mut mean = vec![0.0; d];
+    let mut cov = vec![vec![0.0; d]; d];
+    for (k, &m) in mass.iter().enumerate() {
+        unit_of_cell(k, g, d, &mut u);
+        for i in 0..d {
+            mean[i] += m * u[i];
+        }
+    }
+    for (k, &m) in mass.iter().enumerate() {
+        unit_of_cell(k, g, d, &mut u);
+        for i in 0..d {
+            for j in 0..d {
+                cov[i][j] += m * (u[i] - mean[i]) * (u[j] - mean[j]);
+            }
+        }
+    }
+    let correlation: Vec<Vec<f64>> = (0..d)
+        .map(|i| {
+            (0..d)
+                .map(|j| cov[i][j] / (cov[i][i] * cov[j][j]).sqrt().max(1e-300))
+                .collect()
+        })
+        .collect();
+    let mut marginals = Vec::new();
+    let mut unit_mean_sd = Vec::new();
+    for (i, pr) in priors.iter().enumerate() {
+        let mut hist = vec![0.0; g];
+        for (k, &m) in mass.iter().enumerate() {
+            hist[(k / g.pow((d - 1 - i) as u32)) % g] += m;
+        }
+        let q = |p: f64| pr.from_unit(quantile(&hist, p));
+        let (mut mv, mut m2) = (0.0, 0.0);
+        for (c, &h) in hist.iter().enumerate() {
+            let x = pr.from_unit((c as f64 + 0.5) / g as f64);
+            mv += h * x;
+            m2 += h * x * x;
+        }
+        marginals.push(Marginal {
+            mean: mv,
+            sd: (m2 - mv * mv).max(0.0).sqrt(),
+            ci68: [q(0.158_655_25), q(0.841_344_75)],
+            ci95: [q(0.025), q(0.975)],
+        });
+        unit_mean_sd.push((mean[i], cov[i][i].sqrt()));
+    }
+    // Likelihood weights of the design points from their own simulated means.
+    let lw: Vec<f64> = points
+        .iter()
+        .map(|p| {
+            let mut c = 0.0;
+            for (j, t) in targets.iter().enumerate() {
+                match p.cells[j] {
+                    Some((m, n, _)) => {
+                        let sd = checks[j].sim_sd.unwrap_or(0.0);
+                        c += (m - t.value).powi(2) / (t.sd * t.sd + sd * sd / n as f64);
+                    }
+                    None => return f64::NEG_INFINITY,
+                }
+            }
+            -0.5 * c
+        })
+        .collect();
+    let lmax = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let wsum: f64 = lw.iter().map(|l| (l - lmax).exp()).sum();
+    let samples = points
+        .iter()
+        .zip(&lw)
+        .map(|(p, l)| (p.params.clone(), (l - lmax).exp() / wsum))
+        .collect();
+    // Fits at the posterior mean.
+    let at_mean: Vec<f64> = unit_mean_sd.iter().map(|m| m.0).collect();
+    let fits = targets
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            let curves = (0..d)
+                .map(|i| {
+                    (0..=50)
+                        .map(|k| {
+                            let mut v = at_mean.clone();
+                            v[i] = k as f64 / 50.0;
+                            (priors[i].from_unit(v[i]), surfaces[j].at(&v))
+                        })
+                        .collect()
+                })
+                .collect();
+            Fit {
+                target: t.clone(),
+                at_mean: surfaces[j].at(&at_mean),
+                band_sd: (base_var[j] - t.sd * t.sd).max(0.0).sqrt(),
+                points: points
+                    .iter()
+                    .filter_map(|p| p.cells[j].map(|c| (p.params.clone(), c.0)))
+                    .collect(),
+                curves,
+            }
+        })
+        .collect();
+    let mut notes = Vec::new();
+    // A ridge: the pair's joint 68% region is far smaller than the box its two marginal 68%
+    // intervals span. For a Gaussian the ratio is 1.8 sqrt(1 - r²) (an ellipse of area
+    // 2.30 pi s_i s_j against widths 2 s_i and 2 s_j), so 0.9 is |r| = 0.87; it also catches
+    // a band the prior box cuts short, whose correlation stays lower.
+    for i in 0..d {
+        for j in i + 1..d {
+            let r = correlation[i][j];
+            let wi =
+                priors[i].to_unit(marginals[i].ci68[1]) - priors[i].to_unit(marginals[i].ci68[0]);
+            let wj =
+                priors[j].to_unit(marginals[j].ci68[1]) - priors[j].to_unit(marginals[j].ci68[0]);
+            let pair = pair_of(&mass, g, d, i, j);
+            let area = hpd_cells(&pair, 0.6827) as f64 / (g * g) as f64;
+            let ratio = area / (wi * wj).max(1e-300);
+            if r.abs() > 0.9 || ratio < 0.9 {
+                notes.push(format!(
+                    "the data cannot tell {} and {} apart: the posterior is a ridge (correlation {r:.2}; its 68% region fills {:.0}% of the box of the two 68% intervals) along which {} {} as {} rises; only that combination is determined — add an observable or a drop height that moves them differently",
+                    priors[i].name,
+                    priors[j].name,
+                    100.0 * ratio,
+                    priors[j].name,
+                    if r > 0.0 { "rises" } else { "falls" },
+                    priors[i].name
+                ));
+            }
+        }
+    }
+    for (i, pr) in priors.iter().enumerate() {
+        let m = &marginals[i];
+        let width = pr.to_unit(m.ci68[1]) - pr.to_unit(m.ci68[0]);
+        if width > 0.5 {
+            notes.push(format!(
+                "{} is barely constrained by the data: its 68% interval covers {:.0}% of the prior box",
+                pr.name,
+                100.0 * width
+            ));
+        }
+    }
+    for c in &checks {
+        let floor = c.sim_sd.unwrap_or(0.0);
+        if c.model_sd > floor.max(1e-12) && c.model_sd > 0.5 * (c.loo_rms) && c.loo_rms > 0.0 {
+            let sd = targets
+                .iter()
+                .find(|t| {
+                    t.observable == c.observable
+                        && t.material == c.material
+                        && same(t.h0_mm, c.h0_mm)
+                })
+                .map_or(f64::NAN, |t| t.sd);
+            if c.model_sd > 0.5 * sd {
+                notes.push(format!(
+                    "the surrogate of {} of {} at h0 = {} mm misses held-back simulations by {:.3} (RMS), more than the scatter between packings explains: its model error {:.3} is counted in the likelihood",
+                    c.observable.name(),
+                    c.material,
+                    c.h0_mm,
+                    c.loo_rms,
+                    c.model_sd
+                ));
+            }
+        }
+    }
+    if checks.iter().all(|c| c.sim_sd.is_none()) {
+        notes.push("one run per design point: the scatter between packings is unknown and enters only through the surrogate's held-back error (give the sweep seeds = [1, 2] for replicates)".into());
+    }
+    Ok(Posterior {
+        priors: priors.to_vec(),
+        cells: g,
+        mass,
+        marginals,
+        unit_mean_sd,
+        correlation,
+        samples,
+        surrogates: checks,
+        fits,
+        notes,
+        drops,
+    })
+}
+
+/// The 2-D marginal of parameters `i` < `j` from grid masses: `g × g`, `i` slowest.
+fn pair_of(mass: &[f64], g: usize, d: usize, i: usize, j: usize) -> Vec<f64> {
+    let mut out = vec![0.0; g * g];
+    for (k, &m) in mass.iter().enumerate() {
+        let ci = (k / g.pow((d - 1 - i) as u32)) % g;
+        let cj = (k / g.pow((d - 1 - j) as u32)) % g;
+        out[ci * g + cj] += m;
+    }
+    out
+}
+
+/// Cells in the highest-density region holding `level` of `mass`.
+fn hpd_cells(mass: &[f64], level: f64) -> usize {
+    let mut m = mass.to_vec();
+    m.sort_by(|a, b| b.total_cmp(a));
+    let mut acc = 0.0;
+    let mut n = 0;
+    for x in m {
+        if acc >= level {
+            break;
+        }
+        acc += x;
+        n += 1;
+    }
+    n
+}
+
+/// The unit coordinates of grid cell `k` (its centre).
+fn unit_of_cell(k: usize, g: usize, d: usize, u: &mut [f64]) {
+    let mut r = k;
+    for i in (0..d).rev() {
+        u[i] = ((r % g) as f64 + 0.5) / g as f64;
+        r /= g;
+    }
+}
+
+/// The `p` quantile, in unit coordinates, of a histogram over `[0, 1]` (linear within a cell).
+fn quantile(hist: &[f64], p: f64) -> f64 {
+    let g = hist.len() as f64;
+    let mut acc = 0.0;
+    for (c, &h) in hist.iter().enumerate() {
+        if acc + h >= p && h > 0.0 {
+            return (c as f64 + (p - acc) / h) / g;
+        }
+        acc += h;
+    }
+    1.0
+}
+
+impl Posterior {
+    /// Whether the highest-posterior-density region of credibility `level` holds the point
+    /// `values` (in the priors' order).
+    pub fn region_contains(&self, values: &[f64], level: f64) -> bool {
+        let d = self.priors.len();
+        let g = self.cells;
+        let mut k = 0usize;
+        for (pr, &x) in self.priors.iter().zip(values) {
+            let c = ((pr.to_unit(x) * g as f64).floor() as isize).clamp(0, g as isize - 1);
+            k = k * g + c as usize;
+        }
+        let _ = d;
+        let here = self.mass[k];
+        // The region is every cell at least as dense as its threshold.
+        let above: f64 = self.mass.iter().filter(|&&m| m > here).sum();
+        above < level
+    }
+
+    /// Draws `n` new design points (values): importance resampling of the grid posterior,
+    /// with every fourth point from the Halton sequence over the box (from index `halton_from`)
+    /// instead; `seed` makes it reproducible. Points closer than half a cell to `existing` or
+    /// to each other are drawn again.
+    pub fn next_design(
+        &self,
+        n: usize,
+        seed: u64,
+        halton_from: usize,
+        existing: &[Vec<f64>],
+    ) -> (Vec<Vec<f64>>, usize) {
+        let d = self.priors.len();
+        let g = self.cells;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut cdf = Vec::with_capacity(self.mass.len());
+        let mut acc = 0.0;
+        for &m in &self.mass {
+            acc += m;
+            cdf.push(acc);
+        }
+        let to_unit = |p: &[f64]| -> Vec<f64> {
+            self.priors
+                .iter()
+                .zip(p)
+                .map(|(pr, &x)| pr.to_unit(x))
+                .collect()
+        };
+        let mut taken: Vec<Vec<f64>> = existing.iter().map(|p| to_unit(p)).collect();
+        let mut out = Vec::new();
+        let mut h = halton_from;
+        let mut u = vec![0.0; d];
+        let mut tries = 0;
+        while out.len() < n && tries < 100 * n + 100 {
+            tries += 1;
+            let cand: Vec<f64> = if out.len() % 4 == 3 {
+                h += 1;
+                halton_point(h - 1, d)
+            } else {
+                let r: f64 = rng.random::<f64>() * acc;
+                let k = cdf.partition_point(|&c| c < r).min(self.mass.len() - 1);
+                unit_of_cell(k, g, d, &mut u);
+                u.iter()
+                    .map(|&c| (c + (rng.random::<f64>() - 0.5) / g as f64).clamp(0.0, 1.0))
+                    .collect()
+            };
+            let close = taken.iter().any(|t| {
+                t.iter()
+                    .zip(&cand)
+                    .all(|(a, b)| (a - b).abs() < 0.5 / g as f64)
+            });
+            if close {
+                continue;
+            }
+            let v: Vec<f64> = self
+                .priors
+                .iter()
+                .zip(&cand)
+                .map(|(pr, &c)| round_sig(pr.from_unit(c), 4))
+                .collect();
+            // Rounded to four digits, two points may coincide (or a beta come back alone).
+            let clash = |p: &Vec<f64>| p.iter().zip(&v).any(|(a, b)| a == b);
+            if existing
+                .iter()
+                .chain(&out)
+                .any(|p| if d == 1 { clash(p) } else { p == &v })
+            {
+                continue;
+            }
+            taken.push(cand.clone());
+            out.push(v);
+        }
+        (out, h)
+    }
+
+    /// Whether this posterior moved by less than the convergence rule from `prev`.
+    pub fn settled_since(&self, prev: &Posterior) -> bool {
+        settled(&self.unit_mean_sd, &prev.unit_mean_sd)
+    }
+
+    /// The posterior.json contents, with `drops` and `converged`.
+    pub fn file(&self, drops: usize, converged: bool) -> PosteriorFile {
+        PosteriorFile {
+            parameters: self
+                .priors
+                .iter()
+                .zip(&self.marginals)
+                .map(|(p, m)| (p.name.clone(), m.clone()))
+                .collect(),
+            correlation: self.correlation.clone(),
+            samples: self
+                .samples
+                .iter()
+                .map(|(v, w)| {
+                    let mut m: BTreeMap<String, f64> = self
+                        .priors
+                        .iter()
+                        .zip(v)
+                        .map(|(p, x)| (p.name.clone(), *x))
+                        .collect();
+                    m.insert("weight".into(), *w);
+                    m
+                })
+                .collect(),
+            drops,
+            converged,
+        }
+    }
+
+    /// The 2-D marginal of parameters `i` < `j` on the grid: `g × g` masses, `i` slowest.
+    pub fn pair(&self, i: usize, j: usize) -> Vec<f64> {
+        pair_of(&self.mass, self.cells, self.priors.len(), i, j)
+    }
+
+    /// Fraction of the prior box in the highest-density region of credibility `level`.
+    pub fn region_fraction(&self, level: f64) -> f64 {
+        hpd_cells(&self.mass, level) as f64 / self.mass.len() as f64
+    }
+
+    /// The 1-D marginal of parameter `i` on the grid.
+    pub fn marginal_hist(&self, i: usize) -> Vec<f64> {
+        let d = self.priors.len();
+        let g = self.cells;
+        let mut out = vec![0.0; g];
+        for (k, &m) in self.mass.iter().enumerate() {
+            out[(k / g.pow((d - 1 - i) as u32)) % g] += m;
+        }
+        out
+    }
+}
+
+/// `x` to `digits` significant digits (through a string, so 0.0013 is the literal 0.0013).
+pub fn round_sig(x: f64, digits: usize) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    format!("{x:.*e}", digits.saturating_sub(1))
+        .parse()
+        .unwrap_or(x)
+}
+
+/// Settings of a sequential calibration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SequentialOptions {
+    /// Most drops in all.
+    pub budget: usize,
+    /// Drops per design point (heights × replicates × samples).
+    pub drops_per_point: usize,
+    /// Design points of the first round.
+    pub first_round: usize,
+    /// Design points of each later round.
+    pub per_round: usize,
+    /// Seed of the resampling.
+    pub seed: u64,
+}
+
+impl SequentialOptions {
+    /// The defaults for `d` parameters: 6 d design points first (a quadratic in two
+    /// parameters has 6 terms, and the leave-one-out check needs more), then 3 d per round.
+    pub fn for_parameters(d: usize, budget: usize, drops_per_point: usize) -> Self {
+        SequentialOptions {
+            budget,
+            drops_per_point: drops_per_point.max(1),
+            first_round: (6 * d).max(terms(d, true) + 3),
+            per_round: 3 * d,
+            seed: 29,
+        }
+    }
+}
+
+/// One round's record (kept in the calibration's state file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeqRound {
+    /// Design points simulated in all after it.
+    pub points: usize,
+    /// Drops done after it.
+    pub drops: usize,
+    /// Posterior mean per parameter after it.
+    pub mean: Vec<f64>,
+    /// Posterior SD per parameter after it.
+    pub sd: Vec<f64>,
+    /// Posterior mean and SD per parameter in unit coordinates (the convergence rule's).
+    pub unit_mean_sd: Vec<(f64, f64)>,
+    /// The design points (values) added for the next round.
+    pub added: Vec<Vec<f64>>,
+    /// Why it stopped after this round (None: it went on).
+    pub stopped: Option<String>,
+}
+
+/// The state of a sequential calibration: every design point so far and the rounds.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SeqState {
+    /// Every design point, in the order simulated (the sweep's beta order).
+    pub points: Vec<Vec<f64>>,
+    /// Index of the next Halton point.
+    pub halton_next: usize,
+    /// The rounds finished.
+    pub rounds: Vec<SeqRound>,
+}
+
+/// Whether posterior moments `a` moved by less than the convergence rule from `b`: every
+/// mean by less than 0.2 posterior SD, every SD by less than 20%.
+fn settled(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(a, b)| (a.0 - b.0).abs() <= 0.2 * a.1 && (a.1 - b.1).abs() <= 0.2 * a.1)
+}
+
+/// Runs the sequential design from `state` (empty to start): `simulate(points)` returns every
+/// run of every point so far (finished ones kept, so a resumed calibration repeats nothing);
+/// `save` hears the state whenever it changes. Returns the last posterior and whether it
+/// converged.
+pub fn sequential(
+    priors: &[Prior],
+    targets: &[Target],
+    opts: SequentialOptions,
+    state: &mut SeqState,
+    simulate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Run>>,
+    save: &mut dyn FnMut(&SeqState) -> Result<()>,
+) -> Result<(Posterior, bool)> {
+    let d = priors.len();
+    let most_points = opts.budget / opts.drops_per_point;
+    if state.points.is_empty() {
+        let n = opts.first_round.min(most_points);
+        if n < terms(d, false) + 1 {
+            return Err(Error::Other(format!(
+                "budget {} drops gives {n} design point(s) at {} drops each; {} parameter(s) need at least {} (allowed: --budget >= {})",
+                opts.budget,
+                opts.drops_per_point,
+                d,
+                terms(d, false) + 1,
+                (terms(d, false) + 1) * opts.drops_per_point
+            )));
+        }
+        state.points = (0..n)
+            .map(|k| {
+                priors
+                    .iter()
+                    .zip(halton_point(k, d))
+                    .map(|(p, u)| round_sig(p.from_unit(u), 4))
+                    .collect()
+            })
+            .collect();
+        state.halton_next = n;
+        save(state)?;
+    }
+    loop {
+        let runs = simulate(&state.points)?;
+        let post = posterior(priors, targets, &runs)?;
+        let drops = runs.len();
+        // A resumed calibration repeats its last round's posterior: one record of it.
+        if state
+            .rounds
+            .last()
+            .is_some_and(|r| r.points == state.points.len())
+        {
+            state.rounds.pop();
+        }
+        let done = state
+            .rounds
+            .last()
+            .is_some_and(|r| settled(&post.unit_mean_sd, &r.unit_mean_sd));
+        let room = most_points.saturating_sub(state.points.len());
+        let stopped = if done {
+            Some("converged: the posterior moved by less than 0.2 SD (and its SD by less than 20%) in the last round".to_string())
+        } else if room == 0 {
+            Some(format!(
+                "budget spent: {drops} drops (budget {})",
+                opts.budget
+            ))
+        } else {
+            None
+        };
+        let mut round = SeqRound {
+            points: state.points.len(),
+            drops,
+            mean: post.marginals.iter().map(|m| m.mean).collect(),
+            sd: post.marginals.iter().map(|m| m.sd).collect(),
+            unit_mean_sd: post.unit_mean_sd.clone(),
+            added: Vec::new(),
+            stopped: stopped.clone(),
+        };
+        if stopped.is_some() {
+            state.rounds.push(round);
+            save(state)?;
+            return Ok((post, done));
+        }
+        let n = opts.per_round.min(room);
+        let seed = opts.seed ^ (state.rounds.len() as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let (new, h) = post.next_design(n, seed, state.halton_next, &state.points);
+        state.halton_next = h;
+        round.added = new.clone();
+        state.rounds.push(round);
+        state.points.extend(new);
+        save(state)?;
+    }
+}
