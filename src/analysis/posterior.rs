@@ -1018,14 +1018,15 @@ pub struct SequentialOptions {
 }
 
 impl SequentialOptions {
-    /// The defaults for `d` parameters: 6 d design points first (a quadratic in two
-    /// parameters has 6 terms, and the leave-one-out check needs more), then 3 d per round.
+    /// The defaults for `d` parameters: a first round of 1 + d + d(d+1)/2 + 3 Halton points
+    /// (a quadratic surface has 1 + d + d(d+1)/2 terms; three more give its leave-one-out
+    /// check something to check: 9 points for two parameters), then 2 d per round.
     pub fn for_parameters(d: usize, budget: usize, drops_per_point: usize) -> Self {
         SequentialOptions {
             budget,
             drops_per_point: drops_per_point.max(1),
-            first_round: (6 * d).max(terms(d, true) + 3),
-            per_round: 3 * d,
+            first_round: terms(d, true) + 3,
+            per_round: 2 * d,
             seed: 29,
         }
     }
@@ -1158,4 +1159,139 @@ pub fn sequential(
         state.points.extend(new);
         save(state)?;
     }
+}
+
+/// The optional observables of a measured file besides h_f: each value needs its SD.
+#[derive(serde::Deserialize)]
+struct ExtraLine {
+    material: String,
+    #[serde(default, deserialize_with = "crate::io::table::opt_num::deserialize")]
+    h0_mm: Option<f64>,
+    #[serde(default, deserialize_with = "crate::io::table::opt_num::deserialize")]
+    h_f_surface_mm: Option<f64>,
+    #[serde(default, deserialize_with = "crate::io::table::opt_num::deserialize")]
+    h_f_surface_sd_mm: Option<f64>,
+    #[serde(default, deserialize_with = "crate::io::table::opt_num::deserialize")]
+    packing_fraction: Option<f64>,
+    #[serde(default, deserialize_with = "crate::io::table::opt_num::deserialize")]
+    packing_fraction_sd: Option<f64>,
+}
+
+/// The targets of a measured file: h_f per row (as the one-beta calibration reads it), and the
+/// surface-rule height and packing fraction where a row gives them, each with its SD.
+pub fn read_targets(path: &std::path::Path) -> Result<Vec<Target>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Other(format!("cannot read {}: {e}", path.display())))?;
+    let source = path.display().to_string();
+    let mut targets: Vec<Target> = crate::io::results::parse_measured_str(&text, &source)?
+        .into_iter()
+        .map(|m| Target {
+            observable: Observable::HF,
+            material: m.material,
+            h0_mm: m.h0_mm,
+            value: m.h_f_mm,
+            sd: m.sd_mm,
+        })
+        .collect();
+    let t = crate::io::table::parse::<ExtraLine>(&text)
+        .map_err(|e| Error::Other(e.colon_style(&source)))?;
+    for (n, l) in t.rows {
+        let material = if l.material == "aluminum" {
+            "aluminium".to_string()
+        } else {
+            l.material.clone()
+        };
+        let h0 = l.h0_mm.unwrap_or(f64::NAN);
+        for (obs, v, sd, col) in [
+            (
+                Observable::HFSurface,
+                l.h_f_surface_mm,
+                l.h_f_surface_sd_mm,
+                "h_f_surface_sd_mm",
+            ),
+            (
+                Observable::PackingFraction,
+                l.packing_fraction,
+                l.packing_fraction_sd,
+                "packing_fraction_sd",
+            ),
+        ] {
+            match (v, sd) {
+                (None, None) => {}
+                (Some(v), Some(sd)) if sd > 0.0 && sd.is_finite() && v.is_finite() => {
+                    targets.push(Target {
+                        observable: obs,
+                        material: material.clone(),
+                        h0_mm: h0,
+                        value: v,
+                        sd,
+                    })
+                }
+                (Some(_), None) => return Err(Error::Other(format!(
+                    "{source}:{n}: {col}: empty: the measured {} has no SD (allowed: an SD > 0 beside every measured value)",
+                    obs.name()
+                ))),
+                (None, Some(_)) => return Err(Error::Other(format!(
+                    "{source}:{n}: {}: empty, but {col} is given (allowed: both or neither)",
+                    obs.name()
+                ))),
+                (Some(_), Some(sd)) => return Err(Error::Other(format!(
+                    "{source}:{n}: {col}: {sd} is out of range (allowed: > 0)"
+                ))),
+            }
+        }
+    }
+    Ok(targets)
+}
+
+/// The runs of sweep `sw` from its `rows` (results.csv), each at its design point: the
+/// case's beta, friction and rolling friction, in the priors' order.
+///
+/// # Errors
+/// A calibrated parameter the sweep does not set (friction without `frictions`, ...).
+pub fn runs_from_sweep(
+    priors: &[Prior],
+    sw: &crate::io::sweep::SweepFile,
+    rows: &[crate::io::results::ResultRow],
+) -> Result<Vec<Run>> {
+    for p in priors {
+        let given = match p.name.as_str() {
+            "friction" => sw.frictions.is_some(),
+            "rolling_friction" => sw.rolling_frictions.is_some(),
+            _ => true,
+        };
+        if !given {
+            return Err(Error::Other(format!(
+                "the sweep {} does not set {} (give it {}s = [...], one per beta)",
+                sw.name, p.name, p.name
+            )));
+        }
+    }
+    let cases: std::collections::HashMap<String, crate::io::sweep::SweepCase> = sw
+        .cases()
+        .into_iter()
+        .map(|c| (c.name.clone(), c))
+        .collect();
+    Ok(rows
+        .iter()
+        .filter_map(|r| {
+            let c = cases.get(&r.test)?;
+            let params = priors
+                .iter()
+                .map(|p| match p.name.as_str() {
+                    "friction" => c.friction,
+                    "rolling_friction" => c.rolling_friction,
+                    _ => Some(c.beta),
+                })
+                .collect::<Option<Vec<f64>>>()?;
+            Some(Run {
+                params,
+                material: r.material.clone(),
+                h0_mm: r.h0_mm,
+                h_f_mm: r.h_f_mm,
+                h_f_surface_mm: r.h_f_surface_mm,
+                packing_fraction: r.packing_fraction,
+            })
+        })
+        .collect())
 }

@@ -4,14 +4,13 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use grainfall::analysis::posterior::{
-    sequential, Observable, Posterior, Prior, Run, SeqState, SequentialOptions, Target, PARAMETERS,
+    read_targets, runs_from_sweep, sequential, Observable, Posterior, Prior, Run, SeqState,
+    SequentialOptions, Target, PARAMETERS,
 };
 use grainfall::analysis::refine::Plan;
 use grainfall::io::plot::{self, BoxMark, Plot, Series, Style};
-use grainfall::io::results::{parse_measured_str, read_results};
+use grainfall::io::results::read_results;
 use grainfall::io::sweep::SweepFile;
-use serde::Deserialize;
-use std::collections::HashMap;
 use std::path::Path;
 
 /// `DIR/calibration-state.json`: what the calibration was started with and its rounds, kept
@@ -34,104 +33,6 @@ struct State {
     /// The last posterior's surrogate checks against held-back simulations.
     #[serde(default)]
     surrogates: Vec<grainfall::analysis::posterior::SurrogateCheck>,
-}
-
-/// The optional observables of a measured file besides h_f: each value needs its SD.
-#[derive(Deserialize)]
-struct ExtraLine {
-    material: String,
-    #[serde(
-        default,
-        deserialize_with = "grainfall::io::table::opt_num::deserialize"
-    )]
-    h0_mm: Option<f64>,
-    #[serde(
-        default,
-        deserialize_with = "grainfall::io::table::opt_num::deserialize"
-    )]
-    h_f_surface_mm: Option<f64>,
-    #[serde(
-        default,
-        deserialize_with = "grainfall::io::table::opt_num::deserialize"
-    )]
-    h_f_surface_sd_mm: Option<f64>,
-    #[serde(
-        default,
-        deserialize_with = "grainfall::io::table::opt_num::deserialize"
-    )]
-    packing_fraction: Option<f64>,
-    #[serde(
-        default,
-        deserialize_with = "grainfall::io::table::opt_num::deserialize"
-    )]
-    packing_fraction_sd: Option<f64>,
-}
-
-/// The targets of a measured file: h_f per row (as the one-beta calibration reads it), and the
-/// surface-rule height and packing fraction where a row gives them, each with its SD.
-pub fn read_targets(path: &Path) -> Result<Vec<Target>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let source = path.display().to_string();
-    let mut targets: Vec<Target> = parse_measured_str(&text, &source)?
-        .into_iter()
-        .map(|m| Target {
-            observable: Observable::HF,
-            material: m.material,
-            h0_mm: m.h0_mm,
-            value: m.h_f_mm,
-            sd: m.sd_mm,
-        })
-        .collect();
-    let t = grainfall::io::table::parse::<ExtraLine>(&text)
-        .map_err(|e| anyhow!("{}", e.colon_style(&source)))?;
-    for (n, l) in t.rows {
-        let material = if l.material == "aluminum" {
-            "aluminium".to_string()
-        } else {
-            l.material.clone()
-        };
-        let h0 = l.h0_mm.unwrap_or(f64::NAN);
-        for (obs, v, sd, col) in [
-            (
-                Observable::HFSurface,
-                l.h_f_surface_mm,
-                l.h_f_surface_sd_mm,
-                "h_f_surface_sd_mm",
-            ),
-            (
-                Observable::PackingFraction,
-                l.packing_fraction,
-                l.packing_fraction_sd,
-                "packing_fraction_sd",
-            ),
-        ] {
-            match (v, sd) {
-                (None, None) => {}
-                (Some(v), Some(sd)) if sd > 0.0 && sd.is_finite() && v.is_finite() => {
-                    targets.push(Target {
-                        observable: obs,
-                        material: material.clone(),
-                        h0_mm: h0,
-                        value: v,
-                        sd,
-                    })
-                }
-                (Some(_), None) => bail!(
-                    "{source}:{n}: {col}: empty: the measured {} has no SD (allowed: an SD > 0 beside every measured value)",
-                    obs.name()
-                ),
-                (None, Some(_)) => bail!(
-                    "{source}:{n}: {}: empty, but {col} is given (allowed: both or neither)",
-                    obs.name()
-                ),
-                (Some(_), Some(sd)) => bail!(
-                    "{source}:{n}: {col}: {sd} is out of range (allowed: > 0)"
-                ),
-            }
-        }
-    }
-    Ok(targets)
 }
 
 /// Parses --params and --prior into priors in [`PARAMETERS`] order, checked against the
@@ -341,26 +242,7 @@ pub fn posterior_cmd(
             )));
         }
         let rows = read_results(&folder.join("results.csv"))?;
-        let cases: HashMap<String, grainfall::io::sweep::SweepCase> = sw
-            .cases()
-            .into_iter()
-            .map(|c| (c.name.clone(), c))
-            .collect();
-        Ok(rows
-            .iter()
-            .filter_map(|r| {
-                let c = cases.get(&r.test)?;
-                let point = &points[case_point(&sw, c)?];
-                Some(Run {
-                    params: point.clone(),
-                    material: r.material.clone(),
-                    h0_mm: r.h0_mm,
-                    h_f_mm: r.h_f_mm,
-                    h_f_surface_mm: r.h_f_surface_mm,
-                    packing_fraction: r.packing_fraction,
-                })
-            })
-            .collect())
+        runs_from_sweep(&priors, &sw, &rows)
     };
     let mut design = std::mem::take(&mut state.design);
     let fixed = State {
@@ -429,15 +311,6 @@ pub fn posterior_cmd(
         started.elapsed().as_secs_f64()
     );
     Ok(())
-}
-
-/// The design point (0-based) of case `c`: its beta number.
-fn case_point(sw: &SweepFile, c: &grainfall::io::sweep::SweepCase) -> Option<usize> {
-    let stem = c.name.split(".r").next()?;
-    let rest = stem.strip_prefix(&sw.prefix)?;
-    let rest = rest.strip_prefix(&sw.samples[c.sample].name)?;
-    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
-    digits.parse::<usize>().ok()?.checked_sub(1)
 }
 
 /// posterior.json, the corner plot and a fit plot per observable into `out`.
