@@ -252,7 +252,7 @@ fn the_posterior_narrows_as_measurements_are_added_and_names_a_ridge() {
     let mut one = all[1].clone();
     one.sd = 0.05;
     one.value = model(truth[0], truth[1], one.h0_mm, Observable::HF);
-    let mut ridge = |t: &[Target]| {
+    let ridge = |t: &[Target]| {
         let post = posterior(&priors(), t, &runs).unwrap();
         eprintln!("{:?} {:?}", post.correlation, post.notes);
         post.notes
@@ -349,6 +349,10 @@ fn one_parameter_reproduces_the_one_beta_interval() {
         // interval that spans a factor 1.3 to 2. (Near a prior edge they differ by more, and
         // rightly: the prior cuts the posterior's tail, not the profile's; the truths here
         // keep the intervals a factor 1.3 inside the box.)
+        eprintln!(
+            "truth {true_beta}: posterior 68% {:.6} … {:.6}, one-beta {:.6} … {:.6}",
+            ci[0], ci[1], c.beta_low, c.beta_high
+        );
         for (a, b) in [(ci[0], c.beta_low), (ci[1], c.beta_high)] {
             assert!(
                 (a / b - 1.0).abs() < 0.03,

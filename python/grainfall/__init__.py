@@ -26,6 +26,7 @@ __all__ = [
     "restitution",
     "prepare",
     "drop",
+    "calibrate",
     "__version__",
 ]
 
@@ -374,3 +375,71 @@ def drop_with_state(sample, beta=None, h0_mm=None, damping=None, dt_fraction=Non
         **contact,
     )
     return Result(_json.loads(js)), sim
+
+
+def calibrate(folder, measured, priors):
+    """The posterior of a calibration of several parameters, like ``grainfall calibrate --params``.
+
+    Computes the posterior from the drops a folder holds (it runs none): the folder of a
+    ``grainfall calibrate --params ... --out DIR`` run (its rounds' sweep in ``DIR/sweep``), or
+    any sweep folder whose sweep file sets ``frictions`` (``rolling_frictions``) per beta.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The calibration's ``--out`` folder, or a sweep folder.
+    measured : str or os.PathLike
+        Measured CSV: ``material,h0_mm,h_f_mm,sd_mm`` (mm), optionally with
+        ``h_f_surface_mm,h_f_surface_sd_mm`` and ``packing_fraction,packing_fraction_sd``.
+    priors : dict
+        Per parameter (``"beta"``, ``"friction"``, ``"rolling_friction"``; dimensionless) its
+        prior box: ``(lo, hi)`` uniform, ``(lo, hi, "log")`` log-uniform, or the command
+        line's text ``"lo:hi"`` / ``"log:lo:hi"``.
+
+    Returns
+    -------
+    dict
+        ``names`` (list of the parameters, in the order beta, friction, rolling_friction), and
+        numpy arrays in that order: ``mean`` (d,), ``sd`` (d,), ``ci68`` (d, 2), ``ci95``
+        (d, 2), ``correlation`` (d, d; in the prior's coordinates, log beta for a log prior),
+        ``samples`` (n, d; the simulated design points), ``weights`` (n,; their normalised
+        likelihoods); ``drops`` (int), ``converged`` (bool: as the folder's posterior.json
+        says) and ``notes`` (list of str: ridges and unconstrained parameters in words).
+
+    Raises
+    ------
+    ValueError
+        A bad prior, a missing or bad file, or a prior box that excludes every simulated point.
+    """
+    import numpy as np
+
+    specs = []
+    for name, box in dict(priors).items():
+        if isinstance(box, str):
+            specs.append(f"{name}={box}")
+        else:
+            box = tuple(box)
+            if len(box) == 3 and box[2] == "log":
+                specs.append(f"{name}=log:{float(box[0])!r}:{float(box[1])!r}")
+            elif len(box) == 2:
+                specs.append(f"{name}={float(box[0])!r}:{float(box[1])!r}")
+            else:
+                raise ValueError(
+                    f"priors[{name!r}]: {box!r} (allowed: (lo, hi), (lo, hi, 'log'), 'lo:hi')"
+                )
+    d = _json.loads(_native.calibrate_json(str(folder), str(measured), specs))
+    names = d["names"]
+    par = d["parameters"]
+    return {
+        "names": names,
+        "mean": np.array([par[n]["mean"] for n in names]),
+        "sd": np.array([par[n]["sd"] for n in names]),
+        "ci68": np.array([par[n]["ci68"] for n in names]),
+        "ci95": np.array([par[n]["ci95"] for n in names]),
+        "correlation": np.array(d["correlation"]),
+        "samples": np.array([[s[n] for n in names] for s in d["samples"]]).reshape(-1, len(names)),
+        "weights": np.array([s["weight"] for s in d["samples"]]),
+        "drops": d["drops"],
+        "converged": d["converged"],
+        "notes": d["notes"],
+    }

@@ -20,6 +20,7 @@ __all__ = [
     "restitution",
     "prepare",
     "drop",
+    "calibrate",
     "__version__",
 ]
 
@@ -117,3 +118,8 @@ def drop_with_state(
     k_roll: Optional[float] = None,
     gamma_roll: Optional[float] = None,
 ) -> Tuple[Result, Simulation]: ...
+def calibrate(
+    folder: Union[str, "os.PathLike[str]"],
+    measured: Union[str, "os.PathLike[str]"],
+    priors: Dict[str, Any],
+) -> Dict[str, Any]: ...

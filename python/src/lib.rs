@@ -2003,6 +2003,71 @@ fn impact_json(
     })
 }
 
+/// The posterior of a calibration of several parameters from a finished folder (as
+/// ``grainfall calibrate --params`` computes it after its last round), as JSON.
+///
+/// Parameters
+/// ----------
+/// folder : str
+///     A ``calibrate --params`` folder (its rounds' sweep in ``sweep/``) or a sweep folder
+///     whose sweep file sets ``frictions`` (or ``rolling_frictions``) per beta.
+/// measured : str
+///     Measured CSV: ``material,h0_mm,h_f_mm,sd_mm`` and optionally
+///     ``h_f_surface_mm,h_f_surface_sd_mm``, ``packing_fraction,packing_fraction_sd``.
+/// priors : list of str
+///     One prior box per parameter, ``NAME=LO:HI`` or ``NAME=log:LO:HI`` (NAME one of beta,
+///     friction, rolling_friction).
+///
+/// Returns
+/// -------
+/// str
+///     JSON: the keys of ``posterior.json``, plus ``names`` (the parameters in order) and
+///     ``notes`` (ridges, unconstrained parameters, surrogate errors, in words).
+///
+/// Raises
+/// ------
+/// ValueError
+///     A bad prior, a missing or bad file, a prior box that excludes every simulated point.
+#[pyfunction]
+fn calibrate_json(py: Python<'_>, folder: String, measured: String, priors: Vec<String>) -> PyResult<String> {
+    use grainfall::analysis::posterior as post;
+    py.detach(move || {
+        guarded(|| {
+            let folder = Path::new(&folder);
+            let mut pr = priors
+                .iter()
+                .map(|s| post::Prior::parse(s))
+                .collect::<grainfall::Result<Vec<_>>>()
+                .map_err(py_err)?;
+            pr.sort_by_key(|p| post::PARAMETERS.iter().position(|n| *n == p.name));
+            if pr.windows(2).any(|w| w[0].name == w[1].name) {
+                return Err(value_err("priors: a parameter is given twice"));
+            }
+            let dir = if folder.join("sweep").join("sweep.toml").is_file() {
+                folder.join("sweep")
+            } else {
+                folder.to_path_buf()
+            };
+            let sw = grainfall::io::sweep::SweepFile::from_file(&dir.join("sweep.toml"))
+                .map_err(|e| value_err(e.to_string()))?;
+            let rows =
+                grainfall::io::results::read_results(&dir.join("results.csv")).map_err(py_err)?;
+            let targets = post::read_targets(Path::new(&measured)).map_err(py_err)?;
+            let runs = post::runs_from_sweep(&pr, &sw, &rows).map_err(py_err)?;
+            let p = post::posterior(&pr, &targets, &runs).map_err(py_err)?;
+            let converged = std::fs::read_to_string(folder.join("posterior.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<post::PosteriorFile>(&t).ok())
+                .is_some_and(|f| f.converged && f.drops == p.drops);
+            let mut v = serde_json::to_value(p.file(p.drops, converged))
+                .map_err(|e| value_err(e.to_string()))?;
+            v["names"] = serde_json::json!(pr.iter().map(|p| p.name.clone()).collect::<Vec<_>>());
+            v["notes"] = serde_json::json!(p.notes);
+            Ok(v.to_string())
+        })
+    })
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -2012,6 +2077,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prepare, m)?)?;
     m.add_function(wrap_pyfunction!(drop_json, m)?)?;
     m.add_function(wrap_pyfunction!(impact_json, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate_json, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

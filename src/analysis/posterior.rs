@@ -1071,6 +1071,10 @@ fn settled(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
             .all(|(a, b)| (a.0 - b.0).abs() <= 0.2 * a.1 && (a.1 - b.1).abs() <= 0.2 * a.1)
 }
 
+/// The drops of a sequential calibration: every run of the design points given (finished ones
+/// kept).
+pub type Simulate<'a> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<Run>> + 'a;
+
 /// Runs the sequential design from `state` (empty to start): `simulate(points)` returns every
 /// run of every point so far (finished ones kept, so a resumed calibration repeats nothing);
 /// `save` hears the state whenever it changes. Returns the last posterior and whether it
@@ -1080,7 +1084,7 @@ pub fn sequential(
     targets: &[Target],
     opts: SequentialOptions,
     state: &mut SeqState,
-    simulate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Run>>,
+    simulate: &mut Simulate<'_>,
     save: &mut dyn FnMut(&SeqState) -> Result<()>,
 ) -> Result<(Posterior, bool)> {
     let d = priors.len();

@@ -549,6 +549,81 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
     Ok(())
 }
 
+/// The report's section on a posterior of several parameters: its table, what it cannot tell
+/// apart in words, the corner plot and the fits (`dir` holds posterior.json and the figures of
+/// `calibrate --params`).
+fn posterior_html(dir: &Path) -> Result<String> {
+    let path = dir.join("posterior.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let p: grainfall::analysis::posterior::PosteriorFile = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a posterior", path.display()))?;
+    let mut h = String::from("<h2 id=\"posterior\">Calibration of several parameters</h2>\n");
+    let _ = writeln!(
+        h,
+        "<p>The posterior of <code>grainfall calibrate --params</code> after {} drops ({}): uniform or log-uniform priors over the boxes given, a Gaussian likelihood with the measured SD, the scatter between packings and the surrogate's model error; credible intervals are central (equal tails) of each marginal.</p>",
+        p.drops,
+        if p.converged { "converged: the posterior stopped moving" } else { "not converged: the budget ended it" }
+    );
+    h += "<table class=\"kv\">\n<tr><th>parameter</th><th>mean</th><th>SD</th><th>68% interval</th><th>95% interval</th></tr>\n";
+    for (name, m) in &p.parameters {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{:.5}</td><td>{:.5}</td><td>{:.5} … {:.5}</td><td>{:.5} … {:.5}</td></tr>",
+            esc(name), m.mean, m.sd, m.ci68[0], m.ci68[1], m.ci95[0], m.ci95[1]
+        );
+    }
+    h += "</table>\n";
+    let state = dir.join("calibration-state.json");
+    if let Some(v) = std::fs::read_to_string(&state)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    {
+        let notes: Vec<&str> = v["notes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|n| n.as_str())
+            .collect();
+        if notes.is_empty() {
+            h += "<p>The data tell every parameter apart: no ridge, no parameter left unconstrained.</p>\n";
+        } else {
+            h += "<ul>\n";
+            for n in notes {
+                let _ = writeln!(h, "<li>{}</li>", esc(n));
+            }
+            h += "</ul>\n";
+        }
+    }
+    let mut figs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "png")
+                && p.file_stem()
+                    .and_then(|s| s.to_str())
+                    .is_some_and(|s| s == "corner" || s.starts_with("fit_"))
+        })
+        .collect();
+    figs.sort();
+    for f in figs {
+        let bytes = std::fs::read(&f).with_context(|| format!("cannot read {}", f.display()))?;
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+        let caption = if stem == "corner" {
+            "<b>Corner plot.</b> Below the diagonal, each pair's joint posterior: its 68% (dark) and 95% (light) highest-density regions, with the simulated design points as dots; on the diagonal each parameter's marginal density with its 68% interval. <i>What to look for:</i> a compact region (the data fix both) or a long diagonal band (a ridge: only a combination is fixed).".to_string()
+        } else {
+            format!("<b>Fit of {}.</b> The measured means ± SD (boxes) against the surrogate at the posterior mean with its ± 1 SD band (the scatter between packings and the model error), and the design points' simulated means. <i>What to look for:</i> the fitted line inside the boxes.", esc(stem.trim_start_matches("fit_")))
+        };
+        let _ = writeln!(
+            h,
+            "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{caption}</figcaption></figure>",
+            esc(stem),
+            base64(&bytes)
+        );
+    }
+    Ok(h)
+}
+
 /// Standard base64 (RFC 4648) of `data`, for images inlined in the report.
 pub(super) fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -822,6 +897,11 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     ]
     .into_iter()
     .find(|p| p.is_file());
+    // A `calibrate --params` folder holds its rounds' sweep in sweep/: its report shows the
+    // posterior (DIR/posterior.json) too.
+    let post_dir = [a.dir.clone(), a.dir.join("..")]
+        .into_iter()
+        .find(|d| d.join("posterior.json").is_file());
 
     let mut h = String::new();
     let _ = write!(
@@ -836,6 +916,9 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     h += "<nav>\n<h2>Contents</h2>\n<ol>\n<li><a href=\"#parameters\">Run parameters</a></li>\n<li><a href=\"#results\">Results</a></li>\n";
     if cal.is_some() {
         h += "<li><a href=\"#calibration\">Calibration of beta</a></li>\n";
+    }
+    if post_dir.is_some() {
+        h += "<li><a href=\"#posterior\">Calibration of several parameters</a></li>\n";
     }
     h += "<li><a href=\"#figures\">Figures</a>\n<ol>\n";
     for fg in &figs {
@@ -1007,6 +1090,10 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
                 );
             }
         }
+    }
+
+    if let Some(dir) = &post_dir {
+        h += &posterior_html(dir)?;
     }
 
     h += "<h2 id=\"figures\">Figures</h2>\n";

@@ -1128,6 +1128,187 @@ fn obstacles<DB: DrawingBackend>(
     o
 }
 
+/// Draws the corner plot of a posterior into `stem.png` and `stem.svg`: for every pair of
+/// parameters, below the diagonal, the 2-D marginal as its 68% (dark) and 95% (light)
+/// highest-density regions with the simulated design points as dots; on the diagonal each
+/// parameter's 1-D marginal density; above it the pair's correlation in words. Axes are in
+/// the prior box's coordinates (log for a log prior), labelled with the parameter's values.
+///
+/// # Errors
+/// An error naming the file when it cannot be drawn or written.
+pub fn save_corner(
+    post: &crate::analysis::posterior::Posterior,
+    stem: &Path,
+) -> Result<Vec<PathBuf>> {
+    ensure_font()?;
+    let png = with_suffix(stem, ".png");
+    let svg = with_suffix(stem, ".svg");
+    let fail = |path: &Path, what: String| {
+        Error::Other(format!("cannot write plot {}: {what}", path.display()))
+    };
+    let tmp = temp_path_for(&png).ok_or_else(|| fail(&png, "not a file path".into()))?;
+    let size = (300 * post.priors.len().max(2) as u32 + 60).min(1000);
+    let drawn = {
+        let root = BitMapBackend::new(&tmp, (size, size)).into_drawing_area();
+        draw_corner(&root, post)
+    };
+    if let Err(e) = drawn.and_then(|()| fs::rename(&tmp, &png).map_err(|e| e.to_string())) {
+        let _ = fs::remove_file(&tmp);
+        return Err(fail(&png, e));
+    }
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, (size, size)).into_drawing_area();
+        draw_corner(&root, post).map_err(|e| fail(&svg, e))?;
+    }
+    write_atomically(&svg, |w| w.write_all(text.as_bytes()))?;
+    Ok(vec![png, svg])
+}
+
+fn draw_corner<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    post: &crate::analysis::posterior::Posterior,
+) -> std::result::Result<(), String> {
+    let e = |x: &dyn std::fmt::Display| x.to_string();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let d = post.priors.len();
+    let g = post.cells;
+    // Drawn at most 60 cells a side (a finer grid only makes the SVG large).
+    let f = g.div_ceil(60);
+    let gc = g.div_ceil(f);
+    let panels = root.split_evenly((d, d));
+    let value = |i: usize, u: f64| significant(post.priors[i].from_unit(u), 3);
+    let font = (FONT, SMALL * 0.85);
+    for (k, area) in panels.iter().enumerate() {
+        let (row, col) = (k / d, k % d);
+        if col > row {
+            if row == 0 && col == 1 || d > 2 {
+                let r = post.correlation[row][col];
+                area.draw(&Text::new(
+                    format!(
+                        "corr({}, {}) = {r:.2}",
+                        post.priors[row].name, post.priors[col].name
+                    ),
+                    (10, 40 + 20 * row as i32),
+                    font.into_font(),
+                ))
+                .map_err(|x| e(&x))?;
+            }
+            continue;
+        }
+        let mut cb = ChartBuilder::on(area);
+        cb.margin(8)
+            .x_label_area_size(if row == d - 1 { 40 } else { 12 })
+            .y_label_area_size(if col == 0 && row > 0 { 55 } else { 12 });
+        if col == row {
+            let hist = post.marginal_hist(col);
+            let top = hist.iter().copied().fold(0.0, f64::max) * g as f64 * 1.1;
+            let mut chart = cb
+                .build_cartesian_2d(0.0..1.0, 0.0..top.max(1e-12))
+                .map_err(|x| e(&x))?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_labels(if row == d - 1 { 4 } else { 0 })
+                .y_labels(0)
+                .x_label_formatter(&|u| value(col, *u))
+                .x_desc(if row == d - 1 {
+                    post.priors[col].name.as_str()
+                } else {
+                    ""
+                })
+                .label_style(font)
+                .draw()
+                .map_err(|x| e(&x))?;
+            chart
+                .draw_series(LineSeries::new(
+                    hist.iter()
+                        .enumerate()
+                        .map(|(c, h)| ((c as f64 + 0.5) / g as f64, h * g as f64)),
+                    COLOURS[0].stroke_width(2),
+                ))
+                .map_err(|x| e(&x))?;
+            let m = &post.marginals[col];
+            for (x, s) in [(m.ci68[0], 1), (m.ci68[1], 1)] {
+                let u = post.priors[col].to_unit(x);
+                chart
+                    .draw_series(LineSeries::new(
+                        [(u, 0.0), (u, top)],
+                        BLACK.mix(0.6).stroke_width(s),
+                    ))
+                    .map_err(|x| e(&x))?;
+            }
+            continue;
+        }
+        // Below the diagonal: x is parameter `col`, y parameter `row`.
+        let pair = post.pair(col, row);
+        let mut coarse = vec![0.0; gc * gc];
+        for a in 0..g {
+            for b in 0..g {
+                coarse[(a / f) * gc + b / f] += pair[a * g + b];
+            }
+        }
+        let mut sorted = coarse.clone();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        let (mut acc, mut t68, mut t95) = (0.0, f64::INFINITY, f64::INFINITY);
+        for &m in &sorted {
+            acc += m;
+            if acc <= 0.6827 || t68.is_infinite() {
+                t68 = m;
+            }
+            if acc <= 0.95 || t95.is_infinite() {
+                t95 = m;
+            }
+        }
+        let mut chart = cb
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(if row == d - 1 { 4 } else { 0 })
+            .y_labels(if col == 0 { 4 } else { 0 })
+            .x_label_formatter(&|u| value(col, *u))
+            .y_label_formatter(&|u| value(row, *u))
+            .x_desc(if row == d - 1 {
+                post.priors[col].name.as_str()
+            } else {
+                ""
+            })
+            .y_desc(if col == 0 {
+                post.priors[row].name.as_str()
+            } else {
+                ""
+            })
+            .label_style(font)
+            .draw()
+            .map_err(|x| e(&x))?;
+        let w = f as f64 / g as f64;
+        chart
+            .draw_series(coarse.iter().enumerate().filter_map(|(k, &m)| {
+                let colour = if m >= t68 {
+                    COLOURS[0].mix(0.85)
+                } else if m >= t95 {
+                    COLOURS[0].mix(0.35)
+                } else {
+                    return None;
+                };
+                let (a, b) = ((k / gc) as f64 * w, (k % gc) as f64 * w);
+                Some(Rectangle::new([(a, b), (a + w, b + w)], colour.filled()))
+            }))
+            .map_err(|x| e(&x))?;
+        chart
+            .draw_series(post.samples.iter().map(|(v, _)| {
+                let x = post.priors[col].to_unit(v[col]);
+                let y = post.priors[row].to_unit(v[row]);
+                Circle::new((x, y), 2, BLACK.filled())
+            }))
+            .map_err(|x| e(&x))?;
+    }
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1542,185 +1723,4 @@ mod tests {
         assert!(e.contains("fig.png") && e.contains("nope"), "{e}");
         let _ = fs::remove_dir_all(&dir);
     }
-}
-
-/// Draws the corner plot of a posterior into `stem.png` and `stem.svg`: for every pair of
-/// parameters, below the diagonal, the 2-D marginal as its 68% (dark) and 95% (light)
-/// highest-density regions with the simulated design points as dots; on the diagonal each
-/// parameter's 1-D marginal density; above it the pair's correlation in words. Axes are in
-/// the prior box's coordinates (log for a log prior), labelled with the parameter's values.
-///
-/// # Errors
-/// An error naming the file when it cannot be drawn or written.
-pub fn save_corner(
-    post: &crate::analysis::posterior::Posterior,
-    stem: &Path,
-) -> Result<Vec<PathBuf>> {
-    ensure_font()?;
-    let png = with_suffix(stem, ".png");
-    let svg = with_suffix(stem, ".svg");
-    let fail = |path: &Path, what: String| {
-        Error::Other(format!("cannot write plot {}: {what}", path.display()))
-    };
-    let tmp = temp_path_for(&png).ok_or_else(|| fail(&png, "not a file path".into()))?;
-    let size = (300 * post.priors.len().max(2) as u32 + 60).min(1000);
-    let drawn = {
-        let root = BitMapBackend::new(&tmp, (size, size)).into_drawing_area();
-        draw_corner(&root, post)
-    };
-    if let Err(e) = drawn.and_then(|()| fs::rename(&tmp, &png).map_err(|e| e.to_string())) {
-        let _ = fs::remove_file(&tmp);
-        return Err(fail(&png, e));
-    }
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (size, size)).into_drawing_area();
-        draw_corner(&root, post).map_err(|e| fail(&svg, e))?;
-    }
-    write_atomically(&svg, |w| w.write_all(text.as_bytes()))?;
-    Ok(vec![png, svg])
-}
-
-fn draw_corner<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    post: &crate::analysis::posterior::Posterior,
-) -> std::result::Result<(), String> {
-    let e = |x: &dyn std::fmt::Display| x.to_string();
-    root.fill(&WHITE).map_err(|x| e(&x))?;
-    let d = post.priors.len();
-    let g = post.cells;
-    // Drawn at most 60 cells a side (a finer grid only makes the SVG large).
-    let f = g.div_ceil(60);
-    let gc = g.div_ceil(f);
-    let panels = root.split_evenly((d, d));
-    let value = |i: usize, u: f64| significant(post.priors[i].from_unit(u), 3);
-    let font = (FONT, SMALL * 0.85);
-    for (k, area) in panels.iter().enumerate() {
-        let (row, col) = (k / d, k % d);
-        if col > row {
-            if row == 0 && col == 1 || d > 2 {
-                let r = post.correlation[row][col];
-                area.draw(&Text::new(
-                    format!(
-                        "corr({}, {}) = {r:.2}",
-                        post.priors[row].name, post.priors[col].name
-                    ),
-                    (10, 40 + 20 * row as i32),
-                    font.into_font(),
-                ))
-                .map_err(|x| e(&x))?;
-            }
-            continue;
-        }
-        let mut cb = ChartBuilder::on(area);
-        cb.margin(8)
-            .x_label_area_size(if row == d - 1 { 40 } else { 12 })
-            .y_label_area_size(if col == 0 && row > 0 { 55 } else { 12 });
-        if col == row {
-            let hist = post.marginal_hist(col);
-            let top = hist.iter().copied().fold(0.0, f64::max) * g as f64 * 1.1;
-            let mut chart = cb
-                .build_cartesian_2d(0.0..1.0, 0.0..top.max(1e-12))
-                .map_err(|x| e(&x))?;
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_labels(if row == d - 1 { 4 } else { 0 })
-                .y_labels(0)
-                .x_label_formatter(&|u| value(col, *u))
-                .x_desc(if row == d - 1 {
-                    post.priors[col].name.as_str()
-                } else {
-                    ""
-                })
-                .label_style(font)
-                .draw()
-                .map_err(|x| e(&x))?;
-            chart
-                .draw_series(LineSeries::new(
-                    hist.iter()
-                        .enumerate()
-                        .map(|(c, h)| ((c as f64 + 0.5) / g as f64, h * g as f64)),
-                    COLOURS[0].stroke_width(2),
-                ))
-                .map_err(|x| e(&x))?;
-            let m = &post.marginals[col];
-            for (x, s) in [(m.ci68[0], 1), (m.ci68[1], 1)] {
-                let u = post.priors[col].to_unit(x);
-                chart
-                    .draw_series(LineSeries::new(
-                        [(u, 0.0), (u, top)],
-                        BLACK.mix(0.6).stroke_width(s),
-                    ))
-                    .map_err(|x| e(&x))?;
-            }
-            continue;
-        }
-        // Below the diagonal: x is parameter `col`, y parameter `row`.
-        let pair = post.pair(col, row);
-        let mut coarse = vec![0.0; gc * gc];
-        for a in 0..g {
-            for b in 0..g {
-                coarse[(a / f) * gc + b / f] += pair[a * g + b];
-            }
-        }
-        let mut sorted = coarse.clone();
-        sorted.sort_by(|a, b| b.total_cmp(a));
-        let (mut acc, mut t68, mut t95) = (0.0, f64::INFINITY, f64::INFINITY);
-        for &m in &sorted {
-            acc += m;
-            if acc <= 0.6827 || t68.is_infinite() {
-                t68 = m;
-            }
-            if acc <= 0.95 || t95.is_infinite() {
-                t95 = m;
-            }
-        }
-        let mut chart = cb
-            .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-            .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_labels(if row == d - 1 { 4 } else { 0 })
-            .y_labels(if col == 0 { 4 } else { 0 })
-            .x_label_formatter(&|u| value(col, *u))
-            .y_label_formatter(&|u| value(row, *u))
-            .x_desc(if row == d - 1 {
-                post.priors[col].name.as_str()
-            } else {
-                ""
-            })
-            .y_desc(if col == 0 {
-                post.priors[row].name.as_str()
-            } else {
-                ""
-            })
-            .label_style(font)
-            .draw()
-            .map_err(|x| e(&x))?;
-        let w = f as f64 / g as f64;
-        chart
-            .draw_series(coarse.iter().enumerate().filter_map(|(k, &m)| {
-                let colour = if m >= t68 {
-                    COLOURS[0].mix(0.85)
-                } else if m >= t95 {
-                    COLOURS[0].mix(0.35)
-                } else {
-                    return None;
-                };
-                let (a, b) = ((k / gc) as f64 * w, (k % gc) as f64 * w);
-                Some(Rectangle::new([(a, b), (a + w, b + w)], colour.filled()))
-            }))
-            .map_err(|x| e(&x))?;
-        chart
-            .draw_series(post.samples.iter().map(|(v, _)| {
-                let x = post.priors[col].to_unit(v[col]);
-                let y = post.priors[row].to_unit(v[row]);
-                Circle::new((x, y), 2, BLACK.filled())
-            }))
-            .map_err(|x| e(&x))?;
-    }
-    root.present().map_err(|x| e(&x))?;
-    Ok(())
 }
