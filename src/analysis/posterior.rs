@@ -164,8 +164,10 @@ pub fn halton_point(k: usize, d: usize) -> Vec<f64> {
 #[serde(rename_all = "snake_case")]
 pub enum Observable {
     /// Final height by the column rule, mm.
+    #[serde(rename = "h_f_mm")]
     HF,
     /// Final height by the (highest + lowest)/2 rule, mm.
+    #[serde(rename = "h_f_surface_mm")]
     HFSurface,
     /// Solid fraction over A h_f.
     PackingFraction,

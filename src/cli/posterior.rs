@@ -354,11 +354,11 @@ pub fn write_outputs(post: &Posterior, drops: usize, converged: bool, out: &Path
                 points: at(0.0),
             },
             Series {
-                label: "± 1 SD (scatter between packings and model error)".into(),
+                label: "+ 1 SD (scatter between packings and model error)".into(),
                 points: at(1.0),
             },
             Series {
-                label: String::new(),
+                label: "− 1 SD".into(),
                 points: at(-1.0),
             },
             Series {

@@ -572,6 +572,37 @@ scenario = "paper:SS"
     }
 
     #[test]
+    fn frictions_pair_with_betas_or_apply_to_every_case() {
+        let one = PAPERISH.replace("name = \"paper\"", "name = \"paper\"\nfrictions = [0.3]");
+        let sw = SweepFile::from_str_named(&one, "p.toml").unwrap();
+        assert!(sw.cases().iter().all(|c| c.friction == Some(0.3)));
+        // One per beta: design points, where a beta may come back with another friction.
+        let text = "name = \"d\"\nbetas = [0.002, 0.002, 0.004]\nfrictions = [0.2, 0.3, 0.2]\nh0_mm = [100.0]\n[[samples]]\nname = \"Q\"\nscenario = \"paper:SA\"\n";
+        let sw = SweepFile::from_str_named(text, "d.toml").unwrap();
+        let c = sw.case("TQ2a").unwrap();
+        assert_eq!(
+            (c.beta, c.friction, c.rolling_friction),
+            (0.002, Some(0.3), None)
+        );
+        let mut more = sw.clone();
+        more.betas.push(0.001);
+        more.frictions.as_mut().unwrap().push(0.4);
+        assert!(more.extends(&sw) && !sw.extends(&more));
+        let mut other = more.clone();
+        other.frictions.as_mut().unwrap()[0] = 0.25;
+        assert!(!other.extends(&sw));
+        for (bad, want) in [
+            ("frictions = [0.2, 0.3]", "2 values for 3 betas"),
+            ("frictions = [0.2, 0.2, 0.2]", "listed twice"),
+            ("frictions = [0.2, -0.3, 0.2]", "out of range"),
+        ] {
+            let t = text.replace("frictions = [0.2, 0.3, 0.2]", bad);
+            let e = SweepFile::from_str_named(&t, "d.toml").unwrap_err();
+            assert!(e.message.contains(want), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn errors_name_the_field_and_line() {
         let text = PAPERISH.replace("0.003", "-0.003");
         let e = SweepFile::from_str_named(&text, "p.toml").unwrap_err();
