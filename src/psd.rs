@@ -245,55 +245,30 @@ pub fn mass_percentile(diameters: &[f64], p: f64) -> f64 {
     d.last().copied().unwrap_or(f64::NAN)
 }
 
-/// The requested grading curve: the fraction of the mass of `components` in spheres of
-/// diameter at most `d` (m), for each `d` of `at`; each component's mass integrated over 4000
-/// quantiles of its law.
-pub fn requested_mass_passing(components: &[Component], at: &[f64]) -> Vec<f64> {
-    let n = 4000;
-    let grids: Vec<(f64, Vec<f64>, f64)> = components
-        .iter()
-        .map(|c| {
-            let x: Vec<f64> = (0..n)
-                .map(|k| c.law.quantile((k as f64 + 0.5) / n as f64))
-                .collect();
-            let all: f64 = x.iter().map(|x| x * x * x).sum();
-            (c.mass_fraction, x, all)
-        })
-        .collect();
-    at.iter()
-        .map(|&d| {
-            grids
-                .iter()
-                .map(|(f, x, all)| {
-                    f * x
-                        .iter()
-                        .filter(|&&x| x <= d)
-                        .map(|x| x * x * x)
-                        .sum::<f64>()
-                        / all
-                })
-                .sum()
-        })
-        .collect()
-}
+/// Each component's mass fraction, diameters at 4000 quantiles of its law (m), and their summed
+/// cubes: the requested grading, integrated once for every diameter asked about.
+struct MassGrid(Vec<(f64, Vec<f64>, f64)>);
 
-/// The requested diameter below which `p` of the mass lies, m, for `components`: bisection on
-/// [`requested_mass_passing`].
-pub fn requested_mass_percentile(components: &[Component], p: f64) -> f64 {
-    let n = 4000;
-    // Each component's quantiles and their masses, once.
-    let grids: Vec<(f64, Vec<f64>, f64)> = components
-        .iter()
-        .map(|c| {
-            let x: Vec<f64> = (0..n)
-                .map(|k| c.law.quantile((k as f64 + 0.5) / n as f64))
-                .collect();
-            let all: f64 = x.iter().map(|x| x * x * x).sum();
-            (c.mass_fraction, x, all)
-        })
-        .collect();
-    let mass_below = |d: f64| -> f64 {
-        grids
+impl MassGrid {
+    fn new(components: &[Component]) -> MassGrid {
+        let n = 4000;
+        MassGrid(
+            components
+                .iter()
+                .map(|c| {
+                    let x: Vec<f64> = (0..n)
+                        .map(|k| c.law.quantile((k as f64 + 0.5) / n as f64))
+                        .collect();
+                    let all: f64 = x.iter().map(|x| x * x * x).sum();
+                    (c.mass_fraction, x, all)
+                })
+                .collect(),
+        )
+    }
+
+    /// The fraction of the mass in spheres of diameter at most `d` (m).
+    fn passing(&self, d: f64) -> f64 {
+        self.0
             .iter()
             .map(|(f, x, all)| {
                 f * x
@@ -304,7 +279,22 @@ pub fn requested_mass_percentile(components: &[Component], p: f64) -> f64 {
                     / all
             })
             .sum()
-    };
+    }
+}
+
+/// The requested grading curve: the fraction of the mass of `components` in spheres of
+/// diameter at most `d` (m), for each `d` of `at`; each component's mass integrated over 4000
+/// quantiles of its law.
+pub fn requested_mass_passing(components: &[Component], at: &[f64]) -> Vec<f64> {
+    let grid = MassGrid::new(components);
+    at.iter().map(|&d| grid.passing(d)).collect()
+}
+
+/// The requested diameter below which `p` of the mass lies, m, for `components`: bisection on
+/// [`requested_mass_passing`].
+pub fn requested_mass_percentile(components: &[Component], p: f64) -> f64 {
+    let grid = MassGrid::new(components);
+    let mass_below = |d: f64| grid.passing(d);
     let lo0 = components
         .iter()
         .map(|c| c.law.limits().0)
