@@ -8,6 +8,7 @@
 //! h0_mm = [100.0, 150.0, 225.0] # lettered a, b, c, ... in this order
 //!
 //! # seeds = [1, 2, 3]          # optional: replicates, one sample per particles.seed
+//! # replicate_h0_mm = [225.0]  # optional: the heights the replicates after the first drop at
 //! # frictions = [0.2, 0.3]     # optional: the drop's friction, one value or one per beta
 //! # rolling_frictions = [0.05] # optional: the drop's rolling friction, likewise
 //!
@@ -22,7 +23,9 @@
 //! it) and dropped at every beta and height: the first seed's cases keep the names above
 //! (`TA3b`), the others get a replicate suffix `.r2`, `.r3`, ... (`TA3b.r2` is the second
 //! seed's). Cases are ordered replicate by replicate, so the first seed's cases keep the
-//! indices they have without `seeds`.
+//! indices they have without `seeds`. With `replicate_h0_mm` (a subset of `h0_mm`), the
+//! replicates after the first drop only from those heights (keeping their letters): the paper's
+//! study replicates its three experimental heights, not all eight.
 //!
 //! With `betas` and `h0_mm` listed in the paper's order (0.0005 … 0.005; 225, 425, 800, 100,
 //! 150, 600, 1000, 1200 mm) and samples `A` and `S`, the case names are the paper's test names
@@ -69,6 +72,10 @@ pub struct SweepFile {
     /// own seed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seeds: Option<Vec<u64>>,
+    /// Drop heights, mm, of the replicates after the first (a subset of `h0_mm`; None: every
+    /// height).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replicate_h0_mm: Option<Vec<f64>>,
     /// The samples: each is prepared once (per seed) and dropped at every beta and height.
     pub samples: Vec<SweepSample>,
 }
@@ -261,6 +268,24 @@ impl SweepFile {
                 );
             }
         }
+        if let Some(list) = &self.replicate_h0_mm {
+            let field = "replicate_h0_mm";
+            if list.is_empty() {
+                return bad(field, &0, "no heights (allowed: 1 or more of h0_mm)".into());
+            }
+            for (k, h) in list.iter().enumerate() {
+                if !self.h0_mm.contains(h) {
+                    return bad(
+                        field,
+                        h,
+                        format!("{h} is not one of h0_mm (allowed: {:?})", self.h0_mm),
+                    );
+                }
+                if list[..k].contains(h) {
+                    return bad(field, h, format!("{h} is listed twice"));
+                }
+            }
+        }
         if self.samples.is_empty() {
             return bad(
                 "samples",
@@ -336,6 +361,7 @@ impl SweepFile {
             && self.prefix == old.prefix
             && self.damping == old.damping
             && self.h0_mm == old.h0_mm
+            && self.replicate_h0_mm == old.replicate_h0_mm
             && self.betas.starts_with(&old.betas)
             && grows(&old.frictions, &self.frictions, old.betas.len())
             && grows(
@@ -365,6 +391,13 @@ impl SweepFile {
                 .copied()
         };
         (at(&self.frictions), at(&self.rolling_frictions))
+    }
+
+    /// Whether the replicates after the first drop from height `h0_mm`.
+    pub fn replicates_at(&self, h0_mm: f64) -> bool {
+        self.replicate_h0_mm
+            .as_ref()
+            .is_none_or(|l| l.contains(&h0_mm))
     }
 
     /// The seeds of sample `k` (None: the scenario's own, one replicate).
@@ -401,6 +434,9 @@ impl SweepFile {
             let s = &self.samples[rep.sample];
             for (bi, &beta) in self.betas.iter().enumerate() {
                 for (hi, &h0_mm) in self.h0_mm.iter().enumerate() {
+                    if rep.replicate > 1 && !self.replicates_at(h0_mm) {
+                        continue;
+                    }
                     let base = format!(
                         "{}{}{}{}",
                         self.prefix,
@@ -500,6 +536,37 @@ scenario = "paper:SS"
         assert_eq!(sw.case("41").unwrap().name, "TS1b");
         assert!(sw.case("80").unwrap_err().contains("0 to 79"));
         assert!(sw.case("TX1a").unwrap_err().contains("TA1a"));
+    }
+
+    #[test]
+    fn replicate_heights_limit_the_replicates_after_the_first() {
+        let text = PAPERISH.replace(
+            "name = \"paper\"",
+            "name = \"paper\"\nseeds = [1, 2, 3]\nreplicate_h0_mm = [225.0, 425.0, 800.0]",
+        );
+        let sw = SweepFile::from_str_named(&text, "p.toml").unwrap();
+        let cases = sw.cases();
+        // 80 paper tests, then 2 seeds x 2 samples x 5 betas x 3 heights.
+        assert_eq!(cases.len(), 140);
+        let first: Vec<String> = cases[..80].iter().map(|c| c.name.clone()).collect();
+        assert_eq!(first, crate::io::scenario::paper::all_tests());
+        assert!(cases[80..]
+            .iter()
+            .all(|c| c.replicate > 1 && [225.0, 425.0, 800.0].contains(&c.h0_mm)));
+        assert!(cases.iter().enumerate().all(|(k, c)| c.index == k));
+        // The letters stay the heights': 425 mm is b, 800 mm is c.
+        assert_eq!(sw.case("TS5c.r3").unwrap().h0_mm, 800.0);
+        assert!(sw.case("TA3d.r2").is_err());
+        for (bad, field) in [
+            ("replicate_h0_mm = [300.0]", "replicate_h0_mm"),
+            ("replicate_h0_mm = []", "replicate_h0_mm"),
+            ("replicate_h0_mm = [225.0, 225.0]", "replicate_h0_mm"),
+        ] {
+            let text = PAPERISH.replace("name = \"paper\"", &format!("name = \"paper\"\n{bad}"));
+            let e = SweepFile::from_str_named(&text, "p.toml").unwrap_err();
+            assert_eq!(e.field, field, "{bad}");
+            assert_eq!(e.line, Some(3), "{bad}");
+        }
     }
 
     #[test]
