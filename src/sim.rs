@@ -88,6 +88,7 @@ impl Simulation {
                 skin: 0.0,
                 reorder: true,
                 pairs: Vec::new(),
+                local_damping: None,
             },
             ledger: EnergyLedger::default(),
             time: 0.0,

@@ -33,9 +33,24 @@ impl ProgressLog {
             bar,
             phase: String::new(),
             root_l,
-            log_every: (!std::io::IsTerminal::is_terminal(&std::io::stderr()))
-                .then(|| Duration::from_secs(30)),
+            log_every: log_every(),
             last_log: Instant::now(),
+        }
+    }
+}
+
+/// Seconds between status lines off a terminal: $GRAINFALL_LOG_EVERY_S when set (0: one line at
+/// every equilibrium check, to follow a phase's unbalanced force ratio), else 30; on a terminal
+/// the bar, unless the variable is set.
+fn log_every() -> Option<Duration> {
+    let set = std::env::var("GRAINFALL_LOG_EVERY_S")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0);
+    match set {
+        Some(s) => Some(Duration::from_secs_f64(s)),
+        None => {
+            (!std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| Duration::from_secs(30))
         }
     }
 }

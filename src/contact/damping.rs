@@ -12,6 +12,13 @@
 //! pair's reduced mass m* (default) or the particle mass (the spec's reading (d)).
 //!
 //! **None**: no damping.
+//!
+//! **Local damping** ([`LocalDamping`]): Cundall's non-viscous damping of quasi-static
+//! preparation, F_d = -alpha |F| sign(v) on each component of a sphere's force (and likewise on
+//! its torque and spin), as PFC's local damping and Yade's `NewtonIntegrator.damping`. It is
+//! not a model of a material: it takes the energy of the oscillations that keep a packing from
+//! settling, and acts only during a preparation (`preparation.local_damping`); drops never
+//! have it.
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -60,6 +67,44 @@ impl MassProportional {
             StiffnessSource::Fixed(k) => k,
         };
         2.0 * self.beta * (m * k).sqrt()
+    }
+}
+
+/// Cundall's local damping: on each component of a sphere's resultant force F (contacts, walls
+/// and gravity, before any other damping) a force -alpha |F| sign(v), with v the velocity at
+/// the half step; likewise for the torque against the spin. It removes the fraction alpha of the
+/// work of the resultant where the resultant speeds a sphere up and gives it back where it
+/// slows the sphere down, so a static packing (F = 0) feels nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LocalDamping {
+    /// The fraction alpha, 0 < alpha < 1 (PFC's default is 0.7, Yade's 0.2).
+    pub alpha: f64,
+}
+
+impl LocalDamping {
+    /// The damping of `alpha`: None for 0 (no local damping); an error outside 0 <= alpha < 1.
+    pub fn new(alpha: f64) -> Result<Option<LocalDamping>> {
+        if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
+            return Err(Error::Other(format!(
+                "local damping {alpha} is out of range (allowed: 0 <= alpha < 1)"
+            )));
+        }
+        Ok((alpha > 0.0).then_some(LocalDamping { alpha }))
+    }
+
+    /// The damping force (or torque) component for a resultant component `f` and a velocity
+    /// (or spin) component `v`: -alpha |f| sign(v), zero where v is zero. The reference for
+    /// the integrator's kernel, which computes the same bits.
+    #[inline(always)]
+    pub fn component(&self, f: f64, v: f64) -> f64 {
+        let a = self.alpha * f.abs();
+        if v > 0.0 {
+            -a
+        } else if v < 0.0 {
+            a
+        } else {
+            0.0
+        }
     }
 }
 

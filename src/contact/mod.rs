@@ -19,7 +19,9 @@ pub mod rolling;
 pub mod tangential;
 pub mod tangential_damping;
 
-pub use damping::{ContactDashpot, DampingModel, DashpotMass, MassProportional, StiffnessSource};
+pub use damping::{
+    ContactDashpot, DampingModel, DashpotMass, LocalDamping, MassProportional, StiffnessSource,
+};
 pub use history::{ContactSet, History, HistoryColumns};
 pub use normal::{Hertz, Hooke, NormalEval, NormalModel};
 pub use rolling::RollingModel;

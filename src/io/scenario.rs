@@ -335,6 +335,12 @@ pub struct PreparationSection {
     pub min_steps_per_phase: u64,
     /// Most steps in an equilibrium phase; reaching it is reported (default 3000000).
     pub max_steps_per_phase: u64,
+    /// Cundall's local damping alpha of the preparation's equilibria of a packing in place
+    /// (after the press, and in phase 2; not the growth nor the gravity settle), on top of the
+    /// preparation's damping model: a force -alpha |F| sign(v) on each component of a sphere's
+    /// resultant, so those phases reach equilibrium in fewer steps (default 0: none;
+    /// 0 <= alpha < 1). Drops never have it.
+    pub local_damping: f64,
 }
 
 /// `[drop]`.
@@ -575,6 +581,7 @@ impl Default for PreparationSection {
             check_every_steps: 500,
             min_steps_per_phase: 2000,
             max_steps_per_phase: 3_000_000,
+            local_damping: 0.0,
         }
     }
 }
@@ -1066,6 +1073,13 @@ impl Scenario {
         if !(pr.press_speed_m_s.is_finite() && pr.press_speed_m_s > 0.0) {
             return bad("preparation.press_speed_m_s", pr.press_speed_m_s, "> 0 m/s");
         }
+        if !(pr.local_damping.is_finite() && (0.0..1.0).contains(&pr.local_damping)) {
+            return bad(
+                "preparation.local_damping",
+                pr.local_damping,
+                "0 <= alpha < 1",
+            );
+        }
         if pr.max_steps_per_phase < pr.min_steps_per_phase {
             return bad(
                 "preparation.max_steps_per_phase",
@@ -1411,6 +1425,7 @@ impl Scenario {
             check_every_steps: pr.check_every_steps,
             min_steps_per_phase: pr.min_steps_per_phase,
             max_steps_per_phase: pr.max_steps_per_phase,
+            local_damping: crate::contact::LocalDamping::new(pr.local_damping)?,
         })
     }
 

@@ -135,6 +135,7 @@ impl Pipeline {
             kmax: self.kmax.as_mut_ptr(),
             power: self.power.as_mut_ptr(),
             damping: params.model.damping.particle_damping(),
+            local: params.local_damping,
             kick,
             half: 0.5 * dt,
         };

@@ -10,7 +10,7 @@
 
 use super::simd::{run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
 use crate::columns::Vec3Column;
-use crate::contact::{MassProportional, StiffnessSource};
+use crate::contact::{LocalDamping, MassProportional, StiffnessSource};
 use crate::particles::ParticleSet;
 
 /// Raw column pointers of one chunk (sphere `lo` of the set at offset 0).
@@ -355,6 +355,8 @@ pub(super) struct KickCtx {
     pub power: *mut f64,
     /// The paper's damping, if on.
     pub damping: Option<MassProportional>,
+    /// Cundall's local damping of a preparation, if on.
+    pub local: Option<LocalDamping>,
     /// Whether to kick (false: forces only).
     pub kick: bool,
     /// Half the time step, s.
@@ -409,8 +411,22 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
             td = V3::select(on, w.scale(-cd * inertia / m), V3::zero());
         }
     }
-    let f = load3::<S>(ro(c.force), i) + fd;
-    let t = load3::<S>(ro(c.torque), i) + td;
+    let f0 = load3::<S>(ro(c.force), i);
+    let t0 = load3::<S>(ro(c.torque), i);
+    if let Some(l) = k.local {
+        // `LocalDamping::component` on each component, on the resultant before the paper's
+        // damping; added to it, so that the damping power counts it.
+        let alpha = V::<S>::splat(l.alpha);
+        let comp = |f: V<S>, v: V<S>| {
+            let a = alpha * V::select(f.lt(zero), zero - f, f);
+            V::select(v.gt(zero), zero - a, V::select(v.lt(zero), a, zero))
+        };
+        let each = |f: V3<S>, v: V3<S>| V3::new(comp(f.x, v.x), comp(f.y, v.y), comp(f.z, v.z));
+        fd = fd + each(f0, v);
+        td = td + each(t0, w);
+    }
+    let f = f0 + fd;
+    let t = t0 + td;
     store3(c.force, i, f);
     store3(c.torque, i, t);
     if !k.kick {

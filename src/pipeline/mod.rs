@@ -67,6 +67,11 @@ pub struct StepParams {
     /// default none).
     #[serde(default, with = "crate::format::since_v3")]
     pub pairs: Vec<PairOverride>,
+    /// Cundall's local damping of a preparation (None: off, as in every drop). A protocol
+    /// setting, not state: it is not stored in sample or checkpoint files; the preparation sets
+    /// it when it starts or resumes and clears it when it ends.
+    #[serde(skip)]
+    pub local_damping: Option<crate::contact::LocalDamping>,
 }
 
 fn default_reorder() -> bool {

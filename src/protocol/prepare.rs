@@ -83,6 +83,8 @@ pub struct PreparationSettings {
     pub min_steps_per_phase: u64,
     /// Most steps in an equilibrium phase (reaching it is reported).
     pub max_steps_per_phase: u64,
+    /// Cundall's local damping of the equilibria after the gravity settle (None: none).
+    pub local_damping: Option<crate::contact::LocalDamping>,
 }
 
 impl PreparationSettings {
@@ -408,6 +410,14 @@ pub fn continue_prepare(
             })?;
         }
         let stage = st.stage;
+        // Not stored in checkpoints: set for every chunk. Not while the spheres grow, where it
+        // holds back the rearrangement that keeps the growing packing from jamming, nor in the
+        // gravity settle, whose collapse it slows (alpha 0.7 at 1500 spheres: 503,000 steps
+        // instead of 337,000); it is for the equilibria of a packing already in place.
+        sim.params.local_damping = match stage {
+            PrepStage::Growth | PrepStage::Gravity | PrepStage::GravityAfter => None,
+            _ => s.local_damping,
+        };
         // Advance the stage by one chunk, or end it.
         let finished: Option<bool> = match stage {
             PrepStage::Done => break,
@@ -588,6 +598,7 @@ pub fn continue_prepare(
         st.guard.reset_energy(&sim);
     }
 
+    sim.params.local_damping = None;
     let last = st
         .phases
         .last()

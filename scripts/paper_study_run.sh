@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Runs the paper's whole study (scenarios/sweeps/paper-study.toml, 140 drops from 6
+# preparations) into runs/paper-study, in the order its pictures and tables need the drops:
+# sample A (seed 1) on both cores, then Fig. 17's ten drops (TA1a-TA5a, TA1g-TA5g) and TA3b
+# with the Fig. 9 snapshots on two lanes, then every other case with `sweep --jobs 2`.
+# Every step resumes (a finished case is skipped, a killed one continues from its checkpoint),
+# so the script can be run again after any interruption. GRAINFALL (default: grainfall on
+# PATH) names the binary.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+GF=${GRAINFALL:-grainfall}
+SW=scenarios/sweeps/paper-study.toml
+OUT=runs/paper-study
+FIG9=0,0.126,0.210,0.269,0.295,0.320,0.379,0.463,0.632,0.800
+case_() { nice -n 10 "$GF" sweep "$SW" --out "$OUT" --case "$1" --threads "${2:-1}"; }
+lane() { for c in "$@"; do case_ "$c"; done; }
+case_ TA3b 2
+# TA3b again with the snapshots of the paper's Fig. 9 (the same drop: snapshots do not change
+# a step), for `grainfall render`.
+if [ ! -f "$OUT/fig9/TA3b/summary.json" ]; then
+  nice -n 10 "$GF" drop --sample "$OUT/samples/A.sample" --beta 0.002 --h0-mm 425 \
+    --name TA3b --out "$OUT/fig9/TA3b" --threads 2 --snapshot-at-real-s "$FIG9" --resume
+fi
+lane TA1a TA3a TA5a TA2g TA4g &
+lane TA2a TA4a TA1g TA3g TA5g &
+wait
+nice -n 10 "$GF" sweep "$SW" --out "$OUT" --jobs 2
