@@ -10,7 +10,7 @@
 use std::cell::Cell;
 
 /// The layout version this program writes.
-pub const CURRENT: u32 = 3;
+pub const CURRENT: u32 = 4;
 
 thread_local! {
     static READING: Cell<u32> = const { Cell::new(CURRENT) };
@@ -66,6 +66,30 @@ pub mod since_v3 {
         T: Deserialize<'de> + Default,
     {
         if d.is_human_readable() || super::read_version() >= 3 {
+            T::deserialize(d)
+        } else {
+            Ok(T::default())
+        }
+    }
+}
+
+/// Serde adapter for a field added in layout version 4 (the packing files' ids and the
+/// imported types' materials): read only from files of version 4 or later.
+pub mod since_v4 {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes the field (every file written now is version 4 or later).
+    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        v.serialize(s)
+    }
+
+    /// Reads the field, or gives its default for a binary file of version 1 to 3.
+    pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
+    where
+        D: Deserializer<'de>,
+        T: Deserialize<'de> + Default,
+    {
+        if d.is_human_readable() || super::read_version() >= 4 {
             T::deserialize(d)
         } else {
             Ok(T::default())

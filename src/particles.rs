@@ -35,6 +35,11 @@ pub struct ParticleSet {
     pub force: Vec3Column,
     /// Total torque of the last force evaluation, N m.
     pub torque: Vec3Column,
+    /// Id of the sphere in each slot in packing files (`grainfall import` and `export`, the
+    /// Python `Sample.ids`): an imported sphere's id in its file. Empty when no sphere has one:
+    /// then every id is the permanent identity + 1 (LAMMPS' 1..N); see [`ParticleSet::file_id`].
+    #[serde(default, with = "crate::format::since_v4")]
+    pub file_ids: Vec<i64>,
 }
 
 impl ParticleSet {
@@ -125,6 +130,12 @@ impl ParticleSet {
         self.material.push(material_index);
         self.force.push(Vec3::ZERO);
         self.torque.push(Vec3::ZERO);
+        if !self.file_ids.is_empty() {
+            // Beside imported spheres, a new one takes the next id after the largest, so that
+            // ids stay unique (a linear scan: only samples with file ids pay it).
+            let next = self.file_ids.iter().copied().max().unwrap_or(0) + 1;
+            self.file_ids.push(next);
+        }
         Ok(slot)
     }
 
@@ -145,6 +156,28 @@ impl ParticleSet {
     /// Smallest radius, m (infinite when empty).
     pub fn min_radius(&self) -> f64 {
         self.radius.iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The packing-file id of the sphere in slot `i`: its file's id if it was imported, else
+    /// its permanent identity + 1.
+    pub fn file_id(&self, i: usize) -> i64 {
+        match self.file_ids.get(i) {
+            Some(&f) => f,
+            None => self.id[i] as i64 + 1,
+        }
+    }
+
+    /// Sets the packing-file ids, by slot (`ids.len()` must be the number of spheres).
+    pub fn set_file_ids(&mut self, ids: Vec<i64>) -> Result<()> {
+        if ids.len() != self.len() {
+            return Err(Error::param(
+                "file ids",
+                ids.len(),
+                &format!("one per sphere ({})", self.len()),
+            ));
+        }
+        self.file_ids = ids;
+        Ok(())
     }
 
     /// Slot of the sphere with permanent identity `id`, if present (linear search).
@@ -177,6 +210,9 @@ impl ParticleSet {
         apply(&mut self.material, order);
         col3(&mut self.force, order);
         col3(&mut self.torque, order);
+        if !self.file_ids.is_empty() {
+            apply(&mut self.file_ids, order);
+        }
     }
 
     /// Whether every column has one entry per sphere.
@@ -189,5 +225,6 @@ impl ParticleSet {
                 .iter()
                 .all(|c| c.len() == n)
             && self.material.len() == n
+            && (self.file_ids.is_empty() || self.file_ids.len() == n)
     }
 }

@@ -266,6 +266,19 @@ impl Simulation {
                 return bad(format!("sphere {id} has a non-finite value"));
             }
         }
+        if !p.file_ids.is_empty() {
+            if p.file_ids.len() != n {
+                return bad(format!(
+                    "{} packing-file ids for {n} spheres",
+                    p.file_ids.len()
+                ));
+            }
+            let mut ids = p.file_ids.clone();
+            ids.sort_unstable();
+            if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+                return bad(format!("packing-file id {} is given twice", w[0]));
+            }
+        }
         for m in &self.materials {
             m.validate()?;
         }

@@ -528,6 +528,7 @@ fn lammps_drop(
         scenario: sample.scenario.clone(),
         container: Some(Vec3::new(w, d, top)),
         source: "final.dump".into(),
+        ..Default::default()
     };
     let (end, _) = sample_from_packing(&packing, &settings).unwrap();
     let hr = measure_height(

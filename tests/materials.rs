@@ -413,6 +413,7 @@ fn an_imported_packing_takes_the_scenarios_named_materials_and_wall() {
         scenario: scenario("examples/scenarios/glass-beads.toml"),
         container: None,
         source: "p.csv".into(),
+        ..Default::default()
     };
     let (mut sample, _) = sample_from_packing(&p, &settings).unwrap();
     let names: Vec<&str> = sample

@@ -1079,6 +1079,12 @@ impl Simulation {
         let n = self.inner.particles.len() as u32;
         PyArray1::from_vec(py, (0..n).collect())
     }
+    /// Ids in packing files: a numpy array (int64) of shape (N,), rows in id order: an
+    /// imported sphere's id in its file, else its id + 1 (LAMMPS' 1 .. N). They follow the
+    /// spheres through drops and checkpoints.
+    fn file_ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        file_ids(py, &self.inner)
+    }
 
     /// Sets one sphere's velocity.
     ///
@@ -1386,8 +1392,10 @@ impl Sample {
     ///     The packing file.
     /// format : str
     ///     "csv" (id, x, y, z, radius in m), "lammps-data" or "lammps-dump".
-    /// material : str
-    ///     "aluminium" (default) or "steel".
+    /// material : str or None
+    ///     One material for every sphere: "aluminium" or "steel" (the paper's presets) or a
+    ///     ``[[materials]]`` name of the scenario; or by the file's type, "TYPE=NAME,..."
+    ///     (e.g. "1=glass,2=steel"). Default: the scenario's material, or "aluminium".
     /// wall : str
     ///     Wall material: "same" (default, the spheres') or "rigid".
     /// container_mm : sequence of 3 floats or None
@@ -1408,27 +1416,30 @@ impl Sample {
     /// ValueError
     ///     An unreadable file, an unknown format or material, spheres outside the container.
     #[staticmethod]
-    #[pyo3(signature = (path, format, material = "aluminium", wall = "same", container_mm = None, scenario = None, name = None))]
+    #[pyo3(signature = (path, format, material = None, wall = "same", container_mm = None, scenario = None, name = None))]
     #[allow(clippy::too_many_arguments)]
     fn import_packing(
         path: &str,
         format: &str,
-        material: &str,
+        material: Option<&str>,
         wall: &str,
         container_mm: Option<[f64; 3]>,
         scenario: Option<&str>,
         name: Option<String>,
     ) -> PyResult<Sample> {
-        use grainfall::io::packing::{read_packing, sample_from_packing, ImportSettings};
+        use grainfall::io::packing::{
+            read_packing, sample_from_packing, ImportSettings, MaterialChoice,
+        };
         guarded(|| {
             let format = format.parse().map_err(py_err)?;
             let mut sc = scenario_of(scenario)?;
-            if EngineMaterial::by_name(material).is_none() {
-                return Err(value_err(format!(
-                    "material = {material} is unknown (allowed: aluminium, steel)"
-                )));
-            }
-            sc.material.base = material.to_string();
+            let materials = match material {
+                Some(m) => Some(m.parse::<MaterialChoice>().map_err(py_err)?),
+                None if sc.materials.is_empty() && sc.particles.material.is_none() => {
+                    Some(MaterialChoice::One("aluminium".into()))
+                }
+                None => None,
+            };
             sc.container.wall = wall.to_string();
             sc.name = name.unwrap_or_else(|| {
                 Path::new(path)
@@ -1441,6 +1452,8 @@ impl Sample {
                 scenario: sc,
                 container: container_mm.map(|c| Vec3::new(c[0], c[1], c[2]) * 1e-3),
                 source: path.to_string(),
+                materials,
+                scenario_source: scenario.map(str::to_string),
             };
             let (inner, _) = sample_from_packing(&packing, &settings).map_err(py_err)?;
             Ok(Sample { inner })
@@ -1461,25 +1474,28 @@ impl Sample {
     /// ValueError
     ///     An unknown format or a file that cannot be written.
     fn export(&self, path: &str, format: &str) -> PyResult<()> {
-        use grainfall::io::packing::{packing_of, write_csv, write_lammps_data};
+        use grainfall::io::packing::{export_text, PackingFormat};
         guarded(|| {
-            let packing = packing_of(&self.inner.sim);
-            let text = match format {
-                "csv" => write_csv(&packing),
-                "lammps-data" => {
-                    let c = &self.inner.scenario.container;
-                    let hi = Vec3::new(c.width_mm, c.depth_mm, c.height_mm) * 1e-3;
-                    let rho = self.inner.sim.materials.first().map_or(0.0, |m| m.density);
-                    write_lammps_data(&packing, Vec3::ZERO, hi, rho, &self.inner.scenario.name)
-                }
+            let format = match format {
+                "csv" => PackingFormat::Csv,
+                "lammps-data" => PackingFormat::LammpsData,
                 other => {
                     return Err(value_err(format!(
                         "format = {other} is out of range (allowed: csv, lammps-data)"
                     )))
                 }
             };
+            let (text, _) = export_text(&self.inner, format).map_err(py_err)?;
             grainfall::io::sample::write_atomic(Path::new(path), text.as_bytes()).map_err(py_err)
         })
+    }
+
+    /// The spheres' ids in packing files: a numpy array (int64) of shape (N,), rows in the
+    /// arrays' order (row k is sphere id k). An imported sphere keeps its file's id; a sphere
+    /// grainfall placed has row + 1 (LAMMPS' 1 .. N). ``export`` writes these ids.
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        file_ids(py, &self.inner.sim)
     }
 
     /// Number of spheres.
@@ -1728,6 +1744,16 @@ fn drop_json(
             Ok((json, Simulation { inner: sim }))
         })
     })
+}
+
+/// The packing-file ids of `sim`'s spheres, in id order.
+fn file_ids<'py>(py: Python<'py>, sim: &grainfall::Simulation) -> Bound<'py, PyArray1<i64>> {
+    let p = &sim.particles;
+    let mut out = vec![0i64; p.len()];
+    for s in 0..p.len() {
+        out[p.id[s] as usize] = p.file_id(s);
+    }
+    PyArray1::from_vec(py, out)
 }
 
 fn material_arg(m: &Bound<'_, PyAny>) -> PyResult<EngineMaterial> {

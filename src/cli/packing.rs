@@ -3,8 +3,7 @@
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use grainfall::io::packing::{
-    packing_of, read_packing, sample_from_packing, write_csv, write_lammps_data, ImportSettings,
-    PackingFormat,
+    export_text, read_packing, sample_from_packing, ImportSettings, MaterialChoice, PackingFormat,
 };
 use grainfall::io::sample::{write_atomic, Sample};
 use grainfall::io::scenario::Scenario;
@@ -17,15 +16,16 @@ use std::path::{Path, PathBuf};
 pub struct ImportArgs {
     /// The packing file.
     file: PathBuf,
-    /// Its format: csv (id,x,y,z,radius[,vx,vy,vz] with a header, m), lammps-data
-    /// (atom_style sphere, units si) or lammps-dump (dump custom: id, x y z, radius or
-    /// diameter; the last frame).
+    /// Its format: csv (id,x,y,z,radius[,type][,material][,vx,vy,vz] with a header, m),
+    /// lammps-data (atom_style sphere, units si) or lammps-dump (dump custom: id, x y z,
+    /// radius or diameter, optionally type; the last frame).
     #[arg(long)]
     format: String,
-    /// Sphere material: aluminium or steel (the paper's, mass-scaled like the study: use
-    /// --scenario for other physics).
-    #[arg(long, default_value = "aluminium")]
-    material: String,
+    /// Sphere material: NAME for every sphere (aluminium or steel, the paper's mass-scaled
+    /// presets, or a [[materials]] name of --scenario; default: the scenario's, or aluminium),
+    /// or TYPE=NAME,... by the file's type (e.g. 1=glass,2=steel).
+    #[arg(long)]
+    material: Option<String>,
     /// Wall material: same (the spheres') or rigid.
     #[arg(long, default_value = "same")]
     wall: String,
@@ -65,15 +65,20 @@ pub fn import_cmd(a: ImportArgs) -> Result<()> {
         Some(p) => Scenario::from_file(p)?,
         None => Scenario::default(),
     };
-    if grainfall::Material::by_name(&a.material).is_none() {
-        bail!(
-            "--material {}: unknown material (allowed: aluminium, steel)",
-            a.material
-        );
-    }
-    if a.material != sc.material.base {
-        sc.material.base = a.material.clone();
-    }
+    let materials = match &a.material {
+        Some(m) => Some(m.parse::<MaterialChoice>().map_err(|e| match e {
+            grainfall::Error::Param { allowed, .. } => {
+                anyhow!("--material {m}: not a material (allowed: {allowed})")
+            }
+            e => anyhow!("{e}"),
+        })?),
+        // The paper's aluminium, as before named materials existed; a scenario with its own
+        // materials keeps them.
+        None if sc.materials.is_empty() && sc.particles.material.is_none() => {
+            Some(MaterialChoice::One("aluminium".into()))
+        }
+        None => None,
+    };
     if !matches!(a.wall.as_str(), "same" | "rigid") {
         bail!(
             "--wall {}: unknown wall material (allowed: same, rigid)",
@@ -107,13 +112,28 @@ pub fn import_cmd(a: ImportArgs) -> Result<()> {
         scenario: sc,
         container,
         source: a.file.display().to_string(),
+        materials,
+        scenario_source: a.scenario.as_ref().map(|p| p.display().to_string()),
     };
     let (sample, shift) = sample_from_packing(&packing, &settings)?;
     sample.save(&a.out)?;
+    let mats = &sample.sim.materials;
+    let used: Vec<&str> = (0..mats.len())
+        .filter(|&k| {
+            sample
+                .sim
+                .particles
+                .material
+                .iter()
+                .any(|&m| m as usize == k)
+        })
+        .map(|k| mats[k].name.as_str())
+        .collect();
     let c = &sample.scenario.container;
     eprintln!(
-        "imported {} spheres from {} into a {} x {} x {} mm prism{}: packing fraction {:.4}, height {:.2} mm; wrote {}",
+        "imported {} spheres ({}) from {} into a {} x {} x {} mm prism{}: packing fraction {:.4}, height {:.2} mm; wrote {}",
         sample.sim.particles.len(),
+        used.join(", "),
         a.file.display(),
         // to the micrometre: the mm values come from metres and carry their rounding
         fmt_decimals(c.width_mm, 3),
@@ -133,24 +153,24 @@ pub fn import_cmd(a: ImportArgs) -> Result<()> {
 
 /// Runs `grainfall export`.
 pub fn export_cmd(a: ExportArgs) -> Result<()> {
-    let sample = Sample::load(&a.sample)?;
-    let packing = packing_of(&sample.sim);
-    let text = match a.format.as_str() {
-        "csv" => write_csv(&packing),
-        "lammps-data" => {
-            let c = &sample.scenario.container;
-            let hi = Vec3::new(c.width_mm, c.depth_mm, c.height_mm) * 1e-3;
-            let density = sample.sim.materials.first().map_or(0.0, |m| m.density);
-            write_lammps_data(&packing, Vec3::ZERO, hi, density, &sample.scenario.name)
-        }
+    let format = match a.format.as_str() {
+        "csv" => PackingFormat::Csv,
+        "lammps-data" => PackingFormat::LammpsData,
         other => bail!("--format {other}: unknown export format (allowed: csv, lammps-data)"),
     };
+    let sample = Sample::load(&a.sample)?;
+    let (text, id_shift) = export_text(&sample, format)?;
     write_atomic(Path::new(&a.out), text.as_bytes())?;
     eprintln!(
-        "wrote {} spheres of {} to {}",
-        packing.spheres.len(),
+        "wrote {} spheres of {} to {}{}",
+        sample.sim.particles.len(),
         a.sample.display(),
-        a.out.display()
+        a.out.display(),
+        if id_shift == 0 {
+            String::new()
+        } else {
+            format!(" (ids plus {id_shift}: LAMMPS atom ids start at 1)")
+        }
     );
     Ok(())
 }

@@ -51,6 +51,7 @@ pub fn is_extended(sc: &Scenario) -> bool {
         || p.distribution.is_some()
         || !p.sieve.is_empty()
         || !p.blend.is_empty()
+        || !p.types.is_empty()
         || !matches!(sc.container.wall.as_str(), "same" | "rigid")
 }
 
@@ -290,6 +291,29 @@ pub fn material_table(sc: &Scenario) -> VResult<MaterialTable> {
         names.push(name.to_string());
         Ok((names.len() - 1) as u16)
     };
+    if !p.types.is_empty() {
+        if p.material.is_some() {
+            return bad(
+                "particles.material",
+                p.material.as_deref().unwrap_or_default(),
+                "absent when particles.types is given (the types name the materials)",
+            );
+        }
+        if p.distribution.is_some() || !p.sieve.is_empty() || !p.blend.is_empty() {
+            return bad(
+                "particles.types",
+                format!("{:?}", p.types),
+                "absent with a distribution, sieve or blend (an imported packing gives the sizes)",
+            );
+        }
+        for (k, name) in p.types.iter().enumerate() {
+            let field = format!("particles.types[{k}]");
+            if p.types[..k].contains(name) {
+                return bad(&field, name, "a name no other type has");
+            }
+            index_of(&mut names, name, &field)?;
+        }
+    }
     let mut components = Vec::new();
     let sources = [
         p.distribution.is_some(),
@@ -314,7 +338,7 @@ pub fn material_table(sc: &Scenario) -> VResult<MaterialTable> {
         });
     } else {
         // A single material's first, so that it is index 0 even when sieve rows name others.
-        if p.sieve.is_empty() && p.blend.is_empty() {
+        if p.sieve.is_empty() && p.blend.is_empty() && p.types.is_empty() {
             index_of(&mut names, &default_name, default_field)?;
         }
         for (k, r) in p.sieve.iter().enumerate() {

@@ -1,23 +1,26 @@
 //! Packings in and out: sphere lists from other codes (CSV, LAMMPS data and dump files) made
 //! into sample files, and samples written back as CSV or LAMMPS data files.
 //!
-//! - CSV: a header naming the columns `id,x,y,z,radius` and optionally `vx,vy,vz` (any order),
-//!   SI units (m, m/s); `#` starts a comment line. Written with 17 significant digits, so a
-//!   CSV read and written again is bit-identical.
+//! - CSV: a header naming the columns `id,x,y,z,radius` and optionally `type` (an integer),
+//!   `material` (a name) and `vx,vy,vz` (any order), SI units (m, m/s); `#` starts a comment
+//!   line. Written as `id,x,y,z,radius,material,type,vx,vy,vz` with 17 significant digits, so
+//!   a CSV read and written again is bit-identical.
 //! - LAMMPS data files of `atom_style sphere` (`id type diameter density x y z [ix iy iz]` in
 //!   the `Atoms` section, `id vx vy vz wx wy wz` in `Velocities`), in `units si`.
 //! - LAMMPS `dump custom` files with `id`, `x y z` (or `xu yu zu`, or scaled `xs ys zs`),
-//!   `radius` or `diameter`, optionally `vx vy vz`; the last frame is read.
+//!   `radius` or `diameter`, optionally `type` and `vx vy vz`; the last frame is read.
 //!
-//! Spheres are renumbered 0..N-1 in the order of their ids in the file (LAMMPS exports write
-//! id + 1, since LAMMPS ids start at 1). Every reader error names the file, the line and, for
-//! a bad value, the column.
+//! A sample keeps each sphere's id from the file ([`crate::ParticleSet::file_ids`]); its
+//! permanent identities 0..N-1 follow the order of those ids. A file's types become materials
+//! by [`MaterialChoice::ByType`]; exports write type k for the sample's k-th material
+//! (1-based). Every reader error names the file, the line and, for a bad value, the column.
 
 use crate::contact::ContactModel;
 use crate::error::{Error, Result};
 use crate::io::sample::Sample;
 use crate::io::scenario::Scenario;
 use crate::io::table::{self, TableError};
+use crate::material::Material;
 use crate::math::Vec3;
 use crate::observe::measure_height;
 use crate::protocol::prepare::PreparationReport;
@@ -56,10 +59,16 @@ impl std::str::FromStr for PackingFormat {
 }
 
 /// One sphere of a packing file.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PackedSphere {
     /// Id in the file.
     pub id: i64,
+    /// Type in the file (LAMMPS' atom type, a CSV `type` column), if it gives one.
+    pub kind: Option<i64>,
+    /// Material name in the file (a CSV `material` column), if it gives one.
+    pub material: Option<String>,
+    /// Line of the file the sphere is on (0 for a packing not read from a file).
+    pub line: usize,
     /// Centre, m.
     pub pos: Vec3,
     /// Radius, m.
@@ -77,6 +86,61 @@ pub struct Packing {
     pub spheres: Vec<PackedSphere>,
     /// The file's box (lo, hi), m, if it has one.
     pub bounds: Option<(Vec3, Vec3)>,
+    /// Column (1-based) of the type on a sphere's line, where the file has types.
+    pub type_column: Option<usize>,
+    /// Column (1-based) of the material name on a sphere's line, where the file has them.
+    pub material_column: Option<usize>,
+}
+
+/// What an imported packing's spheres are made of (`grainfall import --material`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum MaterialChoice {
+    /// Every sphere of one material: a preset (`aluminium`, `steel`) or a material of the
+    /// scenario's `[[materials]]`.
+    One(String),
+    /// By the file's type: (type, material name), each type once, sorted by type.
+    ByType(Vec<(i64, String)>),
+}
+
+impl std::str::FromStr for MaterialChoice {
+    type Err = Error;
+    /// `NAME`, or `TYPE=NAME,...` (e.g. `1=glass,2=steel`).
+    fn from_str(s: &str) -> Result<MaterialChoice> {
+        let s = s.trim();
+        if !s.contains('=') {
+            if s.is_empty() {
+                return Err(Error::param(
+                    "material",
+                    "''",
+                    "a material's name, or TYPE=NAME,... (e.g. 1=glass,2=steel)",
+                ));
+            }
+            return Ok(MaterialChoice::One(s.to_string()));
+        }
+        let mut map: Vec<(i64, String)> = Vec::new();
+        for item in s.split(',') {
+            let bad = |why: &str| {
+                Error::Other(format!(
+                    "--material {s}: '{}' {why} (allowed: TYPE=NAME,..., TYPE an integer, e.g. 1=glass,2=steel)",
+                    item.trim()
+                ))
+            };
+            let (t, name) = item
+                .split_once('=')
+                .ok_or_else(|| bad("is not TYPE=NAME"))?;
+            let t: i64 = t.trim().parse().map_err(|_| bad("has no integer type"))?;
+            let name = name.trim();
+            if name.is_empty() {
+                return Err(bad("has no material name"));
+            }
+            if map.iter().any(|(k, _)| *k == t) {
+                return Err(bad("maps a type given before"));
+            }
+            map.push((t, name.to_string()));
+        }
+        map.sort_by_key(|(t, _)| *t);
+        Ok(MaterialChoice::ByType(map))
+    }
 }
 
 fn at(name: &str, line: usize, msg: impl std::fmt::Display) -> Error {
@@ -112,6 +176,8 @@ fn finish(
     name: &str,
     mut spheres: Vec<(usize, PackedSphere)>,
     bounds: Option<(Vec3, Vec3)>,
+    type_column: Option<usize>,
+    material_column: Option<usize>,
 ) -> Result<Packing> {
     if spheres.is_empty() {
         return Err(Error::Other(format!("{name}: no spheres in the file")));
@@ -139,8 +205,13 @@ fn finish(
         }
     }
     Ok(Packing {
-        spheres: spheres.into_iter().map(|(_, s)| s).collect(),
+        spheres: spheres
+            .into_iter()
+            .map(|(line, s)| PackedSphere { line, ..s })
+            .collect(),
         bounds,
+        type_column,
+        material_column,
     })
 }
 
@@ -149,9 +220,9 @@ fn strip(line: &str) -> &str {
     line.split('#').next().unwrap_or("").trim()
 }
 
-/// A row of a CSV packing: `id,x,y,z,radius` and, where the file has them, `vx,vy,vz` (m,
-/// m/s). Numbers are written with 17 significant digits (`{:.16e}`), which read back to the
-/// same bits; reading, every number must be finite.
+/// A row of a CSV packing: `id,x,y,z,radius` and, where the file has them, `material`,
+/// `type` and `vx,vy,vz` (m, m/s). Numbers are written with 17 significant digits
+/// (`{:.16e}`), which read back to the same bits; reading, every number must be finite.
 #[derive(Serialize, Deserialize)]
 struct CsvSphere {
     #[serde(deserialize_with = "csv_integer")]
@@ -164,6 +235,10 @@ struct CsvSphere {
     z: f64,
     #[serde(with = "csv_g17")]
     radius: f64,
+    #[serde(default)]
+    material: Option<String>,
+    #[serde(rename = "type", default, deserialize_with = "csv_integer_opt")]
+    kind: Option<i64>,
     #[serde(default, with = "csv_g17_opt")]
     vx: Option<f64>,
     #[serde(default, with = "csv_g17_opt")]
@@ -176,6 +251,12 @@ fn csv_integer<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<i6
     let s = String::deserialize(d)?;
     s.parse::<i64>()
         .map_err(|_| serde::de::Error::custom(format!("'{s}' is not an integer")))
+}
+
+fn csv_integer_opt<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<i64>, D::Error> {
+    csv_integer(d).map(Some)
 }
 
 mod csv_g17 {
@@ -246,7 +327,7 @@ pub fn read_csv(text: &str, name: &str) -> Result<Packing> {
             return Err(at(
                 name,
                 hline,
-                format!("the header has no column '{c}' (expected id,x,y,z,radius[,vx,vy,vz])"),
+                format!("the header has no column '{c}' (expected id,x,y,z,radius[,material][,type][,vx,vy,vz])"),
             ));
         }
     }
@@ -258,6 +339,8 @@ pub fn read_csv(text: &str, name: &str) -> Result<Packing> {
             "give all three of vx, vy, vz or none of them",
         ));
     }
+    let column = |c: &str| raw.header.iter().position(|h| h == c).map(|k| k + 1);
+    let (type_column, material_column) = (column("type"), column("material"));
     let rows = raw.deserialize::<CsvSphere>().map_err(in_file)?.rows;
     let spheres = rows
         .into_iter()
@@ -270,6 +353,9 @@ pub fn read_csv(text: &str, name: &str) -> Result<Packing> {
                 ln,
                 PackedSphere {
                     id: s.id,
+                    kind: s.kind,
+                    material: s.material,
+                    line: ln,
                     pos: Vec3::new(s.x, s.y, s.z),
                     radius: s.radius,
                     vel,
@@ -278,7 +364,7 @@ pub fn read_csv(text: &str, name: &str) -> Result<Packing> {
             )
         })
         .collect();
-    finish(name, spheres, None)
+    finish(name, spheres, None, type_column, material_column)
 }
 
 /// Reads a LAMMPS data file of `atom_style sphere` (units si).
@@ -394,6 +480,7 @@ pub fn read_lammps_data(text: &str, name: &str) -> Result<Packing> {
                         ));
                     }
                     let id = integer(name, ln, 1, "id", f[0])?;
+                    let kind = integer(name, ln, 2, "type", f[1])?;
                     let d = number(name, ln, 3, "diameter", f[2])?;
                     let _rho = number(name, ln, 4, "density", f[3])?;
                     let pos = Vec3::new(
@@ -403,6 +490,9 @@ pub fn read_lammps_data(text: &str, name: &str) -> Result<Packing> {
                     );
                     let s = PackedSphere {
                         id,
+                        kind: Some(kind),
+                        material: None,
+                        line: ln,
                         pos,
                         radius: 0.5 * d,
                         vel: Vec3::ZERO,
@@ -464,7 +554,7 @@ pub fn read_lammps_data(text: &str, name: &str) -> Result<Packing> {
     } else {
         None
     };
-    finish(name, atoms.into_values().collect(), bounds)
+    finish(name, atoms.into_values().collect(), bounds, Some(2), None)
 }
 
 /// Reads the last frame of a LAMMPS `dump custom` file (units si).
@@ -527,6 +617,7 @@ pub fn read_lammps_dump(text: &str, name: &str) -> Result<Packing> {
             let find = |c: &str| cols.iter().position(|h| *h == c);
             let n = n.ok_or_else(|| at(name, ln, "ITEM: ATOMS before ITEM: NUMBER OF ATOMS"))?;
             let id_col = find("id").ok_or_else(|| at(name, ln, "no 'id' column"))?;
+            let type_col = find("type");
             let (pos_cols, scaled) =
                 if let (Some(a), Some(b), Some(c)) = (find("x"), find("y"), find("z")) {
                     ([a, b, c], false)
@@ -588,6 +679,12 @@ pub fn read_lammps_dump(text: &str, name: &str) -> Result<Packing> {
                     ln,
                     PackedSphere {
                         id: integer(name, ln, id_col + 1, "id", f[id_col])?,
+                        kind: match type_col {
+                            Some(c) => Some(integer(name, ln, c + 1, "type", f[c])?),
+                            None => None,
+                        },
+                        material: None,
+                        line: ln,
                         pos,
                         radius: r_factor * num(r_col)?,
                         vel: vec(v_cols)?,
@@ -595,7 +692,7 @@ pub fn read_lammps_dump(text: &str, name: &str) -> Result<Packing> {
                     },
                 ));
             }
-            return finish(name, spheres, bounds);
+            return finish(name, spheres, bounds, type_col.map(|c| c + 1), None);
         }
     }
     Err(Error::Other(format!(
@@ -615,32 +712,29 @@ pub fn read_packing(path: &Path, format: PackingFormat) -> Result<Packing> {
     }
 }
 
-/// The spheres of `sim` in id order, as a packing (velocities and spins included).
+/// The spheres of `sim` in the order of their permanent identities, as a packing: each with
+/// its packing-file id, its type (the 1-based index of its material) and material name, its
+/// velocity and spin.
 pub fn packing_of(sim: &Simulation) -> Packing {
     let p = &sim.particles;
-    let mut spheres = vec![
-        PackedSphere {
-            id: 0,
-            pos: Vec3::ZERO,
-            radius: 0.0,
-            vel: Vec3::ZERO,
-            omega: Vec3::ZERO,
-        };
-        p.len()
-    ];
+    let mut spheres: Vec<Option<PackedSphere>> = vec![None; p.len()];
     for s in 0..p.len() {
-        let id = p.id[s] as usize;
-        spheres[id] = PackedSphere {
-            id: id as i64,
+        let m = p.material[s] as usize;
+        spheres[p.id[s] as usize] = Some(PackedSphere {
+            id: p.file_id(s),
+            kind: Some(m as i64 + 1),
+            material: sim.materials.get(m).map(|x| x.name.clone()),
+            line: 0,
             pos: p.pos(s),
             radius: p.radius[s],
             vel: p.vel(s),
             omega: p.omega(s),
-        };
+        });
     }
     Packing {
-        spheres,
-        bounds: None,
+        // validate_state makes the identities a permutation of 0..N
+        spheres: spheres.into_iter().flatten().collect(),
+        ..Default::default()
     }
 }
 
@@ -649,7 +743,8 @@ fn g17(v: f64) -> String {
     format!("{v:.16e}")
 }
 
-/// The CSV text of a packing: `id,x,y,z,radius,vx,vy,vz`, m and m/s, 17 significant digits.
+/// The CSV text of a packing: `id,x,y,z,radius,material,type,vx,vy,vz`, m and m/s, 17
+/// significant digits (a sphere without a material or type has an empty field there).
 pub fn write_csv(p: &Packing) -> String {
     let rows: Vec<CsvSphere> = p
         .spheres
@@ -660,6 +755,8 @@ pub fn write_csv(p: &Packing) -> String {
             y: s.pos.y,
             z: s.pos.z,
             radius: s.radius,
+            material: s.material.clone(),
+            kind: s.kind,
             vx: Some(s.vel.x),
             vy: Some(s.vel.y),
             vz: Some(s.vel.z),
@@ -668,25 +765,72 @@ pub fn write_csv(p: &Packing) -> String {
     table::to_string(&rows)
 }
 
-/// The LAMMPS data file (`atom_style sphere`, units si) of a packing in the box `lo..hi` (m)
-/// with spheres of density `density` (kg/m^3); ids are written as id + 1.
-pub fn write_lammps_data(p: &Packing, lo: Vec3, hi: Vec3, density: f64, title: &str) -> String {
+/// What is added to every id of `p` in a LAMMPS data file: LAMMPS atom ids start at 1, so a
+/// packing with an id below 1 (a CSV numbered from 0) is shifted to start there; 0 otherwise.
+pub fn lammps_id_shift(p: &Packing) -> i64 {
+    let min = p.spheres.iter().map(|s| s.id).min().unwrap_or(1);
+    if min < 1 {
+        1 - min
+    } else {
+        0
+    }
+}
+
+/// The LAMMPS data file (`atom_style sphere`, units si) of a packing in the box `lo..hi` (m):
+/// a sphere of type k (1 without a type) has the density of `materials[k - 1]` (kg/m^3), and
+/// a comment line after the title names each type's material. Ids are written plus
+/// [`lammps_id_shift`].
+pub fn write_lammps_data(
+    p: &Packing,
+    lo: Vec3,
+    hi: Vec3,
+    materials: &[Material],
+    title: &str,
+) -> String {
+    let shift = lammps_id_shift(p);
     let mut out = String::new();
     let _ = writeln!(
         out,
         "LAMMPS data file: {title} (grainfall, atom_style sphere, units si)\n"
     );
-    let _ = writeln!(out, "{} atoms", p.spheres.len());
-    let _ = writeln!(out, "1 atom types\n");
+    let max_kind = p.spheres.iter().filter_map(|s| s.kind).max().unwrap_or(1);
+    let types = (materials.len() as i64).max(max_kind).max(1);
+    let names: Vec<String> = (1..=types)
+        .map(|k| {
+            let name = materials
+                .get(k as usize - 1)
+                .map_or("?", |m| m.name.as_str());
+            format!("{k} {name}")
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "# atom types (grainfall materials): {}",
+        names.join(", ")
+    );
+    if shift != 0 {
+        let _ = writeln!(
+            out,
+            "# ids are grainfall's plus {shift} (LAMMPS atom ids start at 1)"
+        );
+    }
+    let _ = writeln!(out, "\n{} atoms", p.spheres.len());
+    let _ = writeln!(out, "{types} atom types\n");
     for (a, b, n) in [(lo.x, hi.x, "x"), (lo.y, hi.y, "y"), (lo.z, hi.z, "z")] {
         let _ = writeln!(out, "{} {} {n}lo {n}hi", g17(a), g17(b));
     }
     let _ = writeln!(out, "\nAtoms # sphere\n");
     for s in &p.spheres {
+        let kind = s.kind.unwrap_or(1);
+        let density = usize::try_from(kind - 1)
+            .ok()
+            .and_then(|k| materials.get(k))
+            .or(materials.first())
+            .map_or(0.0, |m| m.density);
         let _ = writeln!(
             out,
-            "{} 1 {} {} {} {} {}",
-            s.id + 1,
+            "{} {kind} {} {} {} {} {}",
+            s.id + shift,
             g17(2.0 * s.radius),
             g17(density),
             g17(s.pos.x),
@@ -699,7 +843,7 @@ pub fn write_lammps_data(p: &Packing, lo: Vec3, hi: Vec3, density: f64, title: &
         let _ = writeln!(
             out,
             "{} {} {} {} {} {} {}",
-            s.id + 1,
+            s.id + shift,
             g17(s.vel.x),
             g17(s.vel.y),
             g17(s.vel.z),
@@ -709,6 +853,32 @@ pub fn write_lammps_data(p: &Packing, lo: Vec3, hi: Vec3, density: f64, title: &
         );
     }
     out
+}
+
+/// The text of `sample`'s spheres as a packing file of `format` (CSV or LAMMPS data, in the
+/// sample's container), and the shift added to its ids ([`lammps_id_shift`]).
+pub fn export_text(sample: &Sample, format: PackingFormat) -> Result<(String, i64)> {
+    let packing = packing_of(&sample.sim);
+    match format {
+        PackingFormat::Csv => Ok((write_csv(&packing), 0)),
+        PackingFormat::LammpsData => {
+            let c = &sample.scenario.container;
+            let hi = Vec3::new(c.width_mm, c.depth_mm, c.height_mm) * 1e-3;
+            let text = write_lammps_data(
+                &packing,
+                Vec3::ZERO,
+                hi,
+                &sample.sim.materials,
+                &sample.scenario.name,
+            );
+            Ok((text, lammps_id_shift(&packing)))
+        }
+        PackingFormat::LammpsDump => Err(Error::param(
+            "format",
+            "lammps-dump",
+            "csv or lammps-data (a dump is read only)",
+        )),
+    }
 }
 
 /// Checks that every sphere lies in the prism `lo..hi` (crossing a wall by at most
@@ -809,7 +979,7 @@ pub fn check_packing(p: &Packing, lo: Vec3, hi: Vec3, name: &str) -> Result<()> 
 }
 
 /// How an imported packing becomes a sample.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct ImportSettings {
     /// The scenario the sample's physics (material, gravity, damping, dt, drop settings) comes
     /// from; its particle and container sections are replaced by the packing's.
@@ -820,6 +990,111 @@ pub struct ImportSettings {
     pub container: Option<Vec3>,
     /// What the sample is called in messages (the file name).
     pub source: String,
+    /// The spheres' materials (None: the scenario's spheres' material for every sphere).
+    pub materials: Option<MaterialChoice>,
+    /// What the scenario is called in messages (its file), where it has a name.
+    pub scenario_source: Option<String>,
+}
+
+/// Applies `choice` to the import's scenario `sc` and returns, for `ByType`, each sphere's
+/// material name (in the packing's order). `One` sets the material of every sphere; `ByType`
+/// writes the mapped names into `particles.types`, type order.
+fn choose_materials(
+    sc: &mut Scenario,
+    p: &Packing,
+    settings: &ImportSettings,
+) -> Result<Option<Vec<String>>> {
+    let name = &settings.source;
+    let Some(choice) = &settings.materials else {
+        return Ok(None);
+    };
+    let mut known: Vec<String> = sc.materials.iter().map(|e| e.name.clone()).collect();
+    for preset in ["aluminium", "steel"] {
+        if !known.iter().any(|k| k == preset) {
+            known.push(preset.into());
+        }
+    }
+    let unknown = |m: &str, given: &str| {
+        let of = match &settings.scenario_source {
+            Some(f) => format!("the scenario {f}'s [[materials]] or a preset"),
+            None => "a preset or the scenario's [[materials]]".into(),
+        };
+        Error::Other(format!(
+            "--material {given}: unknown material '{m}', not {of} (allowed: {})",
+            known.join(", ")
+        ))
+    };
+    match choice {
+        MaterialChoice::One(m) => {
+            if !known.contains(m) {
+                return Err(unknown(m, m));
+            }
+            if sc.materials.is_empty() && sc.particles.material.is_none() {
+                sc.material.base = m.clone();
+            } else {
+                sc.particles.material = Some(m.clone());
+            }
+            Ok(None)
+        }
+        MaterialChoice::ByType(map) => {
+            let given = map
+                .iter()
+                .map(|(t, m)| format!("{t}={m}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            for (_, m) in map {
+                if !known.contains(m) {
+                    return Err(unknown(m, &given));
+                }
+            }
+            let Some(tc) = p.type_column else {
+                return Err(Error::Other(format!(
+                    "{name}: the file has no types, which --material {given} maps (allowed: a CSV column 'type', a LAMMPS data file's atom type, a dump's column 'type'; or --material NAME for every sphere)"
+                )));
+            };
+            let types = map
+                .iter()
+                .map(|(t, _)| t.to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let mut out = Vec::with_capacity(p.spheres.len());
+            for s in &p.spheres {
+                let t = s
+                    .kind
+                    .ok_or_else(|| at(name, s.line, format!("column {tc} (type): no type")))?;
+                let Some((_, m)) = map.iter().find(|(k, _)| *k == t) else {
+                    return Err(at(
+                        name,
+                        s.line,
+                        format!(
+                            "column {tc} (type): type {t} has no material in --material {given} (allowed types: {types})"
+                        ),
+                    ));
+                };
+                if let (Some(f), Some(mc)) = (&s.material, p.material_column) {
+                    if f != m {
+                        return Err(at(
+                            name,
+                            s.line,
+                            format!(
+                                "column {mc} (material): '{f}', but --material {given} makes type {t} {m}"
+                            ),
+                        ));
+                    }
+                }
+                out.push(m.clone());
+            }
+            let mut names: Vec<String> = Vec::new();
+            for (_, m) in map {
+                if !names.contains(m) {
+                    names.push(m.clone());
+                }
+            }
+            sc.particles.material = None;
+            sc.particles.types = names;
+            Ok(Some(out))
+        }
+    }
 }
 
 /// A sample of the packing `p`: its spheres in the prism, gravity on, the scenario's drop
@@ -900,6 +1175,8 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     p_sc.sieve.clear();
     p_sc.blend.clear();
     p_sc.initial_radius_fraction = None;
+    p_sc.types.clear();
+    let by_type = choose_materials(&mut sc, p, settings)?;
     sc.validate()
         .map_err(|e| Error::Other(format!("{name}: the imported sample's scenario: {e}")))?;
 
@@ -928,13 +1205,24 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     for w in sim.walls.walls.iter_mut() {
         w.material = wall;
     }
-    for s in &p.spheres {
+    let names = table.as_ref().map(|t| t.names()).unwrap_or_default();
+    for (k, s) in p.spheres.iter().enumerate() {
+        let m = match &by_type {
+            Some(v) => names
+                .iter()
+                .position(|n| *n == v[k])
+                .expect("particles.types are the first materials") as u16,
+            None => m,
+        };
         let slot = sim
             .add_sphere(s.pos + shift, s.radius, m)
             .map_err(|e| Error::Other(format!("{name}: sphere {}: {e}", s.id)))?;
         sim.particles.set_vel(slot, s.vel);
         sim.particles.set_omega(slot, s.omega);
     }
+    // Before the first force evaluation, whose neighbour build may reorder the slots.
+    sim.particles
+        .set_file_ids(p.spheres.iter().map(|s| s.id).collect())?;
     sim.params.skin = sc.physics.skin_fraction * r_mean;
     crate::protocol::setup::set_dt(&mut sim, &sc.run_settings())?;
     sim.set_threads(crate::protocol::setup::auto_threads(sc.physics.threads, n))?;
@@ -969,7 +1257,7 @@ mod tests {
 
     fn sample_csv() -> String {
         // A 2 x 2 x 2 lattice of 4 mm spheres touching (no overlap), with awkward digits.
-        let mut s = String::from("id,x,y,z,radius,vx,vy,vz\n");
+        let mut s = String::from("id,x,y,z,radius,material,type,vx,vy,vz\n");
         let mut id = 0;
         for k in 0..2 {
             for j in 0..2 {
@@ -978,8 +1266,9 @@ mod tests {
                     let x = r + 2.0 * r * i as f64 + 1e-7 / 3.0;
                     let y = r + 2.0 * r * j as f64 + 0.1f64.powi(9) * 7.0;
                     let z = r + 2.0 * r * k as f64 + std::f64::consts::PI * 1e-9;
-                    let v = [x, y, z, r, 0.1 / 7.0, 0.0, -1e-3].map(g17).join(",");
-                    let _ = writeln!(s, "{id},{v}");
+                    let v = [x, y, z, r].map(g17).join(",");
+                    let w = [0.1 / 7.0, 0.0, -1e-3].map(g17).join(",");
+                    let _ = writeln!(s, "{id},{v},aluminium,1,{w}");
                     id += 1;
                 }
             }
@@ -1025,6 +1314,7 @@ mod tests {
             scenario: Scenario::default(),
             container: Some(Vec3::new(0.016, 0.016, 0.02)),
             source: "t.csv".into(),
+            ..Default::default()
         };
         let (sample, shift) = sample_from_packing(&p, &settings).unwrap();
         assert_eq!(shift, Vec3::ZERO);
@@ -1063,6 +1353,7 @@ mod tests {
             scenario: Scenario::default(),
             container: Some(Vec3::new(0.06, 0.06, 0.06)),
             source: "eq.csv".into(),
+            ..Default::default()
         };
         let (sample, _) = sample_from_packing(&p, &settings).unwrap();
         assert_eq!(sample.scenario.particles.radius_mm, 4.0);
@@ -1074,7 +1365,10 @@ mod tests {
     #[test]
     fn lammps_data_round_trip() {
         let p = read_csv(&sample_csv(), "t.csv").unwrap();
-        let text = write_lammps_data(&p, Vec3::ZERO, Vec3::new(0.016, 0.016, 0.02), 2700.0, "t");
+        let al = Material::by_name("aluminium").unwrap();
+        let text = write_lammps_data(&p, Vec3::ZERO, Vec3::new(0.016, 0.016, 0.02), &[al], "t");
+        assert!(text.contains("# atom types (grainfall materials): 1 aluminium\n"));
+        assert!(text.contains("# ids are grainfall's plus 1"));
         let q = read_lammps_data(&text, "t.data").unwrap();
         assert_eq!(q.bounds, Some((Vec3::ZERO, Vec3::new(0.016, 0.016, 0.02))));
         assert_eq!(q.spheres.len(), 8);
@@ -1083,7 +1377,29 @@ mod tests {
             // the diameter is written: r -> 2r -> r is exact in binary
             assert_eq!(a.radius.to_bits(), b.radius.to_bits());
             assert_eq!(a.vel, b.vel);
+            // the file's ids start at 0, LAMMPS' at 1
             assert_eq!(b.id, a.id + 1);
+            assert_eq!(b.kind, Some(1));
+        }
+    }
+
+    #[test]
+    fn material_choices_parse_and_refuse_bad_maps() {
+        let one: MaterialChoice = "glass".parse().unwrap();
+        assert_eq!(one, MaterialChoice::One("glass".into()));
+        let map: MaterialChoice = " 2=steel, 1 = glass".parse().unwrap();
+        assert_eq!(
+            map,
+            MaterialChoice::ByType(vec![(1, "glass".into()), (2, "steel".into())])
+        );
+        for (bad, why) in [
+            ("1=glass,x=steel", "'x=steel' has no integer type"),
+            ("1=glass,2=", "'2=' has no material name"),
+            ("1=glass,1=steel", "'1=steel' maps a type given before"),
+            ("1=glass,steel", "'steel' is not TYPE=NAME"),
+        ] {
+            let e = bad.parse::<MaterialChoice>().unwrap_err().to_string();
+            assert!(e.contains(why) && e.contains("1=glass,2=steel"), "{e}");
         }
     }
 
@@ -1161,6 +1477,9 @@ mod tests {
     fn spheres_outside_or_overlapping_are_refused_by_id() {
         let mk = |id, x: f64, r| PackedSphere {
             id,
+            kind: None,
+            material: None,
+            line: 0,
             pos: Vec3::new(x, 0.5, 0.5),
             radius: r,
             vel: Vec3::ZERO,
@@ -1170,12 +1489,12 @@ mod tests {
         // 0.09 R into the wall and 0.09 R overlap: accepted
         let ok = Packing {
             spheres: vec![mk(3, 0.091, 0.1), mk(4, 0.282, 0.1)],
-            bounds: None,
+            ..Default::default()
         };
         check_packing(&ok, lo, hi, "ok").unwrap();
         let out = Packing {
             spheres: vec![mk(3, 0.089, 0.1), mk(4, 0.5, 0.1), mk(9, 0.95, 0.1)],
-            bounds: None,
+            ..Default::default()
         };
         let e = check_packing(&out, lo, hi, "f").unwrap_err().to_string();
         assert!(
@@ -1184,7 +1503,7 @@ mod tests {
         );
         let ov = Packing {
             spheres: vec![mk(3, 0.3, 0.1), mk(7, 0.5, 0.1), mk(8, 0.688, 0.1)],
-            bounds: None,
+            ..Default::default()
         };
         let e = check_packing(&ov, lo, hi, "f").unwrap_err().to_string();
         assert!(

@@ -234,6 +234,11 @@ pub struct ParticlesSection {
     /// grows to it (default 0.75, the paper's 3 mm of 4 mm).
     #[serde(with = "crate::format::since_v3")]
     pub initial_radius_fraction: Option<f64>,
+    /// The materials of an imported packing's types, type 1 first: `grainfall import
+    /// --material TYPE=NAME,...` writes it, and the sample's table of materials starts with
+    /// them (default none; not with a distribution or `material`).
+    #[serde(with = "crate::format::since_v4")]
+    pub types: Vec<String>,
 }
 
 /// `[container]`: the prism [0, width] x [0, depth] x [0, height].
@@ -511,6 +516,7 @@ impl Default for ParticlesSection {
             sieve: Vec::new(),
             blend: Vec::new(),
             initial_radius_fraction: None,
+            types: Vec::new(),
         }
     }
 }

@@ -203,12 +203,36 @@ pub struct SeriesRow {
     pub unbalanced_ratio: f64,
 }
 
+/// The name of the spheres' material, or for a mixture the names of its materials joined by
+/// `+` in table order (`al+glass`): the label results, summaries and calibrations group by.
+pub fn sphere_materials_label(sim: &Simulation) -> String {
+    let mut used = vec![false; sim.materials.len()];
+    for &m in &sim.particles.material {
+        used[m as usize] = true;
+    }
+    let names: Vec<&str> = sim
+        .materials
+        .iter()
+        .zip(&used)
+        .filter(|(_, &u)| u)
+        .map(|(m, _)| m.name.as_str())
+        .collect();
+    if names.is_empty() {
+        sim.materials
+            .first()
+            .map(|m| m.name.clone())
+            .unwrap_or_default()
+    } else {
+        names.join("+")
+    }
+}
+
 /// What a drop measured.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DropResult {
     /// Test name (the scenario's).
     pub test: String,
-    /// Material name.
+    /// The spheres' material ([`sphere_materials_label`]: a mixture's names joined by `+`).
     pub material: String,
     /// Damping model keyword.
     pub damping: String,
@@ -608,7 +632,7 @@ pub fn continue_drop(
     let sim_time = sim.time - t_start;
     let result = DropResult {
         test: s.name.clone(),
-        material: sim.materials[0].name.clone(),
+        material: sphere_materials_label(&sim),
         damping: s.damping_name.clone(),
         beta: s.beta,
         contact: if s.contact.rolling == crate::contact::RollingModel::None {
