@@ -37,20 +37,21 @@ fn fails(args: &[&str]) -> String {
     e
 }
 
-/// A 3 x 3 x 2 stack of 4 mm spheres, each 1 um above its lower neighbour and 1 um apart
-/// sideways (no contacts), in a 24.006 mm wide box; values with all 17 digits.
+/// A 3 x 3 x 2 stack of 4 mm aluminium spheres (ids 1..18), each 1 um above its lower
+/// neighbour and 1 um apart sideways (no contacts), in a 24.006 mm wide box; values with all
+/// 17 digits, in the columns `grainfall export` writes.
 fn stack_csv() -> String {
-    let mut s = String::from("id,x,y,z,radius,vx,vy,vz\n");
+    let mut s = String::from("id,x,y,z,radius,material,type,vx,vy,vz\n");
     let r = 0.004f64;
     let gap = 1e-6;
-    let mut id = 0;
+    let mut id = 1;
     for k in 0..2 {
         for j in 0..3 {
             for i in 0..3 {
                 let c = |n: usize| gap + r + n as f64 * (2.0 * r + gap);
                 let _ = writeln!(
                     s,
-                    "{id},{:.16e},{:.16e},{:.16e},{:.16e},{:.16e},{:.16e},{:.16e}",
+                    "{id},{:.16e},{:.16e},{:.16e},{:.16e},aluminium,1,{:.16e},{:.16e},{:.16e}",
                     c(i),
                     c(j),
                     c(k),
@@ -100,7 +101,7 @@ fn csv_and_lammps_round_trips_are_exact_and_the_sample_drops() {
         std::fs::read_to_string(d.join("out.csv")).unwrap(),
         stack_csv()
     );
-    // to LAMMPS and back: the same spheres, to the bit
+    // to LAMMPS and back: the same spheres and ids, to the bit
     ok(&[
         "export",
         &p(&d, "s.sample"),
@@ -227,7 +228,235 @@ fn the_import_message_reads_in_millimetres_at_a_sensible_precision() {
     ]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{e}");
-    assert!(e.contains("imported 18 spheres from"), "{e}");
+    assert!(e.contains("imported 18 spheres (aluminium) from"), "{e}");
     assert!(e.contains("into a 24.1 x 24.1 x 50 mm prism"), "{e}");
     assert!(!e.contains("00000"), "{e}");
+}
+
+const SCENARIO: &str = "name = \"typed\"
+
+[[materials]]
+name = \"glass\"
+youngs_modulus_pa = 6.3e10
+poisson = 0.22
+density_kg_m3 = 2.5e6
+friction = 0.35
+
+[[materials]]
+name = \"steel\"
+preset = \"steel\"
+
+[container]
+wall = \"steel\"
+";
+
+/// Three 4 mm spheres with ids 7, 3, 12 and types 1, 2, 1, one above the other but not in id
+/// order (so that the neighbour build's Morton sort reorders their slots).
+fn typed_csv() -> String {
+    let mut s = String::from("id,type,x,y,z,radius\n");
+    for (id, t, z) in [(7, 1, 0.030), (3, 2, 0.004 + 1e-7 / 3.0), (12, 1, 0.017)] {
+        let _ = writeln!(
+            s,
+            "{id},{t},{:.16e},{:.16e},{:.16e},{:.16e}",
+            0.015 + 1e-9 / 7.0,
+            0.015,
+            z,
+            0.004
+        );
+    }
+    s
+}
+
+#[test]
+fn types_become_named_materials_and_ids_survive_export_import_and_steps() {
+    use grainfall::io::sample::Sample;
+    let d = dir("typed");
+    std::fs::write(d.join("in.csv"), typed_csv()).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let import = |file: &str, fmt: &str, out: &str| {
+        ok(&[
+            "import",
+            &p(&d, file),
+            "--format",
+            fmt,
+            "--material",
+            "1=glass,2=steel",
+            "--scenario",
+            &p(&d, "s.toml"),
+            "--container-mm",
+            "30,30,40",
+            "--out",
+            &p(&d, out),
+        ])
+    };
+    import("in.csv", "csv", "a.sample");
+    let s = Sample::load(&d.join("a.sample")).unwrap();
+    let names: Vec<&str> = s.sim.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["glass", "steel"]);
+    assert_eq!(s.scenario.particles.types, ["glass", "steel"]);
+    let ps = &s.sim.particles;
+    // The import's force evaluation sorted the slots by height: ids 3, 12, 7.
+    assert_eq!(
+        ps.id,
+        [0, 2, 1],
+        "slots not reordered: the test would not test"
+    );
+    let by_slot: Vec<(i64, &str)> = (0..3)
+        .map(|k| (ps.file_id(k), names[ps.material[k] as usize]))
+        .collect();
+    assert_eq!(by_slot, [(3, "steel"), (12, "glass"), (7, "glass")]);
+    // The density is each sphere's own material's.
+    let rho = |k: usize| ps.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * 0.004f64.powi(3));
+    assert!((rho(0) / s.sim.materials[1].density - 1.0).abs() < 1e-12);
+    assert!((rho(1) / 2.5e6 - 1.0).abs() < 1e-12);
+
+    // Export: ids, materials, types and the file's digits; import again: the same bytes.
+    ok(&[
+        "export",
+        &p(&d, "a.sample"),
+        "--format",
+        "csv",
+        "--out",
+        &p(&d, "a.csv"),
+    ]);
+    let a = std::fs::read_to_string(d.join("a.csv")).unwrap();
+    let lines: Vec<&str> = a.lines().collect();
+    assert_eq!(lines[0], "id,x,y,z,radius,material,type,vx,vy,vz");
+    let input = typed_csv();
+    for (row, id, material, t) in [
+        (1, "3", "steel", "2"),
+        (2, "7", "glass", "1"),
+        (3, "12", "glass", "1"),
+    ] {
+        let f: Vec<&str> = lines[row].split(',').collect();
+        assert_eq!((f[0], f[5], f[6]), (id, material, t), "{a}");
+        let src = input
+            .lines()
+            .find(|l| l.starts_with(&format!("{id},")))
+            .unwrap();
+        let g: Vec<&str> = src.split(',').collect();
+        assert_eq!(
+            f[1..5],
+            g[2..6],
+            "positions and radius of sphere {id} changed"
+        );
+    }
+    import("a.csv", "csv", "b.sample");
+    ok(&[
+        "export",
+        &p(&d, "b.sample"),
+        "--format",
+        "csv",
+        "--out",
+        &p(&d, "b.csv"),
+    ]);
+    assert_eq!(std::fs::read_to_string(d.join("b.csv")).unwrap(), a);
+    // Through LAMMPS: the types, named in a comment, and the same ids and bits.
+    ok(&[
+        "export",
+        &p(&d, "a.sample"),
+        "--format",
+        "lammps-data",
+        "--out",
+        &p(&d, "a.data"),
+    ]);
+    let data = std::fs::read_to_string(d.join("a.data")).unwrap();
+    assert!(
+        data.contains("# atom types (grainfall materials): 1 glass, 2 steel\n"),
+        "{data}"
+    );
+    assert!(
+        data.contains("\n2 atom types\n") && data.contains("\n7 1 "),
+        "{data}"
+    );
+    import("a.data", "lammps-data", "c.sample");
+    ok(&[
+        "export",
+        &p(&d, "c.sample"),
+        "--format",
+        "csv",
+        "--out",
+        &p(&d, "c.csv"),
+    ]);
+    assert_eq!(std::fs::read_to_string(d.join("c.csv")).unwrap(), a);
+
+    // The ids follow the spheres through steps (slots reorder at each neighbour build) and a
+    // sample file's bytes.
+    let mut sim = s.sim;
+    let id_of = |sim: &grainfall::Simulation| {
+        let p = &sim.particles;
+        let mut v = vec![0; p.len()];
+        for k in 0..p.len() {
+            v[p.id[k] as usize] = p.file_id(k);
+        }
+        v
+    };
+    sim.run(20_000).unwrap();
+    assert_eq!(id_of(&sim), [3, 7, 12]);
+    let again = Sample::from_bytes(
+        &Sample::load(&d.join("a.sample"))
+            .unwrap()
+            .to_bytes()
+            .unwrap(),
+        "x",
+    )
+    .unwrap();
+    assert_eq!(again.sim.particles.file_ids, [3, 12, 7]);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_type_maps_name_the_file_and_the_field() {
+    let d = dir("badmap");
+    std::fs::write(d.join("in.csv"), typed_csv()).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let import = |file: &str, map: &str| {
+        fails(&[
+            "import",
+            &p(&d, file),
+            "--format",
+            "csv",
+            "--material",
+            map,
+            "--scenario",
+            &p(&d, "s.toml"),
+            "--container-mm",
+            "30,30,40",
+            "--out",
+            &p(&d, "x.sample"),
+        ])
+    };
+    let e = import("in.csv", "1=glass");
+    assert!(
+        e.contains("in.csv: line 3: column 2 (type): type 2 has no material in --material 1=glass (allowed types: 1)"),
+        "{e}"
+    );
+    let e = import("in.csv", "1=glass,2=stone");
+    assert!(
+        e.contains("unknown material 'stone'")
+            && e.contains("s.toml")
+            && e.contains("(allowed: glass, steel, aluminium)"),
+        "{e}"
+    );
+    let e = import("in.csv", "1=glass,two=steel");
+    assert!(e.contains("'two=steel' has no integer type"), "{e}");
+    let untyped: String = typed_csv()
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{},{}\n", f[0], f[2..].join(","))
+        })
+        .collect();
+    std::fs::write(d.join("untyped.csv"), untyped).unwrap();
+    let e = import("untyped.csv", "1=glass,2=steel");
+    assert!(e.contains("untyped.csv: the file has no types"), "{e}");
+    // An exported file names each sphere's material: a map that contradicts it is refused.
+    let exported = "id,x,y,z,radius,material,type\n3,0.015,0.015,0.004,0.004,steel,2\n";
+    std::fs::write(d.join("e.csv"), exported).unwrap();
+    let e = import("e.csv", "1=steel,2=glass");
+    assert!(
+        e.contains("e.csv: line 2: column 6 (material): 'steel', but --material 1=steel,2=glass makes type 2 glass"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
 }
