@@ -208,7 +208,9 @@ pub struct SeriesRow {
 pub fn sphere_materials_label(sim: &Simulation) -> String {
     let mut used = vec![false; sim.materials.len()];
     for &m in &sim.particles.material {
-        used[m as usize] = true;
+        if let Some(u) = used.get_mut(m as usize) {
+            *u = true;
+        }
     }
     let names: Vec<&str> = sim
         .materials
