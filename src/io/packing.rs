@@ -1208,10 +1208,10 @@ pub fn sample_from_packing(p: &Packing, settings: &ImportSettings) -> Result<(Sa
     let names = table.as_ref().map(|t| t.names()).unwrap_or_default();
     for (k, s) in p.spheres.iter().enumerate() {
         let m = match &by_type {
-            Some(v) => names
-                .iter()
-                .position(|n| *n == v[k])
-                .expect("particles.types are the first materials") as u16,
+            // particles.types are the table's first materials
+            Some(v) => names.iter().position(|n| *n == v[k]).ok_or_else(|| {
+                Error::Other(format!("{name}: material {} is not in the sample", v[k]))
+            })? as u16,
             None => m,
         };
         let slot = sim
