@@ -5,6 +5,14 @@
 //! half the skin since the build (then two spheres may have closed the gap), or a wall has.
 //! Building is O(N): spheres are counting-sorted into cubic cells of side 2 r_max + skin and each
 //! sphere looks at the 27 cells around its own.
+//!
+//! Where the radii differ by more than a factor [`CLASS_RATIO`], one grid sized by the largest
+//! sphere makes every small sphere test hundreds of others: then the spheres are split into
+//! size classes (radius bands of a factor 2), each with a grid of its own sized by its own
+//! largest sphere, and each pair of classes is searched on the coarser class's grid from the
+//! finer class's spheres, over the cells within r_i + r_max(class) + skin (LAMMPS'
+//! `neighbor multi`, in 't Veld, Plimpton & Grest 2008). The pairs come out sorted by (i, j)
+//! whatever the grid, so the list, and the results, do not depend on how it was found.
 
 use crate::math::Vec3;
 use crate::walls::WallSet;
@@ -19,14 +27,87 @@ pub struct CellGrid {
     scratch: Vec<u32>,
     /// Cell counts along x, y, z of the last build.
     pub dims: [usize; 3],
-    /// Cell side of the last build, m.
+    /// Cell side of the last build, m (of the finest class's grid where there are several).
     pub cell_size: f64,
+    /// Size classes of the last build: 1 where one grid served (the one-radius path).
+    pub classes: usize,
+    /// Distance tests of the last build (candidate pairs checked).
+    pub candidates: u64,
+    /// Distance tests over all builds.
+    pub candidates_total: u64,
+    /// Pairs listed over all builds.
+    pub pairs_total: u64,
+    multi: MultiScratch,
+}
+
+/// Largest ratio r_max / r_min that one grid serves; above it the spheres are split into size
+/// classes. At 2 a sphere's 27 cells hold at most 8 times the spheres of its own size's cells
+/// (so the one-grid path, and its bits, stay for a sample with a small spread).
+pub const CLASS_RATIO: f64 = 2.0;
+
+/// At most this many size classes (radius bands of a factor 2: a ratio of 2^15).
+const MAX_CLASSES: usize = 16;
+
+/// Scratch space of the size-class grids.
+#[derive(Clone, Debug, Default)]
+struct MultiScratch {
+    class_of: Vec<u8>,
+    /// Per class: its cell grid.
+    grids: Vec<ClassGrid>,
+    /// Cell starts of all classes' grids, one after the other (`ClassGrid::start` offsets).
+    cell_start: Vec<u32>,
+    /// Sphere indices by cell, all classes one after the other, increasing within a cell.
+    cell_items: Vec<u32>,
+    /// Pairs as found (lower index, higher index), before the sort.
+    found_lo: Vec<u32>,
+    found_hi: Vec<u32>,
+    count: Vec<u32>,
+}
+
+/// One size class's grid.
+#[derive(Clone, Copy, Debug, Default)]
+struct ClassGrid {
+    /// Spheres in the class.
+    members: usize,
+    /// Largest radius in the class, m.
+    r_max: f64,
+    /// Cell side, m.
+    cell: f64,
+    dims: [usize; 3],
+    /// Offset of the class's cells in `cell_start`.
+    start: usize,
 }
 
 impl CellGrid {
     /// Lists every pair (i < j) with |x_i - x_j| < r_i + r_j + skin into `out_i`/`out_j`,
     /// sorted by (i, j).
     pub fn build_pairs(
+        &mut self,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        out_i: &mut Vec<u32>,
+        out_j: &mut Vec<u32>,
+    ) {
+        out_i.clear();
+        out_j.clear();
+        let n = pos.len();
+        if n == 0 {
+            return;
+        }
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let r_min = radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        // (Written so that a NaN radius, which the checks refuse elsewhere, takes one grid.)
+        if r_min > 0.0 && r_max > CLASS_RATIO * r_min && r_max.is_finite() {
+            self.build_pairs_multi(pos, radius, skin, r_min, out_i, out_j);
+            return;
+        }
+        self.build_pairs_one_grid(pos, radius, skin, out_i, out_j);
+    }
+
+    /// As [`CellGrid::build_pairs`], always on one grid sized by the largest sphere (what
+    /// `build_pairs` does where the radii differ by at most [`CLASS_RATIO`]).
+    pub fn build_pairs_one_grid(
         &mut self,
         pos: &[Vec3],
         radius: &[f64],
@@ -47,29 +128,8 @@ impl CellGrid {
             hi = hi.max(*p);
         }
         let r_max = radius.iter().cloned().fold(0.0, f64::max);
-        // A larger cell is still correct, only slower: grow it until the grid has no more than
-        // a few cells per sphere, so a sphere that flew far away cannot blow the memory up.
-        let mut c = 2.0 * r_max + skin;
-        let ext = hi - lo;
-        let limit = (8 * n + 64) as f64;
-        // Counted in floating point, so that a state gone wild (huge or non-finite positions,
-        // which the instability checks then report) cannot overflow or loop forever: a
-        // non-finite extent or cell gets a single cell.
-        let dims = loop {
-            if !(ext.is_finite() && c.is_finite() && c > 0.0) {
-                c = f64::INFINITY;
-                break [1, 1, 1];
-            }
-            let d = [
-                (ext.x / c).floor() + 1.0,
-                (ext.y / c).floor() + 1.0,
-                (ext.z / c).floor() + 1.0,
-            ];
-            if d[0] * d[1] * d[2] <= limit {
-                break d.map(|x| x as usize);
-            }
-            c *= 1.25;
-        };
+        self.classes = 1;
+        let (c, dims) = fit_cells(hi - lo, 2.0 * r_max + skin, (8 * n + 64) as f64);
         self.dims = dims;
         self.cell_size = c;
         let ncell = dims[0] * dims[1] * dims[2];
@@ -107,6 +167,7 @@ impl CellGrid {
             }
         }
         let mut found: Vec<u32> = std::mem::take(&mut self.scratch);
+        let mut checked = 0u64;
         for i in 0..n {
             let pi = pos[i];
             let ri = radius[i];
@@ -121,6 +182,7 @@ impl CellGrid {
                             if j as usize <= i {
                                 continue;
                             }
+                            checked += 1;
                             let cut = ri + radius[j as usize] + skin;
                             if (pos[j as usize] - pi).norm2() < cut * cut {
                                 found.push(j);
@@ -136,6 +198,234 @@ impl CellGrid {
             }
         }
         self.scratch = found;
+        self.note(checked, out_i.len());
+    }
+
+    fn note(&mut self, checked: u64, pairs: usize) {
+        self.candidates = checked;
+        self.candidates_total += checked;
+        self.pairs_total += pairs as u64;
+    }
+
+    /// The size-class search (see the module's notes): classes of radii in [r_min 2^k,
+    /// r_min 2^(k+1)), a grid per class, each pair of classes searched from the finer class
+    /// into the coarser's grid, the pairs sorted by (i, j) at the end.
+    fn build_pairs_multi(
+        &mut self,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        r_min: f64,
+        out_i: &mut Vec<u32>,
+        out_j: &mut Vec<u32>,
+    ) {
+        let n = pos.len();
+        let mut lo = pos[0];
+        let mut hi = pos[0];
+        for p in pos {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let m = &mut self.multi;
+        m.class_of.clear();
+        m.grids.clear();
+        m.grids.resize(MAX_CLASSES, ClassGrid::default());
+        for &r in radius {
+            // Bands by doubling (no logarithm): the class only decides where a sphere is
+            // looked for, never whether a pair is listed.
+            let mut k = 0;
+            let mut top = 2.0 * r_min;
+            while r >= top && k + 1 < MAX_CLASSES {
+                k += 1;
+                top *= 2.0;
+            }
+            m.class_of.push(k as u8);
+            let g = &mut m.grids[k];
+            g.members += 1;
+            g.r_max = g.r_max.max(r);
+        }
+        let classes = m
+            .grids
+            .iter()
+            .rposition(|g| g.members > 0)
+            .map_or(0, |k| k + 1);
+        m.grids.truncate(classes);
+        let ext = hi - lo;
+        let mut total = 0;
+        for g in m.grids.iter_mut() {
+            if g.members == 0 {
+                g.dims = [1, 1, 1];
+                g.cell = f64::INFINITY;
+            } else {
+                (g.cell, g.dims) =
+                    fit_cells(ext, 2.0 * g.r_max + skin, (8 * g.members + 64) as f64);
+            }
+            g.start = total;
+            total += g.dims[0] * g.dims[1] * g.dims[2] + 1;
+        }
+        let cell_of = |g: &ClassGrid, p: Vec3| -> [usize; 3] {
+            let q = (p - lo) * (1.0 / g.cell);
+            [
+                (q.x as usize).min(g.dims[0] - 1),
+                (q.y as usize).min(g.dims[1] - 1),
+                (q.z as usize).min(g.dims[2] - 1),
+            ]
+        };
+        let flat =
+            |g: &ClassGrid, [x, y, z]: [usize; 3]| g.start + x + g.dims[0] * (y + g.dims[1] * z);
+        m.cell_start.clear();
+        m.cell_start.resize(total, 0);
+        self.cell_of.clear();
+        for (i, p) in pos.iter().enumerate() {
+            let g = &m.grids[m.class_of[i] as usize];
+            let cell = flat(g, cell_of(g, *p));
+            self.cell_of.push(cell as u32);
+            m.cell_start[cell + 1] += 1;
+        }
+        // One running sum over all grids: each grid's last entry (its end) is the next one's
+        // start, so a class's cells index `cell_items` directly.
+        for k in 0..total - 1 {
+            m.cell_start[k + 1] += m.cell_start[k];
+        }
+        m.cell_items.clear();
+        m.cell_items.resize(n, 0);
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&m.cell_start);
+        for (i, &cell) in self.cell_of.iter().enumerate() {
+            let at = &mut self.scratch[cell as usize];
+            m.cell_items[*at as usize] = i as u32;
+            *at += 1;
+        }
+        m.found_lo.clear();
+        m.found_hi.clear();
+        let mut checked = 0u64;
+        for i in 0..n {
+            let pi = pos[i];
+            let ri = radius[i];
+            let a = m.class_of[i] as usize;
+            for (b, g) in m.grids.iter().enumerate().skip(a) {
+                if g.members == 0 {
+                    continue;
+                }
+                // The cells within reach r_i + r_max(b) + skin of the sphere's centre. The
+                // reach is at most the cell side (a finer or equal class has r_i <= r_max(b)),
+                // so at most 3 cells per axis; those whose box is out of reach are skipped.
+                let reach = ri + g.r_max + skin;
+                // Rounding in the cell coordinates must not drop a cell: the reach is widened
+                // by a hair (relative to it and to the cell), and a point clamped into an edge
+                // cell, which may lie outside its box, is never out of reach of that cell.
+                let wide = reach * (1.0 + 1e-9)
+                    + if g.cell.is_finite() {
+                        1e-9 * g.cell
+                    } else {
+                        0.0
+                    };
+                let [x0, y0, z0] = cell_of(g, pi - Vec3::new(wide, wide, wide));
+                let [x1, y1, z1] = cell_of(g, pi + Vec3::new(wide, wide, wide));
+                let q = (pi - lo) * (1.0 / g.cell);
+                let reach_c = wide / g.cell;
+                let reach_c2 = reach_c * reach_c;
+                let gap = |q: f64, k: usize, d: usize| -> f64 {
+                    let below = if k == 0 { 0.0 } else { (k as f64 - q).max(0.0) };
+                    let above = if k + 1 == d {
+                        0.0
+                    } else {
+                        (q - (k + 1) as f64).max(0.0)
+                    };
+                    below + above
+                };
+                for z in z0..=z1 {
+                    let gz = gap(q.z, z, g.dims[2]);
+                    for y in y0..=y1 {
+                        let gy = gap(q.y, y, g.dims[1]);
+                        let gyz = gy * gy + gz * gz;
+                        if gyz > reach_c2 {
+                            continue;
+                        }
+                        for x in x0..=x1 {
+                            let gx = gap(q.x, x, g.dims[0]);
+                            if gx * gx + gyz > reach_c2 {
+                                continue;
+                            }
+                            let cell = flat(g, [x, y, z]);
+                            let (s, e) = (m.cell_start[cell], m.cell_start[cell + 1]);
+                            for &j in &m.cell_items[s as usize..e as usize] {
+                                // Within a class each pair once, from its lower index; across
+                                // classes each pair once, from the finer class.
+                                if b == a && j as usize <= i {
+                                    continue;
+                                }
+                                checked += 1;
+                                let cut = ri + radius[j as usize] + skin;
+                                if (pos[j as usize] - pi).norm2() < cut * cut {
+                                    let (l, h) = if (j as usize) < i {
+                                        (j, i as u32)
+                                    } else {
+                                        (i as u32, j)
+                                    };
+                                    m.found_lo.push(l);
+                                    m.found_hi.push(h);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Counting sort by the lower index, then each sphere's partners sorted: the list's
+        // order is (i, j) whatever the classes and cells.
+        m.count.clear();
+        m.count.resize(n + 1, 0);
+        for &l in &m.found_lo {
+            m.count[l as usize + 1] += 1;
+        }
+        for k in 0..n {
+            m.count[k + 1] += m.count[k];
+        }
+        let np = m.found_lo.len();
+        out_i.resize(np, 0);
+        out_j.resize(np, 0);
+        for k in 0..np {
+            let l = m.found_lo[k] as usize;
+            let at = m.count[l] as usize;
+            out_i[at] = l as u32;
+            out_j[at] = m.found_hi[k];
+            m.count[l] += 1;
+        }
+        let mut s = 0;
+        for l in 0..n {
+            let e = m.count[l] as usize;
+            out_j[s..e].sort_unstable();
+            s = e;
+        }
+        self.classes = classes;
+        self.dims = m.grids[0].dims;
+        self.cell_size = m.grids[0].cell;
+        self.note(checked, np);
+    }
+}
+
+/// The cell side (at least `c`) and the cell counts of a grid over extent `ext` with no more
+/// than `limit` cells.
+fn fit_cells(ext: Vec3, mut c: f64, limit: f64) -> (f64, [usize; 3]) {
+    // A larger cell is still correct, only slower: grow it until the grid has no more than
+    // a few cells per sphere, so a sphere that flew far away cannot blow the memory up.
+    // Counted in floating point, so that a state gone wild (huge or non-finite positions,
+    // which the instability checks then report) cannot overflow or loop forever: a
+    // non-finite extent or cell gets a single cell.
+    loop {
+        if !(ext.is_finite() && c.is_finite() && c > 0.0) {
+            return (f64::INFINITY, [1, 1, 1]);
+        }
+        let d = [
+            (ext.x / c).floor() + 1.0,
+            (ext.y / c).floor() + 1.0,
+            (ext.z / c).floor() + 1.0,
+        ];
+        if d[0] * d[1] * d[2] <= limit {
+            return (c, d.map(|x| x as usize));
+        }
+        c *= 1.25;
     }
 }
 

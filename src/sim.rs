@@ -550,6 +550,13 @@ impl Simulation {
         self.pipeline.no_folding = !on;
     }
 
+    /// Lets the neighbour search split the spheres into size classes where radii differ by
+    /// more than a factor 2 (on by default). It changes only the work, never the list or the
+    /// bits; off (one grid sized by the largest sphere) is for tests and benchmarks.
+    pub fn set_size_classes(&mut self, on: bool) {
+        self.pipeline.one_grid = !on;
+    }
+
     /// Read access to the pipeline's per-step buffers (contact forces, resultants, counts).
     pub fn pipeline(&self) -> &Pipeline {
         &self.pipeline

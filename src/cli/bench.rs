@@ -51,6 +51,10 @@ pub struct BenchArgs {
     /// Do not renumber spheres along a space-filling curve at neighbour rebuilds.
     #[arg(long)]
     no_reorder: bool,
+    /// Search neighbours on one grid sized by the largest sphere, never by size classes (as
+    /// before the classes existed; the list and the results are the same).
+    #[arg(long)]
+    one_grid: bool,
     /// Instruction set of the contact kernels: auto (the widest this CPU has), scalar, avx2
     /// or avx512. All give the same bits.
     #[arg(long, default_value = "auto")]
@@ -448,6 +452,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         sim.walls.walls[s].active = false;
     }
     sim.params.reorder = !a.no_reorder;
+    sim.set_size_classes(!a.one_grid);
     if a.shuffle {
         use rand::{seq::SliceRandom, SeedableRng};
         let mut order: Vec<usize> = (0..sim.particles.len()).collect();
@@ -481,6 +486,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let t_from = sim.time;
     let builds0 = sim.contacts.builds;
     let wall_builds0 = sim.pipeline().wall_builds;
+    let grid0 = sim.pipeline().neighbor_grid().clone();
     let t = Instant::now();
     let mut segment_rates = Vec::with_capacity(a.segments as usize);
     for s in 0..a.segments {
@@ -502,6 +508,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let c = coordination(&sim);
     let ufr = unbalanced_force_ratio(&sim);
     let finite = |x: f64| x.is_finite().then_some(x);
+    let grid = sim.pipeline().neighbor_grid();
+    let listed = grid.pairs_total - grid0.pairs_total;
+    let checked = grid.candidates_total - grid0.candidates_total;
     let out = serde_json::json!({
         "case": a.case,
         "particles": particles,
@@ -526,6 +535,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "neighbor_pairs_per_particle": sim.contacts.num_pairs() as f64 / particles as f64,
         "neighbor_rebuilds": sim.contacts.builds - builds0,
         "wall_list_rebuilds": sim.pipeline().wall_builds - wall_builds0,
+        "neighbor_rebuilds_per_1000_steps": (sim.contacts.builds - builds0) as f64 * 1000.0 / a.steps as f64,
+        "neighbor_size_classes": grid.classes,
+        "neighbor_candidates_checked": checked,
+        "neighbor_pairs_listed": listed,
+        "neighbor_candidates_per_listed_pair": (listed > 0).then(|| checked as f64 / listed as f64),
+        "one_grid": a.one_grid,
         "untimed_steps": warmup,
         "timed_from_s": t_from,
         "timed_to_s": sim.time,

@@ -536,6 +536,9 @@ pub struct Pipeline {
     /// Never fold the sphere pairs' results (see [`ForceColumns`]): folding changes only the
     /// work, never the bits, and a test compares runs with and without it.
     pub no_folding: bool,
+    /// Search neighbours on one grid sized by the largest sphere, never by size classes (the
+    /// classes change only the work, never the list: a test compares runs with and without).
+    pub one_grid: bool,
 }
 
 /// A first half kick and drift done at the end of a step's gather for the step after it (the
@@ -773,6 +776,11 @@ impl Pipeline {
         self.partial_drift
             .iter()
             .fold(integrate::DriftStats::EMPTY, |a, &b| a.merge(b))
+    }
+
+    /// The neighbour grid, with its counts of candidates checked and pairs listed.
+    pub fn neighbor_grid(&self) -> &CellGrid {
+        &self.grid
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.

@@ -23,7 +23,13 @@ impl Pipeline {
         // The grid works on a list of vectors: copied once per build into scratch space.
         self.tmp_pos.clear();
         self.tmp_pos.extend(particles.pos.iter());
-        self.grid.build_pairs(
+        let build = if self.one_grid {
+            crate::neighbor::CellGrid::build_pairs_one_grid
+        } else {
+            crate::neighbor::CellGrid::build_pairs
+        };
+        build(
+            &mut self.grid,
             &self.tmp_pos,
             &particles.radius,
             params.skin,
