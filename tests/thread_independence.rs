@@ -48,3 +48,73 @@ fn one_two_and_three_threads_give_identical_bits() {
     assert!(ba == bits(&pile(2)), "1 and 2 threads differ");
     assert!(ba == bits(&pile(3)), "1 and 3 threads differ");
 }
+
+/// A bimodal mix (diameter ratio 8: 1 mm and 8 mm radii) stirred in a box under gravity, on
+/// `threads` threads, its neighbours found by size classes or (`classes` false) on one grid.
+fn bimodal(threads: usize, classes: bool) -> Simulation {
+    use rand::{RngExt, SeedableRng};
+    let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+    let m = sim.add_material(Material::paper_aluminium()).unwrap();
+    let (w, h) = (0.04, 0.04);
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, h)).unwrap();
+    let (r_big, r) = (0.008, 0.001);
+    let big = [
+        Vec3::new(0.0095, 0.0095, 0.0085),
+        Vec3::new(0.0295, 0.0185, 0.0085),
+        Vec3::new(0.0150, 0.0290, 0.0250),
+    ];
+    for &p in &big {
+        sim.add_sphere(p, r_big, m).unwrap();
+    }
+    // Small spheres on a lattice 0.02 mm apart, none closer than that to a large one.
+    let a = 2.02 * r;
+    let k = (w / a) as usize;
+    for z in 0..k {
+        for y in 0..k {
+            for x in 0..k {
+                let p = Vec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5) * a;
+                if big
+                    .iter()
+                    .all(|&b| (p - b).norm2().sqrt() > r_big + r + 2e-5)
+                {
+                    sim.add_sphere(p, r, m).unwrap();
+                }
+            }
+        }
+    }
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(9);
+    for i in 0..sim.particles.len() {
+        let v =
+            Vec3::new(rng.random(), rng.random(), rng.random()) * 0.2 - Vec3::new(0.1, 0.1, 0.1);
+        sim.particles.set_vel(i, v);
+    }
+    sim.set_dt_fraction(0.2).unwrap();
+    sim.set_threads(threads).unwrap();
+    sim.set_size_classes(classes);
+    sim.run(600).unwrap();
+    sim
+}
+
+#[test]
+fn a_bimodal_mix_gives_identical_bits_on_one_and_two_threads_and_on_either_grid() {
+    let a = bimodal(1, true);
+    let c = grainfall::observe::coordination(&a);
+    let grid = a.pipeline().neighbor_grid();
+    println!(
+        "{} spheres, contacts per sphere {:.3}, neighbour builds {}, size classes {}, {:.1} candidates per listed pair",
+        a.particles.len(),
+        c.particles,
+        a.contacts.builds,
+        grid.classes,
+        grid.candidates_total as f64 / grid.pairs_total as f64
+    );
+    assert!(grid.classes > 1, "the mix must take the size classes");
+    assert!(c.particles > 0.05, "the mix must be in contact");
+    assert!(a.contacts.builds > 1, "the run must rebuild the list");
+    let ba = bits(&a);
+    assert!(ba == bits(&bimodal(2, true)), "1 and 2 threads differ");
+    assert!(
+        ba == bits(&bimodal(1, false)),
+        "size classes and one grid differ"
+    );
+}
