@@ -343,12 +343,15 @@ impl CellGrid {
                             continue;
                         }
                         for x in x0..=x1 {
+                            let cell = flat(g, [x, y, z]);
+                            let (s, e) = (m.cell_start[cell], m.cell_start[cell + 1]);
+                            if s == e {
+                                continue;
+                            }
                             let gx = gap(q.x, x, g.dims[0]);
                             if gx * gx + gyz > reach_c2 {
                                 continue;
                             }
-                            let cell = flat(g, [x, y, z]);
-                            let (s, e) = (m.cell_start[cell], m.cell_start[cell + 1]);
                             for &j in &m.cell_items[s as usize..e as usize] {
                                 // Within a class each pair once, from its lower index; across
                                 // classes each pair once, from the finer class.
