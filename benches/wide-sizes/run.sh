@@ -18,7 +18,7 @@ mkdir -p "$out"
 printf '%-10s %6s %7s %14s %14s %8s\n' packing steps threads grainfall lammps ratio
 while read -r kind box; do
   [ -f "$out/$kind.sample" ] || "$g" import "$out/$kind.csv" --format csv --container-mm "$box" \
-    --out "$out/$kind.sample" >/dev/null
+    --out "$out/$kind.sample" >/dev/null 2>&1
   [ -f "$out/$kind.data" ] || "$g" export "$out/$kind.sample" --format lammps-data \
     --out "$out/$kind.data" >/dev/null 2>&1
   json=$("$g" bench --sample "$out/$kind.sample" --steps "$steps" --threads "$threads" --json)
