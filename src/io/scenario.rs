@@ -345,6 +345,7 @@ pub struct PreparationSection {
     /// preparation's damping model: a force -alpha |F| sign(v) on each component of a sphere's
     /// resultant, so those phases reach equilibrium in fewer steps (default 0: none;
     /// 0 <= alpha < 1). Drops never have it.
+    #[serde(with = "crate::format::since_v4")]
     pub local_damping: f64,
 }
 
