@@ -74,7 +74,8 @@ pub mod since_v3 {
 }
 
 /// Serde adapter for a field added in layout version 4 (the packing files' ids, the
-/// imported types' materials and the preparation's local damping): read only from files of version 4 or later.
+/// imported types' materials and the preparation's local damping): read only from files of
+/// version 4 or later.
 pub mod since_v4 {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
