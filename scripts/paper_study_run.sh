@@ -12,6 +12,17 @@ GF=${GRAINFALL:-grainfall}
 SW=scenarios/sweeps/paper-study.toml
 OUT=runs/paper-study
 FIG9=0,0.126,0.210,0.269,0.295,0.320,0.379,0.463,0.632,0.800
+# A study committed part-way (scripts/paper_study_sync.sh) continues from what it holds.
+if [ -d docs/paper-study/run ]; then
+  mkdir -p "$OUT/samples" "$OUT/cases"
+  [ -f "$OUT/sweep.toml" ] || cp docs/paper-study/run/sweep.toml "$OUT/"
+  cp -n docs/paper-study/run/samples/*.sample "$OUT/samples/" 2>/dev/null || true
+  for d in docs/paper-study/run/cases/*/; do
+    [ -d "$d" ] || continue
+    c=$(basename "$d")
+    [ -f "$OUT/cases/$c/summary.json" ] || { mkdir -p "$OUT/cases/$c" && cp "$d/summary.json" "$OUT/cases/$c/"; }
+  done
+fi
 case_() { nice -n 10 "$GF" sweep "$SW" --out "$OUT" --case "$1" --threads "${2:-1}"; }
 lane() { for c in "$@"; do case_ "$c"; done; }
 case_ TA3b 2
