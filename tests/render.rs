@@ -483,3 +483,88 @@ fn a_drop_writes_snapshots_at_given_times_and_stays_bit_identical() {
     assert!(text.contains("particles_0000_start.vtp"), "{text}");
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), times.len() + 1);
 }
+
+/// `--first-contact` with several runs draws each run's first-contact snapshot, in the order
+/// of the runs, in one region (frames of one size) and colour range; a run without one is an
+/// error naming its index file.
+#[test]
+fn first_contact_frames_of_several_runs_side_by_side() {
+    let dir = temp_dir("first-contact");
+    let mut runs = Vec::new();
+    for (r, z0) in [(0usize, 0.05), (1, 0.2)] {
+        let run = dir.join(format!("run{r}"));
+        let vtk = run.join("vtk");
+        std::fs::create_dir_all(&vtk).unwrap();
+        let mut idx = PvdIndex::new();
+        for (k, kind) in ["start", "interval", "first_contact", "interval"]
+            .iter()
+            .enumerate()
+        {
+            let z = z0 - 0.01 * k as f64;
+            let sim = sim_of(&[([0.0, 0.0, z], 0.004, [0.0, 0.0, -(k as f64)])]);
+            let name = format!("particles_{k:04}_{kind}.vtp");
+            write_vtp(&vtk.join(&name), &sim).unwrap();
+            idx.push(0.1 * k as f64 + r as f64, name);
+        }
+        idx.write(&vtk.join("particles.pvd")).unwrap();
+        runs.push(run);
+    }
+    let out = dir.join("fig17");
+    let montage = dir.join("fig17.png");
+    let (ok, text) = grainfall(&[
+        "render",
+        runs[0].to_str().unwrap(),
+        runs[1].to_str().unwrap(),
+        "--first-contact",
+        "--out",
+        out.to_str().unwrap(),
+        "--montage",
+        montage.to_str().unwrap(),
+        "--height-px",
+        "300",
+        "--mass-scaling",
+        "1",
+    ]);
+    assert!(ok, "{text}");
+    let csv = std::fs::read_to_string(out.join("frames.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(
+        rows[1].starts_with("frame_000.png,particles_0002_first_contact.vtp,0.2,"),
+        "{csv}"
+    );
+    assert!(
+        rows[2].starts_with("frame_001.png,particles_0002_first_contact.vtp,1.2,"),
+        "{csv}"
+    );
+    let a = image::open(out.join("frame_000.png")).unwrap().to_rgb8();
+    let b = image::open(out.join("frame_001.png")).unwrap().to_rgb8();
+    assert_eq!(a.dimensions(), b.dimensions());
+    let m = image::open(&montage).unwrap().to_rgb8();
+    assert_eq!(m.height(), 300);
+    // And --at-real-s cannot be given with it; a run without a first contact is refused.
+    let (ok, text) = grainfall(&[
+        "render",
+        runs[0].to_str().unwrap(),
+        "--first-contact",
+        "--at-real-s",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok && text.contains("cannot be used with"), "{text}");
+    let plain = dir.join("plain");
+    let frames = vec![sim_of(&[([0.0, 0.0, 0.05], 0.004, [0.0; 3])])];
+    run_folder(&plain, &frames, &[0.0], 1.0);
+    let (ok, text) = grainfall(&[
+        "render",
+        plain.to_str().unwrap(),
+        "--first-contact",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && text.contains("no first-contact snapshot") && text.contains("particles.pvd"),
+        "{text}"
+    );
+}

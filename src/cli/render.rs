@@ -3,7 +3,7 @@
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use grainfall::io::render::{
-    render_run, ColorBy, RenderOptions, RenderOutputs, View, HEIGHT_PX_RANGE,
+    render_runs, ColorBy, Pick, RenderOptions, RenderOutputs, View, HEIGHT_PX_RANGE,
 };
 use std::path::PathBuf;
 
@@ -32,8 +32,11 @@ enum ColorArg {
 /// `grainfall render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Run folder of `grainfall drop`, `run` or `demo` (or its vtk folder, or a .pvd file).
-    run: PathBuf,
+    /// Run folder of `grainfall drop`, `run` or `demo` (or its vtk folder, or a .pvd file);
+    /// several, to draw them side by side in one region and one colour range (e.g. the
+    /// paper's Fig. 17 with `--first-contact`).
+    #[arg(required = true, num_args = 1..)]
+    run: Vec<PathBuf>,
     /// Folder for the frames (created): frame_000.png, frame_001.png, ... and frames.csv.
     #[arg(long)]
     out: PathBuf,
@@ -47,6 +50,10 @@ pub struct RenderArgs {
     /// comma-separated (default: every snapshot), e.g. 0,0.126,0.210.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     at_real_s: Option<Vec<f64>>,
+    /// Draw each run's snapshot of the moment its first sphere reached the floor (the paper's
+    /// Fig. 17), instead of `--at-real-s`.
+    #[arg(long, conflicts_with = "at_real_s")]
+    first_contact: bool,
     /// Also write the frames as an animated GIF here (a .gif file name).
     #[arg(long)]
     animation: Option<PathBuf>,
@@ -131,7 +138,13 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
         montage: a.montage.as_deref(),
         frame_ms: a.frame_ms,
     };
-    let report = render_run(&a.run, &opts, a.at_real_s.as_deref(), &outputs)?;
+    let runs: Vec<&std::path::Path> = a.run.iter().map(PathBuf::as_path).collect();
+    let pick = if a.first_contact {
+        Pick::FirstContact
+    } else {
+        Pick::Times(a.at_real_s.as_deref())
+    };
+    let report = render_runs(&runs, &opts, pick, &outputs)?;
     for f in &report.frames {
         // A snapshot far from the time asked (the drop ended before it, or no snapshot was
         // written near it) is said so.

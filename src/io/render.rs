@@ -1260,19 +1260,42 @@ pub struct RenderOutputs<'a> {
     pub frame_ms: u32,
 }
 
-/// Renders the snapshots of `run` nearest the times `at` (real-equivalent s; every snapshot
-/// when None) with `opts` into `out` (see [`RenderOutputs`]).
-///
-/// # Errors
-/// As [`open_run`], [`Scene::new`], [`read_vtp`] (a missing or corrupt snapshot names its
-/// file); an `animation` path that does not end in `.gif`; a file that cannot be written.
+/// Which snapshots of each run [`render_runs`] draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pick<'a> {
+    /// Those nearest these real-equivalent times since the release, s, in this order (None:
+    /// every snapshot).
+    Times(Option<&'a [f64]>),
+    /// The one written when the first sphere reached the floor (the paper's Fig. 17).
+    FirstContact,
+}
+
+/// Draws the snapshots `at` of a run folder (see [`render_runs`]).
 pub fn render_run(
     run: &Path,
     opts: &RenderOptions,
     at: Option<&[f64]>,
     out: &RenderOutputs,
 ) -> Result<RenderReport> {
+    render_runs(&[run], opts, Pick::Times(at), out)
+}
+
+/// Draws the snapshots `pick` of each run folder in `runs`, in that order, as PNG frames in
+/// `out.dir` (`frame_000.png`, ... and `frames.csv`), and optionally as an animated GIF and a
+/// montage. Every frame has the same drawn region and colour range (those of all the frames),
+/// so several runs compare picture by picture (the paper's Fig. 17: ten drops at their first
+/// floor contact); each frame is labelled with its own run's test name unless `opts.title`
+/// is given, and the montage with the first run's.
+pub fn render_runs(
+    runs: &[&Path],
+    opts: &RenderOptions,
+    pick: Pick,
+    out: &RenderOutputs,
+) -> Result<RenderReport> {
     let (out_dir, animation, frame_ms) = (out.dir, out.animation, out.frame_ms);
+    if runs.is_empty() {
+        return Err(Error::Other("render: no run folder given".into()));
+    }
     if let Some(a) = animation {
         let gif = a.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));
         if !gif {
@@ -1283,6 +1306,10 @@ pub fn render_run(
             )));
         }
     }
+    let at = match pick {
+        Pick::Times(at) => at,
+        Pick::FirstContact => None,
+    };
     if let Some(t) = at.and_then(|a| a.iter().find(|t| !t.is_finite())) {
         return Err(Error::Param {
             field: "render --at-real-s".into(),
@@ -1290,39 +1317,86 @@ pub fn render_run(
             allowed: "finite times, s".into(),
         });
     }
-    let snaps = open_run(run)?;
-    let times: Vec<f64> = snaps.index.iter().map(|e| e.0).collect();
-    let chosen = select(&times, at);
-    // Each snapshot is read once, however often it is chosen.
-    let mut unique = chosen.clone();
-    unique.sort_unstable();
-    unique.dedup();
-    let loaded = load(&snaps, &unique)?;
-    let loaded_walls = load_walls(&snaps, &unique)?;
-    let walls_of = |k: usize| loaded_walls[unique.binary_search(&k).expect("loaded")].as_deref();
-    let all_walls: Vec<&[WallPolygon]> = loaded_walls.iter().flatten().map(Vec::as_slice).collect();
-    let by_index = |k: usize| &loaded[unique.binary_search(&k).expect("loaded")];
-    let all: Vec<&VtpSnapshot> = loaded.iter().collect();
-    let scene = Scene::with_walls(&snaps, &all, &all_walls, opts)?;
+    // Per run: its snapshots, the indices chosen, and each unique one read once.
+    struct Chosen {
+        snaps: RunSnapshots,
+        chosen: Vec<usize>,
+        unique: Vec<usize>,
+        loaded: Vec<VtpSnapshot>,
+        walls: Vec<Option<Vec<WallPolygon>>>,
+    }
+    let mut all_runs = Vec::with_capacity(runs.len());
+    for run in runs {
+        let snaps = open_run(run)?;
+        let chosen = match pick {
+            Pick::Times(at) => {
+                let times: Vec<f64> = snaps.index.iter().map(|e| e.0).collect();
+                select(&times, at)
+            }
+            Pick::FirstContact => {
+                let k = snaps
+                    .index
+                    .iter()
+                    .position(|(_, f)| snapshot_kind(f).as_deref() == Some("first contact"))
+                    .ok_or_else(|| {
+                        Error::Other(format!(
+                            "render --first-contact: {} has no first-contact snapshot \
+                             (particles_NNNN_first_contact.vtp: written by grainfall drop, \
+                             run and demo when the first sphere reaches the floor)",
+                            snaps.pvd.display()
+                        ))
+                    })?;
+                vec![k]
+            }
+        };
+        let mut unique = chosen.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        let loaded = load(&snaps, &unique)?;
+        let walls = load_walls(&snaps, &unique)?;
+        all_runs.push(Chosen {
+            snaps,
+            chosen,
+            unique,
+            loaded,
+            walls,
+        });
+    }
+    let all: Vec<&VtpSnapshot> = all_runs.iter().flat_map(|r| r.loaded.iter()).collect();
+    let all_walls: Vec<&[WallPolygon]> = all_runs
+        .iter()
+        .flat_map(|r| r.walls.iter().flatten().map(Vec::as_slice))
+        .collect();
+    // One scene per run (its title and time scale) over every frame drawn (one region and
+    // one colour range).
+    let scenes = all_runs
+        .iter()
+        .map(|r| Scene::with_walls(&r.snaps, &all, &all_walls, opts))
+        .collect::<Result<Vec<Scene>>>()?;
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::Other(format!("cannot create {}: {e}", out_dir.display())))?;
-    let mut frames = Vec::with_capacity(chosen.len());
+    let mut frames = Vec::new();
     let mut images = Vec::new();
-    for (n, &k) in chosen.iter().enumerate() {
-        let (t, file) = &snaps.index[k];
-        let img =
-            scene.draw_with_walls(by_index(k), walls_of(k), *t, snapshot_kind(file).as_deref())?;
-        let png = out_dir.join(format!("frame_{n:03}.png"));
-        save_png(&img, &png)?;
-        if animation.is_some() {
-            images.push(img);
+    let mut columns: Vec<(&VtpSnapshot, Option<&[WallPolygon]>, f64)> = Vec::new();
+    for (r, scene) in all_runs.iter().zip(&scenes) {
+        let at_k = |k: usize| r.unique.binary_search(&k).expect("loaded");
+        for (m, &k) in r.chosen.iter().enumerate() {
+            let (t, file) = &r.snaps.index[k];
+            let (snap, walls) = (&r.loaded[at_k(k)], r.walls[at_k(k)].as_deref());
+            let img = scene.draw_with_walls(snap, walls, *t, snapshot_kind(file).as_deref())?;
+            let png = out_dir.join(format!("frame_{:03}.png", frames.len()));
+            save_png(&img, &png)?;
+            if animation.is_some() {
+                images.push(img);
+            }
+            columns.push((snap, walls, *t));
+            frames.push(RenderedFrame {
+                png,
+                snapshot: file.clone(),
+                t_real_s: *t,
+                requested_real_s: at.map(|a| a[m]),
+            });
         }
-        frames.push(RenderedFrame {
-            png,
-            snapshot: file.clone(),
-            t_real_s: *t,
-            requested_real_s: at.map(|a| a[n]),
-        });
     }
     let csv = out_dir.join("frames.csv");
     write_atomically(&csv, |w| {
@@ -1345,17 +1419,13 @@ pub fn render_run(
         save_gif(&images, a, frame_ms)?;
     }
     if let Some(m) = out.montage {
-        let columns: Vec<(&VtpSnapshot, Option<&[WallPolygon]>, f64)> = chosen
-            .iter()
-            .map(|&k| (by_index(k), walls_of(k), snaps.index[k].0))
-            .collect();
-        save_png(&scene.draw_montage(&columns)?, m)?;
+        save_png(&scenes[0].draw_montage(&columns)?, m)?;
     }
     Ok(RenderReport {
         frames,
-        size: scene.size(),
-        range: scene.range(),
-        time_scale: scene.time_scale,
+        size: scenes[0].size(),
+        range: scenes[0].range(),
+        time_scale: scenes[0].time_scale,
     })
 }
 
