@@ -8,9 +8,10 @@
 //!   coordinates.
 //! - **Data**: targets, each one observable (h_f, the surface-rule height, the packing
 //!   fraction) of one material at one drop height, with its measurement SD.
-//! - **Surrogate**: per target a quadratic response surface in `u` (a full quadratic, or a
-//!   linear one while there are too few points), least squares weighted by the replicates of
-//!   each point. DEM responses to beta (in log) and friction are smooth and monotone over the
+//! - **Surrogate**: per target a response surface in `u`, least squares weighted by the
+//!   replicates of each point: the full quadratic or the plane, whichever misses the
+//!   held-back points less (leave-one-out; the plane alone while there are too few points
+//!   for the quadratic and its check). DEM responses to beta (in log) and friction are smooth and monotone over the
 //!   boxes a user gives, and a quadratic has few coefficients, so a few dozen drops fix it
 //!   (a Gaussian process would interpolate the packing scatter instead of smoothing it). Its
 //!   error is checked against held-back simulations: the leave-one-out residuals (exact for a
@@ -547,7 +548,6 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
             }
         }
         let sim_sd = (dof > 0).then(|| (ss / dof as f64).sqrt());
-        let quadratic = have.len() >= terms(d, true) + 2;
         if have.len() < terms(d, false) + 1 {
             return Err(Error::Other(format!(
                 "{} of {} at h0 = {} mm: {} design point(s) inside the prior box simulated it; the surrogate needs at least {}",
@@ -561,8 +561,25 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
         let u: Vec<Vec<f64>> = have.iter().map(|p| p.unit.clone()).collect();
         let y: Vec<f64> = have.iter().map(|p| p.cells[j].unwrap().0).collect();
         let w: Vec<f64> = have.iter().map(|p| p.cells[j].unwrap().1 as f64).collect();
-        let fitted = Surface::fit(&u, &y, &w, quadratic)
-            .or_else(|| Surface::fit(&u, &y, &w, false))
+        // The full quadratic where the points allow it, and the plane: whichever predicts the
+        // held-back points better (the smaller mean square leave-one-out residual; one it
+        // cannot check counts as a miss). The quadratic follows curvature, but with a dozen
+        // points and six terms it can bend through the scatter between packings: on the
+        // demo's drops it missed held-back points at 225 mm by 1.15 mm RMS, the plane by 0.62.
+        let candidates: &[bool] = if have.len() >= terms(d, true) + 2 {
+            &[true, false]
+        } else {
+            &[false]
+        };
+        let score = |loo: &[f64]| {
+            loo.iter()
+                .map(|e| if e.is_finite() { e * e } else { f64::INFINITY })
+                .sum::<f64>()
+        };
+        let fitted = candidates
+            .iter()
+            .filter_map(|&q| Surface::fit(&u, &y, &w, q))
+            .min_by(|a, b| score(&a.1).total_cmp(&score(&b.1)))
             .ok_or_else(|| {
                 Error::Other(format!(
                     "{} of {} at h0 = {} mm: the design points do not determine a response surface (all on a line?)",
