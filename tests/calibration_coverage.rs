@@ -102,17 +102,20 @@ fn pooled_sd(design: &[Run], obs: Observable, h0: f64) -> f64 {
     (ss / dof as f64).sqrt()
 }
 
+/// One measured sample's drops: (h0_mm, h_f_mm, packing fraction) per height.
+type Drops = Vec<(f64, f64, f64)>;
+
 /// The measured samples: packing k (0 … 29, seed 4 + k) dropped at grid point 7 k mod 25
 /// (0-based) from each height (tests/data/coverage/truths.csv), as (point, h0_mm, h_f_mm,
 /// packing fraction) per packing.
-fn truths() -> Vec<(usize, Vec<(f64, f64, f64)>)> {
+fn truths() -> Vec<(usize, Drops)> {
     let rows = read_results(&Path::new(DIR).join("truths.csv")).unwrap();
     assert_eq!(rows.len(), 30 * HEIGHTS.len(), "the truths are incomplete");
     let betas = [0.0005, 0.001, 0.002, 0.004, 0.008];
     (0..30)
         .map(|k| {
             let point = 7 * k % 25;
-            let drops: Vec<(f64, f64, f64)> = rows
+            let drops: Drops = rows
                 .iter()
                 .filter(|r| r.test.starts_with(&format!("R{k}P")))
                 .map(|r| {
@@ -448,11 +451,12 @@ impl Fitted {
                 .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
                 .unwrap();
             a.swap(c, p);
-            for r in 0..n {
+            let pivot = a[c].clone();
+            for (r, row) in a.iter_mut().enumerate() {
                 if r != c {
-                    let k = a[r][c] / a[c][c];
-                    for j in c..=n {
-                        a[r][j] -= k * a[c][j];
+                    let k = row[c] / pivot[c];
+                    for (x, p) in row[c..].iter_mut().zip(&pivot[c..]) {
+                        *x -= k * p;
                     }
                 }
             }
@@ -534,7 +538,7 @@ impl DemoWorld {
                 .zip(p)
                 .map(|(pr, &x)| pr.to_unit(x))
                 .collect();
-            for packing in 0..2 {
+            for packing in [0, 1] {
                 for h0 in [100.0, 225.0] {
                     let mut run = Run {
                         params: p.clone(),
