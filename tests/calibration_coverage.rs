@@ -240,11 +240,12 @@ fn measured_against_table() -> Vec<(f64, f64, f64, f64)> {
 }
 
 /// Fails on the committed drops (8 and 19 of 30 against 14–27 and 25–30), and is ignored so
-/// that CI stays green while the cause is fixed: the likelihood takes the scatter between
-/// packings from the design's three packings, which here underestimate it at 15 and 40 mm
-/// (0.26 and 0.42 mm against the 30 measured samples' 0.40 and 0.63) and whose shared offset
-/// (their mean lies 0.24–0.31 mm above the samples') every data set inherits alike
-/// (docs/validation.md, "Coverage on real drops").
+/// that CI stays green until it is resolved: the likelihood takes the scatter between packings
+/// from the design's three packings, which here underestimate it at 15 and 40 mm (0.26 and
+/// 0.42 mm against the 30 measured samples' 0.40 and 0.63) and whose shared offset (their mean
+/// lies 0.24–0.31 mm above the samples') every data set inherits alike, so the data sets are
+/// not independent draws of the coverage either (docs/validation.md, "Coverage on real
+/// drops").
 #[test]
 #[ignore = "fails: the 68% region holds the truth in 8 of 30 on real drops (docs/validation.md)"]
 fn on_real_drops_the_credible_regions_cover_the_truth_at_their_rates() {
