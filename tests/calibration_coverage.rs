@@ -239,15 +239,16 @@ fn measured_against_table() -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-/// Fails on the committed drops (8 and 19 of 30 against 14–27 and 25–30), and is ignored so
-/// that CI stays green until it is resolved: the likelihood takes the scatter between packings
-/// from the design's three packings, which here underestimate it at 15 and 40 mm (0.26 and
-/// 0.42 mm against the 30 measured samples' 0.40 and 0.63) and whose shared offset (their mean
-/// lies 0.24–0.31 mm above the samples') every data set inherits alike, so the data sets are
-/// not independent draws of the coverage either (docs/validation.md, "Coverage on real
-/// drops").
+/// Fails on the committed drops at 68% (12 and 26 of 30 against 14–27 and 25–30; 8 and 19
+/// before the likelihood carried the correlation between measured values and the Student-t of
+/// the estimated scatter), and is ignored so that CI stays green until it is resolved: every
+/// data set shares the design's three packings, which sit 0.24–0.31 mm above the 30 measured
+/// samples' mean while agreeing closely with each other (their deviations shared by every
+/// point are 0.01–0.27 mm), so the likelihood built from them underrates the offset they all
+/// share, and the data sets are not independent draws of the coverage either
+/// (docs/validation.md, "Coverage on real drops").
 #[test]
-#[ignore = "fails: the 68% region holds the truth in 8 of 30 on real drops (docs/validation.md)"]
+#[ignore = "fails: the 68% region holds the truth in 12 of 30 on real drops (bound 14; docs/validation.md)"]
 fn on_real_drops_the_credible_regions_cover_the_truth_at_their_rates() {
     for (h0, m, sd, table_sd) in measured_against_table() {
         eprintln!(
@@ -349,6 +350,7 @@ fn calibration(dir: &Path, results: &str) -> (Vec<Prior>, Vec<Target>, Vec<Run>)
                 h_f_mm: r.h_f_mm,
                 h_f_surface_mm: r.h_f_surface_mm,
                 packing_fraction: r.packing_fraction,
+                packing: r.replicate,
             }
         })
         .collect();
@@ -548,6 +550,7 @@ impl DemoWorld {
                         h_f_mm: f64::NAN,
                         h_f_surface_mm: f64::NAN,
                         packing_fraction: f64::NAN,
+                        packing: packing + 1,
                     };
                     for (j, t) in self
                         .targets

@@ -128,6 +128,7 @@ impl Forward {
                         h_f_surface_mm: f64::NAN,
                         packing_fraction: model(p[0], p[1], h, Observable::PackingFraction)
                             + 0.5 * SD_PF * gauss(&mut self.rng),
+                        packing: r + 1,
                     });
                 }
             }
@@ -307,6 +308,7 @@ fn one_parameter_reproduces_the_one_beta_interval() {
                 h_f_mm: h_f1(b, h),
                 h_f_surface_mm: f64::NAN,
                 packing_fraction: 0.6,
+                packing: 1,
             });
         }
     }

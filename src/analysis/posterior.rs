@@ -17,11 +17,18 @@
 //!   error is checked against held-back simulations: the leave-one-out residuals (exact for a
 //!   linear smoother, r_i / (1 - h_ii)); the part of their mean square that the scatter
 //!   between packings does not explain is added to the variance as model error.
-//! - **Likelihood**: Gaussian per target, variance SD_measured² + SD_sim²/n + s_model²: the
-//!   measurement's SD, the scatter between packings (pooled over the design points with
-//!   replicates, as the one-beta calibration does; every design point drops the same n
-//!   prepared packings, so their offset is shared and does not average out over points) and
-//!   the surrogate's model error.
+//! - **Likelihood**: a multivariate Student-t over the targets ([`Likelihood`]). Per target
+//!   the variance is SD_measured² + SD_sim²/n + s_model²: the measurement's SD (which, for
+//!   one measured sample, holds its own packing's scatter: so a new packing differs from the
+//!   surrogate by sqrt(SD_sim² (1 + 1/n) + noise²)), the design's mean over its n packings
+//!   (pooled scatter between packings, as the one-beta calibration estimates it; every design
+//!   point drops the same n prepared packings, so their mean deviation is shared and does not
+//!   average out over points) and the surrogate's model error. Between targets of one
+//!   material the packing parts are correlated as the design's replicates are (one packing
+//!   dropped from several heights deviates alike; h_f and the packing fraction of one drop
+//!   are anticorrelated). The t carries the uncertainty of the scatter estimate: its degrees
+//!   of freedom are Satterthwaite's, from the scatter split into a part per packing shared by
+//!   every point (K − 1 degrees of freedom for K packings) and each drop's own.
 //! - **Posterior**: on a grid over the unit box (cell centres, 2001 cells for one parameter,
 //!   121² for two, 41³ for three), normalised; marginal quantiles for ci68 / ci95, means, SDs,
 //!   correlations in `u` (log beta for a log prior), and the highest-density region for the
@@ -215,6 +222,10 @@ pub struct Run {
     pub h_f_surface_mm: f64,
     /// Packing fraction.
     pub packing_fraction: f64,
+    /// Which prepared packing was dropped: the sweep's replicate number (1 for its first
+    /// seed). The runs of one packing of one material share its deviation across heights and
+    /// observables; the likelihood estimates that correlation from them.
+    pub packing: usize,
 }
 
 impl Run {
@@ -537,6 +548,9 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
     let mut surfaces = Vec::new();
     let mut checks = Vec::new();
     let mut base_var = Vec::new();
+    // Per target: the scatter's degrees of freedom and the design points' fewest replicates.
+    let mut scatter_dof = Vec::new();
+    let mut replicates = Vec::new();
     for (j, t) in targets.iter().enumerate() {
         let have: Vec<&Point> = points.iter().filter(|p| p.cells[j].is_some()).collect();
         let (mut ss, mut dof) = (0.0, 0usize);
@@ -548,6 +562,14 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
             }
         }
         let sim_sd = (dof > 0).then(|| (ss / dof as f64).sqrt());
+        let split = packing_split(j, t, &have, runs);
+        // The scatter estimate's degrees of freedom: n - 1 per design point summed, unless
+        // a part of it is a deviation per packing shared by every point, which only the K
+        // packings tell (K - 1 degrees of freedom): then Satterthwaite's for the sum.
+        let eff_dof = match split {
+            Some(sp) => sp.dof(),
+            _ => dof as f64,
+        };
         if have.len() < terms(d, false) + 1 {
             return Err(Error::Other(format!(
                 "{} of {} at h0 = {} mm: {} design point(s) inside the prior box simulated it; the surrogate needs at least {}",
@@ -602,9 +624,17 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
             .map(|(e, w)| (*e, *w))
             .collect();
         let loo_ms = finite.iter().map(|(e, _)| e * e).sum::<f64>() / finite.len().max(1) as f64;
-        // The scatter's share of a held-back point's error: its mean's variance, SD²/n.
+        // The scatter's share of a held-back point's error: its mean's variance over the n
+        // packings, less the part every point shares (one packing's deviation at all the
+        // points moves the whole surface, which follows it, so it leaves no held-back
+        // residual): the own (interaction) variance / n, or SD²/n when the packings' shares
+        // cannot be told apart.
+        let own2 = match split {
+            Some(sp) => sp.ss_own / sp.dof_own as f64,
+            _ => sd2,
+        };
         let scatter_ms =
-            finite.iter().map(|(_, w)| sd2 / w).sum::<f64>() / finite.len().max(1) as f64;
+            finite.iter().map(|(_, w)| own2 / w).sum::<f64>() / finite.len().max(1) as f64;
         let model_sd = (loo_ms - scatter_ms).max(0.0).sqrt();
         checks.push(SurrogateCheck {
             observable: t.observable,
@@ -616,20 +646,31 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
             sim_sd,
         });
         base_var.push(t.sd * t.sd + sd2 / n_min as f64 + model_sd * model_sd);
+        scatter_dof.push(eff_dof);
+        replicates.push(n_min);
         surfaces.push(s);
     }
+    let lik = Likelihood::new(
+        targets,
+        &points,
+        runs,
+        &checks,
+        &base_var,
+        &scatter_dof,
+        &replicates,
+    );
     // The grid posterior.
     let g = grid_cells(d);
     let total = g.pow(d as u32);
     let mut logp = vec![0.0; total];
     let mut u = vec![0.0; d];
+    let mut r = vec![0.0; targets.len()];
     for (k, lp) in logp.iter_mut().enumerate() {
         unit_of_cell(k, g, d, &mut u);
-        let mut c = 0.0;
-        for ((s, t), v) in surfaces.iter().zip(targets).zip(&base_var) {
-            c += (s.at(&u) - t.value).powi(2) / v;
+        for ((rj, s), t) in r.iter_mut().zip(&surfaces).zip(targets) {
+            *rj = s.at(&u) - t.value;
         }
-        *lp = -0.5 * c;
+        *lp = lik.log(&r);
     }
     let top = logp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut mass: Vec<f64> = logp.iter().map(|l| (l - top).exp()).collect();
@@ -812,6 +853,279 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
         notes,
         drops,
     })
+}
+
+/// The scatter between packings of one target split in two: a deviation per packing shared
+/// by every design point, and each drop's own (the interaction of packing and point).
+#[derive(Clone, Copy, Debug)]
+struct PackingSplit {
+    /// Sum of squares of the packings' shared deviations, and its degrees of freedom
+    /// (packings − 1).
+    ss_shared: f64,
+    dof_shared: usize,
+    /// Sum of squares of the drops' own deviations, and its degrees of freedom.
+    ss_own: f64,
+    dof_own: usize,
+}
+
+impl PackingSplit {
+    /// Satterthwaite's degrees of freedom of the pooled scatter (the two sums together).
+    fn dof(&self) -> f64 {
+        let shared = if self.dof_shared > 0 {
+            self.ss_shared.powi(2) / self.dof_shared as f64
+        } else {
+            0.0
+        };
+        (self.ss_shared + self.ss_own).powi(2)
+            / (shared + self.ss_own.powi(2) / self.dof_own as f64).max(1e-300)
+    }
+}
+
+/// Splits target `j`'s scatter between packings over the design points `have`: each
+/// packing's mean deviation from the points' means (the shared part) and what is left (each
+/// drop's own). None with fewer than two packings or nothing left for the own part.
+fn packing_split(j: usize, t: &Target, have: &[&Point], runs: &[Run]) -> Option<PackingSplit> {
+    let mut devs: Vec<(usize, f64)> = Vec::new();
+    for p in have {
+        let (m, n, _) = p.cells[j]?;
+        if n < 2 {
+            continue;
+        }
+        devs.extend(
+            runs.iter()
+                .filter(|r| {
+                    r.material == t.material
+                        && same(r.h0_mm, t.h0_mm)
+                        && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
+                })
+                .map(|r| (r.packing, r.value(t.observable) - m))
+                .filter(|(_, x)| x.is_finite()),
+        );
+    }
+    let mut packings: Vec<usize> = devs.iter().map(|d| d.0).collect();
+    packings.sort_unstable();
+    packings.dedup();
+    let points = have
+        .iter()
+        .filter(|p| p.cells[j].is_some_and(|c| c.1 > 1))
+        .count();
+    let dof_total = devs.len().checked_sub(points)?;
+    let dof_shared = packings.len().checked_sub(1)?;
+    let dof_own = dof_total.checked_sub(dof_shared)?;
+    if dof_shared == 0 || dof_own == 0 {
+        return None;
+    }
+    let effect = |k: usize| {
+        let v: Vec<f64> = devs.iter().filter(|d| d.0 == k).map(|d| d.1).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let effects: Vec<(usize, f64)> = packings.iter().map(|&k| (k, effect(k))).collect();
+    let total: f64 = devs.iter().map(|d| d.1 * d.1).sum();
+    let ss_own: f64 = devs
+        .iter()
+        .map(|d| (d.1 - effects.iter().find(|e| e.0 == d.0).map_or(0.0, |e| e.1)).powi(2))
+        .sum();
+    Some(PackingSplit {
+        ss_shared: (total - ss_own).max(0.0),
+        dof_shared,
+        ss_own,
+        dof_own,
+    })
+}
+
+/// The likelihood of the measured targets given the surrogates' predictions: a multivariate
+/// Student-t over the targets (docs/validation.md, "The likelihood").
+///
+/// The residual of target j (surrogate minus measured value) has three parts:
+/// - the measured sample's own: its SD as given (`Target::sd`: the measurement's noise and,
+///   for one measured sample, its own packing's deviation, which the SD is to include);
+/// - the design's: the surrogate is fitted to means over the same n prepared packings at
+///   every design point, so it carries their mean deviation, variance s²/n (s the pooled
+///   scatter between packings); a new packing (the measured one) therefore differs from the
+///   surrogate by sqrt(s² (1 + 1/n) + SD_noise²) when its SD holds s;
+/// - the surrogate's model error (its leave-one-out excess), independent per target.
+///
+/// One packing dropped from several heights (or observed as h_f and packing fraction in one
+/// drop) deviates alike at all of them, so the packing parts are correlated between targets
+/// of one material: the correlation `corr` is estimated from the design's replicates
+/// (deviations of each packing from its design point's mean, pooled over the points). It
+/// applies to the design's mean deviation (the same packings everywhere) and to the measured
+/// sample's packing part, taken as min(SD, s) of its SD (targets of one material are taken as
+/// measured on one sample, as a sweep drops one packing from every height).
+///
+/// The scatter s² is an estimate with `dof` degrees of freedom (the replicates' n − 1 summed
+/// over the design points, or fewer where a part of the scatter is a deviation per packing
+/// shared by every point: [`PackingSplit::dof`]); marginalising it gives a Student-t. The estimated part is only a
+/// share of each target's variance, so the t's degrees of freedom are Satterthwaite's for the
+/// variance with the smallest (the measured noise and the model error counted as known).
+struct Likelihood {
+    /// Inverse of the covariance of the residuals (targets × targets, row-major).
+    inverse: Vec<f64>,
+    /// The t's degrees of freedom (infinite: Gaussian).
+    dof: f64,
+}
+
+impl Likelihood {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        targets: &[Target],
+        points: &[Point],
+        runs: &[Run],
+        checks: &[SurrogateCheck],
+        base_var: &[f64],
+        scatter_dof: &[f64],
+        replicates: &[usize],
+    ) -> Likelihood {
+        let nt = targets.len();
+        let corr = packing_correlation(targets, points, runs);
+        let mut cov = vec![0.0; nt * nt];
+        let design: Vec<f64> = (0..nt)
+            .map(|j| checks[j].sim_sd.unwrap_or(0.0) / (replicates[j].max(1) as f64).sqrt())
+            .collect();
+        let measured: Vec<f64> = (0..nt)
+            .map(|j| checks[j].sim_sd.unwrap_or(0.0).min(targets[j].sd))
+            .collect();
+        for j in 0..nt {
+            for k in 0..nt {
+                cov[j * nt + k] = if j == k {
+                    base_var[j]
+                } else {
+                    corr[j][k] * (design[j] * design[k] + measured[j] * measured[k])
+                };
+            }
+        }
+        let inverse = (0..nt)
+            .map(|k| {
+                let e: Vec<f64> = (0..nt).map(|j| (j == k) as u8 as f64).collect();
+                cholesky_solve(&cov, &e, nt)
+            })
+            .collect::<Option<Vec<Vec<f64>>>>()
+            .map(|cols| {
+                let mut inv = vec![0.0; nt * nt];
+                for (k, c) in cols.iter().enumerate() {
+                    for j in 0..nt {
+                        inv[j * nt + k] = c[j];
+                    }
+                }
+                inv
+            })
+            // The covariance is a sum of positive (semi)definite parts with a positive
+            // diagonal; should rounding defeat that, the targets are taken as independent.
+            .unwrap_or_else(|| {
+                let mut inv = vec![0.0; nt * nt];
+                for j in 0..nt {
+                    inv[j * nt + j] = 1.0 / base_var[j];
+                }
+                inv
+            });
+        // Satterthwaite: the estimated part e of the variance v has dof nu, so v has
+        // v² / (e² / nu); the t takes the fewest over the targets.
+        let dof = (0..nt)
+            .filter(|&j| scatter_dof[j] > 0.0)
+            .map(|j| {
+                let e = design[j].powi(2) + measured[j].powi(2);
+                base_var[j].powi(2) / (e * e / scatter_dof[j]).max(1e-300)
+            })
+            .fold(f64::INFINITY, f64::min);
+        Likelihood { inverse, dof }
+    }
+
+    /// Log-likelihood (up to a constant) of the residuals `r`.
+    fn log(&self, r: &[f64]) -> f64 {
+        let nt = r.len();
+        let mut q = 0.0;
+        for j in 0..nt {
+            for k in 0..nt {
+                q += r[j] * self.inverse[j * nt + k] * r[k];
+            }
+        }
+        if self.dof.is_finite() {
+            -0.5 * (self.dof + nt as f64) * (q / self.dof).ln_1p()
+        } else {
+            -0.5 * q
+        }
+    }
+}
+
+fn identity(n: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|j| (0..n).map(|k| (j == k) as u8 as f64).collect())
+        .collect()
+}
+
+/// The correlation between targets of the deviations of one packing from its design point's
+/// mean (targets of one material; pooled over the design points with replicates at both):
+/// sum d_j d_k / sqrt(sum d_j² sum d_k²). Pairs with fewer than 3 packings' deviations in
+/// common, or of different materials, are uncorrelated; if the pairwise estimates do not
+/// make a positive definite matrix, they are shrunk toward zero until they do.
+fn packing_correlation(targets: &[Target], points: &[Point], runs: &[Run]) -> Vec<Vec<f64>> {
+    let nt = targets.len();
+    // Per target and design point: (packing, deviation from the point's mean).
+    let dev: Vec<Vec<Vec<(usize, f64)>>> = targets
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            points
+                .iter()
+                .map(|p| {
+                    let Some((m, n, _)) = p.cells[j] else {
+                        return Vec::new();
+                    };
+                    if n < 2 {
+                        return Vec::new();
+                    }
+                    runs.iter()
+                        .filter(|r| {
+                            r.material == t.material
+                                && same(r.h0_mm, t.h0_mm)
+                                && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
+                        })
+                        .map(|r| (r.packing, r.value(t.observable) - m))
+                        .filter(|(_, x)| x.is_finite())
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let mut corr = identity(nt);
+    for j in 0..nt {
+        for k in j + 1..nt {
+            if targets[j].material != targets[k].material {
+                continue;
+            }
+            let (mut sxy, mut sxx, mut syy, mut pairs) = (0.0, 0.0, 0.0, 0usize);
+            for (a, b) in dev[j].iter().zip(&dev[k]) {
+                for &(pa, x) in a {
+                    if let Some(&(_, y)) = b.iter().find(|(pb, _)| *pb == pa) {
+                        sxy += x * y;
+                        sxx += x * x;
+                        syy += y * y;
+                        pairs += 1;
+                    }
+                }
+            }
+            if pairs >= 3 && sxx > 0.0 && syy > 0.0 {
+                let r = sxy / (sxx * syy).sqrt();
+                corr[j][k] = r;
+                corr[k][j] = r;
+            }
+        }
+    }
+    let flat = |c: &[Vec<f64>]| c.concat();
+    let e = vec![1.0; nt];
+    for _ in 0..50 {
+        if cholesky_solve(&flat(&corr), &e, nt).is_some() {
+            break;
+        }
+        for (j, row) in corr.iter_mut().enumerate() {
+            for (k, c) in row.iter_mut().enumerate() {
+                if j != k {
+                    *c *= 0.9;
+                }
+            }
+        }
+    }
+    corr
 }
 
 /// The 2-D marginal of parameters `i` < `j` from grid masses: `g × g`, `i` slowest.
@@ -1314,6 +1628,7 @@ pub fn runs_from_sweep(
                 h_f_mm: r.h_f_mm,
                 h_f_surface_mm: r.h_f_surface_mm,
                 packing_fraction: r.packing_fraction,
+                packing: r.replicate,
             })
         })
         .collect())
