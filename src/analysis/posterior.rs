@@ -726,17 +726,18 @@ pub fn posterior(priors: &[Prior], targets: &[Target], runs: &[Run]) -> Result<P
     let lw: Vec<f64> = points
         .iter()
         .map(|p| {
-            let mut c = 0.0;
+            let mut r = Vec::with_capacity(targets.len());
+            let mut n = Vec::with_capacity(targets.len());
             for (j, t) in targets.iter().enumerate() {
                 match p.cells[j] {
-                    Some((m, n, _)) => {
-                        let sd = checks[j].sim_sd.unwrap_or(0.0);
-                        c += (m - t.value).powi(2) / (t.sd * t.sd + sd * sd / n as f64);
+                    Some((m, k, _)) => {
+                        r.push(m - t.value);
+                        n.push(k);
                     }
                     None => return f64::NEG_INFINITY,
                 }
             }
-            -0.5 * c
+            lik.at_point(targets, &checks, &n).log(&r)
         })
         .collect();
     let lmax = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -963,6 +964,39 @@ struct Likelihood {
     inverse: Vec<f64>,
     /// The t's degrees of freedom (infinite: Gaussian).
     dof: f64,
+    /// Correlation of the packing deviations between targets.
+    corr: Vec<Vec<f64>>,
+    /// The packing part of each measured SD.
+    measured: Vec<f64>,
+}
+
+/// The inverse of the covariance `cov` (n × n, row-major); should rounding defeat its
+/// positive definiteness (a sum of positive semidefinite parts with a positive diagonal), the
+/// targets are taken as independent, variances `diag`.
+fn invert(cov: &[f64], diag: &[f64]) -> Vec<f64> {
+    let nt = diag.len();
+    let cols: Option<Vec<Vec<f64>>> = (0..nt)
+        .map(|k| {
+            let e: Vec<f64> = (0..nt).map(|j| (j == k) as u8 as f64).collect();
+            cholesky_solve(cov, &e, nt)
+        })
+        .collect();
+    let mut inv = vec![0.0; nt * nt];
+    match cols {
+        Some(cols) => {
+            for (k, c) in cols.iter().enumerate() {
+                for j in 0..nt {
+                    inv[j * nt + k] = c[j];
+                }
+            }
+        }
+        None => {
+            for j in 0..nt {
+                inv[j * nt + j] = 1.0 / diag[j];
+            }
+        }
+    }
+    inv
 }
 
 impl Likelihood {
@@ -994,30 +1028,7 @@ impl Likelihood {
                 };
             }
         }
-        let inverse = (0..nt)
-            .map(|k| {
-                let e: Vec<f64> = (0..nt).map(|j| (j == k) as u8 as f64).collect();
-                cholesky_solve(&cov, &e, nt)
-            })
-            .collect::<Option<Vec<Vec<f64>>>>()
-            .map(|cols| {
-                let mut inv = vec![0.0; nt * nt];
-                for (k, c) in cols.iter().enumerate() {
-                    for j in 0..nt {
-                        inv[j * nt + k] = c[j];
-                    }
-                }
-                inv
-            })
-            // The covariance is a sum of positive (semi)definite parts with a positive
-            // diagonal; should rounding defeat that, the targets are taken as independent.
-            .unwrap_or_else(|| {
-                let mut inv = vec![0.0; nt * nt];
-                for j in 0..nt {
-                    inv[j * nt + j] = 1.0 / base_var[j];
-                }
-                inv
-            });
+        let inverse = invert(&cov, base_var);
         // Satterthwaite: the estimated part e of the variance v has dof nu, so v has
         // v² / (e² / nu); the t takes the fewest over the targets.
         let dof = (0..nt)
@@ -1027,7 +1038,40 @@ impl Likelihood {
                 base_var[j].powi(2) / (e * e / scatter_dof[j]).max(1e-300)
             })
             .fold(f64::INFINITY, f64::min);
-        Likelihood { inverse, dof }
+        Likelihood {
+            inverse,
+            dof,
+            corr,
+            measured,
+        }
+    }
+
+    /// The same likelihood for a design point's own simulated means, `n[j]` runs each (no
+    /// surrogate, so no model error): posterior.json's sample weights.
+    fn at_point(&self, targets: &[Target], checks: &[SurrogateCheck], n: &[usize]) -> Likelihood {
+        let nt = targets.len();
+        let design: Vec<f64> = (0..nt)
+            .map(|j| checks[j].sim_sd.unwrap_or(0.0) / (n[j].max(1) as f64).sqrt())
+            .collect();
+        let diag: Vec<f64> = (0..nt)
+            .map(|j| targets[j].sd.powi(2) + design[j].powi(2))
+            .collect();
+        let mut cov = vec![0.0; nt * nt];
+        for j in 0..nt {
+            for k in 0..nt {
+                cov[j * nt + k] = if j == k {
+                    diag[j]
+                } else {
+                    self.corr[j][k] * (design[j] * design[k] + self.measured[j] * self.measured[k])
+                };
+            }
+        }
+        Likelihood {
+            inverse: invert(&cov, &diag),
+            dof: self.dof,
+            corr: self.corr.clone(),
+            measured: self.measured.clone(),
+        }
     }
 
     /// Log-likelihood (up to a constant) of the residuals `r`.

@@ -561,7 +561,7 @@ fn posterior_html(dir: &Path) -> Result<String> {
     let mut h = String::from("<h2 id=\"posterior\">Calibration of several parameters</h2>\n");
     let _ = writeln!(
         h,
-        "<p>The posterior of <code>grainfall calibrate --params</code> after {} drops ({}): uniform or log-uniform priors over the boxes given, a Gaussian likelihood with the measured SD, the scatter between packings and the surrogate's model error; credible intervals are central (equal tails) of each marginal.</p>",
+        "<p>The posterior of <code>grainfall calibrate --params</code> after {} drops ({}): uniform or log-uniform priors over the boxes given, a Student-t likelihood over the measured values together, with the measured SD, the scatter between packings (correlated between the values of one material as the replicates are) and the surrogate's model error; credible intervals are central (equal tails) of each marginal.</p>",
         p.drops,
         if p.converged { "converged: the posterior stopped moving" } else { "not converged: the budget ended it" }
     );
