@@ -26,77 +26,56 @@ pub fn read_version() -> u32 {
     READING.with(|r| r.get())
 }
 
-/// Serde adapter for a field added in layout version 2 (see the module's comment).
-pub mod since_v2 {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+/// A serde adapter module `$name` for a field added in layout version `$v`: the field is
+/// always written, and read only from files of version `$v` or later (or human-readable ones);
+/// an older binary file gives its default.
+macro_rules! since_version {
+    ($(#[$doc:meta])* $name:ident, $v:literal) => {
+        $(#[$doc])*
+        pub mod $name {
+            use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-    /// Writes the field (every file written now is version 2 or later).
-    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
-        v.serialize(s)
-    }
+            /// Writes the field (every file written now has it).
+            pub fn serialize<S: Serializer, T: Serialize>(
+                v: &T,
+                s: S,
+            ) -> Result<S::Ok, S::Error> {
+                v.serialize(s)
+            }
 
-    /// Reads the field, or gives its default for a binary file of version 1.
-    pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
-    where
-        D: Deserializer<'de>,
-        T: Deserialize<'de> + Default,
-    {
-        if d.is_human_readable() || super::read_version() >= 2 {
-            T::deserialize(d)
-        } else {
-            Ok(T::default())
+            /// Reads the field, or gives its default for a binary file of an older version.
+            pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
+            where
+                D: Deserializer<'de>,
+                T: Deserialize<'de> + Default,
+            {
+                if d.is_human_readable() || super::read_version() >= $v {
+                    T::deserialize(d)
+                } else {
+                    Ok(T::default())
+                }
+            }
         }
-    }
+    };
 }
 
-/// Serde adapter for a field added in layout version 3 (the materials by name, size
-/// distributions and pair overrides): read only from files of version 3 or later.
-pub mod since_v3 {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    /// Writes the field (every file written now is version 3 or later).
-    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
-        v.serialize(s)
-    }
-
-    /// Reads the field, or gives its default for a binary file of version 1 or 2.
-    pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
-    where
-        D: Deserializer<'de>,
-        T: Deserialize<'de> + Default,
-    {
-        if d.is_human_readable() || super::read_version() >= 3 {
-            T::deserialize(d)
-        } else {
-            Ok(T::default())
-        }
-    }
-}
-
-/// Serde adapter for a field added in layout version 4 (the packing files' ids, the
-/// imported types' materials and the preparation's local damping): read only from files of
-/// version 4 or later.
-pub mod since_v4 {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    /// Writes the field (every file written now is version 4 or later).
-    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
-        v.serialize(s)
-    }
-
-    /// Reads the field, or gives its default for a binary file of version 1 to 3.
-    pub fn deserialize<'de, D, T>(d: D) -> Result<T, D::Error>
-    where
-        D: Deserializer<'de>,
-        T: Deserialize<'de> + Default,
-    {
-        if d.is_human_readable() || super::read_version() >= 4 {
-            T::deserialize(d)
-        } else {
-            Ok(T::default())
-        }
-    }
-}
+since_version!(
+    /// Serde adapter for a field added in layout version 2 (see the module's comment).
+    since_v2,
+    2
+);
+since_version!(
+    /// Serde adapter for a field added in layout version 3 (the materials by name, size
+    /// distributions and pair overrides).
+    since_v3,
+    3
+);
+since_version!(
+    /// Serde adapter for a field added in layout version 4 (the packing files' ids, the
+    /// imported types' materials and the preparation's local damping).
+    since_v4,
+    4
+);
 
 #[cfg(test)]
 mod tests {
