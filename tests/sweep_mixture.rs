@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::grainfall;
+use common::{calibrate_against, grainfall};
 use grainfall::io::sample::Sample;
 use grainfall::walls::WallMaterial;
 use std::path::PathBuf;
@@ -74,26 +74,12 @@ fn a_two_material_sieve_sample_in_a_box_of_its_own_is_swept_and_calibrated() {
         .all(|w| w.material == WallMaterial::Material(2)));
 
     // Synthetic measurements: the beta = 0.01 drops' heights (sd 0.2 mm) pick out beta 0.01.
-    let meas = dir.join("measured.csv");
-    let mut text = String::from("material,h0_mm,h_f_mm,sd_mm\n");
-    for r in rows.iter().filter(|r| r.1 == "0.01") {
-        text += &format!("{},{},{},0.2\n", r.0, r.2, r.3);
-    }
-    std::fs::write(&meas, &text).unwrap();
-    let cal = dir.join("calibration");
-    let (ok, log) = grainfall(&[
-        "calibrate",
-        "--measured",
-        meas.to_str().unwrap(),
-        "--results",
-        dir.join("results.csv").to_str().unwrap(),
-        "--out",
-        cal.to_str().unwrap(),
-    ]);
-    assert!(ok, "{log}");
-    let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
-            .unwrap();
+    let measured: Vec<(String, String, String)> = rows
+        .iter()
+        .filter(|r| r.1 == "0.01")
+        .map(|r| (r.0.clone(), r.2.clone(), r.3.to_string()))
+        .collect();
+    let (_, j) = calibrate_against(&dir, "calibration", &measured, 0.2);
     let m = &j["materials"][0];
     assert_eq!(m["material"], "al+glass");
     assert_eq!(m["consistent_betas"], serde_json::json!([0.01]), "{m}");

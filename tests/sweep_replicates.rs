@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::grainfall;
+use common::{calibrate_against, grainfall};
 use std::path::PathBuf;
 
 fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
@@ -99,27 +99,13 @@ fn two_seeds_give_replicates_their_scatter_and_a_calibration_that_counts_it() {
     assert!(ok && log.contains("0 to run"), "{log}");
 
     // Calibration: the scatter between packings is measured and reported per height.
-    let meas = dir.join("measured.csv");
     let m: f64 = srows[0][4].parse().unwrap();
-    std::fs::write(
-        &meas,
-        format!("material,h0_mm,h_f_mm,sd_mm\naluminium,15,{m},0.2\n"),
-    )
-    .unwrap();
-    let cal = dir.join("cal");
-    let (ok, log) = grainfall(&[
-        "calibrate",
-        "--measured",
-        meas.to_str().unwrap(),
-        "--results",
-        dir.join("results.csv").to_str().unwrap(),
-        "--out",
-        cal.to_str().unwrap(),
-    ]);
-    assert!(ok, "{log}");
-    let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
-            .unwrap();
+    let (_, j) = calibrate_against(
+        &dir,
+        "cal",
+        &[("aluminium".into(), "15".into(), m.to_string())],
+        0.2,
+    );
     let mat = &j["materials"][0];
     assert_eq!(mat["replicates"], serde_json::json!([2, 2]), "{mat}");
     // Pooled over the two betas: sqrt of the mean of the two variances.

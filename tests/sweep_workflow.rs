@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::grainfall;
+use common::{calibrate_against, grainfall};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -160,26 +160,14 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     assert!(ok && log.contains("6 finished case(s) of 6"), "{log}");
 
     // Synthetic measurements from the beta = 0.005 cases: calibration recovers that beta.
+    let measured: Vec<(String, String, String)> = second
+        .iter()
+        .filter(|r| r[2] == "0.005")
+        .map(|r| (r[1].clone(), r[3].clone(), r[4].clone()))
+        .collect();
+    let (cal, j) = calibrate_against(&dir, "calibration", &measured, 0.2);
     let meas = dir.join("measured.csv");
-    let mut text = String::from("material,h0_mm,h_f_mm,sd_mm\n");
-    for r in second.iter().filter(|r| r[2] == "0.005") {
-        text += &format!("{},{},{},0.2\n", r[1], r[3], r[4]);
-    }
-    std::fs::write(&meas, &text).unwrap();
-    let cal = dir.join("calibration");
-    let (ok, log) = grainfall(&[
-        "calibrate",
-        "--measured",
-        meas.to_str().unwrap(),
-        "--results",
-        dir.join("results.csv").to_str().unwrap(),
-        "--out",
-        cal.to_str().unwrap(),
-    ]);
-    assert!(ok, "{log}");
-    let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
-            .unwrap();
+    let text = std::fs::read_to_string(&meas).unwrap();
     let m = &j["materials"][0];
     assert_eq!(m["material"], "aluminium");
     assert_eq!(m["consistent_betas"], serde_json::json!([0.005]), "{m}");

@@ -85,6 +85,37 @@ pub fn grainfall(args: &[&str]) -> (bool, String) {
     (out.status.success(), text)
 }
 
+/// Writes `dir/measured.csv` from `rows` of (material, h0 mm, h_f mm), each with the SD
+/// `sd_mm`, runs `grainfall calibrate` on it against `dir/results.csv` into `dir/out`, and
+/// returns that folder with its `calibration.json` (the command's log on failure).
+pub fn calibrate_against(
+    dir: &std::path::Path,
+    out: &str,
+    rows: &[(String, String, String)],
+    sd_mm: f64,
+) -> (PathBuf, serde_json::Value) {
+    let meas = dir.join("measured.csv");
+    let mut text = String::from("material,h0_mm,h_f_mm,sd_mm\n");
+    for (m, h0, hf) in rows {
+        text += &format!("{m},{h0},{hf},{sd_mm}\n");
+    }
+    std::fs::write(&meas, &text).unwrap();
+    let cal = dir.join(out);
+    let (ok, log) = grainfall(&[
+        "calibrate",
+        "--measured",
+        meas.to_str().unwrap(),
+        "--results",
+        dir.join("results.csv").to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(ok, "{log}");
+    let j = serde_json::from_str(&std::fs::read_to_string(cal.join("calibration.json")).unwrap())
+        .unwrap();
+    (cal, j)
+}
+
 /// The LAMMPS executable, if one with the GRANULAR package is installed.
 pub fn lammps() -> Option<PathBuf> {
     let candidates: Vec<PathBuf> = match std::env::var_os("GRAINFALL_LAMMPS") {
