@@ -882,6 +882,23 @@ impl PackingSplit {
     }
 }
 
+/// (packing, value - `mean`) of each finite run of target `t` at design point `p`.
+fn deviations<'a>(
+    t: &'a Target,
+    p: &'a Point,
+    mean: f64,
+    runs: &'a [Run],
+) -> impl Iterator<Item = (usize, f64)> + 'a {
+    runs.iter()
+        .filter(move |r| {
+            r.material == t.material
+                && same(r.h0_mm, t.h0_mm)
+                && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
+        })
+        .map(move |r| (r.packing, r.value(t.observable) - mean))
+        .filter(|(_, x)| x.is_finite())
+}
+
 /// Splits target `j`'s scatter between packings over the design points `have`: each
 /// packing's mean deviation from the points' means (the shared part) and what is left (each
 /// drop's own). None with fewer than two packings or nothing left for the own part.
@@ -892,16 +909,7 @@ fn packing_split(j: usize, t: &Target, have: &[&Point], runs: &[Run]) -> Option<
         if n < 2 {
             continue;
         }
-        devs.extend(
-            runs.iter()
-                .filter(|r| {
-                    r.material == t.material
-                        && same(r.h0_mm, t.h0_mm)
-                        && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
-                })
-                .map(|r| (r.packing, r.value(t.observable) - m))
-                .filter(|(_, x)| x.is_finite()),
-        );
+        devs.extend(deviations(t, p, m, runs));
     }
     let mut packings: Vec<usize> = devs.iter().map(|d| d.0).collect();
     packings.sort_unstable();
@@ -1118,15 +1126,7 @@ fn packing_correlation(targets: &[Target], points: &[Point], runs: &[Run]) -> Ve
                     if n < 2 {
                         return Vec::new();
                     }
-                    runs.iter()
-                        .filter(|r| {
-                            r.material == t.material
-                                && same(r.h0_mm, t.h0_mm)
-                                && r.params.iter().zip(&p.params).all(|(a, b)| same(*a, *b))
-                        })
-                        .map(|r| (r.packing, r.value(t.observable) - m))
-                        .filter(|(_, x)| x.is_finite())
-                        .collect()
+                    deviations(t, p, m, runs).collect()
                 })
                 .collect()
         })
