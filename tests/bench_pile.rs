@@ -118,6 +118,142 @@ fn ramp_pile_is_settled_stable_and_cached() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A loose packing of two sizes (diameter ratio 4: 360 spheres of 1.5 mm on a jittered
+/// lattice, 4 of 6 mm above them, all at rest, in a 14 x 14 x 30 mm box) as `grainfall import`
+/// reads it, imported into `dir`.
+fn loose_bimodal_sample(dir: &std::path::Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut csv = String::from("id,x,y,z,radius\n");
+    // A fixed linear congruential sequence: the same packing on every machine.
+    let mut state: u64 = 12345;
+    let mut jitter = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.4e-3
+    };
+    let mut id = 1;
+    for k in 0..10 {
+        for j in 0..6 {
+            for i in 0..6 {
+                let (x, y, z) = (
+                    1.5e-3 + 2.2e-3 * i as f64 + jitter(),
+                    1.5e-3 + 2.2e-3 * j as f64 + jitter(),
+                    1.5e-3 + 2.2e-3 * k as f64 + jitter(),
+                );
+                csv += &format!("{id},{x:e},{y:e},{z:e},7.5e-4\n");
+                id += 1;
+            }
+        }
+    }
+    for (x, y) in [
+        (3.5e-3, 3.5e-3),
+        (10.5e-3, 3.5e-3),
+        (3.5e-3, 10.5e-3),
+        (10.5e-3, 10.5e-3),
+    ] {
+        csv += &format!("{id},{x:e},{y:e},2.6e-2,3e-3\n");
+        id += 1;
+    }
+    let path = dir.join("loose.csv");
+    std::fs::write(&path, csv).unwrap();
+    let sample = dir.join("loose.sample");
+    let out = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(["import", path.to_str().unwrap(), "--format", "csv"])
+        .args([
+            "--container-mm",
+            "14,14,30",
+            "--out",
+            sample.to_str().unwrap(),
+        ])
+        .output()
+        .expect("run grainfall import");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    sample
+}
+
+/// `--settle ramp` with `--sample` settles a given (here: loose, two-size) packing into a pile
+/// at the sample's own gravity before timing, as the ramp settles the built pile: the same
+/// criteria hold (more than 3 sphere contacts per sphere, unbalanced force ratio below 0.02,
+/// no neighbour rebuild in the timed steps), the settled sample is cached under the sample's
+/// stem and state hash (`settled_sample` in the JSON) and gives the same timed state when
+/// taken from there; the sample itself is left as it was. `--settle lattice` cannot settle a
+/// sample and says so before anything runs.
+#[test]
+fn a_given_sample_is_settled_by_the_ramp_and_cached() {
+    let dir = cache_dir("sample");
+    let sample = loose_bimodal_sample(&dir.join("in"));
+    let before = std::fs::read(&sample).unwrap();
+    let cache = dir.join("cache");
+    let args = [
+        "--sample",
+        sample.to_str().unwrap(),
+        "--settle",
+        "ramp",
+        "--steps",
+        "300",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--json",
+    ];
+    let (code, out, err) = bench(&args);
+    assert_eq!(code, 0, "{err}");
+    let first = json(&out);
+    assert_eq!(first["settle"], "ramp");
+    assert_eq!(first["particles"], 364);
+    assert!(first["settle_steps"].as_u64().is_some(), "not settled here");
+    let settled = first["settled_sample"].as_str().expect("settled_sample");
+    assert!(
+        settled.contains("loose-") && settled.ends_with("-ramp.sample"),
+        "{settled}"
+    );
+    assert!(std::path::Path::new(settled).exists(), "{settled} missing");
+    let c0 = first["contacts_per_particle_at_start"].as_f64().unwrap();
+    let u0 = first["unbalanced_force_ratio_at_start"].as_f64().unwrap();
+    assert!(c0 > 3.0, "contacts per sphere at the start {c0}");
+    assert!(u0 < 0.02, "unbalanced force ratio at the start {u0}");
+    assert_eq!(first["neighbor_rebuilds"], 0, "the settled pile moved");
+    assert!(
+        first["neighbor_size_classes"].as_u64().unwrap() >= 2,
+        "{}",
+        first["neighbor_size_classes"]
+    );
+    assert!(
+        first["first_build_candidates_per_listed_pair"]
+            .as_f64()
+            .unwrap()
+            >= 1.0
+    );
+    assert_eq!(
+        std::fs::read(&sample).unwrap(),
+        before,
+        "the sample changed"
+    );
+
+    let (code, out, err) = bench(&args);
+    assert_eq!(code, 0, "{err}");
+    let second = json(&out);
+    assert!(second["settle_steps"].is_null(), "not taken from the cache");
+    assert_eq!(first["state_hash"], second["state_hash"]);
+    // The cached pile timed as a plain --sample is the same run.
+    let (code, out, err) = bench(&["--sample", settled, "--steps", "300", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(json(&out)["state_hash"], first["state_hash"]);
+
+    let (code, _, err) = bench(&["--sample", sample.to_str().unwrap(), "--settle", "lattice"]);
+    assert_ne!(code, 0);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("--settle lattice") && err.contains("ramp"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `--segments` times the same steps in parts: the state is the one of an untimed run of
 /// those steps (the same hash as one segment), each segment has its rate, and the best is
 /// no smaller than the median; a count of 0 or above --steps is refused by name.

@@ -62,7 +62,9 @@ pub struct BenchArgs {
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
-    /// spheres on, lattice below). Each is cached under its own name.
+    /// spheres on, lattice below). Each is cached under its own name. With --sample: auto takes
+    /// the sample as it is, ramp settles it first by the same ramp down to the sample's own
+    /// gravity (cached as CACHE/<stem>-<state hash>-ramp.sample; `settled_sample` in --json).
     #[arg(long, default_value = "auto")]
     settle: String,
     /// Damping model of the timed steps: paper (beta 0.002, the study's drop) or tsuji (beta
@@ -236,6 +238,14 @@ fn lattice_settle(n: usize) -> Result<Simulation> {
 /// number of threads.
 fn ramp_settle(n: usize) -> Result<Simulation> {
     let mut sim = pile_scene(n, G_FAST, 0.01 * (G_FAST / G_STUDY).sqrt())?;
+    ramp(&mut sim, G_STUDY)?;
+    Ok(sim)
+}
+
+/// The ramp's three phases (see [`ramp_settle`]) on a scene already at real gravity with its
+/// settling dashpot: collapse, gravity lowered to `target` (m/s^2, downwards) with the
+/// quench, then held there until in equilibrium.
+fn ramp(sim: &mut Simulation, target: f64) -> Result<()> {
     let report = |sim: &Simulation, what: &str| {
         eprintln!(
             "bench: {what}: step {}, gravity {:.3e} m/s^2, {:.3} contacts/sphere, unbalanced force ratio {:.4}",
@@ -248,38 +258,102 @@ fn ramp_settle(n: usize) -> Result<Simulation> {
     let settled = |sim: &Simulation| {
         coordination(sim).particles > 3.0 && unbalanced_force_ratio(sim) < SETTLED_UFR
     };
-    while sim.steps < 100_000 {
+    let start = sim.steps;
+    while sim.steps < start + 100_000 {
         sim.run(1000)?;
-        if settled(&sim) {
+        if settled(sim) {
             break;
         }
     }
-    report(&sim, "collapsed at real gravity");
+    report(sim, "collapsed at real gravity");
     let chunks = 90;
     for k in 1..=chunks {
-        let g = G_FAST * (G_STUDY / G_FAST).powf(k as f64 / chunks as f64);
+        let g = G_FAST * (target / G_FAST).powf(k as f64 / chunks as f64);
         sim.params.gravity = Vec3::new(0.0, 0.0, -g);
         sim.invalidate_forces();
-        run_quenched(&mut sim, 100)?;
+        run_quenched(sim, 100)?;
     }
-    sim.params.gravity = Vec3::new(0.0, 0.0, -G_STUDY);
+    sim.params.gravity = Vec3::new(0.0, 0.0, -target);
     sim.invalidate_forces();
-    report(&sim, "gravity lowered to the study's");
+    report(sim, "gravity lowered to the target");
     let end = sim.steps + 100_000;
     while sim.steps < end {
-        run_quenched(&mut sim, 1000)?;
-        if settled(&sim) {
+        run_quenched(sim, 1000)?;
+        if settled(sim) {
             break;
         }
     }
-    report(&sim, "held at the study's gravity");
-    if !settled(&sim) {
+    report(sim, "held at the target gravity");
+    if !settled(sim) {
         eprintln!(
             "bench: warning: the pile is not in equilibrium after {} steps",
             sim.steps
         );
     }
-    Ok(sim)
+    Ok(())
+}
+
+/// A sample (e.g. an imported loose packing) settled by the gravity ramp, from the cache or
+/// settled now (then cached as `CACHE/<stem>-<state hash>-ramp.sample`, so a changed sample
+/// is settled again): the sample's spheres, walls and dt collapse at real gravity with the
+/// ramp's settling dashpot (Tsuji, beta 0.3), gravity is lowered to the sample's own with the
+/// quench and held there until in equilibrium; the sample's damping model is then restored.
+/// Returns the settled sample's path beside the simulation.
+fn settled_sample(
+    path: &std::path::Path,
+    cache: &std::path::Path,
+) -> Result<(Simulation, Setup, PathBuf)> {
+    let sample = Sample::load(path)?;
+    let g = sample.sim.params.gravity;
+    if g.x != 0.0 || g.y != 0.0 || !(g.z < 0.0 && -g.z < G_FAST) {
+        bail!(
+            "--settle ramp: {}: the sample's gravity ({}, {}, {}) m/s^2 must point down (-z) and be weaker than {G_FAST} m/s^2 (the ramp lowers it from there)",
+            path.display(),
+            g.x,
+            g.y,
+            g.z
+        );
+    }
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "sample".into(), |s| s.to_string_lossy().into_owned());
+    let out = cache.join(format!(
+        "{stem}-{:016x}-ramp.sample",
+        state_hash(&sample.sim)
+    ));
+    if let Ok(s) = Sample::load(&out) {
+        return Ok((s.sim, Setup { settled_here: None }, out));
+    }
+    eprintln!(
+        "bench: settling {} by the gravity ramp (once; cached in {})",
+        path.display(),
+        out.display()
+    );
+    let t = Instant::now();
+    let Sample {
+        program_version,
+        scenario,
+        preparation,
+        mut sim,
+    } = sample;
+    let steps0 = sim.steps;
+    let damping = sim.params.model.damping;
+    sim.params.model.damping = DampingModel::from_name("tsuji", 0.3)?;
+    sim.params.gravity = Vec3::new(0.0, 0.0, -G_FAST);
+    sim.invalidate_forces();
+    ramp(&mut sim, -g.z)?;
+    sim.params.model.damping = damping;
+    sim.invalidate_forces();
+    let settled_here = Some((sim.steps - steps0, t.elapsed().as_secs_f64()));
+    std::fs::create_dir_all(cache).with_context(|| format!("cannot create {}", cache.display()))?;
+    let sample = Sample {
+        program_version,
+        scenario,
+        preparation,
+        sim,
+    };
+    sample.save(&out)?;
+    Ok((sample.sim, Setup { settled_here }, out))
 }
 
 /// Runs `steps` steps with the global velocity quench: before each step, where the power of
@@ -429,9 +503,24 @@ pub fn run(a: BenchArgs) -> Result<()> {
         other => bail!("--case {other}: unknown case (allowed: pile, fall, lattice)"),
     }
     let settle = Settle::from_name(&a.settle, a.particles)?;
+    // A given sample is taken as it is unless --settle ramp asks for it to be settled first.
+    let settle_sample = match (&a.sample, a.settle.as_str()) {
+        (Some(_), "ramp") => true,
+        (Some(_), "auto") => false,
+        (Some(_), other) => bail!(
+            "--settle {other}: a --sample is taken as it is (auto) or settled by the gravity ramp (ramp); lattice settles only the built pile"
+        ),
+        (None, _) => false,
+    };
+    let mut settled_path = None;
     let (mut sim, setup) = match (&a.sample, a.case.as_str()) {
         (_, "lattice") => (lattice(a.particles)?, Setup { settled_here: None }),
         (_, "fall") => (fall(a.particles)?, Setup { settled_here: None }),
+        (Some(path), _) if settle_sample => {
+            let (sim, setup, out) = settled_sample(path, &a.cache)?;
+            settled_path = Some(out);
+            (sim, setup)
+        }
         (Some(path), _) => (Sample::load(path)?.sim, Setup { settled_here: None }),
         (None, _) => settled_pile(a.particles, &a.cache, settle)?,
     };
@@ -463,6 +552,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     sim.set_threads(a.threads)?;
     sim.set_simd(SimdPath::from_name(&a.simd)?)?;
     sim.invalidate();
+    let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;
     // The fall is timed once it is under way (about 0.3 m/s after 2000 steps).
     let mut warmup = 1u64;
@@ -511,7 +601,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let grid = sim.pipeline().neighbor_grid();
     let listed = grid.pairs_total - grid0.pairs_total;
     let checked = grid.candidates_total - grid0.candidates_total;
-    let out = serde_json::json!({
+    let mut out = serde_json::json!({
         "case": a.case,
         "particles": particles,
         "steps": a.steps,
@@ -549,6 +639,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "peak_memory_before_timing_bytes": setup_peak,
         "settle": match (&a.sample, a.case.as_str()) {
             (None, "pile") => Some(settle.name()),
+            (Some(_), "pile") if settle_sample => Some("ramp"),
             _ => None,
         },
         "settle_steps": setup.settled_here.map(|s| s.0),
@@ -557,6 +648,16 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "shuffled": a.shuffle,
         "reorder": !a.no_reorder,
     });
+    // The untimed first step's list build: in a settled pile often the only one, so that the
+    // timed steps' ratio above is empty.
+    let (first_listed, first_checked) = (
+        grid0.pairs_total - grid_pre.pairs_total,
+        grid0.candidates_total - grid_pre.candidates_total,
+    );
+    out["first_build_candidates_per_listed_pair"] =
+        serde_json::json!((first_listed > 0).then(|| first_checked as f64 / first_listed as f64));
+    // Beside the macro's object: one key more would exceed its recursion limit.
+    out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
