@@ -492,7 +492,16 @@ mod x86 {
         }
         #[inline(always)]
         unsafe fn gather(base: *const f64, idx: __m128i) -> __m256d {
-            _mm256_i32gather_pd::<8>(base, idx)
+            // Four loads and an insert rather than `vgatherdpd`: AMD's gathers are
+            // microcoded, and on the AVX2-only EPYC (Zen 3) these loads made the settled
+            // pile's step 17-19% faster (docs/performance.md); the values are the same bits.
+            let i0 = _mm_cvtsi128_si32(idx) as u32 as usize;
+            let i1 = _mm_extract_epi32::<1>(idx) as u32 as usize;
+            let i2 = _mm_extract_epi32::<2>(idx) as u32 as usize;
+            let i3 = _mm_extract_epi32::<3>(idx) as u32 as usize;
+            let lo = _mm_loadh_pd(_mm_load_sd(base.add(i0)), base.add(i1));
+            let hi = _mm_loadh_pd(_mm_load_sd(base.add(i2)), base.add(i3));
+            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(lo), hi)
         }
         type P = __m256i;
         #[inline(always)]
