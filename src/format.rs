@@ -10,7 +10,7 @@
 use std::cell::Cell;
 
 /// The layout version this program writes.
-pub const CURRENT: u32 = 4;
+pub const CURRENT: u32 = 5;
 
 thread_local! {
     static READING: Cell<u32> = const { Cell::new(CURRENT) };
@@ -75,6 +75,11 @@ since_version!(
     /// imported types' materials and the preparation's local damping).
     since_v4,
     4
+);
+since_version!(
+    /// Serde adapter for a field added in layout version 5 (the preparation's gravity ramp).
+    since_v5,
+    5
 );
 
 #[cfg(test)]

@@ -168,30 +168,6 @@ fn every_simd_path_and_thread_count_gives_the_same_bits() {
     assert!(reference.ledger.damping > off.ledger.damping);
 }
 
-/// A monitor that keeps a checkpoint (in memory) at given step counts.
-struct Taker {
-    sc: grainfall::io::scenario::Scenario,
-    at: Vec<u64>,
-    taken: Vec<(String, Vec<u8>)>,
-}
-
-impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for Taker {
-    fn checkpoint_due(&mut self, steps: u64) -> bool {
-        self.at.first().is_some_and(|&s| steps >= s)
-    }
-    fn checkpoint(
-        &mut self,
-        point: grainfall::protocol::ResumePoint<grainfall::protocol::prepare::Preparation>,
-    ) -> grainfall::Result<()> {
-        use grainfall::io::checkpoint::{encode, OutputState};
-        let label = point.state.stage.name().to_string();
-        let bytes = encode("prepare", &self.sc, None, &OutputState::default(), point)?;
-        self.taken.push((label, bytes));
-        self.at.remove(0);
-        Ok(())
-    }
-}
-
 /// Local damping is a setting of the preparation, not state in its checkpoints: a preparation
 /// resumed from a checkpoint in a phase that has it ends with the bits of the uninterrupted
 /// one, and the prepared simulation no longer has it.
@@ -214,7 +190,7 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
     .0;
     sc.preparation.local_damping = 0.5;
     let settings = sc.preparation_settings().unwrap();
-    let mut taker = Taker {
+    let mut taker = common::Taker {
         sc: sc.clone(),
         at: (1..40).map(|k| k * 10_000).collect(),
         taken: Vec::new(),

@@ -7,7 +7,9 @@ use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
 use grainfall::pipeline::SimdPath;
-use grainfall::protocol::pile::{compressed_lattice, LatticeFill};
+use grainfall::protocol::pile::{
+    compressed_lattice, ramp_gravity, run_quenched, LatticeFill, RAMP_CHUNKS, RAMP_CHUNK_STEPS,
+};
 use grainfall::protocol::prepare::PreparationReport;
 use grainfall::{Material, Simulation, Vec3};
 use std::path::PathBuf;
@@ -266,12 +268,11 @@ fn ramp(sim: &mut Simulation, target: f64) -> Result<()> {
         }
     }
     report(sim, "collapsed at real gravity");
-    let chunks = 90;
-    for k in 1..=chunks {
-        let g = G_FAST * (target / G_FAST).powf(k as f64 / chunks as f64);
+    for k in 1..=RAMP_CHUNKS {
+        let g = ramp_gravity(G_FAST, target, k);
         sim.params.gravity = Vec3::new(0.0, 0.0, -g);
         sim.invalidate_forces();
-        run_quenched(sim, 100)?;
+        run_quenched(sim, RAMP_CHUNK_STEPS)?;
     }
     sim.params.gravity = Vec3::new(0.0, 0.0, -target);
     sim.invalidate_forces();
@@ -354,31 +355,6 @@ fn settled_sample(
     };
     sample.save(&out)?;
     Ok((sample.sim, Setup { settled_here }, out))
-}
-
-/// Runs `steps` steps with the global velocity quench: before each step, where the power of
-/// the last evaluation's resultants (contacts, walls, gravity; no damping) on the velocities
-/// is negative, every velocity and spin is set to zero.
-fn run_quenched(sim: &mut Simulation, steps: u64) -> Result<()> {
-    sim.run_with(steps, |s| {
-        let n = s.particles.len();
-        let pl = s.pipeline();
-        if pl.resultant.len() != n {
-            return;
-        }
-        let power: f64 = (0..n)
-            .map(|i| pl.resultant[i].dot(s.particles.vel(i)))
-            .sum();
-        if power < 0.0 {
-            for i in 0..n {
-                s.particles.set_vel(i, Vec3::ZERO);
-                s.particles.set_omega(i, Vec3::ZERO);
-            }
-            // The damping forces of the last evaluation belong to the old velocities.
-            s.invalidate_forces();
-        }
-    })?;
-    Ok(())
 }
 
 fn save_pile(

@@ -206,6 +206,8 @@ impl Checkpoint {
     pub fn from_payload(payload: &[u8]) -> Result<Checkpoint> {
         let mut c: Checkpoint = postcard::from_bytes(payload)
             .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
+        c.scenario
+            .set_defaults_before(crate::format::read_version());
         c.sim.validate_state()?;
         let observed = std::mem::take(&mut c.observed);
         c.sim.restore_observed(observed)?;

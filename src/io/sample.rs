@@ -164,9 +164,8 @@ impl Sample {
     pub fn from_payload(payload: &[u8]) -> Result<Sample> {
         let mut s: Sample = postcard::from_bytes(payload)
             .map_err(|e| Error::Other(format!("cannot decode: {e}")))?;
-        if crate::format::read_version() < 2 {
-            s.scenario.physics.set_v1_defaults();
-        }
+        s.scenario
+            .set_defaults_before(crate::format::read_version());
         s.sim.validate_state()?;
         s.scenario
             .validate_stored()

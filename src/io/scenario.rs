@@ -347,6 +347,15 @@ pub struct PreparationSection {
     /// 0 <= alpha < 1). Drops never have it.
     #[serde(with = "crate::format::since_v4")]
     pub local_damping: f64,
+    /// The gravity settle after the growth collapses the packing at this multiple of gravity,
+    /// then lowers gravity to the scenario's over 9000 steps with a global velocity quench and
+    /// holds it there, quenched, until equilibrium (the bench pile's ramp). In the rigid limit
+    /// the collapse under k g is the same motion as under g, sqrt(k) times faster, so the
+    /// settle takes far fewer steps (default 1: the whole settle at the scenario's gravity, the
+    /// paper's; 1 to 10000, and k g small enough that overlaps stay far below the radius:
+    /// 1000 gives real gravity for the study's mass scaling).
+    #[serde(with = "crate::format::since_v5")]
+    pub settle_gravity_factor: f64,
 }
 
 /// `[drop]`.
@@ -537,6 +546,20 @@ impl Default for ContainerSection {
         }
     }
 }
+impl Scenario {
+    /// Gives the keys added after layout version `version` (that of the binary file just
+    /// read) the defaults such a file was written with: a file without them read their type's
+    /// zero (see [`crate::format`]).
+    pub(crate) fn set_defaults_before(&mut self, version: u32) {
+        if version < 2 {
+            self.physics.set_v1_defaults();
+        }
+        if version < 5 {
+            self.preparation.settle_gravity_factor =
+                PreparationSection::default().settle_gravity_factor;
+        }
+    }
+}
 impl PhysicsSection {
     /// Gives the keys added in layout version 2 (the contact options) the defaults a version-1
     /// file was written with: a file without them read their type's zero (see
@@ -589,6 +612,7 @@ impl Default for PreparationSection {
             min_steps_per_phase: 2000,
             max_steps_per_phase: 3_000_000,
             local_damping: 0.0,
+            settle_gravity_factor: 1.0,
         }
     }
 }
@@ -1087,6 +1111,15 @@ impl Scenario {
                 "0 <= alpha < 1",
             );
         }
+        if !(pr.settle_gravity_factor.is_finite()
+            && (1.0..=1e4).contains(&pr.settle_gravity_factor))
+        {
+            return bad(
+                "preparation.settle_gravity_factor",
+                pr.settle_gravity_factor,
+                "1 to 10000",
+            );
+        }
         if pr.max_steps_per_phase < pr.min_steps_per_phase {
             return bad(
                 "preparation.max_steps_per_phase",
@@ -1433,6 +1466,7 @@ impl Scenario {
             min_steps_per_phase: pr.min_steps_per_phase,
             max_steps_per_phase: pr.max_steps_per_phase,
             local_damping: crate::contact::LocalDamping::new(pr.local_damping)?,
+            settle_gravity_factor: pr.settle_gravity_factor,
         })
     }
 

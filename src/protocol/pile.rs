@@ -104,3 +104,44 @@ pub fn compressed_lattice(
     .apply(sim, material)?;
     Ok(h)
 }
+
+/// Chunks of the gravity ramp: gravity is lowered by the same factor each chunk.
+pub const RAMP_CHUNKS: u64 = 90;
+
+/// Steps per chunk of the gravity ramp (9000 steps in all).
+pub const RAMP_CHUNK_STEPS: u64 = 100;
+
+/// Gravity of chunk `k` (1 ..= [`RAMP_CHUNKS`]) of a ramp from `high` down to `low`, m/s^2:
+/// a geometric descent, `low` exactly at the last chunk's value up to rounding (the caller
+/// sets `low` itself after the ramp).
+pub fn ramp_gravity(high: f64, low: f64, k: u64) -> f64 {
+    high * (low / high).powf(k as f64 / RAMP_CHUNKS as f64)
+}
+
+/// Runs `steps` steps with a global velocity quench (the "quick-min" of energy minimisation):
+/// before each step, where the power of the last evaluation's resultants (contacts, walls,
+/// gravity; no damping) on the velocities is negative, every velocity and spin is set to zero.
+/// While gravity is lowered, a pile's stored elastic energy would otherwise lift it apart: a
+/// contact dashpot does not damp the pile's slow collective motion, and a strong velocity
+/// damping makes it creep. The power is a serial sum in slot order, so the result is the same
+/// for any number of threads.
+pub fn run_quenched(sim: &mut Simulation, steps: u64) -> Result<()> {
+    sim.run_with(steps, |s| {
+        let n = s.particles.len();
+        let pl = s.pipeline();
+        if pl.resultant.len() != n {
+            return;
+        }
+        let power: f64 = (0..n)
+            .map(|i| pl.resultant[i].dot(s.particles.vel(i)))
+            .sum();
+        if power < 0.0 {
+            for i in 0..n {
+                s.particles.set_vel(i, Vec3::ZERO);
+                s.particles.set_omega(i, Vec3::ZERO);
+            }
+            // The damping forces of the last evaluation belong to the old velocities.
+            s.invalidate_forces();
+        }
+    })
+}

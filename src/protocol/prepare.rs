@@ -15,6 +15,7 @@ use crate::guard::Guard;
 use crate::material::Material;
 use crate::math::{sphere_volume, Vec3};
 use crate::observe::{coordination, measure_height, unbalanced_force_ratio};
+use crate::protocol::pile::{ramp_gravity, run_quenched, RAMP_CHUNKS, RAMP_CHUNK_STEPS};
 use crate::protocol::servo::Press;
 use crate::protocol::setup::{
     auto_threads, guard_of, phase_report, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
@@ -85,6 +86,9 @@ pub struct PreparationSettings {
     pub max_steps_per_phase: u64,
     /// Cundall's local damping of the equilibria after the gravity settle (None: none).
     pub local_damping: Option<crate::contact::LocalDamping>,
+    /// Multiple of gravity at which the gravity settle collapses the packing before gravity is
+    /// ramped down (1: no ramp; see `PreparationSection::settle_gravity_factor`).
+    pub settle_gravity_factor: f64,
 }
 
 impl PreparationSettings {
@@ -313,6 +317,10 @@ pub struct PrepareState {
     pub phase_wall_clock_s: f64,
     /// The instability detection.
     pub guard: Guard,
+    /// With a gravity ramp (`settle_gravity_factor` > 1): the step of the gravity stage at
+    /// which the collapse at the raised gravity ended and the ramp began (None: collapsing).
+    #[serde(default, with = "crate::format::since_v5")]
+    pub settle_ramp_at: Option<u64>,
 }
 
 /// Prepares the sample of `settings` (phases 1 and 2).
@@ -365,6 +373,7 @@ pub fn start_prepare(s: &PreparationSettings) -> Result<(Simulation, PrepareStat
         wall_clock_s: 0.0,
         phase_wall_clock_s: 0.0,
         guard: guard_of(&s.run),
+        settle_ramp_at: None,
     };
     Ok((sim, state))
 }
@@ -452,6 +461,9 @@ pub fn continue_prepare(
                     }
                     None
                 }
+            }
+            PrepStage::Gravity if s.settle_gravity_factor > 1.0 => {
+                ramped_settle(&mut sim, &mut st, s, monitor)?
             }
             PrepStage::Press => {
                 if st.steps >= pr.max_steps_per_phase || st.press_reached {
@@ -557,6 +569,12 @@ pub fn continue_prepare(
         }
         // The next stage's set-up.
         match next {
+            PrepStage::Gravity if s.settle_gravity_factor > 1.0 => {
+                sim.params.gravity =
+                    Vec3::new(0.0, 0.0, -s.run.gravity_m_s2 * s.settle_gravity_factor);
+                st.settle_ramp_at = None;
+                sim.invalidate_forces();
+            }
             PrepStage::Gravity | PrepStage::GravityAfter => {
                 sim.params.gravity = Vec3::new(0.0, 0.0, -s.run.gravity_m_s2);
                 sim.invalidate_forces();
@@ -616,4 +634,82 @@ pub fn continue_prepare(
     };
     monitor.finished(&sim, &report)?;
     Ok((sim, report))
+}
+
+/// One chunk of the gravity settle with a ramp (`settle_gravity_factor` k > 1), or its end:
+/// the collapse at k g until an equilibrium there (the stage's equilibrium criteria), then
+/// gravity lowered to g over [`RAMP_CHUNKS`] chunks of [`RAMP_CHUNK_STEPS`] quenched steps
+/// (see [`run_quenched`]), then held at g, still quenched, until the equilibrium criteria hold
+/// at g. Returns what an equilibrium stage returns: `Some(reached)` where the stage ends.
+fn ramped_settle(
+    sim: &mut Simulation,
+    st: &mut PrepareState,
+    s: &PreparationSettings,
+    monitor: &mut dyn Monitor<Preparation>,
+) -> Result<Option<bool>> {
+    let g = s.run.gravity_m_s2;
+    let ramp_steps = RAMP_CHUNKS * RAMP_CHUNK_STEPS;
+    if st.steps >= s.max_steps_per_phase {
+        return Ok(Some(false));
+    }
+    let stage = st.stage;
+    let n = match st.settle_ramp_at {
+        Some(at) if st.steps < at + ramp_steps => {
+            let k = (st.steps - at) / RAMP_CHUNK_STEPS + 1;
+            let gk = if k == RAMP_CHUNKS {
+                g
+            } else {
+                ramp_gravity(g * s.settle_gravity_factor, g, k)
+            };
+            sim.params.gravity = Vec3::new(0.0, 0.0, -gk);
+            sim.invalidate_forces();
+            // The weight changed: the energy balance starts again from here.
+            st.guard.reset_energy(sim);
+            run_quenched(sim, RAMP_CHUNK_STEPS)?;
+            RAMP_CHUNK_STEPS
+        }
+        Some(_) => {
+            let n = s.check_every_steps.min(s.max_steps_per_phase - st.steps);
+            run_quenched(sim, n)?;
+            n
+        }
+        None => {
+            let n = s.check_every_steps.min(s.max_steps_per_phase - st.steps);
+            sim.run(n)?;
+            n
+        }
+    };
+    let before = st.steps;
+    st.steps += n;
+    // Checked and reported every check_every_steps, as an equilibrium stage is.
+    if st.steps / s.check_every_steps == before / s.check_every_steps && st.settle_ramp_at.is_some()
+    {
+        if st.steps % s.run.guard_every_steps < n {
+            st.guard.check(sim)?;
+        }
+        return Ok(None);
+    }
+    st.ratio = unbalanced_force_ratio(sim);
+    let packed = coordination(sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
+    monitor.progress(
+        &Progress {
+            phase: stage.name(),
+            steps: st.steps,
+            max_steps: s.max_steps_per_phase,
+            ratio: st.ratio,
+        },
+        sim,
+    );
+    st.guard.check(sim)?;
+    let settled = st.steps >= s.min_steps_per_phase && st.ratio <= s.ratio_target && packed;
+    Ok(match st.settle_ramp_at {
+        None => {
+            if settled {
+                st.settle_ramp_at = Some(st.steps);
+            }
+            None
+        }
+        Some(at) if st.steps <= at + ramp_steps => None,
+        Some(_) => settled.then_some(true),
+    })
 }

@@ -153,3 +153,31 @@ pub fn tsuji_alpha(e: f64) -> f64 {
 pub fn beta_of_lammps_e(e: f64) -> f64 {
     tsuji_alpha(e) / (2.0 * 1.5f64.sqrt())
 }
+
+/// A preparation monitor that keeps a checkpoint (in memory, labelled by the stage's name) at
+/// given step counts.
+pub struct Taker {
+    /// The scenario the checkpoints name.
+    pub sc: grainfall::io::scenario::Scenario,
+    /// Step counts still to checkpoint at, ascending.
+    pub at: Vec<u64>,
+    /// The checkpoints taken: the stage's name and the checkpoint's bytes.
+    pub taken: Vec<(String, Vec<u8>)>,
+}
+
+impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for Taker {
+    fn checkpoint_due(&mut self, steps: u64) -> bool {
+        self.at.first().is_some_and(|&s| steps >= s)
+    }
+    fn checkpoint(
+        &mut self,
+        point: grainfall::protocol::ResumePoint<grainfall::protocol::prepare::Preparation>,
+    ) -> grainfall::Result<()> {
+        use grainfall::io::checkpoint::{encode, OutputState};
+        let label = point.state.stage.name().to_string();
+        let bytes = encode("prepare", &self.sc, None, &OutputState::default(), point)?;
+        self.taken.push((label, bytes));
+        self.at.remove(0);
+        Ok(())
+    }
+}

@@ -1,0 +1,167 @@
+//! The preparation's gravity ramp (`preparation.settle_gravity_factor` k > 1): the gravity
+//! settle collapses the packing at k g, lowers gravity to g over 9000 quenched steps and holds
+//! it there until equilibrium.
+//!
+//! - It is a faster way to the same kind of packing: on the tiny sample (120 spheres) at
+//!   k = 1000 the gravity stage takes a fraction of the steps of the direct settle, ends at
+//!   exactly the scenario's gravity in equilibrium (the stage's own criteria), and the prepared
+//!   packing fraction and coordination lie within the spread of three seeds of the direct
+//!   preparation, widened by a margin (0.01 in packing fraction, 0.3 contacts per sphere: at
+//!   120 spheres one seed moves them by about that much). The full-size comparison with its
+//!   seeds is in docs/performance.md ("Preparation").
+//! - Resumed from checkpoints taken in the collapse, the ramp and the hold, a preparation ends
+//!   with the bits of the uninterrupted one (run on one thread, resumed on two).
+//! - k outside 1 to 10000 is refused by name (k = 1, the default, is the direct settle: its
+//!   code path is the one before the ramp existed, checked by the committed state hashes).
+
+mod common;
+
+use grainfall::io::checkpoint::{Checkpoint, Stage};
+use grainfall::io::scenario::Scenario;
+use grainfall::observe::coordination;
+use grainfall::particles::ParticleSet;
+use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
+use grainfall::protocol::Quiet;
+use grainfall::Simulation;
+
+fn tiny(seed: u64, factor: f64, threads: usize) -> Scenario {
+    let mut sc = Scenario::from_file(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/tiny.toml"
+    )))
+    .unwrap();
+    sc.physics.threads = threads;
+    sc.particles.seed = seed;
+    sc.preparation.settle_gravity_factor = factor;
+    sc
+}
+
+fn run(sc: &Scenario) -> (Simulation, PreparationReport) {
+    prepare(&sc.preparation_settings().unwrap(), &mut Quiet).unwrap()
+}
+
+fn gravity_steps(r: &PreparationReport) -> u64 {
+    r.phases
+        .iter()
+        .filter(|p| p.name.contains("gravity"))
+        .map(|p| p.steps)
+        .sum()
+}
+
+fn bits(s: &Simulation) -> Vec<u64> {
+    common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega])
+}
+
+#[test]
+fn the_ramp_reaches_a_packing_like_the_direct_settle_in_fewer_steps() {
+    let mut fractions = Vec::new();
+    let mut contacts = Vec::new();
+    let mut direct_steps = Vec::new();
+    for seed in 1..=3 {
+        let (sim, r) = run(&tiny(seed, 1.0, 1));
+        fractions.push(r.packing_fraction);
+        contacts.push(coordination(&sim).particles);
+        direct_steps.push(gravity_steps(&r));
+    }
+    let sc = tiny(1, 1000.0, 1);
+    let (sim, r) = run(&sc);
+    let g = sc.physics.gravity_m_s2;
+    assert_eq!(
+        sim.params.gravity.z, -g,
+        "gravity not back to the scenario's"
+    );
+    let gravity = r
+        .phases
+        .iter()
+        .find(|p| p.name.contains("gravity"))
+        .expect("a gravity phase");
+    assert!(
+        gravity.reached,
+        "the ramped settle did not reach equilibrium"
+    );
+    assert!(gravity.ratio <= sc.preparation.ratio_target);
+    // The collapse (at least min_steps_per_phase), the 9000-step ramp, a check of the hold.
+    let steps = gravity_steps(&r);
+    assert!(steps >= 9000 + 1000, "{steps} steps: the ramp was skipped");
+    let fewest = *direct_steps.iter().min().unwrap();
+    assert!(
+        steps < fewest,
+        "ramp {steps} steps, direct {direct_steps:?}"
+    );
+    let within = |x: f64, v: &[f64], margin: f64| {
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min) - margin;
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + margin;
+        (lo..=hi).contains(&x)
+    };
+    let c = coordination(&sim).particles;
+    println!(
+        "gravity stage: ramp {steps} steps, direct {direct_steps:?}; packing {:.4} (direct {fractions:?}); contacts {c:.3} (direct {contacts:?})",
+        r.packing_fraction
+    );
+    assert!(
+        within(r.packing_fraction, &fractions, 0.01),
+        "packing {} against the direct {fractions:?}",
+        r.packing_fraction
+    );
+    assert!(
+        within(c, &contacts, 0.3),
+        "contacts {c} against {contacts:?}"
+    );
+}
+
+#[test]
+fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
+    let sc = tiny(1, 1000.0, 1);
+    let settings = sc.preparation_settings().unwrap();
+    let mut taker = common::Taker {
+        sc: sc.clone(),
+        at: (1..400).map(|k| k * 500).collect(),
+        taken: Vec::new(),
+    };
+    let (sim, r) = prepare(&settings, &mut taker).unwrap();
+    let want = bits(&sim);
+    let growth = settings.growth_steps;
+    let settle = gravity_steps(&r);
+    // One checkpoint in the collapse, one in the ramp, one at the start of the hold: the ramp
+    // is the 9000 steps before the hold, which here is one check (500 steps) long.
+    let ramp_end = growth + settle - 500;
+    let picks = [growth + 1000, ramp_end - 4500, ramp_end];
+    let mut resumed = 0;
+    for pick in picks {
+        let Some((label, bytes)) = taker.taken.iter().find(|(l, b)| {
+            l.contains("gravity")
+                && Checkpoint::from_bytes(b, l).is_ok_and(|cp| cp.sim.steps >= pick)
+        }) else {
+            continue;
+        };
+        // Uninterrupted on one thread, resumed on two: both at once.
+        let cp = Checkpoint::from_bytes(bytes, label).unwrap();
+        let Stage::Prepare(st) = cp.stage else {
+            panic!("{label}: not a preparation checkpoint")
+        };
+        let at = cp.sim.steps;
+        let mut s = settings.clone();
+        s.run.threads = 2;
+        let (again, _) = continue_prepare(cp.sim, st, &s, &mut Quiet).unwrap();
+        assert!(
+            bits(&again) == want,
+            "resumed at step {at} on 2 threads: differs"
+        );
+        resumed += 1;
+    }
+    assert_eq!(resumed, picks.len(), "a checkpoint was missing");
+}
+
+#[test]
+fn a_factor_outside_one_to_ten_thousand_is_refused_by_name() {
+    for bad in [0.5, 0.0, -3.0, 2e4, f64::NAN] {
+        let err = tiny(1, bad, 1)
+            .preparation_settings()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("preparation.settle_gravity_factor") && err.contains("1 to 10000"),
+            "{bad}: {err}"
+        );
+    }
+}
