@@ -165,3 +165,54 @@ fn a_factor_outside_one_to_ten_thousand_is_refused_by_name() {
         );
     }
 }
+
+/// `grainfall prepare --settle-gravity-factor K` sets the key for that preparation: the sample
+/// records it and its gravity phase is the ramp's (its 9000 ramp steps and more, fewer than the
+/// direct settle's); a K out of range is refused by the flag's name before anything runs.
+#[test]
+fn the_prepare_flag_sets_the_factor() {
+    use grainfall::io::sample::Sample;
+    use std::process::Command;
+    let dir = std::env::temp_dir().join(format!("grainfall-ramp-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("tiny.sample");
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args([
+            "prepare",
+            file,
+            "--threads",
+            "1",
+            "--settle-gravity-factor",
+            "1000",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = Sample::load(&out).unwrap();
+    assert_eq!(s.scenario.preparation.settle_gravity_factor, 1000.0);
+    let (_, direct) = run(&tiny(1, 1.0, 1));
+    let steps = gravity_steps(&s.preparation);
+    assert!(
+        steps > 9000 && steps < gravity_steps(&direct),
+        "gravity phase {steps} steps (direct {})",
+        gravity_steps(&direct)
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_grainfall"))
+        .args(["prepare", file, "--settle-gravity-factor", "0.5"])
+        .arg("--out")
+        .arg(dir.join("bad.sample"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("--settle-gravity-factor 0.5") && err.contains("1 to 10000"),
+        "{err}"
+    );
+    assert!(!dir.join("bad.sample").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

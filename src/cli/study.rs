@@ -166,6 +166,12 @@ pub struct PrepareArgs {
     /// Sample file to write.
     #[arg(long)]
     out: PathBuf,
+    /// Settle under gravity by the ramp (preparation.settle_gravity_factor): collapse at K
+    /// times gravity, then lower it to the scenario's over 9000 quenched steps and hold (1 to
+    /// 10000; 1000 is real gravity for the paper's mass scaling: a full-size SA in about 40% of
+    /// the steps, the same sample within its scatter between seeds).
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    settle_gravity_factor: Option<f64>,
     #[command(flatten)]
     common: Common,
 }
@@ -504,6 +510,12 @@ pub fn prepare_cmd(a: PrepareArgs) -> Result<()> {
     };
     let mut sc = load_scenario(&spec)?;
     a.common.apply(&mut sc)?;
+    if let Some(k) = a.settle_gravity_factor {
+        if !(k.is_finite() && (1.0..=1e4).contains(&k)) {
+            bail!("--settle-gravity-factor {k}: out of range (allowed: 1 to 10000)");
+        }
+        sc.preparation.settle_gravity_factor = k;
+    }
     if a.out.is_dir() {
         bail!(
             "--out {}: is a folder; give the sample file to write",
