@@ -15,6 +15,8 @@
 //!   sequential design's accuracy at the demo's size, in a forward model made from the demo's
 //!   drops.
 
+mod common;
+
 use grainfall::analysis::posterior::{
     posterior, runs_from_sweep, Observable, Posterior, Prior, Run, Scale, Target,
 };
@@ -183,26 +185,6 @@ fn data_sets() -> Vec<DataSet> {
         .collect()
 }
 
-/// Probability that a binomial(n, p) count is <= k.
-fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
-    let mut c = 0.0;
-    let mut term = (1.0 - p).powi(n as i32);
-    for i in 0..=n {
-        if i <= k {
-            c += term;
-        }
-        term *= (n - i) as f64 / (i + 1) as f64 * p / (1.0 - p);
-    }
-    c
-}
-
-/// The two-sided 99% bounds on a binomial(n, p) count: outside them with probability < 1%.
-fn bounds99(n: usize, p: f64) -> (usize, usize) {
-    let lo = (0..=n).find(|&k| binomial_cdf(k, n, p) > 0.005).unwrap();
-    let hi = (0..=n).find(|&k| binomial_cdf(k, n, p) >= 0.995).unwrap();
-    (lo, hi)
-}
-
 fn solve(set: &DataSet, targets: &[Target]) -> Posterior {
     posterior(&priors(), targets, &set.design).unwrap()
 }
@@ -268,8 +250,8 @@ fn on_real_drops_the_credible_regions_cover_the_truth_at_their_rates() {
             *s += m.1 / n as f64;
         }
     }
-    let (lo68, hi68) = bounds99(n, 0.6827);
-    let (lo95, hi95) = bounds99(n, 0.95);
+    let (lo68, hi68) = common::bounds99(n, 0.6827);
+    let (lo95, hi95) = common::bounds99(n, 0.95);
     eprintln!(
         "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); mean posterior SD in the box's units: beta {:.3}, friction {:.3}",
         sd_unit[0], sd_unit[1]

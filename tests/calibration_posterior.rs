@@ -4,6 +4,8 @@
 //! against the one-beta calibration, and bad input. The drops themselves are checked end to
 //! end in tests/calibration_posterior_cli.rs.
 
+mod common;
+
 use grainfall::analysis::calibrate::calibrate;
 use grainfall::analysis::posterior::{
     posterior, sequential, Observable, Prior, Run, Scale, SeqState, SequentialOptions, Target,
@@ -137,19 +139,6 @@ impl Forward {
     }
 }
 
-/// Probability that a binomial(n, p) count is <= k.
-fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
-    let mut c = 0.0;
-    let mut term = (1.0 - p).powi(n as i32);
-    for i in 0..=n {
-        if i <= k {
-            c += term;
-        }
-        term *= (n - i) as f64 / (i + 1) as f64 * p / (1.0 - p);
-    }
-    c
-}
-
 #[test]
 fn the_68_percent_region_covers_the_truth_at_the_rate_it_claims() {
     let sets = 100;
@@ -185,15 +174,7 @@ fn the_68_percent_region_covers_the_truth_at_the_rate_it_claims() {
     // Two-sided 99% binomial bounds on the count for a true rate of 68.27% (and 95%): a
     // correct posterior fails this by chance once in a hundred sets of seeds (the seeds are
     // fixed, so the test is deterministic).
-    let bounds = |p: f64| {
-        let lo = (0..=sets)
-            .find(|&k| binomial_cdf(k, sets, p) > 0.005)
-            .unwrap();
-        let hi = (0..=sets)
-            .find(|&k| binomial_cdf(k, sets, p) >= 0.995)
-            .unwrap();
-        (lo, hi)
-    };
+    let bounds = |p: f64| common::bounds99(sets, p);
     let (lo, hi) = bounds(0.6827);
     eprintln!(
         "68% region: {hits}/{sets} (bounds {lo}..={hi}); 95%: {hits95}/{sets} {:?}; drops {:?}",

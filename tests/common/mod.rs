@@ -181,3 +181,23 @@ impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for
         Ok(())
     }
 }
+
+/// Probability that a binomial(n, p) count is <= k.
+pub fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
+    let mut c = 0.0;
+    let mut term = (1.0 - p).powi(n as i32);
+    for i in 0..=n {
+        if i <= k {
+            c += term;
+        }
+        term *= (n - i) as f64 / (i + 1) as f64 * p / (1.0 - p);
+    }
+    c
+}
+
+/// The two-sided 99% bounds on a binomial(n, p) count: outside them with probability < 1%.
+pub fn bounds99(n: usize, p: f64) -> (usize, usize) {
+    let lo = (0..=n).find(|&k| binomial_cdf(k, n, p) > 0.005).unwrap();
+    let hi = (0..=n).find(|&k| binomial_cdf(k, n, p) >= 0.995).unwrap();
+    (lo, hi)
+}
