@@ -325,15 +325,7 @@ fn calibration(dir: &Path, results: &str) -> (Vec<Prior>, Vec<Target>, Vec<Run>)
                 .parse()
                 .unwrap();
             assert_eq!(points[k - 1][0], r.beta, "{}", r.test);
-            Run {
-                params: points[k - 1].clone(),
-                material: r.material.clone(),
-                h0_mm: r.h0_mm,
-                h_f_mm: r.h_f_mm,
-                h_f_surface_mm: r.h_f_surface_mm,
-                packing_fraction: r.packing_fraction,
-                packing: r.replicate,
-            }
+            Run::from_row(points[k - 1].clone(), r)
         })
         .collect();
     (priors, targets, runs)

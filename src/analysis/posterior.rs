@@ -229,6 +229,20 @@ pub struct Run {
 }
 
 impl Run {
+    /// The run of a sweep's result row dropped at the parameter values `params` (in the order
+    /// of the priors).
+    pub fn from_row(params: Vec<f64>, r: &crate::io::results::ResultRow) -> Run {
+        Run {
+            params,
+            material: r.material.clone(),
+            h0_mm: r.h0_mm,
+            h_f_mm: r.h_f_mm,
+            h_f_surface_mm: r.h_f_surface_mm,
+            packing_fraction: r.packing_fraction,
+            packing: r.replicate,
+        }
+    }
+
     fn value(&self, o: Observable) -> f64 {
         match o {
             Observable::HF => self.h_f_mm,
@@ -1665,15 +1679,7 @@ pub fn runs_from_sweep(
                     _ => Some(c.beta),
                 })
                 .collect::<Option<Vec<f64>>>()?;
-            Some(Run {
-                params,
-                material: r.material.clone(),
-                h0_mm: r.h0_mm,
-                h_f_mm: r.h_f_mm,
-                h_f_surface_mm: r.h_f_surface_mm,
-                packing_fraction: r.packing_fraction,
-                packing: r.replicate,
-            })
+            Some(Run::from_row(params, r))
         })
         .collect())
 }
