@@ -169,7 +169,7 @@ pub struct PrepareArgs {
     /// Settle under gravity by the ramp (preparation.settle_gravity_factor): collapse at K
     /// times gravity, then lower it to the scenario's over 9000 quenched steps and hold (1 to
     /// 10000; 1000 is real gravity for the paper's mass scaling: a full-size SA in about 40% of
-    /// the steps, 0.3-0.7 mm taller than the direct settle's; docs/performance.md).
+    /// the steps, 0.2-0.7 mm taller than the direct settle's; docs/performance.md).
     #[arg(long, value_name = "K", allow_negative_numbers = true)]
     settle_gravity_factor: Option<f64>,
     #[command(flatten)]
