@@ -78,6 +78,19 @@ struct ClassGrid {
     start: usize,
 }
 
+/// The starts of `n` buckets (n + 1 entries, the last the total) of the keys (each below `n`)
+/// for a counting sort: bucket k holds positions `out[k]..out[k + 1]`.
+pub(crate) fn bucket_starts(keys: impl Iterator<Item = u32>, n: usize, out: &mut Vec<u32>) {
+    out.clear();
+    out.resize(n + 1, 0);
+    for k in keys {
+        out[k as usize + 1] += 1;
+    }
+    for k in 0..n {
+        out[k + 1] += out[k];
+    }
+}
+
 impl CellGrid {
     /// Lists every pair (i < j) with |x_i - x_j| < r_i + r_j + skin into `out_i`/`out_j`,
     /// sorted by (i, j).
@@ -377,14 +390,7 @@ impl CellGrid {
         }
         // Counting sort by the lower index, then each sphere's partners sorted: the list's
         // order is (i, j) whatever the classes and cells.
-        m.count.clear();
-        m.count.resize(n + 1, 0);
-        for &l in &m.found_lo {
-            m.count[l as usize + 1] += 1;
-        }
-        for k in 0..n {
-            m.count[k + 1] += m.count[k];
-        }
+        bucket_starts(m.found_lo.iter().copied(), n, &mut m.count);
         let np = m.found_lo.len();
         out_i.resize(np, 0);
         out_j.resize(np, 0);

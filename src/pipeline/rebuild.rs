@@ -181,13 +181,6 @@ impl Pipeline {
 
     /// The per-sphere ranges of the sphere–wall list (sorted by sphere).
     fn build_wall_index(&mut self, n: usize, contacts: &ContactSet) {
-        self.wall_start.clear();
-        self.wall_start.resize(n + 1, 0);
-        for &p in &contacts.wall_p {
-            self.wall_start[p as usize + 1] += 1;
-        }
-        for i in 0..n {
-            self.wall_start[i + 1] += self.wall_start[i];
-        }
+        crate::neighbor::bucket_starts(contacts.wall_p.iter().copied(), n, &mut self.wall_start);
     }
 }
