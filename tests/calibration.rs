@@ -33,6 +33,8 @@ fn rows(material: &str, betas: &[f64], heights: &[f64]) -> Vec<ResultRow> {
                 reached_target: true,
                 seed: None,
                 replicate: 1,
+                friction: f64::NAN,
+                rolling_friction: f64::NAN,
             });
         }
     }

@@ -281,6 +281,8 @@ fn one_parameter_reproduces_the_one_beta_interval() {
                 reached_target: true,
                 seed: None,
                 replicate: 1,
+                friction: f64::NAN,
+                rolling_friction: f64::NAN,
             });
             runs.push(Run {
                 params: vec![b],

@@ -186,3 +186,69 @@ fn refinement_runs_rounds_within_its_budget_and_resumes() {
     assert_eq!(state2["rounds"].as_array().unwrap().len(), 2, "{state2}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn one_beta_at_two_frictions_is_two_points_in_the_tables_figures_and_report() {
+    let dir: PathBuf =
+        std::env::temp_dir().join(format!("grainfall-frictions-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let (ok, log) = grainfall(&["sweep", "tests/data/frictions.toml", "--out", d]);
+    assert!(ok, "{log}");
+    // Each drop records its friction, in summary.json and in results.csv.
+    let (h, rows) = table(&dir.join("results.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let got: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r[col("test")].as_str(), r[col("friction")].as_str()))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            ("TC1a", "0.1"),
+            ("TC2a", "0.4"),
+            ("TC1a.r2", "0.1"),
+            ("TC2a.r2", "0.4")
+        ]
+    );
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("cases/TC2a.r2/summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(j["friction"], 0.4, "{j}");
+    // summary.csv: two points of two replicates each, their means those of their own runs.
+    let (sh, srows) = table(&dir.join("summary.csv"));
+    let scol = |name: &str| sh.iter().position(|c| c == name).unwrap();
+    assert_eq!(srows.len(), 2, "{srows:?}");
+    let hf = col("h_f_mm");
+    for (k, s) in srows.iter().enumerate() {
+        assert_eq!(
+            (s[scol("friction")].as_str(), s[scol("n")].as_str()),
+            (["0.1", "0.4"][k], "2")
+        );
+        let a: f64 = rows[k][hf].parse().unwrap();
+        let b: f64 = rows[k + 2][hf].parse().unwrap();
+        let mean: f64 = s[scol("h_f_mean_mm")].parse().unwrap();
+        assert!((mean - 0.5 * (a + b)).abs() < 1e-12, "{s:?}");
+    }
+    // The figures draw a line per point, named by its friction; the report lists the points
+    // and the friction of every drop.
+    let (ok, log) = grainfall(&["report", d]);
+    assert!(ok, "{log}");
+    let svg = std::fs::read_to_string(dir.join("figures/hf_vs_h0_aluminium.svg")).unwrap();
+    for label in ["beta = 0.02, friction = 0.1", "beta = 0.02, friction = 0.4"] {
+        assert!(svg.contains(label), "no line '{label}'");
+    }
+    let svg = std::fs::read_to_string(dir.join("figures/hf_vs_beta_aluminium.svg")).unwrap();
+    assert!(
+        svg.contains("h0 = 15 mm, friction = 0.4"),
+        "no line per friction"
+    );
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        html.contains("1 = beta 0.02, friction 0.1; 2 = beta 0.02, friction 0.4"),
+        "no design points in the report"
+    );
+    assert!(html.contains("<th>friction</th>"), "no friction column");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -65,6 +65,108 @@ fn distinct(v: impl Iterator<Item = f64>) -> Vec<f64> {
     out
 }
 
+/// A design point of a sweep: a beta with the friction and rolling friction it was dropped at
+/// (NaN: not recorded). A sweep with `frictions` drops one beta at several points.
+#[derive(Clone, Copy, Debug)]
+struct Point {
+    beta: f64,
+    friction: f64,
+    rolling: f64,
+}
+
+fn same_level(a: f64, b: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan())
+}
+
+impl Point {
+    fn of(r: &ResultRow) -> Point {
+        Point {
+            beta: r.beta,
+            friction: r.friction,
+            rolling: r.rolling_friction,
+        }
+    }
+
+    /// Whether run `r` was dropped at this point.
+    fn holds(&self, r: &ResultRow) -> bool {
+        self.same(&Point::of(r))
+    }
+
+    fn same(&self, o: &Point) -> bool {
+        same_level(self.beta, o.beta)
+            && same_level(self.friction, o.friction)
+            && same_level(self.rolling, o.rolling)
+    }
+
+    /// The same friction and rolling friction (a line of the figures against beta).
+    fn same_others(&self, o: &Point) -> bool {
+        same_level(self.friction, o.friction) && same_level(self.rolling, o.rolling)
+    }
+}
+
+/// The distinct points of `rows`, by beta, then friction, then rolling friction.
+fn distinct_points(rows: &[&ResultRow]) -> Vec<Point> {
+    let mut out: Vec<Point> = Vec::new();
+    for r in rows {
+        let p = Point::of(r);
+        if !out.iter().any(|q| q.same(&p)) {
+            out.push(p);
+        }
+    }
+    out.sort_by(|a, b| {
+        a.beta
+            .total_cmp(&b.beta)
+            .then(a.friction.total_cmp(&b.friction))
+            .then(a.rolling.total_cmp(&b.rolling))
+    });
+    out
+}
+
+/// How the figures name points: by beta alone, or with the friction and the rolling friction
+/// where those differ between the points.
+#[derive(Clone, Copy)]
+struct Naming {
+    friction: bool,
+    rolling: bool,
+}
+
+impl Naming {
+    fn of(points: &[Point]) -> Naming {
+        let varies = |f: fn(&Point) -> f64| points.iter().any(|p| !same_level(f(p), f(&points[0])));
+        Naming {
+            friction: varies(|p| p.friction),
+            rolling: varies(|p| p.rolling),
+        }
+    }
+
+    /// ", friction = 0.3" and the like for what varies.
+    fn others(&self, p: &Point) -> String {
+        let mut s = String::new();
+        if self.friction {
+            let _ = write!(s, ", friction = {}", p.friction);
+        }
+        if self.rolling {
+            let _ = write!(s, ", rolling friction = {}", p.rolling);
+        }
+        s
+    }
+
+    fn label(&self, p: &Point) -> String {
+        format!("beta = {}{}", p.beta, self.others(p))
+    }
+
+    /// What one line of the figures is: "beta", or "beta and friction" and the like; with
+    /// `first` ("drop height") for the figures against beta.
+    fn line_words(&self, first: &str) -> String {
+        match (self.friction, self.rolling) {
+            (false, false) => first.to_string(),
+            (true, false) => format!("{first} and friction"),
+            (false, true) => format!("{first} and rolling friction"),
+            (true, true) => format!("{first}, friction and rolling friction"),
+        }
+    }
+}
+
 fn materials(rows: &[ResultRow]) -> Vec<String> {
     let mut m: Vec<String> = Vec::new();
     for r in rows {
@@ -165,7 +267,17 @@ pub fn make_figures(
     };
     for mat in materials(rows) {
         let rs: Vec<&ResultRow> = rows.iter().filter(|r| r.material == mat).collect();
+        let points = distinct_points(&rs);
+        let naming = Naming::of(&points);
         let betas = distinct(rs.iter().map(|r| r.beta));
+        // The lines of the figures against beta: one per drop height and (where they vary)
+        // friction and rolling friction, each through its points by beta.
+        let mut others: Vec<Point> = Vec::new();
+        for p in &points {
+            if !others.iter().any(|o| o.same_others(p)) {
+                others.push(*p);
+            }
+        }
         let heights = distinct(rs.iter().map(|r| r.h0_mm));
         let meas: Vec<BoxMark> = measured
             .iter()
@@ -177,27 +289,27 @@ pub fn make_figures(
                 y_high: m.h_f_mm + m.sd_mm,
             })
             .collect();
-        // One run per (beta, h0) for the figures of single drops: the first replicate.
-        let by = |b: f64, h: f64| {
+        // One run per (point, h0) for the figures of single drops: the first replicate.
+        let by = |b: Point, h: f64| {
             rs.iter()
-                .filter(|r| r.beta == b && r.h0_mm == h)
+                .filter(|r| b.holds(r) && r.h0_mm == h)
                 .min_by_key(|r| r.replicate)
                 .copied()
         };
-        // Every replicate of (beta, h0), for the h_f figures.
-        let runs = |b: f64, h: f64| -> Vec<f64> {
+        // Every replicate of (point, h0), for the h_f figures.
+        let runs = |b: Point, h: f64| -> Vec<f64> {
             rs.iter()
-                .filter(|r| r.beta == b && r.h0_mm == h)
+                .filter(|r| b.holds(r) && r.h0_mm == h)
                 .map(|r| r.h_f_mm)
                 .collect()
         };
-        let replicated = betas
+        let replicated = points
             .iter()
             .any(|&b| heights.iter().any(|&h| runs(b, h).len() > 1));
         // The h_f figures draw replicate means; with replicates, also mean ± SD bars and each
         // run as a faint point. `pairs` lists (series key, x) for the series in order.
-        let hf_mean = |b: f64, h: f64| Stats::of(runs(b, h));
-        let spread = |pairs: Vec<Vec<(f64, f64, f64)>>| -> Vec<Spread> {
+        let hf_mean = |b: Point, h: f64| Stats::of(runs(b, h));
+        let spread = |pairs: Vec<Vec<(Point, f64, f64)>>| -> Vec<Spread> {
             if !replicated {
                 return Vec::new();
             }
@@ -221,15 +333,24 @@ pub fn make_figures(
                 .collect()
         };
         let hf_spread_h0 = spread(
-            betas
+            points
                 .iter()
                 .map(|&b| heights.iter().map(|&h| (b, h, h)).collect())
                 .collect(),
         );
+        // (h0, the point whose friction and rolling friction the line has) per line against beta.
+        let lines: Vec<(f64, Point)> = heights
+            .iter()
+            .flat_map(|&h| others.iter().map(move |&o| (h, o)))
+            .collect();
+        let on_line = |o: Point| points.iter().filter(move |p| p.same_others(&o)).copied();
+        let line_label = |h: f64, o: &Point| format!("h0 = {h} mm{}", naming.others(o));
+        let per_point = naming.line_words("beta");
+        let per_line = naming.line_words("drop height");
         let hf_spread_beta = spread(
-            heights
+            lines
                 .iter()
-                .map(|&h| betas.iter().map(|&b| (b, h, b)).collect())
+                .map(|&(h, o)| on_line(o).map(|b| (b, h, b.beta)).collect())
                 .collect(),
         );
         let mean_label = if replicated {
@@ -255,10 +376,10 @@ pub fn make_figures(
             ""
         };
         // Figs. 10/12: h_f against h0, one line per beta.
-        let hf_per_beta: Vec<Series> = betas
+        let hf_per_beta: Vec<Series> = points
             .iter()
             .map(|&b| Series {
-                label: format!("beta = {b}"),
+                label: naming.label(&b),
                 points: heights
                     .iter()
                     .filter(|&&h| by(b, h).is_some())
@@ -285,7 +406,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Final height h_f of the {mat} sample after each drop (top-layer column rule: the mean top of the highest sphere of each one-diameter column), against the drop height h0, one line per beta{spread_words}{boxes_words}."
+                    "Final height h_f of the {mat} sample after each drop (top-layer column rule: the mean top of the highest sphere of each one-diameter column), against the drop height h0, one line per {per_point}{spread_words}{boxes_words}."
                 ),
                 look_for: "h_f rising with beta at the low drop heights (the paper's conclusion 2), the lines of the betas closing up at the greatest heights (conclusion 3), and h_f first rising with h0, then falling slightly (conclusion 4). With measurements: the betas whose line passes through every box.".into(),
                 paper: "Figs. 10 and 12",
@@ -293,27 +414,25 @@ pub fn make_figures(
         )?;
         // Fig. 13: h_f against beta, one line per h0.
         let per_h0 = |val: fn(&ResultRow) -> f64| -> Vec<Series> {
-            heights
+            lines
                 .iter()
-                .map(|&h| Series {
-                    label: format!("h0 = {h} mm"),
-                    points: betas
-                        .iter()
-                        .filter_map(|&b| by(b, h).map(|r| (b, val(r))))
+                .map(|&(h, o)| Series {
+                    label: line_label(h, &o),
+                    points: on_line(o)
+                        .filter_map(|b| by(b, h).map(|r| (b.beta, val(r))))
                         .collect(),
                 })
                 .collect()
         };
         let log_beta = betas.iter().all(|&b| b > 0.0) && betas.len() > 1;
         let beta_scale = if log_beta { "log" } else { "linear" };
-        let hf_per_h0: Vec<Series> = heights
+        let hf_per_h0: Vec<Series> = lines
             .iter()
-            .map(|&h| Series {
-                label: format!("h0 = {h} mm"),
-                points: betas
-                    .iter()
-                    .filter(|&&b| by(b, h).is_some())
-                    .map(|&b| (b, hf_mean(b, h).mean))
+            .map(|&(h, o)| Series {
+                label: line_label(h, &o),
+                points: on_line(o)
+                    .filter(|&b| by(b, h).is_some())
+                    .map(|b| (b.beta, hf_mean(b, h).mean))
                     .collect(),
             })
             .collect();
@@ -331,7 +450,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Final height h_f of the {mat} sample against beta ({beta_scale} axis), one line per drop height{spread_words}."
+                    "Final height h_f of the {mat} sample against beta ({beta_scale} axis), one line per {per_line}{spread_words}."
                 ),
                 look_for: "Steep lines at the low drop heights (h_f grows with beta: the more damped sample packs more loosely) against flat ones at the greatest heights (conclusions 2 and 3).".into(),
                 paper: "Fig. 13",
@@ -351,7 +470,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Gravitational potential energy (above the floor) of the {mat} spheres at the moment the first one touches the floor, against beta, one line per drop height{first_words}."
+                    "Gravitational potential energy (above the floor) of the {mat} spheres at the moment the first one touches the floor, against beta, one line per {per_line}{first_words}."
                 ),
                 look_for: "It grows with beta: the paper's damping slows the spheres still in contact during the fall, so the sample arrives spread out, its upper spheres still high (conclusion 5).".into(),
                 paper: "Fig. 18",
@@ -370,7 +489,7 @@ pub fn make_figures(
             },
             Words {
                 shows: format!(
-                    "Kinetic energy (translation + rotation) of the {mat} spheres at the first floor contact, against beta, one line per drop height{first_words}."
+                    "Kinetic energy (translation + rotation) of the {mat} spheres at the first floor contact, against beta, one line per {per_line}{first_words}."
                 ),
                 look_for: "It falls as beta rises (conclusion 5): the energy the paper's damping takes from the falling spheres before any impact.".into(),
                 paper: "Fig. 19",
@@ -378,14 +497,14 @@ pub fn make_figures(
         )?;
         // Per drop height: time series per beta (Figs. 14-16, 20-21) and Fig. 17.
         for &h in &heights {
-            let cases: Vec<&ResultRow> = betas.iter().filter_map(|&b| by(b, h)).collect();
+            let cases: Vec<&ResultRow> = points.iter().filter_map(|&b| by(b, h)).collect();
             let contact = contact_lines(&cases);
             let mut energy: [Vec<Series>; 3] = Default::default();
             let mut coord = Vec::new();
             let mut disp = Vec::new();
             for r in &cases {
                 let case = dir.join("cases").join(&r.test);
-                let label = format!("beta = {}", r.beta);
+                let label = naming.label(&Point::of(r));
                 let c = read_columns(
                     &case.join("series.csv"),
                     &[
@@ -471,7 +590,7 @@ pub fn make_figures(
                     },
                     Words {
                         shows: format!(
-                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per beta{first_words}; dashed: the first floor contact."
+                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per {per_point}{first_words}; dashed: the first floor contact."
                         ),
                         look_for: look.to_string(),
                         paper: fig,
@@ -492,7 +611,7 @@ pub fn make_figures(
                 },
                 Words {
                     shows: format!(
-                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per beta{first_words}; dashed: the first floor contact."
+                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per {per_point}{first_words}; dashed: the first floor contact."
                     ),
                     look_for: "A fast fall right after the release (the released contacts push the spheres apart), a fast rise on impact, then a slow creep up while the sample settles (conclusion 6).".into(),
                     paper: "Figs. 20 and 21",
@@ -513,7 +632,7 @@ pub fn make_figures(
                     },
                     Words {
                         shows: format!(
-                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per beta{first_words}."
+                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per {per_point}{first_words}."
                         ),
                         look_for: "The height span of the falling sample grows with beta (conclusion 5): damped spheres in contact fall slower than free ones.".into(),
                         paper: "Fig. 17",
@@ -730,13 +849,29 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
     let Some(sw) = sw else {
         return "<p>No sweep.toml in this folder: the parameters of the drops are in each case's summary.json.</p>\n".into();
     };
+    // With `frictions` (or `rolling_frictions`) a case number is a design point, not a beta.
+    let points = sw.frictions.is_some() || sw.rolling_frictions.is_some();
     let numbers = sw
         .betas
         .iter()
         .enumerate()
-        .map(|(k, b)| format!("{} = {b}", k + 1))
+        .map(|(k, b)| {
+            let (f, r) = sw.point(k);
+            let mut s = format!("{} = ", k + 1);
+            if points {
+                s += "beta ";
+            }
+            let _ = write!(s, "{b}");
+            if let Some(f) = f {
+                let _ = write!(s, ", friction {f}");
+            }
+            if let Some(r) = r {
+                let _ = write!(s, ", rolling friction {r}");
+            }
+            s
+        })
         .collect::<Vec<_>>()
-        .join(", ");
+        .join(if points { "; " } else { ", " });
     let letters = sw
         .h0_mm
         .iter()
@@ -751,7 +886,14 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
             "damping model of the drops",
             esc(sw.damping.as_deref().unwrap_or("each sample's scenario")),
         ),
-        ("betas (case number)", esc(&numbers)),
+        (
+            if points {
+                "design points (case number)"
+            } else {
+                "betas (case number)"
+            },
+            esc(&numbers),
+        ),
         ("drop heights h0 (case letter)", esc(&letters)),
         (
             "case names",
@@ -906,7 +1048,7 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>grainfall sweep {t}</title>\n<style>\nbody{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}}\ntable{{border-collapse:collapse;margin:0.5em 0}}\ntd,th{{border:1px solid #bbb;padding:2px 6px}}\ntable.results td{{text-align:right}}\ntable.results td:nth-child(-n+3),table.results td:nth-child(14){{text-align:left}}\ntable.kv th{{text-align:left;background:#f3f3f3;font-weight:normal}}\nimg{{max-width:100%;border:1px solid #ddd}}\nfigure{{margin:1.5em 0}}\nfigcaption{{max-width:60em}}\n</style>\n</head>\n<body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, made with grainfall {}. Final heights h_f by the top-layer column rule (the mean top of the highest sphere of each one-diameter column) and by the experiments' surface rule ((highest + lowest top) / 2); energies in J; times in real-equivalent seconds since the release (simulated time over the square root of the mass scaling).</p>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>grainfall sweep {t}</title>\n<style>\nbody{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}}\ntable{{border-collapse:collapse;margin:0.5em 0}}\ntd,th{{border:1px solid #bbb;padding:2px 6px}}\ntable.results td{{text-align:right}}\ntable.results td:nth-child(-n+3),table.results td:nth-child(15){{text-align:left}}\ndiv.wide{{overflow-x:auto}}\ntable.kv th{{text-align:left;background:#f3f3f3;font-weight:normal}}\nimg{{max-width:100%;border:1px solid #ddd}}\nfigure{{margin:1.5em 0}}\nfigcaption{{max-width:60em}}\n</style>\n</head>\n<body>\n<h1>grainfall sweep: {t}</h1>\n<p>{} finished drops, made with grainfall {}. Final heights h_f by the top-layer column rule (the mean top of the highest sphere of each one-diameter column) and by the experiments' surface rule ((highest + lowest top) / 2); energies in J; times in real-equivalent seconds since the release (simulated time over the square root of the mass scaling).</p>\n",
         rows.len(),
         env!("CARGO_PKG_VERSION"),
         t = esc(&title)
@@ -938,6 +1080,7 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
     let col = |f: fn(&ResultRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
     let d_beta = exact_decimals(&col(|r| r.beta));
     let d_h0 = exact_decimals(&col(|r| r.h0_mm));
+    let d_friction = exact_decimals(&col(|r| r.friction));
     let energy_cols = [
         col(|r| r.max_kinetic_j),
         col(|r| r.kinetic_at_first_contact_j),
@@ -947,16 +1090,17 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
         .iter()
         .map(|c| significant_decimals(c, 3))
         .collect();
-    h += "<h2 id=\"results\">Results</h2>\n<table class=\"results\">\n<tr><th>test</th><th>material</th><th>damping</th><th>spheres</th><th>beta</th><th>h0 (mm)</th><th>h_f, column rule (mm)</th><th>h_f, surface rule (mm)</th><th>packing fraction</th><th>first floor contact (s)</th><th>kinetic at first contact (J)</th><th>potential at first contact (J)</th><th>peak kinetic (J)</th><th>reached equilibrium</th><th>steps</th><th>wall clock (s)</th></tr>\n";
+    h += "<h2 id=\"results\">Results</h2>\n<div class=\"wide\"><table class=\"results\">\n<tr><th>test</th><th>material</th><th>damping</th><th>spheres</th><th>beta</th><th>friction</th><th>h0 (mm)</th><th>h_f, column rule (mm)</th><th>h_f, surface rule (mm)</th><th>packing fraction</th><th>first floor contact (s)</th><th>kinetic at first contact (J)</th><th>potential at first contact (J)</th><th>peak kinetic (J)</th><th>reached equilibrium</th><th>steps</th><th>wall clock (s)</th></tr>\n";
     for r in &rows {
         let _ = writeln!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&r.test),
             esc(&r.material),
             esc(&r.damping),
             r.particles,
             fixed(r.beta, d_beta),
+            fixed(r.friction, d_friction),
             fixed(r.h0_mm, d_h0),
             fixed(r.h_f_mm, 2),
             fixed(r.h_f_surface_mm, 2),
@@ -970,7 +1114,7 @@ pub fn report_cmd(a: ReportArgs) -> Result<()> {
             fixed(r.wall_clock_s, 0)
         );
     }
-    h += "</table>\n<p>Reached equilibrium: the unbalanced force ratio fell below the target after the first floor contact with the kinetic energy below its fraction of the peak; “no” marks a drop stopped at its time limit, whose h_f is that of a sample not yet at rest.</p>\n";
+    h += "</table></div>\n<p>Reached equilibrium: the unbalanced force ratio fell below the target after the first floor contact with the kinetic energy below its fraction of the peak; “no” marks a drop stopped at its time limit, whose h_f is that of a sample not yet at rest.</p>\n";
 
     if let Some(cal) = cal {
         let v: serde_json::Value = serde_json::from_str(

@@ -50,6 +50,56 @@ pub struct SweepArgs {
     lock_stale_s: Option<f64>,
 }
 
+/// Fills in the friction and rolling friction of rows whose summary.json did not record them
+/// (versions before they were): the sweep case's own where it sets one (`frictions`), else
+/// that of another case of the same sample without one (they all drop at the sample
+/// scenario's), so that runs of one point from before and after are still replicates.
+fn fill_frictions(rows: &mut [ResultRow], sw: &SweepFile) {
+    let cases: std::collections::HashMap<String, SweepCase> = sw
+        .cases()
+        .into_iter()
+        .map(|c| (c.name.clone(), c))
+        .collect();
+    for r in rows.iter_mut() {
+        if let Some(c) = cases.get(&r.test) {
+            if r.friction.is_nan() {
+                r.friction = c.friction.unwrap_or(f64::NAN);
+            }
+            if r.rolling_friction.is_nan() {
+                r.rolling_friction = c.rolling_friction.unwrap_or(f64::NAN);
+            }
+        }
+    }
+    // Per sample, the recorded values of its cases without a sweep's own.
+    let own = |r: &ResultRow, rolling: bool| -> Option<(usize, f64)> {
+        let c = cases.get(&r.test)?;
+        let (set, v) = if rolling {
+            (c.rolling_friction, r.rolling_friction)
+        } else {
+            (c.friction, r.friction)
+        };
+        (set.is_none() && !v.is_nan()).then_some((c.sample, v))
+    };
+    for rolling in [false, true] {
+        let known: Vec<(usize, f64)> = rows.iter().filter_map(|r| own(r, rolling)).collect();
+        for r in rows.iter_mut() {
+            let Some(c) = cases.get(&r.test) else {
+                continue;
+            };
+            let v = if rolling {
+                &mut r.rolling_friction
+            } else {
+                &mut r.friction
+            };
+            if v.is_nan() {
+                if let Some(&(_, k)) = known.iter().find(|(s, _)| *s == c.sample) {
+                    *v = k;
+                }
+            }
+        }
+    }
+}
+
 /// `grainfall collect`.
 #[derive(Args, Debug)]
 pub struct CollectArgs {
@@ -810,6 +860,9 @@ pub fn collect(dir: &Path, sw: Option<&SweepFile>) -> Result<Vec<ResultRow>> {
     let mut rows = Vec::new();
     for n in &names {
         rows.push(read_summary(&cases.join(n).join("summary.json"))?);
+    }
+    if let Some(sw) = sw {
+        fill_frictions(&mut rows, sw);
     }
     write_results(&dir.join("results.csv"), &rows)?;
     write_summary(&dir.join("summary.csv"), &summarize(&rows))?;

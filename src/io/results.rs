@@ -70,6 +70,13 @@ pub struct ResultRow {
     /// (case `TA3b`), 2 for the second (`TA3b.r2`), ...
     #[serde(default, deserialize_with = "replicate")]
     pub replicate: usize,
+    /// Sphere friction coefficient of the drop (NaN: not recorded, as in files of earlier
+    /// versions).
+    #[serde(default = "nan", with = "table::num")]
+    pub friction: f64,
+    /// Rolling friction coefficient of the drop (NaN: not recorded).
+    #[serde(default = "nan", with = "table::num")]
+    pub rolling_friction: f64,
 }
 
 // Readers of the results.csv fields that are not plain numbers; each error names the text.
@@ -157,6 +164,8 @@ impl ResultRow {
             particles: s.particles,
             first_floor_contact_real_s: nan(s.first_floor_contact_real_s),
             reached_target: s.reached_target,
+            friction: nan(s.friction),
+            rolling_friction: nan(s.rolling_friction),
             test: s.test,
         })
     }
@@ -200,13 +209,18 @@ impl Stats {
     }
 }
 
-/// The replicates of one (material, beta, h0): a row of `summary.csv`.
+/// The replicates of one (material, beta, friction, rolling friction, h0): a row of
+/// `summary.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SummaryRow {
     /// Material name.
     pub material: String,
     /// Damping ratio.
     pub beta: f64,
+    /// Sphere friction coefficient (NaN: not recorded).
+    pub friction: f64,
+    /// Rolling friction coefficient (NaN: not recorded).
+    pub rolling_friction: f64,
     /// Drop height, mm.
     pub h0_mm: f64,
     /// Runs (replicates) summarised.
@@ -219,31 +233,46 @@ pub struct SummaryRow {
     pub packing_fraction: Stats,
 }
 
-/// One row per (material, beta, h0) of `rows`, in the order they first appear.
+/// Equal, or both not recorded (NaN).
+fn same_level(a: f64, b: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan())
+}
+
+impl ResultRow {
+    /// Whether `other` is a replicate of this run: the same material, beta, friction, rolling
+    /// friction and drop height (a sweep with `frictions` drops one beta at several frictions,
+    /// which are not replicates).
+    pub fn same_point(&self, other: &ResultRow) -> bool {
+        self.material == other.material
+            && same_level(self.beta, other.beta)
+            && same_level(self.friction, other.friction)
+            && same_level(self.rolling_friction, other.rolling_friction)
+            && same_level(self.h0_mm, other.h0_mm)
+    }
+}
+
+/// One row per (material, beta, friction, rolling friction, h0) of `rows`, in the order they
+/// first appear.
 pub fn summarize(rows: &[ResultRow]) -> Vec<SummaryRow> {
-    let mut keys: Vec<(String, f64, f64)> = Vec::new();
+    let mut keys: Vec<&ResultRow> = Vec::new();
     for r in rows {
-        if !keys
-            .iter()
-            .any(|k| k.0 == r.material && k.1 == r.beta && k.2 == r.h0_mm)
-        {
-            keys.push((r.material.clone(), r.beta, r.h0_mm));
+        if !keys.iter().any(|k| k.same_point(r)) {
+            keys.push(r);
         }
     }
     keys.into_iter()
-        .map(|(material, beta, h0_mm)| {
-            let g: Vec<&ResultRow> = rows
-                .iter()
-                .filter(|r| r.material == material && r.beta == beta && r.h0_mm == h0_mm)
-                .collect();
+        .map(|k| {
+            let g: Vec<&ResultRow> = rows.iter().filter(|r| k.same_point(r)).collect();
             SummaryRow {
                 n: g.len(),
                 h_f_mm: Stats::of(g.iter().map(|r| r.h_f_mm)),
                 h_f_surface_mm: Stats::of(g.iter().map(|r| r.h_f_surface_mm)),
                 packing_fraction: Stats::of(g.iter().map(|r| r.packing_fraction)),
-                material,
-                beta,
-                h0_mm,
+                material: k.material.clone(),
+                beta: k.beta,
+                friction: k.friction,
+                rolling_friction: k.rolling_friction,
+                h0_mm: k.h0_mm,
             }
         })
         .collect()
@@ -284,6 +313,10 @@ struct SummaryLine {
     packing_fraction_min: f64,
     #[serde(with = "table::num")]
     packing_fraction_max: f64,
+    #[serde(default = "nan", with = "table::num")]
+    friction: f64,
+    #[serde(default = "nan", with = "table::num")]
+    rolling_friction: f64,
 }
 
 impl From<&SummaryRow> for SummaryLine {
@@ -306,6 +339,8 @@ impl From<&SummaryRow> for SummaryLine {
             packing_fraction_sd: p.sd,
             packing_fraction_min: p.min,
             packing_fraction_max: p.max,
+            friction: r.friction,
+            rolling_friction: r.rolling_friction,
         }
     }
 }
@@ -548,6 +583,8 @@ mod tests {
             reached_target: true,
             seed: None,
             replicate: 1,
+            friction: f64::NAN,
+            rolling_friction: f64::NAN,
         };
         // The three seeds at beta 0.002 quoted in issue 14: SD 0.47 mm.
         let rows = [
@@ -594,6 +631,12 @@ mod tests {
             reached_target: !k.is_multiple_of(3),
             seed: (k % 2 == 1).then_some(k),
             replicate: 2,
+            friction: if k.is_multiple_of(2) {
+                f64::NAN
+            } else {
+                0.1 * x
+            },
+            rolling_friction: f64::NAN,
         }
     }
 
@@ -607,7 +650,7 @@ mod tests {
             }
         };
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.test,
             r.material,
             f(r.beta),
@@ -625,7 +668,9 @@ mod tests {
             f(r.first_floor_contact_real_s),
             r.reached_target,
             r.seed.map(|s| s.to_string()).unwrap_or_default(),
-            r.replicate
+            r.replicate,
+            f(r.friction),
+            f(r.rolling_friction)
         )
     }
 
@@ -642,6 +687,8 @@ mod tests {
                 r.kinetic_at_first_contact_j,
                 r.wall_clock_s,
                 r.first_floor_contact_real_s,
+                r.friction,
+                r.rolling_friction,
             ]
             .map(f64::to_bits)
         };
@@ -668,8 +715,9 @@ mod tests {
         let path = dir.join("results.csv");
         write_results(&path, &rows).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
-        // The header of the versions before, and each line as they wrote it.
-        let old_header = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target,seed,replicate";
+        // The header of the versions before with the friction columns appended, and each
+        // line as they wrote it.
+        let old_header = "test,material,beta,h0_mm,h_f_mm,h_f_surface_mm,packing_fraction,max_kinetic_j,potential_at_first_contact_j,kinetic_at_first_contact_j,steps,wall_clock_s,damping,particles,first_floor_contact_real_s,reached_target,seed,replicate,friction,rolling_friction";
         let want: String = std::iter::once(old_header.to_string())
             .chain(rows.iter().map(old_line))
             .map(|l| l + "\n")
@@ -694,6 +742,21 @@ mod tests {
         assert_eq!((r.replicate, r.seed, r.reached_target), (3, None, true));
         assert_eq!((r.steps, r.particles, r.damping.as_str()), (1200, 0, ""));
         assert!(r.h_f_surface_mm.is_nan() && r.first_floor_contact_real_s.is_nan());
+        assert!(r.friction.is_nan() && r.rolling_friction.is_nan());
+    }
+
+    #[test]
+    fn a_beta_at_several_frictions_is_several_points_not_replicates() {
+        let mut rows: Vec<ResultRow> = (0..4).map(awkward).collect();
+        for (k, r) in rows.iter_mut().enumerate() {
+            r.beta = 0.002;
+            r.friction = [0.1, 0.3, 0.1, f64::NAN][k];
+        }
+        let s = summarize(&rows);
+        let n: Vec<(f64, usize)> = s.iter().map(|r| (r.friction, r.n)).collect();
+        assert_eq!(n.len(), 3, "{n:?}");
+        assert_eq!((n[0], n[1]), ((0.1, 2), (0.3, 1)));
+        assert!(n[2].0.is_nan() && n[2].1 == 1, "{n:?}");
     }
 
     #[test]
@@ -741,6 +804,7 @@ mod tests {
     fn summary_csv_keeps_its_columns_and_text() {
         let mut rows: Vec<ResultRow> = (0..4).map(awkward).collect();
         rows[3].beta = rows[0].beta;
+        rows[3].friction = rows[0].friction;
         let s = summarize(&rows);
         let dir = std::env::temp_dir().join(format!("grainfall-summary-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -765,17 +829,19 @@ mod tests {
                 f(s.max)
             )
         };
-        let mut want = String::from("material,beta,h0_mm,n,h_f_mean_mm,h_f_sd_mm,h_f_min_mm,h_f_max_mm,h_f_surface_mean_mm,h_f_surface_sd_mm,h_f_surface_min_mm,h_f_surface_max_mm,packing_fraction_mean,packing_fraction_sd,packing_fraction_min,packing_fraction_max\n");
+        let mut want = String::from("material,beta,h0_mm,n,h_f_mean_mm,h_f_sd_mm,h_f_min_mm,h_f_max_mm,h_f_surface_mean_mm,h_f_surface_sd_mm,h_f_surface_min_mm,h_f_surface_max_mm,packing_fraction_mean,packing_fraction_sd,packing_fraction_min,packing_fraction_max,friction,rolling_friction\n");
         for r in &s {
             want += &format!(
-                "{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{}\n",
                 r.material,
                 r.beta,
                 r.h0_mm,
                 r.n,
                 st(&r.h_f_mm),
                 st(&r.h_f_surface_mm),
-                st(&r.packing_fraction)
+                st(&r.packing_fraction),
+                f(r.friction),
+                f(r.rolling_friction)
             );
         }
         assert_eq!(s.len(), 3);

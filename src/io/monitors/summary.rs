@@ -30,6 +30,14 @@ pub struct DropSummary {
     /// Drop height, mm.
     #[serde(deserialize_with = "nullable::f64")]
     pub h0_mm: f64,
+    /// Sphere friction coefficient of the drop (its first material's; a mixture's others are
+    /// in its scenario). None in files of versions that did not record it.
+    #[serde(default)]
+    pub friction: Option<f64>,
+    /// Rolling friction coefficient of the drop (its first material's; it acts only with a
+    /// rolling resistance model). None in files of versions that did not record it.
+    #[serde(default)]
+    pub rolling_friction: Option<f64>,
     /// Number of spheres.
     pub particles: usize,
     /// Final height by the column rule, mm.
@@ -120,6 +128,8 @@ impl DropSummary {
             damping: r.damping,
             beta: r.beta,
             h0_mm: r.h0_mm,
+            friction: sim.materials.first().map(|m| m.friction),
+            rolling_friction: sim.materials.first().map(|m| m.rolling_friction),
             particles: r.particles,
             h_f_mm: r.h_f_mm,
             h_f_surface_mm: r.h_f_surface_mm,
