@@ -1,14 +1,16 @@
 //! The posterior of `calibrate --params beta,friction` on drops made by grainfall itself.
 //!
-//! - **Coverage**: a committed table of real drops (tests/data/coverage/: 150 spheres, a 5 × 5
-//!   grid of beta and friction, three heights, three packings; scripts/coverage_table.sh)
-//!   stands in for the sweep, so CI runs the posterior machinery on real h_f without dropping
-//!   anything; 30 more packings, each dropped at one grid point (truths.csv;
-//!   scripts/coverage_truths.sh), are the measured samples. Each data set holds its grid point
-//!   out: the measured values are its sample's drops plus a known noise, and the posterior
-//!   comes from the other 24 points' drops. The 68% and 95% regions must cover the truth at
-//!   their rates (binomial bounds), and the posterior must narrow as heights and the packing
-//!   fraction are added.
+//! - **Coverage**: committed real drops (tests/data/coverage/: 150 spheres) stand in for the
+//!   sweeps, so CI runs the posterior machinery on real h_f without dropping anything. 30
+//!   packings, each dropped at one point of a 5 × 5 grid of beta and friction from three
+//!   heights (truths.csv; scripts/coverage_truths.sh), are the measured samples: each data
+//!   set's measured values are its sample's drops plus a known noise. Each data set's design
+//!   is a 3 × 3 grid dropped on two packings of its own (fresh/; scripts/coverage_fresh.sh),
+//!   so the 30 are independent; the 68% and 95% regions must cover the truth at their rates
+//!   (binomial bounds).
+//! - **Narrowing**: on a 5 × 5 table on three packings (results.csv; scripts/coverage_table.sh),
+//!   each data set holding its grid point out, the posterior must narrow as heights and the
+//!   packing fraction are added.
 //! - **Surrogate**: on the demo's 52 drops (docs/calibration/demo/), the surface chosen by
 //!   held-back error misses the held-back drops less than the full quadratic did.
 //! - **Plain grids**: how many drops a plain beta × friction × packings grid needs for the
@@ -27,6 +29,10 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use std::path::Path;
 
 const DIR: &str = "tests/data/coverage";
+const FRESH: &str = "tests/data/coverage/fresh";
+/// The table's grid: beta (factors of 2) and friction.
+const BETAS: [f64; 5] = [0.0005, 0.001, 0.002, 0.004, 0.008];
+const FRICTIONS: [f64; 5] = [0.1, 0.2, 0.3, 0.4, 0.5];
 /// The table's drop heights, mm.
 const HEIGHTS: [f64; 3] = [15.0, 40.0, 80.0];
 /// The known measurement noise: SD of h_f, mm, and of the packing fraction.
@@ -113,7 +119,6 @@ type Drops = Vec<(f64, f64, f64)>;
 fn truths() -> Vec<(usize, Drops)> {
     let rows = read_results(&Path::new(DIR).join("truths.csv")).unwrap();
     assert_eq!(rows.len(), 30 * HEIGHTS.len(), "the truths are incomplete");
-    let betas = [0.0005, 0.001, 0.002, 0.004, 0.008];
     (0..30)
         .map(|k| {
             let point = 7 * k % 25;
@@ -121,7 +126,7 @@ fn truths() -> Vec<(usize, Drops)> {
                 .iter()
                 .filter(|r| r.test.starts_with(&format!("R{k}P")))
                 .map(|r| {
-                    assert_eq!(r.beta, betas[point / 5], "{}", r.test);
+                    assert_eq!(r.beta, BETAS[point / 5], "{}", r.test);
                     (r.h0_mm, r.h_f_mm, r.packing_fraction)
                 })
                 .collect();
@@ -141,23 +146,18 @@ struct DataSet {
 }
 
 /// Every data set: the k-th measured sample (a packing of its own) at its grid point plus
-/// noise from its own seed, against the other 24 points' drops on the table's packings. The
-/// measured sample is one packing, as a user's is: its SD is the noise and the scatter between
-/// packings (estimated from the design's replicates) combined, as
-/// docs/calibration/demo/measured.csv's is.
-fn data_sets() -> Vec<DataSet> {
-    let table = table();
+/// noise from its own seed, against the design `design_of(k, truth)`. The measured sample is
+/// one packing, as a user's is: its SD is the noise and the scatter between packings
+/// (estimated from the design's replicates) combined, as docs/calibration/demo/measured.csv's
+/// is.
+fn data_sets_with(design_of: impl Fn(usize, &[f64]) -> Vec<Run>) -> Vec<DataSet> {
     truths()
         .into_iter()
         .enumerate()
         .map(|(k, (point, drops))| {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(2900 + k as u64);
-            let truth = table[point * HEIGHTS.len()].1.params.clone();
-            let design: Vec<Run> = table
-                .iter()
-                .filter(|(_, r)| !same_point(&r.params, &truth))
-                .map(|(_, r)| r.clone())
-                .collect();
+            let truth = vec![BETAS[point / 5], FRICTIONS[point % 5]];
+            let design = design_of(k, &truth);
             let at = |h0: f64| *drops.iter().find(|d| d.0 == h0).unwrap();
             let mut targets: Vec<Target> = HEIGHTS
                 .iter()
@@ -185,63 +185,57 @@ fn data_sets() -> Vec<DataSet> {
         .collect()
 }
 
+/// The data sets on the table: each holds its grid point out and takes the other 24 points'
+/// drops on the table's three packings, so all 30 share those packings.
+fn data_sets() -> Vec<DataSet> {
+    let table = table();
+    data_sets_with(|_, truth| {
+        table
+            .iter()
+            .filter(|(_, r)| !same_point(&r.params, truth))
+            .map(|(_, r)| r.clone())
+            .collect()
+    })
+}
+
+/// The fresh designs (tests/data/coverage/fresh/: a 3 × 3 grid, beta 0.0005, 0.002, 0.008 by
+/// friction 0.1, 0.3, 0.5, from the three heights on 60 packings; scripts/coverage_fresh.sh):
+/// data set k takes the drops of replicates 2k + 1 and 2k + 2, two packings no other data set
+/// uses, so the 30 data sets are independent draws.
+fn fresh_data_sets() -> Vec<DataSet> {
+    let sweep = SweepFile::from_file(&Path::new(FRESH).join("sweep.toml")).unwrap();
+    let rows = read_results(&Path::new(FRESH).join("results.csv")).unwrap();
+    assert_eq!(
+        rows.len(),
+        9 * HEIGHTS.len() * 60,
+        "the fresh designs are incomplete"
+    );
+    let runs = runs_from_sweep(&priors(), &sweep, &rows).unwrap();
+    assert_eq!(runs.len(), rows.len());
+    data_sets_with(|k, _| {
+        runs.iter()
+            .filter(|r| r.packing == 2 * k + 1 || r.packing == 2 * k + 2)
+            .cloned()
+            .collect()
+    })
+}
+
 fn solve(set: &DataSet, targets: &[Target]) -> Posterior {
     posterior(&priors(), targets, &set.design).unwrap()
 }
 
-/// Per height: the measured samples' mean deviation from the table's three packings at their
-/// grid point, the SD of that deviation over the 30 samples, and the SD between the table's
-/// packings (pooled): for a correct likelihood the deviation's SD is the table's times
-/// sqrt(1 + 1/3) and its mean is within that over sqrt(30).
-fn measured_against_table() -> Vec<(f64, f64, f64, f64)> {
-    let table = table();
-    let truths = truths();
-    let runs: Vec<Run> = table.iter().map(|(_, r)| r.clone()).collect();
-    HEIGHTS
-        .iter()
-        .map(|&h0| {
-            let dev: Vec<f64> = truths
-                .iter()
-                .map(|(point, drops)| {
-                    let truth = &table[point * HEIGHTS.len()].1.params;
-                    let at: Vec<f64> = table
-                        .iter()
-                        .filter(|(_, r)| r.h0_mm == h0 && same_point(&r.params, truth))
-                        .map(|(_, r)| r.h_f_mm)
-                        .collect();
-                    let mean = at.iter().sum::<f64>() / at.len() as f64;
-                    drops.iter().find(|d| d.0 == h0).unwrap().1 - mean
-                })
-                .collect();
-            let m = dev.iter().sum::<f64>() / dev.len() as f64;
-            let sd =
-                (dev.iter().map(|d| (d - m).powi(2)).sum::<f64>() / (dev.len() - 1) as f64).sqrt();
-            (h0, m, sd, pooled_sd(&runs, Observable::HF, h0))
-        })
-        .collect()
-}
-
-/// Fails on the committed drops at 68% (12 and 26 of 30 against 14–27 and 25–30; 8 and 19
-/// before the likelihood carried the correlation between measured values and the Student-t of
-/// the estimated scatter), and is ignored so that CI stays green until it is resolved: every
-/// data set shares the design's three packings, which sit 0.24–0.31 mm above the 30 measured
-/// samples' mean while agreeing closely with each other (their deviations shared by every
-/// point are 0.01–0.27 mm), so the likelihood built from them underrates the offset they all
-/// share, and the data sets are not independent draws of the coverage either
-/// (docs/validation.md, "Coverage on real drops").
+/// The 68% and 95% regions over 30 independent data sets, each measured on a packing of its
+/// own and calibrated on a design of two packings of its own (the fresh designs), hold the
+/// truth at their rates: within two-sided 99% binomial bounds. On the table's design, which all
+/// 30 share, the count is conditional on its three packings and missed the 68% bound (12 of
+/// 30; docs/validation.md, "Coverage on real drops").
 #[test]
-#[ignore = "fails: the 68% region holds the truth in 12 of 30 on real drops (bound 14; docs/validation.md)"]
-fn on_real_drops_the_credible_regions_cover_the_truth_at_their_rates() {
-    for (h0, m, sd, table_sd) in measured_against_table() {
-        eprintln!(
-            "h0 {h0} mm: measured minus the table's mean {m:+.3} mm, SD {sd:.3} mm (expected {:.3} from the table's scatter {table_sd:.3})",
-            table_sd * (4.0f64 / 3.0).sqrt()
-        );
-    }
-    let sets = data_sets();
+fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_at_their_rates() {
+    let sets = fresh_data_sets();
     let n = sets.len();
     let (mut hits68, mut hits95) = (0, 0);
     let mut sd_unit = [0.0; 2];
+    let mut z2 = Vec::new();
     for set in &sets {
         let post = solve(set, &set.targets);
         hits68 += post.region_contains(&set.truth, 0.6827) as usize;
@@ -249,12 +243,22 @@ fn on_real_drops_the_credible_regions_cover_the_truth_at_their_rates() {
         for (s, m) in sd_unit.iter_mut().zip(&post.unit_mean_sd) {
             *s += m.1 / n as f64;
         }
+        // The truth's distance from the posterior mean in posterior SDs, per parameter, for the
+        // log: a calibrated posterior gives a mean square near 1.
+        z2.push(
+            post.marginals
+                .iter()
+                .zip(&set.truth)
+                .map(|(m, t)| ((t - m.mean) / m.sd).powi(2))
+                .collect::<Vec<f64>>(),
+        );
     }
+    let ms = [0, 1].map(|p| z2.iter().map(|z| z[p]).sum::<f64>() / n as f64);
     let (lo68, hi68) = common::bounds99(n, 0.6827);
     let (lo95, hi95) = common::bounds99(n, 0.95);
     eprintln!(
-        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); mean posterior SD in the box's units: beta {:.3}, friction {:.3}",
-        sd_unit[0], sd_unit[1]
+        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); mean posterior SD in the box's units: beta {:.3}, friction {:.3}; mean square of (truth - mean) / SD: beta {:.2}, friction {:.2}",
+        sd_unit[0], sd_unit[1], ms[0], ms[1]
     );
     assert!(
         (lo68..=hi68).contains(&hits68),

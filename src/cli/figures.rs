@@ -5,7 +5,7 @@ use super::sweep::collect;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use grainfall::io::plot::{self, BoxMark, Plot, RefLine, Series, Spread, Style};
-use grainfall::io::results::{read_columns, read_measured, Measured, ResultRow, Stats};
+use grainfall::io::results::{read_columns, read_measured, same_level, Measured, ResultRow, Stats};
 use grainfall::io::sweep::SweepFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -72,10 +72,6 @@ struct Point {
     beta: f64,
     friction: f64,
     rolling: f64,
-}
-
-fn same_level(a: f64, b: f64) -> bool {
-    a == b || (a.is_nan() && b.is_nan())
 }
 
 impl Point {

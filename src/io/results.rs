@@ -233,8 +233,8 @@ pub struct SummaryRow {
     pub packing_fraction: Stats,
 }
 
-/// Equal, or both not recorded (NaN).
-fn same_level(a: f64, b: f64) -> bool {
+/// Equal, or both not recorded (NaN): the same level of a sweep's parameter.
+pub fn same_level(a: f64, b: f64) -> bool {
     a == b || (a.is_nan() && b.is_nan())
 }
 
