@@ -236,10 +236,17 @@ fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_
     let (mut hits68, mut hits95) = (0, 0);
     let mut sd_unit = [0.0; 2];
     let mut z2 = Vec::new();
+    let mut marginal68 = [0usize; 2];
     for set in &sets {
         let post = solve(set, &set.targets);
         hits68 += post.region_contains(&set.truth, 0.6827) as usize;
         hits95 += post.region_contains(&set.truth, 0.95) as usize;
+        for (h, (m, t)) in marginal68
+            .iter_mut()
+            .zip(post.marginals.iter().zip(&set.truth))
+        {
+            *h += (m.ci68[0] <= *t && *t <= m.ci68[1]) as usize;
+        }
         for (s, m) in sd_unit.iter_mut().zip(&post.unit_mean_sd) {
             *s += m.1 / n as f64;
         }
@@ -257,8 +264,8 @@ fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_
     let (lo68, hi68) = common::bounds99(n, 0.6827);
     let (lo95, hi95) = common::bounds99(n, 0.95);
     eprintln!(
-        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); mean posterior SD in the box's units: beta {:.3}, friction {:.3}; mean square of (truth - mean) / SD: beta {:.2}, friction {:.2}",
-        sd_unit[0], sd_unit[1], ms[0], ms[1]
+        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); each parameter's 68% interval: beta {}, friction {}; mean posterior SD in the box's units: beta {:.3}, friction {:.3}; mean square of (truth - mean) / SD: beta {:.2}, friction {:.2}",
+        marginal68[0], marginal68[1], sd_unit[0], sd_unit[1], ms[0], ms[1]
     );
     assert!(
         (lo68..=hi68).contains(&hits68),
