@@ -237,6 +237,7 @@ fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_
     let mut sd_unit = [0.0; 2];
     let mut z2 = Vec::new();
     let mut marginal68 = [0usize; 2];
+    let mut ellipse68 = 0usize;
     for set in &sets {
         let post = solve(set, &set.targets);
         hits68 += post.region_contains(&set.truth, 0.6827) as usize;
@@ -247,6 +248,19 @@ fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_
         {
             *h += (m.ci68[0] <= *t && *t <= m.ci68[1]) as usize;
         }
+        // The ellipse of the posterior's mean and covariance (in the box's units) of the same
+        // credibility: where the region and the ellipse disagree, the posterior's shape (bent
+        // or with two modes), not its spread, is what misses.
+        let z: Vec<f64> = priors()
+            .iter()
+            .zip(&set.truth)
+            .zip(&post.unit_mean_sd)
+            .map(|((p, &x), &(m, sd))| (p.to_unit(x) - m) / sd)
+            .collect();
+        let r = post.correlation[0][1];
+        let d2 = (z[0] * z[0] - 2.0 * r * z[0] * z[1] + z[1] * z[1]) / (1.0 - r * r);
+        // chi² with two degrees of freedom: -2 ln(1 - level).
+        ellipse68 += (d2 <= -2.0 * (1.0f64 - 0.6827).ln()) as usize;
         for (s, m) in sd_unit.iter_mut().zip(&post.unit_mean_sd) {
             *s += m.1 / n as f64;
         }
@@ -264,7 +278,7 @@ fn on_real_drops_with_designs_of_their_own_the_credible_regions_cover_the_truth_
     let (lo68, hi68) = common::bounds99(n, 0.6827);
     let (lo95, hi95) = common::bounds99(n, 0.95);
     eprintln!(
-        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); each parameter's 68% interval: beta {}, friction {}; mean posterior SD in the box's units: beta {:.3}, friction {:.3}; mean square of (truth - mean) / SD: beta {:.2}, friction {:.2}",
+        "{n} data sets: 68% region {hits68} (bounds {lo68}..={hi68}), 95% region {hits95} (bounds {lo95}..={hi95}); each parameter's 68% interval: beta {}, friction {}; the 68% ellipse of the posterior's mean and covariance: {ellipse68}; mean posterior SD in the box's units: beta {:.3}, friction {:.3}; mean square of (truth - mean) / SD: beta {:.2}, friction {:.2}",
         marginal68[0], marginal68[1], sd_unit[0], sd_unit[1], ms[0], ms[1]
     );
     assert!(
