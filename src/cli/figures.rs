@@ -894,8 +894,9 @@ fn parameters_html(dir: &Path, sw: Option<&SweepFile>, rows: &[ResultRow]) -> St
         (
             "case names",
             esc(&format!(
-                "{} + sample + beta number + height letter, numbered and lettered in the sweep file's order (the paper's names, e.g. TA3b, only when the sweep lists the paper's betas and heights in the paper's order, as scenarios/sweeps/paper.toml does)",
-                if sw.prefix.is_empty() { "(no prefix)" } else { &sw.prefix }
+                "{} + sample + {} number + height letter, numbered and lettered in the sweep file's order (the paper's names, e.g. TA3b, only when the sweep lists the paper's betas and heights in the paper's order, as scenarios/sweeps/paper.toml does)",
+                if sw.prefix.is_empty() { "(no prefix)" } else { &sw.prefix },
+                if points { "design point" } else { "beta" }
             )),
         ),
         ("cases", format!("{} of {} finished", rows.len(), sw.cases().len())),
