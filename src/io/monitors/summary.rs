@@ -245,12 +245,14 @@ pub(crate) mod tests {
     }
 
     /// The 30 keys of summary.json, as the drop has written them since the file existed.
-    const KEYS: [&str; 30] = [
+    const KEYS: [&str; 32] = [
         "test",
         "material",
         "damping",
         "beta",
         "h0_mm",
+        "friction",
+        "rolling_friction",
         "particles",
         "h_f_mm",
         "h_f_surface_mm",
@@ -318,6 +320,13 @@ pub(crate) mod tests {
             row.first_floor_contact_real_s,
             r.first_floor_contact_real_s.unwrap()
         );
+        // The drop's friction is its first material's; files without it read as None.
+        assert_eq!(v["friction"], sim.materials[0].friction);
+        assert_eq!(row.friction, sim.materials[0].friction);
+        let mut old = v.clone();
+        old.as_object_mut().unwrap().remove("friction");
+        let s = DropSummary::from_value(&old, "summary.json").unwrap();
+        assert_eq!(s.friction, None);
         // A missing key the results need is named.
         let mut w = v.clone();
         w.as_object_mut().unwrap().remove("h_f_mm");
