@@ -153,5 +153,26 @@ fn a_small_calibration_writes_its_posterior_and_resumes_without_dropping_again()
         std::fs::read_to_string(out.join("posterior.json")).unwrap(),
         text
     );
+
+    // The report of its sweep: the posterior's section with the corner plot, the design
+    // points by friction, and the figures against beta with each point unjoined (six points,
+    // each at a friction of its own, are no line).
+    let sw = out.join("sweep");
+    let (ok, log) = grainfall(&["report", sw.to_str().unwrap()]);
+    assert!(ok, "{log}");
+    let html = std::fs::read_to_string(sw.join("report.html")).unwrap();
+    for want in [
+        "id=\"posterior\"",
+        "alt=\"corner",
+        "design points (case number)",
+        "<th>friction</th>",
+    ] {
+        assert!(html.contains(want), "the report has no '{want}'");
+    }
+    let svg = std::fs::read_to_string(sw.join("figures/hf_vs_beta_aluminium.svg")).unwrap();
+    assert!(
+        svg.contains("h0 = 15 mm (each point at its own friction)"),
+        "the points are joined"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

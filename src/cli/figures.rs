@@ -335,14 +335,45 @@ pub fn make_figures(
                 .collect(),
         );
         // (h0, the point whose friction and rolling friction the line has) per line against beta.
-        let lines: Vec<(f64, Point)> = heights
-            .iter()
-            .flat_map(|&h| others.iter().map(move |&o| (h, o)))
-            .collect();
-        let on_line = |o: Point| points.iter().filter(move |p| p.same_others(&o)).copied();
-        let line_label = |h: f64, o: &Point| format!("h0 = {h} mm{}", naming.others(o));
+        // A design whose points each have a friction of their own (a calibration's) has no
+        // line through several betas at one friction: there the figures against beta show
+        // each drop height's points unjoined.
+        let scattered = others.len() > 4;
+        let lines: Vec<(f64, Option<Point>)> = if scattered {
+            heights.iter().map(|&h| (h, None)).collect()
+        } else {
+            heights
+                .iter()
+                .flat_map(|&h| others.iter().map(move |&o| (h, Some(o))))
+                .collect()
+        };
+        let on_line = |o: Option<Point>| {
+            points
+                .iter()
+                .filter(move |p| o.is_none_or(|o| p.same_others(&o)))
+                .copied()
+        };
+        let line_label = |h: f64, o: &Option<Point>| match o {
+            Some(o) => format!("h0 = {h} mm{}", naming.others(o)),
+            None => format!(
+                "h0 = {h} mm (each point at its own {})",
+                naming
+                    .line_words("beta")
+                    .trim_start_matches("beta and ")
+                    .trim_start_matches("beta, ")
+            ),
+        };
+        let beta_style = if scattered {
+            Style::Points
+        } else {
+            Style::LinePoints
+        };
         let per_point = naming.line_words("beta");
-        let per_line = naming.line_words("drop height");
+        let per_line = if scattered {
+            "drop height (points unjoined: each has a friction of its own)".to_string()
+        } else {
+            naming.line_words("drop height")
+        };
         let hf_spread_beta = spread(
             lines
                 .iter()
@@ -439,7 +470,7 @@ pub fn make_figures(
                 x_label: BETA_AXIS,
                 y_label: "final height h_f, column rule (mm)",
                 series: &hf_per_h0,
-                style: Style::LinePoints,
+                style: beta_style,
                 x_log: log_beta,
                 spreads: &hf_spread_beta,
                 ..Default::default()
@@ -460,7 +491,7 @@ pub fn make_figures(
                 x_label: BETA_AXIS,
                 y_label: "potential energy at first floor contact (J)",
                 series: &per_h0(|r| r.potential_at_first_contact_j),
-                style: Style::LinePoints,
+                style: beta_style,
                 x_log: log_beta,
                 ..Default::default()
             },
@@ -479,7 +510,7 @@ pub fn make_figures(
                 x_label: BETA_AXIS,
                 y_label: "kinetic energy at first floor contact (J)",
                 series: &per_h0(|r| r.kinetic_at_first_contact_j),
-                style: Style::LinePoints,
+                style: beta_style,
                 x_log: log_beta,
                 ..Default::default()
             },
