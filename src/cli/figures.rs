@@ -151,6 +151,16 @@ impl Naming {
         format!("beta = {}{}", p.beta, self.others(p))
     }
 
+    /// What varies besides beta: "friction", "rolling friction" or both ("" for neither).
+    fn varied(&self) -> &'static str {
+        match (self.friction, self.rolling) {
+            (false, false) => "",
+            (true, false) => "friction",
+            (false, true) => "rolling friction",
+            (true, true) => "friction and rolling friction",
+        }
+    }
+
     /// What one line of the figures is: "beta", or "beta and friction" and the like; with
     /// `first` ("drop height") for the figures against beta.
     fn line_words(&self, first: &str) -> String {
@@ -355,13 +365,7 @@ pub fn make_figures(
         };
         let line_label = |h: f64, o: &Option<Point>| match o {
             Some(o) => format!("h0 = {h} mm{}", naming.others(o)),
-            None => format!(
-                "h0 = {h} mm (each point at its own {})",
-                naming
-                    .line_words("beta")
-                    .trim_start_matches("beta and ")
-                    .trim_start_matches("beta, ")
-            ),
+            None => format!("h0 = {h} mm (each point at its own {})", naming.varied()),
         };
         let beta_style = if scattered {
             Style::Points
