@@ -60,41 +60,39 @@ fn fill_frictions(rows: &mut [ResultRow], sw: &SweepFile) {
         .into_iter()
         .map(|c| (c.name.clone(), c))
         .collect();
+    fill_level(rows, &cases, |r| &mut r.friction, |c| c.friction);
+    fill_level(
+        rows,
+        &cases,
+        |r| &mut r.rolling_friction,
+        |c| c.rolling_friction,
+    );
+}
+
+/// Fills the NaN `field` of each row: with `set`, the sweep case's own value, where it has
+/// one; else with the recorded value of another case of the same sample that has none.
+fn fill_level(
+    rows: &mut [ResultRow],
+    cases: &std::collections::HashMap<String, SweepCase>,
+    field: fn(&mut ResultRow) -> &mut f64,
+    set: fn(&SweepCase) -> Option<f64>,
+) {
+    let mut known: Vec<(usize, f64)> = Vec::new();
     for r in rows.iter_mut() {
         if let Some(c) = cases.get(&r.test) {
-            if r.friction.is_nan() {
-                r.friction = c.friction.unwrap_or(f64::NAN);
-            }
-            if r.rolling_friction.is_nan() {
-                r.rolling_friction = c.rolling_friction.unwrap_or(f64::NAN);
+            let v = field(r);
+            match set(c) {
+                Some(x) if v.is_nan() => *v = x,
+                None if !v.is_nan() => known.push((c.sample, *v)),
+                _ => {}
             }
         }
     }
-    // Per sample, the recorded values of its cases without a sweep's own.
-    let own = |r: &ResultRow, rolling: bool| -> Option<(usize, f64)> {
-        let c = cases.get(&r.test)?;
-        let (set, v) = if rolling {
-            (c.rolling_friction, r.rolling_friction)
-        } else {
-            (c.friction, r.friction)
-        };
-        (set.is_none() && !v.is_nan()).then_some((c.sample, v))
-    };
-    for rolling in [false, true] {
-        let known: Vec<(usize, f64)> = rows.iter().filter_map(|r| own(r, rolling)).collect();
-        for r in rows.iter_mut() {
-            let Some(c) = cases.get(&r.test) else {
-                continue;
-            };
-            let v = if rolling {
-                &mut r.rolling_friction
-            } else {
-                &mut r.friction
-            };
-            if v.is_nan() {
-                if let Some(&(_, k)) = known.iter().find(|(s, _)| *s == c.sample) {
-                    *v = k;
-                }
+    for r in rows.iter_mut() {
+        if let Some(c) = cases.get(&r.test) {
+            let v = field(r);
+            if let (true, Some(&(_, k))) = (v.is_nan(), known.iter().find(|k| k.0 == c.sample)) {
+                *v = k;
             }
         }
     }
