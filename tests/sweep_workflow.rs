@@ -249,6 +249,23 @@ fn quick_sweep_resumes_and_makes_every_figure() {
         html.matches("src=\"data:image/png;base64,").count(),
         stems.len() + 1
     );
+
+    // A sweep kept with its summaries alone (as docs/paper-study/run is published): the
+    // figures from the tables still come, the time-series ones are left out and named.
+    for e in std::fs::read_dir(dir.join("cases")).unwrap() {
+        let _ = std::fs::remove_file(e.unwrap().path().join("series.csv"));
+    }
+    let figs2 = dir.join("figures-summaries");
+    let (ok, log) = grainfall(&["figures", d, "--out", figs2.to_str().unwrap()]);
+    assert!(ok, "{log}");
+    assert!(
+        log.contains("leave out") && log.contains("TQ2c"),
+        "the cases without series are named: {log}"
+    );
+    for s in &stems[..4] {
+        check_image(&figs2.join(s));
+    }
+    assert!(!figs2.join("coordination_aluminium_h225.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -526,7 +526,9 @@ pub fn make_figures(
                 paper: "Fig. 19",
             },
         )?;
-        // Per drop height: time series per beta (Figs. 14-16, 20-21) and Fig. 17.
+        // Per drop height: time series per beta (Figs. 14-16, 20-21) and Fig. 17, from the
+        // cases that kept their series (a sweep published with its summaries alone has none).
+        let mut without_series = Vec::new();
         for &h in &heights {
             let cases: Vec<&ResultRow> = points.iter().filter_map(|&b| by(b, h)).collect();
             let contact = contact_lines(&cases);
@@ -535,6 +537,10 @@ pub fn make_figures(
             let mut disp = Vec::new();
             for r in &cases {
                 let case = dir.join("cases").join(&r.test);
+                if !case.join("series.csv").is_file() {
+                    without_series.push(r.test.clone());
+                    continue;
+                }
                 let label = naming.label(&Point::of(r));
                 let c = read_columns(
                     &case.join("series.csv"),
@@ -577,6 +583,9 @@ pub fn make_figures(
                             .collect(),
                     });
                 }
+            }
+            if coord.is_empty() {
+                continue;
             }
             let hs = format!("{h}").replace('.', "p");
             let energy_words = [
@@ -670,6 +679,13 @@ pub fn make_figures(
                     },
                 )?;
             }
+        }
+        if !without_series.is_empty() {
+            eprintln!(
+                "{mat}: the time-series figures (Figs. 14-17, 20, 21) leave out {} case(s) without a series.csv: {}",
+                without_series.len(),
+                without_series.join(", ")
+            );
         }
     }
     Ok(f.list)
