@@ -168,8 +168,9 @@ pub struct PrepareArgs {
     out: PathBuf,
     /// Settle under gravity by the ramp (preparation.settle_gravity_factor): collapse at K
     /// times gravity, then lower it to the scenario's over 9000 quenched steps and hold (1 to
-    /// 10000; 1000 is real gravity for the paper's mass scaling: a full-size SA in about 40% of
-    /// the steps, 0.2-0.7 mm taller than the direct settle's; docs/performance.md).
+    /// 10000). For a full-size SA, 300 takes about half the direct settle's steps (1.9 drops'
+    /// time) and gives its samples within their scatter between seeds; 1000 (real gravity for
+    /// the paper's mass scaling) about 40%, 0.2-0.7 mm taller (docs/performance.md).
     #[arg(long, value_name = "K", allow_negative_numbers = true)]
     settle_gravity_factor: Option<f64>,
     #[command(flatten)]
