@@ -358,3 +358,21 @@ fn the_guide_documents_every_scenario_section_and_key_with_its_default() {
         missing.join("\n  ")
     );
 }
+
+/// The paper study's page shows the committed drops as they are: its table of finished drops
+/// and its conclusions table are what `scripts/paper_study_page.py` makes of
+/// docs/paper-study/run (a sync committed without the page, or a page edited by hand, fails).
+#[test]
+fn the_paper_study_page_tables_are_those_of_its_committed_drops() {
+    let out = std::process::Command::new("python3")
+        .arg(Path::new(ROOT).join("scripts/paper_study_page.py"))
+        .arg("--check")
+        .output()
+        .expect("python3 runs (the Python package's tests need it too)");
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Rewrites the generated parts of docs/paper-study/README.md from the committed drops.
+
+usage: scripts/paper_study_page.py [--check]
+
+Two blocks of the page are made from docs/paper-study/run/cases/*/summary.json, so that they
+cannot drift from the drops: the table of finished drops (between the markers
+`<!-- finished-drops:begin -->` and `<!-- finished-drops:end -->`) and the conclusions table
+of scripts/paper_study_conclusions.py (between `<!-- conclusions:begin -->` and
+`<!-- conclusions:end -->`). It also redraws the page's figures of the drops so far
+(docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/) with
+the binary named by $GRAINFALL, else target/release/grainfall where it exists. Run it after
+scripts/paper_study_sync.sh. With --check it changes nothing and exits 1 where the tables are
+not what it would write.
+"""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAGE = os.path.join(ROOT, "docs", "paper-study", "README.md")
+CASES = os.path.join(ROOT, "docs", "paper-study", "run", "cases")
+
+
+def test_key(name):
+    """Sample, beta number, height letter, replicate: TA1a, TA1b, ..., TA1a.r2 after the rest."""
+    m = re.fullmatch(r"T([AS])(\d)([a-h])(?:\.r(\d+))?", name)
+    if not m:
+        return (9, name)
+    sample, beta, height, rep = m.groups()
+    return (int(rep or 1), sample, int(beta), height)
+
+
+def drops_table():
+    rows = []
+    for c in sorted(os.listdir(CASES), key=test_key):
+        p = os.path.join(CASES, c, "summary.json")
+        if not os.path.isfile(p):
+            continue
+        with open(p) as f:
+            d = json.load(f)
+        rows.append(
+            "| %s | %s | %d | %.2f (%.2f) | %.4f | %.3f | %d | `%s` |"
+            % (
+                c,
+                d["beta"],
+                d["h0_mm"],
+                d["h_f_mm"],
+                d["h_f_surface_mm"],
+                d["packing_fraction"],
+                d["max_kinetic_j"],
+                d["steps"],
+                d["state_hash"],
+            )
+        )
+    head = [
+        "| test | β | h0 (mm) | h_f (surface rule) mm | packing | peak KE (J) | steps | state |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    return "\n".join(head + rows), len(rows)
+
+
+def conclusions():
+    out = subprocess.run(
+        [sys.executable, os.path.join(ROOT, "scripts", "paper_study_conclusions.py"), CASES],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return out.rstrip("\n").replace(CASES, "docs/paper-study/run/cases")
+
+
+def redraw_figures():
+    """The figures of the tables from a copy of run/, into so-far/; False without a binary."""
+    gf = os.environ.get("GRAINFALL") or os.path.join(ROOT, "target", "release", "grainfall")
+    if not os.path.isfile(gf):
+        return False
+    with tempfile.TemporaryDirectory() as tmp:
+        run = os.path.join(tmp, "run")
+        shutil.copytree(os.path.join(ROOT, "docs", "paper-study", "run"), run)
+        for args in (["collect", run], ["figures", run, "--out", os.path.join(tmp, "fig")]):
+            subprocess.run([gf] + args, check=True, capture_output=True)
+        out = os.path.join(ROOT, "docs", "paper-study", "so-far")
+        os.makedirs(out, exist_ok=True)
+        for stem in ("hf_vs_h0_aluminium", "hf_vs_beta_aluminium"):
+            for ext in ("png", "svg"):
+                shutil.copy(os.path.join(tmp, "fig", f"{stem}.{ext}"), out)
+    return True
+
+
+def replace_block(text, name, body):
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    a, b = text.find(begin), text.find(end)
+    if a < 0 or b < a:
+        sys.exit(f"{PAGE}: the markers {begin} and {end} are missing")
+    return text[: a + len(begin)] + "\n" + body + "\n" + text[b:]
+
+
+def main():
+    check = "--check" in sys.argv[1:]
+    with open(PAGE) as f:
+        old = f.read()
+    table, n = drops_table()
+    new = replace_block(old, "finished-drops", table)
+    new = replace_block(new, "conclusions", conclusions())
+    if check:
+        if new != old:
+            print(f"{PAGE} is not up to date: run scripts/paper_study_page.py", file=sys.stderr)
+            sys.exit(1)
+        return
+    with open(PAGE, "w") as f:
+        f.write(new)
+    drawn = redraw_figures()
+    print(f"{PAGE}: {n} finished drops" + ("; figures redrawn" if drawn else "; no binary: figures left"))
+
+
+if __name__ == "__main__":
+    main()
