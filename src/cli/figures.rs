@@ -164,11 +164,10 @@ impl Naming {
     /// What one line of the figures is: "beta", or "beta and friction" and the like; with
     /// `first` ("drop height") for the figures against beta.
     fn line_words(&self, first: &str) -> String {
-        match (self.friction, self.rolling) {
-            (false, false) => first.to_string(),
-            (true, false) => format!("{first} and friction"),
-            (false, true) => format!("{first} and rolling friction"),
-            (true, true) => format!("{first}, friction and rolling friction"),
+        match (self.varied(), self.friction && self.rolling) {
+            ("", _) => first.to_string(),
+            (v, true) => format!("{first}, {v}"),
+            (v, false) => format!("{first} and {v}"),
         }
     }
 }
@@ -537,13 +536,14 @@ pub fn make_figures(
             let mut disp = Vec::new();
             for r in &cases {
                 let case = dir.join("cases").join(&r.test);
-                if !case.join("series.csv").is_file() {
+                let series = case.join("series.csv");
+                if !series.is_file() {
                     without_series.push(r.test.clone());
                     continue;
                 }
                 let label = naming.label(&Point::of(r));
                 let c = read_columns(
-                    &case.join("series.csv"),
+                    &series,
                     &[
                         "t_real_s",
                         "potential_j",
