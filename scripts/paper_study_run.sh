@@ -2,7 +2,8 @@
 # Runs the paper's whole study (scenarios/sweeps/paper-study.toml, 140 drops from 6
 # preparations) into runs/paper-study, in the order its pictures and tables need the drops:
 # sample A (seed 1) on both cores, then Fig. 17's ten drops (TA1a-TA5a, TA1g-TA5g) and TA3b
-# with the Fig. 9 snapshots on two lanes, then every other case with `sweep --jobs 2`.
+# with the Fig. 9 snapshots on two lanes, then the aluminium sample's second and third packings
+# (the scatter the conclusions need), then every other case with `sweep --jobs 2`.
 # Every step resumes (a finished case is skipped, a killed one continues from its checkpoint),
 # so the script can be run again after any interruption. GRAINFALL (default: grainfall on
 # PATH) names the binary.
@@ -34,5 +35,11 @@ if [ ! -f "$OUT/fig9/TA3b/summary.json" ]; then
 fi
 lane TA1a TA3a TA5a TA2g TA4g &
 lane TA2a TA4a TA1g TA3g TA5g &
+wait
+# The aluminium sample's other two packings at the replicated heights next: the scatter
+# between packings is what the conclusions wait for (one lane each packing, so that a point's
+# three drops finish together).
+lane TA1a.r2 TA1b.r2 TA1c.r2 TA2a.r2 TA2b.r2 TA2c.r2 TA3a.r2 TA3b.r2 TA3c.r2 TA4a.r2 TA4b.r2 TA4c.r2 TA5a.r2 TA5b.r2 TA5c.r2 &
+lane TA1a.r3 TA1b.r3 TA1c.r3 TA2a.r3 TA2b.r3 TA2c.r3 TA3a.r3 TA3b.r3 TA3c.r3 TA4a.r3 TA4b.r3 TA4c.r3 TA5a.r3 TA5b.r3 TA5c.r3 &
 wait
 nice -n 10 "$GF" sweep "$SW" --out "$OUT" --jobs 2

@@ -83,7 +83,7 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     // Interrupt a sweep in the middle of a case (SIGINT to its process group, as Ctrl-C does):
     // the case's drop leaves a checkpoint, and the next run continues it from there.
     std::fs::remove_dir_all(dir.join("cases/TQ2a")).unwrap();
-    let mut child = {
+    let spawn = |err: &Path| {
         use std::os::unix::process::CommandExt;
         Command::new(env!("CARGO_BIN_EXE_grainfall"))
             .args([
@@ -95,40 +95,90 @@ fn quick_sweep_resumes_and_makes_every_figure() {
                 "1",
             ])
             .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
+            .stderr(std::fs::File::create(err).unwrap())
             .process_group(0)
             .spawn()
             .unwrap()
     };
+    // SIGINT to the sweep's process group; waits until all of it has ended.
+    let interrupt = |mut child: std::process::Child| {
+        let pgid = child.id().to_string();
+        Command::new("kill")
+            .args(["-INT", "--", &format!("-{pgid}")])
+            .status()
+            .unwrap();
+        let _ = child.wait();
+        let t0 = std::time::Instant::now();
+        while Command::new("pgrep")
+            .args(["-g", &pgid])
+            .output()
+            .map(|o| !o.stdout.is_empty())
+            .unwrap_or(false)
+            && t0.elapsed().as_secs() < 30
+        {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    };
+    let case_log = || std::fs::read_to_string(dir.join("logs/TQ2a.log")).unwrap_or_default();
+    // The steps after "pat" in the case's log, in order ("interrupted at step N", "at step N").
+    let steps_after = |pat: &str| -> Vec<u64> {
+        case_log()
+            .lines()
+            .filter(|l| l.contains(pat))
+            .filter_map(|l| {
+                l.rsplit("at step ")
+                    .next()?
+                    .split([':', ' '])
+                    .next()?
+                    .parse()
+                    .ok()
+            })
+            .collect()
+    };
     let cp = dir.join("cases/TQ2a.partial/checkpoint.bin");
+    let child = spawn(&dir.join("interrupt-1.log"));
     let t0 = std::time::Instant::now();
     while !cp.is_file() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let pgid = child.id().to_string();
-    Command::new("kill")
-        .args(["-INT", "--", &format!("-{pgid}")])
-        .status()
-        .unwrap();
-    let _ = child.wait();
-    // Let the drop finish writing its checkpoint and exit.
-    let t0 = std::time::Instant::now();
-    while !dir.join("cases/TQ2a.partial/summary.json").exists()
-        && Command::new("pgrep")
-            .args(["-g", &pgid])
-            .output()
-            .map(|o| !o.stdout.is_empty())
-            .unwrap_or(false)
-        && t0.elapsed().as_secs() < 30
-    {
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
+    interrupt(child);
     assert!(cp.is_file(), "no checkpoint left in the interrupted case");
+    let first_stop = steps_after("interrupted at step");
+    assert_eq!(first_stop.len(), 1, "{}", case_log());
+
+    // Interrupted again while it continues from that checkpoint: the sweep neither starts the
+    // case over (which would throw the checkpoint away) nor takes another, and the checkpoint
+    // left is a later one.
+    let err = dir.join("interrupt-2.log");
+    let child = spawn(&err);
+    let t0 = std::time::Instant::now();
+    while !case_log().contains("resuming from") && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    interrupt(child);
+    let said = std::fs::read_to_string(&err).unwrap();
+    assert!(!said.contains("starting it again"), "{said}");
+    assert!(
+        !dir.join("cases/TQ2a").exists(),
+        "TQ2a finished before the second interruption: make it later in the case"
+    );
+    assert!(said.contains("TQ2a was interrupted"), "{said}");
+    let stops = steps_after("interrupted at step");
+    assert_eq!(stops.len(), 2, "{}", case_log());
+    assert!(stops[1] >= stops[0], "{stops:?}");
+    assert!(cp.is_file());
+
     let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
     assert!(ok, "{log}");
-    let case_log = std::fs::read_to_string(dir.join("logs/TQ2a.log")).unwrap();
-    assert!(case_log.contains("resuming from"), "{case_log}");
+    // The last run continued from the second interruption's checkpoint.
+    assert_eq!(
+        steps_after("resuming from").last(),
+        Some(&stops[1]),
+        "{}",
+        case_log()
+    );
     let third = results(&dir);
     for (a, b) in first.iter().zip(&third) {
         assert_eq!(a[..11], b[..11], "{a:?} vs {b:?}");

@@ -145,6 +145,18 @@ enum Ran {
     Done,
     /// It was stopped because the lock protecting its work was taken over.
     Lost,
+    /// It was ended by a signal: by SIGINT or SIGTERM after writing its checkpoint (exit
+    /// status 130 or 143), or killed. Its folder is kept as it is, to be continued.
+    Interrupted,
+}
+
+/// Whether a child's exit status says a signal ended it (see [`Ran::Interrupted`]).
+fn interrupted(status: &std::process::ExitStatus) -> bool {
+    #[cfg(unix)]
+    if std::os::unix::process::ExitStatusExt::signal(status).is_some() {
+        return true;
+    }
+    matches!(status.code(), Some(130 | 143))
 }
 
 /// Makes the child die with this process (Linux): a task killed by the scheduler or with
@@ -173,7 +185,8 @@ fn die_with_parent(cmd: &mut Command) {
 }
 
 /// Runs `cmd` with its output appended to `log`; Ok(Ran::Done) when it exits with status 0,
-/// Ok(Ran::Lost) when `lost` turned true first (the child is then killed).
+/// Ok(Ran::Lost) when `lost` turned true first (the child is then killed), Ok(Ran::Interrupted)
+/// when a signal ended it.
 fn run_logged(mut cmd: Command, log: &Path, what: &str, lost: Option<&AtomicBool>) -> Result<Ran> {
     let mut f = std::fs::OpenOptions::new()
         .create(true)
@@ -212,6 +225,9 @@ fn run_logged(mut cmd: Command, log: &Path, what: &str, lost: Option<&AtomicBool
     };
     if status.success() {
         return Ok(Ran::Done);
+    }
+    if interrupted(&status) {
+        return Ok(Ran::Interrupted);
     }
     let text = std::fs::read_to_string(log).unwrap_or_default();
     let last: Vec<&str> = text.lines().rev().take(3).collect();
@@ -350,6 +366,10 @@ fn ensure_sample(ctx: &Ctx, s: &SampleSource, threads: usize) -> Result<()> {
                 drop(guard);
                 continue;
             }
+            Ran::Interrupted => bail!(
+                "preparing sample {} was interrupted; its checkpoint is kept: run the same command again to continue",
+                s.name
+            ),
             Ran::Done => {
                 guard
                     .release()
@@ -478,13 +498,37 @@ fn run_case(ctx: &Ctx, c: &SweepCase, mut wait: bool) -> Result<CaseRun> {
         let lost = guard.lost_flag();
         let child = |resume: bool| drop_child(ctx, c, &partial, resume, &log, &lost);
         let ran = match child(resume) {
+            Ok(r) => r,
+            // A drop that fails while the sweep is being stopped is not started again: the
+            // next run continues it from what it left.
+            Err(e) if ctx.stop.load(Ordering::SeqCst) => return Err(e),
             Err(e) if resume && !guard.lost() => {
-                eprintln!("  {}: resuming failed ({e:#}); starting it again", c.name);
+                // The checkpoint could not be continued (another version wrote it, or it is
+                // damaged): it is kept beside the log, where the start from scratch cannot
+                // remove it, and the case starts again.
+                let kept = out
+                    .join("logs")
+                    .join(format!("{}.unresumed-checkpoint.bin", c.name));
+                let _ = std::fs::rename(partial.join("checkpoint.bin"), &kept);
+                eprintln!(
+                    "  {}: resuming failed ({e:#}); starting it again (its checkpoint is kept as {})",
+                    c.name,
+                    kept.display()
+                );
                 clear_but_claim(&partial)?;
                 child(false)?
             }
-            r => r?,
+            Err(e) => return Err(e),
         };
+        // Ended by a signal (this sweep's stop, or one sent to the drop alone): the checkpoint
+        // it wrote is the work so far, and stays for the next run.
+        if ran == Ran::Interrupted {
+            bail!(
+                "case {} was interrupted; its checkpoint in {} is kept: run the same command again to continue",
+                c.name,
+                partial.display()
+            );
+        }
         if ran == Ran::Lost || guard.lost() {
             eprintln!(
                 "  {}: this task's claim was taken over (it stalled for longer than {:.0} s); waiting for the new holder",
