@@ -87,9 +87,13 @@ def redraw_figures():
             subprocess.run([gf] + args, check=True, capture_output=True)
         out = os.path.join(ROOT, "docs", "paper-study", "so-far")
         os.makedirs(out, exist_ok=True)
-        for stem in ("hf_vs_h0_aluminium", "hf_vs_beta_aluminium"):
-            for ext in ("png", "svg"):
-                shutil.copy(os.path.join(tmp, "fig", f"{stem}.{ext}"), out)
+        for material in ("aluminium", "steel"):
+            for stem in (f"hf_vs_h0_{material}", f"hf_vs_beta_{material}"):
+                for ext in ("png", "svg"):
+                    src = os.path.join(tmp, "fig", f"{stem}.{ext}")
+                    # A material with no finished drop yet has no figure.
+                    if os.path.isfile(src):
+                        shutil.copy(src, out)
     return True
 
 
