@@ -8,7 +8,8 @@ cannot drift from the drops: the table of finished drops (between the markers
 `<!-- finished-drops:begin -->` and `<!-- finished-drops:end -->`) and the conclusions table
 of scripts/paper_study_conclusions.py (between `<!-- conclusions:begin -->` and
 `<!-- conclusions:end -->`). It also redraws the page's figures of the drops so far
-(docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/) with
+(docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/; the
+figures of the tables, Figs. 10, 12, 13, 18 and 19) with
 the binary named by $GRAINFALL, else target/release/grainfall where it exists. Run it after
 scripts/paper_study_sync.sh. With --check it changes nothing and exits 1 where the tables are
 not what it would write.
@@ -88,7 +89,12 @@ def redraw_figures():
         out = os.path.join(ROOT, "docs", "paper-study", "so-far")
         os.makedirs(out, exist_ok=True)
         for material in ("aluminium", "steel"):
-            for stem in (f"hf_vs_h0_{material}", f"hf_vs_beta_{material}"):
+            for stem in (
+                f"hf_vs_h0_{material}",
+                f"hf_vs_beta_{material}",
+                f"potential_at_first_contact_{material}",
+                f"kinetic_at_first_contact_{material}",
+            ):
                 for ext in ("png", "svg"):
                     src = os.path.join(tmp, "fig", f"{stem}.{ext}")
                     # A material with no finished drop yet has no figure.
