@@ -23,6 +23,10 @@ if [ -d docs/paper-study/run ]; then
     c=$(basename "$d")
     [ -f "$OUT/cases/$c/summary.json" ] || { mkdir -p "$OUT/cases/$c" && cp "$d/summary.json" "$OUT/cases/$c/"; }
   done
+  # The Fig. 9 drop's pictures are published; its summary says it has run.
+  if [ -f docs/paper-study/run/fig9/TA3b/summary.json ] && [ ! -f "$OUT/fig9/TA3b/summary.json" ]; then
+    mkdir -p "$OUT/fig9/TA3b" && cp docs/paper-study/run/fig9/TA3b/summary.json "$OUT/fig9/TA3b/"
+  fi
 fi
 case_() { nice -n 10 "$GF" sweep "$SW" --out "$OUT" --case "$1" --threads "${2:-1}"; }
 lane() { for c in "$@"; do case_ "$c"; done; }
