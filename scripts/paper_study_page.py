@@ -7,7 +7,9 @@ Two blocks of the page are made from docs/paper-study/run/cases/*/summary.json, 
 cannot drift from the drops: the table of finished drops (between the markers
 `<!-- finished-drops:begin -->` and `<!-- finished-drops:end -->`) and the conclusions table
 of scripts/paper_study_conclusions.py (between `<!-- conclusions:begin -->` and
-`<!-- conclusions:end -->`). It also redraws the page's figures of the drops so far
+`<!-- conclusions:end -->`), and the table of h_f against beta and h0 per sample, means over
+the finished packings with their SD (between `<!-- hf-table:begin -->` and
+`<!-- hf-table:end -->`). It also redraws the page's figures of the drops so far
 (docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/; the
 figures of the tables, Figs. 10, 12, 13, 18 and 19) with
 the binary named by $GRAINFALL, else target/release/grainfall where it exists. Run it after
@@ -66,6 +68,45 @@ def drops_table():
     return "\n".join(head + rows), len(rows)
 
 
+BETAS = ["0.0005", "0.001", "0.002", "0.003", "0.005"]
+HEIGHTS = {"d": 100, "e": 150, "a": 225, "b": 425, "f": 600, "c": 800, "g": 1000, "h": 1200}
+
+
+def hf_table():
+    """h_f (mm) per beta and h0 for each sample: one drop's value, or the mean of the
+    packings finished with the SD between them and their count."""
+    points = {}
+    for c in os.listdir(CASES):
+        m = re.fullmatch(r"T([AS])([1-5])([a-h])(?:\.r\d+)?", c)
+        p = os.path.join(CASES, c, "summary.json")
+        if not m or not os.path.isfile(p):
+            continue
+        with open(p) as f:
+            d = json.load(f)
+        points.setdefault((m.group(1), int(m.group(2)) - 1, m.group(3)), []).append(d["h_f_mm"])
+    order = sorted(HEIGHTS, key=HEIGHTS.get)
+    out = []
+    for smp, label in (("A", "SA (aluminium)"), ("S", "SS (steel)")):
+        out.append(f"**{label}**, h_f in mm:\n")
+        out.append("| β | " + " | ".join(f"{HEIGHTS[h]} mm" for h in order) + " |")
+        out.append("|---|" + "---|" * len(order))
+        for b, beta in enumerate(BETAS):
+            cells = []
+            for h in order:
+                v = points.get((smp, b, h), [])
+                if not v:
+                    cells.append("–")
+                elif len(v) == 1:
+                    cells.append(f"{v[0]:.2f}")
+                else:
+                    m = sum(v) / len(v)
+                    sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5
+                    cells.append(f"{m:.2f} ± {sd:.2f} ({len(v)})")
+            out.append(f"| {beta} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out).rstrip("\n")
+
+
 def conclusions():
     out = subprocess.run(
         [sys.executable, os.path.join(ROOT, "scripts", "paper_study_conclusions.py"), CASES],
@@ -118,6 +159,7 @@ def main():
     table, n = drops_table()
     new = replace_block(old, "finished-drops", table)
     new = replace_block(new, "conclusions", conclusions())
+    new = replace_block(new, "hf-table", hf_table())
     if check:
         if new != old:
             print(f"{PAGE} is not up to date: run scripts/paper_study_page.py", file=sys.stderr)
