@@ -9,7 +9,8 @@ cannot drift from the drops: the table of finished drops (between the markers
 of scripts/paper_study_conclusions.py (between `<!-- conclusions:begin -->` and
 `<!-- conclusions:end -->`), and the table of h_f against beta and h0 per sample, means over
 the finished packings with their SD (between `<!-- hf-table:begin -->` and
-`<!-- hf-table:end -->`). It also redraws the page's figures of the drops so far
+`<!-- hf-table:end -->`), and the time the drops and preparations took by their summaries
+(between `<!-- study-time:begin -->` and `<!-- study-time:end -->`). It also redraws the page's figures of the drops so far
 (docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/; the
 figures of the tables, Figs. 10, 12, 13, 18 and 19) with
 the binary named by $GRAINFALL, else target/release/grainfall where it exists. Run it after
@@ -107,6 +108,37 @@ def hf_table():
     return "\n".join(out).rstrip("\n")
 
 
+def study_time():
+    """What the finished drops and the preparations of their samples took, by their
+    summaries' wall clocks (each preparation once: every drop of a sample embeds it)."""
+    drops, steps, preps = [], 0, {}
+    for c in os.listdir(CASES):
+        p = os.path.join(CASES, c, "summary.json")
+        if not os.path.isfile(p):
+            continue
+        with open(p) as f:
+            d = json.load(f)
+        drops.append(d["wall_clock_s"])
+        steps += d["steps"] * d["particles"]
+        prep = d["preparation"]
+        key = (d["material"], d.get("seed"))
+        preps[key] = (prep["wall_clock_s"], sum(ph["steps"] for ph in prep["phases"]))
+    if not drops:
+        return "No drop has finished yet."
+    h = sum(drops) / 3600
+    ph = sum(w for w, _ in preps.values()) / 3600
+    return (
+        f"{len(drops)} drops: {h:.1f} hours of drop time by their summaries' wall clocks "
+        f"({min(drops) / 60:.1f} to {max(drops) / 60:.1f} minutes each; {steps:.3g} "
+        f"particle-steps), and {len(preps)} preparations: {ph:.1f} hours "
+        f"({min(n for _, n in preps.values()):,} to {max(n for _, n in preps.values()):,} steps "
+        f"each). Run two at a time on the 2-core AMD EPYC (one thread each), often beside other "
+        f"work on the same cores, so these are the study's cost under its real conditions, "
+        f"about {(h + ph) / 2:.1f} hours of the machine, not its speed on an idle one "
+        f"([../performance.md](../performance.md#full-size-drops) has that)."
+    )
+
+
 def conclusions():
     out = subprocess.run(
         [sys.executable, os.path.join(ROOT, "scripts", "paper_study_conclusions.py"), CASES],
@@ -160,6 +192,7 @@ def main():
     new = replace_block(old, "finished-drops", table)
     new = replace_block(new, "conclusions", conclusions())
     new = replace_block(new, "hf-table", hf_table())
+    new = replace_block(new, "study-time", study_time())
     if check:
         if new != old:
             print(f"{PAGE} is not up to date: run scripts/paper_study_page.py", file=sys.stderr)
