@@ -14,6 +14,8 @@
 #             whose 6000 discs make SVGs of megabytes; their PNG serves)
 #
 # GRAINFALL (default: grainfall on PATH) names the binary. Commit docs/paper-study after it.
+# Figures need the series of their drops: where those are not in runs/paper-study (the study
+# went on on another machine from the committed summaries), the committed figure stays.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 GF=${GRAINFALL:-grainfall}
@@ -26,14 +28,21 @@ tally=$("$GF" collect "$OUT" 2>&1 | grep -o '[0-9]* finished case(s) of [0-9]*' 
 read -r done_ _ _ _ total <<< "$tally"
 "$GF" figures "$OUT" --out "$OUT/figures" > /dev/null
 mkdir -p "$FIG"
+# A figure whose drops' series are not on this machine (a study continued on another one from
+# the committed summaries) keeps its committed copy.
+kept=()
+put() { if [ -f "$1" ]; then cp "$1" "$2"; else kept+=("$(basename "$2")"); fi; }
 for h in 225 1000; do
   for k in energy_potential energy_kinetic energy_total coordination; do
-    cp "$OUT/figures/${k}_aluminium_h$h.png" "$FIG/"
+    put "$OUT/figures/${k}_aluminium_h$h.png" "$FIG/${k}_aluminium_h$h.png"
   done
 done
-cp "$OUT/cases/TA3b/profile.png" "$FIG/TA3b_profile.png"
-cp "$OUT/cases/TA4a/energies.png" "$FIG/TA4a_energies.png"
-cp "$OUT/cases/TA4a/coordination.png" "$FIG/TA4a_coordination.png"
+put "$OUT/cases/TA3b/profile.png" "$FIG/TA3b_profile.png"
+put "$OUT/cases/TA4a/energies.png" "$FIG/TA4a_energies.png"
+put "$OUT/cases/TA4a/coordination.png" "$FIG/TA4a_coordination.png"
+if [ ${#kept[@]} -gt 0 ]; then
+  echo "kept the committed ${kept[*]}: their drops' series are not in $OUT"
+fi
 if [ -z "$tally" ] || [ "$done_" != "$total" ]; then
   echo "published the single-drop figures into $FIG (${tally:-no drops finished}); results.csv, summary.csv and report.html wait for the rest"
   exit 0
