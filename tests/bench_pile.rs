@@ -326,6 +326,35 @@ fn json_records_the_machine() {
         assert!(flags[k].is_boolean(), "cpu_flags.{k} = {}", flags[k]);
     }
     assert!(j["logical_cpus"].as_u64().unwrap() >= 1);
+    // Which CPU, beyond a model name that clouds shorten: on Linux x86 /proc/cpuinfo and
+    // sysfs give all of it.
+    let id = j["cpu_id"].as_object().expect("cpu_id object");
+    for k in [
+        "vendor",
+        "family",
+        "model",
+        "stepping",
+        "microarchitecture",
+        "l1d_kib",
+        "l2_kib",
+        "l3_kib",
+    ] {
+        assert!(id.contains_key(k), "cpu_id.{k} missing: {id:?}");
+    }
+    if cfg!(all(target_os = "linux", target_arch = "x86_64")) {
+        assert!(
+            id["family"].as_u64().is_some(),
+            "cpu_id.family = {}",
+            id["family"]
+        );
+        assert!(
+            id["model"].as_u64().is_some(),
+            "cpu_id.model = {}",
+            id["model"]
+        );
+        let l2 = id["l2_kib"].as_u64().expect("cpu_id.l2_kib");
+        assert!((64..=65536).contains(&l2), "cpu_id.l2_kib = {l2}");
+    }
     match j["simd"].as_str().unwrap() {
         "avx512" => assert_eq!(flags["avx512f"], true),
         "avx2" => assert_eq!(flags["avx2"], true),

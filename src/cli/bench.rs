@@ -417,6 +417,76 @@ fn cpu_model() -> Option<String> {
     Some(line.split_once(':')?.1.trim().to_string())
 }
 
+/// Which CPU this is beyond its model name, which clouds often shorten ("AMD EPYC" is a Zen 1
+/// and a Zen 3, two times apart in speed): vendor, family, model and stepping from
+/// /proc/cpuinfo, the microarchitecture they name where known, and the data caches one core
+/// sees (KiB, from sysfs). Fields a system does not give are null.
+fn cpu_id() -> serde_json::Value {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().map(str::trim) == Some(name))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, v)| v.trim().to_string())
+    };
+    let num = |name: &str| field(name).and_then(|v| v.parse::<u32>().ok());
+    let vendor = field("vendor_id");
+    let (family, model) = (num("cpu family"), num("model"));
+    let cache = |level: u32| -> Option<u64> {
+        let dir = std::fs::read_dir("/sys/devices/system/cpu/cpu0/cache").ok()?;
+        dir.flatten().find_map(|e| {
+            let read = |f: &str| std::fs::read_to_string(e.path().join(f)).ok();
+            let lv: u32 = read("level")?.trim().parse().ok()?;
+            let ty = read("type")?;
+            if lv != level || ty.trim() == "Instruction" {
+                return None;
+            }
+            let size = read("size")?;
+            let size = size.trim();
+            let (n, unit) = size.split_at(size.find(|c: char| !c.is_ascii_digit())?);
+            let n: u64 = n.parse().ok()?;
+            match unit {
+                "K" => Some(n),
+                "M" => Some(n * 1024),
+                _ => None,
+            }
+        })
+    };
+    serde_json::json!({
+        "vendor": vendor,
+        "family": family,
+        "model": model,
+        "stepping": num("stepping"),
+        "microarchitecture": microarchitecture(vendor.as_deref(), family, model),
+        "l1d_kib": cache(1),
+        "l2_kib": cache(2),
+        "l3_kib": cache(3),
+    })
+}
+
+/// The microarchitecture of the x86 CPUs this project's machines have been (and their close
+/// kin), from vendor, family and model; None for the rest.
+fn microarchitecture(
+    vendor: Option<&str>,
+    family: Option<u32>,
+    model: Option<u32>,
+) -> Option<&'static str> {
+    Some(match (vendor?, family?, model?) {
+        ("AuthenticAMD", 23, 0x00..=0x0f) => "Zen 1",
+        ("AuthenticAMD", 23, 0x10..=0x2f) => "Zen+",
+        ("AuthenticAMD", 23, 0x30..=0xff) => "Zen 2",
+        ("AuthenticAMD", 25, 0x00..=0x0f | 0x20..=0x5f) => "Zen 3",
+        ("AuthenticAMD", 25, 0x10..=0x1f | 0x60..=0xaf) => "Zen 4",
+        ("AuthenticAMD", 26, _) => "Zen 5",
+        ("GenuineIntel", 6, 0x55) => "Skylake-SP / Cascade Lake",
+        ("GenuineIntel", 6, 0x6a | 0x6c) => "Ice Lake-SP",
+        ("GenuineIntel", 6, 0x8f) => "Sapphire Rapids",
+        ("GenuineIntel", 6, 0xcf) => "Emerald Rapids",
+        ("GenuineIntel", 6, 0xad | 0xae) => "Granite Rapids",
+        _ => return None,
+    })
+}
+
 /// The CPU features that decide which kernel path runs and how fast, as the running process
 /// detects them (so a figure from an AVX2-only machine is never mistaken for an AVX-512 one).
 fn cpu_flags() -> serde_json::Value {
@@ -633,6 +703,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     out["first_build_candidates_per_listed_pair"] =
         serde_json::json!((first_listed > 0).then(|| first_checked as f64 / first_listed as f64));
     // Beside the macro's object: one key more would exceed its recursion limit.
+    out["cpu_id"] = cpu_id();
     out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
@@ -651,8 +722,23 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     .join(" ")
             })
             .unwrap_or_default();
+        let id = &out["cpu_id"];
+        let which = match (id["family"].as_u64(), id["model"].as_u64()) {
+            (Some(f), Some(m)) => format!(
+                ", family {f} model {m}{}",
+                id["microarchitecture"]
+                    .as_str()
+                    .map_or(String::new(), |u| format!(" ({u})"))
+            ),
+            _ => String::new(),
+        };
+        let caches = ["l2_kib", "l3_kib"]
+            .iter()
+            .zip(["L2", "L3"])
+            .filter_map(|(k, name)| id[k].as_u64().map(|v| format!("; {name} {v} KiB")))
+            .collect::<String>();
         println!(
-            "machine: {} ({}; {} logical CPUs)",
+            "machine: {}{which} ({}; {} logical CPUs{caches})",
             cpu_model().unwrap_or_else(|| "unknown CPU".into()),
             if flags.is_empty() {
                 "no avx2/avx512f/fma"
