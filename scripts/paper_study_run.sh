@@ -47,3 +47,6 @@ lane TA1a.r2 TA1b.r2 TA1c.r2 TA2a.r2 TA2b.r2 TA2c.r2 TA3a.r2 TA3b.r2 TA3c.r2 TA4
 lane TA1a.r3 TA1b.r3 TA1c.r3 TA2a.r3 TA2b.r3 TA2c.r3 TA3a.r3 TA3b.r3 TA3c.r3 TA4a.r3 TA4b.r3 TA4c.r3 TA5a.r3 TA5b.r3 TA5c.r3 &
 wait
 nice -n 10 "$GF" sweep "$SW" --out "$OUT" --jobs 2
+# The single-drop figures' series, where the drops ran on another machine (their summaries are
+# committed, their series are not): remade and checked against the committed state hashes.
+GRAINFALL="$GF" scripts/paper_study_series.sh
