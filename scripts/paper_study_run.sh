@@ -3,7 +3,9 @@
 # preparations) into runs/paper-study, in the order its pictures and tables need the drops:
 # sample A (seed 1) on both cores, then Fig. 17's ten drops (TA1a-TA5a, TA1g-TA5g) and TA3b
 # with the Fig. 9 snapshots on two lanes, then the aluminium sample's second and third packings
-# (the scatter the conclusions need), then every other case with `sweep --jobs 2`.
+# (the scatter the conclusions need), then every other case with `sweep --jobs 2`, and last
+# the series of the single-drop figures where another machine ran their drops
+# (scripts/paper_study_series.sh).
 # Every step resumes (a finished case is skipped, a killed one continues from its checkpoint),
 # so the script can be run again after any interruption. GRAINFALL (default: grainfall on
 # PATH) names the binary.
