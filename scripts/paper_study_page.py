@@ -133,7 +133,7 @@ def study_time():
         f"particle-steps), and {len(preps)} preparations: {ph:.1f} hours "
         f"({min(n for _, n in preps.values()):,} to {max(n for _, n in preps.values()):,} steps "
         f"each). Run two at a time (one thread each) on the project's 2-core AMD EPYC VMs (a "
-        f"Zen 3 on 22 December, a Zen 1 from 23 December), often beside other work on the "
+        f"Zen 3 until the night of 23 December, a Zen 1 since), often beside other work on the "
         f"same cores, so these are the study's cost under its real conditions, "
         f"about {(h + ph) / 2:.1f} hours of the machine, not its speed on an idle one "
         f"([../performance.md](../performance.md#full-size-drops) has that)."
