@@ -22,6 +22,7 @@ import json
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -69,40 +70,30 @@ def drops_table():
     return "\n".join(head + rows), len(rows)
 
 
-BETAS = ["0.0005", "0.001", "0.002", "0.003", "0.005"]
-HEIGHTS = {"d": 100, "e": 150, "a": 225, "b": 425, "f": 600, "c": 800, "g": 1000, "h": 1200}
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import paper_study_conclusions as conc  # noqa: E402  (the names and grid of the study's cases)
 
 
 def hf_table():
     """h_f (mm) per beta and h0 for each sample: one drop's value, or the mean of the
     packings finished with the SD between them and their count."""
-    points = {}
-    for c in os.listdir(CASES):
-        m = re.fullmatch(r"T([AS])([1-5])([a-h])(?:\.r\d+)?", c)
-        p = os.path.join(CASES, c, "summary.json")
-        if not m or not os.path.isfile(p):
-            continue
-        with open(p) as f:
-            d = json.load(f)
-        points.setdefault((m.group(1), int(m.group(2)) - 1, m.group(3)), []).append(d["h_f_mm"])
-    order = sorted(HEIGHTS, key=HEIGHTS.get)
+    runs = conc.load(CASES)
+    order = sorted(conc.HEIGHTS.values())
     out = []
-    for smp, label in (("A", "SA (aluminium)"), ("S", "SS (steel)")):
+    for smp, label in conc.SAMPLES.items():
         out.append(f"**{label}**, h_f in mm:\n")
-        out.append("| β | " + " | ".join(f"{HEIGHTS[h]} mm" for h in order) + " |")
+        out.append("| β | " + " | ".join(f"{h} mm" for h in order) + " |")
         out.append("|---|" + "---|" * len(order))
-        for b, beta in enumerate(BETAS):
+        for beta in conc.BETAS:
             cells = []
             for h in order:
-                v = points.get((smp, b, h), [])
+                v = [s["h_f_mm"] for s in runs.get((smp, beta, h), [])]
                 if not v:
                     cells.append("–")
                 elif len(v) == 1:
                     cells.append(f"{v[0]:.2f}")
                 else:
-                    m = sum(v) / len(v)
-                    sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5
-                    cells.append(f"{m:.2f} ± {sd:.2f} ({len(v)})")
+                    cells.append(f"{statistics.fmean(v):.2f} ± {statistics.stdev(v):.2f} ({len(v)})")
             out.append(f"| {beta} | " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out).rstrip("\n")
