@@ -418,7 +418,7 @@ fn cpu_model() -> Option<String> {
 }
 
 /// Which CPU this is beyond its model name, which clouds often shorten ("AMD EPYC" is a Zen 1
-/// and a Zen 3, two times apart in speed): vendor, family, model and stepping from
+/// and a Zen 3, whose speeds differ widely): vendor, family, model and stepping from
 /// /proc/cpuinfo, the microarchitecture they name where known, and the data caches one core
 /// sees (KiB, from sysfs). Fields a system does not give are null.
 fn cpu_id() -> serde_json::Value {
