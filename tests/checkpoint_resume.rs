@@ -1,5 +1,6 @@
 //! Checkpoints and resume: a preparation resumed from checkpoints taken in several of its
-//! stages (on other thread counts) ends bit-identical to an uninterrupted one; a drop started
+//! stages (on other thread counts) reaches the next checkpoint, and from the last one the end,
+//! bit-identical to an uninterrupted one; a drop started
 //! as a child process and killed at random moments (SIGKILL, once SIGTERM), resumed each time,
 //! ends with the same summary.json, series.csv and snapshots as an uninterrupted drop; a
 //! checkpoint truncated at every tenth of its length is rejected with a clear error.
@@ -149,26 +150,50 @@ fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
         r.checkpoints.len()
     );
     let base = scenario();
+    let decode = |(label, bytes): &(String, Vec<u8>)| Checkpoint::from_bytes(bytes, label).unwrap();
     for (k, (label, bytes)) in r.checkpoints.iter().enumerate() {
-        let cp = Checkpoint::from_bytes(bytes, label).unwrap();
+        let cp = decode(&r.checkpoints[k]);
         let mut sc = base.clone();
         sc.physics.threads = [2, 3][k % 2];
         cp.check_resumable("prepare", &sc, label).unwrap();
-        let Stage::Prepare(st) = cp.stage else {
-            panic!("{label}: not a preparation checkpoint")
-        };
-        let (sim, report) =
-            continue_prepare(cp.sim, st, &sc.preparation_settings().unwrap(), &mut Quiet).unwrap();
-        println!(
-            "resumed from {label} ({} bytes) on {} threads: identical",
-            bytes.len(),
-            sc.physics.threads
-        );
-        assert!(
-            state_bits(&sim) == state_bits(&r.sim),
-            "resumed from {label}: the state differs"
-        );
-        assert_eq!(report_text(&report), report_text(&r.report), "{label}");
+        let settings = sc.preparation_settings().unwrap();
+        match r.checkpoints.get(k + 1) {
+            // To the next checkpoint: the reference's state there, to the bit.
+            Some(next) => {
+                let (next_label, next_cp) = (&next.0, decode(next));
+                let want = state_bits(&next_cp.sim);
+                let (reached, bits) =
+                    common::StopAt::new(next_cp.sim.steps, state_bits).run(cp, &settings);
+                assert_eq!(&reached, next_label, "resumed from {label}");
+                assert!(
+                    bits == want,
+                    "resumed from {label} on {} threads: the state at {next_label} differs",
+                    sc.physics.threads
+                );
+                println!(
+                    "resumed from {label} ({} bytes) on {} threads: identical at {next_label}",
+                    bytes.len(),
+                    sc.physics.threads
+                );
+            }
+            // The last to the end: the uninterrupted run's final state and report.
+            None => {
+                let Stage::Prepare(st) = cp.stage else {
+                    panic!("{label}: not a preparation checkpoint")
+                };
+                let (sim, report) = continue_prepare(cp.sim, st, &settings, &mut Quiet).unwrap();
+                assert!(
+                    state_bits(&sim) == state_bits(&r.sim),
+                    "resumed from {label}: the final state differs"
+                );
+                assert_eq!(report_text(&report), report_text(&r.report), "{label}");
+                println!(
+                    "resumed from {label} ({} bytes) on {} threads: identical at the end",
+                    bytes.len(),
+                    sc.physics.threads
+                );
+            }
+        }
     }
 }
 

@@ -23,6 +23,7 @@ use grainfall::particles::ParticleSet;
 use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
 use grainfall::protocol::Quiet;
 use grainfall::Simulation;
+use std::sync::OnceLock;
 
 fn tiny(seed: u64, factor: f64, threads: usize) -> Scenario {
     let mut sc = Scenario::from_file(std::path::Path::new(concat!(
@@ -52,19 +53,57 @@ fn bits(s: &Simulation) -> Vec<u64> {
     common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega])
 }
 
+/// The direct settle (k = 1) of seeds 1 to 3 on one thread: the packing fraction, the contacts
+/// per sphere and the gravity stage's steps of each, computed once for the tests that compare
+/// with them.
+fn direct() -> &'static [(f64, f64, u64)] {
+    static D: OnceLock<Vec<(f64, f64, u64)>> = OnceLock::new();
+    D.get_or_init(|| {
+        (1..=3)
+            .map(|seed| {
+                let (sim, r) = run(&tiny(seed, 1.0, 1));
+                (
+                    r.packing_fraction,
+                    coordination(&sim).particles,
+                    gravity_steps(&r),
+                )
+            })
+            .collect()
+    })
+}
+
+/// Seed 1 prepared with the ramp at k = 1000 on one thread, with a checkpoint every 500 steps.
+struct Ramped {
+    sim: Simulation,
+    report: PreparationReport,
+    taken: Vec<(String, Vec<u8>)>,
+}
+
+fn ramped() -> &'static Ramped {
+    static R: OnceLock<Ramped> = OnceLock::new();
+    R.get_or_init(|| {
+        let sc = tiny(1, 1000.0, 1);
+        let mut taker = common::Taker {
+            sc: sc.clone(),
+            at: (1..400).map(|k| k * 500).collect(),
+            taken: Vec::new(),
+        };
+        let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
+        Ramped {
+            sim,
+            report,
+            taken: taker.taken,
+        }
+    })
+}
+
 #[test]
 fn the_ramp_reaches_a_packing_like_the_direct_settle_in_fewer_steps() {
-    let mut fractions = Vec::new();
-    let mut contacts = Vec::new();
-    let mut direct_steps = Vec::new();
-    for seed in 1..=3 {
-        let (sim, r) = run(&tiny(seed, 1.0, 1));
-        fractions.push(r.packing_fraction);
-        contacts.push(coordination(&sim).particles);
-        direct_steps.push(gravity_steps(&r));
-    }
+    let fractions: Vec<f64> = direct().iter().map(|d| d.0).collect();
+    let contacts: Vec<f64> = direct().iter().map(|d| d.1).collect();
+    let direct_steps: Vec<u64> = direct().iter().map(|d| d.2).collect();
     let sc = tiny(1, 1000.0, 1);
-    let (sim, r) = run(&sc);
+    let (sim, r) = (&ramped().sim, &ramped().report);
     let g = sc.physics.gravity_m_s2;
     assert_eq!(
         sim.params.gravity.z, -g,
@@ -81,7 +120,7 @@ fn the_ramp_reaches_a_packing_like_the_direct_settle_in_fewer_steps() {
     );
     assert!(gravity.ratio <= sc.preparation.ratio_target);
     // The collapse (at least min_steps_per_phase), the 9000-step ramp, a check of the hold.
-    let steps = gravity_steps(&r);
+    let steps = gravity_steps(r);
     assert!(steps >= 9000 + 1000, "{steps} steps: the ramp was skipped");
     let fewest = *direct_steps.iter().min().unwrap();
     assert!(
@@ -93,7 +132,7 @@ fn the_ramp_reaches_a_packing_like_the_direct_settle_in_fewer_steps() {
         let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + margin;
         (lo..=hi).contains(&x)
     };
-    let c = coordination(&sim).particles;
+    let c = coordination(sim).particles;
     println!(
         "gravity stage: ramp {steps} steps, direct {direct_steps:?}; packing {:.4} (direct {fractions:?}); contacts {c:.3} (direct {contacts:?})",
         r.packing_fraction
@@ -109,47 +148,61 @@ fn the_ramp_reaches_a_packing_like_the_direct_settle_in_fewer_steps() {
     );
 }
 
+/// Resumed on two threads from a checkpoint in the collapse, one in the ramp and one at the
+/// start of the hold, the preparation reaches the next of those checkpoints, and from the last
+/// the end, with the bits of the uninterrupted one-thread run.
 #[test]
 fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
     let sc = tiny(1, 1000.0, 1);
     let settings = sc.preparation_settings().unwrap();
-    let mut taker = common::Taker {
-        sc: sc.clone(),
-        at: (1..400).map(|k| k * 500).collect(),
-        taken: Vec::new(),
-    };
-    let (sim, r) = prepare(&settings, &mut taker).unwrap();
-    let want = bits(&sim);
+    let reference = ramped();
     let growth = settings.growth_steps;
-    let settle = gravity_steps(&r);
-    // One checkpoint in the collapse, one in the ramp, one at the start of the hold: the ramp
-    // is the 9000 steps before the hold, which here is one check (500 steps) long.
+    let settle = gravity_steps(&reference.report);
+    // The ramp is the 9000 steps before the hold, which here is one check (500 steps) long.
     let ramp_end = growth + settle - 500;
     let picks = [growth + 1000, ramp_end - 4500, ramp_end];
-    let mut resumed = 0;
-    for pick in picks {
-        let Some((label, bytes)) = taker.taken.iter().find(|(l, b)| {
-            l.contains("gravity")
-                && Checkpoint::from_bytes(b, l).is_ok_and(|cp| cp.sim.steps >= pick)
-        }) else {
-            continue;
-        };
-        // Uninterrupted on one thread, resumed on two: both at once.
-        let cp = Checkpoint::from_bytes(bytes, label).unwrap();
-        let Stage::Prepare(st) = cp.stage else {
-            panic!("{label}: not a preparation checkpoint")
-        };
+    // Each pick's checkpoint, by its index among those taken.
+    let decode = |k: usize| {
+        let (l, b) = &reference.taken[k];
+        Checkpoint::from_bytes(b, l).unwrap()
+    };
+    let found: Vec<usize> = picks
+        .iter()
+        .filter_map(|&pick| {
+            reference.taken.iter().position(|(l, b)| {
+                l.contains("gravity")
+                    && Checkpoint::from_bytes(b, l).is_ok_and(|cp| cp.sim.steps >= pick)
+            })
+        })
+        .collect();
+    assert_eq!(found.len(), picks.len(), "a checkpoint was missing");
+    let mut s = settings.clone();
+    s.run.threads = 2;
+    for (k, &index) in found.iter().enumerate() {
+        let cp = decode(index);
         let at = cp.sim.steps;
-        let mut s = settings.clone();
-        s.run.threads = 2;
-        let (again, _) = continue_prepare(cp.sim, st, &s, &mut Quiet).unwrap();
-        assert!(
-            bits(&again) == want,
-            "resumed at step {at} on 2 threads: differs"
-        );
-        resumed += 1;
+        match found.get(k + 1) {
+            Some(&next) => {
+                let next = decode(next);
+                let (_, got) = common::StopAt::new(next.sim.steps, bits).run(cp, &s);
+                assert!(
+                    got == bits(&next.sim),
+                    "resumed at step {at} on 2 threads: differs at step {}",
+                    next.sim.steps
+                );
+            }
+            None => {
+                let Stage::Prepare(st) = cp.stage else {
+                    panic!("step {at}: not a preparation checkpoint")
+                };
+                let (again, _) = continue_prepare(cp.sim, st, &s, &mut Quiet).unwrap();
+                assert!(
+                    bits(&again) == bits(&reference.sim),
+                    "resumed at step {at} on 2 threads: differs at the end"
+                );
+            }
+        }
     }
-    assert_eq!(resumed, picks.len(), "a checkpoint was missing");
 }
 
 #[test]
@@ -194,12 +247,11 @@ fn the_prepare_flag_sets_the_factor() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = Sample::load(&out).unwrap();
     assert_eq!(s.scenario.preparation.settle_gravity_factor, 1000.0);
-    let (_, direct) = run(&tiny(1, 1.0, 1));
+    let direct_steps = direct()[0].2;
     let steps = gravity_steps(&s.preparation);
     assert!(
-        steps > 9000 && steps < gravity_steps(&direct),
-        "gravity phase {steps} steps (direct {})",
-        gravity_steps(&direct)
+        steps > 9000 && steps < direct_steps,
+        "gravity phase {steps} steps (direct {direct_steps})"
     );
     let o = Command::new(env!("CARGO_BIN_EXE_grainfall"))
         .args(["prepare", file, "--settle-gravity-factor", "0.5"])

@@ -1,11 +1,16 @@
-//! The quick sweep end to end through the command line: sweep, resume after a deleted case,
-//! figures, calibration on synthetic measurements, the HTML report and restitution.
+//! A sweep end to end through the command line: sweep, resume after a deleted case,
+//! figures, calibration on synthetic measurements, the HTML report and restitution. The sweep
+//! is `tests/data/workflow.toml` (120 spheres, about 20 s), the quick sweep's shape at a size
+//! the suite can afford.
 
 mod common;
 
 use common::{calibrate_against, grainfall};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// The workflow sweep, relative to the crate root (the tests' working directory).
+const SWEEP: &str = "tests/data/workflow.toml";
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("grainfall-{tag}-{}", std::process::id()));
@@ -41,34 +46,34 @@ fn check_image(stem: &Path) {
 }
 
 #[test]
-fn quick_sweep_resumes_and_makes_every_figure() {
+fn a_sweep_resumes_and_makes_every_figure() {
     let dir = temp_dir("sweep");
     let d = dir.to_str().unwrap();
-    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    let (ok, log) = grainfall(&["sweep", SWEEP, "--out", d]);
     assert!(ok, "{log}");
     assert!(log.contains("6 to run"), "{log}");
     let first = results(&dir);
     assert_eq!(first.len(), 6);
     let names: Vec<&str> = first.iter().map(|r| r[0].as_str()).collect();
-    assert_eq!(names, ["TQ1a", "TQ1b", "TQ1c", "TQ2a", "TQ2b", "TQ2c"]);
+    assert_eq!(names, ["TW1a", "TW1b", "TW1c", "TW2a", "TW2b", "TW2c"]);
     for r in &first {
         let h_f: f64 = r[4].parse().unwrap();
-        // 300 spheres of 8 mm in a 60 x 60 mm prism: about 5 layers.
+        // 120 spheres of 8 mm in a 40 x 40 mm prism: about 4.5 layers.
         assert!(h_f > 30.0 && h_f < 50.0, "{r:?}");
         assert_eq!(r[15], "true", "{r:?} did not reach equilibrium");
     }
 
     // Delete one finished case and leave a broken partial one, as a kill would: the re-run
     // redoes exactly that case, bit-identically, and leaves the others alone.
-    let other = dir.join("cases/TQ2c/summary.json");
+    let other = dir.join("cases/TW2c/summary.json");
     let before = std::fs::metadata(&other).unwrap().modified().unwrap();
-    std::fs::remove_dir_all(dir.join("cases/TQ1b")).unwrap();
-    std::fs::create_dir_all(dir.join("cases/TQ1b.partial/vtk")).unwrap();
-    std::fs::write(dir.join("cases/TQ1b.partial/series.csv"), "garbage").unwrap();
-    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    std::fs::remove_dir_all(dir.join("cases/TW1b")).unwrap();
+    std::fs::create_dir_all(dir.join("cases/TW1b.partial/vtk")).unwrap();
+    std::fs::write(dir.join("cases/TW1b.partial/series.csv"), "garbage").unwrap();
+    let (ok, log) = grainfall(&["sweep", SWEEP, "--out", d]);
     assert!(ok, "{log}");
     assert!(log.contains("5 finished already, 1 to run"), "{log}");
-    assert!(!dir.join("cases/TQ1b.partial").exists());
+    assert!(!dir.join("cases/TW1b.partial").exists());
     let second = results(&dir);
     assert_eq!(second.len(), 6);
     for (a, b) in first.iter().zip(&second) {
@@ -82,18 +87,11 @@ fn quick_sweep_resumes_and_makes_every_figure() {
 
     // Interrupt a sweep in the middle of a case (SIGINT to its process group, as Ctrl-C does):
     // the case's drop leaves a checkpoint, and the next run continues it from there.
-    std::fs::remove_dir_all(dir.join("cases/TQ2a")).unwrap();
+    std::fs::remove_dir_all(dir.join("cases/TW2a")).unwrap();
     let spawn = |err: &Path| {
         use std::os::unix::process::CommandExt;
         Command::new(env!("CARGO_BIN_EXE_grainfall"))
-            .args([
-                "sweep",
-                "scenarios/sweeps/quick.toml",
-                "--out",
-                d,
-                "--jobs",
-                "1",
-            ])
+            .args(["sweep", SWEEP, "--out", d, "--jobs", "1"])
             .stdout(std::process::Stdio::null())
             .stderr(std::fs::File::create(err).unwrap())
             .process_group(0)
@@ -119,7 +117,7 @@ fn quick_sweep_resumes_and_makes_every_figure() {
             std::thread::sleep(std::time::Duration::from_millis(50));
         }
     };
-    let case_log = || std::fs::read_to_string(dir.join("logs/TQ2a.log")).unwrap_or_default();
+    let case_log = || std::fs::read_to_string(dir.join("logs/TW2a.log")).unwrap_or_default();
     // The steps after "pat" in the case's log, in order ("interrupted at step N", "at step N").
     let steps_after = |pat: &str| -> Vec<u64> {
         case_log()
@@ -135,7 +133,7 @@ fn quick_sweep_resumes_and_makes_every_figure() {
             })
             .collect()
     };
-    let cp = dir.join("cases/TQ2a.partial/checkpoint.bin");
+    let cp = dir.join("cases/TW2a.partial/checkpoint.bin");
     let child = spawn(&dir.join("interrupt-1.log"));
     let t0 = std::time::Instant::now();
     while !cp.is_file() && t0.elapsed().as_secs() < 60 {
@@ -161,16 +159,16 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     let said = std::fs::read_to_string(&err).unwrap();
     assert!(!said.contains("starting it again"), "{said}");
     assert!(
-        !dir.join("cases/TQ2a").exists(),
-        "TQ2a finished before the second interruption: make it later in the case"
+        !dir.join("cases/TW2a").exists(),
+        "TW2a finished before the second interruption: make it later in the case"
     );
-    assert!(said.contains("TQ2a was interrupted"), "{said}");
+    assert!(said.contains("TW2a was interrupted"), "{said}");
     let stops = steps_after("interrupted at step");
     assert_eq!(stops.len(), 2, "{}", case_log());
     assert!(stops[1] >= stops[0], "{stops:?}");
     assert!(cp.is_file());
 
-    let (ok, log) = grainfall(&["sweep", "scenarios/sweeps/quick.toml", "--out", d]);
+    let (ok, log) = grainfall(&["sweep", SWEEP, "--out", d]);
     assert!(ok, "{log}");
     // The last run continued from the second interruption's checkpoint.
     assert_eq!(
@@ -185,34 +183,20 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     }
 
     // A single case, as a job array runs it: finished already, so nothing to do.
-    let (ok, log) = grainfall(&[
-        "sweep",
-        "scenarios/sweeps/quick.toml",
-        "--out",
-        d,
-        "--case",
-        "TQ1a",
-    ]);
+    let (ok, log) = grainfall(&["sweep", SWEEP, "--out", d, "--case", "TW1a"]);
     assert!(ok && log.contains("0 to run"), "{log}");
-    let (ok, log) = grainfall(&[
-        "sweep",
-        "scenarios/sweeps/quick.toml",
-        "--out",
-        d,
-        "--case",
-        "TX9z",
-    ]);
+    let (ok, log) = grainfall(&["sweep", SWEEP, "--out", d, "--case", "TX9z"]);
     assert!(
-        !ok && log.contains("--case") && log.contains("TQ1a"),
+        !ok && log.contains("--case") && log.contains("TW1a"),
         "{log}"
     );
     let (ok, log) = grainfall(&["collect", d]);
     assert!(ok && log.contains("6 finished case(s) of 6"), "{log}");
 
-    // Synthetic measurements from the beta = 0.005 cases: calibration recovers that beta.
+    // Synthetic measurements from the beta = 0.02 cases: calibration recovers that beta.
     let measured: Vec<(String, String, String)> = second
         .iter()
-        .filter(|r| r[2] == "0.005")
+        .filter(|r| r[2] == "0.02")
         .map(|r| (r[1].clone(), r[3].clone(), r[4].clone()))
         .collect();
     let (cal, j) = calibrate_against(&dir, "calibration", &measured, 0.2);
@@ -220,12 +204,12 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     let text = std::fs::read_to_string(&meas).unwrap();
     let m = &j["materials"][0];
     assert_eq!(m["material"], "aluminium");
-    assert_eq!(m["consistent_betas"], serde_json::json!([0.005]), "{m}");
+    assert_eq!(m["consistent_betas"], serde_json::json!([0.02]), "{m}");
     let (lo, hi) = (
         m["beta_low"].as_f64().unwrap(),
         m["beta_high"].as_f64().unwrap(),
     );
-    assert!(lo <= 0.005 && 0.005 <= hi, "{m}");
+    assert!(lo <= 0.02 && 0.02 <= hi, "{m}");
     check_image(&cal.join("misfit_aluminium"));
 
     // Heights 20 mm above anything simulated: no beta fits, and the tool says so.
@@ -277,7 +261,7 @@ fn quick_sweep_resumes_and_makes_every_figure() {
         "potential_at_first_contact_aluminium".into(),
         "kinetic_at_first_contact_aluminium".into(),
     ];
-    for h in ["100", "150", "225"] {
+    for h in ["50", "100", "150"] {
         for f in [
             "energy_potential",
             "energy_kinetic",
@@ -293,7 +277,7 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
-    assert!(html.contains("<td>TQ2c</td>"));
+    assert!(html.contains("<td>TW2c</td>"));
     // Every figure inlined (plus the calibration's misfit plot), nothing linked.
     assert_eq!(
         html.matches("src=\"data:image/png;base64,").count(),
@@ -309,13 +293,13 @@ fn quick_sweep_resumes_and_makes_every_figure() {
     let (ok, log) = grainfall(&["figures", d, "--out", figs2.to_str().unwrap()]);
     assert!(ok, "{log}");
     assert!(
-        log.contains("leave out") && log.contains("TQ2c"),
+        log.contains("leave out") && log.contains("TW2c"),
         "the cases without series are named: {log}"
     );
     for s in &stems[..4] {
         check_image(&figs2.join(s));
     }
-    assert!(!figs2.join("coordination_aluminium_h225.png").exists());
+    assert!(!figs2.join("coordination_aluminium_h150.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -182,6 +182,66 @@ impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for
     }
 }
 
+/// A preparation monitor that stops the run (with `Error::Interrupted`) at the first check at
+/// or after step `at` and keeps the stage's name, the step and `bits` of the state there: a
+/// resumed run compared with a reference checkpoint taken at `at`, each stretch between two
+/// checkpoints run once instead of every resume running to the end.
+pub struct StopAt {
+    /// The step count to stop at.
+    pub at: u64,
+    /// What to keep of the state.
+    pub bits: fn(&Simulation) -> Vec<u64>,
+    /// Where it stopped: "stage step N" and the bits there.
+    pub reached: Option<(String, Vec<u64>)>,
+}
+
+impl StopAt {
+    /// Stops at `at`, keeping `bits`.
+    pub fn new(at: u64, bits: fn(&Simulation) -> Vec<u64>) -> Self {
+        StopAt {
+            at,
+            bits,
+            reached: None,
+        }
+    }
+
+    /// Continues the preparation checkpointed in `cp` with `settings` to the stop: the stage
+    /// and step reached ("stage step N") and the bits there. Panics if it ends before the stop.
+    pub fn run(
+        mut self,
+        cp: grainfall::io::checkpoint::Checkpoint,
+        settings: &grainfall::protocol::prepare::PreparationSettings,
+    ) -> (String, Vec<u64>) {
+        use grainfall::io::checkpoint::Stage;
+        let Stage::Prepare(st) = cp.stage else {
+            panic!("not a preparation checkpoint")
+        };
+        match grainfall::protocol::prepare::continue_prepare(cp.sim, st, settings, &mut self) {
+            Err(e) => assert!(e.to_string().contains("the test's stop"), "{e}"),
+            Ok(_) => panic!("the preparation ended before step {}", self.at),
+        }
+        self.reached.unwrap()
+    }
+}
+
+impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for StopAt {
+    fn checkpoint_due(&mut self, steps: u64) -> bool {
+        steps >= self.at
+    }
+    fn checkpoint(
+        &mut self,
+        point: grainfall::protocol::ResumePoint<grainfall::protocol::prepare::Preparation>,
+    ) -> grainfall::Result<()> {
+        let (sim, state) = (point.sim, point.state);
+        let label = format!("{} step {}", state.stage.name(), sim.steps);
+        self.reached = Some((label, (self.bits)(sim)));
+        Err(grainfall::Error::Interrupted {
+            step: sim.steps,
+            message: "the test's stop".into(),
+        })
+    }
+}
+
 /// Probability that a binomial(n, p) count is <= k.
 pub fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
     let mut c = 0.0;
