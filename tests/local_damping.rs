@@ -182,12 +182,13 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
     )))
     .unwrap();
     sc.physics.threads = 1;
-    let plain = prepare(
-        &sc.preparation_settings().unwrap(),
-        &mut grainfall::protocol::Quiet,
-    )
-    .unwrap()
-    .0;
+    // The undamped preparation, beside the damped one.
+    let plain_settings = sc.preparation_settings().unwrap();
+    let plain = std::thread::spawn(move || {
+        prepare(&plain_settings, &mut grainfall::protocol::Quiet)
+            .unwrap()
+            .0
+    });
     sc.preparation.local_damping = 0.5;
     let settings = sc.preparation_settings().unwrap();
     let mut taker = common::Taker {
@@ -197,27 +198,53 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
     };
     let (sim, _) = prepare(&settings, &mut taker).unwrap();
     assert!(sim.params.local_damping.is_none());
-    let bits = |s: &Simulation| {
+    fn bits(s: &Simulation) -> Vec<u64> {
         common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega])
-    };
+    }
+    let plain = plain.join().unwrap();
     assert_ne!(bits(&sim), bits(&plain), "local damping changed nothing");
     let damped = ["press", "equilibrium", "friction", "top wall raised"];
-    // The first checkpoint in each phase with local damping (a resume costs the rest of the
-    // preparation).
-    let mut resumed = 0;
+    // The first checkpoint in each phase with local damping, each resumed to the next of them
+    // (the last to the end): every stretch runs once.
     let mut seen: Vec<&str> = Vec::new();
-    for (label, bytes) in &taker.taken {
-        if !damped.iter().any(|d| label.contains(d)) || seen.contains(&label.as_str()) {
-            continue;
+    let picked: Vec<usize> = (0..taker.taken.len())
+        .filter(|&k| {
+            let label = taker.taken[k].0.as_str();
+            let first = damped.iter().any(|d| label.contains(d)) && !seen.contains(&label);
+            if first {
+                seen.push(label);
+            }
+            first
+        })
+        .collect();
+    let decode = |k: usize| Checkpoint::from_bytes(&taker.taken[k].1, &taker.taken[k].0).unwrap();
+    let mut resumed = 0;
+    for (n, &k) in picked.iter().enumerate() {
+        let label = &taker.taken[k].0;
+        let cp = decode(k);
+        match picked.get(n + 1) {
+            Some(&next) => {
+                let next = decode(next);
+                let (_, got) = common::StopAt::new(next.sim.steps, bits).run(cp, &settings);
+                assert!(
+                    got == bits(&next.sim),
+                    "resumed in {label}: differs at step {}",
+                    next.sim.steps
+                );
+            }
+            None => {
+                let Stage::Prepare(st) = cp.stage else {
+                    panic!("{label}: not a preparation checkpoint")
+                };
+                let (again, _) =
+                    continue_prepare(cp.sim, st, &settings, &mut grainfall::protocol::Quiet)
+                        .unwrap();
+                assert!(
+                    bits(&again) == bits(&sim),
+                    "resumed in {label}: differs at the end"
+                );
+            }
         }
-        seen.push(label);
-        let cp = Checkpoint::from_bytes(bytes, label).unwrap();
-        let Stage::Prepare(st) = cp.stage else {
-            panic!("{label}: not a preparation checkpoint")
-        };
-        let (again, _) =
-            continue_prepare(cp.sim, st, &settings, &mut grainfall::protocol::Quiet).unwrap();
-        assert!(bits(&again) == bits(&sim), "resumed in {label}: differs");
         resumed += 1;
     }
     println!(
