@@ -2,7 +2,7 @@
 //! each file says which), and with a line number; none panics, neither in the library nor
 //! through the command line.
 
-mod common;
+use crate::common;
 
 use grainfall::io::scenario::Scenario;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! first line of each file says which) and the file; none panics, in the library or through
 //! `grainfall sweep`.
 
-mod common;
+use crate::common;
 
 use grainfall::io::sweep::SweepFile;
 use std::process::Command;

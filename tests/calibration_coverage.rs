@@ -17,7 +17,7 @@
 //!   sequential design's accuracy at the demo's size, in a forward model made from the demo's
 //!   drops.
 
-mod common;
+use crate::common;
 
 use grainfall::analysis::posterior::{
     posterior, runs_from_sweep, Observable, Posterior, Prior, Run, Scale, Target,

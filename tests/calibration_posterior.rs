@@ -4,7 +4,7 @@
 //! against the one-beta calibration, and bad input. The drops themselves are checked end to
 //! end in tests/calibration_posterior_cli.rs.
 
-mod common;
+use crate::common;
 
 use grainfall::analysis::calibrate::calibrate;
 use grainfall::analysis::posterior::{

@@ -3,9 +3,7 @@
 //! drops) that writes posterior.json with exactly its keys, the corner plot and the fits, and
 //! continues from its folder without dropping again.
 
-mod common;
-
-use common::grainfall;
+use crate::common::grainfall;
 use std::path::PathBuf;
 
 fn temp_dir(tag: &str) -> PathBuf {

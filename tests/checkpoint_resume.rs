@@ -5,7 +5,7 @@
 //! ends with the same summary.json, series.csv and snapshots as an uninterrupted drop; a
 //! checkpoint truncated at every tenth of its length is rejected with a clear error.
 
-mod common;
+use crate::common;
 
 use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
 use grainfall::io::sample::Sample;

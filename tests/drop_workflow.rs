@@ -3,7 +3,7 @@
 //! continues bit-identically; a drop keeps every sphere, ends in equilibrium, and its h_f lies
 //! between the lowest and highest top-of-sphere elevations.
 
-mod common;
+use crate::common;
 
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;

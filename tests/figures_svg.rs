@@ -9,7 +9,7 @@
 //! fails too. Data are the markers (`<circle>`), the series lines (`<polyline>` of stroke width
 //! 2) and the box marks (black filled `<rect>`) drawn before the legend.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -310,7 +310,7 @@ fn every_figure_has_labelled_axes_and_a_legend_clear_of_data() {
         }
     }
     // Any other folder of figures to check the same way, e.g. a quick sweep's:
-    // GRAINFALL_CHECK_SVGS=runs/quick cargo test --release --test figures_svg
+    // GRAINFALL_CHECK_SVGS=runs/quick cargo test --release --test suite figures_svg::
     if let Some(extra) = std::env::var_os("GRAINFALL_CHECK_SVGS") {
         let extra = svgs(Path::new(&extra));
         println!("also checked {} SVG files", extra.len());

@@ -31,8 +31,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod common;
-use common::{beta_of_lammps_e, lammps};
+use crate::common::{beta_of_lammps_e, lammps};
 
 /// The input restitution given to LAMMPS' `damping tsuji`.
 const LAMMPS_E_IN: f64 = 0.8;
@@ -555,7 +554,7 @@ fn sd(v: &[f64]) -> f64 {
 }
 
 #[test]
-#[ignore = "needs LAMMPS and a few minutes: cargo test --release --test lammps_crosscode -- --ignored --nocapture"]
+#[ignore = "needs LAMMPS and a few minutes: cargo test --release --test suite lammps_crosscode:: -- --ignored --nocapture"]
 fn lammps_drop_matches_grainfall() {
     let Some(lmp) = lammps() else {
         skip("lammps_drop_matches_grainfall");

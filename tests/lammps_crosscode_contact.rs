@@ -23,8 +23,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod common;
-use common::{beta_of_lammps_e, lammps};
+use crate::common::{beta_of_lammps_e, lammps};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

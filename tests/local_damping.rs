@@ -12,7 +12,7 @@
 //!   at most 3.4e-4, at alpha 0.7);
 //! - every SIMD path gives the same bits with it on, and alpha = 0 is no damping at all.
 
-mod common;
+use crate::common;
 
 use grainfall::contact::{ContactModel, DampingModel, LocalDamping, TangentialModel};
 use grainfall::particles::ParticleSet;

@@ -5,9 +5,7 @@
 //! errors that name them. And a drop's snapshots at given real-equivalent times come at the
 //! first point after each, leaving the run bit-identical.
 
-mod common;
-
-use common::grainfall;
+use crate::common::grainfall;
 use grainfall::io::render::{
     load_walls, open_run, viridis, ColorBy, RenderOptions, Scene, View, MATERIAL_COLORS,
 };

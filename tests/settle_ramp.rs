@@ -14,7 +14,7 @@
 //! - k outside 1 to 10000 is refused by name (k = 1, the default, is the direct settle: its
 //!   code path is the one before the ramp existed, checked by the committed state hashes).
 
-mod common;
+use crate::common;
 
 use grainfall::io::checkpoint::{Checkpoint, Stage};
 use grainfall::io::scenario::Scenario;

@@ -5,7 +5,7 @@
 //! through neighbour-list rebuilds and a moving wall. It also checks the default path against
 //! the scalar reference law pair by pair.
 
-mod common;
+use crate::common;
 
 use grainfall::contact::{
     ContactModel, DampingModel, Hooke, NormalModel, RollingModel, TangentialDamping,

@@ -2,9 +2,7 @@
 //! a box of a third material, prepares, drops, is swept and calibrated like the paper's
 //! samples (tests/data/mix-sweep.toml: 80 spheres, 2 betas x 2 heights, the paper's damping).
 
-mod common;
-
-use common::{calibrate_against, grainfall};
+use crate::common::{calibrate_against, grainfall};
 use grainfall::io::sample::Sample;
 use grainfall::walls::WallMaterial;
 use std::path::PathBuf;

@@ -2,9 +2,7 @@
 //! short drops), results.csv with seed and replicate columns, summary.csv with the scatter,
 //! figures with error bars, and a calibration that counts the scatter between packings.
 
-mod common;
-
-use common::{calibrate_against, grainfall};
+use crate::common::{calibrate_against, grainfall};
 use std::path::PathBuf;
 
 fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {

@@ -3,9 +3,7 @@
 //! is `tests/data/workflow.toml` (120 spheres, about 20 s), the quick sweep's shape at a size
 //! the suite can afford.
 
-mod common;
-
-use common::{calibrate_against, grainfall};
+use crate::common::{calibrate_against, grainfall};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,7 +2,7 @@
 //! threads (forces are summed in an order fixed by the data, never by the threads), through
 //! neighbour-list rebuilds and a moving wall.
 
-mod common;
+use crate::common;
 
 use grainfall::contact::ContactModel;
 use grainfall::particles::ParticleSet;
