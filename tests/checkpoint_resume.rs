@@ -7,12 +7,12 @@
 
 use crate::common;
 
-use grainfall::io::checkpoint::{self, Checkpoint, OutputState, Stage};
+use grainfall::io::checkpoint::{self, Checkpoint, OutputState};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::particles::ParticleSet;
-use grainfall::protocol::prepare::{continue_prepare, prepare, Preparation, PreparationReport};
-use grainfall::protocol::{Monitor, Quiet, ResumePoint};
+use grainfall::protocol::prepare::{prepare, Preparation, PreparationReport};
+use grainfall::protocol::{Monitor, ResumePoint};
 use grainfall::Simulation;
 use rand::{RngExt, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -178,10 +178,7 @@ fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
             }
             // The last to the end: the uninterrupted run's final state and report.
             None => {
-                let Stage::Prepare(st) = cp.stage else {
-                    panic!("{label}: not a preparation checkpoint")
-                };
-                let (sim, report) = continue_prepare(cp.sim, st, &settings, &mut Quiet).unwrap();
+                let (sim, report) = common::finish_preparation(cp, &settings);
                 assert!(
                     state_bits(&sim) == state_bits(&r.sim),
                     "resumed from {label}: the final state differs"

@@ -173,9 +173,9 @@ fn every_simd_path_and_thread_count_gives_the_same_bits() {
 /// one, and the prepared simulation no longer has it.
 #[test]
 fn a_preparation_with_local_damping_resumes_bit_identically() {
-    use grainfall::io::checkpoint::{Checkpoint, Stage};
+    use grainfall::io::checkpoint::Checkpoint;
     use grainfall::io::scenario::Scenario;
-    use grainfall::protocol::prepare::{continue_prepare, prepare};
+    use grainfall::protocol::prepare::prepare;
     let mut sc = Scenario::from_file(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/data/tiny.toml"
@@ -233,12 +233,7 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
                 );
             }
             None => {
-                let Stage::Prepare(st) = cp.stage else {
-                    panic!("{label}: not a preparation checkpoint")
-                };
-                let (again, _) =
-                    continue_prepare(cp.sim, st, &settings, &mut grainfall::protocol::Quiet)
-                        .unwrap();
+                let (again, _) = common::finish_preparation(cp, &settings);
                 assert!(
                     bits(&again) == bits(&sim),
                     "resumed in {label}: differs at the end"

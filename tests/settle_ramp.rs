@@ -16,11 +16,11 @@
 
 use crate::common;
 
-use grainfall::io::checkpoint::{Checkpoint, Stage};
+use grainfall::io::checkpoint::Checkpoint;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::coordination;
 use grainfall::particles::ParticleSet;
-use grainfall::protocol::prepare::{continue_prepare, prepare, PreparationReport};
+use grainfall::protocol::prepare::{prepare, PreparationReport};
 use grainfall::protocol::Quiet;
 use grainfall::Simulation;
 use std::sync::OnceLock;
@@ -192,10 +192,7 @@ fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
                 );
             }
             None => {
-                let Stage::Prepare(st) = cp.stage else {
-                    panic!("step {at}: not a preparation checkpoint")
-                };
-                let (again, _) = continue_prepare(cp.sim, st, &s, &mut Quiet).unwrap();
+                let (again, _) = common::finish_preparation(cp, &s);
                 assert!(
                     bits(&again) == bits(&reference.sim),
                     "resumed at step {at} on 2 threads: differs at the end"

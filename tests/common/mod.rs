@@ -224,6 +224,24 @@ impl StopAt {
     }
 }
 
+/// Continues the preparation checkpointed in `cp` with `settings` to its end.
+pub fn finish_preparation(
+    cp: grainfall::io::checkpoint::Checkpoint,
+    settings: &grainfall::protocol::prepare::PreparationSettings,
+) -> (Simulation, grainfall::protocol::prepare::PreparationReport) {
+    use grainfall::io::checkpoint::Stage;
+    let Stage::Prepare(st) = cp.stage else {
+        panic!("not a preparation checkpoint")
+    };
+    grainfall::protocol::prepare::continue_prepare(
+        cp.sim,
+        st,
+        settings,
+        &mut grainfall::protocol::Quiet,
+    )
+    .unwrap()
+}
+
 impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for StopAt {
     fn checkpoint_due(&mut self, steps: u64) -> bool {
         steps >= self.at
