@@ -173,7 +173,6 @@ fn every_simd_path_and_thread_count_gives_the_same_bits() {
 /// one, and the prepared simulation no longer has it.
 #[test]
 fn a_preparation_with_local_damping_resumes_bit_identically() {
-    use grainfall::io::checkpoint::Checkpoint;
     use grainfall::io::scenario::Scenario;
     use grainfall::protocol::prepare::prepare;
     let mut sc = Scenario::from_file(std::path::Path::new(concat!(
@@ -217,31 +216,8 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
             first
         })
         .collect();
-    let decode = |k: usize| Checkpoint::from_bytes(&taker.taken[k].1, &taker.taken[k].0).unwrap();
-    let mut resumed = 0;
-    for (n, &k) in picked.iter().enumerate() {
-        let label = &taker.taken[k].0;
-        let cp = decode(k);
-        match picked.get(n + 1) {
-            Some(&next) => {
-                let next = decode(next);
-                let (_, got) = common::StopAt::new(next.sim.steps, bits).run(cp, &settings);
-                assert!(
-                    got == bits(&next.sim),
-                    "resumed in {label}: differs at step {}",
-                    next.sim.steps
-                );
-            }
-            None => {
-                let (again, _) = common::finish_preparation(cp, &settings);
-                assert!(
-                    bits(&again) == bits(&sim),
-                    "resumed in {label}: differs at the end"
-                );
-            }
-        }
-        resumed += 1;
-    }
+    common::check_stretches(&taker.taken, &picked, &settings, bits, &bits(&sim));
+    let resumed = picked.len();
     println!(
         "{} checkpoints in phases with local damping resumed identically ({} taken)",
         resumed,

@@ -162,10 +162,6 @@ fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
     let ramp_end = growth + settle - 500;
     let picks = [growth + 1000, ramp_end - 4500, ramp_end];
     // Each pick's checkpoint, by its index among those taken.
-    let decode = |k: usize| {
-        let (l, b) = &reference.taken[k];
-        Checkpoint::from_bytes(b, l).unwrap()
-    };
     let found: Vec<usize> = picks
         .iter()
         .filter_map(|&pick| {
@@ -178,28 +174,7 @@ fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
     assert_eq!(found.len(), picks.len(), "a checkpoint was missing");
     let mut s = settings.clone();
     s.run.threads = 2;
-    for (k, &index) in found.iter().enumerate() {
-        let cp = decode(index);
-        let at = cp.sim.steps;
-        match found.get(k + 1) {
-            Some(&next) => {
-                let next = decode(next);
-                let (_, got) = common::StopAt::new(next.sim.steps, bits).run(cp, &s);
-                assert!(
-                    got == bits(&next.sim),
-                    "resumed at step {at} on 2 threads: differs at step {}",
-                    next.sim.steps
-                );
-            }
-            None => {
-                let (again, _) = common::finish_preparation(cp, &s);
-                assert!(
-                    bits(&again) == bits(&reference.sim),
-                    "resumed at step {at} on 2 threads: differs at the end"
-                );
-            }
-        }
-    }
+    common::check_stretches(&reference.taken, &found, &s, bits, &bits(&reference.sim));
 }
 
 #[test]

@@ -224,6 +224,42 @@ impl StopAt {
     }
 }
 
+/// Resumes each checkpoint of `taken` named by `picks` (indices, in order) with `settings` and
+/// checks that it reaches the next pick's state, and from the last pick the end's `want_end`,
+/// to the bit (`bits` of each); panics naming the stretch that differs.
+pub fn check_stretches(
+    taken: &[(String, Vec<u8>)],
+    picks: &[usize],
+    settings: &grainfall::protocol::prepare::PreparationSettings,
+    bits: fn(&Simulation) -> Vec<u64>,
+    want_end: &[u64],
+) {
+    use grainfall::io::checkpoint::Checkpoint;
+    let decode = |k: usize| Checkpoint::from_bytes(&taken[k].1, &taken[k].0).unwrap();
+    for (n, &k) in picks.iter().enumerate() {
+        let (label, cp) = (&taken[k].0, decode(k));
+        let at = cp.sim.steps;
+        match picks.get(n + 1) {
+            Some(&next) => {
+                let next = decode(next);
+                let (_, got) = StopAt::new(next.sim.steps, bits).run(cp, settings);
+                assert!(
+                    got == bits(&next.sim),
+                    "resumed in {label} at step {at}: differs at step {}",
+                    next.sim.steps
+                );
+            }
+            None => {
+                let (end, _) = finish_preparation(cp, settings);
+                assert!(
+                    bits(&end) == want_end,
+                    "resumed in {label} at step {at}: differs at the end"
+                );
+            }
+        }
+    }
+}
+
 /// Continues the preparation checkpointed in `cp` with `settings` to its end.
 pub fn finish_preparation(
     cp: grainfall::io::checkpoint::Checkpoint,
