@@ -7,12 +7,11 @@
 
 use crate::common;
 
-use grainfall::io::checkpoint::{self, Checkpoint, OutputState};
+use grainfall::io::checkpoint::{self, Checkpoint};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::particles::ParticleSet;
-use grainfall::protocol::prepare::{prepare, Preparation, PreparationReport};
-use grainfall::protocol::{Monitor, ResumePoint};
+use grainfall::protocol::prepare::{prepare, PreparationReport};
 use grainfall::Simulation;
 use rand::{RngExt, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -81,38 +80,13 @@ struct Reference {
     checkpoints: Vec<(String, Vec<u8>)>,
 }
 
-/// A monitor that takes a checkpoint (in memory) at given step counts.
-struct Taker {
-    sc: Scenario,
-    at: Vec<u64>,
-    taken: Vec<(String, Vec<u8>)>,
-}
-
-impl Monitor<Preparation> for Taker {
-    fn checkpoint_due(&mut self, steps: u64) -> bool {
-        self.at.first().is_some_and(|&s| steps >= s)
-    }
-    fn checkpoint(&mut self, point: ResumePoint<Preparation>) -> grainfall::Result<()> {
-        let (sim, state) = (point.sim, point.state);
-        let label = format!("{} step {}", state.stage.name(), sim.steps);
-        let bytes = checkpoint::encode("prepare", &self.sc, None, &OutputState::default(), point)?;
-        self.taken.push((label, bytes));
-        self.at.remove(0);
-        Ok(())
-    }
-}
-
 fn reference() -> &'static Reference {
     static R: OnceLock<Reference> = OnceLock::new();
     R.get_or_init(|| {
         let mut sc = scenario();
         sc.physics.threads = 1;
         // In growth, in the gravity phase, in the press and with friction raised.
-        let mut taker = Taker {
-            sc: sc.clone(),
-            at: vec![2500, 40_000, 105_200, 250_000],
-            taken: Vec::new(),
-        };
+        let mut taker = common::Taker::new(&sc, vec![2500, 40_000, 105_200, 250_000]);
         let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
         Reference {
             sim,
@@ -149,49 +123,18 @@ fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
         "only {} checkpoints",
         r.checkpoints.len()
     );
-    let base = scenario();
-    let decode = |(label, bytes): &(String, Vec<u8>)| Checkpoint::from_bytes(bytes, label).unwrap();
-    for (k, (label, bytes)) in r.checkpoints.iter().enumerate() {
-        let cp = decode(&r.checkpoints[k]);
-        let mut sc = base.clone();
-        sc.physics.threads = [2, 3][k % 2];
-        cp.check_resumable("prepare", &sc, label).unwrap();
-        let settings = sc.preparation_settings().unwrap();
-        match r.checkpoints.get(k + 1) {
-            // To the next checkpoint: the reference's state there, to the bit.
-            Some(next) => {
-                let (next_label, next_cp) = (&next.0, decode(next));
-                let want = state_bits(&next_cp.sim);
-                let (reached, bits) =
-                    common::StopAt::new(next_cp.sim.steps, state_bits).run(cp, &settings);
-                assert_eq!(&reached, next_label, "resumed from {label}");
-                assert!(
-                    bits == want,
-                    "resumed from {label} on {} threads: the state at {next_label} differs",
-                    sc.physics.threads
-                );
-                println!(
-                    "resumed from {label} ({} bytes) on {} threads: identical at {next_label}",
-                    bytes.len(),
-                    sc.physics.threads
-                );
-            }
-            // The last to the end: the uninterrupted run's final state and report.
-            None => {
-                let (sim, report) = common::finish_preparation(cp, &settings);
-                assert!(
-                    state_bits(&sim) == state_bits(&r.sim),
-                    "resumed from {label}: the final state differs"
-                );
-                assert_eq!(report_text(&report), report_text(&r.report), "{label}");
-                println!(
-                    "resumed from {label} ({} bytes) on {} threads: identical at the end",
-                    bytes.len(),
-                    sc.physics.threads
-                );
-            }
-        }
-    }
+    // Each checkpoint resumed on 2 or 3 threads to the next one, the last to the end: the
+    // uninterrupted run's states, final state and report.
+    let picks: Vec<usize> = (0..r.checkpoints.len()).collect();
+    let on_threads = |n: usize| {
+        let mut sc = scenario();
+        sc.physics.threads = [2, 3][n % 2];
+        sc
+    };
+    let want_end = state_bits(&r.sim);
+    let report =
+        common::check_stretches(&r.checkpoints, &picks, &on_threads, state_bits, &want_end);
+    assert_eq!(report_text(&report), report_text(&r.report));
 }
 
 #[test]

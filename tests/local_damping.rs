@@ -190,11 +190,7 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
     });
     sc.preparation.local_damping = 0.5;
     let settings = sc.preparation_settings().unwrap();
-    let mut taker = common::Taker {
-        sc: sc.clone(),
-        at: (1..40).map(|k| k * 10_000).collect(),
-        taken: Vec::new(),
-    };
+    let mut taker = common::Taker::new(&sc, (1..40).map(|k| k * 10_000).collect());
     let (sim, _) = prepare(&settings, &mut taker).unwrap();
     assert!(sim.params.local_damping.is_none());
     fn bits(s: &Simulation) -> Vec<u64> {
@@ -208,15 +204,15 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
     let mut seen: Vec<&str> = Vec::new();
     let picked: Vec<usize> = (0..taker.taken.len())
         .filter(|&k| {
-            let label = taker.taken[k].0.as_str();
-            let first = damped.iter().any(|d| label.contains(d)) && !seen.contains(&label);
+            let stage = common::stage_of(&taker.taken[k].0);
+            let first = damped.iter().any(|d| stage.contains(d)) && !seen.contains(&stage);
             if first {
-                seen.push(label);
+                seen.push(stage);
             }
             first
         })
         .collect();
-    common::check_stretches(&taker.taken, &picked, &settings, bits, &bits(&sim));
+    common::check_stretches(&taker.taken, &picked, &|_| sc.clone(), bits, &bits(&sim));
     let resumed = picked.len();
     println!(
         "{} checkpoints in phases with local damping resumed identically ({} taken)",

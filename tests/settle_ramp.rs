@@ -83,11 +83,7 @@ fn ramped() -> &'static Ramped {
     static R: OnceLock<Ramped> = OnceLock::new();
     R.get_or_init(|| {
         let sc = tiny(1, 1000.0, 1);
-        let mut taker = common::Taker {
-            sc: sc.clone(),
-            at: (1..400).map(|k| k * 500).collect(),
-            taken: Vec::new(),
-        };
+        let mut taker = common::Taker::new(&sc, (1..400).map(|k| k * 500).collect());
         let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
         Ramped {
             sim,
@@ -172,9 +168,18 @@ fn a_ramped_preparation_resumes_bit_identically_on_another_thread_count() {
         })
         .collect();
     assert_eq!(found.len(), picks.len(), "a checkpoint was missing");
-    let mut s = settings.clone();
-    s.run.threads = 2;
-    common::check_stretches(&reference.taken, &found, &s, bits, &bits(&reference.sim));
+    let on_two = |_| {
+        let mut sc = sc.clone();
+        sc.physics.threads = 2;
+        sc
+    };
+    common::check_stretches(
+        &reference.taken,
+        &found,
+        &on_two,
+        bits,
+        &bits(&reference.sim),
+    );
 }
 
 #[test]

@@ -154,15 +154,33 @@ pub fn beta_of_lammps_e(e: f64) -> f64 {
     tsuji_alpha(e) / (2.0 * 1.5f64.sqrt())
 }
 
-/// A preparation monitor that keeps a checkpoint (in memory, labelled by the stage's name) at
-/// given step counts.
+/// A preparation monitor that keeps a checkpoint (in memory, labelled "stage step N", as
+/// [`StopAt`] names where it stopped) at given step counts.
 pub struct Taker {
     /// The scenario the checkpoints name.
     pub sc: grainfall::io::scenario::Scenario,
     /// Step counts still to checkpoint at, ascending.
     pub at: Vec<u64>,
-    /// The checkpoints taken: the stage's name and the checkpoint's bytes.
+    /// The checkpoints taken: "stage step N" and the checkpoint's bytes.
     pub taken: Vec<(String, Vec<u8>)>,
+}
+
+impl Taker {
+    /// Takes checkpoints of a preparation of `sc` at the step counts `at` (ascending).
+    pub fn new(sc: &grainfall::io::scenario::Scenario, at: Vec<u64>) -> Self {
+        Taker {
+            sc: sc.clone(),
+            at,
+            taken: Vec::new(),
+        }
+    }
+}
+
+/// The stage's name in a label of [`Taker`] or [`StopAt`] ("stage step N").
+pub fn stage_of(label: &str) -> &str {
+    label
+        .rsplit_once(" step ")
+        .map_or(label, |(stage, _)| stage)
 }
 
 impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for Taker {
@@ -174,7 +192,7 @@ impl grainfall::protocol::Monitor<grainfall::protocol::prepare::Preparation> for
         point: grainfall::protocol::ResumePoint<grainfall::protocol::prepare::Preparation>,
     ) -> grainfall::Result<()> {
         use grainfall::io::checkpoint::{encode, OutputState};
-        let label = point.state.stage.name().to_string();
+        let label = format!("{} step {}", point.state.stage.name(), point.sim.steps);
         let bytes = encode("prepare", &self.sc, None, &OutputState::default(), point)?;
         self.taken.push((label, bytes));
         self.at.remove(0);
@@ -224,40 +242,50 @@ impl StopAt {
     }
 }
 
-/// Resumes each checkpoint of `taken` named by `picks` (indices, in order) with `settings` and
-/// checks that it reaches the next pick's state, and from the last pick the end's `want_end`,
-/// to the bit (`bits` of each); panics naming the stretch that differs.
+/// Resumes each checkpoint of `taken` named by `picks` (indices, in order) and checks that
+/// it reaches the next pick's checkpoint, at its stage and step and to the bit (`bits`), and
+/// from the last pick the end's `want_end`; panics naming the stretch that differs. The
+/// `n`-th pick resumes with `scenario(n)` (another thread count, say), which must accept the
+/// checkpoint. Returns the report of the run from the last pick to the end.
 pub fn check_stretches(
     taken: &[(String, Vec<u8>)],
     picks: &[usize],
-    settings: &grainfall::protocol::prepare::PreparationSettings,
+    scenario: &dyn Fn(usize) -> grainfall::io::scenario::Scenario,
     bits: fn(&Simulation) -> Vec<u64>,
     want_end: &[u64],
-) {
+) -> grainfall::protocol::prepare::PreparationReport {
     use grainfall::io::checkpoint::Checkpoint;
+    assert!(!picks.is_empty(), "no checkpoint to resume");
     let decode = |k: usize| Checkpoint::from_bytes(&taken[k].1, &taken[k].0).unwrap();
     for (n, &k) in picks.iter().enumerate() {
         let (label, cp) = (&taken[k].0, decode(k));
-        let at = cp.sim.steps;
+        let sc = scenario(n);
+        cp.check_resumable("prepare", &sc, label).unwrap();
+        let settings = sc.preparation_settings().unwrap();
+        let threads = settings.run.threads;
         match picks.get(n + 1) {
             Some(&next) => {
-                let next = decode(next);
-                let (_, got) = StopAt::new(next.sim.steps, bits).run(cp, settings);
+                let (next_label, next) = (&taken[next].0, decode(next));
+                let (reached, got) = StopAt::new(next.sim.steps, bits).run(cp, &settings);
+                assert_eq!(&reached, next_label, "resumed from {label}");
                 assert!(
                     got == bits(&next.sim),
-                    "resumed in {label} at step {at}: differs at step {}",
-                    next.sim.steps
+                    "resumed from {label} on {threads} threads: the state at {next_label} differs"
                 );
+                println!("resumed from {label} on {threads} threads: identical at {next_label}");
             }
             None => {
-                let (end, _) = finish_preparation(cp, settings);
+                let (end, report) = finish_preparation(cp, &settings);
                 assert!(
                     bits(&end) == want_end,
-                    "resumed in {label} at step {at}: differs at the end"
+                    "resumed from {label} on {threads} threads: the final state differs"
                 );
+                println!("resumed from {label} on {threads} threads: identical at the end");
+                return report;
             }
         }
     }
+    unreachable!("the last pick runs to the end")
 }
 
 /// Continues the preparation checkpointed in `cp` with `settings` to its end.
