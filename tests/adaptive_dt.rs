@@ -3,9 +3,9 @@
 //! dense packing, where it is worth having, it takes larger steps than the fixed one, and its
 //! energy error grows no more than velocity Verlet's dt² law allows for those steps.
 
+use crate::common;
 use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::observe::energy;
-use grainfall::protocol::pile::LatticeFill;
 use grainfall::{Material, Simulation, Vec3};
 
 /// Pours 300 soft spheres for `t_end` s; returns (worst relative energy drift, steps, dt range).
@@ -18,20 +18,7 @@ fn pour(adaptive: Option<f64>, t_end: f64) -> (f64, u64, (f64, f64)) {
     let mat = sim
         .add_material(Material::new("soft", 5e7, 0.3, 2500.0, 0.0).unwrap())
         .unwrap();
-    let (w, r) = (0.03, 0.002);
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, 0.2)).unwrap();
-    LatticeFill {
-        count: 300,
-        radius: r,
-        spread: 0.1,
-        lo: Vec3::new(0.0, 0.0, 0.005),
-        hi_xy: (w, w),
-        spacing: 1.05,
-        velocity: 0.05,
-        seed: 7,
-    }
-    .apply(&mut sim, mat)
-    .unwrap();
+    common::small_box(&mut sim, mat);
     let dt0 = sim.set_dt_fraction(0.2).unwrap();
     sim.set_adaptive_dt(adaptive).unwrap();
     sim.set_threads(1).unwrap();

@@ -1,5 +1,6 @@
 //! Calibration of beta against measured final heights, on synthetic data with a known answer.
 
+use crate::common;
 use grainfall::analysis::calibrate::{calibrate, Verdict};
 use grainfall::io::results::{Measured, ResultRow};
 
@@ -14,28 +15,7 @@ fn rows(material: &str, betas: &[f64], heights: &[f64]) -> Vec<ResultRow> {
     let mut v = Vec::new();
     for &b in betas {
         for &h in heights {
-            v.push(ResultRow {
-                test: format!("T{b}{h}"),
-                material: material.into(),
-                beta: b,
-                h0_mm: h,
-                h_f_mm: h_f(b, h),
-                h_f_surface_mm: f64::NAN,
-                packing_fraction: 0.6,
-                max_kinetic_j: 1.0,
-                potential_at_first_contact_j: 1.0,
-                kinetic_at_first_contact_j: 1.0,
-                steps: 1,
-                wall_clock_s: 1.0,
-                damping: "paper".into(),
-                particles: 6000,
-                first_floor_contact_real_s: 0.2,
-                reached_target: true,
-                seed: None,
-                replicate: 1,
-                friction: f64::NAN,
-                rolling_friction: f64::NAN,
-            });
+            v.push(common::synthetic_row(material, b, h, h_f(b, h)));
         }
     }
     v

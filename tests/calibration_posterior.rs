@@ -10,7 +10,7 @@ use grainfall::analysis::calibrate::calibrate;
 use grainfall::analysis::posterior::{
     posterior, sequential, Observable, Prior, Run, Scale, SeqState, SequentialOptions, Target,
 };
-use grainfall::io::results::{Measured, ResultRow};
+use grainfall::io::results::Measured;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -262,28 +262,7 @@ fn one_parameter_reproduces_the_one_beta_interval() {
     let mut runs = Vec::new();
     for &b in &betas {
         for &h in &heights {
-            rows.push(ResultRow {
-                test: format!("T{b}{h}"),
-                material: "aluminium".into(),
-                beta: b,
-                h0_mm: h,
-                h_f_mm: h_f1(b, h),
-                h_f_surface_mm: f64::NAN,
-                packing_fraction: 0.6,
-                max_kinetic_j: 1.0,
-                potential_at_first_contact_j: 1.0,
-                kinetic_at_first_contact_j: 1.0,
-                steps: 1,
-                wall_clock_s: 1.0,
-                damping: "paper".into(),
-                particles: 6000,
-                first_floor_contact_real_s: 0.2,
-                reached_target: true,
-                seed: None,
-                replicate: 1,
-                friction: f64::NAN,
-                rolling_friction: f64::NAN,
-            });
+            rows.push(common::synthetic_row("aluminium", b, h, h_f1(b, h)));
             runs.push(Run {
                 params: vec![b],
                 material: "aluminium".into(),

@@ -211,40 +211,6 @@ fn a_truncated_or_corrupt_checkpoint_is_rejected() {
     assert!(err.contains("checkpoint.bin: truncated"), "{err}");
 }
 
-/// summary.json without its wall-clock fields.
-fn summary_without_wall_clock(dir: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    fn strip(v: &mut serde_json::Value) {
-        match v {
-            serde_json::Value::Object(m) => {
-                m.remove("wall_clock_s");
-                m.values_mut().for_each(strip);
-            }
-            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    strip(&mut v);
-    v
-}
-
-/// Every file of a run folder except summary.json and the plots, by name.
-fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v = Vec::new();
-    for sub in ["", "vtk"] {
-        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            let name = p.file_name().unwrap().to_string_lossy().to_string();
-            if p.is_file() && name != "summary.json" && !name.starts_with('.') {
-                v.push((format!("{sub}/{name}"), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    v.sort();
-    v
-}
-
 fn drop_cmd(out: &Path, threads: usize, resume: bool) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_grainfall"));
     c.args(["drop", "--checkpoint-every-steps", "5000", "--threads"])
@@ -339,11 +305,11 @@ fn a_drop_killed_at_random_moments_and_resumed_ends_identical() {
         "only {kills} kills landed before the drop finished"
     );
     assert_eq!(
-        summary_without_wall_clock(&a),
-        summary_without_wall_clock(&b),
+        common::summary_without_wall_clock(&a),
+        common::summary_without_wall_clock(&b),
         "summary.json differs"
     );
-    let (oa, ob) = (outputs(&a), outputs(&b));
+    let (oa, ob) = (common::run_outputs(&a), common::run_outputs(&b));
     let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
     assert_eq!(names(&oa), names(&ob));
     for ((name, x), (_, y)) in oa.iter().zip(&ob) {
@@ -369,7 +335,7 @@ fn an_adaptive_step_drop_resumes_bit_identically() {
     let a = dir.join("adaptive-uninterrupted");
     let o = run(&a, false).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = summary_without_wall_clock(&a);
+    let s = common::summary_without_wall_clock(&a);
     assert_eq!(s["adaptive_dt"], true);
     let (lo, hi) = (
         s["dt_range_s"][0].as_f64().unwrap(),
@@ -417,10 +383,10 @@ fn an_adaptive_step_drop_resumes_bit_identically() {
         !finished_already
     );
     assert_eq!(
-        summary_without_wall_clock(&a),
-        summary_without_wall_clock(&b)
+        common::summary_without_wall_clock(&a),
+        common::summary_without_wall_clock(&b)
     );
-    let (oa, ob) = (outputs(&a), outputs(&b));
+    let (oa, ob) = (common::run_outputs(&a), common::run_outputs(&b));
     for ((name, x), (_, y)) in oa.iter().zip(&ob) {
         assert!(x == y, "{name} differs");
     }

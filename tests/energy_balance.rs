@@ -5,6 +5,7 @@
 //! the contact radius, is not conservative: the energy it gains or loses that way is a source
 //! term of its own in the ledger (`stiffening`), printed here.
 
+use crate::common;
 use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::observe::energy;
 use grainfall::protocol::pile::LatticeFill;
@@ -26,20 +27,7 @@ fn pour_with(model: ContactModel) -> (f64, f64, f64, f64) {
     let mut m = Material::new("soft", 5e7, 0.3, 2500.0, 0.3).unwrap();
     m.rolling_friction = 0.1;
     let mat = sim.add_material(m).unwrap();
-    let (w, r) = (0.03, 0.002);
-    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, 0.2)).unwrap();
-    LatticeFill {
-        count: 300,
-        radius: r,
-        spread: 0.1,
-        lo: Vec3::new(0.0, 0.0, 0.005),
-        hi_xy: (w, w),
-        spacing: 1.05,
-        velocity: 0.05,
-        seed: 7,
-    }
-    .apply(&mut sim, mat)
-    .unwrap();
+    common::small_box(&mut sim, mat);
     sim.set_dt_fraction(0.2).unwrap();
     sim.set_threads(2).unwrap();
     let e0 = energy(&sim);

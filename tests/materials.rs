@@ -17,6 +17,7 @@
 //!   alone for Hertz with a reduced-mass dashpot; what is left is the step's resolution of
 //!   the release, about 1e-4, with margin).
 
+use crate::common;
 use grainfall::io::scenario::Scenario;
 use grainfall::protocol::impact::{run_impact, HertzImpact, ImpactSpec, Target};
 use grainfall::psd::{self, Component, SizeLaw};
@@ -266,28 +267,6 @@ fn work_dir() -> PathBuf {
     d
 }
 
-fn summary(dir: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v.as_object_mut().unwrap().remove("wall_clock_s");
-    v
-}
-
-fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v = Vec::new();
-    for sub in ["", "vtk"] {
-        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            let name = p.file_name().unwrap().to_string_lossy().to_string();
-            if p.is_file() && name != "summary.json" && !name.starts_with('.') {
-                v.push((format!("{sub}/{name}"), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    v.sort();
-    v
-}
-
 #[test]
 fn a_polydisperse_mixture_drops_resumes_and_ignores_the_thread_count() {
     let dir = work_dir();
@@ -329,8 +308,12 @@ fn a_polydisperse_mixture_drops_resumes_and_ignores_the_thread_count() {
         let o = drop(out, threads, false).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let sa = summary(&a);
-    assert_eq!(sa, summary(&b), "1 and 2 threads differ");
+    let sa = common::summary_without_wall_clock(&a);
+    assert_eq!(
+        sa,
+        common::summary_without_wall_clock(&b),
+        "1 and 2 threads differ"
+    );
     let report = &sa["sample"];
     assert!(
         report["column_rule"]
@@ -364,8 +347,12 @@ fn a_polydisperse_mixture_drops_resumes_and_ignores_the_thread_count() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     println!("killed mid-run: {killed}");
     assert!(killed, "the drop finished before the kill");
-    assert_eq!(sa, summary(&c), "the resumed drop differs");
-    let (oa, oc) = (outputs(&a), outputs(&c));
+    assert_eq!(
+        sa,
+        common::summary_without_wall_clock(&c),
+        "the resumed drop differs"
+    );
+    let (oa, oc) = (common::run_outputs(&a), common::run_outputs(&c));
     assert_eq!(oa.len(), oc.len());
     for ((name, x), (_, y)) in oa.iter().zip(&oc) {
         assert!(x == y, "{name} differs");

@@ -2,9 +2,10 @@
 // Each test crate uses some of these.
 #![allow(dead_code)]
 
+use grainfall::io::results::ResultRow;
 use grainfall::particles::ParticleSet;
 use grainfall::{Simulation, Vec3};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// A per-sphere vector of the state (`ParticleSet::pos`, `vel`, `omega`, `force`, `torque`).
@@ -342,4 +343,86 @@ pub fn bounds99(n: usize, p: f64) -> (usize, usize) {
     let lo = (0..=n).find(|&k| binomial_cdf(k, n, p) > 0.005).unwrap();
     let hi = (0..=n).find(|&k| binomial_cdf(k, n, p) >= 0.995).unwrap();
     (lo, hi)
+}
+
+/// A made-up result row of a synthetic sweep for the calibration tests: `material` dropped at
+/// `beta` from `h0_mm` to `h_f_mm` (mm), the rest placeholders (surface rule and friction NaN).
+pub fn synthetic_row(material: &str, beta: f64, h0_mm: f64, h_f_mm: f64) -> ResultRow {
+    ResultRow {
+        test: format!("T{beta}{h0_mm}"),
+        material: material.into(),
+        beta,
+        h0_mm,
+        h_f_mm,
+        h_f_surface_mm: f64::NAN,
+        packing_fraction: 0.6,
+        max_kinetic_j: 1.0,
+        potential_at_first_contact_j: 1.0,
+        kinetic_at_first_contact_j: 1.0,
+        steps: 1,
+        wall_clock_s: 1.0,
+        damping: "paper".into(),
+        particles: 6000,
+        first_floor_contact_real_s: 0.2,
+        reached_target: true,
+        seed: None,
+        replicate: 1,
+        friction: f64::NAN,
+        rolling_friction: f64::NAN,
+    }
+}
+
+/// A run folder's summary.json without its wall-clock fields (at any depth).
+pub fn summary_without_wall_clock(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("wall_clock_s");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+/// Every file of a run folder and its `vtk/` except summary.json and hidden files, by name
+/// ("/series.csv", "vtk/particles_0.vtu"), with their bytes.
+pub fn run_outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for sub in ["", "vtk"] {
+        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            if p.is_file() && name != "summary.json" && !name.starts_with('.') {
+                v.push((format!("{sub}/{name}"), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+/// 300 spheres of radius 2 mm (spread 0.1) of `mat` on a jittered lattice in a 30 × 30 mm box
+/// 200 mm tall, with random velocities up to 0.05 m/s (seed 7): a small loose scene for the
+/// energy tests.
+pub fn small_box(sim: &mut Simulation, mat: u16) {
+    let (w, r) = (0.03, 0.002);
+    sim.walls.add_box(Vec3::ZERO, Vec3::new(w, w, 0.2)).unwrap();
+    grainfall::protocol::pile::LatticeFill {
+        count: 300,
+        radius: r,
+        spread: 0.1,
+        lo: Vec3::new(0.0, 0.0, 0.005),
+        hi_xy: (w, w),
+        spacing: 1.05,
+        velocity: 0.05,
+        seed: 7,
+    }
+    .apply(sim, mat)
+    .unwrap();
 }
