@@ -282,6 +282,20 @@ fn a_sweep_resumes_and_makes_every_figure() {
         stems.len() + 1
     );
 
+    // One drop without its series (as where a study went on on another machine): the
+    // time-series figures of its height name it, on the image and in the report's words, and
+    // no other figure does.
+    std::fs::remove_file(dir.join("cases").join("TW2c").join("series.csv")).unwrap();
+    let (ok, log) = grainfall(&["report", d]);
+    assert!(ok, "{log}");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let named = "Not drawn: TW2c (no series.csv in this run folder).";
+    assert_eq!(
+        html.matches(named).count(),
+        5,
+        "the energy (3), coordination and dispersion figures at 150 mm name the missing drop"
+    );
+
     // A sweep kept with its summaries alone (as docs/paper-study/run is published): the
     // figures from the tables still come, the time-series ones are left out and named.
     for e in std::fs::read_dir(dir.join("cases")).unwrap() {

@@ -534,11 +534,12 @@ pub fn make_figures(
             let mut energy: [Vec<Series>; 3] = Default::default();
             let mut coord = Vec::new();
             let mut disp = Vec::new();
+            let mut missing = Vec::new();
             for r in &cases {
                 let case = dir.join("cases").join(&r.test);
                 let series = case.join("series.csv");
                 if !series.is_file() {
-                    without_series.push(r.test.clone());
+                    missing.push(r.test.clone());
                     continue;
                 }
                 let label = naming.label(&Point::of(r));
@@ -584,9 +585,27 @@ pub fn make_figures(
                     });
                 }
             }
+            // A figure that lacks some of its drops says which, on the image and in its words.
+            let not_drawn = if missing.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "Not drawn: {} (no series.csv in this run folder).",
+                    missing.join(", ")
+                )
+            };
+            without_series.append(&mut missing);
             if coord.is_empty() {
                 continue;
             }
+            let with_not_drawn = |note: &str| {
+                [note, not_drawn.as_str()]
+                    .iter()
+                    .filter(|s| !s.is_empty())
+                    .copied()
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            };
             let hs = format!("{h}").replace('.', "p");
             let energy_words = [
                 (
@@ -609,11 +628,11 @@ pub fn make_figures(
                 ),
             ];
             for (k, (what, fig, title, look)) in energy_words.iter().enumerate() {
-                let note = if *what == "total" && !contact.is_empty() {
+                let note = with_not_drawn(if *what == "total" && !contact.is_empty() {
                     "Before the first floor contact no sphere has hit anything: the fall of the total energy there is the paper's damping acting on spheres that still touch one another."
                 } else {
                     ""
-                };
+                });
                 f.save(
                     &format!("energy_{what}_{mat}_h{hs}"),
                     Plot {
@@ -625,13 +644,13 @@ pub fn make_figures(
                         series: &energy[k],
                         style: Style::Line,
                         lines: &contact,
-                        note,
+                        note: &note,
                         ..Default::default()
                     },
                     Words {
                         shows: format!(
-                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per {per_point}{first_words}; dashed: the first floor contact."
-                        ),
+                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per {per_point}{first_words}; dashed: the first floor contact. {not_drawn}"
+                        ).trim_end().to_string(),
                         look_for: look.to_string(),
                         paper: fig,
                     },
@@ -646,13 +665,13 @@ pub fn make_figures(
                     series: &coord,
                     style: Style::Line,
                     lines: &contact,
-                    note: "t = 0 is the prepared sample at its release.",
+                    note: &with_not_drawn("t = 0 is the prepared sample at its release."),
                     ..Default::default()
                 },
                 Words {
                     shows: format!(
-                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per {per_point}{first_words}; dashed: the first floor contact."
-                    ),
+                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per {per_point}{first_words}; dashed: the first floor contact. {not_drawn}"
+                    ).trim_end().to_string(),
                     look_for: "A fast fall right after the release (the released contacts push the spheres apart), a fast rise on impact, then a slow creep up while the sample settles (conclusion 6).".into(),
                     paper: "Figs. 20 and 21",
                 },
@@ -668,12 +687,13 @@ pub fn make_figures(
                         y_label: "height z of the sphere centre above the floor (mm)",
                         series: &disp,
                         style: Style::Points,
+                        note: &with_not_drawn(""),
                         ..Default::default()
                     },
                     Words {
                         shows: format!(
-                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per {per_point}{first_words}."
-                        ),
+                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per {per_point}{first_words}. {not_drawn}"
+                        ).trim_end().to_string(),
                         look_for: "The height span of the falling sample grows with beta (conclusion 5): damped spheres in contact fall slower than free ones.".into(),
                         paper: "Fig. 17",
                     },
