@@ -551,6 +551,17 @@ impl Simulation {
         self.pipeline.simd
     }
 
+    /// Chooses whether the sphere-pair kernel is software-pipelined (see
+    /// [`crate::pipeline::Pipelining`]: the same bits either way; the default suits this CPU).
+    pub fn set_pipelining(&mut self, p: crate::pipeline::Pipelining) {
+        self.pipeline.pipelining = p;
+    }
+
+    /// Whether the sphere-pair kernel is software-pipelined.
+    pub fn pipelining(&self) -> crate::pipeline::Pipelining {
+        self.pipeline.pipelining
+    }
+
     /// Lets the touch marks skip work in dilute states (on by default). They change only the
     /// work, never the bits; off is for tests and benchmarks that check this.
     pub fn set_touch_marks(&mut self, on: bool) {

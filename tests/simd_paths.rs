@@ -12,7 +12,7 @@ use grainfall::contact::{
     TangentialModel,
 };
 use grainfall::particles::ParticleSet;
-use grainfall::pipeline::SimdPath;
+use grainfall::pipeline::{Pipelining, SimdPath};
 use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
 
@@ -243,6 +243,30 @@ fn folded_results_give_the_bits_of_both_records_written() {
                 "{name}, {p:?}: folded results change the bits"
             );
         }
+    }
+}
+
+/// The pair kernel with and without its software pipelining (the next block's geometry
+/// before this block's law; off by default on AMD Zen and Zen+) gives the same bits: for every
+/// law on the widest path, and for the paper's law on every path.
+#[test]
+fn the_pair_kernel_pipelined_or_not_gives_the_same_bits() {
+    let all = models();
+    let best = SimdPath::best();
+    let mut cases: Vec<_> = all.iter().map(|&m| (m, best)).collect();
+    cases.extend(SimdPath::all_supported().into_iter().map(|p| (all[0], p)));
+    for ((name, model, two), p) in cases {
+        let run = |on: bool| {
+            let mut sim = pile_setup(model, two, p);
+            sim.set_pipelining(Pipelining(on));
+            sim.run(400).unwrap();
+            assert_eq!(sim.pipelining(), Pipelining(on));
+            bits(&sim)
+        };
+        assert!(
+            run(true) == run(false),
+            "{name}, {p:?}: the pipelined kernel changes the bits"
+        );
     }
 }
 

@@ -6,7 +6,7 @@ use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
-use grainfall::pipeline::SimdPath;
+use grainfall::pipeline::{Pipelining, SimdPath};
 use grainfall::protocol::pile::{
     compressed_lattice, ramp_gravity, run_quenched, LatticeFill, RAMP_CHUNKS, RAMP_CHUNK_STEPS,
 };
@@ -61,6 +61,11 @@ pub struct BenchArgs {
     /// or avx512. All give the same bits.
     #[arg(long, default_value = "auto")]
     simd: String,
+    /// Software pipelining of the sphere-pair kernel (the next block's geometry issued before
+    /// this block's law): auto (on, but on AMD Zen and Zen+, whose 128-bit FP units it slows),
+    /// on or off. The bits are the same either way.
+    #[arg(long, default_value = "auto")]
+    pipeline: String,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -597,6 +602,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     sim.set_threads(a.threads)?;
     sim.set_simd(SimdPath::from_name(&a.simd)?)?;
+    sim.set_pipelining(match a.pipeline.as_str() {
+        "auto" => Pipelining::best(),
+        "on" => Pipelining(true),
+        "off" => Pipelining(false),
+        other => bail!("--pipeline {other}: expected auto, on or off"),
+    });
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;
@@ -704,6 +715,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         serde_json::json!((first_listed > 0).then(|| first_checked as f64 / first_listed as f64));
     // Beside the macro's object: one key more would exceed its recursion limit.
     out["cpu_id"] = cpu_id();
+    out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
     out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
     if a.json {
         println!("{}", serde_json::to_string(&out)?);

@@ -10,7 +10,7 @@
 //! run through the same law with their own geometry (the wall as a body of infinite radius
 //! and mass), eight or four at a time too.
 
-use super::simd::{all_bits_equal, run_blocks, Blocks, Lanes, Scalar, SimdPath, V, V3};
+use super::simd::{all_bits_equal, run_blocks, Blocks, Lanes, Pipelining, Scalar, SimdPath, V, V3};
 use super::{ContactForce, ForceColumns, PropTables, CONTACT_CHUNK};
 use crate::contact::history::HistoryColumns;
 use crate::contact::{
@@ -234,6 +234,9 @@ pub(super) struct PairCtx {
     touched: Option<*const AtomicU8>,
     /// The radius and mass every sphere has, where all have the same (see [`Alike`]).
     alike: Option<Alike>,
+    /// Whether [`pair_range`] overlaps the next block's geometry with this block's law (see
+    /// [`Pipelining`]).
+    pipelined: bool,
 }
 
 /// One radius and one mass shared by every sphere (the paper's spheres: one size, one
@@ -1083,10 +1086,11 @@ impl Blocks for PairCtx {
         pair_dispatch!(self, pair_block, S, (self, k))
     }
 
-    /// Software-pipelined: the geometry of the next block (gathers, a square root and a
-    /// division: a long chain of latencies) is issued before the law of this one, so the two
-    /// chains overlap. The blocks' laws run in list order with the same operations, so the
-    /// bits are those of `block` one block after another.
+    /// Software-pipelined where the context says so ([`Pipelining`]): the geometry of the next
+    /// block (gathers, a square root and a division: a long chain of latencies) is issued
+    /// before the law of this one, so the two chains overlap. The blocks' laws run in list
+    /// order with the same operations, so the bits are those of `block` one block after
+    /// another, pipelined or not.
     #[inline(always)]
     unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize) {
         pair_dispatch!(self, pair_range, S, (self, lo, hi))
@@ -1101,7 +1105,12 @@ unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: boo
     hi: usize,
 ) {
     let mut k = lo;
-    if k + S::N <= hi {
+    if !c.pipelined {
+        while k + S::N <= hi {
+            pair_block::<S, ALIKE, R, PLAIN>(c, k);
+            k += S::N;
+        }
+    } else if k + S::N <= hi {
         let mut cur = pair_geometry::<S, ALIKE, R>(c, k);
         while k + 2 * S::N <= hi {
             let next = pair_geometry::<S, ALIKE, R>(c, k + S::N);
@@ -1274,6 +1283,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     dt: f64,
     touched: Option<&'a [AtomicU8]>,
     fold: bool,
+    pipelining: Pipelining,
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     let law = LawCtx::of(model, dt);
@@ -1304,6 +1314,7 @@ pub(super) unsafe fn pair_job_on<'a>(
             t.as_ptr()
         }),
         alike,
+        pipelined: pipelining.0,
     };
     partials.clear();
     partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
@@ -1354,6 +1365,7 @@ pub(super) fn pair_pass(
             dt,
             touched,
             true,
+            Pipelining::best(),
         )
     }
     .run_all(crew);

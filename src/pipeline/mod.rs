@@ -31,7 +31,7 @@ mod schedule;
 mod simd;
 
 pub use forces::pair_force_reference;
-pub use simd::SimdPath;
+pub use simd::{Pipelining, SimdPath};
 
 use crate::contact::{ContactModel, ContactSet};
 use crate::material::{Material, PairOverride, PairProps};
@@ -535,6 +535,8 @@ pub struct Pipeline {
     wall_scratch: forces::WallColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
+    /// Whether the sphere-pair kernel is software-pipelined (same bits either way).
+    pub pipelining: Pipelining,
     /// Never let the touch marks skip work (they change only the work, never the bits: a
     /// test compares runs with and without them).
     pub no_touch_marks: bool,
@@ -872,6 +874,7 @@ impl Pipeline {
                 dt_hist,
                 marks,
                 !self.no_folding,
+                self.pipelining,
             )
         };
         let pairs = gather::Results::of_records(pair_job.records());

@@ -107,6 +107,56 @@ impl Default for SimdPath {
     }
 }
 
+/// Whether the sphere-pair kernel is software-pipelined, issuing the next block's geometry
+/// (gathers, a square root, a division) before this block's law so that the two latency chains
+/// overlap. Either way each block runs the same operations in list order: the bits are the
+/// same, only the speed differs. The default ([`Pipelining::best`]) is on, but on AMD's Zen and
+/// Zen+ (family 23, models below 0x30), whose FP units are 128 bits wide and run each 256-bit
+/// operation as two halves: there the overlapped geometry's spilled registers cost more than
+/// the overlap gives (measured on the Zen 1, 5–15% slower; on an Intel Xeon 3–6% faster).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Pipelining(pub bool);
+
+impl Pipelining {
+    /// On, unless this CPU is a Zen or Zen+.
+    pub fn best() -> Pipelining {
+        Pipelining(!half_width_zen())
+    }
+}
+
+impl Default for Pipelining {
+    fn default() -> Self {
+        Pipelining::best()
+    }
+}
+
+/// Whether this CPU is an AMD Zen or Zen+ (family 23, model below 0x30), from CPUID.
+fn half_width_zen() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::__cpuid;
+        #[allow(unused_unsafe)]
+        // SAFETY: every x86_64 CPU has CPUID leaves 0 and 1.
+        let (v, f) = unsafe { (__cpuid(0), __cpuid(1).eax) };
+        // "AuthenticAMD" in EBX, EDX, ECX.
+        let amd = (v.ebx, v.edx, v.ecx) == (0x6874_7541, 0x6974_6e65, 0x444d_4163);
+        let base = (f >> 8) & 0xf;
+        let (family, model) = if base == 0xf {
+            (
+                base + ((f >> 20) & 0xff),
+                ((f >> 4) & 0xf) | (((f >> 16) & 0xf) << 4),
+            )
+        } else {
+            (base, (f >> 4) & 0xf)
+        };
+        amd && family == 23 && model < 0x30
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// A set of f64 lanes and the operations the kernels use on them.
 ///
 /// # Safety
