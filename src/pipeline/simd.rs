@@ -113,7 +113,8 @@ impl Default for SimdPath {
 /// same, only the speed differs. The default ([`Pipelining::best`]) is on, but on AMD's Zen and
 /// Zen+ (family 23, models below 0x30), whose FP units are 128 bits wide and run each 256-bit
 /// operation as two halves: there the overlapped geometry's spilled registers cost more than
-/// the overlap gives (measured on the Zen 1, 5–15% slower; on an Intel Xeon 3–6% faster).
+/// the overlap gives (on a Zen 1, six interleaved rounds: 5% slower on a settled pile, 12% on
+/// falling spheres; on an Intel Xeon it was 3–6% faster).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Pipelining(pub bool);
 
