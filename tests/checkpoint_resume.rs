@@ -11,7 +11,7 @@ use grainfall::io::checkpoint::{self, Checkpoint};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::particles::ParticleSet;
-use grainfall::protocol::prepare::{prepare, PreparationReport};
+use grainfall::protocol::prepare::PreparationReport;
 use grainfall::Simulation;
 use rand::{RngExt, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -73,26 +73,14 @@ fn report_text(r: &PreparationReport) -> String {
     format!("{r:?}")
 }
 
-/// The uninterrupted preparation (one thread) and the checkpoints taken on the way.
-struct Reference {
-    sim: Simulation,
-    report: PreparationReport,
-    checkpoints: Vec<(String, Vec<u8>)>,
-}
-
-fn reference() -> &'static Reference {
-    static R: OnceLock<Reference> = OnceLock::new();
+/// The uninterrupted preparation (one thread) and the checkpoints taken on the way: in growth,
+/// in the gravity phase, in the press and with friction raised.
+fn reference() -> &'static common::Checkpointed {
+    static R: OnceLock<common::Checkpointed> = OnceLock::new();
     R.get_or_init(|| {
         let mut sc = scenario();
         sc.physics.threads = 1;
-        // In growth, in the gravity phase, in the press and with friction raised.
-        let mut taker = common::Taker::new(&sc, vec![2500, 40_000, 105_200, 250_000]);
-        let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
-        Reference {
-            sim,
-            report,
-            checkpoints: taker.taken,
-        }
+        common::prepare_with_checkpoints(&sc, vec![2500, 40_000, 105_200, 250_000])
     })
 }
 
@@ -118,29 +106,24 @@ fn sample_file() -> &'static PathBuf {
 fn a_resumed_preparation_is_bit_identical_on_any_thread_count() {
     let r = reference();
     let _heavy = heavy();
-    assert!(
-        r.checkpoints.len() >= 4,
-        "only {} checkpoints",
-        r.checkpoints.len()
-    );
+    assert!(r.taken.len() >= 4, "only {} checkpoints", r.taken.len());
     // Each checkpoint resumed on 2 or 3 threads to the next one, the last to the end: the
     // uninterrupted run's states, final state and report.
-    let picks: Vec<usize> = (0..r.checkpoints.len()).collect();
+    let picks: Vec<usize> = (0..r.taken.len()).collect();
     let on_threads = |n: usize| {
         let mut sc = scenario();
         sc.physics.threads = [2, 3][n % 2];
         sc
     };
     let want_end = state_bits(&r.sim);
-    let report =
-        common::check_stretches(&r.checkpoints, &picks, &on_threads, state_bits, &want_end);
+    let report = common::check_stretches(&r.taken, &picks, &on_threads, state_bits, &want_end);
     assert_eq!(report_text(&report), report_text(&r.report));
 }
 
 #[test]
 fn a_changed_scenario_or_version_is_refused_on_resume() {
     let r = reference();
-    let (label, bytes) = &r.checkpoints[1];
+    let (label, bytes) = &r.taken[1];
     let cp = Checkpoint::from_bytes(bytes, label).unwrap();
     let mut sc = scenario();
     sc.physics.beta = 0.5;
@@ -166,7 +149,7 @@ fn a_changed_scenario_or_version_is_refused_on_resume() {
 #[test]
 fn a_truncated_or_corrupt_checkpoint_is_rejected() {
     let r = reference();
-    let (_, bytes) = r.checkpoints.last().unwrap();
+    let (_, bytes) = r.taken.last().unwrap();
     for k in 0..10 {
         let cut = bytes.len() * k / 10;
         let e = Checkpoint::from_bytes(&bytes[..cut], "cp.bin")

@@ -189,9 +189,8 @@ fn a_preparation_with_local_damping_resumes_bit_identically() {
             .0
     });
     sc.preparation.local_damping = 0.5;
-    let settings = sc.preparation_settings().unwrap();
-    let mut taker = common::Taker::new(&sc, (1..40).map(|k| k * 10_000).collect());
-    let (sim, _) = prepare(&settings, &mut taker).unwrap();
+    let taker = common::prepare_with_checkpoints(&sc, (1..40).map(|k| k * 10_000).collect());
+    let sim = taker.sim;
     assert!(sim.params.local_damping.is_none());
     fn bits(s: &Simulation) -> Vec<u64> {
         common::sphere_bits(s, &[ParticleSet::pos, ParticleSet::vel, ParticleSet::omega])

@@ -73,23 +73,10 @@ fn direct() -> &'static [(f64, f64, u64)] {
 }
 
 /// Seed 1 prepared with the ramp at k = 1000 on one thread, with a checkpoint every 500 steps.
-struct Ramped {
-    sim: Simulation,
-    report: PreparationReport,
-    taken: Vec<(String, Vec<u8>)>,
-}
-
-fn ramped() -> &'static Ramped {
-    static R: OnceLock<Ramped> = OnceLock::new();
+fn ramped() -> &'static common::Checkpointed {
+    static R: OnceLock<common::Checkpointed> = OnceLock::new();
     R.get_or_init(|| {
-        let sc = tiny(1, 1000.0, 1);
-        let mut taker = common::Taker::new(&sc, (1..400).map(|k| k * 500).collect());
-        let (sim, report) = prepare(&sc.preparation_settings().unwrap(), &mut taker).unwrap();
-        Ramped {
-            sim,
-            report,
-            taken: taker.taken,
-        }
+        common::prepare_with_checkpoints(&tiny(1, 1000.0, 1), (1..400).map(|k| k * 500).collect())
     })
 }
 

@@ -426,3 +426,29 @@ pub fn small_box(sim: &mut Simulation, mat: u16) {
     .apply(sim, mat)
     .unwrap();
 }
+
+/// A preparation run to its end, with the checkpoints [`Taker`] kept on the way.
+pub struct Checkpointed {
+    /// The prepared state.
+    pub sim: Simulation,
+    /// Its report.
+    pub report: grainfall::protocol::prepare::PreparationReport,
+    /// The checkpoints: "stage step N" and the checkpoint's bytes.
+    pub taken: Vec<(String, Vec<u8>)>,
+}
+
+/// Prepares `sc` to its end, keeping a checkpoint at (the first check at or after) each of the
+/// step counts `at` (ascending).
+pub fn prepare_with_checkpoints(
+    sc: &grainfall::io::scenario::Scenario,
+    at: Vec<u64>,
+) -> Checkpointed {
+    let mut taker = Taker::new(sc, at);
+    let settings = sc.preparation_settings().unwrap();
+    let (sim, report) = grainfall::protocol::prepare::prepare(&settings, &mut taker).unwrap();
+    Checkpointed {
+        sim,
+        report,
+        taken: taker.taken,
+    }
+}
