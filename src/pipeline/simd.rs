@@ -119,9 +119,11 @@ impl Default for SimdPath {
 pub struct Pipelining(pub bool);
 
 impl Pipelining {
-    /// On, unless this CPU is a Zen or Zen+.
+    /// On, unless this CPU is a Zen or Zen+ (asked of CPUID once per process: under a
+    /// hypervisor each CPUID is a trip out of the VM).
     pub fn best() -> Pipelining {
-        Pipelining(!half_width_zen())
+        static ZEN: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        Pipelining(!*ZEN.get_or_init(half_width_zen))
     }
 }
 
