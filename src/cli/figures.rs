@@ -606,6 +606,13 @@ pub fn make_figures(
                     .collect::<Vec<_>>()
                     .join("\n")
             };
+            let with_not_drawn_words = |words: String| {
+                if not_drawn.is_empty() {
+                    words
+                } else {
+                    format!("{words} {not_drawn}")
+                }
+            };
             let hs = format!("{h}").replace('.', "p");
             let energy_words = [
                 (
@@ -648,9 +655,9 @@ pub fn make_figures(
                         ..Default::default()
                     },
                     Words {
-                        shows: format!(
-                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per {per_point}{first_words}; dashed: the first floor contact. {not_drawn}"
-                        ).trim_end().to_string(),
+                        shows: with_not_drawn_words(format!(
+                            "{title} of the {mat} sample dropped from {h} mm, over its energy at the release, against the time since the release, one line per {per_point}{first_words}; dashed: the first floor contact."
+                        )),
                         look_for: look.to_string(),
                         paper: fig,
                     },
@@ -669,9 +676,9 @@ pub fn make_figures(
                     ..Default::default()
                 },
                 Words {
-                    shows: format!(
-                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per {per_point}{first_words}; dashed: the first floor contact. {not_drawn}"
-                    ).trim_end().to_string(),
+                    shows: with_not_drawn_words(format!(
+                        "Sphere-sphere contacts per sphere of the {mat} sample dropped from {h} mm, against the time since the release (t = 0: the prepared sample), one line per {per_point}{first_words}; dashed: the first floor contact."
+                    )),
                     look_for: "A fast fall right after the release (the released contacts push the spheres apart), a fast rise on impact, then a slow creep up while the sample settles (conclusion 6).".into(),
                     paper: "Figs. 20 and 21",
                 },
@@ -691,9 +698,9 @@ pub fn make_figures(
                         ..Default::default()
                     },
                     Words {
-                        shows: format!(
-                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per {per_point}{first_words}. {not_drawn}"
-                        ).trim_end().to_string(),
+                        shows: with_not_drawn_words(format!(
+                            "Every sphere of the {mat} sample dropped from {h} mm at the moment the first one touches the floor: centre height against x (all depths y), one colour per {per_point}{first_words}."
+                        )),
                         look_for: "The height span of the falling sample grows with beta (conclusion 5): damped spheres in contact fall slower than free ones.".into(),
                         paper: "Fig. 17",
                     },
