@@ -1,7 +1,7 @@
 //! `grainfall bench`: throughput in particle-steps per second on named scenes.
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
@@ -14,6 +14,17 @@ use grainfall::protocol::prepare::PreparationReport;
 use grainfall::{Material, Simulation, Vec3};
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// The pair kernel's software pipelining, as `--pipeline` spells it.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum PipelineArg {
+    /// On, but on AMD Zen and Zen+ (`Pipelining::best`).
+    Auto,
+    /// The next block's geometry issued before this block's law.
+    On,
+    /// One block at a time.
+    Off,
+}
 
 /// Arguments of `grainfall bench`.
 #[derive(Args, Debug)]
@@ -64,8 +75,8 @@ pub struct BenchArgs {
     /// Software pipelining of the sphere-pair kernel (the next block's geometry issued before
     /// this block's law): auto (on, but on AMD Zen and Zen+, whose 128-bit FP units it slows),
     /// on or off. The bits are the same either way.
-    #[arg(long, default_value = "auto")]
-    pipeline: String,
+    #[arg(long, value_enum, default_value_t = PipelineArg::Auto)]
+    pipeline: PipelineArg,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -602,11 +613,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     sim.set_threads(a.threads)?;
     sim.set_simd(SimdPath::from_name(&a.simd)?)?;
-    sim.set_pipelining(match a.pipeline.as_str() {
-        "auto" => Pipelining::best(),
-        "on" => Pipelining(true),
-        "off" => Pipelining(false),
-        other => bail!("--pipeline {other}: expected auto, on or off"),
+    sim.set_pipelining(match a.pipeline {
+        PipelineArg::Auto => Pipelining::best(),
+        PipelineArg::On => Pipelining(true),
+        PipelineArg::Off => Pipelining(false),
     });
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
