@@ -1180,14 +1180,17 @@ mod tests {
     fn check_record_sums(recs: &[[f64; 8]], want: ([u64; 8], [u64; 8])) {
         assert_eq!(record_sums::<Scalar>(recs), want, "scalar");
         for path in SimdPath::all_supported() {
-            let got = match path {
+            // Typed, so that without x86's arms (another architecture) it still compiles.
+            let got: Option<([u64; 8], [u64; 8])> = match path {
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => record_sums::<Avx2>(recs),
+                SimdPath::Avx2 => Some(record_sums::<Avx2>(recs)),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => record_sums::<Avx512>(recs),
-                _ => continue,
+                SimdPath::Avx512 => Some(record_sums::<Avx512>(recs)),
+                _ => None,
             };
-            assert_eq!(got, want, "{path:?}");
+            if let Some(got) = got {
+                assert_eq!(got, want, "{path:?}");
+            }
         }
     }
 }
