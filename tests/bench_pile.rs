@@ -326,6 +326,8 @@ fn json_records_the_machine() {
         assert!(flags[k].is_boolean(), "cpu_flags.{k} = {}", flags[k]);
     }
     assert!(j["logical_cpus"].as_u64().unwrap() >= 1);
+    // The architecture the binary was built for (x86_64, aarch64, ...).
+    assert_eq!(j["arch"].as_str(), Some(std::env::consts::ARCH));
     // Which CPU, beyond a model name that clouds shorten: on Linux x86 /proc/cpuinfo and
     // sysfs give all of it.
     let id = j["cpu_id"].as_object().expect("cpu_id object");

@@ -725,6 +725,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         serde_json::json!((first_listed > 0).then(|| first_checked as f64 / first_listed as f64));
     // Beside the macro's object: one key more would exceed its recursion limit.
     out["cpu_id"] = cpu_id();
+    out["arch"] = serde_json::json!(std::env::consts::ARCH);
     out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
     out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
     if a.json {
@@ -760,8 +761,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .filter_map(|(k, name)| id[k].as_u64().map(|v| format!("; {name} {v} KiB")))
             .collect::<String>();
         println!(
-            "machine: {}{which} ({}; {} logical CPUs{caches})",
+            "machine: {}{which} ({}; {}; {} logical CPUs{caches})",
             cpu_model().unwrap_or_else(|| "unknown CPU".into()),
+            std::env::consts::ARCH,
             if flags.is_empty() {
                 "no avx2/avx512f/fma"
             } else {
