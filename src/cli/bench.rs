@@ -18,7 +18,7 @@ use std::time::Instant;
 /// The pair kernel's software pipelining, as `--pipeline` spells it.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum PipelineArg {
-    /// On, but on AMD Zen and Zen+ (`Pipelining::best`).
+    /// On, except on AMD Zen and Zen+ (`Pipelining::best`).
     Auto,
     /// The next block's geometry issued before this block's law.
     On,
@@ -73,7 +73,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "auto")]
     simd: String,
     /// Software pipelining of the sphere-pair kernel (the next block's geometry issued before
-    /// this block's law): auto (on, but on AMD Zen and Zen+, whose 128-bit FP units it slows),
+    /// this block's law): auto (on, except on AMD Zen and Zen+, whose 128-bit FP units it slows),
     /// on or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = PipelineArg::Auto)]
     pipeline: PipelineArg,
