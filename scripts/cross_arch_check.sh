@@ -5,7 +5,7 @@
 # whatever SIMD path it picks). The scenes: the settled 6000-sphere pile (1000 steps), the
 # falling spheres (2000 steps, two threads), and two runs from scratch, each a random
 # placement, a preparation and a drop: tests/data/tiny.toml (one size) and tiny-mix.toml (two
-# materials from a sieve table). 26 minutes on the project's 2-core VM beside other work, most
+# materials from a sieve table). About 20 minutes on the project's 2-core VM beside other work, most
 # of it the emulator.
 #
 # Needs (Debian): apt-get install qemu-user gcc-aarch64-linux-gnu libc6-dev-arm64-cross, and
