@@ -49,7 +49,15 @@ if [ -z "$tally" ] || [ "$done_" != "$total" ]; then
 fi
 "$GF" report "$OUT" > /dev/null
 cp "$OUT/results.csv" "$OUT/summary.csv" "$OUT/report.html" "$DOC/"
+# A kept figure's redrawn PNG and SVG lack its drops' lines: neither replaces the committed PNG.
+is_kept() { local k; for k in "${kept[@]}"; do [ "${k%.png}" = "${1%.*}" ] && return 0; done; return 1; }
 for f in "$OUT"/figures/*.png "$OUT"/figures/*.svg; do
-  case "$(basename "$f")" in dispersion_*.svg) ;; *) cp "$f" "$FIG/" ;; esac
+  b=$(basename "$f")
+  case "$b" in dispersion_*.svg) continue ;; esac
+  if [ ${#kept[@]} -gt 0 ] && is_kept "$b"; then continue; fi
+  cp "$f" "$FIG/"
 done
 echo "published all $total drops: $DOC/results.csv, summary.csv, report.html and $FIG"
+if [ ${#kept[@]} -gt 0 ]; then
+  echo "report.html lacks the series of the kept figures' drops: run scripts/paper_study_series.sh, then this again"
+fi
