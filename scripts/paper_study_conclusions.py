@@ -122,8 +122,15 @@ def main():
     runs = load(cases)
     n = sum(len(v) for v in runs.values())
     sig_h, pts = pooled_sd(runs, "h_f_mm")
+    # Each sample's own pooled SD, for the reader; the rules judge by the SD of both.
+    own = []
+    for smp in SAMPLES:
+        sd, k = pooled_sd({key: v for key, v in runs.items() if key[0] == smp}, "h_f_mm")
+        if sd:
+            own.append(f"S{smp} {sd:.2f} mm over {k}")
     print(f"{n} finished drops in {cases}; SD of h_f between packings, pooled over {pts} "
-          f"replicated points: " + (f"{sig_h:.2f} mm" if sig_h else "none yet") + "\n")
+          f"replicated points: " + (f"{sig_h:.2f} mm" if sig_h else "none yet")
+          + (f" ({', '.join(own)})" if own else "") + "\n")
     print("| conclusion | sample | grainfall (mm or J; differences ± their SD) | verdict |")
     print("|---|---|---|---|")
     for smp, label in SAMPLES.items():
