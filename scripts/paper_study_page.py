@@ -10,9 +10,9 @@ of scripts/paper_study_conclusions.py (between `<!-- conclusions:begin -->` and
 `<!-- conclusions:end -->`), and the table of h_f against beta and h0 per sample, means over
 the finished packings with their SD (between `<!-- hf-table:begin -->` and
 `<!-- hf-table:end -->`), and the time the drops and preparations took by their summaries
-(between `<!-- study-time:begin -->` and `<!-- study-time:end -->`). It also redraws the page's figures of the drops so far
-(docs/paper-study/so-far/: `grainfall collect` and `grainfall figures` on a copy of run/; the
-figures of the tables, Figs. 10, 12, 13, 18 and 19) with
+(between `<!-- study-time:begin -->` and `<!-- study-time:end -->`). It also redraws the page's figures of the tables
+(Figs. 10, 12, 13, 18 and 19, into docs/paper-study/figures/: `grainfall collect` and
+`grainfall figures` on a copy of run/, which needs only the summaries) with
 the binary named by $GRAINFALL, else target/release/grainfall where it exists. Run it after
 scripts/paper_study_sync.sh. With --check it changes nothing and exits 1 where the tables are
 not what it would write.
@@ -142,7 +142,7 @@ def conclusions():
 
 
 def redraw_figures():
-    """The figures of the tables from a copy of run/, into so-far/; False without a binary."""
+    """The figures of the tables from a copy of run/, into figures/; False without a binary."""
     gf = os.environ.get("GRAINFALL") or os.path.join(ROOT, "target", "release", "grainfall")
     if not os.path.isfile(gf):
         return False
@@ -151,7 +151,7 @@ def redraw_figures():
         shutil.copytree(os.path.join(ROOT, "docs", "paper-study", "run"), run)
         for args in (["collect", run], ["figures", run, "--out", os.path.join(tmp, "fig")]):
             subprocess.run([gf] + args, check=True, capture_output=True)
-        out = os.path.join(ROOT, "docs", "paper-study", "so-far")
+        out = os.path.join(ROOT, "docs", "paper-study", "figures")
         os.makedirs(out, exist_ok=True)
         for material in ("aluminium", "steel"):
             for stem in (

@@ -4,7 +4,7 @@
 # finished case's summary.json (small: the series and VTK files are left out). With these a
 # clean checkout on another machine resumes the study where it stood: paper_study_run.sh copies
 # them back before it starts. Then scripts/paper_study_page.py rewrites the page's tables and
-# figures of the drops so far from them.
+# figures of the drops from them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SRC=runs/paper-study
@@ -29,5 +29,5 @@ if [ -f "$SRC/fig9/TA3b/summary.json" ]; then
   cp -u "$SRC/fig9/TA3b/summary.json" "$DST/fig9/TA3b/"
 fi
 echo "synced $n finished cases and $(ls "$DST"/samples | wc -l) samples into $DST"
-# The page's tables and figures of the drops so far, from what was just copied.
+# The page's tables and figures of the drops, from what was just copied.
 python3 scripts/paper_study_page.py
