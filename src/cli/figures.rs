@@ -585,7 +585,8 @@ pub fn make_figures(
                     });
                 }
             }
-            // A figure that lacks some of its drops says which, on the image and in its words.
+            // A figure that lacks some of its drops says which, on the image and in its words
+            // (scripts/paper_study_publish.sh reads "Not drawn: A, B (" from the SVGs).
             let not_drawn = if missing.is_empty() {
                 String::new()
             } else {
