@@ -63,11 +63,6 @@ publish() {
   { grep -v "^$b:" "$NOTES" || true; echo "$b: $(echo "$new" | tr '\n' ' ' | sed 's/ *$//')"; } | sort > "$NOTES.new"
   mv "$NOTES.new" "$NOTES"
 }
-for h in 225 1000; do
-  for k in energy_potential energy_kinetic energy_total coordination; do
-    publish "$OUT/figures/${k}_aluminium_h$h.png" "$FIG/${k}_aluminium_h$h.png"
-  done
-done
 # Drawn in the case folders, only where the drop has its series: complete or absent.
 put() { if [ -f "$1" ]; then cp "$1" "$2"; else kept+=("$(basename "$2")"); fi; }
 put "$OUT/cases/TA3b/profile.png" "$FIG/TA3b_profile.png"
@@ -79,6 +74,11 @@ report_kept() {
   fi
 }
 if [ -z "$tally" ] || [ "$done_" != "$total" ]; then
+  for h in 225 1000; do
+    for k in energy_potential energy_kinetic energy_total coordination; do
+      publish "$OUT/figures/${k}_aluminium_h$h.png" "$FIG/${k}_aluminium_h$h.png"
+    done
+  done
   report_kept
   echo "published the single-drop figures into $FIG (${tally:-no drops finished}); results.csv, summary.csv and report.html wait for the rest"
   exit 0
