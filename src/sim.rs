@@ -316,12 +316,16 @@ impl Simulation {
         {
             return bad("wall pair list columns differ in length".into());
         }
-        for k in 0..c.pair_i.len() {
+        if let Some(k) = (0..c.pair_i.len()).find(|&k| c.pair_j[k] as usize >= n) {
             let (i, j) = (c.pair_i[k], c.pair_j[k]);
-            if i >= j || j as usize >= n || (k > 0 && (c.pair_i[k - 1], c.pair_j[k - 1]) >= (i, j))
-            {
-                return bad(format!("pair {k} ({i}, {j}) is out of range or order"));
-            }
+            return bad(format!("pair {k} ({i}, {j}) is out of range"));
+        }
+        if let Err(crate::contact::history::OutOfOrder(k)) = c.pair_ranks() {
+            let (i, j) = (c.pair_i[k], c.pair_j[k]);
+            return bad(format!(
+                "pair {k} ({i}, {j}) is out of order (i < j, sorted by (i, j) within each chunk of {} pairs, in at most two runs)",
+                crate::contact::history::LIST_CHUNK
+            ));
         }
         for k in 0..c.wall_p.len() {
             let (i, w) = (c.wall_p[k], c.wall_w[k]);
@@ -573,6 +577,14 @@ impl Simulation {
     /// only the work, never the bits; off is for tests and benchmarks that check this.
     pub fn set_folding(&mut self, on: bool) {
         self.pipeline.no_folding = !on;
+    }
+
+    /// Lets a rebuild put, within each chunk of the pair list, the pairs that touch first (on
+    /// by default: the kernel then skips the others in whole blocks). It changes only the work
+    /// and the list's order, never the bits of the state; off keeps the list sorted by (i, j),
+    /// for tests and benchmarks that check this.
+    pub fn set_pair_partition(&mut self, on: bool) {
+        self.pipeline.no_partition = !on;
     }
 
     /// Lets the neighbour search split the spheres into size classes where radii differ by

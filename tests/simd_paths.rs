@@ -246,6 +246,85 @@ fn folded_results_give_the_bits_of_both_records_written() {
     }
 }
 
+/// A rebuild puts the touching pairs first within each chunk of the list, so the kernel meets
+/// the apart ones in blocks it skips; the records and the gather keep (i, j) order. The
+/// spheres' bits are those of the sorted list for every law, on every path, on one and two
+/// threads, through rebuilds, and so are each pair's history and results; the energies the
+/// kernel sums by list position differ only by the order of their sums (within 1e-12); and the
+/// list is then in the engine's order but not sorted.
+#[test]
+fn touching_pairs_first_in_the_list_give_the_bits_of_the_sorted_list() {
+    type Pairs = Vec<(u32, u32, Vec<u64>)>;
+    let by_pair = |s: &Simulation| -> Pairs {
+        let c = &s.contacts;
+        let f = &s.pipeline().pair_forces;
+        let mut v: Pairs = (0..c.pair_i.len())
+            .map(|k| {
+                let (h, r) = (c.pair_hist.get(k), f.get(k));
+                let mut b: Vec<u64> = [h.xi.x, h.xi.y, h.xi.z, h.k_t, h.roll.x, h.roll.y, h.roll.z]
+                    .map(f64::to_bits)
+                    .to_vec();
+                for v in [r.force, r.torque[0], r.torque[1]] {
+                    b.extend([v.x, v.y, v.z].map(f64::to_bits));
+                }
+                b.extend([r.stiffness.to_bits(), r.damping.to_bits()]);
+                (c.pair_i[k], c.pair_j[k], b)
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    for (name, model, two) in models() {
+        for p in SimdPath::all_supported() {
+            for threads in [1, 2] {
+                let run = |on: bool| {
+                    let mut sim = pile_setup(model, two, p);
+                    sim.set_threads(threads).unwrap();
+                    sim.set_pair_partition(on);
+                    sim.run(400).unwrap();
+                    assert!(sim.contacts.builds > 1, "{name}: the pile rebuilds");
+                    assert!(sim.contacts.is_in_order());
+                    assert_eq!(sim.contacts.is_sorted(), !on, "{name}, {p:?}: sorted");
+                    sim
+                };
+                let (on, off) = (run(true), run(false));
+                let spheres = |s: &Simulation| {
+                    common::sphere_bits(
+                        s,
+                        &[
+                            ParticleSet::pos,
+                            ParticleSet::vel,
+                            ParticleSet::omega,
+                            ParticleSet::force,
+                            ParticleSet::torque,
+                        ],
+                    )
+                };
+                let what = format!("{name}, {p:?}, {threads} threads");
+                assert!(spheres(&on) == spheres(&off), "{what}: the spheres' bits");
+                assert!(
+                    by_pair(&on) == by_pair(&off),
+                    "{what}: the pairs' histories and results"
+                );
+                let (a, b) = (&on.ledger, &off.ledger);
+                for (x, y) in [
+                    (a.damping, b.damping),
+                    (a.friction, b.friction),
+                    (a.stiffening, b.stiffening),
+                    (a.wall_work, b.wall_work),
+                    (a.tangential_damping, b.tangential_damping),
+                    (a.rolling, b.rolling),
+                ] {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * x.abs().max(y.abs()),
+                        "{what}: energies {x} and {y}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// The pair kernel with and without its software pipelining (the next block's geometry
 /// before this block's law; off by default on AMD Zen and Zen+) gives the same bits: for every
 /// law on the widest path, and for the paper's law on every path.

@@ -255,7 +255,121 @@ pub struct ContactSet {
     pub builds: u64,
 }
 
+/// Pairs of the list per chunk within which the list may leave (i, j) order (see
+/// [`ContactSet::pair_ranks`]): the pair kernel's chunk of work.
+pub const LIST_CHUNK: usize = 512;
+
+/// Why a pair list is not in the engine's order: the first position found out of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutOfOrder(pub usize);
+
 impl ContactSet {
+    /// Where each pair of the list stands in (i, j) order, for a list in the engine's order:
+    /// i < j in every pair, and each chunk of [`LIST_CHUNK`] positions holds the same pairs as
+    /// the sorted list's, in at most two runs sorted by (i, j) (a rebuild puts the pairs that
+    /// touch first, [`ContactSet::partition_pairs`], so the pair kernel finds the others in
+    /// blocks it skips). `Ok(None)` where the list is sorted; else each position's rank.
+    pub fn pair_ranks(&self) -> Result<Option<Vec<u32>>, OutOfOrder> {
+        let (pi, pj) = (&self.pair_i[..], &self.pair_j[..]);
+        let np = pi.len().min(pj.len());
+        let key = |k: usize| (pi[k], pj[k]);
+        if let Some(k) = (0..np).find(|&k| pi[k] >= pj[k]) {
+            return Err(OutOfOrder(k));
+        }
+        let mut ranks: Option<Vec<u32>> = None;
+        let mut last: Option<(u32, u32)> = None;
+        for lo in (0..np).step_by(LIST_CHUNK) {
+            let hi = (lo + LIST_CHUNK).min(np);
+            // The second run starts at the first descent, if any; there must be no other.
+            let mid = (lo + 1..hi).find(|&k| key(k - 1) >= key(k)).unwrap_or(hi);
+            if let Some(k) = (mid + 1..hi).find(|&k| key(k - 1) >= key(k)) {
+                return Err(OutOfOrder(k));
+            }
+            let first = if mid < hi {
+                key(lo).min(key(mid))
+            } else {
+                key(lo)
+            };
+            if last.is_some_and(|l| l >= first) {
+                return Err(OutOfOrder(lo));
+            }
+            last = Some(if mid < hi {
+                key(mid - 1).max(key(hi - 1))
+            } else {
+                key(hi - 1)
+            });
+            if mid == hi {
+                if let Some(r) = ranks.as_mut() {
+                    r.extend(lo as u32..hi as u32);
+                }
+                continue;
+            }
+            let r = ranks.get_or_insert_with(|| (0..lo as u32).collect());
+            // Merge the two runs: each position's rank is lo + the pairs before it.
+            let (mut a, mut b, mut at) = (lo, mid, lo as u32);
+            r.resize(hi, 0);
+            while a < mid || b < hi {
+                let take_a = b == hi || (a < mid && key(a) < key(b));
+                if a < mid && b < hi && key(a) == key(b) {
+                    return Err(OutOfOrder(b));
+                }
+                let k = if take_a { &mut a } else { &mut b };
+                r[*k] = at;
+                *k += 1;
+                at += 1;
+            }
+        }
+        Ok(ranks)
+    }
+
+    /// Whether the pair list is in the engine's order (see [`ContactSet::pair_ranks`]) and
+    /// the particle–wall list sorted by (particle, wall).
+    pub fn is_in_order(&self) -> bool {
+        let m = self.wall_p.len().min(self.wall_w.len());
+        self.pair_ranks().is_ok()
+            && (1..m).all(|k| {
+                (self.wall_p[k - 1], self.wall_w[k - 1]) <= (self.wall_p[k], self.wall_w[k])
+            })
+    }
+
+    /// Within each chunk of [`LIST_CHUNK`] positions of a sorted pair list, the pairs where
+    /// `first(k)` holds (k a position) moved before the others, each in their order; histories
+    /// follow their pairs.
+    pub fn partition_pairs(&mut self, first: impl Fn(usize) -> bool) {
+        let np = self.pair_i.len();
+        let mut to = vec![0u32; np];
+        let mut moved = false;
+        for lo in (0..np).step_by(LIST_CHUNK) {
+            let hi = (lo + LIST_CHUNK).min(np);
+            let mut w = lo;
+            for pass in [true, false] {
+                for (k, t) in to.iter_mut().enumerate().take(hi).skip(lo) {
+                    if first(k) == pass {
+                        *t = w as u32;
+                        moved |= w != k;
+                        w += 1;
+                    }
+                }
+            }
+        }
+        if !moved {
+            return;
+        }
+        let mut pi = vec![0u32; np];
+        let mut pj = vec![0u32; np];
+        let mut h = HistoryColumns::default();
+        h.keep_roll(self.pair_hist.has_roll());
+        h.resize(np);
+        for (k, &m) in to.iter().enumerate() {
+            pi[m as usize] = self.pair_i[k];
+            pj[m as usize] = self.pair_j[k];
+            h.set(m as usize, self.pair_hist.get(k));
+        }
+        self.pair_i.swap_vec(&mut pi);
+        self.pair_j.swap_vec(&mut pj);
+        self.pair_hist = h;
+    }
+
     /// Number of particle–particle candidate pairs.
     pub fn num_pairs(&self) -> usize {
         self.pair_i.len()
@@ -322,22 +436,34 @@ impl ContactSet {
         pairs && walls
     }
 
-    /// Puts the lists back in the engine's order if something else (a hand edit, a file)
-    /// left them out of it; histories follow their pairs.
+    /// Puts the lists back in the engine's order (see [`ContactSet::is_in_order`]) if
+    /// something else (a hand edit, a file) left them out of it; histories follow their pairs.
+    pub fn order_if_needed(&mut self) {
+        if !self.is_in_order() {
+            self.sort();
+        }
+    }
+
+    /// Sorts the lists by (i, j) (or (particle, wall)) if they are not; histories follow
+    /// their pairs.
     pub fn sort_if_needed(&mut self) {
         if !self.is_sorted() {
-            let n = self.pos_at_build.len().max(
-                self.pair_i
-                    .iter()
-                    .chain(&self.pair_j)
-                    .chain(&self.wall_p)
-                    .map(|&s| s as usize + 1)
-                    .max()
-                    .unwrap_or(0),
-            );
-            let identity: Vec<u32> = (0..n as u32).collect();
-            self.renumber(&identity);
+            self.sort();
         }
+    }
+
+    fn sort(&mut self) {
+        let n = self.pos_at_build.len().max(
+            self.pair_i
+                .iter()
+                .chain(&self.pair_j)
+                .chain(&self.wall_p)
+                .map(|&s| s as usize + 1)
+                .max()
+                .unwrap_or(0),
+        );
+        let identity: Vec<u32> = (0..n as u32).collect();
+        self.renumber(&identity);
     }
 
     /// Renames sphere slots after a reordering: slot `s` becomes `new_slot[s]`. The lists are
@@ -439,5 +565,98 @@ mod tests {
         c.replace_pairs(&mut ni, &mut nj, &mut nx);
         let xi: Vec<Vec3> = c.pair_hist.iter().map(|h| h.xi).collect();
         assert_eq!(xi, vec![Vec3::Y, Vec3::Z, Vec3::ZERO]);
+    }
+
+    /// A sorted list of `np` pairs (i, i + 1 + m), each with its position as the history's x.
+    fn sorted_list(np: usize) -> ContactSet {
+        let (pi, pj): (Vec<u32>, Vec<u32>) =
+            (0..np as u32).map(|k| (k / 3, k / 3 + 1 + k % 3)).unzip();
+        let hist: Vec<History> = (0..np)
+            .map(|k| History {
+                xi: Vec3::new(k as f64, 0.0, 0.0),
+                ..Default::default()
+            })
+            .collect();
+        ContactSet {
+            pair_i: pi.into(),
+            pair_j: pj.into(),
+            pair_hist: hist.into(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn pairs_partitioned_within_chunks_keep_their_ranks_and_histories() {
+        // Three chunks and a short last one.
+        let np = 3 * LIST_CHUNK + 77;
+        let sorted = sorted_list(np);
+        assert_eq!(sorted.pair_ranks(), Ok(None));
+        let mut c = sorted.clone();
+        let first = |k: usize| k % 3 == 1 || k.is_multiple_of(7);
+        c.partition_pairs(first);
+        assert!(c.is_in_order() && !c.is_sorted());
+        let ranks = c.pair_ranks().unwrap().expect("not sorted");
+        for (k, &r) in ranks.iter().enumerate() {
+            let r = r as usize;
+            assert_eq!(r / LIST_CHUNK, k / LIST_CHUNK, "a pair left its chunk");
+            assert_eq!(
+                (c.pair_i[k], c.pair_j[k]),
+                (sorted.pair_i[r], sorted.pair_j[r])
+            );
+            assert_eq!(
+                c.pair_hist.get(k).xi.x,
+                r as f64,
+                "the history follows its pair"
+            );
+        }
+        // In each chunk the chosen pairs come first, each run in (i, j) order.
+        for lo in (0..np).step_by(LIST_CHUNK) {
+            let hi = (lo + LIST_CHUNK).min(np);
+            let chosen = (lo..hi).filter(|&r| first(r)).count();
+            assert!((lo..lo + chosen).all(|k| first(ranks[k] as usize)));
+            assert!((lo + 1..lo + chosen).all(|k| ranks[k - 1] < ranks[k]));
+            assert!((lo + chosen + 1..hi).all(|k| ranks[k - 1] < ranks[k]));
+        }
+        // Sorting gives the list back.
+        c.sort_if_needed();
+        assert!(c.pair_i == sorted.pair_i && c.pair_j == sorted.pair_j);
+        assert!(c.pair_hist.iter().eq(sorted.pair_hist.iter()));
+    }
+
+    #[test]
+    fn lists_out_of_the_engines_order_are_found() {
+        let np = 2 * LIST_CHUNK;
+        let swap = |a: usize, b: usize| {
+            let mut c = sorted_list(np);
+            c.pair_i.swap(a, b);
+            c.pair_j.swap(a, b);
+            c
+        };
+        // One descent within a chunk is two runs: in order.
+        let mut two_runs = sorted_list(np);
+        two_runs.partition_pairs(|k| k.is_multiple_of(2));
+        assert!(two_runs.pair_ranks().unwrap().is_some());
+        // Three runs in a chunk.
+        let c = swap(10, 20);
+        assert!(matches!(c.pair_ranks(), Err(OutOfOrder(_))));
+        // A pair in another chunk.
+        let c = swap(LIST_CHUNK - 1, LIST_CHUNK);
+        assert!(c.pair_ranks().is_err());
+        // i >= j.
+        let mut c = sorted_list(np);
+        c.pair_j[5] = c.pair_i[5];
+        assert_eq!(c.pair_ranks(), Err(OutOfOrder(5)));
+        // A pair listed twice, once in each run.
+        let mut c = sorted_list(8);
+        let (i, j) = (c.pair_i[2], c.pair_j[2]);
+        c.pair_i[7] = i;
+        c.pair_j[7] = j;
+        c.pair_i[6] = 0;
+        c.pair_j[6] = 1;
+        assert!(c.pair_ranks().is_err());
+        // Put back in order by sorting.
+        let mut c = swap(10, 20);
+        c.order_if_needed();
+        assert_eq!(c.pair_ranks(), Ok(None));
     }
 }

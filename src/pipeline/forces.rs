@@ -40,6 +40,9 @@ struct LawCtx {
     rec: *mut f64,
     /// Number of contacts of the list, n.
     n: usize,
+    /// Where each list position's records go (see `ForceColumns`): record slot `slot[k]`;
+    /// null where it is k.
+    slot: *const u32,
     /// The dashpot forces, n; null without a dashpot (they are then zero, and left so).
     damping: *mut f64,
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
@@ -84,6 +87,7 @@ impl LawCtx {
             hist: [std::ptr::null_mut(); 4],
             rec: std::ptr::null_mut(),
             n: 0,
+            slot: std::ptr::null(),
             damping: std::ptr::null_mut(),
             sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
@@ -125,6 +129,7 @@ impl LawCtx {
     fn with_outputs(self, o: super::Outputs) -> LawCtx {
         LawCtx {
             rec: o.rec,
+            slot: o.slot,
             damping: o.damping,
             tdamp_out: o.tdamp,
             roll_out: o.roll,
@@ -156,6 +161,20 @@ impl LawCtx {
             ..self
         }
         .with_outputs(outputs)
+    }
+}
+
+impl LawCtx {
+    /// Stores the records of the `S::N` contacts from list position `k`: the first body's,
+    /// or with `second` the second body's.
+    #[inline(always)]
+    unsafe fn put_records<S: Lanes>(&self, second: bool, k: usize, rows: [S::F; 8]) {
+        let base = self.rec.add(if second { 8 * self.n } else { 0 });
+        if self.slot.is_null() {
+            S::store_records(base.add(8 * k), None, rows);
+        } else {
+            S::store_records(base, Some(self.slot.add(k)), rows);
+        }
     }
 }
 
@@ -618,9 +637,9 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
         // A block that stayed apart since it last wrote its zeros has nothing to write.
         if !zero_flags::<S>(c.zero, k) {
             let z = [zero.0; 8];
-            S::store_records(c.rec.add(8 * k), z);
+            c.put_records::<S>(false, k, z);
             if c.second {
-                S::store_records(c.rec.add(8 * (c.n + k)), z);
+                c.put_records::<S>(true, k, z);
             }
             if !c.damping.is_null() {
                 S::store(c.damping.add(k), zero.0);
@@ -864,10 +883,10 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
             count,
         ]
     };
-    S::store_records(c.rec.add(8 * k), rows(force, ti));
+    c.put_records::<S>(false, k, rows(force, ti));
     // A wall has no record of its own; folded results leave the second body's unwritten.
     if c.second {
-        S::store_records(c.rec.add(8 * (c.n + k)), rows(-force, tj));
+        c.put_records::<S>(true, k, rows(-force, tj));
     }
     if !c.damping.is_null() {
         S::store(c.damping.add(k), on(damping));

@@ -44,8 +44,10 @@ use serde::{Deserialize, Serialize};
 
 /// Spheres per parallel task in per-particle loops (fixed: partial sums depend on it).
 pub const PARTICLE_CHUNK: usize = 256;
-/// Contacts per parallel task in per-contact loops (fixed: partial sums depend on it).
-pub const CONTACT_CHUNK: usize = 512;
+/// Contacts per parallel task in per-contact loops (fixed: partial sums depend on it); also
+/// the chunks within which the contact set may order its pairs its own way
+/// ([`crate::contact::history::LIST_CHUNK`]).
+pub const CONTACT_CHUNK: usize = crate::contact::history::LIST_CHUNK;
 
 /// Parameters of the stepping that are not state.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -280,6 +282,12 @@ pub struct ForceColumns {
     tdamp: [Vec<f64>; 9],
     /// Rolling resistance torque on the first body (x, y, z; n each, or empty), N m.
     roll: [Vec<f64>; 3],
+    /// Where each contact's records are: contact k's first at `slot[k]`, its second at
+    /// `n + slot[k]`; empty where they are at k and n + k. The other columns are at k. (The
+    /// kernel runs the list in the contact set's order, which within each chunk of the list
+    /// puts the pairs that touched at the last build first; the records stay in (i, j) order,
+    /// where the gather reads each sphere's as one run. See `ContactSet::pair_ranks`.)
+    slot: Vec<u32>,
 }
 
 /// Where the kernels write (see [`ForceColumns::outputs_mut`]); a null pointer for a column
@@ -287,6 +295,8 @@ pub struct ForceColumns {
 #[derive(Clone, Copy)]
 pub(crate) struct Outputs {
     rec: *mut f64,
+    /// The records' slots (see [`ForceColumns`]); null where contact k's are at k.
+    slot: *const u32,
     damping: *mut f64,
     tdamp: [*mut f64; 9],
     roll: [*mut f64; 3],
@@ -312,10 +322,19 @@ impl ForceColumns {
     pub fn folded(&self) -> bool {
         self.folded
     }
+    /// Where contact `k`'s first record is (see `slot`).
+    #[inline]
+    fn at(&self, k: usize) -> usize {
+        if self.slot.is_empty() {
+            k
+        } else {
+            self.slot[k] as usize
+        }
+    }
     /// Contact `k`'s normal stiffness, N/m (0 when not touching).
     #[inline]
     pub fn stiffness(&self, k: usize) -> f64 {
-        self.rec[k].0[6]
+        self.rec[self.at(k)].0[6]
     }
     /// Contact `k`'s dashpot force, N (0 without one).
     #[inline]
@@ -341,18 +360,19 @@ impl ForceColumns {
     /// The force of contact `k` on its first body, N.
     #[inline]
     pub fn force(&self, k: usize) -> Vec3 {
-        let r = &self.rec[k].0;
+        let r = &self.rec[self.at(k)].0;
         Vec3::new(r[0], r[1], r[2])
     }
     /// Contact `k`'s result.
     #[inline]
     pub fn get(&self, k: usize) -> ContactForce {
         let t = |r: &Record| Vec3::new(r.0[3], r.0[4], r.0[5]);
+        let a = self.at(k);
         ContactForce {
             force: self.force(k),
             torque: [
-                t(&self.rec[k]),
-                t(&self.rec[if self.folded { k } else { self.len() + k }]),
+                t(&self.rec[a]),
+                t(&self.rec[if self.folded { a } else { self.len() + a }]),
             ],
             stiffness: self.stiffness(k),
             damping: self.damping[k],
@@ -373,13 +393,48 @@ impl ForceColumns {
         self.folded = false;
         self.damping_zero = false;
         let n = v.len();
+        if self.slot.len() != n {
+            self.slot.clear();
+        }
         for (k, cf) in v.iter().enumerate() {
             let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
             let (f, [ti, tj]) = (cf.force, cf.torque);
-            self.rec[k] = Record([f.x, f.y, f.z, ti.x, ti.y, ti.z, cf.stiffness, touching]);
-            self.rec[n + k] = Record([-f.x, -f.y, -f.z, tj.x, tj.y, tj.z, cf.stiffness, touching]);
+            let a = self.at(k);
+            self.rec[a] = Record([f.x, f.y, f.z, ti.x, ti.y, ti.z, cf.stiffness, touching]);
+            self.rec[n + a] = Record([-f.x, -f.y, -f.z, tj.x, tj.y, tj.z, cf.stiffness, touching]);
             self.damping[k] = cf.damping;
         }
+    }
+    /// Puts contact k's records at `slot[k]` (empty: at k) from now on, moving those there
+    /// are (the results stay the same; see the type's `slot`).
+    fn set_layout(&mut self, slot: &[u32]) {
+        if slot == &self.slot[..] {
+            return;
+        }
+        // The kernel writes through the slots unchecked, each chunk of the list its own
+        // records only.
+        assert!(slot
+            .iter()
+            .enumerate()
+            .all(|(k, &s)| s as usize / CONTACT_CHUNK == k / CONTACT_CHUNK
+                && (s as usize) < slot.len()));
+        let n = self.len();
+        if self.rec.len() == 2 * n && (slot.is_empty() || slot.len() == n) {
+            let old = std::mem::take(&mut self.rec);
+            self.rec.resize(2 * n, Record::default());
+            for k in 0..n {
+                let (from, to) = (
+                    self.at(k),
+                    if slot.is_empty() { k } else { slot[k] as usize },
+                );
+                self.rec[to] = old[from];
+                self.rec[n + to] = old[n + from];
+            }
+        }
+        self.slot.clear();
+        self.slot.extend_from_slice(slot);
+        // The kernel's skipped blocks rely on their records being zero where it writes them.
+        self.zero.fill(0);
     }
     fn resize(&mut self, n: usize) {
         if n == self.len() && self.zero.len() == n {
@@ -454,8 +509,14 @@ impl ForceColumns {
             &mut self.zero,
             n,
         );
+        assert!(self.slot.is_empty() || self.slot.len() == n);
         Outputs {
             rec: self.rec.as_mut_ptr() as *mut f64,
+            slot: if self.slot.is_empty() {
+                std::ptr::null()
+            } else {
+                self.slot.as_ptr()
+            },
             damping,
             tdamp,
             roll,
@@ -489,6 +550,9 @@ pub struct Pipeline {
     /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
     /// of its spheres (as i or as j), and 1 + the last; (u32::MAX, 0) where none does.
     readers: Vec<(u32, u32)>,
+    /// The first spheres of the pairs in (i, j) order (the list the index was built for,
+    /// whose order the kernel's may differ from within chunks): the schedule's cuts.
+    sorted_i: Vec<u32>,
     /// The team's shares' state, kept between steps (see `schedule::ShareBuffers`).
     share_bufs: schedule::ShareBuffers,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
@@ -543,6 +607,10 @@ pub struct Pipeline {
     /// Never fold the sphere pairs' results (see [`ForceColumns`]): folding changes only the
     /// work, never the bits, and a test compares runs with and without it.
     pub no_folding: bool,
+    /// Never reorder the pairs within the list's chunks at a rebuild (see `Pipeline::rebuild`):
+    /// the order changes only the work, never the bits, and a test compares runs with and
+    /// without it.
+    pub no_partition: bool,
     /// Search neighbours on one grid sized by the largest sphere, never by size classes (the
     /// classes change only the work, never the list: a test compares runs with and without).
     pub one_grid: bool,
@@ -926,6 +994,9 @@ impl Pipeline {
                 )
             };
         }
+        // The schedule cuts the list where (i, j) order would (the same chunks: see
+        // `build_adjacency`).
+        let sorted_i = std::mem::take(&mut self.sorted_i);
         let refs = if serial {
             {
                 let wall_job = wall_job!(self);
@@ -933,7 +1004,7 @@ impl Pipeline {
             }
             let refs = wall_totals!(self);
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-            schedule::interleave(&pair_job, &gather, pair_i, n);
+            schedule::interleave(&pair_job, &gather, &sorted_i, n);
             refs
         } else if split {
             let readers = std::mem::take(&mut self.readers);
@@ -943,7 +1014,7 @@ impl Pipeline {
                 let shares = schedule::Shares::new(
                     &mut bufs,
                     crew.threads(),
-                    pair_i,
+                    &sorted_i,
                     np_chunks,
                     n,
                     &readers,
@@ -980,6 +1051,7 @@ impl Pipeline {
             crew.for_each(gather.chunks(), &|c| gather.run(c));
             refs
         };
+        self.sorted_i = sorted_i;
         self.pair_forces = pair_forces;
         self.partial_a = partial_a;
         self.tables = tables;

@@ -17,6 +17,8 @@ impl Pipeline {
         contacts: &mut ContactSet,
     ) {
         contacts.skin = params.skin;
+        // The history carries over by a merge of two lists sorted by (i, j).
+        contacts.sort_if_needed();
         if params.reorder {
             self.reorder(particles, contacts);
         }
@@ -37,6 +39,23 @@ impl Pipeline {
             &mut self.tmp_b,
         );
         contacts.replace_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
+        // About a third of the listed pairs of a settled pile are apart, spread through the
+        // list: within each chunk of it, the pairs that touch now go first, so the kernel
+        // finds the others together in blocks that it skips once their distances are known.
+        // The records and the gather keep (i, j) order (see `build_adjacency`): the bits do
+        // not depend on this order.
+        if !self.no_partition {
+            let (pos, radius) = (&self.tmp_pos, &particles.radius);
+            let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
+            let touch: Vec<bool> = (0..pi.len())
+                .map(|k| {
+                    let (i, j) = (pi[k] as usize, pj[k] as usize);
+                    let sum = radius[i] + radius[j];
+                    (pos[j] - pos[i]).norm2() < sum * sum
+                })
+                .collect();
+            contacts.partition_pairs(|k| touch[k]);
+        }
         build_wall_pairs(
             &self.tmp_pos,
             &particles.radius,
@@ -136,19 +155,45 @@ impl Pipeline {
 
     /// Builds the per-sphere contact index from the contact set (serial, in a fixed order).
     pub(super) fn build_adjacency(&mut self, n: usize, contacts: &mut ContactSet) {
-        // The gather relies on the half list's order (sorted by (i, j), i < j): then a
-        // sphere's pairs as i are one contiguous range, and come after all its pairs as j.
-        contacts.sort_if_needed();
+        // The gather relies on the half list's (i, j) order, i < j: then a sphere's pairs as
+        // i are one contiguous range, and come after all its pairs as j. The kernel runs the
+        // list in the contact set's order, which may differ within chunks (see
+        // `ContactSet::pair_ranks`), and puts each pair's records at its rank in (i, j) order.
+        contacts.order_if_needed();
         let np = contacts.pair_i.len();
         assert!(
             2 * np < u32::MAX as usize,
             "contact list too long for u32 entries"
         );
+        let ranks = contacts
+            .pair_ranks()
+            .expect("the contact list was just put in order");
+        // The list in (i, j) order: the pair of rank r.
+        let (mut si, mut sj) = (
+            std::mem::take(&mut self.sorted_i),
+            std::mem::take(&mut self.tmp_b),
+        );
+        match &ranks {
+            None => {
+                si.clear();
+                si.extend_from_slice(&contacts.pair_i);
+                sj.clear();
+                sj.extend_from_slice(&contacts.pair_j);
+            }
+            Some(r) => {
+                si.resize(np, 0);
+                sj.resize(np, 0);
+                for (k, &r) in r.iter().enumerate() {
+                    si[r as usize] = contacts.pair_i[k];
+                    sj[r as usize] = contacts.pair_j[k];
+                }
+            }
+        }
         self.adj_start.clear();
         self.adj_start.resize(n + 1, 0);
         for k in 0..np {
-            self.adj_start[contacts.pair_i[k] as usize + 1] += 1;
-            self.adj_start[contacts.pair_j[k] as usize + 1] += 1;
+            self.adj_start[si[k] as usize + 1] += 1;
+            self.adj_start[sj[k] as usize + 1] += 1;
         }
         for i in 0..n {
             self.adj_start[i + 1] += self.adj_start[i];
@@ -158,23 +203,27 @@ impl Pipeline {
         self.tmp_a.clear();
         self.tmp_a.extend_from_slice(&self.adj_start[..n]);
         // As j first (every pair with this sphere as j has a smaller i, so it comes earlier in
-        // the list), then as i, both in list order.
-        for k in 0..np {
-            let j = contacts.pair_j[k] as usize;
-            self.adj[self.tmp_a[j] as usize] = (np + k) as u32;
+        // (i, j) order), then as i, both in that order; an entry names its record (rank r's
+        // at r, its second at np + r).
+        for (r, &j) in sj.iter().enumerate() {
+            let j = j as usize;
+            self.adj[self.tmp_a[j] as usize] = (np + r) as u32;
             self.tmp_a[j] += 1;
         }
         self.adj_mid.clear();
         self.adj_mid.extend_from_slice(&self.tmp_a);
-        for k in 0..np {
-            let i = contacts.pair_i[k] as usize;
-            self.adj[self.tmp_a[i] as usize] = k as u32;
+        for (r, &i) in si.iter().enumerate() {
+            let i = i as usize;
+            self.adj[self.tmp_a[i] as usize] = r as u32;
             self.tmp_a[i] += 1;
         }
-        super::schedule::readers(&contacts.pair_i, &contacts.pair_j, n, &mut self.readers);
+        // A chunk of the list holds the same pairs in either order.
+        super::schedule::readers(&si, &sj, n, &mut self.readers);
         self.adj_pairs = np;
-        let (pi, pj) = (&contacts.pair_i, &contacts.pair_j);
-        self.half_ordered = (0..np).all(|k| pi[k] < pj[k] && (k == 0 || pi[k - 1] <= pi[k]));
+        self.half_ordered = (0..np).all(|k| si[k] < sj[k] && (k == 0 || si[k - 1] <= si[k]));
+        self.sorted_i = si;
+        self.tmp_b = sj;
+        self.pair_forces.set_layout(ranks.as_deref().unwrap_or(&[]));
         self.build_wall_index(n, contacts);
         self.adj_valid = true;
     }
