@@ -334,40 +334,36 @@ impl ContactSet {
 
     /// Within each chunk of [`LIST_CHUNK`] positions of a sorted pair list, the pairs where
     /// `first(k)` holds (k a position) moved before the others, each in their order; histories
-    /// follow their pairs.
+    /// follow their pairs. Chunk by chunk, through one chunk's scratch space (a large pile's
+    /// rebuild holds no second copy of the list).
     pub fn partition_pairs(&mut self, first: impl Fn(usize) -> bool) {
-        let np = self.pair_i.len();
-        let mut to = vec![0u32; np];
-        let mut moved = false;
+        let np = self
+            .pair_i
+            .len()
+            .min(self.pair_j.len())
+            .min(self.pair_hist.len());
+        let mut order: Vec<usize> = Vec::with_capacity(LIST_CHUNK);
+        let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
         for lo in (0..np).step_by(LIST_CHUNK) {
             let hi = (lo + LIST_CHUNK).min(np);
-            let mut w = lo;
-            for pass in [true, false] {
-                for (k, t) in to.iter_mut().enumerate().take(hi).skip(lo) {
-                    if first(k) == pass {
-                        *t = w as u32;
-                        moved |= w != k;
-                        w += 1;
-                    }
-                }
+            order.clear();
+            order.extend((lo..hi).filter(|&k| first(k)));
+            order.extend((lo..hi).filter(|&k| !first(k)));
+            if order.iter().enumerate().all(|(m, &k)| k == lo + m) {
+                continue;
+            }
+            kept.clear();
+            kept.extend(
+                order
+                    .iter()
+                    .map(|&k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))),
+            );
+            for (m, &(i, j, h)) in kept.iter().enumerate() {
+                self.pair_i[lo + m] = i;
+                self.pair_j[lo + m] = j;
+                self.pair_hist.set(lo + m, h);
             }
         }
-        if !moved {
-            return;
-        }
-        let mut pi = vec![0u32; np];
-        let mut pj = vec![0u32; np];
-        let mut h = HistoryColumns::default();
-        h.keep_roll(self.pair_hist.has_roll());
-        h.resize(np);
-        for (k, &m) in to.iter().enumerate() {
-            pi[m as usize] = self.pair_i[k];
-            pj[m as usize] = self.pair_j[k];
-            h.set(m as usize, self.pair_hist.get(k));
-        }
-        self.pair_i.swap_vec(&mut pi);
-        self.pair_j.swap_vec(&mut pj);
-        self.pair_hist = h;
     }
 
     /// Number of particle–particle candidate pairs.
