@@ -366,6 +366,33 @@ impl ContactSet {
         }
     }
 
+    /// Sorts each chunk of [`LIST_CHUNK`] positions of the pair list by (i, j), chunk by chunk
+    /// through one chunk's scratch: a list in the engine's order is then sorted, with no
+    /// second copy of it (what [`ContactSet::partition_pairs`] did is undone).
+    pub fn sort_chunks(&mut self) {
+        let np = self
+            .pair_i
+            .len()
+            .min(self.pair_j.len())
+            .min(self.pair_hist.len());
+        let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
+        for lo in (0..np).step_by(LIST_CHUNK) {
+            let hi = (lo + LIST_CHUNK).min(np);
+            let key = |k: usize| (self.pair_i[k], self.pair_j[k]);
+            if (lo + 1..hi).all(|k| key(k - 1) < key(k)) {
+                continue;
+            }
+            kept.clear();
+            kept.extend((lo..hi).map(|k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))));
+            kept.sort_by_key(|&(i, j, _)| (i, j));
+            for (m, &(i, j, h)) in kept.iter().enumerate() {
+                self.pair_i[lo + m] = i;
+                self.pair_j[lo + m] = j;
+                self.pair_hist.set(lo + m, h);
+            }
+        }
+    }
+
     /// Number of particle–particle candidate pairs.
     pub fn num_pairs(&self) -> usize {
         self.pair_i.len()
@@ -613,8 +640,9 @@ mod tests {
             assert!((lo + 1..lo + chosen).all(|k| ranks[k - 1] < ranks[k]));
             assert!((lo + chosen + 1..hi).all(|k| ranks[k - 1] < ranks[k]));
         }
-        // Sorting gives the list back.
-        c.sort_if_needed();
+        // Sorting its chunks gives the list back.
+        c.sort_chunks();
+        assert!(c.is_sorted());
         assert!(c.pair_i == sorted.pair_i && c.pair_j == sorted.pair_j);
         assert!(c.pair_hist.iter().eq(sorted.pair_hist.iter()));
     }

@@ -17,7 +17,9 @@ impl Pipeline {
         contacts: &mut ContactSet,
     ) {
         contacts.skin = params.skin;
-        // The history carries over by a merge of two lists sorted by (i, j).
+        // The history carries over by a merge of two lists sorted by (i, j): the chunks'
+        // runs merged in place (the whole list sorted only if it was out of the engine's order).
+        contacts.sort_chunks();
         contacts.sort_if_needed();
         if params.reorder {
             self.reorder(particles, contacts);
