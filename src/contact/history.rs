@@ -1,7 +1,8 @@
 //! The contact list: candidate pairs from the neighbour search, each with its tangential history.
 //!
-//! Pairs are kept sorted by (i, j) with i < j (a half list), and particle–wall pairs by
-//! (particle, wall). A pair's history is the tangential displacement xi (m); it is zero while
+//! Pairs are kept with i < j (a half list), sorted by (i, j) except that a rebuild puts, within
+//! each chunk of [`LIST_CHUNK`] positions, the pairs that touch first (two sorted runs: see
+//! [`ContactSet::pair_ranks`]); particle–wall pairs sorted by (particle, wall). A pair's history is the tangential displacement xi (m); it is zero while
 //! the pair does not touch and is forgotten the moment it stops touching. When the neighbour
 //! list is rebuilt the history of every surviving pair is carried over by a merge of the two
 //! sorted lists.
@@ -444,8 +445,8 @@ impl ContactSet {
         std::mem::swap(&mut self.wall_hist, new_xi);
     }
 
-    /// Whether the lists are in the order the engine keeps them: pairs sorted by (i, j) with
-    /// i < j, particle–wall pairs sorted by (particle, wall).
+    /// Whether the lists are sorted: pairs by (i, j) with i < j, particle–wall pairs by
+    /// (particle, wall) (the engine's order at its strictest, see [`ContactSet::is_in_order`]).
     pub fn is_sorted(&self) -> bool {
         let n = self.pair_i.len().min(self.pair_j.len());
         let pairs = (0..n).all(|k| {

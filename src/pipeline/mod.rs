@@ -537,10 +537,9 @@ pub struct Pipeline {
     /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
     /// Each sphere's pairs in the order its sums take them: first those where it is j, as
-    /// `np + k` (k the list position; its record is the second one of the pair's, see
-    /// [`ForceColumns`]), then those where it is i, as `k`, each in list order (the half list
-    /// is sorted by (i, j), so a sphere's pairs as j all come before its pairs as i in list
-    /// order).
+    /// `np + r` (r the pair's rank in (i, j) order, where its record is; the second record of
+    /// the pair's, see [`ForceColumns`]), then those where it is i, as `r`, each in (i, j)
+    /// order (in which a sphere's pairs as j all come before its pairs as i).
     adj: Vec<u32>,
     /// For each sphere, where its entries as i start in `adj` (those from `adj_start` up to
     /// here are its entries as j, each at least `np`).
