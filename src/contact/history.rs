@@ -353,17 +353,7 @@ impl ContactSet {
             if order.iter().enumerate().all(|(m, &k)| k == lo + m) {
                 continue;
             }
-            kept.clear();
-            kept.extend(
-                order
-                    .iter()
-                    .map(|&k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))),
-            );
-            for (m, &(i, j, h)) in kept.iter().enumerate() {
-                self.pair_i[lo + m] = i;
-                self.pair_j[lo + m] = j;
-                self.pair_hist.set(lo + m, h);
-            }
+            self.reorder_chunk(lo, &order, &mut kept);
         }
     }
 
@@ -376,6 +366,7 @@ impl ContactSet {
             .len()
             .min(self.pair_j.len())
             .min(self.pair_hist.len());
+        let mut order: Vec<usize> = Vec::with_capacity(LIST_CHUNK);
         let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
         for lo in (0..np).step_by(LIST_CHUNK) {
             let hi = (lo + LIST_CHUNK).min(np);
@@ -383,14 +374,26 @@ impl ContactSet {
             if (lo + 1..hi).all(|k| key(k - 1) < key(k)) {
                 continue;
             }
-            kept.clear();
-            kept.extend((lo..hi).map(|k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))));
-            kept.sort_by_key(|&(i, j, _)| (i, j));
-            for (m, &(i, j, h)) in kept.iter().enumerate() {
-                self.pair_i[lo + m] = i;
-                self.pair_j[lo + m] = j;
-                self.pair_hist.set(lo + m, h);
-            }
+            order.clear();
+            order.extend(lo..hi);
+            order.sort_by_key(|&k| key(k));
+            self.reorder_chunk(lo, &order, &mut kept);
+        }
+    }
+
+    /// Puts the pairs (with their histories) at positions `order`, a permutation of `lo..lo +
+    /// order.len()`, at `lo`, `lo + 1`, … in that order, through the scratch `kept`.
+    fn reorder_chunk(&mut self, lo: usize, order: &[usize], kept: &mut Vec<(u32, u32, History)>) {
+        kept.clear();
+        kept.extend(
+            order
+                .iter()
+                .map(|&k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))),
+        );
+        for (m, &(i, j, h)) in kept.iter().enumerate() {
+            self.pair_i[lo + m] = i;
+            self.pair_j[lo + m] = j;
+            self.pair_hist.set(lo + m, h);
         }
     }
 
