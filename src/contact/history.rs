@@ -338,29 +338,36 @@ impl ContactSet {
     /// follow their pairs. Chunk by chunk, through one chunk's scratch space (a large pile's
     /// rebuild holds no second copy of the list).
     pub fn partition_pairs(&mut self, first: impl Fn(usize) -> bool) {
-        let np = self
-            .pair_i
-            .len()
-            .min(self.pair_j.len())
-            .min(self.pair_hist.len());
-        let mut order: Vec<usize> = Vec::with_capacity(LIST_CHUNK);
-        let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
-        for lo in (0..np).step_by(LIST_CHUNK) {
-            let hi = (lo + LIST_CHUNK).min(np);
-            order.clear();
+        self.reorder_chunks(|_, lo, hi, order| {
             order.extend((lo..hi).filter(|&k| first(k)));
             order.extend((lo..hi).filter(|&k| !first(k)));
-            if order.iter().enumerate().all(|(m, &k)| k == lo + m) {
-                continue;
-            }
-            self.reorder_chunk(lo, &order, &mut kept);
-        }
+            !order.iter().enumerate().all(|(m, &k)| k == lo + m)
+        });
     }
 
     /// Sorts each chunk of [`LIST_CHUNK`] positions of the pair list by (i, j), chunk by chunk
     /// through one chunk's scratch: a list in the engine's order is then sorted, with no
     /// second copy of it (what [`ContactSet::partition_pairs`] did is undone).
     pub fn sort_chunks(&mut self) {
+        self.reorder_chunks(|s, lo, hi, order| {
+            let key = |k: usize| (s.pair_i[k], s.pair_j[k]);
+            if (lo + 1..hi).all(|k| key(k - 1) < key(k)) {
+                return false;
+            }
+            order.extend(lo..hi);
+            order.sort_by_key(|&k| key(k));
+            true
+        });
+    }
+
+    /// Rewrites the pair list chunk by chunk ([`LIST_CHUNK`] positions each, through one
+    /// chunk's scratch): `order_of(self, lo, hi, order)` fills the empty `order` with a
+    /// permutation of `lo..hi` and says whether the chunk is to be put in it (false leaves
+    /// the chunk as it is).
+    fn reorder_chunks(
+        &mut self,
+        mut order_of: impl FnMut(&ContactSet, usize, usize, &mut Vec<usize>) -> bool,
+    ) {
         let np = self
             .pair_i
             .len()
@@ -370,14 +377,10 @@ impl ContactSet {
         let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
         for lo in (0..np).step_by(LIST_CHUNK) {
             let hi = (lo + LIST_CHUNK).min(np);
-            let key = |k: usize| (self.pair_i[k], self.pair_j[k]);
-            if (lo + 1..hi).all(|k| key(k - 1) < key(k)) {
-                continue;
-            }
             order.clear();
-            order.extend(lo..hi);
-            order.sort_by_key(|&k| key(k));
-            self.reorder_chunk(lo, &order, &mut kept);
+            if order_of(self, lo, hi, &mut order) {
+                self.reorder_chunk(lo, &order, &mut kept);
+            }
         }
     }
 
@@ -649,6 +652,13 @@ mod tests {
         assert!(c.is_sorted());
         assert!(c.pair_i == sorted.pair_i && c.pair_j == sorted.pair_j);
         assert!(c.pair_hist.iter().eq(sorted.pair_hist.iter()));
+        // A partition that chooses every pair, or none, leaves the sorted list as it is.
+        for all in [true, false] {
+            let mut d = sorted.clone();
+            d.partition_pairs(|_| all);
+            assert!(d.pair_i == sorted.pair_i && d.pair_j == sorted.pair_j);
+            assert!(d.pair_hist.iter().eq(sorted.pair_hist.iter()));
+        }
     }
 
     #[test]
