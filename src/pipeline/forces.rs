@@ -734,6 +734,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         let v_t = rel - n.scale(v_n);
         let k_t = k_n * kt_over_kn;
         let f_max = friction * f_n;
+        // 4a. the history rotated onto the contact plane, its length kept.
         let xi = V3::new(
             V::<S>(S::load(c.hist[0].add(k))),
             V(S::load(c.hist[1].add(k))),
@@ -745,6 +746,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         let p2 = p.norm2();
         let rotated = V3::select(p2.gt(zero), p.scale((len2 / p2).sqrt()), V3::zero());
         let x_old = V3::select(len2.eq(zero), xi, rotated);
+        // 4b. the trial displacement and force, the cap, the energies.
         let ds = v_t.scale(V::splat(c.dt));
         let (x, f) = if PLAIN {
             let x_trial = x_old + ds;
@@ -752,9 +754,11 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
             let f2 = f_trial.norm2();
             stiff = half * (k_t - k_old) * x_old.dot(x_trial);
             let slide = f2.gt(f_max * f_max);
-            // Most blocks of a resting pile have no sliding lane: the cap (a division and a
-            // square root) is skipped for them, which leaves exactly the trial values the
-            // selects below would keep.
+            // A block with no sliding lane skips the cap (a division and a square root), which
+            // leaves exactly the trial values the selects below would keep. In the bench's
+            // settled pile a third of the touching contacts slide each step and two blocks in
+            // three have a sliding lane; the cap computed for every block was no faster there
+            // (docs/performance.md).
             if S::any(slide) {
                 let scale = f_max / f2.sqrt();
                 let x = V3::select(slide, x_trial.scale(scale), x_trial);
@@ -803,8 +807,8 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
             (slip, stiff, f_d) = (t.slip, t.stiff, t.f_d);
             (t.x, t.f)
         };
-        // Touching: the new displacement; released this step: zero; apart before and after:
-        // left as it was (zero, as the engine writes it).
+        // 4c. the history stored. Touching: the new displacement; released this step: zero;
+        // apart before and after: left as it was (zero, as the engine writes it).
         let apart = V3::select(k_old.eq(zero), xi, V3::zero());
         let kept = V3::select(touch, x, apart);
         S::store(c.hist[0].add(k), kept.x.0);
@@ -868,6 +872,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         ti = ti + roll;
         tj = tj - roll;
     }
+    // 6. the records, the dashpot and rolling outputs, the energy sums.
     let on = |v: V<S>| V::select(touch, v, zero).0;
     let k_n = V(on(k_n));
     let count = V::select(k_n.gt(zero), V::splat(1.0), zero).0;
