@@ -1240,7 +1240,20 @@ impl ContactJob<'_, PairCtx> {
     }
 }
 
-impl<C: WithSums> ContactJob<'_, C> {
+impl<'a, C: WithSums> ContactJob<'a, C> {
+    /// The job of `n` contacts in `ctx` on `path`, its energy partials in `partials` (one
+    /// per chunk, zeroed here).
+    fn new(ctx: C, path: SimdPath, n: usize, partials: &'a mut Vec<[f64; 2]>) -> Self {
+        partials.clear();
+        partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
+        ContactJob {
+            ctx,
+            path,
+            n,
+            parts: Parts::new(partials),
+        }
+    }
+
     /// Number of chunks.
     pub(super) fn chunks(&self) -> usize {
         self.n.div_ceil(CONTACT_CHUNK)
@@ -1340,14 +1353,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         alike,
         pipelined: pipelining.0,
     };
-    partials.clear();
-    partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-    ContactJob {
-        ctx,
-        path,
-        n,
-        parts: Parts::new(partials),
-    }
+    ContactJob::new(ctx, path, n, partials)
 }
 
 /// [`pair_job_on`] over the columns of `ps`, run as one phase on `crew`.
@@ -1597,14 +1603,7 @@ pub(super) unsafe fn wall_job<'a>(
             .all(|&r| (r as usize) < tables.wall_stride())
             || n == 0
     );
-    partials.clear();
-    partials.resize(n.div_ceil(CONTACT_CHUNK), [0.0; 2]);
-    ContactJob {
-        ctx,
-        path,
-        n,
-        parts: Parts::new(partials),
-    }
+    ContactJob::new(ctx, path, n, partials)
 }
 
 /// [`wall_job`] run as one phase on `crew`.
