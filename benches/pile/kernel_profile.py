@@ -124,8 +124,7 @@ def main():
     for ip, n in by_ip.items():
         frames = [ln for f, ln in chains.get(ip, []) if f == "forces.rs"]
         names = [region_of(starts, ln) for ln in frames]
-        if any(x.startswith(("wall_block", "impl Blocks for WallCtx")) for x in names) or \
-                "wall_block" in names:
+        if "wall_block" in names:
             walls += n
             continue
         if not any(x.startswith(("pair_", "law")) or x in ("gather3", "gi", "gi3", "untouched")
