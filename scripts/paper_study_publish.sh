@@ -17,7 +17,8 @@
 # Figures need the series of their drops: where some are not in runs/paper-study (the study
 # went on on another machine from the committed summaries), a redrawn figure replaces the
 # committed one only if it lacks no drop the committed one has (figures/not-drawn.txt lists
-# what each published figure lacks), and report.html stays if any figure did.
+# what each published figure lacks), and report.html stays if any figure did, with the figures
+# published this time put into it (scripts/paper_study_report_merge.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 GF=${GRAINFALL:-grainfall}
@@ -39,6 +40,7 @@ mkdir -p "$FIG"
 NOTES=$FIG/not-drawn.txt
 touch "$NOTES"
 kept=()
+published=()
 lacks() { { [ -f "$1" ] && grep -o 'Not drawn: [^(<]*' "$1" | head -1 | sed 's/^Not drawn: //; s/ *$//' | tr ',' '\n' | tr -d ' '; } | sort -u || true; }
 noted() { { grep "^$1:" "$NOTES" || true; } | head -1 | cut -d: -f2 | tr ' ' '\n' | sed '/^$/d' | sort -u; }
 # publish SRC_PNG DEST_PNG: SRC_PNG's SVG beside it names what it lacks.
@@ -56,6 +58,7 @@ publish() {
     fi
   fi
   cp "$src" "$dst"
+  published+=("$b")
   case "$b" in
     dispersion_*) ;;
     *) [ -f "${src%.png}.svg" ] && cp "${src%.png}.svg" "${dst%.png}.svg" ;;
@@ -89,9 +92,11 @@ for f in "$OUT"/figures/*.png; do
   publish "$f" "$FIG/$(basename "$f")"
 done
 report_kept
-# The report embeds the redrawn figures: where some were kept, the committed report stays.
+# The report embeds the redrawn figures: where some were kept, the committed report stays,
+# with the figures published just now (whole, or with no fewer drops) put in its place.
 if [ ${#kept[@]} -gt 0 ] && [ -f "$DOC/report.html" ]; then
-  echo "published all $total drops: $DOC/results.csv, summary.csv and $FIG; kept the committed report.html, whose figures have drops that $OUT/report.html lacks (scripts/paper_study_series.sh remakes their series, then run this again)"
+  [ ${#published[@]} -eq 0 ] || python3 scripts/paper_study_report_merge.py "$DOC/report.html" "$OUT/report.html" "${published[@]}"
+  echo "published all $total drops: $DOC/results.csv, summary.csv and $FIG; kept the committed report.html, whose figures have drops that $OUT/report.html lacks, with the figures published now put in (scripts/paper_study_series.sh remakes the others' series, then run this again)"
 else
   cp "$OUT/report.html" "$DOC/"
   echo "published all $total drops: $DOC/results.csv, summary.csv, report.html and $FIG"
