@@ -118,3 +118,63 @@ fn a_bimodal_mix_gives_identical_bits_on_one_and_two_threads_and_on_either_grid(
         "size classes and one grid differ"
     );
 }
+
+/// The same pile with a contact dashpot (the preparation's damping), whose dissipated power the
+/// team takes by chunks of the pair list and sums in list order.
+fn dashpot_pile(threads: usize, steps: u64) -> Simulation {
+    use grainfall::contact::DampingModel;
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
+    let m = sim.add_material(Material::paper_aluminium()).unwrap();
+    compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
+    sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
+    sim.set_dt_fraction(0.2).unwrap();
+    sim.set_threads(threads).unwrap();
+    sim.run(steps).unwrap();
+    sim
+}
+
+#[test]
+fn the_contact_dashpots_work_has_the_bits_of_one_pass_in_list_order_on_any_team() {
+    let a = dashpot_pile(1, 600);
+    let ba = bits(&a);
+    assert!(a.ledger.damping > 0.0, "the dashpots must dissipate");
+    assert!(ba == bits(&dashpot_pile(2, 600)), "1 and 2 threads differ");
+    assert!(ba == bits(&dashpot_pile(3, 600)), "1 and 3 threads differ");
+    // One more step on three threads from a ledger set to zero: what it adds is the step's
+    // dashpot power (the pairs' in list order, then the walls'), times dt, as one serial pass
+    // over the end-of-step state gives it, bit for bit.
+    let mut s = dashpot_pile(3, 600);
+    s.ledger.damping = 0.0;
+    s.run(1).unwrap();
+    let (p, pf, wf) = (
+        &s.particles,
+        &s.pipeline().pair_forces,
+        &s.pipeline().wall_forces,
+    );
+    let mut sum = 0.0;
+    for k in 0..pf.len() {
+        let d = pf.damping(k);
+        if d != 0.0 {
+            let (i, j) = (s.contacts.pair_i[k] as usize, s.contacts.pair_j[k] as usize);
+            let dist = p.pos(j) - p.pos(i);
+            sum += d * (p.vel(i) - p.vel(j)).dot(dist) / dist.norm();
+        }
+    }
+    for k in 0..wf.len() {
+        let d = wf.damping(k);
+        if d != 0.0 {
+            let w = &s.walls.walls[s.contacts.wall_w[k] as usize];
+            sum -= d * (p.vel(s.contacts.wall_p[k] as usize) - w.velocity).dot(w.normal);
+        }
+    }
+    println!(
+        "dashpot power {sum:.6e} W over one step; ledger {:.6e} J",
+        s.ledger.damping
+    );
+    assert!(sum > 0.0, "the pile's dashpots must take power");
+    assert_eq!(s.ledger.damping.to_bits(), (sum * s.params.dt).to_bits());
+}

@@ -572,6 +572,8 @@ pub struct Pipeline {
     partial_a: Vec<[f64; 2]>,
     partial_b: Vec<[f64; 2]>,
     partial_p: Vec<f64>,
+    /// Each listed pair's dashpot power in the last step, W (scratch of `dashpot_work`).
+    dashpot_terms: Vec<f64>,
     tmp_a: Vec<u32>,
     tmp_b: Vec<u32>,
     tmp_xi: crate::contact::HistoryColumns,
@@ -1075,7 +1077,7 @@ impl Pipeline {
             }
             ledger.stiffening += stiff;
             if model.damping.contact_dashpot().is_some() {
-                damp += self.dashpot_work(particles, walls, contacts);
+                damp += self.dashpot_work(crew, particles, walls, contacts);
             }
             if model.tangential_damping.is_some()
                 || model.rolling != crate::contact::RollingModel::None
@@ -1111,15 +1113,52 @@ impl Pipeline {
     /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
     /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
     /// particle damping).
-    fn dashpot_work(&self, ps: &ParticleSet, walls: &WallSet, c: &ContactSet) -> f64 {
+    fn dashpot_work(
+        &mut self,
+        crew: &Crew,
+        ps: &ParticleSet,
+        walls: &WallSet,
+        c: &ContactSet,
+    ) -> f64 {
+        // Each pair's power is found by chunks of the list on the team (its square root and
+        // division and the random reads of both spheres were most of a step with a dashpot,
+        // on one thread alone), then summed here in list order: the same terms in the same
+        // order as one pass would add them, so the ledger's bits do not depend on the team.
+        let damping = &self.pair_forces.damping[..];
+        let n = damping.len();
+        let mut terms = std::mem::take(&mut self.dashpot_terms);
+        terms.clear();
+        terms.resize(n, 0.0);
+        {
+            let out = Parts::new(&mut terms);
+            let (pair_i, pair_j) = (&c.pair_i[..n], &c.pair_j[..n]);
+            let (p, v) = (&ps.pos, &ps.vel);
+            let (px, py, pz) = (&p.x[..], &p.y[..], &p.z[..]);
+            let (vx, vy, vz) = (&v.x[..], &v.y[..], &v.z[..]);
+            crew.for_each(n.div_ceil(CONTACT_CHUNK), &|ch| {
+                let lo = ch * CONTACT_CHUNK;
+                // SAFETY: chunk `ch` of the terms is this job's own.
+                let out = unsafe { out.chunk(ch, CONTACT_CHUNK) };
+                for (o, k) in out.iter_mut().zip(lo..) {
+                    let damping = damping[k];
+                    if damping != 0.0 {
+                        let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                        // Vec3's operations written out, in their order: the same bits.
+                        let (dx, dy, dz) = (px[j] - px[i], py[j] - py[i], pz[j] - pz[i]);
+                        let (ux, uy, uz) = (vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]);
+                        let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+                        *o = damping * (ux * dx + uy * dy + uz * dz) / dist;
+                    }
+                }
+            });
+        }
         let mut sum = 0.0;
-        for (k, &damping) in self.pair_forces.damping.iter().enumerate() {
+        for (&damping, &t) in damping.iter().zip(&terms) {
             if damping != 0.0 {
-                let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-                let d = ps.pos(j) - ps.pos(i);
-                sum += damping * (ps.vel(i) - ps.vel(j)).dot(d) / d.norm();
+                sum += t;
             }
         }
+        self.dashpot_terms = terms;
         for (k, &damping) in self.wall_forces.damping.iter().enumerate() {
             if damping != 0.0 {
                 let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
