@@ -132,12 +132,21 @@ fn a_sweep_resumes_and_makes_every_figure() {
             .collect()
     };
     let cp = dir.join("cases/TW2a.partial/checkpoint.bin");
+    // The interruptions land at fractions of the case's own wall clock in the first run, so
+    // that they fall inside the case on a fast machine as on a slow one (a fixed 1.5 s let the
+    // whole drop finish first on an AMD Zen 5).
+    let case_s: f64 = first.iter().find(|r| r[0] == "TW2a").unwrap()[11]
+        .parse()
+        .unwrap();
+    let after = |fraction: f64, most_s: f64| {
+        std::time::Duration::from_secs_f64((fraction * case_s).clamp(0.02, most_s))
+    };
     let child = spawn(&dir.join("interrupt-1.log"));
     let t0 = std::time::Instant::now();
     while !cp.is_file() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    std::thread::sleep(after(0.25, 1.5));
     interrupt(child);
     assert!(cp.is_file(), "no checkpoint left in the interrupted case");
     let first_stop = steps_after("interrupted at step");
@@ -152,7 +161,7 @@ fn a_sweep_resumes_and_makes_every_figure() {
     while !case_log().contains("resuming from") && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    std::thread::sleep(std::time::Duration::from_millis(300));
+    std::thread::sleep(after(0.1, 0.3));
     interrupt(child);
     let said = std::fs::read_to_string(&err).unwrap();
     assert!(!said.contains("starting it again"), "{said}");
