@@ -178,3 +178,44 @@ fn the_contact_dashpots_work_has_the_bits_of_one_pass_in_list_order_on_any_team(
     assert!(sum > 0.0, "the pile's dashpots must take power");
     assert_eq!(s.ledger.damping.to_bits(), (sum * s.params.dt).to_bits());
 }
+
+/// The pile with a tangential dashpot and SDS rolling resistance, whose energies the team also
+/// takes by chunks of the lists and sums in list order: 1, 2 and 3 threads give the same bits,
+/// the ledger's tangential-dashpot and rolling energies included.
+#[test]
+fn the_tangential_dashpot_and_rolling_energies_have_the_same_bits_on_any_team() {
+    use grainfall::contact::{DampingModel, RollingModel, TangentialDamping};
+    let run = |threads: usize| {
+        let model = ContactModel {
+            damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
+            tangential_damping: TangentialDamping::Tsuji(Some(0.3)),
+            rolling: RollingModel::Sds {
+                k_roll: 1e3,
+                gamma_roll: 0.01,
+            },
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
+        let mut al = Material::paper_aluminium();
+        al.rolling_friction = 0.1;
+        let m = sim.add_material(al).unwrap();
+        compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
+        sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
+        sim.set_dt_fraction(0.2).unwrap();
+        sim.set_threads(threads).unwrap();
+        sim.run(400).unwrap();
+        let mut b = bits(&sim);
+        b.push(sim.ledger.tangential_damping.to_bits());
+        b.push(sim.ledger.rolling.to_bits());
+        (b, sim.ledger.tangential_damping, sim.ledger.rolling)
+    };
+    let (a, t, r) = run(1);
+    println!(
+        "tangential dashpots {t:.6e} J, rolling {r:.6e} J (bits {:016x}, {:016x})",
+        t.to_bits(),
+        r.to_bits()
+    );
+    assert!(t > 0.0 && r > 0.0, "both must take energy: {t}, {r}");
+    assert!(a == run(2).0, "1 and 2 threads differ");
+    assert!(a == run(3).0, "1 and 3 threads differ");
+}
