@@ -26,6 +26,33 @@ def anchor(png):
     return "fig-" + re.sub(r"[^A-Za-z0-9]", "-", stem)
 
 
+# The single-drop figures of one material and height, in the order `grainfall report` draws them.
+KINDS = ["energy-potential", "energy-kinetic", "energy-total", "coordination", "dispersion"]
+SINGLE = re.compile(r"^fig-(" + "|".join(KINDS) + r")-(.+)-h(\d+)$")
+
+
+def place(fid, figs, order):
+    """The committed figure that `fid` goes after: for a single-drop figure, the last one of its
+    material at a lower height, or at its height of a kind drawn before it (the report draws
+    them by height, then kind); for another, the nearest figure before it in the run's order
+    that the committed report has."""
+    m = SINGLE.match(fid)
+    if m:
+        key = (int(m.group(3)), KINDS.index(m.group(1)))
+        before = [
+            f
+            for f in figs
+            if (n := SINGLE.match(f)) and n.group(2) == m.group(2)
+            and (int(n.group(3)), KINDS.index(n.group(1))) < key
+        ]
+        if before:
+            return max(before, key=figs.get)
+    before = [f for f in order[: order.index(fid)] if f in figs]
+    if not before:
+        raise SystemExit(f"{fid}: no figure before it in the committed report to place it after")
+    return before[-1]
+
+
 def lines_by_id(lines, pattern):
     return {m.group(1): i for i, l in enumerate(lines) if (m := pattern.match(l))}
 
@@ -44,11 +71,7 @@ def merge(committed, run, names):
                 out[figs[fid]] = run[run_figs[fid]]
                 replaced.append(fid)
             continue
-        # After the nearest figure before it (in the run's order) that the committed report has.
-        before = [f for f in order[: order.index(fid)] if f in figs]
-        if not before:
-            raise SystemExit(f"{fid}: no figure before it in the committed report to place it after")
-        prev = before[-1]
+        prev = place(fid, figs, order)
         out.insert(figs[prev] + 1, run[run_figs[fid]])
         if fid in run_nav and prev in nav:
             out.insert(nav[prev] + 1, run[run_nav[fid]])
