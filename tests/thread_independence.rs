@@ -10,8 +10,18 @@ use grainfall::protocol::pile::compressed_lattice;
 use grainfall::{Material, Simulation, Vec3};
 
 fn pile(threads: usize) -> Simulation {
-    let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81e-3));
-    let m = sim.add_material(Material::paper_aluminium()).unwrap();
+    pile_with(
+        ContactModel::default(),
+        Material::paper_aluminium(),
+        threads,
+        1000,
+    )
+}
+
+/// The pile of `pile` with another contact law and material, after `steps` steps.
+fn pile_with(model: ContactModel, material: Material, threads: usize, steps: u64) -> Simulation {
+    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
+    let m = sim.add_material(material).unwrap();
     // A slightly compressed 10 x 10 x 20 lattice in a box that fits it exactly: every sphere
     // touches its neighbours and the walls, and random velocities stir it.
     compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
@@ -19,7 +29,7 @@ fn pile(threads: usize) -> Simulation {
     sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
     sim.set_dt_fraction(0.2).unwrap();
     sim.set_threads(threads).unwrap();
-    sim.run(1000).unwrap();
+    sim.run(steps).unwrap();
     sim
 }
 
@@ -127,14 +137,7 @@ fn dashpot_pile(threads: usize, steps: u64) -> Simulation {
         damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
         ..Default::default()
     };
-    let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
-    let m = sim.add_material(Material::paper_aluminium()).unwrap();
-    compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
-    sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
-    sim.set_dt_fraction(0.2).unwrap();
-    sim.set_threads(threads).unwrap();
-    sim.run(steps).unwrap();
-    sim
+    pile_with(model, Material::paper_aluminium(), threads, steps)
 }
 
 #[test]
@@ -195,15 +198,9 @@ fn the_tangential_dashpot_and_rolling_energies_have_the_same_bits_on_any_team() 
             },
             ..Default::default()
         };
-        let mut sim = Simulation::new(model, Vec3::new(0.0, 0.0, -9.81e-3));
         let mut al = Material::paper_aluminium();
         al.rolling_friction = 0.1;
-        let m = sim.add_material(al).unwrap();
-        compressed_lattice(&mut sim, m, 2000, 0.004, 10, 10, 0.05, 11).unwrap();
-        sim.walls.by_name_mut("top").unwrap().velocity = Vec3::new(0.0, 0.0, 0.02);
-        sim.set_dt_fraction(0.2).unwrap();
-        sim.set_threads(threads).unwrap();
-        sim.run(400).unwrap();
+        let sim = pile_with(model, al, threads, 400);
         let mut b = bits(&sim);
         b.push(sim.ledger.tangential_damping.to_bits());
         b.push(sim.ledger.rolling.to_bits());
