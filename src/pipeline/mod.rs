@@ -1127,7 +1127,8 @@ impl Pipeline {
         let damping = &self.pair_forces.damping[..];
         let n = damping.len();
         let mut terms = std::mem::take(&mut self.dashpot_terms);
-        terms.clear();
+        // Not cleared: a term is written wherever there is a dashpot force, and the sum below
+        // reads no other.
         terms.resize(n, 0.0);
         {
             let out = Parts::new(&mut terms);
