@@ -566,6 +566,25 @@ impl Simulation {
         self.pipeline.pipelining
     }
 
+    /// Chooses whether the kernel, on one thread, also writes the sphere pairs' records into a
+    /// ring that the gather reads (see [`crate::pipeline::RecordRing`]: the same bits either
+    /// way; the default takes it for long lists).
+    pub fn set_record_ring(&mut self, r: crate::pipeline::RecordRing) {
+        self.pipeline.record_ring = r;
+    }
+
+    /// Whether the kernel writes a ring of the records for the gather.
+    pub fn record_ring(&self) -> crate::pipeline::RecordRing {
+        self.pipeline.record_ring
+    }
+
+    /// The records' ring's slots reused in turn (0: the default, 8192). Fewer give more pairs
+    /// slots of their own; the bits are the same whatever the number (for tests of the ring).
+    pub fn set_record_ring_reuse(&mut self, slots: usize) {
+        self.pipeline.ring_reuse = slots;
+        self.pipeline.invalidate();
+    }
+
     /// Lets the touch marks skip work in dilute states (on by default). They change only the
     /// work, never the bits; off is for tests and benchmarks that check this.
     pub fn set_touch_marks(&mut self, on: bool) {

@@ -246,6 +246,56 @@ fn folded_results_give_the_bits_of_both_records_written() {
     }
 }
 
+/// On one thread the kernel may also write each pair's records into a ring of slots reused in
+/// turn, which the gather reads, the records themselves then stored past the caches (`--record-ring`):
+/// the spheres, histories, ledger and every pair's results have the bits of the records read
+/// where they are, for every law, on every path, through rebuilds; with the default ring and
+/// with rings so small that most pairs have slots of their own and the others share a few
+/// hundred (a slot reused too soon would give another pair's forces).
+#[test]
+fn the_records_ring_gives_the_bits_of_the_records_read_where_they_are() {
+    use grainfall::pipeline::RecordRing;
+    for (name, model, two) in models() {
+        for p in SimdPath::all_supported() {
+            let run = |ring: RecordRing, reuse: usize| {
+                let mut sim = pile_setup(model, two, p);
+                sim.set_record_ring(ring);
+                sim.set_record_ring_reuse(reuse);
+                sim.run(400).unwrap();
+                assert!(sim.contacts.builds > 1, "{name}: the pile rebuilds");
+                sim
+            };
+            let off = run(RecordRing::Off, 0);
+            assert_eq!(off.pipeline().record_ring_slots(), None);
+            let np = off.contacts.pair_i.len();
+            for reuse in [0, 700, 512, 97] {
+                let on = run(RecordRing::On, reuse);
+                let what = format!("{name}, {p:?}, {reuse} slots reused");
+                assert!(bits(&on) == bits(&off), "{what}: the bits");
+                assert!(
+                    on.pipeline().pair_forces == off.pipeline().pair_forces,
+                    "{what}: the pairs' results"
+                );
+                let (reused, own) = on
+                    .pipeline()
+                    .record_ring_slots()
+                    .expect("the ring was read");
+                assert_eq!(
+                    reused,
+                    if reuse == 0 { np.min(8192) } else { reuse },
+                    "{what}"
+                );
+                if reuse > 0 {
+                    assert!(
+                        own > np / 4,
+                        "{what}: {own} pairs of {np} with slots of their own"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// A rebuild puts the touching pairs first within each chunk of the list, so the kernel meets
 /// the apart ones in blocks it skips; the records and the gather keep (i, j) order. The
 /// spheres' bits are those of the sorted list for every law, on every path, on one and two

@@ -6,7 +6,7 @@ use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
-use grainfall::pipeline::{Pipelining, SimdPath};
+use grainfall::pipeline::{Pipelining, RecordRing, SimdPath};
 use grainfall::protocol::pile::{
     compressed_lattice, ramp_gravity, run_quenched, LatticeFill, RAMP_CHUNKS, RAMP_CHUNK_STEPS,
 };
@@ -23,6 +23,17 @@ enum PipelineArg {
     /// The next block's geometry issued before this block's law.
     On,
     /// One block at a time.
+    Off,
+}
+
+/// The records' ring, as `--record-ring` spells it.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum RingArg {
+    /// For lists of at least `RING_MIN_PAIRS` pairs.
+    Auto,
+    /// For any list.
+    On,
+    /// Never.
     Off,
 }
 
@@ -77,6 +88,12 @@ pub struct BenchArgs {
     /// on or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = PipelineArg::Auto)]
     pipeline: PipelineArg,
+    /// The records' ring on one thread (the kernel also writes each pair's records into a few
+    /// hundred kilobytes of slots reused in turn, which the gather reads, the records
+    /// themselves then stored past the caches): auto (for lists of 65,536 pairs or more), on
+    /// or off. The bits are the same either way.
+    #[arg(long, value_enum, default_value_t = RingArg::Auto)]
+    record_ring: RingArg,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -618,6 +635,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
         PipelineArg::On => Pipelining(true),
         PipelineArg::Off => Pipelining(false),
     });
+    sim.set_record_ring(match a.record_ring {
+        RingArg::Auto => RecordRing::Auto,
+        RingArg::On => RecordRing::On,
+        RingArg::Off => RecordRing::Off,
+    });
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;
@@ -727,6 +749,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     out["cpu_id"] = cpu_id();
     out["arch"] = serde_json::json!(std::env::consts::ARCH);
     out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
+    // Where the last step's gather read the records' ring: its slots reused in turn, and
+    // those of their own.
+    out["record_ring"] = serde_json::json!(sim
+        .pipeline()
+        .record_ring_slots()
+        .map(|(reused, own)| serde_json::json!({"reused": reused, "own": own})));
     out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
     if a.json {
         println!("{}", serde_json::to_string(&out)?);

@@ -43,6 +43,13 @@ struct LawCtx {
     /// Where each list position's records go (see `ForceColumns`): record slot `slot[k]`;
     /// null where it is k.
     slot: *const u32,
+    /// The gather's working copy of the records, as f64s (see `RecordRing`): list position
+    /// k's first record at `8 ring_slot[k]`, its second at `8 (ring_len + ring_slot[k])`; null
+    /// where the gather reads the records themselves. Where it is set, the records themselves
+    /// are stored past the caches.
+    ring: *mut f64,
+    ring_slot: *const u32,
+    ring_len: usize,
     /// The dashpot forces, n; null without a dashpot (they are then zero, and left so).
     damping: *mut f64,
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
@@ -88,6 +95,9 @@ impl LawCtx {
             rec: std::ptr::null_mut(),
             n: 0,
             slot: std::ptr::null(),
+            ring: std::ptr::null_mut(),
+            ring_slot: std::ptr::null(),
+            ring_len: 0,
             damping: std::ptr::null_mut(),
             sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
@@ -130,6 +140,9 @@ impl LawCtx {
         LawCtx {
             rec: o.rec,
             slot: o.slot,
+            ring: o.ring,
+            ring_slot: o.ring_slot,
+            ring_len: o.ring_len,
             damping: o.damping,
             tdamp_out: o.tdamp,
             roll_out: o.roll,
@@ -166,15 +179,58 @@ impl LawCtx {
 
 impl LawCtx {
     /// Stores the records of the `S::N` contacts from list position `k`: the first body's,
-    /// or with `second` the second body's.
+    /// or with `second` the second body's (and their copies in the ring, where there is one:
+    /// the records themselves then go past the caches).
     #[inline(always)]
     unsafe fn put_records<S: Lanes>(&self, second: bool, k: usize, rows: [S::F; 8]) {
-        let base = self.rec.add(if second { 8 * self.n } else { 0 });
-        if self.slot.is_null() {
-            S::store_records(base.add(8 * k), None, rows);
-        } else {
-            S::store_records(base, Some(self.slot.add(k)), rows);
+        match (self.slot.is_null(), self.ring.is_null()) {
+            (true, true) => {
+                let at = self.full_at(second, k, false);
+                S::store_records::<false, false>(rows, at, at)
+            }
+            (false, true) => {
+                let at = self.full_at(second, k, true);
+                S::store_records::<false, false>(rows, at, at)
+            }
+            (true, false) => S::store_records::<true, true>(
+                rows,
+                self.full_at(second, k, false),
+                self.ring_at(second, k),
+            ),
+            (false, false) => S::store_records::<true, true>(
+                rows,
+                self.full_at(second, k, true),
+                self.ring_at(second, k),
+            ),
         }
+    }
+
+    /// Where the record of the contact at list position `k + l` goes (the first body's, or
+    /// with `second` the second body's), through the slots or not.
+    #[inline(always)]
+    unsafe fn full_at(
+        &self,
+        second: bool,
+        k: usize,
+        slotted: bool,
+    ) -> impl Fn(usize) -> *mut f64 + Copy {
+        let base = self.rec.add(if second { 8 * self.n } else { 0 });
+        let slot = self.slot;
+        move |l| {
+            if slotted {
+                base.add(8 * *slot.add(k + l) as usize)
+            } else {
+                base.add(8 * (k + l))
+            }
+        }
+    }
+
+    /// Where the ring's copy of that record goes (there is a ring).
+    #[inline(always)]
+    unsafe fn ring_at(&self, second: bool, k: usize) -> impl Fn(usize) -> *mut f64 + Copy {
+        let base = self.ring.add(if second { 8 * self.ring_len } else { 0 });
+        let slot = self.ring_slot;
+        move |l| base.add(8 * *slot.add(k + l) as usize)
     }
 }
 
@@ -634,12 +690,26 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
         && (!c.mindlin || S::all(V::<S>(S::load(c.hist[3].add(k))).eq(zero)))
         && no_roll()
     {
-        // A block that stayed apart since it last wrote its zeros has nothing to write.
+        let z = [zero.0; 8];
+        let ring = !c.ring.is_null();
+        let bodies = [false, true].into_iter().take(1 + c.second as usize);
+        // The ring's slots hold other pairs' records between steps: its zeros are written
+        // every step.
+        if ring {
+            for second in bodies.clone() {
+                let at = c.ring_at(second, k);
+                S::store_records::<false, false>(z, at, at);
+            }
+        }
+        // A block that stayed apart since it last wrote its zeros has nothing more to write.
         if !zero_flags::<S>(c.zero, k) {
-            let z = [zero.0; 8];
-            c.put_records::<S>(false, k, z);
-            if c.second {
-                c.put_records::<S>(true, k, z);
+            for second in bodies {
+                let at = c.full_at(second, k, !c.slot.is_null());
+                if ring {
+                    S::store_records::<true, false>(z, at, at);
+                } else {
+                    S::store_records::<false, false>(z, at, at);
+                }
             }
             if !c.damping.is_null() {
                 S::store(c.damping.add(k), zero.0);
@@ -1232,11 +1302,16 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
-    /// Where the kernel writes its results' records (see `ForceColumns`), how many
-    /// contacts they are for, and whether they are folded.
-    pub(super) fn records(&self) -> (*const super::Record, usize, bool) {
+    /// Where the gather reads the kernel's records (see `ForceColumns`): the records
+    /// themselves or their ring; how many contacts (or ring slots) they are for; whether they
+    /// are folded; and whether they are the ring.
+    pub(super) fn records(&self) -> (*const super::Record, usize, bool, bool) {
         let l = &self.ctx.law;
-        (l.rec as *const super::Record, l.n, !l.second)
+        if l.ring.is_null() {
+            (l.rec as *const super::Record, l.n, !l.second, false)
+        } else {
+            (l.ring as *const super::Record, l.ring_len, !l.second, true)
+        }
     }
 }
 

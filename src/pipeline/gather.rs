@@ -20,6 +20,8 @@ pub(super) struct Results {
     contacts: usize,
     /// Whether the second records are unwritten (see [`ForceColumns`]).
     folded: bool,
+    /// Whether these are the records' ring (see `RecordRing`), which the ring's index names.
+    pub(super) ring: bool,
 }
 
 impl Results {
@@ -30,16 +32,20 @@ impl Results {
             rec: f.rec.as_ptr(),
             contacts: f.len(),
             folded: f.folded,
+            ring: false,
         }
     }
 
     /// The results a kernel writes through `rec` (see `ContactJob::records`) for
-    /// `contacts` contacts, folded or not.
-    pub(super) fn of_records((rec, contacts, folded): (*const Record, usize, bool)) -> Results {
+    /// `contacts` contacts (or ring slots), folded or not, the ring or not.
+    pub(super) fn of_records(
+        (rec, contacts, folded, ring): (*const Record, usize, bool, bool),
+    ) -> Results {
         Results {
             rec,
             contacts,
             folded,
+            ring,
         }
     }
 
@@ -118,9 +124,18 @@ impl Pipeline {
         self.partial_dt.resize(nchunks, [0.0; 2]);
         let np = pairs.contacts;
         // The index was built for this list (`build_adjacency`): every entry of `adj` is below
-        // 2 np (a pair index, plus np for the pairs where the sphere is j). Checked here once,
-        // so the loops can index without a check per entry.
-        assert!(self.adj_valid && self.adj_pairs == np);
+        // 2 np (a pair index, plus np for the pairs where the sphere is j); of the ring's
+        // index, below twice the ring's slots, np here (`build_ring`). Checked here once, so
+        // the loops can index without a check per entry.
+        assert!(self.adj_valid);
+        let adj = if pairs.ring {
+            assert!(self.ring_valid && self.ring_slots == np);
+            &self.ring_adj
+        } else {
+            assert!(self.adj_pairs == np);
+            &self.adj
+        };
+        assert!(adj.len() == self.adj.len());
         assert!(self.adj_start.len() == n + 1 && self.adj_start[n] as usize == self.adj.len());
         assert!(self.adj_mid.len() == n);
         assert!(
@@ -157,7 +172,7 @@ impl Pipeline {
             walls: Results::of(&self.wall_forces),
             adj_start: &self.adj_start,
             adj_mid: &self.adj_mid,
-            adj: &self.adj,
+            adj,
             wall_start: &self.wall_start,
             marks,
             res: Parts::new(&mut self.resultant),

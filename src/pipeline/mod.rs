@@ -288,6 +288,58 @@ pub struct ForceColumns {
     /// puts the pairs that touched at the last build first; the records stay in (i, j) order,
     /// where the gather reads each sphere's as one run. See `ContactSet::pair_ranks`.)
     slot: Vec<u32>,
+    /// The gather's working copy of the records, on one thread (see [`RecordRing`]).
+    ring: RingRecords,
+}
+
+/// Whether the kernel, on one thread, also writes the sphere pairs' records into a ring that
+/// the gather reads, the records themselves then being stored past the caches. In a large pile
+/// the records (64 bytes a pair) are written and read back each step from a region larger
+/// than the caches near the core; the ring reuses a few hundred kilobytes of slots instead,
+/// each sphere's records read back while still there (a pair whose second sphere is gathered
+/// long after its first gets a slot of its own). The same bits either way: only where the
+/// gather reads changes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RecordRing {
+    /// The ring where the list has at least [`RING_MIN_PAIRS`] pairs.
+    #[default]
+    Auto,
+    /// The ring for any list.
+    On,
+    /// Never the ring.
+    Off,
+}
+
+/// The shortest pair list for which [`RecordRing::Auto`] takes the ring: 4 MiB of records.
+pub const RING_MIN_PAIRS: usize = 1 << 16;
+
+/// The ring's slots reused in turn, 512 KiB of records (see `Pipeline::build_ring`).
+const RING_SLOTS: usize = 1 << 13;
+
+impl RecordRing {
+    /// Whether a list of `pairs` pairs takes the ring.
+    fn wants(self, pairs: usize) -> bool {
+        match self {
+            RecordRing::Auto => pairs >= RING_MIN_PAIRS,
+            RecordRing::On => pairs > 0,
+            RecordRing::Off => false,
+        }
+    }
+}
+
+/// The records' ring (see [`RecordRing`]): where each list position's records go in it, and
+/// its slots.
+#[derive(Clone, Debug, Default)]
+struct RingRecords {
+    /// Ring slot of each list position (see `Pipeline::build_ring`); empty where none is built.
+    slot: Vec<u32>,
+    /// 2 `len` records: as the first body sees each contact, then as the second does (the
+    /// second `len` unused while folded).
+    rec: Vec<Record>,
+    /// Number of slots.
+    len: usize,
+    /// Whether the kernel writes the ring in this pass.
+    on: bool,
 }
 
 /// Where the kernels write (see [`ForceColumns::outputs_mut`]); a null pointer for a column
@@ -297,6 +349,11 @@ pub(crate) struct Outputs {
     rec: *mut f64,
     /// The records' slots (see [`ForceColumns`]); null where contact k's are at k.
     slot: *const u32,
+    /// The ring, its slot per list position, and its number of slots (see `RingRecords`);
+    /// null where the kernel writes no ring.
+    ring: *mut f64,
+    ring_slot: *const u32,
+    ring_len: usize,
     damping: *mut f64,
     tdamp: [*mut f64; 9],
     roll: [*mut f64; 3],
@@ -396,6 +453,7 @@ impl ForceColumns {
         if self.slot.len() != n {
             self.slot.clear();
         }
+        self.ring.slot.clear();
         for (k, cf) in v.iter().enumerate() {
             let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
             let (f, [ti, tj]) = (cf.force, cf.torque);
@@ -433,6 +491,8 @@ impl ForceColumns {
         }
         self.slot.clear();
         self.slot.extend_from_slice(slot);
+        // The ring's slots were found from the old layout.
+        self.ring.slot.clear();
         // The kernel's skipped blocks rely on their records being zero where it writes them.
         self.zero.fill(0);
     }
@@ -441,6 +501,7 @@ impl ForceColumns {
             return;
         }
         // Refilled, not kept: the second halves moved, and a wall's are never written.
+        self.ring.slot.clear();
         self.rec.clear();
         self.rec.resize(2 * n, Record::default());
         self.damping.resize(n, 0.0);
@@ -510,6 +571,10 @@ impl ForceColumns {
             n,
         );
         assert!(self.slot.is_empty() || self.slot.len() == n);
+        let ring = &mut self.ring;
+        // The kernel writes through the ring's slots unchecked: each below `len` (see
+        // `Pipeline::build_ring`, which checks it), one per list position, 2 `len` records.
+        let ring_on = ring.on && ring.slot.len() == n && ring.rec.len() == 2 * ring.len;
         Outputs {
             rec: self.rec.as_mut_ptr() as *mut f64,
             slot: if self.slot.is_empty() {
@@ -517,6 +582,13 @@ impl ForceColumns {
             } else {
                 self.slot.as_ptr()
             },
+            ring: if ring_on {
+                ring.rec.as_mut_ptr() as *mut f64
+            } else {
+                std::ptr::null_mut()
+            },
+            ring_slot: ring.slot.as_ptr(),
+            ring_len: ring.len,
             damping,
             tdamp,
             roll,
@@ -541,6 +613,23 @@ pub struct Pipeline {
     /// the pair's, see [`ForceColumns`]), then those where it is i, as `r`, each in (i, j)
     /// order (in which a sphere's pairs as j all come before its pairs as i).
     adj: Vec<u32>,
+    /// `adj` with each entry naming the pair's slot in the records' ring instead (`s`, or
+    /// `len + s` for the second record, `len` the ring's slots; see `build_ring`).
+    ring_adj: Vec<u32>,
+    /// Whether `ring_adj` and the ring's slots are those of the present index.
+    ring_valid: bool,
+    /// The ring's number of slots, as `ring_adj` names them.
+    ring_slots: usize,
+    /// Whether the kernel, on one thread, also writes a ring of the records for the gather
+    /// (see [`RecordRing`]; the same bits either way).
+    pub record_ring: RecordRing,
+    /// The ring's slots reused in turn; 0: 8192 (512 KiB). Fewer give more pairs slots of
+    /// their own: for tests of the ring.
+    pub ring_reuse: usize,
+    /// Whether the last evaluation's gather read the ring.
+    ring_read: bool,
+    /// The ring's slots reused in turn and those of their own, as last built.
+    ring_layout: (usize, usize),
     /// For each sphere, where its entries as i start in `adj` (those from `adj_start` up to
     /// here are its entries as j, each at least `np`).
     adj_mid: Vec<u32>,
@@ -685,9 +774,17 @@ impl Pipeline {
             .fold((0.0, 0.0), |(a, b), p| (a.max(p[0]), b.max(p[1])))
     }
 
+    /// Where the last evaluation's gather read the ring of the records (see [`RecordRing`]):
+    /// its number of slots reused in turn, and of slots of their own (the pairs whose second
+    /// sphere is gathered long after their first); `None` where it read the records.
+    pub fn record_ring_slots(&self) -> Option<(usize, usize)> {
+        self.ring_read.then_some(self.ring_layout)
+    }
+
     /// Marks the derived per-sphere index stale (after a load or a reordering).
     pub fn invalidate(&mut self) {
         self.adj_valid = false;
+        self.ring_valid = false;
     }
 
     /// A copy of what the observers read (see [`ObservedForces`]).
@@ -916,6 +1013,16 @@ impl Pipeline {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
+        let serial = self.half_ordered && crew.is_serial();
+        // On one thread, in a dense state, the gather may read a ring of the records (see
+        // `RecordRing`); in a dilute one the kernel writes few records at all, and on a team
+        // the order in which the chunks run is not known beforehand.
+        let ring = serial && !self.use_marks && self.record_ring.wants(contacts.pair_i.len());
+        if ring && !(self.ring_valid && self.pair_forces.ring.slot.len() == contacts.pair_i.len()) {
+            self.build_ring(n, contacts);
+        }
+        self.pair_forces.ring.on = ring;
+        self.ring_read = false;
         // What the pair job borrows moves out for the pass (the gather job borrows the rest
         // of the pipeline); it comes back below.
         let mut pair_forces = std::mem::take(&mut self.pair_forces);
@@ -958,7 +1065,6 @@ impl Pipeline {
         // order, or on a team in a dilute state (where the sphere–wall pairs are a larger part
         // of the work), the pairs and sphere–wall pairs go in one phase, the gather in
         // another. The same chunks do the same work either way.
-        let serial = self.half_ordered && crew.is_serial();
         let split = self.half_ordered && !crew.is_serial() && !self.use_marks;
         // The sphere–wall job, and the wall totals with the drift decision, for the pipeline
         // `$me` (the pipeline itself, or the leader's borrow of it).
@@ -1006,6 +1112,16 @@ impl Pipeline {
             let refs = wall_totals!(self);
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             schedule::interleave(&pair_job, &gather, &sorted_i, n);
+            self.ring_read = pairs.ring;
+            if pairs.ring {
+                // The records themselves went past the caches, in stores that later loads on
+                // other threads see only after a fence.
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: SSE is part of x86_64.
+                unsafe {
+                    std::arch::x86_64::_mm_sfence()
+                };
+            }
             refs
         } else if split {
             let readers = std::mem::take(&mut self.readers);

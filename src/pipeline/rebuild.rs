@@ -1,7 +1,7 @@
 //! Neighbour-list rebuilds: the Verlet list with history carried over, the Morton reordering
 //! of the spheres, and the per-sphere contact index the gather reads.
 
-use super::{Pipeline, StepParams};
+use super::{Pipeline, Record, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, RING_SLOTS};
 use crate::contact::ContactSet;
 use crate::neighbor::build_wall_pairs;
 use crate::particles::ParticleSet;
@@ -228,6 +228,77 @@ impl Pipeline {
         self.pair_forces.set_layout(ranks.as_deref().unwrap_or(&[]));
         self.build_wall_index(n, contacts);
         self.adj_valid = true;
+        self.ring_valid = false;
+    }
+
+    /// The slots of the records' ring (see [`super::RecordRing`]) for the present index, and
+    /// the ring's index `ring_adj`. `interleave` gathers chunk c of the spheres once the kernel
+    /// has run the list up to `g(c)`, the first multiple of the chunk length at or past the
+    /// pairs with i in or before c; the gather reads a pair's records when it gathers the
+    /// chunks of its i and of its j, the later being j's. The pair of rank r (in (i, j)
+    /// order, where the kernel writes each pair's records) may then take slot r mod L of L
+    /// slots reused in turn where the next pair that takes that slot, of rank r + L or later,
+    /// is run no sooner than j's chunk is gathered: where g(chunk of j) <= r + L. The others
+    /// (a few, whose j lies far along the curve from i) get slots of their own after those L.
+    pub(super) fn build_ring(&mut self, n: usize, contacts: &ContactSet) {
+        let np = contacts.pair_i.len();
+        assert!(self.adj_valid && self.adj_pairs == np && self.sorted_i.len() == np);
+        let slot = &self.pair_forces.slot;
+        let rank = |k: usize| if slot.is_empty() { k } else { slot[k] as usize };
+        // j by rank.
+        let mut sj = vec![0u32; np];
+        for (k, &j) in contacts.pair_j.iter().enumerate() {
+            sj[rank(k)] = j;
+        }
+        let (pc, cc) = (PARTICLE_CHUNK, CONTACT_CHUNK);
+        let g: Vec<usize> = (0..n.div_ceil(pc))
+            .map(|c| {
+                let end = ((c + 1) * pc).min(n) as u32;
+                self.sorted_i.partition_point(|&i| i < end).div_ceil(cc) * cc
+            })
+            .collect();
+        let reuse = if self.ring_reuse == 0 {
+            RING_SLOTS
+        } else {
+            self.ring_reuse
+        };
+        let reused = reuse.min(np).max(1);
+        let mut far = 0;
+        let by_rank: Vec<u32> = sj
+            .iter()
+            .enumerate()
+            .map(|(r, &j)| {
+                if g[j as usize / pc] <= r + reused {
+                    (r % reused) as u32
+                } else {
+                    far += 1;
+                    (reused + far - 1) as u32
+                }
+            })
+            .collect();
+        let len = reused + far;
+        assert!(
+            2 * len < u32::MAX as usize,
+            "contact list too long for u32 entries"
+        );
+        let ring = &mut self.pair_forces.ring;
+        ring.slot.clear();
+        ring.slot.extend((0..np).map(|k| by_rank[rank(k)]));
+        ring.len = len;
+        ring.rec.clear();
+        ring.rec.resize(2 * len, Record::default());
+        self.ring_adj.clear();
+        self.ring_adj.extend(self.adj.iter().map(|&e| {
+            let e = e as usize;
+            if e >= np {
+                len as u32 + by_rank[e - np]
+            } else {
+                by_rank[e]
+            }
+        }));
+        self.ring_slots = len;
+        self.ring_layout = (reused, far);
+        self.ring_valid = true;
     }
 
     /// The per-sphere ranges of the sphere–wall list (sorted by sphere).

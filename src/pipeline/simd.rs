@@ -217,19 +217,15 @@ pub unsafe trait Lanes: Copy {
     fn all(m: Self::M) -> bool;
     /// The lanes of `m` as bits (lane l is bit l).
     fn bits(m: Self::M) -> u32;
-    /// Stores `N` records of eight values, record l at `p + 8 l` (or, with `slot`, at
-    /// `p + 8 slot[l]`) holding lane l of each of `rows` in order (a transpose; the values'
-    /// bits are untouched).
-    unsafe fn store_records(p: *mut f64, slot: Option<*const u32>, rows: [Self::F; 8]);
-}
-
-/// Where record `l` of a block goes: `p + 8 l`, or `p + 8 slot[l]`.
-#[inline(always)]
-unsafe fn record_at(p: *mut f64, slot: Option<*const u32>, l: usize) -> *mut f64 {
-    match slot {
-        None => p.add(8 * l),
-        Some(s) => p.add(8 * *s.add(l) as usize),
-    }
+    /// Stores the `N` records of eight values of a block, record l (holding lane l of each of
+    /// `rows` in order: a transpose, the values' bits untouched) at `at(l)`, and with `RING`
+    /// also at `ring(l)`. With `STREAM` the stores at `at` go past the caches (non-temporal, for
+    /// records no one reads soon). Every address is 64-byte aligned.
+    unsafe fn store_records<const STREAM: bool, const RING: bool>(
+        rows: [Self::F; 8],
+        at: impl Fn(usize) -> *mut f64,
+        ring: impl Fn(usize) -> *mut f64,
+    );
 }
 
 /// Sums of the gather's 64-byte records (eight f64s, see `ForceColumns`) in registers of one
@@ -491,10 +487,16 @@ unsafe impl Lanes for Scalar {
         m as u32
     }
     #[inline(always)]
-    unsafe fn store_records(p: *mut f64, slot: Option<*const u32>, rows: [f64; 8]) {
-        let q = record_at(p, slot, 0);
+    unsafe fn store_records<const STREAM: bool, const RING: bool>(
+        rows: [f64; 8],
+        at: impl Fn(usize) -> *mut f64,
+        ring: impl Fn(usize) -> *mut f64,
+    ) {
         for (v, x) in rows.into_iter().enumerate() {
-            *q.add(v) = x;
+            *at(0).add(v) = x;
+            if RING {
+                *ring(0).add(v) = x;
+            }
         }
     }
 }
@@ -504,7 +506,7 @@ pub use x86::{Avx2, Avx512};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{record_at, Lanes};
+    use super::Lanes;
     use std::arch::x86_64::*;
 
     /// The smallest lane of `a` and the largest of `b` (four u32 lanes each): the end of the
@@ -635,8 +637,19 @@ mod x86 {
             unsafe { _mm256_movemask_pd(m) as u32 }
         }
         #[inline(always)]
-        unsafe fn store_records(p: *mut f64, slot: Option<*const u32>, r: [__m256d; 8]) {
-            let q = [0, 1, 2, 3].map(|l| record_at(p, slot, l));
+        unsafe fn store_records<const STREAM: bool, const RING: bool>(
+            r: [__m256d; 8],
+            at: impl Fn(usize) -> *mut f64,
+            ring: impl Fn(usize) -> *mut f64,
+        ) {
+            #[inline(always)]
+            unsafe fn put<const STREAM: bool>(q: *mut f64, v: __m256d) {
+                if STREAM {
+                    _mm256_stream_pd(q, v)
+                } else {
+                    _mm256_storeu_pd(q, v)
+                }
+            }
             // Two 4 x 4 transposes: rows 0-3 give each record's first half, rows 4-7 its
             // second.
             for h in 0..2 {
@@ -645,10 +658,18 @@ mod x86 {
                 let t1 = _mm256_unpackhi_pd(r0, r1);
                 let t2 = _mm256_unpacklo_pd(r2, r3);
                 let t3 = _mm256_unpackhi_pd(r2, r3);
-                _mm256_storeu_pd(q[0].add(4 * h), _mm256_permute2f128_pd::<0x20>(t0, t2));
-                _mm256_storeu_pd(q[1].add(4 * h), _mm256_permute2f128_pd::<0x20>(t1, t3));
-                _mm256_storeu_pd(q[2].add(4 * h), _mm256_permute2f128_pd::<0x31>(t0, t2));
-                _mm256_storeu_pd(q[3].add(4 * h), _mm256_permute2f128_pd::<0x31>(t1, t3));
+                let v = [
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                    _mm256_permute2f128_pd::<0x31>(t1, t3),
+                ];
+                for (l, &v) in v.iter().enumerate() {
+                    put::<STREAM>(at(l).add(4 * h), v);
+                    if RING {
+                        put::<false>(ring(l).add(4 * h), v);
+                    }
+                }
             }
         }
     }
@@ -752,7 +773,19 @@ mod x86 {
             m as u32
         }
         #[inline(always)]
-        unsafe fn store_records(p: *mut f64, slot: Option<*const u32>, r: [__m512d; 8]) {
+        unsafe fn store_records<const STREAM: bool, const RING: bool>(
+            r: [__m512d; 8],
+            at: impl Fn(usize) -> *mut f64,
+            ring: impl Fn(usize) -> *mut f64,
+        ) {
+            #[inline(always)]
+            unsafe fn put<const STREAM: bool>(q: *mut f64, v: __m512d) {
+                if STREAM {
+                    _mm512_stream_pd(q, v)
+                } else {
+                    _mm512_storeu_pd(q, v)
+                }
+            }
             // An 8 x 8 transpose in three rounds: pairs of rows interleaved within 128-bit
             // chunks, then chunks of two such within 256-bit halves, then the halves.
             let a: [__m512d; 8] = [
@@ -780,14 +813,14 @@ mod x86 {
                 _mm512_permutex2var_pd(a[5], odd, a[7]),
             ];
             for l in 0..4 {
-                _mm512_storeu_pd(
-                    record_at(p, slot, l),
-                    _mm512_shuffle_f64x2::<0x44>(b[l], b[l + 4]),
-                );
-                _mm512_storeu_pd(
-                    record_at(p, slot, l + 4),
-                    _mm512_shuffle_f64x2::<0xee>(b[l], b[l + 4]),
-                );
+                let lo = _mm512_shuffle_f64x2::<0x44>(b[l], b[l + 4]);
+                let hi = _mm512_shuffle_f64x2::<0xee>(b[l], b[l + 4]);
+                put::<STREAM>(at(l), lo);
+                put::<STREAM>(at(l + 4), hi);
+                if RING {
+                    put::<false>(ring(l), lo);
+                    put::<false>(ring(l + 4), hi);
+                }
             }
         }
     }
