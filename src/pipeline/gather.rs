@@ -54,7 +54,9 @@ impl Results {
     /// # Safety
     /// The pointed-to records are alive, and nothing writes them while the slice is used.
     unsafe fn slice<'a>(&self) -> &'a [Record] {
-        std::slice::from_raw_parts(self.rec, 2 * self.contacts)
+        // Folded, only the first records are read (and a ring has only those).
+        let len = if self.folded { 1 } else { 2 } * self.contacts;
+        std::slice::from_raw_parts(self.rec, len)
     }
 }
 

@@ -333,8 +333,8 @@ impl RecordRing {
 struct RingRecords {
     /// Ring slot of each list position (see `Pipeline::build_ring`); empty where none is built.
     slot: Vec<u32>,
-    /// 2 `len` records: as the first body sees each contact, then as the second does (the
-    /// second `len` unused while folded).
+    /// 2 `len` records: as the first body sees each contact, then as the second does (only
+    /// the first `len` while folded).
     rec: Vec<Record>,
     /// Number of slots.
     len: usize,
@@ -573,8 +573,13 @@ impl ForceColumns {
         assert!(self.slot.is_empty() || self.slot.len() == n);
         let ring = &mut self.ring;
         // The kernel writes through the ring's slots unchecked: each below `len` (see
-        // `Pipeline::build_ring`, which checks it), one per list position, 2 `len` records.
-        let ring_on = ring.on && ring.slot.len() == n && ring.rec.len() == 2 * ring.len;
+        // `Pipeline::build_ring`, which checks it), one per list position; `len` records, or
+        // 2 `len` where the second records are written.
+        let need = if self.folded { ring.len } else { 2 * ring.len };
+        let ring_on = ring.on && ring.slot.len() == n;
+        if ring_on && ring.rec.len() < need {
+            ring.rec.resize(need, Record::default());
+        }
         Outputs {
             rec: self.rec.as_mut_ptr() as *mut f64,
             slot: if self.slot.is_empty() {

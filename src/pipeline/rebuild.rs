@@ -1,7 +1,7 @@
 //! Neighbour-list rebuilds: the Verlet list with history carried over, the Morton reordering
 //! of the spheres, and the per-sphere contact index the gather reads.
 
-use super::{Pipeline, Record, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, RING_SLOTS};
+use super::{Pipeline, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, RING_SLOTS};
 use crate::contact::ContactSet;
 use crate::neighbor::build_wall_pairs;
 use crate::particles::ParticleSet;
@@ -285,8 +285,8 @@ impl Pipeline {
         ring.slot.clear();
         ring.slot.extend((0..np).map(|k| by_rank[rank(k)]));
         ring.len = len;
+        // Sized by the kernel, which knows whether the second records are written.
         ring.rec.clear();
-        ring.rec.resize(2 * len, Record::default());
         self.ring_adj.clear();
         self.ring_adj.extend(self.adj.iter().map(|&e| {
             let e = e as usize;
