@@ -26,6 +26,24 @@ enum PipelineArg {
     Off,
 }
 
+/// Keeps every CPU busy for `ms` milliseconds (see `--warm-up-ms`).
+fn warm_up(ms: u64) {
+    if ms == 0 {
+        return;
+    }
+    let until = Instant::now() + std::time::Duration::from_millis(ms);
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..cpus {
+            s.spawn(|| {
+                while Instant::now() < until {
+                    std::hint::spin_loop();
+                }
+            });
+        }
+    });
+}
+
 /// The records' ring, as `--record-ring` spells it.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum RingArg {
@@ -62,6 +80,12 @@ pub struct BenchArgs {
     /// the same whatever the count.
     #[arg(long, default_value_t = 1)]
     segments: u64,
+    /// Keep every CPU busy for this long, ms, just before the timing (0 to 60,000): a VM's
+    /// CPUs left idle during the set-up ran the first 50–70 ms of a two-thread run at less
+    /// than one thread's speed, their host's doing, not the engine's. Only the CPUs spin: the
+    /// steps and the state are the same whatever the time.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(0..=60_000))]
+    warm_up_ms: u64,
     /// Folder for the cached settled piles.
     #[arg(long, default_value = "target/grainfall-bench")]
     cache: PathBuf,
@@ -666,6 +690,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let builds0 = sim.contacts.builds;
     let wall_builds0 = sim.pipeline().wall_builds;
     let grid0 = sim.pipeline().neighbor_grid().clone();
+    warm_up(a.warm_up_ms);
     let t = Instant::now();
     let mut segment_rates = Vec::with_capacity(a.segments as usize);
     for s in 0..a.segments {
@@ -749,6 +774,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     out["cpu_id"] = cpu_id();
     out["arch"] = serde_json::json!(std::env::consts::ARCH);
     out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
+    out["warm_up_ms"] = serde_json::json!(a.warm_up_ms);
     // Where the last step's gather read the records' ring: its slots reused in turn, and
     // those of their own.
     out["record_ring"] = serde_json::json!(sim
