@@ -633,8 +633,8 @@ pub struct Pipeline {
     pub ring_reuse: usize,
     /// Whether the last evaluation's gather read the ring.
     ring_read: bool,
-    /// The ring's slots reused in turn and those of their own, as last built.
-    ring_layout: (usize, usize),
+    /// Of the ring's slots, those reused in turn (the others are pairs' own), as last built.
+    ring_reused: usize,
     /// For each sphere, where its entries as i start in `adj` (those from `adj_start` up to
     /// here are its entries as j, each at least `np`).
     adj_mid: Vec<u32>,
@@ -783,7 +783,8 @@ impl Pipeline {
     /// its number of slots reused in turn, and of slots of their own (the pairs whose second
     /// sphere is gathered long after their first); `None` where it read the records.
     pub fn record_ring_slots(&self) -> Option<(usize, usize)> {
-        self.ring_read.then_some(self.ring_layout)
+        self.ring_read
+            .then_some((self.ring_reused, self.ring_slots - self.ring_reused))
     }
 
     /// Marks the derived per-sphere index stale (after a load or a reordering).

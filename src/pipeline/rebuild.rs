@@ -297,7 +297,7 @@ impl Pipeline {
             }
         }));
         self.ring_slots = len;
-        self.ring_layout = (reused, far);
+        self.ring_reused = reused;
         self.ring_valid = true;
     }
 
