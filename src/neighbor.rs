@@ -186,20 +186,21 @@ impl CellGrid {
             let ri = radius[i];
             let [cx, cy, cz] = coord(pi);
             found.clear();
+            // The cells x - 1 ..= x + 1 of a row are consecutive, so their spheres are one
+            // run of `cell_items`, in the order the cells would give them one by one.
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
             for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
                 for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
-                    for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
-                        let cell = x + dims[0] * (y + dims[1] * z);
-                        let (a, b) = (self.cell_start[cell], self.cell_start[cell + 1]);
-                        for &j in &self.cell_items[a as usize..b as usize] {
-                            if j as usize <= i {
-                                continue;
-                            }
-                            checked += 1;
-                            let cut = ri + radius[j as usize] + skin;
-                            if (pos[j as usize] - pi).norm2() < cut * cut {
-                                found.push(j);
-                            }
+                    let row = dims[0] * (y + dims[1] * z);
+                    let (a, b) = (self.cell_start[row + x0], self.cell_start[row + x1 + 1]);
+                    for &j in &self.cell_items[a as usize..b as usize] {
+                        if j as usize <= i {
+                            continue;
+                        }
+                        checked += 1;
+                        let cut = ri + radius[j as usize] + skin;
+                        if (pos[j as usize] - pi).norm2() < cut * cut {
+                            found.push(j);
                         }
                     }
                 }
