@@ -198,9 +198,25 @@ fn a_run_gives_the_bits_of_its_steps_taken_one_by_one() {
             let mut one = pile_setup(model, two, p);
             one.run_with(400, |_| {}).unwrap();
             let want = bits(&one);
+            let fused = pile(model, two, p);
             assert!(
-                want == bits(&pile(model, two, p)),
+                want == bits(&fused),
                 "{name}, {p:?}: run(400) differs from 400 single steps"
+            );
+            // What the observers read after the run (the steps of a run write it only at its
+            // last step): the resultants and the contact counts.
+            let observed = |s: &Simulation| {
+                let pl = s.pipeline();
+                let r: Vec<[u64; 3]> = pl
+                    .resultant
+                    .iter()
+                    .map(|f| [f.x, f.y, f.z].map(f64::to_bits))
+                    .collect();
+                (r, pl.contacts_pp.clone(), pl.contacts_pw.clone())
+            };
+            assert!(
+                observed(&one) == observed(&fused),
+                "{name}, {p:?}: the observed resultants and counts after run(400)"
             );
             let mut until = pile_setup(model, two, p);
             let (t0, dt) = (until.time, until.params.dt);

@@ -247,6 +247,7 @@ impl GatherJob<'_> {
             ref drifts,
         } = *self;
         let drift = drift.as_ref();
+        let observed = drift.is_none();
         // SAFETY: the results are alive and not written during this chunk (see `GatherJob`);
         // the mass column has n entries.
         let (pe, we, mass) = unsafe {
@@ -367,9 +368,14 @@ impl GatherJob<'_> {
                     v2 = v2.max(v.norm2());
                 }
                 f += g * m;
-                res[$k] = f;
+                // The observers' resultants and wall counts of a step whose gather does the
+                // next step's drift are never read: that step follows at once and writes its
+                // own (the touching counts are read after every step).
+                if observed {
+                    res[$k] = f;
+                    cpw[$k] = npw;
+                }
                 cpp[$k] = npp;
-                cpw[$k] = npw;
                 // SAFETY: as above; the damping and kick below read these back.
                 unsafe {
                     *kctx.kmax.add(i) = kmax;
