@@ -243,6 +243,8 @@ impl Pipeline {
     pub(super) fn build_ring(&mut self, n: usize, contacts: &ContactSet) {
         let np = contacts.pair_i.len();
         assert!(self.adj_valid && self.adj_pairs == np && self.sorted_i.len() == np);
+        // Sized for the list first, as the kernel would (which would forget the ring's slots).
+        self.pair_forces.resize(np);
         let slot = &self.pair_forces.slot;
         let rank = |k: usize| if slot.is_empty() { k } else { slot[k] as usize };
         // j by rank.
