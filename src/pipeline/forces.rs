@@ -943,40 +943,46 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         tj = tj - roll;
     }
     // 6. the records, the dashpot and rolling outputs, the energy sums.
-    let on = |v: V<S>| V::select(touch, v, zero).0;
-    let k_n = V(on(k_n));
-    let count = V::select(k_n.gt(zero), V::splat(1.0), zero).0;
-    let rows = |f: V3<S>, t: V3<S>| {
+    // Functions, not closures: a closure does not inherit the kernel's target features, and
+    // where it stays out of line its intrinsics are calls.
+    #[inline(always)]
+    fn on<S: Lanes>(touch: S::M, v: V<S>) -> S::F {
+        V::select(touch, v, V::splat(0.0)).0
+    }
+    #[inline(always)]
+    fn rows<S: Lanes>(touch: S::M, f: V3<S>, t: V3<S>, k_n: V<S>, count: S::F) -> [S::F; 8] {
         [
-            on(f.x),
-            on(f.y),
-            on(f.z),
-            on(t.x),
-            on(t.y),
-            on(t.z),
+            on(touch, f.x),
+            on(touch, f.y),
+            on(touch, f.z),
+            on(touch, t.x),
+            on(touch, t.y),
+            on(touch, t.z),
             k_n.0,
             count,
         ]
-    };
-    c.put_records::<S>(false, k, rows(force, ti));
+    }
+    let k_n = V(on(touch, k_n));
+    let count = V::select(k_n.gt(zero), V::splat(1.0), zero).0;
+    c.put_records::<S>(false, k, rows(touch, force, ti, k_n, count));
     // A wall has no record of its own; folded results leave the second body's unwritten.
     if c.second {
-        c.put_records::<S>(true, k, rows(-force, tj));
+        c.put_records::<S>(true, k, rows(touch, -force, tj, k_n, count));
     }
     if !c.damping.is_null() {
-        S::store(c.damping.add(k), on(damping));
+        S::store(c.damping.add(k), on(touch, damping));
     }
     if !c.tdamp_out[0].is_null() {
         let wd = n.cross(f_d);
         let (a, b) = (wd.scale(li), wd.scale(lj));
         let v = [f_d.x, f_d.y, f_d.z, a.x, a.y, a.z, b.x, b.y, b.z];
         for (p, v) in c.tdamp_out.iter().zip(v) {
-            S::store(p.add(k), on(v));
+            S::store(p.add(k), on(touch, v));
         }
     }
     if !c.roll_out[0].is_null() {
         for (p, v) in c.roll_out.iter().zip([roll.x, roll.y, roll.z]) {
-            S::store(p.add(k), on(v));
+            S::store(p.add(k), on(touch, v));
         }
     }
     // Each contact's energies go to the running sum of its list position mod 8, in list order
@@ -1117,8 +1123,11 @@ unsafe fn law_general<S: Lanes>(
             let vd = f_d.norm2().sqrt();
             let against = f_tr.dot(f_d).lt(zero);
             let one = V::<S>::splat(1.0);
-            let yes = |m: S::M| V::select(m, one, zero);
-            let spring_slides = V::select(against, yes(vd.lt(el)), yes(el.gt(f_max))).gt(half);
+            let (yes_vd, yes_el) = (
+                V::select(vd.lt(el), one, zero),
+                V::select(el.gt(f_max), one, zero),
+            );
+            let spring_slides = V::select(against, yes_vd, yes_el).gt(half);
             let sc = f_max / el;
             let x_sl = if h.force {
                 f_tr.scale(sc)

@@ -417,13 +417,23 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
         // `LocalDamping::component` on each component, on the resultant before the paper's
         // damping; added to it, so that the damping power counts it.
         let alpha = V::<S>::splat(l.alpha);
-        let comp = |f: V<S>, v: V<S>| {
+        // Functions, not closures: a closure does not inherit the caller's target features.
+        #[inline(always)]
+        fn comp<S: Lanes>(alpha: V<S>, f: V<S>, v: V<S>) -> V<S> {
+            let zero = V::<S>::splat(0.0);
             let a = alpha * V::select(f.lt(zero), zero - f, f);
             V::select(v.gt(zero), zero - a, V::select(v.lt(zero), a, zero))
-        };
-        let each = |f: V3<S>, v: V3<S>| V3::new(comp(f.x, v.x), comp(f.y, v.y), comp(f.z, v.z));
-        fd = fd + each(f0, v);
-        td = td + each(t0, w);
+        }
+        #[inline(always)]
+        fn each<S: Lanes>(alpha: V<S>, f: V3<S>, v: V3<S>) -> V3<S> {
+            V3::new(
+                comp(alpha, f.x, v.x),
+                comp(alpha, f.y, v.y),
+                comp(alpha, f.z, v.z),
+            )
+        }
+        fd = fd + each(alpha, f0, v);
+        td = td + each(alpha, t0, w);
     }
     let f = f0 + fd;
     let t = t0 + td;

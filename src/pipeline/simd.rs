@@ -574,13 +574,16 @@ mod x86 {
         fn near(idx: __m128i, len: usize) -> Option<(usize, __m256i)> {
             unsafe {
                 let (lo, hi) = min_max_u32x4(idx, idx);
-                (hi < lo + 4 && lo + 4 <= len).then(|| {
+                // Not `bool::then`: see the AVX-512 `near`.
+                if hi < lo + 4 && lo + 4 <= len {
                     // Lane l takes the two 32-bit halves 2 r and 2 r + 1 of element r.
                     let rel = _mm_sub_epi32(idx, _mm_set1_epi32(lo as i32));
                     let t = _mm256_slli_epi64::<1>(_mm256_cvtepu32_epi64(rel));
                     let odd = _mm256_add_epi64(t, _mm256_set1_epi64x(1));
-                    (lo, _mm256_or_si256(t, _mm256_slli_epi64::<32>(odd)))
-                })
+                    Some((lo, _mm256_or_si256(t, _mm256_slli_epi64::<32>(odd))))
+                } else {
+                    None
+                }
             }
         }
         #[inline(always)]
@@ -714,10 +717,14 @@ mod x86 {
                     _mm256_extracti128_si256::<1>(idx),
                 );
                 let (lo, hi) = min_max_u32x4(_mm_min_epu32(l, h), _mm_max_epu32(l, h));
-                (hi < lo + 8 && lo + 8 <= len).then(|| {
+                // Not `bool::then`: its closure would not inherit the caller's target
+                // features, and the intrinsics in it would be calls.
+                if hi < lo + 8 && lo + 8 <= len {
                     let rel = _mm256_sub_epi32(idx, _mm256_set1_epi32(lo as i32));
-                    (lo, _mm512_cvtepu32_epi64(rel))
-                })
+                    Some((lo, _mm512_cvtepu32_epi64(rel)))
+                } else {
+                    None
+                }
             }
         }
         #[inline(always)]
