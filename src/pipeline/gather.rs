@@ -125,10 +125,10 @@ impl Pipeline {
         self.partial_dt.clear();
         self.partial_dt.resize(nchunks, [0.0; 2]);
         let np = pairs.contacts;
-        // The index was built for this list (`build_adjacency`): every entry of `adj` is below
-        // 2 np (a pair index, plus np for the pairs where the sphere is j); of the ring's
-        // index, below twice the ring's slots, np here (`build_ring`). Checked here once, so
-        // the loops can index without a check per entry.
+        // The index was built for this list (`build_adjacency`): every entry of `adj` names a
+        // record below 2 np (a pair index, plus np for the pairs where the sphere is j); of
+        // the ring's index, below twice the ring's slots, np here (`build_ring`). Checked here
+        // once, so the loops can index without a check per entry.
         assert!(self.adj_valid);
         let adj = if pairs.ring {
             assert!(self.ring_valid && self.ring_slots == np);
@@ -257,8 +257,7 @@ impl GatherJob<'_> {
                 std::slice::from_raw_parts(cols.mass, n),
             )
         };
-        // The index's entries are u32s (see `Pipeline::adj`), so the count fits one.
-        let np = pairs.contacts as u32;
+        let np = pairs.contacts;
         const P: usize = PARTICLE_CHUNK;
         // SAFETY: `c` is this job's own chunk.
         let (res, cpp, cpw, dissip, dts) = unsafe {
@@ -313,7 +312,15 @@ impl GatherJob<'_> {
                 // Unfolded, every entry names its own record (a second body's at np + k):
                 // one loop over both roles.
                 let am = if pairs.folded { am } else { a0 };
-                let rec = |k: usize| pe.as_ptr().wrapping_add(k) as *const f64;
+                // An entry is its record's first f64 (see `Pipeline::adj`); the entries as j
+                // name second records, np on, which folded results leave unwritten: those
+                // are read at the first records, np records down.
+                let base = pe.as_ptr() as *const f64;
+                let base_j = if pairs.folded {
+                    base.wrapping_sub(np * super::REC_F64)
+                } else {
+                    base
+                };
                 // Folded, the second body's record is the first's with the force negated,
                 // which is what is added (the sign bit flipped; the kernel's own negation, for
                 // unfolded results, leaves a NaN's sign: only a NaN force, which the
@@ -323,14 +330,14 @@ impl GatherJob<'_> {
                 // SAFETY: folded, the entries as j are at least np and below 2 np (by
                 // construction), so each less np is a record written.
                 for &e in unsafe { adj.get_unchecked(a0..am) } {
-                    let r = rec((e - np) as usize);
+                    let r = base_j.wrapping_add(e as usize);
                     // SAFETY: as above.
                     unsafe { (acc, kacc) = (R::sub_force(acc, r), R::max(kacc, r)) };
                 }
                 // SAFETY: the entries are below 2 np (checked above), the records' number;
                 // folded, those as i are below np.
                 for &e in unsafe { adj.get_unchecked(am..a1) } {
-                    let r = rec(e as usize);
+                    let r = base.wrapping_add(e as usize);
                     // SAFETY: as above.
                     unsafe { (acc, kacc) = (R::add(acc, r), R::max(kacc, r)) };
                 }

@@ -245,6 +245,9 @@ impl Serialize for ForceColumns {
 #[repr(C, align(64))]
 pub(super) struct Record(pub [f64; 8]);
 
+/// The f64s of a [`Record`]: the per-sphere index names records by their first f64.
+const REC_F64: usize = std::mem::size_of::<Record>() / std::mem::size_of::<f64>();
+
 /// Per-contact results of the last evaluation, in list order. [`ForceColumns::get`] gives
 /// one contact's [`ContactForce`].
 ///
@@ -614,12 +617,14 @@ pub struct Pipeline {
     /// For each sphere, the range of its entries in `adj`.
     adj_start: Vec<u32>,
     /// Each sphere's pairs in the order its sums take them: first those where it is j, as
-    /// `np + r` (r the pair's rank in (i, j) order, where its record is; the second record of
-    /// the pair's, see [`ForceColumns`]), then those where it is i, as `r`, each in (i, j)
-    /// order (in which a sphere's pairs as j all come before its pairs as i).
+    /// record `np + r` (r the pair's rank in (i, j) order, where its record is; the second
+    /// record of the pair's, see [`ForceColumns`]), then those where it is i, as record `r`,
+    /// each in (i, j) order (in which a sphere's pairs as j all come before its pairs as i).
+    /// An entry is the record's number times [`REC_F64`]: its first f64.
     adj: Vec<u32>,
     /// `adj` with each entry naming the pair's slot in the records' ring instead (`s`, or
-    /// `len + s` for the second record, `len` the ring's slots; see `build_ring`).
+    /// `len + s` for the second record, `len` the ring's slots; see `build_ring`), times
+    /// [`REC_F64`] as there.
     ring_adj: Vec<u32>,
     /// Whether `ring_adj` and the ring's slots are those of the present index.
     ring_valid: bool,
@@ -636,7 +641,7 @@ pub struct Pipeline {
     /// Of the ring's slots, those reused in turn (the others are pairs' own), as last built.
     ring_reused: usize,
     /// For each sphere, where its entries as i start in `adj` (those from `adj_start` up to
-    /// here are its entries as j, each at least `np`).
+    /// here are its entries as j, each at least `np` records).
     adj_mid: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,

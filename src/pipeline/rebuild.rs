@@ -1,7 +1,7 @@
 //! Neighbour-list rebuilds: the Verlet list with history carried over, the Morton reordering
 //! of the spheres, and the per-sphere contact index the gather reads.
 
-use super::{Pipeline, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, RING_SLOTS};
+use super::{Pipeline, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, REC_F64, RING_SLOTS};
 use crate::contact::ContactSet;
 use crate::neighbor::build_wall_pairs;
 use crate::particles::ParticleSet;
@@ -164,7 +164,7 @@ impl Pipeline {
         contacts.order_if_needed();
         let np = contacts.pair_i.len();
         assert!(
-            2 * np < u32::MAX as usize,
+            2 * np * REC_F64 < u32::MAX as usize,
             "contact list too long for u32 entries"
         );
         let ranks = contacts
@@ -206,17 +206,18 @@ impl Pipeline {
         self.tmp_a.extend_from_slice(&self.adj_start[..n]);
         // As j first (every pair with this sphere as j has a smaller i, so it comes earlier in
         // (i, j) order), then as i, both in that order; an entry names its record (rank r's
-        // at r, its second at np + r).
+        // at r, its second at np + r) by the record's first f64, so that the gather's load
+        // takes it as an address's scaled index.
         for (r, &j) in sj.iter().enumerate() {
             let j = j as usize;
-            self.adj[self.tmp_a[j] as usize] = (np + r) as u32;
+            self.adj[self.tmp_a[j] as usize] = ((np + r) * REC_F64) as u32;
             self.tmp_a[j] += 1;
         }
         self.adj_mid.clear();
         self.adj_mid.extend_from_slice(&self.tmp_a);
         for (r, &i) in si.iter().enumerate() {
             let i = i as usize;
-            self.adj[self.tmp_a[i] as usize] = r as u32;
+            self.adj[self.tmp_a[i] as usize] = (r * REC_F64) as u32;
             self.tmp_a[i] += 1;
         }
         // A chunk of the list holds the same pairs in either order.
@@ -280,7 +281,7 @@ impl Pipeline {
             .collect();
         let len = reused + far;
         assert!(
-            2 * len < u32::MAX as usize,
+            2 * len * REC_F64 < u32::MAX as usize,
             "contact list too long for u32 entries"
         );
         let ring = &mut self.pair_forces.ring;
@@ -291,12 +292,13 @@ impl Pipeline {
         ring.rec.clear();
         self.ring_adj.clear();
         self.ring_adj.extend(self.adj.iter().map(|&e| {
-            let e = e as usize;
-            if e >= np {
+            let e = e as usize / REC_F64;
+            let s = if e >= np {
                 len as u32 + by_rank[e - np]
             } else {
                 by_rank[e]
-            }
+            };
+            s * REC_F64 as u32
         }));
         self.ring_slots = len;
         self.ring_reused = reused;
