@@ -146,11 +146,11 @@ impl Pipeline {
         if let Some(m) = marks {
             assert!(m.len() == n);
         }
-        self.kmax.resize(n, 0.0);
-        self.power.resize(n, 0.0);
+        // Each chunk points these at its own buffer (see `GatherJob::chunk`).
         let kctx = KickCtx {
-            kmax: self.kmax.as_mut_ptr(),
-            power: self.power.as_mut_ptr(),
+            kmax: std::ptr::null_mut(),
+            power: std::ptr::null_mut(),
+            sums: None,
             damping: params.model.damping.particle_damping(),
             local: params.local_damping,
             kick,
@@ -278,6 +278,22 @@ impl GatherJob<'_> {
         // marks) or have wall pairs.
         let prefilled = marks.is_some() && !track_dt;
         let res_len = res.len();
+        // This chunk's stiffnesses and damping powers, and, where nothing reads them after
+        // the step (the fused drift, every sphere gathered here), its forces and torques:
+        // rows of P entries on this thread's stack rather than n-long columns, which a large
+        // pile would stream through the caches. Each row is reached as sphere i's through
+        // `wrapping_add(i)` from its start less `base`. Every entry read is written first.
+        let mut local = std::mem::MaybeUninit::<[f64; 8 * P]>::uninit();
+        let start = local.as_mut_ptr() as *mut f64;
+        let row = |q: usize| start.wrapping_add(q * P).wrapping_sub(base);
+        let in_local = drift.is_some() && !prefilled;
+        let sums: [*mut f64; 6] = std::array::from_fn(row);
+        let kctx = &KickCtx {
+            kmax: row(6),
+            power: row(7),
+            sums: in_local.then(|| sums.map(|p| p as *const f64)),
+            ..*kctx
+        };
         if prefilled {
             // SAFETY: spheres base..hi are this chunk's; the columns have n entries; the
             // path was checked against the CPU.
@@ -385,13 +401,22 @@ impl GatherJob<'_> {
                 cpp[$k] = npp;
                 // SAFETY: as above; the damping and kick below read these back.
                 unsafe {
-                    *kctx.kmax.add(i) = kmax;
-                    *cols.force[0].add(i) = f.x;
-                    *cols.force[1].add(i) = f.y;
-                    *cols.force[2].add(i) = f.z;
-                    *cols.torque[0].add(i) = t.x;
-                    *cols.torque[1].add(i) = t.y;
-                    *cols.torque[2].add(i) = t.z;
+                    *start.add(6 * P + $k) = kmax;
+                    if in_local {
+                        *start.add($k) = f.x;
+                        *start.add(P + $k) = f.y;
+                        *start.add(2 * P + $k) = f.z;
+                        *start.add(3 * P + $k) = t.x;
+                        *start.add(4 * P + $k) = t.y;
+                        *start.add(5 * P + $k) = t.z;
+                    } else {
+                        *cols.force[0].add(i) = f.x;
+                        *cols.force[1].add(i) = f.y;
+                        *cols.force[2].add(i) = f.z;
+                        *cols.torque[0].add(i) = t.x;
+                        *cols.torque[1].add(i) = t.y;
+                        *cols.torque[2].add(i) = t.z;
+                    }
                 }
             }};
         }
@@ -436,7 +461,7 @@ impl GatherJob<'_> {
         let mut acc = [0.0f64; 8];
         if kick {
             // SAFETY: written just now by this thread for this chunk.
-            let power = unsafe { std::slice::from_raw_parts(kctx.power.add(base), hi - base) };
+            let power = unsafe { std::slice::from_raw_parts(start.add(7 * P), hi - base) };
             for block in power.chunks(8) {
                 for (a, &p) in acc.iter_mut().zip(block) {
                     *a -= p;
@@ -472,7 +497,7 @@ impl Blocks for Quiet<'_> {
             S::store(out[a].as_mut_ptr(), f.0);
             S::store(c.torque[a].add(i), zero.0);
         }
-        S::store(self.kmax.add(i), zero.0);
+        S::store(self.kmax.wrapping_add(i), zero.0);
         let res = std::slice::from_raw_parts_mut(self.res.add(i - self.lo), S::N);
         for (q, r) in res.iter_mut().enumerate() {
             *r = Vec3::new(out[0][q], out[1][q], out[2][q]);

@@ -172,8 +172,10 @@ unsafe fn advance<S: Lanes>(
     }
 }
 
-/// A pass over spheres that ends in a drift, block by block (see [`fold_range`]).
-trait Drifting {
+/// A pass over spheres that ends in a drift, block by block (see [`fold_range`]). Copied
+/// into the pass, so that the stores through its column pointers are seen not to change them
+/// (else every block would load them again).
+trait Drifting: Copy {
     /// Spheres `i..i + S::N`, folding their displacements into `acc`.
     ///
     /// # Safety
@@ -182,22 +184,23 @@ trait Drifting {
 }
 
 /// The first half kick and the drift.
-struct Drift<'a> {
-    c: &'a Cols,
-    refs: &'a Refs,
+#[derive(Clone, Copy)]
+struct Drift {
+    c: Cols,
+    refs: Refs,
     dt: f64,
 }
 
-impl Drifting for Drift<'_> {
+impl Drifting for Drift {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
-        let c = self.c;
+        let c = &self.c;
         let half = V::<S>::splat(0.5 * self.dt);
         let m = V::<S>(S::load(c.mass.add(i)));
         let inertia = V::<S>(S::load(c.inertia.add(i)));
         let v = load3::<S>(ro(c.vel), i) + load3::<S>(ro(c.force), i).scale(half / m);
         let w = load3::<S>(ro(c.omega), i) + load3::<S>(ro(c.torque), i).scale(half / inertia);
-        advance(c, self.refs, i, v, w, V::splat(self.dt), acc);
+        advance(c, &self.refs, i, v, w, V::splat(self.dt), acc);
     }
 }
 
@@ -205,26 +208,28 @@ impl Drifting for Drift<'_> {
 /// the next (with the same dt): the values of [`damp_and_kick`] followed by [`drift`], bit
 /// for bit, with one pass over the spheres and one division by the mass and the inertia
 /// fewer.
-struct KickDrift<'a> {
-    c: &'a Cols,
-    k: &'a KickCtx,
-    refs: &'a Refs,
+#[derive(Clone, Copy)]
+struct KickDrift<const LOCAL: bool> {
+    c: Cols,
+    k: KickCtx,
+    refs: Refs,
     dt: f64,
 }
 
-impl Drifting for KickDrift<'_> {
+impl<const LOCAL: bool> Drifting for KickDrift<LOCAL> {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
-        let k = kick_core::<S>(self.c, self.k, i);
+        let k = kick_core::<S, LOCAL>(&self.c, &self.k, i);
         // `half / m` of the drift is the kick's: the same dt.
         let v = k.v + k.f.scale(k.half_over_m);
         let w = k.w + k.t.scale(k.half_over_i);
-        advance(self.c, self.refs, i, v, w, V::splat(self.dt), acc);
+        advance(&self.c, &self.refs, i, v, w, V::splat(self.dt), acc);
     }
 }
 
 #[inline(always)]
 unsafe fn fold_range<S: Lanes, D: Drifting>(d: &D, lo: usize, hi: usize) -> DriftStats {
+    let d = *d;
     let z = V::<S>::splat(0.0);
     let (inf, ninf) = (
         V::<S>::splat(f64::INFINITY),
@@ -324,7 +329,16 @@ pub(super) unsafe fn drift(
     hi: usize,
     dt: f64,
 ) -> DriftStats {
-    fold_on(path, &Drift { c, refs, dt }, lo, hi)
+    fold_on(
+        path,
+        &Drift {
+            c: *c,
+            refs: *refs,
+            dt,
+        },
+        lo,
+        hi,
+    )
 }
 
 /// [`damp_and_kick`] of spheres `lo..hi`, then the next step's [`drift`] with the same `dt`
@@ -343,16 +357,39 @@ pub(super) unsafe fn kick_and_drift(
     dt: f64,
 ) -> DriftStats {
     assert!(k.kick && 0.5 * dt == k.half);
-    fold_on(path, &KickDrift { c, k, refs, dt }, lo, hi)
+    if k.sums.is_some() {
+        let d = KickDrift::<true> {
+            c: *c,
+            k: *k,
+            refs: *refs,
+            dt,
+        };
+        fold_on(path, &d, lo, hi)
+    } else {
+        let d = KickDrift::<false> {
+            c: *c,
+            k: *k,
+            refs: *refs,
+            dt,
+        };
+        fold_on(path, &d, lo, hi)
+    }
 }
 
 /// What the second half of the step needs besides the columns.
 #[derive(Clone, Copy)]
 pub(super) struct KickCtx {
-    /// Largest contact stiffness of each sphere, N/m.
+    /// Largest contact stiffness of each sphere, N/m, at `kmax.wrapping_add(i)` for sphere i
+    /// (a chunk's own buffer may stand for the n spheres').
     pub kmax: *mut f64,
-    /// Each sphere's damping power (F_d . v + M_d . omega after the kick), W: output.
+    /// Each sphere's damping power (F_d . v + M_d . omega after the kick), W: output; as
+    /// `kmax`.
     pub power: *mut f64,
+    /// Where the gather left the force (x, y, z) and torque (x, y, z) of each sphere, as
+    /// `kmax`, when not in the columns: where nothing reads them after the step (the fused
+    /// drift), the gather keeps them in its chunk's buffer and the kick does not store its
+    /// damped values. None: in the columns, where the kick stores the damped values.
+    pub sums: Option<[*const f64; 6]>,
     /// The paper's damping, if on.
     pub damping: Option<MassProportional>,
     /// Cundall's local damping of a preparation, if on.
@@ -385,7 +422,8 @@ struct Kicked<S: Lanes> {
 /// torque and the damping power; the new velocities are left to the caller (with `k.kick`;
 /// without it they are the old ones).
 #[inline(always)]
-unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
+unsafe fn kick_core<S: Lanes, const LOCAL: bool>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
+    debug_assert!(LOCAL == k.sums.is_some());
     let zero = V::<S>::splat(0.0);
     let m = V::<S>(S::load(c.mass.add(i)));
     let inertia = V::<S>(S::load(c.inertia.add(i)));
@@ -394,7 +432,7 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
     let mut fd = V3::<S>::zero();
     let mut td = V3::<S>::zero();
     if let Some(d) = k.damping {
-        let kmax = V::<S>(S::load(k.kmax.add(i)));
+        let kmax = V::<S>(S::load(k.kmax.wrapping_add(i)));
         let stiff = match d.stiffness {
             StiffnessSource::Current => kmax,
             StiffnessSource::Fixed(kf) => V::splat(kf),
@@ -411,8 +449,16 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
             td = V3::select(on, w.scale(-cd * inertia / m), V3::zero());
         }
     }
-    let f0 = load3::<S>(ro(c.force), i);
-    let t0 = load3::<S>(ro(c.torque), i);
+    let (f0, t0) = match k.sums {
+        Some(p) if LOCAL => {
+            let mut v = [V::<S>::splat(0.0); 6];
+            for (v, p) in v.iter_mut().zip(p) {
+                *v = V(S::load(p.wrapping_add(i)));
+            }
+            (V3::new(v[0], v[1], v[2]), V3::new(v[3], v[4], v[5]))
+        }
+        _ => (load3::<S>(ro(c.force), i), load3::<S>(ro(c.torque), i)),
+    };
     if let Some(l) = k.local {
         // `LocalDamping::component` on each component, on the resultant before the paper's
         // damping; added to it, so that the damping power counts it.
@@ -437,8 +483,10 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
     }
     let f = f0 + fd;
     let t = t0 + td;
-    store3(c.force, i, f);
-    store3(c.torque, i, t);
+    if !LOCAL {
+        store3(c.force, i, f);
+        store3(c.torque, i, t);
+    }
     if !k.kick {
         return Kicked {
             f,
@@ -453,7 +501,7 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
     let (half_over_m, half_over_i) = (half / m, half / inertia);
     let v1 = v + f.scale(half_over_m);
     let w1 = w + t.scale(half_over_i);
-    S::store(k.power.add(i), (fd.dot(v1) + td.dot(w1)).0);
+    S::store(k.power.wrapping_add(i), (fd.dot(v1) + td.dot(w1)).0);
     Kicked {
         f,
         t,
@@ -467,7 +515,7 @@ unsafe fn kick_core<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
 /// [`kick_core`] with the new velocities stored.
 #[inline(always)]
 unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
-    let r = kick_core::<S>(c, k, i);
+    let r = kick_core::<S, false>(c, k, i);
     if k.kick {
         store3(c.vel, i, r.v);
         store3(c.omega, i, r.w);

@@ -677,10 +677,6 @@ pub struct Pipeline {
     tmp_b: Vec<u32>,
     tmp_xi: crate::contact::HistoryColumns,
     tmp_pos: Vec<Vec3>,
-    /// Each sphere's largest contact stiffness in the last evaluation, N/m (scratch).
-    kmax: Vec<f64>,
-    /// Each sphere's damping power in the last step, W (scratch).
-    power: Vec<f64>,
     partial_drift: Vec<integrate::DriftStats>,
     /// The drift the last step's gather did for the step after it, if it did.
     pre_drift: Option<PreDrift>,
