@@ -645,6 +645,9 @@ pub struct Pipeline {
     adj_mid: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
+    /// For each chunk of spheres, the chunks of the list that the one-thread schedule runs
+    /// before gathering it (see `schedule::gather_points`), for the present index.
+    gather_points: Vec<u32>,
     /// For each chunk of spheres, the first chunk of the pair list that holds a pair of one
     /// of its spheres (as i or as j), and 1 + the last; (u32::MAX, 0) where none does.
     readers: Vec<(u32, u32)>,
@@ -1111,6 +1114,7 @@ impl Pipeline {
         // The schedule cuts the list where (i, j) order would (the same chunks: see
         // `build_adjacency`).
         let sorted_i = std::mem::take(&mut self.sorted_i);
+        let points = std::mem::take(&mut self.gather_points);
         let refs = if serial {
             {
                 let wall_job = wall_job!(self);
@@ -1118,7 +1122,12 @@ impl Pipeline {
             }
             let refs = wall_totals!(self);
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
-            schedule::interleave(&pair_job, &gather, &sorted_i, n);
+            schedule::interleave(
+                &pair_job,
+                &gather,
+                &points,
+                sorted_i.len().div_ceil(CONTACT_CHUNK),
+            );
             self.ring_read = pairs.ring;
             if pairs.ring {
                 // The records themselves went past the caches, in stores that later loads on
@@ -1176,6 +1185,7 @@ impl Pipeline {
             refs
         };
         self.sorted_i = sorted_i;
+        self.gather_points = points;
         self.pair_forces = pair_forces;
         self.partial_a = partial_a;
         self.tables = tables;

@@ -222,6 +222,7 @@ impl Pipeline {
         }
         // A chunk of the list holds the same pairs in either order.
         super::schedule::readers(&si, &sj, n, &mut self.readers);
+        super::schedule::gather_points(&si, n, &mut self.gather_points);
         self.adj_pairs = np;
         self.half_ordered = (0..np).all(|k| si[k] < sj[k] && (k == 0 || si[k - 1] <= si[k]));
         self.sorted_i = si;
@@ -254,11 +255,13 @@ impl Pipeline {
             sj[rank(k)] = j;
         }
         let (pc, cc) = (PARTICLE_CHUNK, CONTACT_CHUNK);
-        let g: Vec<usize> = (0..n.div_ceil(pc))
-            .map(|c| {
-                let end = ((c + 1) * pc).min(n) as u32;
-                self.sorted_i.partition_point(|&i| i < end).div_ceil(cc) * cc
-            })
+        // The interleave's gather points, in pairs (a chunk of the list at most past the
+        // list's end, which no rank reaches).
+        assert!(self.gather_points.len() == n.div_ceil(pc));
+        let g: Vec<usize> = self
+            .gather_points
+            .iter()
+            .map(|&p| p as usize * cc)
             .collect();
         let reuse = if self.ring_reuse == 0 {
             RING_SLOTS

@@ -46,24 +46,36 @@ pub(super) fn readers(pair_i: &[u32], pair_j: &[u32], n: usize, out: &mut Vec<(u
 /// pair of a sphere up to the chunk's last (the list `pair_i` is sorted by i with i < j: then
 /// every pair of those spheres, as i or as j, is done), and no pair of a later chunk reads a
 /// sphere the gather has moved. The same chunks do the same work as on a team.
+/// `points` are [`gather_points`] of the list and the spheres.
 pub(super) fn interleave(
     pair_job: &impl RunChunk,
     gather: &impl RunChunk,
-    pair_i: &[u32],
-    n: usize,
+    points: &[u32],
+    pair_chunks: usize,
 ) {
-    let pair_chunks = pair_i.len().div_ceil(CONTACT_CHUNK);
     let mut next = 0;
-    for c in 0..n.div_ceil(PARTICLE_CHUNK) {
-        let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
-        let needed = pair_i.partition_point(|&i| i < end);
-        while next < pair_chunks && next * CONTACT_CHUNK < needed {
+    for (c, &point) in points.iter().enumerate() {
+        while next < point as usize {
             pair_job.run(next);
             next += 1;
         }
         gather.run(c);
     }
     (next..pair_chunks).for_each(|ch| pair_job.run(ch));
+}
+
+/// For each chunk c of `n` spheres, the number of chunks of the list (`pair_i`, sorted by i
+/// with i < j) that [`interleave`] runs before gathering it: those that hold a pair whose i
+/// is in or before chunk c. Kept from one rebuild to the next (a search per chunk and step
+/// would read the list's i column out of cache order).
+pub(super) fn gather_points(pair_i: &[u32], n: usize, out: &mut Vec<u32>) {
+    let pair_chunks = pair_i.len().div_ceil(CONTACT_CHUNK);
+    out.clear();
+    out.extend((0..n.div_ceil(PARTICLE_CHUNK)).map(|c| {
+        let end = ((c + 1) * PARTICLE_CHUNK).min(n) as u32;
+        let needed = pair_i.partition_point(|&i| i < end);
+        needed.div_ceil(CONTACT_CHUNK).min(pair_chunks) as u32
+    }));
 }
 
 /// A share's chunks of the pair list not yet claimed, `front..back`, in one word, so that
@@ -552,7 +564,9 @@ mod tests {
         let chunks = pi.len().div_ceil(CONTACT_CHUNK);
         let spheres = n.div_ceil(PARTICLE_CHUNK);
         let check = Check::new(&pi, &pj, n);
-        interleave(&Pairs(&check), &Gather(&check), &pi, n);
+        let mut points = Vec::new();
+        gather_points(&pi, n, &mut points);
+        interleave(&Pairs(&check), &Gather(&check), &points, chunks);
         assert_eq!(check.runs.load(Ordering::SeqCst), chunks + spheres);
     }
 }
