@@ -472,6 +472,8 @@ impl Simulation {
                 let time_after = s.time + s.params.dt;
                 let last = k == n;
                 let stopped = std::cell::Cell::new(false);
+                // Between two of these steps nothing outside the engine touches the spheres.
+                s.pipeline.spheres_unchanged = k > 1;
                 s.step_inner(crew, &|w| {
                     let halt = stop(w, time_after);
                     stopped.set(halt);

@@ -216,3 +216,33 @@ fn the_tangential_dashpot_and_rolling_energies_have_the_same_bits_on_any_team() 
     assert!(a == run(2).0, "1 and 2 threads differ");
     assert!(a == run(3).0, "1 and 3 threads differ");
 }
+
+/// The same state in a fresh engine (a round trip through the sample files' encoding: the
+/// engine's scratch is not state).
+fn fresh(s: &Simulation) -> Simulation {
+    let mut f: Simulation = postcard::from_bytes(&postcard::to_stdvec(s).unwrap()).unwrap();
+    f.set_threads(1).unwrap();
+    f
+}
+
+/// The engine keeps what it found of the spheres' radii and masses (alike or not) only between
+/// the steps of one run: a radius changed by hand between two runs is seen by the next step,
+/// as a fresh engine sees it.
+#[test]
+fn a_radius_changed_between_runs_is_seen_by_the_next_step() {
+    let mut a = pile(1);
+    let mut same = fresh(&a);
+    a.run(20).unwrap();
+    same.run(20).unwrap();
+    assert_eq!(
+        bits(&a),
+        bits(&same),
+        "a fresh engine should give the same bits"
+    );
+    let r = a.particles.radius[0];
+    a.set_radius(0, 0.97 * r).unwrap();
+    let mut b = fresh(&a);
+    a.run(20).unwrap();
+    b.run(20).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+}

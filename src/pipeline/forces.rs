@@ -319,7 +319,7 @@ pub(super) struct PairCtx {
 /// kernel would apply lane by lane (so the same bits): the kernel takes them as constants
 /// instead of loading the radii and masses of both spheres of every pair and dividing.
 #[derive(Clone, Copy, Debug)]
-struct Alike {
+pub(super) struct Alike {
     /// Radius, m.
     r: f64,
     /// r + r, m.
@@ -370,6 +370,17 @@ impl Alike {
             i_red,
         })
     }
+}
+
+/// [`Alike::of`] as last found, for the settings it depends on: a scan of the radius and
+/// mass columns (n-long, on the calling thread) that a step whose spheres nothing outside the
+/// engine can have changed since need not repeat (see `Pipeline::spheres_unchanged`).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct AlikeMemo {
+    n: usize,
+    rolling: bool,
+    dash_mass: Option<bool>,
+    alike: Option<Alike>,
 }
 
 // SAFETY: see the type's comment; the pointed-to buffers outlive the pass.
@@ -1405,6 +1416,8 @@ pub(super) unsafe fn pair_job_on<'a>(
     touched: Option<&'a [AtomicU8]>,
     fold: bool,
     pipelining: Pipelining,
+    memo: &mut Option<AlikeMemo>,
+    unchanged: bool,
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     let law = LawCtx::of(model, dt);
@@ -1412,8 +1425,27 @@ pub(super) unsafe fn pair_job_on<'a>(
     assert!(pair_j.len() == n && hist.len() == n && hist.is_consistent());
     let np = s.n;
     let nmat = tables.n;
-    // SAFETY: `s` has `np` spheres (the caller's guarantee).
-    let alike = Alike::of(&s, path, &law);
+    let alike = match *memo {
+        Some(m)
+            if unchanged
+                && m.n == np
+                && m.rolling == law.rolling
+                && m.dash_mass == law.dash_mass =>
+        {
+            m.alike
+        }
+        _ => {
+            // SAFETY: `s` has `np` spheres (the caller's guarantee).
+            let alike = Alike::of(&s, path, &law);
+            *memo = Some(AlikeMemo {
+                n: np,
+                rolling: law.rolling,
+                dash_mass: law.dash_mass,
+                alike,
+            });
+            alike
+        }
+    };
     out.resize(n);
     // Alike spheres have the same lever arm on both sides of a contact, bit for bit; a
     // rolling torque is not the same on both.
@@ -1480,6 +1512,8 @@ pub(super) fn pair_pass(
             touched,
             true,
             Pipelining::best(),
+            &mut None,
+            false,
         )
     }
     .run_all(crew);

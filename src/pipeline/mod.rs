@@ -645,6 +645,12 @@ pub struct Pipeline {
     adj_mid: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
+    /// Whether nothing outside the engine can have changed the spheres' radii and masses since
+    /// the last evaluation (set by `Simulation`'s run loops between their steps; the next
+    /// evaluation takes it back to false): it may then keep what it found of them.
+    pub spheres_unchanged: bool,
+    /// What the last evaluation found of the spheres' radii and masses (see `spheres_unchanged`).
+    alike_memo: Option<forces::AlikeMemo>,
     /// For each chunk of spheres, the chunks of the list that the one-thread schedule runs
     /// before gathering it (see `schedule::gather_points`), for the present index.
     gather_points: Vec<u32>,
@@ -1061,6 +1067,8 @@ impl Pipeline {
                 marks,
                 !self.no_folding,
                 self.pipelining,
+                &mut self.alike_memo,
+                std::mem::take(&mut self.spheres_unchanged),
             )
         };
         let pairs = gather::Results::of_records(pair_job.records());
