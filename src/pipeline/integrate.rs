@@ -357,22 +357,11 @@ pub(super) unsafe fn kick_and_drift(
     dt: f64,
 ) -> DriftStats {
     assert!(k.kick && 0.5 * dt == k.half);
+    let (c, k, refs) = (*c, *k, *refs);
     if k.sums.is_some() {
-        let d = KickDrift::<true> {
-            c: *c,
-            k: *k,
-            refs: *refs,
-            dt,
-        };
-        fold_on(path, &d, lo, hi)
+        fold_on(path, &KickDrift::<true> { c, k, refs, dt }, lo, hi)
     } else {
-        let d = KickDrift::<false> {
-            c: *c,
-            k: *k,
-            refs: *refs,
-            dt,
-        };
-        fold_on(path, &d, lo, hi)
+        fold_on(path, &KickDrift::<false> { c, k, refs, dt }, lo, hi)
     }
 }
 
