@@ -694,6 +694,10 @@ pub struct Pipeline {
     /// does not change the state, since a listed pair that does not touch adds nothing).
     wall_ref: crate::columns::Vec3Column,
     wall_ref_valid: bool,
+    /// Whether `wall_ref` is the positions at the last full build (`pos_at_build`), bit for
+    /// bit: both were taken at that build and the sphere–wall list has not been rebuilt alone
+    /// since. The drift then reads those once, not a second column of the same values.
+    wall_ref_same: bool,
     /// Spheres of touching pairs, marked by the pair kernel while `use_marks`.
     touched: forces::Marks,
     use_marks: bool,
@@ -928,10 +932,10 @@ impl Pipeline {
         };
         integrate::Refs {
             pairs: col(pos_at_build),
-            walls: if self.wall_ref_valid {
-                col(&self.wall_ref)
-            } else {
-                None
+            walls: match (self.wall_ref_valid, self.wall_ref_same) {
+                (true, true) => col(pos_at_build),
+                (true, false) => col(&self.wall_ref),
+                (false, _) => None,
             },
         }
     }

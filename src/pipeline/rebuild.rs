@@ -70,6 +70,7 @@ impl Pipeline {
         contacts.pos_at_build.clone_from(&particles.pos);
         self.wall_ref.clone_from(&particles.pos);
         self.wall_ref_valid = true;
+        self.wall_ref_same = true;
         contacts.radius_at_build.clear();
         contacts
             .radius_at_build
@@ -105,6 +106,7 @@ impl Pipeline {
         contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
         self.wall_ref.clone_from(&particles.pos);
         self.wall_ref_valid = true;
+        self.wall_ref_same = false;
         self.wall_builds += 1;
         if self.adj_valid {
             self.build_wall_index(particles.len(), contacts);
