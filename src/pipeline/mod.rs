@@ -689,8 +689,8 @@ pub struct Pipeline {
     partial_drift: Vec<integrate::DriftStats>,
     /// The drift the last step's gather did for the step after it, if it did.
     pre_drift: Option<PreDrift>,
-    /// Sphere positions at the last build of the sphere–wall list, m (valid only with
-    /// `wall_ref_valid`; scratch: after a load the wall list is simply rebuilt once, which
+    /// Sphere positions at the last build of the sphere–wall list alone, m (read only with
+    /// `wall_ref_valid` and not `wall_ref_same`; scratch: after a load the wall list is simply rebuilt once, which
     /// does not change the state, since a listed pair that does not touch adds nothing).
     wall_ref: crate::columns::Vec3Column,
     wall_ref_valid: bool,

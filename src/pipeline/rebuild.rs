@@ -68,7 +68,8 @@ impl Pipeline {
         );
         contacts.replace_wall_pairs(&mut self.tmp_a, &mut self.tmp_b, &mut self.tmp_xi);
         contacts.pos_at_build.clone_from(&particles.pos);
-        self.wall_ref.clone_from(&particles.pos);
+        // The sphere-wall list was built from these positions too: `wall_ref` is not read
+        // until a rebuild of that list alone writes it.
         self.wall_ref_valid = true;
         self.wall_ref_same = true;
         contacts.radius_at_build.clear();
