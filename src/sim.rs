@@ -316,6 +316,17 @@ impl Simulation {
         {
             return bad("wall pair list columns differ in length".into());
         }
+        if c.pair_i.len() > crate::pipeline::MAX_PAIRS
+            || c.wall_p.len() > crate::pipeline::MAX_WALL_PAIRS
+        {
+            return bad(format!(
+                "{} sphere–sphere and {} sphere–wall pairs listed (at most {} and {})",
+                c.pair_i.len(),
+                c.wall_p.len(),
+                crate::pipeline::MAX_PAIRS,
+                crate::pipeline::MAX_WALL_PAIRS
+            ));
+        }
         if let Some(k) = (0..c.pair_i.len()).find(|&k| c.pair_j[k] as usize >= n) {
             let (i, j) = (c.pair_i[k], c.pair_j[k]);
             return bad(format!("pair {k} ({i}, {j}) is out of range"));
@@ -401,10 +412,10 @@ impl Simulation {
         )
     }
 
-    /// One step; `go_on` as for [`Pipeline::step`].
-    fn step_inner(&mut self, crew: &Crew, go_on: &dyn Fn(&WallSet) -> bool) {
+    /// One step; `go_on` and the error as for [`Pipeline::step`].
+    fn step_inner(&mut self, crew: &Crew, go_on: &dyn Fn(&WallSet) -> bool) -> Result<()> {
         let (pipeline, sets, forces_stale) = self.split();
-        pipeline.step(crew, sets, forces_stale, go_on);
+        pipeline.step(crew, sets, forces_stale, go_on)?;
         self.steps += 1;
         self.time += self.params.dt;
         if let Some(a) = self.adaptive {
@@ -414,6 +425,7 @@ impl Simulation {
             let (lo, hi) = self.dt_range.unwrap_or((dt, dt));
             self.dt_range = Some((lo.min(dt), hi.max(dt)));
         }
+        Ok(())
     }
 
     /// Switches the adaptive time step on (dt bounded by `max_fraction` of the Rayleigh time)
@@ -462,10 +474,13 @@ impl Simulation {
     /// Advances by up to `n` steps, stopping after the first step for which `stop` holds;
     /// `stop` is given the walls, with that step's wall forces, and the time after the step,
     /// s. Returns the number of steps taken. As in [`Simulation::run`], nothing reads the state
-    /// between these steps.
+    /// between these steps. Fails, as every stepping call does, where a rebuild lists more
+    /// pairs than the engine can index ([`crate::pipeline::MAX_PAIRS`]): the error names the
+    /// count and the limit, and the state is left partway through that step (resume from the
+    /// last checkpoint with fewer spheres or a smaller skin).
     pub fn run_until(&mut self, n: u64, stop: impl Fn(&WallSet, f64) -> bool) -> Result<u64> {
         self.check_ready()?;
-        Ok(self.with_crew(|s, crew| {
+        self.with_crew(|s, crew| {
             let mut k = 0;
             while k < n {
                 k += 1;
@@ -478,13 +493,13 @@ impl Simulation {
                     let halt = stop(w, time_after);
                     stopped.set(halt);
                     !halt && !last
-                });
+                })?;
                 if stopped.get() {
                     break;
                 }
             }
-            k
-        }))
+            Ok(k)
+        })
     }
 
     /// Advances by `n` steps, calling `hook` before each (a protocol's per-step control, such as
@@ -499,10 +514,10 @@ impl Simulation {
             for _ in 0..n {
                 hook(s);
                 // The hook reads and changes the state before each step.
-                s.step_inner(crew, &|_| false);
+                s.step_inner(crew, &|_| false)?;
             }
-        });
-        Ok(())
+            Ok(())
+        })
     }
 
     /// Evaluates forces at the current state without stepping (so observers see the forces of
@@ -512,10 +527,10 @@ impl Simulation {
         self.forces_stale = true;
         self.with_crew(|s, crew| {
             let (pipeline, sets, forces_stale) = s.split();
-            pipeline.step_evaluate_only(crew, sets);
+            pipeline.step_evaluate_only(crew, sets)?;
             *forces_stale = false;
-        });
-        Ok(())
+            Ok(())
+        })
     }
 
     /// Puts back what the observers read from the last force evaluation, as saved with the
@@ -585,6 +600,13 @@ impl Simulation {
     pub fn set_record_ring_reuse(&mut self, slots: usize) {
         self.pipeline.ring_reuse = slots;
         self.pipeline.invalidate();
+    }
+
+    /// Sets the most sphere–sphere pairs a step accepts (0: the engine's own limit,
+    /// [`crate::pipeline::MAX_PAIRS`]; a value above it counts as it). For tests of the error
+    /// that a longer list gives, which otherwise takes some 100 GB of spheres to reach.
+    pub fn set_pair_limit(&mut self, pairs: usize) {
+        self.pipeline.pair_limit = pairs;
     }
 
     /// Lets the touch marks skip work in dilute states (on by default). They change only the

@@ -248,6 +248,17 @@ pub(super) struct Record(pub [f64; 8]);
 /// The f64s of a [`Record`]: the per-sphere index names records by their first f64.
 const REC_F64: usize = std::mem::size_of::<Record>() / std::mem::size_of::<f64>();
 
+/// The most sphere–sphere pairs a contact list may hold (268,435,455): the per-sphere index
+/// names each pair's two records by their first f64 in a u32 (see [`Pipeline`]'s `adj`), so
+/// `2 REC_F64` entries per pair must stay below `u32::MAX`. At about 3.4 listed pairs per
+/// sphere of a dense pile that is some 79 million spheres, about 100 GB of state.
+pub const MAX_PAIRS: usize = (u32::MAX as usize - 1) / (2 * REC_F64);
+const _: () = assert!(2 * MAX_PAIRS * REC_F64 < u32::MAX as usize);
+const _: () = assert!(2 * (MAX_PAIRS + 1) * REC_F64 >= u32::MAX as usize);
+
+/// The most sphere–wall pairs a contact list may hold: the index names them in a u32.
+pub const MAX_WALL_PAIRS: usize = u32::MAX as usize - 1;
+
 /// Per-contact results of the last evaluation, in list order. [`ForceColumns::get`] gives
 /// one contact's [`ContactForce`].
 ///
@@ -723,6 +734,9 @@ pub struct Pipeline {
     /// Search neighbours on one grid sized by the largest sphere, never by size classes (the
     /// classes change only the work, never the list: a test compares runs with and without).
     pub one_grid: bool,
+    /// The most sphere–sphere pairs a step accepts; 0: [`MAX_PAIRS`]. Lower only for tests of
+    /// the error a longer list gives.
+    pub pair_limit: usize,
 }
 
 /// A first half kick and drift done at the end of a step's gather for the step after it (the
@@ -836,13 +850,18 @@ impl Pipeline {
     /// cache, which leaves the same bits one pass and one barrier sooner, but leaves the
     /// spheres' positions and velocities half a step ahead until the next `step` call. A
     /// caller that answers true must call `step` next.
+    ///
+    /// Fails where the contact list outgrows what the engine can index ([`MAX_PAIRS`]); the
+    /// state is then left partway through the step (the spheres drifted, no forces) and is
+    /// to be dropped: a run goes on from its last checkpoint with fewer spheres or a smaller
+    /// skin.
     pub fn step(
         &mut self,
         crew: &Crew,
         mut sets: Sets<'_>,
         forces_stale: &mut bool,
         go_on: &dyn Fn(&WallSet) -> bool,
-    ) {
+    ) -> crate::error::Result<()> {
         let pre = self.pre_drift.take();
         // Only an explicit request re-evaluates: a state read back from a file carries the
         // forces of its last step, and re-evaluating them would not be bit-identical.
@@ -851,7 +870,7 @@ impl Pipeline {
                 pre.is_none(),
                 "the state changed between two steps taken as one run"
             );
-            self.evaluate(crew, sets.reborrow(), 0.0, false, &|_| false);
+            self.evaluate(crew, sets.reborrow(), 0.0, false, &|_| false)?;
             *forces_stale = false;
         }
         let Sets {
@@ -920,7 +939,7 @@ impl Pipeline {
             self.rebuild_walls(particles, walls, contacts);
         }
         // 4-5. forces, gather, second half kick.
-        self.evaluate(crew, sets, dt, true, go_on);
+        self.evaluate(crew, sets, dt, true, go_on)
     }
 
     /// The positions the drift measures displacements from: those of the last full build,
@@ -977,11 +996,41 @@ impl Pipeline {
     }
 
     /// Evaluates forces at the current state without advancing time or contact history.
-    pub fn step_evaluate_only(&mut self, crew: &Crew, sets: Sets<'_>) {
+    /// Fails as [`Pipeline::step`] does, leaving the state as it was.
+    pub fn step_evaluate_only(&mut self, crew: &Crew, sets: Sets<'_>) -> crate::error::Result<()> {
         if sets.contacts.needs_rebuild {
             self.rebuild(sets.params, sets.particles, sets.walls, sets.contacts);
         }
-        self.evaluate(crew, sets, 0.0, false, &|_| false);
+        self.evaluate(crew, sets, 0.0, false, &|_| false)
+    }
+
+    /// The error of a contact list longer than the engine can index, if `contacts` is one.
+    fn check_list_length(&self, contacts: &ContactSet) -> crate::error::Result<()> {
+        let limit = match self.pair_limit {
+            0 => MAX_PAIRS,
+            l => l.min(MAX_PAIRS),
+        };
+        let (np, nw) = (contacts.pair_i.len(), contacts.wall_p.len());
+        let hint = format!(
+            "the per-sphere index names records in u32 entries; use fewer spheres, or a smaller \
+             Verlet skin than {:.3e} m, which lists fewer pairs",
+            contacts.skin
+        );
+        if np > limit {
+            return Err(crate::error::Error::param(
+                "sphere–sphere pairs in the contact list",
+                np,
+                &format!("at most {limit}: {hint}"),
+            ));
+        }
+        if nw > MAX_WALL_PAIRS {
+            return Err(crate::error::Error::param(
+                "sphere–wall pairs in the contact list",
+                nw,
+                &format!("at most {MAX_WALL_PAIRS}: {hint}"),
+            ));
+        }
+        Ok(())
     }
 
     /// Computes all forces at the current positions with the current (half-step) velocities;
@@ -995,7 +1044,7 @@ impl Pipeline {
         dt_hist: f64,
         kick: bool,
         go_on: &dyn Fn(&WallSet) -> bool,
-    ) {
+    ) -> crate::error::Result<()> {
         let Sets {
             params,
             materials,
@@ -1008,6 +1057,8 @@ impl Pipeline {
         if contacts.pos_at_build.len() != n || contacts.wall_at_build.len() != walls.len() {
             self.rebuild(params, particles, walls, contacts);
         }
+        // Before anything is built on the list or any force written.
+        self.check_list_length(contacts)?;
         if !self.adj_valid {
             self.build_adjacency(n, contacts);
         }
@@ -1241,6 +1292,7 @@ impl Pipeline {
                 ledger.wall_work -= w.force.dot(w.velocity) * dt;
             }
         }
+        Ok(())
     }
 }
 
