@@ -304,6 +304,10 @@ pub(super) struct PairCtx {
     rolling_friction: *const f64,
     /// 2 beta of each pair's contact dashpot (0 without one).
     two_beta: *const f64,
+    /// With one material, its row of the tables above (e_star, friction, kt_over_kn,
+    /// rolling friction, 2 beta) as values: the kernel's loop then keeps them rather than
+    /// loading them through the pointers every block (which its stores might alias).
+    one: [f64; 5],
     law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
@@ -622,12 +626,13 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
         (wa - wb, ia * ib / (ia + ib))
     };
     let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.nmat == 1 {
+        let [e, f, kt, mr, tb] = c.one;
         (
-            V::<S>::splat(*c.e_star),
-            V::<S>::splat(*c.friction),
-            V::<S>::splat(*c.kt_over_kn),
-            V::<S>::splat(*c.rolling_friction),
-            V::<S>::splat(*c.two_beta),
+            V::<S>::splat(e),
+            V::<S>::splat(f),
+            V::<S>::splat(kt),
+            V::<S>::splat(mr),
+            V::<S>::splat(tb),
         )
     } else {
         // Several materials: the pair's row of the property table, looked up lane by lane.
@@ -1461,6 +1466,17 @@ pub(super) unsafe fn pair_job_on<'a>(
         kt_over_kn: tables.kt_over_kn.as_ptr(),
         rolling_friction: tables.rolling_friction.as_ptr(),
         two_beta: tables.two_beta.as_ptr(),
+        one: if nmat == 1 {
+            [
+                tables.e_star[0],
+                tables.friction[0],
+                tables.kt_over_kn[0],
+                tables.rolling_friction[0],
+                tables.two_beta[0],
+            ]
+        } else {
+            [0.0; 5]
+        },
         law: law.bound_to(model, hist, out, second),
         touched: touched.map(|t| {
             assert!(t.len() == np);
