@@ -311,7 +311,8 @@ pub(super) struct PairCtx {
     law: LawCtx,
     /// Where to mark the spheres of touching pairs (when the gather uses the marks).
     touched: Option<*const AtomicU8>,
-    /// The radius and mass every sphere has, where all have the same (see [`Alike`]).
+    /// The radius and mass every sphere has, where all have the same (see [`Alike`]) and
+    /// there is one material (whose properties the kernel then takes from `one` unasked).
     alike: Option<Alike>,
     /// Whether [`pair_range`] overlaps the next block's geometry with this block's law (see
     /// [`Pipelining`]).
@@ -543,7 +544,7 @@ unsafe fn pair_block<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: boo
 /// The geometry of the `S::N` pairs at list position `k` (the first stage of
 /// [`pair_block`]); None where the block is done (none touches, none has a history to
 /// release: see [`untouched`]). With `ALIKE`, every sphere has the radius and mass of
-/// `c.alike`, which must be set.
+/// `c.alike`, which must be set, and there is one material.
 #[inline(always)]
 unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
     c: &PairCtx,
@@ -625,7 +626,8 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
         let ib = V::<S>(S::gather(c.s.inertia, jj));
         (wa - wb, ia * ib / (ia + ib))
     };
-    let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.nmat == 1 {
+    // Alike spheres are of one material (see `PairCtx::alike`).
+    let (e_star, friction, kt_over_kn, mu_r, two_beta) = if ALIKE || c.nmat == 1 {
         let [e, f, kt, mr, tb] = c.one;
         (
             V::<S>::splat(e),
@@ -774,6 +776,10 @@ unsafe fn set_zero_flags<S: Lanes>(p: *mut u8, k: usize, zero: bool) {
 /// options came).
 unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g: Geometry<S, R>) {
     debug_assert!(PLAIN == c.plain && R::ON == c.rolling);
+    // The paper's law has a Mindlin spring and no tangential dashpot; without rolling there
+    // are no rolling outputs: tests the compiler can drop from the block.
+    debug_assert!(!PLAIN || (c.mindlin && c.tdamp_out[0].is_null()));
+    debug_assert!(R::ON || c.roll_out[0].is_null());
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let Geometry {
@@ -816,7 +822,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
     let mut tangential = V3::<S>::zero();
     let mut f_d = V3::<S>::zero();
     let (mut slip, mut stiff) = (zero, zero);
-    if c.mindlin {
+    if PLAIN || c.mindlin {
         let v_t = rel - n.scale(v_n);
         let k_t = k_n * kt_over_kn;
         let f_max = friction * f_n;
@@ -988,7 +994,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
     if !c.damping.is_null() {
         S::store(c.damping.add(k), on(touch, damping));
     }
-    if !c.tdamp_out[0].is_null() {
+    if !PLAIN && !c.tdamp_out[0].is_null() {
         let wd = n.cross(f_d);
         let (a, b) = (wd.scale(li), wd.scale(lj));
         let v = [f_d.x, f_d.y, f_d.z, a.x, a.y, a.z, b.x, b.y, b.z];
@@ -996,7 +1002,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
             S::store(p.add(k), on(touch, v));
         }
     }
-    if !c.roll_out[0].is_null() {
+    if R::ON && !c.roll_out[0].is_null() {
         for (p, v) in c.roll_out.iter().zip([roll.x, roll.y, roll.z]) {
             S::store(p.add(k), on(touch, v));
         }
@@ -1482,7 +1488,7 @@ pub(super) unsafe fn pair_job_on<'a>(
             assert!(t.len() == np);
             t.as_ptr()
         }),
-        alike,
+        alike: alike.filter(|_| nmat == 1),
         pipelined: pipelining.0,
     };
     ContactJob::new(ctx, path, n, partials)

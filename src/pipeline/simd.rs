@@ -653,6 +653,14 @@ mod x86 {
                     _mm256_storeu_pd(q, v)
                 }
             }
+            // Each record's address once (through the slots: a load that the stores below
+            // might alias, so asked again for each half unless taken here).
+            let at: [*mut f64; 4] = std::array::from_fn(&at);
+            let ring: [*mut f64; 4] = if RING {
+                std::array::from_fn(&ring)
+            } else {
+                [std::ptr::null_mut(); 4]
+            };
             // Two 4 x 4 transposes: rows 0-3 give each record's first half, rows 4-7 its
             // second.
             for h in 0..2 {
@@ -668,9 +676,9 @@ mod x86 {
                     _mm256_permute2f128_pd::<0x31>(t1, t3),
                 ];
                 for (l, &v) in v.iter().enumerate() {
-                    put::<STREAM>(at(l).add(4 * h), v);
+                    put::<STREAM>(at[l].add(4 * h), v);
                     if RING {
-                        put::<false>(ring(l).add(4 * h), v);
+                        put::<false>(ring[l].add(4 * h), v);
                     }
                 }
             }
