@@ -411,6 +411,9 @@ pub(super) struct WallCtx {
     wall_stride: u32,
     /// Whether every sphere–wall pair has the properties of row 0 (one material, walls alike).
     uniform: bool,
+    /// Where `uniform`, that row (e_star, friction, kt_over_kn, rolling friction, 2 beta) as
+    /// values, which the loop keeps (see `PairCtx::one`).
+    one: [f64; 5],
     e_star: *const f64,
     friction: *const f64,
     kt_over_kn: *const f64,
@@ -1570,12 +1573,13 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let rel = (va - wv) + wa.scale(li).cross(n);
     let m = V::<S>(S::gather(c.s.mass, ii));
     let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.uniform {
+        let [e, f, kt, mr, tb] = c.one;
         (
-            V::<S>::splat(*c.e_star),
-            V::<S>::splat(*c.friction),
-            V::<S>::splat(*c.kt_over_kn),
-            V::<S>::splat(*c.rolling_friction),
-            V::<S>::splat(*c.two_beta),
+            V::<S>::splat(e),
+            V::<S>::splat(f),
+            V::<S>::splat(kt),
+            V::<S>::splat(mr),
+            V::<S>::splat(tb),
         )
     } else {
         let mut row = [0u32; 8];
@@ -1727,6 +1731,16 @@ pub(super) unsafe fn wall_job<'a>(
         wall_mat: w.material.as_ptr(),
         wall_stride: tables.wall_stride() as u32,
         uniform,
+        one: {
+            let at = |c: &[f64]| c.get(row0).copied().unwrap_or(0.0);
+            [
+                at(&tables.wall_e_star),
+                at(&tables.wall_friction),
+                at(&tables.wall_kt_over_kn),
+                at(&tables.wall_rolling_friction),
+                at(&tables.wall_two_beta),
+            ]
+        },
         // SAFETY (of the offsets): the wall columns have 2 + n rows per material.
         e_star: unsafe { tables.wall_e_star.as_ptr().add(row0) },
         friction: unsafe { tables.wall_friction.as_ptr().add(row0) },
