@@ -246,3 +246,30 @@ fn a_radius_changed_between_runs_is_seen_by_the_next_step() {
     b.run(20).unwrap();
     assert_eq!(bits(&a), bits(&b));
 }
+
+/// With several materials the engine keeps each listed pair's property row from the list's
+/// last change, but only between the steps of one run: a sphere's material changed by hand
+/// between two runs is seen by the next step, as a fresh engine sees it.
+#[test]
+fn a_material_changed_between_runs_is_seen_by_the_next_step() {
+    let mut a = pile(1);
+    let steel = a.add_material(Material::paper_steel()).unwrap();
+    for i in (0..a.particles.len()).step_by(2) {
+        a.particles.material[i] = steel;
+    }
+    let mut same = fresh(&a);
+    a.run(20).unwrap();
+    same.run(20).unwrap();
+    assert_eq!(
+        bits(&a),
+        bits(&same),
+        "a fresh engine should give the same bits"
+    );
+    // Sphere 1 touches others (the lattice is compressed): its pairs' rows change.
+    assert_eq!(a.particles.material[1], 0);
+    a.particles.material[1] = steel;
+    let mut b = fresh(&a);
+    a.run(20).unwrap();
+    b.run(20).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+}

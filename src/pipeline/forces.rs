@@ -304,6 +304,9 @@ pub(super) struct PairCtx {
     rolling_friction: *const f64,
     /// 2 beta of each pair's contact dashpot (0 without one).
     two_beta: *const f64,
+    /// With several materials, each pair's row of the tables above, in list order (see
+    /// `Pipeline::pair_rows`); else unused.
+    rows: *const u32,
     /// With one material, its row of the tables above (e_star, friction, kt_over_kn,
     /// rolling friction, 2 beta) as values: the kernel's loop then keeps them rather than
     /// loading them through the pointers every block (which its stores might alias).
@@ -640,14 +643,9 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
             V::<S>::splat(tb),
         )
     } else {
-        // Several materials: the pair's row of the property table, looked up lane by lane.
-        let mut row = [0u32; 8];
-        for (l, r) in row.iter_mut().enumerate().take(S::N) {
-            let a = *c.s.material.add(*c.pi.add(k + l) as usize) as usize;
-            let b = *c.s.material.add(*c.pj.add(k + l) as usize) as usize;
-            *r = (a * c.nmat + b) as u32;
-        }
-        let row = S::load_idx(row.as_ptr());
+        // Several materials: the pairs' rows of the property table, kept from the list's
+        // last change.
+        let row = S::load_idx(c.rows.add(k));
         (
             V(S::gather(c.e_star, row)),
             V(S::gather(c.friction, row)),
@@ -1414,7 +1412,9 @@ pub(super) fn check_spheres(ps: &ParticleSet, tables: &PropTables) {
 /// `s` points to the columns of a set that passed [`check_spheres`] with `tables`, alive for
 /// the job's life, whose spheres' position, velocity, spin, radius, mass and material nothing
 /// writes while a chunk that reads them runs; every entry of `pair_i` and `pair_j` is below
-/// `s.n` (`ContactSet::indices_in_range`: the kernel reads through them unchecked).
+/// `s.n` (`ContactSet::indices_in_range`: the kernel reads through them unchecked). With
+/// several materials, `rows` has a row of the property tables per pair, each below
+/// `tables.n`² (the kernel reads the tables through them unchecked).
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn pair_job_on<'a>(
     path: SimdPath,
@@ -1432,6 +1432,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     pipelining: Pipelining,
     memo: &mut Option<AlikeMemo>,
     unchanged: bool,
+    rows: &'a [u32],
 ) -> ContactJob<'a, PairCtx> {
     let n = pair_i.len();
     let law = LawCtx::of(model, dt);
@@ -1475,6 +1476,11 @@ pub(super) unsafe fn pair_job_on<'a>(
         kt_over_kn: tables.kt_over_kn.as_ptr(),
         rolling_friction: tables.rolling_friction.as_ptr(),
         two_beta: tables.two_beta.as_ptr(),
+        rows: {
+            // The kernel reads a row per pair through this, unchecked.
+            assert!(nmat == 1 || rows.len() == n);
+            rows.as_ptr()
+        },
         one: if nmat == 1 {
             [
                 tables.e_star[0],
@@ -1520,8 +1526,16 @@ pub(super) fn pair_pass(
         pair_i.iter().chain(pair_j).all(|&s| s < n),
         "a pair out of range"
     );
+    let nmat = tables.n;
+    let rows: Vec<u32> = pair_i
+        .iter()
+        .zip(pair_j)
+        .map(|(&i, &j)| {
+            (ps.material[i as usize] as usize * nmat + ps.material[j as usize] as usize) as u32
+        })
+        .collect();
     // SAFETY: the columns of `ps` and the pairs, checked just above, borrowed until the pass
-    // is done.
+    // is done; the rows are of the spheres' materials, which `check_spheres` bounds.
     unsafe {
         pair_job_on(
             path,
@@ -1539,6 +1553,7 @@ pub(super) fn pair_pass(
             Pipelining::best(),
             &mut None,
             false,
+            &rows,
         )
     }
     .run_all(crew);

@@ -656,12 +656,20 @@ pub struct Pipeline {
     adj_mid: Vec<u32>,
     /// Length of the pair list the index was built for.
     adj_pairs: usize,
-    /// Whether nothing outside the engine can have changed the spheres' radii and masses since
-    /// the last evaluation (set by `Simulation`'s run loops between their steps; the next
-    /// evaluation takes it back to false): it may then keep what it found of them.
+    /// Whether nothing outside the engine can have changed the spheres' radii, masses and
+    /// materials since the last evaluation (set by `Simulation`'s run loops between their
+    /// steps; the next evaluation takes it back to false): it may then keep what it found of
+    /// them.
     pub spheres_unchanged: bool,
     /// What the last evaluation found of the spheres' radii and masses (see `spheres_unchanged`).
     alike_memo: Option<forces::AlikeMemo>,
+    /// With several materials, each listed pair's row of the property tables
+    /// (material of i × materials + material of j), in list order.
+    pair_rows: Vec<u32>,
+    /// Whether `pair_rows` are those of the present list (the index's rebuild and
+    /// `invalidate` take it back to false; so does a step that `spheres_unchanged` does not
+    /// vouch for, since a sphere's material may have changed).
+    pair_rows_ok: bool,
     /// For each chunk of spheres, the chunks of the list that the one-thread schedule runs
     /// before gathering it (see `schedule::gather_points`), for the present index.
     gather_points: Vec<u32>,
@@ -819,6 +827,7 @@ impl Pipeline {
     pub fn invalidate(&mut self) {
         self.adj_valid = false;
         self.ring_valid = false;
+        self.pair_rows_ok = false;
     }
 
     /// A copy of what the observers read (see [`ObservedForces`]).
@@ -1084,6 +1093,27 @@ impl Pipeline {
             self.touched.0.resize_with(n, Default::default);
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
+        let unchanged = std::mem::take(&mut self.spheres_unchanged);
+        let nmat = self.tables.n;
+        // With several materials each pair's row of the property tables is kept between the
+        // steps of a run (the list changes only at a rebuild; a material only by hand, between
+        // runs), rather than looked up lane by lane every step.
+        if nmat > 1
+            && !(unchanged && self.pair_rows_ok && self.pair_rows.len() == contacts.pair_i.len())
+        {
+            let m = &particles.material;
+            self.pair_rows.clear();
+            self.pair_rows.extend(
+                contacts
+                    .pair_i
+                    .iter()
+                    .zip(&contacts.pair_j)
+                    .map(|(&i, &j)| {
+                        (m[i as usize] as usize * nmat + m[j as usize] as usize) as u32
+                    }),
+            );
+            self.pair_rows_ok = true;
+        }
         let serial = self.half_ordered && crew.is_serial();
         // On one thread, in a dense state, the gather may read a ring of the records (see
         // `RecordRing`); in a dilute one the kernel writes few records at all, and on a team
@@ -1100,6 +1130,7 @@ impl Pipeline {
         let mut partial_a = std::mem::take(&mut self.partial_a);
         let tables = std::mem::take(&mut self.tables);
         let touched = std::mem::take(&mut self.touched);
+        let pair_rows = std::mem::take(&mut self.pair_rows);
         let marks = self.use_marks.then_some(&touched.0[..]);
         forces::check_spheres(particles, &tables);
         let cols = integrate::Cols::of(particles);
@@ -1123,7 +1154,8 @@ impl Pipeline {
                 !self.no_folding,
                 self.pipelining,
                 &mut self.alike_memo,
-                std::mem::take(&mut self.spheres_unchanged),
+                unchanged,
+                &pair_rows,
             )
         };
         let pairs = gather::Results::of_records(pair_job.records());
@@ -1253,6 +1285,7 @@ impl Pipeline {
         self.partial_a = partial_a;
         self.tables = tables;
         self.touched = touched;
+        self.pair_rows = pair_rows;
         if let Some(r) = refs {
             self.pre_drift = Some(PreDrift {
                 stats: self.drift_total(),

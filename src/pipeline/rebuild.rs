@@ -234,6 +234,7 @@ impl Pipeline {
         self.build_wall_index(n, contacts);
         self.adj_valid = true;
         self.ring_valid = false;
+        self.pair_rows_ok = false;
     }
 
     /// The slots of the records' ring (see [`super::RecordRing`]) for the present index, and
