@@ -312,6 +312,55 @@ fn the_records_ring_gives_the_bits_of_the_records_read_where_they_are() {
     }
 }
 
+/// With the ring, a step that the next one follows straight away writes the ring alone and
+/// leaves the records themselves (and their known-zero flags) as they were; the last step of
+/// each run, and one that a stop condition ends the run after, writes them. Run in pieces of
+/// several lengths, through rebuilds, contacts opening and closing under the rising lid and the
+/// change to a dilute state (whose gather reads the records), the pairs' results after each
+/// piece, and the spheres' bits, are those of the records written every step, for every law, on
+/// every path.
+#[test]
+fn records_left_between_the_steps_of_a_run_are_written_by_its_last() {
+    use grainfall::pipeline::RecordRing;
+    for (name, model, two) in models() {
+        for p in SimdPath::all_supported() {
+            let mut sims = [RecordRing::Off, RecordRing::On].map(|ring| {
+                let mut sim = pile_setup(model, two, p);
+                sim.set_record_ring(ring);
+                sim
+            });
+            // The lid lifts the pile apart: the last piece ends in a dilute state, where the
+            // gather reads the records (marks) rather than the ring.
+            let mut read = 0;
+            for (piece, steps) in [1u64, 37, 2, 150, 210].into_iter().enumerate() {
+                for sim in sims.iter_mut() {
+                    if piece == 3 {
+                        // Stopped by the condition partway: that step is the run's last.
+                        let t_stop = sim.time + 60.5 * sim.params.dt;
+                        let taken = sim.run_until(steps, |_, t| t > t_stop).unwrap();
+                        assert_eq!(taken, 61, "{name}, {p:?}: the stop");
+                    } else {
+                        sim.run(steps).unwrap();
+                    }
+                }
+                let [off, on] = &sims;
+                let what = format!("{name}, {p:?}, after piece {piece}");
+                read += on.pipeline().record_ring_slots().is_some() as usize;
+                assert!(bits(on) == bits(off), "{what}: the bits");
+                assert!(
+                    on.pipeline().pair_forces == off.pipeline().pair_forces,
+                    "{what}: the pairs' results"
+                );
+            }
+            assert!(sims[1].contacts.builds > 1, "{name}: the pile rebuilds");
+            assert!(
+                read >= 4,
+                "{name}, {p:?}: the ring was read after {read} pieces of 5"
+            );
+        }
+    }
+}
+
 /// A rebuild puts the touching pairs first within each chunk of the list, so the kernel meets
 /// the apart ones in blocks it skips; the records and the gather keep (i, j) order. The
 /// spheres' bits are those of the sorted list for every law, on every path, on one and two

@@ -114,7 +114,8 @@ pub struct BenchArgs {
     pipeline: PipelineArg,
     /// The records' ring on one thread (the kernel also writes each pair's records into a few
     /// hundred kilobytes of slots reused in turn, which the gather reads, the records
-    /// themselves then stored past the caches): auto (for lists of 65,536 pairs or more), on
+    /// themselves then stored past the caches by a run's last step alone): auto (for lists of
+    /// 65,536 pairs or more), on
     /// or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = RingArg::Auto)]
     record_ring: RingArg,

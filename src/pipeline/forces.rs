@@ -50,6 +50,10 @@ struct LawCtx {
     ring: *mut f64,
     ring_slot: *const u32,
     ring_len: usize,
+    /// Whether the records themselves are stored: false only with a ring and a law with no
+    /// other outputs (see [`ContactJob::leave_records`]), where the records and their
+    /// known-zero flags are then left as they were.
+    keep: bool,
     /// The dashpot forces, n; null without a dashpot (they are then zero, and left so).
     damping: *mut f64,
     /// The chunk's running (slip, stiffening) sums, J, by list position mod 8 (see
@@ -98,6 +102,7 @@ impl LawCtx {
             ring: std::ptr::null_mut(),
             ring_slot: std::ptr::null(),
             ring_len: 0,
+            keep: true,
             damping: std::ptr::null_mut(),
             sums: std::ptr::null_mut(),
             zero: std::ptr::null_mut(),
@@ -191,6 +196,10 @@ impl LawCtx {
             (false, true) => {
                 let at = self.full_at(second, k, true);
                 S::store_records::<false, false>(rows, at, at)
+            }
+            (_, false) if !self.keep => {
+                let ring = self.ring_at(second, k);
+                S::store_records::<false, false>(rows, ring, ring)
             }
             (true, false) => S::store_records::<true, true>(
                 rows,
@@ -720,8 +729,9 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
                 S::store_records::<false, false>(z, at, at);
             }
         }
-        // A block that stayed apart since it last wrote its zeros has nothing more to write.
-        if !zero_flags::<S>(c.zero, k) {
+        // A block that stayed apart since it last wrote its zeros has nothing more to write;
+        // where the records are left, neither are they nor their flags.
+        if c.keep && !zero_flags::<S>(c.zero, k) {
             for second in bodies {
                 let at = c.full_at(second, k, !c.slot.is_null());
                 if ring {
@@ -1018,7 +1028,10 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         let p = acc.as_mut_ptr().add(l);
         S::store(p, (V::<S>(S::load(p)) + v).0);
     }
-    set_zero_flags::<S>(c.zero, k, false);
+    // Left records keep their flags: a flagged record still holds its zeros.
+    if c.keep {
+        set_zero_flags::<S>(c.zero, k, false);
+    }
 }
 
 /// What [`law_general`] gives: the new history, the tangential force (spring and dashpot), the
@@ -1334,6 +1347,19 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
+    /// Leaves the records themselves as they were, the kernel writing the ring alone, where
+    /// it writes one and the law has no output but the records (no dashpot, tangential dashpot
+    /// or rolling torque, whose columns are not kept apart from the known-zero flags). For a
+    /// step whose records no one reads: the gather reads the ring, and the caller takes the
+    /// next step, which writes the records again, straight away (see `Pipeline::step`'s
+    /// `go_on`). Returns whether they are left. The same bits: only what is stored changes.
+    pub(super) fn leave_records(&mut self) -> bool {
+        let l = &mut self.ctx.law;
+        let others =
+            !l.damping.is_null() || l.tdamp_out.iter().chain(&l.roll_out).any(|p| !p.is_null());
+        l.keep = l.ring.is_null() || others;
+        !l.keep
+    }
     /// Where the gather reads the kernel's records (see `ForceColumns`): the records
     /// themselves or their ring; how many contacts (or ring slots) they are for; whether they
     /// are folded; and whether they are the ring.

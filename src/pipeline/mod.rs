@@ -304,10 +304,15 @@ pub struct ForceColumns {
     slot: Vec<u32>,
     /// The gather's working copy of the records, on one thread (see [`RecordRing`]).
     ring: RingRecords,
+    /// Whether the last evaluation left the records themselves as they were, the gather
+    /// having read the ring (see `ContactJob::leave_records`): only in a step that the next
+    /// one follows straight away, which writes them again, so no reader sees them so.
+    left: bool,
 }
 
 /// Whether the kernel, on one thread, also writes the sphere pairs' records into a ring that
-/// the gather reads, the records themselves then being stored past the caches. In a large pile
+/// the gather reads, the records themselves then being stored past the caches by the last step
+/// of a run only (the others leave them: see `ContactJob::leave_records`). In a large pile
 /// the records (64 bytes a pair) are written and read back each step from a region larger
 /// than the caches near the core; the ring reuses a few hundred kilobytes of slots instead,
 /// each sphere's records read back while still there (a pair whose second sphere is gathered
@@ -396,6 +401,10 @@ impl ForceColumns {
     /// Where contact `k`'s first record is (see `slot`).
     #[inline]
     fn at(&self, k: usize) -> usize {
+        debug_assert!(
+            !self.left,
+            "the records were left by a step that another followed"
+        );
         if self.slot.is_empty() {
             k
         } else {
@@ -1127,6 +1136,7 @@ impl Pipeline {
         // What the pair job borrows moves out for the pass (the gather job borrows the rest
         // of the pipeline); it comes back below.
         let mut pair_forces = std::mem::take(&mut self.pair_forces);
+        let mut records_left = false;
         let mut partial_a = std::mem::take(&mut self.partial_a);
         let tables = std::mem::take(&mut self.tables);
         let touched = std::mem::take(&mut self.touched);
@@ -1138,7 +1148,7 @@ impl Pipeline {
         // SAFETY: `cols` are the columns of `particles`, checked above, and the pairs are in
         // range (asserted above); nothing else touches the columns until both jobs are done; the gather writes only spheres of chunks whose
         // pairs are all done, and no later pair reads them (see `interleave`).
-        let pair_job = unsafe {
+        let mut pair_job = unsafe {
             forces::pair_job_on(
                 path,
                 model,
@@ -1216,6 +1226,12 @@ impl Pipeline {
                 (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
             }
             let refs = wall_totals!(self);
+            // Where the next step follows straight away, the records of this one are read
+            // from the ring and written again by it before anyone could read them: only the
+            // ring is written, which keeps a large pile's step within fewer bytes.
+            if refs.is_some() {
+                records_left = pair_job.leave_records();
+            }
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             schedule::interleave(
                 &pair_job,
@@ -1282,6 +1298,7 @@ impl Pipeline {
         self.sorted_i = sorted_i;
         self.gather_points = points;
         self.pair_forces = pair_forces;
+        self.pair_forces.left = records_left;
         self.partial_a = partial_a;
         self.tables = tables;
         self.touched = touched;
