@@ -1801,6 +1801,125 @@ pub(super) unsafe fn wall_job<'a>(
     ContactJob::new(ctx, path, n, partials)
 }
 
+/// What [`dashpot_powers`] reads: the spheres' end-of-step positions and velocities (x, y,
+/// z columns), the pair list, and each pair's dashpot force (N, 0 where there is none).
+#[derive(Clone, Copy)]
+pub(super) struct PowerCols {
+    pub pos: [*const f64; 3],
+    pub vel: [*const f64; 3],
+    pub pi: *const u32,
+    pub pj: *const u32,
+    pub damping: *const f64,
+    /// Number of spheres (the length of every sphere column).
+    pub n: usize,
+}
+
+// SAFETY: read only, by any number of threads at once.
+unsafe impl Sync for PowerCols {}
+
+/// Each sphere pair's dashpot power in `lo..hi`, W: the dashpot force times the relative
+/// normal velocity at the end of the step, `damping (v_i - v_j).(x_j - x_i) / |x_j - x_i|`.
+/// With `sum`, each is added to it in list order where the force is not zero (a pair without
+/// one adds +0, which leaves a sum started at +0 as it is); else each is written to `out[k]`
+/// wherever the force is not zero (and maybe elsewhere: a block with one such pair writes all
+/// its lanes). The same operations in the same order as one pair at a time, so the same bits
+/// on every path.
+///
+/// # Safety
+/// `c`'s pair columns and forces have at least `hi` entries, and so does `out` without `sum`;
+/// every listed sphere is in its columns; no other thread writes `out[lo..hi]`; and `path`
+/// runs on this CPU.
+pub(super) unsafe fn dashpot_powers(
+    path: SimdPath,
+    c: &PowerCols,
+    out: *mut f64,
+    lo: usize,
+    hi: usize,
+    sum: Option<&mut f64>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2(c: &PowerCols, out: *mut f64, lo: usize, hi: usize, sum: Option<&mut f64>) {
+        powers_range::<super::simd::Avx2>(c, out, lo, hi, sum)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn avx512(c: &PowerCols, out: *mut f64, lo: usize, hi: usize, sum: Option<&mut f64>) {
+        powers_range::<super::simd::Avx512>(c, out, lo, hi, sum)
+    }
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => avx512(c, out, lo, hi, sum),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => avx2(c, out, lo, hi, sum),
+        _ => powers_range::<Scalar>(c, out, lo, hi, sum),
+    }
+}
+
+#[inline(always)]
+unsafe fn powers_range<S: Lanes>(
+    c: &PowerCols,
+    out: *mut f64,
+    lo: usize,
+    hi: usize,
+    sum: Option<&mut f64>,
+) {
+    #[inline(always)]
+    unsafe fn block<S: Lanes>(c: &PowerCols, out: *mut f64, k: usize, sum: Option<&mut f64>) {
+        let zero = V::<S>::splat(0.0);
+        let damping = V::<S>(S::load(c.damping.add(k)));
+        // Pairs apart, and touching ones in a block of apart ones, carry no dashpot force.
+        let none = damping.eq(zero);
+        if S::all(none) {
+            return;
+        }
+        let (i, j) = (S::load_idx(c.pi.add(k)), S::load_idx(c.pj.add(k)));
+        // A block's first spheres are few and consecutive (the list is sorted by i within
+        // each chunk): one load and a permute each, where they lie within N slots.
+        let near = S::near(i, c.n);
+        let (pi, pj) = (gi3::<S>(i, near, c.pos), gather3::<S>(c.pos, j));
+        let (vi, vj) = (gi3::<S>(i, near, c.vel), gather3::<S>(c.vel, j));
+        // Vec3's operations written out, in their order (no fused multiply-add).
+        let (dx, dy, dz) = (pj.x - pi.x, pj.y - pi.y, pj.z - pi.z);
+        let (ux, uy, uz) = (vi.x - vj.x, vi.y - vj.y, vi.z - vj.z);
+        let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+        let power = damping * (ux * dx + uy * dy + uz * dz) / dist;
+        match sum {
+            Some(sum) => {
+                let mut lanes = [0.0; 8];
+                S::store(lanes.as_mut_ptr(), V::select(none, zero, power).0);
+                for &t in &lanes[..S::N] {
+                    *sum += t;
+                }
+            }
+            None => S::store(out.add(k), power.0),
+        }
+    }
+    let mut k = lo;
+    match sum {
+        Some(sum) => {
+            while k + S::N <= hi {
+                block::<S>(c, out, k, Some(&mut *sum));
+                k += S::N;
+            }
+            while k < hi {
+                block::<Scalar>(c, out, k, Some(&mut *sum));
+                k += 1;
+            }
+        }
+        None => {
+            while k + S::N <= hi {
+                block::<S>(c, out, k, None);
+                k += S::N;
+            }
+            while k < hi {
+                block::<Scalar>(c, out, k, None);
+                k += 1;
+            }
+        }
+    }
+}
+
 /// [`wall_job`] run as one phase on `crew`.
 #[cfg(test)]
 #[allow(clippy::too_many_arguments)]

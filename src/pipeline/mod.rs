@@ -1371,39 +1371,54 @@ impl Pipeline {
         // division and the random reads of both spheres were most of a step with a dashpot,
         // on one thread alone), then summed here in list order: the same terms in the same
         // order as one pass would add them, so the ledger's bits do not depend on the team.
+        // Alone, the thread adds each term as it finds it, the sum's chain of additions then
+        // overlapping the next pairs' loads.
         let damping = &self.pair_forces.damping[..];
         let n = damping.len();
         let mut terms = std::mem::take(&mut self.dashpot_terms);
-        // Not cleared: a term is written wherever there is a dashpot force, and the sum below
-        // reads no other.
-        terms.resize(n, 0.0);
-        {
+        // The pass reads through the list's entries unchecked: `evaluate`, its only caller,
+        // proved them in range before this step's kernel, and nothing has changed the list or
+        // the spheres' count since.
+        assert!(
+            c.pair_i.len() >= n && c.pair_j.len() >= n && ps.is_consistent(),
+            "the dashpots' pairs out of range"
+        );
+        let col = |v: &crate::columns::Vec3Column| [v.x.as_ptr(), v.y.as_ptr(), v.z.as_ptr()];
+        let cols = forces::PowerCols {
+            pos: col(&ps.pos),
+            vel: col(&ps.vel),
+            pi: c.pair_i.as_ptr(),
+            pj: c.pair_j.as_ptr(),
+            damping: damping.as_ptr(),
+            n: ps.len(),
+        };
+        let path = self.path();
+        let mut sum = 0.0;
+        if crew.is_serial() {
+            // SAFETY: the pairs were checked above, the forces have n entries, nothing is
+            // written but the sum, and the path runs here.
+            unsafe {
+                forces::dashpot_powers(path, &cols, std::ptr::null_mut(), 0, n, Some(&mut sum))
+            };
+        } else {
+            // Not cleared: a term is written wherever there is a dashpot force, and the sum
+            // below takes no other.
+            terms.resize(n, 0.0);
             let out = Parts::new(&mut terms);
-            let (pair_i, pair_j) = (&c.pair_i[..n], &c.pair_j[..n]);
-            let (p, v) = (&ps.pos, &ps.vel);
-            let (px, py, pz) = (&p.x[..], &p.y[..], &p.z[..]);
-            let (vx, vy, vz) = (&v.x[..], &v.y[..], &v.z[..]);
             crew.for_each(n.div_ceil(CONTACT_CHUNK), &|ch| {
                 let lo = ch * CONTACT_CHUNK;
-                // SAFETY: chunk `ch` of the terms is this job's own.
-                let out = unsafe { out.chunk(ch, CONTACT_CHUNK) };
-                for (o, k) in out.iter_mut().zip(lo..) {
-                    let damping = damping[k];
-                    if damping != 0.0 {
-                        let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                        // Vec3's operations written out, in their order: the same bits.
-                        let (dx, dy, dz) = (px[j] - px[i], py[j] - py[i], pz[j] - pz[i]);
-                        let (ux, uy, uz) = (vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]);
-                        let dist = (dx * dx + dy * dy + dz * dz).sqrt();
-                        *o = damping * (ux * dx + uy * dy + uz * dz) / dist;
-                    }
-                }
+                // SAFETY: chunk `ch` of the terms is this job's own; the pairs were checked
+                // above, the forces and terms have n entries, and the path runs here.
+                unsafe {
+                    let out = out.chunk(ch, CONTACT_CHUNK);
+                    let hi = lo + out.len();
+                    forces::dashpot_powers(path, &cols, out.as_mut_ptr().sub(lo), lo, hi, None)
+                };
             });
-        }
-        let mut sum = 0.0;
-        for (&damping, &t) in damping.iter().zip(&terms) {
-            if damping != 0.0 {
-                sum += t;
+            // A pair without a dashpot force adds +0, which leaves a sum started at +0 as it
+            // is (as `dashpot_powers` adds them): no branch to mispredict.
+            for (&damping, &t) in damping.iter().zip(&terms) {
+                sum += if damping != 0.0 { t } else { 0.0 };
             }
         }
         self.dashpot_terms = terms;
