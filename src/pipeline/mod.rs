@@ -405,6 +405,12 @@ impl ForceColumns {
             !self.left,
             "the records were left by a step that another followed"
         );
+        self.at_unread(k)
+    }
+    /// [`ForceColumns::at`] for the engine's own writes and moves of the records, which may
+    /// have been left.
+    #[inline]
+    fn at_unread(&self, k: usize) -> usize {
         if self.slot.is_empty() {
             k
         } else {
@@ -480,11 +486,12 @@ impl ForceColumns {
         for (k, cf) in v.iter().enumerate() {
             let touching = if cf.stiffness > 0.0 { 1.0 } else { 0.0 };
             let (f, [ti, tj]) = (cf.force, cf.torque);
-            let a = self.at(k);
+            let a = self.at_unread(k);
             self.rec[a] = Record([f.x, f.y, f.z, ti.x, ti.y, ti.z, cf.stiffness, touching]);
             self.rec[n + a] = Record([-f.x, -f.y, -f.z, tj.x, tj.y, tj.z, cf.stiffness, touching]);
             self.damping[k] = cf.damping;
         }
+        self.left = false;
     }
     /// Puts contact k's records at `slot[k]` (empty: at k) from now on, moving those there
     /// are (the results stay the same; see the type's `slot`).
@@ -500,12 +507,14 @@ impl ForceColumns {
             .all(|(k, &s)| s as usize / CONTACT_CHUNK == k / CONTACT_CHUNK
                 && (s as usize) < slot.len()));
         let n = self.len();
-        if self.rec.len() == 2 * n && (slot.is_empty() || slot.len() == n) {
+        // Left records are written again by the next step before anyone reads them: there is
+        // nothing to move.
+        if self.rec.len() == 2 * n && (slot.is_empty() || slot.len() == n) && !self.left {
             let old = std::mem::take(&mut self.rec);
             self.rec.resize(2 * n, Record::default());
             for k in 0..n {
                 let (from, to) = (
-                    self.at(k),
+                    self.at_unread(k),
                     if slot.is_empty() { k } else { slot[k] as usize },
                 );
                 self.rec[to] = old[from];
