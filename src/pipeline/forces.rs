@@ -50,9 +50,8 @@ struct LawCtx {
     ring: *mut f64,
     ring_slot: *const u32,
     ring_len: usize,
-    /// Whether the records themselves are stored: false only with a ring and a law with no
-    /// other outputs (see [`ContactJob::leave_records`]), where the records and their
-    /// known-zero flags are then left as they were.
+    /// Whether the touching pairs' records themselves are stored: false only with a ring (see
+    /// [`ContactJob::leave_records`]).
     keep: bool,
     /// The dashpot forces, n; null without a dashpot (they are then zero, and left so).
     damping: *mut f64,
@@ -729,9 +728,8 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
                 S::store_records::<false, false>(z, at, at);
             }
         }
-        // A block that stayed apart since it last wrote its zeros has nothing more to write;
-        // where the records are left, neither are they nor their flags.
-        if c.keep && !zero_flags::<S>(c.zero, k) {
+        // A block that stayed apart since it last wrote its zeros has nothing more to write.
+        if !zero_flags::<S>(c.zero, k) {
             for second in bodies {
                 let at = c.full_at(second, k, !c.slot.is_null());
                 if ring {
@@ -1028,10 +1026,7 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
         let p = acc.as_mut_ptr().add(l);
         S::store(p, (V::<S>(S::load(p)) + v).0);
     }
-    // Left records keep their flags: a flagged record still holds its zeros.
-    if c.keep {
-        set_zero_flags::<S>(c.zero, k, false);
-    }
+    set_zero_flags::<S>(c.zero, k, false);
 }
 
 /// What [`law_general`] gives: the new history, the tangential force (spring and dashpot), the
@@ -1348,16 +1343,18 @@ unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
     /// Leaves the records themselves as they were, the kernel writing the ring alone, where
-    /// it writes one and the law has no output but the records (no dashpot, tangential dashpot
-    /// or rolling torque, whose columns are not kept apart from the known-zero flags). For a
-    /// step whose records no one reads: the gather reads the ring, and the caller takes the
+    /// it writes one. For a step whose records no one reads: the gather reads the ring, and the caller takes the
     /// next step, which writes the records again, straight away (see `Pipeline::step`'s
     /// `go_on`). Returns whether they are left. The same bits: only what is stored changes.
+    ///
+    /// Only the touching pairs' records are left: a block found apart still writes its zeros
+    /// to the records once, where their known-zero flags do not say so already, and sets the
+    /// flags; a block that touches clears them. So the flags keep their meaning (1: the
+    /// records hold zeros; 0 claims nothing), and the next step that stores the records writes
+    /// every one not known to be zero.
     pub(super) fn leave_records(&mut self) -> bool {
         let l = &mut self.ctx.law;
-        let others =
-            !l.damping.is_null() || l.tdamp_out.iter().chain(&l.roll_out).any(|p| !p.is_null());
-        l.keep = l.ring.is_null() || others;
+        l.keep = l.ring.is_null();
         !l.keep
     }
     /// Where the gather reads the kernel's records (see `ForceColumns`): the records
