@@ -225,20 +225,25 @@ fn fresh(s: &Simulation) -> Simulation {
     f
 }
 
+/// Runs `a` 20 steps beside a fresh engine on a copy of its state: the same bits.
+fn runs_as_a_fresh_engine(a: &mut Simulation) {
+    let mut same = fresh(a);
+    a.run(20).unwrap();
+    same.run(20).unwrap();
+    assert_eq!(
+        bits(a),
+        bits(&same),
+        "a fresh engine should give the same bits"
+    );
+}
+
 /// The engine keeps what it found of the spheres' radii and masses (alike or not) only between
 /// the steps of one run: a radius changed by hand between two runs is seen by the next step,
 /// as a fresh engine sees it.
 #[test]
 fn a_radius_changed_between_runs_is_seen_by_the_next_step() {
     let mut a = pile(1);
-    let mut same = fresh(&a);
-    a.run(20).unwrap();
-    same.run(20).unwrap();
-    assert_eq!(
-        bits(&a),
-        bits(&same),
-        "a fresh engine should give the same bits"
-    );
+    runs_as_a_fresh_engine(&mut a);
     let r = a.particles.radius[0];
     a.set_radius(0, 0.97 * r).unwrap();
     let mut b = fresh(&a);
@@ -257,14 +262,7 @@ fn a_material_changed_between_runs_is_seen_by_the_next_step() {
     for i in (0..a.particles.len()).step_by(2) {
         a.particles.material[i] = steel;
     }
-    let mut same = fresh(&a);
-    a.run(20).unwrap();
-    same.run(20).unwrap();
-    assert_eq!(
-        bits(&a),
-        bits(&same),
-        "a fresh engine should give the same bits"
-    );
+    runs_as_a_fresh_engine(&mut a);
     // Sphere 1 touches others (the lattice is compressed): its pairs' rows change.
     assert_eq!(a.particles.material[1], 0);
     a.particles.material[1] = steel;

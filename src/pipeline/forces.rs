@@ -525,6 +525,23 @@ unsafe fn gather3<S: Lanes>(col: [*const f64; 3], idx: S::I) -> V3<S> {
     )
 }
 
+/// A material's row of the property tables, each in lanes: e_star, Pa; friction; kt/kn; rolling
+/// friction; 2 beta.
+type PropLanes<S> = (V<S>, V<S>, V<S>, V<S>, V<S>);
+
+/// One material's row (e_star, friction, kt_over_kn, rolling friction, 2 beta) in every lane.
+#[inline(always)]
+fn splat_props<S: Lanes>(one: [f64; 5]) -> PropLanes<S> {
+    let [e, f, kt, mr, tb] = one;
+    (
+        V::splat(e),
+        V::splat(f),
+        V::splat(kt),
+        V::splat(mr),
+        V::splat(tb),
+    )
+}
+
 /// `col` at `idx`, from one load where [`Lanes::near`] found the indices consecutive.
 #[inline(always)]
 unsafe fn gi<S: Lanes>(idx: S::I, near: Option<(usize, S::P)>, col: *const f64) -> V<S> {
@@ -642,14 +659,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
     };
     // Alike spheres are of one material (see `PairCtx::alike`).
     let (e_star, friction, kt_over_kn, mu_r, two_beta) = if ALIKE || c.nmat == 1 {
-        let [e, f, kt, mr, tb] = c.one;
-        (
-            V::<S>::splat(e),
-            V::<S>::splat(f),
-            V::<S>::splat(kt),
-            V::<S>::splat(mr),
-            V::<S>::splat(tb),
-        )
+        splat_props::<S>(c.one)
     } else {
         // Several materials: the pairs' rows of the property table, kept from the list's
         // last change.
@@ -1611,14 +1621,7 @@ unsafe fn wall_block<S: Lanes>(c: &WallCtx, k: usize) {
     let rel = (va - wv) + wa.scale(li).cross(n);
     let m = V::<S>(S::gather(c.s.mass, ii));
     let (e_star, friction, kt_over_kn, mu_r, two_beta) = if c.uniform {
-        let [e, f, kt, mr, tb] = c.one;
-        (
-            V::<S>::splat(e),
-            V::<S>::splat(f),
-            V::<S>::splat(kt),
-            V::<S>::splat(mr),
-            V::<S>::splat(tb),
-        )
+        splat_props::<S>(c.one)
     } else {
         let mut row = [0u32; 8];
         for (l, r) in row.iter_mut().enumerate().take(S::N) {
