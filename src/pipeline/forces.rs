@@ -1353,9 +1353,10 @@ unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
     /// Leaves the records themselves as they were, the kernel writing the ring alone, where
-    /// it writes one. For a step whose records no one reads: the gather reads the ring, and the caller takes the
-    /// next step, which writes the records again, straight away (see `Pipeline::step`'s
-    /// `go_on`). Returns whether they are left. The same bits: only what is stored changes.
+    /// it writes one. For a step whose records no one reads: the gather reads the ring, and
+    /// the caller takes the next step, which writes the records again, straight away (see
+    /// `Pipeline::step`'s `go_on`). Returns whether they are left. The same bits: only what is
+    /// stored changes.
     ///
     /// Only the touching pairs' records are left: a block found apart still writes its zeros
     /// to the records once, where their known-zero flags do not say so already, and sets the
@@ -1895,28 +1896,14 @@ unsafe fn powers_range<S: Lanes>(
             None => S::store(out.add(k), power.0),
         }
     }
-    let mut k = lo;
-    match sum {
-        Some(sum) => {
-            while k + S::N <= hi {
-                block::<S>(c, out, k, Some(&mut *sum));
-                k += S::N;
-            }
-            while k < hi {
-                block::<Scalar>(c, out, k, Some(&mut *sum));
-                k += 1;
-            }
-        }
-        None => {
-            while k + S::N <= hi {
-                block::<S>(c, out, k, None);
-                k += S::N;
-            }
-            while k < hi {
-                block::<Scalar>(c, out, k, None);
-                k += 1;
-            }
-        }
+    let (mut k, mut sum) = (lo, sum);
+    while k + S::N <= hi {
+        block::<S>(c, out, k, sum.as_deref_mut());
+        k += S::N;
+    }
+    while k < hi {
+        block::<Scalar>(c, out, k, sum.as_deref_mut());
+        k += 1;
     }
 }
 
