@@ -17,7 +17,8 @@
 //! The guard only reads the state, so checking never changes a result.
 
 use crate::error::{Error, Result};
-use crate::observe::energy;
+use crate::math::Vec3;
+use crate::observe::{energy, Look};
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +92,13 @@ impl Guard {
 
     /// Checks the state; an [`Error::Unstable`] says what is wrong.
     pub fn check(&self, sim: &Simulation) -> Result<()> {
+        self.check_look(&Look::new(sim))
+    }
+
+    /// [`Guard::check`] of the state `look` looks at, taking its energy report from `look`
+    /// (where the same step's outputs read it too).
+    pub fn check_look(&self, look: &Look<'_>) -> Result<()> {
+        let sim = look.sim();
         let p = &sim.particles;
         let step = sim.steps;
         let unstable = |what: String| Error::Unstable {
@@ -102,11 +110,7 @@ impl Guard {
         // when that fails, the sphere and the quantity.
         let finite = [&p.pos, &p.vel, &p.omega, &p.force, &p.torque]
             .iter()
-            .all(|c| {
-                [&c.x, &c.y, &c.z]
-                    .iter()
-                    .all(|v| v.iter().sum::<f64>().is_finite())
-            });
+            .all(|c| [&c.x, &c.y, &c.z].iter().all(|v| sum_is_finite(v)));
         for i in (0..p.len()).filter(|_| !finite) {
             for (name, v) in [
                 ("position", p.pos.get(i)),
@@ -132,10 +136,12 @@ impl Guard {
             }
         }
         // 2. Spheres outside the container.
+        let (x, y, z, radius) = (&p.pos.x[..], &p.pos.y[..], &p.pos.z[..], &p.radius[..]);
+        let at = |i: usize| Vec3::new(x[i], y[i], z[i]);
         for w in sim.walls.walls.iter().filter(|w| w.active) {
-            for i in 0..p.len() {
-                let d = w.distance(p.pos.get(i));
-                if d < -p.radius[i] {
+            for (i, &r) in radius.iter().enumerate() {
+                let d = w.distance(at(i));
+                if d < -r {
                     return Err(unstable(format!(
                         "sphere {} left the container through wall {}: its centre is {} mm beyond it (radius {:.3} mm)",
                         p.id[i],
@@ -149,10 +155,11 @@ impl Guard {
         // 3. Overlaps.
         let limit = self.limits.max_overlap_fraction;
         let c = &sim.contacts;
-        for k in 0..c.pair_i.len() {
-            let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-            let r = p.radius[i].min(p.radius[j]);
-            let ov = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
+        for (&i, &j) in c.pair_i.iter().zip(c.pair_j.iter()) {
+            let (i, j) = (i as usize, j as usize);
+            let (ri, rj) = (radius[i], radius[j]);
+            let r = ri.min(rj);
+            let ov = ri + rj - (at(j) - at(i)).norm();
             if ov > limit * r {
                 return Err(unstable(format!(
                     "spheres {} and {} overlap by {:.3} of the smaller radius (limit {limit}, checks.max_overlap_fraction)",
@@ -164,7 +171,7 @@ impl Guard {
         }
         for k in 0..c.wall_p.len() {
             let (i, w) = (c.wall_p[k] as usize, &sim.walls.walls[c.wall_w[k] as usize]);
-            let ov = p.radius[i] - w.distance(p.pos.get(i));
+            let ov = radius[i] - w.distance(at(i));
             if w.active && ov > limit * p.radius[i] {
                 return Err(unstable(format!(
                     "sphere {} overlaps wall {} by {:.3} of its radius (limit {limit}, checks.max_overlap_fraction)",
@@ -176,26 +183,30 @@ impl Guard {
         }
         // 4. Energy from nowhere.
         if let Some(r) = self.reference {
-            let e = energy(sim);
+            let e = look.energy();
             let in_play = r.kinetic
                 + r.elastic
                 + (r.potential - e.potential).max(0.0)
                 + (e.wall_work - r.wall_work).abs()
                 + (e.stiffening - r.stiffening).abs();
             let created = e.balance() - r.balance;
-            // A floor for states at rest: the energy of every sphere falling by a thousandth
-            // of its radius, or moving at a millionth of R/t_R.
-            let mass: f64 = p.mass.iter().sum();
-            let r_max = p.max_radius();
-            let t_r = sim.rayleigh_time();
-            let v = if t_r.is_finite() && t_r > 0.0 {
-                1e-6 * r_max / t_r
-            } else {
-                0.0
-            };
-            let floor = mass * (1e-3 * sim.params.gravity.norm() * r_max + v * v);
             let limit = self.limits.max_energy_created_fraction;
-            if created > limit * in_play + floor {
+            // A floor for states at rest: the energy of every sphere falling by a thousandth
+            // of its radius, or moving at a millionth of R/t_R. It is never negative, so it
+            // is only worth finding (a scan of every sphere) where the energy created
+            // exceeds the fraction alone.
+            let floor = || {
+                let mass: f64 = p.mass.iter().sum();
+                let r_max = p.max_radius();
+                let t_r = sim.rayleigh_time();
+                let v = if t_r.is_finite() && t_r > 0.0 {
+                    1e-6 * r_max / t_r
+                } else {
+                    0.0
+                };
+                mass * (1e-3 * sim.params.gravity.norm() * r_max + v * v)
+            };
+            if created > limit * in_play && created > limit * in_play + floor() {
                 let fastest = (0..p.len())
                     .max_by(|&a, &b| p.vel.get(a).norm2().total_cmp(&p.vel.get(b).norm2()))
                     .map(|i| {
@@ -215,6 +226,22 @@ impl Guard {
         }
         Ok(())
     }
+}
+
+/// Whether the sum of `v` is finite: it is unless some term is infinite or NaN, or the sum
+/// overflows (which the detailed look that follows a failure then tells apart), whatever the
+/// order of the additions. So it is summed in eight independent lanes, which the compiler can
+/// keep in vector registers, not in one chain of additions each waiting for the last.
+fn sum_is_finite(v: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for (l, x) in lanes.iter_mut().zip(c) {
+            *l += x;
+        }
+    }
+    (lanes.iter().sum::<f64>() + tail).is_finite()
 }
 
 /// The likely cause of an instability, in words, with dt/t_R.
@@ -248,6 +275,55 @@ mod tests {
     use crate::material::Material;
     use crate::math::Vec3;
 
+    /// Two aluminium spheres 4 mm in radius whose centres are `gap` apart along x, their
+    /// contact listed and forces evaluated (no step taken), in a box of walls.
+    fn two_spheres(gap: f64) -> Simulation {
+        let mut sim = Simulation::new(ContactModel::default(), Vec3::new(0.0, 0.0, -9.81));
+        let m = sim.add_material(Material::paper_aluminium()).unwrap();
+        sim.add_sphere(Vec3::new(0.0, 0.0, 0.01), 0.004, m).unwrap();
+        sim.add_sphere(Vec3::new(gap, 0.0, 0.01), 0.004, m).unwrap();
+        sim.walls
+            .add_box(Vec3::new(-0.02, -0.02, 0.0), Vec3::new(0.03, 0.02, 0.04))
+            .unwrap();
+        sim.set_dt_fraction(0.2).unwrap();
+        sim.refresh_forces().unwrap();
+        sim
+    }
+
+    /// Each of the checks 2 to 4 stops a state just past its limit with its message, and
+    /// passes one just inside it (an energy created below the floor of a state at rest
+    /// passes: the floor is found only where the fraction alone is exceeded).
+    #[test]
+    fn each_check_stops_a_state_past_its_limit_and_passes_one_inside() {
+        let guard = Guard::new(GuardLimits::default());
+        // 3. Overlaps: 0.11 and 0.09 of the radius against the limit 0.1.
+        let err = guard.check(&two_spheres(0.008 - 0.11 * 0.004)).unwrap_err();
+        assert!(err.to_string().contains("overlap by 0.110"), "{err}");
+        assert!(guard.check(&two_spheres(0.008 - 0.09 * 0.004)).is_ok());
+        // 2. A centre more than a radius beyond a wall (x = -0.02).
+        let mut sim = two_spheres(0.009);
+        sim.particles.set_pos(0, Vec3::new(-0.0245, 0.0, 0.01));
+        let err = guard.check(&sim).unwrap_err();
+        assert!(err.to_string().contains("left the container"), "{err}");
+        sim.particles.set_pos(0, Vec3::new(-0.0235, 0.0, 0.01));
+        assert!(guard.check(&sim).is_ok());
+        // 4. Energy from nowhere, from a state at rest: a sphere given 0.1 m/s creates
+        // far more than the floor; one given 1e-7 m/s creates energy (above 0.5 of the
+        // none in play) but below the floor.
+        let mut g = guard.clone();
+        let mut sim = two_spheres(0.009);
+        g.reset_energy(&sim);
+        assert!(g.check(&sim).is_ok());
+        sim.particles.set_vel(1, Vec3::new(0.0, 1e-7, 0.0));
+        assert!(g.check(&sim).is_ok());
+        sim.particles.set_vel(1, Vec3::new(0.0, 0.1, 0.0));
+        let err = g.check(&sim).unwrap_err();
+        assert!(
+            err.to_string().contains("energy grew without a source"),
+            "{err}"
+        );
+    }
+
     /// A non-finite value anywhere is found and named (the quick pass over the columns must
     /// not hide it), and a finite state passes.
     #[test]
@@ -260,16 +336,21 @@ mod tests {
         }
         let guard = Guard::new(GuardLimits::default());
         assert!(guard.check(&sim).is_ok());
-        for (what, bad) in [("velocity", f64::NAN), ("angular velocity", f64::INFINITY)] {
+        // Sphere 13 is summed in the quick pass's lanes, 19 in its tail (20 = 2 x 8 + 4).
+        for (what, bad, i) in [
+            ("velocity", f64::NAN, 13),
+            ("angular velocity", f64::INFINITY, 13),
+            ("velocity", f64::NEG_INFINITY, 19),
+        ] {
             let mut s = sim.clone();
             let v = Vec3::new(0.0, bad, 0.0);
             if what == "velocity" {
-                s.particles.set_vel(13, v);
+                s.particles.set_vel(i, v);
             } else {
-                s.particles.set_omega(13, v);
+                s.particles.set_omega(i, v);
             }
             let e = guard.check(&s).unwrap_err().to_string();
-            let id = s.particles.id[13];
+            let id = s.particles.id[i];
             assert!(
                 e.contains(&format!("sphere {id} has a non-finite {what}")),
                 "{e}"

@@ -36,10 +36,12 @@ impl Hertz {
         }
     }
 
-    /// Elastic energy stored at overlap `delta`, J: (8/15) E* sqrt(R*) delta^(5/2).
+    /// Elastic energy stored at overlap `delta`, J: (8/15) E* sqrt(R*) delta^(5/2), written
+    /// as (8/15) E* sqrt(R* delta) delta^2: the square root that [`Hertz::eval`] takes, where
+    /// a call of `powf` per contact was most of an energy report's time.
     #[inline]
     pub fn energy(e_star: f64, r_eff: f64, delta: f64) -> f64 {
-        (8.0 / 15.0) * e_star * r_eff.sqrt() * delta.powf(2.5)
+        (8.0 / 15.0) * e_star * (r_eff * delta).sqrt() * (delta * delta)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Energies of the system and the energy balance.
 
 use crate::material::{effective_radius, PairProps};
+use crate::math::Vec3;
 use crate::sim::Simulation;
 use serde::Serialize;
 
@@ -63,10 +64,16 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         rolling: sim.ledger.rolling,
         ..Default::default()
     };
+    // The columns as slices, each vector read where it is needed (the same values and
+    // operations as through `Vec3Column::get`, without a call and three bounds checks each).
+    let (x, y, z, radius) = (&p.pos.x[..], &p.pos.y[..], &p.pos.z[..], &p.radius[..]);
+    let at = |i: usize| Vec3::new(x[i], y[i], z[i]);
     for i in 0..p.len() {
-        r.kinetic += 0.5 * p.mass[i] * p.vel.get(i).norm2();
-        r.rotational += 0.5 * p.inertia[i] * p.omega.get(i).norm2();
-        r.potential -= p.mass[i] * g.dot(p.pos.get(i));
+        let v = Vec3::new(p.vel.x[i], p.vel.y[i], p.vel.z[i]);
+        let w = Vec3::new(p.omega.x[i], p.omega.y[i], p.omega.z[i]);
+        r.kinetic += 0.5 * p.mass[i] * v.norm2();
+        r.rotational += 0.5 * p.inertia[i] * w.norm2();
+        r.potential -= p.mass[i] * g.dot(at(i));
     }
     let model = &sim.params.model;
     let c = &sim.contacts;
@@ -77,12 +84,12 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
     let table: Vec<PairProps> = (0..nm * nm)
         .map(|ab| PairProps::between(&mats[ab / nm], &mats[ab % nm]))
         .collect();
-    for k in 0..c.pair_i.len() {
-        let (i, j) = (c.pair_i[k] as usize, c.pair_j[k] as usize);
-        let overlap = p.radius[i] + p.radius[j] - (p.pos.get(j) - p.pos.get(i)).norm();
+    for (k, (&i, &j)) in c.pair_i.iter().zip(c.pair_j.iter()).enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let overlap = radius[i] + radius[j] - (at(j) - at(i)).norm();
         if overlap > 0.0 {
             let props = &table[p.material[i] as usize * nm + p.material[j] as usize];
-            let r_eff = effective_radius(p.radius[i], p.radius[j]);
+            let r_eff = effective_radius(radius[i], radius[j]);
             r.elastic += model.elastic_energy(props, r_eff, overlap, c.pair_hist.get(k).xi);
         }
     }

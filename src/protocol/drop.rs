@@ -6,7 +6,7 @@ use crate::contact::DampingModel;
 use crate::error::{Error, Result};
 use crate::guard::Guard;
 use crate::math::Vec3;
-use crate::observe::{coordination, energy, measure_height, unbalanced_force_ratio};
+use crate::observe::{measure_height, Look};
 use crate::pipeline::EnergyLedger;
 use crate::protocol::setup::{
     auto_threads, guard_of, set_dt, Prism, RunSettings, MIN_EQUILIBRIUM_COORDINATION,
@@ -464,17 +464,18 @@ pub fn start_drop(
     monitor.snapshot("start", &sim);
     // The first row is the state at the release: the prepared sample, at rest in its contacts
     // (so the coordination and energy histories start from the prepared state).
-    monitor.series_row(&series_row(&sim, 0.0, root_l, &state.ledger0));
+    monitor.series_row(&series_row(&Look::new(&sim), 0.0, root_l, &state.ledger0));
     Ok((sim, state))
 }
 
 /// The row of `series.csv` at time `t` (s since the release, simulated) with dissipation
 /// counted from the ledger `ledger0` at the release; `root_l` is sqrt of the mass scaling.
-fn series_row(sim: &Simulation, t: f64, root_l: f64, ledger0: &EnergyLedger) -> SeriesRow {
-    let e = energy(sim);
+fn series_row(look: &Look<'_>, t: f64, root_l: f64, ledger0: &EnergyLedger) -> SeriesRow {
+    let sim = look.sim();
+    let e = look.energy();
     // At the release no force has been evaluated in the drop's set-up yet: count the contacts.
     let c = if sim.forces_current() {
-        coordination(sim)
+        look.coordination()
     } else {
         crate::observe::structure::touching_coordination(sim)
     };
@@ -490,7 +491,7 @@ fn series_row(sim: &Simulation, t: f64, root_l: f64, ledger0: &EnergyLedger) -> 
         friction_j: e.friction - ledger0.friction,
         coordination: c.particles,
         wall_coordination: c.walls,
-        unbalanced_ratio: unbalanced_force_ratio(sim),
+        unbalanced_ratio: look.ratio(),
     }
 }
 
@@ -540,7 +541,7 @@ pub fn continue_drop(
     };
     let ledger0 = st.ledger0.clone();
     let t_start = st.t_start_s;
-    let row = |sim: &Simulation, t: f64| series_row(sim, t, root_l, &ledger0);
+    let row = |look: &Look<'_>, t: f64| series_row(look, t, root_l, &ledger0);
     loop {
         // A resumable point: the state after the last step's observations.
         if monitor.checkpoint_due(sim.steps) {
@@ -572,18 +573,20 @@ pub fn continue_drop(
         let contact_now = st.first_contact.is_none() && sim.walls.walls[floor].force.norm2() > 0.0;
         let series_now = steps.is_multiple_of(series_every);
         let vtk_now = steps.is_multiple_of(vtk_every);
+        // This step's checks and outputs measure the state once between them.
+        let look = Look::new(&sim);
         // Nothing reaches an output before the state passed the checks.
         if contact_now || series_now || vtk_now || steps.is_multiple_of(guard_every) {
-            st.guard.check(&sim)?;
+            st.guard.check_look(&look)?;
         }
         if contact_now {
-            let e = energy(&sim);
+            let e = look.energy();
             st.first_contact = Some((t, e.potential, e.kinetic + e.rotational));
             st.max_kinetic_j = st.max_kinetic_j.max(e.kinetic + e.rotational);
             monitor.snapshot("first_contact", &sim);
         }
         if series_now {
-            let r = row(&sim, t);
+            let r = row(&look, t);
             st.max_kinetic_j = st.max_kinetic_j.max(r.kinetic_j + r.rotational_j);
             monitor.series_row(&r);
         }
@@ -591,7 +594,7 @@ pub fn continue_drop(
             monitor.snapshot("interval", &sim);
         }
         if steps.is_multiple_of(check_every) {
-            st.ratio = unbalanced_force_ratio(&sim);
+            st.ratio = look.ratio();
             monitor.progress(
                 &Progress {
                     phase: "drop",
@@ -604,10 +607,10 @@ pub fn continue_drop(
             // The ratio alone passes too early while spheres still hit the floor (their impact
             // forces inflate the mean contact force): also wait for the kinetic energy to fall
             // below a fraction of its peak, with the spheres packed.
-            let e = energy(&sim);
+            let e = look.energy();
             let ke = e.kinetic + e.rotational;
             st.max_kinetic_j = st.max_kinetic_j.max(ke);
-            let packed = coordination(&sim).particles >= MIN_EQUILIBRIUM_COORDINATION;
+            let packed = look.coordination().particles >= MIN_EQUILIBRIUM_COORDINATION;
             if st.first_contact.is_some()
                 && st.ratio < s.ratio_target
                 && ke < s.kinetic_fraction * st.max_kinetic_j
@@ -625,7 +628,7 @@ pub fn continue_drop(
     let ratio = st.ratio;
     let reached = st.reached;
     if !steps.is_multiple_of(series_every) {
-        let r = row(&sim, sim.time - t_start);
+        let r = row(&Look::new(&sim), sim.time - t_start);
         max_kinetic = max_kinetic.max(r.kinetic_j + r.rotational_j);
         monitor.series_row(&r);
     }
