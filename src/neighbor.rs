@@ -15,7 +15,12 @@
 //! whatever the grid, so the list, and the results, do not depend on how it was found.
 
 use crate::math::Vec3;
+use crate::team::Crew;
 use crate::walls::WallSet;
+
+/// Spheres per run of a one-grid search on a team (see [`CellGrid::build_pairs_on`]): enough
+/// that a run's set-up is small beside its search.
+const SEARCH_RUN: usize = 512;
 
 /// Reusable scratch space of the cell grid (kept between builds so no step allocates once the
 /// buffers have grown).
@@ -102,6 +107,21 @@ impl CellGrid {
         out_i: &mut Vec<u32>,
         out_j: &mut Vec<u32>,
     ) {
+        self.build_pairs_on(None, pos, radius, skin, out_i, out_j);
+    }
+
+    /// [`CellGrid::build_pairs`], the one-grid search on `crew`'s threads where there is one
+    /// (the same list: each thread searches from a run of spheres, and the runs' pairs are
+    /// joined in sphere order).
+    pub(crate) fn build_pairs_on(
+        &mut self,
+        crew: Option<&Crew>,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        out_i: &mut Vec<u32>,
+        out_j: &mut Vec<u32>,
+    ) {
         out_i.clear();
         out_j.clear();
         let n = pos.len();
@@ -115,13 +135,26 @@ impl CellGrid {
             self.build_pairs_multi(pos, radius, skin, r_min, out_i, out_j);
             return;
         }
-        self.build_pairs_one_grid(pos, radius, skin, out_i, out_j);
+        self.one_grid(crew, pos, radius, skin, out_i, out_j);
     }
 
     /// As [`CellGrid::build_pairs`], always on one grid sized by the largest sphere (what
     /// `build_pairs` does where the radii differ by at most [`CLASS_RATIO`]).
     pub fn build_pairs_one_grid(
         &mut self,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        out_i: &mut Vec<u32>,
+        out_j: &mut Vec<u32>,
+    ) {
+        self.one_grid(None, pos, radius, skin, out_i, out_j);
+    }
+
+    /// [`CellGrid::build_pairs_one_grid`], its search on `crew` where there is one.
+    pub(crate) fn one_grid(
+        &mut self,
+        crew: Option<&Crew>,
         pos: &[Vec3],
         radius: &[f64],
         skin: f64,
@@ -179,39 +212,76 @@ impl CellGrid {
                 *at += 1;
             }
         }
-        let mut found: Vec<u32> = std::mem::take(&mut self.scratch);
-        let mut checked = 0u64;
-        for i in 0..n {
-            let pi = pos[i];
-            let ri = radius[i];
-            let [cx, cy, cz] = coord(pi);
-            found.clear();
-            // The cells x - 1 ..= x + 1 of a row are consecutive, so their spheres are one
-            // run of `cell_items`, in the order the cells would give them one by one.
-            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
-            for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
-                for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
-                    let row = dims[0] * (y + dims[1] * z);
-                    let (a, b) = (self.cell_start[row + x0], self.cell_start[row + x1 + 1]);
-                    for &j in &self.cell_items[a as usize..b as usize] {
-                        if j as usize <= i {
-                            continue;
-                        }
-                        checked += 1;
-                        let cut = ri + radius[j as usize] + skin;
-                        if (pos[j as usize] - pi).norm2() < cut * cut {
-                            found.push(j);
+        let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
+        // The pairs (i, j > i) of spheres `range`, appended in (i, j) order; the distance
+        // tests made.
+        let search = |range: std::ops::Range<usize>,
+                      found: &mut Vec<u32>,
+                      out_i: &mut Vec<u32>,
+                      out_j: &mut Vec<u32>| {
+            let mut checked = 0u64;
+            for i in range {
+                let pi = pos[i];
+                let ri = radius[i];
+                let [cx, cy, cz] = coord(pi);
+                found.clear();
+                // The cells x - 1 ..= x + 1 of a row are consecutive, so their spheres are one
+                // run of `cell_items`, in the order the cells would give them one by one.
+                let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
+                for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                    for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                        let row = dims[0] * (y + dims[1] * z);
+                        let (a, b) = (cell_start[row + x0], cell_start[row + x1 + 1]);
+                        for &j in &cell_items[a as usize..b as usize] {
+                            if j as usize <= i {
+                                continue;
+                            }
+                            checked += 1;
+                            let cut = ri + radius[j as usize] + skin;
+                            if (pos[j as usize] - pi).norm2() < cut * cut {
+                                found.push(j);
+                            }
                         }
                     }
                 }
+                found.sort_unstable();
+                for &j in found.iter() {
+                    out_i.push(i as u32);
+                    out_j.push(j);
+                }
             }
-            found.sort_unstable();
-            for &j in &found {
-                out_i.push(i as u32);
-                out_j.push(j);
+            checked
+        };
+        let runs = match crew {
+            Some(c) if !c.is_serial() => (n / SEARCH_RUN).clamp(1, 16 * c.threads()),
+            _ => 1,
+        };
+        let checked = if runs == 1 {
+            let mut found = std::mem::take(&mut self.scratch);
+            let checked = search(0..n, &mut found, out_i, out_j);
+            self.scratch = found;
+            checked
+        } else {
+            // Each run's pairs in buffers of its own, joined in run order below: the list is
+            // the one the single search gives.
+            type Run = (Vec<u32>, Vec<u32>, u64);
+            let found: Vec<std::sync::Mutex<Run>> = (0..runs).map(|_| Default::default()).collect();
+            let per = n.div_ceil(runs);
+            crew.expect("a crew when runs > 1").for_each(runs, &|r| {
+                let mut out = found[r].lock().unwrap_or_else(|e| e.into_inner());
+                let (a, b, checked) = &mut *out;
+                let mut scratch = Vec::new();
+                *checked = search(r * per..((r + 1) * per).min(n), &mut scratch, a, b);
+            });
+            let mut checked = 0;
+            for run in found {
+                let (a, b, c) = run.into_inner().unwrap_or_else(|e| e.into_inner());
+                out_i.extend_from_slice(&a);
+                out_j.extend_from_slice(&b);
+                checked += c;
             }
-        }
-        self.scratch = found;
+            checked
+        };
         self.note(checked, out_i.len());
     }
 
@@ -477,5 +547,32 @@ mod tests {
         let (mut a, mut b) = (Vec::new(), Vec::new());
         g.build_pairs(&pos, &r, 0.1, &mut a, &mut b);
         assert_eq!((a, b), (vec![0], vec![1]));
+    }
+
+    /// On a team the one-grid search runs from runs of spheres on each thread: the list, and
+    /// the count of distance tests, are those of the search on one thread (5000 spheres in
+    /// a box, about ten runs).
+    #[test]
+    fn the_search_on_a_team_lists_what_one_thread_lists() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let pos: Vec<Vec3> = (0..5000)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * 0.1)
+            .collect();
+        let r: Vec<f64> = (0..5000)
+            .map(|_| 0.002 + 0.001 * rng.random::<f64>())
+            .collect();
+        let mut one = CellGrid::default();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        one.build_pairs(&pos, &r, 0.0005, &mut a, &mut b);
+        assert!(a.len() > 5000, "{} pairs", a.len());
+        for threads in [2, 3] {
+            let mut team = crate::team::Team::new(threads);
+            let mut g = CellGrid::default();
+            let (mut a2, mut b2) = (vec![9], vec![9]);
+            team.scope(|crew| g.build_pairs_on(Some(crew), &pos, &r, 0.0005, &mut a2, &mut b2));
+            assert_eq!((&a2, &b2), (&a, &b), "{threads} threads");
+            assert_eq!(g.candidates, one.candidates);
+        }
     }
 }

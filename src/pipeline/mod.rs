@@ -961,7 +961,7 @@ impl Pipeline {
             || !pairs_valid
             || wall_moved
         {
-            self.rebuild(params, particles, walls, contacts);
+            self.rebuild(Some(crew), params, particles, walls, contacts);
         } else if !wall_ref_ok || stats.max_wall_d2.sqrt() + growth > half_skin {
             self.rebuild_walls(particles, walls, contacts);
         }
@@ -1026,7 +1026,13 @@ impl Pipeline {
     /// Fails as [`Pipeline::step`] does, leaving the state as it was.
     pub fn step_evaluate_only(&mut self, crew: &Crew, sets: Sets<'_>) -> crate::error::Result<()> {
         if sets.contacts.needs_rebuild {
-            self.rebuild(sets.params, sets.particles, sets.walls, sets.contacts);
+            self.rebuild(
+                Some(crew),
+                sets.params,
+                sets.particles,
+                sets.walls,
+                sets.contacts,
+            );
         }
         self.evaluate(crew, sets, 0.0, false, &|_| false)
     }
@@ -1082,7 +1088,7 @@ impl Pipeline {
         } = sets;
         let n = particles.len();
         if contacts.pos_at_build.len() != n || contacts.wall_at_build.len() != walls.len() {
-            self.rebuild(params, particles, walls, contacts);
+            self.rebuild(Some(crew), params, particles, walls, contacts);
         }
         // Before anything is built on the list or any force written.
         self.check_list_length(contacts)?;

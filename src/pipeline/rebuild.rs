@@ -5,12 +5,14 @@ use super::{Pipeline, StepParams, CONTACT_CHUNK, PARTICLE_CHUNK, REC_F64, RING_S
 use crate::contact::ContactSet;
 use crate::neighbor::build_wall_pairs;
 use crate::particles::ParticleSet;
+use crate::team::Crew;
 use crate::walls::WallSet;
 
 impl Pipeline {
     /// Rebuilds the Verlet list (pairs and wall pairs), carrying history over.
     pub fn rebuild(
         &mut self,
+        crew: Option<&Crew>,
         params: &StepParams,
         particles: &mut ParticleSet,
         walls: &WallSet,
@@ -28,12 +30,13 @@ impl Pipeline {
         self.tmp_pos.clear();
         self.tmp_pos.extend(particles.pos.iter());
         let build = if self.one_grid {
-            crate::neighbor::CellGrid::build_pairs_one_grid
+            crate::neighbor::CellGrid::one_grid
         } else {
-            crate::neighbor::CellGrid::build_pairs
+            crate::neighbor::CellGrid::build_pairs_on
         };
         build(
             &mut self.grid,
+            crew,
             &self.tmp_pos,
             &particles.radius,
             params.skin,
