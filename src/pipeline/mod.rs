@@ -1003,8 +1003,23 @@ impl Pipeline {
         for w in walls.walls.iter_mut() {
             w.force = Vec3::ZERO;
         }
+        // Each wall's sum in list order, kept in registers through a run of pairs with the
+        // same wall (in a drop nearly all are the floor's) rather than stored and loaded back
+        // for every pair: the same additions in the same order.
+        let mut run: Option<(u32, Vec3)> = None;
         for (k, &w) in wall_w.iter().enumerate() {
-            walls.walls[w as usize].force -= self.wall_forces.force(k);
+            let f = self.wall_forces.force(k);
+            run = Some(match run {
+                Some((last, sum)) if last == w => (w, sum - f),
+                Some((last, sum)) => {
+                    walls.walls[last as usize].force = sum;
+                    (w, walls.walls[w as usize].force - f)
+                }
+                None => (w, walls.walls[w as usize].force - f),
+            });
+        }
+        if let Some((last, sum)) = run {
+            walls.walls[last as usize].force = sum;
         }
         let drift_next = go_on && !model.needs_end_velocities() && !self.track_dt;
         drift_next.then(|| self.drift_refs(n, pos_at_build))
