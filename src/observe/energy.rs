@@ -90,7 +90,9 @@ pub fn energy(sim: &Simulation) -> EnergyReport {
         if overlap > 0.0 {
             let props = &table[p.material[i] as usize * nm + p.material[j] as usize];
             let r_eff = effective_radius(radius[i], radius[j]);
-            r.elastic += model.elastic_energy(props, r_eff, overlap, c.pair_hist.get(k).xi);
+            let h = &c.pair_hist;
+            let xi = Vec3::new(h.x[k], h.y[k], h.z[k]);
+            r.elastic += model.elastic_energy(props, r_eff, overlap, xi);
         }
     }
     for k in 0..c.wall_p.len() {
