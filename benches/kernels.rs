@@ -1,4 +1,5 @@
-//! Hot-kernel timings: the contact law, the neighbour build and one whole step.
+//! Hot-kernel timings: the contact law, the neighbour build, the contact list's renumbering
+//! and one whole step.
 //! Run with `cargo bench --bench kernels`; prints nanoseconds per operation.
 
 use grainfall::contact::{ContactInput, ContactModel, History};
@@ -75,6 +76,24 @@ fn main() {
         },
     );
     sim.run(10).unwrap();
+    // A rebuild's renumbering of the contact list (sorted again by the new slots, histories
+    // following their pairs): a permutation that swaps neighbours' slots, then its inverse.
+    let ns = sim.particles.len();
+    let perm: Vec<u32> = (0..ns as u32)
+        .map(|s| s ^ 1)
+        .map(|s| s.min(ns as u32 - 1))
+        .collect();
+    let mut contacts = sim.contacts.clone();
+    let np = contacts.num_pairs().max(1) as u64;
+    time(
+        "contact list renumbered, 6000 spheres (per pair)",
+        2 * np,
+        20,
+        || {
+            contacts.renumber(&perm);
+            contacts.renumber(&perm);
+        },
+    );
     time(
         "whole step, 6000-sphere lattice (per sphere)",
         6000 * 100,

@@ -159,6 +159,49 @@ impl HistoryColumns {
             && self.roll.iter().all(|c| c.len() == r)
     }
 
+    /// The histories of contacts `order` (positions in these columns), in that order, with
+    /// xi negated where `flip` (by output position; all kept where `flip` is empty) says so;
+    /// rolling displacements kept if these columns keep them.
+    pub fn gathered(
+        &self,
+        order: impl ExactSizeIterator<Item = usize> + Clone,
+        flip: &[bool],
+    ) -> HistoryColumns {
+        let n = order.len();
+        assert!(flip.is_empty() || flip.len() == n);
+        let col = |c: &[f64], signed: bool| -> Vec<f64> {
+            let mut out = Vec::with_capacity(n);
+            if signed && !flip.is_empty() {
+                out.extend(
+                    order
+                        .clone()
+                        .zip(flip)
+                        .map(|(k, &f)| if f { -c[k] } else { c[k] }),
+                );
+            } else {
+                out.extend(order.clone().map(|k| c[k]));
+            }
+            out
+        };
+        let roll = if self.roll_on {
+            [
+                col(&self.roll[0], false),
+                col(&self.roll[1], false),
+                col(&self.roll[2], false),
+            ]
+        } else {
+            Default::default()
+        };
+        HistoryColumns {
+            x: col(&self.x, true),
+            y: col(&self.y, true),
+            z: col(&self.z, true),
+            k: col(&self.k, false),
+            roll_on: self.roll_on,
+            roll,
+        }
+    }
+
     /// `v` as columns, keeping rolling displacements if `roll`.
     pub fn from_histories(v: Vec<History>, roll: bool) -> HistoryColumns {
         let mut c = HistoryColumns::default();
@@ -259,6 +302,13 @@ pub struct ContactSet {
 /// Pairs of the list per chunk within which the list may leave (i, j) order (see
 /// [`ContactSet::pair_ranks`]): the pair kernel's chunk of work.
 pub const LIST_CHUNK: usize = 512;
+
+/// One chunk's worth of a column, for [`ContactSet::reorder_chunks`].
+#[derive(Default)]
+struct ChunkScratch {
+    u: Vec<u32>,
+    f: Vec<f64>,
+}
 
 /// Why a pair list is not in the engine's order: the first position found out of it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -374,7 +424,7 @@ impl ContactSet {
             .min(self.pair_j.len())
             .min(self.pair_hist.len());
         let mut order: Vec<usize> = Vec::with_capacity(LIST_CHUNK);
-        let mut kept: Vec<(u32, u32, History)> = Vec::with_capacity(LIST_CHUNK);
+        let mut kept = ChunkScratch::default();
         for lo in (0..np).step_by(LIST_CHUNK) {
             let hi = (lo + LIST_CHUNK).min(np);
             order.clear();
@@ -385,18 +435,32 @@ impl ContactSet {
     }
 
     /// Puts the pairs (with their histories) at positions `order`, a permutation of `lo..lo +
-    /// order.len()`, at `lo`, `lo + 1`, … in that order, through the scratch `kept`.
-    fn reorder_chunk(&mut self, lo: usize, order: &[usize], kept: &mut Vec<(u32, u32, History)>) {
-        kept.clear();
-        kept.extend(
-            order
-                .iter()
-                .map(|&k| (self.pair_i[k], self.pair_j[k], self.pair_hist.get(k))),
-        );
-        for (m, &(i, j, h)) in kept.iter().enumerate() {
-            self.pair_i[lo + m] = i;
-            self.pair_j[lo + m] = j;
-            self.pair_hist.set(lo + m, h);
+    /// order.len()`, at `lo`, `lo + 1`, … in that order, column by column through the scratch
+    /// `kept`.
+    fn reorder_chunk(&mut self, lo: usize, order: &[usize], kept: &mut ChunkScratch) {
+        let hi = lo + order.len();
+        for c in [&mut self.pair_i[..], &mut self.pair_j[..]] {
+            kept.u.clear();
+            kept.u.extend(order.iter().map(|&k| c[k]));
+            c[lo..hi].copy_from_slice(&kept.u);
+        }
+        let h = &mut self.pair_hist;
+        let roll = h.roll_on;
+        let [r0, r1, r2] = &mut h.roll;
+        for (c, on) in [
+            (&mut h.x, true),
+            (&mut h.y, true),
+            (&mut h.z, true),
+            (&mut h.k, true),
+            (r0, roll),
+            (r1, roll),
+            (r2, roll),
+        ] {
+            if on {
+                kept.f.clear();
+                kept.f.extend(order.iter().map(|&k| c[k]));
+                c[lo..hi].copy_from_slice(&kept.f);
+            }
         }
     }
 
@@ -499,36 +563,51 @@ impl ContactSet {
     /// Renames sphere slots after a reordering: slot `s` becomes `new_slot[s]`. The lists are
     /// re-sorted so they stay ordered by their new slots.
     pub fn renumber(&mut self, new_slot: &[u32]) {
-        let mut pp: Vec<(u32, u32, History)> = (0..self.pair_i.len())
+        // Sorted as (key, position) pairs, 16 bytes each, and each column then gathered once:
+        // the pairs' keys are distinct, so this is the order a sort of whole (i, j, history)
+        // rows by (i, j) gives, without moving their 56-byte histories through the sort.
+        let np = self.pair_i.len();
+        let slots = |k: usize| {
+            (
+                new_slot[self.pair_i[k] as usize],
+                new_slot[self.pair_j[k] as usize],
+            )
+        };
+        let mut keys: Vec<(u64, u32)> = (0..np)
             .map(|k| {
-                let a = new_slot[self.pair_i[k] as usize];
-                let b = new_slot[self.pair_j[k] as usize];
-                let mut h = self.pair_hist.get(k);
-                if a > b {
-                    h.xi = -h.xi;
-                }
-                (a.min(b), a.max(b), h)
+                let (a, b) = slots(k);
+                (((a.min(b) as u64) << 32) | a.max(b) as u64, k as u32)
             })
             .collect();
-        pp.sort_unstable_by_key(|&(a, b, _)| (a, b));
-        self.pair_i = pp.iter().map(|p| p.0).collect();
-        self.pair_j = pp.iter().map(|p| p.1).collect();
-        let roll = self.pair_hist.has_roll();
-        self.pair_hist = HistoryColumns::from_histories(pp.iter().map(|p| p.2).collect(), roll);
-        let mut wp: Vec<(u32, u32, History)> = (0..self.wall_p.len())
-            .map(|k| {
-                (
-                    new_slot[self.wall_p[k] as usize],
-                    self.wall_w[k],
-                    self.wall_hist.get(k),
-                )
+        keys.sort_unstable();
+        // xi is the first body's displacement relative to the second: it changes sign where
+        // the two swap roles (the rolling displacement, of the bodies' relative spin about
+        // the normal's line, does not).
+        let flip: Vec<bool> = keys
+            .iter()
+            .map(|&(_, k)| {
+                let (a, b) = slots(k as usize);
+                a > b
             })
             .collect();
-        wp.sort_unstable_by_key(|&(a, b, _)| (a, b));
-        self.wall_p = wp.iter().map(|p| p.0).collect();
-        self.wall_w = wp.iter().map(|p| p.1).collect();
-        let roll = self.wall_hist.has_roll();
-        self.wall_hist = HistoryColumns::from_histories(wp.iter().map(|p| p.2).collect(), roll);
+        self.pair_i = keys.iter().map(|&(key, _)| (key >> 32) as u32).collect();
+        self.pair_j = keys.iter().map(|&(key, _)| key as u32).collect();
+        self.pair_hist = self
+            .pair_hist
+            .gathered(keys.iter().map(|&(_, k)| k as usize), &flip);
+        let nw = self.wall_p.len();
+        let mut keys: Vec<(u64, u32)> = (0..nw)
+            .map(|k| {
+                let p = new_slot[self.wall_p[k] as usize];
+                (((p as u64) << 32) | self.wall_w[k] as u64, k as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        self.wall_p = keys.iter().map(|&(key, _)| (key >> 32) as u32).collect();
+        self.wall_w = keys.iter().map(|&(key, _)| key as u32).collect();
+        self.wall_hist = self
+            .wall_hist
+            .gathered(keys.iter().map(|&(_, k)| k as usize), &[]);
         let old = std::mem::take(&mut self.pos_at_build);
         if !old.is_empty() {
             self.pos_at_build.resize(old.len(), Vec3::ZERO);
@@ -595,6 +674,101 @@ mod tests {
         c.replace_pairs(&mut ni, &mut nj, &mut nx);
         let xi: Vec<Vec3> = c.pair_hist.iter().map(|h| h.xi).collect();
         assert_eq!(xi, vec![Vec3::Y, Vec3::Z, Vec3::ZERO]);
+    }
+
+    /// `renumber` gives what sorting whole (i, j, history) rows by the renamed (i, j) gives
+    /// (the way it was done before): pairs, walls, xi negated where the bodies swap, the
+    /// rolling displacements and stiffnesses as they were, every bit.
+    #[test]
+    fn renumber_matches_sorting_whole_rows() {
+        let n = 300u32;
+        // A permutation of the slots, and a list with pairs and wall pairs in any order.
+        let new_slot: Vec<u32> = (0..n).map(|s| (s * 113 + 7) % n).collect();
+        let mut pairs = Vec::new();
+        for i in 0..n {
+            for d in [1, 2, 17, 40] {
+                if i + d < n && (i * 7 + d) % 5 != 0 {
+                    pairs.push((i, i + d));
+                }
+            }
+        }
+        // Not in order (renumber also sorts a list left unsorted).
+        pairs.reverse();
+        let hist = |k: usize| History {
+            xi: Vec3::new(
+                k as f64 + 0.5,
+                -(k as f64),
+                if k.is_multiple_of(3) { 0.0 } else { 1.0 },
+            ),
+            k_t: 1e3 + k as f64,
+            roll: Vec3::new(0.25 * k as f64, 1.0, -2.0),
+        };
+        for roll in [false, true] {
+            let mut ph = HistoryColumns::default();
+            ph.keep_roll(roll);
+            (0..pairs.len()).for_each(|k| ph.push(hist(k)));
+            let walls: Vec<(u32, u32)> = (0..n).rev().step_by(3).map(|p| (p, p % 4)).collect();
+            let mut wh = HistoryColumns::default();
+            wh.keep_roll(roll);
+            (0..walls.len()).for_each(|k| wh.push(hist(1000 + k)));
+            let mut c = ContactSet {
+                pair_i: pairs.iter().map(|p| p.0).collect(),
+                pair_j: pairs.iter().map(|p| p.1).collect(),
+                pair_hist: ph.clone(),
+                wall_p: walls.iter().map(|w| w.0).collect(),
+                wall_w: walls.iter().map(|w| w.1).collect(),
+                wall_hist: wh.clone(),
+                ..Default::default()
+            };
+            c.renumber(&new_slot);
+            let mut rows: Vec<(u32, u32, History)> = pairs
+                .iter()
+                .enumerate()
+                .map(|(k, &(i, j))| {
+                    let (a, b) = (new_slot[i as usize], new_slot[j as usize]);
+                    let mut h = ph.get(k);
+                    if a > b {
+                        h.xi = -h.xi;
+                    }
+                    (a.min(b), a.max(b), h)
+                })
+                .collect();
+            rows.sort_by_key(|&(a, b, _)| (a, b));
+            assert!(rows.iter().any(|r| r.2.xi.x < 0.0), "some pairs swap");
+            assert_eq!(
+                c.pair_i.to_vec(),
+                rows.iter().map(|r| r.0).collect::<Vec<_>>()
+            );
+            assert_eq!(
+                c.pair_j.to_vec(),
+                rows.iter().map(|r| r.1).collect::<Vec<_>>()
+            );
+            let want = HistoryColumns::from_histories(rows.iter().map(|r| r.2).collect(), roll);
+            let bits = |h: &HistoryColumns| -> Vec<u64> {
+                h.iter()
+                    .flat_map(|h| [h.xi.x, h.xi.y, h.xi.z, h.k_t, h.roll.x, h.roll.y, h.roll.z])
+                    .map(f64::to_bits)
+                    .collect()
+            };
+            assert_eq!(c.pair_hist.has_roll(), roll);
+            assert_eq!(bits(&c.pair_hist), bits(&want));
+            let mut wrows: Vec<(u32, u32, History)> = walls
+                .iter()
+                .enumerate()
+                .map(|(k, &(p, w))| (new_slot[p as usize], w, wh.get(k)))
+                .collect();
+            wrows.sort_by_key(|&(a, b, _)| (a, b));
+            assert_eq!(
+                c.wall_p.to_vec(),
+                wrows.iter().map(|r| r.0).collect::<Vec<_>>()
+            );
+            assert_eq!(
+                c.wall_w.to_vec(),
+                wrows.iter().map(|r| r.1).collect::<Vec<_>>()
+            );
+            let want = HistoryColumns::from_histories(wrows.iter().map(|r| r.2).collect(), roll);
+            assert_eq!(bits(&c.wall_hist), bits(&want));
+        }
     }
 
     /// A sorted list of `np` pairs (i, i + 1 + m), each with its position as the history's x.
