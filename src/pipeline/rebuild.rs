@@ -19,12 +19,13 @@ impl Pipeline {
         contacts: &mut ContactSet,
     ) {
         contacts.skin = params.skin;
-        // The history carries over by a merge of two lists sorted by (i, j): the chunks'
-        // runs merged in place (the whole list sorted only if it was out of the engine's order).
-        contacts.sort_chunks();
-        contacts.sort_if_needed();
-        if params.reorder {
-            self.reorder(particles, contacts);
+        // The history carries over by a merge of two lists sorted by (i, j): a renumbering
+        // sorts the whole list (its pairs are distinct, so the result does not depend on the
+        // order it had); else the chunks' runs are merged in place (the whole list sorted only
+        // if it was out of the engine's order).
+        if !(params.reorder && self.reorder(particles, contacts)) {
+            contacts.sort_chunks();
+            contacts.sort_if_needed();
         }
         // The grid works on a list of vectors: copied once per build into scratch space.
         self.tmp_pos.clear();
@@ -118,11 +119,16 @@ impl Pipeline {
     }
 
     /// Renumbers the spheres in Morton order of their cells (ties by slot, so the order is a
-    /// function of the state alone), carrying the contact list along.
-    pub(super) fn reorder(&mut self, particles: &mut ParticleSet, contacts: &mut ContactSet) {
+    /// function of the state alone), carrying the contact list along; whether it did (the
+    /// lists are then sorted: see [`ContactSet::renumber`]).
+    pub(super) fn reorder(
+        &mut self,
+        particles: &mut ParticleSet,
+        contacts: &mut ContactSet,
+    ) -> bool {
         let n = particles.len();
         if n < 2 {
-            return;
+            return false;
         }
         let mut lo = particles.pos(0);
         for p in particles.pos.iter() {
@@ -149,7 +155,7 @@ impl Pipeline {
             .collect();
         keys.sort_unstable();
         if keys.iter().enumerate().all(|(k, &(_, i))| k == i as usize) {
-            return;
+            return false;
         }
         let order: Vec<usize> = keys.iter().map(|&(_, i)| i as usize).collect();
         let mut new_slot = vec![0u32; n];
@@ -159,6 +165,7 @@ impl Pipeline {
         particles.permute(&order);
         contacts.renumber(&new_slot);
         self.adj_valid = false;
+        true
     }
 
     /// Builds the per-sphere contact index from the contact set (serial, in a fixed order).
