@@ -186,30 +186,39 @@ impl ParticleSet {
     }
 
     /// Applies the permutation `order` (new slot k holds old slot `order[k]`) to every column.
+    ///
+    /// # Panics
+    /// If `order` is not as long as the set.
     pub fn permute(&mut self, order: &[usize]) {
+        assert_eq!(order.len(), self.len(), "a permutation of every slot");
         fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
             let old = std::mem::take(v);
             v.extend(order.iter().map(|&k| old[k]));
         }
-        fn col(v: &mut Column, order: &[usize]) {
-            let old = std::mem::take(v);
-            *v = order.iter().map(|&k| old[k]).collect();
+        // In place through one scratch list: the length, and so the zero padding, stays (a
+        // column built again value by value costs several times the copies).
+        let mut tmp: Vec<f64> = Vec::with_capacity(order.len());
+        let mut col = |v: &mut [f64]| {
+            tmp.clear();
+            tmp.extend(order.iter().map(|&k| v[k]));
+            v.copy_from_slice(&tmp);
+        };
+        for c in [
+            &mut self.pos,
+            &mut self.vel,
+            &mut self.omega,
+            &mut self.force,
+            &mut self.torque,
+        ] {
+            col(&mut c.x);
+            col(&mut c.y);
+            col(&mut c.z);
         }
-        fn col3(v: &mut Vec3Column, order: &[usize]) {
-            col(&mut v.x, order);
-            col(&mut v.y, order);
-            col(&mut v.z, order);
-        }
+        col(&mut self.radius);
+        col(&mut self.mass);
+        col(&mut self.inertia);
         apply(&mut self.id, order);
-        col3(&mut self.pos, order);
-        col3(&mut self.vel, order);
-        col3(&mut self.omega, order);
-        col(&mut self.radius, order);
-        col(&mut self.mass, order);
-        col(&mut self.inertia, order);
         apply(&mut self.material, order);
-        col3(&mut self.force, order);
-        col3(&mut self.torque, order);
         if !self.file_ids.is_empty() {
             apply(&mut self.file_ids, order);
         }
