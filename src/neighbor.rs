@@ -521,12 +521,33 @@ pub fn build_wall_pairs(
 ) {
     out_p.clear();
     out_w.clear();
-    for i in 0..pos.len() {
-        for (w, wall) in walls.walls.iter().enumerate() {
-            if wall.active && wall.distance(pos[i]) - radius[i] < skin {
-                out_p.push(i as u32);
-                out_w.push(w as u32);
+    let near = |wall: &crate::walls::Wall, i: usize| wall.distance(pos[i]) - radius[i] < skin;
+    if walls.walls.len() > 64 {
+        for i in 0..pos.len() {
+            for (w, wall) in walls.walls.iter().enumerate() {
+                if wall.active && near(wall, i) {
+                    out_p.push(i as u32);
+                    out_w.push(w as u32);
+                }
             }
+        }
+        return;
+    }
+    // One wall at a time over every sphere (a loop without branches, where the sphere-major
+    // order had a branch per test), into a mask of walls per sphere, then the pairs in
+    // (sphere, wall) order: the same tests, so the same list.
+    let mut mask = vec![0u64; pos.len()];
+    for (w, wall) in walls.walls.iter().enumerate().filter(|(_, w)| w.active) {
+        for (i, m) in mask.iter_mut().enumerate() {
+            *m |= (near(wall, i) as u64) << w;
+        }
+    }
+    for (i, &m) in mask.iter().enumerate() {
+        let mut m = m;
+        while m != 0 {
+            out_p.push(i as u32);
+            out_w.push(m.trailing_zeros());
+            m &= m - 1;
         }
     }
 }
@@ -547,6 +568,45 @@ mod tests {
         let (mut a, mut b) = (Vec::new(), Vec::new());
         g.build_pairs(&pos, &r, 0.1, &mut a, &mut b);
         assert_eq!((a, b), (vec![0], vec![1]));
+    }
+
+    /// The sphere–wall list is every active (sphere, wall) within the skin, in that order,
+    /// with few walls and with more than a mask holds.
+    #[test]
+    fn wall_pairs_are_every_near_active_wall_in_sphere_order() {
+        use crate::walls::Wall;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let pos: Vec<Vec3> = (0..700)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * 0.1)
+            .collect();
+        let r: Vec<f64> = (0..700)
+            .map(|_| 0.002 + 0.003 * rng.random::<f64>())
+            .collect();
+        for nw in [6, 70] {
+            let mut walls = WallSet::new();
+            for k in 0..nw {
+                let n = Vec3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, 0.3);
+                let n = n / n.norm();
+                let at = Vec3::new(0.05, 0.05, 0.05) - n * 0.045;
+                let mut w = Wall::new(&format!("w{k}"), at, n).unwrap();
+                w.active = k % 5 != 2;
+                walls.add(w);
+            }
+            let (mut p, mut w) = (Vec::new(), Vec::new());
+            build_wall_pairs(&pos, &r, &walls, 0.004, &mut p, &mut w);
+            let want: Vec<(u32, u32)> = (0..pos.len())
+                .flat_map(|i| (0..nw).map(move |k| (i, k)))
+                .filter(|&(i, k)| {
+                    let wall = &walls.walls[k];
+                    wall.active && wall.distance(pos[i]) - r[i] < 0.004
+                })
+                .map(|(i, k)| (i as u32, k as u32))
+                .collect();
+            assert!(want.len() > 100 && want.len() < pos.len() * nw / 2);
+            let got: Vec<(u32, u32)> = p.into_iter().zip(w).collect();
+            assert_eq!(got, want, "{nw} walls");
+        }
     }
 
     /// On a team the one-grid search runs from runs of spheres on each thread: the list, and
