@@ -376,11 +376,26 @@ impl ContactSet {
     /// Whether the pair list is in the engine's order (see [`ContactSet::pair_ranks`]) and
     /// the particle–wall list sorted by (particle, wall).
     pub fn is_in_order(&self) -> bool {
+        self.pair_ranks().is_ok() && self.wall_pairs_in_order()
+    }
+
+    /// Whether the particle–wall list is sorted by (particle, wall).
+    fn wall_pairs_in_order(&self) -> bool {
         let m = self.wall_p.len().min(self.wall_w.len());
-        self.pair_ranks().is_ok()
-            && (1..m).all(|k| {
-                (self.wall_p[k - 1], self.wall_w[k - 1]) <= (self.wall_p[k], self.wall_w[k])
-            })
+        (1..m).all(|k| (self.wall_p[k - 1], self.wall_w[k - 1]) <= (self.wall_p[k], self.wall_w[k]))
+    }
+
+    /// [`ContactSet::pair_ranks`] of the lists put in the engine's order first if they were
+    /// not ([`ContactSet::order_if_needed`]): found once where they were.
+    pub fn ordered_pair_ranks(&mut self) -> Option<Vec<u32>> {
+        match self.pair_ranks() {
+            Ok(r) if self.wall_pairs_in_order() => r,
+            _ => {
+                self.sort();
+                self.pair_ranks()
+                    .expect("the contact list was just put in order")
+            }
+        }
     }
 
     /// Within each chunk of [`LIST_CHUNK`] positions of a sorted pair list, the pairs where

@@ -174,15 +174,12 @@ impl Pipeline {
         // i are one contiguous range, and come after all its pairs as j. The kernel runs the
         // list in the contact set's order, which may differ within chunks (see
         // `ContactSet::pair_ranks`), and puts each pair's records at its rank in (i, j) order.
-        contacts.order_if_needed();
+        let ranks = contacts.ordered_pair_ranks();
         let np = contacts.pair_i.len();
         assert!(
             2 * np * REC_F64 < u32::MAX as usize,
             "contact list too long for u32 entries"
         );
-        let ranks = contacts
-            .pair_ranks()
-            .expect("the contact list was just put in order");
         // The list in (i, j) order: the pair of rank r.
         let (mut si, mut sj) = (
             std::mem::take(&mut self.sorted_i),
