@@ -578,51 +578,28 @@ impl ContactSet {
     /// Renames sphere slots after a reordering: slot `s` becomes `new_slot[s]`. The lists are
     /// re-sorted so they stay ordered by their new slots.
     pub fn renumber(&mut self, new_slot: &[u32]) {
-        // Sorted as (key, position) pairs, 16 bytes each, and each column then gathered once:
-        // the pairs' keys are distinct, so this is the order a sort of whole (i, j, history)
-        // rows by (i, j) gives, without moving their 56-byte histories through the sort.
-        let np = self.pair_i.len();
         let slots = |k: usize| {
             (
                 new_slot[self.pair_i[k] as usize],
                 new_slot[self.pair_j[k] as usize],
             )
         };
-        let mut keys: Vec<(u64, u32)> = (0..np)
-            .map(|k| {
-                let (a, b) = slots(k);
-                (((a.min(b) as u64) << 32) | a.max(b) as u64, k as u32)
-            })
-            .collect();
-        keys.sort_unstable();
+        let rows = (0..self.pair_i.len()).map(|k| {
+            let (a, b) = slots(k);
+            (a.min(b), a.max(b))
+        });
         // xi is the first body's displacement relative to the second: it changes sign where
         // the two swap roles (the rolling displacement, of the bodies' relative spin about
         // the normal's line, does not).
-        let flip: Vec<bool> = keys
-            .iter()
-            .map(|&(_, k)| {
-                let (a, b) = slots(k as usize);
-                a > b
-            })
-            .collect();
-        self.pair_i = keys.iter().map(|&(key, _)| (key >> 32) as u32).collect();
-        self.pair_j = keys.iter().map(|&(key, _)| key as u32).collect();
-        self.pair_hist = self
-            .pair_hist
-            .gathered(keys.iter().map(|&(_, k)| k as usize), &flip);
-        let nw = self.wall_p.len();
-        let mut keys: Vec<(u64, u32)> = (0..nw)
-            .map(|k| {
-                let p = new_slot[self.wall_p[k] as usize];
-                (((p as u64) << 32) | self.wall_w[k] as u64, k as u32)
-            })
-            .collect();
-        keys.sort_unstable();
-        self.wall_p = keys.iter().map(|&(key, _)| (key >> 32) as u32).collect();
-        self.wall_w = keys.iter().map(|&(key, _)| key as u32).collect();
-        self.wall_hist = self
-            .wall_hist
-            .gathered(keys.iter().map(|&(_, k)| k as usize), &[]);
+        let swapped = |k: usize| {
+            let (a, b) = slots(k);
+            a > b
+        };
+        (self.pair_i, self.pair_j, self.pair_hist) =
+            sort_rows(rows, &self.pair_hist, Some(&swapped));
+        let rows =
+            (0..self.wall_p.len()).map(|k| (new_slot[self.wall_p[k] as usize], self.wall_w[k]));
+        (self.wall_p, self.wall_w, self.wall_hist) = sort_rows(rows, &self.wall_hist, None);
         let old = std::mem::take(&mut self.pos_at_build);
         if !old.is_empty() {
             self.pos_at_build.resize(old.len(), Vec3::ZERO);
@@ -638,6 +615,29 @@ impl ContactSet {
             }
         }
     }
+}
+
+/// A list's rows (first, second), distinct, sorted, with their histories `hist` (by the rows'
+/// positions) following them, xi negated where `flip(position)`. Sorted as (key, position)
+/// pairs of 16 bytes and each history column then gathered once: the order a sort of whole
+/// (first, second, history) rows gives, without moving the histories through the sort.
+fn sort_rows(
+    rows: impl Iterator<Item = (u32, u32)>,
+    hist: &HistoryColumns,
+    flip: Option<&dyn Fn(usize) -> bool>,
+) -> (IndexColumn, IndexColumn, HistoryColumns) {
+    let mut keys: Vec<(u64, u32)> = rows
+        .enumerate()
+        .map(|(k, (a, b))| (((a as u64) << 32) | b as u64, k as u32))
+        .collect();
+    keys.sort_unstable();
+    let order = keys.iter().map(|&(_, k)| k as usize);
+    let flips: Vec<bool> = flip.map_or(Vec::new(), |f| order.clone().map(f).collect());
+    (
+        keys.iter().map(|&(key, _)| (key >> 32) as u32).collect(),
+        keys.iter().map(|&(key, _)| key as u32).collect(),
+        hist.gathered(order, &flips),
+    )
 }
 
 /// Fills `out_xi` with the history of each new pair: the old pair's where (a, b) was already
