@@ -130,7 +130,7 @@ fn a_bimodal_mix_gives_identical_bits_on_one_and_two_threads_and_on_either_grid(
 }
 
 /// The same pile with a contact dashpot (the preparation's damping), whose dissipated power the
-/// team takes by chunks of the pair list and sums in list order.
+/// team takes and sums by chunks of the pair list.
 fn dashpot_pile(threads: usize, steps: u64) -> Simulation {
     use grainfall::contact::DampingModel;
     let model = ContactModel {
@@ -141,15 +141,16 @@ fn dashpot_pile(threads: usize, steps: u64) -> Simulation {
 }
 
 #[test]
-fn the_contact_dashpots_work_has_the_bits_of_one_pass_in_list_order_on_any_team() {
+fn the_contact_dashpots_work_has_the_bits_of_a_sum_by_chunks_on_any_team() {
     let a = dashpot_pile(1, 600);
     let ba = bits(&a);
     assert!(a.ledger.damping > 0.0, "the dashpots must dissipate");
     assert!(ba == bits(&dashpot_pile(2, 600)), "1 and 2 threads differ");
     assert!(ba == bits(&dashpot_pile(3, 600)), "1 and 3 threads differ");
     // One more step on three threads from a ledger set to zero: what it adds is the step's
-    // dashpot power (the pairs' in list order, then the walls'), times dt, as one serial pass
-    // over the end-of-step state gives it, bit for bit.
+    // dashpot power (the pairs' by chunks of CONTACT_CHUNK, each in list order and the chunks'
+    // sums in order, less the walls' by chunks the same way), times dt, as one serial pass over the
+    // end-of-step state gives it, bit for bit; one sum in plain list order does not.
     let mut s = dashpot_pile(3, 600);
     s.ledger.damping = 0.0;
     s.run(1).unwrap();
@@ -158,21 +159,43 @@ fn the_contact_dashpots_work_has_the_bits_of_one_pass_in_list_order_on_any_team(
         &s.pipeline().pair_forces,
         &s.pipeline().wall_forces,
     );
-    let mut sum = 0.0;
+    let chunk = grainfall::pipeline::CONTACT_CHUNK;
+    assert!(pf.len() > 4 * chunk, "a list of several chunks");
+    let (mut sum, mut plain, mut part) = (0.0, 0.0, 0.0);
     for k in 0..pf.len() {
         let d = pf.damping(k);
         if d != 0.0 {
             let (i, j) = (s.contacts.pair_i[k] as usize, s.contacts.pair_j[k] as usize);
             let dist = p.pos(j) - p.pos(i);
-            sum += d * (p.vel(i) - p.vel(j)).dot(dist) / dist.norm();
+            let t = d * (p.vel(i) - p.vel(j)).dot(dist) / dist.norm();
+            part += t;
+            plain += t;
+        }
+        if (k + 1) % chunk == 0 || k + 1 == pf.len() {
+            sum += part;
+            part = 0.0;
         }
     }
+    assert_ne!(
+        sum.to_bits(),
+        plain.to_bits(),
+        "the two orders give the same bits here"
+    );
+    assert!(wf.len() > chunk, "a sphere-wall list of several chunks");
+    let (mut walls, mut part) = (Vec::new(), 0.0);
     for k in 0..wf.len() {
         let d = wf.damping(k);
         if d != 0.0 {
             let w = &s.walls.walls[s.contacts.wall_w[k] as usize];
-            sum -= d * (p.vel(s.contacts.wall_p[k] as usize) - w.velocity).dot(w.normal);
+            part += d * (p.vel(s.contacts.wall_p[k] as usize) - w.velocity).dot(w.normal);
         }
+        if (k + 1) % chunk == 0 || k + 1 == wf.len() {
+            walls.push(part);
+            part = 0.0;
+        }
+    }
+    for w in walls {
+        sum -= w;
     }
     println!(
         "dashpot power {sum:.6e} W over one step; ledger {:.6e} J",

@@ -1818,55 +1818,39 @@ pub(super) struct PowerCols {
 // SAFETY: read only, by any number of threads at once.
 unsafe impl Sync for PowerCols {}
 
-/// Each sphere pair's dashpot power in `lo..hi`, W: the dashpot force times the relative
-/// normal velocity at the end of the step, `damping (v_i - v_j).(x_j - x_i) / |x_j - x_i|`.
-/// With `sum`, each is added to it in list order where the force is not zero (a pair without
-/// one adds +0, which leaves a sum started at +0 as it is); else each is written to `out[k]`
-/// wherever the force is not zero (and maybe elsewhere: a block with one such pair writes all
-/// its lanes). The same operations in the same order as one pair at a time, so the same bits
-/// on every path.
+/// The sum of the sphere pairs' dashpot powers in `lo..hi`, W, each the dashpot force times
+/// the relative normal velocity at the end of the step, `damping (v_i - v_j).(x_j - x_i) /
+/// |x_j - x_i|`, added in list order to a sum started at +0 (a pair without a dashpot force
+/// adds +0, which leaves it as it is). The same operations in the same order as one pair at a
+/// time, so the same bits on every path.
 ///
 /// # Safety
-/// `c`'s pair columns and forces have at least `hi` entries, and so does `out` without `sum`;
-/// every listed sphere is in its columns; no other thread writes `out[lo..hi]`; and `path`
-/// runs on this CPU.
-pub(super) unsafe fn dashpot_powers(
-    path: SimdPath,
-    c: &PowerCols,
-    out: *mut f64,
-    lo: usize,
-    hi: usize,
-    sum: Option<&mut f64>,
-) {
+/// `c`'s pair columns and forces have at least `hi` entries; every listed sphere is in its
+/// columns; and `path` runs on this CPU.
+pub(super) unsafe fn dashpot_powers(path: SimdPath, c: &PowerCols, lo: usize, hi: usize) -> f64 {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn avx2(c: &PowerCols, out: *mut f64, lo: usize, hi: usize, sum: Option<&mut f64>) {
-        powers_range::<super::simd::Avx2>(c, out, lo, hi, sum)
+    unsafe fn avx2(c: &PowerCols, lo: usize, hi: usize) -> f64 {
+        powers_range::<super::simd::Avx2>(c, lo, hi)
     }
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn avx512(c: &PowerCols, out: *mut f64, lo: usize, hi: usize, sum: Option<&mut f64>) {
-        powers_range::<super::simd::Avx512>(c, out, lo, hi, sum)
+    unsafe fn avx512(c: &PowerCols, lo: usize, hi: usize) -> f64 {
+        powers_range::<super::simd::Avx512>(c, lo, hi)
     }
     match path {
         #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx512 => avx512(c, out, lo, hi, sum),
+        SimdPath::Avx512 => avx512(c, lo, hi),
         #[cfg(target_arch = "x86_64")]
-        SimdPath::Avx2 => avx2(c, out, lo, hi, sum),
-        _ => powers_range::<Scalar>(c, out, lo, hi, sum),
+        SimdPath::Avx2 => avx2(c, lo, hi),
+        _ => powers_range::<Scalar>(c, lo, hi),
     }
 }
 
 #[inline(always)]
-unsafe fn powers_range<S: Lanes>(
-    c: &PowerCols,
-    out: *mut f64,
-    lo: usize,
-    hi: usize,
-    sum: Option<&mut f64>,
-) {
+unsafe fn powers_range<S: Lanes>(c: &PowerCols, lo: usize, hi: usize) -> f64 {
     #[inline(always)]
-    unsafe fn block<S: Lanes>(c: &PowerCols, out: *mut f64, k: usize, sum: Option<&mut f64>) {
+    unsafe fn block<S: Lanes>(c: &PowerCols, k: usize, sum: &mut f64) {
         let zero = V::<S>::splat(0.0);
         let damping = V::<S>(S::load(c.damping.add(k)));
         // Pairs apart, and touching ones in a block of apart ones, carry no dashpot force.
@@ -1885,26 +1869,23 @@ unsafe fn powers_range<S: Lanes>(
         let (ux, uy, uz) = (vi.x - vj.x, vi.y - vj.y, vi.z - vj.z);
         let dist = (dx * dx + dy * dy + dz * dz).sqrt();
         let power = damping * (ux * dx + uy * dy + uz * dz) / dist;
-        match sum {
-            Some(sum) => {
-                let mut lanes = [0.0; 8];
-                S::store(lanes.as_mut_ptr(), V::select(none, zero, power).0);
-                for &t in &lanes[..S::N] {
-                    *sum += t;
-                }
-            }
-            None => S::store(out.add(k), power.0),
+        let mut lanes = [0.0; 8];
+        S::store(lanes.as_mut_ptr(), V::select(none, zero, power).0);
+        for &t in &lanes[..S::N] {
+            *sum += t;
         }
     }
-    let (mut k, mut sum) = (lo, sum);
+    // The sum's chain of additions overlaps the next blocks' loads.
+    let (mut k, mut sum) = (lo, 0.0);
     while k + S::N <= hi {
-        block::<S>(c, out, k, sum.as_deref_mut());
+        block::<S>(c, k, &mut sum);
         k += S::N;
     }
     while k < hi {
-        block::<Scalar>(c, out, k, sum.as_deref_mut());
+        block::<Scalar>(c, k, &mut sum);
         k += 1;
     }
+    sum
 }
 
 /// [`wall_job`] run as one phase on `crew`.

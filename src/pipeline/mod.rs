@@ -717,7 +717,7 @@ pub struct Pipeline {
     partial_a: Vec<[f64; 2]>,
     partial_b: Vec<[f64; 2]>,
     partial_p: Vec<f64>,
-    /// Each listed pair's dashpot power in the last step, W (scratch of `dashpot_work`).
+    /// Each chunk of the list's dashpot power in the last step, W (scratch of `dashpot_work`).
     dashpot_terms: Vec<f64>,
     tmp_a: Vec<u32>,
     tmp_b: Vec<u32>,
@@ -1389,7 +1389,8 @@ impl Pipeline {
 
     /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
     /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
-    /// particle damping).
+    /// particle damping), summed by chunks of [`CONTACT_CHUNK`] pairs (each in list order, the
+    /// chunks' sums in order), less the sphere-wall list's sums by chunks the same way.
     fn dashpot_work(
         &mut self,
         crew: &Crew,
@@ -1397,12 +1398,12 @@ impl Pipeline {
         walls: &WallSet,
         c: &ContactSet,
     ) -> f64 {
-        // Each pair's power is found by chunks of the list on the team (its square root and
-        // division and the random reads of both spheres were most of a step with a dashpot,
-        // on one thread alone), then summed here in list order: the same terms in the same
-        // order as one pass would add them, so the ledger's bits do not depend on the team.
-        // Alone, the thread adds each term as it finds it, the sum's chain of additions then
-        // overlapping the next pairs' loads.
+        // Each pair's power is found and summed by chunks of CONTACT_CHUNK list positions, on
+        // the team (its square root and division and the random reads of both spheres were
+        // most of a step with a dashpot, on one thread alone), each chunk in list order from
+        // +0 and the chunks' sums in chunk order, as the kernel's energies are: the chunks do
+        // not depend on the team, so neither do the ledger's bits, and no thread adds the
+        // whole list's terms one after another while the others wait.
         let damping = &self.pair_forces.damping[..];
         let n = damping.len();
         let mut terms = std::mem::take(&mut self.dashpot_terms);
@@ -1423,41 +1424,59 @@ impl Pipeline {
             n: ps.len(),
         };
         let path = self.path();
+        let chunks = n.div_ceil(CONTACT_CHUNK);
+        let chunk_sum = |ch: usize| {
+            let lo = ch * CONTACT_CHUNK;
+            // SAFETY: the pairs were checked above, the forces have n entries, and the path
+            // runs here.
+            unsafe { forces::dashpot_powers(path, &cols, lo, (lo + CONTACT_CHUNK).min(n)) }
+        };
+        // The walls' powers (the force on the sphere against its velocity relative to the
+        // wall) by chunks of the sphere-wall list the same way, subtracted after the pairs'.
+        let wall_damping = &self.wall_forces.damping[..];
+        let nw = wall_damping.len();
+        let wall_chunks = nw.div_ceil(CONTACT_CHUNK);
+        let wall_sum = |ch: usize| {
+            let lo = ch * CONTACT_CHUNK;
+            let mut sum = 0.0;
+            for k in lo..(lo + CONTACT_CHUNK).min(nw) {
+                let damping = wall_damping[k];
+                if damping != 0.0 {
+                    let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
+                    sum += damping * (ps.vel(i) - w.velocity).dot(w.normal);
+                }
+            }
+            sum
+        };
         let mut sum = 0.0;
         if crew.is_serial() {
-            // SAFETY: the pairs were checked above, the forces have n entries, nothing is
-            // written but the sum, and the path runs here.
-            unsafe {
-                forces::dashpot_powers(path, &cols, std::ptr::null_mut(), 0, n, Some(&mut sum))
-            };
+            for ch in 0..chunks {
+                sum += chunk_sum(ch);
+            }
+            for ch in 0..wall_chunks {
+                sum -= wall_sum(ch);
+            }
         } else {
-            // Not cleared: a term is written wherever there is a dashpot force, and the sum
-            // below takes no other.
-            terms.resize(n, 0.0);
+            terms.clear();
+            terms.resize(chunks + wall_chunks, 0.0);
             let out = Parts::new(&mut terms);
-            crew.for_each(n.div_ceil(CONTACT_CHUNK), &|ch| {
-                let lo = ch * CONTACT_CHUNK;
-                // SAFETY: chunk `ch` of the terms is this job's own; the pairs were checked
-                // above, the forces and terms have n entries, and the path runs here.
-                unsafe {
-                    let out = out.chunk(ch, CONTACT_CHUNK);
-                    let hi = lo + out.len();
-                    forces::dashpot_powers(path, &cols, out.as_mut_ptr().sub(lo), lo, hi, None)
+            crew.for_each(chunks + wall_chunks, &|ch| {
+                let t = if ch < chunks {
+                    chunk_sum(ch)
+                } else {
+                    wall_sum(ch - chunks)
                 };
+                // SAFETY: slot `ch` of the chunks' sums is this job's own.
+                unsafe { out.chunk(ch, 1)[0] = t };
             });
-            // A pair without a dashpot force adds +0, which leaves a sum started at +0 as it
-            // is (as `dashpot_powers` adds them): no branch to mispredict.
-            for (&damping, &t) in damping.iter().zip(&terms) {
-                sum += if damping != 0.0 { t } else { 0.0 };
+            for &t in &terms[..chunks] {
+                sum += t;
+            }
+            for &t in &terms[chunks..] {
+                sum -= t;
             }
         }
         self.dashpot_terms = terms;
-        for (k, &damping) in self.wall_forces.damping.iter().enumerate() {
-            if damping != 0.0 {
-                let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
-                sum -= damping * (ps.vel(i) - w.velocity).dot(w.normal);
-            }
-        }
         sum
     }
 
