@@ -1439,8 +1439,8 @@ impl Pipeline {
         let wall_sum = |ch: usize| {
             let lo = ch * CONTACT_CHUNK;
             let mut sum = 0.0;
-            for k in lo..(lo + CONTACT_CHUNK).min(nw) {
-                let damping = wall_damping[k];
+            let hi = (lo + CONTACT_CHUNK).min(nw);
+            for (k, &damping) in (lo..hi).zip(&wall_damping[lo..hi]) {
                 if damping != 0.0 {
                     let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
                     sum += damping * (ps.vel(i) - w.velocity).dot(w.normal);
