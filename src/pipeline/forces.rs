@@ -1242,6 +1242,36 @@ impl Blocks for PairCtx {
 }
 
 /// [`Blocks::range`] of the pair kernel, with `ALIKE` as in [`pair_geometry`].
+/// How far ahead of the kernel, in list positions, [`prefetch_list`] asks for the list's lines.
+#[cfg(target_arch = "x86_64")]
+const PREFETCH_PAIRS: usize = 128;
+
+/// Asks for the history columns' lines (8 pairs each) and the pair list's and ring index's
+/// (16 pairs each) [`PREFETCH_PAIRS`] list positions past `k`, once per line. In a large pile
+/// these columns stream from beyond the L2, and the hardware's prefetchers did not keep up
+/// with so many streams at once: the kernel waited on the history's loads (the 48000 pile).
+/// A hint only: the addresses may lie past the columns' ends, where nothing is read.
+#[inline(always)]
+unsafe fn prefetch_list(c: &PairCtx, k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if k.is_multiple_of(8) {
+        use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let ahead = k + PREFETCH_PAIRS;
+        for h in c.law.hist {
+            _mm_prefetch::<_MM_HINT_T0>(h.wrapping_add(ahead) as *const i8);
+        }
+        if k.is_multiple_of(16) {
+            _mm_prefetch::<_MM_HINT_T0>(c.pi.wrapping_add(ahead) as *const i8);
+            _mm_prefetch::<_MM_HINT_T0>(c.pj.wrapping_add(ahead) as *const i8);
+            if !c.law.ring_slot.is_null() {
+                _mm_prefetch::<_MM_HINT_T0>(c.law.ring_slot.wrapping_add(ahead) as *const i8);
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (c, k);
+}
+
 #[inline(always)]
 unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: bool>(
     c: &PairCtx,
@@ -1251,12 +1281,14 @@ unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: boo
     let mut k = lo;
     if !c.pipelined {
         while k + S::N <= hi {
+            prefetch_list(c, k);
             pair_block::<S, ALIKE, R, PLAIN>(c, k);
             k += S::N;
         }
     } else if k + S::N <= hi {
         let mut cur = pair_geometry::<S, ALIKE, R>(c, k);
         while k + 2 * S::N <= hi {
+            prefetch_list(c, k);
             let next = pair_geometry::<S, ALIKE, R>(c, k + S::N);
             if let Some(g) = cur {
                 law::<S, R, PLAIN>(&c.law, k, g);
