@@ -328,6 +328,8 @@ pub(super) struct PairCtx {
     /// Whether [`pair_range`] overlaps the next block's geometry with this block's law (see
     /// [`Pipelining`]).
     pipelined: bool,
+    /// Whether the kernel asks for the list's lines ahead ([`prefetch_list`]).
+    prefetch: bool,
 }
 
 /// One radius and one mass shared by every sphere (the paper's spheres: one size, one
@@ -1242,15 +1244,35 @@ impl Blocks for PairCtx {
 }
 
 /// [`Blocks::range`] of the pair kernel, with `ALIKE` as in [`pair_geometry`].
+/// Whether a test asked for the hints on every list (they change no results, so a test may
+/// set this while others run).
+#[cfg(test)]
+static PREFETCH_ALWAYS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[inline]
+fn prefetch_forced() -> bool {
+    #[cfg(test)]
+    return PREFETCH_ALWAYS.load(Ordering::Relaxed);
+    #[cfg(not(test))]
+    false
+}
+
 /// How far ahead of the kernel, in list positions, [`prefetch_list`] asks for the list's lines.
-#[cfg(target_arch = "x86_64")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const PREFETCH_PAIRS: usize = 128;
 
-/// Asks for the history columns' lines (8 pairs each) and the pair list's and ring index's
-/// (16 pairs each) [`PREFETCH_PAIRS`] list positions past `k`, once per line. In a large pile
-/// these columns stream from beyond the L2, and the hardware's prefetchers did not keep up
-/// with so many streams at once: the kernel waited on the history's loads (the 48000 pile).
-/// A hint only: the addresses may lie past the columns' ends, where nothing is read.
+/// The shortest list whose kernel asks for its lines ahead: that of the records' ring, whose
+/// lists' streams outgrow the caches near the core. A shorter list's lines stay in the caches
+/// from step to step, and the hints would only add instructions (about 20 per particle-step on
+/// the 6000 pile, 3.8%, under callgrind).
+const PREFETCH_MIN_PAIRS: usize = super::RING_MIN_PAIRS;
+
+/// Asks for the history columns' lines (8 pairs each), the pair list's and ring index's (16
+/// pairs each) and the position, velocity and spin lines of one second sphere per eight pairs,
+/// [`PREFETCH_PAIRS`] list positions past `k`. In a large pile these stream from beyond the
+/// L2, and the hardware's prefetchers did not keep up with so many streams at once: the kernel
+/// waited on the history's and the second spheres' loads (the 48000 pile). A hint only: the
+/// list's addresses may lie past the columns' ends, where nothing is read.
 #[inline(always)]
 unsafe fn prefetch_list(c: &PairCtx, k: usize) {
     #[cfg(target_arch = "x86_64")]
@@ -1259,6 +1281,16 @@ unsafe fn prefetch_list(c: &PairCtx, k: usize) {
         let ahead = k + PREFETCH_PAIRS;
         for h in c.law.hist {
             _mm_prefetch::<_MM_HINT_T0>(h.wrapping_add(ahead) as *const i8);
+        }
+        // One second sphere's lines per eight pairs: the second spheres run ahead along the
+        // curve in a few streams of their own, which one in eight finds often enough.
+        if ahead + 7 < c.law.n {
+            let j = *c.pj.add(ahead + 7) as usize;
+            for col in [c.s.pos, c.s.vel, c.s.omega] {
+                for p in col {
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(j) as *const i8);
+                }
+            }
         }
         if k.is_multiple_of(16) {
             _mm_prefetch::<_MM_HINT_T0>(c.pi.wrapping_add(ahead) as *const i8);
@@ -1278,17 +1310,47 @@ unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: boo
     lo: usize,
     hi: usize,
 ) {
+    // Two loops, with and without the hints, rather than a test per block: the test alone
+    // cost the short lists about 9 instructions per particle-step (callgrind, AVX2 path).
+    let k = if c.prefetch {
+        pair_blocks::<S, ALIKE, R, PLAIN, true>(c, lo, hi)
+    } else {
+        pair_blocks::<S, ALIKE, R, PLAIN, false>(c, lo, hi)
+    };
+    for k in k..hi {
+        pair_block::<Scalar, ALIKE, R::Tail, PLAIN>(c, k);
+    }
+}
+
+/// The whole blocks of `lo..hi`, with the hints of [`prefetch_list`] where `PF`; returns where
+/// the tail starts.
+#[inline(always)]
+unsafe fn pair_blocks<
+    S: Lanes,
+    const ALIKE: bool,
+    R: RollIn<S>,
+    const PLAIN: bool,
+    const PF: bool,
+>(
+    c: &PairCtx,
+    lo: usize,
+    hi: usize,
+) -> usize {
     let mut k = lo;
     if !c.pipelined {
         while k + S::N <= hi {
-            prefetch_list(c, k);
+            if PF {
+                prefetch_list(c, k);
+            }
             pair_block::<S, ALIKE, R, PLAIN>(c, k);
             k += S::N;
         }
     } else if k + S::N <= hi {
         let mut cur = pair_geometry::<S, ALIKE, R>(c, k);
         while k + 2 * S::N <= hi {
-            prefetch_list(c, k);
+            if PF {
+                prefetch_list(c, k);
+            }
             let next = pair_geometry::<S, ALIKE, R>(c, k + S::N);
             if let Some(g) = cur {
                 law::<S, R, PLAIN>(&c.law, k, g);
@@ -1301,10 +1363,7 @@ unsafe fn pair_range<S: Lanes, const ALIKE: bool, R: RollIn<S>, const PLAIN: boo
         }
         k += S::N;
     }
-    while k < hi {
-        pair_block::<Scalar, ALIKE, R::Tail, PLAIN>(c, k);
-        k += 1;
-    }
+    k
 }
 
 impl Blocks for WallCtx {
@@ -1565,6 +1624,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         }),
         alike: alike.filter(|_| nmat == 1),
         pipelined: pipelining.0,
+        prefetch: n >= PREFETCH_MIN_PAIRS || prefetch_forced(),
     };
     ContactJob::new(ctx, path, n, partials)
 }
@@ -2409,11 +2469,18 @@ mod tests {
                 let (i, j) = (pi[k] as usize, pj[k] as usize);
                 pair_force_reference(&model, &props, &ps, i, j, h, dt, acc)
             });
-            for path in SimdPath::all_supported() {
+            // Each path with and without the hints of `prefetch_list` (which only lists of
+            // RING_MIN_PAIRS or more get by themselves).
+            let runs = SimdPath::all_supported()
+                .into_iter()
+                .flat_map(|p| [(p, false), (p, true)]);
+            for (path, prefetch) in runs {
                 let mut hist = hist0.clone();
                 let mut out = ForceColumns::default();
                 let mut partials = Vec::new();
                 let marks: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+                PREFETCH_ALWAYS.store(prefetch, Ordering::Relaxed);
+                assert!(pi.len() > PREFETCH_PAIRS + 8, "a list the hints reach into");
                 Team::new(1).scope(|crew| {
                     pair_pass(
                         crew,
@@ -2457,12 +2524,13 @@ mod tests {
                             && same(got.torque[1], w.torque[1])
                             && got.stiffness.to_bits() == w.stiffness.to_bits()
                             && got.damping.to_bits() == w.damping.to_bits(),
-                        "{damping}, {path:?}, pair {k}: {got:?} vs {w:?}"
+                        "{damping}, {path:?} (hints {prefetch}), pair {k}: {got:?} vs {w:?}"
                     );
                 }
                 assert!(hist == want_hist, "{damping}, {path:?}: histories differ");
                 assert!(partials == want_acc, "{damping}, {path:?}: energies differ");
             }
+            PREFETCH_ALWAYS.store(false, Ordering::Relaxed);
         }
     }
 
