@@ -301,9 +301,12 @@ impl GatherJob<'_> {
             cpp.fill(0);
             cpw.fill(0);
         }
-        // One sphere's sums (written once, used by both loops below).
+        // One sphere's sums (written once, used by the loops below). The flags are the job's
+        // (`$folded`: `pairs.folded`; `$track`: `track_dt`; `$observed`, `$local`: as above;
+        // `$marked`: whether the marks may skip the sphere), given as literals where the loop
+        // is the common case's, so that its spheres test none of them.
         macro_rules! sphere {
-            ($k:expr) => {{
+            ($k:expr, $folded:expr, $track:expr, $observed:expr, $local:expr, $marked:expr) => {{
                 let i = base + $k;
                 // Force, torque, (unused) and touching count, summed record by record; and,
                 // lane by lane, the largest value, of which lane 6 is the largest stiffness.
@@ -314,7 +317,7 @@ impl GatherJob<'_> {
                 // and `ForceColumns`).
                 // Branch-free: a pair that does not touch has zero force and torque.
                 // A sphere the kernel did not mark touches no other: its pairs add nothing.
-                let skip = marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
+                let skip = $marked && marks.is_some_and(|m| m[i].load(Ordering::Relaxed) == 0);
                 // SAFETY: i < n, and the index has n + 1 entries (checked above), its middles
                 // n, each between its sphere's start and end (by construction).
                 let (a0, am, a1) = unsafe {
@@ -327,12 +330,12 @@ impl GatherJob<'_> {
                 let (a0, am, a1) = if skip { (0, 0, 0) } else { (a0, am, a1) };
                 // Unfolded, every entry names its own record (a second body's at np + k):
                 // one loop over both roles.
-                let am = if pairs.folded { am } else { a0 };
+                let am = if $folded { am } else { a0 };
                 // An entry is its record's first f64 (see `Pipeline::adj`); the entries as j
                 // name second records, np on, which folded results leave unwritten: those
                 // are read at the first records, np records down.
                 let base = pe.as_ptr() as *const f64;
-                let base_j = if pairs.folded {
+                let base_j = if $folded {
                     base.wrapping_sub(np * super::REC_F64)
                 } else {
                     base
@@ -378,7 +381,7 @@ impl GatherJob<'_> {
                 let t = Vec3::new(acc[3], acc[4], acc[5]);
                 // SAFETY: i < n = mass.len().
                 let m = unsafe { *mass.get_unchecked(i) };
-                if track_dt {
+                if $track {
                     k_over_m = k_over_m.max(kmax / m);
                     // SAFETY: sphere i belongs to this chunk; the columns have n entries.
                     let v = unsafe {
@@ -394,7 +397,7 @@ impl GatherJob<'_> {
                 // The observers' resultants and wall counts of a step whose gather does the
                 // next step's drift are never read: that step follows at once and writes its
                 // own (the touching counts are read after every step).
-                if observed {
+                if $observed {
                     res[$k] = f;
                     cpw[$k] = npw;
                 }
@@ -402,7 +405,7 @@ impl GatherJob<'_> {
                 // SAFETY: as above; the damping and kick below read these back.
                 unsafe {
                     *start.add(6 * P + $k) = kmax;
-                    if in_local {
+                    if $local {
                         *start.add($k) = f.x;
                         *start.add(P + $k) = f.y;
                         *start.add(2 * P + $k) = f.z;
@@ -431,12 +434,18 @@ impl GatherJob<'_> {
                         && *wall_start.get_unchecked(i) == *wall_start.get_unchecked(i + 1)
                 };
                 if !quiet {
-                    sphere!(k);
+                    sphere!(k, pairs.folded, track_dt, observed, in_local, true);
                 }
+            }
+        } else if pairs.folded && !track_dt && !observed && in_local && marks.is_none() {
+            // A dense state's fused run of alike spheres: nearly every step of a drop's
+            // settled phase and of the bench pile.
+            for k in 0..res_len {
+                sphere!(k, true, false, false, true, false);
             }
         } else {
             for k in 0..res_len {
-                sphere!(k);
+                sphere!(k, pairs.folded, track_dt, observed, in_local, true);
             }
         }
         // The damping force F_d evaluated here acts in this step's second half kick and
