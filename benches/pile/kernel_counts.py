@@ -9,8 +9,8 @@ The deterministic complement of `kernel_profile.py`: runs `BINARY bench ... --si
 path; its counts do not depend on the machine or on what else runs), takes the instructions
 executed at each address of the AVX2 kernel (`blocks_avx2`), and sorts them into the parts of
 `src/pipeline/forces.rs` that `kernel_profile.py` uses (the innermost inlined frame in that
-file names the part). Prints each part's instructions per particle-step (the bench's particles
-times its steps). Run it from the checkout the binary was built from, with debug information
+file names the part). Prints the largest functions' instructions and each part's, per
+particle-step (the bench's particles times its steps). Run it from the checkout the binary was built from, with debug information
 (the release profile keeps it). A run of 250 steps of the 6000 pile takes about 2 minutes.
 """
 import collections
@@ -43,6 +43,7 @@ def main():
             sys.exit(f"callgrind failed: {run.stderr.strip()[-2000:]}")
         bench = json.loads(run.stdout)
         cost = collections.Counter()
+        by_fn = collections.Counter()
         fn, skip = "", False
         for line in open(out):
             if line.startswith("fn="):
@@ -51,14 +52,21 @@ def main():
                 skip = True  # the next line is the call's inclusive cost
             elif skip:
                 skip = False
-            elif line.startswith("0x") and KERNEL in fn:
+            elif line.startswith("0x"):
                 addr, ir = line.split()[:2]
-                cost[int(addr, 16)] += int(ir)
+                by_fn[fn] += int(ir)
+                if KERNEL in fn:
+                    cost[int(addr, 16)] += int(ir)
     if not cost:
         sys.exit(f"no instructions of {KERNEL} in the profile")
     per = bench["particles"] * bench["steps"]
     print(f"{bench['case']} {bench['particles']} spheres, {bench['steps']} steps, "
           f"state {bench['state_hash']}")
+    # Whole functions (the set-up's too, spread over the steps: compare a run of fewer steps
+    # for what does not grow with them).
+    print(f"all: {sum(by_fn.values()) / per:.1f} instructions per particle-step; the largest functions:")
+    for name, n in by_fn.most_common(6):
+        print(f"  {n / per:6.1f}  {re.sub(r'::h[0-9a-f]{16}$', '', name)[-90:]}")
     # The binary may be position independent: the kernel's lowest executed address is its
     # entry, which nm gives as a file address.
     entry = None
