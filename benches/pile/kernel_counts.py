@@ -28,10 +28,8 @@ KERNEL = "blocks_avx2"
 
 
 def main():
-    if len(sys.argv) < 2:
-        sys.exit(__doc__)
-    binary = sys.argv[1]
-    args = sys.argv[2:] or ["--case", "pile", "--threads", "1", "--steps", "250"]
+    binary, args = kernel_profile.binary_and_args(
+        __doc__, ["--case", "pile", "--threads", "1", "--steps", "250"])
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "callgrind.out")
         run = subprocess.run(
@@ -78,27 +76,15 @@ def main():
     if entry is None:
         sys.exit(f"{KERNEL} not in the binary's symbols")
     shift = min(cost) - entry
-    ips = sorted(cost)
-    lines = subprocess.run(["addr2line", "-a", "-i", "-e", binary] + [hex(a - shift) for a in ips],
-                           capture_output=True, text=True, check=True).stdout.splitlines()
-    chains, cur = {}, None
-    for line in lines:
-        if line.startswith("0x"):
-            cur = int(line, 16) + shift
-            chains[cur] = []
-        else:
-            m = re.search(r"([^/]+\.rs):(\d+)", line)
-            chains[cur].append((m.group(1), int(m.group(2))) if m else ("?", 0))
-    starts = kernel_profile.regions()
-    parts = collections.Counter()
-    for ip, n in cost.items():
-        frames = [ln for f, ln in chains.get(ip, []) if f == "forces.rs"]
-        names = [kernel_profile.region_of(starts, ln) for ln in frames]
-        parts[kernel_profile.LABELS.get(names[0], names[0]) if names else "?"] += n
-    print(f"{KERNEL}: {sum(parts.values()) / per:.1f} instructions per particle-step; by part:")
+    parts, walls = kernel_profile.kernel_parts(binary, {a - shift: n for a, n in cost.items()})
+    total = sum(cost.values())
+    print(f"{KERNEL}: {total / per:.1f} instructions per particle-step, of which the sphere-wall "
+          f"pairs {walls / per:.1f} and the sphere-sphere law by part:")
     for name, n in parts.most_common():
         if n / per >= 0.5:
             print(f"  {n / per:6.1f}  {name}")
+    rest = total - walls - sum(parts.values())
+    print(f"  {rest / per:6.1f}  (the dispatch and lines outside the law's functions)")
 
 
 if __name__ == "__main__":

@@ -65,11 +65,46 @@ def region_of(starts, line):
     return name
 
 
-def main():
+def binary_and_args(doc, default):
+    """The binary and the bench options from the command line (`default` where none)."""
     if len(sys.argv) < 2:
-        sys.exit(__doc__)
-    binary = sys.argv[1]
-    args = sys.argv[2:] or ["--case", "pile", "--threads", "1", "--steps", "2000"]
+        sys.exit(doc)
+    return sys.argv[1], sys.argv[2:] or default
+
+
+def kernel_parts(binary, costs):
+    """`costs` ({file address in the kernel: count}) by part of the sphere-sphere law: a
+    Counter of parts, and the count of the sphere-wall pairs' addresses. An address's part is
+    named by its innermost inlined frame in forces.rs (from `addr2line -i`)."""
+    ips = sorted(costs)
+    out = subprocess.run(["addr2line", "-a", "-i", "-e", binary] + [hex(a) for a in ips],
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    chains, cur = {}, None
+    for line in out:
+        if line.startswith("0x"):
+            cur = int(line, 16)
+            chains[cur] = []
+        else:
+            m = re.search(r"([^/]+\.rs):(\d+)", line)
+            chains[cur].append((m.group(1), int(m.group(2))) if m else ("?", 0))
+    starts = regions()
+    kernel = collections.Counter()
+    walls = 0
+    for ip, n in costs.items():
+        frames = [ln for f, ln in chains.get(ip, []) if f == "forces.rs"]
+        names = [region_of(starts, ln) for ln in frames]
+        if "wall_block" in names:
+            walls += n
+            continue
+        if not any(x.startswith(("pair_", "law")) or x in ("gather3", "gi", "gi3", "untouched")
+                   for x in names):
+            continue
+        kernel[LABELS.get(names[0], names[0])] += n
+    return kernel, walls
+
+
+def main():
+    binary, args = binary_and_args(__doc__, ["--case", "pile", "--threads", "1", "--steps", "2000"])
     with tempfile.TemporaryDirectory() as tmp:
         data = os.path.join(tmp, "perf.data")
         run = subprocess.run(
@@ -107,30 +142,7 @@ def main():
     print(f"{total} samples; by function:")
     for sym, n in by_sym.most_common(8):
         print(f"  {100 * n / total:5.1f}%  {sym}")
-    ips = sorted(by_ip)
-    out = subprocess.run(["addr2line", "-a", "-i", "-e", binary] + [hex(a) for a in ips],
-                         capture_output=True, text=True, check=True).stdout.splitlines()
-    chains, cur = {}, None
-    for line in out:
-        if line.startswith("0x"):
-            cur = int(line, 16)
-            chains[cur] = []
-        else:
-            m = re.search(r"([^/]+\.rs):(\d+)", line)
-            chains[cur].append((m.group(1), int(m.group(2))) if m else ("?", 0))
-    starts = regions()
-    kernel = collections.Counter()
-    walls = 0
-    for ip, n in by_ip.items():
-        frames = [ln for f, ln in chains.get(ip, []) if f == "forces.rs"]
-        names = [region_of(starts, ln) for ln in frames]
-        if "wall_block" in names:
-            walls += n
-            continue
-        if not any(x.startswith(("pair_", "law")) or x in ("gather3", "gi", "gi3", "untouched")
-                   for x in names):
-            continue
-        kernel[LABELS.get(names[0], names[0])] += n
+    kernel, walls = kernel_parts(binary, by_ip)
     k = sum(kernel.values())
     print(f"the sphere-sphere kernel: {100 * k / total:.1f}% of the samples "
           f"(sphere-wall {100 * walls / total:.1f}%); its samples by part:")
