@@ -305,6 +305,85 @@ fn segments_time_the_same_steps_in_parts() {
     }
 }
 
+/// `--alternate` runs every second segment with one setting changed: one trajectory, so the
+/// state is that of a plain run of the same steps; the report pairs neighbouring segments
+/// (their ratio, alternate over main, and the medians); a setting it does not know, or one
+/// segment, is refused by name.
+#[test]
+fn alternate_changes_a_setting_in_every_second_segment() {
+    let base = [
+        "--case",
+        "lattice",
+        "--particles",
+        "500",
+        "--steps",
+        "120",
+        "--json",
+    ];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        let (code, out, err) = bench(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        json(&out)
+    };
+    let plain = run(&[]);
+    assert!(plain["alternate"].is_null());
+    for setting in ["pipeline=off", "simd=scalar", "record-ring=on"] {
+        let alt = run(&["--segments", "6", "--alternate", setting]);
+        assert_eq!(plain["state_hash"], alt["state_hash"], "{setting}");
+        let a = &alt["alternate"];
+        assert_eq!(a["setting"], setting);
+        let rates: Vec<f64> = alt["segment_particle_steps_per_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_f64().unwrap())
+            .collect();
+        let ratios: Vec<f64> = a["pair_ratios"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_f64().unwrap())
+            .collect();
+        assert_eq!(ratios.len(), 3, "{setting}");
+        for (m, r) in ratios.iter().enumerate() {
+            let want = rates[2 * m + 1] / rates[2 * m];
+            assert!(
+                (r - want).abs() <= 1e-12 * want,
+                "{setting}: pair {m}: {r} against {want}"
+            );
+        }
+        let mut sorted = ratios.clone();
+        sorted.sort_by(f64::total_cmp);
+        assert_eq!(
+            a["median_pair_ratio"].as_f64().unwrap(),
+            sorted[1],
+            "{setting}"
+        );
+    }
+    for (extra, want) in [
+        (
+            &["--segments", "4", "--alternate", "pipeline=maybe"][..],
+            "--alternate pipeline=maybe",
+        ),
+        (
+            &["--segments", "4", "--alternate", "simd=auto"][..],
+            "--alternate simd=auto",
+        ),
+        (&["--alternate", "pipeline=off"][..], "--segments 2 or more"),
+    ] {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        let (code, _, err) = bench(&args);
+        assert_ne!(code, 0, "{extra:?} exited 0");
+        assert!(
+            !err.contains("panicked") && err.contains(want),
+            "{extra:?}: {err}"
+        );
+    }
+}
+
 /// The JSON names the machine: figures from an AVX2-only machine and an AVX-512 one must never
 /// be compared by mistake, so the flags are the process's own detection, consistent with the
 /// instruction set the kernel chose.

@@ -133,9 +133,64 @@ pub struct BenchArgs {
     damping: String,
     #[command(flatten)]
     contact: super::contact::ContactArgs,
+    /// Run every second segment with one setting changed, KEY=VALUE: pipeline=on|off,
+    /// simd=scalar|avx2|avx512 or record-ring=auto|on|off (all give the same bits, so the run
+    /// is one trajectory either way). With --segments 2 or more; reports each setting's median
+    /// segment and the median ratio of each pair of neighbouring segments (alternate over
+    /// main): on a machine whose speed drifts by minutes, the two settings meet the same drift.
+    #[arg(long, value_name = "KEY=VALUE")]
+    alternate: Option<String>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// A setting that `--alternate` changes between segments.
+#[derive(Clone, Copy, Debug)]
+enum Alternate {
+    Pipeline(Pipelining),
+    Simd(SimdPath),
+    Ring(RecordRing),
+}
+
+impl Alternate {
+    /// `--alternate`'s KEY=VALUE.
+    fn parse(text: &str) -> Result<Alternate> {
+        let (key, value) = text.split_once('=').unwrap_or((text, ""));
+        Ok(match (key, value) {
+            ("pipeline", "on") => Alternate::Pipeline(Pipelining(true)),
+            ("pipeline", "off") => Alternate::Pipeline(Pipelining(false)),
+            ("simd", v) if v != "auto" => Alternate::Simd(SimdPath::from_name(v)?),
+            ("record-ring", "auto") => Alternate::Ring(RecordRing::Auto),
+            ("record-ring", "on") => Alternate::Ring(RecordRing::On),
+            ("record-ring", "off") => Alternate::Ring(RecordRing::Off),
+            _ => bail!(
+                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off)"
+            ),
+        })
+    }
+
+    /// Applies the setting to `sim` and returns the one it replaced.
+    fn swap(self, sim: &mut Simulation) -> Alternate {
+        match self {
+            Alternate::Pipeline(p) => {
+                let old = sim.pipelining();
+                sim.set_pipelining(p);
+                Alternate::Pipeline(old)
+            }
+            Alternate::Simd(p) => {
+                let old = sim.simd();
+                // Checked against the CPU when parsed.
+                sim.set_simd(p).expect("a supported path");
+                Alternate::Simd(old)
+            }
+            Alternate::Ring(r) => {
+                let old = sim.record_ring();
+                sim.set_record_ring(r);
+                Alternate::Ring(old)
+            }
+        }
+    }
 }
 
 /// Spheres from which `--settle auto` settles the pile by the gravity ramp rather than at the
@@ -590,6 +645,17 @@ fn release_free_memory() {
     }
 }
 
+/// The median of `x` (the mean of the middle two for an even count; NaN for none).
+fn median_of(x: &[f64]) -> f64 {
+    let mut s = x.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
 /// Runs `grainfall bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles == 0 || a.steps == 0 {
@@ -600,6 +666,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
             "--segments {}: out of range (allowed: 1 to --steps, {})",
             a.segments,
             a.steps
+        );
+    }
+    let alternate = a.alternate.as_deref().map(Alternate::parse).transpose()?;
+    if alternate.is_some() && a.segments < 2 {
+        bail!(
+            "--alternate needs --segments 2 or more (allowed: 2 to --steps, {}; it is {})",
+            a.steps,
+            a.segments
         );
     }
     match a.case.as_str() {
@@ -697,19 +771,22 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for s in 0..a.segments {
         // Segment s ends at step (s + 1) steps / segments, so the segments add up to --steps.
         let n = (s + 1) * a.steps / a.segments - s * a.steps / a.segments;
+        // With --alternate, the odd segments run with the other setting.
+        let swapped = alternate
+            .filter(|_| s % 2 == 1)
+            .map(|alt| alt.swap(&mut sim));
         let ts = Instant::now();
         sim.run(n)?;
         segment_rates.push(particles as f64 * n as f64 / ts.elapsed().as_secs_f64());
+        if let Some(main) = swapped {
+            main.swap(&mut sim);
+        }
     }
     let secs = t.elapsed().as_secs_f64();
     let rate = particles as f64 * a.steps as f64 / secs;
     let mut sorted = segment_rates.clone();
     sorted.sort_by(f64::total_cmp);
-    let median = if sorted.len() % 2 == 1 {
-        sorted[sorted.len() / 2]
-    } else {
-        0.5 * (sorted[sorted.len() / 2 - 1] + sorted[sorted.len() / 2])
-    };
+    let median = median_of(&segment_rates);
     let c = coordination(&sim);
     let ufr = unbalanced_force_ratio(&sim);
     let finite = |x: f64| x.is_finite().then_some(x);
@@ -783,6 +860,21 @@ pub fn run(a: BenchArgs) -> Result<()> {
         .record_ring_slots()
         .map(|(reused, own)| serde_json::json!({"reused": reused, "own": own})));
     out["settled_sample"] = serde_json::json!(settled_path.map(|p| p.display().to_string()));
+    let alternated = a.alternate.as_ref().map(|setting| {
+        let (main, alt): (Vec<f64>, Vec<f64>) = (
+            segment_rates.iter().step_by(2).copied().collect(),
+            segment_rates.iter().skip(1).step_by(2).copied().collect(),
+        );
+        let ratios: Vec<f64> = main.iter().zip(&alt).map(|(m, x)| x / m).collect();
+        serde_json::json!({
+            "setting": setting,
+            "main_median_particle_steps_per_s": median_of(&main),
+            "alternate_median_particle_steps_per_s": median_of(&alt),
+            "pair_ratios": ratios,
+            "median_pair_ratio": median_of(&ratios),
+        })
+    });
+    out["alternate"] = serde_json::json!(alternated);
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
@@ -832,6 +924,17 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 a.segments,
                 median,
                 sorted.last().copied().unwrap_or(rate)
+            );
+        }
+        if let Some(alt) = &out["alternate"].as_object() {
+            let f = |k: &str| alt[k].as_f64().unwrap_or(f64::NAN);
+            println!(
+                "every second segment with {}: {:.3e} against {:.3e} particle-steps/s (medians); median of the {} neighbouring pairs' ratios {:.3}",
+                alt["setting"].as_str().unwrap_or("?"),
+                f("alternate_median_particle_steps_per_s"),
+                f("main_median_particle_steps_per_s"),
+                alt["pair_ratios"].as_array().map_or(0, |r| r.len()),
+                f("median_pair_ratio"),
             );
         }
     }
