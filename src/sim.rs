@@ -595,6 +595,18 @@ impl Simulation {
         self.pipeline.record_ring
     }
 
+    /// Chooses whether the sphere-pair kernel asks for the list's lines ahead of it (see
+    /// [`crate::pipeline::ListHints`]: the same bits either way; the default takes them for
+    /// long lists).
+    pub fn set_list_hints(&mut self, h: crate::pipeline::ListHints) {
+        self.pipeline.list_hints = h;
+    }
+
+    /// Whether the pair kernel asks for the list's lines ahead.
+    pub fn list_hints(&self) -> crate::pipeline::ListHints {
+        self.pipeline.list_hints
+    }
+
     /// The records' ring's slots reused in turn (0: the default, 8192). Fewer give more pairs
     /// slots of their own; the bits are the same whatever the number (for tests of the ring).
     pub fn set_record_ring_reuse(&mut self, slots: usize) {

@@ -329,7 +329,12 @@ fn alternate_changes_a_setting_in_every_second_segment() {
     };
     let plain = run(&[]);
     assert!(plain["alternate"].is_null());
-    for setting in ["pipeline=off", "simd=scalar", "record-ring=on"] {
+    for setting in [
+        "pipeline=off",
+        "simd=scalar",
+        "record-ring=on",
+        "list-hints=on",
+    ] {
         let alt = run(&["--segments", "6", "--alternate", setting]);
         assert_eq!(plain["state_hash"], alt["state_hash"], "{setting}");
         let a = &alt["alternate"];

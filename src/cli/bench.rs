@@ -6,7 +6,7 @@ use grainfall::contact::{ContactModel, DampingModel};
 use grainfall::io::sample::Sample;
 use grainfall::io::scenario::Scenario;
 use grainfall::observe::{coordination, state_hash, unbalanced_force_ratio};
-use grainfall::pipeline::{Pipelining, RecordRing, SimdPath};
+use grainfall::pipeline::{ListHints, Pipelining, RecordRing, SimdPath};
 use grainfall::protocol::pile::{
     compressed_lattice, ramp_gravity, run_quenched, LatticeFill, RAMP_CHUNKS, RAMP_CHUNK_STEPS,
 };
@@ -44,7 +44,8 @@ fn warm_up(ms: u64) {
     });
 }
 
-/// The records' ring, as `--record-ring` spells it.
+/// The records' ring and the kernel's list hints, as `--record-ring` and `--list-hints` spell
+/// them.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum RingArg {
     /// For lists of at least `RING_MIN_PAIRS` pairs.
@@ -119,6 +120,11 @@ pub struct BenchArgs {
     /// or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = RingArg::Auto)]
     record_ring: RingArg,
+    /// The pair kernel's hints for the list's lines ahead of it (`_mm_prefetch` of the history,
+    /// the pair list and one second sphere per eight pairs): auto (for lists of 65,536 pairs or
+    /// more), on or off. The bits are the same either way.
+    #[arg(long, value_enum, default_value_t = RingArg::Auto)]
+    list_hints: RingArg,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -134,7 +140,8 @@ pub struct BenchArgs {
     #[command(flatten)]
     contact: super::contact::ContactArgs,
     /// Run every second segment with one setting changed, KEY=VALUE: pipeline=on|off,
-    /// simd=scalar|avx2|avx512 or record-ring=auto|on|off (all give the same bits, so the run
+    /// simd=scalar|avx2|avx512, record-ring=auto|on|off or list-hints=auto|on|off (all give
+    /// the same bits, so the run
     /// is one trajectory either way). With --segments 2 or more; reports each setting's median
     /// segment and the median ratio of each pair of neighbouring segments (alternate over
     /// main): on a machine whose speed drifts by minutes, the two settings meet the same drift.
@@ -151,6 +158,7 @@ enum Alternate {
     Pipeline(Pipelining),
     Simd(SimdPath),
     Ring(RecordRing),
+    Hints(ListHints),
 }
 
 impl Alternate {
@@ -164,8 +172,11 @@ impl Alternate {
             ("record-ring", "auto") => Alternate::Ring(RecordRing::Auto),
             ("record-ring", "on") => Alternate::Ring(RecordRing::On),
             ("record-ring", "off") => Alternate::Ring(RecordRing::Off),
+            ("list-hints", "auto") => Alternate::Hints(ListHints::Auto),
+            ("list-hints", "on") => Alternate::Hints(ListHints::On),
+            ("list-hints", "off") => Alternate::Hints(ListHints::Off),
             _ => bail!(
-                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off)"
+                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off)"
             ),
         })
     }
@@ -188,6 +199,11 @@ impl Alternate {
                 let old = sim.record_ring();
                 sim.set_record_ring(r);
                 Alternate::Ring(old)
+            }
+            Alternate::Hints(h) => {
+                let old = sim.list_hints();
+                sim.set_list_hints(h);
+                Alternate::Hints(old)
             }
         }
     }
@@ -739,6 +755,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
         RingArg::On => RecordRing::On,
         RingArg::Off => RecordRing::Off,
     });
+    sim.set_list_hints(match a.list_hints {
+        RingArg::Auto => ListHints::Auto,
+        RingArg::On => ListHints::On,
+        RingArg::Off => ListHints::Off,
+    });
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;
@@ -852,6 +873,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     out["cpu_id"] = cpu_id();
     out["arch"] = serde_json::json!(std::env::consts::ARCH);
     out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
+    out["list_hints"] = serde_json::json!(format!("{:?}", sim.list_hints()).to_lowercase());
     out["warm_up_ms"] = serde_json::json!(a.warm_up_ms);
     // Where the last step's gather read the records' ring: its slots reused in turn, and
     // those of their own.

@@ -1261,12 +1261,6 @@ fn prefetch_forced() -> bool {
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const PREFETCH_PAIRS: usize = 128;
 
-/// The shortest list whose kernel asks for its lines ahead: that of the records' ring, whose
-/// lists' streams outgrow the caches near the core. A shorter list's lines stay in the caches
-/// from step to step, and the hints would only add instructions (about 20 per particle-step on
-/// the 6000 pile, 3.8%, under callgrind).
-const PREFETCH_MIN_PAIRS: usize = super::RING_MIN_PAIRS;
-
 /// Asks for the history columns' lines (8 pairs each), the pair list's and ring index's (16
 /// pairs each) and the position, velocity and spin lines of one second sphere per eight pairs,
 /// [`PREFETCH_PAIRS`] list positions past `k`. In a large pile these stream from beyond the
@@ -1555,6 +1549,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     touched: Option<&'a [AtomicU8]>,
     fold: bool,
     pipelining: Pipelining,
+    hints: bool,
     memo: &mut Option<AlikeMemo>,
     unchanged: bool,
     rows: &'a [u32],
@@ -1624,7 +1619,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         }),
         alike: alike.filter(|_| nmat == 1),
         pipelined: pipelining.0,
-        prefetch: n >= PREFETCH_MIN_PAIRS || prefetch_forced(),
+        prefetch: hints || prefetch_forced(),
     };
     ContactJob::new(ctx, path, n, partials)
 }
@@ -1677,6 +1672,7 @@ pub(super) fn pair_pass(
             touched,
             true,
             Pipelining::best(),
+            super::ListHints::Auto.wants(pair_i.len()),
             &mut None,
             false,
             &rows,

@@ -329,6 +329,34 @@ pub enum RecordRing {
     Off,
 }
 
+/// Whether the sphere-pair kernel asks for the list's lines ahead of it (`_mm_prefetch` of the
+/// history columns', the pair list's and one second sphere's lines: see `forces::prefetch_list`).
+/// A hint only: the same bits either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ListHints {
+    /// The hints where the list has at least [`RING_MIN_PAIRS`] pairs (a list whose streams
+    /// outgrow the caches near the core; a shorter one's stay in them from step to step, and
+    /// the hints only add instructions: about 20 per particle-step on the 6000 pile, 3.8%,
+    /// under callgrind).
+    #[default]
+    Auto,
+    /// The hints on any list.
+    On,
+    /// Never the hints.
+    Off,
+}
+
+impl ListHints {
+    /// Whether a list of `pairs` pairs takes the hints.
+    pub(super) fn wants(self, pairs: usize) -> bool {
+        match self {
+            ListHints::Auto => pairs >= RING_MIN_PAIRS,
+            ListHints::On => true,
+            ListHints::Off => false,
+        }
+    }
+}
+
 /// The shortest pair list for which [`RecordRing::Auto`] takes the ring: 4 MiB of records.
 pub const RING_MIN_PAIRS: usize = 1 << 16;
 
@@ -662,6 +690,9 @@ pub struct Pipeline {
     /// Whether the kernel, on one thread, also writes a ring of the records for the gather
     /// (see [`RecordRing`]; the same bits either way).
     pub record_ring: RecordRing,
+    /// Whether the pair kernel asks for the list's lines ahead (see [`ListHints`]; the same
+    /// bits either way).
+    pub list_hints: ListHints,
     /// The ring's slots reused in turn; 0: 8192 (512 KiB). Fewer give more pairs slots of
     /// their own: for tests of the ring.
     pub ring_reuse: usize,
@@ -1193,6 +1224,7 @@ impl Pipeline {
                 marks,
                 !self.no_folding,
                 self.pipelining,
+                self.list_hints.wants(contacts.pair_i.len()),
                 &mut self.alike_memo,
                 unchanged,
                 &pair_rows,
