@@ -330,6 +330,8 @@ pub(super) struct PairCtx {
     pipelined: bool,
     /// Whether the kernel asks for the list's lines ahead ([`prefetch_list`]).
     prefetch: bool,
+    /// How far ahead, in list positions.
+    ahead: usize,
 }
 
 /// One radius and one mass shared by every sphere (the paper's spheres: one size, one
@@ -1257,13 +1259,19 @@ fn prefetch_forced() -> bool {
     false
 }
 
-/// How far ahead of the kernel, in list positions, [`prefetch_list`] asks for the list's lines.
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-const PREFETCH_PAIRS: usize = 128;
+/// How far ahead of the kernel, in list positions, [`prefetch_list`] asks for the list's lines
+/// on one thread. Measured within single runs on the Zen 5 (`bench --alternate`, the 48000
+/// pile): 512 against 128 +2 to +9% on the AVX-512 path, +10 to +12% on the AVX2 one, the
+/// 384,000 pile +10%; 64 and 256 no better than 128, 768 and 1024 no better than 512.
+pub(super) const PREFETCH_PAIRS_ALONE: usize = 512;
+
+/// The same on a team, whose threads share the memory's bandwidth and each other's lines:
+/// there 512 ran 7–8% slower than 128 (the 48000 pile on two threads), 256 2% slower.
+pub(super) const PREFETCH_PAIRS_TEAM: usize = 128;
 
 /// Asks for the history columns' lines (8 pairs each), the pair list's and ring index's (16
 /// pairs each) and the position, velocity and spin lines of one second sphere per eight pairs,
-/// [`PREFETCH_PAIRS`] list positions past `k`. In a large pile these stream from beyond the
+/// [`PREFETCH_PAIRS_ALONE`] (on a team [`PREFETCH_PAIRS_TEAM`]) list positions past `k`. In a large pile these stream from beyond the
 /// L2, and the hardware's prefetchers did not keep up with so many streams at once: the kernel
 /// waited on the history's and the second spheres' loads (the 48000 pile). A hint only: the
 /// list's addresses may lie past the columns' ends, where nothing is read.
@@ -1272,7 +1280,7 @@ unsafe fn prefetch_list(c: &PairCtx, k: usize) {
     #[cfg(target_arch = "x86_64")]
     if k.is_multiple_of(8) {
         use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let ahead = k + PREFETCH_PAIRS;
+        let ahead = k + c.ahead;
         for h in c.law.hist {
             _mm_prefetch::<_MM_HINT_T0>(h.wrapping_add(ahead) as *const i8);
         }
@@ -1549,7 +1557,7 @@ pub(super) unsafe fn pair_job_on<'a>(
     touched: Option<&'a [AtomicU8]>,
     fold: bool,
     pipelining: Pipelining,
-    hints: bool,
+    hints: Option<usize>,
     memo: &mut Option<AlikeMemo>,
     unchanged: bool,
     rows: &'a [u32],
@@ -1619,7 +1627,8 @@ pub(super) unsafe fn pair_job_on<'a>(
         }),
         alike: alike.filter(|_| nmat == 1),
         pipelined: pipelining.0,
-        prefetch: hints || prefetch_forced(),
+        prefetch: hints.is_some() || prefetch_forced(),
+        ahead: hints.unwrap_or(PREFETCH_PAIRS_ALONE),
     };
     ContactJob::new(ctx, path, n, partials)
 }
@@ -1672,7 +1681,9 @@ pub(super) fn pair_pass(
             touched,
             true,
             Pipelining::best(),
-            super::ListHints::Auto.wants(pair_i.len()),
+            super::ListHints::Auto
+                .wants(pair_i.len())
+                .then_some(PREFETCH_PAIRS_ALONE),
             &mut None,
             false,
             &rows,
@@ -2476,7 +2487,10 @@ mod tests {
                 let mut partials = Vec::new();
                 let marks: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
                 PREFETCH_ALWAYS.store(prefetch, Ordering::Relaxed);
-                assert!(pi.len() > PREFETCH_PAIRS + 8, "a list the hints reach into");
+                assert!(
+                    pi.len() > PREFETCH_PAIRS_ALONE + 8,
+                    "a list the hints reach into"
+                );
                 Team::new(1).scope(|crew| {
                     pair_pass(
                         crew,

@@ -1224,7 +1224,13 @@ impl Pipeline {
                 marks,
                 !self.no_folding,
                 self.pipelining,
-                self.list_hints.wants(contacts.pair_i.len()),
+                self.list_hints
+                    .wants(contacts.pair_i.len())
+                    .then_some(if crew.is_serial() {
+                        forces::PREFETCH_PAIRS_ALONE
+                    } else {
+                        forces::PREFETCH_PAIRS_TEAM
+                    }),
                 &mut self.alike_memo,
                 unchanged,
                 &pair_rows,
