@@ -330,7 +330,8 @@ pub(super) struct PairCtx {
     pipelined: bool,
     /// Whether the kernel asks for the list's lines ahead ([`prefetch_list`]).
     prefetch: bool,
-    /// How far ahead, in list positions.
+    /// How far ahead, in list positions (read by the x86 hints alone).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     ahead: usize,
 }
 
