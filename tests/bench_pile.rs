@@ -254,20 +254,26 @@ fn a_given_sample_is_settled_by_the_ramp_and_cached() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `--segments` times the same steps in parts: the state is the one of an untimed run of
-/// those steps (the same hash as one segment), each segment has its rate, and the best is
-/// no smaller than the median; a count of 0 or above --steps is refused by name.
-#[test]
-fn segments_time_the_same_steps_in_parts() {
-    let base = [
+/// The options of a quick bench of `steps` steps: the 500-sphere lattice, built instantly, and
+/// the JSON.
+fn small_lattice(steps: &'static str) -> [&'static str; 7] {
+    [
         "--case",
         "lattice",
         "--particles",
         "500",
         "--steps",
-        "100",
+        steps,
         "--json",
-    ];
+    ]
+}
+
+/// `--segments` times the same steps in parts: the state is the one of an untimed run of
+/// those steps (the same hash as one segment), each segment has its rate, and the best is
+/// no smaller than the median; a count of 0 or above --steps is refused by name.
+#[test]
+fn segments_time_the_same_steps_in_parts() {
+    let base = small_lattice("100");
     let run = |segments: &str| {
         let mut args = base.to_vec();
         args.extend(["--segments", segments]);
@@ -311,15 +317,7 @@ fn segments_time_the_same_steps_in_parts() {
 /// segment, is refused by name.
 #[test]
 fn alternate_changes_a_setting_in_every_second_segment() {
-    let base = [
-        "--case",
-        "lattice",
-        "--particles",
-        "500",
-        "--steps",
-        "120",
-        "--json",
-    ];
+    let base = small_lattice("120");
     let run = |extra: &[&str]| {
         let mut args = base.to_vec();
         args.extend(extra);
