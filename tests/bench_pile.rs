@@ -337,18 +337,15 @@ fn alternate_changes_a_setting_in_every_second_segment() {
         assert_eq!(plain["state_hash"], alt["state_hash"], "{setting}");
         let a = &alt["alternate"];
         assert_eq!(a["setting"], setting);
-        let rates: Vec<f64> = alt["segment_particle_steps_per_s"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r.as_f64().unwrap())
-            .collect();
-        let ratios: Vec<f64> = a["pair_ratios"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r.as_f64().unwrap())
-            .collect();
+        let floats = |v: &serde_json::Value| -> Vec<f64> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r.as_f64().unwrap())
+                .collect()
+        };
+        let rates = floats(&alt["segment_particle_steps_per_s"]);
+        let ratios = floats(&a["pair_ratios"]);
         assert_eq!(ratios.len(), 3, "{setting}");
         for (m, r) in ratios.iter().enumerate() {
             let want = rates[2 * m + 1] / rates[2 * m];

@@ -182,8 +182,8 @@ impl Alternate {
     }
 
     /// Applies the setting to `sim` and returns the one it replaced.
-    fn swap(self, sim: &mut Simulation) -> Alternate {
-        match self {
+    fn swap(self, sim: &mut Simulation) -> Result<Alternate> {
+        Ok(match self {
             Alternate::Pipeline(p) => {
                 let old = sim.pipelining();
                 sim.set_pipelining(p);
@@ -191,8 +191,7 @@ impl Alternate {
             }
             Alternate::Simd(p) => {
                 let old = sim.simd();
-                // Checked against the CPU when parsed.
-                sim.set_simd(p).expect("a supported path");
+                sim.set_simd(p)?;
                 Alternate::Simd(old)
             }
             Alternate::Ring(r) => {
@@ -205,7 +204,7 @@ impl Alternate {
                 sim.set_list_hints(h);
                 Alternate::Hints(old)
             }
-        }
+        })
     }
 }
 
@@ -793,14 +792,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
         // Segment s ends at step (s + 1) steps / segments, so the segments add up to --steps.
         let n = (s + 1) * a.steps / a.segments - s * a.steps / a.segments;
         // With --alternate, the odd segments run with the other setting.
-        let swapped = alternate
-            .filter(|_| s % 2 == 1)
-            .map(|alt| alt.swap(&mut sim));
+        let swapped = match alternate.filter(|_| s % 2 == 1) {
+            Some(alt) => Some(alt.swap(&mut sim)?),
+            None => None,
+        };
         let ts = Instant::now();
         sim.run(n)?;
         segment_rates.push(particles as f64 * n as f64 / ts.elapsed().as_secs_f64());
         if let Some(main) = swapped {
-            main.swap(&mut sim);
+            main.swap(&mut sim)?;
         }
     }
     let secs = t.elapsed().as_secs_f64();
