@@ -44,10 +44,10 @@ fn warm_up(ms: u64) {
     });
 }
 
-/// The records' ring and the kernel's list hints, as `--record-ring` and `--list-hints` spell
-/// them.
+/// A setting that depends on the pair list's length (the records' ring, the kernel's list
+/// hints), as `--record-ring` and `--list-hints` spell it.
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum RingArg {
+enum ListSetting {
     /// For lists of at least `RING_MIN_PAIRS` pairs.
     Auto,
     /// For any list.
@@ -118,13 +118,13 @@ pub struct BenchArgs {
     /// themselves then stored past the caches by a run's last step alone): auto (for lists of
     /// 65,536 pairs or more), on
     /// or off. The bits are the same either way.
-    #[arg(long, value_enum, default_value_t = RingArg::Auto)]
-    record_ring: RingArg,
+    #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
+    record_ring: ListSetting,
     /// The pair kernel's hints for the list's lines ahead of it (`_mm_prefetch` of the history,
     /// the pair list and one second sphere per eight pairs): auto (for lists of 65,536 pairs or
     /// more), on or off. The bits are the same either way.
-    #[arg(long, value_enum, default_value_t = RingArg::Auto)]
-    list_hints: RingArg,
+    #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
+    list_hints: ListSetting,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -750,14 +750,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         PipelineArg::Off => Pipelining(false),
     });
     sim.set_record_ring(match a.record_ring {
-        RingArg::Auto => RecordRing::Auto,
-        RingArg::On => RecordRing::On,
-        RingArg::Off => RecordRing::Off,
+        ListSetting::Auto => RecordRing::Auto,
+        ListSetting::On => RecordRing::On,
+        ListSetting::Off => RecordRing::Off,
     });
     sim.set_list_hints(match a.list_hints {
-        RingArg::Auto => ListHints::Auto,
-        RingArg::On => ListHints::On,
-        RingArg::Off => ListHints::Off,
+        ListSetting::Auto => ListHints::Auto,
+        ListSetting::On => ListHints::On,
+        ListSetting::Off => ListHints::Off,
     });
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
@@ -805,8 +805,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     let secs = t.elapsed().as_secs_f64();
     let rate = particles as f64 * a.steps as f64 / secs;
-    let mut sorted = segment_rates.clone();
-    sorted.sort_by(f64::total_cmp);
+    let best = segment_rates.iter().copied().max_by(f64::total_cmp);
     let median = median_of(&segment_rates);
     let c = coordination(&sim);
     let ufr = unbalanced_force_ratio(&sim);
@@ -829,7 +828,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "segments": a.segments,
         "segment_particle_steps_per_s": segment_rates,
         "median_segment_particle_steps_per_s": median,
-        "best_segment_particle_steps_per_s": sorted.last(),
+        "best_segment_particle_steps_per_s": best,
         "mean_contacts_per_particle": c.particles,
         "contacts_per_particle_at_start": c0.particles,
         "unbalanced_force_ratio_at_start": finite(ufr0),
@@ -945,7 +944,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 "{} segments: median {:.3e}, best {:.3e} particle-steps/s",
                 a.segments,
                 median,
-                sorted.last().copied().unwrap_or(rate)
+                best.unwrap_or(rate)
             );
         }
         if let Some(alt) = &out["alternate"].as_object() {
