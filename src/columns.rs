@@ -69,31 +69,6 @@ impl Column {
         }
     }
 
-    /// Makes room for `extra` values past the padding that later writes through
-    /// [`Column::base_mut`] may use without a reallocation (the pipeline's halo: copies of some
-    /// entries that a kernel reads through the column's own base pointer). They are not part of
-    /// the column: a clone, a comparison or a file never sees them, and a reallocation (a push
-    /// past the room) drops them.
-    pub(crate) fn reserve_tail(&mut self, extra: usize) {
-        self.blocks.reserve(extra.div_ceil(LANES));
-    }
-
-    /// How many values fit past the padding without a reallocation.
-    pub(crate) fn tail_room(&self) -> usize {
-        (self.blocks.capacity() - self.blocks.len()) * LANES
-    }
-
-    /// The padded length: where the room past the padding starts, in values.
-    pub(crate) fn padded_len(&self) -> usize {
-        self.blocks.len() * LANES
-    }
-
-    /// A pointer to the first value valid for the whole allocation: the values, the padding
-    /// and the room of [`Column::reserve_tail`].
-    pub(crate) fn base_mut(&mut self) -> *mut f64 {
-        self.blocks.as_mut_ptr() as *mut f64
-    }
-
     /// The values followed by the zero padding: a multiple of [`LANES`] long.
     pub fn padded(&self) -> &[f64] {
         // SAFETY: `Block` is `repr(C)` of `LANES` f64, so the blocks are `LANES * len` f64.

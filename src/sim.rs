@@ -607,18 +607,6 @@ impl Simulation {
         self.pipeline.list_hints
     }
 
-    /// Chooses whether a team's pair kernel loads the second spheres of the pairs that cross
-    /// two threads' shares from a halo their owner writes after its drift (the same bits
-    /// either way).
-    pub fn set_halo(&mut self, on: bool) {
-        self.pipeline.halo = on;
-    }
-
-    /// Whether a team's pair kernel reads the crossing pairs' second spheres from the halo.
-    pub fn halo(&self) -> bool {
-        self.pipeline.halo
-    }
-
     /// The records' ring's slots reused in turn (0: the default, 8192). Fewer give more pairs
     /// slots of their own; the bits are the same whatever the number (for tests of the ring).
     pub fn set_record_ring_reuse(&mut self, slots: usize) {

@@ -125,11 +125,6 @@ pub struct BenchArgs {
     /// more), on or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
     list_hints: ListSetting,
-    /// On two or more threads, the pairs that cross two threads' shares load their second
-    /// sphere from a halo that the sphere's owner writes after its drift: auto (the engine's
-    /// default), on or off. The bits are the same either way.
-    #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
-    halo: ListSetting,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -164,7 +159,6 @@ enum Alternate {
     Simd(SimdPath),
     Ring(RecordRing),
     Hints(ListHints),
-    Halo(bool),
 }
 
 impl Alternate {
@@ -181,10 +175,8 @@ impl Alternate {
             ("list-hints", "auto") => Alternate::Hints(ListHints::Auto),
             ("list-hints", "on") => Alternate::Hints(ListHints::On),
             ("list-hints", "off") => Alternate::Hints(ListHints::Off),
-            ("halo", "on") => Alternate::Halo(true),
-            ("halo", "off") => Alternate::Halo(false),
             _ => bail!(
-                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off, halo=on|off)"
+                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off)"
             ),
         })
     }
@@ -211,11 +203,6 @@ impl Alternate {
                 let old = sim.list_hints();
                 sim.set_list_hints(h);
                 Alternate::Hints(old)
-            }
-            Alternate::Halo(h) => {
-                let old = sim.halo();
-                sim.set_halo(h);
-                Alternate::Halo(old)
             }
         })
     }
@@ -772,11 +759,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
         ListSetting::On => ListHints::On,
         ListSetting::Off => ListHints::Off,
     });
-    match a.halo {
-        ListSetting::Auto => {}
-        ListSetting::On => sim.set_halo(true),
-        ListSetting::Off => sim.set_halo(false),
-    }
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;
@@ -891,7 +873,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
     out["arch"] = serde_json::json!(std::env::consts::ARCH);
     out["pair_pipelining"] = serde_json::json!(sim.pipelining().0);
     out["list_hints"] = serde_json::json!(format!("{:?}", sim.list_hints()).to_lowercase());
-    out["halo"] = serde_json::json!(sim.halo());
     out["warm_up_ms"] = serde_json::json!(a.warm_up_ms);
     // Where the last step's gather read the records' ring: its slots reused in turn, and
     // those of their own.

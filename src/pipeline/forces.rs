@@ -304,10 +304,6 @@ impl SphereCols {
 pub(super) struct PairCtx {
     pi: *const u32,
     pj: *const u32,
-    /// Where the kernel loads each pair's second sphere from: `pj`, or a copy of it that
-    /// names the halo's entries past the columns' padding for the pairs that cross two
-    /// shares of a team (see `Pipeline::halo`). `pj` stays what names the spheres (the marks).
-    pjk: *const u32,
     s: SphereCols,
     nmat: usize,
     e_star: *const f64,
@@ -593,7 +589,7 @@ unsafe fn pair_geometry<S: Lanes, const ALIKE: bool, R: RollIn<S>>(
     let zero = V::<S>::splat(0.0);
     let half = V::<S>::splat(0.5);
     let ii = S::load_idx(c.pi.add(k));
-    let jj = S::load_idx(c.pjk.add(k));
+    let jj = S::load_idx(c.pj.add(k));
     let alike = if ALIKE {
         c.alike.unwrap_unchecked()
     } else {
@@ -1292,7 +1288,7 @@ unsafe fn prefetch_list(c: &PairCtx, k: usize) {
         // One second sphere's lines per eight pairs: the second spheres run ahead along the
         // curve in a few streams of their own, which one in eight finds often enough.
         if ahead + 7 < c.law.n {
-            let j = *c.pjk.add(ahead + 7) as usize;
+            let j = *c.pj.add(ahead + 7) as usize;
             for col in [c.s.pos, c.s.vel, c.s.omega] {
                 for p in col {
                     _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(j) as *const i8);
@@ -1301,7 +1297,7 @@ unsafe fn prefetch_list(c: &PairCtx, k: usize) {
         }
         if k.is_multiple_of(16) {
             _mm_prefetch::<_MM_HINT_T0>(c.pi.wrapping_add(ahead) as *const i8);
-            _mm_prefetch::<_MM_HINT_T0>(c.pjk.wrapping_add(ahead) as *const i8);
+            _mm_prefetch::<_MM_HINT_T0>(c.pj.wrapping_add(ahead) as *const i8);
             if !c.law.ring_slot.is_null() {
                 _mm_prefetch::<_MM_HINT_T0>(c.law.ring_slot.wrapping_add(ahead) as *const i8);
             }
@@ -1450,18 +1446,6 @@ pub(super) struct ContactJob<'a, C: WithSums> {
 unsafe impl<C: WithSums> Sync for ContactJob<'_, C> {}
 
 impl ContactJob<'_, PairCtx> {
-    /// Loads each pair's second sphere through `pjk` instead of the list's own second
-    /// indices (the same spheres' values, some from the halo: see `Pipeline::halo`).
-    ///
-    /// # Safety
-    /// `pjk` has the list's length, outlives the job, and each entry indexes a value of the
-    /// columns the job reads (the sphere's own, or one past their padding that holds the same
-    /// sphere's values whenever a pair reads it).
-    pub(super) unsafe fn load_second_from(&mut self, pjk: &[u32]) {
-        assert!(pjk.len() == self.n);
-        self.ctx.pjk = pjk.as_ptr();
-    }
-
     /// Leaves the records themselves as they were, the kernel writing the ring alone, where
     /// it writes one. For a step whose records no one reads: the gather reads the ring, and
     /// the caller takes the next step, which writes the records again, straight away (see
@@ -1614,7 +1598,6 @@ pub(super) unsafe fn pair_job_on<'a>(
     let ctx = PairCtx {
         pi: pair_i.as_ptr(),
         pj: pair_j.as_ptr(),
-        pjk: pair_j.as_ptr(),
         s,
         nmat,
         e_star: tables.e_star.as_ptr(),

@@ -89,19 +89,6 @@ pub(super) struct GatherJob<'a> {
     dissip: Parts<'a, f64>,
     dts: Parts<'a, [f64; 2]>,
     drifts: Parts<'a, DriftStats>,
-    /// With the fused drift on a team: the halo the chunks refresh (see `Pipeline::halo`).
-    halo: Option<HaloCopy<'a>>,
-}
-
-/// What a chunk of the gather copies into the halo after its drift: the spheres read
-/// across the shares' boundary (sorted), the first of them in each chunk of spheres (and
-/// the end), and where each column's halo starts (past its padding: x, y, z of the
-/// position, velocity and spin). Entry h of `spheres` is at h past each start.
-#[derive(Clone, Copy)]
-pub(super) struct HaloCopy<'a> {
-    pub spheres: &'a [u32],
-    pub start: &'a [u32],
-    pub tail: [*mut f64; 9],
 }
 
 // SAFETY: each chunk writes only its own spheres and its own partials (see `run`); the
@@ -127,7 +114,6 @@ impl Pipeline {
         drift: Option<Refs>,
         pairs: Results,
         marks: Option<&'a [AtomicU8]>,
-        halo: bool,
     ) -> GatherJob<'a> {
         assert!(kick || drift.is_none());
         self.resultant.resize(n, Vec3::ZERO);
@@ -197,7 +183,6 @@ impl Pipeline {
             dissip: Parts::new(&mut self.partial_p),
             dts: Parts::new(&mut self.partial_dt),
             drifts: Parts::new(&mut self.partial_drift),
-            halo: (halo && drift.is_some()).then(|| self.halo_map.copy(n, &cols)),
         }
     }
 }
@@ -260,7 +245,6 @@ impl GatherJob<'_> {
             ref dissip,
             ref dts,
             ref drifts,
-            halo,
         } = *self;
         let drift = drift.as_ref();
         let observed = drift.is_none();
@@ -478,20 +462,6 @@ impl GatherJob<'_> {
                         super::integrate::kick_and_drift(path, cols, kctx, refs, base, hi, dt)
                 }
                 None => super::integrate::damp_and_kick(path, cols, kctx, base, hi),
-            }
-        }
-        if let Some(h) = halo {
-            // The spheres of this chunk that another share's pairs read, as they are now
-            // (drifted for the next step), into their halo entries.
-            let (lo, hi) = (h.start[c] as usize, h.start[c + 1] as usize);
-            let src = [cols.pos, cols.vel, cols.omega];
-            for (e, &s) in h.spheres[lo..hi].iter().enumerate() {
-                let (e, s) = (lo + e, s as usize);
-                for (k, t) in h.tail.iter().enumerate() {
-                    // SAFETY: s is this chunk's sphere; entry e is this chunk's (the halo
-                    // has room for every entry: `Halo::copy`).
-                    unsafe { *t.add(e) = *src[k / 3][k % 3].add(s) };
-                }
             }
         }
         // Eight running sums, by sphere index mod 8 (a chunk starts at a multiple of 8),

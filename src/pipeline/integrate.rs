@@ -32,7 +32,7 @@ impl Cols {
     /// (checked); the kernels are then given sphere ranges within `0..ps.len()`.
     pub fn of(ps: &mut ParticleSet) -> Cols {
         assert!(ps.is_consistent());
-        let p = |c: &mut Vec3Column| [c.x.base_mut(), c.y.base_mut(), c.z.base_mut()];
+        let p = |c: &mut Vec3Column| [c.x.as_mut_ptr(), c.y.as_mut_ptr(), c.z.as_mut_ptr()];
         Cols {
             pos: p(&mut ps.pos),
             vel: p(&mut ps.vel),

@@ -25,7 +25,6 @@
 
 mod forces;
 mod gather;
-mod halo;
 mod integrate;
 mod rebuild;
 mod schedule;
@@ -731,13 +730,6 @@ pub struct Pipeline {
     sorted_i: Vec<u32>,
     /// The team's shares' state, kept between steps (see `schedule::ShareBuffers`).
     share_bufs: schedule::ShareBuffers,
-    /// Whether a team's kernel loads the second spheres of the pairs that cross two shares
-    /// from a halo that their owner writes (see `halo`; the same bits either way).
-    pub halo: bool,
-    /// The halo's layout and state.
-    halo_map: halo::Halo,
-    /// Counts the index's builds (`build_adjacency`), so the halo knows its list.
-    adj_gen: u64,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -882,7 +874,6 @@ impl Pipeline {
 
     /// Marks the derived per-sphere index stale (after a load or a reordering).
     pub fn invalidate(&mut self) {
-        self.halo_map.invalidate();
         self.adj_valid = false;
         self.ring_valid = false;
         self.pair_rows_ok = false;
@@ -957,8 +948,6 @@ impl Pipeline {
             assert!(p.dt == dt, "dt changed between two steps taken as one run");
             (p.stats, p.wall_ref_ok)
         } else {
-            // This drift does not write the halo.
-            self.halo_map.fresh = false;
             let refs = self.drift_refs(n, &contacts.pos_at_build);
             let cols = integrate::Cols::of(particles);
             let (cols, refs) = (&cols, &refs);
@@ -1215,20 +1204,6 @@ impl Pipeline {
         let pair_rows = std::mem::take(&mut self.pair_rows);
         let marks = self.use_marks.then_some(&touched.0[..]);
         forces::check_spheres(particles, &tables);
-        // Before the columns' addresses are taken: the halo may need room past them.
-        let halo_on = self.halo && self.half_ordered && !crew.is_serial() && !self.use_marks;
-        if halo_on {
-            self.halo_map.prepare(
-                self.adj_gen,
-                crew.threads(),
-                &self.sorted_i,
-                &contacts.pair_j,
-                particles,
-            );
-        } else {
-            self.halo_map.fresh = false;
-        }
-        let pjk = std::mem::take(&mut self.halo_map.pjk);
         let cols = integrate::Cols::of(particles);
         let pair_i = &contacts.pair_i;
         // SAFETY: `cols` are the columns of `particles`, checked above, and the pairs are in
@@ -1261,11 +1236,6 @@ impl Pipeline {
                 &pair_rows,
             )
         };
-        if halo_on {
-            // SAFETY: `prepare` built `pjk` for this list and made each entry past the
-            // columns' padding hold its sphere's present values; `pjk` outlives the job.
-            unsafe { pair_job.load_second_from(&pjk) };
-        }
         let pairs = gather::Results::of_records(pair_job.records());
         let np_chunks = pair_job.chunks();
         // With a half list sorted by i, the gather of a chunk of spheres can follow the kernel
@@ -1330,7 +1300,7 @@ impl Pipeline {
             if refs.is_some() {
                 records_left = pair_job.leave_records();
             }
-            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks, false);
+            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             schedule::interleave(
                 &pair_job,
                 &gather,
@@ -1370,9 +1340,7 @@ impl Pipeline {
                             (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
                             let refs = wall_totals!(me);
                             slot = Some(refs);
-                            me.gather_job(
-                                params, cols, n, dt_hist, kick, refs, pairs, marks, halo_on,
-                            )
+                            me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks)
                         })
                     },
                     &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
@@ -1391,15 +1359,12 @@ impl Pipeline {
                 }
             });
             let refs = wall_totals!(self);
-            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks, false);
+            let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             crew.for_each(gather.chunks(), &|c| gather.run(c));
             refs
         };
         self.sorted_i = sorted_i;
         self.gather_points = points;
-        self.halo_map.pjk = pjk;
-        // The fused drift's chunks wrote the halo for the next pass.
-        self.halo_map.fresh = halo_on && refs.is_some();
         self.pair_forces = pair_forces;
         self.pair_forces.left = records_left;
         self.partial_a = partial_a;

@@ -240,7 +240,6 @@ impl Pipeline {
         self.pair_forces.set_layout(ranks.as_deref().unwrap_or(&[]));
         self.build_wall_index(n, contacts);
         self.adj_valid = true;
-        self.adj_gen += 1;
         self.ring_valid = false;
         self.pair_rows_ok = false;
     }

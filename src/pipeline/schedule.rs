@@ -78,31 +78,6 @@ pub(super) fn gather_points(pair_i: &[u32], n: usize, out: &mut Vec<u32>) {
     }));
 }
 
-/// Where [`Shares::new`] cuts the list `pair_i` (sorted by i, `chunks` chunks of it) and `n`
-/// spheres into `threads` shares: into `spheres` the first chunk of spheres of each share and
-/// the end, into `pairs` the first chunk of the list of each share and the end.
-pub(super) fn cuts(
-    threads: usize,
-    pair_i: &[u32],
-    chunks: usize,
-    n: usize,
-    spheres: &mut Vec<usize>,
-    pairs: &mut Vec<usize>,
-) {
-    let np = pair_i.len();
-    let sphere_chunks = n.div_ceil(PARTICLE_CHUNK);
-    refill(spheres, threads + 1, |_| 0);
-    refill(pairs, threads + 1, |_| 0);
-    for t in 1..threads {
-        let s = pair_i.get(t * np / threads).map_or(n, |&i| i as usize);
-        spheres[t] = (s / PARTICLE_CHUNK).clamp(spheres[t - 1], sphere_chunks);
-        let first = pair_i.partition_point(|&i| (i as usize) < spheres[t] * PARTICLE_CHUNK);
-        pairs[t] = first.div_ceil(CONTACT_CHUNK).clamp(pairs[t - 1], chunks);
-    }
-    spheres[threads] = sphere_chunks;
-    pairs[threads] = chunks;
-}
-
 /// A share's chunks of the pair list not yet claimed, `front..back`, in one word, so that
 /// its owner (at one end) and a thread that steals (at the other) never claim the same.
 #[derive(Debug)]
@@ -212,9 +187,20 @@ impl Shares<'_> {
         n: usize,
         readers: &'a [(u32, u32)],
     ) -> Shares<'a> {
+        let np = pair_i.len();
         let sphere_chunks = n.div_ceil(PARTICLE_CHUNK);
         assert!(chunks < u32::MAX as usize && readers.len() == sphere_chunks);
-        cuts(threads, pair_i, chunks, n, &mut b.spheres, &mut b.pairs);
+        refill(&mut b.spheres, threads + 1, |_| 0);
+        refill(&mut b.pairs, threads + 1, |_| 0);
+        let (spheres, pairs) = (&mut b.spheres, &mut b.pairs);
+        for t in 1..threads {
+            let s = pair_i.get(t * np / threads).map_or(n, |&i| i as usize);
+            spheres[t] = (s / PARTICLE_CHUNK).clamp(spheres[t - 1], sphere_chunks);
+            let first = pair_i.partition_point(|&i| (i as usize) < spheres[t] * PARTICLE_CHUNK);
+            pairs[t] = first.div_ceil(CONTACT_CHUNK).clamp(pairs[t - 1], chunks);
+        }
+        spheres[threads] = sphere_chunks;
+        pairs[threads] = chunks;
         let pairs = &b.pairs;
         refill(&mut b.spans, threads, |t| Span::new(pairs[t], pairs[t + 1]));
         refill(&mut b.pair_done, chunks, |_| AtomicBool::new(false));
