@@ -607,16 +607,6 @@ impl Simulation {
         self.pipeline.list_hints
     }
 
-    /// EXPERIMENT: the team schedule's spans, flags and counters on lines of their own.
-    pub fn set_team_lines(&mut self, on: bool) {
-        self.pipeline.team_lines = on;
-    }
-
-    /// EXPERIMENT: see `set_team_lines`.
-    pub fn team_lines(&self) -> bool {
-        self.pipeline.team_lines
-    }
-
     /// The records' ring's slots reused in turn (0: the default, 8192). Fewer give more pairs
     /// slots of their own; the bits are the same whatever the number (for tests of the ring).
     pub fn set_record_ring_reuse(&mut self, slots: usize) {

@@ -159,7 +159,6 @@ enum Alternate {
     Simd(SimdPath),
     Ring(RecordRing),
     Hints(ListHints),
-    Lines(bool),
 }
 
 impl Alternate {
@@ -176,8 +175,6 @@ impl Alternate {
             ("list-hints", "auto") => Alternate::Hints(ListHints::Auto),
             ("list-hints", "on") => Alternate::Hints(ListHints::On),
             ("list-hints", "off") => Alternate::Hints(ListHints::Off),
-            ("team-lines", "on") => Alternate::Lines(true),
-            ("team-lines", "off") => Alternate::Lines(false),
             _ => bail!(
                 "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off)"
             ),
@@ -206,11 +203,6 @@ impl Alternate {
                 let old = sim.list_hints();
                 sim.set_list_hints(h);
                 Alternate::Hints(old)
-            }
-            Alternate::Lines(h) => {
-                let old = sim.team_lines();
-                sim.set_team_lines(h);
-                Alternate::Lines(old)
             }
         })
     }
@@ -767,9 +759,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
         ListSetting::On => ListHints::On,
         ListSetting::Off => ListHints::Off,
     });
-    if std::env::var_os("GF_TEAM_LINES").is_some() {
-        sim.set_team_lines(true);
-    }
     sim.invalidate();
     let grid_pre = sim.pipeline().neighbor_grid().clone();
     sim.run(1)?;

@@ -730,8 +730,6 @@ pub struct Pipeline {
     sorted_i: Vec<u32>,
     /// The team's shares' state, kept between steps (see `schedule::ShareBuffers`).
     share_bufs: schedule::ShareBuffers,
-    /// EXPERIMENT: the schedule's spans, flags and counters on lines of their own.
-    pub team_lines: bool,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -1323,7 +1321,6 @@ impl Pipeline {
         } else if split {
             let readers = std::mem::take(&mut self.readers);
             let mut bufs = std::mem::take(&mut self.share_bufs);
-            bufs.spread = self.team_lines;
             let mut slot = None;
             {
                 let shares = schedule::Shares::new(

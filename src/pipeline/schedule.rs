@@ -144,15 +144,7 @@ pub(super) struct Shares<'a> {
     gather: AtomicPtr<()>,
     /// Set when a chunk or the leader panicked: the threads stop.
     poisoned: AtomicBool,
-    /// EXPERIMENT: with `b.spread`, the counters here instead (gathered, active), on a line
-    /// of their own.
-    hot: Line<(AtomicUsize, AtomicUsize)>,
 }
-
-/// A value on cache lines of its own (two 64-byte lines: the adjacent-line prefetcher).
-#[repr(align(128))]
-#[derive(Debug, Default)]
-struct Line<T>(T);
 
 /// The state of [`Shares`] that is reset for each pass and kept between them, so that a step
 /// allocates nothing once the buffers have grown (scratch: a clone starts empty).
@@ -170,47 +162,6 @@ pub(super) struct ShareBuffers {
     /// Per chunk of spheres: a chunk of the list below which every reader is known done (it
     /// only grows in a pass, since the done flags are only ever set).
     from: Vec<AtomicU32>,
-    /// EXPERIMENT: every span, flag and mark on lines of its own (the entries above at
-    /// strides), and the marks written only when they move.
-    pub(super) spread: bool,
-    threads: usize,
-    sphere_chunks: usize,
-}
-
-impl ShareBuffers {
-    fn ss(&self) -> usize {
-        if self.spread {
-            16
-        } else {
-            1
-        }
-    }
-    fn sf(&self) -> usize {
-        if self.spread {
-            128
-        } else {
-            1
-        }
-    }
-    fn sm(&self) -> usize {
-        if self.spread {
-            32
-        } else {
-            1
-        }
-    }
-    fn span(&self, t: usize) -> &Span {
-        &self.spans[t * self.ss()]
-    }
-    fn done(&self, ch: usize) -> &AtomicBool {
-        &self.pair_done[ch * self.sf()]
-    }
-    fn claimed(&self, c: usize) -> &AtomicBool {
-        &self.claimed[c * self.sf()]
-    }
-    fn from(&self, c: usize) -> &AtomicU32 {
-        &self.from[c * self.sm()]
-    }
 }
 
 impl Clone for ShareBuffers {
@@ -250,20 +201,11 @@ impl Shares<'_> {
         }
         spheres[threads] = sphere_chunks;
         pairs[threads] = chunks;
-        b.threads = threads;
-        b.sphere_chunks = sphere_chunks;
-        let (ss, sf, sm) = (b.ss(), b.sf(), b.sm());
         let pairs = &b.pairs;
-        refill(&mut b.spans, threads * ss, |t| {
-            let t = t / ss;
-            Span::new(pairs[t], pairs[t + 1])
-        });
-        refill(&mut b.pair_done, chunks * sf, |_| AtomicBool::new(false));
-        refill(&mut b.claimed, sphere_chunks * sf, |_| {
-            AtomicBool::new(false)
-        });
-        refill(&mut b.from, sphere_chunks * sm, |c| {
-            let c = c / sm;
+        refill(&mut b.spans, threads, |t| Span::new(pairs[t], pairs[t + 1]));
+        refill(&mut b.pair_done, chunks, |_| AtomicBool::new(false));
+        refill(&mut b.claimed, sphere_chunks, |_| AtomicBool::new(false));
+        refill(&mut b.from, sphere_chunks, |c| {
             AtomicU32::new(readers[c].0.min(readers[c].1))
         });
         Shares {
@@ -274,46 +216,26 @@ impl Shares<'_> {
             closed: AtomicBool::new(false),
             gather: AtomicPtr::new(std::ptr::null_mut()),
             poisoned: AtomicBool::new(false),
-            hot: Line::default(),
-        }
-    }
-
-    fn gathered(&self) -> &AtomicUsize {
-        if self.b.spread {
-            &self.hot.0 .0
-        } else {
-            &self.gathered
-        }
-    }
-
-    fn active(&self) -> &AtomicUsize {
-        if self.b.spread {
-            &self.hot.0 .1
-        } else {
-            &self.active
         }
     }
 
     /// Whether share `u` runs its pairs from last to first.
     fn backwards(&self, u: usize) -> bool {
-        u + 1 < self.b.threads
+        u + 1 < self.b.spans.len()
     }
 
     /// Whether every chunk of the list that may read a sphere of chunk `c` is done (looked at
     /// from where any thread's last look found the first one not done).
     fn ready(&self, c: usize) -> bool {
         let end = self.readers[c].1;
-        let from = self.b.from(c);
+        let from = &self.b.from[c];
         // Acquire and release: a thread that skips the flags below the mark another has set
         // sees the results that thread saw done.
-        let f0 = from.load(Ordering::Acquire);
-        let mut f = f0;
-        while f < end && self.b.done(f as usize).load(Ordering::Acquire) {
+        let mut f = from.load(Ordering::Acquire);
+        while f < end && self.b.pair_done[f as usize].load(Ordering::Acquire) {
             f += 1;
         }
-        if !self.b.spread || f > f0 {
-            from.fetch_max(f, Ordering::AcqRel);
-        }
+        from.fetch_max(f, Ordering::AcqRel);
         f >= end
     }
 
@@ -326,26 +248,26 @@ impl Shares<'_> {
                 if std::thread::panicking() {
                     self.0.poisoned.store(true, Ordering::SeqCst);
                 }
-                self.0.active().fetch_sub(1, Ordering::SeqCst);
+                self.0.active.fetch_sub(1, Ordering::SeqCst);
             }
         }
-        self.active().fetch_add(1, Ordering::SeqCst);
+        self.active.fetch_add(1, Ordering::SeqCst);
         let _leave = Leave(self);
         if self.closed.load(Ordering::SeqCst) {
             return;
         }
-        let threads = self.b.threads;
-        let total = self.b.sphere_chunks;
+        let threads = self.b.spans.len();
+        let total = self.b.claimed.len();
         let run_pairs = |ch: usize| {
             pair_job.run(ch);
-            self.b.done(ch).store(true, Ordering::Release);
+            self.b.pair_done[ch].store(true, Ordering::Release);
         };
         let gather_one = |gather: *mut (), c: usize| {
-            if !self.b.claimed(c).swap(true, Ordering::AcqRel) {
+            if !self.b.claimed[c].swap(true, Ordering::AcqRel) {
                 // SAFETY: published by `lead`, which keeps it alive until no thread is in
                 // `take`.
                 unsafe { (*(gather as *const G)).run(c) };
-                self.gathered().fetch_add(1, Ordering::AcqRel);
+                self.gathered.fetch_add(1, Ordering::AcqRel);
             }
         };
         let (c0, c1) = (self.b.spheres[t], self.b.spheres[t + 1]);
@@ -356,7 +278,7 @@ impl Shares<'_> {
                 return;
             }
             let gather = self.gather.load(Ordering::Acquire);
-            while own < c1 && self.b.claimed(own).load(Ordering::Acquire) {
+            while own < c1 && self.b.claimed[own].load(Ordering::Acquire) {
                 own += 1;
             }
             // 1. Own share: the next chunk of spheres, else the next chunk of pairs.
@@ -365,14 +287,14 @@ impl Shares<'_> {
                 idle = 0;
                 continue;
             }
-            if let Some(ch) = self.b.span(t).claim(self.backwards(t)) {
+            if let Some(ch) = self.b.spans[t].claim(self.backwards(t)) {
                 run_pairs(ch);
                 idle = 0;
                 continue;
             }
             if !gather.is_null() {
                 if let Some(c) =
-                    (own..c1).find(|&c| !self.b.claimed(c).load(Ordering::Acquire) && self.ready(c))
+                    (own..c1).find(|&c| !self.b.claimed[c].load(Ordering::Acquire) && self.ready(c))
                 {
                     gather_one(gather, c);
                     idle = 0;
@@ -382,7 +304,7 @@ impl Shares<'_> {
             // 2. The others': pairs from the end their owner reaches last, then spheres.
             let steal = (1..threads)
                 .map(|o| (t + o) % threads)
-                .find_map(|u| self.b.span(u).claim(!self.backwards(u)));
+                .find_map(|u| self.b.spans[u].claim(!self.backwards(u)));
             if let Some(ch) = steal {
                 run_pairs(ch);
                 idle = 0;
@@ -391,14 +313,14 @@ impl Shares<'_> {
             if !gather.is_null() {
                 if let Some(c) = (0..total)
                     .rev()
-                    .find(|&c| !self.b.claimed(c).load(Ordering::Acquire) && self.ready(c))
+                    .find(|&c| !self.b.claimed[c].load(Ordering::Acquire) && self.ready(c))
                 {
                     gather_one(gather, c);
                     idle = 0;
                     continue;
                 }
             }
-            if self.gathered().load(Ordering::Acquire) == total {
+            if self.gathered.load(Ordering::Acquire) == total {
                 return;
             }
             // Nothing to do yet: spin a little, then let a thread that has work have the core
@@ -444,7 +366,7 @@ impl Shares<'_> {
                     s.poisoned.store(true, Ordering::SeqCst);
                 }
                 s.closed.store(true, Ordering::SeqCst);
-                crate::team::wait_until(|| s.active().load(Ordering::SeqCst) == 0);
+                crate::team::wait_until(|| s.active.load(Ordering::SeqCst) == 0);
             }
         }
         let _stop = Stop(self);
