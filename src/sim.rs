@@ -634,19 +634,6 @@ impl Simulation {
         self.pipeline.no_folding = !on;
     }
 
-    /// Lets the kick take one mass and one moment of inertia as constants where every sphere
-    /// has the same (on by default: it then loads neither column and divides once per run).
-    /// It changes only the work, never the bits; off is for tests and benchmarks that check
-    /// this.
-    pub fn set_alike_mass(&mut self, on: bool) {
-        self.pipeline.no_alike_mass = !on;
-    }
-
-    /// Whether the kick may take one mass and inertia as constants (see `set_alike_mass`).
-    pub fn alike_mass(&self) -> bool {
-        !self.pipeline.no_alike_mass
-    }
-
     /// Lets a rebuild put, within each chunk of the pair list, the pairs that touch first (on
     /// by default: the kernel then skips the others in whole blocks). It changes only the work
     /// and the list's order, never the bits of the state; off keeps the list sorted by (i, j),

@@ -275,21 +275,6 @@ fn a_radius_changed_between_runs_is_seen_by_the_next_step() {
     assert_eq!(bits(&a), bits(&b));
 }
 
-/// Where every sphere has one mass and one moment of inertia the kick takes them as constants,
-/// found again at each run's first step: a mass and inertia changed by hand between two runs
-/// are seen by the next step, as a fresh engine sees them.
-#[test]
-fn a_mass_changed_between_runs_is_seen_by_the_next_step() {
-    let mut a = pile(1);
-    runs_as_a_fresh_engine(&mut a);
-    a.particles.mass[0] *= 1.25;
-    a.particles.inertia[0] *= 1.25;
-    let mut b = fresh(&a);
-    a.run(20).unwrap();
-    b.run(20).unwrap();
-    assert_eq!(bits(&a), bits(&b));
-}
-
 /// With several materials the engine keeps each listed pair's property row from the list's
 /// last change, but only between the steps of one run: a sphere's material changed by hand
 /// between two runs is seen by the next step, as a fresh engine sees it.

@@ -140,7 +140,7 @@ pub struct BenchArgs {
     #[command(flatten)]
     contact: super::contact::ContactArgs,
     /// Run every second segment with one setting changed, KEY=VALUE: pipeline=on|off,
-    /// simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off or alike-mass=on|off (all give
+    /// simd=scalar|avx2|avx512, record-ring=auto|on|off or list-hints=auto|on|off (all give
     /// the same bits, so the run
     /// is one trajectory either way). With --segments 2 or more; reports each setting's median
     /// segment and the median ratio of each pair of neighbouring segments (alternate over
@@ -159,7 +159,6 @@ enum Alternate {
     Simd(SimdPath),
     Ring(RecordRing),
     Hints(ListHints),
-    AlikeMass(bool),
 }
 
 impl Alternate {
@@ -176,10 +175,8 @@ impl Alternate {
             ("list-hints", "auto") => Alternate::Hints(ListHints::Auto),
             ("list-hints", "on") => Alternate::Hints(ListHints::On),
             ("list-hints", "off") => Alternate::Hints(ListHints::Off),
-            ("alike-mass", "on") => Alternate::AlikeMass(true),
-            ("alike-mass", "off") => Alternate::AlikeMass(false),
             _ => bail!(
-                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off, alike-mass=on|off)"
+                "--alternate {text}: unknown (allowed: pipeline=on|off, simd=scalar|avx2|avx512, record-ring=auto|on|off, list-hints=auto|on|off)"
             ),
         })
     }
@@ -206,11 +203,6 @@ impl Alternate {
                 let old = sim.list_hints();
                 sim.set_list_hints(h);
                 Alternate::Hints(old)
-            }
-            Alternate::AlikeMass(on) => {
-                let old = sim.alike_mass();
-                sim.set_alike_mass(on);
-                Alternate::AlikeMass(old)
             }
         })
     }

@@ -2,7 +2,7 @@
 //! per-sphere contact index), adds gravity and the paper's particle damping, and gets its
 //! second half kick. Every sum is in an order fixed by the data, never by the threads.
 
-use super::integrate::{AlikeMass, Cols, DriftStats, KickCtx, Refs};
+use super::integrate::{Cols, DriftStats, KickCtx, Refs};
 use super::simd::{run_blocks, Blocks, Lanes, RecordSums, SimdPath, V};
 use super::{ForceColumns, Pipeline, Record, StepParams, PARTICLE_CHUNK};
 use crate::math::Vec3;
@@ -155,31 +155,7 @@ impl Pipeline {
             local: params.local_damping,
             kick,
             half: 0.5 * dt,
-            alike: None,
         };
-        // Whether every sphere has one mass and one inertia: found again only where the
-        // run loop cannot vouch that nothing outside the engine changed them.
-        let half = 0.5 * dt;
-        let kctx = KickCtx {
-            alike: match self.alike_mass {
-                _ if self.no_alike_mass => None,
-                Some((m, h, a)) if self.alike_mass_ok && m == n && h == half => a,
-                _ => {
-                    // SAFETY: the columns have n entries (`Cols::of` of a consistent set).
-                    let (mass, inertia) = unsafe {
-                        (
-                            std::slice::from_raw_parts(cols.mass, n),
-                            std::slice::from_raw_parts(cols.inertia, n),
-                        )
-                    };
-                    let a = AlikeMass::of(self.path(), mass, inertia, half);
-                    self.alike_mass = Some((n, half, a));
-                    a
-                }
-            },
-            ..kctx
-        };
-        self.alike_mass_ok = true;
         self.partial_drift.clear();
         if drift.is_some() {
             self.partial_drift.resize(nchunks, DriftStats::EMPTY);
@@ -318,7 +294,6 @@ impl GatherJob<'_> {
             sums: in_local.then(|| sums.map(|p| p as *const f64)),
             ..*kctx
         };
-        let alike_m = kctx.alike.map(|a| a.m);
         if prefilled {
             // SAFETY: spheres base..hi are this chunk's; the columns have n entries; the
             // path was checked against the CPU.
@@ -404,11 +379,8 @@ impl GatherJob<'_> {
                 let npp = npp as u16;
                 let mut f = Vec3::new(acc[0], acc[1], acc[2]);
                 let t = Vec3::new(acc[3], acc[4], acc[5]);
-                let m = match alike_m {
-                    Some(m) => m,
-                    // SAFETY: i < n = mass.len().
-                    None => unsafe { *mass.get_unchecked(i) },
-                };
+                // SAFETY: i < n = mass.len().
+                let m = unsafe { *mass.get_unchecked(i) };
                 if $track {
                     k_over_m = k_over_m.max(kmax / m);
                     // SAFETY: sphere i belongs to this chunk; the columns have n entries.

@@ -209,17 +209,17 @@ impl Drifting for Drift {
 /// for bit, with one pass over the spheres and one division by the mass and the inertia
 /// fewer.
 #[derive(Clone, Copy)]
-struct KickDrift<const LOCAL: bool, const ALIKE: bool> {
+struct KickDrift<const LOCAL: bool> {
     c: Cols,
     k: KickCtx,
     refs: Refs,
     dt: f64,
 }
 
-impl<const LOCAL: bool, const ALIKE: bool> Drifting for KickDrift<LOCAL, ALIKE> {
+impl<const LOCAL: bool> Drifting for KickDrift<LOCAL> {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
-        let k = kick_core::<S, LOCAL, ALIKE>(&self.c, &self.k, i);
+        let k = kick_core::<S, LOCAL>(&self.c, &self.k, i);
         // `half / m` of the drift is the kick's: the same dt.
         let v = k.v + k.f.scale(k.half_over_m);
         let w = k.w + k.t.scale(k.half_over_i);
@@ -358,11 +358,10 @@ pub(super) unsafe fn kick_and_drift(
 ) -> DriftStats {
     assert!(k.kick && 0.5 * dt == k.half);
     let (c, k, refs) = (*c, *k, *refs);
-    match (k.sums.is_some(), k.alike.is_some()) {
-        (true, true) => fold_on(path, &KickDrift::<true, true> { c, k, refs, dt }, lo, hi),
-        (true, false) => fold_on(path, &KickDrift::<true, false> { c, k, refs, dt }, lo, hi),
-        (false, true) => fold_on(path, &KickDrift::<false, true> { c, k, refs, dt }, lo, hi),
-        (false, false) => fold_on(path, &KickDrift::<false, false> { c, k, refs, dt }, lo, hi),
+    if k.sums.is_some() {
+        fold_on(path, &KickDrift::<true> { c, k, refs, dt }, lo, hi)
+    } else {
+        fold_on(path, &KickDrift::<false> { c, k, refs, dt }, lo, hi)
     }
 }
 
@@ -388,41 +387,6 @@ pub(super) struct KickCtx {
     pub kick: bool,
     /// Half the time step, s.
     pub half: f64,
-    /// The mass and moment of inertia every sphere has, where all have the same (bit for
-    /// bit), and what the kick divides by them: the kick then takes them as constants
-    /// instead of loading two columns and dividing in every block.
-    pub alike: Option<AlikeMass>,
-}
-
-/// One mass and one moment of inertia shared by every sphere, with `half / m` and
-/// `half / inertia` for the kick's half step `half` (each the correctly rounded quotient, as
-/// the kick's lanes would find it: the same bits).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) struct AlikeMass {
-    /// Mass, kg.
-    pub m: f64,
-    /// Moment of inertia, kg m^2.
-    pub inertia: f64,
-    /// `half / m`, s/kg.
-    pub half_over_m: f64,
-    /// `half / inertia`, s/(kg m^2).
-    pub half_over_i: f64,
-}
-
-impl AlikeMass {
-    /// The shared mass and inertia of the `n` spheres of `mass` and `inertia`, if there are
-    /// any and all are alike bit for bit, for the half step `half`.
-    pub(super) fn of(path: SimdPath, mass: &[f64], inertia: &[f64], half: f64) -> Option<Self> {
-        let (&m, &i) = (mass.first()?, inertia.first()?);
-        (super::simd::all_bits_equal(path, (mass, m))
-            && super::simd::all_bits_equal(path, (inertia, i)))
-        .then_some(AlikeMass {
-            m,
-            inertia: i,
-            half_over_m: half / m,
-            half_over_i: half / i,
-        })
-    }
 }
 
 unsafe impl Send for KickCtx {}
@@ -447,22 +411,11 @@ struct Kicked<S: Lanes> {
 /// torque and the damping power; the new velocities are left to the caller (with `k.kick`;
 /// without it they are the old ones).
 #[inline(always)]
-unsafe fn kick_core<S: Lanes, const LOCAL: bool, const ALIKE: bool>(
-    c: &Cols,
-    k: &KickCtx,
-    i: usize,
-) -> Kicked<S> {
-    debug_assert!(LOCAL == k.sums.is_some() && (!ALIKE || k.alike.is_some()));
+unsafe fn kick_core<S: Lanes, const LOCAL: bool>(c: &Cols, k: &KickCtx, i: usize) -> Kicked<S> {
+    debug_assert!(LOCAL == k.sums.is_some());
     let zero = V::<S>::splat(0.0);
-    let (m, inertia) = if ALIKE {
-        let a = k.alike.unwrap_unchecked();
-        (V::<S>::splat(a.m), V::<S>::splat(a.inertia))
-    } else {
-        (
-            V::<S>(S::load(c.mass.add(i))),
-            V::<S>(S::load(c.inertia.add(i))),
-        )
-    };
+    let m = V::<S>(S::load(c.mass.add(i)));
+    let inertia = V::<S>(S::load(c.inertia.add(i)));
     let v = load3::<S>(ro(c.vel), i);
     let w = load3::<S>(ro(c.omega), i);
     let mut fd = V3::<S>::zero();
@@ -533,13 +486,8 @@ unsafe fn kick_core<S: Lanes, const LOCAL: bool, const ALIKE: bool>(
             half_over_i: zero,
         };
     }
-    let (half_over_m, half_over_i) = if ALIKE {
-        let a = k.alike.unwrap_unchecked();
-        (V::splat(a.half_over_m), V::splat(a.half_over_i))
-    } else {
-        let half = V::<S>::splat(k.half);
-        (half / m, half / inertia)
-    };
+    let half = V::<S>::splat(k.half);
+    let (half_over_m, half_over_i) = (half / m, half / inertia);
     let v1 = v + f.scale(half_over_m);
     let w1 = w + t.scale(half_over_i);
     S::store(k.power.wrapping_add(i), (fd.dot(v1) + td.dot(w1)).0);
@@ -556,7 +504,7 @@ unsafe fn kick_core<S: Lanes, const LOCAL: bool, const ALIKE: bool>(
 /// [`kick_core`] with the new velocities stored.
 #[inline(always)]
 unsafe fn kick_block<S: Lanes>(c: &Cols, k: &KickCtx, i: usize) {
-    let r = kick_core::<S, false, false>(c, k, i);
+    let r = kick_core::<S, false>(c, k, i);
     if k.kick {
         store3(c.vel, i, r.v);
         store3(c.omega, i, r.w);
@@ -579,110 +527,4 @@ impl Blocks for Kick<'_> {
 /// As for [`drift`]; `kmax` and `power` have at least `hi` entries.
 pub(super) unsafe fn damp_and_kick(path: SimdPath, c: &Cols, k: &KickCtx, lo: usize, hi: usize) {
     run_blocks(path, &Kick(c, k), lo, hi)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::math::Vec3;
-    use rand::{RngExt, SeedableRng};
-
-    /// The fused kick and drift with one mass and inertia taken as constants gives the bits of
-    /// the same spheres' columns loaded, on every path, with and without rotational damping:
-    /// the constants are the same values and their quotients the kick's own.
-    #[test]
-    fn alike_mass_and_inertia_give_the_columns_bits() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        let n = 37;
-        let (m, inertia) = (2.9e-4, 1.1e-9);
-        let make = |rng: &mut rand::rngs::StdRng| {
-            let mut ps = ParticleSet::new();
-            for _ in 0..n {
-                let mut r = |s: f64| {
-                    Vec3::new(
-                        s * rng.random::<f64>(),
-                        s * rng.random::<f64>(),
-                        s * rng.random::<f64>(),
-                    )
-                };
-                ps.id.push(ps.id.len() as u32);
-                ps.pos.push(r(0.1));
-                // Velocities of the order of a half kick's increments, so that an ulp of the
-                // kick's quotients shows in the bits.
-                ps.vel.push(r(1e-3));
-                ps.omega.push(r(1e-3));
-                ps.radius.push(4e-3);
-                ps.mass.push(m);
-                ps.inertia.push(inertia);
-                ps.material.push(0);
-                ps.force.push(r(0.2));
-                ps.torque.push(r(1e-6));
-            }
-            ps
-        };
-        let base = make(&mut rng);
-        let kmax: Vec<f64> = (0..n)
-            .map(|i| {
-                if i % 3 == 0 {
-                    0.0
-                } else {
-                    1e5 * rng.random::<f64>()
-                }
-            })
-            .collect();
-        let build = base.pos.clone();
-        let dt = 2.5e-6;
-        for path in SimdPath::all_supported() {
-            for rotation in [true, false] {
-                let run = |alike: bool| {
-                    let mut ps = base.clone();
-                    let mut power = vec![0.0; n];
-                    let c = Cols::of(&mut ps);
-                    let k = KickCtx {
-                        kmax: kmax.as_ptr() as *mut f64,
-                        power: power.as_mut_ptr(),
-                        sums: None,
-                        damping: Some(MassProportional {
-                            beta: 0.002,
-                            rotation,
-                            stiffness: StiffnessSource::Current,
-                        }),
-                        local: None,
-                        kick: true,
-                        half: 0.5 * dt,
-                        alike: alike
-                            .then(|| AlikeMass::of(path, &ps.mass, &ps.inertia, 0.5 * dt))
-                            .flatten(),
-                    };
-                    assert_eq!(k.alike.is_some(), alike);
-                    let refs = Refs {
-                        pairs: Some(Build([
-                            build.x.as_ptr(),
-                            build.y.as_ptr(),
-                            build.z.as_ptr(),
-                        ])),
-                        walls: None,
-                    };
-                    // SAFETY: every column and buffer has n entries; the path is supported.
-                    let stats = unsafe { kick_and_drift(path, &c, &k, &refs, 0, n, dt) };
-                    let bits = |v: &Vec3Column| {
-                        v.iter()
-                            .flat_map(|p| [p.x, p.y, p.z])
-                            .map(f64::to_bits)
-                            .collect::<Vec<_>>()
-                    };
-                    (
-                        [&ps.pos, &ps.vel, &ps.omega, &ps.force, &ps.torque].map(bits),
-                        power.iter().map(|p| p.to_bits()).collect::<Vec<_>>(),
-                        stats,
-                    )
-                };
-                assert!(run(true) == run(false), "{path:?}, rotation {rotation}");
-            }
-        }
-        // Not alike: one inertia differs.
-        let mut other = base.clone();
-        other.inertia[n - 1] *= 1.5;
-        assert!(AlikeMass::of(SimdPath::Scalar, &other.mass, &other.inertia, 1.0).is_none());
-    }
 }

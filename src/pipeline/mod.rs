@@ -712,10 +712,6 @@ pub struct Pipeline {
     pub spheres_unchanged: bool,
     /// What the last evaluation found of the spheres' radii and masses (see `spheres_unchanged`).
     alike_memo: Option<forces::AlikeMemo>,
-    /// What the last gather found of the spheres' masses and inertias (for n spheres and the
-    /// half step), and whether it still holds (see `spheres_unchanged`).
-    alike_mass: Option<(usize, f64, Option<integrate::AlikeMass>)>,
-    alike_mass_ok: bool,
     /// With several materials, each listed pair's row of the property tables
     /// (material of i × materials + material of j), in list order.
     pair_rows: Vec<u32>,
@@ -788,10 +784,6 @@ pub struct Pipeline {
     /// Never fold the sphere pairs' results (see [`ForceColumns`]): folding changes only the
     /// work, never the bits, and a test compares runs with and without it.
     pub no_folding: bool,
-    /// Never take one mass and inertia as the kick's constants where every sphere has the
-    /// same (see `integrate::AlikeMass`): they change only the work, never the bits, and a
-    /// test compares runs with and without them.
-    pub no_alike_mass: bool,
     /// Never reorder the pairs within the list's chunks at a rebuild (see `Pipeline::rebuild`):
     /// the order changes only the work, never the bits, and a test compares runs with and
     /// without it.
@@ -1172,7 +1164,6 @@ impl Pipeline {
             self.touched.0.iter_mut().for_each(|t| *t.get_mut() = 0);
         }
         let unchanged = std::mem::take(&mut self.spheres_unchanged);
-        self.alike_mass_ok = unchanged;
         let nmat = self.tables.n;
         // With several materials each pair's row of the property tables is kept between the
         // steps of a run (the list changes only at a rebuild; a material only by hand, between
