@@ -786,7 +786,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let wall_builds0 = sim.pipeline().wall_builds;
     let grid0 = sim.pipeline().neighbor_grid().clone();
     warm_up(a.warm_up_ms);
-    grainfall::pipeline::team_prof::reset();
     let t = Instant::now();
     let mut segment_rates = Vec::with_capacity(a.segments as usize);
     for s in 0..a.segments {
@@ -805,19 +804,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
         }
     }
     let secs = t.elapsed().as_secs_f64();
-    grainfall::pipeline::team_prof::dump(secs);
-    if std::env::var_os("GF_TEAM_PROF").is_some() {
-        let wp = &sim.contacts.wall_p;
-        let mut u: Vec<u32> = wp.to_vec();
-        u.dedup();
-        let half = sim.particles.len() as u32 / 2;
-        println!("prof: wall pairs {}, spheres {}, above n/2 {}", wp.len(), u.len(), u.iter().filter(|&&p| p >= half).count());
-        let mut h = vec![0; sim.particles.len().div_ceil(256)];
-        for &p in wp.iter() {
-            h[p as usize / 256] += 1;
-        }
-        println!("prof: wall pairs per sphere chunk {:?}; sorted {}", h, wp.windows(2).all(|w| w[0] <= w[1]));
-    }
     let rate = particles as f64 * a.steps as f64 / secs;
     let best = segment_rates.iter().copied().max_by(f64::total_cmp);
     let median = median_of(&segment_rates);

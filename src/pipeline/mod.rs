@@ -31,7 +31,6 @@ mod schedule;
 mod simd;
 
 pub use forces::pair_force_reference;
-pub use schedule::prof as team_prof;
 pub use simd::{Pipelining, SimdPath};
 
 use crate::contact::{ContactModel, ContactSet};
@@ -1210,7 +1209,7 @@ impl Pipeline {
         // SAFETY: `cols` are the columns of `particles`, checked above, and the pairs are in
         // range (asserted above); nothing else touches the columns until both jobs are done; the gather writes only spheres of chunks whose
         // pairs are all done, and no later pair reads them (see `interleave`).
-        let mut pair_job_box = Box::new(schedule::Al(unsafe {
+        let mut pair_job = unsafe {
             forces::pair_job_on(
                 path,
                 model,
@@ -1236,9 +1235,7 @@ impl Pipeline {
                 unchanged,
                 &pair_rows,
             )
-        }));
-        let pair_job = &mut pair_job_box.0;
-        let pair_job = &mut *pair_job;
+        };
         let pairs = gather::Results::of_records(pair_job.records());
         let np_chunks = pair_job.chunks();
         // With a half list sorted by i, the gather of a chunk of spheres can follow the kernel
@@ -1305,7 +1302,7 @@ impl Pipeline {
             }
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
             schedule::interleave(
-                &*pair_job,
+                &pair_job,
                 &gather,
                 &points,
                 sorted_i.len().div_ceil(CONTACT_CHUNK),
@@ -1334,50 +1331,19 @@ impl Pipeline {
                     n,
                     &readers,
                 );
-                let me_ptr: *mut Pipeline = self;
-                let wsplit = std::env::var_os("GF_WALLSPLIT").is_some();
-                // SAFETY (experiment): the wall job's borrows end before the leader reads them.
-                let wall_job = wall_job!(unsafe { &mut *me_ptr });
-                let nw = wall_job.chunks();
-                let first1 = shares.first_sphere(1) as u32;
-                let kw = if wsplit {
-                    (0..nw)
-                        .find(|&k| contacts.wall_p[k * CONTACT_CHUNK] >= first1)
-                        .unwrap_or(nw)
-                } else {
-                    nw
-                };
-                let wclaim: Vec<std::sync::atomic::AtomicBool> =
-                    (0..nw).map(|_| Default::default()).collect();
-                let wdone: Vec<std::sync::atomic::AtomicBool> =
-                    (0..nw).map(|_| Default::default()).collect();
-                let run_w = |k: usize| {
-                    if !wclaim[k].swap(true, std::sync::atomic::Ordering::AcqRel) {
-                        wall_job.run(k);
-                        wdone[k].store(true, std::sync::atomic::Ordering::Release);
-                    }
-                };
+                let me = &mut *self;
                 crew.for_each_led(
                     crew.threads() - 1,
                     || {
-                        shares.lead(&*pair_job, || {
-                            (0..nw).for_each(run_w);
-                            crate::team::wait_until(|| {
-                                wdone.iter().all(|d| d.load(std::sync::atomic::Ordering::Acquire))
-                            });
-                            // SAFETY (experiment): every wall chunk is done.
-                            let me = unsafe { &mut *me_ptr };
+                        shares.lead(&pair_job, || {
+                            let wall_job = wall_job!(me);
+                            (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
                             let refs = wall_totals!(me);
                             slot = Some(refs);
                             me.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks)
                         })
                     },
-                    &|c| {
-                        if c == 0 {
-                            (kw..nw).for_each(run_w);
-                        }
-                        shares.take::<gather::GatherJob<'_>>(c + 1, &*pair_job)
-                    },
+                    &|c| shares.take::<gather::GatherJob<'_>>(c + 1, &pair_job),
                 );
             }
             self.share_bufs = bufs;

@@ -7,111 +7,6 @@
 use super::{CONTACT_CHUNK, PARTICLE_CHUNK};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 
-
-/// Experimental: where a team's pass spends its time (TSC ticks), per thread and per chunk.
-pub mod prof {
-    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
-    pub const T: usize = 4;
-    pub const C: usize = 512;
-    #[allow(clippy::declare_interior_mutable_const)]
-    const Z: AtomicU64 = AtomicU64::new(0);
-    #[allow(clippy::declare_interior_mutable_const)]
-    const ZC: [AtomicU64; C] = [Z; C];
-    pub static PAIR: [[AtomicU64; C]; T] = [ZC; T];
-    pub static PAIR_N: [[AtomicU64; C]; T] = [ZC; T];
-    pub static GATHER: [[AtomicU64; C]; T] = [ZC; T];
-    pub static GATHER_N: [[AtomicU64; C]; T] = [ZC; T];
-    pub static IDLE: [AtomicU64; T] = [Z; T];
-    pub static INSIDE: [AtomicU64; T] = [Z; T];
-    pub static LATE: [AtomicU64; T] = [Z; T];
-    pub static WALLS: AtomicU64 = Z;
-    pub static PASS: AtomicU64 = Z;
-    pub static PASSES: AtomicU64 = Z;
-    pub static START: AtomicU64 = Z;
-    pub static RUN0: AtomicU64 = Z;
-    pub static ON: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-    #[inline]
-    pub fn now() -> u64 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: rdtsc is part of x86_64.
-        unsafe {
-            std::arch::x86_64::_rdtsc()
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        0
-    }
-    pub fn add(a: &AtomicU64, v: u64) {
-        a.fetch_add(v, Relaxed);
-    }
-    pub fn reset() {
-        for t in 0..T {
-            for c in 0..C {
-                for a in [&PAIR[t][c], &PAIR_N[t][c], &GATHER[t][c], &GATHER_N[t][c]] {
-                    a.store(0, Relaxed);
-                }
-            }
-            for a in [&IDLE[t], &INSIDE[t], &LATE[t]] {
-                a.store(0, Relaxed);
-            }
-        }
-        for a in [&WALLS, &PASS, &PASSES] {
-            a.store(0, Relaxed);
-        }
-        ON.store(std::env::var_os("GF_TEAM_PROF").is_some(), Relaxed);
-        RUN0.store(now(), Relaxed);
-    }
-    pub fn dump(secs: f64) {
-        if !ON.load(Relaxed) {
-            return;
-        }
-        let passes = PASSES.load(Relaxed).max(1) as f64;
-        let pass = PASS.load(Relaxed) as f64;
-        let tick_ns = secs * 1e9 / (now() - RUN0.load(Relaxed)) as f64;
-        let ns = |v: u64| v as f64 * tick_ns / passes;
-        // ns per pass, assuming the timed run is nearly all passes (tick_ns is then an upper bound)
-        let f = |a: &AtomicU64| ns(a.load(Relaxed));
-        println!(
-            "prof: passes {passes}, step {:.1} us, pass {:.1} us, walls {:.1} us, tick {:.4} ns",
-            secs * 1e6 / passes,
-            pass / passes * tick_ns / 1e3,
-            f(&WALLS) / 1e3,
-            tick_ns
-        );
-        for t in 0..2 {
-            let sum = |a: &[AtomicU64; C]| a.iter().map(|x| x.load(Relaxed)).sum::<u64>();
-            println!(
-                "prof: thread {t}: inside {:.1} us, late {:.2} us, pairs {:.1} us ({} chunks/pass), gathers {:.1} us ({} /pass), idle {:.1} us",
-                f(&INSIDE[t]) / 1e3,
-                f(&LATE[t]) / 1e3,
-                ns(sum(&PAIR[t])) / 1e3,
-                sum(&PAIR_N[t]) as f64 / passes,
-                ns(sum(&GATHER[t])) / 1e3,
-                sum(&GATHER_N[t]) as f64 / passes,
-                f(&IDLE[t]) / 1e3
-            );
-        }
-        let row = |name: &str, a: &[[AtomicU64; C]; T], n: &[[AtomicU64; C]; T]| {
-            let mut s = format!("prof: {name} ns/chunk:");
-            for c in 0..C {
-                let cnt: u64 = (0..T).map(|t| n[t][c].load(Relaxed)).sum();
-                if cnt == 0 {
-                    continue;
-                }
-                let tot: u64 = (0..T).map(|t| a[t][c].load(Relaxed)).sum();
-                let by1: u64 = n[1][c].load(Relaxed);
-                s += &format!(" {c}:{:.0}{}", tot as f64 * tick_ns / cnt as f64, if by1 * 2 > cnt { "*" } else { "" });
-            }
-            println!("{s}");
-        };
-        row("pair", &PAIR, &PAIR_N);
-        row("gather", &GATHER, &GATHER_N);
-    }
-}
-
-/// Experimental: a value on lines of its own.
-#[repr(align(128))]
-pub struct Al<T>(pub T);
-
 /// A job of chunks run one by one (the pair kernel's chunks of the list, the gather's of the
 /// spheres).
 pub(super) trait RunChunk: Sync {
@@ -158,34 +53,15 @@ pub(super) fn interleave(
     points: &[u32],
     pair_chunks: usize,
 ) {
-    let on = prof::ON.load(Ordering::Relaxed);
-    let tp = prof::now();
-    let pr = |ch: usize| {
-        let t0 = prof::now();
-        pair_job.run(ch);
-        if on && ch < prof::C {
-            prof::add(&prof::PAIR[0][ch], prof::now() - t0);
-            prof::add(&prof::PAIR_N[0][ch], 1);
-        }
-    };
     let mut next = 0;
     for (c, &point) in points.iter().enumerate() {
         while next < point as usize {
-            pr(next);
+            pair_job.run(next);
             next += 1;
         }
-        let t0 = prof::now();
         gather.run(c);
-        if on && c < prof::C {
-            prof::add(&prof::GATHER[0][c], prof::now() - t0);
-            prof::add(&prof::GATHER_N[0][c], 1);
-        }
     }
-    (next..pair_chunks).for_each(pr);
-    if on {
-        prof::add(&prof::PASS, prof::now() - tp);
-        prof::add(&prof::PASSES, 1);
-    }
+    (next..pair_chunks).for_each(|ch| pair_job.run(ch));
 }
 
 /// For each chunk c of `n` spheres, the number of chunks of the list (`pair_i`, sorted by i
@@ -343,11 +219,6 @@ impl Shares<'_> {
         }
     }
 
-    /// Experimental: the first sphere of share `t`.
-    pub(super) fn first_sphere(&self, t: usize) -> usize {
-        self.b.spheres.get(t).map_or(usize::MAX, |&c| c * PARTICLE_CHUNK)
-    }
-
     /// Whether share `u` runs its pairs from last to first.
     fn backwards(&self, u: usize) -> bool {
         u + 1 < self.b.spans.len()
@@ -387,44 +258,18 @@ impl Shares<'_> {
         }
         let threads = self.b.spans.len();
         let total = self.b.claimed.len();
-        let on = prof::ON.load(Ordering::Relaxed);
-        let tin = prof::now();
-        let tt = t.min(prof::T - 1);
-        if on {
-            prof::add(&prof::LATE[tt], tin.saturating_sub(prof::START.load(Ordering::Relaxed)));
-        }
-        struct Inside(bool, u64, usize);
-        impl Drop for Inside {
-            fn drop(&mut self) {
-                if self.0 {
-                    prof::add(&prof::INSIDE[self.2], prof::now() - self.1);
-                }
-            }
-        }
-        let _inside = Inside(on, tin, tt);
         let run_pairs = |ch: usize| {
-            let t0 = prof::now();
             pair_job.run(ch);
             self.b.pair_done[ch].store(true, Ordering::Release);
-            if on && ch < prof::C {
-                prof::add(&prof::PAIR[tt][ch], prof::now() - t0);
-                prof::add(&prof::PAIR_N[tt][ch], 1);
-            }
         };
         let gather_one = |gather: *mut (), c: usize| {
             if !self.b.claimed[c].swap(true, Ordering::AcqRel) {
-                let t0 = prof::now();
                 // SAFETY: published by `lead`, which keeps it alive until no thread is in
                 // `take`.
                 unsafe { (*(gather as *const G)).run(c) };
                 self.gathered.fetch_add(1, Ordering::AcqRel);
-                if on && c < prof::C {
-                    prof::add(&prof::GATHER[tt][c], prof::now() - t0);
-                    prof::add(&prof::GATHER_N[tt][c], 1);
-                }
             }
         };
-        let mut idle_from = 0u64;
         let (c0, c1) = (self.b.spheres[t], self.b.spheres[t + 1]);
         let mut own = c0;
         let mut idle = 0u32;
@@ -440,13 +285,11 @@ impl Shares<'_> {
             if !gather.is_null() && own < c1 && self.ready(own) {
                 gather_one(gather, own);
                 idle = 0;
-                idle_from = 0;
                 continue;
             }
             if let Some(ch) = self.b.spans[t].claim(self.backwards(t)) {
                 run_pairs(ch);
                 idle = 0;
-                idle_from = 0;
                 continue;
             }
             if !gather.is_null() {
@@ -455,7 +298,6 @@ impl Shares<'_> {
                 {
                     gather_one(gather, c);
                     idle = 0;
-                    idle_from = 0;
                     continue;
                 }
             }
@@ -466,7 +308,6 @@ impl Shares<'_> {
             if let Some(ch) = steal {
                 run_pairs(ch);
                 idle = 0;
-                idle_from = 0;
                 continue;
             }
             if !gather.is_null() {
@@ -476,7 +317,6 @@ impl Shares<'_> {
                 {
                     gather_one(gather, c);
                     idle = 0;
-                    idle_from = 0;
                     continue;
                 }
             }
@@ -485,13 +325,6 @@ impl Shares<'_> {
             }
             // Nothing to do yet: spin a little, then let a thread that has work have the core
             // (the team may have more threads than the machine has cores).
-            if on {
-                let n = prof::now();
-                if idle_from != 0 {
-                    prof::add(&prof::IDLE[tt], n - idle_from);
-                }
-                idle_from = n;
-            }
             idle += 1;
             if idle < 64 {
                 std::hint::spin_loop();
@@ -518,27 +351,9 @@ impl Shares<'_> {
             }
         }
         let poison = Poison(self);
-        let on = prof::ON.load(Ordering::Relaxed);
-        let t0 = prof::now();
-        if on {
-            prof::START.store(t0, Ordering::Relaxed);
-        }
-        struct Pass(bool, u64);
-        impl Drop for Pass {
-            fn drop(&mut self) {
-                if self.0 {
-                    prof::add(&prof::PASS, prof::now() - self.1);
-                    prof::add(&prof::PASSES, 1);
-                }
-            }
-        }
-        let _pass = Pass(on, t0);
-        let gather = Box::new(Al(walls()));
-        if on {
-            prof::add(&prof::WALLS, prof::now() - t0);
-        }
+        let gather = walls();
         self.gather
-            .store(&gather.0 as *const G as *mut (), Ordering::Release);
+            .store(&gather as *const G as *mut (), Ordering::Release);
         drop(poison);
         // Declared after `gather`, so dropped before it: closes the pass (stopping it after a
         // panic) and waits until no thread is in `take` (one that comes later sees it
