@@ -602,6 +602,18 @@ impl Simulation {
         self.pipeline.list_hints = h;
     }
 
+    /// Starts timing every chunk of the steps' passes afresh (`on`), or stops (see
+    /// [`crate::pipeline::ChunkClock`]): the same bits either way.
+    pub fn set_chunk_times(&mut self, on: bool) {
+        self.pipeline.chunk_clock = on.then(Default::default);
+    }
+
+    /// The chunks' times since [`Simulation::set_chunk_times`] turned the clock on; none while
+    /// it is off.
+    pub fn chunk_times(&self) -> Option<crate::pipeline::ChunkTimes> {
+        self.pipeline.chunk_clock.as_ref().map(|k| k.report())
+    }
+
     /// Whether the pair kernel asks for the list's lines ahead.
     pub fn list_hints(&self) -> crate::pipeline::ListHints {
         self.pipeline.list_hints

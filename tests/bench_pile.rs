@@ -311,6 +311,71 @@ fn segments_time_the_same_steps_in_parts() {
     }
 }
 
+/// `--chunk-times` times every chunk of each timed step's pass without changing a bit: on one
+/// thread and on two, each chunk of the list and of the spheres runs once a pass, the
+/// threads' chunks per pass add up to the chunks there are, and the times are positive;
+/// without the option the JSON has no times.
+#[test]
+fn chunk_times_count_every_chunk_once_a_pass() {
+    for threads in ["1", "2"] {
+        let run = |extra: &[&str]| {
+            let mut args = vec![
+                "--case",
+                "lattice",
+                "--particles",
+                "2000",
+                "--steps",
+                "60",
+                "--threads",
+                threads,
+                "--json",
+            ];
+            args.extend(extra);
+            let (code, out, err) = bench(&args);
+            assert_eq!(code, 0, "{args:?}: {err}");
+            json(&out)
+        };
+        let plain = run(&[]);
+        assert!(plain["chunk_times"].is_null());
+        let timed = run(&["--chunk-times"]);
+        assert_eq!(
+            plain["state_hash"], timed["state_hash"],
+            "{threads} threads"
+        );
+        // The lattice keeps its list through the 60 steps, so every pass has the same chunks.
+        assert_eq!(timed["neighbor_rebuilds"], 0);
+        let k = &timed["chunk_times"];
+        assert_eq!(k["passes"], 60, "{threads} threads: {k}");
+        assert!(k["pass_us"].as_f64().unwrap() > 0.0);
+        let th = k["threads"].as_array().unwrap();
+        assert_eq!(th.len().to_string(), threads);
+        for (rows, per_pass) in [
+            ("pair_chunks", "pair_chunks_per_pass"),
+            ("sphere_chunks", "gather_chunks_per_pass"),
+        ] {
+            let rows = k[rows].as_array().unwrap();
+            assert!(rows.len() > 1, "{rows:?}");
+            for (c, r) in rows.iter().enumerate() {
+                assert_eq!(r["runs"], 60, "{threads} threads, chunk {c}: {r}");
+                assert!(r["us"].as_f64().unwrap() > 0.0, "{r}");
+                assert!(r["most_by"].as_u64().unwrap() < th.len() as u64, "{r}");
+            }
+            let total: f64 = th.iter().map(|t| t[per_pass].as_f64().unwrap()).sum();
+            assert!(
+                (total - rows.len() as f64).abs() < 1e-9,
+                "{threads} threads: {per_pass} add up to {total}, {} chunks",
+                rows.len()
+            );
+        }
+        assert!(th[0]["walls_us_per_pass"].as_f64().unwrap() > 0.0);
+        assert_eq!(
+            th[0]["outside_chunks_us_per_pass"].is_null(),
+            threads == "1",
+            "{th:?}"
+        );
+    }
+}
+
 /// `--alternate` runs every second segment with one setting changed: one trajectory, so the
 /// state is that of a plain run of the same steps; the report pairs neighbouring segments
 /// (their ratio, alternate over main, and the medians); a setting it does not know, or one

@@ -125,6 +125,15 @@ pub struct BenchArgs {
     /// more), on or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
     list_hints: ListSetting,
+    /// Times every chunk of the timed steps' pass over the pairs and the gather, thread by
+    /// thread, and prints per thread the chunks it ran per step, their mean time, the
+    /// sphere–wall pairs' and the time in a team's pass outside any chunk (JSON:
+    /// `chunk_times`, with each chunk's mean time and the thread that ran it most). Compared
+    /// chunk by chunk with a one-thread run, it tells a thread the host slows (all its chunks
+    /// slower) from a costly boundary between the shares and from waiting. The same bits; the
+    /// clock costs a few per cent at most.
+    #[arg(long)]
+    chunk_times: bool,
     /// How a pile that is not cached yet is settled: lattice (at the study's gravity from a
     /// jittered lattice; about 230,000 steps), ramp (the same lattice collapsed at real gravity,
     /// which then is lowered to the study's; about 16,000 steps), or auto (ramp from 20000
@@ -786,6 +795,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let wall_builds0 = sim.pipeline().wall_builds;
     let grid0 = sim.pipeline().neighbor_grid().clone();
     warm_up(a.warm_up_ms);
+    if a.chunk_times {
+        sim.set_chunk_times(true);
+    }
     let t = Instant::now();
     let mut segment_rates = Vec::with_capacity(a.segments as usize);
     for s in 0..a.segments {
@@ -896,6 +908,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         })
     });
     out["alternate"] = serde_json::json!(alternated);
+    let chunk_times = sim.chunk_times();
+    out["chunk_times"] = serde_json::to_value(&chunk_times)?;
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
@@ -947,6 +961,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 best.unwrap_or(rate)
             );
         }
+        if let Some(k) = &chunk_times {
+            print_chunk_times(k);
+        }
         if let Some(alt) = &out["alternate"].as_object() {
             let f = |k: &str| alt[k].as_f64().unwrap_or(f64::NAN);
             println!(
@@ -960,4 +977,25 @@ pub fn run(a: BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `--chunk-times` in words: a line per thread.
+fn print_chunk_times(k: &grainfall::pipeline::ChunkTimes) {
+    let us = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+    println!(
+        "chunk times over {} passes (one per step), {:.1} µs a pass:",
+        k.passes, k.pass_us
+    );
+    for (t, th) in k.threads.iter().enumerate() {
+        println!(
+            "  thread {t}: {:.1} chunks of pairs at {} µs, {:.1} chunks of spheres at {} µs, sphere–wall pairs {:.1} µs{}",
+            th.pair_chunks_per_pass,
+            us(th.pair_chunk_us),
+            th.gather_chunks_per_pass,
+            us(th.gather_chunk_us),
+            th.walls_us_per_pass,
+            th.outside_chunks_us_per_pass
+                .map_or(String::new(), |v| format!(", in the pass outside chunks {v:.1} µs")),
+        );
+    }
 }

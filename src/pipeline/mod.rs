@@ -23,6 +23,7 @@
 //! a step is bit-identical for any number of threads. Velocity-dependent forces (damping,
 //! tangential increments) use the half-step velocity, as LAMMPS' `fix nve/sphere` does.
 
+mod chunk_times;
 mod forces;
 mod gather;
 mod integrate;
@@ -30,6 +31,7 @@ mod rebuild;
 mod schedule;
 mod simd;
 
+pub use chunk_times::{ChunkClock, ChunkTime, ChunkTimes, ThreadTimes};
 pub use forces::pair_force_reference;
 pub use simd::{Pipelining, SimdPath};
 
@@ -730,6 +732,8 @@ pub struct Pipeline {
     sorted_i: Vec<u32>,
     /// The team's shares' state, kept between steps (see `schedule::ShareBuffers`).
     share_bufs: schedule::ShareBuffers,
+    /// Where the passes' chunks are timed (`bench --chunk-times`); none by default.
+    pub(crate) chunk_clock: Option<Box<ChunkClock>>,
     /// For each sphere, the range of its particle–wall pairs (they are sorted by sphere).
     wall_start: Vec<u32>,
     /// Resultant of contact, wall and gravity forces per sphere (no damping), N.
@@ -1288,7 +1292,14 @@ impl Pipeline {
         // `build_adjacency`).
         let sorted_i = std::mem::take(&mut self.sorted_i);
         let points = std::mem::take(&mut self.gather_points);
+        let mut clock = self.chunk_clock.take();
+        if let Some(k) = clock.as_mut() {
+            k.fit(crew.threads(), np_chunks, n.div_ceil(PARTICLE_CHUNK));
+        }
+        let clock = clock;
+        let clock_ref = clock.as_deref();
         let refs = if serial {
+            let t0 = clock_ref.map(|k| k.now());
             {
                 let wall_job = wall_job!(self);
                 (0..wall_job.chunks()).for_each(|c| wall_job.run(c));
@@ -1301,12 +1312,19 @@ impl Pipeline {
                 records_left = pair_job.leave_records();
             }
             let gather = self.gather_job(params, cols, n, dt_hist, kick, refs, pairs, marks);
+            if let (Some(k), Some(t0)) = (clock_ref, t0) {
+                k.walls(0, t0);
+            }
             schedule::interleave(
                 &pair_job,
                 &gather,
                 &points,
                 sorted_i.len().div_ceil(CONTACT_CHUNK),
+                clock_ref,
             );
+            if let (Some(k), Some(t0)) = (clock_ref, t0) {
+                k.pass(t0);
+            }
             self.ring_read = pairs.ring;
             if pairs.ring {
                 // The records themselves went past the caches, in stores that later loads on
@@ -1330,6 +1348,7 @@ impl Pipeline {
                     np_chunks,
                     n,
                     &readers,
+                    clock_ref,
                 );
                 let me = &mut *self;
                 crew.for_each_led(
@@ -1365,6 +1384,7 @@ impl Pipeline {
         };
         self.sorted_i = sorted_i;
         self.gather_points = points;
+        self.chunk_clock = clock;
         self.pair_forces = pair_forces;
         self.pair_forces.left = records_left;
         self.partial_a = partial_a;

@@ -4,6 +4,7 @@
 //! what it must keep is the order between the chunks of pairs that read a sphere and the
 //! gather of the sphere's chunk, which moves it.
 
+use super::chunk_times::ChunkClock;
 use super::{CONTACT_CHUNK, PARTICLE_CHUNK};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 
@@ -46,22 +47,39 @@ pub(super) fn readers(pair_i: &[u32], pair_j: &[u32], n: usize, out: &mut Vec<(u
 /// pair of a sphere up to the chunk's last (the list `pair_i` is sorted by i with i < j: then
 /// every pair of those spheres, as i or as j, is done), and no pair of a later chunk reads a
 /// sphere the gather has moved. The same chunks do the same work as on a team.
-/// `points` are [`gather_points`] of the list and the spheres.
+/// `points` are [`gather_points`] of the list and the spheres; `clock`, where the chunks are
+/// timed.
 pub(super) fn interleave(
     pair_job: &impl RunChunk,
     gather: &impl RunChunk,
     points: &[u32],
     pair_chunks: usize,
+    clock: Option<&ChunkClock>,
 ) {
+    let pairs = |ch: usize| match clock {
+        Some(k) => {
+            let t0 = k.now();
+            pair_job.run(ch);
+            k.pair(0, ch, t0);
+        }
+        None => pair_job.run(ch),
+    };
     let mut next = 0;
     for (c, &point) in points.iter().enumerate() {
         while next < point as usize {
-            pair_job.run(next);
+            pairs(next);
             next += 1;
         }
-        gather.run(c);
+        match clock {
+            Some(k) => {
+                let t0 = k.now();
+                gather.run(c);
+                k.gather(0, c, t0);
+            }
+            None => gather.run(c),
+        }
     }
-    (next..pair_chunks).for_each(|ch| pair_job.run(ch));
+    (next..pair_chunks).for_each(pairs);
 }
 
 /// For each chunk c of `n` spheres, the number of chunks of the list (`pair_i`, sorted by i
@@ -144,6 +162,8 @@ pub(super) struct Shares<'a> {
     gather: AtomicPtr<()>,
     /// Set when a chunk or the leader panicked: the threads stop.
     poisoned: AtomicBool,
+    /// Where the chunks are timed.
+    clock: Option<&'a ChunkClock>,
 }
 
 /// The state of [`Shares`] that is reset for each pass and kept between them, so that a step
@@ -178,7 +198,8 @@ fn refill<T>(v: &mut Vec<T>, n: usize, f: impl Fn(usize) -> T) {
 
 impl Shares<'_> {
     /// `threads` shares of about equal parts of the list `pair_i` (sorted by i, `chunks`
-    /// chunks of it) for `n` spheres, cut at chunks of spheres.
+    /// chunks of it) for `n` spheres, cut at chunks of spheres; `clock`, where the chunks are
+    /// timed (with room for them).
     pub(super) fn new<'a>(
         b: &'a mut ShareBuffers,
         threads: usize,
@@ -186,6 +207,7 @@ impl Shares<'_> {
         chunks: usize,
         n: usize,
         readers: &'a [(u32, u32)],
+        clock: Option<&'a ChunkClock>,
     ) -> Shares<'a> {
         let np = pair_i.len();
         let sphere_chunks = n.div_ceil(PARTICLE_CHUNK);
@@ -216,6 +238,7 @@ impl Shares<'_> {
             closed: AtomicBool::new(false),
             gather: AtomicPtr::new(std::ptr::null_mut()),
             poisoned: AtomicBool::new(false),
+            clock,
         }
     }
 
@@ -258,16 +281,34 @@ impl Shares<'_> {
         }
         let threads = self.b.spans.len();
         let total = self.b.claimed.len();
+        // Timed from here to the return (or unwinding) below.
+        struct Inside<'k>(Option<&'k ChunkClock>, usize, u64);
+        impl Drop for Inside<'_> {
+            fn drop(&mut self) {
+                if let Some(k) = self.0 {
+                    k.inside(self.1, self.2);
+                }
+            }
+        }
+        let _inside = Inside(self.clock, t, self.clock.map_or(0, |k| k.now()));
         let run_pairs = |ch: usize| {
+            let t0 = self.clock.map(|k| k.now());
             pair_job.run(ch);
             self.b.pair_done[ch].store(true, Ordering::Release);
+            if let (Some(k), Some(t0)) = (self.clock, t0) {
+                k.pair(t, ch, t0);
+            }
         };
         let gather_one = |gather: *mut (), c: usize| {
             if !self.b.claimed[c].swap(true, Ordering::AcqRel) {
+                let t0 = self.clock.map(|k| k.now());
                 // SAFETY: published by `lead`, which keeps it alive until no thread is in
                 // `take`.
                 unsafe { (*(gather as *const G)).run(c) };
                 self.gathered.fetch_add(1, Ordering::AcqRel);
+                if let (Some(k), Some(t0)) = (self.clock, t0) {
+                    k.gather(t, c, t0);
+                }
             }
         };
         let (c0, c1) = (self.b.spheres[t], self.b.spheres[t + 1]);
@@ -351,7 +392,20 @@ impl Shares<'_> {
             }
         }
         let poison = Poison(self);
+        // Declared before `Stop` below, so dropped after every thread has left.
+        struct Pass<'k>(Option<&'k ChunkClock>, u64);
+        impl Drop for Pass<'_> {
+            fn drop(&mut self) {
+                if let Some(k) = self.0 {
+                    k.pass(self.1);
+                }
+            }
+        }
+        let pass = Pass(self.clock, self.clock.map_or(0, |k| k.now()));
         let gather = walls();
+        if let Some(k) = self.clock {
+            k.walls(0, pass.1);
+        }
         self.gather
             .store(&gather as *const G as *mut (), Ordering::Release);
         drop(poison);
@@ -494,7 +548,10 @@ mod tests {
             let spheres = n.div_ceil(PARTICLE_CHUNK);
             for threads in 1..=4 {
                 let check = Check::new(&pi, &pj, n);
-                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd);
+                // Timed, so that the clock's counts are checked against the same runs.
+                let mut clock = ChunkClock::default();
+                clock.fit(threads, chunks, spheres);
+                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd, Some(&clock));
                 let pairs = Pairs(&check);
                 Team::new(threads).scope(|crew| {
                     crew.for_each_led(
@@ -508,6 +565,33 @@ mod tests {
                     chunks + spheres,
                     "n {n}, {threads} threads"
                 );
+                let k = clock.report();
+                assert_eq!(k.passes, 1);
+                assert_eq!(k.threads.len(), threads);
+                assert_eq!(
+                    (k.pair_chunks.len(), k.sphere_chunks.len()),
+                    (chunks, spheres)
+                );
+                for c in k.pair_chunks.iter().chain(&k.sphere_chunks) {
+                    assert_eq!(c.runs, 1, "n {n}, {threads} threads: {c:?}");
+                    assert!(c.most_by.is_some_and(|t| t < threads), "{c:?}");
+                }
+                let ran = |f: fn(&crate::pipeline::ThreadTimes) -> f64| {
+                    k.threads.iter().map(f).sum::<f64>()
+                };
+                assert_eq!(ran(|t| t.pair_chunks_per_pass), chunks as f64);
+                assert_eq!(ran(|t| t.gather_chunks_per_pass), spheres as f64);
+                // Each chunk of pairs spins 30 µs (see `Pairs`).
+                // A thread that ran chunks was timed inside the pass (one that came after
+                // the pass was over was not).
+                for t in &k.threads {
+                    if t.pair_chunks_per_pass > 0.0 {
+                        assert!(t.pair_chunk_us.unwrap() >= 30.0, "{t:?}");
+                    }
+                    if t.pair_chunks_per_pass + t.gather_chunks_per_pass > 0.0 {
+                        assert!(t.outside_chunks_us_per_pass.is_some(), "{t:?}");
+                    }
+                }
             }
         }
     }
@@ -532,7 +616,7 @@ mod tests {
         let mut bufs = ShareBuffers::default();
         for threads in 1..=3 {
             for bad in [0, chunks / 2, chunks - 1, usize::MAX] {
-                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd);
+                let shares = Shares::new(&mut bufs, threads, &pi, chunks, n, &rd, None);
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     Team::new(threads).scope(|crew| {
                         crew.for_each_led(
@@ -566,7 +650,7 @@ mod tests {
         let check = Check::new(&pi, &pj, n);
         let mut points = Vec::new();
         gather_points(&pi, n, &mut points);
-        interleave(&Pairs(&check), &Gather(&check), &points, chunks);
+        interleave(&Pairs(&check), &Gather(&check), &points, chunks, None);
         assert_eq!(check.runs.load(Ordering::SeqCst), chunks + spheres);
     }
 }
