@@ -121,8 +121,9 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
     record_ring: ListSetting,
     /// The pair kernel's hints for the list's lines ahead of it (`_mm_prefetch` of the history,
-    /// the pair list and one second sphere per eight pairs): auto (for lists of 65,536 pairs or
-    /// more), on or off. The bits are the same either way.
+    /// the pair list and one second sphere per eight pairs), and the sphere–wall kernel's for
+    /// its spheres' lines 32 pairs ahead: auto (for lists of 65,536 pairs or more), on or off.
+    /// The bits are the same either way.
     #[arg(long, value_enum, default_value_t = ListSetting::Auto)]
     list_hints: ListSetting,
     /// Times every chunk of the timed steps' pass over the pairs and the gather, thread by

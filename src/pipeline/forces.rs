@@ -436,6 +436,8 @@ pub(super) struct WallCtx {
     rolling_friction: *const f64,
     two_beta: *const f64,
     law: LawCtx,
+    /// How many list positions ahead the kernel asks for the spheres' lines (0: none).
+    ahead: usize,
 }
 
 // SAFETY: as for `PairCtx`.
@@ -1266,6 +1268,14 @@ fn prefetch_forced() -> bool {
 /// 384,000 pile +10%; 64 and 256 no better than 128, 768 and 1024 no better than 512.
 pub(super) const PREFETCH_PAIRS_ALONE: usize = 512;
 
+/// How far ahead of the sphere–wall kernel, in list positions, it asks for the lines of the
+/// spheres it will read ([`prefetch_wall_spheres`]), where the list's hints are on. A step of a
+/// large pile streams every sphere through the caches, so that by the sphere–wall pairs, which
+/// come first and read the spheres along the walls (a fifth of a pile's, spread over the whole
+/// order), their lines are gone: measured on the Zen 5 (`bench --chunk-times`, the 48000 pile,
+/// one thread), the sphere–wall pairs' 132–136 µs a step became 85–98 µs with 16, 32 or 64.
+pub(super) const PREFETCH_WALL_PAIRS: usize = 32;
+
 /// The same on a team, whose threads share the memory's bandwidth and each other's lines:
 /// there 512 ran 7–8% slower than 128 (the 48000 pile on two threads), 256 2% slower.
 pub(super) const PREFETCH_PAIRS_TEAM: usize = 128;
@@ -1374,6 +1384,47 @@ impl Blocks for WallCtx {
     unsafe fn block<S: Lanes>(&self, k: usize) {
         wall_block::<S>(self, k)
     }
+
+    #[inline(always)]
+    unsafe fn range<S: Lanes>(&self, lo: usize, hi: usize) {
+        if self.ahead == 0 {
+            return super::simd::blocks_range::<Self, S>(self, lo, hi);
+        }
+        // The same blocks and tail as `blocks_range`, each block first asking for the lines
+        // of the spheres `ahead` positions on.
+        let mut k = lo;
+        while k + S::N <= hi {
+            prefetch_wall_spheres(self, k + self.ahead, S::N);
+            wall_block::<S>(self, k);
+            k += S::N;
+        }
+        while k < hi {
+            wall_block::<Scalar>(self, k);
+            k += 1;
+        }
+    }
+}
+
+/// Asks for the position, velocity, spin, radius and mass lines of the spheres of wall pairs
+/// `k..k + m` (those below the list's end).
+#[inline(always)]
+unsafe fn prefetch_wall_spheres(c: &WallCtx, k: usize, m: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        for q in k..(k + m).min(c.law.n) {
+            let i = *c.wp.add(q) as usize;
+            for col in [c.s.pos, c.s.vel, c.s.omega] {
+                for p in col {
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(i) as *const i8);
+                }
+            }
+            _mm_prefetch::<_MM_HINT_T0>(c.s.radius.wrapping_add(i) as *const i8);
+            _mm_prefetch::<_MM_HINT_T0>(c.s.mass.wrapping_add(i) as *const i8);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (c, k, m);
 }
 
 /// One mark per sphere: whether it touches another sphere (see `Pipeline::use_marks`).
@@ -1836,6 +1887,7 @@ pub(super) unsafe fn wall_job<'a>(
     scratch: &'a mut WallColumns,
     partials: &'a mut Vec<[f64; 2]>,
     dt: f64,
+    hints: bool,
 ) -> ContactJob<'a, WallCtx> {
     let n = wall_p.len();
     hist.keep_roll(
@@ -1890,6 +1942,7 @@ pub(super) unsafe fn wall_job<'a>(
         rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
         two_beta: unsafe { tables.wall_two_beta.as_ptr().add(row0) },
         law: law.bound_to(model, hist, out, false),
+        ahead: if hints { PREFETCH_WALL_PAIRS } else { 0 },
     };
     assert!(tables.wall_e_star.len() == tables.wall_stride() * nmat || n == 0);
     assert!(
@@ -2005,6 +2058,7 @@ pub(super) fn wall_pass(
     scratch: &mut WallColumns,
     partials: &mut Vec<[f64; 2]>,
     dt: f64,
+    hints: bool,
 ) {
     assert!(
         wall_p.iter().all(|&p| (p as usize) < ps.len())
@@ -2014,7 +2068,7 @@ pub(super) fn wall_pass(
     // SAFETY: the pairs, checked just above.
     unsafe {
         wall_job(
-            path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt,
+            path, model, tables, ps, walls, wall_p, wall_w, hist, out, scratch, partials, dt, hints,
         )
     }
     .run_all(crew);
@@ -2629,7 +2683,16 @@ mod tests {
                     let (i, w) = (wp[k] as usize, ww[k] as usize);
                     wall_force_reference(&model, &tables, &ps, &walls, i, w, h, dt, acc)
                 });
-                for path in SimdPath::all_supported() {
+                // Each path with and without the hints for the spheres' lines ahead.
+                assert!(
+                    wp.len() > PREFETCH_WALL_PAIRS + 8,
+                    "a list the hints reach into: {}",
+                    wp.len()
+                );
+                let runs = SimdPath::all_supported()
+                    .into_iter()
+                    .flat_map(|p| [(p, false), (p, true)]);
+                for (path, hints) in runs {
                     let mut hist = hist0.clone();
                     let mut out = ForceColumns::default();
                     let mut scratch = WallColumns::default();
@@ -2649,6 +2712,7 @@ mod tests {
                             &mut scratch,
                             &mut partials,
                             dt,
+                            hints,
                         )
                     });
                     let bits = |c: &ContactForce| {

@@ -332,8 +332,9 @@ pub enum RecordRing {
 }
 
 /// Whether the sphere-pair kernel asks for the list's lines ahead of it (`_mm_prefetch` of the
-/// history columns', the pair list's and one second sphere's lines: see `forces::prefetch_list`).
-/// A hint only: the same bits either way.
+/// history columns', the pair list's and one second sphere's lines: see `forces::prefetch_list`),
+/// and the sphere–wall kernel for its spheres' lines (`forces::PREFETCH_WALL_PAIRS`). Hints
+/// only: the same bits either way.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ListHints {
     /// The hints where the list has at least [`RING_MIN_PAIRS`] pairs (a list whose streams
@@ -1253,6 +1254,9 @@ impl Pipeline {
         // of the work), the pairs and sphere–wall pairs go in one phase, the gather in
         // another. The same chunks do the same work either way.
         let split = self.half_ordered && !crew.is_serial() && !self.use_marks;
+        // The sphere–wall kernel asks for its spheres' lines where the pair kernel asks for
+        // the list's (see `forces::PREFETCH_WALL_PAIRS`).
+        let wall_hints = self.list_hints.wants(contacts.pair_i.len());
         // The sphere–wall job, and the wall totals with the drift decision, for the pipeline
         // `$me` (the pipeline itself, or the leader's borrow of it).
         // SAFETY (of each expansion): the sphere–wall pairs are in range (asserted above).
@@ -1272,6 +1276,7 @@ impl Pipeline {
                         &mut $me.wall_scratch,
                         &mut $me.partial_b,
                         dt_hist,
+                        wall_hints,
                     )
                 }
             };
