@@ -989,14 +989,20 @@ fn print_chunk_times(k: &grainfall::pipeline::ChunkTimes) {
     );
     for (t, th) in k.threads.iter().enumerate() {
         println!(
-            "  thread {t}: {:.1} chunks of pairs at {} µs, {:.1} chunks of spheres at {} µs, sphere–wall pairs {:.1} µs{}",
+            "  thread {t}: {:.1} chunks of pairs at {} µs, {:.1} chunks of spheres at {} µs{}{}",
             th.pair_chunks_per_pass,
             us(th.pair_chunk_us),
             th.gather_chunks_per_pass,
             us(th.gather_chunk_us),
-            th.walls_us_per_pass,
+            if th.walls_us_per_pass > 0.0 {
+                format!(", sphere–wall pairs {:.1} µs", th.walls_us_per_pass)
+            } else {
+                String::new()
+            },
             th.outside_chunks_us_per_pass
-                .map_or(String::new(), |v| format!(", in the pass outside chunks {v:.1} µs")),
+                .map_or(String::new(), |v| format!(
+                    ", in the pass outside chunks {v:.1} µs"
+                )),
         );
     }
 }

@@ -99,18 +99,35 @@ impl ChunkClock {
         self.origin.elapsed().as_nanos() as u64
     }
 
-    /// Thread `t` ran chunk `ch` of the list from `from` (a [`ChunkClock::now`]) until now.
-    pub(super) fn pair(&self, t: usize, ch: usize, from: u64) {
-        let s = &self.threads[t];
-        s.pair_ns[ch].fetch_add(self.now().saturating_sub(from), Relaxed);
-        s.pair_runs[ch].fetch_add(1, Relaxed);
+    /// Runs `f`, chunk `ch` of the list, on thread `t`: timed where there is a clock.
+    #[inline]
+    pub(super) fn pair(clock: Option<&Self>, t: usize, ch: usize, f: impl FnOnce()) {
+        match clock {
+            Some(k) => {
+                let from = k.now();
+                f();
+                let s = &k.threads[t];
+                s.pair_ns[ch].fetch_add(k.now().saturating_sub(from), Relaxed);
+                s.pair_runs[ch].fetch_add(1, Relaxed);
+            }
+            None => f(),
+        }
     }
 
-    /// Thread `t` gathered chunk `c` of the spheres from `from` until now.
-    pub(super) fn gather(&self, t: usize, c: usize, from: u64) {
-        let s = &self.threads[t];
-        s.gather_ns[c].fetch_add(self.now().saturating_sub(from), Relaxed);
-        s.gather_runs[c].fetch_add(1, Relaxed);
+    /// Runs `f`, the gather of chunk `c` of the spheres, on thread `t`: timed where there is a
+    /// clock.
+    #[inline]
+    pub(super) fn gather(clock: Option<&Self>, t: usize, c: usize, f: impl FnOnce()) {
+        match clock {
+            Some(k) => {
+                let from = k.now();
+                f();
+                let s = &k.threads[t];
+                s.gather_ns[c].fetch_add(k.now().saturating_sub(from), Relaxed);
+                s.gather_runs[c].fetch_add(1, Relaxed);
+            }
+            None => f(),
+        }
     }
 
     /// Thread `t` ran the sphere–wall pairs from `from` until now.

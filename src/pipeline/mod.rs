@@ -1297,11 +1297,11 @@ impl Pipeline {
         // `build_adjacency`).
         let sorted_i = std::mem::take(&mut self.sorted_i);
         let points = std::mem::take(&mut self.gather_points);
-        let mut clock = self.chunk_clock.take();
-        if let Some(k) = clock.as_mut() {
+        // The clock, where the chunks are timed, moves out for the pass as well.
+        let clock = self.chunk_clock.take().map(|mut k| {
             k.fit(crew.threads(), np_chunks, n.div_ceil(PARTICLE_CHUNK));
-        }
-        let clock = clock;
+            k
+        });
         let clock_ref = clock.as_deref();
         let refs = if serial {
             let t0 = clock_ref.map(|k| k.now());

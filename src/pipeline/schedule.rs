@@ -56,28 +56,14 @@ pub(super) fn interleave(
     pair_chunks: usize,
     clock: Option<&ChunkClock>,
 ) {
-    let pairs = |ch: usize| match clock {
-        Some(k) => {
-            let t0 = k.now();
-            pair_job.run(ch);
-            k.pair(0, ch, t0);
-        }
-        None => pair_job.run(ch),
-    };
+    let pairs = |ch: usize| ChunkClock::pair(clock, 0, ch, || pair_job.run(ch));
     let mut next = 0;
     for (c, &point) in points.iter().enumerate() {
         while next < point as usize {
             pairs(next);
             next += 1;
         }
-        match clock {
-            Some(k) => {
-                let t0 = k.now();
-                gather.run(c);
-                k.gather(0, c, t0);
-            }
-            None => gather.run(c),
-        }
+        ChunkClock::gather(clock, 0, c, || gather.run(c));
     }
     (next..pair_chunks).for_each(pairs);
 }
@@ -292,23 +278,17 @@ impl Shares<'_> {
         }
         let _inside = Inside(self.clock, t, self.clock.map_or(0, |k| k.now()));
         let run_pairs = |ch: usize| {
-            let t0 = self.clock.map(|k| k.now());
-            pair_job.run(ch);
+            ChunkClock::pair(self.clock, t, ch, || pair_job.run(ch));
             self.b.pair_done[ch].store(true, Ordering::Release);
-            if let (Some(k), Some(t0)) = (self.clock, t0) {
-                k.pair(t, ch, t0);
-            }
         };
         let gather_one = |gather: *mut (), c: usize| {
             if !self.b.claimed[c].swap(true, Ordering::AcqRel) {
-                let t0 = self.clock.map(|k| k.now());
                 // SAFETY: published by `lead`, which keeps it alive until no thread is in
                 // `take`.
-                unsafe { (*(gather as *const G)).run(c) };
+                ChunkClock::gather(self.clock, t, c, || unsafe {
+                    (*(gather as *const G)).run(c)
+                });
                 self.gathered.fetch_add(1, Ordering::AcqRel);
-                if let (Some(k), Some(t0)) = (self.clock, t0) {
-                    k.gather(t, c, t0);
-                }
             }
         };
         let (c0, c1) = (self.b.spheres[t], self.b.spheres[t + 1]);
