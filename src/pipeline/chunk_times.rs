@@ -102,29 +102,33 @@ impl ChunkClock {
     /// Runs `f`, chunk `ch` of the list, on thread `t`: timed where there is a clock.
     #[inline]
     pub(super) fn pair(clock: Option<&Self>, t: usize, ch: usize, f: impl FnOnce()) {
-        match clock {
-            Some(k) => {
-                let from = k.now();
-                f();
-                let s = &k.threads[t];
-                s.pair_ns[ch].fetch_add(k.now().saturating_sub(from), Relaxed);
-                s.pair_runs[ch].fetch_add(1, Relaxed);
-            }
-            None => f(),
-        }
+        Self::timed(clock, t, ch, f, |s| (&s.pair_ns, &s.pair_runs))
     }
 
     /// Runs `f`, the gather of chunk `c` of the spheres, on thread `t`: timed where there is a
     /// clock.
     #[inline]
     pub(super) fn gather(clock: Option<&Self>, t: usize, c: usize, f: impl FnOnce()) {
+        Self::timed(clock, t, c, f, |s| (&s.gather_ns, &s.gather_runs))
+    }
+
+    /// Runs `f` on thread `t`, adding its time and one run to entry `c` of the columns `cols`
+    /// picks from the thread's sums, where there is a clock.
+    #[inline]
+    fn timed(
+        clock: Option<&Self>,
+        t: usize,
+        c: usize,
+        f: impl FnOnce(),
+        cols: fn(&ThreadSums) -> (&Vec<AtomicU64>, &Vec<AtomicU64>),
+    ) {
         match clock {
             Some(k) => {
                 let from = k.now();
                 f();
-                let s = &k.threads[t];
-                s.gather_ns[c].fetch_add(k.now().saturating_sub(from), Relaxed);
-                s.gather_runs[c].fetch_add(1, Relaxed);
+                let (ns, runs) = cols(&k.threads[t]);
+                ns[c].fetch_add(k.now().saturating_sub(from), Relaxed);
+                runs[c].fetch_add(1, Relaxed);
             }
             None => f(),
         }
