@@ -205,25 +205,30 @@ fn the_contact_dashpots_work_has_the_bits_of_a_sum_by_chunks_on_any_team() {
     assert_eq!(s.ledger.damping.to_bits(), (sum * s.params.dt).to_bits());
 }
 
+/// The pile of [`pile_with`] with a tangential dashpot and SDS rolling resistance, 400 steps.
+fn tangential_rolling_pile(threads: usize) -> Simulation {
+    use grainfall::contact::{DampingModel, RollingModel, TangentialDamping};
+    let model = ContactModel {
+        damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
+        tangential_damping: TangentialDamping::Tsuji(Some(0.3)),
+        rolling: RollingModel::Sds {
+            k_roll: 1e3,
+            gamma_roll: 0.01,
+        },
+        ..Default::default()
+    };
+    let mut al = Material::paper_aluminium();
+    al.rolling_friction = 0.1;
+    pile_with(model, al, threads, 400)
+}
+
 /// The pile with a tangential dashpot and SDS rolling resistance, whose energies the team also
 /// takes by chunks of the lists and sums in list order: 1, 2 and 3 threads give the same bits,
 /// the ledger's tangential-dashpot and rolling energies included.
 #[test]
 fn the_tangential_dashpot_and_rolling_energies_have_the_same_bits_on_any_team() {
-    use grainfall::contact::{DampingModel, RollingModel, TangentialDamping};
     let run = |threads: usize| {
-        let model = ContactModel {
-            damping: DampingModel::from_name("tsuji", 0.3).unwrap(),
-            tangential_damping: TangentialDamping::Tsuji(Some(0.3)),
-            rolling: RollingModel::Sds {
-                k_roll: 1e3,
-                gamma_roll: 0.01,
-            },
-            ..Default::default()
-        };
-        let mut al = Material::paper_aluminium();
-        al.rolling_friction = 0.1;
-        let sim = pile_with(model, al, threads, 400);
+        let sim = tangential_rolling_pile(threads);
         let mut b = bits(&sim);
         b.push(sim.ledger.tangential_damping.to_bits());
         b.push(sim.ledger.rolling.to_bits());
@@ -238,6 +243,82 @@ fn the_tangential_dashpot_and_rolling_energies_have_the_same_bits_on_any_team() 
     assert!(t > 0.0 && r > 0.0, "both must take energy: {t}, {r}");
     assert!(a == run(2).0, "1 and 2 threads differ");
     assert!(a == run(3).0, "1 and 3 threads differ");
+    // One more step on three threads from a ledger set to zero: what it adds is the step's
+    // powers (the pairs' by chunks of CONTACT_CHUNK, each chunk's terms subtracted in list
+    // order from eight sums by list position mod 8, those added in order; then the walls' by
+    // chunks, each in list order; the chunks' sums in order), times dt, as one serial pass
+    // over the end-of-step state gives them, bit for bit; one sum in list order does not.
+    let mut s = tangential_rolling_pile(3);
+    s.ledger.tangential_damping = 0.0;
+    s.ledger.rolling = 0.0;
+    s.run(1).unwrap();
+    let (p, pf, wf) = (
+        &s.particles,
+        &s.pipeline().pair_forces,
+        &s.pipeline().wall_forces,
+    );
+    let chunk = grainfall::pipeline::CONTACT_CHUNK;
+    assert!(
+        pf.len() > 4 * chunk && wf.len() > chunk,
+        "lists of several chunks"
+    );
+    let (mut sum, mut plain) = ([0.0; 2], [0.0; 2]);
+    let mut lanes = [[0.0f64; 8]; 2];
+    let mut add = |lane: usize, t: [f64; 2], last: bool| {
+        for l in 0..2 {
+            plain[l] -= t[l];
+            lanes[l][lane] -= t[l];
+            if last {
+                sum[l] += lanes[l].iter().fold(0.0, |s, &x| s + x);
+                lanes[l] = [0.0; 8];
+            }
+        }
+    };
+    for k in 0..pf.len() {
+        let (i, j) = (s.contacts.pair_i[k] as usize, s.contacts.pair_j[k] as usize);
+        let (f, [a, b], m) = (
+            pf.tangential_damping(k),
+            pf.tangential_damping_torques(k),
+            pf.rolling_torque(k),
+        );
+        let td = f.dot(p.vel(i)) + a.dot(p.omega(i)) + (-f.dot(p.vel(j)) + b.dot(p.omega(j)));
+        let last = (k + 1) % chunk == 0 || k + 1 == pf.len();
+        add(k % 8, [td, m.dot(p.omega(i) - p.omega(j))], last);
+    }
+    for k in 0..wf.len() {
+        let i = s.contacts.wall_p[k] as usize;
+        let v = s.walls.walls[s.contacts.wall_w[k] as usize].velocity;
+        let (f, [a, _], m) = (
+            wf.tangential_damping(k),
+            wf.tangential_damping_torques(k),
+            wf.rolling_torque(k),
+        );
+        let td = f.dot(p.vel(i)) + a.dot(p.omega(i)) + -f.dot(v);
+        let last = (k + 1) % chunk == 0 || k + 1 == wf.len();
+        // A wall's chunk is summed in list order: one running sum.
+        add(0, [td, m.dot(p.omega(i))], last);
+    }
+    println!(
+        "one step: tangential dashpots {:.6e} W, rolling {:.6e} W (one sum in list order: {:.6e}, {:.6e})",
+        sum[0], sum[1], plain[0], plain[1]
+    );
+    assert!(
+        sum[0] > 0.0 && sum[1] > 0.0,
+        "both must take power: {sum:?}"
+    );
+    assert_ne!(
+        (sum[0].to_bits(), sum[1].to_bits()),
+        (plain[0].to_bits(), plain[1].to_bits()),
+        "the two orders give the same bits here"
+    );
+    let dt = s.params.dt;
+    assert_eq!(
+        [
+            s.ledger.tangential_damping.to_bits(),
+            s.ledger.rolling.to_bits()
+        ],
+        [(sum[0] * dt).to_bits(), (sum[1] * dt).to_bits()]
+    );
 }
 
 /// The same state in a fresh engine (a round trip through the sample files' encoding: the

@@ -2041,6 +2041,148 @@ unsafe fn powers_range<S: Lanes>(c: &PowerCols, lo: usize, hi: usize) -> f64 {
     sum
 }
 
+/// What [`tangential_rolling_powers`] reads: the spheres' end-of-step velocities and spins
+/// (x, y, z columns), the pair list, and each pair's tangential dashpot columns (its force on
+/// the first sphere, N, then its torques on the first and on the second sphere, N m: nine
+/// columns) and rolling torque on the first sphere (N m, three columns). A null column means
+/// the run has no such law; a row of zeros, that the pair has none this step.
+#[derive(Clone, Copy)]
+pub(super) struct TrPowerCols {
+    pub vel: [*const f64; 3],
+    pub omega: [*const f64; 3],
+    pub pi: *const u32,
+    pub pj: *const u32,
+    pub tdamp: [*const f64; 9],
+    pub roll: [*const f64; 3],
+    /// Number of spheres (the length of every sphere column).
+    pub n: usize,
+}
+
+// SAFETY: read only, by any number of threads at once.
+unsafe impl Sync for TrPowerCols {}
+
+/// The sums over the sphere pairs in `lo..hi` of the tangential dashpots' and the rolling
+/// torques' powers, W, each negated (what the contacts take from the spheres): a dashpot's
+/// `f.(v_i - v_j) + a.w_i + b.w_j`, a rolling torque's `m.(w_i - w_j)`, with the end-of-step
+/// velocities and spins. Each pair's term is subtracted from the running sum of its list
+/// position mod 8 (in list order within each, from +0; a pair whose force, or torque, is zero
+/// adds nothing), and the eight sums are added in order from +0, as the kernel sums its
+/// energies: the same bits on every path, with no chain of additions one pair long.
+/// `lo` is a multiple of 8.
+///
+/// # Safety
+/// `c`'s pair columns, and its columns that are not null, have at least `hi` entries; every
+/// listed sphere is in its sphere columns; and `path` runs on this CPU.
+pub(super) unsafe fn tangential_rolling_powers(
+    path: SimdPath,
+    c: &TrPowerCols,
+    lo: usize,
+    hi: usize,
+) -> [f64; 2] {
+    // Inlined into each path's function, so that its lanes compile with that path's features.
+    #[inline(always)]
+    unsafe fn range<S: Lanes>(c: &TrPowerCols, lo: usize, hi: usize) -> [f64; 2] {
+        match (c.tdamp[0].is_null(), c.roll[0].is_null()) {
+            (false, false) => tr_range::<S, true, true>(c, lo, hi),
+            (false, true) => tr_range::<S, true, false>(c, lo, hi),
+            (true, false) => tr_range::<S, false, true>(c, lo, hi),
+            (true, true) => [0.0; 2],
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2(c: &TrPowerCols, lo: usize, hi: usize) -> [f64; 2] {
+        range::<super::simd::Avx2>(c, lo, hi)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn avx512(c: &TrPowerCols, lo: usize, hi: usize) -> [f64; 2] {
+        range::<super::simd::Avx512>(c, lo, hi)
+    }
+    debug_assert!(lo.is_multiple_of(8));
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => avx512(c, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => avx2(c, lo, hi),
+        _ => range::<Scalar>(c, lo, hi),
+    }
+}
+
+#[inline(always)]
+unsafe fn tr_range<S: Lanes, const TD: bool, const RO: bool>(
+    c: &TrPowerCols,
+    lo: usize,
+    hi: usize,
+) -> [f64; 2] {
+    #[inline(always)]
+    unsafe fn block<S: Lanes, const TD: bool, const RO: bool>(
+        c: &TrPowerCols,
+        k: usize,
+        sums: &mut [[f64; 8]; 2],
+    ) {
+        let zero = V::<S>::splat(0.0);
+        let every = (1u32 << S::N) - 1;
+        let col = |p: *const f64| V::<S>(S::load(p.add(k)));
+        let cols3 = |p: &[*const f64]| V3::new(col(p[0]), col(p[1]), col(p[2]));
+        let zeros =
+            |v: V3<S>| S::bits(v.x.eq(zero)) & S::bits(v.y.eq(zero)) & S::bits(v.z.eq(zero));
+        // Pairs apart, and the blocks of them that end each chunk of the list, are skipped
+        // before any sphere is read.
+        let (f, t_none) = if TD {
+            let f = cols3(&c.tdamp[..3]);
+            (f, zeros(f))
+        } else {
+            (V3::zero(), every)
+        };
+        let (m, r_none) = if RO {
+            let m = cols3(&c.roll);
+            (m, zeros(m))
+        } else {
+            (V3::zero(), every)
+        };
+        if t_none & r_none == every {
+            return;
+        }
+        let (i, j) = (S::load_idx(c.pi.add(k)), S::load_idx(c.pj.add(k)));
+        // A block's first spheres are few and consecutive (the list is sorted by i within
+        // each chunk): one load and a permute each, where they lie within N slots.
+        let near = S::near(i, c.n);
+        let (wi, wj) = (gi3::<S>(i, near, c.omega), gather3::<S>(c.omega, j));
+        // The lane's term where its vector is not zero, else +0, which leaves a sum as it is
+        // (a sum started at +0 is never -0): what skipping the pair does.
+        let unless_zero = |v: V3<S>, p: V<S>| {
+            let q = V::select(v.z.eq(zero), zero, p);
+            let q = V::select(v.y.eq(zero), q, p);
+            V::select(v.x.eq(zero), q, p)
+        };
+        let take = |p: V<S>, sum: &mut [f64; 8]| {
+            let at = sum.as_mut_ptr().add(k % 8);
+            S::store(at, (V::<S>(S::load(at)) - p).0);
+        };
+        if TD && t_none != every {
+            let (vi, vj) = (gi3::<S>(i, near, c.vel), gather3::<S>(c.vel, j));
+            let (a, b) = (cols3(&c.tdamp[3..6]), cols3(&c.tdamp[6..]));
+            // -x + y is y - x, bit for bit.
+            let p = (f.dot(vi) + a.dot(wi)) + (b.dot(wj) - f.dot(vj));
+            take(unless_zero(f, p), &mut sums[0]);
+        }
+        if RO && r_none != every {
+            take(unless_zero(m, m.dot(wi - wj)), &mut sums[1]);
+        }
+    }
+    let (mut k, mut sums) = (lo, [[0.0; 8]; 2]);
+    while k + S::N <= hi {
+        block::<S, TD, RO>(c, k, &mut sums);
+        k += S::N;
+    }
+    while k < hi {
+        block::<Scalar, TD, RO>(c, k, &mut sums);
+        k += 1;
+    }
+    sums.map(|lanes| lanes.iter().fold(0.0, |s, &l| s + l))
+}
+
 /// [`wall_job`] run as one phase on `crew`.
 #[cfg(test)]
 #[allow(clippy::too_many_arguments)]

@@ -466,6 +466,18 @@ impl ForceColumns {
             _ => Vec3::ZERO,
         }
     }
+    /// Contact `k`'s tangential dashpot torques on its first and on its second body, N m
+    /// (zero without one).
+    #[inline]
+    pub fn tangential_damping_torques(&self, k: usize) -> [Vec3; 2] {
+        match &self.tdamp {
+            [_, _, _, ax, ay, az, bx, by, bz] if ax.len() == self.len() => [
+                Vec3::new(ax[k], ay[k], az[k]),
+                Vec3::new(bx[k], by[k], bz[k]),
+            ],
+            _ => [Vec3::ZERO; 2],
+        }
+    }
     /// Contact `k`'s rolling resistance torque on its first body, N m (zero without one).
     #[inline]
     pub fn rolling_torque(&self, k: usize) -> Vec3 {
@@ -755,6 +767,8 @@ pub struct Pipeline {
     partial_p: Vec<f64>,
     /// Each chunk of the list's dashpot power in the last step, W (scratch of `dashpot_work`).
     dashpot_terms: Vec<f64>,
+    /// The chunks' sums of [`Pipeline::tangential_rolling_work`], reused between steps.
+    tr_terms: Vec<[f64; 2]>,
     tmp_a: Vec<u32>,
     tmp_b: Vec<u32>,
     tmp_xi: crate::contact::HistoryColumns,
@@ -1421,7 +1435,7 @@ impl Pipeline {
             if model.tangential_damping.is_some()
                 || model.rolling != crate::contact::RollingModel::None
             {
-                let [t, r] = self.tangential_rolling_work(particles, walls, contacts);
+                let [t, r] = self.tangential_rolling_work(crew, particles, walls, contacts);
                 ledger.tangential_damping += t * dt;
                 ledger.rolling += r * dt;
             }
@@ -1546,83 +1560,114 @@ impl Pipeline {
     /// Energy taken by tangential dashpots and by rolling resistance in the step just
     /// finished, J / dt each: each dashpot force against the end-of-step relative velocity of
     /// the contact points, each rolling torque against the end-of-step relative spin (exact
-    /// under velocity Verlet, as for the normal dashpot).
+    /// under velocity Verlet, as for the normal dashpot); summed by chunks of
+    /// [`CONTACT_CHUNK`] pairs as [`Pipeline::dashpot_work`] sums, the sphere-wall list's
+    /// chunks after the pairs'.
     fn tangential_rolling_work(
-        &self,
+        &mut self,
+        crew: &Crew,
         ps: &ParticleSet,
         walls: &WallSet,
         c: &ContactSet,
     ) -> [f64; 2] {
-        fn col(v: &crate::columns::Vec3Column) -> [&[f64]; 3] {
-            [&v.x[..], &v.y[..], &v.z[..]]
+        // On the team by chunks, each chunk's sums from +0 in list order and the chunks' sums
+        // in chunk order, so the ledger's bits depend on neither the team nor the path (one
+        // thread walking the whole list, as before, took a fifth of a step with both laws).
+        let col = |v: &crate::columns::Vec3Column| [v.x.as_ptr(), v.y.as_ptr(), v.z.as_ptr()];
+        // A law's columns where this step's kernel wrote them (one entry per listed pair).
+        fn cols<const K: usize>(v: &[Vec<f64>; K], n: usize) -> Option<[&[f64]; K]> {
+            (n > 0 && v.iter().all(|c| c.len() == n)).then(|| v.each_ref().map(|c| &c[..]))
         }
-        let (vel, omega) = (col(&ps.vel), col(&ps.omega));
-        // The body's vector dotted with a column triple's row, in Vec3::dot's order (so the
-        // ledger's bits do not depend on how this pass is written).
-        #[inline(always)]
-        fn dot(c: &[&[f64]; 3], i: usize, a: f64, b: f64, d: f64) -> f64 {
-            a * c[0][i] + b * c[1][i] + d * c[2][i]
+        fn ptrs<const K: usize>(v: Option<[&[f64]; K]>) -> [*const f64; K] {
+            v.map_or([std::ptr::null(); K], |v| v.map(|c| c.as_ptr()))
         }
-        let (mut t, mut r) = (0.0, 0.0);
-        // Each contact's dashpot force f on the first body and its torques a on it and b on
-        // the second: the power is f.(v_i - v_j) + a.w_i + b.w_j (a wall moves at its velocity
-        // and has no spin). The columns are walked together, so only the bodies' rows are
-        // looked up at random.
-        let mut tangential = |fc: &ForceColumns, first: &[u32], second: Result<&[u32], &[u32]>| {
-            let d = &fc.tdamp;
-            let n = fc.len();
-            if d[0].len() != n || n == 0 || first.len() != n {
-                return;
-            }
-            let d: [&[f64]; 9] = std::array::from_fn(|o| &d[o][..n]);
-            for k in 0..n {
-                let (fx, fy, fz) = (d[0][k], d[1][k], d[2][k]);
-                // Listed pairs apart and sliding-free rows carry no dashpot force (the kernel
-                // writes zeros there; with the torques zero too, their power adds nothing).
-                if fx == 0.0 && fy == 0.0 && fz == 0.0 {
-                    continue;
-                }
-                let i = first[k] as usize;
-                let mut p = dot(&vel, i, fx, fy, fz) + dot(&omega, i, d[3][k], d[4][k], d[5][k]);
-                match second {
-                    Ok(second) => {
-                        let j = second[k] as usize;
-                        p += -dot(&vel, j, fx, fy, fz) + dot(&omega, j, d[6][k], d[7][k], d[8][k]);
-                    }
-                    Err(wall) => {
-                        let v = walls.walls[wall[k] as usize].velocity;
-                        p += -(fx * v.x + fy * v.y + fz * v.z);
-                    }
-                }
-                t -= p;
+        let fc = &self.pair_forces;
+        let n = fc.len();
+        let pair_cols = forces::TrPowerCols {
+            vel: col(&ps.vel),
+            omega: col(&ps.omega),
+            pi: c.pair_i.as_ptr(),
+            pj: c.pair_j.as_ptr(),
+            tdamp: ptrs(cols(&fc.tdamp, n)),
+            roll: ptrs(cols(&fc.roll, n)),
+            n: ps.len(),
+        };
+        // The pass reads through the list's entries unchecked: `evaluate`, its only caller,
+        // proved them in range before this step's kernel, and nothing has changed the list or
+        // the spheres' count since.
+        assert!(
+            (c.pair_i.len() >= n && c.pair_j.len() >= n && ps.is_consistent()) || n == 0,
+            "the tangential dashpots' pairs out of range"
+        );
+        let path = self.path();
+        let chunks = n.div_ceil(CONTACT_CHUNK);
+        let chunk_sum = |ch: usize| {
+            let lo = ch * CONTACT_CHUNK;
+            // SAFETY: the pairs were checked above, the columns that are not null have n
+            // entries, and the path runs here.
+            unsafe {
+                forces::tangential_rolling_powers(path, &pair_cols, lo, (lo + CONTACT_CHUNK).min(n))
             }
         };
-        tangential(&self.pair_forces, &c.pair_i, Ok(&c.pair_j));
-        tangential(&self.wall_forces, &c.wall_p, Err(&c.wall_w));
-        let mut rolling = |fc: &ForceColumns, first: &[u32], second: Option<&[u32]>| {
-            let m = &fc.roll;
-            let n = fc.len();
-            if m[0].len() != n || n == 0 || first.len() != n {
-                return;
-            }
-            let m: [&[f64]; 3] = std::array::from_fn(|o| &m[o][..n]);
-            for k in 0..n {
-                if m[0][k] == 0.0 && m[1][k] == 0.0 && m[2][k] == 0.0 {
-                    continue;
+        // A sphere-wall contact's dashpot power is f.(v_i - v_wall) + a.w_i (a wall has no
+        // spin), its rolling torque's m.w_i: by chunks of the sphere-wall list the same way.
+        let wf = &self.wall_forces;
+        let nw = wf.len();
+        let (wt, wr) = (cols(&wf.tdamp, nw), cols(&wf.roll, nw));
+        let wall_chunks = nw.div_ceil(CONTACT_CHUNK);
+        let (vel, omega) = (&ps.vel, &ps.omega);
+        let wall_sum = |ch: usize| {
+            let lo = ch * CONTACT_CHUNK;
+            let hi = (lo + CONTACT_CHUNK).min(nw);
+            let (mut t, mut r) = (0.0, 0.0);
+            for k in lo..hi {
+                let i = c.wall_p[k] as usize;
+                if let Some(d) = wt {
+                    let f = Vec3::new(d[0][k], d[1][k], d[2][k]);
+                    if f != Vec3::ZERO {
+                        let a = Vec3::new(d[3][k], d[4][k], d[5][k]);
+                        let v = walls.walls[c.wall_w[k] as usize].velocity;
+                        t -= f.dot(vel.get(i)) + a.dot(omega.get(i)) + -f.dot(v);
+                    }
                 }
-                let i = first[k] as usize;
-                let (mut wx, mut wy, mut wz) = (omega[0][i], omega[1][i], omega[2][i]);
-                if let Some(second) = second {
-                    let j = second[k] as usize;
-                    wx -= omega[0][j];
-                    wy -= omega[1][j];
-                    wz -= omega[2][j];
+                if let Some(m) = wr {
+                    let m = Vec3::new(m[0][k], m[1][k], m[2][k]);
+                    if m != Vec3::ZERO {
+                        r -= m.dot(omega.get(i));
+                    }
                 }
-                r -= m[0][k] * wx + m[1][k] * wy + m[2][k] * wz;
             }
+            [t, r]
         };
-        rolling(&self.pair_forces, &c.pair_i, Some(&c.pair_j));
-        rolling(&self.wall_forces, &c.wall_p, None);
-        [t, r]
+        let mut terms = std::mem::take(&mut self.tr_terms);
+        terms.clear();
+        terms.resize(chunks + wall_chunks, [0.0; 2]);
+        if crew.is_serial() {
+            for (ch, t) in terms.iter_mut().enumerate() {
+                *t = if ch < chunks {
+                    chunk_sum(ch)
+                } else {
+                    wall_sum(ch - chunks)
+                };
+            }
+        } else {
+            let out = Parts::new(&mut terms);
+            crew.for_each(chunks + wall_chunks, &|ch| {
+                let t = if ch < chunks {
+                    chunk_sum(ch)
+                } else {
+                    wall_sum(ch - chunks)
+                };
+                // SAFETY: slot `ch` of the chunks' sums is this job's own.
+                unsafe { out.chunk(ch, 1)[0] = t };
+            });
+        }
+        let mut sum = [0.0; 2];
+        for t in &terms {
+            sum[0] += t[0];
+            sum[1] += t[1];
+        }
+        self.tr_terms = terms;
+        sum
     }
 }
