@@ -1620,20 +1620,28 @@ impl Pipeline {
             let lo = ch * CONTACT_CHUNK;
             let hi = (lo + CONTACT_CHUNK).min(nw);
             let (mut t, mut r) = (0.0, 0.0);
-            for k in lo..hi {
-                let i = c.wall_p[k] as usize;
-                if let Some(d) = wt {
-                    let f = Vec3::new(d[0][k], d[1][k], d[2][k]);
+            // The chunk's slices, so that only the spheres' and the walls' rows are looked up.
+            let (wp, ww) = (&c.wall_p[lo..hi], &c.wall_w[lo..hi]);
+            fn of(cols: [&[f64]; 3], lo: usize, hi: usize) -> [&[f64]; 3] {
+                cols.map(|col| &col[lo..hi])
+            }
+            if let Some(d) = wt {
+                let [f, a] = [0, 3].map(|o| of([d[o], d[o + 1], d[o + 2]], lo, hi));
+                for (k, (&i, &w)) in wp.iter().zip(ww).enumerate() {
+                    let f = Vec3::new(f[0][k], f[1][k], f[2][k]);
                     if f != Vec3::ZERO {
-                        let a = Vec3::new(d[3][k], d[4][k], d[5][k]);
-                        let v = walls.walls[c.wall_w[k] as usize].velocity;
+                        let (i, v) = (i as usize, walls.walls[w as usize].velocity);
+                        let a = Vec3::new(a[0][k], a[1][k], a[2][k]);
                         t -= f.dot(vel.get(i)) + a.dot(omega.get(i)) + -f.dot(v);
                     }
                 }
-                if let Some(m) = wr {
+            }
+            if let Some(m) = wr {
+                let m = of(m, lo, hi);
+                for (k, &i) in wp.iter().enumerate() {
                     let m = Vec3::new(m[0][k], m[1][k], m[2][k]);
                     if m != Vec3::ZERO {
-                        r -= m.dot(omega.get(i));
+                        r -= m.dot(omega.get(i as usize));
                     }
                 }
             }
