@@ -130,6 +130,16 @@ fn models() -> Vec<(&'static str, ContactModel, bool)> {
             false,
         ),
         (
+            "paper damping, a tangential dashpot alone",
+            options(
+                "paper",
+                "mindlin",
+                TangentialDamping::Tsuji(Some(0.3)),
+                RollingModel::None,
+            ),
+            false,
+        ),
+        (
             "paper damping, mindlin/force, SDS",
             options("paper", "mindlin/force", TangentialDamping::None, sds),
             false,
@@ -173,6 +183,16 @@ fn every_simd_path_gives_the_same_bits() {
             // (LAMMPS' cap with x_gammat can make the slip term negative: see physics.md.)
             reference.ledger.friction != 0.0 || name == "frictionless",
             "{name}: contacts must slide, so the Coulomb branch is exercised"
+        );
+        // The optional laws' energies are compared too: each must have been taken.
+        let l = &reference.ledger;
+        assert!(
+            (l.tangential_damping > 0.0) == model.tangential_damping.is_some()
+                && (l.rolling > 0.0) == (model.rolling != RollingModel::None),
+            "{name}: the tangential dashpot's and rolling's energies ({}, {} J) must be taken \
+             where the law has them",
+            l.tangential_damping,
+            l.rolling
         );
         let want = bits(&reference);
         for &p in &paths[1..] {
