@@ -166,8 +166,14 @@ fn the_contact_dashpots_work_has_the_bits_of_a_sum_by_chunks_on_any_team() {
         let d = pf.damping(k);
         if d != 0.0 {
             let (i, j) = (s.contacts.pair_i[k] as usize, s.contacts.pair_j[k] as usize);
+            // The kernel's normal, found at the end-of-step positions.
+            let n = pf.dashpot_normal(k);
             let dist = p.pos(j) - p.pos(i);
-            let t = d * (p.vel(i) - p.vel(j)).dot(dist) / dist.norm();
+            assert!(
+                (n - dist / dist.norm()).norm() < 1e-12,
+                "contact {k}: the kernel's normal {n:?} is not the end-of-step positions' one"
+            );
+            let t = d * (p.vel(i) - p.vel(j)).dot(n);
             part += t;
             plain += t;
         }

@@ -77,6 +77,9 @@ struct LawCtx {
     /// The tangential dashpot forces and their torques on both bodies (see `ForceColumns`: nine
     /// columns, n each); null without one.
     tdamp_out: [*mut f64; 9],
+    /// The unit normals of the pairs with a contact dashpot (x, y, z columns, n each), whose
+    /// power is taken with them; null without a dashpot and for the walls.
+    dnorm_out: [*mut f64; 3],
     /// Rolling resistance of either kind (the spins, inertia and rolling friction are read).
     rolling: bool,
     /// The SDS rolling spring's (k_roll, gamma_roll), where it is the model (else the
@@ -128,6 +131,7 @@ impl LawCtx {
                 TangentialDamping::Tsuji(_) => TDamp::Tsuji(model.tangential_two_beta()),
             },
             tdamp_out: [std::ptr::null_mut(); 9],
+            dnorm_out: [std::ptr::null_mut(); 3],
             rolling: model.rolling != RollingModel::None,
             sds: match model.rolling {
                 RollingModel::Sds { k_roll, gamma_roll } => Some((k_roll, gamma_roll)),
@@ -149,21 +153,24 @@ impl LawCtx {
             ring_len: o.ring_len,
             damping: o.damping,
             tdamp_out: o.tdamp,
+            dnorm_out: o.dnorm,
             roll_out: o.roll,
             ..self
         }
     }
 
     /// This law of `model` bound to the histories `hist` it advances and the results `out`
-    /// it writes (sized for the list), the second records too where `second`.
+    /// it writes (sized for the list), the second records too where `second`, the dashpots'
+    /// normals where `pairs` (a list of sphere pairs, not of walls).
     fn bound_to(
         self,
         model: &ContactModel,
         hist: &mut HistoryColumns,
         out: &mut ForceColumns,
         second: bool,
+        pairs: bool,
     ) -> LawCtx {
-        let outputs = out.outputs_mut(model);
+        let outputs = out.outputs_mut(model, pairs);
         LawCtx {
             hist: [
                 hist.x.as_mut_ptr(),
@@ -758,7 +765,7 @@ unsafe fn untouched<S: Lanes>(c: &LawCtx, k: usize, touch: S::M) -> bool {
             if !c.damping.is_null() {
                 S::store(c.damping.add(k), zero.0);
             }
-            for p in c.tdamp_out.iter().chain(&c.roll_out) {
+            for p in c.tdamp_out.iter().chain(&c.roll_out).chain(&c.dnorm_out) {
                 if !p.is_null() {
                     S::store(p.add(k), zero.0);
                 }
@@ -1019,6 +1026,11 @@ unsafe fn law<S: Lanes, R: RollIn<S>, const PLAIN: bool>(c: &LawCtx, k: usize, g
     }
     if !c.damping.is_null() {
         S::store(c.damping.add(k), on(touch, damping));
+        if !c.dnorm_out[0].is_null() {
+            for (p, v) in c.dnorm_out.iter().zip([n.x, n.y, n.z]) {
+                S::store(p.add(k), on(touch, v));
+            }
+        }
     }
     if !PLAIN && !c.tdamp_out[0].is_null() {
         let wd = n.cross(f_d);
@@ -1672,7 +1684,7 @@ pub(super) unsafe fn pair_job_on<'a>(
         } else {
             [0.0; 5]
         },
-        law: law.bound_to(model, hist, out, second),
+        law: law.bound_to(model, hist, out, second, true),
         touched: touched.map(|t| {
             assert!(t.len() == np);
             t.as_ptr()
@@ -1941,7 +1953,7 @@ pub(super) unsafe fn wall_job<'a>(
         kt_over_kn: unsafe { tables.wall_kt_over_kn.as_ptr().add(row0) },
         rolling_friction: unsafe { tables.wall_rolling_friction.as_ptr().add(row0) },
         two_beta: unsafe { tables.wall_two_beta.as_ptr().add(row0) },
-        law: law.bound_to(model, hist, out, false),
+        law: law.bound_to(model, hist, out, false, false),
         ahead: if hints { PREFETCH_WALL_PAIRS } else { 0 },
     };
     assert!(tables.wall_e_star.len() == tables.wall_stride() * nmat || n == 0);
@@ -1955,11 +1967,13 @@ pub(super) unsafe fn wall_job<'a>(
     ContactJob::new(ctx, path, n, partials)
 }
 
-/// What [`dashpot_powers`] reads: the spheres' end-of-step positions and velocities (x, y,
-/// z columns), the pair list, and each pair's dashpot force (N, 0 where there is none).
+/// What [`dashpot_powers`] reads: the spheres' end-of-step velocities (x, y, z columns), the
+/// pair list, each pair's dashpot force (N, 0 where there is none) and its unit normal from
+/// the first sphere to the second (x, y, z columns: the kernel's, whose positions are the
+/// end of the step's).
 #[derive(Clone, Copy)]
 pub(super) struct PowerCols {
-    pub pos: [*const f64; 3],
+    pub normal: [*const f64; 3],
     pub vel: [*const f64; 3],
     pub pi: *const u32,
     pub pj: *const u32,
@@ -1972,14 +1986,14 @@ pub(super) struct PowerCols {
 unsafe impl Sync for PowerCols {}
 
 /// The sum of the sphere pairs' dashpot powers in `lo..hi`, W, each the dashpot force times
-/// the relative normal velocity at the end of the step, `damping (v_i - v_j).(x_j - x_i) /
-/// |x_j - x_i|`, added in list order to a sum started at +0 (a pair without a dashpot force
-/// adds +0, which leaves it as it is). The same operations in the same order as one pair at a
-/// time, so the same bits on every path.
+/// the relative normal velocity at the end of the step, `damping ((v_i - v_j).n)`, added in
+/// list order to a sum started at +0 (a pair without a dashpot force adds +0, which leaves it
+/// as it is). The same operations in the same order as one pair at a time, so the same bits
+/// on every path.
 ///
 /// # Safety
-/// `c`'s pair columns and forces have at least `hi` entries; every listed sphere is in its
-/// columns; and `path` runs on this CPU.
+/// `c`'s pair columns, normals and forces have at least `hi` entries; every listed sphere is
+/// in its columns; and `path` runs on this CPU.
 pub(super) unsafe fn dashpot_powers(path: SimdPath, c: &PowerCols, lo: usize, hi: usize) -> f64 {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
@@ -2015,13 +2029,14 @@ unsafe fn powers_range<S: Lanes>(c: &PowerCols, lo: usize, hi: usize) -> f64 {
         // A block's first spheres are few and consecutive (the list is sorted by i within
         // each chunk): one load and a permute each, where they lie within N slots.
         let near = S::near(i, c.n);
-        let (pi, pj) = (gi3::<S>(i, near, c.pos), gather3::<S>(c.pos, j));
         let (vi, vj) = (gi3::<S>(i, near, c.vel), gather3::<S>(c.vel, j));
-        // Vec3's operations written out, in their order (no fused multiply-add).
-        let (dx, dy, dz) = (pj.x - pi.x, pj.y - pi.y, pj.z - pi.z);
-        let (ux, uy, uz) = (vi.x - vj.x, vi.y - vj.y, vi.z - vj.z);
-        let dist = (dx * dx + dy * dy + dz * dz).sqrt();
-        let power = damping * (ux * dx + uy * dy + uz * dz) / dist;
+        let nrm = V3::new(
+            V::<S>(S::load(c.normal[0].add(k))),
+            V(S::load(c.normal[1].add(k))),
+            V(S::load(c.normal[2].add(k))),
+        );
+        // Vec3's operations in their order (no fused multiply-add).
+        let power = damping * (vi - vj).dot(nrm);
         let mut lanes = [0.0; 8];
         S::store(lanes.as_mut_ptr(), V::select(none, zero, power).0);
         for &t in &lanes[..S::N] {

@@ -298,6 +298,11 @@ pub struct ForceColumns {
     tdamp: [Vec<f64>; 9],
     /// Rolling resistance torque on the first body (x, y, z; n each, or empty), N m.
     roll: [Vec<f64>; 3],
+    /// Unit normal of each sphere pair from the first sphere to the second (x, y, z; n
+    /// each), where a contact dashpot acts, else empty (and always for the walls): the
+    /// kernel's, whose positions are those at the end of the step, so the dashpots' power
+    /// needs neither the positions nor a square root.
+    dnorm: [Vec<f64>; 3],
     /// Where each contact's records are: contact k's first at `slot[k]`, its second at
     /// `n + slot[k]`; empty where they are at k and n + k. The other columns are at k. (The
     /// kernel runs the list in the contact set's order, which within each chunk of the list
@@ -407,6 +412,7 @@ pub(crate) struct Outputs {
     damping: *mut f64,
     tdamp: [*mut f64; 9],
     roll: [*mut f64; 3],
+    dnorm: [*mut f64; 3],
 }
 
 impl PartialEq for ForceColumns {
@@ -457,6 +463,15 @@ impl ForceColumns {
     #[inline]
     pub fn damping(&self, k: usize) -> f64 {
         self.damping[k]
+    }
+    /// Contact `k`'s unit normal, from its first sphere to its second, as the kernel found it
+    /// for the contact dashpot (zero without a dashpot, for a pair apart, and for the walls).
+    #[inline]
+    pub fn dashpot_normal(&self, k: usize) -> Vec3 {
+        match &self.dnorm {
+            [x, y, z] if x.len() == self.len() => Vec3::new(x[k], y[k], z[k]),
+            _ => Vec3::ZERO,
+        }
     }
     /// Contact `k`'s tangential dashpot force on its first body, N (zero without one).
     #[inline]
@@ -580,7 +595,12 @@ impl ForceColumns {
         self.rec.clear();
         self.rec.resize(2 * n, Record::default());
         self.damping.resize(n, 0.0);
-        for c in self.tdamp.iter_mut().chain(&mut self.roll) {
+        for c in self
+            .tdamp
+            .iter_mut()
+            .chain(&mut self.roll)
+            .chain(&mut self.dnorm)
+        {
             c.clear();
         }
         // Nothing is known to be zero any more.
@@ -601,7 +621,7 @@ impl ForceColumns {
     /// Without a dashpot the dashpot forces are zero: they are set so once, and the pointer to
     /// them is null (the kernel writes none). The tangential and rolling columns exist only
     /// while the law has them (made anew, with nothing known to be zero, when it gets them).
-    fn outputs_mut(&mut self, model: &ContactModel) -> Outputs {
+    fn outputs_mut(&mut self, model: &ContactModel, pairs: bool) -> Outputs {
         let dashpot = model.damping.contact_dashpot().is_some();
         let damping = if dashpot {
             self.damping_zero = false;
@@ -645,6 +665,7 @@ impl ForceColumns {
             &mut self.zero,
             n,
         );
+        let dnorm = columns(&mut self.dnorm, dashpot && pairs, &mut self.zero, n);
         assert!(self.slot.is_empty() || self.slot.len() == n);
         let ring = &mut self.ring;
         // The kernel writes through the ring's slots unchecked: each below `len` (see
@@ -672,6 +693,7 @@ impl ForceColumns {
             damping,
             tdamp,
             roll,
+            dnorm,
         }
     }
 }
@@ -1466,7 +1488,7 @@ impl Pipeline {
 
     /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
     /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
-    /// particle damping), summed by chunks of [`CONTACT_CHUNK`] pairs (each in list order, the
+    /// particle damping; the normal is the kernel's, found at the end-of-step positions), summed by chunks of [`CONTACT_CHUNK`] pairs (each in list order, the
     /// chunks' sums in order), less the sphere-wall list's sums by chunks the same way.
     fn dashpot_work(
         &mut self,
@@ -1487,13 +1509,17 @@ impl Pipeline {
         // The pass reads through the list's entries unchecked: `evaluate`, its only caller,
         // proved them in range before this step's kernel, and nothing has changed the list or
         // the spheres' count since.
+        let normal = &self.pair_forces.dnorm;
         assert!(
-            c.pair_i.len() >= n && c.pair_j.len() >= n && ps.is_consistent(),
+            c.pair_i.len() >= n
+                && c.pair_j.len() >= n
+                && ps.is_consistent()
+                && (n == 0 || normal.iter().all(|v| v.len() == n)),
             "the dashpots' pairs out of range"
         );
         let col = |v: &crate::columns::Vec3Column| [v.x.as_ptr(), v.y.as_ptr(), v.z.as_ptr()];
         let cols = forces::PowerCols {
-            pos: col(&ps.pos),
+            normal: normal.each_ref().map(|v| v.as_ptr()),
             vel: col(&ps.vel),
             pi: c.pair_i.as_ptr(),
             pj: c.pair_j.as_ptr(),
