@@ -206,12 +206,15 @@ fn every_simd_path_gives_the_same_bits() {
 
 /// `run(n)` lets each step's gather do the next step's first half kick and drift, and
 /// `run_until` stops after the step its predicate names: both leave exactly the bits of the
-/// same steps taken one by one, on every path, for the paper's law and for one whose drift
-/// cannot run ahead (a contact dashpot, whose work is taken from end-of-step velocities).
+/// same steps taken one by one, on every path, the ledger included, for the paper's law and
+/// for laws whose work is taken with the end-of-step velocities, which the fused drift keeps
+/// in columns of their own (a contact dashpot; tangential dashpots with SDS rolling; a
+/// tangential dashpot alone).
 #[test]
 fn a_run_gives_the_bits_of_its_steps_taken_one_by_one() {
     let all = models();
-    for (name, model, two) in [all[0], all[2]] {
+    assert!(all[6].1.rolling != RollingModel::None && all[8].1.tangential_damping.is_some());
+    for (name, model, two) in [all[0], all[2], all[6], all[8]] {
         for p in SimdPath::all_supported() {
             // A hook before each step may read or change the state: these steps are taken one
             // by one, each with its own drift.

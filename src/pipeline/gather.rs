@@ -147,10 +147,22 @@ impl Pipeline {
             assert!(m.len() == n);
         }
         // Each chunk points these at its own buffer (see `GatherJob::chunk`).
+        // The fused drift moves the velocities on to the next step's half kick: the
+        // end-of-step ones, which a contact dashpot's, tangential dashpot's or rolling
+        // torque's work is taken with, go to columns of their own.
+        let end = if drift.is_some() && params.model.needs_end_velocities() {
+            for c in &mut self.end_vel {
+                c.resize(n, 0.0);
+            }
+            Some(self.end_vel.each_mut().map(|c| c.as_mut_ptr()))
+        } else {
+            None
+        };
         let kctx = KickCtx {
             kmax: std::ptr::null_mut(),
             power: std::ptr::null_mut(),
             sums: None,
+            end,
             damping: params.model.damping.particle_damping(),
             local: params.local_damping,
             kick,

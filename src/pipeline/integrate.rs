@@ -69,6 +69,12 @@ unsafe fn load3<S: Lanes>(c: [*const f64; 3], i: usize) -> V3<S> {
     )
 }
 
+/// Columns `o..o + 3` of `e`.
+#[inline(always)]
+fn c3(e: [*mut f64; 6], o: usize) -> [*mut f64; 3] {
+    [e[o], e[o + 1], e[o + 2]]
+}
+
 /// The same columns, for reading.
 #[inline(always)]
 fn ro(c: [*mut f64; 3]) -> [*const f64; 3] {
@@ -220,6 +226,10 @@ impl<const LOCAL: bool> Drifting for KickDrift<LOCAL> {
     #[inline(always)]
     unsafe fn block<S: Lanes>(&self, i: usize, acc: &mut Acc<S>) {
         let k = kick_core::<S, LOCAL>(&self.c, &self.k, i);
+        if let Some(e) = self.k.end {
+            store3(c3(e, 0), i, k.v);
+            store3(c3(e, 3), i, k.w);
+        }
         // `half / m` of the drift is the kick's: the same dt.
         let v = k.v + k.f.scale(k.half_over_m);
         let w = k.w + k.t.scale(k.half_over_i);
@@ -379,6 +389,11 @@ pub(super) struct KickCtx {
     /// drift), the gather keeps them in its chunk's buffer and the kick does not store its
     /// damped values. None: in the columns, where the kick stores the damped values.
     pub sums: Option<[*const f64; 6]>,
+    /// Where the fused drift also leaves each sphere's end-of-step velocity and spin (x, y, z
+    /// columns of each, n long, at sphere i's index), for the dissipation taken with them
+    /// after the gather (see `ContactModel::needs_end_velocities`); None where nothing needs
+    /// them or the velocities stay in the columns.
+    pub end: Option<[*mut f64; 6]>,
     /// The paper's damping, if on.
     pub damping: Option<MassProportional>,
     /// Cundall's local damping of a preparation, if on.

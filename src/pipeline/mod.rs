@@ -791,6 +791,9 @@ pub struct Pipeline {
     dashpot_terms: Vec<f64>,
     /// The chunks' sums of [`Pipeline::tangential_rolling_work`], reused between steps.
     tr_terms: Vec<[f64; 2]>,
+    /// Each sphere's velocity and spin at the end of the last step (x, y, z of each), m/s
+    /// and rad/s, where the gather's fused drift went on past them (see `KickCtx::end`).
+    end_vel: [Vec<f64>; 6],
     tmp_a: Vec<u32>,
     tmp_b: Vec<u32>,
     tmp_xi: crate::contact::HistoryColumns,
@@ -1060,15 +1063,14 @@ impl Pipeline {
 
     /// The sphere–wall results summed into the walls' forces, in wall-pair order; then
     /// whether this step's gather also does the next step's drift (`go_on`, the caller's
-    /// answer, and neither a contact dashpot, a tangential dashpot nor rolling resistance,
-    /// whose work is taken from end-of-step velocities, nor an adaptive dt, which changes
-    /// after the step): its references if so.
+    /// answer, and no adaptive dt, which changes after the step): its references if so. (The
+    /// end-of-step velocities that a contact dashpot's, tangential dashpot's or rolling
+    /// torque's work is taken with are then kept in columns of their own.)
     fn wall_totals(
         &self,
         walls: &mut WallSet,
         wall_w: &[u32],
         pos_at_build: &crate::columns::Vec3Column,
-        model: &ContactModel,
         n: usize,
         go_on: bool,
     ) -> Option<integrate::Refs> {
@@ -1093,7 +1095,7 @@ impl Pipeline {
         if let Some((last, sum)) = run {
             walls.walls[last as usize].force = sum;
         }
-        let drift_next = go_on && !model.needs_end_velocities() && !self.track_dt;
+        let drift_next = go_on && !self.track_dt;
         drift_next.then(|| self.drift_refs(n, pos_at_build))
     }
 
@@ -1323,7 +1325,6 @@ impl Pipeline {
                     walls,
                     &contacts.wall_w,
                     &contacts.pos_at_build,
-                    model,
                     n,
                     kick && go_on(walls),
                 )
@@ -1486,6 +1487,25 @@ impl Pipeline {
         }
     }
 
+    /// The spheres' velocities and spins at the end of the step just finished (x, y, z of
+    /// each): the columns of their own where this step's gather went on to the next step's
+    /// drift, else the spheres' own.
+    fn end_velocities<'a>(&'a self, ps: &'a ParticleSet) -> [&'a [f64]; 6] {
+        if self.pre_drift.is_some() && self.end_vel.iter().all(|c| c.len() == ps.len()) {
+            self.end_vel.each_ref().map(|c| &c[..])
+        } else {
+            [
+                &ps.vel.x,
+                &ps.vel.y,
+                &ps.vel.z,
+                &ps.omega.x,
+                &ps.omega.y,
+                &ps.omega.z,
+            ]
+            .map(|c| &c[..])
+        }
+    }
+
     /// Energy taken by contact dashpots in the step just finished, J / dt: each dashpot force
     /// times the end-of-step relative normal velocity (exact under velocity Verlet, as for the
     /// particle damping; the normal is the kernel's, found at the end-of-step positions), summed by chunks of [`CONTACT_CHUNK`] pairs (each in list order, the
@@ -1517,10 +1537,10 @@ impl Pipeline {
                 && (n == 0 || normal.iter().all(|v| v.len() == n)),
             "the dashpots' pairs out of range"
         );
-        let col = |v: &crate::columns::Vec3Column| [v.x.as_ptr(), v.y.as_ptr(), v.z.as_ptr()];
+        let end = self.end_velocities(ps);
         let cols = forces::PowerCols {
             normal: normal.each_ref().map(|v| v.as_ptr()),
-            vel: col(&ps.vel),
+            vel: [end[0].as_ptr(), end[1].as_ptr(), end[2].as_ptr()],
             pi: c.pair_i.as_ptr(),
             pj: c.pair_j.as_ptr(),
             damping: damping.as_ptr(),
@@ -1546,7 +1566,8 @@ impl Pipeline {
             for (k, &damping) in (lo..hi).zip(&wall_damping[lo..hi]) {
                 if damping != 0.0 {
                     let (i, w) = (c.wall_p[k] as usize, &walls.walls[c.wall_w[k] as usize]);
-                    sum += damping * (ps.vel(i) - w.velocity).dot(w.normal);
+                    let v = Vec3::new(end[0][i], end[1][i], end[2][i]);
+                    sum += damping * (v - w.velocity).dot(w.normal);
                 }
             }
             sum
@@ -1599,7 +1620,9 @@ impl Pipeline {
         // On the team by chunks, each chunk's sums from +0 in list order and the chunks' sums
         // in chunk order, so the ledger's bits depend on neither the team nor the path (one
         // thread walking the whole list, as before, took a fifth of a step with both laws).
-        let col = |v: &crate::columns::Vec3Column| [v.x.as_ptr(), v.y.as_ptr(), v.z.as_ptr()];
+        let mut terms = std::mem::take(&mut self.tr_terms);
+        let end = self.end_velocities(ps);
+        let col = |o: usize| [end[o].as_ptr(), end[o + 1].as_ptr(), end[o + 2].as_ptr()];
         // A law's columns where this step's kernel wrote them (one entry per listed pair).
         fn cols<const K: usize>(v: &[Vec<f64>; K], n: usize) -> Option<[&[f64]; K]> {
             (n > 0 && v.iter().all(|c| c.len() == n)).then(|| v.each_ref().map(|c| &c[..]))
@@ -1610,8 +1633,8 @@ impl Pipeline {
         let fc = &self.pair_forces;
         let n = fc.len();
         let pair_cols = forces::TrPowerCols {
-            vel: col(&ps.vel),
-            omega: col(&ps.omega),
+            vel: col(0),
+            omega: col(3),
             pi: c.pair_i.as_ptr(),
             pj: c.pair_j.as_ptr(),
             tdamp: ptrs(cols(&fc.tdamp, n)),
@@ -1641,7 +1664,7 @@ impl Pipeline {
         let nw = wf.len();
         let (wt, wr) = (cols(&wf.tdamp, nw), cols(&wf.roll, nw));
         let wall_chunks = nw.div_ceil(CONTACT_CHUNK);
-        let (vel, omega) = (&ps.vel, &ps.omega);
+        let at = |o: usize, i: usize| Vec3::new(end[o][i], end[o + 1][i], end[o + 2][i]);
         let wall_sum = |ch: usize| {
             let lo = ch * CONTACT_CHUNK;
             let hi = (lo + CONTACT_CHUNK).min(nw);
@@ -1658,7 +1681,7 @@ impl Pipeline {
                     if f != Vec3::ZERO {
                         let (i, v) = (i as usize, walls.walls[w as usize].velocity);
                         let a = Vec3::new(a[0][k], a[1][k], a[2][k]);
-                        t -= f.dot(vel.get(i)) + a.dot(omega.get(i)) + -f.dot(v);
+                        t -= f.dot(at(0, i)) + a.dot(at(3, i)) + -f.dot(v);
                     }
                 }
             }
@@ -1667,13 +1690,12 @@ impl Pipeline {
                 for (k, &i) in wp.iter().enumerate() {
                     let m = Vec3::new(m[0][k], m[1][k], m[2][k]);
                     if m != Vec3::ZERO {
-                        r -= m.dot(omega.get(i as usize));
+                        r -= m.dot(at(3, i as usize));
                     }
                 }
             }
             [t, r]
         };
-        let mut terms = std::mem::take(&mut self.tr_terms);
         terms.clear();
         terms.resize(chunks + wall_chunks, [0.0; 2]);
         if crew.is_serial() {
