@@ -1476,6 +1476,27 @@ impl Pipeline {
     }
 }
 
+/// `terms` set to `job(0), ..., job(count - 1)`, each found by one thread of the team (or in
+/// turn on one): a pass's sums by chunks, which the caller adds in order.
+fn by_chunks<T: Copy + Default + Send>(
+    crew: &Crew,
+    terms: &mut Vec<T>,
+    count: usize,
+    job: &(dyn Fn(usize) -> T + Sync),
+) {
+    terms.clear();
+    if crew.is_serial() {
+        terms.extend((0..count).map(job));
+    } else {
+        terms.resize(count, T::default());
+        let out = Parts::new(terms);
+        crew.for_each(count, &|ch| {
+            // SAFETY: slot `ch` of the chunks' sums is this job's own.
+            unsafe { out.chunk(ch, 1)[0] = job(ch) };
+        });
+    }
+}
+
 impl Pipeline {
     /// The instruction set to run: the chosen one where the CPU has it (a state moved to
     /// another machine falls back to scalar code, which gives the same bits).
@@ -1572,33 +1593,19 @@ impl Pipeline {
             }
             sum
         };
+        by_chunks(crew, &mut terms, chunks + wall_chunks, &|ch| {
+            if ch < chunks {
+                chunk_sum(ch)
+            } else {
+                wall_sum(ch - chunks)
+            }
+        });
         let mut sum = 0.0;
-        if crew.is_serial() {
-            for ch in 0..chunks {
-                sum += chunk_sum(ch);
-            }
-            for ch in 0..wall_chunks {
-                sum -= wall_sum(ch);
-            }
-        } else {
-            terms.clear();
-            terms.resize(chunks + wall_chunks, 0.0);
-            let out = Parts::new(&mut terms);
-            crew.for_each(chunks + wall_chunks, &|ch| {
-                let t = if ch < chunks {
-                    chunk_sum(ch)
-                } else {
-                    wall_sum(ch - chunks)
-                };
-                // SAFETY: slot `ch` of the chunks' sums is this job's own.
-                unsafe { out.chunk(ch, 1)[0] = t };
-            });
-            for &t in &terms[..chunks] {
-                sum += t;
-            }
-            for &t in &terms[chunks..] {
-                sum -= t;
-            }
+        for &t in &terms[..chunks] {
+            sum += t;
+        }
+        for &t in &terms[chunks..] {
+            sum -= t;
         }
         self.dashpot_terms = terms;
         sum
@@ -1696,28 +1703,13 @@ impl Pipeline {
             }
             [t, r]
         };
-        terms.clear();
-        terms.resize(chunks + wall_chunks, [0.0; 2]);
-        if crew.is_serial() {
-            for (ch, t) in terms.iter_mut().enumerate() {
-                *t = if ch < chunks {
-                    chunk_sum(ch)
-                } else {
-                    wall_sum(ch - chunks)
-                };
+        by_chunks(crew, &mut terms, chunks + wall_chunks, &|ch| {
+            if ch < chunks {
+                chunk_sum(ch)
+            } else {
+                wall_sum(ch - chunks)
             }
-        } else {
-            let out = Parts::new(&mut terms);
-            crew.for_each(chunks + wall_chunks, &|ch| {
-                let t = if ch < chunks {
-                    chunk_sum(ch)
-                } else {
-                    wall_sum(ch - chunks)
-                };
-                // SAFETY: slot `ch` of the chunks' sums is this job's own.
-                unsafe { out.chunk(ch, 1)[0] = t };
-            });
-        }
+        });
         let mut sum = [0.0; 2];
         for t in &terms {
             sum[0] += t[0];
