@@ -168,9 +168,10 @@ pub struct PrepareArgs {
     out: PathBuf,
     /// Settle under gravity by the ramp (preparation.settle_gravity_factor): collapse at K
     /// times gravity, then lower it to the scenario's over 9000 quenched steps and hold (1 to
-    /// 10000). For a full-size SA, 300 takes about half the direct settle's steps (1.9 drops'
-    /// time) and gives its samples within their scatter between seeds; 1000 (real gravity for
-    /// the paper's mass scaling) about 40%, 0.2-0.7 mm taller (docs/performance.md).
+    /// 10000). For a full-size SA, 300 takes about half the direct settle's steps and time
+    /// (0.9 of a TA3b drop's time against 2.0 on two threads) and gives its samples within their
+    /// scatter between seeds; 1000 (real gravity for the paper's mass scaling) about 40%, 0.2-0.7
+    /// mm taller (docs/performance.md).
     #[arg(long, value_name = "K", allow_negative_numbers = true)]
     settle_gravity_factor: Option<f64>,
     #[command(flatten)]
