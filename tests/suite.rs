@@ -43,6 +43,7 @@ mod simd_paths;
 mod sliding_to_rolling;
 mod static_column;
 mod sweep_concurrency;
+mod sweep_estimate;
 mod sweep_mixture;
 mod sweep_replicates;
 mod sweep_workflow;
