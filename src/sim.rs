@@ -572,15 +572,23 @@ impl Simulation {
         self.pipeline.simd
     }
 
-    /// Chooses whether the sphere-pair kernel is software-pipelined (see
-    /// [`crate::pipeline::Pipelining`]: the same bits either way; the default suits this CPU).
+    /// Chooses whether the sphere-pair kernel is software-pipelined, whatever the law (see
+    /// [`crate::pipeline::Pipelining`]: the same bits either way).
     pub fn set_pipelining(&mut self, p: crate::pipeline::Pipelining) {
-        self.pipeline.pipelining = p;
+        self.pipeline.pipelining = Some(p);
     }
 
-    /// Whether the sphere-pair kernel is software-pipelined.
+    /// Leaves the pipelining to the default, which suits this CPU and the law
+    /// ([`crate::pipeline::Pipelining::best_for`]).
+    pub fn set_pipelining_auto(&mut self) {
+        self.pipeline.pipelining = None;
+    }
+
+    /// Whether the sphere-pair kernel is software-pipelined with the current law.
     pub fn pipelining(&self) -> crate::pipeline::Pipelining {
-        self.pipeline.pipelining
+        self.pipeline
+            .pipelining
+            .unwrap_or_else(|| crate::pipeline::Pipelining::best_for(&self.params.model))
     }
 
     /// Chooses whether the kernel, on one thread, also writes the sphere pairs' records into a

@@ -18,7 +18,8 @@ use std::time::Instant;
 /// The pair kernel's software pipelining, as `--pipeline` spells it.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum PipelineArg {
-    /// On, except on AMD Zen and Zen+ (`Pipelining::best`).
+    /// On for the paper's law, except on AMD Zen and Zen+; off for a contact dashpot and the
+    /// contact options (`Pipelining::best_for`).
     Auto,
     /// The next block's geometry issued before this block's law.
     On,
@@ -109,8 +110,9 @@ pub struct BenchArgs {
     #[arg(long, default_value = "auto")]
     simd: String,
     /// Software pipelining of the sphere-pair kernel (the next block's geometry issued before
-    /// this block's law): auto (on, except on AMD Zen and Zen+, whose 128-bit FP units it slows),
-    /// on or off. The bits are the same either way.
+    /// this block's law): auto (on for the paper's law, except on AMD Zen and Zen+, whose 128-bit
+    /// FP units it slows; off for a contact dashpot or the contact options, whose spills it
+    /// adds to), on or off. The bits are the same either way.
     #[arg(long, value_enum, default_value_t = PipelineArg::Auto)]
     pipeline: PipelineArg,
     /// The records' ring on one thread (the kernel also writes each pair's records into a few
@@ -754,11 +756,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     sim.set_threads(a.threads)?;
     sim.set_simd(SimdPath::from_name(&a.simd)?)?;
-    sim.set_pipelining(match a.pipeline {
-        PipelineArg::Auto => Pipelining::best(),
-        PipelineArg::On => Pipelining(true),
-        PipelineArg::Off => Pipelining(false),
-    });
+    match a.pipeline {
+        PipelineArg::Auto => sim.set_pipelining_auto(),
+        PipelineArg::On => sim.set_pipelining(Pipelining(true)),
+        PipelineArg::Off => sim.set_pipelining(Pipelining(false)),
+    }
     sim.set_record_ring(match a.record_ring {
         ListSetting::Auto => RecordRing::Auto,
         ListSetting::On => RecordRing::On,

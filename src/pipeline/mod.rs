@@ -820,8 +820,9 @@ pub struct Pipeline {
     wall_scratch: forces::WallColumns,
     /// Instruction set of the batched kernels.
     pub simd: SimdPath,
-    /// Whether the sphere-pair kernel is software-pipelined (same bits either way).
-    pub pipelining: Pipelining,
+    /// Whether the sphere-pair kernel is software-pipelined (same bits either way); None: as
+    /// [`Pipelining::best_for`] the step's law.
+    pub pipelining: Option<Pipelining>,
     /// Never let the touch marks skip work (they change only the work, never the bits: a
     /// test compares runs with and without them).
     pub no_touch_marks: bool,
@@ -1266,7 +1267,8 @@ impl Pipeline {
                 dt_hist,
                 marks,
                 !self.no_folding,
-                self.pipelining,
+                self.pipelining
+                    .unwrap_or_else(|| Pipelining::best_for(model)),
                 self.list_hints
                     .wants(contacts.pair_i.len())
                     .then_some(if crew.is_serial() {

@@ -110,11 +110,14 @@ impl Default for SimdPath {
 /// Whether the sphere-pair kernel is software-pipelined, issuing the next block's geometry
 /// (gathers, a square root, a division) before this block's law so that the two latency chains
 /// overlap. Either way each block runs the same operations in list order: the bits are the
-/// same, only the speed differs. The default ([`Pipelining::best`]) is on, but on AMD's Zen and
-/// Zen+ (family 23, models below 0x30), whose FP units are 128 bits wide and run each 256-bit
-/// operation as two halves: there the overlapped geometry's spilled registers cost more than
-/// the overlap gives (on a Zen 1, six interleaved rounds: 5% slower on a settled pile, 12% on
-/// falling spheres; on an Intel Xeon it was 3–6% faster).
+/// same, only the speed differs. The default ([`Pipelining::best_for`] the run's law) is on for
+/// the paper's law, but on AMD's Zen and Zen+ (family 23, models below 0x30), whose FP units
+/// are 128 bits wide and run each 256-bit operation as two halves: there the overlapped
+/// geometry's spilled registers cost more than the overlap gives (on a Zen 1, six interleaved
+/// rounds: 5% slower on a settled pile, 12% on falling spheres; on an Intel Xeon it was 3–6%
+/// faster). It is off for the laws that carry more through the block (a contact dashpot,
+/// tangential dashpots, other Mindlin variants, rolling resistance), whose spills cost more
+/// than the overlap gives on every path measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Pipelining(pub bool);
 
@@ -124,6 +127,21 @@ impl Pipelining {
     pub fn best() -> Pipelining {
         static ZEN: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
         Pipelining(!*ZEN.get_or_init(half_width_zen))
+    }
+
+    /// [`Pipelining::best`] for the paper's law (Hertz or Hooke, simplified Mindlin, no contact
+    /// dashpot, no rolling resistance); off for any other. Measured on the AMD EPYC Zen 5
+    /// (`bench --case pile --steps 8000 --segments 80 --alternate pipeline=...`, each way twice
+    /// on the AVX-512 and the AVX2 path): with `--damping tsuji` one block at a time ran 2.0–5.7%
+    /// faster in all eight runs (0.4–2.0% on two threads) and 5.5% fewer AVX2 instructions
+    /// (callgrind, 629.1 against 594.7 per particle-step); with a tangential dashpot and SDS
+    /// rolling 0.1–6.0% faster in all eight and 5.1% fewer (975.6 against 925.7). For the
+    /// paper's law the two were within 3% either way, pipelined on the Xeon 3–6% faster.
+    pub fn best_for(model: &crate::contact::ContactModel) -> Pipelining {
+        let lean = model.plain_mindlin()
+            && model.rolling == crate::contact::RollingModel::None
+            && model.damping.contact_dashpot().is_none();
+        Pipelining(lean && Self::best().0)
     }
 }
 
