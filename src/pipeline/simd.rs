@@ -145,12 +145,6 @@ impl Pipelining {
     }
 }
 
-impl Default for Pipelining {
-    fn default() -> Self {
-        Pipelining::best()
-    }
-}
-
 /// Whether this CPU is an AMD Zen or Zen+ (family 23, model below 0x30), from CPUID.
 fn half_width_zen() -> bool {
     #[cfg(target_arch = "x86_64")]
